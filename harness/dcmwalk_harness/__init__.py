@@ -1,0 +1,1 @@
+"""Python side of dcmwalk: plant, IPC mirror, oracles, plots."""

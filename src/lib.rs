@@ -1,0 +1,7 @@
+//! dcmwalk: whole-body DCM/VRP walking controller (see `../shared/docs/method.md`).
+pub mod control;
+pub mod geom;
+pub mod linalg;
+pub mod model;
+pub mod plan;
+pub mod rbd;
