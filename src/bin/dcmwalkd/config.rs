@@ -1,0 +1,194 @@
+//! The daemon's one TOML config: defaults are the paper's gains and the HOAP-2 model; unknown keys
+//! and out-of-range values are refused with the field named. CLI flags override the file.
+
+use crate::rt::RtConfig;
+use serde::{Deserialize, Serialize};
+use std::path::{Path, PathBuf};
+
+/// How the daemon paces its ticks.
+#[derive(Debug, Clone, Copy, Deserialize, Serialize, PartialEq, Eq, clap::ValueEnum)]
+#[serde(rename_all = "kebab-case")]
+pub enum LoopMode {
+    /// Wait for each sensor sample and answer it (the plant steps on our answer).
+    Lockstep,
+    /// Tick at a fixed period with absolute-time sleeps; use the newest sample.
+    FreeRunning,
+}
+
+/// `[loop]`: pacing and the bounded waits.
+#[derive(Debug, Clone, Deserialize, Serialize, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct LoopConfig {
+    pub mode: LoopMode,
+    /// Tick period in free-running mode [µs].
+    pub period_us: u64,
+    /// No sensor sample within this time: the plant is considered gone [ms].
+    pub sample_timeout_ms: u64,
+    /// How long to wait for the plant at start (handshake) [ms].
+    pub connect_timeout_ms: u64,
+    /// Stop after this many ticks (0 = until the plant stops or a signal).
+    pub max_ticks: u64,
+}
+
+impl Default for LoopConfig {
+    fn default() -> Self {
+        Self {
+            mode: LoopMode::Lockstep,
+            period_us: 1000,
+            sample_timeout_ms: 1000,
+            connect_timeout_ms: 30_000,
+            max_ticks: 0,
+        }
+    }
+}
+
+/// `[model]`.
+#[derive(Debug, Clone, Deserialize, Serialize, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct ModelConfig {
+    /// URDF path, relative to the working directory.
+    pub urdf: PathBuf,
+}
+
+impl Default for ModelConfig {
+    fn default() -> Self {
+        Self {
+            urdf: PathBuf::from("models/hoap2.urdf"),
+        }
+    }
+}
+
+/// `[telemetry]`.
+#[derive(Debug, Clone, Deserialize, Serialize, PartialEq, Default)]
+#[serde(deny_unknown_fields, default)]
+pub struct TelemetryConfig {
+    /// CSV file the non-RT writer records to; none = publish only.
+    pub file: Option<PathBuf>,
+}
+
+/// The whole config.
+#[derive(Debug, Clone, Deserialize, Serialize, PartialEq, Default)]
+#[serde(deny_unknown_fields, default)]
+pub struct Config {
+    pub model: ModelConfig,
+    #[serde(rename = "loop")]
+    pub loop_: LoopConfig,
+    pub rt: RtConfig,
+    pub telemetry: TelemetryConfig,
+}
+
+/// A config that cannot be used, with the field named.
+#[derive(Debug, thiserror::Error)]
+pub enum ConfigError {
+    #[error("cannot read config {path}: {source}")]
+    Read {
+        path: PathBuf,
+        source: std::io::Error,
+    },
+    #[error("config {path}: {message}")]
+    Parse { path: PathBuf, message: String },
+    #[error("config field `{field}` = {value}: {why}")]
+    Range {
+        field: &'static str,
+        value: String,
+        why: &'static str,
+    },
+}
+
+impl Config {
+    /// Parses TOML text (`path` only names the source in errors) and checks ranges.
+    pub fn from_toml(text: &str, path: &Path) -> Result<Self, ConfigError> {
+        let cfg: Config = toml::from_str(text).map_err(|e| ConfigError::Parse {
+            path: path.to_path_buf(),
+            message: e.to_string().trim_end().replace('\n', " | "),
+        })?;
+        cfg.validate()?;
+        Ok(cfg)
+    }
+
+    /// Reads and parses a file.
+    pub fn from_file(path: &Path) -> Result<Self, ConfigError> {
+        let text = std::fs::read_to_string(path).map_err(|source| ConfigError::Read {
+            path: path.to_path_buf(),
+            source,
+        })?;
+        Self::from_toml(&text, path)
+    }
+
+    /// Range checks that serde's types cannot express.
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        let range = |field, value: String, why| Err(ConfigError::Range { field, value, why });
+        if !(100..=100_000).contains(&self.loop_.period_us) {
+            return range(
+                "loop.period_us",
+                self.loop_.period_us.to_string(),
+                "must be 100..=100000 µs",
+            );
+        }
+        if self.loop_.sample_timeout_ms == 0 {
+            return range(
+                "loop.sample_timeout_ms",
+                "0".into(),
+                "must be > 0 (waits are bounded)",
+            );
+        }
+        if self.loop_.connect_timeout_ms == 0 {
+            return range(
+                "loop.connect_timeout_ms",
+                "0".into(),
+                "must be > 0 (waits are bounded)",
+            );
+        }
+        if !(0..=99).contains(&self.rt.fifo_priority) {
+            return range(
+                "rt.fifo_priority",
+                self.rt.fifo_priority.to_string(),
+                "must be 0 (off) or 1..=99",
+            );
+        }
+        Ok(())
+    }
+
+    /// The effective config as TOML (`--print-config`).
+    pub fn to_toml(&self) -> String {
+        toml::to_string_pretty(self).unwrap_or_else(|e| format!("# cannot print config: {e}\n"))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn parse(s: &str) -> Result<Config, ConfigError> {
+        Config::from_toml(s, Path::new("test.toml"))
+    }
+
+    #[test]
+    fn empty_file_gives_the_defaults_and_round_trips() {
+        let c = parse("").unwrap();
+        assert_eq!(c, Config::default());
+        assert_eq!(parse(&c.to_toml()).unwrap(), c);
+    }
+
+    #[test]
+    fn unknown_key_is_refused_with_its_name() {
+        let e = parse("[loop]\nperiod_usec = 1000\n")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("period_usec"), "{e}");
+    }
+
+    #[test]
+    fn out_of_range_is_refused_with_the_field() {
+        let e = parse("[loop]\nperiod_us = 5\n").unwrap_err().to_string();
+        assert!(e.contains("loop.period_us"), "{e}");
+        let e = parse("[rt]\nfifo_priority = 120\n")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("rt.fifo_priority"), "{e}");
+        let e = parse("[loop]\nmode = \"sometimes\"\n")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("mode") || e.contains("sometimes"), "{e}");
+    }
+}
