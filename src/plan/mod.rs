@@ -1,1 +1,616 @@
-//! placeholder
+//! Walking pattern (method.md §3, §10): footsteps → VRP waypoints → DCM by backward recursion
+//! with quintic double-support blends (Englsberger et al., IROS 2014) → swing-foot paths.
+//!
+//! [`Plan::new`] runs once at setup and fills fixed-capacity arrays; [`Plan::sample`] is the
+//! per-tick call: no allocation, no panic, defined output for every `t` (see its doc).
+//!
+//! Timeline (all choices documented where made):
+//! - `[0, t_rest0)`: at rest, both feet, `ξ = r_vrp = r_com0` (initial CoM).
+//! - `[t_rest0, t_rest0 + t_blend_first)`: first blend from rest into the exponential of the
+//!   first single-support VRP (§10: 0.4 s → 1.05 s); both feet.
+//! - step i = 1…N: a segment of `t_step` on the stance VRP; single support (the swing of
+//!   footstep i) from `(1 − α_DS) t_ds` after its start to `α_DS t_ds` before its end; each
+//!   transition is a quintic blend over the double support `t_ds` (α_DS = 0.5: centred).
+//! - last blend: from `α_DS t_ds` before the end of step N, `t_blend_last` long, to rest on
+//!   the final VRP (midpoint of the feet-together stance); then `finished`.
+
+pub mod dcm;
+pub mod footsteps;
+pub mod swing;
+
+pub use dcm::{
+    exp_state, recursion, vrp_from_dcm, xi_ini, DcmPhase, DcmSegment, PhaseKind, Quintic3,
+    Waypoint,
+};
+pub use footsteps::{
+    boxes_json, flat, stairs, stairs_boxes, FlatParams, Footstep, InitialFeet, Side, StairBox,
+    StairsParams, SOLE_HALF_WIDTH, SOLE_X_MAX, SOLE_X_MIN,
+};
+pub use swing::{bump, rot_z, smooth5, FootRef, SwingProfile, SwingTrajectory};
+
+use nalgebra::Vector3;
+
+/// Footstep capacity of a [`Plan`].
+pub const MAX_STEPS: usize = 32;
+/// VRP waypoint (exponential segment) capacity: two per stance with heel-to-toe.
+pub const MAX_WAYPOINTS: usize = 2 * MAX_STEPS;
+/// DCM phase capacity: rest, first blend, (exp + blend) per waypoint, final rest.
+pub const MAX_PHASES: usize = 2 * MAX_WAYPOINTS + 3;
+
+/// Setup errors; each names the field or cause.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum PlanError {
+    #[error("no footsteps given")]
+    NoSteps,
+    #[error("{count} footsteps exceed the capacity MAX_STEPS = {max}")]
+    TooManySteps { count: usize, max: usize },
+    #[error("parameter `{field}` = {value}: {why}")]
+    BadParam {
+        field: &'static str,
+        value: f64,
+        why: &'static str,
+    },
+    #[error("footstep {index}: `{field}` is not finite")]
+    NonFiniteFootstep { index: usize, field: &'static str },
+    #[error("footstep {index} is on the same side as the foot that moved before it (sides must alternate)")]
+    SameSideTwice { index: usize },
+    #[error("initial CoM height above the feet midpoint differs from z_bar by {dz} m (> 5 mm): inconsistent r_com0_w / z_bar")]
+    ComHeightMismatch { dz: f64 },
+    #[error("blends overlap on VRP segment {index}: the exponential part would be {length} s long")]
+    BlendsOverlap { index: usize, length: f64 },
+}
+
+/// Optional heel-to-toe VRP shift (method.md §3, Englsberger 2014 §IV): two waypoints per
+/// stance foot, in the sole frame: heel `(heel_x, inward)`, toe `(toe_x, inward)`, inward =
+/// toward the other foot. The heel segment ends (and the toe one starts) in the middle of the
+/// single support; the heel→toe blend lasts `blend` s, centred there.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct HeelToe {
+    pub heel_x: f64,
+    pub toe_x: f64,
+    pub inward: f64,
+    pub blend: f64,
+}
+
+impl Default for HeelToe {
+    /// −15 mm / +25 mm along the sole, 10 mm inward (method.md §3); blend 0.2 s.
+    fn default() -> Self {
+        HeelToe {
+            heel_x: -0.015,
+            toe_x: 0.025,
+            inward: 0.010,
+            blend: 0.2,
+        }
+    }
+}
+
+/// Timing and shape parameters of the pattern.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PlanParams {
+    /// CoM height above the sole plane in the initial posture (m); `ω_X = sqrt(g / z̄)`.
+    pub z_bar: f64,
+    /// Gravity magnitude (m/s²).
+    pub g: f64,
+    /// Step period (s): one VRP segment per step, double support included.
+    pub t_step: f64,
+    /// Double-support duration (s) = length of each transition blend.
+    pub t_ds: f64,
+    /// Fraction of the double support before the VRP transition (0.5: centred).
+    pub alpha_ds: f64,
+    /// Standing time before the first blend starts (s).
+    pub t_rest0: f64,
+    /// Duration of the first blend, from rest into the first single-support exponential (s).
+    pub t_blend_first: f64,
+    /// Duration of the last blend, from the last step's exponential to rest (s).
+    pub t_blend_last: f64,
+    pub swing: SwingProfile,
+    /// `None` (default): one VRP waypoint per stance foot, at its sole frame.
+    pub heel_to_toe: Option<HeelToe>,
+}
+
+impl PlanParams {
+    /// Flat walk of the paper: 0.5 s steps, 0.1 s double support, 20 mm swing apex;
+    /// first blend 0.4 s → 1.05 s (§10). The last blend (0.3 s) is our choice: the DCM
+    /// arrives with speed, a blend as short as t_ds overshoots the VRP (tested).
+    pub fn flat(z_bar: f64) -> Self {
+        PlanParams {
+            z_bar,
+            g: 9.81,
+            t_step: 0.5,
+            t_ds: 0.1,
+            alpha_ds: 0.5,
+            t_rest0: 0.4,
+            t_blend_first: 0.65,
+            t_blend_last: 0.3,
+            swing: SwingProfile::Bump { height: 0.020 },
+            heel_to_toe: None,
+        }
+    }
+
+    /// Stairs of the paper: 0.8 s steps, 0.2 s double support, swing 10 mm above the higher
+    /// tread; first blend 0.4 s → 1.05 s as on flat ground; last blend 0.4 s.
+    pub fn stairs(z_bar: f64) -> Self {
+        PlanParams {
+            t_step: 0.8,
+            t_ds: 0.2,
+            t_blend_last: 0.4,
+            swing: SwingProfile::LiftAcrossLower { clearance: 0.010 },
+            ..Self::flat(z_bar)
+        }
+    }
+
+    /// `ω_X = sqrt(g / z̄)` (method.md (3)).
+    pub fn omega(&self) -> f64 {
+        (self.g / self.z_bar).sqrt()
+    }
+
+    fn check(&self) -> Result<(), PlanError> {
+        let bad = |field: &'static str, value: f64, why: &'static str| {
+            Err(PlanError::BadParam { field, value, why })
+        };
+        let positive = [
+            ("z_bar", self.z_bar),
+            ("g", self.g),
+            ("t_step", self.t_step),
+            ("t_ds", self.t_ds),
+            ("t_blend_first", self.t_blend_first),
+            ("t_blend_last", self.t_blend_last),
+        ];
+        for (field, v) in positive {
+            if !(v.is_finite() && v > 0.0) {
+                return bad(field, v, "must be finite and > 0");
+            }
+        }
+        if !(self.t_rest0.is_finite() && self.t_rest0 >= 0.0) {
+            return bad("t_rest0", self.t_rest0, "must be finite and >= 0");
+        }
+        if !(0.0..=1.0).contains(&self.alpha_ds) {
+            return bad("alpha_ds", self.alpha_ds, "must be in [0, 1]");
+        }
+        if self.t_ds >= self.t_step {
+            return bad("t_ds", self.t_ds, "must be shorter than t_step");
+        }
+        match self.swing {
+            SwingProfile::Bump { height: h } | SwingProfile::LiftAcrossLower { clearance: h } => {
+                if !(h.is_finite() && h >= 0.0) {
+                    return bad("swing height/clearance", h, "must be finite and >= 0");
+                }
+            }
+        }
+        if let Some(ht) = self.heel_to_toe {
+            for (field, v) in [
+                ("heel_to_toe.heel_x", ht.heel_x),
+                ("heel_to_toe.toe_x", ht.toe_x),
+                ("heel_to_toe.inward", ht.inward),
+            ] {
+                if !v.is_finite() {
+                    return bad(field, v, "must be finite");
+                }
+            }
+            let t_ss = self.t_step - self.t_ds;
+            if !(ht.blend > 0.0 && ht.blend < t_ss) {
+                return bad(
+                    "heel_to_toe.blend",
+                    ht.blend,
+                    "must be > 0 and shorter than the single support",
+                );
+            }
+        }
+        Ok(())
+    }
+}
+
+/// Which feet carry the robot.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Support {
+    Both,
+    Left,
+    Right,
+}
+
+/// Everything the controller needs at one tick (method.md §3).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PlanSample {
+    /// The time actually sampled: `t` clamped to `>= 0`; NaN → 0.
+    pub t: f64,
+    /// False when the requested time was NaN (the sample is then the t = 0 one).
+    pub time_valid: bool,
+    /// Desired DCM `r_X^des`, its rate and second derivative (world, m, m/s, m/s²).
+    pub xi_w: Vector3<f64>,
+    pub xi_dot_w: Vector3<f64>,
+    pub xi_ddot_w: Vector3<f64>,
+    /// Desired VRP `r_vrp^des = ξ − ξ̇/ω` (exactly the waypoint on rest and exponential phases).
+    pub r_vrp_w: Vector3<f64>,
+    pub support: Support,
+    pub left: FootRef,
+    pub right: FootRef,
+    /// Index into [`Plan::phases`].
+    pub phase_index: usize,
+    pub phase_kind: PhaseKind,
+    /// 0 before the first lift-off; i (1-based) from the lift-off of footstep i until the next
+    /// lift-off (so during the swing of footstep i and the double support after it).
+    pub step: usize,
+    /// `t >= duration()`: standing at rest on the final VRP.
+    pub finished: bool,
+}
+
+impl PlanSample {
+    /// The reference of foot `side`.
+    pub fn foot(&self, side: Side) -> &FootRef {
+        match side {
+            Side::Left => &self.left,
+            Side::Right => &self.right,
+        }
+    }
+}
+
+/// A planned walk in fixed-capacity storage.
+#[derive(Clone, Debug)]
+pub struct Plan {
+    omega: f64,
+    n_steps: usize,
+    footsteps: [Footstep; MAX_STEPS],
+    swings: [SwingTrajectory; MAX_STEPS],
+    /// Feet placements after step i (index 0: initial feet).
+    placed: [InitialFeet; MAX_STEPS + 1],
+    n_waypoints: usize,
+    waypoints: [Waypoint; MAX_WAYPOINTS],
+    xi_eos: [Vector3<f64>; MAX_WAYPOINTS],
+    n_phases: usize,
+    phases: [DcmPhase; MAX_PHASES],
+    r_vrp0_w: Vector3<f64>,
+    r_vrp_final_w: Vector3<f64>,
+    t_end: f64,
+}
+
+fn check_footstep(index: usize, f: &Footstep) -> Result<(), PlanError> {
+    if !f.r_sole_w.iter().all(|v| v.is_finite()) {
+        return Err(PlanError::NonFiniteFootstep {
+            index,
+            field: "r_sole_w",
+        });
+    }
+    if !f.yaw.is_finite() {
+        return Err(PlanError::NonFiniteFootstep { index, field: "yaw" });
+    }
+    Ok(())
+}
+
+impl Plan {
+    /// Plans the walk (setup; allocates nothing on the heap).
+    ///
+    /// - `initial`: both sole frames at t = 0 on the ground; `footsteps[0]` is the first swing
+    ///   foot's landing, sides must alternate; the last two footsteps form the end stance.
+    /// - `r_com0_w`: initial CoM. VRP waypoints are `z̄` above the stance sole frame plus the
+    ///   constant offset `r_com0 − (feet midpoint + z̄ ẑ)` (§10), so the first waypoint is
+    ///   exactly `r_com0`. The offset is 3-D; its vertical part must be ≤ 5 mm (else the
+    ///   caller's `z̄` and `r_com0` disagree: [`PlanError::ComHeightMismatch`]).
+    pub fn new(
+        params: &PlanParams,
+        initial: &InitialFeet,
+        footsteps: &[Footstep],
+        r_com0_w: &Vector3<f64>,
+    ) -> Result<Plan, PlanError> {
+        params.check()?;
+        let n = footsteps.len();
+        if n == 0 {
+            return Err(PlanError::NoSteps);
+        }
+        if n > MAX_STEPS {
+            return Err(PlanError::TooManySteps {
+                count: n,
+                max: MAX_STEPS,
+            });
+        }
+        check_footstep(0, &initial.left)?;
+        check_footstep(0, &initial.right)?;
+        if !r_com0_w.iter().all(|v| v.is_finite()) {
+            return Err(PlanError::BadParam {
+                field: "r_com0_w",
+                value: f64::NAN,
+                why: "must be finite",
+            });
+        }
+        for (i, f) in footsteps.iter().enumerate() {
+            check_footstep(i, f)?;
+            if i > 0 && footsteps[i - 1].side == f.side {
+                return Err(PlanError::SameSideTwice { index: i });
+            }
+        }
+        let omega = params.omega();
+        let z_up = Vector3::new(0.0, 0.0, params.z_bar);
+        let offset = r_com0_w - (initial.midpoint_w() + z_up);
+        if offset.z.abs() > 0.005 {
+            return Err(PlanError::ComHeightMismatch { dz: offset.z });
+        }
+        // VRP of a stance foot: z̄ above its sole frame + the CoM offset (+ heel/toe shift).
+        let vrp_of = |f: &Footstep, local_x: f64, inward: f64| {
+            let rot = rot_z(f.yaw);
+            let shift = rot * Vector3::new(local_x, -f.side.sign() * inward, 0.0);
+            f.r_sole_w + z_up + offset + shift
+        };
+
+        let mut plan = Plan {
+            omega,
+            n_steps: n,
+            footsteps: [initial.left; MAX_STEPS],
+            swings: [SwingTrajectory {
+                from: initial.left,
+                to: initial.left,
+                t_lift: 0.0,
+                t_touch: 0.0,
+                profile: params.swing,
+            }; MAX_STEPS],
+            placed: [*initial; MAX_STEPS + 1],
+            n_waypoints: 0,
+            waypoints: [Waypoint::default(); MAX_WAYPOINTS],
+            xi_eos: [Vector3::zeros(); MAX_WAYPOINTS],
+            n_phases: 0,
+            phases: [DcmPhase::default(); MAX_PHASES],
+            r_vrp0_w: *r_com0_w,
+            r_vrp_final_w: Vector3::zeros(),
+            t_end: 0.0,
+        };
+
+        // Step timeline: step i starts at t_s,i; the first blend ends (1 − α) t_ds after t_s,1.
+        let before = params.alpha_ds * params.t_ds;
+        let after = params.t_ds - before;
+        let t_ss = params.t_step - params.t_ds;
+        let t_s1 = params.t_rest0 + params.t_blend_first - after;
+        let stance0 = *initial.foot(footsteps[0].side.other());
+
+        let mut placed = *initial;
+        for (i, f) in footsteps.iter().enumerate() {
+            plan.footsteps[i] = *f;
+            let t_start = t_s1 + i as f64 * params.t_step;
+            let from = match f.side {
+                Side::Left => placed.left,
+                Side::Right => placed.right,
+            };
+            plan.swings[i] = SwingTrajectory {
+                from,
+                to: *f,
+                t_lift: t_start + after,
+                t_touch: t_start + params.t_step - before,
+                profile: params.swing,
+            };
+            match f.side {
+                Side::Left => placed.left = *f,
+                Side::Right => placed.right = *f,
+            }
+            plan.placed[i + 1] = placed;
+
+            // The VRP segment(s) of step i: support on the foot that does not swing.
+            let stance = if i == 0 { stance0 } else { footsteps[i - 1] };
+            match params.heel_to_toe {
+                None => {
+                    plan.waypoints[plan.n_waypoints] = Waypoint {
+                        r_vrp_w: vrp_of(&stance, 0.0, 0.0),
+                        duration: params.t_step,
+                        blend_after_start: after,
+                        blend_before_end: before,
+                    };
+                    plan.n_waypoints += 1;
+                }
+                Some(ht) => {
+                    // Heel→toe transition in the middle of the single support.
+                    let half = 0.5 * ht.blend;
+                    plan.waypoints[plan.n_waypoints] = Waypoint {
+                        r_vrp_w: vrp_of(&stance, ht.heel_x, ht.inward),
+                        duration: after + 0.5 * t_ss,
+                        blend_after_start: after,
+                        blend_before_end: half,
+                    };
+                    plan.waypoints[plan.n_waypoints + 1] = Waypoint {
+                        r_vrp_w: vrp_of(&stance, ht.toe_x, ht.inward),
+                        duration: before + 0.5 * t_ss,
+                        blend_after_start: half,
+                        blend_before_end: before,
+                    };
+                    plan.n_waypoints += 2;
+                }
+            }
+        }
+        let z_final = Vector3::new(0.0, 0.0, params.z_bar);
+        plan.r_vrp_final_w = placed.midpoint_w() + z_final + offset;
+
+        let nw = plan.n_waypoints;
+        recursion(
+            &plan.waypoints[..nw],
+            &plan.r_vrp_final_w,
+            omega,
+            &mut plan.xi_eos[..nw],
+        );
+
+        // Phases.
+        let mut phases = [DcmPhase::default(); MAX_PHASES];
+        let mut np = 0;
+        let mut push = |t_start: f64, t_end: f64, segment: DcmSegment| {
+            phases[np] = DcmPhase {
+                t_start,
+                t_end,
+                segment,
+            };
+            np += 1;
+        };
+        let rest0 = [*r_com0_w, Vector3::zeros(), Vector3::zeros()];
+        push(
+            0.0,
+            params.t_rest0,
+            DcmSegment::Rest {
+                r_vrp_w: *r_com0_w,
+            },
+        );
+        let mut t_seg = t_s1;
+        let mut blend_start = params.t_rest0;
+        let mut blend_from = rest0;
+        for j in 0..nw {
+            let w = plan.waypoints[j];
+            let xi_eos = plan.xi_eos[j];
+            let t_eos = t_seg + w.duration;
+            // Blend into segment j, ending `blend_after_start` after its start.
+            let t_in = t_seg + w.blend_after_start;
+            let to = exp_state(&w.r_vrp_w, &xi_eos, omega, t_eos - t_in);
+            push(
+                blend_start,
+                t_in,
+                DcmSegment::Blend {
+                    q: Quintic3::new(&blend_from, &to, t_in - blend_start),
+                },
+            );
+            let t_out = t_eos - w.blend_before_end;
+            let length = t_out - t_in;
+            if length < -1e-12 {
+                return Err(PlanError::BlendsOverlap { index: j, length });
+            }
+            if length > 0.0 {
+                push(
+                    t_in,
+                    t_out,
+                    DcmSegment::Exp {
+                        r_vrp_w: w.r_vrp_w,
+                        xi_eos_w: xi_eos,
+                        t_eos,
+                    },
+                );
+            }
+            blend_start = t_out;
+            blend_from = exp_state(&w.r_vrp_w, &xi_eos, omega, t_eos - t_out);
+            t_seg = t_eos;
+        }
+        // Last blend to rest on the final VRP.
+        let t_end = blend_start + params.t_blend_last;
+        let rest_final = [plan.r_vrp_final_w, Vector3::zeros(), Vector3::zeros()];
+        push(
+            blend_start,
+            t_end,
+            DcmSegment::Blend {
+                q: Quintic3::new(&blend_from, &rest_final, params.t_blend_last),
+            },
+        );
+        push(
+            t_end,
+            f64::INFINITY,
+            DcmSegment::Rest {
+                r_vrp_w: plan.r_vrp_final_w,
+            },
+        );
+        plan.phases = phases;
+        plan.n_phases = np;
+        plan.t_end = t_end;
+        Ok(plan)
+    }
+
+    /// Samples the plan at time t (s since the start of the walk). Tick path: no allocation,
+    /// no panic. Defined for every t: t < 0 and −∞ give the t = 0 sample (standing on the
+    /// initial CoM); t ≥ `duration()` and +∞ give the final rest (`finished`); NaN gives the
+    /// t = 0 sample with `time_valid = false`.
+    pub fn sample(&self, t: f64) -> PlanSample {
+        let time_valid = !t.is_nan();
+        let t = if time_valid { t.max(0.0) } else { 0.0 };
+        let phases = self.phases();
+        let idx = phases.partition_point(|p| p.t_start <= t).saturating_sub(1);
+        let (segment, t_start) = match phases.get(idx) {
+            Some(p) => (p.segment, p.t_start),
+            None => (
+                DcmSegment::Rest {
+                    r_vrp_w: self.r_vrp0_w,
+                },
+                0.0,
+            ),
+        };
+        let [xi_w, xi_dot_w, xi_ddot_w] = segment.state(self.omega, t_start, t);
+        let r_vrp_w = match segment {
+            DcmSegment::Rest { r_vrp_w } | DcmSegment::Exp { r_vrp_w, .. } => r_vrp_w,
+            DcmSegment::Blend { .. } => vrp_from_dcm(&xi_w, &xi_dot_w, self.omega),
+        };
+
+        // Feet: the last step lifted at or before t.
+        let swings = self.swings.get(..self.n_steps).unwrap_or(&[]);
+        let step = swings.partition_point(|s| s.t_lift <= t);
+        let swing = step.checked_sub(1).and_then(|i| swings.get(i));
+        let (support, left, right) = match swing {
+            Some(s) if t < s.t_touch => {
+                let stance = self.placed.get(step - 1).copied().unwrap_or(self.placed[0]);
+                let moving = s.eval(t);
+                match s.to.side {
+                    Side::Left => (Support::Right, moving, FootRef::standing(&stance.right)),
+                    Side::Right => (Support::Left, FootRef::standing(&stance.left), moving),
+                }
+            }
+            _ => {
+                let p = self.placed.get(step).copied().unwrap_or(self.placed[0]);
+                (
+                    Support::Both,
+                    FootRef::standing(&p.left),
+                    FootRef::standing(&p.right),
+                )
+            }
+        };
+        PlanSample {
+            t,
+            time_valid,
+            xi_w,
+            xi_dot_w,
+            xi_ddot_w,
+            r_vrp_w,
+            support,
+            left,
+            right,
+            phase_index: idx,
+            phase_kind: segment.kind(),
+            step,
+            finished: t >= self.t_end,
+        }
+    }
+
+    /// Time at which the DCM comes to rest on the final VRP (s).
+    pub fn duration(&self) -> f64 {
+        self.t_end
+    }
+
+    /// Number of footsteps.
+    pub fn n_steps(&self) -> usize {
+        self.n_steps
+    }
+
+    /// The footsteps, in order.
+    pub fn footsteps(&self) -> &[Footstep] {
+        self.footsteps.get(..self.n_steps).unwrap_or(&[])
+    }
+
+    /// The swing of each footstep (lift-off/touch-down times and poses), in order.
+    pub fn swings(&self) -> &[SwingTrajectory] {
+        self.swings.get(..self.n_steps).unwrap_or(&[])
+    }
+
+    /// The VRP segments of the walk (one per step, two with heel-to-toe).
+    pub fn waypoints(&self) -> &[Waypoint] {
+        self.waypoints.get(..self.n_waypoints).unwrap_or(&[])
+    }
+
+    /// End-of-segment DCM of each waypoint from the backward recursion.
+    pub fn xi_eos(&self) -> &[Vector3<f64>] {
+        self.xi_eos.get(..self.n_waypoints).unwrap_or(&[])
+    }
+
+    /// The DCM phases, sorted by time; the last one is the final rest (t_end = ∞).
+    pub fn phases(&self) -> &[DcmPhase] {
+        self.phases.get(..self.n_phases).unwrap_or(&[])
+    }
+
+    /// Initial VRP = initial CoM.
+    pub fn initial_vrp(&self) -> Vector3<f64> {
+        self.r_vrp0_w
+    }
+
+    /// Final VRP = final DCM (the robot ends at rest).
+    pub fn final_dcm(&self) -> Vector3<f64> {
+        self.r_vrp_final_w
+    }
+
+    /// `ω_X` (rad/s).
+    pub fn omega(&self) -> f64 {
+        self.omega
+    }
+}

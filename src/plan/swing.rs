@@ -1,0 +1,187 @@
+//! Swing-foot trajectories (method.md §3 "Swing foot", §10).
+//!
+//! Fifth-order interpolation with zero velocity and acceleration at lift-off and touch-down.
+//! The sole stays flat; its yaw follows the horizontal interpolation (constant when lift-off
+//! and touch-down yaws are equal, as in both paper scenarios, so ω = α = 0 then).
+
+use nalgebra::{Matrix3, Vector3};
+
+use super::footsteps::Footstep;
+
+/// Shape of the swing path.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum SwingProfile {
+    /// Flat ground (§10): x, y, yaw by one quintic over the whole swing,
+    /// `z = z_a + (z_b − z_a) s(u) + h · 64 u³ (1 − u)³` (apex h at u = 0.5 on level ground).
+    Bump { height: f64 },
+    /// Stairs (§10): lift to `clearance` above the higher of the two treads for u ∈ [0, 0.4],
+    /// move x, y, yaw across for u ∈ [0.2, 0.8], lower onto the tread for u ∈ [0.6, 1]; each
+    /// part a quintic with zero end velocity and acceleration.
+    LiftAcrossLower { clearance: f64 },
+}
+
+/// u-windows of the stairs profile (fractions of the swing time).
+const LIFT: (f64, f64) = (0.0, 0.4);
+const ACROSS: (f64, f64) = (0.2, 0.8);
+const LOWER: (f64, f64) = (0.6, 1.0);
+
+/// Quintic smoothstep `s(u) = 10u³ − 15u⁴ + 6u⁵` on u ∈ [0, 1] (clamped outside) and its
+/// first two derivatives in u: s(0) = 0, s(1) = 1, s' = s'' = 0 at both ends.
+#[inline]
+pub fn smooth5(u: f64) -> [f64; 3] {
+    if u <= 0.0 {
+        return [0.0, 0.0, 0.0];
+    }
+    if u >= 1.0 {
+        return [1.0, 0.0, 0.0];
+    }
+    let u2 = u * u;
+    let u3 = u2 * u;
+    [
+        u3 * (10.0 + u * (-15.0 + 6.0 * u)),
+        30.0 * u2 * (1.0 - u) * (1.0 - u),
+        60.0 * u * (1.0 - u) * (1.0 - 2.0 * u),
+    ]
+}
+
+/// `smooth5` over the window [u0, u1] of u, derivatives in u.
+#[inline]
+fn window(u: f64, (u0, u1): (f64, f64)) -> [f64; 3] {
+    let w = u1 - u0;
+    let [s, ds, dds] = smooth5((u - u0) / w);
+    [s, ds / w, dds / (w * w)]
+}
+
+/// Bump `b(u) = 64 u³ (1 − u)³` (b(0.5) = 1, zero value, slope and curvature at both ends)
+/// and its derivatives in u.
+#[inline]
+pub fn bump(u: f64) -> [f64; 3] {
+    if !(0.0..=1.0).contains(&u) {
+        return [0.0, 0.0, 0.0];
+    }
+    let v = 1.0 - u;
+    [
+        64.0 * u * u * u * v * v * v,
+        192.0 * u * u * v * v * (v - u),
+        384.0 * u * v * (v * v - 3.0 * u * v + u * u),
+    ]
+}
+
+/// Desired pose, twist and acceleration of one foot (world-aligned; sole-frame origin).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct FootRef {
+    /// In contact according to the plan (the contact switch follows the plan, not the sensor).
+    pub contact: bool,
+    pub r_w: Vector3<f64>,
+    pub v_w: Vector3<f64>,
+    pub a_w: Vector3<f64>,
+    /// Yaw about world z (rad); the sole is flat.
+    pub yaw: f64,
+    /// Rotation sole → world, `R_z(yaw)`.
+    pub rot_w: Matrix3<f64>,
+    pub omega_w: Vector3<f64>,
+    pub alpha_w: Vector3<f64>,
+}
+
+/// `R_z(yaw)`.
+#[inline]
+pub fn rot_z(yaw: f64) -> Matrix3<f64> {
+    let (s, c) = yaw.sin_cos();
+    Matrix3::new(c, -s, 0.0, s, c, 0.0, 0.0, 0.0, 1.0)
+}
+
+impl FootRef {
+    /// A foot standing still on `f`.
+    pub fn standing(f: &Footstep) -> Self {
+        FootRef {
+            contact: true,
+            r_w: f.r_sole_w,
+            v_w: Vector3::zeros(),
+            a_w: Vector3::zeros(),
+            yaw: f.yaw,
+            rot_w: rot_z(f.yaw),
+            omega_w: Vector3::zeros(),
+            alpha_w: Vector3::zeros(),
+        }
+    }
+}
+
+/// Wraps an angle difference to (−π, π].
+#[inline]
+fn wrap_pi(a: f64) -> f64 {
+    let tau = std::f64::consts::TAU;
+    let w = a - tau * (a / tau).round();
+    if w <= -std::f64::consts::PI {
+        w + tau
+    } else {
+        w
+    }
+}
+
+/// One swing from `from` (lift-off at `t_lift`) to `to` (touch-down at `t_touch`).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SwingTrajectory {
+    pub from: Footstep,
+    pub to: Footstep,
+    pub t_lift: f64,
+    pub t_touch: f64,
+    pub profile: SwingProfile,
+}
+
+impl SwingTrajectory {
+    /// Reference at absolute time t (clamped into [t_lift, t_touch]; `contact` false on
+    /// [t_lift, t_touch), the same half-open convention as the plan's phases).
+    pub fn eval(&self, t: f64) -> FootRef {
+        let dur = self.t_touch - self.t_lift;
+        let u = ((t - self.t_lift) / dur).clamp(0.0, 1.0);
+        let inv = 1.0 / dur;
+        let pa = self.from.r_sole_w;
+        let pb = self.to.r_sole_w;
+        let dyaw = wrap_pi(self.to.yaw - self.from.yaw);
+        // Horizontal weight h(u) and vertical z(u), with derivatives in u.
+        let (hor, z) = match self.profile {
+            SwingProfile::Bump { height } => {
+                let s = smooth5(u);
+                let b = bump(u);
+                let dz = pb.z - pa.z;
+                (
+                    s,
+                    [
+                        pa.z + dz * s[0] + height * b[0],
+                        dz * s[1] + height * b[1],
+                        dz * s[2] + height * b[2],
+                    ],
+                )
+            }
+            SwingProfile::LiftAcrossLower { clearance } => {
+                let apex = pa.z.max(pb.z) + clearance;
+                let up = window(u, LIFT);
+                let down = window(u, LOWER);
+                let (rise, fall) = (apex - pa.z, pb.z - apex);
+                (
+                    window(u, ACROSS),
+                    [
+                        pa.z + rise * up[0] + fall * down[0],
+                        rise * up[1] + fall * down[1],
+                        rise * up[2] + fall * down[2],
+                    ],
+                )
+            }
+        };
+        let dxy = Vector3::new(pb.x - pa.x, pb.y - pa.y, 0.0);
+        let r_w = Vector3::new(pa.x + dxy.x * hor[0], pa.y + dxy.y * hor[0], z[0]);
+        let v_w = (dxy * hor[1] + Vector3::new(0.0, 0.0, z[1])) * inv;
+        let a_w = (dxy * hor[2] + Vector3::new(0.0, 0.0, z[2])) * (inv * inv);
+        let yaw = self.from.yaw + dyaw * hor[0];
+        FootRef {
+            contact: !(t >= self.t_lift && t < self.t_touch),
+            r_w,
+            v_w,
+            a_w,
+            yaw,
+            rot_w: rot_z(yaw),
+            omega_w: Vector3::new(0.0, 0.0, dyaw * hor[1] * inv),
+            alpha_w: Vector3::new(0.0, 0.0, dyaw * hor[2] * inv * inv),
+        }
+    }
+}
