@@ -70,9 +70,15 @@ fn scenarios_have_the_paper_layout() {
     let sp = StairsParams::paper(initial);
     let s = stairs(&sp).unwrap();
     assert_eq!(s.len(), 16);
-    let expect_mm = [0, 20, 40, 60, 80, 100, 120, 120, 100, 80, 60, 40, 20, 0, 0, 0];
+    let expect_mm = [
+        0, 20, 40, 60, 80, 100, 120, 120, 100, 80, 60, 40, 20, 0, 0, 0,
+    ];
     for (k, st) in s.iter().enumerate() {
-        assert!((st.r_sole_w.z - expect_mm[k] as f64 * 1e-3).abs() < 1e-12, "k={}", k + 1);
+        assert!(
+            (st.r_sole_w.z - expect_mm[k] as f64 * 1e-3).abs() < 1e-12,
+            "k={}",
+            k + 1
+        );
         let x = 0.07 * (k + 1).min(15) as f64;
         assert!((st.r_sole_w.x - x).abs() < 1e-12);
         assert!((st.r_sole_w.y.abs() - 0.039).abs() < 1e-12);
@@ -84,7 +90,10 @@ fn scenarios_have_the_paper_layout() {
     assert!(json.starts_with("[{\"centre\":[") && json.matches("height").count() == 12);
     let b0 = boxes[0].to_array();
     let want = [0.149, -0.05, 0.0, 0.1, 0.1, 0.02];
-    assert!(b0.iter().zip(want).all(|(a, b)| (a - b).abs() < 1e-12), "{b0:?}");
+    assert!(
+        b0.iter().zip(want).all(|(a, b)| (a - b).abs() < 1e-12),
+        "{b0:?}"
+    );
 }
 
 /// Every footstep on a tread above the ground lies wholly on the top of its box, at the top's
@@ -100,11 +109,20 @@ fn stairs_footsteps_sit_on_their_boxes() {
     let mut min_margin = f64::INFINITY;
     for f in &feet {
         let (x0, x1) = (f.r_sole_w.x + SOLE_X_MIN, f.r_sole_w.x + SOLE_X_MAX);
-        let (y0, y1) = (f.r_sole_w.y - SOLE_HALF_WIDTH, f.r_sole_w.y + SOLE_HALF_WIDTH);
+        let (y0, y1) = (
+            f.r_sole_w.y - SOLE_HALF_WIDTH,
+            f.r_sole_w.y + SOLE_HALF_WIDTH,
+        );
         let mut on = 0;
         for b in &boxes {
-            let (bx0, bx1) = (b.centre_w.x - 0.5 * b.size[0], b.centre_w.x + 0.5 * b.size[0]);
-            let (by0, by1) = (b.centre_w.y - 0.5 * b.size[1], b.centre_w.y + 0.5 * b.size[1]);
+            let (bx0, bx1) = (
+                b.centre_w.x - 0.5 * b.size[0],
+                b.centre_w.x + 0.5 * b.size[0],
+            );
+            let (by0, by1) = (
+                b.centre_w.y - 0.5 * b.size[1],
+                b.centre_w.y + 0.5 * b.size[1],
+            );
             let overlaps = x0 < bx1 && x1 > bx0 && y0 < by1 && y1 > by0;
             if overlaps {
                 on += 1;
@@ -120,7 +138,10 @@ fn stairs_footsteps_sit_on_their_boxes() {
             assert_eq!(on, 0, "ground foot {:?} overlaps a box", f);
         }
     }
-    eprintln!("stairs: min sole-to-box-edge margin {:.1} mm", min_margin * 1e3);
+    eprintln!(
+        "stairs: min sole-to-box-edge margin {:.1} mm",
+        min_margin * 1e3
+    );
     assert!(min_margin >= 0.001 - 1e-12);
 }
 
@@ -150,7 +171,11 @@ fn recursion_ends_at_the_final_vrp() {
                 let k4 = f(xi + h * k3);
                 xi += h / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4);
             }
-            assert!((xi - e).norm() < 1e-10, "{name}: segment end {}", (xi - e).norm());
+            assert!(
+                (xi - e).norm() < 1e-10,
+                "{name}: segment end {}",
+                (xi - e).norm()
+            );
             start = *e;
         }
         assert!((xi - plan.final_dcm()).norm() < 1e-9, "{name}");
@@ -240,7 +265,10 @@ fn dcm_is_c2_across_phase_boundaries() {
             let right = ph[k].segment.state(w, ph[k].t_start, tb);
             for d in 0..3 {
                 let e = (left[d] - right[d]).norm();
-                assert!(e < 1e-9, "{name}: boundary {k} at {tb}, derivative {d}: {e}");
+                assert!(
+                    e < 1e-9,
+                    "{name}: boundary {k} at {tb}, derivative {d}: {e}"
+                );
             }
             assert!((ph[k - 1].t_end - tb).abs() < 1e-12, "{name}: gap at {k}");
         }
@@ -255,7 +283,8 @@ fn vrp_and_dcm_are_smooth() {
         for dt in [1e-3, 0.5e-3] {
             let mut prev: Option<PlanSample> = None;
             let mut prev_dv = Vector3::zeros();
-            let (mut max_dv, mut max_d2v, mut max_dxi, mut max_dxid) = (0.0f64, 0.0f64, 0.0f64, 0.0f64);
+            let (mut max_dv, mut max_d2v, mut max_dxi, mut max_dxid) =
+                (0.0f64, 0.0f64, 0.0f64, 0.0f64);
             for t in times(&plan, dt) {
                 let s = plan.sample(t);
                 if let Some(p) = prev {
@@ -279,7 +308,10 @@ fn vrp_and_dcm_are_smooth() {
             // ≤ 1 mm per 0.5 ms (the §10 figure); ≤ 2 mm per 1 ms tick.
             assert!(max_dv <= 2.0 * dt, "{name}: VRP step {max_dv}");
             // Bounded VRP acceleration (≤ 200 m/s²); C¹ at the boundaries is the C² DCM test.
-            assert!(max_d2v <= 200.0 * dt * dt, "{name}: VRP acceleration {max_d2v}");
+            assert!(
+                max_d2v <= 200.0 * dt * dt,
+                "{name}: VRP acceleration {max_d2v}"
+            );
             assert!(max_dxi <= 1e-3 * dt * 1e3, "{name}: DCM step {max_dxi}");
         }
     }
@@ -318,7 +350,10 @@ fn contact_timeline_follows_the_plan() {
             assert_eq!(mid.step, i + 1);
             assert!(!mid.foot(side).contact && mid.foot(side.other()).contact);
             let stance = mid.foot(side.other()).r_w;
-            assert!((mid.r_vrp_w - (stance + off)).norm() < 1e-12, "{name} stance VRP");
+            assert!(
+                (mid.r_vrp_w - (stance + off)).norm() < 1e-12,
+                "{name} stance VRP"
+            );
             // Single support on [t_lift, t_touch).
             assert_eq!(plan.sample(s.t_lift - 1e-9).support, Support::Both);
             assert_eq!(plan.sample(s.t_lift).support, want);
@@ -330,8 +365,14 @@ fn contact_timeline_follows_the_plan() {
         }
         let last = plan.sample(plan.duration() + 1.0);
         let fs = plan.footsteps();
-        assert_eq!(last.foot(fs[fs.len() - 1].side).r_w, fs[fs.len() - 1].r_sole_w);
-        assert_eq!(last.foot(fs[fs.len() - 2].side).r_w, fs[fs.len() - 2].r_sole_w);
+        assert_eq!(
+            last.foot(fs[fs.len() - 1].side).r_w,
+            fs[fs.len() - 1].r_sole_w
+        );
+        assert_eq!(
+            last.foot(fs[fs.len() - 2].side).r_w,
+            fs[fs.len() - 2].r_sole_w
+        );
     }
 }
 
@@ -358,7 +399,10 @@ fn swing_foot_trajectories() {
             assert!((a.r_w - s.from.r_sole_w).norm() < 1e-12, "{name} {i}");
             assert!((b.r_w - s.to.r_sole_w).norm() < 1e-12, "{name} {i}");
             for f in [a, b] {
-                assert!(f.v_w.norm() < 1e-6 && f.a_w.norm() < 1e-3, "{name} {i}: {f:?}");
+                assert!(
+                    f.v_w.norm() < 1e-6 && f.a_w.norm() < 1e-3,
+                    "{name} {i}: {f:?}"
+                );
                 assert_eq!(f.omega_w, Vector3::zeros());
                 assert_eq!(f.alpha_w, Vector3::zeros());
             }
@@ -377,12 +421,16 @@ fn swing_foot_trajectories() {
                 assert!(((fp.r_w - fm.r_w) / (2.0 * h) - f0.v_w).norm() < 1e-6);
                 assert!(((fp.v_w - fm.v_w) / (2.0 * h) - f0.a_w).norm() < 1e-4);
                 assert_eq!(f0.rot_w, rot_z(0.0));
-                if (s.from.r_sole_w.z - s.to.r_sole_w.z).abs() < 1e-12 {
-                    apex_flat = apex_flat.max(f0.r_w.z - s.from.r_sole_w.z);
-                }
+            }
+            if (s.from.r_sole_w.z - s.to.r_sole_w.z).abs() < 1e-12 {
+                let mid = plan.sample(0.5 * (s.t_lift + s.t_touch));
+                apex_flat = apex_flat.max(mid.foot(side).r_w.z - s.from.r_sole_w.z);
             }
         }
-        eprintln!("{name}: swing apex above level treads {:.2} mm", apex_flat * 1e3);
+        eprintln!(
+            "{name}: swing apex above level treads {:.2} mm",
+            apex_flat * 1e3
+        );
         let want = if name == "stairs" { 0.010 } else { 0.020 };
         assert!((apex_flat - want).abs() < 2e-5, "{name}: apex {apex_flat}");
     }
@@ -405,8 +453,14 @@ fn stairs_swing_clears_every_box_edge() {
             let (x0, x1) = (f.r_w.x + SOLE_X_MIN, f.r_w.x + SOLE_X_MAX);
             let (y0, y1) = (f.r_w.y - SOLE_HALF_WIDTH, f.r_w.y + SOLE_HALF_WIDTH);
             for b in &boxes {
-                let (bx0, bx1) = (b.centre_w.x - 0.5 * b.size[0], b.centre_w.x + 0.5 * b.size[0]);
-                let (by0, by1) = (b.centre_w.y - 0.5 * b.size[1], b.centre_w.y + 0.5 * b.size[1]);
+                let (bx0, bx1) = (
+                    b.centre_w.x - 0.5 * b.size[0],
+                    b.centre_w.x + 0.5 * b.size[0],
+                );
+                let (by0, by1) = (
+                    b.centre_w.y - 0.5 * b.size[1],
+                    b.centre_w.y + 0.5 * b.size[1],
+                );
                 if x0 < bx1 && x1 > bx0 && y0 < by1 && y1 > by0 {
                     n_overlap += 1;
                     let c = f.r_w.z - b.top_z();
@@ -427,7 +481,10 @@ fn stairs_swing_clears_every_box_edge() {
         min_cross * 1e3
     );
     assert!(n_overlap > 0);
-    assert!(min_cross >= 0.005, "edge crossed {min_cross} m above the box top");
+    assert!(
+        min_cross >= 0.005,
+        "edge crossed {min_cross} m above the box top"
+    );
 }
 
 #[test]
@@ -447,8 +504,18 @@ fn sample_is_defined_for_odd_times() {
     ];
     for t in odd {
         let s = plan.sample(t);
-        let vals = [s.xi_w, s.xi_dot_w, s.xi_ddot_w, s.r_vrp_w, s.left.r_w, s.right.a_w];
-        assert!(vals.iter().all(|v| v.iter().all(|x| x.is_finite())), "t={t}");
+        let vals = [
+            s.xi_w,
+            s.xi_dot_w,
+            s.xi_ddot_w,
+            s.r_vrp_w,
+            s.left.r_w,
+            s.right.a_w,
+        ];
+        assert!(
+            vals.iter().all(|v| v.iter().all(|x| x.is_finite())),
+            "t={t}"
+        );
         assert!(s.t.is_finite() || t == f64::INFINITY, "t={t}");
     }
     let nan = plan.sample(f64::NAN);
@@ -506,7 +573,10 @@ fn setup_errors_name_the_cause() {
     );
     let bad = PlanParams { t_ds: 0.6, ..p };
     let e = Plan::new(&bad, &initial, &steps, &c0).unwrap_err();
-    assert!(matches!(e, PlanError::BadParam { field: "t_ds", .. }), "{e}");
+    assert!(
+        matches!(e, PlanError::BadParam { field: "t_ds", .. }),
+        "{e}"
+    );
     let high = c0 + Vector3::new(0.0, 0.0, 0.01);
     assert!(matches!(
         Plan::new(&p, &initial, &steps, &high).unwrap_err(),
@@ -541,6 +611,72 @@ fn heel_to_toe_moves_the_vrp_along_the_sole() {
     let inward = -stance_side.sign() * ht.inward;
     let heel = stance + off + Vector3::new(ht.heel_x, inward, 0.0);
     let toe = stance + off + Vector3::new(ht.toe_x, inward, 0.0);
-    assert!((early.r_vrp_w - heel).norm() < 1e-12, "{:?}", early.r_vrp_w - heel);
-    assert!((late.r_vrp_w - toe).norm() < 1e-12, "{:?}", late.r_vrp_w - toe);
+    assert!(
+        (early.r_vrp_w - heel).norm() < 1e-12,
+        "{:?}",
+        early.r_vrp_w - heel
+    );
+    assert!(
+        (late.r_vrp_w - toe).norm() < 1e-12,
+        "{:?}",
+        late.r_vrp_w - toe
+    );
+}
+
+/// Where the VRP goes during the blends, as a fraction s of the way from the old waypoint
+/// to the new one and the distance off that line: every double-support blend (and the last
+/// one) moves it monotonically along the foot-to-foot segment, s ∈ [0, 1], so it stays inside
+/// the support polygon; the first blend from rest first steps back (toward the swing foot,
+/// between the feet) by a bounded amount.
+#[test]
+fn vrp_blends_stay_between_the_feet() {
+    for (name, plan) in all_plans() {
+        let ph = plan.phases();
+        let blends: Vec<usize> = (0..ph.len())
+            .filter(|&k| ph[k].segment.kind() == PhaseKind::Blend)
+            .collect();
+        let vrp_before = |k: usize| match ph[k - 1].segment {
+            DcmSegment::Rest { r_vrp_w } | DcmSegment::Exp { r_vrp_w, .. } => r_vrp_w,
+            DcmSegment::Blend { .. } => panic!("two blends in a row"),
+        };
+        let vrp_after = |k: usize| match ph[k + 1].segment {
+            DcmSegment::Rest { r_vrp_w } | DcmSegment::Exp { r_vrp_w, .. } => r_vrp_w,
+            DcmSegment::Blend { .. } => panic!("two blends in a row"),
+        };
+        let mut off_max = 0.0f64;
+        for (i, &k) in blends.iter().enumerate() {
+            let (a, b) = (vrp_before(k), vrp_after(k));
+            let d = b - a;
+            let (mut lo, mut hi, mut off) = (0.0f64, 1.0f64, 0.0f64);
+            for j in 0..=400 {
+                let t = ph[k].t_start + (ph[k].t_end - ph[k].t_start) * j as f64 / 400.0;
+                let v = plan.sample(t).r_vrp_w;
+                let s = (v - a).dot(&d) / d.norm_squared();
+                lo = lo.min(s);
+                hi = hi.max(s);
+                off = off.max(((v - a) - s * d).norm());
+            }
+            if i == 0 {
+                eprintln!(
+                    "{name}: first blend VRP s ∈ [{lo:.3}, {hi:.3}] of {:.1} mm, {:.2} mm off line",
+                    d.norm() * 1e3,
+                    off * 1e3
+                );
+                assert!(lo > -0.2 && hi <= 1.0 + 1e-9 && off < 5e-4, "{name}");
+            } else {
+                assert!(
+                    lo > -1e-9 && hi < 1.0 + 1e-9,
+                    "{name} blend {k}: [{lo}, {hi}]"
+                );
+                // Not exactly on the line (the blend's end states carry the future waypoints
+                // through ξ_eos), but within micrometres.
+                off_max = off_max.max(off);
+                assert!(off < 1e-5, "{name} blend {k}: {off} off the line");
+            }
+        }
+        eprintln!(
+            "{name}: later blends max {:.4} µm off the foot-to-foot line",
+            off_max * 1e6
+        );
+    }
 }

@@ -184,3 +184,54 @@ pub fn recursion(
         xi_next = xi_ini(&w.r_vrp_w, &xi_next, omega, w.duration);
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The quintic meets its six boundary conditions (evaluated, not re-derived).
+    #[test]
+    fn quintic_meets_boundary_conditions() {
+        let start = [
+            Vector3::new(0.1, -0.2, 0.3),
+            Vector3::new(1.0, 0.5, -0.7),
+            Vector3::new(-3.0, 2.0, 4.0),
+        ];
+        let end = [
+            Vector3::new(0.4, 0.1, 0.25),
+            Vector3::new(-0.3, 0.9, 0.2),
+            Vector3::new(5.0, -1.0, 0.5),
+        ];
+        let q = Quintic3::new(&start, &end, 0.37);
+        let (a, b) = (q.eval(0.0), q.eval(0.37));
+        for d in 0..3 {
+            assert!((a[d] - start[d]).norm() < 1e-12, "start {d}");
+            assert!(
+                (b[d] - end[d]).norm() < 1e-9,
+                "end {d}: {}",
+                (b[d] - end[d]).norm()
+            );
+        }
+        // Derivatives are those of the position (central differences).
+        let h = 1e-6;
+        let (m, p, c) = (q.eval(0.2 - h), q.eval(0.2 + h), q.eval(0.2));
+        assert!(((p[0] - m[0]) / (2.0 * h) - c[1]).norm() < 1e-7);
+        assert!(((p[1] - m[1]) / (2.0 * h) - c[2]).norm() < 1e-6);
+        // Clamped outside [0, T].
+        assert_eq!(q.eval(-1.0), a);
+        assert_eq!(q.eval(f64::INFINITY), b);
+    }
+
+    #[test]
+    fn exp_state_obeys_equation_4() {
+        let v = Vector3::new(0.1, 0.039, 0.24);
+        let e = Vector3::new(0.15, 0.0, 0.24);
+        let w = (9.81f64 / 0.24).sqrt();
+        let [x, xd, xdd] = exp_state(&v, &e, w, 0.0);
+        assert_eq!(x, e);
+        assert!((xd - w * (e - v)).norm() < 1e-15 && (xdd - w * xd).norm() < 1e-12);
+        assert!((vrp_from_dcm(&x, &xd, w) - v).norm() < 1e-15);
+        let ini = xi_ini(&v, &e, w, 0.5);
+        assert!((exp_state(&v, &e, w, 0.5)[0] - ini).norm() < 1e-15);
+    }
+}

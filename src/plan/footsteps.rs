@@ -75,7 +75,10 @@ impl InitialFeet {
 
     /// HOAP-2 initial stance of the paper: sole frames at (0, ±0.039, 0).
     pub fn hoap2() -> Self {
-        Self::new(Vector3::new(0.0, 0.039, 0.0), Vector3::new(0.0, -0.039, 0.0))
+        Self::new(
+            Vector3::new(0.0, 0.039, 0.0),
+            Vector3::new(0.0, -0.039, 0.0),
+        )
     }
 
     /// The foot of `side`.
@@ -142,7 +145,7 @@ fn whole_steps(distance: f64, step_length: f64) -> Result<usize, PlanError> {
         });
     }
     let n = (distance / step_length).round();
-    if (n * step_length - distance).abs() > 1e-9 || n < 1.0 || n > 1.0e6 {
+    if (n * step_length - distance).abs() > 1e-9 || !(1.0..=1.0e6).contains(&n) {
         return Err(PlanError::BadParam {
             field: "distance",
             value: distance,

@@ -19,8 +19,7 @@ pub mod footsteps;
 pub mod swing;
 
 pub use dcm::{
-    exp_state, recursion, vrp_from_dcm, xi_ini, DcmPhase, DcmSegment, PhaseKind, Quintic3,
-    Waypoint,
+    exp_state, recursion, vrp_from_dcm, xi_ini, DcmPhase, DcmSegment, PhaseKind, Quintic3, Waypoint,
 };
 pub use footsteps::{
     boxes_json, flat, stairs, stairs_boxes, FlatParams, Footstep, InitialFeet, Side, StairBox,
@@ -56,7 +55,9 @@ pub enum PlanError {
     SameSideTwice { index: usize },
     #[error("initial CoM height above the feet midpoint differs from z_bar by {dz} m (> 5 mm): inconsistent r_com0_w / z_bar")]
     ComHeightMismatch { dz: f64 },
-    #[error("blends overlap on VRP segment {index}: the exponential part would be {length} s long")]
+    #[error(
+        "blends overlap on VRP segment {index}: the exponential part would be {length} s long"
+    )]
     BlendsOverlap { index: usize, length: f64 },
 }
 
@@ -110,8 +111,10 @@ pub struct PlanParams {
 
 impl PlanParams {
     /// Flat walk of the paper: 0.5 s steps, 0.1 s double support, 20 mm swing apex;
-    /// first blend 0.4 s → 1.05 s (§10). The last blend (0.3 s) is our choice: the DCM
-    /// arrives with speed, a blend as short as t_ds overshoots the VRP (tested).
+    /// first blend 0.4 s → 1.05 s (§10). Last blend = t_ds (our choice): the VRP then moves
+    /// monotonically from the last stance foot to the feet midpoint (tested); shorter blends
+    /// undershoot (0.05 s: back by 46 % of the way), longer ones overshoot past the midpoint
+    /// (0.3 s: by 29 %, still between the feet).
     pub fn flat(z_bar: f64) -> Self {
         PlanParams {
             z_bar,
@@ -121,19 +124,19 @@ impl PlanParams {
             alpha_ds: 0.5,
             t_rest0: 0.4,
             t_blend_first: 0.65,
-            t_blend_last: 0.3,
+            t_blend_last: 0.1,
             swing: SwingProfile::Bump { height: 0.020 },
             heel_to_toe: None,
         }
     }
 
     /// Stairs of the paper: 0.8 s steps, 0.2 s double support, swing 10 mm above the higher
-    /// tread; first blend 0.4 s → 1.05 s as on flat ground; last blend 0.4 s.
+    /// tread; first blend 0.4 s → 1.05 s as on flat ground; last blend = t_ds = 0.2 s.
     pub fn stairs(z_bar: f64) -> Self {
         PlanParams {
             t_step: 0.8,
             t_ds: 0.2,
-            t_blend_last: 0.4,
+            t_blend_last: 0.2,
             swing: SwingProfile::LiftAcrossLower { clearance: 0.010 },
             ..Self::flat(z_bar)
         }
@@ -271,7 +274,10 @@ fn check_footstep(index: usize, f: &Footstep) -> Result<(), PlanError> {
         });
     }
     if !f.yaw.is_finite() {
-        return Err(PlanError::NonFiniteFootstep { index, field: "yaw" });
+        return Err(PlanError::NonFiniteFootstep {
+            index,
+            field: "yaw",
+        });
     }
     Ok(())
 }
@@ -324,6 +330,8 @@ impl Plan {
             return Err(PlanError::ComHeightMismatch { dz: offset.z });
         }
         // VRP of a stance foot: z̄ above its sole frame + the CoM offset (+ heel/toe shift).
+        // The sole frame, not the sole-rectangle centre 9 mm ahead (method.md §10; the
+        // constant CoM offset, −12 mm in x for HOAP-2, dominates that difference anyway).
         let vrp_of = |f: &Footstep, local_x: f64, inward: f64| {
             let rot = rot_z(f.yaw);
             let shift = rot * Vector3::new(local_x, -f.side.sign() * inward, 0.0);
@@ -434,13 +442,7 @@ impl Plan {
             np += 1;
         };
         let rest0 = [*r_com0_w, Vector3::zeros(), Vector3::zeros()];
-        push(
-            0.0,
-            params.t_rest0,
-            DcmSegment::Rest {
-                r_vrp_w: *r_com0_w,
-            },
-        );
+        push(0.0, params.t_rest0, DcmSegment::Rest { r_vrp_w: *r_com0_w });
         let mut t_seg = t_s1;
         let mut blend_start = params.t_rest0;
         let mut blend_from = rest0;
@@ -531,7 +533,7 @@ impl Plan {
         let swing = step.checked_sub(1).and_then(|i| swings.get(i));
         let (support, left, right) = match swing {
             Some(s) if t < s.t_touch => {
-                let stance = self.placed.get(step - 1).copied().unwrap_or(self.placed[0]);
+                let stance = self.placed.get(step.saturating_sub(1)).copied().unwrap_or(self.placed[0]);
                 let moving = s.eval(t);
                 match s.to.side {
                     Side::Left => (Support::Right, moving, FootRef::standing(&stance.right)),

@@ -185,3 +185,54 @@ impl SwingTrajectory {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Values and derivatives of the shape functions against their definitions (central
+    /// differences), and the end conditions.
+    #[test]
+    fn shape_functions() {
+        let h = 1e-6;
+        for f in [smooth5 as fn(f64) -> [f64; 3], bump] {
+            for k in 1..20 {
+                let u = k as f64 / 20.0;
+                let (m, c, p) = (f(u - h), f(u), f(u + h));
+                assert!(((p[0] - m[0]) / (2.0 * h) - c[1]).abs() < 1e-6);
+                assert!(((p[1] - m[1]) / (2.0 * h) - c[2]).abs() < 1e-5);
+            }
+            for u in [0.0, 1.0] {
+                let v = f(u);
+                assert!(v[1].abs() < 1e-12 && v[2].abs() < 1e-12);
+            }
+        }
+        assert_eq!(smooth5(1.0)[0], 1.0);
+        assert!((bump(0.5)[0] - 1.0).abs() < 1e-15);
+        assert!((wrap_pi(3.0 * std::f64::consts::PI) - std::f64::consts::PI).abs() < 1e-12);
+    }
+
+    /// A yawing swing gives ω_z = d(yaw)/dt and the yaw ends at the touch-down yaw.
+    #[test]
+    fn yaw_is_interpolated() {
+        let from = Footstep::new(super::super::Side::Left, Vector3::zeros());
+        let to = Footstep {
+            yaw: 0.3,
+            r_sole_w: Vector3::new(0.1, 0.0, 0.0),
+            ..from
+        };
+        let s = SwingTrajectory {
+            from,
+            to,
+            t_lift: 1.0,
+            t_touch: 1.4,
+            profile: SwingProfile::Bump { height: 0.02 },
+        };
+        let h = 1e-6;
+        let (m, c, p) = (s.eval(1.1 - h), s.eval(1.1), s.eval(1.1 + h));
+        assert!(((p.yaw - m.yaw) / (2.0 * h) - c.omega_w.z).abs() < 1e-7);
+        assert!(((p.omega_w.z - m.omega_w.z) / (2.0 * h) - c.alpha_w.z).abs() < 1e-5);
+        assert!((s.eval(1.4).yaw - 0.3).abs() < 1e-15 && s.eval(1.4).contact);
+        assert!(!s.eval(1.0).contact && s.eval(0.9).contact);
+    }
+}
