@@ -533,7 +533,11 @@ impl Plan {
         let swing = step.checked_sub(1).and_then(|i| swings.get(i));
         let (support, left, right) = match swing {
             Some(s) if t < s.t_touch => {
-                let stance = self.placed.get(step.saturating_sub(1)).copied().unwrap_or(self.placed[0]);
+                let stance = self
+                    .placed
+                    .get(step.saturating_sub(1))
+                    .copied()
+                    .unwrap_or(self.placed[0]);
                 let moving = s.eval(t);
                 match s.to.side {
                     Side::Left => (Support::Right, moving, FootRef::standing(&stance.right)),
