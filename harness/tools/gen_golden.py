@@ -1,0 +1,232 @@
+#!/usr/bin/env python3
+"""Pinocchio golden values for the Rust rigid-body layer (tests/rbd_golden.rs).
+
+Loads models/hoap2.urdf with a free flyer, draws seeded random states and writes
+tests/fixtures/golden_hoap2.json with every quantity converted to OUR conventions
+(docs/conventions.md): joint order = URDF revolute order, qd = [v_B; omega_B; theta_dot]
+world-aligned, spatial vectors [linear; angular] world-aligned at the frame origin.
+
+Conversions (R = base rotation, S = diag(R, R, E)):
+  v_pin = S^T qd;   M = S M_pin S^T;   tau = S tau_pin;   J = J_pin S^T
+  vdot_pin = [R^T vdot_B - (R^T w_B) x (R^T v_B); R^T wdot_B; theta_ddot]
+Pinocchio's q stores the base quaternion as (x, y, z, w).
+
+Usage: python harness/tools/gen_golden.py [--out FILE] [--n 20] [--seed 1]
+"""
+import argparse
+import json
+import os
+import xml.etree.ElementTree as ET
+
+import numpy as np
+import pinocchio as pin
+
+ROOT = os.path.normpath(os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", ".."))
+URDF = os.path.join(ROOT, "models", "hoap2.urdf")
+OUT = os.path.join(ROOT, "tests", "fixtures", "golden_hoap2.json")
+FRAMES = ["r_sole", "l_sole", "r_hand_ee", "l_hand_ee"]
+WRENCH_FRAMES = ["r_sole", "l_sole"]
+
+
+def urdf_joints(path):
+    """Revolute joints in file order with limits (our joint order)."""
+    out = []
+    for j in ET.parse(path).getroot().findall("joint"):
+        if j.get("type") in ("revolute", "continuous"):
+            lim = j.find("limit")
+            out.append((j.get("name"), float(lim.get("lower")), float(lim.get("upper"))))
+    return out
+
+
+def skew(v):
+    return np.array([[0, -v[2], v[1]], [v[2], 0, -v[0]], [-v[1], v[0], 0]])
+
+
+def rnd(x):
+    """Round to 12 significant digits (compact JSON, far below the 1e-9 test tolerance)."""
+    a = np.asarray(x, dtype=float)
+    return [float(f"{v:.12g}") for v in a.ravel(order="C")]
+
+
+def random_rotation(rng):
+    """Uniform random rotation, at least 60 deg from the identity."""
+    while True:
+        q = rng.normal(size=4)
+        q /= np.linalg.norm(q)
+        if 2 * np.arccos(min(1.0, abs(q[3]))) > np.radians(60):
+            return q  # (x, y, z, w)
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--out", default=OUT)
+    ap.add_argument("--n", type=int, default=20)
+    ap.add_argument("--seed", type=int, default=1)
+    args = ap.parse_args()
+
+    model = pin.buildModelFromUrdf(URDF, pin.JointModelFreeFlyer())
+    data = model.createData()
+    joints = urdf_joints(URDF)
+    nj = len(joints)
+    nv = model.nv
+    assert nv == nj + 6
+    # Our joint k -> Pinocchio q / v index.
+    iq = [model.joints[model.getJointId(n)].idx_q for n, _, _ in joints]
+    iv = [model.joints[model.getJointId(n)].idx_v for n, _, _ in joints]
+    # P maps Pinocchio v-ordering to ours: x_ours = P x_pin (base rows unchanged).
+    P = np.zeros((nv, nv))
+    P[:6, :6] = np.eye(6)
+    for k, i in enumerate(iv):
+        P[6 + k, i] = 1.0
+    fids = {f: model.getFrameId(f) for f in FRAMES}
+    mass = sum(model.inertias[i].mass for i in range(1, model.njoints))
+
+    rng = np.random.default_rng(args.seed)
+    cases = []
+    for _ in range(args.n):
+        # Inputs are rounded first (so the stored state is exactly the one evaluated).
+        quat = np.array(rnd(random_rotation(rng)))
+        quat /= np.linalg.norm(quat)
+        r_b = np.array(rnd(rng.uniform(-0.5, 0.5, 3) + np.array([0, 0, 0.25])))
+        theta = np.array(rnd([rng.uniform(lo, hi) for _, lo, hi in joints]))
+        v_b, w_b = np.array(rnd(rng.normal(0, 0.5, 3))), np.array(rnd(rng.normal(0, 1.5, 3)))
+        theta_dot = np.array(rnd(rng.uniform(-3, 3, nj)))
+        qdd = np.array(rnd(np.concatenate([rng.normal(0, 2, 3), rng.normal(0, 5, 3), rng.normal(0, 20, nj)])))
+        wrenches = {
+            f: np.array(rnd(np.concatenate([rng.normal(0, 20, 3), rng.normal(0, 1, 3)]))) for f in WRENCH_FRAMES
+        }
+
+        R = pin.Quaternion(quat[3], quat[0], quat[1], quat[2]).toRotationMatrix()
+        q = np.zeros(model.nq)
+        q[:3] = r_b
+        q[3:7] = quat
+        q[iq] = theta
+        v = np.zeros(nv)
+        v[:3] = R.T @ v_b
+        v[3:6] = R.T @ w_b
+        v[iv] = theta_dot
+
+        def vdot_pin(qdd_ours):
+            a = np.zeros(nv)
+            a[:3] = R.T @ qdd_ours[:3] - np.cross(R.T @ w_b, R.T @ v_b)
+            a[3:6] = R.T @ qdd_ours[3:6]
+            a[iv] = qdd_ours[6:]
+            return a
+
+        # Our generalized force from Pinocchio's: tau_ours = P S_pin tau_pin (S in pin ordering).
+        Sv = np.eye(nv)
+        Sv[:3, :3] = R
+        Sv[3:6, 3:6] = R
+        conv_f = P @ Sv  # tau_ours = conv_f tau_pin
+        conv_j = Sv.T @ P.T  # J_ours = J_pin conv_j (since v_pin = Sv^T P^T qd)
+
+        a0 = vdot_pin(np.zeros(nv))
+        pin.forwardKinematics(model, data, q, v, a0)
+        pin.updateFramePlacements(model, data)
+        pin.computeJointJacobians(model, data, q)
+        frames = {}
+        for f in FRAMES:
+            fid = fids[f]
+            M_f = data.oMf[fid]
+            J = pin.getFrameJacobian(model, data, fid, pin.LOCAL_WORLD_ALIGNED) @ conv_j
+            acc = pin.getFrameClassicalAcceleration(model, data, fid, pin.LOCAL_WORLD_ALIGNED)
+            vel = pin.getFrameVelocity(model, data, fid, pin.LOCAL_WORLD_ALIGNED)
+            qd = np.concatenate([v_b, w_b, theta_dot])
+            assert np.allclose(J @ qd, vel.vector, atol=1e-12)
+            frames[f] = {
+                "translation": rnd(M_f.translation),
+                "rotation": rnd(M_f.rotation),  # row-major
+                "velocity": rnd(vel.vector),
+                "jacobian": rnd(J),
+                "bias_acc": rnd(np.concatenate([acc.linear, acc.angular])),
+            }
+
+        Mp = pin.crba(model, data, q)
+        Mp = np.triu(Mp) + np.triu(Mp, 1).T
+        M = conv_f @ Mp @ conv_f.T
+        tau = conv_f @ pin.rnea(model, data, q, v, vdot_pin(qdd))
+        # External wrenches: world-aligned [f; m] at the frame origin -> local force at the joint.
+        fext = [pin.Force.Zero() for _ in range(model.njoints)]
+        tau_check = tau.copy()
+        pin.forwardKinematics(model, data, q, v, a0)
+        pin.updateFramePlacements(model, data)
+        pin.computeJointJacobians(model, data, q)
+        for f, w in wrenches.items():
+            fid = fids[f]
+            jid = model.frames[fid].parentJoint
+            oMi = data.oMi[jid]
+            p_f = data.oMf[fid].translation
+            m_j = w[3:] + np.cross(p_f - oMi.translation, w[:3])
+            fext[jid] = fext[jid] + pin.Force(oMi.rotation.T @ w[:3], oMi.rotation.T @ m_j)
+            J = pin.getFrameJacobian(model, data, fid, pin.LOCAL_WORLD_ALIGNED) @ conv_j
+            tau_check -= J.T @ w
+        tau_ext = conv_f @ pin.rnea(model, data, q, v, vdot_pin(qdd), fext)
+        assert np.allclose(tau_ext, tau_check, atol=1e-9), np.abs(tau_ext - tau_check).max()
+        nle = conv_f @ pin.rnea(model, data, q, v, a0)
+        grav = conv_f @ pin.computeGeneralizedGravity(model, data, q)
+        assert np.allclose(M @ qdd + nle, tau, atol=1e-9)
+
+        com = pin.centerOfMass(model, data, q, v, a0)
+        v_com = data.vcom[0].copy()
+        a_com_bias = data.acom[0].copy()
+        J_com = pin.jacobianCenterOfMass(model, data, q) @ conv_j
+        # Centroidal: Pinocchio's Ag (about the CoM, world axes, w.r.t. v_pin) -> usual -> quasi.
+        pin.ccrba(model, data, q, v)
+        Ag = data.Ag.copy() @ conv_j
+        hg = data.hg.copy()
+        T = np.eye(nv)
+        T[:3, :] = J_com
+        A_M = Ag @ np.linalg.inv(T)
+        assert np.allclose(A_M[:3, :3], mass * np.eye(3), atol=1e-12)
+        assert np.allclose(A_M[:3, 3:], 0, atol=1e-12)
+        assert np.allclose(A_M[3:, :3], 0, atol=1e-12)
+        # c_m: dhg at qdd_M = 0, i.e. qdd = T^-1 (0 - Tdot qd) = [-a_com_bias; 0; 0].
+        qdd_m0 = np.zeros(nv)
+        qdd_m0[:3] = -a_com_bias
+        pin.computeCentroidalMomentumTimeVariation(model, data, q, v, vdot_pin(qdd_m0))
+        dhg = data.dhg.copy()
+        assert np.allclose(dhg.linear, 0, atol=1e-9)
+
+        cases.append(
+            {
+                "r_base_w": rnd(r_b),
+                "quat_base_w": [float(x) for x in quat],
+                "theta": rnd(theta),
+                "v_base_w": rnd(v_b),
+                "omega_base_w": rnd(w_b),
+                "theta_dot": rnd(theta_dot),
+                "qdd": rnd(qdd),
+                "wrenches": {f: rnd(w) for f, w in wrenches.items()},
+                "frames": frames,
+                "mass_matrix_upper": rnd(M[np.triu_indices(nv)]),
+                "rnea": rnd(tau),
+                "rnea_ext": rnd(tau_ext),
+                "nle": rnd(nle),
+                "gravity": rnd(grav),
+                "r_com_w": rnd(com),
+                "v_com_w": rnd(v_com),
+                "a_com_bias_w": rnd(a_com_bias),
+                "com_jacobian": rnd(J_com),
+                "a_m": rnd(A_M),
+                "l_c": rnd(hg.angular),
+                "p_lin": rnd(hg.linear),
+                "c_m": rnd(dhg.angular),
+            }
+        )
+    out = {
+        "generator": "harness/tools/gen_golden.py (Pinocchio %s)" % pin.__version__,
+        "urdf": "models/hoap2.urdf",
+        "layout": "matrices row-major (mass_matrix_upper: upper triangle row by row); "
+        "spatial vectors [linear; angular], world-aligned; quat (x, y, z, w)",
+        "joint_names": [n for n, _, _ in joints],
+        "mass": mass,
+        "cases": cases,
+    }
+    os.makedirs(os.path.dirname(args.out), exist_ok=True)
+    with open(args.out, "w") as fh:
+        json.dump(out, fh, separators=(",", ":"))
+    print("wrote %s (%d cases, %d bytes)" % (args.out, len(cases), os.path.getsize(args.out)))
+
+
+if __name__ == "__main__":
+    main()

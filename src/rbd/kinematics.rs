@@ -1,0 +1,95 @@
+//! Forward kinematics: poses, velocities and bias accelerations of every body and frame.
+use super::{BodyState, Data, RobotState};
+use crate::model::{FrameId, Model};
+use glam::{DMat3, DVec3};
+use nalgebra::SVector;
+
+/// Poses, velocities and accelerations at `qdd = 0` of all bodies (world-aligned).
+///
+/// Revolute joint `k` at the body origin: `R_k = R_p E_k Rot(a_k, θ_k)`, `ω_k = ω_p + s_k θ̇_k`,
+/// `v_k = v_p + ω_p × d`, `α_k = α_p + ω_p × s_k θ̇_k`, `a_k = a_p + α_p × d + ω_p × (ω_p × d)`
+/// (`d = r_k − r_p`, `s_k` the world axis; classical accelerations of the body origins).
+pub fn kinematics<const NJ: usize, const NV: usize>(
+    model: &Model<NJ>,
+    data: &mut Data<NJ, NV>,
+    state: &RobotState<NJ>,
+) {
+    let rot_b = DMat3::from_quat(state.quat_base_w.normalize());
+    data.base = BodyState {
+        r_w: state.r_base_w,
+        rot_w: rot_b,
+        axis_w: DVec3::ZERO,
+        c_w: state.r_base_w + rot_b * model.base.com_b,
+        inertia_w: rot_b * model.base.inertia_com_b * rot_b.transpose(),
+        v_w: state.v_base_w,
+        omega_w: state.omega_base_w,
+        a_bias_w: DVec3::ZERO,
+        alpha_bias_w: DVec3::ZERO,
+    };
+    data.qd = state.qd::<NV>();
+    for &k in &model.topo {
+        let body = &model.bodies[k];
+        let p = *data.body(body.parent);
+        let theta = state.theta[k];
+        let theta_dot = state.theta_dot[k];
+        let rot_j = p.rot_w * body.origin_rotation;
+        let rot_w = rot_j * DMat3::from_axis_angle(body.axis, theta);
+        let r_w = p.r_w + p.rot_w * body.origin_translation;
+        let axis_w = rot_j * body.axis;
+        let d = r_w - p.r_w;
+        let s_dot = axis_w * theta_dot;
+        data.bodies[k] = BodyState {
+            r_w,
+            rot_w,
+            axis_w,
+            c_w: r_w + rot_w * body.inertia.com_b,
+            inertia_w: rot_w * body.inertia.inertia_com_b * rot_w.transpose(),
+            v_w: p.v_w + p.omega_w.cross(d),
+            omega_w: p.omega_w + s_dot,
+            a_bias_w: p.a_bias_w + p.alpha_bias_w.cross(d) + p.omega_w.cross(p.omega_w.cross(d)),
+            alpha_bias_w: p.alpha_bias_w + p.omega_w.cross(s_dot),
+        };
+    }
+}
+
+/// Frame body state and frame origin in world (the root if `frame` is from another model).
+#[inline]
+pub(crate) fn frame_point<'a, const NJ: usize, const NV: usize>(
+    model: &Model<NJ>,
+    data: &'a Data<NJ, NV>,
+    frame: FrameId,
+) -> (&'a BodyState, Option<usize>, DVec3, DMat3) {
+    match model.frame(frame) {
+        Some(f) => {
+            let b = data.body(f.body);
+            (
+                b,
+                f.body,
+                b.r_w + b.rot_w * f.translation,
+                b.rot_w * f.rotation,
+            )
+        }
+        None => (&data.base, None, data.base.r_w, data.base.rot_w),
+    }
+}
+
+/// Frame origin in world and rotation frame → world (after [`kinematics`]).
+pub fn frame_placement<const NJ: usize, const NV: usize>(
+    model: &Model<NJ>,
+    data: &Data<NJ, NV>,
+    frame: FrameId,
+) -> (DVec3, DMat3) {
+    let (_, _, p, r) = frame_point(model, data, frame);
+    (p, r)
+}
+
+/// Frame twist `[v_origin; ω]`, world-aligned (after [`kinematics`]).
+pub fn frame_velocity<const NJ: usize, const NV: usize>(
+    model: &Model<NJ>,
+    data: &Data<NJ, NV>,
+    frame: FrameId,
+) -> SVector<f64, 6> {
+    let (b, _, p, _) = frame_point(model, data, frame);
+    let v = b.v_w + b.omega_w.cross(p - b.r_w);
+    SVector::<f64, 6>::new(v.x, v.y, v.z, b.omega_w.x, b.omega_w.y, b.omega_w.z)
+}
