@@ -24,6 +24,7 @@ mod com;
 mod crba;
 mod jacobian;
 mod kinematics;
+pub mod posture;
 mod rnea;
 
 pub use centroidal::{centroidal, mass_matrix_centroidal, t_inv_mul, t_mul, Centroidal};
