@@ -1,1 +1,170 @@
-//! placeholder
+//! The control stages of method.md §4–8, one file each, as pure functions over nalgebra
+//! fixed-size types (no dependency on `rbd` or `plan`; the `Controller` wiring comes later).
+//!
+//! Order per tick: [`dcm`] (5, 10–12) → [`angular`] (13–14) → [`distribution`] (15–16)
+//! → [`ik`] (17–21) → [`torque`] (22).
+pub mod angular;
+pub mod dcm;
+pub mod distribution;
+pub mod ik;
+pub mod torque;
+
+use serde::Deserialize;
+
+/// Feedback gains (paper Table 1 defaults; every one configurable).
+#[derive(Clone, Copy, Debug, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Gains {
+    /// `K_X` [1/s], DCM feedback (12).
+    pub k_x: f64,
+    /// `K_OB` [1/s²], base orientation (14).
+    pub k_ob: f64,
+    /// `K_ωB` [1/s], base angular velocity (14).
+    pub k_wb: f64,
+    /// `D_js` [1/s], joint damping of task 3 (20).
+    pub d_js: f64,
+    /// `K_θ` [1/s²], optional posture return in task 3 (not in the paper; default 0).
+    pub k_theta: f64,
+    /// `K_r` [1/s²], end-link position (21).
+    pub k_r: f64,
+    /// `K_v` [1/s], end-link linear velocity (21).
+    pub k_v: f64,
+    /// `K_O` [1/s²], end-link orientation (21).
+    pub k_o: f64,
+    /// `K_w` [1/s], end-link angular velocity (21).
+    pub k_w: f64,
+}
+
+impl Default for Gains {
+    /// Table 1 of the paper.
+    fn default() -> Self {
+        Self {
+            k_x: 300.0,
+            k_ob: 300.0,
+            k_wb: 50.0,
+            d_js: 100.0,
+            k_theta: 0.0,
+            k_r: 3000.0,
+            k_v: 500.0,
+            k_o: 3000.0,
+            k_w: 500.0,
+        }
+    }
+}
+
+/// How double-support wrench shares are chosen (method.md §6). The paper's rule is the
+/// default; the others exist for comparison.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum DistributionRule {
+    /// VRP pseudo-inverse: clamped lever-rule shares along the foot-to-foot line.
+    #[default]
+    VrpLever,
+    /// Equal shares (0.5, 0.5).
+    Uniform,
+    /// Simple form of the DCM generalized inverse (Hosokawa, Nenchev, Hamano 2018):
+    /// shares follow the CoM kinetic energy along the foot-to-foot line
+    /// (see [`distribution::dcm_gi_shares`]).
+    DcmGeneralizedInverse,
+}
+
+/// Which VRP indexes the lever rule (method.md §6).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum VrpIndex {
+    /// The planner's desired VRP (the paper's choice, "目標 VRP を指標に").
+    #[default]
+    Desired,
+    /// The reference VRP with DCM feedback, (11).
+    Reference,
+}
+
+/// Stage configuration beyond the gains.
+#[derive(Clone, Copy, Debug, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ControlConfig {
+    pub gains: Gains,
+    pub distribution: DistributionRule,
+    pub vrp_index: VrpIndex,
+    /// λ of the damped pseudo-inverses of the IK (method.md §10; ≤ 1e-4 walked).
+    pub pinv_damping: f64,
+    /// Friction coefficient μ used for the friction-usage report.
+    pub friction_mu: f64,
+    /// Sole rectangle relative to the sole frame, for the CoP-margin report.
+    pub sole: distribution::SoleRect,
+}
+
+impl Default for ControlConfig {
+    fn default() -> Self {
+        Self {
+            gains: Gains::default(),
+            distribution: DistributionRule::default(),
+            vrp_index: VrpIndex::default(),
+            pinv_damping: crate::linalg::DEFAULT_DAMPING,
+            friction_mu: 1.0,
+            sole: distribution::SoleRect::default(),
+        }
+    }
+}
+
+/// Why a stage could not produce its output. Returned, never panicked; the supervisor
+/// decides the safe command.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, thiserror::Error)]
+pub enum StageError {
+    /// `ω_X` not finite and > 0 (dcm stage).
+    #[error("omega_x must be finite and > 0")]
+    BadOmega,
+    /// A stage output was NaN or infinite.
+    #[error("non-finite value in stage {0}")]
+    NonFinite(Stage),
+    /// A Cholesky factorization failed in a stage.
+    #[error("factorization failed in stage {0}")]
+    Factorization(Stage),
+}
+
+/// The stages, for status reporting.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Stage {
+    Dcm,
+    Angular,
+    Distribution,
+    IkTask1,
+    IkTask2,
+    Torque,
+}
+
+impl core::fmt::Display for Stage {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        let s = match self {
+            Stage::Dcm => "dcm",
+            Stage::Angular => "angular",
+            Stage::Distribution => "distribution",
+            Stage::IkTask1 => "ik task 1",
+            Stage::IkTask2 => "ik task 2",
+            Stage::Torque => "torque",
+        };
+        f.write_str(s)
+    }
+}
+
+/// `[v]×`, the cross-product matrix (re-export of `geom::skew` for the stages).
+pub(crate) use crate::geom::skew;
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn gains_default_is_table1_and_config_rejects_unknown_fields() {
+        let g: Gains = toml::from_str("k_x = 30.0").unwrap();
+        assert_eq!(g.k_x, 30.0);
+        assert_eq!(g.k_ob, 300.0);
+        assert_eq!(g.k_w, 500.0);
+        assert!(toml::from_str::<Gains>("k_xx = 1.0").is_err());
+        let c: ControlConfig =
+            toml::from_str("distribution = \"uniform\"\nvrp_index = \"reference\"").unwrap();
+        assert_eq!(c.distribution, DistributionRule::Uniform);
+        assert_eq!(c.vrp_index, VrpIndex::Reference);
+        assert_eq!(c.pinv_damping, 1e-8);
+    }
+}

@@ -1,0 +1,246 @@
+//! Prioritized acceleration-level inverse kinematics (method.md §7; paper (9), (17)–(21)) in
+//! the centroidal quasi-velocity coordinates `qd_m = [v_com_w; omega_base_w; θ̇]`.
+//!
+//! Task 1 (balance + contacts) `A₁ = [A_M; Ĵ_c]`, task 2 (swing foot) `Ĵ_m`, task 3 (joint
+//! damping). Row counts are const generics: single support `R1 = 12` (+ a 6-row swing task),
+//! double support `R1 = 18` (no swing task): [`IkSingleSupport`], [`IkDoubleSupport`].
+use super::angular::rotation_error;
+use super::{skew, Gains, Stage, StageError};
+use crate::linalg::DampedPinv;
+use nalgebra::{Matrix3, SMatrix, SVector, Vector3, Vector6};
+
+/// Usual-coordinate Jacobian `J = [J_v | J_ω | J_θ]` (R×NV, columns `v_base_w`,
+/// `omega_base_w`, θ̇) → quasi-velocity Jacobian by the block structure of `T⁻¹`
+/// (method.md §1): `Ĵ = J T⁻¹ = [J_v, J_v [r_CB]× + J_ω, J_θ − J_v J_Cθ]`
+/// (`r_CB = r_C − r_B`, `J_Cθ` = CoM Jacobian w.r.t. the joints). No dense product with `T⁻¹`.
+pub fn jacobian_to_quasi<const R: usize, const NJ: usize, const NV: usize>(
+    j_w: &SMatrix<f64, R, NV>,
+    r_cb_w: &Vector3<f64>,
+    j_com_theta: &SMatrix<f64, 3, NJ>,
+) -> SMatrix<f64, R, NV> {
+    const { assert!(NV == NJ + 6, "NV must be NJ + 6") };
+    let j_v = j_w.fixed_view::<R, 3>(0, 0).into_owned();
+    let mut out = *j_w;
+    let w_block = j_v * skew(r_cb_w) + j_w.fixed_view::<R, 3>(0, 3);
+    out.fixed_view_mut::<R, 3>(0, 3).copy_from(&w_block);
+    for j in 0..NJ {
+        let mut col = out.column_mut(6 + j);
+        for i in 0..3 {
+            col.axpy(-j_com_theta[(i, j)], &j_v.column(i), 1.0);
+        }
+    }
+    out
+}
+
+/// Frame bias in quasi-velocity coordinates: `J̇̂ qd_m = J̇ qd − Ĵ [a_C0; 0; 0] = J̇ qd − J_v a_C0`
+/// (`a_C0` = `a_com_bias_w`, the CoM acceleration at `qdd = 0`; `J_v` = first three columns of
+/// `J`, equal to those of `Ĵ`).
+pub fn bias_to_quasi<const R: usize, const NV: usize>(
+    jdot_qd_w: &SVector<f64, R>,
+    j_w: &SMatrix<f64, R, NV>,
+    a_com_bias_w: &Vector3<f64>,
+) -> SVector<f64, R> {
+    jdot_qd_w - j_w.fixed_view::<R, 3>(0, 0) * a_com_bias_w
+}
+
+/// Desired motion of an end link (21): pose, twist, acceleration (world, at the frame origin).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct EndLinkDesired {
+    pub r_w: Vector3<f64>,
+    pub rot_w: Matrix3<f64>,
+    pub v_w: Vector3<f64>,
+    pub omega_w: Vector3<f64>,
+    pub a_w: Vector3<f64>,
+    pub alpha_w: Vector3<f64>,
+}
+
+/// (21) end-link reference acceleration `[v̇^ref; ẇ^ref]`:
+/// `v̇^ref = v̇^des + K_v v^err + K_r r^err`, `ẇ^ref = ẇ^des + K_w ω^err + K_O e_O`,
+/// `e_O` = rotation vector of `R_des Rᵀ`.
+pub fn end_link_accel_ref(
+    des: &EndLinkDesired,
+    r_w: &Vector3<f64>,
+    rot_w: &Matrix3<f64>,
+    v_w: &Vector3<f64>,
+    omega_w: &Vector3<f64>,
+    gains: &Gains,
+) -> Vector6<f64> {
+    let lin = des.a_w + gains.k_v * (des.v_w - v_w) + gains.k_r * (des.r_w - r_w);
+    let e_o = rotation_error(&des.rot_w, rot_w);
+    let ang = des.alpha_w + gains.k_w * (des.omega_w - omega_w) + gains.k_o * e_o;
+    Vector6::new(lin.x, lin.y, lin.z, ang.x, ang.y, ang.z)
+}
+
+/// (20) `q̈_DH = [0; m ⊙ (−D_js θ̇ + K_θ (θ₀ − θ))]`, `m` = mask of the damped joints (the arms
+/// by default: joints with no task of their own); `K_θ = 0` in the paper.
+pub fn joint_damping_accel<const NJ: usize, const NV: usize>(
+    theta_dot: &SVector<f64, NJ>,
+    theta: &SVector<f64, NJ>,
+    theta_0: &SVector<f64, NJ>,
+    mask: &[bool; NJ],
+    d_js: f64,
+    k_theta: f64,
+) -> SVector<f64, NV> {
+    const { assert!(NV == NJ + 6, "NV must be NJ + 6") };
+    let mut out = SVector::<f64, NV>::zeros();
+    for (j, &on) in mask.iter().enumerate() {
+        if on {
+            out[6 + j] = -d_js * theta_dot[j] + k_theta * (theta_0[j] - theta[j]);
+        }
+    }
+    out
+}
+
+/// Mask of joints `start..end` (e.g. the HOAP-2 arms, [`HOAP2_ARM_JOINTS`]).
+pub fn joint_mask<const NJ: usize>(joints: core::ops::Range<usize>) -> [bool; NJ] {
+    let mut m = [false; NJ];
+    for (j, x) in m.iter_mut().enumerate() {
+        *x = joints.contains(&j);
+    }
+    m
+}
+
+/// HOAP-2 arm joints in the URDF joint order (right leg 6, left leg 6, right arm 4, left arm 4).
+pub const HOAP2_ARM_JOINTS: core::ops::Range<usize> = 12..20;
+
+/// Task 1 inputs: centroidal rows and the contacts (NC = 1 or 2; `R1 = 6 + 6 NC`).
+#[derive(Clone, Copy, Debug)]
+pub struct Task1<'a, const NC: usize, const NV: usize> {
+    /// `A_M` (6×NV) = `[[M E, 0, 0], [0, I_C, H_C]]`.
+    pub a_m: &'a SMatrix<f64, 6, NV>,
+    /// `c_m = İ_C ω_B + Ḣ_C θ̇` (so `Ȧ_M qd_m = [0; c_m]`).
+    pub c_m: &'a Vector3<f64>,
+    /// `L̇_C^ref = [ṗ^ref; l̇_C^ref]`.
+    pub l_dot_ref: &'a Vector6<f64>,
+    /// Contact Jacobians `Ĵ_c,k` (quasi-velocity coordinates).
+    pub j_contact_hat: &'a [SMatrix<f64, 6, NV>; NC],
+    /// Contact biases `J̇̂_c,k qd_m`.
+    pub jdot_qd_contact_hat: &'a [Vector6<f64>; NC],
+}
+
+/// Task 2 inputs: one free end link (the swing foot).
+#[derive(Clone, Copy, Debug)]
+pub struct Task2<'a, const NV: usize> {
+    /// `Ĵ_m` (6×NV, quasi-velocity coordinates).
+    pub j_hat: &'a SMatrix<f64, 6, NV>,
+    /// `J̇̂_m qd_m`.
+    pub jdot_qd_hat: &'a Vector6<f64>,
+    /// `V̇_m^ref` from (21).
+    pub v_dot_ref: &'a Vector6<f64>,
+}
+
+/// Workspace of the prioritized IK with `R1` task-1 rows. No allocation.
+#[derive(Clone, Debug)]
+pub struct PrioritizedIk<const R1: usize, const NV: usize> {
+    /// Pseudo-inverse of `A₁`.
+    pub task1: DampedPinv<R1, NV>,
+    /// Pseudo-inverse of `J̄_m = Ĵ_m N(A₁)`.
+    pub task2: DampedPinv<6, NV>,
+    /// `b₁` of the last solve.
+    pub b1: SVector<f64, R1>,
+    /// The three parts of (17) of the last solve.
+    pub qdd_1: SVector<f64, NV>,
+    pub qdd_2: SVector<f64, NV>,
+    pub qdd_3: SVector<f64, NV>,
+}
+
+/// Single support: task 1 has 12 rows (+ the swing task).
+pub type IkSingleSupport<const NV: usize> = PrioritizedIk<12, NV>;
+/// Double support: task 1 has 18 rows (no swing task).
+pub type IkDoubleSupport<const NV: usize> = PrioritizedIk<18, NV>;
+
+impl<const R1: usize, const NV: usize> Default for PrioritizedIk<R1, NV> {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+impl<const R1: usize, const NV: usize> PrioritizedIk<R1, NV> {
+    /// Zeroed workspace.
+    pub fn new() -> Self {
+        Self {
+            task1: DampedPinv::new(),
+            task2: DampedPinv::new(),
+            b1: SVector::zeros(),
+            qdd_1: SVector::zeros(),
+            qdd_2: SVector::zeros(),
+            qdd_3: SVector::zeros(),
+        }
+    }
+
+    /// (18) task 1: `q̈_1 = A₁⁺ b₁`, `A₁ = [A_M; Ĵ_c]`, `b₁ = [L̇_ref − [0; c_m]; −J̇̂_c qd_m]`.
+    /// Leaves `A₁⁺` factored in `self.task1` for the projections of tasks 2 and 3.
+    pub fn solve_task1<const NC: usize>(
+        &mut self,
+        t1: &Task1<'_, NC, NV>,
+        lambda: f64,
+    ) -> Result<(), StageError> {
+        const { assert!(R1 == 6 + 6 * NC, "R1 must be 6 + 6 NC") };
+        let at = self.task1.a_transpose_mut();
+        at.fixed_view_mut::<NV, 6>(0, 0).tr_copy_from(t1.a_m);
+        for (k, jc) in t1.j_contact_hat.iter().enumerate() {
+            at.fixed_view_mut::<NV, 6>(0, 6 + 6 * k).tr_copy_from(jc);
+        }
+        self.b1.fixed_rows_mut::<6>(0).copy_from(t1.l_dot_ref);
+        for i in 0..3 {
+            self.b1[3 + i] -= t1.c_m[i];
+        }
+        for (k, b) in t1.jdot_qd_contact_hat.iter().enumerate() {
+            self.b1.fixed_rows_mut::<6>(6 + 6 * k).copy_from(&(-b));
+        }
+        self.task1
+            .factor_loaded(lambda)
+            .map_err(|_| StageError::Factorization(Stage::IkTask1))?;
+        self.qdd_1 = self.task1.solve(&self.b1);
+        Ok(())
+    }
+
+    /// (19) task 2 after [`Self::solve_task1`]: `q̈_2 = J̄_m⁺ (V̇_ref − J̇̂_m qd_m − Ĵ_m q̈_1)`,
+    /// `J̄_m = Ĵ_m N(A₁)` (formed as `J̄_mᵀ = N(A₁) Ĵ_mᵀ`, column by column).
+    /// Leaves `J̄_m⁺` factored in `self.task2`.
+    pub fn solve_task2(&mut self, t2: &Task2<'_, NV>, lambda: f64) -> Result<(), StageError> {
+        let jbar_t = self.task2.a_transpose_mut();
+        jbar_t.tr_copy_from(t2.j_hat);
+        self.task1.project_columns_mut(jbar_t);
+        self.task2
+            .factor_loaded(lambda)
+            .map_err(|_| StageError::Factorization(Stage::IkTask2))?;
+        let b2 = t2.v_dot_ref - t2.jdot_qd_hat - t2.j_hat * self.qdd_1;
+        self.qdd_2 = self.task2.solve(&b2);
+        Ok(())
+    }
+
+    /// (20) task 3: `q̈_3 = N(A₁) N(J̄_m) q̈_DH` (projectors applied to the vector, right to
+    /// left; `with_task2 = false` drops `N(J̄_m)`, as in double support).
+    pub fn solve_task3(&mut self, qdd_dh: &SVector<f64, NV>, with_task2: bool) {
+        let mut v = *qdd_dh;
+        if with_task2 {
+            self.task2.project_mut(&mut v);
+        }
+        self.task1.project_mut(&mut v);
+        self.qdd_3 = v;
+    }
+
+    /// (17) `q̈_M^ref = q̈_1 + q̈_2 + q̈_3` for one tick: task 1, task 2 if `swing` is given
+    /// (single support), task 3. Errors if a factorization fails or the result is not finite.
+    pub fn solve<const NC: usize>(
+        &mut self,
+        t1: &Task1<'_, NC, NV>,
+        swing: Option<&Task2<'_, NV>>,
+        qdd_dh: &SVector<f64, NV>,
+        lambda: f64,
+    ) -> Result<SVector<f64, NV>, StageError> {
+        self.solve_task1(t1, lambda)?;
+        match swing {
+            Some(t2) => self.solve_task2(t2, lambda)?,
+            None => self.qdd_2.fill(0.0),
+        }
+        self.solve_task3(qdd_dh, swing.is_some());
+        let qdd_m = self.qdd_1 + self.qdd_2 + self.qdd_3;
+        if qdd_m.iter().all(|x| x.is_finite()) {
+            Ok(qdd_m)
+        } else {
+            Err(StageError::NonFinite(Stage::IkTask1))
+        }
+    }
+}
