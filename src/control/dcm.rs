@@ -67,8 +67,7 @@ pub fn dcm_stage(
     let v_dcm_ref_w = dcm_rate_ref(r_dcm_des_w, v_dcm_des_w, &r_dcm_w, k_x);
     let r_vrp_ref_w = vrp_ref(&r_dcm_w, &v_dcm_ref_w, omega_x);
     let p_dot_ref_w = linear_momentum_rate_ref(mass, omega_x, r_com_w, &r_vrp_ref_w);
-    if !(p_dot_ref_w.iter().all(|x| x.is_finite()) && r_vrp_ref_w.iter().all(|x| x.is_finite()))
-    {
+    if !(p_dot_ref_w.iter().all(|x| x.is_finite()) && r_vrp_ref_w.iter().all(|x| x.is_finite())) {
         return Err(StageError::NonFinite(Stage::Dcm));
     }
     Ok(DcmRef {

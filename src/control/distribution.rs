@@ -214,7 +214,9 @@ pub fn distribute_double(
         let s = skew(d);
         let mut ck_ckt = Matrix6::<f64>::identity();
         ck_ckt.fixed_view_mut::<3, 3>(3, 0).copy_from(&s);
-        ck_ckt.fixed_view_mut::<3, 3>(0, 3).copy_from(&s.transpose());
+        ck_ckt
+            .fixed_view_mut::<3, 3>(0, 3)
+            .copy_from(&s.transpose());
         ck_ckt
             .fixed_view_mut::<3, 3>(3, 3)
             .copy_from(&(s * s.transpose() + Matrix3::identity()));

@@ -12,8 +12,7 @@ pub fn quasi_from_usual<const NJ: usize, const NV: usize>(
 ) -> SVector<f64, NV> {
     const { assert!(NV == NJ + 6, "NV must be NJ + 6") };
     let omega = x.fixed_rows::<3>(3).into_owned();
-    let lin =
-        x.fixed_rows::<3>(0) - r_cb_w.cross(&omega) + j_com_theta * x.fixed_rows::<NJ>(6);
+    let lin = x.fixed_rows::<3>(0) - r_cb_w.cross(&omega) + j_com_theta * x.fixed_rows::<NJ>(6);
     let mut out = *x;
     out.fixed_rows_mut::<3>(0).copy_from(&lin);
     out
@@ -27,8 +26,7 @@ pub fn usual_from_quasi<const NJ: usize, const NV: usize>(
 ) -> SVector<f64, NV> {
     const { assert!(NV == NJ + 6, "NV must be NJ + 6") };
     let omega = x_m.fixed_rows::<3>(3).into_owned();
-    let lin =
-        x_m.fixed_rows::<3>(0) + r_cb_w.cross(&omega) - j_com_theta * x_m.fixed_rows::<NJ>(6);
+    let lin = x_m.fixed_rows::<3>(0) + r_cb_w.cross(&omega) - j_com_theta * x_m.fixed_rows::<NJ>(6);
     let mut out = *x_m;
     out.fixed_rows_mut::<3>(0).copy_from(&lin);
     out

@@ -54,7 +54,12 @@ impl<const R: usize, const N: usize> Default for DampedPinv<R, N> {
 impl<const R: usize, const N: usize> DampedPinv<R, N> {
     /// Zeroed workspace.
     pub fn new() -> Self {
-        const { assert!(R <= N && R > 0, "DampedPinv needs 0 < R <= N (a wide matrix)") };
+        const {
+            assert!(
+                R <= N && R > 0,
+                "DampedPinv needs 0 < R <= N (a wide matrix)"
+            )
+        };
         Self {
             at: SMatrix::zeros(),
             l: SMatrix::zeros(),
@@ -232,10 +237,16 @@ mod tests {
         a[(1, 2)] = f64::NAN;
         let mut p = DampedPinv::<2, 3>::new();
         assert_eq!(p.factor(&a, 1e-8), Err(PinvError::NotPositiveDefinite));
-        assert_eq!(p.solve(&SVector::<f64, 2>::new(1.0, 1.0)), SVector::<f64, 3>::zeros());
+        assert_eq!(
+            p.solve(&SVector::<f64, 2>::new(1.0, 1.0)),
+            SVector::<f64, 3>::zeros()
+        );
         let v = SVector::<f64, 3>::new(1.0, 2.0, 3.0);
         assert_eq!(p.project(&v), v);
-        assert_eq!(p.factor(&SMatrix::identity(), -1.0), Err(PinvError::BadDamping));
+        assert_eq!(
+            p.factor(&SMatrix::identity(), -1.0),
+            Err(PinvError::BadDamping)
+        );
         // A zero matrix without damping fails; with damping it gives 0.
         assert_eq!(
             p.factor(&SMatrix::zeros(), 0.0),

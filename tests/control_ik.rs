@@ -1,0 +1,264 @@
+//! Damped pseudo-inverse vs an SVD oracle, the T⁻¹ block maps vs a dense T, and the
+//! prioritized IK's priority preservation (method.md §1, §7).
+mod control_common;
+
+use control_common::{max_abs, Lcg};
+use dcmwalk::control::ik::{
+    bias_to_quasi, jacobian_to_quasi, joint_damping_accel, joint_mask, IkDoubleSupport,
+    IkSingleSupport, Task1, Task2, HOAP2_ARM_JOINTS,
+};
+use dcmwalk::control::torque::{
+    qdd_quasi_from_usual, qdd_usual_from_quasi, quasi_from_usual, usual_from_quasi,
+};
+use dcmwalk::geom::skew;
+use dcmwalk::linalg::{DampedPinv, DEFAULT_DAMPING};
+use nalgebra::{DMatrix, DVector, Matrix3, SMatrix, SVector, Vector3, Vector6};
+
+const NJ: usize = 20;
+const NV: usize = 26;
+
+fn to_d<const R: usize, const C: usize>(m: &SMatrix<f64, R, C>) -> DMatrix<f64> {
+    DMatrix::from_column_slice(R, C, m.as_slice())
+}
+
+fn to_dv<const R: usize>(v: &SVector<f64, R>) -> DVector<f64> {
+    DVector::from_column_slice(v.as_slice())
+}
+
+fn check_pinv_vs_svd<const R: usize>(seed: u64) {
+    let mut rng = Lcg(seed);
+    let a: SMatrix<f64, R, NV> = rng.mat();
+    let b: SVector<f64, R> = rng.vec();
+    let v: SVector<f64, NV> = rng.vec();
+    let mut p = DampedPinv::<R, NV>::new();
+    p.factor(&a, DEFAULT_DAMPING).unwrap();
+    let pinv = to_d(&a).svd(true, true).pseudo_inverse(1e-14).unwrap();
+    let x_ref = &pinv * to_dv(&b);
+    let x = p.solve(&b);
+    let err = (to_dv(&x) - &x_ref).amax();
+    assert!(err < 1e-11 * x_ref.amax(), "R={R}: solve err {err}");
+    let n_ref = to_dv(&v) - &pinv * (to_d(&a) * to_dv(&v));
+    let n = p.project(&v);
+    let err = (to_dv(&n) - &n_ref).amax();
+    assert!(err < 1e-11, "R={R}: projector err {err}");
+    // A N v = 0 and N idempotent.
+    assert!(max_abs(&(a * n)) < 1e-12, "A N v = {}", max_abs(&(a * n)));
+    assert!(max_abs(&(p.project(&n) - n)) < 1e-12);
+    // project_columns_mut = project on each column.
+    let mut m: SMatrix<f64, NV, 6> = rng.mat();
+    let c2 = p.project(&m.column(2).into_owned());
+    p.project_columns_mut(&mut m);
+    assert!(max_abs(&(m.column(2) - c2)) < 1e-15);
+}
+
+#[test]
+fn pinv_matches_svd_full_row_rank() {
+    check_pinv_vs_svd::<6>(1);
+    check_pinv_vs_svd::<12>(2);
+    check_pinv_vs_svd::<18>(3);
+    check_pinv_vs_svd::<26>(4);
+}
+
+#[test]
+fn pinv_rank_deficient_is_damped_and_bounded() {
+    let mut rng = Lcg(7);
+    let mut a: SMatrix<f64, 12, NV> = rng.mat();
+    // rows 10, 11 = combinations of rows 0, 1: rank 10.
+    let r10 = a.row(0) + 2.0 * a.row(1);
+    let r11 = a.row(0) - a.row(1);
+    a.set_row(10, &r10);
+    a.set_row(11, &r11);
+    let b: SVector<f64, 12> = rng.vec();
+    let lambda = 1e-3;
+    let mut p = DampedPinv::<12, NV>::new();
+    p.factor(&a, lambda).unwrap();
+    let x = p.solve(&b);
+    // Oracle: x = V diag(σ / (σ² + λ²)) Uᵀ b from the SVD.
+    let svd = to_d(&a).svd(true, true);
+    let (u, vt, s) = (svd.u.unwrap(), svd.v_t.unwrap(), svd.singular_values);
+    let utb = u.transpose() * to_dv(&b);
+    let scaled = DVector::from_fn(s.len(), |i, _| {
+        s[i] / (s[i] * s[i] + lambda * lambda) * utb[i]
+    });
+    let x_ref = vt.transpose() * scaled;
+    let err = (to_dv(&x) - &x_ref).amax();
+    assert!(err < 1e-8 * x_ref.amax(), "damped err {err}");
+    assert!(x.norm() <= b.norm() / (2.0 * lambda));
+    assert!(
+        p.pivot_ratio() < 1e-6,
+        "rank deficiency visible in the pivots"
+    );
+}
+
+/// Dense `T` (NV×NV) from its blocks, built independently of the library maps.
+fn dense_t(r_cb: &Vector3<f64>, j_ct: &SMatrix<f64, 3, NJ>) -> DMatrix<f64> {
+    let mut t = DMatrix::<f64>::identity(NV, NV);
+    t.view_mut((0, 3), (3, 3)).copy_from(&(-skew(r_cb)));
+    t.view_mut((0, 6), (3, NJ)).copy_from(j_ct);
+    t
+}
+
+#[test]
+fn quasi_jacobian_matches_dense_t_inverse() {
+    let mut rng = Lcg(11);
+    let r_cb = 0.1 * rng.vec3();
+    let j_ct: SMatrix<f64, 3, NJ> = 0.2 * rng.mat::<3, NJ>();
+    let t = dense_t(&r_cb, &j_ct);
+    let t_inv = t.clone().try_inverse().unwrap();
+    let j: SMatrix<f64, 6, NV> = rng.mat();
+    let j_hat = jacobian_to_quasi(&j, &r_cb, &j_ct);
+    let err = (to_d(&j_hat) - to_d(&j) * &t_inv).amax();
+    assert!(err < 1e-14, "Ĵ vs J T⁻¹: {err}");
+    // Bias: frame acceleration J qdd + J̇qd = Ĵ qdd_m + J̇̂ qd_m for qdd = T⁻¹(qdd_m − [a;0;0]).
+    let jdot_qd: Vector6<f64> = rng.vec();
+    let a_c0 = rng.vec3();
+    let qdd_m: SVector<f64, NV> = rng.vec();
+    let qdd = qdd_usual_from_quasi(&qdd_m, &r_cb, &j_ct, &a_c0);
+    let lhs = j * qdd + jdot_qd;
+    let rhs = j_hat * qdd_m + bias_to_quasi(&jdot_qd, &j, &a_c0);
+    assert!(max_abs(&(lhs - rhs)) < 1e-13);
+}
+
+#[test]
+fn coordinate_maps_match_dense_t_and_invert() {
+    let mut rng = Lcg(12);
+    let r_cb = 0.1 * rng.vec3();
+    let j_ct: SMatrix<f64, 3, NJ> = 0.2 * rng.mat::<3, NJ>();
+    let t = dense_t(&r_cb, &j_ct);
+    let x: SVector<f64, NV> = rng.vec();
+    let err = (to_dv(&quasi_from_usual(&x, &r_cb, &j_ct)) - &t * to_dv(&x)).amax();
+    assert!(err < 1e-15, "T x: {err}");
+    let t_inv = t.clone().try_inverse().unwrap();
+    let err = (to_dv(&usual_from_quasi(&x, &r_cb, &j_ct)) - &t_inv * to_dv(&x)).amax();
+    assert!(err < 1e-14, "T⁻¹ x: {err}");
+    let a_c0 = rng.vec3();
+    let qdd_m = qdd_quasi_from_usual(&x, &r_cb, &j_ct, &a_c0);
+    let mut expected = &t * to_dv(&x);
+    for i in 0..3 {
+        expected[i] += a_c0[i];
+    }
+    assert!((to_dv(&qdd_m) - expected).amax() < 1e-14);
+    let back = qdd_usual_from_quasi(&qdd_m, &r_cb, &j_ct, &a_c0);
+    assert!(max_abs(&(back - x)) < 1e-14);
+}
+
+/// A_M with the paper's structure `[[M E, 0, 0], [0, I_C, H_C]]` (random SPD I_C).
+fn structured_a_m(rng: &mut Lcg) -> SMatrix<f64, 6, NV> {
+    let mut a = SMatrix::<f64, 6, NV>::zeros();
+    a.fixed_view_mut::<3, 3>(0, 0)
+        .copy_from(&(7.0 * Matrix3::identity()));
+    let b: Matrix3<f64> = rng.mat();
+    a.fixed_view_mut::<3, 3>(3, 3)
+        .copy_from(&(0.05 * (b * b.transpose() + Matrix3::identity())));
+    a.fixed_view_mut::<3, NJ>(3, 6)
+        .copy_from(&(0.01 * rng.mat::<3, NJ>()));
+    a
+}
+
+#[test]
+fn single_support_priorities_hold() {
+    let mut rng = Lcg(21);
+    let a_m = structured_a_m(&mut rng);
+    let c_m = rng.vec3();
+    let l_dot_ref: Vector6<f64> = 10.0 * rng.vec::<6>();
+    let jc = [rng.mat::<6, NV>()];
+    let jc_b = [rng.vec::<6>()];
+    let jm: SMatrix<f64, 6, NV> = rng.mat();
+    let jm_b: Vector6<f64> = rng.vec();
+    let v_ref: Vector6<f64> = rng.vec();
+    let theta_dot: SVector<f64, NJ> = rng.vec();
+    let theta: SVector<f64, NJ> = rng.vec();
+    let mask = joint_mask::<NJ>(HOAP2_ARM_JOINTS);
+    let qdd_dh = joint_damping_accel::<NJ, NV>(&theta_dot, &theta, &theta, &mask, 100.0, 0.0);
+    assert_eq!(qdd_dh[6 + 12], -100.0 * theta_dot[12]);
+    assert_eq!(qdd_dh[6 + 11], 0.0);
+    assert_eq!(qdd_dh.fixed_rows::<6>(0).norm(), 0.0);
+
+    let t1 = Task1 {
+        a_m: &a_m,
+        c_m: &c_m,
+        l_dot_ref: &l_dot_ref,
+        j_contact_hat: &jc,
+        jdot_qd_contact_hat: &jc_b,
+    };
+    let t2 = Task2 {
+        j_hat: &jm,
+        jdot_qd_hat: &jm_b,
+        v_dot_ref: &v_ref,
+    };
+    let mut ik = IkSingleSupport::<NV>::new();
+    let qdd = ik.solve(&t1, Some(&t2), &qdd_dh, DEFAULT_DAMPING).unwrap();
+    // Independent A₁, b₁.
+    let mut a1 = SMatrix::<f64, 12, NV>::zeros();
+    a1.fixed_view_mut::<6, NV>(0, 0).copy_from(&a_m);
+    a1.fixed_view_mut::<6, NV>(6, 0).copy_from(&jc[0]);
+    let mut b1 = SVector::<f64, 12>::zeros();
+    b1.fixed_rows_mut::<6>(0).copy_from(&l_dot_ref);
+    for i in 0..3 {
+        b1[3 + i] -= c_m[i];
+    }
+    b1.fixed_rows_mut::<6>(6).copy_from(&(-jc_b[0]));
+    let res_full = a1 * qdd - b1;
+    let mut ik1 = IkSingleSupport::<NV>::new();
+    ik1.solve_task1(&t1, DEFAULT_DAMPING).unwrap();
+    let res_1 = a1 * ik1.qdd_1 - b1;
+    assert!(max_abs(&res_1) < 1e-9, "task 1 met: {}", max_abs(&res_1));
+    assert!(
+        max_abs(&(res_full - res_1)) < 1e-9,
+        "task-1 residual changed by tasks 2, 3: {}",
+        max_abs(&(res_full - res_1))
+    );
+    // Task 2 met exactly (feasible: 12 + 6 ≤ 26, random full rank).
+    let res_2 = jm * qdd - (v_ref - jm_b);
+    assert!(max_abs(&res_2) < 1e-9, "task 2: {}", max_abs(&res_2));
+    // Task 3 does not disturb task 2 and is non-trivial.
+    assert!(max_abs(&(jm * ik.qdd_3)) < 1e-9);
+    assert!(ik.qdd_3.norm() > 1e-3);
+    // Task 3 is the projection of q̈_DH: it decreases the distance to q̈_DH only along the
+    // null spaces, so q̈_DH − q̈_3 is orthogonal to q̈_3 (projector is orthogonal, symmetric).
+    let cross = (qdd_dh - ik.qdd_3).dot(&ik.qdd_3);
+    assert!(cross.abs() < 1e-9 * qdd_dh.norm_squared(), "{cross}");
+}
+
+#[test]
+fn double_support_priorities_hold() {
+    let mut rng = Lcg(22);
+    let a_m = structured_a_m(&mut rng);
+    let c_m = rng.vec3();
+    let l_dot_ref: Vector6<f64> = 10.0 * rng.vec::<6>();
+    let jc = [rng.mat::<6, NV>(), rng.mat::<6, NV>()];
+    let jc_b = [rng.vec::<6>(), rng.vec::<6>()];
+    let qdd_dh: SVector<f64, NV> = {
+        let mut v: SVector<f64, NV> = rng.vec();
+        v.fixed_rows_mut::<6>(0).fill(0.0);
+        v
+    };
+    let t1 = Task1 {
+        a_m: &a_m,
+        c_m: &c_m,
+        l_dot_ref: &l_dot_ref,
+        j_contact_hat: &jc,
+        jdot_qd_contact_hat: &jc_b,
+    };
+    let mut ik = IkDoubleSupport::<NV>::new();
+    let qdd = ik.solve(&t1, None, &qdd_dh, DEFAULT_DAMPING).unwrap();
+    let mut a1 = SMatrix::<f64, 18, NV>::zeros();
+    a1.fixed_view_mut::<6, NV>(0, 0).copy_from(&a_m);
+    a1.fixed_view_mut::<6, NV>(6, 0).copy_from(&jc[0]);
+    a1.fixed_view_mut::<6, NV>(12, 0).copy_from(&jc[1]);
+    let mut b1 = SVector::<f64, 18>::zeros();
+    b1.fixed_rows_mut::<6>(0).copy_from(&l_dot_ref);
+    for i in 0..3 {
+        b1[3 + i] -= c_m[i];
+    }
+    b1.fixed_rows_mut::<6>(6).copy_from(&(-jc_b[0]));
+    b1.fixed_rows_mut::<6>(12).copy_from(&(-jc_b[1]));
+    let res_1 = a1 * ik.qdd_1 - b1;
+    let res_full = a1 * qdd - b1;
+    assert!(max_abs(&res_1) < 1e-9);
+    assert!(max_abs(&(res_full - res_1)) < 1e-9);
+    assert_eq!(ik.qdd_2.norm(), 0.0);
+    assert!(ik.qdd_3.norm() > 1e-3);
+    // q̈_1 is the minimum-norm solution: orthogonal to the null space of A₁.
+    assert!(ik.qdd_1.dot(&ik.qdd_3).abs() < 1e-9 * ik.qdd_1.norm() * ik.qdd_3.norm());
+}
