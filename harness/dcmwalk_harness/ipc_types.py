@@ -1,0 +1,150 @@
+"""ctypes mirror of the IPC blocks of ipc/src/blocks.rs (checked against ipc/layout.txt).
+
+Each field is defined once in Rust and mirrored once here, in the same order. `type_name()`
+returns the versioned iceoryx2 type name, so a service only matches a peer with the same layout.
+"""
+import ctypes
+import os
+
+NJ = 20
+LAYOUT_VERSION = 1
+
+SENSOR_FLAG_HELLO = 1
+SENSOR_FLAG_SHUTDOWN = 1 << 1
+SENSOR_FLAG_FREE_RUNNING = 1 << 2
+CMD_FLAG_HELLO = 1
+CMD_FLAG_SHUTDOWN = 1 << 1
+MODE_TORQUE = 1
+MODE_DAMPING = 2
+MODE_HOLD = 3
+SUBSCRIBER_BUFFER = 4
+MAX_PORTS = 2
+DEFAULT_INSTANCE = "default"
+
+LAYOUT_FILE = os.path.normpath(os.path.join(os.path.dirname(__file__), "..", "..", "ipc", "layout.txt"))
+
+
+class JointVector(ctypes.Structure):
+    """NJ joint values (URDF joint order)."""
+
+    _fields_ = [("v", ctypes.c_double * NJ)]
+
+
+class Vec3(ctypes.Structure):
+    _fields_ = [("v", ctypes.c_double * 3)]
+
+
+class Quat(ctypes.Structure):
+    """Unit quaternion x, y, z, w."""
+
+    _fields_ = [("xyzw", ctypes.c_double * 4)]
+
+
+class Wrench(ctypes.Structure):
+    """[f; m] (N, N·m)."""
+
+    _fields_ = [("fm", ctypes.c_double * 6)]
+
+
+class SensorBlock(ctypes.Structure):
+    """Plant -> controller, one per tick (field docs: ipc/src/blocks.rs)."""
+
+    _fields_ = [
+        ("seq", ctypes.c_uint64),
+        ("t_sim", ctypes.c_double),
+        ("flags", ctypes.c_uint32),
+        ("n_joints", ctypes.c_uint32),
+        ("q", JointVector),
+        ("qd", JointVector),
+        ("tau_meas", JointVector),
+        ("imu_quat_w", Quat),
+        ("imu_omega_imu", Vec3),
+        ("imu_acc_imu", Vec3),
+        ("wrench_r_sole_w", Wrench),
+        ("wrench_l_sole_w", Wrench),
+        ("contact_r", ctypes.c_uint32),
+        ("contact_l", ctypes.c_uint32),
+        ("tau_sat_mask", ctypes.c_uint32),
+        ("qd_limit_mask", ctypes.c_uint32),
+        ("misses", ctypes.c_uint64),
+        ("gt_r_base_w", Vec3),
+        ("gt_quat_base_w", Quat),
+        ("gt_v_base_w", Vec3),
+        ("gt_omega_base_w", Vec3),
+    ]
+
+    @staticmethod
+    def type_name() -> str:
+        return "dcmwalk::SensorBlock::v1"
+
+
+class CommandBlock(ctypes.Structure):
+    """Controller -> plant, answering the sensor sample with the same seq."""
+
+    _fields_ = [
+        ("seq", ctypes.c_uint64),
+        ("mode", ctypes.c_uint32),
+        ("flags", ctypes.c_uint32),
+        ("status", ctypes.c_uint32),
+        ("n_joints", ctypes.c_uint32),
+        ("tau", JointVector),
+        ("q_ref", JointVector),
+        ("kp", JointVector),
+        ("kd", JointVector),
+        ("compute_ns", ctypes.c_uint64),
+    ]
+
+    @staticmethod
+    def type_name() -> str:
+        return "dcmwalk::CommandBlock::v1"
+
+
+def service_names(instance: str = DEFAULT_INSTANCE) -> dict:
+    """The four service names of one plant/controller pair (ipc/src/blocks.rs ServiceNames)."""
+    return {
+        "sensor": f"dcmwalk/{instance}/sensor",
+        "command": f"dcmwalk/{instance}/command",
+        "sensor_event": f"dcmwalk/{instance}/sensor_ready",
+        "command_event": f"dcmwalk/{instance}/command_ready",
+    }
+
+
+_SCALAR = {ctypes.c_uint32: "u32", ctypes.c_uint64: "u64", ctypes.c_double: "f64"}
+_ARRAY = {JointVector: f"f64[{NJ}]", Vec3: "f64[3]", Quat: "f64[4]", Wrench: "f64[6]"}
+
+
+def ctypes_layout(block) -> dict:
+    """{'type_name', 'size', 'align', 'fields': [(name, offset, size, type)]} of a block class."""
+    fields = []
+    for name, t in block._fields_:
+        desc = getattr(block, name)
+        fields.append((name, desc.offset, desc.size, _SCALAR.get(t) or _ARRAY[t]))
+    return {
+        "type_name": block.type_name(),
+        "size": ctypes.sizeof(block),
+        "align": ctypes.alignment(block),
+        "fields": fields,
+    }
+
+
+def read_layout_file(path: str = LAYOUT_FILE) -> dict:
+    """Parses ipc/layout.txt: {'services', 'consts', 'blocks': {rust name: layout dict}}."""
+    out = {"services": {}, "consts": {}, "blocks": {}}
+    cur = None
+    with open(path) as f:
+        for line in f:
+            w = line.split()
+            if not w or w[0].startswith("#"):
+                continue
+            if w[0] == "service":
+                out["services"][w[1]] = w[2]
+            elif w[0] == "const":
+                out["consts"][w[1]] = int(w[2])
+            elif w[0] == "block":
+                cur = {"type_name": w[2], "size": int(w[4]), "align": int(w[6]), "fields": []}
+                out["blocks"][w[1]] = cur
+            elif w[0] == "field":
+                cur["fields"].append((w[1], int(w[2]), int(w[3]), w[4]))
+            elif w[0] == "end":
+                cur = None
+    return out

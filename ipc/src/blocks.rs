@@ -1,0 +1,241 @@
+//! The two blocks exchanged every tick (`SensorBlock` plant → controller, `CommandBlock`
+//! controller → plant), their flags and modes, the layout version and the service names.
+//! Conventions: `docs/conventions.md` (world x fwd / y left / z up, SI, quaternions x,y,z,w,
+//! wrenches `[f; m]` world-aligned, the environment on the robot, about the sole-frame origin).
+use iceoryx2::prelude::ZeroCopySend;
+
+/// Number of actuated joints the blocks carry (HOAP-2, 20-joint model, URDF order).
+pub const NJ: usize = 20;
+
+/// Version of the block layout. It is part of the type names (`...::v1`): a layout change
+/// bumps it here, in the `type_name` attributes, in `ipc/layout.txt` and in the Python mirror.
+pub const LAYOUT_VERSION: u32 = 1;
+
+/// iceoryx2 type name of [`SensorBlock`] (must equal the `#[type_name]` attribute).
+pub const SENSOR_TYPE_NAME: &str = "dcmwalk::SensorBlock::v1";
+/// iceoryx2 type name of [`CommandBlock`] (must equal the `#[type_name]` attribute).
+pub const COMMAND_TYPE_NAME: &str = "dcmwalk::CommandBlock::v1";
+
+/// Sensor flag: handshake sample (seq 0); the controller answers with seq 0 and `CMD_FLAG_HELLO`.
+pub const SENSOR_FLAG_HELLO: u32 = 1;
+/// Sensor flag: the plant is shutting down cleanly; do not answer, exit with success.
+pub const SENSOR_FLAG_SHUTDOWN: u32 = 1 << 1;
+/// Sensor flag: the plant runs free (steps after its deadline even without an answer).
+pub const SENSOR_FLAG_FREE_RUNNING: u32 = 1 << 2;
+
+/// Command flag: answer to the handshake sample.
+pub const CMD_FLAG_HELLO: u32 = 1;
+/// Command flag: the controller is shutting down cleanly; the plant stops with success.
+pub const CMD_FLAG_SHUTDOWN: u32 = 1 << 1;
+
+/// Mode: apply `tau` as joint torques.
+pub const MODE_TORQUE: u32 = 1;
+/// Mode: joint damping only, `tau_j = -kd_j qd_j` (a safe mode).
+pub const MODE_DAMPING: u32 = 2;
+/// Mode: joint PD evaluated by the plant on the state it sent,
+/// `tau_j = tau_j + kp_j (q_ref_j - q_j) - kd_j qd_j`.
+pub const MODE_HOLD: u32 = 3;
+
+/// Fixed-size vector of `NJ` joint values (rad, rad/s or N·m; URDF joint order).
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+pub struct JointVector {
+    pub v: [f64; NJ],
+}
+
+/// 3-vector (x, y, z).
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+pub struct Vec3 {
+    pub v: [f64; 3],
+}
+
+/// Unit quaternion, order x, y, z, w (glam `DQuat` order).
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+pub struct Quat {
+    pub xyzw: [f64; 4],
+}
+
+/// Spatial force `[f; m]` (N, N·m).
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+pub struct Wrench {
+    pub fm: [f64; 6],
+}
+
+/// Plant → controller, one per tick. Field order keeps every member naturally aligned with
+/// no padding (checked by the layout test).
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[type_name("dcmwalk::SensorBlock::v1")]
+pub struct SensorBlock {
+    /// Tick number: 0 = handshake, then 1, 2, … one per plant step.
+    pub seq: u64,
+    /// Simulated time of this state since the hand-over (s); tick n is at (n − 1)·dt.
+    pub t_sim: f64,
+    /// `SENSOR_FLAG_*` bits.
+    pub flags: u32,
+    /// Number of valid joints (= `NJ`).
+    pub n_joints: u32,
+    /// Joint positions (rad).
+    pub q: JointVector,
+    /// Joint velocities (rad/s).
+    pub qd: JointVector,
+    /// Joint torques applied during the previous step, after saturation (N·m).
+    pub tau_meas: JointVector,
+    /// IMU orientation, rotation IMU → world (the IMU sits at the base-link origin, base axes).
+    pub imu_quat_w: Quat,
+    /// IMU angular velocity in IMU axes (rad/s).
+    pub imu_omega_imu: Vec3,
+    /// IMU specific force `R^T (a - g)` in IMU axes (m/s²; +9.81 z at rest).
+    pub imu_acc_imu: Vec3,
+    /// Right-foot contact wrench `[f; m]`, world-aligned, about the `r_sole` origin.
+    pub wrench_r_sole_w: Wrench,
+    /// Left-foot contact wrench `[f; m]`, world-aligned, about the `l_sole` origin.
+    pub wrench_l_sole_w: Wrench,
+    /// 1 when the right foot has a contact point with positive normal force.
+    pub contact_r: u32,
+    /// 1 when the left foot has a contact point with positive normal force.
+    pub contact_l: u32,
+    /// Bit j set: joint j's torque was clipped to its URDF effort limit in the previous step.
+    pub tau_sat_mask: u32,
+    /// Bit j set: |qd_j| exceeds the URDF velocity limit.
+    pub qd_limit_mask: u32,
+    /// Deadline misses so far (free-running mode).
+    pub misses: u64,
+    /// Ground truth: base-link origin in world (m).
+    pub gt_r_base_w: Vec3,
+    /// Ground truth: base-link orientation, rotation base → world.
+    pub gt_quat_base_w: Quat,
+    /// Ground truth: velocity of the base-link origin, world (m/s).
+    pub gt_v_base_w: Vec3,
+    /// Ground truth: base angular velocity, world (rad/s).
+    pub gt_omega_base_w: Vec3,
+}
+
+/// Controller → plant, one per tick, answering the sensor sample with the same `seq`.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[type_name("dcmwalk::CommandBlock::v1")]
+pub struct CommandBlock {
+    /// The sensor `seq` this command answers.
+    pub seq: u64,
+    /// `MODE_*`.
+    pub mode: u32,
+    /// `CMD_FLAG_*` bits.
+    pub flags: u32,
+    /// Controller status code (0 = nominal; otherwise the controller's own code).
+    pub status: u32,
+    /// Number of valid joints (= `NJ`).
+    pub n_joints: u32,
+    /// Joint torques (N·m): the command in `MODE_TORQUE`, a feed-forward in `MODE_HOLD`.
+    pub tau: JointVector,
+    /// PD position targets for `MODE_HOLD` (rad).
+    pub q_ref: JointVector,
+    /// PD stiffness for `MODE_HOLD` (N·m/rad).
+    pub kp: JointVector,
+    /// Damping for `MODE_HOLD` / `MODE_DAMPING` (N·m·s/rad).
+    pub kd: JointVector,
+    /// Wall time the controller spent on this tick (ns), from sample receipt to send.
+    pub compute_ns: u64,
+}
+
+impl JointVector {
+    /// All zeros.
+    pub const ZERO: Self = Self { v: [0.0; NJ] };
+}
+impl Vec3 {
+    /// All zeros.
+    pub const ZERO: Self = Self { v: [0.0; 3] };
+}
+impl Quat {
+    /// The identity rotation.
+    pub const IDENTITY: Self = Self {
+        xyzw: [0.0, 0.0, 0.0, 1.0],
+    };
+}
+impl Wrench {
+    /// All zeros.
+    pub const ZERO: Self = Self { fm: [0.0; 6] };
+}
+
+impl Default for SensorBlock {
+    fn default() -> Self {
+        Self {
+            seq: 0,
+            t_sim: 0.0,
+            flags: 0,
+            n_joints: NJ as u32,
+            q: JointVector::ZERO,
+            qd: JointVector::ZERO,
+            tau_meas: JointVector::ZERO,
+            imu_quat_w: Quat::IDENTITY,
+            imu_omega_imu: Vec3::ZERO,
+            imu_acc_imu: Vec3::ZERO,
+            wrench_r_sole_w: Wrench::ZERO,
+            wrench_l_sole_w: Wrench::ZERO,
+            contact_r: 0,
+            contact_l: 0,
+            tau_sat_mask: 0,
+            qd_limit_mask: 0,
+            misses: 0,
+            gt_r_base_w: Vec3::ZERO,
+            gt_quat_base_w: Quat::IDENTITY,
+            gt_v_base_w: Vec3::ZERO,
+            gt_omega_base_w: Vec3::ZERO,
+        }
+    }
+}
+
+impl Default for CommandBlock {
+    /// Zero damping command (`MODE_DAMPING`, kd = 0): the plant applies no torque.
+    fn default() -> Self {
+        Self {
+            seq: 0,
+            mode: MODE_DAMPING,
+            flags: 0,
+            status: 0,
+            n_joints: NJ as u32,
+            tau: JointVector::ZERO,
+            q_ref: JointVector::ZERO,
+            kp: JointVector::ZERO,
+            kd: JointVector::ZERO,
+            compute_ns: 0,
+        }
+    }
+}
+
+/// The four service names of one plant/controller pair. `instance` separates pairs running at
+/// the same time (tests); the default instance is `"default"`. Pattern: `dcmwalk/<instance>/<x>`.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct ServiceNames {
+    /// publish-subscribe, `SensorBlock`, plant → controller.
+    pub sensor: String,
+    /// publish-subscribe, `CommandBlock`, controller → plant.
+    pub command: String,
+    /// event, notified by the plant after each sensor sample.
+    pub sensor_event: String,
+    /// event, notified by the controller after each command sample.
+    pub command_event: String,
+}
+
+/// Instance name used when none is given.
+pub const DEFAULT_INSTANCE: &str = "default";
+
+impl ServiceNames {
+    /// Service names of `instance` (setup only: allocates).
+    pub fn new(instance: &str) -> Self {
+        Self {
+            sensor: format!("dcmwalk/{instance}/sensor"),
+            command: format!("dcmwalk/{instance}/command"),
+            sensor_event: format!("dcmwalk/{instance}/sensor_ready"),
+            command_event: format!("dcmwalk/{instance}/command_ready"),
+        }
+    }
+}
+
+/// Subscriber buffer (samples) on both services; with safe overflow the oldest is dropped.
+pub const SUBSCRIBER_BUFFER: usize = 4;
+/// Maximum publishers / subscribers per service (one pair plus a spare for a restarted peer).
+pub const MAX_PORTS: usize = 2;
