@@ -1,0 +1,489 @@
+"""pybullet HOAP-2 plant process: steps the physics at 1 kHz in lockstep with a controller
+over iceoryx2 (protocol: ipc/README.md). `python -m dcmwalk_harness.plant --help`.
+
+Physics settings (shared/docs/facts.md): fixedTimeStep 1 ms, 50 solver iterations, no sub-steps,
+gravity -9.81, restitution 0, no link/joint damping, effective friction 1.0 (Bullet multiplies
+both bodies' lateralFriction: the feet get 1.0, the terrain `--friction`).
+
+Exit codes: 0 done (or the controller shut down cleanly), 2 bad arguments, 3 the controller
+stopped answering (dead or stalled) / link failure, 4 handshake timeout, 5 the robot fell,
+130 terminated by a signal.
+"""
+import argparse
+import json
+import math
+import os
+import sys
+import time
+
+import numpy as np
+
+from . import ipc_types as T
+from .terrain import build_terrain
+
+ROOT = os.path.normpath(os.path.join(os.path.dirname(__file__), "..", ".."))
+DEFAULT_URDF = os.path.join(ROOT, "models", "hoap2.urdf")
+DT = 1e-3
+G_W = np.array([0.0, 0.0, -9.81])
+
+# Walking crouch (method.md §3): hip/knee/ankle pitch per scenario (deg), arms for both.
+CROUCH_LEGS_DEG = {"flat": (-30.0, 60.0, -30.0), "stairs": (-35.0, 70.0, -35.0)}
+SHOULDER_PITCH_DEG = 100.0
+ELBOW_PITCH_DEG = -30.0
+
+EXIT_OK, EXIT_USAGE, EXIT_PEER, EXIT_HANDSHAKE, EXIT_FELL, EXIT_SIGNAL = 0, 2, 3, 4, 5, 130
+FALL_BASE_Z = 0.12  # m: base-link origin this close to the sole level at the hand-over = fallen
+FALL_TILT_DEG = 60.0
+
+
+def crouch_posture(names, scenario="flat"):
+    """Joint vector (rad, URDF order) of the initial walking crouch for `scenario`."""
+    hip, knee, ankle = (math.radians(a) for a in CROUCH_LEGS_DEG[scenario])
+    val = {"hip_pitch": hip, "knee": knee, "ankle_pitch": ankle,
+           "shoulder_pitch": math.radians(SHOULDER_PITCH_DEG), "elbow_pitch": math.radians(ELBOW_PITCH_DEG)}
+    return np.array([val.get(n[2:], 0.0) for n in names])
+
+
+def _cross(a, b):
+    return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]])
+
+
+def quat_to_matrix(q):
+    x, y, z, w = q
+    return np.array([
+        [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+        [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+        [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
+    ])
+
+
+class Hoap2:
+    """The robot in one pybullet client: joint bookkeeping, base-link frame conversion,
+    contact wrenches at the sole frames, torque application with URDF limits."""
+
+    def __init__(self, p, cid, urdf=DEFAULT_URDF, foot_friction=1.0):
+        self.p, self.cid = p, cid
+        self.body = p.loadURDF(urdf, [0, 0, 0.5], flags=p.URDF_USE_INERTIA_FROM_FILE, physicsClientId=cid)
+        self.joints, self.names, self.effort, self.vel_limit, self.lower, self.upper = [], [], [], [], [], []
+        self.link = {}
+        for i in range(p.getNumJoints(self.body, physicsClientId=cid)):
+            info = p.getJointInfo(self.body, i, physicsClientId=cid)
+            self.link[info[12].decode()] = i
+            if info[2] == p.JOINT_REVOLUTE:
+                self.joints.append(i)
+                self.names.append(info[1].decode())
+                self.lower.append(info[8])
+                self.upper.append(info[9])
+                self.effort.append(info[10])
+                self.vel_limit.append(info[11])
+        if len(self.joints) != T.NJ:
+            raise RuntimeError(f"{urdf}: {len(self.joints)} revolute joints, the blocks carry {T.NJ}")
+        self.effort = np.array(self.effort)
+        self.vel_limit = np.array(self.vel_limit)
+        self.feet = (self.link["r_foot"], self.link["l_foot"])
+        self.soles = (self.link["r_sole"], self.link["l_sole"])
+        dyn = p.getDynamicsInfo(self.body, -1, physicsClientId=cid)
+        # Base inertial frame in the base-link frame (pybullet reports the base at this frame).
+        self.base_inertial = (dyn[3], dyn[4])
+        self.base_inertial_inv = p.invertTransform(dyn[3], dyn[4])
+        self.mass = sum(p.getDynamicsInfo(self.body, i, physicsClientId=cid)[0]
+                        for i in range(-1, p.getNumJoints(self.body, physicsClientId=cid)))
+        for i in range(-1, p.getNumJoints(self.body, physicsClientId=cid)):
+            p.changeDynamics(self.body, i, linearDamping=0.0, angularDamping=0.0, jointDamping=0.0,
+                             restitution=0.0, physicsClientId=cid)
+        for f in self.feet:
+            p.changeDynamics(self.body, f, lateralFriction=foot_friction, physicsClientId=cid)
+        self.disable_motors()
+
+    # --- motors ---------------------------------------------------------------------------
+    def disable_motors(self):
+        """Zero-force velocity motors: pybullet's default motors would otherwise hold the joints."""
+        self.p.setJointMotorControlArray(self.body, self.joints, self.p.VELOCITY_CONTROL,
+                                         forces=[0.0] * T.NJ, physicsClientId=self.cid)
+
+    def position_motors(self, q_target, qd_target):
+        """pybullet's implicit position motors (settle phase), force limited to the URDF effort."""
+        self.p.setJointMotorControlArray(self.body, self.joints, self.p.POSITION_CONTROL,
+                                         targetPositions=list(q_target), targetVelocities=list(qd_target),
+                                         forces=list(self.effort), physicsClientId=self.cid)
+
+    def apply_torques(self, tau):
+        """Clips to the URDF effort limits; returns (applied torques, saturation bit mask)."""
+        tau_c = np.clip(tau, -self.effort, self.effort)
+        sat = 0
+        for j in np.nonzero(np.abs(tau) > self.effort)[0]:
+            sat |= 1 << int(j)
+        self.p.setJointMotorControlArray(self.body, self.joints, self.p.TORQUE_CONTROL,
+                                         forces=list(tau_c), physicsClientId=self.cid)
+        return tau_c, sat
+
+    # --- state ----------------------------------------------------------------------------
+    def joint_state(self):
+        st = self.p.getJointStates(self.body, self.joints, physicsClientId=self.cid)
+        return np.array([s[0] for s in st]), np.array([s[1] for s in st])
+
+    def base_link_pose(self):
+        """Base-link origin and quaternion (x,y,z,w) in world: inertial pose · inverse(local inertial)."""
+        p_c, q_c = self.p.getBasePositionAndOrientation(self.body, physicsClientId=self.cid)
+        pos, orn = self.p.multiplyTransforms(p_c, q_c, *self.base_inertial_inv)
+        return np.array(pos), np.array(orn), np.array(p_c)
+
+    def base_link_twist(self, r_base_w, r_com_w):
+        """(v of the base-link origin, ω), world: v = v_com + ω × (r_base − r_com)."""
+        v_c, w = self.p.getBaseVelocity(self.body, physicsClientId=self.cid)
+        w = np.array(w)
+        return np.array(v_c) + _cross(w, r_base_w - r_com_w), w
+
+    def set_state(self, q, r_base_w, quat_base_w=(0, 0, 0, 1)):
+        """Joints and base-link pose, zero velocities (no limit check: pybullet enforces them when stepping)."""
+        for j, qj in zip(self.joints, q):
+            self.p.resetJointState(self.body, j, float(qj), 0.0, physicsClientId=self.cid)
+        pos, orn = self.p.multiplyTransforms(list(r_base_w), list(quat_base_w), *self.base_inertial)
+        self.p.resetBasePositionAndOrientation(self.body, pos, orn, physicsClientId=self.cid)
+        self.p.resetBaseVelocity(self.body, [0, 0, 0], [0, 0, 0], physicsClientId=self.cid)
+
+    def sole_positions(self):
+        ls = self.p.getLinkStates(self.body, list(self.soles), computeForwardKinematics=1, physicsClientId=self.cid)
+        return [np.array(s[4]) for s in ls]
+
+    def stand_on_ground(self, q, ground_z=0.0):
+        """Sets the joints, base upright, and lowers the base until the lower sole is on z = ground_z."""
+        self.set_state(q, [0.0, 0.0, 0.5])
+        z = min(s[2] for s in self.sole_positions())
+        self.set_state(q, [0.0, 0.0, 0.5 - z + ground_z])
+
+    def foot_wrenches(self, sole_w=None):
+        """Per foot ([f; m] world-aligned about the sole-frame origin, contact flag): sum over
+        getContactPoints of normal force along the normal on B (pointing to the robot) plus both
+        lateral friction forces, at the contact position on the terrain."""
+        p = self.p
+        if sole_w is None:
+            sole_w = self.sole_positions()
+        out = []
+        for foot, r_s in zip(self.feet, sole_w):
+            f_tot = np.zeros(3)
+            m_tot = np.zeros(3)
+            contact = 0
+            for c in p.getContactPoints(bodyA=self.body, linkIndexA=foot, physicsClientId=self.cid):
+                f = c[9] * np.array(c[7]) + c[10] * np.array(c[11]) + c[12] * np.array(c[13])
+                f_tot += f
+                m_tot += _cross(np.array(c[6]) - r_s, f)
+                if c[9] > 0.0:
+                    contact = 1
+            out.append((np.concatenate([f_tot, m_tot]), contact))
+        return out
+
+
+def parse_push(s):
+    """'fx,fy,fz@px,py,pz:start:duration' (N, base-link frame point in m, s since hand-over)."""
+    try:
+        force, rest = s.split("@")
+        point, start, dur = rest.split(":")
+        f = [float(x) for x in force.split(",")]
+        pt = [float(x) for x in point.split(",")]
+        if len(f) != 3 or len(pt) != 3:
+            raise ValueError
+        return {"force_w": np.array(f), "point_b": np.array(pt), "start": float(start), "duration": float(dur)}
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"push {s!r}: expected fx,fy,fz@px,py,pz:start:duration") from None
+
+
+def build_parser():
+    ap = argparse.ArgumentParser(prog="python -m dcmwalk_harness.plant", description=__doc__,
+                                 formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--scenario", choices=("flat", "stairs"), default="flat", help="terrain and initial crouch")
+    ap.add_argument("--duration", type=float, default=10.0, help="simulated seconds after the hand-over")
+    ap.add_argument("--gui", action="store_true", help="pybullet GUI (off by default)")
+    ap.add_argument("--seed", type=int, default=0, help="seed of the sensor noise")
+    ap.add_argument("--log", help="per-tick log (.npz)")
+    ap.add_argument("--summary", help="write the JSON summary to this file too (it always goes to stdout)")
+    ap.add_argument("--friction", type=float, default=1.0, help="terrain lateralFriction (feet 1.0: effective = this)")
+    ap.add_argument("--solver-iterations", type=int, default=50)
+    ap.add_argument("--push", type=parse_push, action="append", default=[],
+                    help="external force on the base: fx,fy,fz@px,py,pz:start:duration (world N, base-frame m, s); repeatable")
+    ap.add_argument("--run", choices=("lockstep", "free"), default="lockstep",
+                    help="lockstep: step only after the answer; free: step at the deadline, a late answer is a miss")
+    ap.add_argument("--deadline-us", type=float, default=1000.0, help="free-running: wait for the answer this long")
+    ap.add_argument("--peer-timeout", type=float, default=2.0,
+                    help="s without an answer before the plant declares the controller dead (exit 3)")
+    ap.add_argument("--handshake-timeout", type=float, default=30.0, help="s to wait for the controller at start")
+    ap.add_argument("--instance", default=T.DEFAULT_INSTANCE, help="service instance (dcmwalk/<instance>/...)")
+    ap.add_argument("--wait", choices=("listener", "spin", "hybrid"), default="listener")
+    ap.add_argument("--spin-budget-us", type=float, default=50.0, help="hybrid: busy-poll time before sleeping")
+    ap.add_argument("--init", choices=("ruckig", "direct"), default="ruckig",
+                    help="ruckig: zero posture -> crouch under pybullet position motors, settle, hand over; "
+                         "direct: crouch set directly, soles on the ground, zero velocity")
+    ap.add_argument("--settle", type=float, default=0.5, help="ruckig: s held at the crouch before the hand-over")
+    ap.add_argument("--imu-noise", type=float, nargs=2, default=(0.0, 0.0), metavar=("GYRO", "ACC"),
+                    help="white noise std of the IMU (rad/s, m/s^2)")
+    ap.add_argument("--urdf", default=DEFAULT_URDF)
+    ap.add_argument("--no-fall-stop", action="store_true", help="keep running after a fall (default: exit 5)")
+    return ap
+
+
+def settle_ruckig(p, cid, robot, q_goal, settle_s):
+    """Zero posture -> `q_goal` along a jerk-limited ruckig trajectory under pybullet's implicit
+    position motors, then `settle_s` holding it. Returns the simulated seconds used."""
+    from ruckig import InputParameter, OutputParameter, Result, Ruckig
+
+    robot.stand_on_ground(np.zeros(T.NJ))
+    otg = Ruckig(T.NJ, DT)
+    inp, out = InputParameter(T.NJ), OutputParameter(T.NJ)
+    inp.current_position = [0.0] * T.NJ
+    inp.current_velocity = [0.0] * T.NJ
+    inp.current_acceleration = [0.0] * T.NJ
+    inp.target_position = list(q_goal)
+    inp.target_velocity = [0.0] * T.NJ
+    inp.target_acceleration = [0.0] * T.NJ
+    inp.max_velocity = [1.0] * T.NJ
+    inp.max_acceleration = [4.0] * T.NJ
+    inp.max_jerk = [40.0] * T.NJ
+    n = 0
+    while True:
+        res = otg.update(inp, out)
+        robot.position_motors(out.new_position, out.new_velocity)
+        p.stepSimulation(physicsClientId=cid)
+        n += 1
+        out.pass_to_input(inp)
+        if res == Result.Finished:
+            break
+        if res != Result.Working:
+            raise RuntimeError(f"ruckig failed: {res}")
+    for _ in range(int(round(settle_s / DT))):
+        robot.position_motors(q_goal, np.zeros(T.NJ))
+        p.stepSimulation(physicsClientId=cid)
+        n += 1
+    return n * DT
+
+
+class Sensing:
+    """Builds SensorBlocks from the pybullet state (IMU at the base-link origin, base axes)."""
+
+    def __init__(self, robot, rng, noise):
+        self.robot, self.rng, self.noise = robot, rng, noise
+        self.v_prev = None
+
+    def fill(self, s, seq, t, flags, tau_meas, sat, misses):
+        r = self.robot
+        q, qd = r.joint_state()
+        r_b, quat_b, r_c = r.base_link_pose()
+        v_b, w_b = r.base_link_twist(r_b, r_c)
+        R = quat_to_matrix(quat_b)
+        a_b = np.zeros(3) if self.v_prev is None else (v_b - self.v_prev) / DT
+        self.v_prev = v_b
+        gyro = R.T @ w_b
+        acc = R.T @ (a_b - G_W)
+        if self.noise[0] > 0:
+            gyro = gyro + self.rng.normal(0.0, self.noise[0], 3)
+        if self.noise[1] > 0:
+            acc = acc + self.rng.normal(0.0, self.noise[1], 3)
+        (wr, cr), (wl, cl) = r.foot_wrenches()
+        s.seq, s.t_sim, s.flags, s.n_joints = seq, t, flags, T.NJ
+        s.q.v[:] = q.tolist()
+        s.qd.v[:] = qd.tolist()
+        s.tau_meas.v[:] = list(tau_meas)
+        s.imu_quat_w.xyzw[:] = quat_b.tolist()
+        s.imu_omega_imu.v[:] = gyro.tolist()
+        s.imu_acc_imu.v[:] = acc.tolist()
+        s.wrench_r_sole_w.fm[:] = wr.tolist()
+        s.wrench_l_sole_w.fm[:] = wl.tolist()
+        s.contact_r, s.contact_l = cr, cl
+        s.tau_sat_mask = sat
+        mask = 0
+        for j in np.nonzero(np.abs(qd) > r.vel_limit)[0]:
+            mask |= 1 << int(j)
+        s.qd_limit_mask = mask
+        s.misses = misses
+        s.gt_r_base_w.v[:] = r_b.tolist()
+        s.gt_quat_base_w.xyzw[:] = quat_b.tolist()
+        s.gt_v_base_w.v[:] = v_b.tolist()
+        s.gt_omega_base_w.v[:] = w_b.tolist()
+        return q, qd, r_b, R
+
+
+def command_torques(c, q, qd):
+    """Joint torques of a CommandBlock evaluated on the state (q, qd) the plant sent."""
+    tau = np.array(c.tau.v[:])
+    if c.mode == T.MODE_TORQUE:
+        return tau
+    kd = np.array(c.kd.v[:])
+    if c.mode == T.MODE_DAMPING:
+        return -kd * qd
+    if c.mode == T.MODE_HOLD:
+        return tau + np.array(c.kp.v[:]) * (np.array(c.q_ref.v[:]) - q) - kd * qd
+    return np.zeros(T.NJ)
+
+
+def run(args) -> int:
+    import pybullet as p
+
+    from .lockstep import LinkTerminated, PlantLink
+
+    cid = p.connect(p.GUI if args.gui else p.DIRECT)
+    summary = {"scenario": args.scenario, "run": args.run, "wait": args.wait, "ticks": 0, "answered": 0,
+               "duplicates": 0, "late": 0, "unexpected": 0, "misses": 0, "hello_answers": 0,
+               "sat_ticks": 0, "qd_limit_ticks": 0, "min_base_z": None, "max_tilt_deg": 0.0,
+               "controller_shutdown": False, "exit": EXIT_OK, "error": None}
+    link = None
+    try:
+        p.setGravity(*G_W, physicsClientId=cid)
+        p.setPhysicsEngineParameter(fixedTimeStep=DT, numSolverIterations=args.solver_iterations,
+                                    numSubSteps=0, physicsClientId=cid)
+        build_terrain(p, cid, args.scenario, args.friction)
+        robot = Hoap2(p, cid, args.urdf, foot_friction=1.0)
+        q0 = crouch_posture(robot.names, args.scenario)
+        if args.init == "ruckig":
+            summary["settle_s"] = settle_ruckig(p, cid, robot, q0, args.settle)
+        else:
+            robot.stand_on_ground(q0)
+            summary["settle_s"] = 0.0
+        robot.disable_motors()  # hand-over: from here on only the commanded torques act
+        ground_z = min(r[2] for r in robot.sole_positions())
+        summary["base_z_handover"] = float(robot.base_link_pose()[0][2] - ground_z)
+        summary["mass"] = robot.mass
+
+        link = PlantLink(args.instance, args.wait, args.spin_budget_us * 1e-6)
+        sens = Sensing(robot, np.random.default_rng(args.seed), args.imu_noise)
+        s, c = T.SensorBlock(), T.CommandBlock()
+        free = args.run == "free"
+        base_flags = T.SENSOR_FLAG_FREE_RUNNING if free else 0
+
+        # Handshake: no history on the services, so repeat the hello until the controller answers it.
+        sens.fill(s, 0, 0.0, base_flags | T.SENSOR_FLAG_HELLO, np.zeros(T.NJ), 0, 0)
+        t_hs = time.perf_counter()
+        while True:
+            link.send(s)
+            if link.wait_one(c, 0.02) and c.seq == 0 and c.flags & T.CMD_FLAG_HELLO:
+                break
+            if time.perf_counter() - t_hs > args.handshake_timeout:
+                summary["exit"], summary["error"] = EXIT_HANDSHAKE, "no controller answered the handshake"
+                return EXIT_HANDSHAKE
+        summary["handshake_s"] = time.perf_counter() - t_hs
+
+        n_ticks = int(round(args.duration / DT))
+        answered = bytearray(n_ticks + 2)
+        log = None
+        if args.log:
+            log = {k: np.zeros((n_ticks,) + sh) for k, sh in (
+                ("t", ()), ("q", (T.NJ,)), ("qd", (T.NJ,)), ("tau", (T.NJ,)), ("r_base_w", (3,)),
+                ("quat_base_w", (4,)), ("v_base_w", (3,)), ("omega_base_w", (3,)), ("wrench_r", (6,)),
+                ("wrench_l", (6,)), ("contact", (2,)), ("answered", ()), ("compute_ns", ()))}
+        tau_meas = np.zeros(T.NJ)
+        sat = 0
+        last_cmd = T.CommandBlock()  # zero damping until the first answer
+        last_answer_t = time.perf_counter()
+        deadline_s = args.deadline_us * 1e-6
+        t_loop = time.perf_counter()
+        for n in range(1, n_ticks + 1):
+            t = (n - 1) * DT
+            q, qd, r_b, R = sens.fill(s, n, t, base_flags, tau_meas, sat, summary["misses"])
+            link.send(s)
+            got = False
+            wait_s = deadline_s if free else args.peer_timeout
+            t_wait = time.perf_counter()
+            while True:
+                left = wait_s - (time.perf_counter() - t_wait)
+                if left <= 0 or not link.wait_one(c, left):
+                    break
+                if c.flags & T.CMD_FLAG_SHUTDOWN:
+                    summary["controller_shutdown"] = True
+                    break
+                if c.seq == n:
+                    got = True
+                    break
+                if c.seq == 0:
+                    summary["hello_answers"] += 1
+                elif c.seq < n and answered[c.seq]:
+                    summary["duplicates"] += 1
+                elif c.seq < n:
+                    summary["late"] += 1
+                else:
+                    summary["unexpected"] += 1
+            if summary["controller_shutdown"]:
+                break
+            now = time.perf_counter()
+            if got:
+                answered[n] = 1
+                summary["answered"] += 1
+                last_answer_t = now
+                last_cmd, c = c, last_cmd
+                cmd = last_cmd
+            else:
+                if not free or now - last_answer_t > args.peer_timeout:
+                    summary["exit"] = EXIT_PEER
+                    summary["error"] = (f"controller did not answer seq {n} within "
+                                        f"{args.peer_timeout:.3g} s: dead or stalled")
+                    return EXIT_PEER
+                summary["misses"] += 1
+                cmd = last_cmd  # zero-order hold of the last answer
+            tau_meas, sat = robot.apply_torques(command_torques(cmd, q, qd))
+            for push in args.push:
+                if push["start"] <= t < push["start"] + push["duration"]:
+                    p.applyExternalForce(robot.body, -1, push["force_w"].tolist(),
+                                         (r_b + R @ push["point_b"]).tolist(), p.WORLD_FRAME, physicsClientId=cid)
+            if log is not None:
+                i = n - 1
+                log["t"][i] = t
+                log["q"][i], log["qd"][i], log["tau"][i] = q, qd, tau_meas
+                log["r_base_w"][i] = r_b
+                log["quat_base_w"][i] = s.gt_quat_base_w.xyzw[:]
+                log["v_base_w"][i] = s.gt_v_base_w.v[:]
+                log["omega_base_w"][i] = s.gt_omega_base_w.v[:]
+                log["wrench_r"][i] = s.wrench_r_sole_w.fm[:]
+                log["wrench_l"][i] = s.wrench_l_sole_w.fm[:]
+                log["contact"][i] = (s.contact_r, s.contact_l)
+                log["answered"][i] = got
+                log["compute_ns"][i] = cmd.compute_ns if got else -1
+            p.stepSimulation(physicsClientId=cid)
+            summary["ticks"] = n
+            summary["sat_ticks"] += sat != 0
+            summary["qd_limit_ticks"] += s.qd_limit_mask != 0
+            tilt = math.degrees(math.acos(max(-1.0, min(1.0, R[2, 2]))))
+            summary["max_tilt_deg"] = max(summary["max_tilt_deg"], tilt)
+            zb = float(r_b[2])
+            summary["min_base_z"] = zb if summary["min_base_z"] is None else min(summary["min_base_z"], zb)
+            if not args.no_fall_stop and (zb - ground_z < FALL_BASE_Z or tilt > FALL_TILT_DEG):
+                summary["exit"], summary["error"] = EXIT_FELL, f"robot fell at t = {t:.3f} s"
+                break
+        wall = time.perf_counter() - t_loop
+        summary["wall_s"] = wall
+        summary["ticks_per_s"] = summary["ticks"] / wall if wall > 0 else None
+        # Clean shutdown: tell the controller, then catch late duplicates for a moment.
+        s.seq, s.flags = summary["ticks"] + 1, base_flags | T.SENSOR_FLAG_SHUTDOWN
+        if not summary["controller_shutdown"]:
+            link.send(s)
+            t_end = time.perf_counter()
+            while time.perf_counter() - t_end < 0.05:
+                if not link.wait_one(c, 0.01):
+                    continue
+                if c.flags & T.CMD_FLAG_SHUTDOWN:
+                    continue
+                if 0 < c.seq <= n_ticks and answered[c.seq]:
+                    summary["duplicates"] += 1
+        if log is not None:
+            k = summary["ticks"]
+            np.savez_compressed(args.log, **{key: v[:k] for key, v in log.items()})
+        return summary["exit"]
+    except LinkTerminated as e:
+        summary["exit"], summary["error"] = EXIT_SIGNAL, f"terminated: {e}"
+        return EXIT_SIGNAL
+    finally:
+        if link is not None:
+            link.close()
+        p.disconnect(cid)
+        line = json.dumps(summary)
+        print("SUMMARY " + line, flush=True)
+        if summary["error"]:
+            print(f"plant: error: {summary['error']}", file=sys.stderr, flush=True)
+        if args.summary:
+            with open(args.summary, "w") as f:
+                f.write(line + "\n")
+
+
+def main(argv=None) -> int:
+    args = build_parser().parse_args(argv)
+    return run(args)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,139 @@
+"""The plant without IPC: terrain layout, base-link frame conversion, contact wrenches, settle."""
+import math
+
+import numpy as np
+import pytest
+
+from dcmwalk_harness import plant as P
+from dcmwalk_harness.terrain import STAIRS_HEIGHTS_MM, build_terrain, footstep_foot, stairs_layout
+
+
+def test_stairs_layout():
+    boxes = stairs_layout()
+    assert [b.k for b in boxes] == list(range(2, 14))
+    assert footstep_foot(1) == "right" and footstep_foot(2) == "left"
+    heights = {b.k: round(2 * b.half_extents[2] * 1000) for b in boxes}
+    assert heights == {k: STAIRS_HEIGHTS_MM[k - 1] for k in range(2, 14)}
+    assert max(heights.values()) == 120 and heights[7] == heights[8] == 120
+    for b in boxes:
+        assert b.center[0] == pytest.approx(0.07 * b.k + 0.009)
+        assert b.center[1] == pytest.approx(-0.05 if b.foot == "right" else 0.05)
+        assert b.center[2] == pytest.approx(b.half_extents[2])  # standing on the ground
+    # no two boxes overlap (x and y intervals both intersecting with positive area)
+    for i, a in enumerate(boxes):
+        for b in boxes[i + 1:]:
+            dx = abs(a.center[0] - b.center[0]) - a.half_extents[0] - b.half_extents[0]
+            dy = abs(a.center[1] - b.center[1]) - a.half_extents[1] - b.half_extents[1]
+            assert dx >= -1e-12 or dy >= -1e-12, (a.k, b.k)
+    # why k = 1 has no box: it would overlap the right sole's initial footprint (x in -0.04..0.058)
+    k1 = 0.07 + 0.009 - 0.05
+    assert k1 < 0.009 + 0.049
+
+
+@pytest.fixture
+def sim():
+    import pybullet as p
+
+    cid = p.connect(p.DIRECT)
+    p.setGravity(0, 0, -9.81, physicsClientId=cid)
+    p.setPhysicsEngineParameter(fixedTimeStep=P.DT, numSolverIterations=50, numSubSteps=0, physicsClientId=cid)
+    yield p, cid
+    p.disconnect(cid)
+
+
+def test_base_link_frame_from_hips(sim):
+    """Base-link pose/twist vs an independent oracle: the base origin is the midpoint of the two
+    hip joints (link frames of the hip-yaw links), its velocity the finite difference of that."""
+    p, cid = sim
+    robot = P.Hoap2(p, cid)
+    rng = np.random.default_rng(1)
+    axis = rng.normal(size=3)
+    axis /= np.linalg.norm(axis)
+    quat = p.getQuaternionFromAxisAngle(axis.tolist(), 0.7)
+    robot.set_state(P.crouch_posture(robot.names), [0.1, -0.2, 1.0], quat)
+    p.resetBaseVelocity(robot.body, [0.3, -0.1, 0.2], [1.0, -2.0, 0.5], physicsClientId=cid)
+    p.setGravity(0, 0, 0, physicsClientId=cid)
+    hips = [robot.link["r_hip_yaw_link"], robot.link["l_hip_yaw_link"]]
+
+    def hip_mid():
+        ls = p.getLinkStates(robot.body, hips, computeForwardKinematics=1, physicsClientId=cid)
+        return 0.5 * (np.array(ls[0][4]) + np.array(ls[1][4])), np.array(ls[0][5])
+
+    r_b, q_b, r_c = robot.base_link_pose()
+    mid, hip_orn = hip_mid()
+    assert np.allclose(r_b, mid, atol=1e-9)
+    # hip-yaw link frames are parallel to the base at q = 0 and hip yaw is 0 in the crouch
+    assert abs(abs(np.dot(q_b, hip_orn)) - 1.0) < 1e-6
+    assert np.linalg.norm(r_c - r_b) > 0.05  # the inertial frame really differs
+    v_b, w_b = robot.base_link_twist(r_b, r_c)
+    # free flight, no gravity: central difference of the origin over one step
+    p.stepSimulation(physicsClientId=cid)
+    r1 = robot.base_link_pose()[0]
+    v1, w1 = robot.base_link_twist(r1, robot.base_link_pose()[2])
+    # joints carry no torque, so the internal motion perturbs ω slightly: compare loosely
+    assert np.allclose((r1 - r_b) / P.DT, 0.5 * (v_b + v1), atol=2e-3)
+    assert np.linalg.norm(v_b - np.array([0.3, -0.1, 0.2])) > 1e-3  # origin ≠ CoM velocity
+
+
+def test_settle_and_static_contact_wrench(sim):
+    """After the ruckig settle: feet carry the weight (Σ f_z = m g), the CoM ground projection
+    from the contact moments equals pybullet's CoM, and a horizontal push is opposed by friction."""
+    p, cid = sim
+    build_terrain(p, cid, "flat", 1.0)
+    robot = P.Hoap2(p, cid)
+    q0 = P.crouch_posture(robot.names)
+    P.settle_ruckig(p, cid, robot, q0, 0.5)
+    q, qd = robot.joint_state()
+    assert np.max(np.abs(q - q0)) < math.radians(0.5)
+    r_b = robot.base_link_pose()[0]
+    assert r_b[2] == pytest.approx(0.2102, abs=2e-3)
+    soles = robot.sole_positions()
+    (wr, cr), (wl, cl) = robot.foot_wrenches()
+    assert cr == 1 and cl == 1
+    f = wr[:3] + wl[:3]
+    assert f[2] == pytest.approx(robot.mass * 9.81, rel=1e-3)
+    assert np.hypot(f[0], f[1]) < 1e-2
+    # moment balance about the world origin: Σ (r_sole × f + m) + r_com × (m g) = 0
+    m_w = sum(np.cross(s, w[:3]) + w[3:] for s, w in zip(soles, (wr, wl)))
+    n = p.getNumJoints(robot.body, physicsClientId=cid)
+    masses = [p.getDynamicsInfo(robot.body, i, physicsClientId=cid)[0] for i in range(-1, n)]
+    coms = [np.array(p.getBasePositionAndOrientation(robot.body, physicsClientId=cid)[0])] + [
+        np.array(p.getLinkState(robot.body, i, computeForwardKinematics=1, physicsClientId=cid)[0]) for i in range(n)
+    ]
+    r_com = sum(m * c for m, c in zip(masses, coms)) / sum(masses)
+    com_xy_from_wrench = np.array([-m_w[1], m_w[0]]) / f[2]
+    assert np.allclose(com_xy_from_wrench, r_com[:2], atol=1e-3)
+    for _ in range(300):
+        robot.position_motors(q0, np.zeros(20))
+        p.applyExternalForce(robot.body, -1, [4.0, -2.0, 0.0], robot.base_link_pose()[0].tolist(), p.WORLD_FRAME,
+                             physicsClientId=cid)
+        p.stepSimulation(physicsClientId=cid)
+    (wr, _), (wl, _) = robot.foot_wrenches()
+    f = wr[:3] + wl[:3]
+    assert f[0] == pytest.approx(-4.0, abs=0.05) and f[1] == pytest.approx(2.0, abs=0.05)
+
+
+def test_torque_saturation_and_modes(sim):
+    p, cid = sim
+    robot = P.Hoap2(p, cid)
+    tau = np.zeros(20)
+    tau[3], tau[19] = 12.0, -9.5
+    applied, sat = robot.apply_torques(tau)
+    assert sat == (1 << 3) | (1 << 19)
+    assert applied[3] == 9.0 and applied[19] == -9.0
+    from dcmwalk_harness import ipc_types as T
+
+    c = T.CommandBlock()
+    c.mode = T.MODE_HOLD
+    c.q_ref.v[0], c.kp.v[0], c.kd.v[0], c.tau.v[0] = 0.1, 10.0, 0.5, 1.0
+    q, qd = np.zeros(20), np.zeros(20)
+    qd[0] = 2.0
+    assert P.command_torques(c, q, qd)[0] == pytest.approx(1.0 + 1.0 - 1.0)
+    c.mode = T.MODE_DAMPING
+    assert P.command_torques(c, q, qd)[0] == pytest.approx(-1.0)
+
+
+def test_crouch_postures():
+    names = ["r_hip_pitch", "r_knee", "r_ankle_pitch", "l_shoulder_pitch", "l_elbow_pitch", "r_hip_roll"]
+    q = P.crouch_posture(names, "stairs")
+    assert np.allclose(np.degrees(q), [-35, 70, -35, 100, -30, 0])

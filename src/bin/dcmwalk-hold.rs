@@ -1,0 +1,181 @@
+//! dcmwalk-hold: minimal lockstep controller that holds the hand-over posture with joint torques.
+//!
+//! τ = kp (q_ref − q) − kd q̇ + τ_g, `q_ref` = the joints of the first tick. Soft gains: an
+//! explicit joint PD with kd ≥ 1 N·m·s/rad is unstable at 1 ms on HOAP-2 (facts.md), so
+//! kd ≤ 0.05 by default. Exit codes: 0 the plant shut down cleanly, 3 no sensor sample within
+//! the peer timeout (plant dead or stalled) or link failure, 4 no plant at start, 130 signal.
+use clap::Parser;
+use core::time::Duration;
+use dcmwalk_ipc::*;
+use std::process::ExitCode;
+use std::time::Instant;
+
+#[derive(Parser, Debug)]
+#[command(about = "Hold the crouch of the pybullet HOAP-2 plant with joint torques over iceoryx2")]
+struct Args {
+    /// Service instance (dcmwalk/<instance>/...).
+    #[arg(long, default_value = DEFAULT_INSTANCE)]
+    instance: String,
+    /// listener | spin | hybrid (use the plant's mode).
+    #[arg(long, default_value = "listener")]
+    wait: String,
+    /// Hybrid mode: busy-poll time before sleeping (µs).
+    #[arg(long, default_value_t = 50.0)]
+    spin_budget_us: f64,
+    /// Seconds to wait for the plant's first sample.
+    #[arg(long, default_value_t = 30.0)]
+    handshake_timeout: f64,
+    /// Seconds without a sensor sample before the plant is declared dead (exit 3).
+    #[arg(long, default_value_t = 2.0)]
+    peer_timeout: f64,
+    /// Joint stiffness, legs (N·m/rad).
+    #[arg(long, default_value_t = 30.0)]
+    kp_leg: f64,
+    /// Joint stiffness, arms (N·m/rad).
+    #[arg(long, default_value_t = 5.0)]
+    kp_arm: f64,
+    /// Joint damping (N·m·s/rad); keep ≲ 0.05 (facts.md).
+    #[arg(long, default_value_t = 0.05)]
+    kd: f64,
+}
+
+const EXIT_PEER: u8 = 3;
+const EXIT_HANDSHAKE: u8 = 4;
+const EXIT_SIGNAL: u8 = 130;
+/// Legs are joints 0..12 in URDF order (docs/conventions.md).
+const N_LEG: usize = 12;
+
+/// Counters printed as the final `SUMMARY {json}` line.
+#[derive(Default, Debug)]
+struct Counters {
+    ticks: u64,
+    first_seq: u64,
+    last_seq: u64,
+    gaps: u64,
+    repeats: u64,
+    hellos: u64,
+    max_compute_ns: u64,
+}
+
+/// The hold law: joint PD about `q_ref` plus the gravity feed-forward `tau_g`.
+fn hold_torques(
+    s: &SensorBlock,
+    q_ref: &JointVector,
+    kp: &JointVector,
+    kd: f64,
+    tau_g: &JointVector,
+) -> JointVector {
+    let mut tau = JointVector::ZERO;
+    for j in 0..NJ {
+        tau.v[j] = kp.v[j] * (q_ref.v[j] - s.q.v[j]) - kd * s.qd.v[j] + tau_g.v[j];
+    }
+    tau
+}
+
+fn main() -> ExitCode {
+    let args = Args::parse();
+    let Some(wait) = WaitMode::parse(&args.wait) else {
+        eprintln!("dcmwalk-hold: --wait {:?}: expected listener | spin | hybrid", args.wait);
+        return ExitCode::from(2);
+    };
+    let cfg = LockstepConfig {
+        instance: args.instance.clone(),
+        node_name: "dcmwalk-hold".to_string(),
+        wait,
+        spin_budget: Duration::from_secs_f64(args.spin_budget_us * 1e-6),
+    };
+    let port = match ControllerPort::open(&cfg) {
+        Ok(p) => p,
+        Err(e) => {
+            eprintln!("dcmwalk-hold: setup failed: {e}");
+            return ExitCode::from(EXIT_PEER);
+        }
+    };
+    let mut kp = JointVector::ZERO;
+    for j in 0..NJ {
+        kp.v[j] = if j < N_LEG { args.kp_leg } else { args.kp_arm };
+    }
+    let tau_g = JointVector::ZERO;
+    let handshake_timeout = Duration::from_secs_f64(args.handshake_timeout);
+    let peer_timeout = Duration::from_secs_f64(args.peer_timeout);
+
+    let mut s = SensorBlock::default();
+    let mut q_ref: Option<JointVector> = None;
+    let mut c = Counters::default();
+    let code = loop {
+        let timeout = if c.ticks == 0 {
+            handshake_timeout
+        } else {
+            peer_timeout
+        };
+        match port.wait_sensor(&mut s, timeout) {
+            Ok(()) => {}
+            Err(LinkError::Timeout) if c.ticks == 0 && c.hellos == 0 => {
+                eprintln!(
+                    "dcmwalk-hold: error: no plant on instance {:?} within {} s",
+                    args.instance, args.handshake_timeout
+                );
+                break EXIT_HANDSHAKE;
+            }
+            Err(LinkError::Timeout) => {
+                eprintln!(
+                    "dcmwalk-hold: error: no sensor sample within {} s after seq {}: plant dead or stalled",
+                    timeout.as_secs_f64(),
+                    c.last_seq
+                );
+                break EXIT_PEER;
+            }
+            Err(LinkError::Terminated) => {
+                let _ = port.send_shutdown(c.last_seq);
+                eprintln!("dcmwalk-hold: terminated by signal, told the plant");
+                break EXIT_SIGNAL;
+            }
+            Err(e) => {
+                eprintln!("dcmwalk-hold: error: {e}");
+                break EXIT_PEER;
+            }
+        }
+        let t0 = Instant::now();
+        if s.flags & SENSOR_FLAG_SHUTDOWN != 0 {
+            break 0;
+        }
+        if s.flags & SENSOR_FLAG_HELLO != 0 {
+            c.hellos += 1;
+            if let Err(e) = port.answer_hello() {
+                eprintln!("dcmwalk-hold: error answering the handshake: {e}");
+                break EXIT_PEER;
+            }
+            continue;
+        }
+        if c.ticks > 0 && s.seq <= c.last_seq {
+            c.repeats += 1; // already answered: answer each seq once
+            continue;
+        }
+        if c.ticks == 0 {
+            c.first_seq = s.seq;
+        } else {
+            c.gaps += s.seq - c.last_seq - 1;
+        }
+        let q_ref = *q_ref.get_or_insert(s.q);
+        let mut cmd = CommandBlock {
+            seq: s.seq,
+            mode: MODE_TORQUE,
+            tau: hold_torques(&s, &q_ref, &kp, args.kd, &tau_g),
+            ..CommandBlock::default()
+        };
+        cmd.compute_ns = t0.elapsed().as_nanos() as u64;
+        if let Err(e) = port.send_command(&cmd) {
+            eprintln!("dcmwalk-hold: error sending seq {}: {e}", s.seq);
+            break EXIT_PEER;
+        }
+        c.ticks += 1;
+        c.last_seq = s.seq;
+        c.max_compute_ns = c.max_compute_ns.max(cmd.compute_ns);
+    };
+    println!(
+        "SUMMARY {{\"ticks\": {}, \"first_seq\": {}, \"last_seq\": {}, \"gaps\": {}, \"repeats\": {}, \
+         \"hellos\": {}, \"max_compute_ns\": {}, \"exit\": {}}}",
+        c.ticks, c.first_seq, c.last_seq, c.gaps, c.repeats, c.hellos, c.max_compute_ns, code
+    );
+    ExitCode::from(code)
+}
