@@ -359,6 +359,8 @@ def run(args) -> int:
                 summary["exit"], summary["error"] = EXIT_HANDSHAKE, "no controller answered the handshake"
                 return EXIT_HANDSHAKE
         summary["handshake_s"] = time.perf_counter() - t_hs
+        print(f"plant: handshake done, instance {args.instance!r}, {args.run}, wait {args.wait}",
+              file=sys.stderr, flush=True)
 
         n_ticks = int(round(args.duration / DT))
         answered = bytearray(n_ticks + 2)
