@@ -136,7 +136,8 @@ fn plant(instance: &str, duration: f64, peer_timeout: f64) -> Proc {
 
 fn hold(instance: &str, peer_timeout: f64) -> Proc {
     let mut cmd = Command::new(env!("CARGO_BIN_EXE_dcmwalk-hold"));
-    cmd.args(["--instance", instance])
+    cmd.current_dir(root())
+        .args(["--instance", instance])
         .args(["--peer-timeout", &peer_timeout.to_string()])
         .args(["--handshake-timeout", "120"]);
     Proc::spawn("dcmwalk-hold", cmd)

@@ -2,11 +2,23 @@
 //!
 //! τ = kp (q_ref − q) − kd q̇ + τ_g, `q_ref` = the joints of the first tick. Soft gains: an
 //! explicit joint PD with kd ≥ 1 N·m·s/rad is unstable at 1 ms on HOAP-2 (facts.md), so
-//! kd ≤ 0.05 by default. Exit codes: 0 the plant shut down cleanly, 3 no sensor sample within
+//! kd ≤ 0.05 by default.
+//!
+//! Gravity feed-forward τ_g: the joint rows of RNEA at qd = 0, qdd = 0 with the weight split
+//! half and half between the two soles as external wrenches: each sole gets f = (0, 0, M g / 2)
+//! acting on the vertical through the CoM, i.e. F_k = [f; (c − r_k)_xy × f] about the sole
+//! origin r_k (c: CoM). The two wrenches then sum to exactly the gravity wrench, so the six base
+//! rows vanish; the split between the feet (statically indeterminate) is the simple symmetric
+//! one, which is what a symmetric crouch needs. The base pose comes from the ground truth of the
+//! sensor block (a hold client, not the estimator). Exit codes: 0 the plant shut down cleanly, 3 no sensor sample within
 //! the peer timeout (plant dead or stalled) or link failure, 4 no plant at start, 130 signal.
 use clap::Parser;
 use core::time::Duration;
+use dcmwalk::model::{FrameId, Model, HOAP2_NJ, HOAP2_NV};
+use dcmwalk::rbd::{self, Data, RobotState, G_W};
 use dcmwalk_ipc::*;
+use glam::{DQuat, DVec3};
+use nalgebra::SVector;
 use std::process::ExitCode;
 use std::time::Instant;
 
@@ -37,6 +49,69 @@ struct Args {
     /// Joint damping (N·m·s/rad); keep ≲ 0.05 (facts.md).
     #[arg(long, default_value_t = 0.05)]
     kd: f64,
+    /// Robot model (must have the plant's joint order).
+    #[arg(long, default_value = "models/hoap2.urdf")]
+    urdf: String,
+    /// Leave out the gravity feed-forward (PD only).
+    #[arg(long)]
+    no_gravity: bool,
+}
+
+/// Rigid-body model and workspace of the gravity feed-forward (built at setup).
+struct GravityFf {
+    model: Model<HOAP2_NJ>,
+    data: Data<HOAP2_NJ, HOAP2_NV>,
+    soles: [FrameId; 2],
+    weight: f64,
+}
+
+impl GravityFf {
+    fn new(urdf: &str) -> Result<Self, String> {
+        let model = Model::<HOAP2_NJ>::from_urdf_file(urdf).map_err(|e| format!("{urdf}: {e}"))?;
+        const _: () = assert!(HOAP2_NJ == NJ);
+        let soles = [
+            model.frame_id("r_sole").map_err(|e| e.to_string())?,
+            model.frame_id("l_sole").map_err(|e| e.to_string())?,
+        ];
+        let weight = model.total_mass() * -G_W.z;
+        let data = Data::new(&model);
+        Ok(Self {
+            model,
+            data,
+            soles,
+            weight,
+        })
+    }
+
+    /// Joint rows of RNEA(q, 0, 0) with half the weight on each sole, on the CoM vertical.
+    fn torques(&mut self, s: &SensorBlock, out: &mut JointVector) {
+        let b = &s.gt_quat_base_w.xyzw;
+        let state = RobotState::<HOAP2_NJ> {
+            r_base_w: DVec3::from_array(s.gt_r_base_w.v),
+            quat_base_w: DQuat::from_xyzw(b[0], b[1], b[2], b[3]),
+            theta: SVector::from(s.q.v),
+            ..RobotState::default()
+        };
+        let (m, d) = (&self.model, &mut self.data);
+        rbd::kinematics(m, d, &state);
+        rbd::com(m, d);
+        let c = d.r_com_w;
+        let f = DVec3::new(0.0, 0.0, 0.5 * self.weight);
+        let mut ext = [(self.soles[0], SVector::<f64, 6>::zeros()); 2];
+        for (k, sole) in self.soles.iter().enumerate() {
+            let r_k = rbd::frame_placement(m, d, *sole).0;
+            let lever = DVec3::new(c.x - r_k.x, c.y - r_k.y, 0.0);
+            let mom = lever.cross(f);
+            ext[k] = (
+                *sole,
+                SVector::<f64, 6>::from([f.x, f.y, f.z, mom.x, mom.y, mom.z]),
+            );
+        }
+        let tau = rbd::rnea(m, d, &SVector::<f64, HOAP2_NV>::zeros(), &ext);
+        for j in 0..NJ {
+            out.v[j] = tau[6 + j];
+        }
+    }
 }
 
 const EXIT_PEER: u8 = 3;
@@ -95,7 +170,18 @@ fn main() -> ExitCode {
     for j in 0..NJ {
         kp.v[j] = if j < N_LEG { args.kp_leg } else { args.kp_arm };
     }
-    let tau_g = JointVector::ZERO;
+    let mut gravity = if args.no_gravity {
+        None
+    } else {
+        match GravityFf::new(&args.urdf) {
+            Ok(g) => Some(g),
+            Err(e) => {
+                eprintln!("dcmwalk-hold: setup failed: {e}");
+                return ExitCode::from(2);
+            }
+        }
+    };
+    let mut tau_g = JointVector::ZERO;
     let handshake_timeout = Duration::from_secs_f64(args.handshake_timeout);
     let peer_timeout = Duration::from_secs_f64(args.peer_timeout);
 
@@ -157,6 +243,9 @@ fn main() -> ExitCode {
             c.gaps += s.seq - c.last_seq - 1;
         }
         let q_ref = *q_ref.get_or_insert(s.q);
+        if let Some(g) = gravity.as_mut() {
+            g.torques(&s, &mut tau_g);
+        }
         let mut cmd = CommandBlock {
             seq: s.seq,
             mode: MODE_TORQUE,
