@@ -11,7 +11,8 @@ use dcmwalk::control::distribution::{
 };
 use dcmwalk::control::ik::{
     bias_to_quasi, end_link_accel_ref, jacobian_to_quasi, joint_damping_accel, joint_mask,
-    EndLinkDesired, IkDoubleSupport, IkSingleSupport, Task1, Task2, HOAP2_ARM_JOINTS,
+    momentum_rate_ref, EndLinkDesired, IkDoubleSupport, IkSingleSupport, Task1, Task2,
+    HOAP2_ARM_JOINTS,
 };
 use dcmwalk::control::torque::{
     qdd_quasi_from_usual, qdd_usual_from_quasi, split_torques, subtract_contact_forces,
@@ -88,14 +89,7 @@ fn tick(x: &Inputs, ik_ss: &mut IkSingleSupport<NV>, ik_ds: &mut IkDoubleSupport
     let d = dcm_stage(mass, w, g.k_x, &x.r_c, &x.v_c, &x.r_c, &Vector3::zeros()).unwrap();
     let a = angular_stage(g.k_wb, g.k_ob, &x.i_c, &x.i_c_dot, &x.rot, &x.rot, &x.omega);
     let wd = wrench_demand(&d.p_dot_ref_w, &a.l_dot_ref_w, mass, &g_w);
-    let l_dot_ref = Vector6::new(
-        d.p_dot_ref_w.x,
-        d.p_dot_ref_w.y,
-        d.p_dot_ref_w.z,
-        a.l_dot_ref_w.x,
-        a.l_dot_ref_w.y,
-        a.l_dot_ref_w.z,
-    );
+    let l_dot_ref = momentum_rate_ref(&d.p_dot_ref_w, &a.l_dot_ref_w);
     let (r_r, r_l) = (Vector3::new(0.0, -0.04, 0.0), Vector3::new(0.0, 0.04, 0.0));
     let mut sum = 0.0;
     for rule in [

@@ -43,6 +43,18 @@ pub fn bias_to_quasi<const R: usize, const NV: usize>(
     jdot_qd_w - j_w.fixed_view::<R, 3>(0, 0) * a_com_bias_w
 }
 
+/// `L̇_C^ref = [ṗ^ref; l̇_C^ref]` (the centroidal rows of task 1, (18)).
+pub fn momentum_rate_ref(p_dot_ref_w: &Vector3<f64>, l_dot_ref_w: &Vector3<f64>) -> Vector6<f64> {
+    Vector6::new(
+        p_dot_ref_w.x,
+        p_dot_ref_w.y,
+        p_dot_ref_w.z,
+        l_dot_ref_w.x,
+        l_dot_ref_w.y,
+        l_dot_ref_w.z,
+    )
+}
+
 /// Desired motion of an end link (21): pose, twist, acceleration (world, at the frame origin).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct EndLinkDesired {
