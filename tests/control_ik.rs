@@ -262,3 +262,49 @@ fn double_support_priorities_hold() {
     // q̈_1 is the minimum-norm solution: orthogonal to the null space of A₁.
     assert!(ik.qdd_1.dot(&ik.qdd_3).abs() < 1e-9 * ik.qdd_1.norm() * ik.qdd_3.norm());
 }
+
+/// The stages agree on the centroidal dynamics: with `q̈` from the IK (task 1) and `F` from the
+/// distribution (15)–(16), `M r̈_C = Σ f_k + M g` and `l̇_C = A_M,ω q̈ + c_m = Σ (r_k − r_C) × f_k + m_k`.
+#[test]
+fn ik_and_distribution_agree_on_centroidal_dynamics() {
+    use dcmwalk::control::distribution::{
+        distribute_double, lever_shares, wrench_demand, Vector12,
+    };
+    use dcmwalk::control::ik::momentum_rate_ref;
+    let mut rng = Lcg(23);
+    let mass = 7.0;
+    let g_w = Vector3::new(0.0, 0.0, -9.81);
+    let mut a_m = structured_a_m(&mut rng);
+    a_m.fixed_view_mut::<3, 3>(0, 0)
+        .copy_from(&(mass * Matrix3::identity()));
+    let c_m = rng.vec3();
+    let (p_dot, l_dot) = (10.0 * rng.vec3(), rng.vec3());
+    let l_dot_ref = momentum_rate_ref(&p_dot, &l_dot);
+    let jc = [rng.mat::<6, NV>(), rng.mat::<6, NV>()];
+    let jc_b = [rng.vec::<6>(), rng.vec::<6>()];
+    let t1 = Task1 {
+        a_m: &a_m,
+        c_m: &c_m,
+        l_dot_ref: &l_dot_ref,
+        j_contact_hat: &jc,
+        jdot_qd_contact_hat: &jc_b,
+    };
+    let mut ik = IkDoubleSupport::<NV>::new();
+    let qdd = ik
+        .solve(&t1, None, &SVector::zeros(), DEFAULT_DAMPING)
+        .unwrap();
+    let r_c = Vector3::new(0.01, 0.0, 0.24);
+    let (r_r, r_l) = (Vector3::new(0.0, -0.04, 0.0), Vector3::new(0.0, 0.04, 0.0));
+    let w = wrench_demand(&p_dot, &l_dot, mass, &g_w);
+    let sh = lever_shares(&r_r, &r_l, &(r_c + 0.3 * (r_r - r_c)));
+    let f = distribute_double(&w, &r_r, &r_l, &r_c, sh, &Vector12::zeros()).unwrap();
+    let (f_r, f_l) = (f.fixed_rows::<3>(0), f.fixed_rows::<3>(6));
+    let lin = mass * qdd.fixed_rows::<3>(0) - (f_r + f_l + mass * g_w);
+    assert!(lin.norm() < 1e-9, "linear: {lin}");
+    let l_motion = (a_m * qdd).fixed_rows::<3>(3) + c_m;
+    let l_contact = (r_r - r_c).cross(&f_r.into_owned())
+        + f.fixed_rows::<3>(3)
+        + (r_l - r_c).cross(&f_l.into_owned())
+        + f.fixed_rows::<3>(9);
+    assert!((l_motion - l_contact).norm() < 1e-9);
+}

@@ -77,7 +77,8 @@ pub fn vrp_index_point(
     }
 }
 
-/// Shares of the chosen rule.
+/// Shares of the chosen rule (double support only: in single support `C_c` is square and
+/// [`distribute_single`] is exact whatever the rule).
 pub fn shares(rule: DistributionRule, input: &ShareInputs) -> Shares {
     match rule {
         DistributionRule::VrpLever => {
