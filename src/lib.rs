@@ -1,5 +1,6 @@
 //! dcmwalk: whole-body DCM/VRP walking controller (see `../shared/docs/method.md`).
 pub mod control;
+pub mod controller;
 pub mod geom;
 pub mod linalg;
 pub mod model;
