@@ -1,0 +1,98 @@
+//! One benchmark per rigid-body algorithm (HOAP-2, NV = 26). Compare with Pinocchio's figures in
+//! shared/docs/facts.md: FK 0.61 µs, CRBA 1.16, RNEA 2.55, NLE 2.52, centroidal 1.36, CoM 0.75.
+use criterion::{criterion_group, criterion_main, Criterion};
+use dcmwalk::model::{Hoap2Data, Hoap2Model, HOAP2_NJ, HOAP2_NV};
+use dcmwalk::rbd::{self, RobotState};
+use glam::{DQuat, DVec3};
+use nalgebra::{SMatrix, SVector};
+use std::hint::black_box;
+
+const NV: usize = HOAP2_NV;
+
+fn bench(c: &mut Criterion) {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("models/hoap2.urdf");
+    let model = Hoap2Model::from_urdf_file(path).expect("model");
+    let mut data = Hoap2Data::new(&model);
+    let frames =
+        ["r_sole", "l_sole", "r_hand_ee", "l_hand_ee"].map(|n| model.frame_id(n).expect("frame"));
+    let state = RobotState::<HOAP2_NJ> {
+        r_base_w: DVec3::new(0.0, 0.0, 0.21),
+        quat_base_w: DQuat::from_rotation_y(0.1),
+        theta: SVector::from_fn(|k, _| 0.05 * k as f64),
+        v_base_w: DVec3::new(0.1, 0.0, 0.0),
+        omega_base_w: DVec3::new(0.0, 0.2, 0.1),
+        theta_dot: SVector::from_fn(|k, _| 0.1 * k as f64 - 1.0),
+    };
+    let qdd = SVector::<f64, NV>::from_fn(|k, _| (k as f64).sin());
+    let wrenches = [
+        (frames[0], SVector::<f64, 6>::repeat(1.0)),
+        (frames[1], SVector::<f64, 6>::repeat(-0.5)),
+    ];
+    rbd::kinematics(&model, &mut data, &state);
+    rbd::crba(&model, &mut data);
+    rbd::centroidal(&model, &mut data);
+
+    c.bench_function("kinematics (FK + velocities + bias accelerations)", |b| {
+        b.iter(|| rbd::kinematics(&model, &mut data, black_box(&state)))
+    });
+    let mut js = [SMatrix::<f64, 6, NV>::zeros(); 4];
+    c.bench_function("frame_jacobian x4", |b| {
+        b.iter(|| {
+            for (f, j) in frames.iter().zip(js.iter_mut()) {
+                rbd::frame_jacobian(&model, &data, *f, j);
+            }
+            black_box(&js);
+        })
+    });
+    c.bench_function("frame_bias_acceleration x4", |b| {
+        b.iter(|| frames.map(|f| rbd::frame_bias_acceleration(&model, &data, black_box(f))))
+    });
+    c.bench_function("crba", |b| b.iter(|| rbd::crba(&model, &mut data)));
+    c.bench_function("rnea (2 wrenches)", |b| {
+        b.iter(|| *rbd::rnea(&model, &mut data, black_box(&qdd), &wrenches))
+    });
+    c.bench_function("nonlinear_effects", |b| {
+        b.iter(|| *rbd::nonlinear_effects(&model, &mut data))
+    });
+    let mut jc = SMatrix::<f64, 3, NV>::zeros();
+    c.bench_function("com + com_jacobian", |b| {
+        b.iter(|| {
+            rbd::com(&model, &mut data);
+            rbd::com_jacobian(&model, &data, &mut jc);
+            black_box(&jc);
+        })
+    });
+    c.bench_function("centroidal", |b| {
+        b.iter(|| rbd::centroidal(&model, &mut data))
+    });
+    let mut mm = SMatrix::<f64, NV, NV>::zeros();
+    c.bench_function("mass_matrix_centroidal", |b| {
+        b.iter(|| {
+            rbd::mass_matrix_centroidal(&data, &mut mm);
+            black_box(&mm);
+        })
+    });
+    c.bench_function(
+        "per-tick set (kin, 4 J + bias, crba, centroidal, M_M, rnea)",
+        |b| {
+            b.iter(|| {
+                rbd::kinematics(&model, &mut data, black_box(&state));
+                for (f, j) in frames.iter().zip(js.iter_mut()) {
+                    rbd::frame_jacobian(&model, &data, *f, j);
+                    black_box(rbd::frame_bias_acceleration(&model, &data, *f));
+                }
+                rbd::crba(&model, &mut data);
+                rbd::centroidal(&model, &mut data);
+                rbd::mass_matrix_centroidal(&data, &mut mm);
+                black_box(*rbd::rnea(&model, &mut data, &qdd, &wrenches))
+            })
+        },
+    );
+}
+
+criterion_group! {
+    name = benches;
+    config = Criterion::default().warm_up_time(std::time::Duration::from_millis(300)).measurement_time(std::time::Duration::from_secs(1));
+    targets = bench
+}
+criterion_main!(benches);
