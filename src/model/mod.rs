@@ -453,7 +453,7 @@ impl<const NJ: usize> Model<NJ> {
             })
     }
 
-    /// The frame behind an id (falls back to the first frame, the root, for an id of another model).
+    /// The frame behind an id (`None` only for an id made by another, larger model).
     #[inline]
     pub fn frame(&self, id: FrameId) -> Option<&Frame> {
         self.frames.get(id.0)
