@@ -44,6 +44,9 @@ mod tests {
         let a = Vector3::new(0.3, -1.2, 2.0);
         let b = Vector3::new(-0.7, 0.4, 1.1);
         assert!((skew(&a) * b - a.cross(&b)).norm() < 1e-15);
-        assert_eq!(to_glam(&to_na(DVec3::new(1., 2., 3.))), DVec3::new(1., 2., 3.));
+        assert_eq!(
+            to_glam(&to_na(DVec3::new(1., 2., 3.))),
+            DVec3::new(1., 2., 3.)
+        );
     }
 }

@@ -1,14 +1,11 @@
 //! Every rigid-body quantity against Pinocchio golden values (harness/tools/gen_golden.py).
 //! Tolerance per entry: `|ours − pin| ≤ 1e-9 (|pin| + 1e-3 max|PIN|)` — relative, with a floor
 //! at a thousandth of the quantity's largest entry (structural zeros compare near-absolutely).
-use dcmwalk::model::{FrameId, Hoap2Data, Hoap2Model, HOAP2_NJ, HOAP2_NV};
-use dcmwalk::rbd::{self, RobotState};
+use dcmwalk::model::{FrameId, Model, HOAP2_NJ, HOAP2_NV};
+use dcmwalk::rbd::{self, Data, RobotState};
 use glam::{DQuat, DVec3};
 use nalgebra::{SMatrix, SVector};
 use serde_json::Value;
-
-const NJ: usize = HOAP2_NJ;
-const NV: usize = HOAP2_NV;
 
 fn root() -> std::path::PathBuf {
     std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR"))
@@ -64,7 +61,7 @@ fn row_major<const R: usize, const C: usize>(m: &SMatrix<f64, R, C>) -> Vec<f64>
     out
 }
 
-fn state_of(c: &Value) -> RobotState<NJ> {
+fn state_of<const NJ: usize>(c: &Value) -> RobotState<NJ> {
     let q = vals(&c["quat_base_w"]);
     RobotState {
         r_base_w: v3(&c["r_base_w"]),
@@ -78,11 +75,23 @@ fn state_of(c: &Value) -> RobotState<NJ> {
 
 #[test]
 fn golden_hoap2_against_pinocchio() {
-    let text =
-        std::fs::read_to_string(root().join("tests/fixtures/golden_hoap2.json")).expect("fixture");
+    check::<HOAP2_NJ, HOAP2_NV>("models/hoap2.urdf", "tests/fixtures/golden_hoap2.json", 20);
+}
+
+#[test]
+fn golden_hoap2_25_against_pinocchio() {
+    check::<25, 31>(
+        "models/hoap2_25.urdf",
+        "tests/fixtures/golden_hoap2_25.json",
+        3,
+    );
+}
+
+fn check<const NJ: usize, const NV: usize>(urdf: &str, fixture: &str, min_cases: usize) {
+    let text = std::fs::read_to_string(root().join(fixture)).expect("fixture");
     let g: Value = serde_json::from_str(&text).expect("json");
-    let model = Hoap2Model::from_urdf_file(root().join("models/hoap2.urdf")).expect("model");
-    let mut data = Hoap2Data::new(&model);
+    let model = Model::<NJ>::from_urdf_file(root().join(urdf)).expect("model");
+    let mut data = Data::<NJ, NV>::new(&model);
     let names: Vec<String> = g["joint_names"]
         .as_array()
         .unwrap()
@@ -96,10 +105,10 @@ fn golden_hoap2_against_pinocchio() {
     );
     assert!((model.total_mass() - g["mass"].as_f64().unwrap()).abs() < 1e-12);
     let cases = g["cases"].as_array().unwrap();
-    assert!(cases.len() >= 20);
+    assert!(cases.len() >= min_cases);
     let mut ck = Checker { worst: Vec::new() };
     for c in cases {
-        let st = state_of(c);
+        let st = state_of::<NJ>(c);
         rbd::kinematics(&model, &mut data, &st);
         for name in ["r_sole", "l_sole", "r_hand_ee", "l_hand_ee"] {
             let f = model.frame_id(name).unwrap();
@@ -197,6 +206,6 @@ fn golden_hoap2_against_pinocchio() {
         ck.cmp("I_C w + H_C thetadot", l.as_slice(), &vals(&c["l_c"]));
     }
     for (w, e) in &ck.worst {
-        println!("{w:28} worst relative error {e:.2e}");
+        println!("{urdf}: {w:28} worst relative error {e:.2e}");
     }
 }

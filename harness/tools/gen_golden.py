@@ -11,7 +11,9 @@ Conversions (R = base rotation, S = diag(R, R, E)):
   vdot_pin = [R^T vdot_B - (R^T w_B) x (R^T v_B); R^T wdot_B; theta_ddot]
 Pinocchio's q stores the base quaternion as (x, y, z, w).
 
-Usage: python harness/tools/gen_golden.py [--out FILE] [--n 20] [--seed 1]
+Usage: python harness/tools/gen_golden.py [--urdf models/hoap2.urdf] [--out FILE] [--n 20] [--seed 1]
+The committed fixtures: the defaults (tests/fixtures/golden_hoap2.json) and
+  --urdf models/hoap2_25.urdf --out tests/fixtures/golden_hoap2_25.json --n 3 --seed 2
 """
 import argparse
 import json
@@ -59,14 +61,15 @@ def random_rotation(rng):
 
 def main():
     ap = argparse.ArgumentParser()
+    ap.add_argument("--urdf", default=URDF)
     ap.add_argument("--out", default=OUT)
     ap.add_argument("--n", type=int, default=20)
     ap.add_argument("--seed", type=int, default=1)
     args = ap.parse_args()
 
-    model = pin.buildModelFromUrdf(URDF, pin.JointModelFreeFlyer())
+    model = pin.buildModelFromUrdf(args.urdf, pin.JointModelFreeFlyer())
     data = model.createData()
-    joints = urdf_joints(URDF)
+    joints = urdf_joints(args.urdf)
     nj = len(joints)
     nv = model.nv
     assert nv == nj + 6
@@ -215,7 +218,7 @@ def main():
         )
     out = {
         "generator": "harness/tools/gen_golden.py (Pinocchio %s)" % pin.__version__,
-        "urdf": "models/hoap2.urdf",
+        "urdf": os.path.relpath(os.path.abspath(args.urdf), ROOT),
         "layout": "matrices row-major (mass_matrix_upper: upper triangle row by row); "
         "spatial vectors [linear; angular], world-aligned; quat (x, y, z, w)",
         "joint_names": [n for n, _, _ in joints],
