@@ -100,6 +100,7 @@ fn rbd_tick_allocates_nothing() {
             let qd_m = rbd::t_mul(&data, &data.qd);
             sum += rbd::t_inv_mul(&data, &qd_m)[0];
             rbd::mass_matrix_centroidal(&data, &mut mm);
+            rbd::jacobian_centroidal(&data, &j.clone_owned(), &mut j);
             sum += mm[(3, 3)] + jc[(0, 0)] + data.centroidal.c_m[0];
         }
         sum

@@ -102,6 +102,14 @@ fn t_transform_and_centroidal_mass_matrix() {
                 < 1e-15
         );
         assert!((cen.j_com_theta - t.fixed_view::<3, NJ>(0, 6)).amax() < 1e-15);
+        // Ĵ = J T⁻¹ by blocks; Ĵ q̇_M = J qd; J̇̂ q̇_M = J̇ qd − J[:, 0..3] a_C0 (conventions.md).
+        let f = m.frame_id("l_sole").unwrap();
+        let mut j = SMatrix::<f64, 6, NV>::zeros();
+        let mut jh = SMatrix::<f64, 6, NV>::zeros();
+        rbd::frame_jacobian(&m, &d, f, &mut j);
+        rbd::jacobian_centroidal(&d, &j, &mut jh);
+        assert!((jh - j * t_inv).amax() < 1e-13);
+        assert!((jh * qd_m - j * qd).amax() < 1e-13);
         // I_C symmetric positive definite.
         assert!((cen.i_c - cen.i_c.transpose()).amax() < 1e-15);
         assert!(cen.i_c.cholesky().is_some());

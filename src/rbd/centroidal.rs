@@ -16,9 +16,9 @@ pub struct Centroidal<const NJ: usize, const NV: usize> {
     pub i_c: Matrix3<f64>,
     /// Coupling inertia `H_C` (3×NJ): `l_C = I_C ω_B + H_C θ̇`.
     pub h_c: SMatrix<f64, 3, NJ>,
-    /// Centroidal momentum matrix in quasi-velocities, `A_M = [[M E, 0, 0], [0, I_C, H_C]]` (8).
+    /// Centroidal momentum matrix in quasi-velocities, `A_M = [[M E, 0, 0], [0, I_C, H_C]]` (method.md (8)).
     pub a_m: SMatrix<f64, 6, NV>,
-    /// `c_m = İ_C ω_B + Ḣ_C θ̇` (6): `l̇_C = I_C ω̇_B + H_C θ̈ + c_m`; `Ȧ_M q̇_M = [0; c_m]`.
+    /// `c_m = İ_C ω_B + Ḣ_C θ̇` (method.md (6)): `l̇_C = I_C ω̇_B + H_C θ̈ + c_m`; `Ȧ_M q̇_M = [0; c_m]`.
     pub c_m: Vector3<f64>,
     /// `İ_C` (method.md §10 formula).
     pub i_c_dot: Matrix3<f64>,
@@ -66,7 +66,7 @@ fn point_rate(m: f64, d: DVec3, dd: DVec3) -> DMat3 {
 }
 
 /// Centroidal quantities of method.md §1–2 into `data.centroidal` (also runs [`com`]):
-/// `I_C`, `H_C` (l_C = I_C ω_B + H_C θ̇), `A_M` (8), `c_m` (6) = `l̇_C` at `qdd_M = 0`
+/// `I_C`, `H_C` (l_C = I_C ω_B + H_C θ̇), `A_M` (8), `c_m` (6) of method.md = `l̇_C` at `qdd_M = 0`
 /// = `Σ_i (c_i − r_C) × m_i a_ci + I_i α_i + ω_i × I_i ω_i` with the bias accelerations,
 /// `İ_C` (method.md §10), `r_CB`, `J_Cθ`. After [`super::kinematics`].
 pub fn centroidal<const NJ: usize, const NV: usize>(model: &Model<NJ>, data: &mut Data<NJ, NV>) {
@@ -177,4 +177,21 @@ pub fn mass_matrix_centroidal<const NJ: usize, const NV: usize>(
     r1.gemm_tr(1.0, &x, &b0, 1.0);
     let mut r2 = out.fixed_rows_mut::<NJ>(6);
     r2.gemm_tr(-1.0, j, &b0, 1.0);
+}
+
+/// Any usual-coordinate Jacobian mapped to quasi-velocities, `Ĵ = J T⁻¹` (method.md §1), by
+/// blocks: columns `3..6` gain `J[:, 0..3] [r_CB]×`, columns `6..` lose `J[:, 0..3] J_Cθ`.
+/// The matching bias is `J̇̂ q̇_M = J̇ qd − J[:, 0..3] a_com_bias_w`. After [`centroidal`].
+pub fn jacobian_centroidal<const R: usize, const NJ: usize, const NV: usize>(
+    data: &Data<NJ, NV>,
+    j: &SMatrix<f64, R, NV>,
+    out: &mut SMatrix<f64, R, NV>,
+) {
+    let cen = &data.centroidal;
+    let x = crate::geom::skew(&cen.r_cb_w);
+    out.copy_from(j);
+    let j0 = j.fixed_columns::<3>(0);
+    out.fixed_columns_mut::<3>(3).gemm(1.0, &j0, &x, 1.0);
+    out.fixed_columns_mut::<NJ>(6)
+        .gemm(-1.0, &j0, &cen.j_com_theta, 1.0);
 }

@@ -10,15 +10,21 @@
 //! 2. Then in any order: [`frame_placement`], [`frame_velocity`], [`frame_jacobian`],
 //!    [`frame_bias_acceleration`], [`crba`], [`rnea`], [`nonlinear_effects`], [`gravity`],
 //!    [`com`], [`com_jacobian`] (after `com`), [`centroidal`] (computes the CoM itself).
-//! 3. [`t_mul`], [`t_inv_mul`] read `data.centroidal` (after [`centroidal`]);
+//! 3. [`t_mul`], [`t_inv_mul`], [`jacobian_centroidal`] read `data.centroidal` (after
+//!    [`centroidal`]);
 //!    [`mass_matrix_centroidal`] reads `data.mass_matrix` and `data.centroidal` (after [`crba`]
 //!    and [`centroidal`]).
 //!
-//! Deviations from the API brief: none in names or signatures. Choices: `data.r_com_w`,
-//! `data.v_com_w`, `data.a_com_bias_w` are glam `DVec3` (3-D geometry, like `RobotState`); every
-//! field of `data.centroidal` is nalgebra (task-level). [`nonlinear_effects`] and [`gravity`]
-//! return `&SVector` stored in `data.nle` / `data.g`. [`centroidal`] also stores `l_c`
-//! (angular momentum about the CoM) and `mass`.
+//! Deviations from the API brief: none in names or meaning. Choices the brief left open:
+//! - `data.r_com_w`, `data.v_com_w`, `data.a_com_bias_w` are glam `DVec3` (3-D geometry, like
+//!   `RobotState`); every field of `data.centroidal` is nalgebra (task-level), including
+//!   `r_cb_w: Vector3`, `c_m: Vector3` (the angular part of `Ȧ_M q̇_M = [0; c_m]`).
+//! - `com_jacobian(model, data, &mut SMatrix<f64, 3, NV>)` (same shape as `frame_jacobian`).
+//! - [`nonlinear_effects`] and [`gravity`] return `&SVector` stored in `data.nle` / `data.g`.
+//! - [`centroidal`] runs [`com`] itself and also stores `l_c` (angular momentum about the CoM)
+//!   and `mass`; it does not need [`crba`].
+//! - `continuous` joints load as revolute with infinite position limits.
+//! - Extra: [`jacobian_centroidal`] (`Ĵ = J T⁻¹` by blocks) and [`posture`] (setup only): the paper's crouch and the CoM height above the soles (`z̄`).
 mod centroidal;
 mod com;
 mod crba;
@@ -27,7 +33,9 @@ mod kinematics;
 pub mod posture;
 mod rnea;
 
-pub use centroidal::{centroidal, mass_matrix_centroidal, t_inv_mul, t_mul, Centroidal};
+pub use centroidal::{
+    centroidal, jacobian_centroidal, mass_matrix_centroidal, t_inv_mul, t_mul, Centroidal,
+};
 pub use com::{com, com_jacobian};
 pub use crba::crba;
 pub use jacobian::{frame_bias_acceleration, frame_jacobian};
