@@ -65,13 +65,16 @@ fn point_rate(m: f64, d: DVec3, dd: DVec3) -> DMat3 {
     (DMat3::from_diagonal(DVec3::splat(s)) - outer(dd, d) - outer(d, dd)) * m
 }
 
-/// Centroidal quantities of method.md §1–2 into `data.centroidal` (also runs [`com`]):
+/// Centroidal quantities of method.md §1–2 into `data.centroidal` (also runs [`com`]; reuses the
+/// subtree inertias of [`super::crba`] when it ran after the last [`super::kinematics`]):
 /// `I_C`, `H_C` (l_C = I_C ω_B + H_C θ̇), `A_M` (8), `c_m` (6) of method.md = `l̇_C` at `qdd_M = 0`
 /// = `Σ_i (c_i − r_C) × m_i a_ci + I_i α_i + ω_i × I_i ω_i` with the bias accelerations,
 /// `İ_C` (method.md §10), `r_CB`, `J_Cθ`. After [`super::kinematics`].
 pub fn centroidal<const NJ: usize, const NV: usize>(model: &Model<NJ>, data: &mut Data<NJ, NV>) {
     com(model, data);
-    composite_inertias(model, data);
+    if !data.composite_valid {
+        composite_inertias(model, data); // else reuse those of `crba` at this state
+    }
     let r_c = data.r_com_w;
     let v_c = data.v_com_w;
     let rb = data.base.r_w;

@@ -18,6 +18,7 @@ pub(crate) fn composite_inertias<const NJ: usize, const NV: usize>(
     model: &Model<NJ>,
     data: &mut Data<NJ, NV>,
 ) {
+    data.composite_valid = true;
     let o = data.base.r_w;
     data.composite_base = body_composite(model.base.mass, data.base.c_w - o, data.base.inertia_w);
     for k in 0..NJ {

@@ -27,6 +27,7 @@ pub fn kinematics<const NJ: usize, const NV: usize>(
         alpha_bias_w: DVec3::ZERO,
     };
     data.qd = state.qd::<NV>();
+    data.composite_valid = false;
     for &k in &model.topo {
         let body = &model.bodies[k];
         let p = *data.body(body.parent);

@@ -191,6 +191,8 @@ pub struct Data<const NJ: usize, const NV: usize> {
     // RNEA scratch: (angular, linear origin) accelerations and (force, moment about r_base_w).
     pub(crate) acc: [(DVec3, DVec3); NJ],
     pub(crate) wrench: [(DVec3, DVec3); NJ],
+    // `composite` holds the subtree inertias of the current kinematics (reset by `kinematics`).
+    pub(crate) composite_valid: bool,
 }
 
 impl<const NJ: usize, const NV: usize> Data<NJ, NV> {
@@ -219,6 +221,7 @@ impl<const NJ: usize, const NV: usize> Data<NJ, NV> {
             centroidal: Centroidal::default(),
             acc: [(DVec3::ZERO, DVec3::ZERO); NJ],
             wrench: [(DVec3::ZERO, DVec3::ZERO); NJ],
+            composite_valid: false,
         }
     }
 
