@@ -24,8 +24,7 @@ use crate::control::distribution::{
 };
 use crate::control::ik::{
     bias_to_quasi, end_link_accel_ref, jacobian_to_quasi, joint_damping_accel, momentum_rate_ref,
-    EndLinkDesired,
-    IkDoubleSupport, IkSingleSupport, Task1, Task2,
+    EndLinkDesired, IkDoubleSupport, IkSingleSupport, Task1, Task2,
 };
 use crate::control::torque::{qdd_usual_from_quasi, split_torques};
 use crate::control::{ControlConfig, StageError};
@@ -460,12 +459,7 @@ impl<const NJ: usize, const NV: usize> Controller<NJ, NV> {
         let l_dot_ref = momentum_rate_ref(&dcm.p_dot_ref_w, &ang.l_dot_ref_w);
 
         // §6 wrench distribution (15)–(16). Contact points: the sole frames.
-        let w = wrench_demand(
-            &dcm.p_dot_ref_w,
-            &ang.l_dot_ref_w,
-            mass,
-            &to_na(G_W),
-        );
+        let w = wrench_demand(&dcm.p_dot_ref_w, &ang.l_dot_ref_w, mass, &to_na(G_W));
         let (f_r, f_l, sh) = match s.support {
             Support::Both => {
                 let sh = shares(
@@ -473,11 +467,7 @@ impl<const NJ: usize, const NV: usize> Controller<NJ, NV> {
                     &ShareInputs {
                         r_right_w: self.right.r_w,
                         r_left_w: self.left.r_w,
-                        r_vrp_index_w: vrp_index_point(
-                            cfg.vrp_index,
-                            &s.r_vrp_w,
-                            &dcm.r_vrp_ref_w,
-                        ),
+                        r_vrp_index_w: vrp_index_point(cfg.vrp_index, &s.r_vrp_w, &dcm.r_vrp_ref_w),
                         v_com_w,
                         omega_x: self.omega_x,
                     },

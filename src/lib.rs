@@ -1,4 +1,5 @@
 //! dcmwalk: whole-body DCM/VRP walking controller (see `../shared/docs/method.md`).
+pub mod alloc_count;
 pub mod control;
 pub mod controller;
 pub mod geom;

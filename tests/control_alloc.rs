@@ -20,43 +20,10 @@ use dcmwalk::control::torque::{
 use dcmwalk::control::{DistributionRule, Gains};
 use dcmwalk::linalg::{DampedPinv, DEFAULT_DAMPING};
 use nalgebra::{Matrix3, SMatrix, SVector, Vector3, Vector6};
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::cell::Cell;
 use std::hint::black_box;
-use std::sync::atomic::{AtomicUsize, Ordering};
-
-struct Counting;
-static ALLOCS: AtomicUsize = AtomicUsize::new(0);
-thread_local! {
-    static ARMED: Cell<bool> = const { Cell::new(false) };
-}
-
-fn note() {
-    if ARMED.try_with(|a| a.get()).unwrap_or(false) {
-        ALLOCS.fetch_add(1, Ordering::Relaxed);
-    }
-}
-
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        note();
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn alloc_zeroed(&self, layout: Layout) -> *mut u8 {
-        note();
-        unsafe { System.alloc_zeroed(layout) }
-    }
-    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        note();
-        unsafe { System.realloc(ptr, layout, new_size) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        unsafe { System.dealloc(ptr, layout) }
-    }
-}
 
 #[global_allocator]
-static GLOBAL: Counting = Counting;
+static GLOBAL: dcmwalk::alloc_count::CountingAlloc = dcmwalk::alloc_count::CountingAlloc;
 
 const NJ: usize = 20;
 const NV: usize = 26;
@@ -213,23 +180,18 @@ fn control_tick_allocates_nothing() {
     let mut ik_ds = Box::new(IkDoubleSupport::<NV>::new());
     // Warm-up outside the counted region (lazy statics, if any).
     let warm = tick(&x, &mut ik_ss, &mut ik_ds);
-    ALLOCS.store(0, Ordering::SeqCst);
-    ARMED.with(|a| a.set(true));
-    let mut sum = 0.0;
-    for _ in 0..10 {
-        sum += tick(black_box(&x), &mut ik_ss, &mut ik_ds);
-    }
-    ARMED.with(|a| a.set(false));
-    let n = ALLOCS.load(Ordering::SeqCst);
+    let (sum, n) = dcmwalk::alloc_count::count_in(|| {
+        let mut sum = 0.0;
+        for _ in 0..10 {
+            sum += tick(black_box(&x), &mut ik_ss, &mut ik_ds);
+        }
+        sum
+    });
     assert!(sum.is_finite() && (sum - 10.0 * warm).abs() <= 1e-9 * sum.abs().max(1.0));
     assert_eq!(n, 0, "{n} heap allocations in the control tick");
     // The counter works: a Vec allocates.
-    ARMED.with(|a| a.set(true));
-    let v: Vec<u8> = black_box(Vec::with_capacity(16));
-    ARMED.with(|a| a.set(false));
-    drop(v);
     assert!(
-        ALLOCS.load(Ordering::SeqCst) > 0,
+        dcmwalk::alloc_count::installed(),
         "the counting allocator must see a Vec"
     );
 }

@@ -7,7 +7,13 @@ use dcmwalk::plan::Support;
 use dcmwalk::rbd::{gravity, kinematics, rnea, Data};
 use nalgebra::SVector;
 
-fn controller(scenario: Scenario, legs: (f64, f64, f64)) -> (Controller<NJ, NV>, dcmwalk::rbd::RobotState<NJ>) {
+#[global_allocator]
+static GLOBAL: dcmwalk::alloc_count::CountingAlloc = dcmwalk::alloc_count::CountingAlloc;
+
+fn controller(
+    scenario: Scenario,
+    legs: (f64, f64, f64),
+) -> (Controller<NJ, NV>, dcmwalk::rbd::RobotState<NJ>) {
     let model = hoap2();
     let s0 = crouch_state(&model, legs);
     let cfg = ControllerConfig {
@@ -23,8 +29,16 @@ fn standing_still_needs_no_momentum_rate_and_gravity_only_torques() {
     c.tick(0.0, &s0).expect("tick");
     let r = *c.report();
     assert!(r.p_dot_ref_w.norm() < 1e-9, "p_dot_ref = {}", r.p_dot_ref_w);
-    assert!(r.l_dot_ref_w.norm() < 1e-12, "l_dot_ref = {}", r.l_dot_ref_w);
-    assert!(r.base_residual.norm() < 1e-8, "base residual {}", r.base_residual);
+    assert!(
+        r.l_dot_ref_w.norm() < 1e-12,
+        "l_dot_ref = {}",
+        r.l_dot_ref_w
+    );
+    assert!(
+        r.base_residual.norm() < 1e-8,
+        "base residual {}",
+        r.base_residual
+    );
     // Oracle: RNEA at zero acceleration with the same contact wrenches (gravity only).
     let model = hoap2();
     let mut d = Data::<NJ, NV>::new(&model);
@@ -39,27 +53,69 @@ fn standing_still_needs_no_momentum_rate_and_gravity_only_torques() {
     // The wrenches carry the weight and the base rows of g balance them.
     let fz = r.f_right_w[2] + r.f_left_w[2];
     assert!((fz - c.data().centroidal.mass * 9.81).abs() < 1e-9);
-    assert!(tau_full.fixed_rows::<6>(0).norm() < 1e-8, "{}", tau_full.fixed_rows::<6>(0));
+    assert!(
+        tau_full.fixed_rows::<6>(0).norm() < 1e-8,
+        "{}",
+        tau_full.fixed_rows::<6>(0)
+    );
     assert!(g.norm() > 1.0);
 }
 
-/// Runs a whole plan in closed loop with the model plant; returns (max DCM error, max base residual).
-fn closed_loop(scenario: Scenario, legs: (f64, f64, f64)) -> (f64, f64, usize) {
+/// What a closed-loop run measured.
+struct Run {
+    dcm_error_max_m: f64,
+    base_residual_max: f64,
+    steps: usize,
+    /// Largest distance between a touched-down sole and its planned footstep (m).
+    touchdown_error_max_m: f64,
+    final_dcm_error_m: f64,
+    /// Heap allocations counted inside `tick` over the whole run.
+    tick_allocations: u64,
+    /// Support phases seen, in order, deduplicated.
+    phases: Vec<Support>,
+}
+
+/// Runs a whole plan (+0.5 s standing after its end) in closed loop with the model plant.
+fn closed_loop(scenario: Scenario, legs: (f64, f64, f64)) -> Run {
     let (mut c, mut s) = controller(scenario, legs);
     let model = hoap2();
-    let (r_sole, l_sole) = (model.frame_id("r_sole").unwrap(), model.frame_id("l_sole").unwrap());
+    let (r_sole, l_sole) = (
+        model.frame_id("r_sole").unwrap(),
+        model.frame_id("l_sole").unwrap(),
+    );
     let mut plant = ModelPlant::new(&model);
     let dt = 1e-3;
     let n = ((c.plan().unwrap().duration() + 0.5) / dt) as usize;
-    let (mut e_max, mut res_max) = (0.0f64, 0.0f64);
+    let (mut e_max, mut res_max, mut td_max) = (0.0f64, 0.0f64, 0.0f64);
     let mut steps = 0;
+    let mut allocs = 0;
+    let mut phases: Vec<Support> = Vec::new();
+    let plan = c.plan().unwrap().clone();
+    let mut prev = Support::Both;
     for k in 0..n {
         let t = k as f64 * dt;
-        c.tick(t, &s).unwrap_or_else(|e| panic!("tick at t = {t}: {e}"));
+        let (res, a) = dcmwalk::alloc_count::count_in(|| c.tick(t, &s));
+        allocs += a;
+        res.unwrap_or_else(|e| panic!("tick at t = {t}: {e}"));
         let r = *c.report();
         e_max = e_max.max((r.r_dcm_w - r.r_dcm_des_w).norm());
         res_max = res_max.max(r.base_residual.norm());
         steps = steps.max(r.step);
+        if phases.last() != Some(&r.support) {
+            phases.push(r.support);
+        }
+        // Touch-down: single support ends; the swing foot is now on its footstep.
+        if r.support == Support::Both && prev != Support::Both {
+            let i = r.step.saturating_sub(1);
+            let f = plan.footsteps()[i];
+            let sole = if prev == Support::Right {
+                r.r_sole_left_w
+            } else {
+                r.r_sole_right_w
+            };
+            td_max = td_max.max((sole - f.r_sole_w).norm());
+        }
+        prev = r.support;
         let contacts: &[_] = match r.support {
             Support::Both => &[r_sole, l_sole],
             Support::Right => &[r_sole],
@@ -68,21 +124,65 @@ fn closed_loop(scenario: Scenario, legs: (f64, f64, f64)) -> (f64, f64, usize) {
         let qdd = plant.qdd(&model, &s, &r.tau, contacts);
         integrate(&mut s, &qdd, dt);
     }
-    (e_max, res_max, steps)
+    let fin = c.report();
+    Run {
+        dcm_error_max_m: e_max,
+        base_residual_max: res_max,
+        steps,
+        touchdown_error_max_m: td_max,
+        final_dcm_error_m: (fin.r_dcm_w - plan.final_dcm()).norm(),
+        tick_allocations: allocs,
+        phases,
+    }
+}
+
+/// The bounds every closed-loop plan must meet (the model is the plant, so tracking is exact up
+/// to integration error): DCM within 0.5 mm of its reference, each touch-down within 1 mm of its
+/// footstep, base rows of the dynamics ≤ 1e-6, no allocation in any tick, every step walked.
+fn check(name: &str, r: &Run, n_steps: usize) {
+    eprintln!(
+        "{name}: max DCM error {:.3e} m, final DCM error {:.3e} m, max touch-down error {:.3e} m, \
+         max base residual {:.2e}, steps {}, phases {}, tick allocations {}",
+        r.dcm_error_max_m,
+        r.final_dcm_error_m,
+        r.touchdown_error_max_m,
+        r.base_residual_max,
+        r.steps,
+        r.phases.len(),
+        r.tick_allocations
+    );
+    assert!(dcmwalk::alloc_count::installed());
+    assert_eq!(r.tick_allocations, 0, "ticks allocated");
+    assert!(r.dcm_error_max_m < 5e-4, "DCM error {}", r.dcm_error_max_m);
+    assert!(
+        r.final_dcm_error_m < 5e-4,
+        "final DCM error {}",
+        r.final_dcm_error_m
+    );
+    assert!(
+        r.touchdown_error_max_m < 1e-3,
+        "touch-down error {}",
+        r.touchdown_error_max_m
+    );
+    assert!(
+        r.base_residual_max < 1e-6,
+        "base residual {}",
+        r.base_residual_max
+    );
+    assert_eq!(r.steps, n_steps);
+    // Double → single → double … → double: every step is a phase change.
+    assert_eq!(r.phases.len(), 2 * n_steps + 1, "{:?}", r.phases);
 }
 
 #[test]
-fn flat_plan_closed_loop_tracks_the_dcm() {
-    let (e, res, steps) = closed_loop(Scenario::Flat, (-30.0, 60.0, -30.0));
-    eprintln!("flat: max DCM error {:.3e} m, max base residual {:.2e}, steps {steps}", e, res);
-    assert!(e < 2e-3, "DCM error {e}");
-    assert!(res < 1e-6, "base residual {res}");
+fn flat_plan_closed_loop_tracks_the_dcm_without_allocating() {
+    let r = closed_loop(Scenario::Flat, (-30.0, 60.0, -30.0));
+    check("flat", &r, 8);
 }
 
+/// Stairs with the −35° posture (facts.md: −40° drives the ankle into its limit).
 #[test]
-fn stairs_plan_closed_loop_tracks_the_dcm() {
-    let (e, res, steps) = closed_loop(Scenario::Stairs, (-35.0, 70.0, -35.0));
-    eprintln!("stairs: max DCM error {:.3e} m, max base residual {:.2e}, steps {steps}", e, res);
-    assert!(e < 2e-3, "DCM error {e}");
-    assert!(res < 1e-6, "base residual {res}");
+fn stairs_plan_closed_loop_tracks_the_dcm_without_allocating() {
+    let r = closed_loop(Scenario::Stairs, (-35.0, 70.0, -35.0));
+    check("stairs", &r, 16);
 }

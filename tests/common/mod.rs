@@ -46,7 +46,9 @@ pub fn crouch_state(model: &Model<NJ>, legs_deg: (f64, f64, f64)) -> RobotState<
     };
     let mut d = Data::<NJ, NV>::new(model);
     kinematics(model, &mut d, &s);
-    let z = frame_placement(model, &d, model.frame_id("r_sole").unwrap()).0.z;
+    let z = frame_placement(model, &d, model.frame_id("r_sole").unwrap())
+        .0
+        .z;
     s.r_base_w = DVec3::new(0.0, 0.0, -z);
     s
 }
