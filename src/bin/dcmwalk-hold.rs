@@ -41,10 +41,10 @@ struct Args {
     #[arg(long, default_value_t = 2.0)]
     peer_timeout: f64,
     /// Joint stiffness, legs (N·m/rad).
-    #[arg(long, default_value_t = 200.0)]
+    #[arg(long, default_value_t = 50.0)]
     kp_leg: f64,
     /// Joint stiffness, arms (N·m/rad).
-    #[arg(long, default_value_t = 10.0)]
+    #[arg(long, default_value_t = 5.0)]
     kp_arm: f64,
     /// Joint damping (N·m·s/rad); keep ≲ 0.05 (facts.md).
     #[arg(long, default_value_t = 0.05)]
