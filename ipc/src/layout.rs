@@ -112,7 +112,9 @@ pub fn layout_table() -> String {
     s.push_str("# Golden layout of the dcmwalk IPC blocks (generated from ipc/src/layout.rs).\n");
     s.push_str("# Checked by tests/ipc_layout.rs (Rust, offset_of!) and by\n");
     s.push_str("# harness/tests/test_ipc_layout.py (ctypes mirror). After a deliberate change:\n");
-    s.push_str("# bump LAYOUT_VERSION, then DCMWALK_BLESS=1 cargo test -p dcmwalk-ipc --test layout\n");
+    s.push_str(
+        "# bump LAYOUT_VERSION, then DCMWALK_BLESS=1 cargo test -p dcmwalk-ipc --test layout\n",
+    );
     s.push_str("# block <rust name> <iceoryx2 type name> size <bytes> align <bytes>\n");
     s.push_str("# field <name> <offset> <size> <type>\n");
     let names = ServiceNames::new("{instance}");

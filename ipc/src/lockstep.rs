@@ -101,7 +101,9 @@ pub enum LinkError {
 impl core::fmt::Display for LinkError {
     fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
         let s = match self {
-            Self::Timeout => "no sample from the peer within the bounded wait (peer dead or stalled)",
+            Self::Timeout => {
+                "no sample from the peer within the bounded wait (peer dead or stalled)"
+            }
             Self::Terminated => "termination signal received",
             Self::Receive => "subscriber receive failed",
             Self::Loan => "publisher loan failed",

@@ -29,8 +29,18 @@ fn fields_tile_blocks_without_padding() {
     for b in blocks() {
         let mut end = 0;
         for f in &b.fields {
-            assert_eq!(f.offset, end, "{}.{}: gap or overlap before it", b.name, f.name);
-            assert_eq!(f.offset % 8.min(f.size), 0, "{}.{} misaligned", b.name, f.name);
+            assert_eq!(
+                f.offset, end,
+                "{}.{}: gap or overlap before it",
+                b.name, f.name
+            );
+            assert_eq!(
+                f.offset % 8.min(f.size),
+                0,
+                "{}.{} misaligned",
+                b.name,
+                f.name
+            );
             end = f.offset + f.size;
         }
         assert_eq!(end, b.size, "{}: fields do not cover the block", b.name);

@@ -150,7 +150,10 @@ fn hold_torques(
 fn main() -> ExitCode {
     let args = Args::parse();
     let Some(wait) = WaitMode::parse(&args.wait) else {
-        eprintln!("dcmwalk-hold: --wait {:?}: expected listener | spin | hybrid", args.wait);
+        eprintln!(
+            "dcmwalk-hold: --wait {:?}: expected listener | spin | hybrid",
+            args.wait
+        );
         return ExitCode::from(2);
     };
     let cfg = LockstepConfig {

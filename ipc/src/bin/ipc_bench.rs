@@ -124,7 +124,13 @@ fn rust_ping(instance: &str, wait: WaitMode, n: usize, warmup: usize) -> Result<
     let t_hs = Instant::now();
     loop {
         out.send(&s, wait.notifies()).map_err(|e| e.to_string())?;
-        let ok = inbox.wait_one(&node, &mut c, WaitMode::Listener, SPIN_BUDGET, Duration::from_millis(20));
+        let ok = inbox.wait_one(
+            &node,
+            &mut c,
+            WaitMode::Listener,
+            SPIN_BUDGET,
+            Duration::from_millis(20),
+        );
         if ok.is_ok() && c.flags & CMD_FLAG_HELLO != 0 {
             break;
         }
