@@ -137,3 +137,13 @@ def test_crouch_postures():
     names = ["r_hip_pitch", "r_knee", "r_ankle_pitch", "l_shoulder_pitch", "l_elbow_pitch", "r_hip_roll"]
     q = P.crouch_posture(names, "stairs")
     assert np.allclose(np.degrees(q), [-35, 70, -35, 100, -30, 0])
+
+
+def test_parse_push():
+    push = P.parse_push("3,0,-1@0,0.01,0.1:0.5:0.1")
+    assert list(push["force_w"]) == [3, 0, -1] and list(push["point_b"]) == [0, 0.01, 0.1]
+    assert push["start"] == 0.5 and push["duration"] == 0.1
+    import argparse
+
+    with pytest.raises(argparse.ArgumentTypeError):
+        P.parse_push("3,0@0,0,0:1:1")

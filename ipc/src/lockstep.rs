@@ -267,7 +267,7 @@ impl<T: core::fmt::Debug + ZeroCopySend + Copy + 'static> Inbox<T> {
                 return Ok(());
             }
             n = n.wrapping_add(1);
-            if n % 4096 == 0 && node.wait(Duration::ZERO).is_err() {
+            if n.is_multiple_of(4096) && node.wait(Duration::ZERO).is_err() {
                 return Err(LinkError::Terminated);
             }
             core::hint::spin_loop();

@@ -63,7 +63,7 @@ fn tick_call_allocations_are_pinned() {
         ctrl.wait_sensor(&mut got, Duration::from_millis(20)),
         Err(LinkError::Timeout)
     );
-    let mut tick = |seq: u64, s: &mut SensorBlock, got: &mut SensorBlock, c: &mut CommandBlock| {
+    let tick = |seq: u64, s: &mut SensorBlock, got: &mut SensorBlock, c: &mut CommandBlock| {
         s.seq = seq;
         s.q.v[3] = seq as f64 * 1e-3;
         sensor_out.send(s, true).expect("send sensor");
@@ -96,7 +96,11 @@ fn tick_call_allocations_are_pinned() {
         tick(seq, &mut s, &mut got, &mut c);
     }
     COUNTING.store(false, Ordering::SeqCst);
-    assert_eq!(WAIT_ALLOCS.load(Ordering::SeqCst), 0, "wait_sensor, 1000 ticks");
+    assert_eq!(
+        WAIT_ALLOCS.load(Ordering::SeqCst),
+        0,
+        "wait_sensor, 1000 ticks"
+    );
     assert_eq!(
         SEND_ALLOCS.load(Ordering::SeqCst),
         1000,
