@@ -1,6 +1,7 @@
 //! Two processes over real shared memory: the pybullet plant (Python) and `dcmwalk-hold`.
 //! Standing 10 simulated seconds in lockstep (robot stands, every seq answered exactly once),
-//! and killing either process: the survivor reports it and exits non-zero in bounded time.
+//! and killing either process: the survivor reports it and exits non-zero in bounded time;
+//! SIGTERM to either process: it tells the other, which stops cleanly (exit 0).
 //! Needs a Python with pybullet, iceoryx2 and ruckig: `$DCMWALK_PYTHON`, else `python3` on
 //! PATH (harness/check puts the project venv first).
 use std::io::{BufRead, BufReader, Read};
@@ -103,6 +104,16 @@ impl Proc {
         }
         let code = status.and_then(|s| s.code());
         (code, out, self.stderr.join("\n"), elapsed)
+    }
+
+    /// SIGTERM to this child (a process this test started).
+    fn terminate(&mut self) {
+        if let Some(c) = self.child.as_ref() {
+            // SAFETY: plain kill(2) on the pid of our own child.
+            unsafe {
+                libc::kill(c.id() as libc::pid_t, libc::SIGTERM);
+            }
+        }
     }
 
     fn kill(&mut self) {
@@ -226,4 +237,54 @@ fn ipc_kill_controller_plant_reports() {
     let ps = summary(&pout);
     assert!(ps["ticks"].as_u64().expect("ticks") > 0);
     assert_eq!(ps["duplicates"], 0);
+}
+
+#[test]
+fn ipc_sigterm_controller_clean_shutdown() {
+    let inst = instance("termctrl");
+    let mut p = plant(&inst, 60.0, 5.0);
+    let mut h = hold(&inst, 5.0);
+    assert!(
+        p.wait_stderr("handshake done", Duration::from_secs(120)),
+        "no handshake: {:?}",
+        p.stderr
+    );
+    std::thread::sleep(Duration::from_millis(500));
+    h.terminate();
+    let (hc, hout, herr, _) = h.finish(Duration::from_secs(30));
+    let (pc, pout, perr, _) = p.finish(Duration::from_secs(30));
+    assert_eq!(hc, Some(130), "dcmwalk-hold on SIGTERM:\n{herr}\n{hout}");
+    assert_eq!(
+        pc,
+        Some(0),
+        "plant after the controller's shutdown:\n{perr}\n{pout}"
+    );
+    let ps = summary(&pout);
+    assert_eq!(ps["controller_shutdown"], true);
+    assert_eq!(ps["duplicates"], 0);
+}
+
+#[test]
+fn ipc_sigterm_plant_clean_shutdown() {
+    let inst = instance("termplant");
+    let mut p = plant(&inst, 60.0, 5.0);
+    let mut h = hold(&inst, 5.0);
+    assert!(
+        p.wait_stderr("handshake done", Duration::from_secs(120)),
+        "no handshake: {:?}",
+        p.stderr
+    );
+    std::thread::sleep(Duration::from_millis(500));
+    p.terminate();
+    let (pc, pout, perr, _) = p.finish(Duration::from_secs(30));
+    let (hc, hout, herr, _) = h.finish(Duration::from_secs(30));
+    assert_eq!(pc, Some(130), "plant on SIGTERM:\n{perr}\n{pout}");
+    assert_eq!(
+        hc,
+        Some(0),
+        "dcmwalk-hold after the plant's shutdown:\n{herr}\n{hout}"
+    );
+    let hs = summary(&hout);
+    assert_eq!(hs["gaps"], 0);
+    assert_eq!(hs["repeats"], 0);
 }

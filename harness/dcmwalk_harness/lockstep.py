@@ -18,6 +18,7 @@ from .ipc_types import (
 
 WAIT_MODES = ("listener", "spin", "hybrid")
 _SLICE_S = 0.05  # listener sleeps in slices so a termination signal is seen within one slice
+TERMINATION_CHECK_EVERY = 128  # wait_one calls between signal checks when samples keep coming
 
 
 class LinkTimeout(RuntimeError):
@@ -79,6 +80,7 @@ class _Endpoint:
         self.listener = self._in_ev.listener_builder().create()
         self.notifier = self._out_ev.notifier_builder().create()
         self._zero = iox.Duration.from_secs(0)
+        self._calls = 0
         self._size = ctypes.sizeof(self._in_type)
 
     def peers_subscribed(self) -> int:
@@ -106,7 +108,11 @@ class _Endpoint:
             raise LinkTerminated(str(e)) from None
 
     def wait_one(self, out, timeout_s) -> bool:
-        """Waits at most `timeout_s` for one incoming sample; False on timeout."""
+        """Waits at most `timeout_s` for one incoming sample; False on timeout. Raises
+        LinkTerminated on SIGINT/SIGTERM (checked every TERMINATION_CHECK_EVERY calls too)."""
+        self._calls += 1
+        if self._calls % TERMINATION_CHECK_EVERY == 0:
+            self.check_termination()
         t0 = time.perf_counter()
         if self.take_one(out):
             return True
@@ -127,7 +133,11 @@ class _Endpoint:
             left = timeout_s - (time.perf_counter() - t0)
             if left <= 0:
                 return False
-            self.listener.timed_wait(iox.Duration.from_secs_f64(min(left, _SLICE_S)))
+            try:
+                self.listener.timed_wait(iox.Duration.from_secs_f64(min(left, _SLICE_S)))
+            except Exception:
+                self.check_termination()  # a signal interrupted the wait: LinkTerminated
+                raise
             self.check_termination()
 
     def close(self):

@@ -467,7 +467,14 @@ def run(args) -> int:
             np.savez_compressed(args.log, **{key: v[:k] for key, v in log.items()})
         return summary["exit"]
     except LinkTerminated as e:
-        summary["exit"], summary["error"] = EXIT_SIGNAL, f"terminated: {e}"
+        summary["exit"], summary["error"] = EXIT_SIGNAL, f"terminated by a signal: {e}"
+        if link is not None:  # tell the controller, so it stops cleanly too
+            bye = T.SensorBlock()
+            bye.seq, bye.flags = summary["ticks"] + 1, T.SENSOR_FLAG_SHUTDOWN
+            try:
+                link.send(bye)
+            except Exception:
+                pass
         return EXIT_SIGNAL
     finally:
         if link is not None:

@@ -287,7 +287,12 @@ impl<T: core::fmt::Debug + ZeroCopySend + Copy + 'static> Inbox<T> {
             }
             let slice = (timeout - elapsed).min(SLICE);
             if self.listener.timed_wait(|_| {}, slice).is_err() {
-                return Err(LinkError::Wait);
+                // a signal interrupts the wait (EINTR): report it as the termination it is
+                return Err(if node.wait(Duration::ZERO).is_err() {
+                    LinkError::Terminated
+                } else {
+                    LinkError::Wait
+                });
             }
             if node.wait(Duration::ZERO).is_err() {
                 return Err(LinkError::Terminated);
@@ -336,7 +341,12 @@ pub struct ControllerPort {
     node: Node<Ipc>,
     wait: WaitMode,
     spin_budget: Duration,
+    calls: core::cell::Cell<u32>,
 }
+
+/// `wait_sensor` checks for SIGINT/SIGTERM every this many calls even when samples keep
+/// arriving (a lockstep peer answers at once, so the waits themselves never reach the check).
+pub const TERMINATION_CHECK_EVERY: u32 = 128;
 
 impl ControllerPort {
     /// Creates the node (dead-node cleanup first), opens or creates the four services and the
@@ -352,11 +362,17 @@ impl ControllerPort {
             node,
             wait: cfg.wait,
             spin_budget: cfg.spin_budget,
+            calls: core::cell::Cell::new(0),
         })
     }
 
     /// Waits at most `timeout` for the next sensor sample (the oldest pending one) into `out`.
     pub fn wait_sensor(&self, out: &mut SensorBlock, timeout: Duration) -> Result<(), LinkError> {
+        let n = self.calls.get().wrapping_add(1);
+        self.calls.set(n);
+        if n.is_multiple_of(TERMINATION_CHECK_EVERY) && self.node.wait(Duration::ZERO).is_err() {
+            return Err(LinkError::Terminated);
+        }
         self.sensor
             .wait_one(&self.node, out, self.wait, self.spin_budget, timeout)
     }
