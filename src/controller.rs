@@ -39,10 +39,9 @@ use crate::rbd::{
     kinematics, rnea, t_mul, Data, RobotState, G_W,
 };
 use nalgebra::{Matrix3, SMatrix, SVector, Vector3, Vector6};
-use serde::Deserialize;
 
 /// Which walk to plan at setup.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Deserialize, serde::Serialize)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Deserialize, serde::Serialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Scenario {
     /// The paper's flat dynamic walk: 0.10 m steps to 0.70 m, 0.5 s period, 0.1 s DS.
@@ -55,11 +54,9 @@ pub enum Scenario {
 }
 
 /// Controller configuration: the stages' settings plus the scenario.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Deserialize)]
-#[serde(deny_unknown_fields, default)]
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct ControllerConfig {
     /// Gains, distribution rule, VRP index, pseudo-inverse damping, μ, sole rectangle.
-    #[serde(flatten)]
     pub control: ControlConfig,
     pub scenario: Scenario,
 }

@@ -7,3 +7,5 @@ pub mod linalg;
 pub mod model;
 pub mod plan;
 pub mod rbd;
+pub mod state;
+pub mod supervisor;

@@ -377,6 +377,17 @@ impl ControllerPort {
             .wait_one(&self.node, out, self.wait, self.spin_budget, timeout)
     }
 
+    /// Takes the newest pending sensor sample without waiting (free-running mode: older ones
+    /// are superseded); true when there was one.
+    pub fn poll_latest_sensor(&self, out: &mut SensorBlock) -> Result<bool, LinkError> {
+        self.sensor.drain(out)
+    }
+
+    /// True once SIGINT/SIGTERM was received (iceoryx2's handler).
+    pub fn terminated(&self) -> bool {
+        self.node.wait(Duration::ZERO).is_err()
+    }
+
     /// Sends `cmd` (its `seq` must be the sensor `seq` it answers) and notifies in
     /// listener/hybrid mode.
     pub fn send_command(&self, cmd: &CommandBlock) -> Result<(), LinkError> {

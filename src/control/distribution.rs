@@ -247,7 +247,7 @@ pub fn distribute_double(
 
 /// Sole rectangle relative to the sole frame [m] (HOAP-2 default: x ∈ [−0.040, 0.058],
 /// y ∈ [−0.0315, 0.0315]).
-#[derive(Clone, Copy, Debug, PartialEq, Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Deserialize, serde::Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct SoleRect {
     pub x_min: f64,

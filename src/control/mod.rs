@@ -12,7 +12,7 @@ pub mod torque;
 use serde::Deserialize;
 
 /// Feedback gains (paper Table 1 defaults; every one configurable).
-#[derive(Clone, Copy, Debug, PartialEq, Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Deserialize, serde::Serialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct Gains {
     /// `K_X` [1/s], DCM feedback (12).
@@ -54,7 +54,7 @@ impl Default for Gains {
 
 /// How double-support wrench shares are chosen (method.md §6). The paper's rule is the
 /// default; the others exist for comparison.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Deserialize)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Deserialize, serde::Serialize)]
 #[serde(rename_all = "snake_case")]
 pub enum DistributionRule {
     /// VRP pseudo-inverse: clamped lever-rule shares along the foot-to-foot line.
@@ -69,7 +69,7 @@ pub enum DistributionRule {
 }
 
 /// Which VRP indexes the lever rule (method.md §6).
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Deserialize)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Deserialize, serde::Serialize)]
 #[serde(rename_all = "snake_case")]
 pub enum VrpIndex {
     /// The planner's desired VRP (the paper's choice, "目標 VRP を指標に").
@@ -80,7 +80,7 @@ pub enum VrpIndex {
 }
 
 /// Stage configuration beyond the gains.
-#[derive(Clone, Copy, Debug, PartialEq, Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Deserialize, serde::Serialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct ControlConfig {
     pub gains: Gains,

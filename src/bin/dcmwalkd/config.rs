@@ -2,6 +2,9 @@
 //! and out-of-range values are refused with the field named. CLI flags override the file.
 
 use crate::rt::RtConfig;
+use dcmwalk::control::ControlConfig;
+use dcmwalk::controller::Scenario;
+use dcmwalk::supervisor::SafetyConfig;
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 
@@ -58,6 +61,28 @@ impl Default for ModelConfig {
     }
 }
 
+/// `[ipc]`: which plant to talk to and how to wait.
+#[derive(Debug, Clone, Deserialize, Serialize, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct IpcConfig {
+    /// Service instance: `dcmwalk/<instance>/...` (one plant/controller pair per instance).
+    pub instance: String,
+    /// `listener` (sleep in the event listener), `spin` (busy poll), `hybrid` (spin, then sleep).
+    pub wait: String,
+    /// Hybrid mode: busy-poll time before sleeping [µs].
+    pub spin_budget_us: u64,
+}
+
+impl Default for IpcConfig {
+    fn default() -> Self {
+        Self {
+            instance: dcmwalk_ipc::DEFAULT_INSTANCE.to_string(),
+            wait: "listener".to_string(),
+            spin_budget_us: 50,
+        }
+    }
+}
+
 /// `[telemetry]`.
 #[derive(Debug, Clone, Deserialize, Serialize, PartialEq, Default)]
 #[serde(deny_unknown_fields, default)]
@@ -70,7 +95,12 @@ pub struct TelemetryConfig {
 #[derive(Debug, Clone, Deserialize, Serialize, PartialEq, Default)]
 #[serde(deny_unknown_fields, default)]
 pub struct Config {
+    pub scenario: Scenario,
     pub model: ModelConfig,
+    /// Gains (`[control.gains]`, paper Table 1 by default), distribution rule, IK damping, μ, sole.
+    pub control: ControlConfig,
+    pub safety: SafetyConfig,
+    pub ipc: IpcConfig,
     #[serde(rename = "loop")]
     pub loop_: LoopConfig,
     pub rt: RtConfig,
@@ -137,6 +167,59 @@ impl Config {
                 "loop.connect_timeout_ms",
                 "0".into(),
                 "must be > 0 (waits are bounded)",
+            );
+        }
+        if dcmwalk_ipc::WaitMode::parse(&self.ipc.wait).is_none() {
+            return range(
+                "ipc.wait",
+                self.ipc.wait.clone(),
+                "must be listener, spin or hybrid",
+            );
+        }
+        let g = &self.control.gains;
+        for (field, v) in [
+            ("control.gains.k_x", g.k_x),
+            ("control.gains.k_ob", g.k_ob),
+            ("control.gains.k_wb", g.k_wb),
+            ("control.gains.d_js", g.d_js),
+            ("control.gains.k_theta", g.k_theta),
+            ("control.gains.k_r", g.k_r),
+            ("control.gains.k_v", g.k_v),
+            ("control.gains.k_o", g.k_o),
+            ("control.gains.k_w", g.k_w),
+        ] {
+            if !(v.is_finite() && v >= 0.0) {
+                return range(field, v.to_string(), "must be finite and >= 0");
+            }
+        }
+        let lam = self.control.pinv_damping;
+        if !(lam.is_finite() && (0.0..=1e-2).contains(&lam)) {
+            return range(
+                "control.pinv_damping",
+                lam.to_string(),
+                "must be in [0, 1e-2] (<= 1e-4 walked)",
+            );
+        }
+        if !(self.control.friction_mu.is_finite() && self.control.friction_mu > 0.0) {
+            return range(
+                "control.friction_mu",
+                self.control.friction_mu.to_string(),
+                "must be > 0",
+            );
+        }
+        let s = &self.safety;
+        if !(s.max_tilt_deg > 0.0 && s.max_tilt_deg <= 90.0) {
+            return range(
+                "safety.max_tilt_deg",
+                s.max_tilt_deg.to_string(),
+                "must be in (0, 90]",
+            );
+        }
+        if !(s.safe_damping >= 0.0 && s.safe_damping <= 1.0) {
+            return range(
+                "safety.safe_damping",
+                s.safe_damping.to_string(),
+                "must be in [0, 1] N·m·s/rad (≲ 0.05 is stable at 1 ms)",
             );
         }
         if !(0..=99).contains(&self.rt.fifo_priority) {

@@ -65,11 +65,6 @@ impl Histogram {
         self.max_ns = self.max_ns.max(ns);
     }
 
-    /// Number of recorded values.
-    pub fn count(&self) -> u64 {
-        self.total
-    }
-
     /// Upper edge (µs) of the bucket holding quantile `q` ∈ [0, 1]; the max when in overflow.
     pub fn quantile_us(&self, q: f64) -> f64 {
         if self.total == 0 {
@@ -145,7 +140,7 @@ mod tests {
         let mut h = Histogram::new();
         h.record(5_000);
         h.record(50_000_000); // 50 ms: beyond the range
-        assert_eq!(h.count(), 2);
+        assert_eq!(h.summary().count, 2);
         assert_eq!(h.quantile_us(1.0), 50_000.0);
         assert!((h.quantile_us(0.5) - 5.1).abs() < 1e-9, "bucket upper edge");
         assert_eq!(Histogram::new().summary().p99_us, 0.0);

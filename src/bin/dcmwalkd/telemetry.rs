@@ -1,0 +1,346 @@
+//! Telemetry and log hand-off from the tick thread: fixed-size records into lock-free SPSC rings
+//! (rtrb), drained by non-RT threads that write the CSV file and print rate-limited messages.
+//! The tick only does `push` (no allocation, no lock, no I/O); a full ring is counted, never
+//! waited on, and the count is reported at exit.
+
+use dcmwalk::controller::TickReport;
+use dcmwalk::plan::Support;
+use dcmwalk::supervisor::Fault;
+use dcmwalk_ipc::NJ;
+use std::io::Write;
+use std::path::PathBuf;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
+use std::thread::JoinHandle;
+use std::time::{Duration, Instant};
+
+/// One tick as recorded.
+#[derive(Clone, Copy, Debug)]
+pub struct Record {
+    pub seq: u64,
+    /// Plant time of the sample (s).
+    pub t_sim: f64,
+    /// 0 nominal, else [`Fault::code`].
+    pub status: u32,
+    /// `MODE_*` sent.
+    pub mode: u32,
+    pub compute_ns: u64,
+    /// Free-running: wake-up minus deadline; lockstep: time spent waiting for the sample.
+    pub wake_ns: u64,
+    pub report: TickReport<NJ>,
+}
+
+/// What the tick thread tells the logger.
+#[derive(Clone, Copy, Debug)]
+pub enum Event {
+    Fault { seq: u64, fault: Fault },
+    Overrun { seq: u64, compute_ns: u64 },
+}
+
+fn support_code(s: Support) -> u8 {
+    match s {
+        Support::Both => 0,
+        Support::Left => 1,
+        Support::Right => 2,
+    }
+}
+
+/// CSV header (one line, no newline).
+pub fn header() -> String {
+    let mut h = vec![
+        "seq",
+        "t",
+        "status",
+        "mode",
+        "support",
+        "step",
+        "finished",
+        "compute_us",
+        "wake_us",
+    ]
+    .into_iter()
+    .map(String::from)
+    .collect::<Vec<_>>();
+    for v in [
+        "com", "vcom", "dcm", "dcm_des", "vdcm_des", "vrp_des", "vrp_ref", "pdot_ref", "ldot_ref",
+        "e_ob", "sole_r", "sole_l",
+    ] {
+        for a in ["x", "y", "z"] {
+            h.push(format!("{v}_{a}"));
+        }
+    }
+    for foot in ["r", "l"] {
+        for c in ["fx", "fy", "fz", "mx", "my", "mz"] {
+            h.push(format!("f{foot}_{c}"));
+        }
+    }
+    for foot in ["r", "l"] {
+        for c in ["share", "fn", "cop_x", "cop_y", "cop_margin", "friction"] {
+            h.push(format!("{c}_{foot}"));
+        }
+    }
+    h.push("swing_err".into());
+    h.push("base_residual".into());
+    for j in 0..NJ {
+        h.push(format!("tau_{j}"));
+    }
+    h.join(",")
+}
+
+/// One CSV row (empty fields for undefined CoP/margin/friction).
+pub fn row(r: &Record, out: &mut String) {
+    use std::fmt::Write as _;
+    let p = &r.report;
+    out.clear();
+    let _ = write!(
+        out,
+        "{},{:.6},{},{},{},{},{},{:.3},{:.3}",
+        r.seq,
+        r.t_sim,
+        r.status,
+        r.mode,
+        support_code(p.support),
+        p.step,
+        p.finished as u8,
+        r.compute_ns as f64 / 1e3,
+        r.wake_ns as f64 / 1e3
+    );
+    for v in [
+        p.r_com_w,
+        p.v_com_w,
+        p.r_dcm_w,
+        p.r_dcm_des_w,
+        p.v_dcm_des_w,
+        p.r_vrp_des_w,
+        p.r_vrp_ref_w,
+        p.p_dot_ref_w,
+        p.l_dot_ref_w,
+        p.e_ob,
+        p.r_sole_right_w,
+        p.r_sole_left_w,
+    ] {
+        let _ = write!(out, ",{:.9e},{:.9e},{:.9e}", v.x, v.y, v.z);
+    }
+    for f in [p.f_right_w, p.f_left_w] {
+        for x in f.iter() {
+            let _ = write!(out, ",{x:.6e}");
+        }
+    }
+    for (share, fc) in [
+        (p.shares.right, &p.foot_right),
+        (p.shares.left, &p.foot_left),
+    ] {
+        let _ = write!(out, ",{share:.6},{:.6e}", fc.f_normal_n);
+        match fc.cop_sole_m {
+            Some(c) => {
+                let _ = write!(out, ",{:.6e},{:.6e}", c.x, c.y);
+            }
+            None => out.push_str(",,"),
+        }
+        for o in [fc.cop_margin_m, fc.friction_usage] {
+            match o {
+                Some(x) => {
+                    let _ = write!(out, ",{x:.6e}");
+                }
+                None => out.push(','),
+            }
+        }
+    }
+    let _ = write!(
+        out,
+        ",{:.6e},{:.6e}",
+        p.swing_error_m,
+        p.base_residual.norm()
+    );
+    for t in p.tau.iter() {
+        let _ = write!(out, ",{t:.6e}");
+    }
+}
+
+/// The non-RT side: a CSV writer thread (when a file is given) and a logger thread.
+pub struct Sinks {
+    pub records: Option<rtrb::Producer<Record>>,
+    pub events: rtrb::Producer<Event>,
+    stop: Arc<AtomicBool>,
+    threads: Vec<JoinHandle<std::io::Result<u64>>>,
+    pub dropped_records: u64,
+    pub dropped_events: u64,
+}
+
+/// Ring capacities: 2^16 records (65 s at 1 kHz) so a slow disk never blocks the tick.
+const RECORD_RING: usize = 1 << 16;
+const EVENT_RING: usize = 1 << 10;
+
+impl Sinks {
+    /// Opens the file (setup: fails with the path named) and starts the threads.
+    pub fn start(file: Option<PathBuf>) -> Result<Self, String> {
+        let stop = Arc::new(AtomicBool::new(false));
+        let mut threads = Vec::new();
+        let records = match file {
+            Some(path) => {
+                if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
+                    std::fs::create_dir_all(dir)
+                        .map_err(|e| format!("telemetry dir {}: {e}", dir.display()))?;
+                }
+                let f = std::fs::File::create(&path)
+                    .map_err(|e| format!("telemetry file {}: {e}", path.display()))?;
+                let (tx, mut rx) = rtrb::RingBuffer::<Record>::new(RECORD_RING);
+                let stop_w = stop.clone();
+                threads.push(std::thread::spawn(move || {
+                    let mut w = std::io::BufWriter::new(f);
+                    writeln!(w, "{}", header())?;
+                    let mut line = String::with_capacity(4096);
+                    let mut n = 0u64;
+                    loop {
+                        let done = stop_w.load(Ordering::Acquire);
+                        while let Ok(r) = rx.pop() {
+                            row(&r, &mut line);
+                            writeln!(w, "{line}")?;
+                            n += 1;
+                        }
+                        if done {
+                            break;
+                        }
+                        std::thread::sleep(Duration::from_millis(5));
+                    }
+                    w.flush()?;
+                    Ok(n)
+                }));
+                Some(tx)
+            }
+            None => None,
+        };
+        let (events, mut erx) = rtrb::RingBuffer::<Event>::new(EVENT_RING);
+        let stop_l = stop.clone();
+        threads.push(std::thread::spawn(move || {
+            // Rate limit: one line per fault code per second, with the count of the others.
+            let mut last: [Option<Instant>; 16] = [None; 16];
+            let mut suppressed = [0u64; 16];
+            let mut n = 0u64;
+            loop {
+                let done = stop_l.load(Ordering::Acquire);
+                while let Ok(e) = erx.pop() {
+                    n += 1;
+                    let (code, text) = match e {
+                        Event::Fault { seq, fault } => (
+                            fault.code() as usize,
+                            format!("seq {seq}: {fault}; safe state"),
+                        ),
+                        Event::Overrun { seq, compute_ns } => (
+                            15,
+                            format!(
+                                "seq {seq}: tick took {:.1} us, over the period",
+                                compute_ns as f64 / 1e3
+                            ),
+                        ),
+                    };
+                    let k = code.min(15);
+                    let now = Instant::now();
+                    if last[k].is_none_or(|t| now - t >= Duration::from_secs(1)) {
+                        let more = std::mem::take(&mut suppressed[k]);
+                        if more > 0 {
+                            eprintln!("dcmwalkd: error: {text} (+{more} similar suppressed)");
+                        } else {
+                            eprintln!("dcmwalkd: error: {text}");
+                        }
+                        last[k] = Some(now);
+                    } else {
+                        suppressed[k] += 1;
+                    }
+                }
+                if done {
+                    break;
+                }
+                std::thread::sleep(Duration::from_millis(10));
+            }
+            Ok(n)
+        }));
+        Ok(Self {
+            records,
+            events,
+            stop,
+            threads,
+            dropped_records: 0,
+            dropped_events: 0,
+        })
+    }
+
+    /// Tick side: hands a record over (never blocks).
+    #[inline]
+    pub fn record(&mut self, r: Record) {
+        if let Some(tx) = self.records.as_mut() {
+            if tx.push(r).is_err() {
+                self.dropped_records += 1;
+            }
+        }
+    }
+
+    /// Tick side: hands an event over (never blocks).
+    #[inline]
+    pub fn event(&mut self, e: Event) {
+        if self.events.push(e).is_err() {
+            self.dropped_events += 1;
+        }
+    }
+
+    /// Flushes and joins (after the last tick). Returns the number of records written.
+    pub fn finish(self) -> Result<u64, String> {
+        self.stop.store(true, Ordering::Release);
+        let mut written = 0;
+        for (i, t) in self.threads.into_iter().enumerate() {
+            match t.join() {
+                Ok(Ok(n)) if i == 0 && self.records.is_some() => written = n,
+                Ok(Ok(_)) => {}
+                Ok(Err(e)) => return Err(format!("telemetry writer: {e}")),
+                Err(_) => return Err("telemetry thread panicked".into()),
+            }
+        }
+        Ok(written)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn header_and_row_have_the_same_columns() {
+        let r = Record {
+            seq: 3,
+            t_sim: 0.002,
+            status: 0,
+            mode: 1,
+            compute_ns: 12_345,
+            wake_ns: 0,
+            report: TickReport::default(),
+        };
+        let mut line = String::new();
+        row(&r, &mut line);
+        assert_eq!(header().split(',').count(), line.split(',').count());
+        assert!(line.starts_with("3,0.002000,0,1,0,0,0,12.345,0.000"));
+    }
+
+    #[test]
+    fn records_reach_the_file_in_order() {
+        let dir = std::env::temp_dir().join(format!("dcmwalkd-tel-{}", std::process::id()));
+        let path = dir.join("t.csv");
+        let mut s = Sinks::start(Some(path.clone())).unwrap();
+        for k in 0..1000u64 {
+            s.record(Record {
+                seq: k + 1,
+                t_sim: k as f64 * 1e-3,
+                status: 0,
+                mode: 1,
+                compute_ns: 0,
+                wake_ns: 0,
+                report: TickReport::default(),
+            });
+        }
+        assert_eq!(s.finish().unwrap(), 1000);
+        let text = std::fs::read_to_string(&path).unwrap();
+        let rows: Vec<_> = text.lines().collect();
+        assert_eq!(rows.len(), 1001);
+        assert!(rows[1000].starts_with("1000,"));
+        let _ = std::fs::remove_dir_all(dir);
+    }
+}

@@ -1,0 +1,255 @@
+//! Safety checks of the tick (no I/O, no allocation): bad sensor input, a broken sequence, joint
+//! limits, a fallen robot, a failed controller stage. A fault latches the safe state: the daemon
+//! commands joint damping for a while, then zero torque, and says why from a non-RT thread.
+
+use crate::control::StageError;
+use dcmwalk_ipc::{SensorBlock, NJ};
+
+/// Bounds of the checks (config `[safety]`).
+#[derive(Clone, Copy, Debug, PartialEq, serde::Deserialize, serde::Serialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct SafetyConfig {
+    /// Base tilt (angle between base z and world z) beyond which the robot has fallen [deg].
+    pub max_tilt_deg: f64,
+    /// CoM more than this below the desired DCM height: fallen [m].
+    pub max_com_drop_m: f64,
+    /// Joint position beyond its URDF limit by more than this [rad].
+    pub joint_limit_margin_rad: f64,
+    /// Largest plausible joint speed [rad/s] (a sensor glitch beyond it is bad input).
+    pub max_joint_speed: f64,
+    /// Joint damping of the safe state [N·m·s/rad] (≲ 0.05: facts.md) and its duration [ms]
+    /// before the torques go to zero.
+    pub safe_damping: f64,
+    pub safe_damping_ms: u64,
+}
+
+impl Default for SafetyConfig {
+    fn default() -> Self {
+        Self {
+            max_tilt_deg: 30.0,
+            max_com_drop_m: 0.08,
+            joint_limit_margin_rad: 0.05,
+            max_joint_speed: 50.0,
+            safe_damping: 0.05,
+            safe_damping_ms: 500,
+        }
+    }
+}
+
+/// Why the tick is not nominal. `code()` goes into `CommandBlock::status`.
+#[derive(Clone, Copy, Debug, PartialEq, thiserror::Error)]
+pub enum Fault {
+    #[error("sensor field `{field}` is NaN or infinite")]
+    NonFinite { field: &'static str },
+    #[error("sensor field `{field}` out of range ({value})")]
+    OutOfRange { field: &'static str, value: f64 },
+    #[error("sensor sample has n_joints = {got}, expected {expected}")]
+    JointCount { got: u32, expected: u32 },
+    #[error("sensor seq {got} repeats or goes back (last answered {last})")]
+    StaleSeq { got: u64, last: u64 },
+    #[error("sensor seq {got} skips ticks (expected {expected})")]
+    SeqGap { got: u64, expected: u64 },
+    #[error("joint {joint} at {q:.3} rad is beyond its limit [{lower:.3}, {upper:.3}]")]
+    JointLimit {
+        joint: usize,
+        q: f64,
+        lower: f64,
+        upper: f64,
+    },
+    #[error("robot fallen: base tilt {tilt_deg:.1} deg")]
+    Tilted { tilt_deg: f64 },
+    #[error("robot fallen: CoM {drop_m:.3} m below the desired DCM height")]
+    ComDropped { drop_m: f64 },
+    #[error("controller stage failed: {0}")]
+    Controller(StageError),
+    #[error("no sensor sample within the timeout: plant missing")]
+    PlantMissing,
+}
+
+impl Fault {
+    /// Status code for the command block (0 = nominal).
+    pub fn code(&self) -> u32 {
+        match self {
+            Fault::NonFinite { .. } => 1,
+            Fault::OutOfRange { .. } => 2,
+            Fault::JointCount { .. } => 3,
+            Fault::StaleSeq { .. } => 4,
+            Fault::SeqGap { .. } => 5,
+            Fault::JointLimit { .. } => 6,
+            Fault::Tilted { .. } => 7,
+            Fault::ComDropped { .. } => 8,
+            Fault::Controller(_) => 9,
+            Fault::PlantMissing => 10,
+        }
+    }
+}
+
+fn finite(field: &'static str, v: &[f64]) -> Result<(), Fault> {
+    if v.iter().all(|x| x.is_finite()) {
+        Ok(())
+    } else {
+        Err(Fault::NonFinite { field })
+    }
+}
+
+/// Checks a sensor sample before the tick uses it: every field the controller reads is finite,
+/// the base quaternion is unit (±1e-3), joint speeds plausible, joint positions within their
+/// limits (+ margin), `seq` = `last_seq + 1` (`last_seq = None` before the first tick; with
+/// `allow_gaps`, as in free-running mode, only a repeated or older `seq` is a fault).
+pub fn check_sensor(
+    s: &SensorBlock,
+    last_seq: Option<u64>,
+    allow_gaps: bool,
+    lower: &[f64; NJ],
+    upper: &[f64; NJ],
+    cfg: &SafetyConfig,
+) -> Result<(), Fault> {
+    if let Some(last) = last_seq {
+        if s.seq <= last {
+            return Err(Fault::StaleSeq { got: s.seq, last });
+        }
+        if s.seq != last + 1 && !allow_gaps {
+            return Err(Fault::SeqGap {
+                got: s.seq,
+                expected: last + 1,
+            });
+        }
+    }
+    if s.n_joints as usize != NJ {
+        return Err(Fault::JointCount {
+            got: s.n_joints,
+            expected: NJ as u32,
+        });
+    }
+    finite("t_sim", &[s.t_sim])?;
+    finite("q", &s.q.v)?;
+    finite("qd", &s.qd.v)?;
+    finite("gt_r_base_w", &s.gt_r_base_w.v)?;
+    finite("gt_quat_base_w", &s.gt_quat_base_w.xyzw)?;
+    finite("gt_v_base_w", &s.gt_v_base_w.v)?;
+    finite("gt_omega_base_w", &s.gt_omega_base_w.v)?;
+    let qn: f64 = s
+        .gt_quat_base_w
+        .xyzw
+        .iter()
+        .map(|x| x * x)
+        .sum::<f64>()
+        .sqrt();
+    if (qn - 1.0).abs() > 1e-3 {
+        return Err(Fault::OutOfRange {
+            field: "gt_quat_base_w (norm)",
+            value: qn,
+        });
+    }
+    for j in 0..NJ {
+        let qd = s.qd.v[j];
+        if qd.abs() > cfg.max_joint_speed {
+            return Err(Fault::OutOfRange {
+                field: "qd",
+                value: qd,
+            });
+        }
+        let q = s.q.v[j];
+        if q < lower[j] - cfg.joint_limit_margin_rad || q > upper[j] + cfg.joint_limit_margin_rad {
+            return Err(Fault::JointLimit {
+                joint: j,
+                q,
+                lower: lower[j],
+                upper: upper[j],
+            });
+        }
+    }
+    // Fallen: base tilt from the quaternion (z axis of the base in world).
+    let [x, y, _, _] = s.gt_quat_base_w.xyzw;
+    let cos_tilt = (1.0 - 2.0 * (x * x + y * y)) / (qn * qn);
+    let tilt_deg = cos_tilt.clamp(-1.0, 1.0).acos().to_degrees();
+    if tilt_deg > cfg.max_tilt_deg {
+        return Err(Fault::Tilted { tilt_deg });
+    }
+    Ok(())
+}
+
+/// Checks the tick's own outcome: the CoM has not dropped below the desired DCM height.
+pub fn check_outcome(com_z: f64, dcm_des_z: f64, cfg: &SafetyConfig) -> Result<(), Fault> {
+    let drop_m = dcm_des_z - com_z;
+    if drop_m > cfg.max_com_drop_m {
+        Err(Fault::ComDropped { drop_m })
+    } else {
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn good() -> SensorBlock {
+        SensorBlock {
+            seq: 8,
+            n_joints: NJ as u32,
+            ..SensorBlock::default()
+        }
+    }
+
+    const LO: [f64; NJ] = [-1.0; NJ];
+    const HI: [f64; NJ] = [1.0; NJ];
+
+    fn check(s: &SensorBlock) -> Result<(), Fault> {
+        check_sensor(s, Some(7), false, &LO, &HI, &SafetyConfig::default())
+    }
+
+    #[test]
+    fn every_bad_input_is_named() {
+        assert_eq!(check(&good()), Ok(()));
+        let mut s = good();
+        s.qd.v[4] = f64::NAN;
+        assert_eq!(check(&s), Err(Fault::NonFinite { field: "qd" }));
+        let mut s = good();
+        s.gt_r_base_w.v[2] = f64::INFINITY;
+        assert_eq!(
+            check(&s),
+            Err(Fault::NonFinite {
+                field: "gt_r_base_w"
+            })
+        );
+        let mut s = good();
+        s.seq = 7;
+        assert_eq!(check(&s), Err(Fault::StaleSeq { got: 7, last: 7 }));
+        let mut s = good();
+        s.seq = 10;
+        assert_eq!(
+            check(&s),
+            Err(Fault::SeqGap {
+                got: 10,
+                expected: 8
+            })
+        );
+        let cfg = SafetyConfig::default();
+        assert_eq!(check_sensor(&s, Some(7), true, &LO, &HI, &cfg), Ok(()));
+        let mut s = good();
+        s.q.v[2] = 1.2;
+        assert!(matches!(check(&s), Err(Fault::JointLimit { joint: 2, .. })));
+        let mut s = good();
+        s.gt_quat_base_w.xyzw = [0.0, 0.0, 0.0, 2.0];
+        assert!(matches!(check(&s), Err(Fault::OutOfRange { .. })));
+        let mut s = good();
+        let a = 40f64.to_radians() / 2.0;
+        s.gt_quat_base_w.xyzw = [a.sin(), 0.0, 0.0, a.cos()];
+        match check(&s) {
+            Err(Fault::Tilted { tilt_deg }) => assert!((tilt_deg - 40.0).abs() < 1e-9),
+            r => panic!("{r:?}"),
+        }
+        let mut s = good();
+        s.n_joints = 25;
+        assert!(matches!(check(&s), Err(Fault::JointCount { got: 25, .. })));
+        assert!(check_outcome(0.10, 0.24, &SafetyConfig::default()).is_err());
+        assert!(check_outcome(0.23, 0.24, &SafetyConfig::default()).is_ok());
+        // Codes are distinct and non-zero.
+        let codes = [
+            Fault::NonFinite { field: "" }.code(),
+            Fault::StaleSeq { got: 0, last: 0 }.code(),
+            Fault::PlantMissing.code(),
+        ];
+        assert!(codes.iter().all(|&c| c > 0) && codes[0] != codes[1]);
+    }
+}
