@@ -21,7 +21,7 @@ class Box:
     half_extents: tuple
 
 
-def footstep_foot(k: int, first_foot: str = "right") -> str:
+def footstep_foot(k: int, first_foot: str = "left") -> str:
     """Foot of footstep k (k = 1 is the first step): feet alternate, `first_foot` starts."""
     other = "left" if first_foot == "right" else "right"
     return first_foot if k % 2 == 1 else other
@@ -33,7 +33,7 @@ def stairs_layout(
     box_size=(0.10, 0.10),
     box_ahead=0.009,
     box_y=0.05,
-    first_foot="right",
+    first_foot="left",
 ):
     """Boxes of the stairs: footstep k at x = step_length·k, one box per footstep with a
     positive tread height, centred `box_ahead` ahead of the footstep (the sole rectangle is
