@@ -196,8 +196,8 @@ def cmd_qp(args) -> None:
     run_binary("qp_wbc", ["--out", str(out), "--reps", str(args.reps)])
     try:
         py = python_qp_figures(args.py_reps)
-    except ImportError as e:  # the C++ figures stand without the Python reference
-        print(f"python reference skipped: {e}", file=sys.stderr)
+    except Exception as e:  # noqa: BLE001 - the C++ figures stand without the Python reference
+        print(f"python reference skipped: {type(e).__name__}: {e}", file=sys.stderr)
         return
     doc = json.loads(out.read_text())
     doc["python_reference"] = py

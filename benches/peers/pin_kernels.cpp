@@ -71,7 +71,10 @@ int main(int argc, char **argv) try {
   run("rnea", [&](size_t i) { pin::rnea(model, data, st[i].q, st[i].v, st[i].a); });
   run("nle", [&](size_t i) { pin::nonLinearEffects(model, data, st[i].q, st[i].v); });
   run("ccrba", [&](size_t i) { pin::ccrba(model, data, st[i].q, st[i].v); });
-  run("dccrba", [&](size_t i) { pin::computeCentroidalMapTimeVariation(model, data, st[i].q, st[i].v); });
+  // dccrba, not computeCentroidalMapTimeVariation: in Pinocchio 4.1 the latter reads a stale
+  // data.vcom[0] (it never computes it), so its Ȧ_G angular rows are wrong unless
+  // centerOfMass(q, v) ran on the same state before (Ȧ_G v is unaffected only if vcom is current).
+  run("dccrba", [&](size_t i) { pin::dccrba(model, data, st[i].q, st[i].v); });
   run("com_qv", [&](size_t i) { pin::centerOfMass(model, data, st[i].q, st[i].v); });
   // The per-tick set of a whole-body controller, each call as a user would write it.
   run("tick", [&](size_t i) {
@@ -84,11 +87,12 @@ int main(int argc, char **argv) try {
     pin::crba(model, data, q);
     pin::nonLinearEffects(model, data, q, v);
     pin::ccrba(model, data, q, v);
-    pin::computeCentroidalMapTimeVariation(model, data, q, v);
+    pin::dccrba(model, data, q, v);
     pin::centerOfMass(model, data, q, v);
   });
   // Same outputs with the redundant work removed: Jacobians from the FK placements, A_G with
-  // Ȧ_G in one call, CoM and its velocity from that call (data.com[0], hg / mass).
+  // Ȧ_G in one call, CoM and its velocity from that call (data.com[0], hg.linear / total mass;
+  // dccrba does not set data.mass[0]).
   run("tick_reuse", [&](size_t i) {
     const auto &q = st[i].q;
     const auto &v = st[i].v;
@@ -98,7 +102,7 @@ int main(int argc, char **argv) try {
     frame_accelerations();
     pin::crba(model, data, q);
     pin::nonLinearEffects(model, data, q, v);
-    pin::computeCentroidalMapTimeVariation(model, data, q, v);
+    pin::dccrba(model, data, q, v);
   });
 
   peers::print_header("Pinocchio " PINOCCHIO_VERSION " C++ kernels, HOAP-2 free flyer (nv " +
@@ -139,7 +143,7 @@ int main(int argc, char **argv) try {
     d += " \"M\": " + peers::json_mat(m) + ",\n";
     d += " \"nle\": " + peers::json_vec(pin::nonLinearEffects(model, data, q, v)) + ",\n";
     d += " \"rnea\": " + peers::json_vec(pin::rnea(model, data, q, v, a)) + ",\n";
-    pin::computeCentroidalMapTimeVariation(model, data, q, v);
+    pin::dccrba(model, data, q, v);
     d += " \"Ag\": " + peers::json_mat(data.Ag) + ",\n";
     d += " \"dAg\": " + peers::json_mat(data.dAg) + ",\n";
     pin::centerOfMass(model, data, q, v);

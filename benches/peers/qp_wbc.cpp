@@ -130,7 +130,7 @@ struct Wbc {
     t.m = data.M;
     t.m.triangularView<Eigen::StrictlyLower>() = t.m.transpose().triangularView<Eigen::StrictlyLower>();
     t.h = pin::nonLinearEffects(model, data, q, v);
-    pin::computeCentroidalMapTimeVariation(model, data, q, v);  // Ag, dAg, hg, com[0]
+    pin::dccrba(model, data, q, v);  // Ag, dAg, hg, com[0]
     pin::centerOfMass(model, data, q, v);                       // vcom[0]
   }
 
