@@ -114,7 +114,8 @@ def run_binary(name: str, extra: list[str]) -> None:
     exe = BIN / name
     if not exe.exists():
         raise CannotMeasure(f"{exe} missing (run: harness/bench_peers.py build)")
-    r = subprocess.run([str(exe), "--states", str(STATES), "--model", str(URDF)] + extra, cwd=ROOT)
+    rel = lambda p: str(Path(p).resolve().relative_to(ROOT))  # noqa: E731 - recorded in the JSON
+    r = subprocess.run([str(exe), "--states", rel(STATES), "--model", rel(URDF)] + extra, cwd=ROOT)
     if r.returncode != 0:
         raise CannotMeasure(f"{name} failed (exit {r.returncode})")
 
@@ -123,6 +124,7 @@ def cmd_pin_kernels(args) -> None:
     ensure_states()
     cmd_build(args)
     run_binary("pin_kernels", ["--out", str(OUT / "pinocchio_kernels.json"), "--reps", str(args.reps)])
+    print(f"(figures in ns per call in {OUT / 'pinocchio_kernels.json'})")
 
 
 def stats_ns(name: str, ns: list[float]) -> dict:
