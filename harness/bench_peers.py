@@ -148,6 +148,7 @@ def python_qp_figures(reps: int) -> dict:
     wall time of init + solve minus ProxSuite's own setup_time + solve_time."""
     import numpy as np
     import pinocchio as pin
+    import proxsuite
 
     from dcmwalk_harness import bench_qp
 
@@ -159,7 +160,7 @@ def python_qp_figures(reps: int) -> dict:
     for single in (False, True):
         mode = "single_support" if single else "double_support"
         solver = None
-        t_setup, t_solve, t_inner, t_total, worst = [], [], [], [], {}
+        t_setup, t_solve, t_inner, t_total, worst, unsolved = [], [], [], [], {}, 0
         for k in range(reps + 10):
             q, v = states[k % len(states)]
             t0 = time.perf_counter_ns()
@@ -177,6 +178,7 @@ def python_qp_figures(reps: int) -> dict:
             t_solve.append(t2 - t1)
             t_inner.append(1e3 * (solver.results.info.setup_time + solver.results.info.solve_time))
             t_total.append(t2 - t0)
+            unsolved += solver.results.info.status != proxsuite.proxqp.QPSolverOutput.PROXQP_SOLVED
             for key, val in bench_qp.residuals(qp, x).items():
                 worst[key] = max(worst.get(key, 0.0), val)
         overhead = [a - b for a, b in zip(t_solve, t_inner)]
@@ -187,6 +189,7 @@ def python_qp_figures(reps: int) -> dict:
             "python_call_overhead": stats_ns("python call overhead of init+solve", overhead),
             "total": stats_ns("python: total per tick", t_total),
             "max_residuals": worst,
+            "unsolved": int(unsolved),
         }
     return out
 
@@ -210,6 +213,10 @@ def cmd_qp(args) -> None:
         for key in ("rbd_and_setup", "solve", "solve_inside_proxsuite", "python_call_overhead", "total"):
             s = figs[key]
             print(f"{mode[:6] + ' ' + key:34s} {s['median_ns'] / 1e3:10.3f} {s['p99_ns'] / 1e3:10.3f}")
+        r = figs["max_residuals"]
+        print(f"{mode}: unsolved {figs['unsolved']}; max residuals: dynamics base rows "
+              f"{r['dynamics_base_rows']:.2e}, contact acc {r['contact_acceleration']:.2e}, "
+              f"inequality violation {r['inequality_violation']:.2e}")
     print(f"updated {out}")
 
 

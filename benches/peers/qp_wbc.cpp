@@ -43,6 +43,7 @@ constexpr double kWRegA = 1e-6, kWRegF = 1e-5;
 const Eigen::Vector3d kComOffset(0.005, 0.0, 0.0);
 const Eigen::Vector3d kSwingLift(0.0, 0.0, 0.01);
 constexpr double kEpsAbs = 1e-9;
+constexpr double kEpsPrimalInf = 1e-8;  // default 1e-4 gave a false "infeasible" in the Python wheel
 
 static double deg(double x) { return x * M_PI / 180.0; }
 
@@ -219,7 +220,7 @@ int main(int argc, char **argv) try {
 
   std::string js = "{\n \"format\": \"dcmwalk-bench-peer/1\",\n \"peer\": \"tsid-style-qp-cpp\",\n";
   js += " \"pinocchio_version\": \"" PINOCCHIO_VERSION "\", \"proxsuite_version\": \"" PROXSUITE_VERSION "\",\n";
-  js += " \"solver\": \"proxsuite dense, init + solve per tick, eps_abs 1e-9, eps_rel 0\",\n";
+  js += " \"solver\": \"proxsuite dense, init + solve per tick, eps_abs 1e-9, eps_rel 0, eps_primal_inf 1e-8\",\n";
   js += " \"states\": " + std::to_string(ns) + ", \"seed\": " + std::to_string(sf.seed) +
         ", \"reps\": " + std::to_string(opt.reps) + ",\n \"modes\": {\n";
   std::string dump = "{\n";
@@ -231,6 +232,7 @@ int main(int argc, char **argv) try {
     pqp::dense::QP<double> qp(p.n, p.n_eq, p.n_in);
     qp.settings.eps_abs = kEpsAbs;
     qp.settings.eps_rel = 0.0;
+    qp.settings.eps_primal_inf = kEpsPrimalInf;
     qp.settings.verbose = false;
     std::vector<double> t_rbd(reps), t_setup(reps), t_init(reps), t_solve(reps), t_total(reps),
         iters(reps);

@@ -180,13 +180,18 @@ def build_qp(model, data, q, v, pin_joint_names, single_support: bool) -> Qp:
     return Qp(h_mat, g, a_eq, b_eq, c_in, l_in, u_in, contacts, nv, extra=t)
 
 
+EPS_PRIMAL_INF = 1e-8
+
+
 def new_solver(n: int, n_eq: int, n_in: int, eps_abs: float = 1e-9):
-    """A ProxSuite dense solver with the settings used by the benchmark."""
+    """A ProxSuite dense solver with the settings used by the benchmark. `eps_primal_inf` 1e-8
+    (default 1e-4): with the default the wheel declared a feasible recorded state infeasible."""
     import proxsuite
 
     solver = proxsuite.proxqp.dense.QP(n, n_eq, n_in)
     solver.settings.eps_abs = eps_abs
     solver.settings.eps_rel = 0.0
+    solver.settings.eps_primal_inf = EPS_PRIMAL_INF
     solver.settings.verbose = False
     return solver
 
