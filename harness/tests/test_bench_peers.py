@@ -254,3 +254,21 @@ def test_cpp_qp_matches_python_reference(peers_bin, states_doc, model, tmp_path)
         # Strictly convex QP: one solution; the two builds of it agree.
         np.testing.assert_allclose(x_cpp, x_py, atol=1e-5 * max(1.0, np.max(np.abs(x_py))))
         np.testing.assert_allclose(d[mode]["tau"], bench_qp.joint_torques(qp, x_cpp), atol=1e-8)
+
+
+def test_qp_solves_every_state_of_the_default_file(model):
+    """The benchmark's own states (default seed): every QP solves in both modes (a false
+    infeasibility verdict would make the timing meaningless)."""
+    import proxsuite
+
+    doc = bench_states.generate_states(URDF)
+    data = model.createData()
+    for single in (False, True):
+        solver = None
+        for s in doc["states"]:
+            q, v = np.array(s["pin_q"]), np.array(s["pin_v"])
+            qp = bench_qp.build_qp(model, data, q, v, doc["pin_joint_names"], single)
+            x, solver = bench_qp.solve_qp(qp, solver)
+            assert solver.results.info.status == proxsuite.proxqp.QPSolverOutput.PROXQP_SOLVED
+            r = bench_qp.residuals(qp, x)
+            assert max(r.values()) < 1e-6, r
