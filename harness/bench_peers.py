@@ -25,7 +25,12 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT / "harness"))
 
-from dcmwalk_harness import bench_states  # noqa: E402
+try:
+    from dcmwalk_harness import bench_states  # noqa: E402
+except ModuleNotFoundError as _e:
+    print(f"bench_peers: cannot measure: missing Python package {_e.name} "
+          "(run with the venv's Python, harness/requirements.txt)", file=sys.stderr)
+    sys.exit(2)
 
 OUT = ROOT / "out" / "bench"
 STATES = OUT / "states.json"
@@ -100,8 +105,9 @@ def ensure_states() -> None:
 
 def cmd_build(args) -> None:
     py = venv_python()
-    if shutil.which(os.environ.get("CXX", "g++")) is None:
-        raise CannotMeasure("no C++ compiler (g++) on PATH")
+    cxx = os.environ.get("CXX", "g++")
+    if shutil.which(cxx) is None:
+        raise CannotMeasure(f"no C++ compiler ({cxx}) on PATH")
     ensure_requirements(py)
     env = dict(os.environ, PYTHON=py)
     cmd = [str(ROOT / "benches" / "peers" / "build.sh")] + (["--force"] if getattr(args, "force", False) else [])
