@@ -32,7 +32,7 @@ class LinkTerminated(RuntimeError):
 def _iox():
     import iceoryx2 as iox
 
-    iox.set_log_level_from_env_or(iox.LogLevel.Warn)
+    iox.set_log_level_from_env_or(iox.LogLevel.Error)  # the 'no config file' warning is expected
     return iox
 
 

@@ -142,8 +142,10 @@ fn port_err<'a>(
     }
 }
 
-/// Node with dead-node cleanup done (setup).
+/// Node with dead-node cleanup done (setup). iceoryx2 logs errors only, unless
+/// `IOX2_LOG_LEVEL` says otherwise (its "no config file" warning is expected here).
 pub fn open_node(node_name: &str) -> Result<Node<Ipc>, SetupError> {
+    set_log_level_from_env_or(LogLevel::Error);
     let name = NodeName::new(node_name).map_err(|e| SetupError::Name {
         name: node_name.to_string(),
         cause: format!("{e:?}"),
