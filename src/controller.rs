@@ -157,6 +157,34 @@ impl<const NJ: usize> Default for TickReport<NJ> {
     }
 }
 
+/// The stages of a tick, in order, for [`StageClock`].
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum TickStage {
+    /// Kinematics, centroidal quantities, sole Jacobians and biases.
+    Dynamics = 0,
+    /// Planner sample.
+    Plan = 1,
+    /// DCM tracking and CRB angular momentum (10)–(14).
+    Momentum = 2,
+    /// Wrench distribution and the CoP/friction report (15)–(16).
+    Distribution = 3,
+    /// Prioritized IK (17)–(21).
+    Ik = 4,
+    /// RNEA torques and the base-row check (22).
+    Torque = 5,
+}
+
+/// Called at the end of each stage of [`Controller::tick_timed`].
+pub trait StageClock {
+    fn mark(&mut self, stage: TickStage);
+}
+
+/// The no-op clock of the real tick.
+impl StageClock for () {
+    #[inline(always)]
+    fn mark(&mut self, _stage: TickStage) {}
+}
+
 /// Per-foot kinematic quantities of one tick (world, at the sole frame).
 #[derive(Clone, Copy, Debug)]
 struct FootKin<const NV: usize> {
@@ -399,6 +427,17 @@ impl<const NJ: usize, const NV: usize> Controller<NJ, NV> {
     /// report holds what was computed before the failing stage and the caller must send a safe
     /// command. No allocation, no panic, no I/O.
     pub fn tick(&mut self, t: f64, state: &RobotState<NJ>) -> Result<(), StageError> {
+        self.tick_timed(t, state, &mut ())
+    }
+
+    /// [`Self::tick`] with `clock.mark(stage)` called as each stage ends (the tick-latency
+    /// benchmark's per-stage breakdown; `()` is the no-op clock of the real tick).
+    pub fn tick_timed(
+        &mut self,
+        t: f64,
+        state: &RobotState<NJ>,
+        clock: &mut impl StageClock,
+    ) -> Result<(), StageError> {
         let cfg = self.cfg.control;
         let gains = cfg.gains;
         // rbd: poses, velocities, bias accelerations, CoM, centroidal quantities.
@@ -406,7 +445,9 @@ impl<const NJ: usize, const NV: usize> Controller<NJ, NV> {
         centroidal(&self.model, &mut self.data);
         self.foot_kin(self.r_sole, true);
         self.foot_kin(self.l_sole, false);
+        clock.mark(TickStage::Dynamics);
         let s = self.sample(t);
+        clock.mark(TickStage::Plan);
         let d = &self.data;
         let cen = &d.centroidal;
         let mass = cen.mass;
@@ -454,6 +495,7 @@ impl<const NJ: usize, const NV: usize> Controller<NJ, NV> {
         rep.l_dot_ref_w = ang.l_dot_ref_w;
         rep.e_ob = ang.e_ob;
         let l_dot_ref = momentum_rate_ref(&dcm.p_dot_ref_w, &ang.l_dot_ref_w);
+        clock.mark(TickStage::Momentum);
 
         // §6 wrench distribution (15)–(16). Contact points: the sole frames.
         let w = wrench_demand(&dcm.p_dot_ref_w, &ang.l_dot_ref_w, mass, &to_na(G_W));
@@ -505,6 +547,7 @@ impl<const NJ: usize, const NV: usize> Controller<NJ, NV> {
         rep.shares = sh;
         rep.foot_right = foot_check(&f_r, &self.right.rot_w, &cfg.sole, cfg.friction_mu);
         rep.foot_left = foot_check(&f_l, &self.left.rot_w, &cfg.sole, cfg.friction_mu);
+        clock.mark(TickStage::Distribution);
 
         // §7 prioritized IK (17)–(21) in quasi-velocities.
         let qdd_dh = joint_damping_accel::<NJ, NV>(
@@ -559,6 +602,7 @@ impl<const NJ: usize, const NV: usize> Controller<NJ, NV> {
                 self.ik_ss.solve(&t1, Some(&t2), &qdd_dh, lambda)?
             }
         };
+        clock.mark(TickStage::Ik);
         let qdd = qdd_usual_from_quasi(
             &qdd_m,
             &cen.r_cb_w,
@@ -573,6 +617,7 @@ impl<const NJ: usize, const NV: usize> Controller<NJ, NV> {
         let rep = &mut self.report;
         rep.base_residual = split.base_residual;
         rep.tau = split.tau;
+        clock.mark(TickStage::Torque);
         if rep.tau.iter().all(|x| x.is_finite()) {
             Ok(())
         } else {

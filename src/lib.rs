@@ -7,5 +7,6 @@ pub mod linalg;
 pub mod model;
 pub mod plan;
 pub mod rbd;
+pub mod sim;
 pub mod state;
 pub mod supervisor;

@@ -121,7 +121,9 @@ fn closed_loop(scenario: Scenario, legs: (f64, f64, f64)) -> Run {
             Support::Right => &[r_sole],
             Support::Left => &[l_sole],
         };
-        let qdd = plant.qdd(&model, &s, &r.tau, contacts);
+        let qdd = plant
+            .qdd(&model, &s, &r.tau, contacts)
+            .expect("KKT solvable");
         integrate(&mut s, &qdd, dt);
     }
     let fin = c.report();

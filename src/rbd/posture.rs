@@ -52,3 +52,21 @@ pub fn com_height_above_soles<const NJ: usize, const NV: usize>(
     let z_sole = 0.5 * (frame_placement(model, data, r).0.z + frame_placement(model, data, l).0.z);
     Ok(data.r_com_w.z - z_sole)
 }
+
+/// The robot standing on its soles at joint angles `theta`: base upright, zero velocity, base
+/// height such that the mean sole height is 0 (setup helper: tests, benchmarks, examples).
+pub fn standing_on_soles<const NJ: usize, const NV: usize>(
+    model: &Model<NJ>,
+    data: &mut Data<NJ, NV>,
+    theta: &SVector<f64, NJ>,
+) -> Result<RobotState<NJ>, ModelError> {
+    let (r, l) = (model.frame_id("r_sole")?, model.frame_id("l_sole")?);
+    let mut state = RobotState {
+        theta: *theta,
+        ..RobotState::default()
+    };
+    kinematics(model, data, &state);
+    let z_sole = 0.5 * (frame_placement(model, data, r).0.z + frame_placement(model, data, l).0.z);
+    state.r_base_w.z = -z_sole;
+    Ok(state)
+}

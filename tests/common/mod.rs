@@ -1,15 +1,11 @@
-//! Shared test helpers: the HOAP-2 crouch state and a forward-dynamics plant built from the
-//! model's own rigid-body algorithms (rigid bilateral contacts at the planned stance soles).
+//! Shared test helpers: the HOAP-2 model and crouch state; the model plant of `dcmwalk::sim`.
 #![allow(dead_code)]
 
 use dcmwalk::geom::to_na;
-use dcmwalk::model::{FrameId, Model, HOAP2_NJ, HOAP2_NV};
-use dcmwalk::rbd::{
-    crba, frame_bias_acceleration, frame_jacobian, frame_placement, frame_velocity, kinematics,
-    nonlinear_effects, posture, Data, RobotState,
-};
-use glam::{DQuat, DVec3};
-use nalgebra::{DMatrix, DVector, SMatrix, SVector, Vector3};
+use dcmwalk::model::{Model, HOAP2_NJ, HOAP2_NV};
+use dcmwalk::rbd::{frame_placement, kinematics, posture, Data, RobotState};
+use glam::DVec3;
+use nalgebra::Vector3;
 
 pub const NJ: usize = HOAP2_NJ;
 pub const NV: usize = HOAP2_NV;
@@ -53,84 +49,8 @@ pub fn crouch_state(model: &Model<NJ>, legs_deg: (f64, f64, f64)) -> RobotState<
     s
 }
 
-/// The model as a plant: `M q̈ + h = [0; τ] + Σ J_kᵀ F_k` with rigid contacts
-/// `J_k q̈ = −J̇_k q̇ − k_d J_k q̇` at the frames in contact (KKT solve, dense, allocates: tests
-/// only), semi-implicit Euler.
-pub struct ModelPlant {
-    pub data: Data<NJ, NV>,
-    pub k_d: f64,
-    /// Contact wrenches of the last step, by contact frame (world-aligned at the frame).
-    pub last_wrenches: Vec<(FrameId, SVector<f64, 6>)>,
-}
-
-impl ModelPlant {
-    pub fn new(model: &Model<NJ>) -> Self {
-        Self {
-            data: Data::new(model),
-            k_d: 50.0,
-            last_wrenches: Vec::new(),
-        }
-    }
-
-    /// Generalized acceleration under joint torques `tau` with `contacts` rigid.
-    pub fn qdd(
-        &mut self,
-        model: &Model<NJ>,
-        state: &RobotState<NJ>,
-        tau: &SVector<f64, NJ>,
-        contacts: &[FrameId],
-    ) -> SVector<f64, NV> {
-        let d = &mut self.data;
-        kinematics(model, d, state);
-        crba(model, d);
-        let h = *nonlinear_effects(model, d);
-        let nc = 6 * contacts.len();
-        let n = NV + nc;
-        let mut kkt = DMatrix::<f64>::zeros(n, n);
-        let mut rhs = DVector::<f64>::zeros(n);
-        kkt.view_mut((0, 0), (NV, NV)).copy_from(&d.mass_matrix);
-        for i in 0..NV {
-            rhs[i] = -h[i] + if i >= 6 { tau[i - 6] } else { 0.0 };
-        }
-        let qd = state.qd::<NV>();
-        for (k, &f) in contacts.iter().enumerate() {
-            let mut j = SMatrix::<f64, 6, NV>::zeros();
-            frame_jacobian(model, d, f, &mut j);
-            let b = frame_bias_acceleration(model, d, f);
-            let v = frame_velocity(model, d, f);
-            for r in 0..6 {
-                for c in 0..NV {
-                    kkt[(NV + 6 * k + r, c)] = j[(r, c)];
-                    kkt[(c, NV + 6 * k + r)] = -j[(r, c)];
-                }
-                rhs[NV + 6 * k + r] = -b[r] - self.k_d * v[r];
-            }
-            let _ = qd;
-        }
-        let sol = kkt.lu().solve(&rhs).expect("KKT system solvable");
-        self.last_wrenches.clear();
-        for (k, &f) in contacts.iter().enumerate() {
-            let w = SVector::<f64, 6>::from_iterator((0..6).map(|r| sol[NV + 6 * k + r]));
-            self.last_wrenches.push((f, w));
-        }
-        SVector::<f64, NV>::from_iterator((0..NV).map(|i| sol[i]))
-    }
-}
-
-/// One semi-implicit Euler step of `state` with `qdd` over `dt`.
-pub fn integrate(state: &mut RobotState<NJ>, qdd: &SVector<f64, NV>, dt: f64) {
-    let a = DVec3::new(qdd[0], qdd[1], qdd[2]);
-    let alpha = DVec3::new(qdd[3], qdd[4], qdd[5]);
-    state.v_base_w += dt * a;
-    state.omega_base_w += dt * alpha;
-    for j in 0..NJ {
-        state.theta_dot[j] += dt * qdd[6 + j];
-    }
-    state.r_base_w += dt * state.v_base_w;
-    let dq = DQuat::from_scaled_axis(state.omega_base_w * dt);
-    state.quat_base_w = (dq * state.quat_base_w).normalize();
-    state.theta += dt * state.theta_dot;
-}
+pub type ModelPlant = dcmwalk::sim::ModelPlant<NJ, NV>;
+pub use dcmwalk::sim::integrate;
 
 /// nalgebra vector of a glam one (re-export for tests).
 pub fn na(v: DVec3) -> Vector3<f64> {

@@ -1,0 +1,94 @@
+//! A plant made of the model itself (no simulator): forward dynamics with rigid bilateral contacts
+//! at the frames in contact, semi-implicit Euler. Used by the closed-loop tests and to record
+//! walking states for the benchmarks. Setup-class code: it allocates (dense KKT solve) and is
+//! never called from the tick.
+
+use crate::model::{FrameId, Model};
+use crate::rbd::{
+    crba, frame_bias_acceleration, frame_jacobian, frame_velocity, kinematics, nonlinear_effects,
+    Data, RobotState,
+};
+use glam::{DQuat, DVec3};
+use nalgebra::{DMatrix, DVector, SMatrix, SVector};
+
+/// `M q̈ + h = [0; τ] + Σ J_kᵀ F_k`, `J_k q̈ = −J̇_k q̇ − k_d J_k q̇` at each contact frame.
+pub struct ModelPlant<const NJ: usize, const NV: usize> {
+    pub data: Data<NJ, NV>,
+    /// Velocity feedback of the contact constraint [1/s] (removes the drift of a touch-down
+    /// with residual velocity).
+    pub k_d: f64,
+    /// Contact wrenches of the last solve, world-aligned at each contact frame.
+    pub last_wrenches: Vec<(FrameId, SVector<f64, 6>)>,
+}
+
+impl<const NJ: usize, const NV: usize> ModelPlant<NJ, NV> {
+    pub fn new(model: &Model<NJ>) -> Self {
+        Self {
+            data: Data::new(model),
+            k_d: 50.0,
+            last_wrenches: Vec::new(),
+        }
+    }
+
+    /// Generalized acceleration under joint torques `tau` with `contacts` rigid; `None` when the
+    /// KKT system is singular.
+    pub fn qdd(
+        &mut self,
+        model: &Model<NJ>,
+        state: &RobotState<NJ>,
+        tau: &SVector<f64, NJ>,
+        contacts: &[FrameId],
+    ) -> Option<SVector<f64, NV>> {
+        let d = &mut self.data;
+        kinematics(model, d, state);
+        crba(model, d);
+        let h = *nonlinear_effects(model, d);
+        let n = NV + 6 * contacts.len();
+        let mut kkt = DMatrix::<f64>::zeros(n, n);
+        let mut rhs = DVector::<f64>::zeros(n);
+        kkt.view_mut((0, 0), (NV, NV)).copy_from(&d.mass_matrix);
+        for i in 0..NV {
+            rhs[i] = -h[i] + if i >= 6 { tau[i - 6] } else { 0.0 };
+        }
+        for (k, &f) in contacts.iter().enumerate() {
+            let mut j = SMatrix::<f64, 6, NV>::zeros();
+            frame_jacobian(model, d, f, &mut j);
+            let b = frame_bias_acceleration(model, d, f);
+            let v = frame_velocity(model, d, f);
+            for r in 0..6 {
+                for c in 0..NV {
+                    kkt[(NV + 6 * k + r, c)] = j[(r, c)];
+                    kkt[(c, NV + 6 * k + r)] = -j[(r, c)];
+                }
+                rhs[NV + 6 * k + r] = -b[r] - self.k_d * v[r];
+            }
+        }
+        let sol = kkt.lu().solve(&rhs)?;
+        self.last_wrenches.clear();
+        for (k, &f) in contacts.iter().enumerate() {
+            let w = SVector::<f64, 6>::from_iterator((0..6).map(|r| sol[NV + 6 * k + r]));
+            self.last_wrenches.push((f, w));
+        }
+        Some(SVector::<f64, NV>::from_iterator((0..NV).map(|i| sol[i])))
+    }
+}
+
+/// One semi-implicit Euler step of `state` with `qdd` over `dt` (base orientation by the
+/// exponential map of the world angular velocity).
+pub fn integrate<const NJ: usize, const NV: usize>(
+    state: &mut RobotState<NJ>,
+    qdd: &SVector<f64, NV>,
+    dt: f64,
+) {
+    let a = DVec3::new(qdd[0], qdd[1], qdd[2]);
+    let alpha = DVec3::new(qdd[3], qdd[4], qdd[5]);
+    state.v_base_w += dt * a;
+    state.omega_base_w += dt * alpha;
+    for j in 0..NJ {
+        state.theta_dot[j] += dt * qdd[6 + j];
+    }
+    state.r_base_w += dt * state.v_base_w;
+    let dq = DQuat::from_scaled_axis(state.omega_base_w * dt);
+    state.quat_base_w = (dq * state.quat_base_w).normalize();
+    state.theta += dt * state.theta_dot;
+}
