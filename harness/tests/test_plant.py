@@ -11,7 +11,7 @@ from dcmwalk_harness.terrain import STAIRS_HEIGHTS_MM, build_terrain, footstep_f
 def test_stairs_layout():
     boxes = stairs_layout()
     assert [b.k for b in boxes] == list(range(2, 14))
-    assert footstep_foot(1) == "right" and footstep_foot(2) == "left"
+    assert footstep_foot(1) == "left" and footstep_foot(2) == "right"
     heights = {b.k: round(2 * b.half_extents[2] * 1000) for b in boxes}
     assert heights == {k: STAIRS_HEIGHTS_MM[k - 1] for k in range(2, 14)}
     assert max(heights.values()) == 120 and heights[7] == heights[8] == 120
@@ -25,7 +25,7 @@ def test_stairs_layout():
             dx = abs(a.center[0] - b.center[0]) - a.half_extents[0] - b.half_extents[0]
             dy = abs(a.center[1] - b.center[1]) - a.half_extents[1] - b.half_extents[1]
             assert dx >= -1e-12 or dy >= -1e-12, (a.k, b.k)
-    # why k = 1 has no box: it would overlap the right sole's initial footprint (x in -0.04..0.058)
+    # why k = 1 has no box: it would overlap the left sole's initial footprint (x in -0.04..0.058)
     k1 = 0.07 + 0.009 - 0.05
     assert k1 < 0.009 + 0.049
 
@@ -147,3 +147,22 @@ def test_parse_push():
 
     with pytest.raises(argparse.ArgumentTypeError):
         P.parse_push("3,0@0,0,0:1:1")
+
+
+def test_stairs_layout_is_the_planners():
+    """The plant's boxes are the Rust planner's (`dcmwalk plan stairs`): one definition, checked."""
+    import json
+    import os
+    import subprocess
+
+    root = os.path.normpath(os.path.join(os.path.dirname(__file__), "..", ".."))
+    out = subprocess.run(
+        ["cargo", "run", "-q", "--bin", "dcmwalk", "--", "plan", "stairs"],
+        cwd=root, capture_output=True, text=True, timeout=600, check=True,
+    ).stdout
+    plan = json.loads(out)
+    rust = sorted((round(b["centre"][0], 6), round(b["centre"][1], 6), round(b["height"], 6)) for b in plan["boxes"])
+    py = sorted((round(b.center[0], 6), round(b.center[1], 6), round(2 * b.half_extents[2], 6)) for b in stairs_layout())
+    assert rust == py
+    # Each box is under the footstep of its foot: the first footstep is the left foot's.
+    assert plan["footsteps"][0]["side"] == footstep_foot(1)

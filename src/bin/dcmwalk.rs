@@ -36,6 +36,51 @@ enum Command {
         #[arg(long, value_enum)]
         joints: Option<Joints>,
     },
+    /// Print a scenario's planned footsteps (and the stairs boxes) as JSON, for the HOAP-2
+    /// initial stance (sole frames at y = ±0.039 m on z = 0). The controller plans the same
+    /// rule from the measured hand-over stance.
+    Plan {
+        #[arg(value_enum)]
+        scenario: PlanScenario,
+    },
+}
+
+#[derive(Clone, Copy, clap::ValueEnum)]
+enum PlanScenario {
+    Flat,
+    Stairs,
+}
+
+fn plan_json(scenario: PlanScenario) -> Result<String, dcmwalk::plan::PlanError> {
+    use dcmwalk::plan::{
+        boxes_json, flat, stairs, stairs_boxes, FlatParams, InitialFeet, Side, StairsParams,
+    };
+    let initial = InitialFeet::hoap2();
+    let (steps, boxes) = match scenario {
+        PlanScenario::Flat => (flat(&FlatParams::paper(initial))?, String::from("[]")),
+        PlanScenario::Stairs => {
+            let p = StairsParams::paper(initial);
+            (stairs(&p)?, boxes_json(&stairs_boxes(&p)?))
+        }
+    };
+    let steps: Vec<String> = steps
+        .iter()
+        .map(|f| {
+            let side = if f.side == Side::Left {
+                "left"
+            } else {
+                "right"
+            };
+            format!(
+                "{{\"side\":\"{side}\",\"r_sole_w\":[{:?},{:?},{:?}],\"yaw\":{:?}}}",
+                f.r_sole_w.x, f.r_sole_w.y, f.r_sole_w.z, f.yaw
+            )
+        })
+        .collect();
+    Ok(format!(
+        "{{\"footsteps\":[{}],\"boxes\":{boxes}}}",
+        steps.join(",")
+    ))
 }
 
 fn report<const NJ: usize, const NV: usize>(urdf: &PathBuf) -> Result<(), ModelError> {
@@ -89,6 +134,16 @@ fn run(urdf: &PathBuf, joints: Option<Joints>) -> Result<(), ModelError> {
 fn main() -> ExitCode {
     let cli = Cli::parse();
     match cli.command {
+        Command::Plan { scenario } => match plan_json(scenario) {
+            Ok(j) => {
+                println!("{j}");
+                ExitCode::SUCCESS
+            }
+            Err(e) => {
+                eprintln!("error: {e}");
+                ExitCode::FAILURE
+            }
+        },
         Command::Model { urdf, joints } => match run(&urdf, joints) {
             Ok(()) => ExitCode::SUCCESS,
             Err(e) => {
