@@ -5,32 +5,10 @@
 //! damping). Row counts are const generics: single support `R1 = 12` (+ a 6-row swing task),
 //! double support `R1 = 18` (no swing task): [`IkSingleSupport`], [`IkDoubleSupport`].
 use super::angular::rotation_error;
-use super::{skew, Gains, Stage, StageError};
+use super::{Gains, Stage, StageError};
 use crate::linalg::DampedPinv;
+pub use crate::rbd::jacobian_to_quasi;
 use nalgebra::{Matrix3, SMatrix, SVector, Vector3, Vector6};
-
-/// Usual-coordinate Jacobian `J = [J_v | J_ω | J_θ]` (R×NV, columns `v_base_w`,
-/// `omega_base_w`, θ̇) → quasi-velocity Jacobian by the block structure of `T⁻¹`
-/// (method.md §1): `Ĵ = J T⁻¹ = [J_v, J_v [r_CB]× + J_ω, J_θ − J_v J_Cθ]`
-/// (`r_CB = r_C − r_B`, `J_Cθ` = CoM Jacobian w.r.t. the joints). No dense product with `T⁻¹`.
-pub fn jacobian_to_quasi<const R: usize, const NJ: usize, const NV: usize>(
-    j_w: &SMatrix<f64, R, NV>,
-    r_cb_w: &Vector3<f64>,
-    j_com_theta: &SMatrix<f64, 3, NJ>,
-) -> SMatrix<f64, R, NV> {
-    const { assert!(NV == NJ + 6, "NV must be NJ + 6") };
-    let j_v = j_w.fixed_view::<R, 3>(0, 0).into_owned();
-    let mut out = *j_w;
-    let w_block = j_v * skew(r_cb_w) + j_w.fixed_view::<R, 3>(0, 3);
-    out.fixed_view_mut::<R, 3>(0, 3).copy_from(&w_block);
-    for j in 0..NJ {
-        let mut col = out.column_mut(6 + j);
-        for i in 0..3 {
-            col.axpy(-j_com_theta[(i, j)], &j_v.column(i), 1.0);
-        }
-    }
-    out
-}
 
 /// Frame bias in quasi-velocity coordinates: `J̇̂ qd_m = J̇ qd − Ĵ [a_C0; 0; 0] = J̇ qd − J_v a_C0`
 /// (`a_C0` = `a_com_bias_w`, the CoM acceleration at `qdd = 0`; `J_v` = first three columns of

@@ -2,35 +2,8 @@
 //! coordinates by the block structure of `T` (method.md §1, docs/conventions.md):
 //! `T = [[E, −[r_CB]×, J_Cθ], [0, E, 0], [0, 0, E]]`, `T⁻¹` flips the two off-diagonal blocks,
 //! `qdd_m = T qdd + [a_C0; 0; 0]`.
+pub use crate::rbd::{quasi_from_usual, usual_from_quasi};
 use nalgebra::{SMatrix, SVector, Vector3, Vector6};
-
-/// `x_m = T x` (e.g. `qd_m = T qd`): `v_C = v_B − r_CB × ω_B + J_Cθ θ̇`, other rows copied.
-pub fn quasi_from_usual<const NJ: usize, const NV: usize>(
-    x: &SVector<f64, NV>,
-    r_cb_w: &Vector3<f64>,
-    j_com_theta: &SMatrix<f64, 3, NJ>,
-) -> SVector<f64, NV> {
-    const { assert!(NV == NJ + 6, "NV must be NJ + 6") };
-    let omega = x.fixed_rows::<3>(3).into_owned();
-    let lin = x.fixed_rows::<3>(0) - r_cb_w.cross(&omega) + j_com_theta * x.fixed_rows::<NJ>(6);
-    let mut out = *x;
-    out.fixed_rows_mut::<3>(0).copy_from(&lin);
-    out
-}
-
-/// `x = T⁻¹ x_m`: `v_B = v_C + r_CB × ω_B − J_Cθ θ̇`, other rows copied.
-pub fn usual_from_quasi<const NJ: usize, const NV: usize>(
-    x_m: &SVector<f64, NV>,
-    r_cb_w: &Vector3<f64>,
-    j_com_theta: &SMatrix<f64, 3, NJ>,
-) -> SVector<f64, NV> {
-    const { assert!(NV == NJ + 6, "NV must be NJ + 6") };
-    let omega = x_m.fixed_rows::<3>(3).into_owned();
-    let lin = x_m.fixed_rows::<3>(0) + r_cb_w.cross(&omega) - j_com_theta * x_m.fixed_rows::<NJ>(6);
-    let mut out = *x_m;
-    out.fixed_rows_mut::<3>(0).copy_from(&lin);
-    out
-}
 
 /// `qdd_m = T qdd + [a_C0; 0; 0]` (`a_C0` = `a_com_bias_w`, CoM acceleration at `qdd = 0`).
 pub fn qdd_quasi_from_usual<const NJ: usize, const NV: usize>(

@@ -129,32 +129,71 @@ pub fn centroidal<const NJ: usize, const NV: usize>(model: &Model<NJ>, data: &mu
     cen.l_c = cen.i_c * omega + cen.h_c * theta_dot;
 }
 
-/// `qd_M = T qd = [v_B − [r_CB]× ω_B + J_Cθ θ̇; ω_B; θ̇]` (method.md §1). After [`centroidal`].
-pub fn t_mul<const NJ: usize, const NV: usize>(
-    data: &Data<NJ, NV>,
-    qd: &SVector<f64, NV>,
+/// `x_m = T x` (e.g. `qd_m = T qd`): `v_C = v_B − r_CB × ω_B + J_Cθ θ̇`, other rows copied.
+pub fn quasi_from_usual<const NJ: usize, const NV: usize>(
+    x: &SVector<f64, NV>,
+    r_cb_w: &Vector3<f64>,
+    j_com_theta: &SMatrix<f64, 3, NJ>,
 ) -> SVector<f64, NV> {
-    let cen = &data.centroidal;
-    let mut out = *qd;
-    let omega = qd.fixed_rows::<3>(3);
-    let lin =
-        qd.fixed_rows::<3>(0) - cen.r_cb_w.cross(&omega) + cen.j_com_theta * qd.fixed_rows::<NJ>(6);
+    const { assert!(NV == NJ + 6, "NV must be NJ + 6") };
+    let omega = x.fixed_rows::<3>(3).into_owned();
+    let lin = x.fixed_rows::<3>(0) - r_cb_w.cross(&omega) + j_com_theta * x.fixed_rows::<NJ>(6);
+    let mut out = *x;
     out.fixed_rows_mut::<3>(0).copy_from(&lin);
     out
 }
 
-/// `qd = T⁻¹ qd_M = [ṙ_C + [r_CB]× ω_B − J_Cθ θ̇; ω_B; θ̇]`. After [`centroidal`].
+/// `x = T⁻¹ x_m`: `v_B = v_C + r_CB × ω_B − J_Cθ θ̇`, other rows copied.
+pub fn usual_from_quasi<const NJ: usize, const NV: usize>(
+    x_m: &SVector<f64, NV>,
+    r_cb_w: &Vector3<f64>,
+    j_com_theta: &SMatrix<f64, 3, NJ>,
+) -> SVector<f64, NV> {
+    const { assert!(NV == NJ + 6, "NV must be NJ + 6") };
+    let omega = x_m.fixed_rows::<3>(3).into_owned();
+    let lin = x_m.fixed_rows::<3>(0) + r_cb_w.cross(&omega) - j_com_theta * x_m.fixed_rows::<NJ>(6);
+    let mut out = *x_m;
+    out.fixed_rows_mut::<3>(0).copy_from(&lin);
+    out
+}
+
+/// Usual-coordinate Jacobian `J = [J_v | J_ω | J_θ]` (R×NV, columns `v_base_w`,
+/// `omega_base_w`, θ̇) → quasi-velocity Jacobian by the block structure of `T⁻¹`
+/// (method.md §1): `Ĵ = J T⁻¹ = [J_v, J_v [r_CB]× + J_ω, J_θ − J_v J_Cθ]`
+/// (`r_CB = r_C − r_B`, `J_Cθ` = CoM Jacobian w.r.t. the joints). No dense product with `T⁻¹`.
+pub fn jacobian_to_quasi<const R: usize, const NJ: usize, const NV: usize>(
+    j_w: &SMatrix<f64, R, NV>,
+    r_cb_w: &Vector3<f64>,
+    j_com_theta: &SMatrix<f64, 3, NJ>,
+) -> SMatrix<f64, R, NV> {
+    const { assert!(NV == NJ + 6, "NV must be NJ + 6") };
+    let j_v = j_w.fixed_view::<R, 3>(0, 0).into_owned();
+    let mut out = *j_w;
+    let w_block = j_v * crate::geom::skew(r_cb_w) + j_w.fixed_view::<R, 3>(0, 3);
+    out.fixed_view_mut::<R, 3>(0, 3).copy_from(&w_block);
+    for j in 0..NJ {
+        let mut col = out.column_mut(6 + j);
+        for i in 0..3 {
+            col.axpy(-j_com_theta[(i, j)], &j_v.column(i), 1.0);
+        }
+    }
+    out
+}
+
+/// `qd_M = T qd` with the blocks of the last [`centroidal`] call.
+pub fn t_mul<const NJ: usize, const NV: usize>(
+    data: &Data<NJ, NV>,
+    qd: &SVector<f64, NV>,
+) -> SVector<f64, NV> {
+    quasi_from_usual(qd, &data.centroidal.r_cb_w, &data.centroidal.j_com_theta)
+}
+
+/// `qd = T⁻¹ qd_M` with the blocks of the last [`centroidal`] call.
 pub fn t_inv_mul<const NJ: usize, const NV: usize>(
     data: &Data<NJ, NV>,
     qd_m: &SVector<f64, NV>,
 ) -> SVector<f64, NV> {
-    let cen = &data.centroidal;
-    let mut out = *qd_m;
-    let omega = qd_m.fixed_rows::<3>(3);
-    let lin = qd_m.fixed_rows::<3>(0) + cen.r_cb_w.cross(&omega)
-        - cen.j_com_theta * qd_m.fixed_rows::<NJ>(6);
-    out.fixed_rows_mut::<3>(0).copy_from(&lin);
-    out
+    usual_from_quasi(qd_m, &data.centroidal.r_cb_w, &data.centroidal.j_com_theta)
 }
 
 /// `M_M = T⁻ᵀ M T⁻¹` (method.md (1)) by the block structure of `T⁻¹ = [[E, X, −J], [0, E, 0],
@@ -182,19 +221,13 @@ pub fn mass_matrix_centroidal<const NJ: usize, const NV: usize>(
     r2.gemm_tr(-1.0, j, &b0, 1.0);
 }
 
-/// Any usual-coordinate Jacobian mapped to quasi-velocities, `Ĵ = J T⁻¹` (method.md §1), by
-/// blocks: columns `3..6` gain `J[:, 0..3] [r_CB]×`, columns `6..` lose `J[:, 0..3] J_Cθ`.
-/// The matching bias is `J̇̂ q̇_M = J̇ qd − J[:, 0..3] a_com_bias_w`. After [`centroidal`].
+/// Any usual-coordinate Jacobian mapped to quasi-velocities, `Ĵ = J T⁻¹`, with the blocks of
+/// the last [`centroidal`] call ([`jacobian_to_quasi`]). The matching bias is
+/// `J̇̂ q̇_M = J̇ qd − J[:, 0..3] a_com_bias_w`.
 pub fn jacobian_centroidal<const R: usize, const NJ: usize, const NV: usize>(
     data: &Data<NJ, NV>,
     j: &SMatrix<f64, R, NV>,
     out: &mut SMatrix<f64, R, NV>,
 ) {
-    let cen = &data.centroidal;
-    let x = crate::geom::skew(&cen.r_cb_w);
-    out.copy_from(j);
-    let j0 = j.fixed_columns::<3>(0);
-    out.fixed_columns_mut::<3>(3).gemm(1.0, &j0, &x, 1.0);
-    out.fixed_columns_mut::<NJ>(6)
-        .gemm(-1.0, &j0, &cen.j_com_theta, 1.0);
+    *out = jacobian_to_quasi(j, &data.centroidal.r_cb_w, &data.centroidal.j_com_theta);
 }

@@ -34,7 +34,8 @@ pub mod posture;
 mod rnea;
 
 pub use centroidal::{
-    centroidal, jacobian_centroidal, mass_matrix_centroidal, t_inv_mul, t_mul, Centroidal,
+    centroidal, jacobian_centroidal, jacobian_to_quasi, mass_matrix_centroidal, quasi_from_usual,
+    t_inv_mul, t_mul, usual_from_quasi, Centroidal,
 };
 pub use com::{com, com_jacobian};
 pub use crba::crba;
