@@ -1,0 +1,758 @@
+//! Benchmark binary of `harness/bench` (docs/bench.md): tick latency over recorded walks and the
+//! rigid-body kernels on the peers' random states. Prints what it measured, writes JSON; fails
+//! (exit 2) only when it could not measure.
+//!
+//! - `tick`: records the flat and stairs walks in closed loop with the model plant
+//!   (`dcmwalk::sim::ModelPlant`, whole plan), then replays each recorded `(t, state)` through a
+//!   fresh controller's `tick` until `--ticks` ticks are timed (one monotonic clock read before
+//!   and after each tick), and as many again through `tick_timed` with a monotonic
+//!   [`StageClock`] (per-stage breakdown). Pinned to one CPU when permitted.
+//! - `kernels`: our rigid-body kernels on `out/bench/states.json` (format of
+//!   benches/peers/README.md), timed like the Pinocchio binary (each call between two clock
+//!   reads, `--reps` calls cycling through the states after `--warmup` untimed ones).
+use clap::{Parser, Subcommand};
+use dcmwalk::controller::{Controller, ControllerConfig, Scenario, StageClock, TickStage};
+use dcmwalk::model::{FrameId, Model, HOAP2_NJ, HOAP2_NV};
+use dcmwalk::plan::Support;
+use dcmwalk::rbd::{self, posture, Data, RobotState};
+use dcmwalk::sim::{integrate, ModelPlant};
+use glam::{DQuat, DVec3};
+use nalgebra::{SMatrix, SVector};
+use serde_json::{json, Value};
+use std::hint::black_box;
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+use std::time::Instant;
+
+const NJ: usize = HOAP2_NJ;
+const NV: usize = HOAP2_NV;
+const STAGES: [(TickStage, &str); 6] = [
+    (TickStage::Dynamics, "dynamics"),
+    (TickStage::Plan, "plan"),
+    (TickStage::Momentum, "momentum"),
+    (TickStage::Distribution, "distribution"),
+    (TickStage::Ik, "ik"),
+    (TickStage::Torque, "torque"),
+];
+
+#[derive(Parser, Debug)]
+#[command(about = "dcmwalk tick latency and rigid-body kernel benchmarks (docs/bench.md)")]
+struct Cli {
+    #[command(subcommand)]
+    cmd: Cmd,
+    /// URDF (relative to the working directory; harness/bench runs from the repository root).
+    #[arg(long, global = true, default_value = "models/hoap2.urdf")]
+    model: PathBuf,
+    /// CPU to pin to (default: the last CPU of the current affinity mask).
+    #[arg(long, global = true)]
+    cpu: Option<usize>,
+    /// Fewer samples (a smoke run in seconds).
+    #[arg(long, global = true)]
+    quick: bool,
+}
+
+#[derive(Subcommand, Debug)]
+enum Cmd {
+    /// Tick latency over the recorded flat and stairs walks.
+    Tick {
+        /// Ticks timed in total (per clock variant), cycling through the recordings.
+        #[arg(long)]
+        ticks: Option<usize>,
+        #[arg(long, default_value = "out/bench/tick_latency.json")]
+        out: PathBuf,
+    },
+    /// Rigid-body kernels on the peers' random states.
+    Kernels {
+        #[arg(long, default_value = "out/bench/states.json")]
+        states: PathBuf,
+        /// Timed calls per kernel.
+        #[arg(long)]
+        reps: Option<usize>,
+        #[arg(long, default_value_t = 2000)]
+        warmup: usize,
+        #[arg(long, default_value = "out/bench/rust_kernels.json")]
+        out: PathBuf,
+    },
+}
+
+/// Nanosecond samples → the statistics of the peers (`ceil(p n) − 1` order statistics) plus
+/// p99.99.
+fn stats(name: &str, ns: &mut [u64]) -> Value {
+    if ns.is_empty() {
+        return json!({ "name": name, "samples": 0 });
+    }
+    ns.sort_unstable();
+    let n = ns.len();
+    let pick = |p: f64| {
+        ns[((p * n as f64).ceil() as usize)
+            .saturating_sub(1)
+            .min(n - 1)] as f64
+    };
+    let mean = ns.iter().map(|&x| x as f64).sum::<f64>() / n as f64;
+    json!({
+        "name": name,
+        "samples": n,
+        "median_ns": pick(0.5),
+        "p99_ns": pick(0.99),
+        "p999_ns": pick(0.999),
+        "p9999_ns": pick(0.9999),
+        "mean_ns": mean,
+        "min_ns": ns[0] as f64,
+        "max_ns": ns[n - 1] as f64,
+    })
+}
+
+fn us(v: &Value, key: &str) -> f64 {
+    v[key].as_f64().unwrap_or(f64::NAN) / 1e3
+}
+
+/// Pins the process to `cpu` (default: the last CPU it may run on); returns (cpu, warning).
+fn pin_cpu(cpu: Option<usize>) -> (Option<usize>, Option<String>) {
+    // SAFETY: cpu_set_t is plain data; the CPU_* macros stay inside it (index checked below).
+    unsafe {
+        let mut cur: libc::cpu_set_t = std::mem::zeroed();
+        let size = std::mem::size_of::<libc::cpu_set_t>();
+        let max = 8 * size;
+        let target = match cpu {
+            Some(c) => c,
+            None => {
+                if libc::sched_getaffinity(0, size, &mut cur) != 0 {
+                    return (
+                        None,
+                        Some(format!(
+                            "sched_getaffinity failed ({}): not pinned",
+                            std::io::Error::last_os_error()
+                        )),
+                    );
+                }
+                match (0..max).rev().find(|&c| libc::CPU_ISSET(c, &cur)) {
+                    Some(c) => c,
+                    None => return (None, Some("empty affinity mask: not pinned".into())),
+                }
+            }
+        };
+        if target >= max {
+            return (None, Some(format!("cpu {target} out of range: not pinned")));
+        }
+        let mut set: libc::cpu_set_t = std::mem::zeroed();
+        libc::CPU_SET(target, &mut set);
+        if libc::sched_setaffinity(0, size, &set) != 0 {
+            return (
+                None,
+                Some(format!(
+                    "sched_setaffinity(cpu {target}) not permitted ({}): not pinned",
+                    std::io::Error::last_os_error()
+                )),
+            );
+        }
+        (Some(target), None)
+    }
+}
+
+/// Cost of one `Instant::now()` (CLOCK_MONOTONIC): (median of back-to-back pairs, mean) in ns.
+fn clock_overhead(n: usize) -> (f64, f64) {
+    let mut d = Vec::with_capacity(n);
+    let t_all = Instant::now();
+    for _ in 0..n {
+        let a = Instant::now();
+        let b = Instant::now();
+        d.push((b - a).as_nanos() as u64);
+    }
+    let mean = t_all.elapsed().as_nanos() as f64 / (2 * n) as f64;
+    d.sort_unstable();
+    (d[n / 2] as f64, mean)
+}
+
+/// The initial crouch of a scenario (plant.py CROUCH_LEGS_DEG; stairs −35/70/−35, facts.md).
+fn initial_state(model: &Model<NJ>, scenario: Scenario) -> Result<RobotState<NJ>, String> {
+    let (h, k, a) = match scenario {
+        Scenario::Stairs => (-35.0, 70.0, -35.0),
+        _ => (-30.0, 60.0, -30.0),
+    };
+    let mut joints = posture::PAPER_CROUCH_DEG;
+    for (name, deg) in joints.iter_mut() {
+        *deg = match &name[2..] {
+            "hip_pitch" => h,
+            "knee" => k,
+            "ankle_pitch" => a,
+            _ => *deg,
+        };
+    }
+    let theta = posture::posture_from_deg(model, &joints).map_err(|e| e.to_string())?;
+    let mut d = Data::<NJ, NV>::new(model);
+    posture::standing_on_soles(model, &mut d, &theta).map_err(|e| e.to_string())
+}
+
+/// One recorded walk: the initial state and every `(t, state, support)` the controller saw.
+struct Recording {
+    name: &'static str,
+    scenario: Scenario,
+    state0: RobotState<NJ>,
+    ticks: Vec<(f64, RobotState<NJ>, Support)>,
+}
+
+fn new_controller(
+    model: &Model<NJ>,
+    rec_scenario: Scenario,
+    s0: &RobotState<NJ>,
+) -> Result<Controller<NJ, NV>, String> {
+    let cfg = ControllerConfig {
+        scenario: rec_scenario,
+        ..Default::default()
+    };
+    Controller::new(model.clone(), cfg, s0).map_err(|e| format!("controller setup: {e}"))
+}
+
+/// Closed loop over the whole plan (+0.2 s standing) with the model plant, 1 ms.
+fn record(model: &Model<NJ>, name: &'static str, scenario: Scenario) -> Result<Recording, String> {
+    let s0 = initial_state(model, scenario)?;
+    let mut c = new_controller(model, scenario, &s0)?;
+    let duration = c.plan().map(|p| p.duration()).ok_or("no plan")? + 0.2;
+    let (r_sole, l_sole) = (
+        model.frame_id("r_sole").map_err(|e| e.to_string())?,
+        model.frame_id("l_sole").map_err(|e| e.to_string())?,
+    );
+    let mut plant = ModelPlant::<NJ, NV>::new(model);
+    let dt = 1e-3;
+    let n = (duration / dt) as usize;
+    let mut s = s0;
+    let mut ticks = Vec::with_capacity(n);
+    for k in 0..n {
+        let t = k as f64 * dt;
+        c.tick(t, &s)
+            .map_err(|e| format!("{name}: tick at t = {t}: {e}"))?;
+        let r = c.report();
+        ticks.push((t, s, r.support));
+        let contacts: &[FrameId] = match r.support {
+            Support::Both => &[r_sole, l_sole],
+            Support::Right => &[r_sole],
+            Support::Left => &[l_sole],
+        };
+        let qdd = plant
+            .qdd(model, &s, &r.tau, contacts)
+            .ok_or_else(|| format!("{name}: singular contact dynamics at t = {t}"))?;
+        integrate(&mut s, &qdd, dt);
+    }
+    Ok(Recording {
+        name,
+        scenario,
+        state0: s0,
+        ticks,
+    })
+}
+
+/// Monotonic clock of the per-stage breakdown: the time since the previous mark, per stage.
+struct MonoClock {
+    last: Instant,
+    stage_ns: [u64; 6],
+}
+
+impl StageClock for MonoClock {
+    #[inline(always)]
+    fn mark(&mut self, stage: TickStage) {
+        let now = Instant::now();
+        if let Some(x) = self.stage_ns.get_mut(stage as usize) {
+            *x = (now - self.last).as_nanos() as u64;
+        }
+        self.last = now;
+    }
+}
+
+/// Per-tick samples of one replay variant, split by support and scenario.
+#[derive(Default)]
+struct Samples {
+    total: Vec<u64>,
+    support: Vec<Support>,
+    scenario: Vec<usize>,
+    stage: [Vec<u64>; 6],
+}
+
+fn replay(
+    model: &Model<NJ>,
+    recs: &[Recording],
+    n_ticks: usize,
+    staged: bool,
+) -> Result<Samples, String> {
+    let mut out = Samples {
+        total: Vec::with_capacity(n_ticks),
+        support: Vec::with_capacity(n_ticks),
+        scenario: Vec::with_capacity(n_ticks),
+        ..Default::default()
+    };
+    if staged {
+        for v in out.stage.iter_mut() {
+            v.reserve(n_ticks);
+        }
+    }
+    let mut clock = MonoClock {
+        last: Instant::now(),
+        stage_ns: [0; 6],
+    };
+    'passes: loop {
+        for (ri, rec) in recs.iter().enumerate() {
+            let mut c = new_controller(model, rec.scenario, &rec.state0)?;
+            for (t, s, sup) in &rec.ticks {
+                if out.total.len() >= n_ticks {
+                    break 'passes;
+                }
+                let t0 = Instant::now();
+                let res = if staged {
+                    clock.last = t0;
+                    c.tick_timed(*t, black_box(s), &mut clock)
+                } else {
+                    c.tick(*t, black_box(s))
+                };
+                let dt = t0.elapsed().as_nanos() as u64;
+                res.map_err(|e| format!("replay {}: tick at t = {t}: {e}", rec.name))?;
+                black_box(&c.report().tau);
+                out.total.push(dt);
+                out.support.push(*sup);
+                out.scenario.push(ri);
+                if staged {
+                    for (v, &x) in out.stage.iter_mut().zip(clock.stage_ns.iter()) {
+                        v.push(x);
+                    }
+                }
+            }
+        }
+    }
+    Ok(out)
+}
+
+fn select(v: &[u64], keep: impl Fn(usize) -> bool) -> Vec<u64> {
+    v.iter()
+        .enumerate()
+        .filter(|(i, _)| keep(*i))
+        .map(|(_, &x)| x)
+        .collect()
+}
+
+/// Stats of `v` for all ticks, double support, single support and per scenario.
+fn split_stats(name: &str, v: &[u64], s: &Samples, recs: &[Recording]) -> Value {
+    let mut o = serde_json::Map::new();
+    o.insert("all".into(), stats(name, &mut v.to_vec()));
+    o.insert(
+        "double_support".into(),
+        stats(name, &mut select(v, |i| s.support[i] == Support::Both)),
+    );
+    o.insert(
+        "single_support".into(),
+        stats(name, &mut select(v, |i| s.support[i] != Support::Both)),
+    );
+    for (ri, r) in recs.iter().enumerate() {
+        o.insert(
+            r.name.into(),
+            stats(name, &mut select(v, |i| s.scenario[i] == ri)),
+        );
+    }
+    Value::Object(o)
+}
+
+fn run_tick(
+    cli: &Cli,
+    ticks: Option<usize>,
+    out: &Path,
+    model: &Model<NJ>,
+    pin: &Value,
+) -> Result<(), String> {
+    let n_ticks = ticks.unwrap_or(if cli.quick { 20_000 } else { 120_000 });
+    let t_rec = Instant::now();
+    let recs = vec![
+        record(model, "flat", Scenario::Flat)?,
+        record(model, "stairs", Scenario::Stairs)?,
+    ];
+    let recorded: Vec<Value> = recs
+        .iter()
+        .map(|r| {
+            let ds = r.ticks.iter().filter(|x| x.2 == Support::Both).count();
+            json!({"name": r.name, "ticks": r.ticks.len(), "double_support": ds, "single_support": r.ticks.len() - ds})
+        })
+        .collect();
+    println!(
+        "recorded {} in {:.1} s",
+        recs.iter()
+            .map(|r| format!("{} {} ticks", r.name, r.ticks.len()))
+            .collect::<Vec<_>>()
+            .join(", "),
+        t_rec.elapsed().as_secs_f64()
+    );
+    let (clk_med, clk_mean) = clock_overhead(if cli.quick { 100_000 } else { 1_000_000 });
+    // Warm-up: one short untimed pass.
+    replay(model, &recs, 2000, false)?;
+    let plain = replay(model, &recs, n_ticks, false)?;
+    let staged = replay(model, &recs, n_ticks, true)?;
+    let tick = split_stats("tick", &plain.total, &plain, &recs);
+    let timed_total = split_stats(
+        "tick_timed (with 7 clock reads)",
+        &staged.total,
+        &staged,
+        &recs,
+    );
+    let mut stages = serde_json::Map::new();
+    for (k, (_, name)) in STAGES.iter().enumerate() {
+        stages.insert(
+            (*name).into(),
+            split_stats(name, &staged.stage[k], &staged, &recs),
+        );
+    }
+    let doc = json!({
+        "format": "dcmwalk-bench-tick/1",
+        "pinning": pin,
+        "clock": {"source": "std::time::Instant (CLOCK_MONOTONIC)", "read_overhead_median_ns": clk_med, "read_overhead_mean_ns": clk_mean},
+        "recorded": recorded,
+        "ticks": n_ticks,
+        "tick": tick,
+        "tick_timed_total": timed_total,
+        "stages": Value::Object(stages),
+    });
+    write_json(out, &doc)?;
+    println!("clock read (Instant::now): median {clk_med:.0} ns, mean {clk_mean:.1} ns");
+    println!(
+        "{:<34} {:>8} {:>9} {:>9} {:>9} {:>9} {:>9}",
+        "tick (µs)", "n", "p50", "p99", "p99.9", "p99.99", "max"
+    );
+    let row = |label: &str, v: &Value| {
+        println!(
+            "{label:<34} {:>8} {:>9.2} {:>9.2} {:>9.2} {:>9.2} {:>9.2}",
+            v["samples"],
+            us(v, "median_ns"),
+            us(v, "p99_ns"),
+            us(v, "p999_ns"),
+            us(v, "p9999_ns"),
+            us(v, "max_ns")
+        )
+    };
+    for key in ["all", "double_support", "single_support", "flat", "stairs"] {
+        row(&format!("tick {key}"), &doc["tick"][key]);
+    }
+    row("tick_timed all", &doc["tick_timed_total"]["all"]);
+    for (_, name) in STAGES {
+        row(&format!("  stage {name}"), &doc["stages"][name]["all"]);
+    }
+    println!("wrote {}", out.display());
+    Ok(())
+}
+
+fn write_json(path: &Path, doc: &Value) -> Result<(), String> {
+    if let Some(dir) = path.parent() {
+        std::fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
+    }
+    let text = serde_json::to_string_pretty(doc).map_err(|e| e.to_string())?;
+    std::fs::write(path, text).map_err(|e| format!("{}: {e}", path.display()))
+}
+
+/// One state of the states file in the project's coordinates (docs/conventions.md).
+struct BenchState {
+    state: RobotState<NJ>,
+    qdd: SVector<f64, NV>,
+}
+
+fn read_states(path: &Path, model: &Model<NJ>) -> Result<Vec<BenchState>, String> {
+    let text = std::fs::read_to_string(path).map_err(|e| {
+        format!(
+            "{}: {e} (generate it: harness/bench_peers.py gen-states)",
+            path.display()
+        )
+    })?;
+    let doc: Value = serde_json::from_str(&text).map_err(|e| format!("{}: {e}", path.display()))?;
+    if doc["format"] != "dcmwalk-bench-states/1" {
+        return Err(format!(
+            "{}: format {} is not dcmwalk-bench-states/1",
+            path.display(),
+            doc["format"]
+        ));
+    }
+    let names = doc["joint_names"]
+        .as_array()
+        .ok_or("states: no joint_names")?;
+    if names.len() != NJ {
+        return Err(format!(
+            "states: {} joint names, the model has {NJ}",
+            names.len()
+        ));
+    }
+    for (k, n) in names.iter().enumerate() {
+        let n = n.as_str().ok_or("states: joint name not a string")?;
+        let j = model.joint_index(n).map_err(|e| format!("states: {e}"))?;
+        if j != k {
+            return Err(format!("states: joint {n} at {k}, model index {j}"));
+        }
+    }
+    let vec = |s: &Value, key: &str, len: usize| -> Result<Vec<f64>, String> {
+        let a = s[key]
+            .as_array()
+            .ok_or_else(|| format!("states: missing {key}"))?;
+        if a.len() != len {
+            return Err(format!(
+                "states: {key} has {} values, expected {len}",
+                a.len()
+            ));
+        }
+        a.iter()
+            .map(|x| {
+                x.as_f64()
+                    .ok_or_else(|| format!("states: {key} not numeric"))
+            })
+            .collect()
+    };
+    let v3 = |x: &[f64]| DVec3::new(x[0], x[1], x[2]);
+    let states = doc["states"].as_array().ok_or("states: no states array")?;
+    let mut out = Vec::with_capacity(states.len());
+    for s in states {
+        let q = vec(s, "quat_base_w", 4)?;
+        let state = RobotState::<NJ> {
+            r_base_w: v3(&vec(s, "r_base_w", 3)?),
+            quat_base_w: DQuat::from_xyzw(q[0], q[1], q[2], q[3]),
+            theta: SVector::from_column_slice(&vec(s, "theta", NJ)?),
+            v_base_w: v3(&vec(s, "v_base_w", 3)?),
+            omega_base_w: v3(&vec(s, "omega_base_w", 3)?),
+            theta_dot: SVector::from_column_slice(&vec(s, "theta_dot", NJ)?),
+        };
+        let mut qdd = SVector::<f64, NV>::zeros();
+        for (k, x) in vec(s, "a_base_w", 3)?
+            .into_iter()
+            .chain(vec(s, "alpha_base_w", 3)?)
+            .chain(vec(s, "theta_ddot", NJ)?)
+            .enumerate()
+        {
+            qdd[k] = x;
+        }
+        out.push(BenchState { state, qdd });
+    }
+    if out.is_empty() {
+        return Err("states: empty".into());
+    }
+    Ok(out)
+}
+
+/// Times `reps` calls of `f(i)` (i cycling over `n` states) after `warmup` untimed calls, each
+/// call between two clock reads (as benches/peers/common.hpp `time_calls`).
+fn time_calls(name: &str, n: usize, reps: usize, warmup: usize, mut f: impl FnMut(usize)) -> Value {
+    for k in 0..warmup {
+        f(k % n);
+    }
+    let mut ns = Vec::with_capacity(reps);
+    for k in 0..reps {
+        let t0 = Instant::now();
+        f(k % n);
+        ns.push(t0.elapsed().as_nanos() as u64);
+    }
+    stats(name, &mut ns)
+}
+
+fn run_kernels(
+    cli: &Cli,
+    states: &Path,
+    reps: Option<usize>,
+    warmup: usize,
+    out: &Path,
+    model: &Model<NJ>,
+    pin: &Value,
+) -> Result<(), String> {
+    let reps = reps.unwrap_or(if cli.quick { 5_000 } else { 50_000 });
+    let st = read_states(states, model)?;
+    let n = st.len();
+    let fid = ["r_sole", "l_sole", "r_hand_ee", "l_hand_ee"]
+        .iter()
+        .map(|f| model.frame_id(f))
+        .collect::<Result<Vec<FrameId>, _>>()
+        .map_err(|e| e.to_string())?;
+    let mut d = Data::<NJ, NV>::new(model);
+    let mut js = [SMatrix::<f64, 6, NV>::zeros(); 4];
+    let mut bias = [SVector::<f64, 6>::zeros(); 4];
+    let none: [(FrameId, SVector<f64, 6>); 0] = [];
+    let w = warmup;
+    // (name, Pinocchio row, note, alone (after kinematics, untimed), from the state).
+    let mut rows: Vec<Value> = Vec::new();
+    let timer = time_calls("timer_overhead", n, reps, w, |_| {});
+    macro_rules! kernel {
+        ($name:expr, $peer:expr, $note:expr, |$i:ident, $d:ident| $body:block, alone) => {{
+            let alone = {
+                let mut ns = Vec::with_capacity(reps);
+                for k in 0..(w + reps) {
+                    let $i = k % n;
+                    rbd::kinematics(model, &mut d, &st[$i].state);
+                    let $d = &mut d;
+                    let t0 = Instant::now();
+                    $body;
+                    let dt = t0.elapsed().as_nanos() as u64;
+                    if k >= w {
+                        ns.push(dt);
+                    }
+                }
+                stats(concat!($name, " (after kinematics)"), &mut ns)
+            };
+            let full = time_calls(concat!("kinematics + ", $name), n, reps, w, |$i| {
+                rbd::kinematics(model, &mut d, black_box(&st[$i].state));
+                let $d = &mut d;
+                $body;
+            });
+            rows.push(json!({"name": $name, "peer": $peer, "note": $note, "alone": alone, "from_state": full}));
+        }};
+    }
+    rows.push(json!({
+        "name": "kinematics",
+        "peer": "fk_qva",
+        "note": "ours also gives every body's classical acceleration at qdd = 0 (bias), world inertias and CoM positions; Pinocchio's forwardKinematics(q, v, a) propagates the given a",
+        "alone": Value::Null,
+        "from_state": time_calls("kinematics", n, reps, w, |i| rbd::kinematics(model, &mut d, black_box(&st[i].state))),
+    }));
+    kernel!(
+        "frame_jacobian x4",
+        "frame_jacobians_4",
+        "Pinocchio: computeJointJacobians(q) (a placement pass) + 4 getFrameJacobian; ours reads the poses of kinematics, which also does velocities and biases",
+        |i, dd| {
+            for (f, j) in fid.iter().zip(js.iter_mut()) {
+                rbd::frame_jacobian(model, dd, *f, j);
+            }
+            black_box(&js);
+        },
+        alone
+    );
+    kernel!(
+        "frame_bias_acceleration x4",
+        "fk_qva_classical_acc_4",
+        "same work: FK with velocities at a = 0 + 4 classical frame accelerations",
+        |i, dd| {
+            for (f, b) in fid.iter().zip(bias.iter_mut()) {
+                *b = rbd::frame_bias_acceleration(model, dd, *f);
+            }
+            black_box(&bias);
+        },
+        alone
+    );
+    kernel!(
+        "crba",
+        "crba",
+        "Pinocchio crba(q) does its own placement pass (no velocities) and fills the upper triangle; ours the full symmetric M after kinematics",
+        |i, dd| {
+            rbd::crba(model, dd);
+            black_box(&dd.mass_matrix);
+        },
+        alone
+    );
+    kernel!(
+        "rnea",
+        "rnea",
+        "same work: τ(q, v, a); ours in usual (world) coordinates, no external wrench",
+        |i, dd| {
+            black_box(*rbd::rnea(model, dd, &st[i].qdd, &none));
+        },
+        alone
+    );
+    kernel!(
+        "nonlinear_effects",
+        "nle",
+        "same work: c + g (ours = RNEA at qdd = 0)",
+        |i, dd| {
+            black_box(*rbd::nonlinear_effects(model, dd));
+        },
+        alone
+    );
+    kernel!(
+        "centroidal",
+        "dccrba",
+        "different quantities: ours A_M (quasi-velocities, method.md (8)), c_m, İ_C, J_Cθ and the CoM; Pinocchio dccrba A_G and Ȧ_G (usual coordinates)",
+        |i, dd| {
+            rbd::centroidal(model, dd);
+            black_box(&dd.centroidal);
+        },
+        alone
+    );
+    kernel!(
+        "com",
+        "com_qv",
+        "ours also gives the CoM bias acceleration and the subtree sums of the CoM Jacobian",
+        |i, dd| {
+            rbd::com(model, dd);
+            black_box(dd.r_com_w);
+        },
+        alone
+    );
+    let mut tick_seq = |i: usize| {
+        rbd::kinematics(model, &mut d, black_box(&st[i].state));
+        for ((f, j), b) in fid.iter().zip(js.iter_mut()).zip(bias.iter_mut()) {
+            rbd::frame_jacobian(model, &d, *f, j);
+            *b = rbd::frame_bias_acceleration(model, &d, *f);
+        }
+        rbd::crba(model, &mut d);
+        black_box(*rbd::nonlinear_effects(model, &mut d));
+        rbd::centroidal(model, &mut d); // includes com
+        black_box((&js, &bias, &d.mass_matrix, &d.centroidal));
+    };
+    let seq = time_calls("per-tick sequence", n, reps, w, &mut tick_seq);
+    rows.push(json!({"name": "per-tick sequence", "peer": "tick",
+        "note": "kinematics, 4 × (Jacobian + bias), CRBA, NLE, centroidal (reuses CRBA's subtree inertias, includes the CoM); Pinocchio: each call as a user writes it",
+        "alone": Value::Null, "from_state": seq.clone()}));
+    rows.push(json!({"name": "per-tick sequence", "peer": "tick_reuse",
+        "note": "the same against Pinocchio without redundant work (one dccrba for A_G, Ȧ_G and the CoM)",
+        "alone": Value::Null, "from_state": seq}));
+    let doc = json!({
+        "format": "dcmwalk-bench-kernels/1",
+        "pinning": pin,
+        "states": n,
+        "states_file": states.display().to_string(),
+        "reps": reps,
+        "warmup": warmup,
+        "timer_overhead": timer,
+        "kernels": rows,
+    });
+    write_json(out, &doc)?;
+    println!(
+        "{:<32} {:>12} {:>12} {:>12} {:>12}",
+        "kernel (µs)", "alone p50", "from q,v p50", "p99", "Pinocchio row"
+    );
+    for r in doc["kernels"].as_array().into_iter().flatten() {
+        println!(
+            "{:<32} {:>12.3} {:>12.3} {:>12.3} {:>12}",
+            r["name"].as_str().unwrap_or("?"),
+            us(&r["alone"], "median_ns"),
+            us(&r["from_state"], "median_ns"),
+            us(&r["from_state"], "p99_ns"),
+            r["peer"].as_str().unwrap_or("?")
+        );
+    }
+    println!(
+        "timer overhead: median {:.0} ns (included in every figure)",
+        doc["timer_overhead"]["median_ns"]
+            .as_f64()
+            .unwrap_or(f64::NAN)
+    );
+    println!("wrote {}", out.display());
+    Ok(())
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let model = match Model::<NJ>::from_urdf_file(&cli.model) {
+        Ok(m) => m,
+        Err(e) => {
+            eprintln!(
+                "dcmwalk-bench: cannot measure: model {}: {e}",
+                cli.model.display()
+            );
+            return ExitCode::from(2);
+        }
+    };
+    let (cpu, warning) = pin_cpu(cli.cpu);
+    if let Some(w) = &warning {
+        eprintln!("dcmwalk-bench: warning: {w}");
+    }
+    let pin = json!({"cpu": cpu, "warning": warning});
+    let res = match &cli.cmd {
+        Cmd::Tick { ticks, out } => run_tick(&cli, *ticks, out, &model, &pin),
+        Cmd::Kernels {
+            states,
+            reps,
+            warmup,
+            out,
+        } => run_kernels(&cli, states, *reps, *warmup, out, &model, &pin),
+    };
+    match res {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("dcmwalk-bench: cannot measure: {e}");
+            ExitCode::from(2)
+        }
+    }
+}
