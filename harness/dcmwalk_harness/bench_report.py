@@ -96,6 +96,13 @@ def ratio(peer, ours):
     return peer / ours
 
 
+def _num(x):
+    try:
+        return float(x)
+    except (TypeError, ValueError):
+        return None
+
+
 def fmt(x, nd=2):
     return NM if x is None else f"{x:.{nd}f}"
 
@@ -130,11 +137,13 @@ def kernel_rows(rust_doc, pin_doc) -> list[dict]:
             "name": k.get("name"), "peer": k.get("peer"), "note": k.get("note", ""),
             "alone_us": us(k.get("alone")), "ours_us": ours, "ours_p99_us": us(k.get("from_state"), "p99_ns"),
             "pin_us": theirs, "pin_p99_us": us(p, "p99_ns"), "ratio": ratio(theirs, ours),
+            "ratio_alone": ratio(theirs, us(k.get("alone"))),
         })
     return out
 
 
 QP_MODES = ("double_support", "single_support")
+STAGE_ORDER = ("dynamics", "plan", "momentum", "distribution", "ik", "torque")
 
 
 def pipeline_rows(tick_doc, qp_doc) -> list[dict]:
@@ -210,7 +219,9 @@ def section_tick(tick) -> list[str]:
               f"so 7 per tick; timed tick total p50 {fmt(us(timed))} µs), all ticks, µs:", ""]
     total = sum(us((stages.get(k) or {}).get("all")) or 0.0 for k in stages)
     rows = []
-    for name, s in stages.items():
+    order = [k for k in STAGE_ORDER if k in stages] + [k for k in stages if k not in STAGE_ORDER]
+    for name in order:
+        s = stages[name]
         a = s.get("all")
         share = None if not total or us(a) is None else 100 * us(a) / total
         rows.append([name, fmt(us(a)), fmt(us(s.get("double_support"))), fmt(us(s.get("single_support"))),
@@ -243,12 +254,15 @@ def section_kernels(rust, pin) -> list[str]:
     for r in kernel_rows(rust, pin):
         rows.append([r["name"], fmt(r["alone_us"], 3) if r["alone_us"] is not None else "—",
                      f"{fmt(r['ours_us'], 3)} / {fmt(r['ours_p99_us'], 3)}", f"`{r['peer']}`",
-                     f"{fmt(r['pin_us'], 3)} / {fmt(r['pin_p99_us'], 3)}", fmt_ratio(r["ratio"]), r["note"]])
+                     f"{fmt(r['pin_us'], 3)} / {fmt(r['pin_p99_us'], 3)}", fmt_ratio(r["ratio"]),
+                     "—" if r["alone_us"] is None else fmt_ratio(r["ratio_alone"]), r["note"]])
     if not rust and pin:
         for name, p in pin_rows(pin).items():
-            rows.append([NM, "—", NM, f"`{name}`", f"{fmt(us(p), 3)} / {fmt(us(p, 'p99_ns'), 3)}", NM, ""])
+            rows.append([NM, "—", NM, f"`{name}`", f"{fmt(us(p), 3)} / {fmt(us(p, 'p99_ns'), 3)}", NM, NM, ""])
     lines += table(["dcmwalk kernel", "alone p50", "from (q, v) p50 / p99", "Pinocchio", "Pinocchio p50 / p99",
-                    "ratio", "what differs"], rows) + [""]
+                    "ratio", "ratio alone", "what differs"], rows)
+    lines += ["", "*ratio alone* = Pinocchio ÷ our kernel without its `kinematics` (an upper bound: Pinocchio's "
+              "call still includes its own forward pass).", ""]
     return lines
 
 
@@ -294,19 +308,24 @@ def section_ipc(ipc_text, lockstep: dict) -> list[str]:
     if ipc["lockstep"]:
         lines += ["Lockstep, pybullet plant + the benchmark's echo (hold command), from dcmwalk-ipc-bench:", ""]
         lines += table(["wait", "ticks", "answered", "ticks/s"],
-                       [[r["mode"], r["ticks"], r["answered"], r["rate"]] for r in ipc["lockstep"]]) + [""]
+                       [[r["mode"], r["ticks"], r["answered"], fmt(_num(r["rate"]), 0)] for r in ipc["lockstep"]]) + [""]
     lines += ["Lockstep, pybullet plant + `dcmwalkd` (the real controller, flat walk, `--no-rt`):", ""]
     rows = []
     for mode, (plant, daemon) in sorted(lockstep.items()):
         comp = (daemon or {}).get("compute") or {}
+        wake = (daemon or {}).get("wake") or {}
         rows.append([mode, fmt((plant or {}).get("ticks_per_s"), 0), (plant or {}).get("ticks", NM),
                      (plant or {}).get("answered", NM), fmt((plant or {}).get("max_tilt_deg")),
-                     (plant or {}).get("error") or "none" if plant else NM,
-                     fmt(comp.get("p50_us")), fmt(comp.get("p99_us")), fmt(comp.get("max_us"))])
+                     ((plant or {}).get("error") or "none") if plant else NM,
+                     fmt(comp.get("p50_us")), fmt(comp.get("p99_us")), fmt(comp.get("max_us")),
+                     fmt(wake.get("p50_us")), fmt(wake.get("p99_us"))])
     if not rows:
-        rows = [[NM] * 9]
+        rows = [[NM] * 11]
     lines += table(["wait", "ticks/s", "ticks", "answered", "max tilt °", "plant error",
-                    "dcmwalkd compute p50 µs", "p99", "max"], rows) + [""]
+                    "dcmwalkd compute p50 µs", "compute p99", "compute max", "wait for sample p50", "wait p99"],
+                   rows)
+    lines += ["", "*compute*: dcmwalkd's own histogram of sample received → command sent; *wait for sample*: the "
+              "time it waited for each sensor sample (the plant's pybullet step and its IPC), µs.", ""]
     return lines
 
 

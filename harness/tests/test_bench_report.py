@@ -53,7 +53,7 @@ def write_all(d):
     (d / "lockstep_listener.json").write_text(json.dumps({"ticks": 5000, "answered": 5000, "ticks_per_s": 2912.4,
                                                           "max_tilt_deg": 1.2, "error": None}))
     (d / "lockstep_listener_dcmwalkd.txt").write_text(
-        'log line\nSUMMARY {"exit": "plant_done", "compute": {"p50_us": 9.5, "p99_us": 14.0, "max_us": 80.0}}\n')
+        'log line\nSUMMARY {"exit": "plant_done", "compute": {"p50_us": 9.5, "p99_us": 14.0, "max_us": 80.0}, "wake": {"p50_us": 240.0, "p99_us": 900.0}}\n')
 
 
 SECTIONS = ["## Machine and versions", "## 1. Tick latency", "## 2. Rigid-body kernels", "## 3. Whole pipeline",
@@ -71,6 +71,8 @@ def test_all_inputs_every_section_and_the_ratios(tmp_path):
         json.loads((tmp_path / "rust_kernels.json").read_text()),
         json.loads((tmp_path / "pinocchio_kernels.json").read_text()))}
     assert rows[("crba", "crba")]["ratio"] == approx(0.5)  # Pinocchio 1.0 µs ÷ ours (from the state) 2.0 µs
+    assert rows[("crba", "crba")]["ratio_alone"] == approx(1.0)  # ÷ ours alone 1.0 µs
+    assert rows[("kinematics", "fk_qva")]["ratio_alone"] is None
     assert rows[("kinematics", "fk_qva")]["ratio"] == approx(0.75)
     assert rows[("tick seq", "tick_reuse")]["ratio"] == approx(3.0)
     assert rows[("orphan", "no_such_row")]["ratio"] is None
@@ -85,9 +87,10 @@ def test_all_inputs_every_section_and_the_ratios(tmp_path):
     assert "| 0.50 |" in text and "| 3.00 |" in text and "| 6.00 |" in text and "| 5.00 |" in text
     assert "| rust->rust spin | 1000 | 1.50 | 2.00 | 3.00 | 4.00 | 5.00 |" in text
     assert "| python->rust listener | 1000 | 90.25 |" in text
-    assert "5900.1" in text  # lockstep of the IPC benchmark
-    assert "| listener | 2912 | 5000 | 5000 | 1.20 | none | 9.50 | 14.00 | 80.00 |" in text
+    assert "| spin | 5000 | 5000 | 5900 |" in text  # lockstep of the IPC benchmark
+    assert "| listener | 2912 | 5000 | 5000 | 1.20 | none | 9.50 | 14.00 | 80.00 | 240.00 | 900.00 |" in text
     assert "pinned to CPU 1" in text
+    assert text.index("| dynamics |") < text.index("| plan |") < text.index("| ik |") < text.index("| torque |")
 
 
 def test_empty_directory_reports_not_measured(tmp_path):
