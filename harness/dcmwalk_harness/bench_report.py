@@ -192,8 +192,14 @@ def section_tick(tick) -> list[str]:
     lines = ["## 1. Tick latency (replay of recorded walks)", ""]
     if not tick:
         return lines + [f"Tick latency: {NM} (tick_latency.json missing).", ""]
-    rec = ", ".join(f"{r['name']} {r['ticks']} ticks ({r['double_support']} double / {r['single_support']} single support)"
-                    for r in tick.get("recorded", []))
+    def walked(r):
+        if r.get("steps") is None:
+            return ""
+        done = "plan finished" if r.get("plan_finished") else "plan NOT finished"
+        return f", {r['steps']} steps, {done}, max DCM error {fmt(1e3 * r.get('dcm_error_max_m', float('nan')), 3)} mm"
+
+    rec = ", ".join(f"{r['name']} {r['ticks']} ticks ({r['double_support']} double / {r['single_support']} single "
+                    f"support{walked(r)})" for r in tick.get("recorded", []))
     pin = tick.get("pinning") or {}
     clk = tick.get("clock") or {}
     where = f"pinned to CPU {pin['cpu']}" if pin.get("cpu") is not None else f"not pinned ({pin.get('warning')})"

@@ -32,7 +32,8 @@ def write_all(d):
     stages = {k: split(k, 1000, 1100, 900) for k in ("dynamics", "plan", "momentum", "distribution", "ik", "torque")}
     (d / "tick_latency.json").write_text(json.dumps({
         "pinning": {"cpu": 1, "warning": None}, "clock": {"read_overhead_median_ns": 20, "read_overhead_mean_ns": 21},
-        "recorded": [{"name": "flat", "ticks": 10, "double_support": 4, "single_support": 6}], "ticks": 100,
+        "recorded": [{"name": "flat", "ticks": 10, "double_support": 4, "single_support": 6, "steps": 8,
+                      "plan_finished": True, "dcm_error_max_m": 1e-4}], "ticks": 100,
         "tick": split("tick", 7000, 8000, 6000), "tick_timed_total": split("t", 7100, 8100, 6100), "stages": stages}))
     (d / "rust_kernels.json").write_text(json.dumps({"states": 64, "reps": 100, "warmup": 10,
         "timer_overhead": stats("timer_overhead", 20),
@@ -90,6 +91,7 @@ def test_all_inputs_every_section_and_the_ratios(tmp_path):
     assert "| spin | 5000 | 5000 | 5900 |" in text  # lockstep of the IPC benchmark
     assert "| listener | 2912 | 5000 | 5000 | 1.20 | none | 9.50 | 14.00 | 80.00 | 240.00 | 900.00 |" in text
     assert "pinned to CPU 1" in text
+    assert "flat 10 ticks (4 double / 6 single support, 8 steps, plan finished, max DCM error 0.100 mm)" in text
     assert text.index("| dynamics |") < text.index("| plan |") < text.index("| ik |") < text.index("| torque |")
 
 

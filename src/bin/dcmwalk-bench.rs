@@ -189,6 +189,10 @@ struct Recording {
     scenario: Scenario,
     state0: RobotState<NJ>,
     ticks: Vec<(f64, RobotState<NJ>, Support)>,
+    /// Footsteps walked, plan finished, largest DCM tracking error (m) of the recording run.
+    steps: usize,
+    finished: bool,
+    dcm_error_max_m: f64,
 }
 
 fn new_controller(
@@ -217,11 +221,13 @@ fn record(model: &Model<NJ>, name: &'static str, scenario: Scenario) -> Result<R
     let n = (duration / dt) as usize;
     let mut s = s0;
     let mut ticks = Vec::with_capacity(n);
+    let mut dcm_error_max_m = 0.0f64;
     for k in 0..n {
         let t = k as f64 * dt;
         c.tick(t, &s)
             .map_err(|e| format!("{name}: tick at t = {t}: {e}"))?;
         let r = c.report();
+        dcm_error_max_m = dcm_error_max_m.max((r.r_dcm_w - r.r_dcm_des_w).norm());
         ticks.push((t, s, r.support));
         let contacts: &[FrameId] = match r.support {
             Support::Both => &[r_sole, l_sole],
@@ -233,11 +239,15 @@ fn record(model: &Model<NJ>, name: &'static str, scenario: Scenario) -> Result<R
             .ok_or_else(|| format!("{name}: singular contact dynamics at t = {t}"))?;
         integrate(&mut s, &qdd, dt);
     }
+    let r = c.report();
     Ok(Recording {
         name,
         scenario,
         state0: s0,
         ticks,
+        steps: r.step,
+        finished: r.finished,
+        dcm_error_max_m,
     })
 }
 
@@ -355,7 +365,7 @@ fn run_tick(
     model: &Model<NJ>,
     pin: &Value,
 ) -> Result<(), String> {
-    let n_ticks = ticks.unwrap_or(if cli.quick { 20_000 } else { 120_000 });
+    let n_ticks = ticks.unwrap_or(if cli.quick { 20_000 } else { 200_000 });
     let t_rec = Instant::now();
     let recs = vec![
         record(model, "flat", Scenario::Flat)?,
@@ -365,7 +375,8 @@ fn run_tick(
         .iter()
         .map(|r| {
             let ds = r.ticks.iter().filter(|x| x.2 == Support::Both).count();
-            json!({"name": r.name, "ticks": r.ticks.len(), "double_support": ds, "single_support": r.ticks.len() - ds})
+            json!({"name": r.name, "ticks": r.ticks.len(), "double_support": ds, "single_support": r.ticks.len() - ds,
+                "steps": r.steps, "plan_finished": r.finished, "dcm_error_max_m": r.dcm_error_max_m})
         })
         .collect();
     println!(
