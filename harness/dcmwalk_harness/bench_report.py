@@ -137,7 +137,6 @@ def kernel_rows(rust_doc, pin_doc) -> list[dict]:
             "name": k.get("name"), "peer": k.get("peer"), "note": k.get("note", ""),
             "alone_us": us(k.get("alone")), "ours_us": ours, "ours_p99_us": us(k.get("from_state"), "p99_ns"),
             "pin_us": theirs, "pin_p99_us": us(p, "p99_ns"), "ratio": ratio(theirs, ours),
-            "ratio_alone": ratio(theirs, us(k.get("alone"))),
         })
     return out
 
@@ -260,15 +259,14 @@ def section_kernels(rust, pin) -> list[str]:
     for r in kernel_rows(rust, pin):
         rows.append([r["name"], fmt(r["alone_us"], 3) if r["alone_us"] is not None else "—",
                      f"{fmt(r['ours_us'], 3)} / {fmt(r['ours_p99_us'], 3)}", f"`{r['peer']}`",
-                     f"{fmt(r['pin_us'], 3)} / {fmt(r['pin_p99_us'], 3)}", fmt_ratio(r["ratio"]),
-                     "—" if r["alone_us"] is None else fmt_ratio(r["ratio_alone"]), r["note"]])
+                     f"{fmt(r['pin_us'], 3)} / {fmt(r['pin_p99_us'], 3)}", fmt_ratio(r["ratio"]), r["note"]])
     if not rust and pin:
         for name, p in pin_rows(pin).items():
-            rows.append([NM, "—", NM, f"`{name}`", f"{fmt(us(p), 3)} / {fmt(us(p, 'p99_ns'), 3)}", NM, NM, ""])
+            rows.append([NM, "—", NM, f"`{name}`", f"{fmt(us(p), 3)} / {fmt(us(p, 'p99_ns'), 3)}", NM, ""])
     lines += table(["dcmwalk kernel", "alone p50", "from (q, v) p50 / p99", "Pinocchio", "Pinocchio p50 / p99",
-                    "ratio", "ratio alone", "what differs"], rows)
-    lines += ["", "*ratio alone* = Pinocchio ÷ our kernel without its `kinematics` (an upper bound: Pinocchio's "
-              "call still includes its own forward pass).", ""]
+                    "ratio", "what differs"], rows)
+    lines += ["", "No ratio is given for *alone*: every Pinocchio call includes its own forward pass, so our "
+              "kernel without `kinematics` has no Pinocchio counterpart.", ""]
     return lines
 
 

@@ -72,8 +72,6 @@ def test_all_inputs_every_section_and_the_ratios(tmp_path):
         json.loads((tmp_path / "rust_kernels.json").read_text()),
         json.loads((tmp_path / "pinocchio_kernels.json").read_text()))}
     assert rows[("crba", "crba")]["ratio"] == approx(0.5)  # Pinocchio 1.0 µs ÷ ours (from the state) 2.0 µs
-    assert rows[("crba", "crba")]["ratio_alone"] == approx(1.0)  # ÷ ours alone 1.0 µs
-    assert rows[("kinematics", "fk_qva")]["ratio_alone"] is None
     assert rows[("kinematics", "fk_qva")]["ratio"] == approx(0.75)
     assert rows[("tick seq", "tick_reuse")]["ratio"] == approx(3.0)
     assert rows[("orphan", "no_such_row")]["ratio"] is None
