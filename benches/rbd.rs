@@ -1,5 +1,6 @@
-//! One benchmark per rigid-body algorithm (HOAP-2, NV = 26). Compare with Pinocchio's figures in
-//! shared/docs/facts.md: FK 0.61 µs, CRBA 1.16, RNEA 2.55, NLE 2.52, centroidal 1.36, CoM 0.75.
+//! One benchmark per rigid-body algorithm (HOAP-2, NV = 26), on one fixed state. The side-by-side
+//! comparison with Pinocchio C++ on the same random states is `dcmwalk-bench kernels`, run by
+//! `harness/bench` (docs/bench.md).
 use criterion::{criterion_group, criterion_main, Criterion};
 use dcmwalk::model::{Hoap2Data, Hoap2Model, HOAP2_NJ, HOAP2_NV};
 use dcmwalk::rbd::{self, RobotState};
