@@ -1,0 +1,403 @@
+"""`harness/walk SCENARIO`: one lockstep walk of the release daemon beside the pybullet plant,
+then its figures and summary.json in out/SCENARIO/.
+
+Two processes on one unique iceoryx2 instance: the plant (`python -m dcmwalk_harness.plant`)
+and `target/release/dcmwalkd`. The plant runs for the plan's length + 1 s, then tells the
+daemon to stop; both exit cleanly. A progress line follows the telemetry CSV as it grows.
+`python -m dcmwalk_harness.walk --help`.
+"""
+import argparse
+import json
+import os
+import subprocess
+import sys
+import time
+import tomllib
+import uuid
+import xml.etree.ElementTree as ET
+
+import numpy as np
+
+from .scenarios import SCENARIOS, planned_footsteps, tread_margin
+
+ROOT = os.path.normpath(os.path.join(os.path.dirname(__file__), "..", ".."))
+DAEMON = os.path.join(ROOT, "target", "release", "dcmwalkd")
+URDF = os.path.join(ROOT, "models", "hoap2.urdf")
+DT = 1e-3
+# Wrenches below this normal force leave the CoP undefined (ill-conditioned): not counted.
+FN_MIN_N = 1.0
+EXIT_FELL = 5
+
+
+def build_daemon(quiet=False):
+    """`cargo build --release --bin dcmwalkd` (a no-op when up to date)."""
+    out = subprocess.DEVNULL if quiet else None
+    subprocess.run(["cargo", "build", "--release", "--bin", "dcmwalkd"], cwd=ROOT, check=True,
+                   stdout=out, stderr=out)
+    return DAEMON
+
+
+def urdf_limits(path=URDF):
+    """(names, effort N·m, velocity rad/s) of the revolute joints, URDF order."""
+    names, eff, vel = [], [], []
+    for j in ET.parse(path).getroot().iter("joint"):
+        if j.get("type") == "revolute":
+            lim = j.find("limit")
+            names.append(j.get("name"))
+            eff.append(float(lim.get("effort")))
+            vel.append(float(lim.get("velocity")))
+    return names, np.array(eff), np.array(vel)
+
+
+def _toml_value(v):
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, (int, float)):
+        return repr(v)
+    if isinstance(v, str):
+        return json.dumps(v)
+    if isinstance(v, list):
+        return "[" + ", ".join(_toml_value(x) for x in v) + "]"
+    raise TypeError(f"cannot write {v!r} as TOML")
+
+
+def dump_toml(d):
+    """Minimal TOML writer for nested tables of scalars (the daemon config)."""
+    out = []
+
+    def emit(table, name):
+        scalars = [(k, v) for k, v in table.items() if not isinstance(v, dict)]
+        subs = [(k, v) for k, v in table.items() if isinstance(v, dict)]
+        if name and (scalars or not subs):
+            out.append(f"[{name}]")
+        out.extend(f"{k} = {_toml_value(v)}" for k, v in scalars)
+        for k, v in subs:
+            emit(v, f"{name}.{k}" if name else k)
+
+    emit(d, "")
+    return "\n".join(out) + "\n"
+
+
+def parse_gains(s):
+    """'k_x=30,k_ob=300' -> {'k_x': 30.0, 'k_ob': 300.0}."""
+    out = {}
+    for item in filter(None, (x.strip() for x in s.split(","))):
+        k, _, v = item.partition("=")
+        try:
+            out[k.strip()] = float(v)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"gains {s!r}: expected name=value,...") from None
+    return out
+
+
+def write_config(out_dir, config=None, gains=None, control=None):
+    """Daemon config for this run: the given TOML file, `[control.gains]` and `[control]`
+    overridden. Returns its path, or None when nothing is set."""
+    if config is None and not gains and not control:
+        return None
+    cfg = {}
+    if config is not None:
+        with open(config, "rb") as f:
+            cfg = tomllib.load(f)
+    ctl = cfg.setdefault("control", {})
+    ctl.update(control or {})
+    if gains:
+        ctl.setdefault("gains", {}).update(gains)
+    path = os.path.join(out_dir, "dcmwalkd.toml")
+    with open(path, "w") as f:
+        f.write(dump_toml(cfg))
+    return path
+
+
+def _summary_line(text):
+    for line in reversed(text.splitlines()):
+        if line.startswith("SUMMARY "):
+            return json.loads(line[len("SUMMARY "):])
+    return None
+
+
+def _last_row(path, cols):
+    """Last complete CSV row of a growing file as {col: float} (None if not there yet)."""
+    try:
+        with open(path, "rb") as f:
+            f.seek(0, os.SEEK_END)
+            size = f.tell()
+            f.seek(max(0, size - 8192))
+            lines = f.read().split(b"\n")
+    except OSError:
+        return None
+    for line in reversed(lines[:-1]):
+        parts = line.decode(errors="replace").split(",")
+        if len(parts) == len(cols) and parts[0] != "seq":
+            try:
+                return {c: float(parts[i]) if parts[i] else np.nan for i, c in enumerate(cols)}
+            except ValueError:
+                return None
+    return None
+
+
+def run_processes(scenario, out_dir, push=(), config_path=None, duration=None, instance=None,
+                  progress=True, timeout_s=None):
+    """Starts the plant and the daemon, follows the telemetry, waits for both. Returns
+    (plant exit, plant summary, daemon exit, daemon summary, paths)."""
+    sc = SCENARIOS[scenario]
+    duration = sc.plan_duration + 1.0 if duration is None else duration
+    instance = instance or f"walk-{os.getpid()}-{uuid.uuid4().hex[:8]}"
+    paths = {k: os.path.join(out_dir, v) for k, v in (
+        ("telemetry", "telemetry.csv"), ("plant_log", "plant_log.npz"), ("plant_summary", "plant_summary.json"),
+        ("plant_err", "plant.log"), ("daemon_err", "dcmwalkd.log"))}
+    for p in paths.values():
+        if os.path.exists(p):
+            os.remove(p)
+    env = dict(os.environ)
+    env["PYTHONPATH"] = os.path.join(ROOT, "harness") + (os.pathsep + env["PYTHONPATH"] if env.get("PYTHONPATH") else "")
+    plant_cmd = [sys.executable, "-m", "dcmwalk_harness.plant", "--scenario", scenario, "--duration", f"{duration}",
+                 "--instance", instance, "--summary", paths["plant_summary"], "--log", paths["plant_log"]]
+    for p in push:
+        plant_cmd += ["--push", p]
+    daemon_cmd = [DAEMON, "--instance", instance, "--scenario", scenario, "--telemetry", paths["telemetry"], "--no-rt"]
+    if config_path:
+        daemon_cmd += ["--config", config_path]
+    perr = open(paths["plant_err"], "w")
+    derr = open(paths["daemon_err"], "w")
+    plant = subprocess.Popen(plant_cmd, cwd=ROOT, env=env, stdout=subprocess.PIPE, stderr=perr, text=True)
+    daemon = subprocess.Popen(daemon_cmd, cwd=ROOT, stdout=subprocess.PIPE, stderr=derr, text=True)
+    procs = [plant, daemon]
+    outs = {}
+    import threading
+
+    def reader(name, proc):
+        outs[name] = proc.stdout.read()
+
+    threads = [threading.Thread(target=reader, args=(n, pr), daemon=True) for n, pr in (("plant", plant), ("daemon", daemon))]
+    for th in threads:
+        th.start()
+    cols = None
+    t_start = time.monotonic()
+    timeout_s = timeout_s or (60.0 + 20.0 * duration)
+    try:
+        while any(pr.poll() is None for pr in procs):
+            time.sleep(0.25)
+            if time.monotonic() - t_start > timeout_s:
+                raise TimeoutError(f"walk did not end within {timeout_s:.0f} s")
+            if progress:
+                if cols is None and os.path.exists(paths["telemetry"]):
+                    with open(paths["telemetry"]) as f:
+                        head = f.readline().strip()
+                    cols = head.split(",") if head.endswith("tau_19") or "tau_" in head else None
+                row = _last_row(paths["telemetry"], cols) if cols else None
+                if row:
+                    err = np.linalg.norm([row["dcm_x"] - row["dcm_des_x"], row["dcm_y"] - row["dcm_des_y"],
+                                          row["dcm_z"] - row["dcm_des_z"]]) * 1e3
+                    sup = {0: "both ", 1: "left ", 2: "right"}.get(int(row["support"]), "?")
+                    print(f"\r[walk {scenario}] t {row['t']:6.2f}/{duration:.2f} s  step {int(row['step'])}/"
+                          f"{sc.n_footsteps}  stance {sup}  |DCM err| {err:6.2f} mm  status {int(row['status'])}",
+                          end="", file=sys.stderr, flush=True)
+                else:
+                    print(f"\r[walk {scenario}] plant settling ({time.monotonic() - t_start:4.1f} s)",
+                          end="", file=sys.stderr, flush=True)
+    finally:
+        for pr in procs:  # our own children only, by handle
+            if pr.poll() is None:
+                pr.terminate()
+                try:
+                    pr.wait(5)
+                except subprocess.TimeoutExpired:
+                    pr.kill()
+                    pr.wait()
+        for th in threads:
+            th.join(5)
+        perr.close()
+        derr.close()
+    if progress:
+        print(file=sys.stderr)
+    return plant.returncode, _summary_line(outs.get("plant", "")), daemon.returncode, \
+        _summary_line(outs.get("daemon", "")), paths
+
+
+def load_telemetry(path):
+    return np.genfromtxt(path, delimiter=",", names=True, missing_values="", filling_values=np.nan)
+
+
+def vec(d, name):
+    return np.stack([d[f"{name}_x"], d[f"{name}_y"], d[f"{name}_z"]], axis=1)
+
+
+def touchdowns(d):
+    """(row index, swing side) of each touch-down: single support → both in the plan's support."""
+    s = d["support"].astype(int)
+    out = []
+    for i in np.nonzero((s[1:] == 0) & (s[:-1] != 0))[0] + 1:
+        out.append((int(i), "left" if s[i - 1] == 2 else "right"))
+    return out
+
+
+def liftoffs(d):
+    """(last double-support row, lifting side) of each lift-off: both → single support."""
+    s = d["support"].astype(int)
+    return [(int(i), "left" if s[i + 1] == 2 else "right") for i in np.nonzero((s[:-1] == 0) & (s[1:] != 0))[0]]
+
+
+def _cop_margin_measured(w, r_sole):
+    """CoP margin (m) of measured wrenches [f; m] (world-aligned ≈ sole frame: flat soles)."""
+    from .scenarios import SOLE_HALF_WIDTH, SOLE_X_MAX, SOLE_X_MIN
+    fz = w[:, 2]
+    ok = fz > FN_MIN_N
+    cx = np.where(ok, -w[:, 4] / np.where(ok, fz, 1.0), np.nan)
+    cy = np.where(ok, w[:, 3] / np.where(ok, fz, 1.0), np.nan)
+    return np.minimum.reduce([cx - SOLE_X_MIN, SOLE_X_MAX - cx, cy + SOLE_HALF_WIDTH, SOLE_HALF_WIDTH - cy])
+
+
+def _nanmin(a):
+    a = np.asarray(a, float)
+    return float(np.nanmin(a)) if np.isfinite(a).any() else None
+
+
+def _nanmax(a):
+    a = np.asarray(a, float)
+    return float(np.nanmax(a)) if np.isfinite(a).any() else None
+
+
+def analyze(scenario, d, plant_exit, plant_sum, daemon_exit, daemon_sum, plant_log=None):
+    """summary.json figures of one walk (see docs/walking.md for each field)."""
+    sc = SCENARIOS[scenario]
+    names, effort, vel_lim = urdf_limits()
+    sole_l, sole_r = vec(d, "sole_l"), vec(d, "sole_r")
+    plan = planned_footsteps(scenario, sole_l[0], sole_r[0])
+    tds = touchdowns(d)
+    td = []
+    for j, (i, side) in enumerate(tds[:len(plan)]):
+        k, pside, r_plan = plan[j]
+        r = (sole_l if side == "left" else sole_r)[i]
+        i50 = min(i + 50, len(d) - 1)
+        r50 = (sole_l if side == "left" else sole_r)[i50]
+        rec = {"k": k, "side": side, "planned_side": pside, "t": float(d["t"][i]),
+               "planned_m": r_plan.tolist(), "measured_m": r.tolist(),
+               "error_m": float(np.linalg.norm(r - r_plan)), "error_50ms_m": float(np.linalg.norm(r50 - r_plan))}
+        if scenario == "stairs":
+            m, top = tread_margin(k, r50)
+            rec["tread_margin_m"] = float(m)
+            rec["height_error_m"] = float(r50[2] - top)
+        td.append(rec)
+    dcm, dcm_des = vec(d, "dcm"), vec(d, "dcm_des")
+    vrp_des, vrp_ref = vec(d, "vrp_des"), vec(d, "vrp_ref")
+    tau = np.stack([d[f"tau_{j}"] for j in range(len(names))], axis=1)
+    fell = plant_exit == EXIT_FELL
+    fn = {f: np.where(d[f"fn_{f}"] > FN_MIN_N, 1.0, np.nan) for f in ("r", "l")}
+    s = {
+        "scenario": scenario,
+        "fell": bool(fell),
+        "plant_exit": plant_exit,
+        "daemon_exit": daemon_exit,
+        "first_fault": (daemon_sum or {}).get("first_fault"),
+        "plan_finished": bool((daemon_sum or {}).get("plan_finished", False)),
+        "steps_planned": int((daemon_sum or {}).get("plan_steps", sc.n_footsteps)),
+        "steps_planned_python": len(plan),
+        "steps_completed": len(td),
+        "final_dcm_error_m": float(np.linalg.norm(dcm[-1] - dcm_des[-1])),
+        "max_dcm_tracking_error_m": float(np.max(np.linalg.norm(dcm - dcm_des, axis=1))),
+        "max_touchdown_error_m": max((r["error_m"] for r in td), default=None),
+        "max_touchdown_error_50ms_m": max((r["error_50ms_m"] for r in td), default=None),
+        "max_base_tilt_deg": (plant_sum or {}).get("max_tilt_deg"),
+        "max_vrp_jump_m": float(np.max(np.linalg.norm(np.diff(vrp_des, axis=0), axis=1))),
+        "max_ref_vrp_jump_m": float(np.max(np.linalg.norm(np.diff(vrp_ref, axis=0), axis=1))),
+        "min_cop_margin_m": _nanmin([d["cop_margin_r"] * fn["r"], d["cop_margin_l"] * fn["l"]]),
+        "max_friction_usage": _nanmax([d["friction_r"] * fn["r"], d["friction_l"] * fn["l"]]),
+        "max_torque_nm": float(np.max(np.abs(tau))),
+        "max_torque_ratio": float(np.max(np.abs(tau) / effort)),
+        "max_torque_joint": names[int(np.argmax(np.max(np.abs(tau) / effort, axis=0)))],
+        "max_base_row_residual": float(np.nanmax(d["base_residual"])),
+        "ticks": int((daemon_sum or {}).get("ticks", len(d))),
+        "sim_ticks_per_s": (plant_sum or {}).get("ticks_per_s"),
+        "tick_us_p50": ((daemon_sum or {}).get("compute") or {}).get("p50_us"),
+        "tick_us_p99": ((daemon_sum or {}).get("compute") or {}).get("p99_us"),
+        "tick_us_max": ((daemon_sum or {}).get("compute") or {}).get("max_us"),
+        "overruns": (daemon_sum or {}).get("overruns"),
+        "allocations_in_ticks": (daemon_sum or {}).get("allocations_in_ticks"),
+        "torque_saturated_ticks": (plant_sum or {}).get("sat_ticks"),
+    }
+    lo = liftoffs(d)
+    lift = [float((d["fr_fz"] if side == "right" else d["fl_fz"])[i]) for i, side in lo]
+    s["max_liftoff_load_n"] = max(lift, default=None)
+    if plant_log is not None:
+        qd = plant_log["qd"]
+        ratio = np.abs(qd) / vel_lim
+        s["max_joint_velocity_ratio"] = float(ratio.max())
+        s["max_joint_velocity_joint"] = names[int(np.argmax(ratio.max(axis=0)))]
+        # Measured (pybullet contact points) wrenches, aligned by seq: plant row n-1 = seq n.
+        idx = np.clip(d["seq"].astype(int) - 1, 0, len(plant_log["t"]) - 1)
+        wr, wl = plant_log["wrench_r"][idx], plant_log["wrench_l"][idx]
+        s["min_cop_margin_measured_m"] = _nanmin([_cop_margin_measured(wr, sole_r),
+                                                  _cop_margin_measured(wl, sole_l)])
+        lift_m = [float((wr if side == "right" else wl)[i, 2]) for i, side in lo]
+        s["max_liftoff_load_measured_n"] = max(lift_m, default=None)
+    else:
+        s["max_joint_velocity_ratio"] = None
+    if scenario == "stairs":
+        s["min_tread_margin_m"] = min((r["tread_margin_m"] for r in td), default=None)
+        s["max_tread_height_error_m"] = max((abs(r["height_error_m"]) for r in td), default=None)
+    s["touchdowns"] = td
+    return s
+
+
+def walk(scenario, out_dir, push=(), config=None, gains=None, control=None, duration=None,
+         plots=True, progress=True, build=True):
+    """One walk end to end; writes telemetry.csv, summary.json and the PNGs into out_dir."""
+    os.makedirs(out_dir, exist_ok=True)
+    if build:
+        build_daemon(quiet=not progress)
+    cfg_path = write_config(out_dir, config, gains, control)
+    pe, ps, de, ds, paths = run_processes(scenario, out_dir, push, cfg_path, duration, progress=progress)
+    if not os.path.exists(paths["telemetry"]) or os.path.getsize(paths["telemetry"]) == 0:
+        raise RuntimeError(f"no telemetry (plant exit {pe}, daemon exit {de}); see {paths['plant_err']}, "
+                           f"{paths['daemon_err']}")
+    d = load_telemetry(paths["telemetry"])
+    log = dict(np.load(paths["plant_log"])) if os.path.exists(paths["plant_log"]) else None
+    s = analyze(scenario, d, pe, ps, de, ds, log)
+    s["push"] = list(push)
+    s["config"] = cfg_path and os.path.relpath(cfg_path, out_dir)
+    with open(os.path.join(out_dir, "summary.json"), "w") as f:
+        json.dump(s, f, indent=1)
+    if os.path.exists(paths["plant_log"]):
+        os.remove(paths["plant_log"])  # large; its figures are in summary.json
+    if plots:
+        from . import plots as P
+        P.all_plots(scenario, d, log, s, out_dir)
+    return s
+
+
+def build_parser():
+    ap = argparse.ArgumentParser(prog="harness/walk", description=__doc__,
+                                 formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("scenario", nargs="?", default="flat", choices=sorted(SCENARIOS))
+    ap.add_argument("--push", action="append", default=[],
+                    help="plant push fx,fy,fz@px,py,pz:start:duration (world N, base-frame m, s); repeatable")
+    ap.add_argument("--config", help="daemon TOML config (e.g. [control] distribution = \"uniform\")")
+    ap.add_argument("--gains", type=parse_gains, help="gain overrides, e.g. k_x=30,k_ob=300")
+    ap.add_argument("--duration", type=float, help="simulated seconds (default: plan + 1 s)")
+    ap.add_argument("--out", help="output folder (default out/SCENARIO)")
+    ap.add_argument("--no-plots", action="store_true")
+    ap.add_argument("--no-build", action="store_true", help="use target/release/dcmwalkd as it is")
+    return ap
+
+
+KEYS = ("fell", "steps_planned", "steps_completed", "final_dcm_error_m", "max_touchdown_error_m",
+        "max_base_tilt_deg", "max_vrp_jump_m", "min_cop_margin_m", "max_friction_usage", "max_torque_ratio",
+        "max_joint_velocity_ratio", "max_base_row_residual", "sim_ticks_per_s", "tick_us_p50", "tick_us_p99",
+        "tick_us_max", "overruns", "allocations_in_ticks")
+
+
+def main(argv=None):
+    a = build_parser().parse_args(argv)
+    out = a.out or os.path.join(ROOT, "out", a.scenario)
+    s = walk(a.scenario, out, a.push, a.config, a.gains, None, a.duration, plots=not a.no_plots,
+             build=not a.no_build)
+    for k in KEYS:
+        v = s.get(k)
+        print(f"  {k:28s} {v:.4g}" if isinstance(v, float) else f"  {k:28s} {v}")
+    print(f"wrote {os.path.relpath(out, os.getcwd())}/ (summary.json, telemetry.csv, *.png)")
+    return 1 if s["fell"] or not s["plan_finished"] else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
