@@ -19,15 +19,15 @@
 use crate::control::angular::angular_stage;
 use crate::control::dcm::{dcm_stage, omega_x};
 use crate::control::distribution::{
-    distribute_double, distribute_single, foot_check, shares, vrp_index_point, wrench_demand,
-    FootCheck, ShareInputs, Shares, Vector12,
+    distribute_double, distribute_qp, distribute_single, foot_check, shares, vrp_index_point,
+    wrench_demand, FootCheck, QpFoot, ShareInputs, Shares, Vector12,
 };
 use crate::control::ik::{
     bias_to_quasi, end_link_accel_ref, jacobian_to_quasi, joint_damping_accel, momentum_rate_ref,
     EndLinkDesired, IkDoubleSupport, IkSingleSupport, Task1, Task2,
 };
 use crate::control::torque::{qdd_usual_from_quasi, split_torques};
-use crate::control::{ControlConfig, StageError};
+use crate::control::{ControlConfig, DistributionRule, StageError};
 use crate::geom::{mat_to_na, to_na};
 use crate::model::{FrameId, Model, ModelError};
 use crate::plan::{
@@ -511,14 +511,37 @@ impl<const NJ: usize, const NV: usize> Controller<NJ, NV> {
                         omega_x: self.omega_x,
                     },
                 );
-                let f = distribute_double(
-                    &w,
-                    &self.right.r_w,
-                    &self.left.r_w,
-                    &r_com_w,
-                    sh,
-                    &Vector12::zeros(),
-                )?;
+                let f = if cfg.distribution == DistributionRule::Qp {
+                    // Comparison rule only: iterative and allocating (docs/walking.md).
+                    distribute_qp(
+                        &w,
+                        QpFoot {
+                            r_w: &self.right.r_w,
+                            rot_w: &self.right.rot_w,
+                        },
+                        QpFoot {
+                            r_w: &self.left.r_w,
+                            rot_w: &self.left.rot_w,
+                        },
+                        &r_com_w,
+                        &cfg.sole,
+                        cfg.friction_mu,
+                    )?
+                } else {
+                    distribute_double(
+                        &w,
+                        &self.right.r_w,
+                        &self.left.r_w,
+                        &r_com_w,
+                        sh,
+                        &Vector12::zeros(),
+                    )?
+                };
+                let sh = if cfg.distribution == DistributionRule::Qp {
+                    qp_shares(f[2], f[8])
+                } else {
+                    sh
+                };
                 (
                     f.fixed_rows::<6>(0).into_owned(),
                     f.fixed_rows::<6>(6).into_owned(),
@@ -628,6 +651,20 @@ impl<const NJ: usize, const NV: usize> Controller<NJ, NV> {
     /// The quasi-velocity of the last tick's state (`qd_m = T qd`), for tests and telemetry.
     pub fn qd_m(&self) -> SVector<f64, NV> {
         t_mul(&self.data, &self.data.qd)
+    }
+}
+
+/// Shares of a QP split, from the normal forces (world z ≈ sole normal): `f_z,R / Σ f_z`.
+fn qp_shares(fz_right: f64, fz_left: f64) -> Shares {
+    let sum = fz_right + fz_left;
+    let right = if sum > 0.0 {
+        (fz_right / sum).clamp(0.0, 1.0)
+    } else {
+        0.5
+    };
+    Shares {
+        right,
+        left: 1.0 - right,
     }
 }
 

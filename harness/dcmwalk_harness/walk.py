@@ -258,6 +258,17 @@ def _nanmax(a):
     return float(np.nanmax(a)) if np.isfinite(a).any() else None
 
 
+def _fell_at(plant_sum):
+    """Time of the fall from the plant's error text ("robot fell at t = 1.234 s"), or None."""
+    err = (plant_sum or {}).get("error") or ""
+    if "fell at t =" in err:
+        try:
+            return float(err.split("fell at t =")[1].split()[0])
+        except (IndexError, ValueError):
+            return None
+    return None
+
+
 def analyze(scenario, d, plant_exit, plant_sum, daemon_exit, daemon_sum, plant_log=None):
     """summary.json figures of one walk (see docs/walking.md for each field)."""
     sc = SCENARIOS[scenario]
@@ -289,6 +300,7 @@ def analyze(scenario, d, plant_exit, plant_sum, daemon_exit, daemon_sum, plant_l
         "fell": bool(fell),
         "plant_exit": plant_exit,
         "daemon_exit": daemon_exit,
+        "fell_at_s": _fell_at(plant_sum),
         "first_fault": (daemon_sum or {}).get("first_fault"),
         "plan_finished": bool((daemon_sum or {}).get("plan_finished", False)),
         "steps_planned": int((daemon_sum or {}).get("plan_steps", sc.n_footsteps)),

@@ -81,7 +81,8 @@ pub fn vrp_index_point(
 /// [`distribute_single`] is exact whatever the rule).
 pub fn shares(rule: DistributionRule, input: &ShareInputs) -> Shares {
     match rule {
-        DistributionRule::VrpLever => {
+        // The QP's own split ignores shares; the lever shares are its reference and report.
+        DistributionRule::VrpLever | DistributionRule::Qp => {
             lever_shares(&input.r_right_w, &input.r_left_w, &input.r_vrp_index_w)
         }
         DistributionRule::Uniform => uniform_shares(),
@@ -317,5 +318,171 @@ pub fn foot_check(
             cop_margin_m: None,
             friction_usage: None,
         }
+    }
+}
+
+/// Moment-to-force scale ℓ of the QP cost `|f|² + |m|²/ℓ²` [m] (a sole half-length).
+pub const QP_MOMENT_SCALE_M: f64 = 0.05;
+/// The QP keeps each CoP this far inside the sole rectangle [m].
+pub const QP_COP_INSET_M: f64 = 0.005;
+
+/// One foot of [`distribute_qp`]: sole → world rotation and the contact reference point.
+#[derive(Clone, Copy, Debug)]
+pub struct QpFoot<'a> {
+    pub r_w: &'a Vector3<f64>,
+    pub rot_w: &'a Matrix3<f64>,
+}
+
+/// Comparison rule, NOT for the real-time tick (allocates, iterates: clarabel's interior-point
+/// method, ≤ 50 iterations). Double support, `F = [F_R; F_L]` world-aligned at the sole frames:
+///
+/// min `½ Σ_k (|f_k|² + |m_k|² / ℓ²)` s.t. `C_c F = w` (15, exact, so the base rows of the
+/// dynamics stay consistent), per foot in sole coordinates `‖(f_x, f_y)‖ ≤ μ f_z` (second-order
+/// cone) and the CoP `(−m_y/f_z, m_x/f_z)` inside the sole rectangle shrunk by
+/// [`QP_COP_INSET_M`]. `f_z ≥ 0` follows from the cone. Unlike the VRP rule, the minimum-norm
+/// split has no reason to unload the foot about to lift. Error when the solver does not
+/// report a solution (infeasible demand or no convergence).
+pub fn distribute_qp(
+    w: &Vector6<f64>,
+    right: QpFoot<'_>,
+    left: QpFoot<'_>,
+    r_com_w: &Vector3<f64>,
+    sole: &SoleRect,
+    mu: f64,
+) -> Result<Vector12, StageError> {
+    use clarabel::algebra::CscMatrix;
+    use clarabel::solver::{
+        DefaultSettings, DefaultSolver, IPSolver, NonnegativeConeT, SecondOrderConeT,
+        SolverStatus, SupportedConeT, ZeroConeT,
+    };
+    let err = StageError::Factorization(Stage::Distribution);
+    let inv_l2 = 1.0 / (QP_MOMENT_SCALE_M * QP_MOMENT_SCALE_M);
+    let mut p_rows = vec![[0.0f64; 12]; 12];
+    for (i, row) in p_rows.iter_mut().enumerate() {
+        row[i] = if i % 6 < 3 { 1.0 } else { inv_l2 };
+    }
+    let q = vec![0.0; 12];
+    let mut a_rows: Vec<[f64; 12]> = Vec::with_capacity(6 + 10 + 6);
+    let mut b: Vec<f64> = Vec::with_capacity(22);
+    // (15) equality rows: C_c F = w.
+    let c = contact_map_double(right.r_w, left.r_w, r_com_w);
+    for i in 0..6 {
+        let mut row = [0.0; 12];
+        for (j, x) in row.iter_mut().enumerate() {
+            *x = c[(i, j)];
+        }
+        a_rows.push(row);
+        b.push(w[i]);
+    }
+    // A sole-frame functional (a_f · f_s + a_m · m_s) as a world row at column offset `o`.
+    let world_row = |rot: &Matrix3<f64>, o: usize, a_f: Vector3<f64>, a_m: Vector3<f64>| {
+        let (rf, rm) = (rot * a_f, rot * a_m);
+        let mut row = [0.0; 12];
+        for k in 0..3 {
+            row[o + k] = rf[k];
+            row[o + 3 + k] = rm[k];
+        }
+        row
+    };
+    let x_min = sole.x_min + QP_COP_INSET_M;
+    let x_max = sole.x_max - QP_COP_INSET_M;
+    let y_min = sole.y_min + QP_COP_INSET_M;
+    let y_max = sole.y_max - QP_COP_INSET_M;
+    let z = Vector3::zeros();
+    for (o, foot) in [(0, right), (6, left)] {
+        let rot = foot.rot_w;
+        // CoP bounds, A x ≤ 0.
+        for (a_f, a_m) in [
+            (Vector3::new(0.0, 0.0, x_min), Vector3::new(0.0, 1.0, 0.0)),
+            (Vector3::new(0.0, 0.0, -x_max), Vector3::new(0.0, -1.0, 0.0)),
+            (Vector3::new(0.0, 0.0, y_min), Vector3::new(-1.0, 0.0, 0.0)),
+            (Vector3::new(0.0, 0.0, -y_max), Vector3::new(1.0, 0.0, 0.0)),
+        ] {
+            a_rows.push(world_row(rot, o, a_f, a_m));
+            b.push(0.0);
+        }
+    }
+    for (o, foot) in [(0, right), (6, left)] {
+        // Friction cone: s = (μ f_z, f_x, f_y)_sole = −A x ∈ SOC(3).
+        for a_f in [
+            Vector3::new(0.0, 0.0, -mu),
+            Vector3::new(-1.0, 0.0, 0.0),
+            Vector3::new(0.0, -1.0, 0.0),
+        ] {
+            a_rows.push(world_row(foot.rot_w, o, a_f, z));
+            b.push(0.0);
+        }
+    }
+    let p_mat = CscMatrix::from(&p_rows);
+    let a_mat = CscMatrix::from(&a_rows);
+    let cones: [SupportedConeT<f64>; 4] = [
+        ZeroConeT(6),
+        NonnegativeConeT(8),
+        SecondOrderConeT(3),
+        SecondOrderConeT(3),
+    ];
+    let settings = DefaultSettings {
+        verbose: false,
+        max_iter: 50,
+        ..DefaultSettings::default()
+    };
+    let mut solver = DefaultSolver::new(&p_mat, &q, &a_mat, &b, &cones, settings).map_err(|_| err)?;
+    solver.solve();
+    match solver.solution.status {
+        SolverStatus::Solved | SolverStatus::AlmostSolved => {}
+        _ => return Err(err),
+    }
+    let x = &solver.solution.x;
+    if x.len() != 12 || !x.iter().all(|v| v.is_finite()) {
+        return Err(StageError::NonFinite(Stage::Distribution));
+    }
+    Ok(Vector12::from_iterator(x.iter().copied()))
+}
+
+#[cfg(test)]
+mod qp_tests {
+    use super::*;
+
+    /// The QP split meets (15) exactly, keeps both CoPs inside the inset sole and both
+    /// wrenches inside the friction cone; with a demand mirror-symmetric about the feet it
+    /// splits the normal force equally (an independent check: the symmetric minimum-norm split).
+    #[test]
+    fn qp_meets_the_demand_inside_the_cones() {
+        let r_r = Vector3::new(0.0, -0.039, 0.0);
+        let r_l = Vector3::new(0.0, 0.039, 0.0);
+        let r_c = Vector3::new(0.01, 0.0, 0.24);
+        let rot = Matrix3::identity();
+        let sole = SoleRect::default();
+        let g = Vector3::new(0.0, 0.0, -9.81);
+        let w = wrench_demand(&Vector3::new(1.0, 0.0, 0.0), &Vector3::zeros(), 6.24, &g);
+        let f = distribute_qp(
+            &w,
+            QpFoot { r_w: &r_r, rot_w: &rot },
+            QpFoot { r_w: &r_l, rot_w: &rot },
+            &r_c,
+            &sole,
+            1.0,
+        )
+        .unwrap();
+        let resid = contact_map_double(&r_r, &r_l, &r_c) * f - w;
+        assert!(resid.norm() < 1e-6, "{resid}");
+        assert!((f[2] - f[8]).abs() < 1e-4 * f[2], "{f}");
+        for k in [0, 6] {
+            let fk = f.fixed_rows::<6>(k).into_owned();
+            let c = foot_check(&fk, &rot, &sole, 1.0);
+            assert!(c.cop_margin_m.unwrap() >= QP_COP_INSET_M - 1e-6, "{c:?}");
+            assert!(c.friction_usage.unwrap() <= 1.0 + 1e-6);
+        }
+        // A demand outside the support (CoP far beyond the toes) is refused, not clipped.
+        let w_bad = wrench_demand(&Vector3::zeros(), &Vector3::new(0.0, 20.0, 0.0), 6.24, &g);
+        assert!(distribute_qp(
+            &w_bad,
+            QpFoot { r_w: &r_r, rot_w: &rot },
+            QpFoot { r_w: &r_l, rot_w: &rot },
+            &r_c,
+            &sole,
+            1.0
+        )
+        .is_err());
     }
 }

@@ -66,6 +66,11 @@ pub enum DistributionRule {
     /// shares follow the CoM kinetic energy along the foot-to-foot line
     /// (see [`distribution::dcm_gi_shares`]).
     DcmGeneralizedInverse,
+    /// Comparison only, NOT real-time: a QP (clarabel, interior point) per double-support tick,
+    /// min `Σ_k |f_k|² + |m_k|²/ℓ²` s.t. `C_c F = w` (15), friction cones and sole-CoP bounds
+    /// (see [`distribution::distribute_qp`]). Iterative and allocating: excluded from the
+    /// zero-allocation and fixed-flop claims.
+    Qp,
 }
 
 /// Which VRP indexes the lever rule (method.md §6).
@@ -166,5 +171,7 @@ mod tests {
         assert_eq!(c.distribution, DistributionRule::Uniform);
         assert_eq!(c.vrp_index, VrpIndex::Reference);
         assert_eq!(c.pinv_damping, 1e-8);
+        let c: ControlConfig = toml::from_str("distribution = \"qp\"").unwrap();
+        assert_eq!(c.distribution, DistributionRule::Qp);
     }
 }
