@@ -352,8 +352,8 @@ pub fn distribute_qp(
 ) -> Result<Vector12, StageError> {
     use clarabel::algebra::CscMatrix;
     use clarabel::solver::{
-        DefaultSettings, DefaultSolver, IPSolver, NonnegativeConeT, SecondOrderConeT,
-        SolverStatus, SupportedConeT, ZeroConeT,
+        DefaultSettings, DefaultSolver, IPSolver, NonnegativeConeT, SecondOrderConeT, SolverStatus,
+        SupportedConeT, ZeroConeT,
     };
     let err = StageError::Factorization(Stage::Distribution);
     let inv_l2 = 1.0 / (QP_MOMENT_SCALE_M * QP_MOMENT_SCALE_M);
@@ -426,7 +426,8 @@ pub fn distribute_qp(
         max_iter: 50,
         ..DefaultSettings::default()
     };
-    let mut solver = DefaultSolver::new(&p_mat, &q, &a_mat, &b, &cones, settings).map_err(|_| err)?;
+    let mut solver =
+        DefaultSolver::new(&p_mat, &q, &a_mat, &b, &cones, settings).map_err(|_| err)?;
     solver.solve();
     match solver.solution.status {
         SolverStatus::Solved | SolverStatus::AlmostSolved => {}
@@ -457,8 +458,14 @@ mod qp_tests {
         let w = wrench_demand(&Vector3::new(1.0, 0.0, 0.0), &Vector3::zeros(), 6.24, &g);
         let f = distribute_qp(
             &w,
-            QpFoot { r_w: &r_r, rot_w: &rot },
-            QpFoot { r_w: &r_l, rot_w: &rot },
+            QpFoot {
+                r_w: &r_r,
+                rot_w: &rot,
+            },
+            QpFoot {
+                r_w: &r_l,
+                rot_w: &rot,
+            },
             &r_c,
             &sole,
             1.0,
@@ -477,8 +484,14 @@ mod qp_tests {
         let w_bad = wrench_demand(&Vector3::zeros(), &Vector3::new(0.0, 20.0, 0.0), 6.24, &g);
         assert!(distribute_qp(
             &w_bad,
-            QpFoot { r_w: &r_r, rot_w: &rot },
-            QpFoot { r_w: &r_l, rot_w: &rot },
+            QpFoot {
+                r_w: &r_r,
+                rot_w: &rot
+            },
+            QpFoot {
+                r_w: &r_l,
+                rot_w: &rot
+            },
             &r_c,
             &sole,
             1.0
