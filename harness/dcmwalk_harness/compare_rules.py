@@ -32,6 +32,15 @@ def _f(v, scale=1.0, fmt="{:.1f}"):
     return "—" if v is None else fmt.format(v * scale)
 
 
+def _fell(s):
+    if not s["fell"]:
+        return "no"
+    out = f"**yes**, t = {_f(s.get('fell_at_s'), 1, '{:.2f}')} s"
+    if s.get("first_fault_t_s") is not None:
+        out += f" (daemon fault at {s['first_fault_t_s']:.3f} s: {s['first_fault']})"
+    return out
+
+
 def table(rows):
     head = ("| rule | fell | steps | min CoP margin [mm] | max friction usage | lifting-foot f_z at lift-off "
             "[N] cmd / meas | DCM err max [mm] | tick p50 / p99 / max [µs] | allocs in ticks |\n"
@@ -39,7 +48,7 @@ def table(rows):
     lines = [head]
     for label, s in rows:
         lines.append(
-            f"| {label} | {('**yes** (t = ' + _f(s.get('fell_at_s'), 1, '{:.2f}') + ' s)') if s['fell'] else 'no'} | {s['steps_completed']}/{s['steps_planned']} | "
+            f"| {label} | {_fell(s)} | {s['steps_completed']}/{s['steps_planned']} | "
             f"{_f(s['min_cop_margin_m'], 1e3)} | {_f(s['max_friction_usage'], 1, '{:.3f}')} | "
             f"{_f(s['max_liftoff_load_n'], 1, '{:.2f}')} / {_f(s.get('max_liftoff_load_measured_n'), 1, '{:.2f}')} | "
             f"{_f(s['max_dcm_tracking_error_m'], 1e3, '{:.2f}')} | "

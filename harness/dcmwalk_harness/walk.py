@@ -294,7 +294,9 @@ def analyze(scenario, d, plant_exit, plant_sum, daemon_exit, daemon_sum, plant_l
     vrp_des, vrp_ref = vec(d, "vrp_des"), vec(d, "vrp_ref")
     tau = np.stack([d[f"tau_{j}"] for j in range(len(names))], axis=1)
     fell = plant_exit == EXIT_FELL
-    fn = {f: np.where(d[f"fn_{f}"] > FN_MIN_N, 1.0, np.nan) for f in ("r", "l")}
+    # Commanded-wrench figures over the nominal ticks only (after a fault the report is stale).
+    nominal = d["status"] == 0
+    fn = {f: np.where((d[f"fn_{f}"] > FN_MIN_N) & nominal, 1.0, np.nan) for f in ("r", "l")}
     s = {
         "scenario": scenario,
         "fell": bool(fell),
@@ -302,6 +304,7 @@ def analyze(scenario, d, plant_exit, plant_sum, daemon_exit, daemon_sum, plant_l
         "daemon_exit": daemon_exit,
         "fell_at_s": _fell_at(plant_sum),
         "first_fault": (daemon_sum or {}).get("first_fault"),
+        "first_fault_t_s": float(d["t"][np.argmax(d["status"] != 0)]) if np.any(d["status"] != 0) else None,
         "plan_finished": bool((daemon_sum or {}).get("plan_finished", False)),
         "steps_planned": int((daemon_sum or {}).get("plan_steps", sc.n_footsteps)),
         "steps_planned_python": len(plan),
