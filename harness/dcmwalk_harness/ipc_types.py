@@ -17,6 +17,9 @@ CMD_FLAG_SHUTDOWN = 1 << 1
 MODE_TORQUE = 1
 MODE_DAMPING = 2
 MODE_HOLD = 3
+SUPPORT_BOTH = 0
+SUPPORT_LEFT = 1
+SUPPORT_RIGHT = 2
 SUBSCRIBER_BUFFER = 4
 MAX_PORTS = 2
 DEFAULT_INSTANCE = "default"
@@ -99,6 +102,36 @@ class CommandBlock(ctypes.Structure):
         return "dcmwalk::CommandBlock::v1"
 
 
+class TelemetryBlock(ctypes.Structure):
+    """Controller -> telemetry readers, one per tick (NaN = undefined; docs: ipc/src/blocks.rs)."""
+
+    _fields_ = [
+        ("seq", ctypes.c_uint64),
+        ("t", ctypes.c_double),
+        ("status", ctypes.c_uint32),
+        ("support", ctypes.c_uint32),
+        ("step", ctypes.c_uint32),
+        ("mode", ctypes.c_uint32),
+        ("r_dcm_w", Vec3),
+        ("r_dcm_des_w", Vec3),
+        ("r_vrp_des_w", Vec3),
+        ("r_vrp_ref_w", Vec3),
+        ("r_com_w", Vec3),
+        ("wrench_r_sole_w", Wrench),
+        ("wrench_l_sole_w", Wrench),
+        ("cop_margin_r", ctypes.c_double),
+        ("cop_margin_l", ctypes.c_double),
+        ("friction_r", ctypes.c_double),
+        ("friction_l", ctypes.c_double),
+        ("compute_ns", ctypes.c_uint64),
+        ("base_residual", Wrench),
+    ]
+
+    @staticmethod
+    def type_name() -> str:
+        return "dcmwalk::TelemetryBlock::v1"
+
+
 def service_names(instance: str = DEFAULT_INSTANCE) -> dict:
     """The four service names of one plant/controller pair (ipc/src/blocks.rs ServiceNames)."""
     return {
@@ -106,6 +139,8 @@ def service_names(instance: str = DEFAULT_INSTANCE) -> dict:
         "command": f"dcmwalk/{instance}/command",
         "sensor_event": f"dcmwalk/{instance}/sensor_ready",
         "command_event": f"dcmwalk/{instance}/command_ready",
+        "telemetry": f"dcmwalk/{instance}/telemetry",
+        "telemetry_event": f"dcmwalk/{instance}/telemetry_ready",
     }
 
 

@@ -15,6 +15,9 @@ pub const LAYOUT_VERSION: u32 = 1;
 pub const SENSOR_TYPE_NAME: &str = "dcmwalk::SensorBlock::v1";
 /// iceoryx2 type name of [`CommandBlock`] (must equal the `#[type_name]` attribute).
 pub const COMMAND_TYPE_NAME: &str = "dcmwalk::CommandBlock::v1";
+/// iceoryx2 type name of [`TelemetryBlock`] (must equal the `#[type_name]` attribute). It has
+/// its own version: the telemetry block can change without touching the lockstep pair.
+pub const TELEMETRY_TYPE_NAME: &str = "dcmwalk::TelemetryBlock::v1";
 
 /// Sensor flag: handshake sample (seq 0); the controller answers with seq 0 and `CMD_FLAG_HELLO`.
 pub const SENSOR_FLAG_HELLO: u32 = 1;
@@ -141,6 +144,83 @@ pub struct CommandBlock {
     pub compute_ns: u64,
 }
 
+/// Support phase codes of [`TelemetryBlock::support`].
+pub const SUPPORT_BOTH: u32 = 0;
+/// Left foot on the ground (right swings).
+pub const SUPPORT_LEFT: u32 = 1;
+/// Right foot on the ground (left swings).
+pub const SUPPORT_RIGHT: u32 = 2;
+
+/// Controller → anyone listening (telemetry readers), one per tick, published by the tick after
+/// its command. Undefined values (CoP margin, friction usage of an unloaded foot) are NaN.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[type_name("dcmwalk::TelemetryBlock::v1")]
+pub struct TelemetryBlock {
+    /// The sensor `seq` of this tick.
+    pub seq: u64,
+    /// Plant time of the sample (s).
+    pub t: f64,
+    /// 0 nominal, else the fault code (the `CommandBlock::status` sent).
+    pub status: u32,
+    /// `SUPPORT_*` of the plan at `t`.
+    pub support: u32,
+    /// Walking step index of the plan.
+    pub step: u32,
+    /// `MODE_*` of the command sent.
+    pub mode: u32,
+    /// DCM (m, world).
+    pub r_dcm_w: Vec3,
+    /// Desired DCM (m, world).
+    pub r_dcm_des_w: Vec3,
+    /// Desired VRP from the planner (m, world).
+    pub r_vrp_des_w: Vec3,
+    /// Reference VRP of the DCM feedback (m, world).
+    pub r_vrp_ref_w: Vec3,
+    /// Centre of mass (m, world).
+    pub r_com_w: Vec3,
+    /// Commanded right-foot contact wrench `[f; m]`, world-aligned, about the `r_sole` origin.
+    pub wrench_r_sole_w: Wrench,
+    /// Commanded left-foot contact wrench `[f; m]`, world-aligned, about the `l_sole` origin.
+    pub wrench_l_sole_w: Wrench,
+    /// CoP distance to the nearest sole edge, right / left (m, < 0 outside; NaN unloaded).
+    pub cop_margin_r: f64,
+    pub cop_margin_l: f64,
+    /// Friction usage |f_t| / (μ f_n), right / left (NaN unloaded).
+    pub friction_r: f64,
+    pub friction_l: f64,
+    /// Wall time of the tick, sample receipt to command sent (ns).
+    pub compute_ns: u64,
+    /// Six base rows of `M q̈ + c + g − Σ Jᵀ F` at the references `[force; moment]` (≈ 0).
+    pub base_residual: Wrench,
+}
+
+impl Default for TelemetryBlock {
+    fn default() -> Self {
+        Self {
+            seq: 0,
+            t: 0.0,
+            status: 0,
+            support: SUPPORT_BOTH,
+            step: 0,
+            mode: 0,
+            r_dcm_w: Vec3::ZERO,
+            r_dcm_des_w: Vec3::ZERO,
+            r_vrp_des_w: Vec3::ZERO,
+            r_vrp_ref_w: Vec3::ZERO,
+            r_com_w: Vec3::ZERO,
+            wrench_r_sole_w: Wrench::ZERO,
+            wrench_l_sole_w: Wrench::ZERO,
+            cop_margin_r: f64::NAN,
+            cop_margin_l: f64::NAN,
+            friction_r: f64::NAN,
+            friction_l: f64::NAN,
+            compute_ns: 0,
+            base_residual: Wrench::ZERO,
+        }
+    }
+}
+
 impl JointVector {
     /// All zeros.
     pub const ZERO: Self = Self { v: [0.0; NJ] };
@@ -218,6 +298,10 @@ pub struct ServiceNames {
     pub sensor_event: String,
     /// event, notified by the controller after each command sample.
     pub command_event: String,
+    /// publish-subscribe, `TelemetryBlock`, controller → readers (one sample per tick).
+    pub telemetry: String,
+    /// event of the telemetry service (created; the tick does not notify: readers poll).
+    pub telemetry_event: String,
 }
 
 /// Instance name used when none is given.
@@ -231,6 +315,8 @@ impl ServiceNames {
             command: format!("dcmwalk/{instance}/command"),
             sensor_event: format!("dcmwalk/{instance}/sensor_ready"),
             command_event: format!("dcmwalk/{instance}/command_ready"),
+            telemetry: format!("dcmwalk/{instance}/telemetry"),
+            telemetry_event: format!("dcmwalk/{instance}/telemetry_ready"),
         }
     }
 }

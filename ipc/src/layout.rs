@@ -85,6 +85,9 @@ pub fn blocks() -> Vec<Block> {
             tau_sat_mask, qd_limit_mask, misses, gt_r_base_w, gt_quat_base_w, gt_v_base_w,
             gt_omega_base_w),
         block!(CommandBlock; seq, mode, flags, status, n_joints, tau, q_ref, kp, kd, compute_ns),
+        block!(TelemetryBlock; seq, t, status, support, step, mode, r_dcm_w, r_dcm_des_w,
+            r_vrp_des_w, r_vrp_ref_w, r_com_w, wrench_r_sole_w, wrench_l_sole_w, cop_margin_r,
+            cop_margin_l, friction_r, friction_l, compute_ns, base_residual),
     ]
 }
 
@@ -101,6 +104,9 @@ pub fn constants() -> Vec<(&'static str, u64)> {
         ("MODE_TORQUE", MODE_TORQUE as u64),
         ("MODE_DAMPING", MODE_DAMPING as u64),
         ("MODE_HOLD", MODE_HOLD as u64),
+        ("SUPPORT_BOTH", SUPPORT_BOTH as u64),
+        ("SUPPORT_LEFT", SUPPORT_LEFT as u64),
+        ("SUPPORT_RIGHT", SUPPORT_RIGHT as u64),
         ("SUBSCRIBER_BUFFER", SUBSCRIBER_BUFFER as u64),
         ("MAX_PORTS", MAX_PORTS as u64),
     ]
@@ -123,6 +129,8 @@ pub fn layout_table() -> String {
         ("command", &names.command),
         ("sensor_event", &names.sensor_event),
         ("command_event", &names.command_event),
+        ("telemetry", &names.telemetry),
+        ("telemetry_event", &names.telemetry_event),
     ] {
         s.push_str(&format!("service {key} {val}\n"));
     }
