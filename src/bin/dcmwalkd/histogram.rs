@@ -1,21 +1,30 @@
 //! Preallocated latency histogram: 100 ns buckets up to 10 ms plus an overflow count.
 //!
-//! `record` is O(1), allocation-free and lock-free (a plain array; each histogram has one writer,
-//! the tick thread). Percentiles are read on exit or on demand from a non-RT thread after the run,
-//! or from a copy.
+//! `record` is O(1), allocation-free and lock-free: one writer (the tick thread) updates relaxed
+//! atomics with plain load + store (no read-modify-write, no lock prefix), so any other thread
+//! can take a snapshot at any time (SIGUSR1) without disturbing the tick. A snapshot taken while
+//! the tick runs may miss the record in flight: it is a consistent-enough picture, its count is
+//! the sum of the buckets it read.
+
+use std::sync::atomic::{AtomicU64, Ordering::Relaxed};
 
 /// Bucket width in nanoseconds.
 pub const BUCKET_NS: u64 = 100;
 /// Number of buckets (100 ns × 100 000 = 10 ms range).
 pub const BUCKETS: usize = 100_000;
 
-/// A histogram of durations in nanoseconds.
+/// A histogram of durations in nanoseconds (single writer, any number of readers).
 pub struct Histogram {
-    counts: Box<[u64; BUCKETS]>,
-    overflow: u64,
-    total: u64,
-    max_ns: u64,
-    sum_ns: u128,
+    counts: Box<[AtomicU64]>,
+    overflow: AtomicU64,
+    max_ns: AtomicU64,
+    sum_ns: AtomicU64,
+}
+
+/// Single-writer increment: load + store (the writer is the only one changing `a`).
+#[inline]
+pub fn bump(a: &AtomicU64, by: u64) {
+    a.store(a.load(Relaxed).wrapping_add(by), Relaxed);
 }
 
 /// The figures a run reports.
@@ -39,65 +48,73 @@ impl Default for Histogram {
 impl Histogram {
     /// Allocates the buckets (setup only).
     pub fn new() -> Self {
-        let counts: Box<[u64; BUCKETS]> = vec![0u64; BUCKETS]
-            .into_boxed_slice()
-            .try_into()
-            .unwrap_or_else(|_| unreachable!("length is BUCKETS"));
         Self {
-            counts,
-            overflow: 0,
-            total: 0,
-            max_ns: 0,
-            sum_ns: 0,
+            counts: (0..BUCKETS).map(|_| AtomicU64::new(0)).collect(),
+            overflow: AtomicU64::new(0),
+            max_ns: AtomicU64::new(0),
+            sum_ns: AtomicU64::new(0),
         }
     }
 
-    /// Records one duration (tick-safe: no allocation, no panic).
+    /// Records one duration (tick-safe: no allocation, no panic, no lock). One writer only.
     #[inline]
-    pub fn record(&mut self, ns: u64) {
+    pub fn record(&self, ns: u64) {
         let i = (ns / BUCKET_NS) as usize;
-        match self.counts.get_mut(i) {
-            Some(c) => *c += 1,
-            None => self.overflow += 1,
+        match self.counts.get(i) {
+            Some(c) => bump(c, 1),
+            None => bump(&self.overflow, 1),
         }
-        self.total += 1;
-        self.sum_ns += ns as u128;
-        self.max_ns = self.max_ns.max(ns);
+        bump(&self.sum_ns, ns);
+        if ns > self.max_ns.load(Relaxed) {
+            self.max_ns.store(ns, Relaxed);
+        }
+    }
+
+    /// p50, p99, p99.9, p99.99, max of a snapshot of the counts (non-RT: walks every bucket).
+    pub fn summary(&self) -> Summary {
+        let counts: Vec<u64> = self.counts.iter().map(|c| c.load(Relaxed)).collect();
+        let overflow = self.overflow.load(Relaxed);
+        let max_ns = self.max_ns.load(Relaxed);
+        let total = counts.iter().sum::<u64>() + overflow;
+        let q = |q: f64| quantile_us(&counts, total, max_ns, q);
+        Summary {
+            count: total,
+            mean_us: if total == 0 {
+                0.0
+            } else {
+                self.sum_ns.load(Relaxed) as f64 / total as f64 / 1e3
+            },
+            p50_us: q(0.5),
+            p99_us: q(0.99),
+            p999_us: q(0.999),
+            p9999_us: q(0.9999),
+            max_us: max_ns as f64 / 1e3,
+        }
     }
 
     /// Upper edge (µs) of the bucket holding quantile `q` ∈ [0, 1]; the max when in overflow.
+    #[cfg(test)]
     pub fn quantile_us(&self, q: f64) -> f64 {
-        if self.total == 0 {
-            return 0.0;
-        }
-        let rank = ((q * self.total as f64).ceil() as u64).clamp(1, self.total);
-        let mut seen = 0u64;
-        for (i, c) in self.counts.iter().enumerate() {
-            seen += c;
-            if seen >= rank {
-                let edge = ((i as u64 + 1) * BUCKET_NS).min(self.max_ns);
-                return edge as f64 / 1e3;
-            }
-        }
-        self.max_ns as f64 / 1e3
+        let counts: Vec<u64> = self.counts.iter().map(|c| c.load(Relaxed)).collect();
+        let total = counts.iter().sum::<u64>() + self.overflow.load(Relaxed);
+        quantile_us(&counts, total, self.max_ns.load(Relaxed), q)
     }
+}
 
-    /// p50, p99, p99.9, p99.99, max.
-    pub fn summary(&self) -> Summary {
-        Summary {
-            count: self.total,
-            mean_us: if self.total == 0 {
-                0.0
-            } else {
-                self.sum_ns as f64 / self.total as f64 / 1e3
-            },
-            p50_us: self.quantile_us(0.5),
-            p99_us: self.quantile_us(0.99),
-            p999_us: self.quantile_us(0.999),
-            p9999_us: self.quantile_us(0.9999),
-            max_us: self.max_ns as f64 / 1e3,
+fn quantile_us(counts: &[u64], total: u64, max_ns: u64, q: f64) -> f64 {
+    if total == 0 {
+        return 0.0;
+    }
+    let rank = ((q * total as f64).ceil() as u64).clamp(1, total);
+    let mut seen = 0u64;
+    for (i, c) in counts.iter().enumerate() {
+        seen += c;
+        if seen >= rank {
+            let edge = ((i as u64 + 1) * BUCKET_NS).min(max_ns);
+            return edge as f64 / 1e3;
         }
     }
+    max_ns as f64 / 1e3
 }
 
 impl std::fmt::Display for Summary {
@@ -122,7 +139,7 @@ mod tests {
 
     #[test]
     fn quantiles_of_a_known_distribution() {
-        let mut h = Histogram::new();
+        let h = Histogram::new();
         // 1..=10_000 µs-tenths: value k·100 ns for k = 1..=10000 (0.1 µs … 1000 µs).
         for k in 1..=10_000u64 {
             h.record(k * 100);
@@ -137,7 +154,7 @@ mod tests {
 
     #[test]
     fn overflow_is_counted_and_reported_as_max() {
-        let mut h = Histogram::new();
+        let h = Histogram::new();
         h.record(5_000);
         h.record(50_000_000); // 50 ms: beyond the range
         assert_eq!(h.summary().count, 2);

@@ -8,9 +8,12 @@
 //! damping, then zero) → telemetry record into a lock-free ring. Exit codes: 0 the plant
 //! stopped or SIGINT/SIGTERM (after a final safe command and the telemetry flush), 2 bad
 //! config or CLI, 3 plant dead or stalled / link failure, 4 no plant at start, 5 setup failed.
+//! SIGUSR1 prints a `SNAPSHOT {json}` of the live figures from a non-RT thread. See
+//! `docs/daemon.md`.
 mod config;
 mod histogram;
 mod rt;
+mod stats;
 mod telemetry;
 
 use clap::Parser;
@@ -20,13 +23,18 @@ use dcmwalk::controller::{Controller, ControllerConfig, Scenario};
 use dcmwalk::model::{Model, HOAP2_NV};
 use dcmwalk::state::robot_state_from_sensor;
 use dcmwalk::supervisor::{check_outcome, check_sensor, Fault, SafetyConfig};
+use dcmwalk::plan::Support;
+use dcmwalk_ipc::lockstep::Outbox;
 use dcmwalk_ipc::{
-    CommandBlock, ControllerPort, JointVector, LinkError, LockstepConfig, SensorBlock, WaitMode,
-    MODE_DAMPING, MODE_TORQUE, NJ, SENSOR_FLAG_HELLO, SENSOR_FLAG_SHUTDOWN,
+    CommandBlock, ControllerPort, JointVector, LinkError, LockstepConfig, SensorBlock,
+    ServiceNames, TelemetryBlock, Vec3, WaitMode, Wrench, MODE_DAMPING, MODE_TORQUE, NJ,
+    SENSOR_FLAG_HELLO, SENSOR_FLAG_SHUTDOWN, SUPPORT_BOTH, SUPPORT_LEFT, SUPPORT_RIGHT,
 };
-use histogram::Histogram;
+use stats::Live;
 use std::path::PathBuf;
 use std::process::ExitCode;
+use std::sync::atomic::AtomicBool;
+use std::sync::Arc;
 use std::time::Duration;
 use telemetry::{Event, Record, Sinks};
 
@@ -166,13 +174,17 @@ impl Safe {
 #[derive(serde::Serialize, Default)]
 struct Summary {
     exit: &'static str,
+    exit_code: u8,
     ticks: u64,
     first_fault: Option<String>,
+    first_fault_code: u32,
+    first_fault_seq: u64,
     faulted_ticks: u64,
     compute: Option<histogram::Summary>,
     wake: Option<histogram::Summary>,
     overruns: u64,
     period_us: u64,
+    mode: &'static str,
     allocations_in_ticks: u64,
     allocations_in_ipc: u64,
     telemetry_rows: u64,
@@ -186,25 +198,47 @@ struct Summary {
     plan_finished: bool,
 }
 
+fn support_code(s: Support) -> u32 {
+    match s {
+        Support::Both => SUPPORT_BOTH,
+        Support::Left => SUPPORT_LEFT,
+        Support::Right => SUPPORT_RIGHT,
+    }
+}
+
+fn v3(v: &nalgebra::Vector3<f64>) -> Vec3 {
+    Vec3 {
+        v: [v.x, v.y, v.z],
+    }
+}
+
+fn w6(v: &nalgebra::Vector6<f64>) -> Wrench {
+    Wrench {
+        fm: [v[0], v[1], v[2], v[3], v[4], v[5]],
+    }
+}
+
 /// Everything the loop owns.
 struct Daemon {
     cfg: Config,
     port: ControllerPort,
+    telemetry: Outbox<TelemetryBlock>,
     controller: Controller<NJ, HOAP2_NV>,
     sinks: Sinks,
     safe: Safe,
-    compute: Histogram,
-    wake: Histogram,
-    summary: Summary,
+    live: Arc<Live>,
+    first_fault_seq: u64,
     last_seq: Option<u64>,
     lower: [f64; NJ],
     upper: [f64; NJ],
 }
 
 impl Daemon {
-    /// One tick for sample `s` (already received). No allocation in the controller path, no I/O.
+    /// One tick for sample `s` (already received): supervisor, controller, command, telemetry.
+    /// No allocation outside iceoryx2's loans (counted apart), no I/O, no lock, no panic path.
     fn tick(&mut self, s: &SensorBlock, t_rx_ns: u64, wake_ns: u64) -> Result<(), LinkError> {
         let cfg = &self.cfg;
+        let live = &*self.live;
         let allow_gaps = cfg.loop_.mode == LoopMode::FreeRunning;
         let before = alloc_count::count();
         alloc_count::arm();
@@ -227,12 +261,11 @@ impl Daemon {
                 Err(e) => fault = Some(Fault::Controller(e)),
             }
         }
-        alloc_count::disarm();
-        self.summary.allocations_in_ticks += alloc_count::count() - before;
         if let Some(f) = fault {
             if self.safe.fault.is_none() {
                 self.safe.fault = Some(f);
-                self.summary.first_fault = None; // filled at exit (no formatting in the tick)
+                self.first_fault_seq = s.seq;
+                Live::set(&live.status, f.code() as u64);
             }
             self.sinks.event(Event::Fault {
                 seq: s.seq,
@@ -250,31 +283,57 @@ impl Daemon {
                 ..CommandBlock::default()
             },
             Some(f) => {
-                self.summary.faulted_ticks += 1;
+                Live::add(&live.faulted_ticks, 1);
                 self.safe.command(s.seq, &cfg.safety, f.code())
             }
         };
         let compute_ns = rt::now_ns().saturating_sub(t_rx_ns);
         let cmd = CommandBlock { compute_ns, ..cmd };
-        let before = alloc_count::count();
+        alloc_count::disarm();
+        let mid = alloc_count::count();
         alloc_count::arm();
         let sent = self.port.send_command(&cmd);
         alloc_count::disarm();
-        self.summary.allocations_in_ipc += alloc_count::count() - before;
+        let after_send = alloc_count::count();
         sent?;
-        if s.seq > self.last_seq.unwrap_or(0) || self.last_seq.is_none() {
+        alloc_count::arm();
+        if self.last_seq.is_none_or(|l| s.seq > l) {
             self.last_seq = Some(s.seq);
+            Live::set(&live.last_seq, s.seq);
         }
-        self.summary.ticks += 1;
-        self.compute.record(compute_ns);
-        self.wake.record(wake_ns);
+        Live::add(&live.ticks, 1);
+        live.compute.record(compute_ns);
+        live.wake.record(wake_ns);
         if compute_ns > cfg.loop_.period_us * 1000 {
-            self.summary.overruns += 1;
+            Live::add(&live.overruns, 1);
             self.sinks.event(Event::Overrun {
                 seq: s.seq,
                 compute_ns,
             });
         }
+        let r = self.controller.report();
+        let nan = f64::NAN;
+        let tel = TelemetryBlock {
+            seq: s.seq,
+            t: s.t_sim,
+            status: cmd.status,
+            support: support_code(r.support),
+            step: r.step as u32,
+            mode: cmd.mode,
+            r_dcm_w: v3(&r.r_dcm_w),
+            r_dcm_des_w: v3(&r.r_dcm_des_w),
+            r_vrp_des_w: v3(&r.r_vrp_des_w),
+            r_vrp_ref_w: v3(&r.r_vrp_ref_w),
+            r_com_w: v3(&r.r_com_w),
+            wrench_r_sole_w: w6(&r.f_right_w),
+            wrench_l_sole_w: w6(&r.f_left_w),
+            cop_margin_r: r.foot_right.cop_margin_m.unwrap_or(nan),
+            cop_margin_l: r.foot_left.cop_margin_m.unwrap_or(nan),
+            friction_r: r.foot_right.friction_usage.unwrap_or(nan),
+            friction_l: r.foot_left.friction_usage.unwrap_or(nan),
+            compute_ns,
+            base_residual: w6(&r.base_residual),
+        };
         self.sinks.record(Record {
             seq: s.seq,
             t_sim: s.t_sim,
@@ -282,13 +341,30 @@ impl Daemon {
             mode: cmd.mode,
             compute_ns,
             wake_ns,
-            report: *self.controller.report(),
+            report: *r,
         });
+        alloc_count::disarm();
+        let before_tel = alloc_count::count();
+        alloc_count::arm();
+        // Telemetry is best effort: a failed publish is not a link failure of the pair.
+        let _ = self.telemetry.send(&tel, false);
+        alloc_count::disarm();
+        let end = alloc_count::count();
+        Live::add(
+            &live.allocations_in_ticks,
+            (mid - before) + (before_tel - after_send),
+        );
+        Live::add(
+            &live.allocations_in_ipc,
+            (after_send - mid) + (end - before_tel),
+        );
         Ok(())
     }
 
     fn done(&self) -> bool {
-        self.cfg.loop_.max_ticks > 0 && self.summary.ticks >= self.cfg.loop_.max_ticks
+        self.cfg.loop_.max_ticks > 0
+            && self.live.ticks.load(std::sync::atomic::Ordering::Relaxed)
+                >= self.cfg.loop_.max_ticks
     }
 
     /// Lockstep: wait for each sample, answer it. Returns the exit reason and code.
@@ -317,7 +393,7 @@ impl Daemon {
                 }
                 continue;
             }
-            if self.tick(&s, t_rx, t_rx - t_wait).is_err() {
+            if self.tick(&s, t_rx, t_rx.saturating_sub(t_wait)).is_err() {
                 return ("link_error", EXIT_PEER);
             }
         }
@@ -353,7 +429,9 @@ impl Daemon {
                         return ("link_error", EXIT_PEER);
                     }
                 }
-                Ok(false) if woke - last_rx > timeout => return ("plant_missing", EXIT_PEER),
+                Ok(false) if woke.saturating_sub(last_rx) > timeout => {
+                    return ("plant_missing", EXIT_PEER)
+                }
                 Ok(false) => {}
                 Err(_) => return ("link_error", EXIT_PEER),
             }
@@ -361,10 +439,38 @@ impl Daemon {
             let now = rt::now_ns();
             if now > next {
                 // Overrun: skip the missed deadlines instead of bursting.
-                self.summary.overruns += 1;
+                Live::add(&self.live.overruns, 1);
                 next = now + period - (now - next) % period;
             }
         }
+    }
+
+    /// After the loop: one last safe command (damping), answering the pending sample if there
+    /// is one, else the next seq; then the shutdown notice unless the plant already stopped.
+    fn stop(&mut self, reason: &str) {
+        if reason == "plant_shutdown" {
+            return;
+        }
+        let mut seq = self.last_seq.map_or(1, |l| l + 1);
+        let mut s = SensorBlock::default();
+        if let Ok(true) = self.port.poll_latest_sensor(&mut s) {
+            if s.flags & (SENSOR_FLAG_HELLO | SENSOR_FLAG_SHUTDOWN) == 0 {
+                seq = s.seq;
+            }
+        }
+        let status = match (reason, self.safe.fault) {
+            (_, Some(f)) => f.code(),
+            ("plant_missing", None) => Fault::PlantMissing.code(),
+            _ => 0,
+        };
+        let mut safe = Safe {
+            fault: None,
+            ticks: 0,
+        };
+        let _ = self
+            .port
+            .send_command(&safe.command(seq, &self.cfg.safety, status));
+        let _ = self.port.send_shutdown(seq);
     }
 }
 
@@ -395,6 +501,8 @@ fn handshake(port: &ControllerPort, timeout: Duration) -> Result<SensorBlock, (S
 }
 
 fn main() -> ExitCode {
+    // First, before any thread exists: SIGUSR1 is taken by the reporter thread only.
+    stats::block_sigusr1();
     let cli = Cli::parse();
     let cfg = match effective_config(&cli) {
         Ok(c) => c,
@@ -429,6 +537,15 @@ fn main() -> ExitCode {
         Ok(p) => p,
         Err(e) => return fail(format!("iceoryx2 setup: {e}"), EXIT_SETUP),
     };
+    let names = ServiceNames::new(&cfg.ipc.instance);
+    let telemetry = match Outbox::<TelemetryBlock>::open(
+        port.node(),
+        &names.telemetry,
+        &names.telemetry_event,
+    ) {
+        Ok(t) => t,
+        Err(e) => return fail(format!("iceoryx2 telemetry service: {e}"), EXIT_SETUP),
+    };
     eprintln!(
         "dcmwalkd: waiting for the plant on instance {:?} ({:?} mode, {} wait)",
         cfg.ipc.instance, cfg.loop_.mode, cfg.ipc.wait
@@ -459,6 +576,15 @@ fn main() -> ExitCode {
             return fail(e, EXIT_SETUP);
         }
     };
+    let live = Arc::new(Live::default());
+    let stop_reporter = Arc::new(AtomicBool::new(false));
+    let reporter = match stats::spawn_reporter(live.clone(), stop_reporter.clone()) {
+        Ok(h) => h,
+        Err(e) => {
+            let _ = port.send_shutdown(0);
+            return fail(format!("cannot start the SIGUSR1 reporter: {e}"), EXIT_SETUP);
+        }
+    };
     let (z_bar, omega_x) = controller.z_bar();
     let (plan_duration_s, plan_steps) = controller
         .plan()
@@ -478,24 +604,17 @@ fn main() -> ExitCode {
     }
     let mode = cfg.loop_.mode;
     let mut d = Daemon {
-        summary: Summary {
-            period_us: cfg.loop_.period_us,
-            z_bar_m: z_bar,
-            omega_x,
-            plan_duration_s,
-            plan_steps,
-            ..Summary::default()
-        },
         cfg,
         port,
+        telemetry,
         controller,
         sinks,
         safe: Safe {
             fault: None,
             ticks: 0,
         },
-        compute: Histogram::new(),
-        wake: Histogram::new(),
+        live,
+        first_fault_seq: 0,
         last_seq: None,
         lower,
         upper,
@@ -504,35 +623,50 @@ fn main() -> ExitCode {
         LoopMode::Lockstep => d.run_lockstep(),
         LoopMode::FreeRunning => d.run_free(),
     };
-    // Final safe command and shutdown notice (harmless when the plant already stopped).
+    d.stop(reason);
     let seq = d.last_seq.unwrap_or(0);
-    let mut safe = Safe {
-        fault: None,
-        ticks: 0,
-    };
-    let _ = d.port.send_command(&safe.command(seq, &d.cfg.safety, 0));
-    if reason != "plant_shutdown" {
-        let _ = d.port.send_shutdown(seq);
-    }
     match reason {
         "plant_missing" => eprintln!(
-            "dcmwalkd: error: no sensor sample within {} ms after seq {seq}: plant dead or stalled",
-            d.cfg.loop_.sample_timeout_ms
+            "dcmwalkd: error: no sensor sample within {} ms after seq {seq}: plant missing (dead or stalled), fault code {}; safe command sent",
+            d.cfg.loop_.sample_timeout_ms,
+            Fault::PlantMissing.code()
         ),
         "link_error" => eprintln!("dcmwalkd: error: iceoryx2 link failed after seq {seq}"),
         "signal" => eprintln!("dcmwalkd: terminated by signal after seq {seq}: safe command sent"),
         _ => {}
     }
+    stop_reporter.store(true, std::sync::atomic::Ordering::Relaxed);
+    let _ = reporter.join();
     let r = d.controller.report();
-    let mut summary = std::mem::take(&mut d.summary);
-    summary.exit = reason;
-    summary.first_fault = d.safe.fault.map(|f| f.to_string());
-    summary.final_step = r.step;
-    summary.plan_finished = r.finished;
-    summary.compute = Some(d.compute.summary());
-    summary.wake = Some(d.wake.summary());
-    summary.telemetry_dropped = d.sinks.dropped_records;
-    summary.events_dropped = d.sinks.dropped_events;
+    let snap = d.live.snapshot();
+    let mut summary = Summary {
+        exit: reason,
+        exit_code: code,
+        ticks: snap.ticks,
+        first_fault: d.safe.fault.map(|f| f.to_string()),
+        first_fault_code: d.safe.fault.map_or(0, |f| f.code()),
+        first_fault_seq: d.first_fault_seq,
+        faulted_ticks: snap.faulted_ticks,
+        compute: Some(snap.compute),
+        wake: Some(snap.wake),
+        overruns: snap.overruns,
+        period_us: d.cfg.loop_.period_us,
+        mode: match mode {
+            LoopMode::Lockstep => "lockstep",
+            LoopMode::FreeRunning => "free-running",
+        },
+        allocations_in_ticks: snap.allocations_in_ticks,
+        allocations_in_ipc: snap.allocations_in_ipc,
+        z_bar_m: z_bar,
+        omega_x,
+        plan_duration_s,
+        plan_steps,
+        final_step: r.step,
+        plan_finished: r.finished,
+        telemetry_dropped: d.sinks.dropped_records,
+        events_dropped: d.sinks.dropped_events,
+        ..Summary::default()
+    };
     match d.sinks.finish() {
         Ok(n) => summary.telemetry_rows = n,
         Err(e) => eprintln!("dcmwalkd: error: {e}"),
