@@ -458,11 +458,11 @@ impl Daemon {
                 seq = s.seq;
             }
         }
-        let status = match (reason, self.safe.fault) {
-            (_, Some(f)) => f.code(),
-            ("plant_missing", None) => Fault::PlantMissing.code(),
-            _ => 0,
-        };
+        if reason == "plant_missing" && self.safe.fault.is_none() {
+            self.safe.fault = Some(Fault::PlantMissing);
+            self.first_fault_seq = seq;
+        }
+        let status = self.safe.fault.map_or(0, |f| f.code());
         let mut safe = Safe {
             fault: None,
             ticks: 0,

@@ -253,6 +253,14 @@ impl Sinks {
                 }
                 std::thread::sleep(Duration::from_millis(10));
             }
+            for (k, more) in suppressed.iter().enumerate().filter(|(_, m)| **m > 0) {
+                let what = if k == 15 {
+                    "overrun".to_string()
+                } else {
+                    format!("fault code {k}")
+                };
+                eprintln!("dcmwalkd: error: {more} more {what} messages suppressed (rate limit 1/s)");
+            }
             Ok(n)
         }));
         Ok(Self {
