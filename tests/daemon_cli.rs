@@ -1,0 +1,120 @@
+//! The `dcmwalkd` binary's config handling, run as a process (no plant needed): a bad config
+//! file, an unknown key and an out-of-range value (in the file or from a flag) exit 2 with the
+//! field named; `--print-config` prints the defaults, and its output read back as a config file
+//! prints the same text (round trip), flags included.
+use std::path::PathBuf;
+use std::process::{Command, Output};
+
+fn daemon(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_dcmwalkd"))
+        .args(args)
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .output()
+        .expect("run dcmwalkd")
+}
+
+fn tmp_file(name: &str, text: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("dcmwalkd-cli-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("tmp dir");
+    let p = dir.join(name);
+    std::fs::write(&p, text).expect("write config");
+    p
+}
+
+fn refused(args: &[&str], needles: &[&str]) {
+    let out = daemon(args);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{args:?}: {err}");
+    for n in needles {
+        assert!(err.contains(n), "{args:?}: stderr lacks {n:?}: {err}");
+    }
+    assert!(out.stdout.is_empty(), "nothing on stdout when refused");
+}
+
+#[test]
+fn bad_config_file_exits_2_naming_the_problem() {
+    let p = tmp_file("syntax.toml", "[loop\nperiod_us = 1000\n");
+    refused(&["--config", p.to_str().unwrap()], &["syntax.toml"]);
+    refused(
+        &["--config", "/nonexistent/dcmwalkd.toml"],
+        &["cannot read config"],
+    );
+    let p = tmp_file("type.toml", "[loop]\nperiod_us = \"fast\"\n");
+    refused(&["--config", p.to_str().unwrap()], &["period_us"]);
+}
+
+#[test]
+fn unknown_key_exits_2_naming_the_key() {
+    let p = tmp_file("unknown.toml", "[safety]\nmax_tilt = 10.0\n");
+    refused(&["--config", p.to_str().unwrap()], &["max_tilt"]);
+    let p = tmp_file("unknown_top.toml", "scenery = \"flat\"\n");
+    refused(&["--config", p.to_str().unwrap()], &["scenery"]);
+}
+
+#[test]
+fn out_of_range_exits_2_naming_the_field() {
+    let p = tmp_file("range.toml", "[safety]\nsafe_damping = 3.0\n");
+    refused(&["--config", p.to_str().unwrap()], &["safety.safe_damping"]);
+    let p = tmp_file("range2.toml", "[control.gains]\nk_x = -1.0\n");
+    refused(&["--config", p.to_str().unwrap()], &["control.gains.k_x"]);
+    // a flag is checked like the file
+    refused(
+        &["--k-x=-5", "--print-config"],
+        &["control.gains.k_x", "command-line"],
+    );
+    refused(
+        &["--sample-timeout-ms", "0", "--print-config"],
+        &["loop.sample_timeout_ms"],
+    );
+}
+
+#[test]
+fn print_config_round_trips() {
+    let out = daemon(&["--print-config"]);
+    assert_eq!(out.status.code(), Some(0));
+    let defaults = String::from_utf8(out.stdout).unwrap();
+    for key in [
+        "k_x = 300.0",
+        "[safety]",
+        "[loop]",
+        "mode = \"lockstep\"",
+        "hoap2.urdf",
+    ] {
+        assert!(defaults.contains(key), "defaults lack {key:?}:\n{defaults}");
+    }
+    let p = tmp_file("defaults.toml", &defaults);
+    let again = daemon(&["--config", p.to_str().unwrap(), "--print-config"]);
+    assert_eq!(String::from_utf8(again.stdout).unwrap(), defaults);
+    // flags override the file, and the printed result reads back to itself
+    let out = daemon(&[
+        "--config",
+        p.to_str().unwrap(),
+        "--k-x",
+        "30",
+        "--mode",
+        "free-running",
+        "--instance",
+        "cli-x",
+        "--print-config",
+    ]);
+    let changed = String::from_utf8(out.stdout).unwrap();
+    assert!(changed.contains("k_x = 30.0") && changed.contains("free-running"));
+    assert!(changed.contains("instance = \"cli-x\""));
+    let p2 = tmp_file("changed.toml", &changed);
+    let back = daemon(&["--config", p2.to_str().unwrap(), "--print-config"]);
+    assert_eq!(String::from_utf8(back.stdout).unwrap(), changed);
+}
+
+#[test]
+fn no_plant_exits_4_in_bounded_time() {
+    let out = daemon(&[
+        "--instance",
+        &format!("cli-noplant-{}", std::process::id()),
+        "--connect-timeout-ms",
+        "200",
+        "--no-rt",
+    ]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(4), "{err}");
+    assert!(err.contains("no plant within 200 ms"), "{err}");
+}
