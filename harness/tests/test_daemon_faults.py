@@ -114,6 +114,17 @@ def test_signal_final_safe_command_flush_exit_0(tmp_path, sig):
         assert summ["ticks"] >= 50
         # the safe command answered one more sample than the nominal ticks
         assert res["answers"] == summ["ticks"] + 1
+        if sig == signal.SIGTERM:  # the CSV reader on the recorded file
+            png = tmp_path / "tel.png"
+            r = Child([PY, "-m", "dcmwalk_harness.telemetry", "csv", str(csv), "--plot", str(png)],
+                      str(tmp_path), "csv_reader")
+            assert r.wait(60) == 0, r.stderr()
+            import json
+
+            figs = json.loads(r.stdout())
+            assert figs["ticks"] == summ["ticks"] and figs["faulted_ticks"] == 0
+            assert figs["dcm_err_max_mm"] < 5.0  # standing on a frozen state: the DCM stays put
+            assert figs["compute_us_max"] > 0 and png.stat().st_size > 10_000
     finally:
         fp.close()
         d.close()

@@ -1,0 +1,80 @@
+"""dcmwalkd beside the real pybullet plant (two processes, real shared memory, unique instances):
+free-running mode (both sides on their own clocks, the daemon on absolute-time sleeps), and a
+restart: SIGKILLed daemons leave leftovers that the next daemon's dead-node cleanup removes,
+and that daemon completes the handshake with the waiting plant and the run."""
+import os
+import sys
+import time
+
+from dcmwalk_harness.fake_plant import Child, daemon_binary
+
+PY = sys.executable
+
+
+def plant(tmp_path, inst, *extra, name="plant"):
+    argv = [PY, "-m", "dcmwalk_harness.plant", "--scenario", "flat", "--init", "direct", "--instance", inst, *extra]
+    return Child(argv, str(tmp_path), name)
+
+
+def daemon(tmp_path, inst, *extra, name="daemon"):
+    argv = [daemon_binary(), "--instance", inst, "--scenario", "stand", "--no-rt", *extra]
+    return Child(argv, str(tmp_path), name)
+
+
+def test_free_running_against_the_plant(tmp_path):
+    inst = f"tdp-free-{os.getpid()}"
+    p = plant(tmp_path, inst, "--run", "free", "--duration", "2", "--deadline-us", "1000")
+    d = daemon(tmp_path, inst, "--mode", "free-running")
+    try:
+        assert p.wait(90) == 0, f"{p.stdout()}\n{p.stderr()}\n--- daemon:\n{d.stderr()}"
+        assert d.wait(20) == 0, d.stderr()
+        ps, ds = p.json_line("SUMMARY"), d.json_line("SUMMARY")
+        assert ps["run"] == "free" and ps["ticks"] == 2000
+        assert ds["mode"] == "free-running" and ds["exit"] == "plant_shutdown"
+        # every answer the plant applied is one of the daemon's ticks; the rest are misses
+        assert ps["answered"] + ps["misses"] == ps["ticks"]
+        assert ps["duplicates"] == 0 and ps["unexpected"] == 0
+        assert ps["answered"] <= ds["ticks"] <= ps["ticks"]
+        assert ds["ticks"] >= 0.5 * ps["ticks"], (ps, ds)
+        assert ds["first_fault"] is None, ds  # robot stood: no fall, no bad input
+        assert ps["max_tilt_deg"] < 5.0
+        assert ds["period_us"] == 1000 and ds["overruns"] >= 0
+        assert ds["wake"]["count"] == ds["ticks"]
+    finally:
+        d.close()
+        p.close()
+
+
+def test_restart_after_crashed_daemons(tmp_path):
+    """Two daemons are SIGKILLed while they wait for the plant (before any hello could reach
+    them: the plant is not up yet, so they cannot have answered); the plant then starts and
+    waits in its handshake; a third daemon on the same instance cleans the dead nodes' ports
+    (without that cleanup the services' MAX_PORTS = 2 would refuse it), answers the hello and
+    completes the run. (Freezing the plant with SIGSTOP instead is not usable: the plant's
+    listener wait fails with EINTR after SIGCONT.)"""
+    inst = f"tdp-restart-{os.getpid()}"
+    dead = []
+    p = None
+    try:
+        for k in range(2):
+            a = daemon(tmp_path, inst, name=f"killed{k}")
+            dead.append(a)
+            assert a.wait_stderr("waiting for the plant", 30), a.stderr()
+            a.proc.kill()
+            a.proc.wait(10)
+        p = plant(tmp_path, inst, "--duration", "1", "--handshake-timeout", "60")
+        assert p.wait_stderr("pybullet build time", 30), p.stderr()
+        time.sleep(1.0)  # direct init: the plant is in its handshake loop by now
+        assert "handshake done" not in p.stderr() and p.proc.poll() is None
+        b = daemon(tmp_path, inst, name="restarted")
+        dead.append(b)
+        assert b.wait(60) == 0, b.stderr()
+        assert p.wait(60) == 0, f"{p.stdout()}\n{p.stderr()}"
+        ps, bs = p.json_line("SUMMARY"), b.json_line("SUMMARY")
+        assert ps["ticks"] == ps["answered"] == 1000 and ps["duplicates"] == 0
+        assert bs["exit"] == "plant_shutdown" and bs["ticks"] == 1000 and bs["first_fault"] is None
+    finally:
+        for c in dead:
+            c.close()
+        if p is not None:
+            p.close()
