@@ -112,6 +112,10 @@ def test_signal_final_safe_command_flush_exit_0(tmp_path, sig):
         rows = csv.read_text().splitlines()
         assert len(rows) == summ["ticks"] + 1 == summ["telemetry_rows"] + 1
         assert summ["ticks"] >= 50
+        # honest split: nothing allocated by the daemon's own tick code; iceoryx2 loans one
+        # chunk per send (ipc/tests/no_alloc.rs), two sends per tick (command + telemetry)
+        assert summ["allocations_in_ticks"] == 0
+        assert summ["allocations_in_ipc"] == 2 * summ["ticks"]
         # the safe command answered one more sample than the nominal ticks
         assert res["answers"] == summ["ticks"] + 1
         if sig == signal.SIGTERM:  # the CSV reader on the recorded file
