@@ -78,3 +78,23 @@ def test_restart_after_crashed_daemons(tmp_path):
             c.close()
         if p is not None:
             p.close()
+
+
+def test_port_limit_refuses_a_third_live_daemon(tmp_path):
+    """The control of the restart test: with two daemons alive (waiting) on an instance, a third
+    is refused at setup (exit 5, the port limit named), so the restart above only passes because
+    the dead daemons' ports were cleaned up."""
+    inst = f"tdp-limit-{os.getpid()}"
+    alive = []
+    try:
+        for k in range(2):
+            a = daemon(tmp_path, inst, "--connect-timeout-ms", "20000", name=f"alive{k}")
+            alive.append(a)
+            assert a.wait_stderr("waiting for the plant", 30), a.stderr()
+        c = daemon(tmp_path, inst, "--connect-timeout-ms", "2000", name="third")
+        alive.append(c)
+        assert c.wait(30) == 5, c.stderr()
+        assert "ExceedsMaxSupported" in c.stderr(), c.stderr()
+    finally:
+        for a in alive:
+            a.close()
