@@ -133,7 +133,7 @@ class TelemetryBlock(ctypes.Structure):
 
 
 def service_names(instance: str = DEFAULT_INSTANCE) -> dict:
-    """The four service names of one plant/controller pair (ipc/src/blocks.rs ServiceNames)."""
+    """The service names of one plant/controller pair: the lockstep four + telemetry (ipc/src/blocks.rs ServiceNames)."""
     return {
         "sensor": f"dcmwalk/{instance}/sensor",
         "command": f"dcmwalk/{instance}/command",

@@ -286,7 +286,7 @@ impl Default for CommandBlock {
     }
 }
 
-/// The four service names of one plant/controller pair. `instance` separates pairs running at
+/// The service names of one plant/controller pair (the lockstep four, plus telemetry). `instance` separates pairs running at
 /// the same time (tests); the default instance is `"default"`. Pattern: `dcmwalk/<instance>/<x>`.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct ServiceNames {
