@@ -277,13 +277,15 @@ _BUILT = {}
 
 
 def daemon_binary():
-    """Path of dcmwalkd: `$DCMWALK_DAEMON` when set, else `cargo build --bin dcmwalkd` (debug,
-    once per process) and target/debug/dcmwalkd."""
+    """Path of dcmwalkd: `$DCMWALK_DAEMON` when set, else target/debug/dcmwalkd after
+    `cargo build --profile test --bin dcmwalkd` (once per process): the binary `cargo test`
+    builds for the Rust tests (opt-level 2), so after `cargo test` this is a no-op, and the
+    two never rebuild each other's binary as a dev build would."""
     env = os.environ.get("DCMWALK_DAEMON")
     if env:
         return env
     if "path" not in _BUILT:
-        subprocess.run(["cargo", "build", "--quiet", "--bin", "dcmwalkd"], cwd=ROOT, check=True, timeout=900)
+        subprocess.run(["cargo", "build", "--quiet", "--profile", "test", "--bin", "dcmwalkd"], cwd=ROOT, check=True, timeout=900)
         _BUILT["path"] = os.path.join(ROOT, "target", "debug", "dcmwalkd")
     return _BUILT["path"]
 

@@ -171,7 +171,7 @@ def test_sigusr1_snapshot_does_not_disturb_the_ticks(tmp_path):
 def test_live_telemetry_reader(tmp_path):
     inst = instance("live")
     d = start_daemon(tmp_path, inst)
-    fp = start_fake(tmp_path, inst, "run", "--good-ticks", "0", "--max-ticks", "1500")
+    fp = start_fake(tmp_path, inst, "run", "--good-ticks", "0")
     reader = None
     try:
         assert d.wait_stderr("plant connected", 30), d.stderr()
@@ -182,10 +182,12 @@ def test_live_telemetry_reader(tmp_path):
         assert len(lines) == 3, reader.stdout()
         seqs = [int(ln.split()[1]) for ln in lines]
         assert seqs == sorted(seqs) and len(set(s // 100 for s in seqs)) == 3
-        assert all("status 0" in ln for ln in lines)
-        # 1500 ticks then the fake plant shuts down: the daemon exits 0
-        assert fp.wait(30) == 0, fp.stderr()
+        assert all("status 0 mode 1" in ln for ln in lines)
+        d.signal(signal.SIGTERM)
         assert d.wait(20) == 0
+        assert fp.wait(20) == 0, fp.stderr()
+        summ = d.json_line("SUMMARY")
+        assert summ["ticks"] > seqs[-1]
     finally:
         for c in (reader, fp, d):
             if c is not None:
