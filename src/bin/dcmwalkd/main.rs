@@ -21,9 +21,9 @@ use config::{Config, LoopMode};
 use dcmwalk::alloc_count;
 use dcmwalk::controller::{Controller, ControllerConfig, Scenario};
 use dcmwalk::model::{Model, HOAP2_NV};
+use dcmwalk::plan::Support;
 use dcmwalk::state::robot_state_from_sensor;
 use dcmwalk::supervisor::{check_outcome, check_sensor, Fault, SafetyConfig};
-use dcmwalk::plan::Support;
 use dcmwalk_ipc::lockstep::Outbox;
 use dcmwalk_ipc::{
     CommandBlock, ControllerPort, JointVector, LinkError, LockstepConfig, SensorBlock,
@@ -207,9 +207,7 @@ fn support_code(s: Support) -> u32 {
 }
 
 fn v3(v: &nalgebra::Vector3<f64>) -> Vec3 {
-    Vec3 {
-        v: [v.x, v.y, v.z],
-    }
+    Vec3 { v: [v.x, v.y, v.z] }
 }
 
 fn w6(v: &nalgebra::Vector6<f64>) -> Wrench {
@@ -538,14 +536,12 @@ fn main() -> ExitCode {
         Err(e) => return fail(format!("iceoryx2 setup: {e}"), EXIT_SETUP),
     };
     let names = ServiceNames::new(&cfg.ipc.instance);
-    let telemetry = match Outbox::<TelemetryBlock>::open(
-        port.node(),
-        &names.telemetry,
-        &names.telemetry_event,
-    ) {
-        Ok(t) => t,
-        Err(e) => return fail(format!("iceoryx2 telemetry service: {e}"), EXIT_SETUP),
-    };
+    let telemetry =
+        match Outbox::<TelemetryBlock>::open(port.node(), &names.telemetry, &names.telemetry_event)
+        {
+            Ok(t) => t,
+            Err(e) => return fail(format!("iceoryx2 telemetry service: {e}"), EXIT_SETUP),
+        };
     eprintln!(
         "dcmwalkd: waiting for the plant on instance {:?} ({:?} mode, {} wait)",
         cfg.ipc.instance, cfg.loop_.mode, cfg.ipc.wait
@@ -582,7 +578,10 @@ fn main() -> ExitCode {
         Ok(h) => h,
         Err(e) => {
             let _ = port.send_shutdown(0);
-            return fail(format!("cannot start the SIGUSR1 reporter: {e}"), EXIT_SETUP);
+            return fail(
+                format!("cannot start the SIGUSR1 reporter: {e}"),
+                EXIT_SETUP,
+            );
         }
     };
     let (z_bar, omega_x) = controller.z_bar();

@@ -111,8 +111,8 @@ pub fn spawn_reporter(live: Arc<Live>, stop: Arc<AtomicBool>) -> std::io::Result
                     "dcmwalkd: SIGUSR1: {} ticks, status {}, overruns {}, compute {}, wake {}",
                     s.ticks, s.status, s.overruns, s.compute, s.wake
                 );
-                let line = serde_json::to_string(&s)
-                    .unwrap_or_else(|e| format!("{{\"error\":\"{e}\"}}"));
+                let line =
+                    serde_json::to_string(&s).unwrap_or_else(|e| format!("{{\"error\":\"{e}\"}}"));
                 let mut out = std::io::stdout().lock();
                 let _ = writeln!(out, "SNAPSHOT {line}");
                 let _ = out.flush();

@@ -259,7 +259,9 @@ impl Sinks {
                 } else {
                     format!("fault code {k}")
                 };
-                eprintln!("dcmwalkd: error: {more} more {what} messages suppressed (rate limit 1/s)");
+                eprintln!(
+                    "dcmwalkd: error: {more} more {what} messages suppressed (rate limit 1/s)"
+                );
             }
             Ok(n)
         }));
