@@ -105,7 +105,7 @@ def csv_summary(d) -> dict:
         "first_fault_code": int(status[faulted[0]]) if len(faulted) else 0,
         "dcm_err_max_mm": float(e.max() * 1e3) if n else None,
         "dcm_err_rms_mm": float(np.sqrt(np.mean(e**2)) * 1e3) if n else None,
-        "cop_margin_min_mm": nanmin(np.minimum(d["cop_margin_r"], d["cop_margin_l"]) * 1e3),
+        "cop_margin_min_mm": nanmin(np.fmin(d["cop_margin_r"], d["cop_margin_l"]) * 1e3),
         "friction_max": nanmax(np.fmax(d["friction_r"], d["friction_l"])),
         "base_residual_max": nanmax(d["base_residual"]),
         "tau_max": float(np.max(np.abs(np.column_stack([d[f"tau_{j}"] for j in range(T.NJ)])))) if n else None,

@@ -98,3 +98,35 @@ def test_port_limit_refuses_a_third_live_daemon(tmp_path):
     finally:
         for a in alive:
             a.close()
+
+
+def test_lockstep_flat_walk_end_to_end(tmp_path):
+    """The launch of docs/daemon.md: the plant (ruckig hand-over) and the daemon walk the
+    paper's flat walk in lockstep; every seq answered once, no fault, the plan finished, the
+    CSV complete and the allocation split exact."""
+    import json
+
+    inst = f"tdp-walk-{os.getpid()}"
+    csv = tmp_path / "walk.csv"
+    p = Child([PY, "-m", "dcmwalk_harness.plant", "--scenario", "flat", "--duration", "6", "--instance", inst],
+              str(tmp_path), "plant")
+    d = Child([daemon_binary(), "--instance", inst, "--scenario", "flat", "--telemetry", str(csv), "--no-rt"],
+              str(tmp_path), "daemon")
+    try:
+        assert p.wait(120) == 0, f"{p.stdout()}\n{p.stderr()}\n--- daemon:\n{d.stderr()}"
+        assert d.wait(30) == 0, d.stderr()
+        ps, ds = p.json_line("SUMMARY"), d.json_line("SUMMARY")
+        assert ps["ticks"] == ps["answered"] == ds["ticks"] == 6000
+        assert ps["max_tilt_deg"] < 5.0
+        assert ds["first_fault"] is None and ds["plan_finished"] and ds["final_step"] == ds["plan_steps"] == 8
+        assert ds["allocations_in_ticks"] == 0 and ds["allocations_in_ipc"] == 2 * ds["ticks"]
+        assert ds["telemetry_rows"] == 6000 and ds["telemetry_dropped"] == 0
+        r = Child([PY, "-m", "dcmwalk_harness.telemetry", "csv", str(csv)], str(tmp_path), "csv")
+        assert r.wait(60) == 0, r.stderr()
+        figs = json.loads(r.stdout())
+        assert figs["ticks"] == 6000 and figs["finished"] and figs["faulted_ticks"] == 0
+        assert figs["dcm_err_max_mm"] < 2.0
+        assert figs["cop_margin_min_mm"] is not None  # about -1 mm: docs/daemon.md, Measured
+    finally:
+        d.close()
+        p.close()
