@@ -166,6 +166,21 @@ fn instance(tag: &str) -> String {
     format!("test-{tag}-{}", std::process::id())
 }
 
+/// Plant (60 s) + hold client on a fresh instance, both with `peer_timeout`, past the handshake
+/// and 0.5 s into the run.
+fn running_pair(tag: &str, peer_timeout: f64) -> (Proc, Proc) {
+    let inst = instance(tag);
+    let mut p = plant(&inst, 60.0, peer_timeout);
+    let h = hold(&inst, peer_timeout);
+    assert!(
+        p.wait_stderr("handshake done", Duration::from_secs(120)),
+        "no handshake: {:?}",
+        p.stderr
+    );
+    std::thread::sleep(Duration::from_millis(500));
+    (p, h)
+}
+
 #[test]
 fn ipc_stand_10s_lockstep() {
     let inst = instance("stand");
@@ -200,15 +215,7 @@ fn ipc_stand_10s_lockstep() {
 
 #[test]
 fn ipc_kill_plant_controller_reports() {
-    let inst = instance("killplant");
-    let mut p = plant(&inst, 60.0, 1.0);
-    let mut h = hold(&inst, 1.0);
-    assert!(
-        p.wait_stderr("handshake done", Duration::from_secs(120)),
-        "no handshake: {:?}",
-        p.stderr
-    );
-    std::thread::sleep(Duration::from_millis(500));
+    let (mut p, mut h) = running_pair("killplant", 1.0);
     p.kill();
     let (hc, hout, herr, elapsed) = h.finish(Duration::from_secs(30));
     assert_eq!(hc, Some(3), "dcmwalk-hold should exit 3:\n{herr}\n{hout}");
@@ -220,15 +227,7 @@ fn ipc_kill_plant_controller_reports() {
 
 #[test]
 fn ipc_kill_controller_plant_reports() {
-    let inst = instance("killctrl");
-    let mut p = plant(&inst, 60.0, 1.0);
-    let mut h = hold(&inst, 1.0);
-    assert!(
-        p.wait_stderr("handshake done", Duration::from_secs(120)),
-        "no handshake: {:?}",
-        p.stderr
-    );
-    std::thread::sleep(Duration::from_millis(500));
+    let (mut p, mut h) = running_pair("killctrl", 1.0);
     h.kill();
     let (pc, pout, perr, elapsed) = p.finish(Duration::from_secs(30));
     assert_eq!(pc, Some(3), "plant should exit 3:\n{perr}\n{pout}");
@@ -241,15 +240,7 @@ fn ipc_kill_controller_plant_reports() {
 
 #[test]
 fn ipc_sigterm_controller_clean_shutdown() {
-    let inst = instance("termctrl");
-    let mut p = plant(&inst, 60.0, 5.0);
-    let mut h = hold(&inst, 5.0);
-    assert!(
-        p.wait_stderr("handshake done", Duration::from_secs(120)),
-        "no handshake: {:?}",
-        p.stderr
-    );
-    std::thread::sleep(Duration::from_millis(500));
+    let (mut p, mut h) = running_pair("termctrl", 5.0);
     h.terminate();
     let (hc, hout, herr, _) = h.finish(Duration::from_secs(30));
     let (pc, pout, perr, _) = p.finish(Duration::from_secs(30));
@@ -266,15 +257,7 @@ fn ipc_sigterm_controller_clean_shutdown() {
 
 #[test]
 fn ipc_sigterm_plant_clean_shutdown() {
-    let inst = instance("termplant");
-    let mut p = plant(&inst, 60.0, 5.0);
-    let mut h = hold(&inst, 5.0);
-    assert!(
-        p.wait_stderr("handshake done", Duration::from_secs(120)),
-        "no handshake: {:?}",
-        p.stderr
-    );
-    std::thread::sleep(Duration::from_millis(500));
+    let (mut p, mut h) = running_pair("termplant", 5.0);
     p.terminate();
     let (pc, pout, perr, _) = p.finish(Duration::from_secs(30));
     let (hc, hout, herr, _) = h.finish(Duration::from_secs(30));
