@@ -3,7 +3,7 @@
 
 Subcommands (each idempotent; run from anywhere, paths are relative to the repository root):
   gen-states   seeded random states → out/bench/states.json (read by the peers and the Rust benches)
-  build        install harness/requirements-bench.txt into the venv, compile benches/peers/
+  build        install harness/requirements.txt into the venv (if needed), compile benches/peers/
   pin-kernels  Pinocchio C++ kernel timings → out/bench/pinocchio_kernels.json
   qp           QP whole-body controller timings (C++, plus the Python reference) → out/bench/qp_wbc.json
   all          the four above in order
@@ -36,7 +36,7 @@ OUT = ROOT / "out" / "bench"
 STATES = OUT / "states.json"
 URDF = ROOT / "models" / "hoap2.urdf"
 BIN = OUT / "peers-bin"
-REQ_BENCH = ROOT / "harness" / "requirements-bench.txt"
+REQ_BENCH = ROOT / "harness" / "requirements.txt"
 KERNEL_REPS, QP_REPS, PY_REPS = 50000, 20000, 1000
 
 
@@ -64,7 +64,7 @@ def pinned(req: Path) -> list[tuple[str, str]]:
 
 
 def ensure_requirements(py: str) -> None:
-    """pip-install requirements-bench.txt into `py`'s environment unless already satisfied."""
+    """pip-install harness/requirements.txt into `py`'s environment unless already satisfied."""
     check = (
         "import importlib.metadata as m, sys\n"
         "bad = []\n"

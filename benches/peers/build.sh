@@ -20,7 +20,7 @@ command -v "${CXX:-g++}" >/dev/null || { echo "build.sh: no C++ compiler (${CXX:
 CXX="${CXX:-g++}"
 
 PREFIX="$("$PY" -c 'import pathlib, sysconfig; print(pathlib.Path(sysconfig.get_paths()["purelib"]) / "cmeel.prefix")')"
-need() { [ -e "$PREFIX/$1" ] || { echo "build.sh: missing $PREFIX/$1 ($2; pip install -r harness/requirements-bench.txt)" >&2; exit 2; }; }
+need() { [ -e "$PREFIX/$1" ] || { echo "build.sh: missing $PREFIX/$1 ($2; pip install -r harness/requirements.txt)" >&2; exit 2; }; }
 need include/pinocchio/config.hpp "pin wheel"
 need include/eigen3/Eigen/Core "cmeel-eigen"
 need include/urdfdom_headers/urdf_model/model.h "cmeel-urdfdom-headers"

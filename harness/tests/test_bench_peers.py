@@ -176,7 +176,7 @@ def cxx_available() -> str | None:
     for rel in ("pinocchio/config.hpp", "eigen3/Eigen/Core", "urdfdom_headers/urdf_model/model.h",
                 "proxsuite/proxqp/dense/dense.hpp"):
         if not (prefix / rel).exists():
-            return f"missing header {rel} (pip install -r harness/requirements-bench.txt)"
+            return f"missing header {rel} (pip install -r harness/requirements.txt)"
     return None
 
 
