@@ -188,3 +188,22 @@ fn stairs_plan_closed_loop_tracks_the_dcm_without_allocating() {
     let r = closed_loop(Scenario::Stairs, (-35.0, 70.0, -35.0));
     check("stairs", &r, 16);
 }
+
+/// Bad input reaching the tick (the supervisor normally stops it first) gives an error status,
+/// not a panic and not NaN torques; the next good tick works again.
+#[test]
+fn non_finite_state_gives_an_error_status_not_a_panic() {
+    let (mut c, s0) = controller(Scenario::Flat, (-30.0, 60.0, -30.0));
+    let mut bad = s0;
+    bad.theta[3] = f64::NAN;
+    assert!(c.tick(0.0, &bad).is_err());
+    let mut bad = s0;
+    bad.v_base_w.x = f64::INFINITY;
+    assert!(c.tick(0.001, &bad).is_err());
+    assert!(
+        c.tick(f64::NAN, &s0).is_ok(),
+        "a NaN time samples the plan at t = 0"
+    );
+    assert!(c.tick(0.002, &s0).is_ok());
+    assert!(c.report().tau.iter().all(|x| x.is_finite()));
+}
