@@ -155,6 +155,29 @@ fn structured_a_m(rng: &mut Lcg) -> SMatrix<f64, 6, NV> {
     a
 }
 
+/// Independent oracle of task 1 (18): `A₁ = [A_M; Ĵ_c]`, `b₁ = [L̇_ref − [0; c_m]; −J̇̂_c qd_m]`,
+/// stacked densely (R1 = 6 + 6 NC rows).
+fn stacked_task1<const R1: usize, const NC: usize>(
+    a_m: &SMatrix<f64, 6, NV>,
+    c_m: &Vector3<f64>,
+    l_dot_ref: &Vector6<f64>,
+    jc: &[SMatrix<f64, 6, NV>; NC],
+    jc_b: &[Vector6<f64>; NC],
+) -> (SMatrix<f64, R1, NV>, SVector<f64, R1>) {
+    let mut a1 = SMatrix::<f64, R1, NV>::zeros();
+    let mut b1 = SVector::<f64, R1>::zeros();
+    a1.fixed_view_mut::<6, NV>(0, 0).copy_from(a_m);
+    b1.fixed_rows_mut::<6>(0).copy_from(l_dot_ref);
+    for i in 0..3 {
+        b1[3 + i] -= c_m[i];
+    }
+    for k in 0..NC {
+        a1.fixed_view_mut::<6, NV>(6 + 6 * k, 0).copy_from(&jc[k]);
+        b1.fixed_rows_mut::<6>(6 + 6 * k).copy_from(&(-jc_b[k]));
+    }
+    (a1, b1)
+}
+
 #[test]
 fn single_support_priorities_hold() {
     let mut rng = Lcg(21);
@@ -189,15 +212,7 @@ fn single_support_priorities_hold() {
     let mut ik = IkSingleSupport::<NV>::new();
     let qdd = ik.solve(&t1, Some(&t2), &qdd_dh, DEFAULT_DAMPING).unwrap();
     // Independent A₁, b₁.
-    let mut a1 = SMatrix::<f64, 12, NV>::zeros();
-    a1.fixed_view_mut::<6, NV>(0, 0).copy_from(&a_m);
-    a1.fixed_view_mut::<6, NV>(6, 0).copy_from(&jc[0]);
-    let mut b1 = SVector::<f64, 12>::zeros();
-    b1.fixed_rows_mut::<6>(0).copy_from(&l_dot_ref);
-    for i in 0..3 {
-        b1[3 + i] -= c_m[i];
-    }
-    b1.fixed_rows_mut::<6>(6).copy_from(&(-jc_b[0]));
+    let (a1, b1) = stacked_task1::<12, 1>(&a_m, &c_m, &l_dot_ref, &jc, &jc_b);
     let res_full = a1 * qdd - b1;
     let mut ik1 = IkSingleSupport::<NV>::new();
     ik1.solve_task1(&t1, DEFAULT_DAMPING).unwrap();
@@ -242,17 +257,7 @@ fn double_support_priorities_hold() {
     };
     let mut ik = IkDoubleSupport::<NV>::new();
     let qdd = ik.solve(&t1, None, &qdd_dh, DEFAULT_DAMPING).unwrap();
-    let mut a1 = SMatrix::<f64, 18, NV>::zeros();
-    a1.fixed_view_mut::<6, NV>(0, 0).copy_from(&a_m);
-    a1.fixed_view_mut::<6, NV>(6, 0).copy_from(&jc[0]);
-    a1.fixed_view_mut::<6, NV>(12, 0).copy_from(&jc[1]);
-    let mut b1 = SVector::<f64, 18>::zeros();
-    b1.fixed_rows_mut::<6>(0).copy_from(&l_dot_ref);
-    for i in 0..3 {
-        b1[3 + i] -= c_m[i];
-    }
-    b1.fixed_rows_mut::<6>(6).copy_from(&(-jc_b[0]));
-    b1.fixed_rows_mut::<6>(12).copy_from(&(-jc_b[1]));
+    let (a1, b1) = stacked_task1::<18, 2>(&a_m, &c_m, &l_dot_ref, &jc, &jc_b);
     let res_1 = a1 * ik.qdd_1 - b1;
     let res_full = a1 * qdd - b1;
     assert!(max_abs(&res_1) < 1e-9);
