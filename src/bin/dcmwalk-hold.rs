@@ -160,65 +160,129 @@ fn hold_torques(
     tau
 }
 
-fn main() -> ExitCode {
-    let args = Args::parse();
-    let Some(wait) = WaitMode::parse(&args.wait) else {
-        eprintln!(
-            "dcmwalk-hold: --wait {:?}: expected listener | spin | hybrid",
-            args.wait
-        );
-        return ExitCode::from(2);
-    };
+/// Everything the hold loop owns, built once at setup.
+struct Hold {
+    port: ControllerPort,
+    /// Joint stiffness per joint (legs `kp_leg`, arms `kp_arm`).
+    kp: JointVector,
+    kd: f64,
+    gravity: Option<GravityFf>,
+    tau_g: JointVector,
+    /// The posture held: the joints of the first tick.
+    q_ref: Option<JointVector>,
+    c: Counters,
+}
+
+/// Setup (may allocate and fail): the lockstep port, the gains and the gravity model.
+fn setup(args: &Args) -> Result<Hold, (String, u8)> {
+    let wait = WaitMode::parse(&args.wait).ok_or_else(|| {
+        (
+            format!("--wait {:?}: expected listener | spin | hybrid", args.wait),
+            2,
+        )
+    })?;
     let cfg = LockstepConfig {
         instance: args.instance.clone(),
         node_name: "dcmwalk-hold".to_string(),
         wait,
         spin_budget: Duration::from_secs_f64(args.spin_budget_us * 1e-6),
     };
-    let port = match ControllerPort::open(&cfg) {
-        Ok(p) => p,
-        Err(e) => {
-            eprintln!("dcmwalk-hold: setup failed: {e}");
-            return ExitCode::from(EXIT_PEER);
-        }
-    };
+    let port = ControllerPort::open(&cfg).map_err(|e| (format!("setup failed: {e}"), EXIT_PEER))?;
     let mut kp = JointVector::ZERO;
     for j in 0..NJ {
         kp.v[j] = if j < N_LEG { args.kp_leg } else { args.kp_arm };
     }
-    let mut gravity = if args.no_gravity {
+    let gravity = if args.no_gravity {
         None
     } else {
-        match GravityFf::new(&args.urdf) {
-            Ok(g) => Some(g),
-            Err(e) => {
-                eprintln!("dcmwalk-hold: setup failed: {e}");
-                return ExitCode::from(2);
-            }
-        }
+        Some(GravityFf::new(&args.urdf).map_err(|e| (format!("setup failed: {e}"), 2))?)
     };
-    let mut tau_g = JointVector::ZERO;
-    let handshake_timeout = Duration::from_secs_f64(args.handshake_timeout);
-    let peer_timeout = Duration::from_secs_f64(args.peer_timeout);
+    Ok(Hold {
+        port,
+        kp,
+        kd: args.kd,
+        gravity,
+        tau_g: JointVector::ZERO,
+        q_ref: None,
+        c: Counters::default(),
+    })
+}
 
-    let mut s = SensorBlock::default();
-    let mut q_ref: Option<JointVector> = None;
-    let mut c = Counters::default();
-    let mut pacer = Pacer::lockstep(handshake_timeout);
-    let overruns = AtomicU64::new(0);
-    let mut last_rx_ns = rt::now_ns();
-    let code = loop {
-        let t_rx_ns = match pacer.next(&port, &mut s, &overruns) {
-            Next::Sample { t_rx_ns, .. } => t_rx_ns,
-            Next::Idle => continue,
-            Next::Exit(Exit::PlantMissing) if c.ticks == 0 && c.hellos == 0 => {
+/// What one sensor sample asks of the loop.
+enum Step {
+    /// Answered (or skipped a repeat); go on.
+    Continue,
+    /// The first real tick: the pacer switches to the peer timeout.
+    First,
+    /// End the loop with this exit code.
+    Stop(u8),
+}
+
+impl Hold {
+    /// Answer one sample: shutdown, handshake, repeat, or a hold command. `gap_ns` is the wall
+    /// time since the previous sample.
+    fn on_sample(&mut self, s: &SensorBlock, gap_ns: u64, t0: Instant) -> Step {
+        let c = &mut self.c;
+        if s.flags & SENSOR_FLAG_SHUTDOWN != 0 {
+            return Step::Stop(0);
+        }
+        if s.flags & SENSOR_FLAG_HELLO != 0 {
+            c.hellos += 1;
+            if let Err(e) = self.port.answer_hello() {
+                eprintln!("dcmwalk-hold: error answering the handshake: {e}");
+                return Step::Stop(EXIT_PEER);
+            }
+            return Step::Continue;
+        }
+        if c.ticks > 0 && s.seq <= c.last_seq {
+            c.repeats += 1; // already answered: answer each seq once
+            return Step::Continue;
+        }
+        let first = c.ticks == 0;
+        if first {
+            c.first_seq = s.seq;
+        } else {
+            c.gaps += s.seq - c.last_seq - 1;
+            c.misses += missed_periods(gap_ns, 1_000_000);
+            c.gap_max_ns = c.gap_max_ns.max(gap_ns);
+        }
+        let q_ref = *self.q_ref.get_or_insert(s.q);
+        if let Some(g) = self.gravity.as_mut() {
+            g.torques(s, &mut self.tau_g);
+        }
+        let mut cmd = CommandBlock {
+            seq: s.seq,
+            mode: MODE_TORQUE,
+            tau: hold_torques(s, &q_ref, &self.kp, self.kd, &self.tau_g),
+            ..CommandBlock::default()
+        };
+        cmd.compute_ns = t0.elapsed().as_nanos() as u64;
+        if let Err(e) = self.port.send_command(&cmd) {
+            eprintln!("dcmwalk-hold: error sending seq {}: {e}", s.seq);
+            return Step::Stop(EXIT_PEER);
+        }
+        c.ticks += 1;
+        c.last_seq = s.seq;
+        c.max_compute_ns = c.max_compute_ns.max(cmd.compute_ns);
+        if first {
+            Step::First
+        } else {
+            Step::Continue
+        }
+    }
+
+    /// Report why the pacer ended the loop; returns the exit code.
+    fn on_exit(&self, exit: Exit, args: &Args) -> u8 {
+        let c = &self.c;
+        match exit {
+            Exit::PlantMissing if c.ticks == 0 && c.hellos == 0 => {
                 eprintln!(
                     "dcmwalk-hold: error: no plant on instance {:?} within {} s",
                     args.instance, args.handshake_timeout
                 );
-                break EXIT_HANDSHAKE;
+                EXIT_HANDSHAKE
             }
-            Next::Exit(Exit::PlantMissing) => {
+            Exit::PlantMissing => {
                 let t = if c.ticks == 0 {
                     args.handshake_timeout
                 } else {
@@ -228,85 +292,76 @@ fn main() -> ExitCode {
                     "dcmwalk-hold: error: no sensor sample within {t} s after seq {}: plant dead or stalled",
                     c.last_seq
                 );
-                break EXIT_PEER;
+                EXIT_PEER
             }
-            Next::Exit(Exit::Signal) => {
-                let _ = port.send_shutdown(c.last_seq);
+            Exit::Signal => {
+                let _ = self.port.send_shutdown(c.last_seq);
                 eprintln!("dcmwalk-hold: terminated by signal, told the plant");
-                break EXIT_SIGNAL;
+                EXIT_SIGNAL
             }
-            Next::Exit(Exit::Link(e)) => {
+            Exit::Link(e) => {
                 eprintln!("dcmwalk-hold: error: {e}");
-                break EXIT_PEER;
+                EXIT_PEER
             }
-            Next::Exit(e) => {
+            e => {
                 eprintln!(
                     "dcmwalk-hold: error: unexpected end of the loop: {}",
                     e.name()
                 );
-                break EXIT_PEER;
+                EXIT_PEER
             }
-        };
-        let gap = t_rx_ns.saturating_sub(last_rx_ns);
-        last_rx_ns = t_rx_ns;
-        let t0 = Instant::now();
-        if s.flags & SENSOR_FLAG_SHUTDOWN != 0 {
-            break 0;
         }
-        if s.flags & SENSOR_FLAG_HELLO != 0 {
-            c.hellos += 1;
-            if let Err(e) = port.answer_hello() {
-                eprintln!("dcmwalk-hold: error answering the handshake: {e}");
-                break EXIT_PEER;
-            }
-            continue;
+    }
+
+    /// The final `SUMMARY {json}` line.
+    fn print_summary(&self, code: u8) {
+        let c = &self.c;
+        println!(
+            "SUMMARY {{\"ticks\": {}, \"first_seq\": {}, \"last_seq\": {}, \"gaps\": {}, \"repeats\": {}, \
+             \"hellos\": {}, \"max_compute_ns\": {}, \"misses\": {}, \"gap_max_us\": {:.1}, \"interrupts\": {}, \
+             \"exit\": {}}}",
+            c.ticks,
+            c.first_seq,
+            c.last_seq,
+            c.gaps,
+            c.repeats,
+            c.hellos,
+            c.max_compute_ns,
+            c.misses,
+            c.gap_max_ns as f64 * 1e-3,
+            self.port.interrupts(),
+            code
+        );
+    }
+}
+
+fn main() -> ExitCode {
+    let args = Args::parse();
+    let mut hold = match setup(&args) {
+        Ok(h) => h,
+        Err((msg, code)) => {
+            eprintln!("dcmwalk-hold: {msg}");
+            return ExitCode::from(code);
         }
-        if c.ticks > 0 && s.seq <= c.last_seq {
-            c.repeats += 1; // already answered: answer each seq once
-            continue;
-        }
-        if c.ticks == 0 {
-            c.first_seq = s.seq;
-            pacer = Pacer::lockstep(peer_timeout);
-        } else {
-            c.gaps += s.seq - c.last_seq - 1;
-            c.misses += missed_periods(gap, 1_000_000);
-            c.gap_max_ns = c.gap_max_ns.max(gap);
-        }
-        let q_ref = *q_ref.get_or_insert(s.q);
-        if let Some(g) = gravity.as_mut() {
-            g.torques(&s, &mut tau_g);
-        }
-        let mut cmd = CommandBlock {
-            seq: s.seq,
-            mode: MODE_TORQUE,
-            tau: hold_torques(&s, &q_ref, &kp, args.kd, &tau_g),
-            ..CommandBlock::default()
-        };
-        cmd.compute_ns = t0.elapsed().as_nanos() as u64;
-        if let Err(e) = port.send_command(&cmd) {
-            eprintln!("dcmwalk-hold: error sending seq {}: {e}", s.seq);
-            break EXIT_PEER;
-        }
-        c.ticks += 1;
-        c.last_seq = s.seq;
-        c.max_compute_ns = c.max_compute_ns.max(cmd.compute_ns);
     };
-    println!(
-        "SUMMARY {{\"ticks\": {}, \"first_seq\": {}, \"last_seq\": {}, \"gaps\": {}, \"repeats\": {}, \
-         \"hellos\": {}, \"max_compute_ns\": {}, \"misses\": {}, \"gap_max_us\": {:.1}, \"interrupts\": {}, \
-         \"exit\": {}}}",
-        c.ticks,
-        c.first_seq,
-        c.last_seq,
-        c.gaps,
-        c.repeats,
-        c.hellos,
-        c.max_compute_ns,
-        c.misses,
-        c.gap_max_ns as f64 * 1e-3,
-        port.interrupts(),
-        code
-    );
+    let mut s = SensorBlock::default();
+    let mut pacer = Pacer::lockstep(Duration::from_secs_f64(args.handshake_timeout));
+    let overruns = AtomicU64::new(0);
+    let mut last_rx_ns = rt::now_ns();
+    let code = loop {
+        let t_rx_ns = match pacer.next(&hold.port, &mut s, &overruns) {
+            Next::Sample { t_rx_ns, .. } => t_rx_ns,
+            Next::Idle => continue,
+            Next::Exit(e) => break hold.on_exit(e, &args),
+        };
+        let gap_ns = t_rx_ns.saturating_sub(last_rx_ns);
+        last_rx_ns = t_rx_ns;
+        match hold.on_sample(&s, gap_ns, Instant::now()) {
+            Step::Continue => {}
+            Step::First => pacer = Pacer::lockstep(Duration::from_secs_f64(args.peer_timeout)),
+            Step::Stop(code) => break code,
+        }
+    };
+    hold.print_summary(code);
     ExitCode::from(code)
 }
