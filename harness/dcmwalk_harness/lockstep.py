@@ -20,6 +20,10 @@ from .ipc_types import (
 
 WAIT_MODES = ("listener", "spin", "hybrid")
 _SLICE_S = 0.05  # listener sleeps in slices so a termination signal is seen within one slice
+# Shortest listener wait: iceoryx2 0.10's timed_wait of less than 1 us never returns (the
+# socket's receive timeout truncates to 0 us, which means "block"), so a wait due in < 10 us is
+# made 10 us long instead (docs/daemon.md "Stalls, signals, a dead plant").
+_MIN_WAIT_S = 1e-5
 TERMINATION_CHECK_EVERY = 128  # wait_one calls between signal checks when samples keep coming
 
 
@@ -147,7 +151,7 @@ class _Endpoint:
             if left <= 0:
                 return False
             try:
-                self.listener.timed_wait(iox.Duration.from_secs_f64(min(left, _SLICE_S)))
+                self.listener.timed_wait(iox.Duration.from_secs_f64(max(min(left, _SLICE_S), _MIN_WAIT_S)))
             except iox.ListenerWaitError as e:
                 # EINTR (SIGSTOP/SIGCONT or another handled signal): only SIGINT/SIGTERM end
                 # the wait; otherwise count it and wait on towards the same deadline.

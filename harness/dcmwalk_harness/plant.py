@@ -539,10 +539,14 @@ def run(args) -> int:
                         print(f"plant: held {k} steps, offering the state (soles z {zr * 1e3:.2f} / {zl * 1e3:.2f} mm)",
                               file=sys.stderr, flush=True)
                     link.send(hs)
-                pace += DT
+                # Real-time pace, but never behind it by more than a step: a step slower than DT
+                # (the realistic sensor models, a loaded machine) must not leave the pace in the
+                # past, where the wait below would never run and no answer would be read.
+                pace = max(pace + DT, time.perf_counter() - DT)
                 while True:
-                    left = pace - time.perf_counter()
-                    if left <= 0 or not link.wait_one(c, left):
+                    # Every step reads what came in (a zero wait when the pace is due), so an
+                    # answer is seen however slow the step is.
+                    if not link.wait_one(c, max(0.0, pace - time.perf_counter())):
                         break
                     if c.seq == 0 and c.flags & T.CMD_FLAG_HELLO:
                         robot.disable_motors()  # hand-over again: only commanded torques from here

@@ -1,5 +1,5 @@
-"""Restart mid-walk: the daemon walking the flat walk is SIGKILLed in its first double-support
-phase (the walk under way); the plant, without an answer for --hold-after (0.2 s), holds on its own
+"""Restart mid-walk: the daemon walking the flat walk (the plant's default sensors, the daemon's
+default estimator) is SIGKILLed in its first double-support phase (the walk under way); the plant, without an answer for --hold-after (0.2 s), holds on its own
 (joint damping, then pybullet's position motors on the last posture) and sends its state as a
 hello each step; a new daemon started at once on the same instance (Scenario Stand) shakes
 hands, plans from the current state and stands: the plant finishes its run (>= 3 s after the
@@ -14,9 +14,9 @@ from dcmwalk_harness import ipc_types as T
 from dcmwalk_harness.fake_plant import Child, daemon_binary
 
 PY = sys.executable
-# Death detection is not under test here: a 1 s sample timeout keeps a plant that a loaded
+# Death detection is not under test here: a 5 s sample timeout keeps a plant that a loaded
 # machine descheduled for > 100 ms (seen here beside parallel builds) from ending the walk.
-SLOW_OK = ("--sample-timeout-ms", "1000")
+SLOW_OK = ("--sample-timeout-ms", "5000")
 # the hold is paced in real time: a loaded machine needs more than the 2 s default to reach
 # the offer (hold-after + hold-damping + hold-settle of simulated time) and the new handshake
 HOLD = ("--peer-timeout", "10")
@@ -51,12 +51,33 @@ def wait_for_double_support(inst, t_min, t_max, timeout_s):
         del svc, node
 
 
+def test_a_wait_due_in_under_a_microsecond_returns(monkeypatch):
+    """iceoryx2 0.10's listener timed_wait of < 1 us never returns (found as the plant's hold
+    stalling with the realistic sensors: its real-time pace left waits of a few hundred ns).
+    wait_one gives the listener at least lockstep._MIN_WAIT_S: a clock that leaves 0.2 us of a
+    0.3 us wait reaches the listener as a 10 us wait."""
+    from dcmwalk_harness import lockstep
+
+    seen = []
+
+    class Listener:
+        def timed_wait(self, d):
+            seen.append(d.as_secs_f64())
+
+    ep = lockstep._Endpoint.__new__(lockstep._Endpoint)
+    ep._iox, ep.wait_mode, ep.spin_budget_s, ep._calls = lockstep._iox(), "listener", 0.0, 0
+    ep.listener, ep.take_one, ep.check_termination = Listener(), lambda out: False, lambda: None
+    clock = iter([0.0, 0.0, 1e-7] + [1.0] * 10)  # t0, the (empty) spin phase, the listener phase
+    monkeypatch.setattr(lockstep.time, "perf_counter", lambda: next(clock))
+    assert ep.wait_one(None, 3e-7) is False
+    assert seen == [lockstep._MIN_WAIT_S] and lockstep._MIN_WAIT_S >= 1e-6
+
+
 def test_kill_9_mid_walk_then_a_new_daemon_stands(tmp_path):
     inst = f"trs-restart-{os.getpid()}"
-    # Ideal sensors: with the realistic ones the plant's hold stalls before it offers its state
-    # (an open point of the hold path, docs/daemon.md).
+    # The plant's default (realistic) sensors and the daemon's default estimator.
     p = Child([PY, "-m", "dcmwalk_harness.plant", "--scenario", "flat", "--duration", "7", "--instance", inst,
-               "--sensors", "ideal", *HOLD],
+               *HOLD],
               str(tmp_path), "plant")
     d1 = Child([daemon_binary(), "--instance", inst, "--scenario", "flat", "--no-rt", *SLOW_OK], str(tmp_path), "walker")
     d2 = None

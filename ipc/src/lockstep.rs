@@ -301,6 +301,7 @@ impl<T: core::fmt::Debug + ZeroCopySend + Copy + 'static> Inbox<T> {
         }
         // Sleep in the listener in slices, so a termination signal is seen within one slice.
         const SLICE: Duration = Duration::from_millis(50);
+        const MIN_SLICE: Duration = Duration::from_micros(10);
         loop {
             if self.take_one(out)? {
                 return Ok(());
@@ -309,7 +310,9 @@ impl<T: core::fmt::Debug + ZeroCopySend + Copy + 'static> Inbox<T> {
             if elapsed >= timeout {
                 return Err(LinkError::Timeout);
             }
-            let slice = (timeout - elapsed).min(SLICE);
+            // iceoryx2 0.10: a timed_wait of less than 1 µs never returns (the socket's receive
+            // timeout truncates to 0 µs = block), so the shortest slice is 10 µs.
+            let slice = (timeout - elapsed).clamp(MIN_SLICE, SLICE);
             match self.listener.timed_wait(|_| {}, slice) {
                 Ok(_) => {}
                 // EINTR: SIGSTOP/SIGCONT, or any handled signal. Only SIGINT/SIGTERM end the
