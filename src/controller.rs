@@ -93,6 +93,20 @@ pub enum SetupError {
     Walk(#[from] WalkError),
     #[error("initial state: {0}")]
     State(&'static str),
+    /// The two soles at setup are further apart in height than the plan allows: a walk needs
+    /// them level within [`WALK_MAX_SOLE_DZ_M`], standing within [`STAND_MAX_SOLE_DZ_M`]
+    /// (more: one foot is off the ground, single support, which cannot be stood from).
+    #[error(
+        "initial state: the soles differ in height by {dz_mm:.2} mm (right {z_r_mm:.2}, left {z_l_mm:.2} mm), more than the {limit_mm:.1} mm {what} allows: {hint}"
+    )]
+    SolesApart {
+        dz_mm: f64,
+        z_r_mm: f64,
+        z_l_mm: f64,
+        limit_mm: f64,
+        what: &'static str,
+        hint: &'static str,
+    },
     #[error("config: {0}")]
     Config(String),
 }
@@ -634,14 +648,30 @@ fn check_config(cfg: &ControlConfig) -> Result<(), SetupError> {
     Ok(())
 }
 
+/// Largest height difference of the two soles at setup for a walk [m]: its footsteps start
+/// from level soles.
+pub const WALK_MAX_SOLE_DZ_M: f64 = 1e-3;
+/// Largest height difference of the two soles at setup for standing [m]. Standing takes each
+/// sole's measured pose (position and yaw) as its foot reference, so soles a few mm apart (a
+/// restart in a later double support of a walk: 2–4 mm, docs/daemon.md "Restart") are stood
+/// from as they are; more means one foot is off the ground (single support) and is refused.
+pub const STAND_MAX_SOLE_DZ_M: f64 = 6e-3;
+
 /// What setup takes from the state at the hand-over.
 struct Handover {
     r_com0_w: Vector3<f64>,
+    /// Both soles as measured: position and yaw (a walk also requires them level, yaw 0).
     initial: InitialFeet,
     z_bar: f64,
 }
 
-/// The CoM and soles of `state0` (standing on both feet, soles level within 1 mm) and `z̄`.
+/// Yaw about world z of a frame rotation [rad].
+fn yaw_of(r: &Matrix3<f64>) -> f64 {
+    r[(1, 0)].atan2(r[(0, 0)])
+}
+
+/// The CoM and soles of `state0` (standing on both feet, soles level within
+/// [`STAND_MAX_SOLE_DZ_M`]) and `z̄` (above the mean sole height).
 fn handover<const NJ: usize, const NV: usize>(
     model: &Model<NJ>,
     data: &mut Data<NJ, NV>,
@@ -651,30 +681,63 @@ fn handover<const NJ: usize, const NV: usize>(
     kinematics(model, data, state0);
     centroidal(model, data);
     let r_com0_w = to_na(data.r_com_w);
-    let [p_r, p_l] = soles.map(|f| to_na(frame_placement(model, data, f).0));
-    if !r_com0_w.iter().chain(p_r.iter()).all(|x| x.is_finite()) {
+    let [(p_r, rot_r), (p_l, rot_l)] = soles.map(|f| {
+        let (p, r) = frame_placement(model, data, f);
+        (to_na(p), mat_to_na(r))
+    });
+    let finite = r_com0_w.iter().chain(p_r.iter()).chain(p_l.iter());
+    if !finite
+        .chain(rot_r.iter())
+        .chain(rot_l.iter())
+        .all(|x| x.is_finite())
+    {
         return Err(SetupError::State("non-finite initial state"));
     }
-    if (p_r.z - p_l.z).abs() > 1e-3 {
-        return Err(SetupError::State(
-            "the two soles differ in height by more than 1 mm at setup: stand on both feet",
-        ));
-    }
+    check_soles_apart(&p_r, &p_l, STAND_MAX_SOLE_DZ_M, "standing")?;
     let z_bar = r_com0_w.z - 0.5 * (p_r.z + p_l.z);
     if !(0.05..=2.0).contains(&z_bar) {
         return Err(SetupError::State(
             "CoM height above the soles outside 0.05..2 m at setup",
         ));
     }
+    let mut initial = InitialFeet::new(p_l, p_r);
+    initial.left.yaw = yaw_of(&rot_l);
+    initial.right.yaw = yaw_of(&rot_r);
     Ok(Handover {
         r_com0_w,
-        initial: InitialFeet::new(p_l, p_r),
+        initial,
         z_bar,
     })
 }
 
+/// [`SetupError::SolesApart`] when the soles differ in height by more than `limit` [m].
+fn check_soles_apart(
+    p_r: &Vector3<f64>,
+    p_l: &Vector3<f64>,
+    limit: f64,
+    what: &'static str,
+) -> Result<(), SetupError> {
+    let dz = (p_r.z - p_l.z).abs();
+    if dz <= limit {
+        return Ok(());
+    }
+    Err(SetupError::SolesApart {
+        dz_mm: dz * 1e3,
+        z_r_mm: p_r.z * 1e3,
+        z_l_mm: p_l.z * 1e3,
+        limit_mm: limit * 1e3,
+        what,
+        hint: if what == "standing" {
+            "one foot is off the ground (single support); stand on both feet"
+        } else {
+            "a walk starts from level soles; stand on both feet (or use the stand scenario)"
+        },
+    })
+}
+
 /// The plan of `walk` (the paper's presets, a gait or a footstep list) resolved against the
-/// hand-over soles; a standing plan when the walk is `stand` (then `true`).
+/// hand-over soles (level within [`WALK_MAX_SOLE_DZ_M`], yaw taken as 0); a standing plan on
+/// the soles as measured when the walk is `stand` (then `true`).
 fn plan_for<const NJ: usize, const NV: usize>(
     walk: &WalkConfig,
     model: &Model<NJ>,
@@ -682,8 +745,12 @@ fn plan_for<const NJ: usize, const NV: usize>(
     h: &Handover,
     omega_x: f64,
 ) -> Result<(Plan, bool), SetupError> {
+    let (p_l, p_r) = (h.initial.left.r_sole_w, h.initial.right.r_sole_w);
+    if walk.preset != Some(Preset::Stand) {
+        check_soles_apart(&p_r, &p_l, WALK_MAX_SOLE_DZ_M, "walk")?;
+    }
     let reach = LegReach::from_model::<NJ, NV>(model, state0)?;
-    let resolved = walk.resolve(&h.initial, h.z_bar, &reach)?;
+    let resolved = walk.resolve(&InitialFeet::new(p_l, p_r), h.z_bar, &reach)?;
     Ok(match resolved.plan(&h.r_com0_w)? {
         Some(p) => (p, false),
         None => (Plan::standing(&h.initial, &h.r_com0_w, omega_x)?, true),

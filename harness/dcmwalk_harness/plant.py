@@ -313,6 +313,13 @@ def build_parser():
     return ap
 
 
+# The hold's "at rest" before it offers its state: base speed below these for HOLD_QUIET_S.
+HOLD_QUIET_V = 0.005  # m/s
+HOLD_QUIET_W = 0.05  # rad/s
+HOLD_QUIET_S = 0.2
+HOLD_QUIET_MAX_S = 2.0  # offer anyway this long after --hold-settle
+
+
 def settle_ruckig(p, cid, robot, q_goal, settle_s):
     """Zero posture -> `q_goal` along a jerk-limited ruckig trajectory under pybullet's implicit
     position motors, then `settle_s` holding it. Returns the simulated seconds used."""
@@ -507,14 +514,16 @@ def run(args) -> int:
         def hold_until_handshake(t):
             """No controller answers: step on at real-time pace on our own, joint damping for
             --hold-damping s, then pybullet's position motors on the last posture (the safe hold:
-            facts.md); after --hold-settle s of that (the walk's momentum gone), send the current
-            state as a hello each step. Returns the simulated seconds held once a controller
+            facts.md); after --hold-settle s of that, once the robot is at rest (the walk's
+            momentum gone: a held robot rocks onto one foot and back, and a state taken then
+            is single support) or HOLD_QUIET_MAX_S later, send the current state as a hello
+            each step. Returns the simulated seconds held once a controller
             answers a hello (it planned from that state), or an exit code (no controller within
             --peer-timeout, or a fall)."""
             summary["holds"] += 1
             hs = T.SensorBlock()
             q_hold, _ = robot.joint_state()
-            k, pace, offered = 0, time.perf_counter(), False
+            k, pace, offered, quiet_k = 0, time.perf_counter(), False, 0
             print(f"plant: no answer for {args.hold_after:.3g} s at t = {t:.3f} s: holding, waiting for a controller",
                   file=sys.stderr, flush=True)
             while True:
@@ -532,12 +541,18 @@ def run(args) -> int:
                                               or math.degrees(math.acos(max(-1.0, min(1.0, R_h[2, 2])))) > FALL_TILT_DEG):
                     summary["error"] = f"robot fell while holding at t = {t + k * DT:.3f} s"
                     return EXIT_FELL
-                if k * DT >= args.hold_damping + args.hold_settle:
+                # At rest: the base's speed below HOLD_QUIET_V / HOLD_QUIET_W since HOLD_QUIET_S.
+                quiet_k = quiet_k + 1 if (np.linalg.norm(hs.gt_v_base_w.v[:]) < HOLD_QUIET_V
+                                          and np.linalg.norm(hs.gt_omega_base_w.v[:]) < HOLD_QUIET_W) else 0
+                settled = k * DT >= args.hold_damping + args.hold_settle and (
+                    quiet_k * DT >= HOLD_QUIET_S or k * DT >= args.hold_damping + args.hold_settle + HOLD_QUIET_MAX_S)
+                if offered or settled:
                     if not offered:
                         offered = True
                         zr, zl = (float(r[2]) for r in robot.sole_positions())
-                        print(f"plant: held {k} steps, offering the state (soles z {zr * 1e3:.2f} / {zl * 1e3:.2f} mm)",
-                              file=sys.stderr, flush=True)
+                        fr, fl = (float(w[2]) for w in sens.wrench_true)
+                        print(f"plant: held {k} steps, offering the state (soles z {zr * 1e3:.2f} / {zl * 1e3:.2f} mm, "
+                              f"normal force {fr:.1f} / {fl:.1f} N, right / left)", file=sys.stderr, flush=True)
                     link.send(hs)
                 # Real-time pace, but never behind it by more than a step: a step slower than DT
                 # (the realistic sensor models, a loaded machine) must not leave the pace in the

@@ -22,9 +22,10 @@ SLOW_OK = ("--sample-timeout-ms", "5000")
 HOLD = ("--peer-timeout", "10")
 
 
-def wait_for_double_support(inst, t_min, t_max, timeout_s):
-    """Polls the daemon's telemetry for a nominal double-support tick at plan time in
-    [t_min, t_max]; returns that block (None on timeout or when the run got past t_max)."""
+def wait_for_support(inst, t_min, t_max, both, timeout_s):
+    """Polls the daemon's telemetry for a nominal tick at plan time in [t_min, t_max] whose
+    support is both feet (`both`) or one foot; returns that block (None on timeout or when the
+    run got past t_max)."""
     from dcmwalk_harness.lockstep import _block_service, _iox
 
     iox = _iox()
@@ -43,7 +44,7 @@ def wait_for_double_support(inst, t_min, t_max, timeout_s):
             s.delete()
             if b.t > t_max:
                 return None
-            if b.t >= t_min and b.support == T.SUPPORT_BOTH and b.status == 0:
+            if b.t >= t_min and (b.support == T.SUPPORT_BOTH) == both and b.status == 0:
                 return b
         return None
     finally:
@@ -73,20 +74,18 @@ def test_a_wait_due_in_under_a_microsecond_returns(monkeypatch):
     assert seen == [lockstep._MIN_WAIT_S] and lockstep._MIN_WAIT_S >= 1e-6
 
 
-def test_kill_9_mid_walk_then_a_new_daemon_stands(tmp_path):
-    inst = f"trs-restart-{os.getpid()}"
-    # The plant's default (realistic) sensors and the daemon's default estimator.
+def kill_walker_then_stand(tmp_path, tag, t_min, t_max, both):
+    """The flat walk (plant: default sensors; daemon: default estimator) until a tick of the
+    given support in plan time [t_min, t_max], then kill -9 and a new daemon (Scenario Stand)
+    at once. Returns (plant, stander, the telemetry block at the kill, plant exit code)."""
+    inst = f"trs-restart-{tag}-{os.getpid()}"
     p = Child([PY, "-m", "dcmwalk_harness.plant", "--scenario", "flat", "--duration", "7", "--instance", inst,
-               *HOLD],
-              str(tmp_path), "plant")
+               *HOLD], str(tmp_path), "plant")
     d1 = Child([daemon_binary(), "--instance", inst, "--scenario", "flat", "--no-rt", *SLOW_OK], str(tmp_path), "walker")
     d2 = None
     try:
         assert p.wait_stderr("handshake done", 120), p.stderr()
-        # the walk's first blend (plan time 0.4-1.05 s, both feet): the DCM already moving
-        # towards the first stance foot, both soles flat (a later double support leaves the
-        # held soles 2-4 mm apart in height, which Controller::new refuses: docs/daemon.md)
-        b = wait_for_double_support(inst, 0.6, 1.0, 60)
+        b = wait_for_support(inst, t_min, t_max, both, 60)
         assert b is not None, d1.stderr()
         d1.proc.send_signal(signal.SIGKILL)
         t_kill = time.perf_counter()
@@ -94,17 +93,41 @@ def test_kill_9_mid_walk_then_a_new_daemon_stands(tmp_path):
         d2 = Child([daemon_binary(), "--instance", inst, "--scenario", "stand", "--no-rt", *SLOW_OK], str(tmp_path),
                    "stander")
         assert time.perf_counter() - t_kill < 0.5
-        assert p.wait(120) == 0, f"{p.stdout()}\n{p.stderr()}\n--- stander:\n{d2.stderr()}"
-        assert d2.wait(30) == 0, d2.stderr()
-        ps, ds = p.json_line("SUMMARY"), d2.json_line("SUMMARY")
-        assert ps["holds"] == 1 and ps["hold_ticks"] > 0, ps
-        assert "controller answered the handshake" in p.stderr()
-        # the new daemon stood the rest of the run: >= 3 s of 1 ms ticks, no fault, upright
-        assert ds["exit"] == "plant_shutdown" and ds["first_fault"] is None, ds
-        assert ds["ticks"] >= 3000 and ps["answered"] >= ds["ticks"], (ps, ds)
-        assert ps["ticks"] == 7000 and ps["max_tilt_deg"] < 10.0, ps
-        assert b.seq < 7000 - 3000
+        code = p.wait(120)
+        d2.wait(30)
+        return p, d2, b, code
     finally:
         for c in (d2, d1, p):
             if c is not None:
                 c.close()
+
+
+def assert_stood(p, d2, b, code):
+    assert code == 0, f"{p.stdout()}\n{p.stderr()}\n--- stander:\n{d2.stderr()}"
+    assert d2.proc.returncode == 0, d2.stderr()
+    ps, ds = p.json_line("SUMMARY"), d2.json_line("SUMMARY")
+    assert ps["holds"] == 1 and ps["hold_ticks"] > 0, ps
+    assert "controller answered the handshake" in p.stderr()
+    # the new daemon stood the rest of the run: >= 3 s of 1 ms ticks, no fault, upright
+    assert ds["exit"] == "plant_shutdown" and ds["first_fault"] is None, ds
+    assert ds["ticks"] >= 3000 and ps["answered"] >= ds["ticks"], (ps, ds)
+    assert ps["ticks"] == 7000 and ps["max_tilt_deg"] < 10.0, ps
+    assert b.seq < 7000 - 3000
+
+
+def test_kill_9_in_the_first_blend_then_a_new_daemon_stands(tmp_path):
+    # the walk's first blend (plan time 0.4-1.05 s, both feet): the DCM already moving
+    # towards the first stance foot, both soles flat
+    assert_stood(*kill_walker_then_stand(tmp_path, "blend", 0.6, 1.0, True))
+
+
+def test_kill_9_in_a_later_double_support_then_a_new_daemon_stands(tmp_path):
+    # a later double support (after two steps): the held soles end a few mm apart in height,
+    # the new daemon stands on them as measured (Controller::new, STAND_MAX_SOLE_DZ_M)
+    assert_stood(*kill_walker_then_stand(tmp_path, "later", 2.0, 4.5, True))
+
+
+def test_kill_9_in_single_support_then_a_new_daemon_stands(tmp_path):
+    # single support (one foot swinging): the held robot comes to rest on both feet (the swing
+    # foot lands while it rocks), then offers its state; the new daemon stands on it
+    assert_stood(*kill_walker_then_stand(tmp_path, "single", 2.0, 4.5, False))
