@@ -545,6 +545,7 @@ fn attitude_input_corrects_roll_and_pitch_only() {
     let cfg = EstimatorConfig {
         attitude_kp: 0.0,
         attitude_input_kp: 1.0,
+        attitude_input_yaw_kp: 0.0,
         init_tilt_from_accelerometer: false,
         ..Default::default()
     };
@@ -566,12 +567,128 @@ fn attitude_input_corrects_roll_and_pitch_only() {
     assert!(angle_deg(q, q_true) < 1e-3, "yaw stays the gyro's");
 }
 
+/// Heading error (deg, wrapped) of `est` against `truth`.
+fn yaw_error_deg(est: DQuat, truth: DQuat) -> f64 {
+    let h = |q: DQuat| {
+        let x = q * DVec3::X;
+        x.y.atan2(x.x)
+    };
+    let d = h(est) - h(truth);
+    d.sin().atan2(d.cos()).abs().to_degrees()
+}
+
+/// Standing base, yaw-axis gyro bias; the attitude input sees the true attitude behind its own
+/// yaw origin (`yaw0_input`), from `t_input_on` to `t_input_off`. Returns the yaw error (deg)
+/// and the estimated yaw bias at the end, at `t_end`, and the largest yaw error after `t_check`.
+fn yaw_run(
+    yaw_kp: f64,
+    yaw_rate: f64,
+    input: (f64, f64),
+    t_end: f64,
+    t_check: f64,
+) -> (f64, f64, f64) {
+    let cfg = EstimatorConfig {
+        attitude_input_yaw_kp: yaw_kp,
+        ..Default::default()
+    };
+    let (model, mut est, x0) = setup(cfg);
+    let bias = DVec3::new(0.0, 0.0, 2e-3);
+    let yaw0_input = 0.9;
+    let q_start = DQuat::from_rotation_z(3.0) * x0.quat_base_w;
+    est.reset(x0.r_base_w, q_start);
+    let n = (t_end / DT).round() as usize;
+    let (mut err, mut worst, mut b) = (0.0, 0.0f64, 0.0);
+    for k in 0..=n {
+        let t = k as f64 * DT;
+        let q = DQuat::from_rotation_z(yaw_rate * t) * q_start;
+        let tr = Truth {
+            q,
+            omega_w: DVec3::Z * yaw_rate,
+            ..Truth::standing(&x0)
+        };
+        // No stance feet: a base turning over fixed joints would drag anchored soles.
+        let mut m = tr.measure(t, (0.0, 0.0), (false, false));
+        m.gyro_imu += bias;
+        if t >= input.0 && t < input.1 {
+            m.quat_imu_w = Some(DQuat::from_rotation_z(yaw0_input) * q);
+        }
+        let e = update(&model, &mut est, &m).unwrap();
+        assert_eq!(
+            e.quality.yaw_input_used,
+            yaw_kp > 0.0 && k > 0 && m.quat_imu_w.is_some()
+        );
+        err = yaw_error_deg(e.state.quat_base_w, q);
+        if t >= t_check {
+            worst = worst.max(err);
+        }
+        b = e.quality.gyro_bias_imu.z;
+    }
+    (err, b, worst)
+}
+
+#[test]
+fn attitude_input_heading_holds_the_yaw_and_its_gyro_bias() {
+    // The input's heading change since its first sample corrects yaw; its yaw origin (0.9 rad
+    // off the walk's frame) does not matter. 2e-3 rad/s yaw bias for 40 s: the gyro integral
+    // alone drifts 4.6 deg.
+    let (e, b, _) = yaw_run(1.0, 0.0, (0.0, 1e9), 40.0, 0.0);
+    assert!(e < 1e-3, "yaw error with the input's heading: {e} deg");
+    assert!((b - 2e-3).abs() < 1e-5, "yaw gyro bias {b}");
+    let (e, b, _) = yaw_run(0.0, 0.0, (0.0, 1e9), 40.0, 0.0);
+    assert!(e > 4.0, "yaw gain 0: the gyro's drift {e} deg");
+    assert!(b.abs() < 1e-9, "yaw bias unobservable: {b}");
+    // No input at all (the sensor block's NaN quaternion): the gyro fallback.
+    let (e, _, _) = yaw_run(1.0, 0.0, (1e9, 1e9), 40.0, 0.0);
+    assert!(e > 4.0, "no input: the gyro's drift {e} deg");
+    // The input appearing late (at 5 s) takes its yaw origin then: the gyro drift of the first
+    // 5 s (2e-3 rad/s · 5 s = 0.573 deg) stays, none is added after, the bias converges.
+    let (e, b, _) = yaw_run(1.0, 0.0, (5.0, 1e9), 45.0, 0.0);
+    let before = (2e-3 * 5.0f64).to_degrees();
+    assert!(
+        (e - before).abs() < 1e-3,
+        "late input: {e} deg (drift before it {before})"
+    );
+    assert!((b - 2e-3).abs() < 1e-5, "late input: bias {b}");
+    // The input dropping out after 30 s: yaw goes on with the estimated bias (10 s more).
+    let (e, _, _) = yaw_run(1.0, 0.0, (0.0, 30.0), 40.0, 0.0);
+    assert!(e < 0.01, "after the input dropped out: {e} deg");
+}
+
+#[test]
+fn attitude_input_heading_follows_a_turn_across_the_wrap() {
+    // 0.5 rad/s for 20 s from yaw 3 rad: the heading crosses ±π three times (wrapped errors).
+    let (_, _, worst) = yaw_run(1.0, 0.5, (0.0, 1e9), 20.0, 15.0);
+    assert!(worst < 1e-3, "yaw error while turning: {worst} deg");
+    let (_, _, worst) = yaw_run(0.0, 0.5, (0.0, 1e9), 20.0, 15.0);
+    assert!(worst > 1.5, "gyro only: {worst} deg");
+}
+
+#[test]
+fn config_ranges_are_checked_by_field() {
+    assert_eq!(EstimatorConfig::default().validate(), Ok(()));
+    let e = EstimatorConfig {
+        attitude_input_yaw_kp: -0.1,
+        ..Default::default()
+    }
+    .validate()
+    .unwrap_err();
+    assert_eq!(e.0, "attitude_input_yaw_kp");
+    let e = EstimatorConfig {
+        attitude_input_yaw_kp: f64::NAN,
+        ..Default::default()
+    }
+    .validate()
+    .unwrap_err();
+    assert_eq!(e.0, "attitude_input_yaw_kp");
+}
+
 #[test]
 fn update_does_not_allocate() {
     assert!(dcmwalk::alloc_count::installed());
     let (model, mut est, x0) = setup(EstimatorConfig {
         joint_velocity_cutoff_hz: 30.0,
         attitude_input_kp: 0.5,
+        attitude_input_yaw_kp: 1.0,
         ..Default::default()
     });
     est.reset(x0.r_base_w, x0.quat_base_w);

@@ -6,7 +6,9 @@
 //! attitude-quaternion input), the correction `ω_mes = Σ k_i (v_i × u)` drives
 //! `R̂̇ = R̂ [ω_gyro − b̂ + ω_mes]×` and `b̂̇ = −k_b ω_mes`. Only the directions of gravity are
 //! references, so roll and pitch (and the roll/pitch gyro biases) converge; yaw is the gyro
-//! integral (its bias is not observable here).
+//! integral (its bias is not observable here) unless an attitude input's heading is fused: then
+//! `ω_mes` gains `k_ψ wrap(ψ_input + ψ_0 − ψ̂) u` (a rate about world "up"), and the yaw bias
+//! converges too.
 
 use glam::{DQuat, DVec3};
 
@@ -33,12 +35,20 @@ pub fn tilt_from_up(up_imu: DVec3) -> DQuat {
     DQuat::from_rotation_arc(up_imu.normalize(), DVec3::Z)
 }
 
+/// Heading of the base x axis in the world's horizontal plane [rad] (yaw).
+pub fn heading(q: DQuat) -> f64 {
+    let x = q * DVec3::X;
+    x.y.atan2(x.x)
+}
+
+/// The angle `a` wrapped to `[−π, π)`.
+pub fn wrap_angle(a: f64) -> f64 {
+    use std::f64::consts::PI;
+    (a + PI).rem_euclid(2.0 * PI) - PI
+}
+
 /// Keeps the yaw (heading of the base x axis) of `yaw_of` and the tilt of `tilt_of`.
 pub fn with_yaw_of(tilt_of: DQuat, yaw_of: DQuat) -> DQuat {
-    let heading = |q: DQuat| {
-        let x = q * DVec3::X;
-        x.y.atan2(x.x)
-    };
     let dyaw = heading(yaw_of) - heading(tilt_of);
     (DQuat::from_rotation_z(dyaw) * tilt_of).normalize()
 }

@@ -12,7 +12,9 @@
 //! 5. attitude ([`attitude`]): Mahony filter, gravity reference = accelerometer minus the base
 //!    acceleration seen by the stance-leg kinematics (`acc_compensation`; in world axes, both
 //!    through the same second-order low-pass), gated when
-//!    `| |g_m| − g | > acc_gate · g`; optional attitude-input "up" as a second reference;
+//!    `| |g_m| − g | > acc_gate · g`; optional attitude-input "up" as a second reference and
+//!    the attitude input's heading change as the yaw reference (`attitude_input_yaw_kp`; without
+//!    an input yaw is the gyro integral);
 //! 6. base position and velocity: IMU prediction `v̂ += (R̂ f + g) dt`,
 //!    `r̂ += v̂ dt + ½ a dt²`, then the complementary corrections towards the stance-leg
 //!    kinematics, `x̂ += α (x_kin − x̂)`, `α = 1 − exp(−2π f dt)` (`velocity_break_hz`,
@@ -29,7 +31,7 @@ pub mod legs;
 
 use crate::model::Model;
 use crate::rbd::{RobotState, G_W};
-use attitude::{tilt_from_up, with_yaw_of, Attitude};
+use attitude::{heading, tilt_from_up, with_yaw_of, wrap_angle, Attitude};
 pub use contact::{ContactHysteresis, ContactMode};
 use glam::{DQuat, DVec3};
 pub use legs::{LegChain, LegError, SoleKin};
@@ -45,8 +47,13 @@ pub struct EstimatorConfig {
     /// Gyro-bias integral gain [1/s] (`b̂̇ = −k_b ω_mes`; `kp/4` is critically damped).
     pub gyro_bias_gain: f64,
     /// Mahony gain on the attitude-quaternion input's "up" (roll/pitch only) [rad/s]; 0 = the
-    /// input is ignored.
+    /// input's tilt is ignored.
     pub attitude_input_kp: f64,
+    /// Gain on the attitude-quaternion input's heading (yaw) [rad/s], relative to the input's
+    /// heading at its first sample (an AHRS without magnetometer has an arbitrary yaw origin);
+    /// the yaw gyro bias is then estimated too (`gyro_bias_gain`). 0, or no input (NaN
+    /// quaternion): yaw is the gyro integral.
+    pub attitude_input_yaw_kp: f64,
     /// The accelerometer corrects the attitude only while `| |g_m| − g | ≤ acc_gate · g`.
     pub acc_gate: f64,
     /// Subtract the base acceleration seen by the stance-leg kinematics from the
@@ -83,6 +90,7 @@ impl Default for EstimatorConfig {
             attitude_kp: 1.0,
             gyro_bias_gain: 0.25,
             attitude_input_kp: 0.0,
+            attitude_input_yaw_kp: 1.0,
             acc_gate: 0.3,
             acc_compensation: true,
             acc_compensation_hz: 5.0,
@@ -109,6 +117,7 @@ impl EstimatorConfig {
             ("attitude_kp", self.attitude_kp),
             ("gyro_bias_gain", self.gyro_bias_gain),
             ("attitude_input_kp", self.attitude_input_kp),
+            ("attitude_input_yaw_kp", self.attitude_input_yaw_kp),
             ("acc_gate", self.acc_gate),
             ("joint_velocity_cutoff_hz", self.joint_velocity_cutoff_hz),
         ];
@@ -162,7 +171,9 @@ pub struct Measurements<const NJ: usize> {
     pub gyro_imu: DVec3,
     /// Accelerometer specific force `Rᵀ (a − g)`, IMU axes (m/s²; +9.81 z at rest).
     pub acc_imu: DVec3,
-    /// On-board attitude (IMU → world), when the IMU gives one; only its roll/pitch is fused.
+    /// On-board attitude (IMU → world), when the IMU gives one: its roll/pitch
+    /// (`attitude_input_kp`) and its heading change since its first sample
+    /// (`attitude_input_yaw_kp`) are fused.
     pub quat_imu_w: Option<DQuat>,
     /// Measured foot wrenches `[f; m]` (N, N·m), world-aligned, about the sole origins; the
     /// normal force is `f_z`.
@@ -223,6 +234,8 @@ pub struct Quality {
     pub feet_disagreement_m: f64,
     /// Estimated gyro bias, IMU axes [rad/s].
     pub gyro_bias_imu: DVec3,
+    /// The attitude input's heading corrected the yaw this update.
+    pub yaw_input_used: bool,
 }
 
 /// The estimate: the controller's state plus the quality figures.
@@ -258,6 +271,9 @@ pub struct EstimatorState<const NJ: usize> {
     acc_lp: AccLowPass,
     alphas: Alphas,
     innovation_lp: DVec3,
+    /// Estimated heading minus the attitude input's heading at the input's first sample (the
+    /// input's yaw origin in the walk's frame); `None` until then.
+    yaw_input_offset: Option<f64>,
     t_prev: Option<f64>,
     out: Estimate<NJ>,
 }
@@ -334,6 +350,7 @@ impl<const NJ: usize> EstimatorState<NJ> {
             acc_lp: AccLowPass::default(),
             alphas: Alphas::default(),
             innovation_lp: DVec3::ZERO,
+            yaw_input_offset: None,
             t_prev: None,
             out: Estimate::default(),
         })
@@ -353,6 +370,7 @@ impl<const NJ: usize> EstimatorState<NJ> {
         self.hyst = [ContactHysteresis::default(); 2];
         self.acc_lp.valid = false;
         self.innovation_lp = DVec3::ZERO;
+        self.yaw_input_offset = None;
         self.t_prev = None;
     }
 
@@ -517,10 +535,18 @@ pub fn update<'a, const NJ: usize>(
     let g = -G_W.z;
     let g_norm = g_meas_b.length();
     let acc_ok = g_norm > 1e-6 && (g_norm - g).abs() <= cfg.acc_gate * g;
+    let yaw_input = match m.quat_imu_w {
+        Some(q) if cfg.attitude_input_yaw_kp > 0.0 => Some(heading(q)),
+        _ => None,
+    };
+    let mut yaw_input_used = false;
     if first {
         if cfg.init_tilt_from_accelerometer && acc_ok {
             let tilt = tilt_from_up(g_meas_b / g_norm);
             est.att.quat_base_w = with_yaw_of(tilt, est.att.quat_base_w);
+        }
+        if let Some(psi_q) = yaw_input {
+            est.yaw_input_offset = Some(wrap_angle(heading(est.att.quat_base_w) - psi_q));
         }
     } else {
         let u = q_pred.inverse() * DVec3::Z;
@@ -533,6 +559,16 @@ pub fn update<'a, const NJ: usize>(
         if let (Some(q), true) = (m.quat_imu_w, cfg.attitude_input_kp > 0.0) {
             let up_q = q.inverse() * DVec3::Z;
             omega_mes += up_q.cross(u) * cfg.attitude_input_kp;
+        }
+        // Heading: a rate about world "up" (`u` in IMU axes) towards the input's heading in the
+        // walk's frame; the first sample with an input fixes its yaw origin.
+        if let Some(psi_q) = yaw_input {
+            let offset = *est
+                .yaw_input_offset
+                .get_or_insert_with(|| wrap_angle(heading(q_pred) - psi_q));
+            let e_yaw = wrap_angle(psi_q + offset - heading(q_pred));
+            omega_mes += u * (cfg.attitude_input_yaw_kp * e_yaw);
+            yaw_input_used = true;
         }
         est.att.correct(q_pred, omega_mes, cfg.gyro_bias_gain, dt);
     }
@@ -628,6 +664,7 @@ pub fn update<'a, const NJ: usize>(
             attitude_innovation_deg: innovation_deg,
             feet_disagreement_m,
             gyro_bias_imu: est.att.gyro_bias_imu,
+            yaw_input_used,
         },
     };
     Ok(&est.out)
