@@ -81,6 +81,8 @@ impl Truth {
             wrench_l_w: wl,
             plan_stance_r: plan.0,
             plan_stance_l: plan.1,
+            plan_sole_z_r_w: None,
+            plan_sole_z_l_w: None,
         }
     }
 }

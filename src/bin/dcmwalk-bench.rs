@@ -6,12 +6,15 @@
 //!   (`dcmwalk::sim::ModelPlant`, whole plan), then replays each recorded `(t, state)` through a
 //!   fresh controller's `tick` until `--ticks` ticks are timed (one monotonic clock read before
 //!   and after each tick), and as many again through `tick_timed` with a monotonic
-//!   [`StageClock`] (per-stage breakdown). Pinned to one CPU when permitted.
+//!   [`StageClock`] (per-stage breakdown), and as many again with the kinematic-inertial
+//!   estimator's `update` before each tick (`tick_estimated`: the daemon's default state
+//!   source, on the recording's ideal sensor values). Pinned to one CPU when permitted.
 //! - `kernels`: our rigid-body kernels on `out/bench/states.json` (format of
 //!   benches/peers/README.md), timed like the Pinocchio binary (each call between two clock
 //!   reads, `--reps` calls cycling through the states after `--warmup` untimed ones).
 use clap::{Parser, Subcommand};
 use dcmwalk::controller::{Controller, ControllerConfig, Scenario, StageClock, TickStage};
+use dcmwalk::estimate::{update as estimate_update, EstimatorConfig, EstimatorState, Measurements};
 use dcmwalk::model::{FrameId, Model, HOAP2_NJ, HOAP2_NV};
 use dcmwalk::plan::Support;
 use dcmwalk::rbd::{self, posture, Data, RobotState};
@@ -321,6 +324,86 @@ fn replay(
     Ok(out)
 }
 
+/// What the robot's sensors would read at each recorded tick (ideal values): the encoders, the
+/// gyro `Rᵀ ω`, the accelerometer `Rᵀ (a − g)` (a by finite difference), the weight on the
+/// plan's stance feet and the attitude quaternion.
+fn measurements(model: &Model<NJ>, rec: &Recording) -> Vec<Measurements<NJ>> {
+    let n = rec.ticks.len();
+    (0..n)
+        .map(|k| {
+            let (t, s, sup) = &rec.ticks[k];
+            let (t1, s1, _) = &rec.ticks[(k + 1).min(n - 1)];
+            let a_w = if t1 > t {
+                (s1.v_base_w - s.v_base_w) / (t1 - t)
+            } else {
+                DVec3::ZERO
+            };
+            let q_inv = s.quat_base_w.inverse();
+            let (r, l) = match sup {
+                Support::Both => (true, true),
+                Support::Right => (true, false),
+                Support::Left => (false, true),
+            };
+            let w = model.total_mass() * -rbd::G_W.z / (r as u8 + l as u8) as f64;
+            let mut m = Measurements::<NJ> {
+                t: *t,
+                theta: s.theta,
+                theta_dot: s.theta_dot,
+                gyro_imu: q_inv * s.omega_base_w,
+                acc_imu: q_inv * (a_w - rbd::G_W),
+                quat_imu_w: Some(s.quat_base_w),
+                plan_stance_r: r,
+                plan_stance_l: l,
+                ..Default::default()
+            };
+            m.wrench_r_w[2] = if r { w } else { 0.0 };
+            m.wrench_l_w[2] = if l { w } else { 0.0 };
+            m
+        })
+        .collect()
+}
+
+/// Like `replay` (plain ticks), each tick preceded by one estimator `update` (default config)
+/// whose state the tick takes; both inside the timed interval.
+fn replay_estimated(
+    model: &Model<NJ>,
+    recs: &[Recording],
+    meas: &[Vec<Measurements<NJ>>],
+    n_ticks: usize,
+) -> Result<Samples, String> {
+    let mut out = Samples {
+        total: Vec::with_capacity(n_ticks),
+        support: Vec::with_capacity(n_ticks),
+        scenario: Vec::with_capacity(n_ticks),
+        ..Default::default()
+    };
+    let mut est = EstimatorState::new(model, EstimatorConfig::default())
+        .map_err(|e| format!("estimator setup: {e}"))?;
+    'passes: loop {
+        for (ri, rec) in recs.iter().enumerate() {
+            let mut c = new_controller(model, rec.scenario, &rec.state0)?;
+            est.reset(rec.state0.r_base_w, rec.state0.quat_base_w);
+            for ((t, _, sup), m) in rec.ticks.iter().zip(&meas[ri]) {
+                if out.total.len() >= n_ticks {
+                    break 'passes;
+                }
+                let t0 = Instant::now();
+                let res = match estimate_update(model, &mut est, black_box(m)) {
+                    Ok(e) => c.tick(*t, &e.state).map_err(|e| e.to_string()),
+                    Err(e) => Err(format!("estimator: {e}")),
+                };
+                let dt = t0.elapsed().as_nanos() as u64;
+                res.map_err(|e| format!("replay {} (estimated): tick at t = {t}: {e}", rec.name))?;
+                black_box(&c.report().tau);
+                out.total.push(dt);
+                out.support.push(*sup);
+                out.scenario.push(ri);
+            }
+        }
+    }
+    Ok(out)
+}
+
 fn select(v: &[u64], keep: impl Fn(usize) -> bool) -> Vec<u64> {
     v.iter()
         .enumerate()
@@ -384,7 +467,15 @@ fn run_tick(
     replay(model, &recs, 2000, false)?;
     let plain = replay(model, &recs, n_ticks, false)?;
     let staged = replay(model, &recs, n_ticks, true)?;
+    let meas: Vec<_> = recs.iter().map(|r| measurements(model, r)).collect();
+    let estimated = replay_estimated(model, &recs, &meas, n_ticks)?;
     let tick = split_stats("tick", &plain.total, &plain, &recs);
+    let tick_estimated = split_stats(
+        "tick_estimated (estimator update + tick)",
+        &estimated.total,
+        &estimated,
+        &recs,
+    );
     let timed_total = split_stats(
         "tick_timed (with 7 clock reads)",
         &staged.total,
@@ -406,6 +497,7 @@ fn run_tick(
         "ticks": n_ticks,
         "tick": tick,
         "tick_timed_total": timed_total,
+        "tick_estimated": tick_estimated,
         "stages": Value::Object(stages),
     });
     write_json(out, &doc)?;
@@ -429,6 +521,7 @@ fn run_tick(
         row(&format!("tick {key}"), &doc["tick"][key]);
     }
     row("tick_timed all", &doc["tick_timed_total"]["all"]);
+    row("tick_estimated all", &doc["tick_estimated"]["all"]);
     for (_, name) in STAGES {
         row(&format!("  stage {name}"), &doc["stages"][name]["all"]);
     }

@@ -20,7 +20,8 @@
 //!    kinematics, `x̂ += α (x_kin − x̂)`, `α = 1 − exp(−2π f dt)` (`velocity_break_hz`,
 //!    `position_break_hz`; IHMC's "fusing frequencies"). A stance foot's world position is
 //!    frozen at its touch-down as the current estimate `r̂ + R̂ p_sole_b` (so a new anchor never
-//!    moves the estimate); each stance foot gives `r_kin = anchor − R̂ p_sole_b`,
+//!    moves the estimate), its height optionally the plan's foothold height
+//!    (`anchor_height_from_plan`: bounds the height drift); each stance foot gives `r_kin = anchor − R̂ p_sole_b`,
 //!    `v_kin = −ω × R̂ p_sole_b − R̂ J θ̇`, averaged with normal-force weights;
 //! 7. quality: non-finite estimate, speed bound, low-passed attitude innovation bound, two
 //!    stance feet disagreeing on the base position → [`EstimateError`] (a supervisor fault).
@@ -72,6 +73,15 @@ pub struct EstimatorConfig {
     pub contact_off_n: f64,
     /// First-order low-pass of the joint velocities [Hz]; 0 = off (measured θ̇ used as is).
     pub joint_velocity_cutoff_hz: f64,
+    /// At a touch-down, anchor the sole's height at the plan's foothold height
+    /// (`Measurements::plan_sole_z_*_w`: the robot knows the tread it steps on from its plan)
+    /// instead of the estimate's, when they differ by at most
+    /// `anchor_height_max_correction_m`; the base height then follows at `position_break_hz`.
+    /// Bounds the height drift (tilt error × step length per step) to one step's.
+    pub anchor_height_from_plan: bool,
+    /// Largest accepted touch-down height correction [m]; a larger one (the foot is not on
+    /// its planned tread) leaves the anchor at the estimate and is reported.
+    pub anchor_height_max_correction_m: f64,
     /// At the first update take roll and pitch from the accelerometer (yaw from the given pose).
     pub init_tilt_from_accelerometer: bool,
     /// Largest accepted measurement time step [s] (the first update has none).
@@ -100,6 +110,8 @@ impl Default for EstimatorConfig {
             contact_on_n: 10.0,
             contact_off_n: 4.0,
             joint_velocity_cutoff_hz: 0.0,
+            anchor_height_from_plan: true,
+            anchor_height_max_correction_m: 0.005,
             init_tilt_from_accelerometer: true,
             max_dt_s: 0.05,
             max_speed_mps: 1.5,
@@ -138,6 +150,10 @@ impl EstimatorConfig {
             ),
             ("innovation_cutoff_hz", self.innovation_cutoff_hz),
             ("max_feet_disagreement_m", self.max_feet_disagreement_m),
+            (
+                "anchor_height_max_correction_m",
+                self.anchor_height_max_correction_m,
+            ),
         ];
         for (f, v) in pos {
             if !(v.is_finite() && v > 0.0) {
@@ -182,6 +198,10 @@ pub struct Measurements<const NJ: usize> {
     /// The plan's stance feet at `t`.
     pub plan_stance_r: bool,
     pub plan_stance_l: bool,
+    /// The plan's sole height (world z, m) of each foot where it stands or will land (its
+    /// foothold), when known (`anchor_height_from_plan`).
+    pub plan_sole_z_r_w: Option<f64>,
+    pub plan_sole_z_l_w: Option<f64>,
 }
 
 impl<const NJ: usize> Default for Measurements<NJ> {
@@ -197,6 +217,8 @@ impl<const NJ: usize> Default for Measurements<NJ> {
             wrench_l_w: Vector6::zeros(),
             plan_stance_r: true,
             plan_stance_l: true,
+            plan_sole_z_r_w: None,
+            plan_sole_z_l_w: None,
         }
     }
 }
@@ -236,6 +258,11 @@ pub struct Quality {
     pub gyro_bias_imu: DVec3,
     /// The attitude input's heading corrected the yaw this update.
     pub yaw_input_used: bool,
+    /// Height correction (plan − estimate, m) of a touch-down anchor this update (0: none).
+    pub anchor_height_correction_m: f64,
+    /// A touch-down this update whose plan height differed from the estimate by more than
+    /// `anchor_height_max_correction_m` (anchored at the estimate).
+    pub anchor_height_rejected: bool,
 }
 
 /// The estimate: the controller's state plus the quality figures.
@@ -398,6 +425,12 @@ fn check_inputs<const NJ: usize>(m: &Measurements<NJ>) -> Result<(), EstimateErr
     finite_v("acc_imu", m.acc_imu)?;
     finite_s("wrench_r_w", m.wrench_r_w.as_slice())?;
     finite_s("wrench_l_w", m.wrench_l_w.as_slice())?;
+    if let Some(z) = m.plan_sole_z_r_w {
+        finite_s("plan_sole_z_r_w", &[z])?;
+    }
+    if let Some(z) = m.plan_sole_z_l_w {
+        finite_s("plan_sole_z_l_w", &[z])?;
+    }
     if let Some(q) = m.quat_imu_w {
         if !q.is_finite() {
             return Err(EstimateError::NonFinite {
@@ -585,10 +618,22 @@ pub fn update<'a, const NJ: usize>(
     let mut r_kin = [DVec3::ZERO; 2];
     let mut r_kin_avg = DVec3::ZERO;
     let mut v_kin_w = DVec3::ZERO;
+    let plan_z = [m.plan_sole_z_r_w, m.plan_sole_z_l_w];
+    let (mut anchor_height_correction_m, mut anchor_height_rejected) = (0.0, false);
     for k in 0..2 {
         let p_w = rot * sole[k].p_sole_b;
         if contact[k] && !est.contact[k] {
-            est.anchor_w[k] = est.r_base_w + p_w;
+            let mut a = est.r_base_w + p_w;
+            if let (true, Some(z)) = (cfg.anchor_height_from_plan, plan_z[k]) {
+                let c = z - a.z;
+                if c.abs() <= cfg.anchor_height_max_correction_m {
+                    a.z = z;
+                    anchor_height_correction_m = c;
+                } else {
+                    anchor_height_rejected = true;
+                }
+            }
+            est.anchor_w[k] = a;
         }
         if contact[k] {
             r_kin[k] = est.anchor_w[k] - p_w;
@@ -665,6 +710,8 @@ pub fn update<'a, const NJ: usize>(
             feet_disagreement_m,
             gyro_bias_imu: est.att.gyro_bias_imu,
             yaw_input_used,
+            anchor_height_correction_m,
+            anchor_height_rejected,
         },
     };
     Ok(&est.out)

@@ -9,7 +9,7 @@
 use crate::config::{Config, LoopMode};
 use crate::rt;
 use crate::rtalloc;
-use crate::state_source::StateSource;
+use crate::state_source::{planned_sole_heights, StateSource};
 use crate::stats::Live;
 use crate::supervisor::{check_outcome, check_sensor_with, Fault, SafetyConfig};
 use crate::telemetry::{Event, Record, Sinks};
@@ -184,10 +184,14 @@ impl Runtime {
         )
         .err();
         if fault.is_none() && self.safe.fault.is_none() {
-            let support = self.controller.report().support;
+            let r = self.controller.report();
+            let (support, sole_z) = (
+                r.support,
+                planned_sole_heights(self.controller.plan(), r.step),
+            );
             match self
                 .state_source
-                .state(self.controller.model(), s, support, &cfg.safety)
+                .state(self.controller.model(), s, support, sole_z, &cfg.safety)
             {
                 Err(f) => fault = Some(f),
                 Ok(state) => match self.controller.tick(s.t_sim - self.t_handover, &state) {

@@ -47,6 +47,8 @@ pub fn measurements_from_sensor(
         wrench_l_w: Vector6::from(s.wrench_l_sole_w.fm),
         plan_stance_r,
         plan_stance_l,
+        plan_sole_z_r_w: None,
+        plan_sole_z_l_w: None,
     }
 }
 

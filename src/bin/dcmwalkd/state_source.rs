@@ -7,7 +7,7 @@ use crate::supervisor::{check_tilt, BaseSource, Fault, SafetyConfig};
 use crate::telemetry::BaseRecord;
 use dcmwalk::estimate::{update, EstimatorConfig, EstimatorState};
 use dcmwalk::model::Model;
-use dcmwalk::plan::Support;
+use dcmwalk::plan::{Plan, Side, Support};
 use dcmwalk::rbd::RobotState;
 use dcmwalk_ipc::{SensorBlock, NJ};
 use serde::{Deserialize, Serialize};
@@ -38,6 +38,37 @@ fn stance(s: Support) -> (bool, bool) {
         Support::Left => (false, true),
         Support::Right => (true, false),
     }
+}
+
+/// The plan's sole height (world z, m) of each foot (right, left) at plan step `step`
+/// (`TickReport::step`): the target of its last swing up to and including footstep `step`,
+/// else the start of its next swing; `None` without a plan or for a foot that never swings.
+/// Fixed cost (at most the plan's footsteps), no allocation.
+pub fn planned_sole_heights(plan: Option<&Plan>, step: usize) -> [Option<f64>; 2] {
+    let mut z = [None; 2];
+    let Some(plan) = plan else { return z };
+    let idx = |s: Side| match s {
+        Side::Right => 0,
+        Side::Left => 1,
+    };
+    let swings = plan.swings();
+    let n = step.min(swings.len());
+    let (done, next) = swings.split_at(n);
+    for s in done.iter().rev() {
+        let k = idx(s.to.side);
+        z[k] = z[k].or(Some(s.to.r_sole_w.z));
+        if z[0].is_some() && z[1].is_some() {
+            return z;
+        }
+    }
+    for s in next {
+        let k = idx(s.from.side);
+        z[k] = z[k].or(Some(s.from.r_sole_w.z));
+        if z[0].is_some() && z[1].is_some() {
+            break;
+        }
+    }
+    z
 }
 
 fn pack(x: &RobotState<NJ>) -> [f64; 13] {
@@ -94,20 +125,23 @@ impl StateSource {
         }
     }
 
-    /// The state of this tick. `support` is the plan's support phase (the last tick's report:
-    /// one tick late). Estimator errors and an estimated tilt beyond the bound are faults.
+    /// The state of this tick. `support` is the plan's support phase and `sole_z` the plan's
+    /// sole heights (right, left; [`planned_sole_heights`]), both of the last tick's report: one
+    /// tick late. Estimator errors and an estimated tilt beyond the bound are faults.
     pub fn state(
         &mut self,
         model: &Model<NJ>,
         s: &SensorBlock,
         support: Support,
+        sole_z: [Option<f64>; 2],
         safety: &SafetyConfig,
     ) -> Result<RobotState<NJ>, Fault> {
         match self {
             StateSource::GroundTruth => Ok(robot_state_from_sensor(s)),
             StateSource::Estimator(est) => {
                 let (r, l) = stance(support);
-                let m = measurements_from_sensor(s, r, l);
+                let mut m = measurements_from_sensor(s, r, l);
+                (m.plan_sole_z_r_w, m.plan_sole_z_l_w) = (sole_z[0], sole_z[1]);
                 let x = update(model, est, &m).map_err(Fault::Estimator)?.state;
                 check_tilt(x.quat_base_w, safety)?;
                 Ok(x)
