@@ -453,7 +453,7 @@ fn every_bad_input_is_an_error_named() {
     let good = |k: usize| tr.measure(k as f64 * DT, (35.0, 35.0), (true, true));
     let last = *update(&model, &mut est, &good(0)).unwrap();
     type Spoil = fn(&mut Measurements<NJ>);
-    let cases: [(&str, Spoil); 8] = [
+    let cases: [(&str, Spoil); 10] = [
         ("t", |m| m.t = f64::NAN),
         ("theta", |m| m.theta[4] = f64::NAN),
         ("theta_dot", |m| m.theta_dot[0] = f64::INFINITY),
@@ -464,6 +464,10 @@ fn every_bad_input_is_an_error_named() {
         }),
         ("wrench_r_w", |m| m.wrench_r_w[2] = f64::NAN),
         ("wrench_l_w", |m| m.wrench_l_w[4] = f64::NAN),
+        ("plan_sole_z_r_w", |m| m.plan_sole_z_r_w = Some(f64::NAN)),
+        ("plan_sole_z_l_w", |m| {
+            m.plan_sole_z_l_w = Some(f64::INFINITY)
+        }),
     ];
     for (field, spoil) in cases {
         let mut m = good(1);
@@ -665,6 +669,78 @@ fn attitude_input_heading_follows_a_turn_across_the_wrap() {
     assert!(worst > 1.5, "gyro only: {worst} deg");
 }
 
+/// Standing base whose estimate starts `dz` m too high; the left foot, then the right lifts
+/// (0.2 s) and touches down again at its true place, with the plan's sole height
+/// `true z + plan_err`. Returns the base height error at the end (m), the corrections reported
+/// at the two touch-downs (left, right) and whether a touch-down was rejected.
+fn anchor_run(cfg: EstimatorConfig, dz: f64, plan_err: f64) -> (f64, [f64; 2], bool) {
+    let (model, mut est, x0) = setup(cfg);
+    est.reset(x0.r_base_w + DVec3::new(0.0, 0.0, dz), x0.quat_base_w);
+    let tr = Truth::standing(&x0);
+    let soles = soles_b(&model, &x0.theta).map(|p| x0.r_base_w + x0.quat_base_w * p);
+    let (mut corr, mut rejected, mut k) = ([0.0; 2], false, 0usize);
+    let mut e = None;
+    // Both down 0.2 s, left up 0.2 s, both 0.2 s, right up 0.2 s, both 0.5 s.
+    for (phase, (dur, r, l)) in [
+        (200, true, true),
+        (200, true, false),
+        (200, true, true),
+        (200, false, true),
+        (500, true, true),
+    ]
+    .into_iter()
+    .enumerate()
+    {
+        for _ in 0..dur {
+            let fz = (if r { 35.0 } else { 0.0 }, if l { 35.0 } else { 0.0 });
+            let mut m = tr.measure(k as f64 * DT, fz, (r, l));
+            if k > 0 {
+                m.plan_sole_z_r_w = Some(soles[0].z + plan_err);
+                m.plan_sole_z_l_w = Some(soles[1].z + plan_err);
+            }
+            let q = update(&model, &mut est, &m).unwrap().quality;
+            if q.anchor_height_correction_m != 0.0 && phase % 2 == 0 && phase > 0 {
+                corr[phase / 2 - 1] = q.anchor_height_correction_m;
+            }
+            rejected |= q.anchor_height_rejected;
+            e = Some(est.estimate().state.r_base_w.z - x0.r_base_w.z);
+            k += 1;
+        }
+    }
+    (e.unwrap(), corr, rejected)
+}
+
+#[test]
+fn a_touch_down_anchors_the_height_at_the_plan_foothold() {
+    // The estimate starts 2 mm high (as after steps with a tilt error): each foot's touch-down
+    // on its planned height removes its share; after both, the height is right.
+    let dz = 2e-3;
+    let (e, corr, rejected) = anchor_run(EstimatorConfig::default(), dz, 0.0);
+    assert!(e.abs() < 1e-6, "height error after two touch-downs: {e} m");
+    assert!(!rejected);
+    // Left: −dz; with the left the only stance foot the base converges to its anchor, so the
+    // right touches down where the estimate already is (correction ≈ 0).
+    assert!((corr[0] + dz).abs() < 1e-5, "corrections {corr:?}");
+    assert!(corr[1].abs() < 1e-6, "corrections {corr:?}");
+    // Off: the error stays.
+    let off = EstimatorConfig {
+        anchor_height_from_plan: false,
+        ..Default::default()
+    };
+    let (e, corr, _) = anchor_run(off, dz, 0.0);
+    assert!((e - dz).abs() < 1e-5, "option off: {e} m");
+    assert_eq!(corr, [0.0; 2]);
+    // A plan height 6 mm off the estimate (> the 5 mm gate): not used, reported.
+    let (e, corr, rejected) = anchor_run(EstimatorConfig::default(), 0.0, 6e-3);
+    assert!(
+        rejected && corr == [0.0; 2] && e.abs() < 1e-5,
+        "{e} {corr:?}"
+    );
+    // Inside the gate the plan wins (4 mm plan error moves the estimate 4 mm).
+    let (e, _, rejected) = anchor_run(EstimatorConfig::default(), 0.0, 4e-3);
+    assert!(!rejected && (e - 4e-3).abs() < 1e-5, "{e}");
+}
+
 #[test]
 fn config_ranges_are_checked_by_field() {
     assert_eq!(EstimatorConfig::default().validate(), Ok(()));
@@ -682,6 +758,13 @@ fn config_ranges_are_checked_by_field() {
     .validate()
     .unwrap_err();
     assert_eq!(e.0, "attitude_input_yaw_kp");
+    let e = EstimatorConfig {
+        anchor_height_max_correction_m: 0.0,
+        ..Default::default()
+    }
+    .validate()
+    .unwrap_err();
+    assert_eq!(e.0, "anchor_height_max_correction_m");
 }
 
 #[test]
@@ -706,6 +789,7 @@ fn update_does_not_allocate() {
         };
         let mut m = tr.measure(t, fz, plan);
         m.quat_imu_w = Some(tr.q);
+        (m.plan_sole_z_r_w, m.plan_sole_z_l_w) = (Some(0.0), Some(0.0));
         let (r, n) = dcmwalk::alloc_count::count_in(|| update(&model, &mut est, &m).is_ok());
         std::hint::black_box(r);
         total += n;

@@ -171,3 +171,43 @@ impl StateSource {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use dcmwalk::plan::{stairs, InitialFeet, PlanParams, StairsParams};
+    use nalgebra::Vector3;
+
+    #[test]
+    fn planned_sole_heights_follow_the_footholds() {
+        // Feet lifted 5 mm at the start so "initial" differs from every tread height.
+        let mut initial = InitialFeet::hoap2();
+        initial.left.r_sole_w.z += 0.005;
+        initial.right.r_sole_w.z += 0.005;
+        let steps = stairs(&StairsParams::paper(initial)).unwrap();
+        let c0 = initial.midpoint_w() + Vector3::new(-0.0123, 0.0004, 0.240);
+        let plan = Plan::new(&PlanParams::stairs(0.240), &initial, &steps, &c0).unwrap();
+        assert_eq!(planned_sole_heights(None, 3), [None, None]);
+        // Oracle: the last footstep of that side up to `step`, else where the foot started.
+        for step in 0..=steps.len() + 2 {
+            let last = |side: Side, z0: f64| {
+                steps[..step.min(steps.len())]
+                    .iter()
+                    .rev()
+                    .find(|f| f.side == side)
+                    .map_or(z0, |f| f.r_sole_w.z)
+            };
+            let want = [
+                last(Side::Right, initial.right.r_sole_w.z),
+                last(Side::Left, initial.left.r_sole_w.z),
+            ];
+            assert_eq!(
+                planned_sole_heights(Some(&plan), step),
+                [Some(want[0]), Some(want[1])],
+                "step {step}"
+            );
+        }
+        // The stairs really climb (the oracle is not all zeros).
+        assert!(planned_sole_heights(Some(&plan), 7)[1].unwrap() > 0.1);
+    }
+}
