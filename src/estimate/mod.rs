@@ -12,13 +12,16 @@
 //! 5. attitude ([`attitude`]): Mahony filter, gravity reference = accelerometer minus the base
 //!    acceleration seen by the stance-leg kinematics (`acc_compensation`; in world axes, both
 //!    through the same second-order low-pass), gated when
-//!    `| |g_m| − g | > acc_gate · g`; optional attitude-input "up" as a second reference;
+//!    `| |g_m| − g | > acc_gate · g`; optional attitude-input "up" as a second reference and
+//!    the attitude input's heading change as the yaw reference (`attitude_input_yaw_kp`; without
+//!    an input yaw is the gyro integral);
 //! 6. base position and velocity: IMU prediction `v̂ += (R̂ f + g) dt`,
 //!    `r̂ += v̂ dt + ½ a dt²`, then the complementary corrections towards the stance-leg
 //!    kinematics, `x̂ += α (x_kin − x̂)`, `α = 1 − exp(−2π f dt)` (`velocity_break_hz`,
 //!    `position_break_hz`; IHMC's "fusing frequencies"). A stance foot's world position is
 //!    frozen at its touch-down as the current estimate `r̂ + R̂ p_sole_b` (so a new anchor never
-//!    moves the estimate); each stance foot gives `r_kin = anchor − R̂ p_sole_b`,
+//!    moves the estimate), its height optionally the plan's foothold height
+//!    (`anchor_height_from_plan`: bounds the height drift); each stance foot gives `r_kin = anchor − R̂ p_sole_b`,
 //!    `v_kin = −ω × R̂ p_sole_b − R̂ J θ̇`, averaged with normal-force weights;
 //! 7. quality: non-finite estimate, speed bound, low-passed attitude innovation bound, two
 //!    stance feet disagreeing on the base position → [`EstimateError`] (a supervisor fault).
@@ -29,7 +32,7 @@ pub mod legs;
 
 use crate::model::Model;
 use crate::rbd::{RobotState, G_W};
-use attitude::{tilt_from_up, with_yaw_of, Attitude};
+use attitude::{heading, tilt_from_up, with_yaw_of, wrap_angle, Attitude};
 pub use contact::{ContactHysteresis, ContactMode};
 use glam::{DQuat, DVec3};
 pub use legs::{LegChain, LegError, SoleKin};
@@ -45,8 +48,13 @@ pub struct EstimatorConfig {
     /// Gyro-bias integral gain [1/s] (`b̂̇ = −k_b ω_mes`; `kp/4` is critically damped).
     pub gyro_bias_gain: f64,
     /// Mahony gain on the attitude-quaternion input's "up" (roll/pitch only) [rad/s]; 0 = the
-    /// input is ignored.
+    /// input's tilt is ignored.
     pub attitude_input_kp: f64,
+    /// Gain on the attitude-quaternion input's heading (yaw) [rad/s], relative to the input's
+    /// heading at its first sample (an AHRS without magnetometer has an arbitrary yaw origin);
+    /// the yaw gyro bias is then estimated too (`gyro_bias_gain`). 0, or no input (NaN
+    /// quaternion): yaw is the gyro integral.
+    pub attitude_input_yaw_kp: f64,
     /// The accelerometer corrects the attitude only while `| |g_m| − g | ≤ acc_gate · g`.
     pub acc_gate: f64,
     /// Subtract the base acceleration seen by the stance-leg kinematics from the
@@ -65,6 +73,15 @@ pub struct EstimatorConfig {
     pub contact_off_n: f64,
     /// First-order low-pass of the joint velocities [Hz]; 0 = off (measured θ̇ used as is).
     pub joint_velocity_cutoff_hz: f64,
+    /// At a touch-down, anchor the sole's height at the plan's foothold height
+    /// (`Measurements::plan_sole_z_*_w`: the robot knows the tread it steps on from its plan)
+    /// instead of the estimate's, when they differ by at most
+    /// `anchor_height_max_correction_m`; the base height then follows at `position_break_hz`.
+    /// Bounds the height drift (tilt error × step length per step) to one step's.
+    pub anchor_height_from_plan: bool,
+    /// Largest accepted touch-down height correction [m]; a larger one (the foot is not on
+    /// its planned tread) leaves the anchor at the estimate and is reported.
+    pub anchor_height_max_correction_m: f64,
     /// At the first update take roll and pitch from the accelerometer (yaw from the given pose).
     pub init_tilt_from_accelerometer: bool,
     /// Largest accepted measurement time step [s] (the first update has none).
@@ -83,6 +100,7 @@ impl Default for EstimatorConfig {
             attitude_kp: 1.0,
             gyro_bias_gain: 0.25,
             attitude_input_kp: 0.0,
+            attitude_input_yaw_kp: 1.0,
             acc_gate: 0.3,
             acc_compensation: true,
             acc_compensation_hz: 5.0,
@@ -92,6 +110,8 @@ impl Default for EstimatorConfig {
             contact_on_n: 10.0,
             contact_off_n: 4.0,
             joint_velocity_cutoff_hz: 0.0,
+            anchor_height_from_plan: true,
+            anchor_height_max_correction_m: 0.005,
             init_tilt_from_accelerometer: true,
             max_dt_s: 0.05,
             max_speed_mps: 1.5,
@@ -109,6 +129,7 @@ impl EstimatorConfig {
             ("attitude_kp", self.attitude_kp),
             ("gyro_bias_gain", self.gyro_bias_gain),
             ("attitude_input_kp", self.attitude_input_kp),
+            ("attitude_input_yaw_kp", self.attitude_input_yaw_kp),
             ("acc_gate", self.acc_gate),
             ("joint_velocity_cutoff_hz", self.joint_velocity_cutoff_hz),
         ];
@@ -129,6 +150,10 @@ impl EstimatorConfig {
             ),
             ("innovation_cutoff_hz", self.innovation_cutoff_hz),
             ("max_feet_disagreement_m", self.max_feet_disagreement_m),
+            (
+                "anchor_height_max_correction_m",
+                self.anchor_height_max_correction_m,
+            ),
         ];
         for (f, v) in pos {
             if !(v.is_finite() && v > 0.0) {
@@ -162,7 +187,9 @@ pub struct Measurements<const NJ: usize> {
     pub gyro_imu: DVec3,
     /// Accelerometer specific force `Rᵀ (a − g)`, IMU axes (m/s²; +9.81 z at rest).
     pub acc_imu: DVec3,
-    /// On-board attitude (IMU → world), when the IMU gives one; only its roll/pitch is fused.
+    /// On-board attitude (IMU → world), when the IMU gives one: its roll/pitch
+    /// (`attitude_input_kp`) and its heading change since its first sample
+    /// (`attitude_input_yaw_kp`) are fused.
     pub quat_imu_w: Option<DQuat>,
     /// Measured foot wrenches `[f; m]` (N, N·m), world-aligned, about the sole origins; the
     /// normal force is `f_z`.
@@ -171,6 +198,10 @@ pub struct Measurements<const NJ: usize> {
     /// The plan's stance feet at `t`.
     pub plan_stance_r: bool,
     pub plan_stance_l: bool,
+    /// The plan's sole height (world z, m) of each foot where it stands or will land (its
+    /// foothold), when known (`anchor_height_from_plan`).
+    pub plan_sole_z_r_w: Option<f64>,
+    pub plan_sole_z_l_w: Option<f64>,
 }
 
 impl<const NJ: usize> Default for Measurements<NJ> {
@@ -186,6 +217,8 @@ impl<const NJ: usize> Default for Measurements<NJ> {
             wrench_l_w: Vector6::zeros(),
             plan_stance_r: true,
             plan_stance_l: true,
+            plan_sole_z_r_w: None,
+            plan_sole_z_l_w: None,
         }
     }
 }
@@ -223,6 +256,13 @@ pub struct Quality {
     pub feet_disagreement_m: f64,
     /// Estimated gyro bias, IMU axes [rad/s].
     pub gyro_bias_imu: DVec3,
+    /// The attitude input's heading corrected the yaw this update.
+    pub yaw_input_used: bool,
+    /// Height correction (plan − estimate, m) of a touch-down anchor this update (0: none).
+    pub anchor_height_correction_m: f64,
+    /// A touch-down this update whose plan height differed from the estimate by more than
+    /// `anchor_height_max_correction_m` (anchored at the estimate).
+    pub anchor_height_rejected: bool,
 }
 
 /// The estimate: the controller's state plus the quality figures.
@@ -258,6 +298,9 @@ pub struct EstimatorState<const NJ: usize> {
     acc_lp: AccLowPass,
     alphas: Alphas,
     innovation_lp: DVec3,
+    /// Estimated heading minus the attitude input's heading at the input's first sample (the
+    /// input's yaw origin in the walk's frame); `None` until then.
+    yaw_input_offset: Option<f64>,
     t_prev: Option<f64>,
     out: Estimate<NJ>,
 }
@@ -334,6 +377,7 @@ impl<const NJ: usize> EstimatorState<NJ> {
             acc_lp: AccLowPass::default(),
             alphas: Alphas::default(),
             innovation_lp: DVec3::ZERO,
+            yaw_input_offset: None,
             t_prev: None,
             out: Estimate::default(),
         })
@@ -353,6 +397,7 @@ impl<const NJ: usize> EstimatorState<NJ> {
         self.hyst = [ContactHysteresis::default(); 2];
         self.acc_lp.valid = false;
         self.innovation_lp = DVec3::ZERO;
+        self.yaw_input_offset = None;
         self.t_prev = None;
     }
 
@@ -380,6 +425,12 @@ fn check_inputs<const NJ: usize>(m: &Measurements<NJ>) -> Result<(), EstimateErr
     finite_v("acc_imu", m.acc_imu)?;
     finite_s("wrench_r_w", m.wrench_r_w.as_slice())?;
     finite_s("wrench_l_w", m.wrench_l_w.as_slice())?;
+    if let Some(z) = m.plan_sole_z_r_w {
+        finite_s("plan_sole_z_r_w", &[z])?;
+    }
+    if let Some(z) = m.plan_sole_z_l_w {
+        finite_s("plan_sole_z_l_w", &[z])?;
+    }
     if let Some(q) = m.quat_imu_w {
         if !q.is_finite() {
             return Err(EstimateError::NonFinite {
@@ -517,10 +568,18 @@ pub fn update<'a, const NJ: usize>(
     let g = -G_W.z;
     let g_norm = g_meas_b.length();
     let acc_ok = g_norm > 1e-6 && (g_norm - g).abs() <= cfg.acc_gate * g;
+    let yaw_input = match m.quat_imu_w {
+        Some(q) if cfg.attitude_input_yaw_kp > 0.0 => Some(heading(q)),
+        _ => None,
+    };
+    let mut yaw_input_used = false;
     if first {
         if cfg.init_tilt_from_accelerometer && acc_ok {
             let tilt = tilt_from_up(g_meas_b / g_norm);
             est.att.quat_base_w = with_yaw_of(tilt, est.att.quat_base_w);
+        }
+        if let Some(psi_q) = yaw_input {
+            est.yaw_input_offset = Some(wrap_angle(heading(est.att.quat_base_w) - psi_q));
         }
     } else {
         let u = q_pred.inverse() * DVec3::Z;
@@ -533,6 +592,16 @@ pub fn update<'a, const NJ: usize>(
         if let (Some(q), true) = (m.quat_imu_w, cfg.attitude_input_kp > 0.0) {
             let up_q = q.inverse() * DVec3::Z;
             omega_mes += up_q.cross(u) * cfg.attitude_input_kp;
+        }
+        // Heading: a rate about world "up" (`u` in IMU axes) towards the input's heading in the
+        // walk's frame; the first sample with an input fixes its yaw origin.
+        if let Some(psi_q) = yaw_input {
+            let offset = *est
+                .yaw_input_offset
+                .get_or_insert_with(|| wrap_angle(heading(q_pred) - psi_q));
+            let e_yaw = wrap_angle(psi_q + offset - heading(q_pred));
+            omega_mes += u * (cfg.attitude_input_yaw_kp * e_yaw);
+            yaw_input_used = true;
         }
         est.att.correct(q_pred, omega_mes, cfg.gyro_bias_gain, dt);
     }
@@ -549,10 +618,22 @@ pub fn update<'a, const NJ: usize>(
     let mut r_kin = [DVec3::ZERO; 2];
     let mut r_kin_avg = DVec3::ZERO;
     let mut v_kin_w = DVec3::ZERO;
+    let plan_z = [m.plan_sole_z_r_w, m.plan_sole_z_l_w];
+    let (mut anchor_height_correction_m, mut anchor_height_rejected) = (0.0, false);
     for k in 0..2 {
         let p_w = rot * sole[k].p_sole_b;
         if contact[k] && !est.contact[k] {
-            est.anchor_w[k] = est.r_base_w + p_w;
+            let mut a = est.r_base_w + p_w;
+            if let (true, Some(z)) = (cfg.anchor_height_from_plan, plan_z[k]) {
+                let c = z - a.z;
+                if c.abs() <= cfg.anchor_height_max_correction_m {
+                    a.z = z;
+                    anchor_height_correction_m = c;
+                } else {
+                    anchor_height_rejected = true;
+                }
+            }
+            est.anchor_w[k] = a;
         }
         if contact[k] {
             r_kin[k] = est.anchor_w[k] - p_w;
@@ -628,6 +709,9 @@ pub fn update<'a, const NJ: usize>(
             attitude_innovation_deg: innovation_deg,
             feet_disagreement_m,
             gyro_bias_imu: est.att.gyro_bias_imu,
+            yaw_input_used,
+            anchor_height_correction_m,
+            anchor_height_rejected,
         },
     };
     Ok(&est.out)
