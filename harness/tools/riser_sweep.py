@@ -1,12 +1,17 @@
-"""Riser sweep (docs/walking.md "Stairs of other risers"): the paper's stairs layout (70 mm
-steps, 6 up, 1 level, 6 down, boxes 0.10 × 0.10 m, 9 mm ahead, y = ±0.05 m) as an explicit
-`[walk]` footstep list with riser r = 20, 30, … mm, walked in pybullet (paper gains) until one
-fails; prints one row per riser with the first fault and the limiting figures.
+"""Riser sweep (docs/walking.md "Stairs of any riser"): the paper's stairs layout (70 mm steps,
+6 up, 1 level, 6 down, boxes 0.10 × 0.10 m, 9 mm ahead, y = ±0.05 m) as an explicit `[walk]`
+footstep list with riser r = 20, 30, … mm, walked in pybullet until one fails; prints one row per
+riser with the first fault and the limiting figures, and writes `sweep.json`.
 
-    PYTHONPATH=harness python harness/tools/riser_sweep.py [--max-mm 60] [--out out/riser_sweep]
+    PYTHONPATH=harness python harness/tools/riser_sweep.py [--max-mm 80] [--setting paper|defaults]
+        [--drop 1.0] [--edge-clearance 0.01] [--swing-height 0.01] [--out out/riser_sweep]
 
-The reach and step-height limits are lifted (`[walk.limits]`) so that the walk, not the
-validation, shows what fails; the planned leg extension is printed beside it.
+Settings: `paper` = the paper's gains, the ground-truth base, ideal sensors; `defaults` = the
+daemon's defaults (robust gains, kinematic-inertial estimator) on the plant's realistic sensors.
+The walk uses the edge clearance and the CoM drop per tread (`edge_clearance`, `tread_com_drop`);
+`--drop 0 --edge-clearance -1` is the paper's swing and CoM height (the sweep before them). The
+reach and step-height limits are lifted (`[walk.limits]`) so that the walk, not the validation,
+shows what fails; the planned leg extension and the planned edge margins are printed beside it.
 """
 import argparse
 import json
@@ -16,14 +21,28 @@ from dcmwalk_harness import walk as W
 from dcmwalk_harness.scenarios import load_plan
 
 LEVELS = (0, 1, 2, 3, 4, 5, 6, 6, 5, 4, 3, 2, 1, 0, 0)  # tread level under footstep k = 1..15
+SETTINGS = {
+    "paper": dict(control={"preset": "paper"}, sensors="ideal", extra_config={"estimator": "ground_truth"}),
+    "defaults": dict(control=None, sensors="realistic", extra_config=None),
+}
 
 
-def stairs_toml(riser, clearance=0.010, step=0.07, box=0.10, ahead=0.009, box_y=0.05, y=0.039):
-    out = ["[walk]", "t_step = 0.8", "t_ds = 0.2", f"swing_height = {clearance}", "crouch = \"deep\"",
-           "[walk.limits]", "max_leg_extension = 1.0", "max_step_height = 0.2", ""]
+def stairs_toml(riser, swing_height=0.010, edge_clearance=0.010, drop=1.0, step=0.07, box=0.10, ahead=0.009,
+                box_y=0.05, y=0.039, lift_limits=True):
+    """The `[walk]` TOML of the paper's stairs layout with riser `riser` (m); `edge_clearance` < 0:
+    none (the paper's swing)."""
+    out = ["[walk]", "t_step = 0.8", "t_ds = 0.2", f"swing_height = {swing_height}", "crouch = \"deep\""]
+    if edge_clearance >= 0:
+        out.append(f"edge_clearance = {edge_clearance}")
+    if drop > 0:
+        out.append(f"tread_com_drop = {drop}")
+    if lift_limits:
+        out += ["[walk.limits]", "max_leg_extension = 1.0", "max_step_height = 0.2", "max_swing_height = 0.2",
+                "max_com_offset = 0.2"]
+    out.append("")
     side = "left"
     for k in range(1, len(LEVELS) + 2):
-        lvl = LEVELS[min(k, len(LEVELS)) - 1] if k <= len(LEVELS) else 0
+        lvl = LEVELS[min(k, len(LEVELS)) - 1]
         x = step * min(k, len(LEVELS))
         out += ["[[walk.footsteps]]", f"side = \"{side}\"", f"x = {x:.4f}", f"y = {y if side == 'left' else -y}",
                 f"z = {riser * lvl:.4f}", ""]
@@ -34,33 +53,55 @@ def stairs_toml(riser, clearance=0.010, step=0.07, box=0.10, ahead=0.009, box_y=
     return "\n".join(out)
 
 
+def limiting_factor(s):
+    """The first failure of a walk in words, from the daemon's first fault and the run's figures."""
+    if not s["fell"] and s["plan_finished"] and s["first_fault"] is None:
+        return None
+    return {"first_fault": s["first_fault"], "first_fault_t_s": s.get("first_fault_t_s"),
+            "fell_at_s": s["fell_at_s"], "steps": f"{s['steps_completed']}/{s['steps_planned']}"}
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--min-mm", type=int, default=20)
-    ap.add_argument("--max-mm", type=int, default=60)
+    ap.add_argument("--max-mm", type=int, default=80)
+    ap.add_argument("--setting", choices=sorted(SETTINGS), default="paper")
+    ap.add_argument("--drop", type=float, default=1.0, help="tread_com_drop (0: the paper's CoM height)")
+    ap.add_argument("--edge-clearance", type=float, default=0.010, help="m; < 0: none (the paper's swing)")
+    ap.add_argument("--swing-height", type=float, default=0.010)
+    ap.add_argument("--keep-going", action="store_true", help="do not stop at the first failing riser")
     ap.add_argument("--out", default=os.path.join(W.ROOT, "out", "riser_sweep"))
     a = ap.parse_args()
     W.build_daemon(quiet=True)
+    setting = SETTINGS[a.setting]
     rows = []
     for mm in range(a.min_mm, a.max_mm + 1, 10):
-        d = os.path.join(a.out, f"r{mm}")
+        d = os.path.join(a.out, a.setting, f"r{mm}")
         os.makedirs(d, exist_ok=True)
         f = os.path.join(d, "walk.toml")
         with open(f, "w") as fh:
-            fh.write(stairs_toml(mm * 1e-3))
+            fh.write(stairs_toml(mm * 1e-3, a.swing_height, a.edge_clearance, a.drop))
         plan = load_plan(f)
-        s = W.walk(f, d, plots=False, progress=False, build=False)
-        row = {"riser_mm": mm, "leg_ext": plan.raw["max_leg_extension"], "fell": s["fell"],
-               "fell_at_s": s["fell_at_s"], "steps": f"{s['steps_completed']}/{s['steps_planned']}",
-               "first_fault": s["first_fault"], "max_tau_ratio": s["max_torque_ratio"],
-               "max_tau_joint": s["max_torque_joint"], "max_qd_ratio": s["max_joint_velocity_ratio"],
-               "max_qd_joint": s.get("max_joint_velocity_joint"), "min_tread_margin_m": s.get("min_tread_margin_m"),
-               "max_tilt_deg": s["max_base_tilt_deg"]}
+        steps = plan.raw["footsteps"]
+        s = W.walk(f, d, plots=False, progress=False, build=False, control=setting["control"],
+                   sensors=setting["sensors"], extra_config=setting["extra_config"])
+        row = {"riser_mm": mm, "setting": s["setting"], "leg_ext": plan.raw["max_leg_extension"],
+               "min_edge_margin_planned_m": min((x["edge_margin"] for x in steps if x.get("edge_margin") is not None),
+                                                default=None),
+               "max_swing_height_m": max(x["swing_height"] for x in steps),
+               "min_com_dz_m": min(x["com_dz"] for x in steps),
+               "fell": s["fell"], "fell_at_s": s["fell_at_s"], "plan_finished": s["plan_finished"],
+               "steps": f"{s['steps_completed']}/{s['steps_planned']}",
+               "first_fault": s["first_fault"], "first_fault_t_s": s.get("first_fault_t_s"),
+               "max_tau_ratio": s["max_torque_ratio"], "max_tau_joint": s["max_torque_joint"],
+               "max_qd_ratio": s["max_joint_velocity_ratio"], "max_qd_joint": s.get("max_joint_velocity_joint"),
+               "min_tread_margin_m": s.get("min_tread_margin_m"), "max_touchdown_error_m": s["max_touchdown_error_m"],
+               "max_tilt_deg": s["max_base_tilt_deg"], "limiting": limiting_factor(s)}
         rows.append(row)
         print(json.dumps(row), flush=True)
-        if s["fell"] or not s["plan_finished"]:
+        if row["limiting"] is not None and not a.keep_going:
             break
-    with open(os.path.join(a.out, "sweep.json"), "w") as fh:
+    with open(os.path.join(a.out, a.setting, "sweep.json"), "w") as fh:
         json.dump(rows, fh, indent=1)
 
 

@@ -218,7 +218,7 @@ impl PlanParams {
     }
 }
 
-/// Timing and swing of one footstep (see [`Plan::with_timing`]).
+/// Timing, swing and stance height of one footstep (see [`Plan::with_timing`]).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct StepTiming {
     /// VRP segment of this step (s), double support included.
@@ -226,6 +226,11 @@ pub struct StepTiming {
     /// Double support before this step's swing (s).
     pub t_ds: f64,
     pub swing: SwingProfile,
+    /// CoM height offset while the robot stands on this footstep (m; 0 = the paper's z̄ above
+    /// the stance sole): the VRP of the next step's stance segment (the final rest for the last
+    /// footstep) sits `z̄ + com_dz` above this sole; ω_X stays sqrt(g / z̄) (docs/walking.md
+    /// "CoM height per tread").
+    pub com_dz: f64,
 }
 
 impl StepTiming {
@@ -235,6 +240,7 @@ impl StepTiming {
             t_step: p.t_step,
             t_ds: p.t_ds,
             swing: p.swing,
+            com_dz: 0.0,
         }
     }
 
@@ -259,6 +265,9 @@ impl StepTiming {
                     return bad("swing height/clearance", h, "must be finite and >= 0");
                 }
             }
+        }
+        if !self.com_dz.is_finite() {
+            return bad("com_dz", self.com_dz, "must be finite");
         }
         Ok(())
     }
@@ -397,6 +406,8 @@ impl Plan {
     /// step i's VRP segment lasts `t_step`; the double support before its swing lasts `t_ds`
     /// (the blend from the previous segment, `α_DS t_ds` before and `(1 − α_DS) t_ds` after
     /// the transition); the last step's `t_ds` also sets the `α_DS t_ds` before the last blend.
+    /// `timing[i].com_dz` raises (or lowers) the VRP of the stance on `footsteps[i]` (the next
+    /// step's segment; the final rest for the last footstep); the first stance has 0.
     /// `params.t_step`, `t_ds`, `swing` are not used (only through [`Plan::new`]).
     pub fn with_timing(
         params: &PlanParams,
@@ -447,9 +458,10 @@ impl Plan {
         // VRP of a stance foot: z̄ above its sole frame + the CoM offset (+ heel/toe shift).
         // The sole frame, not the sole-rectangle centre 9 mm ahead (method.md §10; the
         // constant CoM offset, −12 mm in x for HOAP-2, dominates that difference anyway).
-        let vrp_of = |f: &Footstep, local_x: f64, inward: f64| {
+        // `dz`: the CoM height offset of that stance ([`StepTiming::com_dz`]).
+        let vrp_of = |f: &Footstep, local_x: f64, inward: f64, dz: f64| {
             let rot = rot_z(f.yaw);
-            let shift = rot * Vector3::new(local_x, -f.side.sign() * inward, 0.0);
+            let shift = rot * Vector3::new(local_x, -f.side.sign() * inward, dz);
             f.r_sole_w + z_up + offset + shift
         };
 
@@ -521,11 +533,15 @@ impl Plan {
             plan.placed[i + 1] = placed;
 
             // The VRP segment(s) of step i: support on the foot that does not swing.
-            let stance = if i == 0 { stance0 } else { footsteps[i - 1] };
+            let (stance, dz) = if i == 0 {
+                (stance0, 0.0)
+            } else {
+                (footsteps[i - 1], timing[i - 1].com_dz)
+            };
             match params.heel_to_toe {
                 None => {
                     plan.waypoints[plan.n_waypoints] = Waypoint {
-                        r_vrp_w: vrp_of(&stance, 0.0, 0.0),
+                        r_vrp_w: vrp_of(&stance, 0.0, 0.0, dz),
                         duration: st.t_step,
                         blend_after_start: after,
                         blend_before_end: before,
@@ -536,13 +552,13 @@ impl Plan {
                     // Heel→toe transition in the middle of the single support.
                     let half = 0.5 * ht.blend;
                     plan.waypoints[plan.n_waypoints] = Waypoint {
-                        r_vrp_w: vrp_of(&stance, ht.heel_x, ht.inward),
+                        r_vrp_w: vrp_of(&stance, ht.heel_x, ht.inward, dz),
                         duration: after + 0.5 * t_ss,
                         blend_after_start: after,
                         blend_before_end: half,
                     };
                     plan.waypoints[plan.n_waypoints + 1] = Waypoint {
-                        r_vrp_w: vrp_of(&stance, ht.toe_x, ht.inward),
+                        r_vrp_w: vrp_of(&stance, ht.toe_x, ht.inward, dz),
                         duration: before + 0.5 * t_ss,
                         blend_after_start: half,
                         blend_before_end: before,
@@ -552,7 +568,7 @@ impl Plan {
             }
             t_start += st.t_step;
         }
-        let z_final = Vector3::new(0.0, 0.0, params.z_bar);
+        let z_final = Vector3::new(0.0, 0.0, params.z_bar + timing[n - 1].com_dz);
         plan.r_vrp_final_w = placed.midpoint_w() + z_final + offset;
 
         let nw = plan.n_waypoints;

@@ -12,7 +12,7 @@ use super::footsteps::{
     flat, stairs, stairs_boxes, FlatParams, Footstep, InitialFeet, Side, StairBox, StairsParams,
     SOLE_HALF_WIDTH, SOLE_X_MAX, SOLE_X_MIN,
 };
-use super::swing::{rot_z, SwingProfile};
+use super::swing::{rot_z, SwingProfile, SwingTrajectory};
 use super::{HeelToe, Plan, PlanError, PlanParams, StepTiming, MAX_STEPS};
 use crate::model::{Model, ModelError};
 use crate::rbd::{frame_placement, kinematics, Data, RobotState};
@@ -47,6 +47,13 @@ pub struct FootstepSpec {
     pub t_ds: Option<f64>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub swing_height: Option<f64>,
+    /// Edge clearance of this footstep's swing (m; default `walk.edge_clearance`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub edge_clearance: Option<f64>,
+    /// CoM height offset while standing on this footstep (m; default from
+    /// `walk.tread_com_drop`): [`StepTiming::com_dz`].
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub com_dz: Option<f64>,
 }
 
 /// One terrain box (`[[walk.terrain]]`), standing on the ground: bottom-face centre (world, m),
@@ -79,6 +86,8 @@ pub struct WalkLimits {
     pub min_single_support: f64,
     /// Highest swing apex / clearance (m).
     pub max_swing_height: f64,
+    /// Largest |CoM height offset| of a stance (`com_dz`, `tread_com_drop`) (m).
+    pub max_com_offset: f64,
 }
 
 impl Default for WalkLimits {
@@ -92,6 +101,7 @@ impl Default for WalkLimits {
             max_leg_extension: 0.95,
             min_single_support: 0.15,
             max_swing_height: 0.08,
+            max_com_offset: 0.08,
         }
     }
 }
@@ -136,6 +146,16 @@ pub struct WalkConfig {
     /// Heel-to-toe VRP shift (method.md §3); default false.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub heel_to_toe: Option<bool>,
+    /// Edge clearance (m; default none = the swing as given): while the swing foot moves, its
+    /// sole stays this far above the top of every terrain box whose edge it straddles; the
+    /// swing height is raised to the lowest that achieves it ([`swing_height_for_clearance`]).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub edge_clearance: Option<f64>,
+    /// CoM drop per tread, a fraction in [0, 1] (default 0 = the paper: z̄ above the stance
+    /// sole): standing on a footstep, the CoM is lowered by this fraction of the height by
+    /// which that sole is above the lower of the next swing's lift-off and touch-down soles.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub tread_com_drop: Option<f64>,
     /// Explicit footsteps in order (sides alternate); the last two form the end stance.
     #[serde(skip_serializing_if = "Vec::is_empty")]
     pub footsteps: Vec<FootstepSpec>,
@@ -360,8 +380,16 @@ impl ResolvedWalk {
     }
 }
 
-/// A footstep with its optional `t_step`, `t_ds`, `swing_height`.
-type StepSpec = (Footstep, Option<f64>, Option<f64>, Option<f64>);
+/// A footstep with its optional per-step fields.
+#[derive(Clone, Copy, Debug, Default)]
+struct StepSpec {
+    f: Option<Footstep>,
+    t_step: Option<f64>,
+    t_ds: Option<f64>,
+    swing_height: Option<f64>,
+    edge_clearance: Option<f64>,
+    com_dz: Option<f64>,
+}
 
 /// Paper flat defaults of the timing fields.
 const T_STEP: f64 = 0.5;
@@ -393,12 +421,16 @@ fn corners(f: &Footstep) -> [[f64; 2]; 4] {
     local.map(|[x, y]| [f.r_sole_w.x + c * x - s * y, f.r_sole_w.y + s * x + c * y])
 }
 
-/// Gap between two convex quadrilaterals by separating axes (m; < 0: they overlap, then
-/// minus the smallest penetration).
+/// Gap between the sole rectangles of two footsteps ([`quad_gap`]).
 pub fn sole_gap(a: &Footstep, b: &Footstep) -> f64 {
-    let (ca, cb) = (corners(a), corners(b));
+    quad_gap(&corners(a), &corners(b))
+}
+
+/// Gap between two convex quadrilaterals (corners in order) by separating axes (m; < 0: they
+/// overlap, then minus the smallest penetration).
+pub fn quad_gap(ca: &[[f64; 2]; 4], cb: &[[f64; 2]; 4]) -> f64 {
     let mut gap = f64::NEG_INFINITY;
-    for poly in [&ca, &cb] {
+    for poly in [ca, cb] {
         for i in 0..4 {
             let (p, q) = (poly[i], poly[(i + 1) % 4]);
             let n = [q[1] - p[1], p[0] - q[0]];
@@ -411,11 +443,147 @@ pub fn sole_gap(a: &Footstep, b: &Footstep) -> f64 {
                         (lo.min(d), hi.max(d))
                     })
             };
-            let ((alo, ahi), (blo, bhi)) = (proj(&ca), proj(&cb));
+            let ((alo, ahi), (blo, bhi)) = (proj(ca), proj(cb));
             gap = gap.max((blo - ahi).max(alo - bhi));
         }
     }
     gap
+}
+
+/// The foot each footstep's swing lifts off from (the initial foot or that side's previous
+/// footstep).
+fn swing_origins(initial: &InitialFeet, steps: &[Footstep]) -> Vec<Footstep> {
+    let mut placed = *initial;
+    steps
+        .iter()
+        .map(|f| {
+            let from = *placed.foot(f.side);
+            match f.side {
+                Side::Left => placed.left = *f,
+                Side::Right => placed.right = *f,
+            }
+            from
+        })
+        .collect()
+}
+
+/// Samples per swing of the clearance analysis (u = j / N, j = 0…N).
+const CLEARANCE_SAMPLES: usize = 1000;
+/// Sole below a tread top it lies fully over by at most this is not a penetration (m; the
+/// terrain check's tolerance of a footstep on its tread).
+const TREAD_TOL: f64 = 1e-4;
+
+/// How a sole rectangle (corners) lies over a box's footprint: `None` apart (or touching),
+/// `Some(true)` straddling one of its edges, `Some(false)` fully over its top face.
+fn over_box(c: &[[f64; 2]; 4], b: &StairBox) -> Option<bool> {
+    let (hx, hy) = (0.5 * b.size[0], 0.5 * b.size[1]);
+    let (cx, cy) = (b.centre_w.x, b.centre_w.y);
+    let bc = [
+        [cx - hx, cy - hy],
+        [cx + hx, cy - hy],
+        [cx + hx, cy + hy],
+        [cx - hx, cy + hy],
+    ];
+    if quad_gap(c, &bc) >= -1e-9 {
+        return None;
+    }
+    let inside = c
+        .iter()
+        .all(|p| (p[0] - cx).abs() <= hx + 1e-9 && (p[1] - cy).abs() <= hy + 1e-9);
+    Some(!inside)
+}
+
+/// The sole along a swing above the terrain (m; +∞ where no box is concerned): `edge`, the
+/// smallest height of the sole above the top of a box whose edge its rectangle straddles, and
+/// `tread`, above the top of a box it lies fully over (< 0: it enters the box).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SwingClearance {
+    pub edge: f64,
+    /// Swing phase u ∈ [0, 1] of `edge`.
+    pub u_edge: f64,
+    pub tread: f64,
+}
+
+/// [`SwingClearance`] of `swing` over `boxes` ([`CLEARANCE_SAMPLES`] samples of its time).
+pub fn swing_clearance(swing: &SwingTrajectory, boxes: &[StairBox]) -> SwingClearance {
+    let mut out = SwingClearance {
+        edge: f64::INFINITY,
+        u_edge: 0.0,
+        tread: f64::INFINITY,
+    };
+    let dur = swing.t_touch - swing.t_lift;
+    for j in 0..=CLEARANCE_SAMPLES {
+        let u = j as f64 / CLEARANCE_SAMPLES as f64;
+        let r = swing.eval(swing.t_lift + u * dur);
+        let c = corners(&Footstep {
+            side: swing.to.side,
+            r_sole_w: r.r_w,
+            yaw: r.yaw,
+        });
+        for b in boxes {
+            let dz = r.r_w.z - b.top_z();
+            match over_box(&c, b) {
+                Some(true) if dz < out.edge => {
+                    out.edge = dz;
+                    out.u_edge = u;
+                }
+                Some(false) => out.tread = out.tread.min(dz),
+                _ => {}
+            }
+        }
+    }
+    out
+}
+
+/// The lowest height `h` of `profile` (its `height` / `clearance`) with which the swing from
+/// `from` to `to` keeps its sole `edge_clearance` above every box edge it straddles and does not
+/// enter a box it lies over ([`swing_clearance`], same samples); +∞ when no height does (an
+/// edge straddled at lift-off or touch-down, where the profile cannot rise). The sole height
+/// is affine in `h` at every u, with the horizontal path independent of `h` (both profiles).
+pub fn swing_height_for_clearance(
+    from: &Footstep,
+    to: &Footstep,
+    profile: SwingProfile,
+    boxes: &[StairBox],
+    edge_clearance: f64,
+) -> f64 {
+    let with = |h: f64| SwingTrajectory {
+        from: *from,
+        to: *to,
+        t_lift: 0.0,
+        t_touch: 1.0,
+        profile: match profile {
+            SwingProfile::Bump { .. } => SwingProfile::Bump { height: h },
+            SwingProfile::LiftAcrossLower { .. } => SwingProfile::LiftAcrossLower { clearance: h },
+        },
+    };
+    let (s0, s1) = (with(0.0), with(1.0));
+    let mut need = 0.0_f64;
+    for j in 0..=CLEARANCE_SAMPLES {
+        let u = j as f64 / CLEARANCE_SAMPLES as f64;
+        let (r0, r1) = (s0.eval(u), s1.eval(u));
+        let (z0, g) = (r0.r_w.z, r1.r_w.z - r0.r_w.z);
+        let c = corners(&Footstep {
+            side: to.side,
+            r_sole_w: r0.r_w,
+            yaw: r0.yaw,
+        });
+        for b in boxes {
+            let (min_z, tol) = match over_box(&c, b) {
+                Some(true) => (b.top_z() + edge_clearance, 0.0),
+                Some(false) => (b.top_z(), TREAD_TOL),
+                None => continue,
+            };
+            if z0 >= min_z - tol {
+                continue;
+            }
+            if g <= 1e-12 {
+                return f64::INFINITY;
+            }
+            need = need.max((min_z - z0) / g);
+        }
+    }
+    need
 }
 
 fn wrap_deg(a: f64) -> f64 {
@@ -469,6 +637,8 @@ impl WalkConfig {
             ("t_ds", self.t_ds.is_some()),
             ("swing_height", self.swing_height.is_some()),
             ("heel_to_toe", self.heel_to_toe.is_some()),
+            ("edge_clearance", self.edge_clearance.is_some()),
+            ("tread_com_drop", self.tread_com_drop.is_some()),
         ];
         if let Some(p) = self.preset {
             let other = gait
@@ -519,10 +689,29 @@ impl WalkConfig {
             height: swing_height,
         };
         params.heel_to_toe = self.heel_to_toe.unwrap_or(false).then(HeelToe::default);
+        let edge_clearance = match self.edge_clearance {
+            Some(c) if !(c.is_finite() && c >= 0.0) => {
+                return Err(field(
+                    "edge_clearance",
+                    format!("{c}: must be finite and >= 0"),
+                ))
+            }
+            c => c,
+        };
+        let drop = finite("tread_com_drop", self.tread_com_drop.unwrap_or(0.0))?;
+        if !(0.0..=1.0).contains(&drop) {
+            return Err(field(
+                "tread_com_drop",
+                format!("{drop}: must be in [0, 1]"),
+            ));
+        }
         let specs: Vec<StepSpec> = if self.footsteps.is_empty() {
             self.gait_footsteps(initial)?
                 .into_iter()
-                .map(|f| (f, None, None, None))
+                .map(|f| StepSpec {
+                    f: Some(f),
+                    ..Default::default()
+                })
                 .collect()
         } else {
             self.list_footsteps()?
@@ -537,29 +726,73 @@ impl WalkConfig {
                 format!("{} footsteps exceed the capacity {MAX_STEPS}", specs.len()),
             ));
         }
-        let footsteps: Vec<Footstep> = specs.iter().map(|s| s.0).collect();
+        let footsteps: Vec<Footstep> = specs.iter().filter_map(|s| s.f).collect();
+        let froms = swing_origins(initial, &footsteps);
         let mut timing = Vec::with_capacity(specs.len());
-        let mut placed = *initial;
-        for (f, ts, td, sh) in specs.iter() {
-            let from = *placed.foot(f.side);
-            let h = sh.unwrap_or(swing_height);
+        for (i, (sp, f)) in specs.iter().zip(&footsteps).enumerate() {
+            let from = froms[i];
+            let h = sp.swing_height.unwrap_or(swing_height);
             let swing = if (f.r_sole_w.z - from.r_sole_w.z).abs() > STEP_Z_MIN {
                 SwingProfile::LiftAcrossLower { clearance: h }
             } else {
                 SwingProfile::Bump { height: h }
             };
-            timing.push(StepTiming {
-                t_step: ts.unwrap_or(t_step),
-                t_ds: td.unwrap_or(t_ds),
-                swing,
-            });
-            match f.side {
-                Side::Left => placed.left = *f,
-                Side::Right => placed.right = *f,
+            // Standing on f: lowered by `drop` × its height above the lower sole of the next swing.
+            let auto_dz = match (footsteps.get(i + 1), froms.get(i + 1)) {
+                (Some(to), Some(from)) => {
+                    let low = to.r_sole_w.z.min(from.r_sole_w.z);
+                    -drop * (f.r_sole_w.z - low).max(0.0)
+                }
+                _ => 0.0,
+            };
+            let com_dz = sp.com_dz.unwrap_or(auto_dz);
+            if com_dz.abs() > self.limits.max_com_offset {
+                return Err(step_err(
+                    i + 1,
+                    format!(
+                        "CoM height offset {com_dz:.3} m exceeds limits.max_com_offset = {} m",
+                        self.limits.max_com_offset
+                    ),
+                ));
             }
+            timing.push(StepTiming {
+                t_step: sp.t_step.unwrap_or(t_step),
+                t_ds: sp.t_ds.unwrap_or(t_ds),
+                swing,
+                com_dz,
+            });
         }
         self.check_steps(initial, &footsteps, &timing, &params, reach)?;
         let terrain = self.terrain_boxes(initial, &footsteps)?;
+        for (i, sp) in specs.iter().enumerate() {
+            let Some(c) = sp.edge_clearance.or(edge_clearance) else {
+                continue;
+            };
+            let (from, to) = (froms[i], footsteps[i]);
+            let h0 = match timing[i].swing {
+                SwingProfile::Bump { height: h }
+                | SwingProfile::LiftAcrossLower { clearance: h } => h,
+            };
+            let need = swing_height_for_clearance(&from, &to, timing[i].swing, &terrain, c);
+            let max = self.limits.max_swing_height;
+            if need > max {
+                return Err(step_err(
+                    i + 1,
+                    if need.is_finite() {
+                        format!("edge_clearance = {c} m needs a swing height of {need:.4} m > limits.max_swing_height = {max} m")
+                    } else {
+                        format!("edge_clearance = {c} m cannot be met by this swing at any height (an edge is straddled where the profile cannot rise)")
+                    },
+                ));
+            }
+            let h = h0.max(need);
+            timing[i].swing = match timing[i].swing {
+                SwingProfile::Bump { .. } => SwingProfile::Bump { height: h },
+                SwingProfile::LiftAcrossLower { .. } => {
+                    SwingProfile::LiftAcrossLower { clearance: h }
+                }
+            };
+        }
         Ok(ResolvedWalk {
             preset: None,
             initial: *initial,
@@ -618,6 +851,7 @@ impl WalkConfig {
             ("limits.max_leg_extension", l.max_leg_extension),
             ("limits.min_single_support", l.min_single_support),
             ("limits.max_swing_height", l.max_swing_height),
+            ("limits.max_com_offset", l.max_com_offset),
         ] {
             if !(v.is_finite() && v > 0.0) {
                 return Err(field(name, format!("{v}: must be finite and > 0")));
@@ -734,6 +968,8 @@ impl WalkConfig {
                 ("t_step", s.t_step),
                 ("t_ds", s.t_ds),
                 ("swing_height", s.swing_height),
+                ("edge_clearance", s.edge_clearance),
+                ("com_dz", s.com_dz),
             ] {
                 if let Some(v) = v {
                     if !v.is_finite() {
@@ -741,16 +977,23 @@ impl WalkConfig {
                     }
                 }
             }
-            out.push((
-                Footstep {
+            if let Some(c) = s.edge_clearance {
+                if c < 0.0 {
+                    return Err(step_err(k, format!("`edge_clearance` = {c}: must be >= 0")));
+                }
+            }
+            out.push(StepSpec {
+                f: Some(Footstep {
                     side: s.side,
                     r_sole_w: Vector3::new(s.x, s.y, s.z),
                     yaw: s.yaw_deg.to_radians(),
-                },
-                s.t_step,
-                s.t_ds,
-                s.swing_height,
-            ));
+                }),
+                t_step: s.t_step,
+                t_ds: s.t_ds,
+                swing_height: s.swing_height,
+                edge_clearance: s.edge_clearance,
+                com_dz: s.com_dz,
+            });
         }
         Ok(out)
     }
@@ -864,7 +1107,9 @@ impl WalkConfig {
                 Side::Left => placed.left = *f,
                 Side::Right => placed.right = *f,
             }
-            check_reach(k, &placed, reach, lim.max_leg_extension)?;
+            let dz_before = if i == 0 { 0.0 } else { timing[i - 1].com_dz };
+            let dz = 0.5 * (dz_before + st.com_dz);
+            check_reach(k, &placed, reach, lim.max_leg_extension, dz)?;
         }
         Ok(())
     }
@@ -966,13 +1211,14 @@ fn support_height(boxes: &[StairBox], f: &Footstep, ground: f64) -> f64 {
         .fold(ground, f64::max)
 }
 
-/// Both hips (above the feet midpoint at the posture's height, turned with the mean yaw) within
-/// `max_ext` of the straight leg from their ankles.
+/// Both hips (above the feet midpoint at the posture's height + `com_dz`, turned with the mean
+/// yaw) within `max_ext` of the straight leg from their ankles.
 fn check_reach(
     k: usize,
     placed: &InitialFeet,
     reach: &LegReach,
     max_ext: f64,
+    com_dz: f64,
 ) -> Result<(), WalkError> {
     let mid = placed.midpoint_w();
     let dyaw = wrap_deg((placed.left.yaw - placed.right.yaw).to_degrees()).to_radians();
@@ -981,7 +1227,7 @@ fn check_reach(
     for f in [&placed.left, &placed.right] {
         let hip = mid
             + rot * Vector3::new(reach.hip_ahead, f.side.sign() * reach.hip_half_width, 0.0)
-            + Vector3::new(0.0, 0.0, reach.hip_height);
+            + Vector3::new(0.0, 0.0, reach.hip_height + com_dz);
         let ankle = f.r_sole_w + Vector3::new(0.0, 0.0, reach.ankle_height);
         let d = (hip - ankle).norm();
         if d > max_ext * reach.leg_length {
@@ -1069,7 +1315,8 @@ fn side_name(s: Side) -> &'static str {
 impl ResolvedWalk {
     /// The walk as JSON (`dcmwalk plan --json`; the plant's terrain and the harness checks):
     /// `{"preset", "initial": [{side, r_sole_w, yaw}…], "footsteps": [{k, side, r_sole_w,
-    /// yaw, t_step, t_ds, swing, swing_height, t_lift, t_touch}…], "duration", "frame"
+    /// yaw, t_step, t_ds, swing, swing_height, com_dz, t_lift, t_touch, with terrain also
+    /// edge_margin, tread_margin ([`swing_clearance`]; null: none)}…], "duration", "frame"
     /// (`world` | `initial_feet`), "sole": {x_min, x_max, half_width}, "terrain": [{centre,
     /// size, height}…]}` (world, m, rad, s; `centre` = bottom-face centre).
     pub fn to_json(&self, plan: Option<&Plan>) -> serde_json::Value {
@@ -1092,9 +1339,16 @@ impl ResolvedWalk {
                 v["t_ds"] = json!(t.t_ds);
                 v["swing"] = json!(kind);
                 v["swing_height"] = json!(h);
+                v["com_dz"] = json!(t.com_dz);
                 if let Some(s) = swings.get(i) {
                     v["t_lift"] = json!(s.t_lift);
                     v["t_touch"] = json!(s.t_touch);
+                    if !self.terrain.is_empty() {
+                        let c = swing_clearance(s, &self.terrain);
+                        let fin = |x: f64| x.is_finite().then_some(x);
+                        v["edge_margin"] = json!(fin(c.edge));
+                        v["tread_margin"] = json!(fin(c.tread));
+                    }
                 }
                 v
             })
