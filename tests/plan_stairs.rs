@@ -88,20 +88,29 @@ fn over_box_axis_aligned(r: &Vector3<f64>, b: &StairBox) -> Option<bool> {
     Some(!inside)
 }
 
-/// Smallest sole height above a straddled box top over 20 001 samples.
+/// Smallest sole height above a straddled box top over 20 001 samples (the box under the
+/// lift-off sole excluded: it must only not be entered, `dense_margins`).
 fn dense_edge_margin(s: &SwingTrajectory, boxes: &[StairBox]) -> f64 {
+    dense_margins(s, boxes).0
+}
+
+/// (edge margin, smallest height above a box top the sole is fully over or lifts off from).
+fn dense_margins(s: &SwingTrajectory, boxes: &[StairBox]) -> (f64, f64) {
     let n = 20_000;
-    let mut m = f64::INFINITY;
+    let (mut m, mut tread) = (f64::INFINITY, f64::INFINITY);
     for j in 0..=n {
         let t = s.t_lift + (s.t_touch - s.t_lift) * j as f64 / n as f64;
         let r = s.eval(t).r_w;
         for b in boxes {
-            if over_box_axis_aligned(&r, b) == Some(true) {
-                m = m.min(r.z - b.top_z());
+            let lift_off_box = over_box_axis_aligned(&s.from.r_sole_w, b).is_some();
+            match over_box_axis_aligned(&r, b) {
+                Some(true) if !lift_off_box => m = m.min(r.z - b.top_z()),
+                Some(_) => tread = tread.min(r.z - b.top_z()),
+                None => {}
             }
         }
     }
-    m
+    (m, tread)
 }
 
 /// A step up by two risers of 50 mm onto a box, as in the staggered layout.
@@ -193,7 +202,8 @@ fn edge_clearance_is_achieved_against_the_boxes() {
         .unwrap();
     assert!(first.z >= boxes[1].top_z() + c - 2e-4, "{first:?}");
 
-    // Down: the toe leaves the upper tread early (u ≈ 0.25, still lifting): more than c.
+    // Down: the sole leaves the upper tread (only not to enter it) and passes the lower one's
+    // edge ≥ 75 mm above it (the heel enters it while the foot descends): no height needed.
     let (down_from, down_to) = (
         Footstep {
             r_sole_w: Vector3::new(0.0, 0.039, 0.15),
@@ -211,25 +221,26 @@ fn edge_clearance_is_achieved_against_the_boxes() {
     };
     let down_boxes = vec![b(0.0, 0.15), b(0.14, 0.05)];
     let need = swing_height_for_clearance(&down_from, &down_to, lal, &down_boxes, c);
-    assert!(need > 1.2 * c && need < 2.0 * c, "{need}");
-    let s = swing(
-        down_from,
-        down_to,
-        SwingProfile::LiftAcrossLower { clearance: need },
+    assert_eq!(need, 0.0);
+    let s = swing(down_from, down_to, lal);
+    let (edge, tread) = dense_margins(&s, &down_boxes);
+    assert!(edge > 0.07 && tread >= -1e-12, "{edge} {tread}");
+    let lib = swing_clearance(&s, &down_boxes);
+    assert!(
+        (lib.edge - edge).abs() < 1e-3 && lib.tread >= -1e-12,
+        "{lib:?}"
     );
-    let dense = dense_edge_margin(&s, &down_boxes);
-    assert!(dense >= c - 2e-4, "dense edge margin {dense}");
-    assert!((swing_clearance(&s, &down_boxes).edge - c).abs() < 1e-9);
-    // 2 mm lower misses the clearance (the bound is tight).
-    let low = swing(
-        down_from,
-        down_to,
-        SwingProfile::LiftAcrossLower {
-            clearance: need - 0.002,
-        },
-    );
-    let m = dense_edge_margin(&low, &down_boxes);
-    assert!(m < c - 1e-3, "{m}");
+
+    // Forward lift from the lower tread: the sole moves off it at once (no clearance needed
+    // there) and must still cross the upper edge c above it.
+    let fl = SwingProfile::ForwardLift { clearance: 0.0 };
+    let need = swing_height_for_clearance(&from, &to, fl, &boxes, c);
+    assert!(need >= c - 1e-9 && need < 2.0 * c, "{need}");
+    let s = swing(from, to, fl.with_height(need));
+    let (edge, tread) = dense_margins(&s, &boxes);
+    assert!(edge >= c - 2e-4 && tread >= -1e-12, "{edge} {tread}");
+    let low = swing(from, to, fl.with_height(need - 0.002));
+    assert!(dense_edge_margin(&low, &boxes) < c - 1e-3);
 
     // Level step over a 15 mm bar between the feet: the bump height that clears it by 5 mm.
     let a = Footstep::new(Side::Right, Vector3::new(0.0, -0.039, 0.0));
@@ -243,11 +254,11 @@ fn edge_clearance_is_achieved_against_the_boxes() {
     let s = swing(a, b, SwingProfile::Bump { height: need });
     let dense = dense_edge_margin(&s, &bar);
     assert!((dense - 0.005).abs() < 2e-4, "{need}: {dense}");
-    // A sole that straddles an edge at lift-off cannot get clear at any height.
-    let half_on = Footstep::new(Side::Left, Vector3::new(0.06, 0.039, 0.05));
+    // A sole that straddles an edge at touch-down cannot get clear at any height.
+    let half_on = Footstep::new(Side::Left, Vector3::new(0.08, 0.039, 0.15));
     let inf = swing_height_for_clearance(
+        &from,
         &half_on,
-        &to,
         SwingProfile::LiftAcrossLower { clearance: 0.0 },
         &boxes,
         c,

@@ -3,13 +3,17 @@
 footstep list with riser r = 20, 30, … mm, walked in pybullet until one fails; prints one row per
 riser with the first fault and the limiting figures, and writes `sweep.json`.
 
-    PYTHONPATH=harness python harness/tools/riser_sweep.py [--max-mm 80] [--setting paper|defaults]
+    PYTHONPATH=harness python harness/tools/riser_sweep.py [--max-mm 80] [--setting ideal|paper|defaults]
         [--drop 1.0] [--edge-clearance 0.01] [--swing-height 0.01] [--out out/riser_sweep]
 
-Settings: `paper` = the paper's gains, the ground-truth base, ideal sensors; `defaults` = the
-daemon's defaults (robust gains, kinematic-inertial estimator) on the plant's realistic sensors.
-The walk uses the edge clearance and the CoM drop per tread (`edge_clearance`, `tread_com_drop`);
-`--drop 0 --edge-clearance -1` is the paper's swing and CoM height (the sweep before them). The
+Settings: `ideal` (default; the setting of harness/tests/test_gaits.py) = the daemon's robust
+gains (K_X 30) with the ground-truth base on ideal sensors; `paper` = the paper's gains (K_X 300),
+the ground-truth base, ideal sensors; `defaults` = the daemon's defaults (robust gains,
+kinematic-inertial estimator) on the plant's realistic sensors.
+The walk uses the edge clearance, the CoM drop per tread and the forward lift on steps up
+(`edge_clearance`, `tread_com_drop`, `forward_lift`);
+`--drop 0 --edge-clearance -1 --no-forward-lift` is the paper's swing and CoM height (the sweep
+before them). The
 reach and step-height limits are lifted (`[walk.limits]`) so that the walk, not the validation,
 shows what fails; the planned leg extension and the planned edge margins are printed beside it.
 """
@@ -22,13 +26,14 @@ from dcmwalk_harness.scenarios import load_plan
 
 LEVELS = (0, 1, 2, 3, 4, 5, 6, 6, 5, 4, 3, 2, 1, 0, 0)  # tread level under footstep k = 1..15
 SETTINGS = {
+    "ideal": dict(control=None, sensors="ideal", extra_config={"estimator": "ground_truth"}),
     "paper": dict(control={"preset": "paper"}, sensors="ideal", extra_config={"estimator": "ground_truth"}),
     "defaults": dict(control=None, sensors="realistic", extra_config=None),
 }
 
 
-def stairs_toml(riser, swing_height=0.010, edge_clearance=0.010, drop=1.0, step=0.07, box=0.10, ahead=0.009,
-                box_y=0.05, y=0.039, lift_limits=True):
+def stairs_toml(riser, swing_height=0.010, edge_clearance=0.010, drop=1.0, forward_lift=True, step=0.07, box=0.10,
+                ahead=0.009, box_y=0.05, y=0.039, lift_limits=True):
     """The `[walk]` TOML of the paper's stairs layout with riser `riser` (m); `edge_clearance` < 0:
     none (the paper's swing)."""
     out = ["[walk]", "t_step = 0.8", "t_ds = 0.2", f"swing_height = {swing_height}", "crouch = \"deep\""]
@@ -36,6 +41,8 @@ def stairs_toml(riser, swing_height=0.010, edge_clearance=0.010, drop=1.0, step=
         out.append(f"edge_clearance = {edge_clearance}")
     if drop > 0:
         out.append(f"tread_com_drop = {drop}")
+    if forward_lift:
+        out.append("forward_lift = true")
     if lift_limits:
         out += ["[walk.limits]", "max_leg_extension = 1.0", "max_step_height = 0.2", "max_swing_height = 0.2",
                 "max_com_offset = 0.2"]
@@ -65,10 +72,11 @@ def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--min-mm", type=int, default=20)
     ap.add_argument("--max-mm", type=int, default=80)
-    ap.add_argument("--setting", choices=sorted(SETTINGS), default="paper")
+    ap.add_argument("--setting", choices=sorted(SETTINGS), default="ideal")
     ap.add_argument("--drop", type=float, default=1.0, help="tread_com_drop (0: the paper's CoM height)")
     ap.add_argument("--edge-clearance", type=float, default=0.010, help="m; < 0: none (the paper's swing)")
     ap.add_argument("--swing-height", type=float, default=0.010)
+    ap.add_argument("--no-forward-lift", action="store_true", help="steps up with the paper's lift-across-lower")
     ap.add_argument("--keep-going", action="store_true", help="do not stop at the first failing riser")
     ap.add_argument("--out", default=os.path.join(W.ROOT, "out", "riser_sweep"))
     a = ap.parse_args()
@@ -80,7 +88,7 @@ def main():
         os.makedirs(d, exist_ok=True)
         f = os.path.join(d, "walk.toml")
         with open(f, "w") as fh:
-            fh.write(stairs_toml(mm * 1e-3, a.swing_height, a.edge_clearance, a.drop))
+            fh.write(stairs_toml(mm * 1e-3, a.swing_height, a.edge_clearance, a.drop, not a.no_forward_lift))
         plan = load_plan(f)
         steps = plan.raw["footsteps"]
         s = W.walk(f, d, plots=False, progress=False, build=False, control=setting["control"],

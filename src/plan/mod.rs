@@ -188,12 +188,9 @@ impl PlanParams {
         if self.t_ds >= self.t_step {
             return bad("t_ds", self.t_ds, "must be shorter than t_step");
         }
-        match self.swing {
-            SwingProfile::Bump { height: h } | SwingProfile::LiftAcrossLower { clearance: h } => {
-                if !(h.is_finite() && h >= 0.0) {
-                    return bad("swing height/clearance", h, "must be finite and >= 0");
-                }
-            }
+        let h = self.swing.height();
+        if !(h.is_finite() && h >= 0.0) {
+            return bad("swing height/clearance", h, "must be finite and >= 0");
         }
         if let Some(ht) = self.heel_to_toe {
             for (field, v) in [
@@ -259,12 +256,9 @@ impl StepTiming {
         if !(self.t_ds.is_finite() && self.t_ds > 0.0 && self.t_ds < self.t_step) {
             return bad("t_ds", self.t_ds, "must be > 0 and shorter than t_step");
         }
-        match self.swing {
-            SwingProfile::Bump { height: h } | SwingProfile::LiftAcrossLower { clearance: h } => {
-                if !(h.is_finite() && h >= 0.0) {
-                    return bad("swing height/clearance", h, "must be finite and >= 0");
-                }
-            }
+        let h = self.swing.height();
+        if !(h.is_finite() && h >= 0.0) {
+            return bad("swing height/clearance", h, "must be finite and >= 0");
         }
         if !self.com_dz.is_finite() {
             return bad("com_dz", self.com_dz, "must be finite");

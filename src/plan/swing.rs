@@ -18,11 +18,37 @@ pub enum SwingProfile {
     /// move x, y, yaw across for u ∈ [0.2, 0.8], lower onto the tread for u ∈ [0.6, 1]; each
     /// part a quintic with zero end velocity and acceleration.
     LiftAcrossLower { clearance: f64 },
+    /// Stairs up from a trailing foot (`walk.forward_lift`): as `LiftAcrossLower`, but x, y, yaw
+    /// move across from the lift-off, u ∈ [0, 0.8], so the foot comes forward under the hip
+    /// while it rises (a trailing foot lifted straight up behind the hip needs the ankle-pitch
+    /// and knee joints far bent); the last 20 % is still a vertical descent.
+    ForwardLift { clearance: f64 },
+}
+
+impl SwingProfile {
+    /// The height parameter: the apex of `Bump`, the clearance above the higher tread otherwise.
+    pub fn height(&self) -> f64 {
+        match *self {
+            SwingProfile::Bump { height } => height,
+            SwingProfile::LiftAcrossLower { clearance }
+            | SwingProfile::ForwardLift { clearance } => clearance,
+        }
+    }
+
+    /// The same profile with height parameter `h`.
+    pub fn with_height(&self, h: f64) -> Self {
+        match self {
+            SwingProfile::Bump { .. } => SwingProfile::Bump { height: h },
+            SwingProfile::LiftAcrossLower { .. } => SwingProfile::LiftAcrossLower { clearance: h },
+            SwingProfile::ForwardLift { .. } => SwingProfile::ForwardLift { clearance: h },
+        }
+    }
 }
 
 /// u-windows of the stairs profile (fractions of the swing time).
 const LIFT: (f64, f64) = (0.0, 0.4);
 const ACROSS: (f64, f64) = (0.2, 0.8);
+const ACROSS_FORWARD: (f64, f64) = (0.0, 0.8);
 const LOWER: (f64, f64) = (0.6, 1.0);
 
 /// Quintic smoothstep `s(u) = 10u³ − 15u⁴ + 6u⁵` on u ∈ [0, 1] (clamped outside) and its
@@ -153,13 +179,18 @@ impl SwingTrajectory {
                     ],
                 )
             }
-            SwingProfile::LiftAcrossLower { clearance } => {
+            SwingProfile::LiftAcrossLower { clearance }
+            | SwingProfile::ForwardLift { clearance } => {
+                let across = match self.profile {
+                    SwingProfile::ForwardLift { .. } => ACROSS_FORWARD,
+                    _ => ACROSS,
+                };
                 let apex = pa.z.max(pb.z) + clearance;
                 let up = window(u, LIFT);
                 let down = window(u, LOWER);
                 let (rise, fall) = (apex - pa.z, pb.z - apex);
                 (
-                    window(u, ACROSS),
+                    window(u, across),
                     [
                         pa.z + rise * up[0] + fall * down[0],
                         rise * up[1] + fall * down[1],

@@ -156,6 +156,9 @@ pub struct WalkConfig {
     /// which that sole is above the lower of the next swing's lift-off and touch-down soles.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub tread_com_drop: Option<f64>,
+    /// Steps up swing with [`SwingProfile::ForwardLift`] (default false: `LiftAcrossLower`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub forward_lift: Option<bool>,
     /// Explicit footsteps in order (sides alternate); the last two form the end stance.
     #[serde(skip_serializing_if = "Vec::is_empty")]
     pub footsteps: Vec<FootstepSpec>,
@@ -493,9 +496,18 @@ fn over_box(c: &[[f64; 2]; 4], b: &StairBox) -> Option<bool> {
     Some(!inside)
 }
 
+/// [`over_box`] for a swing that lifts off from `from`: a box under the lift-off sole counts as
+/// a tread all along (the sole leaves it from its top: it must not enter it, and the edge it
+/// moves off is below it), every other box by its edges.
+fn over_box_from(c: &[[f64; 2]; 4], b: &StairBox, from: &Footstep) -> Option<bool> {
+    let o = over_box(c, b)?;
+    Some(o && over_box(&corners(from), b).is_none())
+}
+
 /// The sole along a swing above the terrain (m; +∞ where no box is concerned): `edge`, the
-/// smallest height of the sole above the top of a box whose edge its rectangle straddles, and
-/// `tread`, above the top of a box it lies fully over (< 0: it enters the box).
+/// smallest height of the sole above the top of a box whose edge its rectangle straddles (not
+/// the box it lifts off from: [`over_box_from`]), and `tread`, above the top of a box it lies
+/// fully over or lifts off from (< 0: it enters the box).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct SwingClearance {
     pub edge: f64,
@@ -522,7 +534,7 @@ pub fn swing_clearance(swing: &SwingTrajectory, boxes: &[StairBox]) -> SwingClea
         });
         for b in boxes {
             let dz = r.r_w.z - b.top_z();
-            match over_box(&c, b) {
+            match over_box_from(&c, b, &swing.from) {
                 Some(true) if dz < out.edge => {
                     out.edge = dz;
                     out.u_edge = u;
@@ -538,7 +550,7 @@ pub fn swing_clearance(swing: &SwingTrajectory, boxes: &[StairBox]) -> SwingClea
 /// The lowest height `h` of `profile` (its `height` / `clearance`) with which the swing from
 /// `from` to `to` keeps its sole `edge_clearance` above every box edge it straddles and does not
 /// enter a box it lies over ([`swing_clearance`], same samples); +∞ when no height does (an
-/// edge straddled at lift-off or touch-down, where the profile cannot rise). The sole height
+/// edge straddled at touch-down, where the profile cannot rise). The sole height
 /// is affine in `h` at every u, with the horizontal path independent of `h` (both profiles).
 pub fn swing_height_for_clearance(
     from: &Footstep,
@@ -552,10 +564,7 @@ pub fn swing_height_for_clearance(
         to: *to,
         t_lift: 0.0,
         t_touch: 1.0,
-        profile: match profile {
-            SwingProfile::Bump { .. } => SwingProfile::Bump { height: h },
-            SwingProfile::LiftAcrossLower { .. } => SwingProfile::LiftAcrossLower { clearance: h },
-        },
+        profile: profile.with_height(h),
     };
     let (s0, s1) = (with(0.0), with(1.0));
     let mut need = 0.0_f64;
@@ -569,7 +578,7 @@ pub fn swing_height_for_clearance(
             yaw: r0.yaw,
         });
         for b in boxes {
-            let (min_z, tol) = match over_box(&c, b) {
+            let (min_z, tol) = match over_box_from(&c, b, from) {
                 Some(true) => (b.top_z() + edge_clearance, 0.0),
                 Some(false) => (b.top_z(), TREAD_TOL),
                 None => continue,
@@ -639,6 +648,7 @@ impl WalkConfig {
             ("heel_to_toe", self.heel_to_toe.is_some()),
             ("edge_clearance", self.edge_clearance.is_some()),
             ("tread_com_drop", self.tread_com_drop.is_some()),
+            ("forward_lift", self.forward_lift.is_some()),
         ];
         if let Some(p) = self.preset {
             let other = gait
@@ -732,7 +742,10 @@ impl WalkConfig {
         for (i, (sp, f)) in specs.iter().zip(&footsteps).enumerate() {
             let from = froms[i];
             let h = sp.swing_height.unwrap_or(swing_height);
-            let swing = if (f.r_sole_w.z - from.r_sole_w.z).abs() > STEP_Z_MIN {
+            let up = f.r_sole_w.z - from.r_sole_w.z;
+            let swing = if up > STEP_Z_MIN && self.forward_lift.unwrap_or(false) {
+                SwingProfile::ForwardLift { clearance: h }
+            } else if up.abs() > STEP_Z_MIN {
                 SwingProfile::LiftAcrossLower { clearance: h }
             } else {
                 SwingProfile::Bump { height: h }
@@ -769,10 +782,7 @@ impl WalkConfig {
                 continue;
             };
             let (from, to) = (froms[i], footsteps[i]);
-            let h0 = match timing[i].swing {
-                SwingProfile::Bump { height: h }
-                | SwingProfile::LiftAcrossLower { clearance: h } => h,
-            };
+            let h0 = timing[i].swing.height();
             let need = swing_height_for_clearance(&from, &to, timing[i].swing, &terrain, c);
             let max = self.limits.max_swing_height;
             if need > max {
@@ -785,13 +795,7 @@ impl WalkConfig {
                     },
                 ));
             }
-            let h = h0.max(need);
-            timing[i].swing = match timing[i].swing {
-                SwingProfile::Bump { .. } => SwingProfile::Bump { height: h },
-                SwingProfile::LiftAcrossLower { .. } => {
-                    SwingProfile::LiftAcrossLower { clearance: h }
-                }
-            };
+            timing[i].swing = timing[i].swing.with_height(h0.max(need));
         }
         Ok(ResolvedWalk {
             preset: None,
@@ -1039,10 +1043,7 @@ impl WalkConfig {
                     ),
                 ));
             }
-            let h = match st.swing {
-                SwingProfile::Bump { height } => height,
-                SwingProfile::LiftAcrossLower { clearance } => clearance,
-            };
+            let h = st.swing.height();
             if !(0.0..=lim.max_swing_height).contains(&h) {
                 return Err(step_err(
                     k,
@@ -1333,6 +1334,7 @@ impl ResolvedWalk {
                 let (kind, h) = match t.swing {
                     SwingProfile::Bump { height } => ("bump", height),
                     SwingProfile::LiftAcrossLower { clearance } => ("lift_across_lower", clearance),
+                    SwingProfile::ForwardLift { clearance } => ("forward_lift", clearance),
                 };
                 v["k"] = json!(i + 1);
                 v["t_step"] = json!(t.t_step);
