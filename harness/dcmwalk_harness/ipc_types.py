@@ -7,7 +7,7 @@ import ctypes
 import os
 
 NJ = 20
-LAYOUT_VERSION = 2
+LAYOUT_VERSION = 3
 
 SENSOR_FLAG_HELLO = 1
 SENSOR_FLAG_SHUTDOWN = 1 << 1
@@ -23,6 +23,28 @@ SUPPORT_RIGHT = 2
 SUBSCRIBER_BUFFER = 4
 MAX_PORTS = 2
 DEFAULT_INSTANCE = "default"
+
+# Step commands (StepCommandBlock, dcmwalk/<instance>/steps; docs/walking.md "Steering").
+STEPS_MAX = 16
+STEP_COMMAND_VERSION = 1
+STEP_MODE_APPEND = 1
+STEP_MODE_OVERRIDE = 2
+STEP_MODE_STOP = 3
+STEP_MODE_VELOCITY = 4
+STEP_SIDE_LEFT = 1
+STEP_SIDE_RIGHT = 2
+STEER_NONE = 0
+STEER_PENDING = 1
+STEER_APPLIED = 2
+STEER_REFUSED = 3
+STEP_REFUSED = {
+    "VERSION": 1, "SEQ": 2, "MODE": 3, "COUNT": 4, "NON_FINITE": 5, "SIDE": 6, "LENGTH": 7,
+    "WIDTH": 8, "HEIGHT": 9, "YAW": 10, "OVERLAP": 11, "REACH": 12, "TIMING": 13,
+    "SWING_HEIGHT": 14, "CAPACITY": 15, "PLAN": 16, "VELOCITY": 17, "SUPERSEDED": 18,
+}
+for _k, _v in STEP_REFUSED.items():
+    globals()["STEP_REFUSED_" + _k] = _v
+STEP_REFUSED_NAME = {v: k.lower() for k, v in STEP_REFUSED.items()}
 
 LAYOUT_FILE = os.path.normpath(os.path.join(os.path.dirname(__file__), "..", "..", "ipc", "layout.txt"))
 
@@ -78,7 +100,7 @@ class SensorBlock(ctypes.Structure):
 
     @staticmethod
     def type_name() -> str:
-        return "dcmwalk::SensorBlock::v2"
+        return "dcmwalk::SensorBlock::v3"
 
 
 class CommandBlock(ctypes.Structure):
@@ -99,7 +121,7 @@ class CommandBlock(ctypes.Structure):
 
     @staticmethod
     def type_name() -> str:
-        return "dcmwalk::CommandBlock::v2"
+        return "dcmwalk::CommandBlock::v3"
 
 
 class TelemetryBlock(ctypes.Structure):
@@ -127,15 +149,58 @@ class TelemetryBlock(ctypes.Structure):
         ("base_residual", Wrench),
         ("misses", ctypes.c_uint64),
         ("gap_max_ns", ctypes.c_uint64),
+        ("steer_seq", ctypes.c_uint64),
+        ("steer_state", ctypes.c_uint32),
+        ("steer_reason", ctypes.c_uint32),
+        ("steer_index", ctypes.c_uint32),
+        ("step_started", ctypes.c_uint32),
+        ("step_completed", ctypes.c_uint32),
+        ("steps_planned", ctypes.c_uint32),
+        ("landing_w", Vec3),
     ]
 
     @staticmethod
     def type_name() -> str:
-        return "dcmwalk::TelemetryBlock::v2"
+        return "dcmwalk::TelemetryBlock::v3"
+
+
+class StepU32(ctypes.Structure):
+    _fields_ = [("v", ctypes.c_uint32 * STEPS_MAX)]
+
+
+class StepF64(ctypes.Structure):
+    _fields_ = [("v", ctypes.c_double * STEPS_MAX)]
+
+
+class StepCommandBlock(ctypes.Structure):
+    """Any client -> controller: a step command while walking (docs: ipc/src/blocks.rs)."""
+
+    _fields_ = [
+        ("seq", ctypes.c_uint64),
+        ("version", ctypes.c_uint32),
+        ("mode", ctypes.c_uint32),
+        ("n_steps", ctypes.c_uint32),
+        ("flags", ctypes.c_uint32),
+        ("side", StepU32),
+        ("x", StepF64),
+        ("y", StepF64),
+        ("z", StepF64),
+        ("yaw", StepF64),
+        ("t_step", StepF64),
+        ("t_ds", StepF64),
+        ("swing_height", StepF64),
+        ("v_x", ctypes.c_double),
+        ("v_y", ctypes.c_double),
+        ("yaw_rate", ctypes.c_double),
+    ]
+
+    @staticmethod
+    def type_name() -> str:
+        return "dcmwalk::StepCommandBlock::v3"
 
 
 def service_names(instance: str = DEFAULT_INSTANCE) -> dict:
-    """The service names of one plant/controller pair: the lockstep four + telemetry (ipc/src/blocks.rs ServiceNames)."""
+    """The service names of one plant/controller pair: the lockstep four, telemetry, steps (ipc/src/blocks.rs ServiceNames)."""
     return {
         "sensor": f"dcmwalk/{instance}/sensor",
         "command": f"dcmwalk/{instance}/command",
@@ -143,11 +208,14 @@ def service_names(instance: str = DEFAULT_INSTANCE) -> dict:
         "command_event": f"dcmwalk/{instance}/command_ready",
         "telemetry": f"dcmwalk/{instance}/telemetry",
         "telemetry_event": f"dcmwalk/{instance}/telemetry_ready",
+        "steps": f"dcmwalk/{instance}/steps",
+        "steps_event": f"dcmwalk/{instance}/steps_ready",
     }
 
 
 _SCALAR = {ctypes.c_uint32: "u32", ctypes.c_uint64: "u64", ctypes.c_double: "f64"}
-_ARRAY = {JointVector: f"f64[{NJ}]", Vec3: "f64[3]", Quat: "f64[4]", Wrench: "f64[6]"}
+_ARRAY = {JointVector: f"f64[{NJ}]", Vec3: "f64[3]", Quat: "f64[4]", Wrench: "f64[6]",
+          StepU32: f"u32[{STEPS_MAX}]", StepF64: f"f64[{STEPS_MAX}]"}
 
 
 def ctypes_layout(block) -> dict:

@@ -6,7 +6,7 @@ from dcmwalk_harness import ipc_types as t
 
 def test_blocks_match_golden_layout():
     golden = t.read_layout_file()
-    for cls in (t.SensorBlock, t.CommandBlock, t.TelemetryBlock):
+    for cls in (t.SensorBlock, t.CommandBlock, t.TelemetryBlock, t.StepCommandBlock):
         want = golden["blocks"][cls.__name__]
         got = t.ctypes_layout(cls)
         assert got["type_name"] == want["type_name"]
@@ -24,7 +24,7 @@ def test_constants_and_services_match_golden_layout():
 
 
 def test_type_names_are_versioned():
-    for cls in (t.SensorBlock, t.CommandBlock, t.TelemetryBlock):
+    for cls in (t.SensorBlock, t.CommandBlock, t.TelemetryBlock, t.StepCommandBlock):
         assert cls.type_name().endswith(f"::v{t.LAYOUT_VERSION}")
 
 

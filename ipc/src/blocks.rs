@@ -1,5 +1,5 @@
 //! The two blocks exchanged every tick (`SensorBlock` plant → controller, `CommandBlock`
-//! controller → plant), their flags and modes, the layout version and the service names.
+//! controller → plant), the telemetry and step-command blocks, their flags and modes, the layout version and the service names.
 //! Conventions: `docs/conventions.md` (world x fwd / y left / z up, SI, quaternions x,y,z,w,
 //! wrenches `[f; m]` world-aligned, the environment on the robot, about the sole-frame origin).
 use iceoryx2::prelude::ZeroCopySend;
@@ -7,17 +7,18 @@ use iceoryx2::prelude::ZeroCopySend;
 /// Number of actuated joints the blocks carry (HOAP-2, 20-joint model, URDF order).
 pub const NJ: usize = 20;
 
-/// Version of the block layout. It is part of the type names (`...::v2`): a layout change
+/// Version of the block layout. It is part of the type names (`...::v3`): a layout change
 /// bumps it here, in the `type_name` attributes, in `ipc/layout.txt` and in the Python mirror.
-pub const LAYOUT_VERSION: u32 = 2;
+pub const LAYOUT_VERSION: u32 = 3;
 
 /// iceoryx2 type name of [`SensorBlock`] (must equal the `#[type_name]` attribute).
-pub const SENSOR_TYPE_NAME: &str = "dcmwalk::SensorBlock::v2";
+pub const SENSOR_TYPE_NAME: &str = "dcmwalk::SensorBlock::v3";
 /// iceoryx2 type name of [`CommandBlock`] (must equal the `#[type_name]` attribute).
-pub const COMMAND_TYPE_NAME: &str = "dcmwalk::CommandBlock::v2";
+pub const COMMAND_TYPE_NAME: &str = "dcmwalk::CommandBlock::v3";
 /// iceoryx2 type name of [`TelemetryBlock`] (must equal the `#[type_name]` attribute; same
-/// layout version as the lockstep pair). v2 added `misses` and `gap_max_ns`.
-pub const TELEMETRY_TYPE_NAME: &str = "dcmwalk::TelemetryBlock::v2";
+/// layout version as the lockstep pair). v2 added `misses` and `gap_max_ns`, v3 the steering
+/// status (`steer_*`, `step_*`, `landing_w`).
+pub const TELEMETRY_TYPE_NAME: &str = "dcmwalk::TelemetryBlock::v3";
 
 /// Sensor flag: handshake sample (seq 0); the controller answers with seq 0 and `CMD_FLAG_HELLO`.
 pub const SENSOR_FLAG_HELLO: u32 = 1;
@@ -71,7 +72,7 @@ pub struct Wrench {
 /// no padding (checked by the layout test).
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
-#[type_name("dcmwalk::SensorBlock::v2")]
+#[type_name("dcmwalk::SensorBlock::v3")]
 pub struct SensorBlock {
     /// Tick number: 0 = handshake, then 1, 2, … one per plant step.
     pub seq: u64,
@@ -120,7 +121,7 @@ pub struct SensorBlock {
 /// Controller → plant, one per tick, answering the sensor sample with the same `seq`.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
-#[type_name("dcmwalk::CommandBlock::v2")]
+#[type_name("dcmwalk::CommandBlock::v3")]
 pub struct CommandBlock {
     /// The sensor `seq` this command answers.
     pub seq: u64,
@@ -155,7 +156,7 @@ pub const SUPPORT_RIGHT: u32 = 2;
 /// its command. Undefined values (CoP margin, friction usage of an unloaded foot) are NaN.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
-#[type_name("dcmwalk::TelemetryBlock::v2")]
+#[type_name("dcmwalk::TelemetryBlock::v3")]
 pub struct TelemetryBlock {
     /// The sensor `seq` of this tick.
     pub seq: u64,
@@ -197,6 +198,22 @@ pub struct TelemetryBlock {
     pub misses: u64,
     /// Longest time between two sensor samples so far (ns).
     pub gap_max_ns: u64,
+    /// Steering (v3): `seq` of the newest step command received (0: none yet).
+    pub steer_seq: u64,
+    /// `STEER_*` of that command.
+    pub steer_state: u32,
+    /// `STEP_REFUSED_*` when refused, else 0.
+    pub steer_reason: u32,
+    /// The command's footstep (1-based) the refusal names; 0 = the command as a whole.
+    pub steer_index: u32,
+    /// Footsteps of the walk (1-based, counted across re-plans): the last one that lifted off.
+    pub step_started: u32,
+    /// The last one that touched down (its landing: `landing_w`).
+    pub step_completed: u32,
+    /// Footsteps planned so far (the last index of the current plan).
+    pub steps_planned: u32,
+    /// Measured sole-frame position of footstep `step_completed` at its touch-down (m, world).
+    pub landing_w: Vec3,
 }
 
 impl Default for TelemetryBlock {
@@ -223,6 +240,14 @@ impl Default for TelemetryBlock {
             base_residual: Wrench::ZERO,
             misses: 0,
             gap_max_ns: 0,
+            steer_seq: 0,
+            steer_state: STEER_NONE,
+            steer_reason: 0,
+            steer_index: 0,
+            step_started: 0,
+            step_completed: 0,
+            steps_planned: 0,
+            landing_w: Vec3 { v: [f64::NAN; 3] },
         }
     }
 }
@@ -292,6 +317,165 @@ impl Default for CommandBlock {
     }
 }
 
+/// Capacity of a [`StepCommandBlock`] (footsteps per command).
+pub const STEPS_MAX: usize = 16;
+/// Version of the step-command format carried in [`StepCommandBlock::version`].
+pub const STEP_COMMAND_VERSION: u32 = 1;
+/// iceoryx2 type name of [`StepCommandBlock`] (must equal the `#[type_name]` attribute).
+pub const STEP_COMMAND_TYPE_NAME: &str = "dcmwalk::StepCommandBlock::v3";
+
+/// Step command mode: append the footsteps after the planned ones.
+pub const STEP_MODE_APPEND: u32 = 1;
+/// Step command mode: replace the footsteps not yet committed, from the next safe point.
+pub const STEP_MODE_OVERRIDE: u32 = 2;
+/// Step command mode: bring the feet together and stop at the next double support.
+pub const STEP_MODE_STOP: u32 = 3;
+/// Step command mode: walk by the velocity `(v_x, v_y, yaw_rate)` (a step generator).
+pub const STEP_MODE_VELOCITY: u32 = 4;
+
+/// Footstep side codes of [`StepCommandBlock::side`].
+pub const STEP_SIDE_LEFT: u32 = 1;
+/// Right foot.
+pub const STEP_SIDE_RIGHT: u32 = 2;
+
+/// Steering state of the newest step command ([`TelemetryBlock`] `steer_state`): none yet.
+pub const STEER_NONE: u32 = 0;
+/// Accepted, waiting for its safe point.
+pub const STEER_PENDING: u32 = 1;
+/// Applied: the plan was re-planned with it.
+pub const STEER_APPLIED: u32 = 2;
+/// Refused (`steer_reason` says why); the walk goes on unchanged.
+pub const STEER_REFUSED: u32 = 3;
+
+/// Refusal reasons (`steer_reason`): `version` is not `STEP_COMMAND_VERSION`.
+pub const STEP_REFUSED_VERSION: u32 = 1;
+/// `seq` not greater than the last command's.
+pub const STEP_REFUSED_SEQ: u32 = 2;
+/// Unknown `mode`.
+pub const STEP_REFUSED_MODE: u32 = 3;
+/// `n_steps` out of range for the mode.
+pub const STEP_REFUSED_COUNT: u32 = 4;
+/// A NaN or infinite pose or velocity (timing fields: NaN means default, ±inf is refused).
+pub const STEP_REFUSED_NON_FINITE: u32 = 5;
+/// A side code other than `STEP_SIDE_*`, or sides that do not alternate.
+pub const STEP_REFUSED_SIDE: u32 = 6;
+/// Step length beyond `walk.limits.max_step_length`.
+pub const STEP_REFUSED_LENGTH: u32 = 7;
+/// Step width beyond `walk.limits.max_step_width`.
+pub const STEP_REFUSED_WIDTH: u32 = 8;
+/// Step height beyond `walk.limits.max_step_height`.
+pub const STEP_REFUSED_HEIGHT: u32 = 9;
+/// Yaw change beyond `walk.limits.max_step_yaw_deg`.
+pub const STEP_REFUSED_YAW: u32 = 10;
+/// The soles would overlap (gap < `walk.limits.min_sole_gap`).
+pub const STEP_REFUSED_OVERLAP: u32 = 11;
+/// Out of the leg's reach (`walk.limits.max_leg_extension`).
+pub const STEP_REFUSED_REACH: u32 = 12;
+/// Timing that does not fit (t_ds, t_step, single support < `walk.limits.min_single_support`).
+pub const STEP_REFUSED_TIMING: u32 = 13;
+/// Swing height outside `[0, walk.limits.max_swing_height]`.
+pub const STEP_REFUSED_SWING_HEIGHT: u32 = 14;
+/// The plan would exceed its footstep capacity.
+pub const STEP_REFUSED_CAPACITY: u32 = 15;
+/// The planner refused the re-plan (a `PlanError`).
+pub const STEP_REFUSED_PLAN: u32 = 16;
+/// A velocity beyond what the step limits allow.
+pub const STEP_REFUSED_VELOCITY: u32 = 17;
+/// A newer command arrived before this one's safe point.
+pub const STEP_REFUSED_SUPERSEDED: u32 = 18;
+
+/// `STEPS_MAX` unsigned values (one per footstep).
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+pub struct StepU32 {
+    pub v: [u32; STEPS_MAX],
+}
+
+/// `STEPS_MAX` values (one per footstep; NaN = default where the field says so).
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+pub struct StepF64 {
+    pub v: [f64; STEPS_MAX],
+}
+
+/// Any client → controller (`dcmwalk/<instance>/steps`): a command while walking
+/// (`docs/walking.md` "Steering"). Footsteps in world coordinates, column `i < n_steps` of the
+/// per-footstep arrays; the controller refuses a bad command with a reason code
+/// (`STEP_REFUSED_*`, reported in the telemetry).
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[type_name("dcmwalk::StepCommandBlock::v3")]
+pub struct StepCommandBlock {
+    /// Strictly increasing per controller run (a repeated or older seq is refused).
+    pub seq: u64,
+    /// `STEP_COMMAND_VERSION`.
+    pub version: u32,
+    /// `STEP_MODE_*`.
+    pub mode: u32,
+    /// Footsteps given (append / override: 1..=`STEPS_MAX`; stop / velocity: 0).
+    pub n_steps: u32,
+    /// Reserved, 0.
+    pub flags: u32,
+    /// `STEP_SIDE_*` of each footstep.
+    pub side: StepU32,
+    /// Sole-frame position, world (m).
+    pub x: StepF64,
+    pub y: StepF64,
+    pub z: StepF64,
+    /// Sole yaw about world z (rad).
+    pub yaw: StepF64,
+    /// Step period (s); NaN = the walk's default.
+    pub t_step: StepF64,
+    /// Double support before the swing (s); NaN = the walk's default.
+    pub t_ds: StepF64,
+    /// Swing apex above the higher sole (m); NaN = the walk's default.
+    pub swing_height: StepF64,
+    /// Velocity mode: forward / leftward speed in the heading of the feet (m/s).
+    pub v_x: f64,
+    pub v_y: f64,
+    /// Velocity mode: turn rate about world z (rad/s, + = left).
+    pub yaw_rate: f64,
+}
+
+impl StepU32 {
+    /// All zeros.
+    pub const ZERO: Self = Self { v: [0; STEPS_MAX] };
+}
+impl StepF64 {
+    /// All NaN (every optional value at its default).
+    pub const NAN: Self = Self {
+        v: [f64::NAN; STEPS_MAX],
+    };
+    /// All zeros.
+    pub const ZERO: Self = Self {
+        v: [0.0; STEPS_MAX],
+    };
+}
+
+impl Default for StepCommandBlock {
+    /// An empty append command of the current version (seq 0; timing at the defaults).
+    fn default() -> Self {
+        Self {
+            seq: 0,
+            version: STEP_COMMAND_VERSION,
+            mode: STEP_MODE_APPEND,
+            n_steps: 0,
+            flags: 0,
+            side: StepU32::ZERO,
+            x: StepF64::ZERO,
+            y: StepF64::ZERO,
+            z: StepF64::ZERO,
+            yaw: StepF64::ZERO,
+            t_step: StepF64::NAN,
+            t_ds: StepF64::NAN,
+            swing_height: StepF64::NAN,
+            v_x: 0.0,
+            v_y: 0.0,
+            yaw_rate: 0.0,
+        }
+    }
+}
+
 /// The service names of one plant/controller pair (the lockstep four, plus telemetry). `instance` separates pairs running at
 /// the same time (tests); the default instance is `"default"`. Pattern: `dcmwalk/<instance>/<x>`.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -308,6 +492,10 @@ pub struct ServiceNames {
     pub telemetry: String,
     /// event of the telemetry service (created; the tick does not notify: readers poll).
     pub telemetry_event: String,
+    /// publish-subscribe, `StepCommandBlock`, any client → controller (read every tick).
+    pub steps: String,
+    /// event of the steps service (created; the controller polls, it does not wait on it).
+    pub steps_event: String,
 }
 
 /// Instance name used when none is given.
@@ -323,6 +511,8 @@ impl ServiceNames {
             command_event: format!("dcmwalk/{instance}/command_ready"),
             telemetry: format!("dcmwalk/{instance}/telemetry"),
             telemetry_event: format!("dcmwalk/{instance}/telemetry_ready"),
+            steps: format!("dcmwalk/{instance}/steps"),
+            steps_event: format!("dcmwalk/{instance}/steps_ready"),
         }
     }
 }

@@ -8,7 +8,7 @@ use iceoryx2::prelude::ZeroCopySend;
 
 /// Element-type spelling of a field in the table.
 pub trait LayoutType {
-    /// `u32`, `u64`, `f64` or `f64[N]`.
+    /// `u32`, `u64`, `f64`, `f64[N]` or `u32[N]`.
     const NAME: &'static str;
 }
 impl LayoutType for u32 {
@@ -31,6 +31,12 @@ impl LayoutType for Quat {
 }
 impl LayoutType for Wrench {
     const NAME: &'static str = "f64[6]";
+}
+impl LayoutType for StepU32 {
+    const NAME: &'static str = "u32[16]";
+}
+impl LayoutType for StepF64 {
+    const NAME: &'static str = "f64[16]";
 }
 
 /// One field of a block.
@@ -77,7 +83,7 @@ macro_rules! block {
     };
 }
 
-/// Both blocks with every field (declaration order).
+/// Every block with every field (declaration order).
 pub fn blocks() -> Vec<Block> {
     vec![
         block!(SensorBlock; seq, t_sim, flags, n_joints, q, qd, tau_meas, imu_quat_w,
@@ -87,7 +93,10 @@ pub fn blocks() -> Vec<Block> {
         block!(CommandBlock; seq, mode, flags, status, n_joints, tau, q_ref, kp, kd, compute_ns),
         block!(TelemetryBlock; seq, t, status, support, step, mode, r_dcm_w, r_dcm_des_w,
             r_vrp_des_w, r_vrp_ref_w, r_com_w, wrench_r_sole_w, wrench_l_sole_w, cop_margin_r,
-            cop_margin_l, friction_r, friction_l, compute_ns, base_residual, misses, gap_max_ns),
+            cop_margin_l, friction_r, friction_l, compute_ns, base_residual, misses, gap_max_ns, steer_seq, steer_state, steer_reason,
+            steer_index, step_started, step_completed, steps_planned, landing_w),
+        block!(StepCommandBlock; seq, version, mode, n_steps, flags, side, x, y, z, yaw, t_step,
+            t_ds, swing_height, v_x, v_y, yaw_rate),
     ]
 }
 
@@ -109,6 +118,36 @@ pub fn constants() -> Vec<(&'static str, u64)> {
         ("SUPPORT_RIGHT", SUPPORT_RIGHT as u64),
         ("SUBSCRIBER_BUFFER", SUBSCRIBER_BUFFER as u64),
         ("MAX_PORTS", MAX_PORTS as u64),
+        ("STEPS_MAX", STEPS_MAX as u64),
+        ("STEP_COMMAND_VERSION", STEP_COMMAND_VERSION as u64),
+        ("STEP_MODE_APPEND", STEP_MODE_APPEND as u64),
+        ("STEP_MODE_OVERRIDE", STEP_MODE_OVERRIDE as u64),
+        ("STEP_MODE_STOP", STEP_MODE_STOP as u64),
+        ("STEP_MODE_VELOCITY", STEP_MODE_VELOCITY as u64),
+        ("STEP_SIDE_LEFT", STEP_SIDE_LEFT as u64),
+        ("STEP_SIDE_RIGHT", STEP_SIDE_RIGHT as u64),
+        ("STEER_NONE", STEER_NONE as u64),
+        ("STEER_PENDING", STEER_PENDING as u64),
+        ("STEER_APPLIED", STEER_APPLIED as u64),
+        ("STEER_REFUSED", STEER_REFUSED as u64),
+        ("STEP_REFUSED_VERSION", STEP_REFUSED_VERSION as u64),
+        ("STEP_REFUSED_SEQ", STEP_REFUSED_SEQ as u64),
+        ("STEP_REFUSED_MODE", STEP_REFUSED_MODE as u64),
+        ("STEP_REFUSED_COUNT", STEP_REFUSED_COUNT as u64),
+        ("STEP_REFUSED_NON_FINITE", STEP_REFUSED_NON_FINITE as u64),
+        ("STEP_REFUSED_SIDE", STEP_REFUSED_SIDE as u64),
+        ("STEP_REFUSED_LENGTH", STEP_REFUSED_LENGTH as u64),
+        ("STEP_REFUSED_WIDTH", STEP_REFUSED_WIDTH as u64),
+        ("STEP_REFUSED_HEIGHT", STEP_REFUSED_HEIGHT as u64),
+        ("STEP_REFUSED_YAW", STEP_REFUSED_YAW as u64),
+        ("STEP_REFUSED_OVERLAP", STEP_REFUSED_OVERLAP as u64),
+        ("STEP_REFUSED_REACH", STEP_REFUSED_REACH as u64),
+        ("STEP_REFUSED_TIMING", STEP_REFUSED_TIMING as u64),
+        ("STEP_REFUSED_SWING_HEIGHT", STEP_REFUSED_SWING_HEIGHT as u64),
+        ("STEP_REFUSED_CAPACITY", STEP_REFUSED_CAPACITY as u64),
+        ("STEP_REFUSED_PLAN", STEP_REFUSED_PLAN as u64),
+        ("STEP_REFUSED_VELOCITY", STEP_REFUSED_VELOCITY as u64),
+        ("STEP_REFUSED_SUPERSEDED", STEP_REFUSED_SUPERSEDED as u64),
     ]
 }
 
@@ -131,6 +170,8 @@ pub fn layout_table() -> String {
         ("command_event", &names.command_event),
         ("telemetry", &names.telemetry),
         ("telemetry_event", &names.telemetry_event),
+        ("steps", &names.steps),
+        ("steps_event", &names.steps_event),
     ] {
         s.push_str(&format!("service {key} {val}\n"));
     }

@@ -55,6 +55,7 @@ fn type_names_are_versioned_and_match_constants() {
     assert_eq!(bs[0].type_name, SENSOR_TYPE_NAME);
     assert_eq!(bs[1].type_name, COMMAND_TYPE_NAME);
     assert_eq!(bs[2].type_name, TELEMETRY_TYPE_NAME);
+    assert_eq!(bs[3].type_name, STEP_COMMAND_TYPE_NAME);
     for b in &bs {
         assert!(b.type_name.ends_with(&v), "{} lacks {v}", b.type_name);
     }

@@ -755,7 +755,8 @@ impl WalkConfig {
         Ok(out)
     }
 
-    /// Per-footstep checks, in the frame of the stance foot each footstep steps from.
+    /// Per-footstep checks ([`check_step`]), in the frame of the stance foot each footstep
+    /// steps from.
     fn check_steps(
         &self,
         initial: &InitialFeet,
@@ -764,107 +765,18 @@ impl WalkConfig {
         params: &PlanParams,
         reach: &LegReach,
     ) -> Result<(), WalkError> {
-        let lim = &self.limits;
         let mut placed = *initial;
-        let alpha = params.alpha_ds;
         for (i, f) in steps.iter().enumerate() {
-            let k = i + 1;
-            if i > 0 && steps[i - 1].side == f.side {
-                return Err(step_err(
-                    k,
-                    "same side as the footstep before it (sides alternate)",
-                ));
-            }
-            let st = timing[i];
-            let next_ds = timing.get(i + 1).map_or(st.t_ds, |n| n.t_ds);
-            if !(st.t_step > 0.0 && st.t_ds > 0.0 && st.t_ds < st.t_step) {
-                return Err(step_err(
-                    k,
-                    format!(
-                        "t_step = {} s, t_ds = {} s: need 0 < t_ds < t_step",
-                        st.t_step, st.t_ds
-                    ),
-                ));
-            }
-            let t_ss = st.t_step - (1.0 - alpha) * st.t_ds - alpha * next_ds;
-            if t_ss < lim.min_single_support {
-                return Err(step_err(
-                    k,
-                    format!(
-                        "timing does not fit: single support {t_ss:.3} s < limits.min_single_support = {} s",
-                        lim.min_single_support
-                    ),
-                ));
-            }
-            let h = match st.swing {
-                SwingProfile::Bump { height } => height,
-                SwingProfile::LiftAcrossLower { clearance } => clearance,
+            let prev = i.checked_sub(1).map(|j| steps[j].side);
+            let next_ds = timing.get(i + 1).map_or(timing[i].t_ds, |n| n.t_ds);
+            let step = StepCheck {
+                prev_side: prev,
+                timing: &timing[i],
+                next_t_ds: next_ds,
+                alpha_ds: params.alpha_ds,
             };
-            if !(0.0..=lim.max_swing_height).contains(&h) {
-                return Err(step_err(
-                    k,
-                    format!(
-                        "swing_height = {h} m: must be in [0, limits.max_swing_height = {}]",
-                        lim.max_swing_height
-                    ),
-                ));
-            }
-            let stance = *placed.foot(f.side.other());
-            let d = rot_z(-stance.yaw) * (f.r_sole_w - stance.r_sole_w);
-            if d.x.abs() > lim.max_step_length {
-                return Err(step_err(
-                    k,
-                    format!(
-                        "step length {:.3} m from the stance foot exceeds limits.max_step_length = {} m",
-                        d.x, lim.max_step_length
-                    ),
-                ));
-            }
-            let outward = f.side.sign() * d.y;
-            if outward > lim.max_step_width {
-                return Err(step_err(
-                    k,
-                    format!(
-                        "step width {outward:.3} m from the stance foot exceeds limits.max_step_width = {} m",
-                        lim.max_step_width
-                    ),
-                ));
-            }
-            if d.z.abs() > lim.max_step_height {
-                return Err(step_err(
-                    k,
-                    format!(
-                        "height {:.3} m above the stance foot exceeds limits.max_step_height = {} m",
-                        d.z, lim.max_step_height
-                    ),
-                ));
-            }
-            let dyaw = wrap_deg((f.yaw - stance.yaw).to_degrees());
-            if dyaw.abs() > lim.max_step_yaw_deg {
-                return Err(step_err(
-                    k,
-                    format!(
-                        "yaw {dyaw:.1} deg from the stance foot exceeds limits.max_step_yaw_deg = {} deg",
-                        lim.max_step_yaw_deg
-                    ),
-                ));
-            }
-            let gap = sole_gap(f, &stance);
-            if gap < lim.min_sole_gap {
-                return Err(step_err(
-                    k,
-                    format!(
-                        "feet overlap: sole gap to the stance foot {:.1} mm < limits.min_sole_gap = {:.1} mm",
-                        gap * 1e3,
-                        lim.min_sole_gap * 1e3
-                    ),
-                ));
-            }
-            match f.side {
-                Side::Left => placed.left = *f,
-                Side::Right => placed.right = *f,
-            }
-            check_reach(k, &placed, reach, lim.max_leg_extension)?;
+            check_step(&self.limits, reach, &mut placed, f, &step)
+                .map_err(|v| step_err(i + 1, v.to_string()))?;
         }
         Ok(())
     }
@@ -968,12 +880,7 @@ fn support_height(boxes: &[StairBox], f: &Footstep, ground: f64) -> f64 {
 
 /// Both hips (above the feet midpoint at the posture's height, turned with the mean yaw) within
 /// `max_ext` of the straight leg from their ankles.
-fn check_reach(
-    k: usize,
-    placed: &InitialFeet,
-    reach: &LegReach,
-    max_ext: f64,
-) -> Result<(), WalkError> {
+fn check_reach(placed: &InitialFeet, reach: &LegReach, max_ext: f64) -> Result<(), StepViolation> {
     let mid = placed.midpoint_w();
     let dyaw = wrap_deg((placed.left.yaw - placed.right.yaw).to_degrees()).to_radians();
     let yaw = placed.right.yaw + 0.5 * dyaw;
@@ -985,17 +892,207 @@ fn check_reach(
         let ankle = f.r_sole_w + Vector3::new(0.0, 0.0, reach.ankle_height);
         let d = (hip - ankle).norm();
         if d > max_ext * reach.leg_length {
-            return Err(step_err(
-                k,
-                format!(
-                    "out of reach: hip-to-ankle {:.1} mm of the {:?} leg > {max_ext} x leg length {:.1} mm (limits.max_leg_extension)",
-                    d * 1e3,
-                    f.side,
-                    reach.leg_length * 1e3
-                ),
-            ));
+            return Err(StepViolation::Reach {
+                d,
+                side: f.side,
+                max_ext,
+                leg_length: reach.leg_length,
+            });
         }
     }
+    Ok(())
+}
+
+/// What [`check_step`] needs besides the footstep and the feet it steps from.
+#[derive(Clone, Copy, Debug)]
+pub struct StepCheck<'a> {
+    /// Side of the footstep before it (`None`: the first; any side may start).
+    pub prev_side: Option<Side>,
+    pub timing: &'a StepTiming,
+    /// `t_ds` of the footstep after it (its own when it is the last).
+    pub next_t_ds: f64,
+    /// [`PlanParams::alpha_ds`].
+    pub alpha_ds: f64,
+}
+
+/// Why a footstep breaks the walk limits ([`check_step`]; no allocation: the daemon's step
+/// commands are checked with it in the tick). `Display` is the message of the load error.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum StepViolation {
+    SameSide,
+    TimingOrder {
+        t_step: f64,
+        t_ds: f64,
+    },
+    SingleSupport {
+        t_ss: f64,
+        min: f64,
+    },
+    SwingHeight {
+        h: f64,
+        max: f64,
+    },
+    Length {
+        d: f64,
+        max: f64,
+    },
+    Width {
+        d: f64,
+        max: f64,
+    },
+    Height {
+        d: f64,
+        max: f64,
+    },
+    Yaw {
+        deg: f64,
+        max: f64,
+    },
+    Overlap {
+        gap: f64,
+        min: f64,
+    },
+    Reach {
+        d: f64,
+        side: Side,
+        max_ext: f64,
+        leg_length: f64,
+    },
+}
+
+impl core::fmt::Display for StepViolation {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        match *self {
+            Self::SameSide => write!(f, "same side as the footstep before it (sides alternate)"),
+            Self::TimingOrder { t_step, t_ds } => {
+                write!(f, "t_step = {t_step} s, t_ds = {t_ds} s: need 0 < t_ds < t_step")
+            }
+            Self::SingleSupport { t_ss, min } => write!(
+                f,
+                "timing does not fit: single support {t_ss:.3} s < limits.min_single_support = {min} s"
+            ),
+            Self::SwingHeight { h, max } => write!(
+                f,
+                "swing_height = {h} m: must be in [0, limits.max_swing_height = {max}]"
+            ),
+            Self::Length { d, max } => write!(
+                f,
+                "step length {d:.3} m from the stance foot exceeds limits.max_step_length = {max} m"
+            ),
+            Self::Width { d, max } => write!(
+                f,
+                "step width {d:.3} m from the stance foot exceeds limits.max_step_width = {max} m"
+            ),
+            Self::Height { d, max } => write!(
+                f,
+                "height {d:.3} m above the stance foot exceeds limits.max_step_height = {max} m"
+            ),
+            Self::Yaw { deg, max } => write!(
+                f,
+                "yaw {deg:.1} deg from the stance foot exceeds limits.max_step_yaw_deg = {max} deg"
+            ),
+            Self::Overlap { gap, min } => write!(
+                f,
+                "feet overlap: sole gap to the stance foot {:.1} mm < limits.min_sole_gap = {:.1} mm",
+                gap * 1e3,
+                min * 1e3
+            ),
+            Self::Reach {
+                d,
+                side,
+                max_ext,
+                leg_length,
+            } => write!(
+                f,
+                "out of reach: hip-to-ankle {:.1} mm of the {side:?} leg > {max_ext} x leg length {:.1} mm (limits.max_leg_extension)",
+                d * 1e3,
+                leg_length * 1e3
+            ),
+        }
+    }
+}
+
+/// One footstep `f` against `lim`, in the frame of the stance foot it steps from (the other
+/// foot of `placed`), then the reach of the stance it makes; on success `placed` holds the
+/// new stance. The load-time check of every walk and of the daemon's step commands (no
+/// allocation, no panic).
+pub fn check_step(
+    lim: &WalkLimits,
+    reach: &LegReach,
+    placed: &mut InitialFeet,
+    f: &Footstep,
+    step: &StepCheck,
+) -> Result<(), StepViolation> {
+    if step.prev_side == Some(f.side) {
+        return Err(StepViolation::SameSide);
+    }
+    let st = step.timing;
+    if !(st.t_step > 0.0 && st.t_ds > 0.0 && st.t_ds < st.t_step) {
+        return Err(StepViolation::TimingOrder {
+            t_step: st.t_step,
+            t_ds: st.t_ds,
+        });
+    }
+    let alpha = step.alpha_ds;
+    let t_ss = st.t_step - (1.0 - alpha) * st.t_ds - alpha * step.next_t_ds;
+    if !(t_ss >= lim.min_single_support) {
+        return Err(StepViolation::SingleSupport {
+            t_ss,
+            min: lim.min_single_support,
+        });
+    }
+    let h = match st.swing {
+        SwingProfile::Bump { height } => height,
+        SwingProfile::LiftAcrossLower { clearance } => clearance,
+    };
+    if !(0.0..=lim.max_swing_height).contains(&h) {
+        return Err(StepViolation::SwingHeight {
+            h,
+            max: lim.max_swing_height,
+        });
+    }
+    let stance = *placed.foot(f.side.other());
+    let d = rot_z(-stance.yaw) * (f.r_sole_w - stance.r_sole_w);
+    if !(d.x.abs() <= lim.max_step_length) {
+        return Err(StepViolation::Length {
+            d: d.x,
+            max: lim.max_step_length,
+        });
+    }
+    let outward = f.side.sign() * d.y;
+    if !(outward <= lim.max_step_width) {
+        return Err(StepViolation::Width {
+            d: outward,
+            max: lim.max_step_width,
+        });
+    }
+    if !(d.z.abs() <= lim.max_step_height) {
+        return Err(StepViolation::Height {
+            d: d.z,
+            max: lim.max_step_height,
+        });
+    }
+    let dyaw = wrap_deg((f.yaw - stance.yaw).to_degrees());
+    if !(dyaw.abs() <= lim.max_step_yaw_deg) {
+        return Err(StepViolation::Yaw {
+            deg: dyaw,
+            max: lim.max_step_yaw_deg,
+        });
+    }
+    let gap = sole_gap(f, &stance);
+    if !(gap >= lim.min_sole_gap) {
+        return Err(StepViolation::Overlap {
+            gap,
+            min: lim.min_sole_gap,
+        });
+    }
+    let mut next = *placed;
+    match f.side {
+        Side::Left => next.left = *f,
+        Side::Right => next.right = *f,
+    }
+    check_reach(&next, reach, lim.max_leg_extension)?;
+    *placed = next;
     Ok(())
 }
 

@@ -272,6 +272,7 @@ impl Runtime {
             base_residual: w6(&r.base_residual),
             misses,
             gap_max_ns,
+            ..TelemetryBlock::default()
         };
         self.sinks.record(Record {
             seq: s.seq,
