@@ -36,6 +36,7 @@ use crate::control::torque::{split_torques, TorqueSplit};
 use crate::control::{ControlConfig, Gains, Stage, StageError};
 use crate::geom::{mat_to_na, to_na};
 use crate::model::{FrameId, Model, ModelError};
+use crate::plan::replan::{Refusal, SteerLimits, SteerStatus, Steering, StepCommand};
 use crate::plan::{
     rot_z, BaseRef, FootRef, InitialFeet, LegReach, Plan, PlanError, PlanSample, Preset, Support,
     WalkConfig, WalkError,
@@ -578,6 +579,8 @@ pub struct Controller<const NJ: usize, const NV: usize> {
     plan: Plan,
     /// The walk is `stand`: [`Self::plan`] answers `None`.
     standing: bool,
+    /// Step commands while walking (`plan::replan`): swaps re-planned plans in at safe points.
+    steering: Steering,
     /// The contact reference points: the sole frames, right first.
     soles: [FrameId; 2],
     z_bar: f64,
@@ -681,12 +684,24 @@ fn plan_for<const NJ: usize, const NV: usize>(
     state0: &RobotState<NJ>,
     h: &Handover,
     omega_x: f64,
-) -> Result<(Plan, bool), SetupError> {
+) -> Result<(Plan, bool, Steering), SetupError> {
     let reach = LegReach::from_model::<NJ, NV>(model, state0)?;
     let resolved = walk.resolve(&h.initial, h.z_bar, &reach)?;
+    // Step commands are checked with the walk's limits and completed with its defaults.
+    let lim = SteerLimits {
+        limits: walk.limits,
+        reach,
+        params: resolved.params,
+        width: (h.initial.left.r_sole_w - h.initial.right.r_sole_w).norm(),
+    };
+    let steering = Steering::new(lim, &resolved.timing);
     Ok(match resolved.plan(&h.r_com0_w)? {
-        Some(p) => (p, false),
-        None => (Plan::standing(&h.initial, &h.r_com0_w, omega_x)?, true),
+        Some(p) => (p, false, steering),
+        None => (
+            Plan::standing(&h.initial, &h.r_com0_w, omega_x)?,
+            true,
+            steering,
+        ),
     })
 }
 
@@ -707,7 +722,7 @@ impl<const NJ: usize, const NV: usize> Controller<NJ, NV> {
             .walk
             .clone()
             .unwrap_or_else(|| WalkConfig::preset(cfg.scenario.preset()));
-        let (plan, standing) = plan_for::<NJ, NV>(&walk, &model, state0, &h, omega_x)?;
+        let (plan, standing, steering) = plan_for::<NJ, NV>(&walk, &model, state0, &h, omega_x)?;
         Ok(Self {
             damped: damped_joints(&model, &soles),
             out: StageOutputs::new(plan.sample(0.0)),
@@ -716,6 +731,7 @@ impl<const NJ: usize, const NV: usize> Controller<NJ, NV> {
             cfg,
             plan,
             standing,
+            steering,
             soles,
             z_bar: h.z_bar,
             omega_x,
@@ -764,6 +780,27 @@ impl<const NJ: usize, const NV: usize> Controller<NJ, NV> {
         &self.data
     }
 
+    /// A step command arriving at plan time `t` (tick-safe): validated now, applied at the
+    /// next safe point (docs/walking.md "Steering"); the outcome is in [`Self::steering`].
+    pub fn steer(&mut self, t: f64, cmd: &StepCommand) {
+        self.steering.command(&self.plan, t, cmd);
+    }
+
+    /// Records a command refused before it reached the planner (e.g. by its wire format).
+    pub fn steer_refuse(&mut self, seq: u64, reason: Refusal, index: usize) {
+        self.steering.refuse(seq, reason, index);
+    }
+
+    /// The newest step command's status and the footstep progress (numbered across re-plans).
+    pub fn steering(&self) -> &SteerStatus {
+        self.steering.status()
+    }
+
+    /// The plan the tick samples (the setup plan, or the last re-planned one).
+    pub fn current_plan(&self) -> &Plan {
+        &self.plan
+    }
+
     /// One control tick at plan time `t` (s since the hand-over) for the measured `state`.
     /// On success the torques are in [`TickReport::tau`] of [`Self::report`]; on error the
     /// report holds what was computed before the failing stage and the caller must send a safe
@@ -781,8 +818,13 @@ impl<const NJ: usize, const NV: usize> Controller<NJ, NV> {
         state: &RobotState<NJ>,
         clock: &mut impl StageClock,
     ) -> Result<(), StageError> {
+        self.steering.apply(&mut self.plan, t);
         let status = self.stages(t, state, clock);
         self.report.fill(&self.out);
+        let r = &self.report;
+        self.steering
+            .progress(&self.plan, t, &r.r_sole_left_w, &r.r_sole_right_w);
+        self.report.step += self.steering.step_base();
         status
     }
 

@@ -16,6 +16,7 @@
 
 pub mod dcm;
 pub mod footsteps;
+pub mod replan;
 mod standing;
 pub mod swing;
 pub mod walk_config;

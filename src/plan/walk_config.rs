@@ -381,6 +381,16 @@ fn finite(name: &'static str, v: f64) -> Result<f64, WalkError> {
     }
 }
 
+/// The swing profile of a footstep from `from` to `to` with apex / clearance `h`: across the
+/// lower tread when their heights differ, else the flat bump.
+pub fn swing_for(from: &Footstep, to: &Footstep, h: f64) -> SwingProfile {
+    if (to.r_sole_w.z - from.r_sole_w.z).abs() > STEP_Z_MIN {
+        SwingProfile::LiftAcrossLower { clearance: h }
+    } else {
+        SwingProfile::Bump { height: h }
+    }
+}
+
 /// Sole rectangle corners (x, y) of a footstep in world.
 fn corners(f: &Footstep) -> [[f64; 2]; 4] {
     let (s, c) = f.yaw.sin_cos();
@@ -543,11 +553,7 @@ impl WalkConfig {
         for (f, ts, td, sh) in specs.iter() {
             let from = *placed.foot(f.side);
             let h = sh.unwrap_or(swing_height);
-            let swing = if (f.r_sole_w.z - from.r_sole_w.z).abs() > STEP_Z_MIN {
-                SwingProfile::LiftAcrossLower { clearance: h }
-            } else {
-                SwingProfile::Bump { height: h }
-            };
+            let swing = swing_for(&from, f, h);
             timing.push(StepTiming {
                 t_step: ts.unwrap_or(t_step),
                 t_ds: td.unwrap_or(t_ds),
@@ -1015,7 +1021,7 @@ impl core::fmt::Display for StepViolation {
 /// One footstep `f` against `lim`, in the frame of the stance foot it steps from (the other
 /// foot of `placed`), then the reach of the stance it makes; on success `placed` holds the
 /// new stance. The load-time check of every walk and of the daemon's step commands (no
-/// allocation, no panic).
+/// allocation, no panic). The footstep and timing must be finite (checked before).
 pub fn check_step(
     lim: &WalkLimits,
     reach: &LegReach,
@@ -1035,7 +1041,7 @@ pub fn check_step(
     }
     let alpha = step.alpha_ds;
     let t_ss = st.t_step - (1.0 - alpha) * st.t_ds - alpha * step.next_t_ds;
-    if !(t_ss >= lim.min_single_support) {
+    if t_ss < lim.min_single_support {
         return Err(StepViolation::SingleSupport {
             t_ss,
             min: lim.min_single_support,
@@ -1053,34 +1059,34 @@ pub fn check_step(
     }
     let stance = *placed.foot(f.side.other());
     let d = rot_z(-stance.yaw) * (f.r_sole_w - stance.r_sole_w);
-    if !(d.x.abs() <= lim.max_step_length) {
+    if d.x.abs() > lim.max_step_length {
         return Err(StepViolation::Length {
             d: d.x,
             max: lim.max_step_length,
         });
     }
     let outward = f.side.sign() * d.y;
-    if !(outward <= lim.max_step_width) {
+    if outward > lim.max_step_width {
         return Err(StepViolation::Width {
             d: outward,
             max: lim.max_step_width,
         });
     }
-    if !(d.z.abs() <= lim.max_step_height) {
+    if d.z.abs() > lim.max_step_height {
         return Err(StepViolation::Height {
             d: d.z,
             max: lim.max_step_height,
         });
     }
     let dyaw = wrap_deg((f.yaw - stance.yaw).to_degrees());
-    if !(dyaw.abs() <= lim.max_step_yaw_deg) {
+    if dyaw.abs() > lim.max_step_yaw_deg {
         return Err(StepViolation::Yaw {
             deg: dyaw,
             max: lim.max_step_yaw_deg,
         });
     }
     let gap = sole_gap(f, &stance);
-    if !(gap >= lim.min_sole_gap) {
+    if gap < lim.min_sole_gap {
         return Err(StepViolation::Overlap {
             gap,
             min: lim.min_sole_gap,

@@ -30,10 +30,10 @@ use config::{Config, LoopMode};
 use dcmwalk::controller::{Controller, ControllerConfig, Scenario};
 use dcmwalk::model::{Model, HOAP2_NV};
 use dcmwalk::plan::WalkConfig;
-use dcmwalk_ipc::lockstep::Outbox;
+use dcmwalk_ipc::lockstep::{Inbox, Outbox};
 use dcmwalk_ipc::{
-    ControllerPort, LinkError, LockstepConfig, SensorBlock, ServiceNames, TelemetryBlock, WaitMode,
-    NJ, SENSOR_FLAG_HELLO,
+    ControllerPort, LinkError, LockstepConfig, SensorBlock, ServiceNames, StepCommandBlock,
+    TelemetryBlock, WaitMode, NJ, SENSOR_FLAG_HELLO,
 };
 use runtime::{Exit, Pacer, Runtime, EXIT_CONFIG, EXIT_NO_PLANT, EXIT_PEER, EXIT_SETUP};
 use state_source::{EstimatorKind, StateSource};
@@ -287,6 +287,11 @@ fn main() -> ExitCode {
             Ok(t) => t,
             Err(e) => return fail(format!("iceoryx2 telemetry service: {e}"), EXIT_SETUP),
         };
+    let steps = match Inbox::<StepCommandBlock>::open(port.node(), &names.steps, &names.steps_event)
+    {
+        Ok(s) => s,
+        Err(e) => return fail(format!("iceoryx2 steps service: {e}"), EXIT_SETUP),
+    };
     eprintln!(
         "dcmwalkd: waiting for the plant on instance {:?} ({:?} mode, {} wait)",
         cfg.ipc.instance, cfg.loop_.mode, cfg.ipc.wait
@@ -390,6 +395,7 @@ fn main() -> ExitCode {
         (lower, upper),
         hello.t_sim,
     );
+    d.steps = Some(steps);
     let exit = d.run(&mut pacer);
     d.stop(exit);
     let code = exit.code();

@@ -15,12 +15,16 @@ use crate::supervisor::{check_outcome, check_sensor_with, Fault, SafetyConfig};
 use crate::telemetry::{Event, Record, Sinks};
 use dcmwalk::controller::Controller;
 use dcmwalk::model::HOAP2_NV;
+use dcmwalk::plan::replan::{Refusal, SteerState, StepCommand, StepMode, MAX_COMMAND_STEPS};
 use dcmwalk::plan::Support;
-use dcmwalk_ipc::lockstep::Outbox;
+use dcmwalk::plan::{Footstep, Side};
+use dcmwalk_ipc::lockstep::{Inbox, Outbox};
 use dcmwalk_ipc::{
-    CommandBlock, ControllerPort, JointVector, LinkError, SensorBlock, TelemetryBlock, Vec3,
-    Wrench, MODE_DAMPING, MODE_TORQUE, NJ, SENSOR_FLAG_HELLO, SENSOR_FLAG_SHUTDOWN, SUPPORT_BOTH,
-    SUPPORT_LEFT, SUPPORT_RIGHT,
+    CommandBlock, ControllerPort, JointVector, LinkError, SensorBlock, StepCommandBlock,
+    TelemetryBlock, Vec3, Wrench, MODE_DAMPING, MODE_TORQUE, NJ, SENSOR_FLAG_HELLO,
+    SENSOR_FLAG_SHUTDOWN, STEER_APPLIED, STEER_NONE, STEER_PENDING, STEER_REFUSED, STEPS_MAX,
+    STEP_COMMAND_VERSION, STEP_MODE_APPEND, STEP_MODE_OVERRIDE, STEP_MODE_STOP, STEP_MODE_VELOCITY,
+    STEP_SIDE_LEFT, STEP_SIDE_RIGHT, SUPPORT_BOTH, SUPPORT_LEFT, SUPPORT_RIGHT,
 };
 use std::sync::Arc;
 
@@ -85,6 +89,27 @@ impl Safe {
     }
 }
 
+/// The steering fields of the telemetry (the rest at their defaults).
+fn steer_fields(st: &dcmwalk::plan::replan::SteerStatus) -> TelemetryBlock {
+    let (state, reason, index) = match st.state {
+        SteerState::None => (STEER_NONE, 0, 0),
+        SteerState::Pending => (STEER_PENDING, 0, 0),
+        SteerState::Applied => (STEER_APPLIED, 0, 0),
+        SteerState::Refused { reason, index } => (STEER_REFUSED, reason.code(), index as u32),
+    };
+    TelemetryBlock {
+        steer_seq: st.seq,
+        steer_state: state,
+        steer_reason: reason,
+        steer_index: index,
+        step_started: st.started as u32,
+        step_completed: st.completed as u32,
+        steps_planned: st.planned as u32,
+        landing_w: v3(&st.landing_w),
+        ..TelemetryBlock::default()
+    }
+}
+
 fn support_code(s: Support) -> u32 {
     match s {
         Support::Both => SUPPORT_BOTH,
@@ -103,11 +128,53 @@ fn w6(v: &nalgebra::Vector6<f64>) -> Wrench {
     }
 }
 
+/// The library command of a `StepCommandBlock`, or the wire-level refusal (version, mode,
+/// count, side code) with the footstep (1-based) it names. No allocation.
+pub fn step_command(b: &StepCommandBlock) -> Result<StepCommand, (Refusal, usize)> {
+    if b.version != STEP_COMMAND_VERSION {
+        return Err((Refusal::Version, 0));
+    }
+    let mode = match b.mode {
+        STEP_MODE_APPEND => StepMode::Append,
+        STEP_MODE_OVERRIDE => StepMode::Override,
+        STEP_MODE_STOP => StepMode::Stop,
+        STEP_MODE_VELOCITY => StepMode::Velocity {
+            v_x: b.v_x,
+            v_y: b.v_y,
+            yaw_rate: b.yaw_rate,
+        },
+        _ => return Err((Refusal::Mode, 0)),
+    };
+    let n = b.n_steps as usize;
+    if n > STEPS_MAX || n > MAX_COMMAND_STEPS {
+        return Err((Refusal::Count, 0));
+    }
+    let mut cmd = StepCommand::new(b.seq, mode);
+    for i in 0..n {
+        let side = match b.side.v[i] {
+            STEP_SIDE_LEFT => Side::Left,
+            STEP_SIDE_RIGHT => Side::Right,
+            _ => return Err((Refusal::Side, i + 1)),
+        };
+        cmd.push(Footstep {
+            side,
+            r_sole_w: nalgebra::Vector3::new(b.x.v[i], b.y.v[i], b.z.v[i]),
+            yaw: b.yaw.v[i],
+        });
+        cmd.t_step[i] = b.t_step.v[i];
+        cmd.t_ds[i] = b.t_ds.v[i];
+        cmd.swing_height[i] = b.swing_height.v[i];
+    }
+    Ok(cmd)
+}
+
 /// Everything the loop owns.
 pub struct Runtime {
     pub cfg: Config,
     pub port: ControllerPort,
     pub telemetry: Outbox<TelemetryBlock>,
+    /// Step commands (`dcmwalk/<instance>/steps`), polled each tick; `None`: not opened.
+    pub steps: Option<Inbox<StepCommandBlock>>,
     pub controller: Controller<NJ, HOAP2_NV>,
     /// Where the tick's state comes from (ground truth or the estimator).
     pub state_source: StateSource,
@@ -145,6 +212,7 @@ impl Runtime {
             cfg,
             port,
             telemetry,
+            steps: None,
             controller,
             state_source,
             sinks,
@@ -184,6 +252,22 @@ impl Runtime {
         )
         .err();
         if fault.is_none() && self.safe.fault.is_none() {
+            // Step commands pending on the service (at most its buffer per tick).
+            if let Some(inbox) = &self.steps {
+                let t = s.t_sim - self.t_handover;
+                let mut b = StepCommandBlock::default();
+                for _ in 0..dcmwalk_ipc::SUBSCRIBER_BUFFER {
+                    match inbox.take_one(&mut b) {
+                        Ok(true) => match step_command(&b) {
+                            Ok(cmd) => self.controller.steer(t, &cmd),
+                            Err((reason, index)) => {
+                                self.controller.steer_refuse(b.seq, reason, index)
+                            }
+                        },
+                        _ => break,
+                    }
+                }
+            }
             let support = self.controller.report().support;
             match self
                 .state_source
@@ -272,7 +356,7 @@ impl Runtime {
             base_residual: w6(&r.base_residual),
             misses,
             gap_max_ns,
-            ..TelemetryBlock::default()
+            ..steer_fields(self.controller.steering())
         };
         self.sinks.record(Record {
             seq: s.seq,
@@ -438,6 +522,74 @@ mod tests {
             .take_while(|c| c.kd.v[0] > 0.0)
             .count();
         assert_eq!(n, 20);
+    }
+
+    /// The library's refusal codes are the wire's `STEP_REFUSED_*` constants.
+    #[test]
+    fn refusal_codes_are_the_wire_constants() {
+        use dcmwalk_ipc::*;
+        let pairs = [
+            (Refusal::Version, STEP_REFUSED_VERSION),
+            (Refusal::Seq, STEP_REFUSED_SEQ),
+            (Refusal::Mode, STEP_REFUSED_MODE),
+            (Refusal::Count, STEP_REFUSED_COUNT),
+            (Refusal::NonFinite, STEP_REFUSED_NON_FINITE),
+            (Refusal::Side, STEP_REFUSED_SIDE),
+            (Refusal::Length, STEP_REFUSED_LENGTH),
+            (Refusal::Width, STEP_REFUSED_WIDTH),
+            (Refusal::Height, STEP_REFUSED_HEIGHT),
+            (Refusal::Yaw, STEP_REFUSED_YAW),
+            (Refusal::Overlap, STEP_REFUSED_OVERLAP),
+            (Refusal::Reach, STEP_REFUSED_REACH),
+            (Refusal::Timing, STEP_REFUSED_TIMING),
+            (Refusal::SwingHeight, STEP_REFUSED_SWING_HEIGHT),
+            (Refusal::Capacity, STEP_REFUSED_CAPACITY),
+            (Refusal::Plan, STEP_REFUSED_PLAN),
+            (Refusal::Velocity, STEP_REFUSED_VELOCITY),
+            (Refusal::Superseded, STEP_REFUSED_SUPERSEDED),
+        ];
+        for (r, c) in pairs {
+            assert_eq!(r.code(), c, "{r:?}");
+        }
+    }
+
+    /// Wire-level refusals (version, mode, count, side code) and a faithful conversion.
+    #[test]
+    fn step_blocks_convert_or_are_refused() {
+        let mut b = StepCommandBlock {
+            seq: 3,
+            mode: STEP_MODE_OVERRIDE,
+            n_steps: 2,
+            ..StepCommandBlock::default()
+        };
+        b.side.v[..2].copy_from_slice(&[STEP_SIDE_RIGHT, STEP_SIDE_LEFT]);
+        b.x.v[1] = 0.25;
+        b.yaw.v[1] = 0.1;
+        b.t_step.v[1] = 0.6;
+        let c = step_command(&b).unwrap();
+        assert_eq!((c.seq, c.mode, c.n), (3, StepMode::Override, 2));
+        assert_eq!(c.footsteps[0].side, Side::Right);
+        assert_eq!((c.footsteps[1].r_sole_w.x, c.footsteps[1].yaw), (0.25, 0.1));
+        assert_eq!(c.t_step[1], 0.6);
+        assert!(c.t_ds[1].is_nan(), "NaN = default passes through");
+        let bad = |f: &dyn Fn(&mut StepCommandBlock)| {
+            let mut x = b;
+            f(&mut x);
+            step_command(&x).err()
+        };
+        assert_eq!(bad(&|x| x.version = 0), Some((Refusal::Version, 0)));
+        assert_eq!(bad(&|x| x.mode = 9), Some((Refusal::Mode, 0)));
+        assert_eq!(bad(&|x| x.n_steps = 17), Some((Refusal::Count, 0)));
+        assert_eq!(bad(&|x| x.side.v[1] = 0), Some((Refusal::Side, 2)));
+        let v = StepCommandBlock {
+            mode: STEP_MODE_VELOCITY,
+            v_x: 0.1,
+            ..StepCommandBlock::default()
+        };
+        assert!(matches!(
+            step_command(&v).unwrap().mode,
+            StepMode::Velocity { v_x, .. } if v_x == 0.1
+        ));
     }
 
     #[test]

@@ -1,0 +1,642 @@
+//! Commands while walking (docs/walking.md "Steering"): a step command is validated when it
+//! arrives and its new [`Plan`] is built at once, starting at the plan's next safe point
+//! ([`Plan::next_safe_point`]); the tick swaps it in at the first tick at or after that time.
+//!
+//! Everything here runs in the tick: fixed-capacity arrays, no heap, no panic. A re-planned
+//! [`Plan`] is [`Plan::with_timing`] of the footsteps still to come, from the feet at the safe
+//! point, whose first blend starts from the old plan's DCM state there (ξ, ξ̇, ξ̈): the desired
+//! DCM is C² across the swap, so the desired VRP `ξ − ξ̇/ω` is continuous.
+use super::walk_config::{check_step, swing_for, LegReach, StepCheck, StepViolation, WalkLimits};
+use super::{
+    DcmPhase, DcmSegment, Footstep, InitialFeet, PhaseKind, Plan, PlanError, PlanParams, Quintic3,
+    Side, StepTiming, SwingProfile, MAX_STEPS,
+};
+use nalgebra::Vector3;
+
+/// Footsteps per command.
+pub const MAX_COMMAND_STEPS: usize = 16;
+/// Footsteps the velocity mode plans ahead at each safe point.
+pub const VELOCITY_PREVIEW: usize = 4;
+
+/// What a command asks for.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum StepMode {
+    /// The footsteps after the planned ones.
+    Append,
+    /// The footsteps instead of those not yet committed, from the next safe point.
+    Override,
+    /// No more footsteps: come to rest at the next double support.
+    Stop,
+    /// A step generator: `(v_x, v_y)` in the heading of the feet (m/s), `yaw_rate` (rad/s).
+    Velocity { v_x: f64, v_y: f64, yaw_rate: f64 },
+}
+
+/// A step command (the daemon's `StepCommandBlock` in library types).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct StepCommand {
+    pub seq: u64,
+    pub mode: StepMode,
+    /// Footsteps given (`footsteps[..n]`).
+    pub n: usize,
+    pub footsteps: [Footstep; MAX_COMMAND_STEPS],
+    /// Per footstep; NaN = the walk's default.
+    pub t_step: [f64; MAX_COMMAND_STEPS],
+    pub t_ds: [f64; MAX_COMMAND_STEPS],
+    pub swing_height: [f64; MAX_COMMAND_STEPS],
+}
+
+impl StepCommand {
+    /// A command of `mode` with no footstep (timing at the defaults).
+    pub fn new(seq: u64, mode: StepMode) -> Self {
+        let f = Footstep {
+            side: Side::Left,
+            r_sole_w: Vector3::zeros(),
+            yaw: 0.0,
+        };
+        StepCommand {
+            seq,
+            mode,
+            n: 0,
+            footsteps: [f; MAX_COMMAND_STEPS],
+            t_step: [f64::NAN; MAX_COMMAND_STEPS],
+            t_ds: [f64::NAN; MAX_COMMAND_STEPS],
+            swing_height: [f64::NAN; MAX_COMMAND_STEPS],
+        }
+    }
+
+    /// Adds a footstep with the default timing (false when full).
+    pub fn push(&mut self, f: Footstep) -> bool {
+        if self.n >= MAX_COMMAND_STEPS {
+            return false;
+        }
+        self.footsteps[self.n] = f;
+        self.n += 1;
+        true
+    }
+}
+
+/// Why a command was refused (the daemon's `STEP_REFUSED_*` codes, same order).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Refusal {
+    Version = 1,
+    Seq,
+    Mode,
+    Count,
+    NonFinite,
+    Side,
+    Length,
+    Width,
+    Height,
+    Yaw,
+    Overlap,
+    Reach,
+    Timing,
+    SwingHeight,
+    Capacity,
+    Plan,
+    Velocity,
+    Superseded,
+}
+
+impl Refusal {
+    /// The reason of a walk-limit violation.
+    pub fn of(v: &StepViolation) -> Self {
+        match v {
+            StepViolation::SameSide => Self::Side,
+            StepViolation::TimingOrder { .. } | StepViolation::SingleSupport { .. } => Self::Timing,
+            StepViolation::SwingHeight { .. } => Self::SwingHeight,
+            StepViolation::Length { .. } => Self::Length,
+            StepViolation::Width { .. } => Self::Width,
+            StepViolation::Height { .. } => Self::Height,
+            StepViolation::Yaw { .. } => Self::Yaw,
+            StepViolation::Overlap { .. } => Self::Overlap,
+            StepViolation::Reach { .. } => Self::Reach,
+        }
+    }
+
+    /// The reason of a planner error.
+    pub fn of_plan(e: &PlanError) -> Self {
+        match e {
+            PlanError::TooManySteps { .. } => Self::Capacity,
+            PlanError::BadStepTiming { .. }
+            | PlanError::TimingDoesNotFit { .. }
+            | PlanError::BlendsOverlap { .. } => Self::Timing,
+            PlanError::NonFiniteFootstep { .. } => Self::NonFinite,
+            PlanError::SameSideTwice { .. } => Self::Side,
+            _ => Self::Plan,
+        }
+    }
+
+    /// The wire code (`STEP_REFUSED_*`).
+    pub fn code(self) -> u32 {
+        self as u32
+    }
+}
+
+/// State of the newest command.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum SteerState {
+    None,
+    /// Accepted, waiting for its safe point.
+    Pending,
+    /// Swapped in.
+    Applied,
+    /// Refused; `index` is the command's footstep (1-based) it names, 0 = the whole command.
+    Refused {
+        reason: Refusal,
+        index: usize,
+    },
+}
+
+/// Steering status for the telemetry (footstep numbers 1-based, counted across re-plans).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SteerStatus {
+    /// `seq` of the newest command (0: none).
+    pub seq: u64,
+    pub state: SteerState,
+    /// The last footstep that lifted off (0: none yet).
+    pub started: usize,
+    /// The last footstep that touched down.
+    pub completed: usize,
+    /// Footsteps planned so far.
+    pub planned: usize,
+    /// Measured sole position of footstep `completed` at its touch-down (NaN: none yet).
+    pub landing_w: Vector3<f64>,
+}
+
+/// Where a re-plan starts: the first time at or after a command's arrival at which the feet
+/// are both down and no footstep is in the air.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SafePoint {
+    /// The swap time: the next touch-down, or now when the plan is at rest (s, plan time).
+    pub t: f64,
+    /// When the new walk's first blend starts: `t`, or the end of the initial rest.
+    pub t_walk: f64,
+    /// Footsteps of the old plan landed by then (they stay; the rest may be replaced).
+    pub committed: usize,
+    /// The feet at `t`.
+    pub placed: InitialFeet,
+    /// Desired DCM, its rate and second derivative at `t` (world).
+    pub state: [Vector3<f64>; 3],
+    /// The plan is at rest at `t` (before the walk or after it).
+    pub at_rest: bool,
+    /// Side of the last footstep landed by `t` when walking (`None` at rest: any side starts).
+    pub last_side: Option<Side>,
+}
+
+impl Plan {
+    /// The next safe point at or after plan time `t`: now when the plan rests, else the next
+    /// touch-down (the start of a double support; the last one ends in the final rest).
+    pub fn next_safe_point(&self, t: f64) -> SafePoint {
+        let s = self.sample(t);
+        let swings = self.swings();
+        let rest_at = |t: f64, t_walk: f64| {
+            let landed = swings.iter().filter(|w| w.t_touch <= t).count();
+            let s = self.sample(t);
+            SafePoint {
+                t,
+                t_walk,
+                committed: landed,
+                placed: self.placed.get(landed).copied().unwrap_or(self.placed[0]),
+                state: [s.xi_w, s.xi_dot_w, s.xi_ddot_w],
+                at_rest: true,
+                last_side: None,
+            }
+        };
+        if s.phase_kind == PhaseKind::Rest {
+            let end = self.phases().get(s.phase_index).map_or(t, |p| p.t_end);
+            return rest_at(s.t, if end.is_finite() { end.max(s.t) } else { s.t });
+        }
+        self.next_touchdown(s.t)
+            .unwrap_or_else(|| rest_at(self.t_end, self.t_end))
+    }
+
+    /// The safe point at the first touch-down after `t` (`None` when no footstep lands later).
+    pub fn next_touchdown(&self, t: f64) -> Option<SafePoint> {
+        let swings = self.swings();
+        let k = swings.iter().position(|w| w.t_touch > t)?;
+        let tp = swings[k].t_touch;
+        let s = self.sample(tp);
+        Some(SafePoint {
+            t: tp,
+            t_walk: tp,
+            committed: k + 1,
+            placed: self.placed.get(k + 1).copied().unwrap_or(self.placed[0]),
+            state: [s.xi_w, s.xi_dot_w, s.xi_ddot_w],
+            at_rest: false,
+            last_side: Some(swings[k].to.side),
+        })
+    }
+
+    /// Constant CoM offset of the VRP waypoints (`r_com0 − (feet midpoint + z̄ ẑ)`, §10).
+    fn vrp_offset(&self, z_bar: f64) -> Vector3<f64> {
+        self.r_vrp0_w - (self.placed[0].midpoint_w() + Vector3::new(0.0, 0.0, z_bar))
+    }
+
+    /// The plan that walks `footsteps` (with `timing`) from the safe point `sp` of `self`
+    /// (tick path: no heap). Its first blend starts at `sp.t_walk` from `sp.state` and lasts
+    /// the first footstep's `t_ds` (from rest: `params.t_blend_first`); the VRP offset is
+    /// `self`'s. No footstep: a stop, one blend of `params.t_step` from `sp.state` to rest on
+    /// the feet midpoint.
+    pub fn replan(
+        &self,
+        sp: &SafePoint,
+        params: &PlanParams,
+        footsteps: &[Footstep],
+        timing: &[StepTiming],
+    ) -> Result<Plan, PlanError> {
+        let z_up = Vector3::new(0.0, 0.0, params.z_bar);
+        let r_rest = sp.placed.midpoint_w() + z_up + self.vrp_offset(params.z_bar);
+        if footsteps.is_empty() {
+            let mut plan = Plan::standing(&sp.placed, &r_rest, self.omega)?;
+            if !sp.at_rest {
+                let dur = params.t_step;
+                let rest = [r_rest, Vector3::zeros(), Vector3::zeros()];
+                plan.phases[0] = DcmPhase {
+                    t_start: sp.t,
+                    t_end: sp.t + dur,
+                    segment: DcmSegment::Blend {
+                        q: Quintic3::new(&sp.state, &rest, dur),
+                    },
+                };
+                plan.phases[1] = DcmPhase {
+                    t_start: sp.t + dur,
+                    t_end: f64::INFINITY,
+                    segment: DcmSegment::Rest { r_vrp_w: r_rest },
+                };
+                plan.n_phases = 2;
+                plan.t_end = sp.t + dur;
+            }
+            return Ok(plan);
+        }
+        let blend = match (sp.at_rest, timing.first()) {
+            (false, Some(t0)) => t0.t_ds,
+            _ => params.t_blend_first,
+        };
+        let p = PlanParams {
+            t_rest0: sp.t_walk,
+            t_blend_first: blend,
+            ..*params
+        };
+        let mut plan = Plan::with_timing(&p, &sp.placed, footsteps, timing, &r_rest)?;
+        // Phase 0 is the rest before `t_walk`, phase 1 the first blend: start it from sp.state.
+        if let Some(ph) = plan.phases.get_mut(1) {
+            if let DcmSegment::Blend { q } = ph.segment {
+                let end = q.eval(q.duration());
+                ph.segment = DcmSegment::Blend {
+                    q: Quintic3::new(&sp.state, &end, ph.t_end - ph.t_start),
+                };
+            }
+        }
+        Ok(plan)
+    }
+}
+
+/// A validated command's plan, waiting for its safe point.
+#[derive(Clone, Debug)]
+struct Pending {
+    t_swap: f64,
+    committed: usize,
+    plan: Plan,
+    timing: [StepTiming; MAX_STEPS],
+}
+
+/// The walk's limits and defaults the commands are checked and completed with.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SteerLimits {
+    pub limits: WalkLimits,
+    pub reach: LegReach,
+    pub params: PlanParams,
+    /// Lateral distance of the two feet for the velocity mode (m).
+    pub width: f64,
+}
+
+/// The steering state of one controller (fixed capacity; every call is tick-safe).
+#[derive(Clone, Debug)]
+pub struct Steering {
+    lim: SteerLimits,
+    /// Timing of each footstep of the current plan.
+    timing: [StepTiming; MAX_STEPS],
+    pending: Option<Pending>,
+    velocity: Option<(f64, f64, f64)>,
+    /// Footsteps of earlier plans (the current plan's footstep 0 is number `step_base + 1`).
+    step_base: usize,
+    last_seq: Option<u64>,
+    status: SteerStatus,
+}
+
+fn default_of(v: f64, default: f64) -> Result<f64, Refusal> {
+    if v.is_nan() {
+        Ok(default)
+    } else if v.is_finite() {
+        Ok(v)
+    } else {
+        Err(Refusal::NonFinite)
+    }
+}
+
+fn swing_height_of(p: &SwingProfile) -> f64 {
+    match *p {
+        SwingProfile::Bump { height } => height,
+        SwingProfile::LiftAcrossLower { clearance } => clearance,
+    }
+}
+
+impl Steering {
+    /// For a plan whose footsteps have `timing` (setup).
+    pub fn new(lim: SteerLimits, timing: &[StepTiming]) -> Self {
+        let mut t = [StepTiming::uniform(&lim.params); MAX_STEPS];
+        for (d, s) in t.iter_mut().zip(timing) {
+            *d = *s;
+        }
+        Steering {
+            lim,
+            timing: t,
+            pending: None,
+            velocity: None,
+            step_base: 0,
+            last_seq: None,
+            status: SteerStatus {
+                seq: 0,
+                state: SteerState::None,
+                started: 0,
+                completed: 0,
+                planned: 0,
+                landing_w: Vector3::repeat(f64::NAN),
+            },
+        }
+    }
+
+    /// The status of the newest command and the walk's footstep progress.
+    pub fn status(&self) -> &SteerStatus {
+        &self.status
+    }
+
+    /// Footsteps of the plans before the current one.
+    pub fn step_base(&self) -> usize {
+        self.step_base
+    }
+
+    /// Records a command refused before it reached the planner (bad version or mode, a
+    /// bad side code …) and, when its seq is new, takes it as the newest seq.
+    pub fn refuse(&mut self, seq: u64, reason: Refusal, index: usize) {
+        if self.last_seq.is_some_and(|l| seq <= l) {
+            self.status.seq = seq;
+            self.status.state = SteerState::Refused {
+                reason: Refusal::Seq,
+                index: 0,
+            };
+            return;
+        }
+        self.last_seq = Some(seq);
+        self.status.seq = seq;
+        self.status.state = SteerState::Refused { reason, index };
+    }
+
+    /// A command arriving at plan time `t` while `plan` runs: validated against the walk
+    /// limits from the feet at the next safe point, planned, kept until that point (a pending
+    /// older command is superseded). Refusals leave the walk unchanged.
+    pub fn command(&mut self, plan: &Plan, t: f64, cmd: &StepCommand) {
+        if self.last_seq.is_some_and(|l| cmd.seq <= l) {
+            self.status.seq = cmd.seq;
+            self.status.state = SteerState::Refused {
+                reason: Refusal::Seq,
+                index: 0,
+            };
+            return;
+        }
+        self.last_seq = Some(cmd.seq);
+        self.status.seq = cmd.seq;
+        self.pending = None;
+        self.velocity = None;
+        match self.plan_command(plan, plan.next_safe_point(t), cmd) {
+            Ok(p) => {
+                self.pending = Some(p);
+                self.status.state = SteerState::Pending;
+                if let StepMode::Velocity { v_x, v_y, yaw_rate } = cmd.mode {
+                    self.velocity = Some((v_x, v_y, yaw_rate));
+                }
+            }
+            Err((reason, index)) => {
+                self.status.state = SteerState::Refused { reason, index };
+            }
+        }
+    }
+
+    /// Timing of command footstep `i` from its optional fields, the swing from `from`.
+    fn timing_of(
+        &self,
+        cmd: &StepCommand,
+        i: usize,
+        from: &Footstep,
+    ) -> Result<StepTiming, Refusal> {
+        let p = &self.lim.params;
+        let h = default_of(cmd.swing_height[i], swing_height_of(&p.swing))?;
+        Ok(StepTiming {
+            t_step: default_of(cmd.t_step[i], p.t_step)?,
+            t_ds: default_of(cmd.t_ds[i], p.t_ds)?,
+            swing: swing_for(from, &cmd.footsteps[i], h),
+        })
+    }
+
+    fn plan_command(
+        &self,
+        plan: &Plan,
+        sp: SafePoint,
+        cmd: &StepCommand,
+    ) -> Result<Pending, (Refusal, usize)> {
+        let mut steps = [sp.placed.left; MAX_STEPS];
+        let mut timing = [StepTiming::uniform(&self.lim.params); MAX_STEPS];
+        let mut n = 0;
+        let given = match cmd.mode {
+            StepMode::Append | StepMode::Override => {
+                if cmd.n == 0 || cmd.n > MAX_COMMAND_STEPS {
+                    return Err((Refusal::Count, 0));
+                }
+                cmd.n
+            }
+            StepMode::Stop | StepMode::Velocity { .. } => {
+                if cmd.n != 0 {
+                    return Err((Refusal::Count, 0));
+                }
+                0
+            }
+        };
+        // Append: the footsteps still to come stay in front of the new ones.
+        if cmd.mode == StepMode::Append {
+            let old = plan.footsteps();
+            let rest = old.iter().zip(&self.timing).skip(sp.committed);
+            for (f, st) in rest {
+                steps[n] = *f;
+                timing[n] = *st;
+                n += 1;
+            }
+        }
+        if n + given > MAX_STEPS {
+            return Err((Refusal::Capacity, 0));
+        }
+        let mut placed = plan
+            .placed
+            .get(sp.committed + n)
+            .copied()
+            .unwrap_or(sp.placed);
+        let mut prev_side = match n {
+            0 => sp.last_side,
+            _ => Some(steps[n - 1].side),
+        };
+        let first_new = n;
+        let mut cur = placed;
+        for (i, f) in cmd.footsteps.iter().enumerate().take(given) {
+            if !(f.r_sole_w.iter().all(|v| v.is_finite()) && f.yaw.is_finite()) {
+                return Err((Refusal::NonFinite, i + 1));
+            }
+            let from = *cur.foot(f.side);
+            timing[n] = self.timing_of(cmd, i, &from).map_err(|r| (r, i + 1))?;
+            steps[n] = *f;
+            match f.side {
+                Side::Left => cur.left = *f,
+                Side::Right => cur.right = *f,
+            }
+            n += 1;
+        }
+        if let StepMode::Velocity { v_x, v_y, yaw_rate } = cmd.mode {
+            if !(v_x.is_finite() && v_y.is_finite() && yaw_rate.is_finite()) {
+                return Err((Refusal::NonFinite, 0));
+            }
+            n = self.velocity_steps(&sp, (v_x, v_y, yaw_rate), &mut steps, &mut timing);
+        }
+        // The walk limits, footstep by footstep from the feet they step from.
+        for j in first_new..n {
+            let step = StepCheck {
+                prev_side,
+                timing: &timing[j],
+                next_t_ds: timing[..n].get(j + 1).map_or(timing[j].t_ds, |s| s.t_ds),
+                alpha_ds: self.lim.params.alpha_ds,
+            };
+            let index = if given > 0 { j - first_new + 1 } else { 0 };
+            check_step(
+                &self.lim.limits,
+                &self.lim.reach,
+                &mut placed,
+                &steps[j],
+                &step,
+            )
+            .map_err(|v| (Refusal::of(&v), index))?;
+            prev_side = Some(steps[j].side);
+        }
+        let new = plan
+            .replan(&sp, &self.lim.params, &steps[..n], &timing[..n])
+            .map_err(|e| (Refusal::of_plan(&e), 0))?;
+        Ok(Pending {
+            t_swap: sp.t,
+            committed: sp.committed,
+            plan: new,
+            timing,
+        })
+    }
+
+    /// Velocity mode: [`VELOCITY_PREVIEW`] footsteps from the feet at `sp`, alternating from
+    /// the side after the last landed one; each advances the midpoint by `(v_x, v_y) t_step`
+    /// in the heading and turns it by `yaw_rate t_step`, the feet `width` apart across it.
+    fn velocity_steps(
+        &self,
+        sp: &SafePoint,
+        (v_x, v_y, yaw_rate): (f64, f64, f64),
+        steps: &mut [Footstep; MAX_STEPS],
+        timing: &mut [StepTiming; MAX_STEPS],
+    ) -> usize {
+        let p = &self.lim.params;
+        let t = p.t_step;
+        let (l, r) = (&sp.placed.left, &sp.placed.right);
+        let mut yaw = r.yaw + 0.5 * super::swing::wrap_pi(l.yaw - r.yaw);
+        let mut mid = sp.placed.midpoint_w();
+        let mut side = match sp.last_side {
+            Some(s) => s.other(),
+            None if v_y < 0.0 || (v_y == 0.0 && yaw_rate < 0.0) => Side::Right,
+            None => Side::Left,
+        };
+        let mut placed = sp.placed;
+        for i in 0..VELOCITY_PREVIEW {
+            mid += super::swing::rot_z(yaw) * Vector3::new(v_x * t, v_y * t, 0.0);
+            yaw += yaw_rate * t;
+            let across = super::swing::rot_z(yaw)
+                * Vector3::new(0.0, side.sign() * 0.5 * self.lim.width, 0.0);
+            let f = Footstep {
+                side,
+                r_sole_w: mid + across,
+                yaw,
+            };
+            let from = *placed.foot(side);
+            timing[i] = StepTiming {
+                t_step: p.t_step,
+                t_ds: p.t_ds,
+                swing: swing_for(&from, &f, swing_height_of(&p.swing)),
+            };
+            steps[i] = f;
+            match side {
+                Side::Left => placed.left = f,
+                Side::Right => placed.right = f,
+            }
+            side = side.other();
+        }
+        VELOCITY_PREVIEW
+    }
+
+    /// The tick's hook, before the plan is sampled at `t`: swaps a pending plan in once its
+    /// safe point is reached (the velocity mode then plans its next footsteps).
+    pub fn apply(&mut self, plan: &mut Plan, t: f64) {
+        let due = self.pending.as_ref().is_some_and(|p| t >= p.t_swap);
+        if !due {
+            return;
+        }
+        if let Some(p) = self.pending.take() {
+            *plan = p.plan;
+            self.timing = p.timing;
+            self.step_base += p.committed;
+            self.status.state = SteerState::Applied;
+        }
+        if let Some((v_x, v_y, yaw_rate)) = self.velocity {
+            let cmd = StepCommand::new(self.status.seq, StepMode::Velocity { v_x, v_y, yaw_rate });
+            // The next touch-down of the plan just swapped in (not its rest before the walk).
+            let sp = plan
+                .next_touchdown(t)
+                .unwrap_or_else(|| plan.next_safe_point(t));
+            match self.plan_command(plan, sp, &cmd) {
+                Ok(p) => self.pending = Some(p),
+                Err((_, index)) => {
+                    self.velocity = None;
+                    self.status.state = SteerState::Refused {
+                        reason: Refusal::Velocity,
+                        index,
+                    };
+                }
+            }
+        }
+    }
+
+    /// Footstep progress after the tick at `t`: started / completed counts and the measured
+    /// sole (`r_sole_*_w`) of a footstep at the tick it touches down.
+    pub fn progress(
+        &mut self,
+        plan: &Plan,
+        t: f64,
+        r_sole_left_w: &Vector3<f64>,
+        r_sole_right_w: &Vector3<f64>,
+    ) {
+        let swings = plan.swings();
+        let started = swings.iter().filter(|w| w.t_lift <= t).count();
+        let landed = swings.iter().filter(|w| w.t_touch <= t).count();
+        let completed = self.step_base + landed;
+        if completed > self.status.completed {
+            if let Some(w) = landed.checked_sub(1).and_then(|k| swings.get(k)) {
+                self.status.landing_w = match w.to.side {
+                    Side::Left => *r_sole_left_w,
+                    Side::Right => *r_sole_right_w,
+                };
+            }
+        }
+        self.status.completed = completed;
+        self.status.started = self.step_base + started;
+        self.status.planned = self.step_base + swings.len();
+    }
+}
