@@ -164,6 +164,20 @@ pub struct SteerStatus {
     pub landing_w: Vector3<f64>,
 }
 
+impl Default for SteerStatus {
+    /// No command, no footstep yet.
+    fn default() -> Self {
+        SteerStatus {
+            seq: 0,
+            state: SteerState::None,
+            started: 0,
+            completed: 0,
+            planned: 0,
+            landing_w: Vector3::repeat(f64::NAN),
+        }
+    }
+}
+
 /// Where a re-plan starts: the first time at or after a command's arrival at which the feet
 /// are both down and no footstep is in the air.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -356,14 +370,7 @@ impl Steering {
             velocity: None,
             step_base: 0,
             last_seq: None,
-            status: SteerStatus {
-                seq: 0,
-                state: SteerState::None,
-                started: 0,
-                completed: 0,
-                planned: 0,
-                landing_w: Vector3::repeat(f64::NAN),
-            },
+            status: SteerStatus::default(),
         }
     }
 

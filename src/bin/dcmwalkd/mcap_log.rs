@@ -715,6 +715,7 @@ mod tests {
             r_base_w: [0.02, -0.01, 0.3],
             quat_base_w: base_quat().to_array(),
             q: joints(),
+            steer: Default::default(),
         }
     }
 

@@ -90,7 +90,7 @@ impl Safe {
 }
 
 /// The steering fields of the telemetry (the rest at their defaults).
-fn steer_fields(st: &dcmwalk::plan::replan::SteerStatus) -> TelemetryBlock {
+pub(crate) fn steer_fields(st: &dcmwalk::plan::replan::SteerStatus) -> TelemetryBlock {
     let (state, reason, index) = match st.state {
         SteerState::None => (STEER_NONE, 0, 0),
         SteerState::Pending => (STEER_PENDING, 0, 0),
@@ -372,6 +372,7 @@ impl Runtime {
             r_base_w: s.gt_r_base_w.v,
             quat_base_w: s.gt_quat_base_w.xyzw,
             q: s.q.v,
+            steer: *self.controller.steering(),
         });
         // Telemetry is best effort: a failed publish is not a link failure of the pair.
         let _ = self.telemetry.send(&tel, false);

@@ -38,6 +38,8 @@ pub struct Record {
     pub r_base_w: [f64; 3],
     pub quat_base_w: [f64; 4],
     pub q: [f64; NJ],
+    /// Steering status (columns `steer_*`, `step_*`, `landing_*`; docs/walking.md "Steering").
+    pub steer: dcmwalk::plan::replan::SteerStatus,
 }
 
 /// The tick's base state and the simulator's ground truth, each `[r; quat xyzw; v; ω]`
@@ -118,6 +120,20 @@ pub fn header() -> String {
     }
     h.push("est_contact_r".into());
     h.push("est_contact_l".into());
+    for c in [
+        "steer_seq",
+        "steer_state",
+        "steer_reason",
+        "steer_index",
+        "step_started",
+        "step_completed",
+        "steps_planned",
+        "landing_x",
+        "landing_y",
+        "landing_z",
+    ] {
+        h.push(c.into());
+    }
     h.join(",")
 }
 
@@ -198,6 +214,25 @@ pub fn row(r: &Record, out: &mut String) {
         ",{},{}",
         r.base.contact_r as u8, r.base.contact_l as u8
     );
+    let b = crate::runtime::steer_fields(&r.steer);
+    let _ = write!(
+        out,
+        ",{},{},{},{},{},{},{}",
+        b.steer_seq,
+        b.steer_state,
+        b.steer_reason,
+        b.steer_index,
+        b.step_started,
+        b.step_completed,
+        b.steps_planned
+    );
+    for x in b.landing_w.v {
+        if x.is_finite() {
+            let _ = write!(out, ",{x:.6e}");
+        } else {
+            out.push(',');
+        }
+    }
 }
 
 /// The non-RT side: a CSV writer thread (when a file is given) and a logger thread.
@@ -383,6 +418,7 @@ mod tests {
             r_base_w: [0.0; 3],
             quat_base_w: [0.0, 0.0, 0.0, 1.0],
             q: [0.0; NJ],
+            steer: Default::default(),
         };
         let mut line = String::new();
         row(&r, &mut line);
@@ -410,6 +446,7 @@ mod tests {
                 r_base_w: [0.0; 3],
                 quat_base_w: [0.0, 0.0, 0.0, 1.0],
                 q: [0.0; NJ],
+                steer: Default::default(),
             });
         }
         assert_eq!(s.finish().unwrap(), 1000);
