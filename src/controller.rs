@@ -23,7 +23,9 @@
 //! - standing ([`Scenario::Stand`]) runs [`Plan::standing`]: DCM = VRP = the initial CoM.
 
 use crate::control::angular::{angular_stage, AngularInput, AngularRef, BaseOrientationRef};
-use crate::control::dcm::{dcm_stage, omega_x, DcmInput, DcmRef};
+use crate::control::dcm::{
+    dcm_stage_with, omega_x, DcmExtras, DcmInput, DcmIntegral, DcmRef, VrpHold,
+};
 use crate::control::distribution::{
     distribute, vrp_index_point, wrench_demand, ContactFoot, Contacts, DistributionInput,
     FootCheck, Shares, Wrenches, LEFT, RIGHT,
@@ -117,6 +119,14 @@ pub struct TickReport<const NJ: usize> {
     /// Desired centroidal momentum rates (10), (13).
     pub p_dot_ref_w: Vector3<f64>,
     pub l_dot_ref_w: Vector3<f64>,
+    /// DCM integral `y` [m·s] and whether its anti-windup bound held an axis this tick
+    /// (`control.gains.k_xi`; zero when off).
+    pub dcm_integral_w: Vector3<f64>,
+    pub dcm_integral_saturated: bool,
+    /// The CoP hold moved the reference VRP to the stance sole's (inset) edge this tick.
+    pub vrp_held: bool,
+    /// The swing foot touched down early (landing): this single support runs as double support.
+    pub early_touchdown: bool,
     /// Base orientation error (rotation vector, rad).
     pub e_ob: Vector3<f64>,
     /// Contact wrench references (16), world-aligned at the sole frames; zero for a swing foot.
@@ -157,6 +167,10 @@ impl<const NJ: usize> Default for TickReport<NJ> {
             r_vrp_ref_w: z,
             p_dot_ref_w: z,
             l_dot_ref_w: z,
+            dcm_integral_w: z,
+            dcm_integral_saturated: false,
+            vrp_held: false,
+            early_touchdown: false,
             e_ob: z,
             f_right_w: wrenches.f_w[RIGHT],
             f_left_w: wrenches.f_w[LEFT],
@@ -192,6 +206,10 @@ impl<const NJ: usize> TickReport<NJ> {
             r_vrp_ref_w,
             p_dot_ref_w,
             l_dot_ref_w,
+            dcm_integral_w,
+            dcm_integral_saturated,
+            vrp_held,
+            early_touchdown,
             e_ob,
             f_right_w,
             f_left_w,
@@ -217,6 +235,10 @@ impl<const NJ: usize> TickReport<NJ> {
         *r_vrp_ref_w = o.dcm.r_vrp_ref_w;
         *p_dot_ref_w = o.dcm.p_dot_ref_w;
         *l_dot_ref_w = o.angular.l_dot_ref_w;
+        *dcm_integral_w = o.dcm_integral.y_w;
+        *dcm_integral_saturated = o.dcm_integral.saturated;
+        *vrp_held = o.vrp_held;
+        *early_touchdown = o.early_touchdown;
         *e_ob = o.angular.e_ob;
         *f_right_w = w.f_w[RIGHT];
         *f_left_w = w.f_w[LEFT];
@@ -364,6 +386,66 @@ impl<'a> Phase<'a> {
             swing_ref,
         }
     }
+}
+
+impl Phase<'_> {
+    /// Both feet carry the robot, no swing task (an early touch-down).
+    fn both() -> Self {
+        Self {
+            contacts: Contacts::Both,
+            swing_ref: None,
+        }
+    }
+}
+
+/// Landing (`control.gains.landing`): whether this single support of `s` has had its swing
+/// foot touch down early: a measured normal force above `landing_force_n` within the last
+/// `landing_window_s` before the planned touch-down, latched for the rest of the step in
+/// `landed`. NaN forces (not measured) never count.
+fn early_touchdown(
+    plan: &Plan,
+    s: &PlanSample,
+    f_n_meas: &[f64; 2],
+    g: &Gains,
+    landed: &mut Option<usize>,
+) -> bool {
+    let swing = match s.support {
+        Support::Right => LEFT,
+        Support::Left => RIGHT,
+        Support::Both => return false,
+    };
+    if *landed == Some(s.step) {
+        return true;
+    }
+    let Some(sw) = plan.swings().get(s.step.wrapping_sub(1)) else {
+        return false;
+    };
+    if sw.t_touch - s.t <= g.landing_window_s && f_n_meas[swing] > g.landing_force_n {
+        *landed = Some(s.step);
+        return true;
+    }
+    false
+}
+
+/// The CoP-hold region of the stance foot in single support (`control.gains.cop_hold`): its
+/// sole rectangle shrunk by `cop_hold_inset`, about the sole frame turned by its yaw.
+fn vrp_hold<const NV: usize>(
+    g: &Gains,
+    sole: &crate::control::distribution::SoleRect,
+    feet: &[FootKin<NV>; 2],
+    contacts: Contacts,
+) -> Option<VrpHold> {
+    let (stance, _) = contacts.single().filter(|_| g.cop_hold)?;
+    let f = &feet[stance];
+    let d = g.cop_hold_inset;
+    Some(VrpHold {
+        r_sole_w: f.r_w,
+        yaw: f.rot_w[(1, 0)].atan2(f.rot_w[(0, 0)]),
+        x_min: sole.x_min + d,
+        x_max: sole.x_max - d,
+        y_min: sole.y_min + d,
+        y_max: sole.y_max - d,
+    })
 }
 
 /// (21)'s desired motion from a planner foot reference.
@@ -544,6 +626,9 @@ struct StageOutputs<const NJ: usize, const NV: usize> {
     dynamics: Dynamics<NV>,
     sample: PlanSample,
     dcm: DcmRef,
+    dcm_integral: DcmIntegral,
+    vrp_held: bool,
+    early_touchdown: bool,
     angular: AngularRef,
     wrenches: Wrenches,
     motion: Motion<NV>,
@@ -558,6 +643,9 @@ impl<const NJ: usize, const NV: usize> StageOutputs<NJ, NV> {
             dynamics: Dynamics::default(),
             sample,
             dcm: DcmRef::default(),
+            dcm_integral: DcmIntegral::default(),
+            vrp_held: false,
+            early_touchdown: false,
             angular: AngularRef::default(),
             wrenches: Wrenches::default(),
             motion: Motion::default(),
@@ -592,6 +680,11 @@ pub struct Controller<const NJ: usize, const NV: usize> {
     ik: IkWorkspace<NV>,
     out: StageOutputs<NJ, NV>,
     report: TickReport<NJ>,
+    /// Measured normal forces of the feet [N], right first (NaN = not measured), for the
+    /// landing rule ([`Self::set_foot_forces`]).
+    f_n_meas: [f64; 2],
+    /// The step whose swing foot touched down early (landing), if any.
+    landed_step: Option<usize>,
 }
 
 /// Joints on the chain from the base to `frame`.
@@ -618,11 +711,35 @@ fn damped_joints<const NJ: usize>(model: &Model<NJ>, soles: &[FrameId; 2]) -> [b
 fn check_config(cfg: &ControlConfig) -> Result<(), SetupError> {
     let g = &cfg.gains;
     let all_gains = [
-        g.k_x, g.k_ob, g.k_wb, g.d_js, g.k_theta, g.k_r, g.k_v, g.k_o, g.k_w,
+        ("k_x", g.k_x),
+        ("k_ob", g.k_ob),
+        ("k_wb", g.k_wb),
+        ("d_js", g.d_js),
+        ("k_theta", g.k_theta),
+        ("k_r", g.k_r),
+        ("k_v", g.k_v),
+        ("k_o", g.k_o),
+        ("k_w", g.k_w),
+        ("k_xi", g.k_xi),
+        ("xi_leak", g.xi_leak),
+        ("xi_max", g.xi_max),
+        ("cop_hold_inset", g.cop_hold_inset),
+        ("landing_force_n", g.landing_force_n),
+        ("landing_window_s", g.landing_window_s),
     ];
-    if all_gains.iter().any(|k| !(k.is_finite() && *k >= 0.0)) {
+    if let Some((name, k)) = all_gains
+        .iter()
+        .find(|(_, k)| !(k.is_finite() && *k >= 0.0))
+    {
         return Err(SetupError::Config(format!(
-            "gains must be finite and >= 0: {g:?}"
+            "gains.{name} = {k}: must be finite and >= 0"
+        )));
+    }
+    let half = 0.5 * (cfg.sole.x_max - cfg.sole.x_min).min(cfg.sole.y_max - cfg.sole.y_min);
+    if g.cop_hold_inset >= half {
+        return Err(SetupError::Config(format!(
+            "gains.cop_hold_inset = {}: must be below half the sole's width ({half} m)",
+            g.cop_hold_inset
         )));
     }
     let lam = cfg.pinv_damping;
@@ -731,6 +848,8 @@ impl<const NJ: usize, const NV: usize> Controller<NJ, NV> {
                 single: IkSingleSupport::new(),
             },
             report: TickReport::default(),
+            f_n_meas: [f64::NAN; 2],
+            landed_step: None,
         })
     }
 
@@ -752,6 +871,13 @@ impl<const NJ: usize, const NV: usize> Controller<NJ, NV> {
     /// Mask of the joints damped by task 3.
     pub fn damped_joints(&self) -> &[bool; NJ] {
         &self.damped
+    }
+
+    /// The feet's measured normal forces [N] (world z of the F/T wrenches), right first, for
+    /// the landing rule of the next ticks (`control.gains.landing`); NaN = not measured (the
+    /// default: no early touch-down is ever detected).
+    pub fn set_foot_forces(&mut self, f_n_right: f64, f_n_left: f64) {
+        self.f_n_meas = [f_n_right, f_n_left];
     }
 
     /// The last tick's outputs.
@@ -800,12 +926,33 @@ impl<const NJ: usize, const NV: usize> Controller<NJ, NV> {
         dynamics_stage(model, &mut self.data, state, soles, &mut out.dynamics);
         let (cen, dy) = (&self.data.centroidal, &out.dynamics);
         clock.mark(TickStage::Dynamics);
-        // §3 plan sample; its support resolved once for the stages below.
+        // §3 plan sample; its support resolved once for the stages below (an early
+        // touch-down, when `landing` is on, makes it double support).
         out.sample = self.plan.sample(t);
-        let (s, phase) = (&out.sample, Phase::of(&out.sample));
+        let s = &out.sample;
+        out.early_touchdown =
+            g.landing && early_touchdown(&self.plan, s, &self.f_n_meas, g, &mut self.landed_step);
+        let phase = if out.early_touchdown {
+            Phase::both()
+        } else {
+            Phase::of(s)
+        };
         clock.mark(TickStage::Plan);
-        // §4 DCM tracking (10)–(12).
-        out.dcm = dcm_stage(&dcm_input(cen.mass, self.omega_x, g.k_x, dy, s))?;
+        // §4 DCM tracking (10)–(12), with the integral term and the CoP hold when configured
+        // (the integral is frozen while the last tick held the VRP: anti-windup).
+        let x_in = dcm_input(cen.mass, self.omega_x, g.k_x, dy, s);
+        let mut extras = DcmExtras {
+            hold: vrp_hold(g, &cfg.sole, &dy.feet, phase.contacts),
+            ..DcmExtras::default()
+        };
+        if g.k_xi > 0.0 {
+            let e_w = s.xi_w - crate::control::dcm::dcm(&dy.r_com_w, &dy.v_com_w, self.omega_x);
+            out.dcm_integral
+                .update(t, &e_w, g.xi_leak, g.xi_max, out.vrp_held);
+            extras.v_integral_w = g.k_xi * out.dcm_integral.y_w;
+        }
+        let dcm_ext = dcm_stage_with(&x_in, &extras)?;
+        (out.dcm, out.vrp_held) = (dcm_ext.dcm, dcm_ext.vrp_held);
         // §5 CRB angular momentum (13)–(14). The base-orientation reference: the setup
         // orientation turned about world z by the plan's base yaw (held when the feet do not turn).
         let base_des = BaseOrientationRef {

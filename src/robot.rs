@@ -251,6 +251,9 @@ impl RobotDescription {
             k_v: g.k_v,
             k_o: g.k_o,
             k_w: g.k_w,
+            // The stabilizer extras (DCM integral, CoP hold, landing) are not robot facts: off,
+            // as in the `paper` preset.
+            ..Gains::paper()
         }
     }
 

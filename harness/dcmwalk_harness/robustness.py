@@ -26,9 +26,10 @@ SCENARIOS = ("flat", "stairs")
 
 ROOT = W.ROOT
 OUT = os.path.join(ROOT, "out", "robustness")
-# Named gain presets as [control.gains] overrides of the daemon's default preset `robust`
-# (Table 1 with K_X 30, src/control/mod.rs `Gains::robust`): "paper" is Table 1 (K_X 300).
-PRESETS = {"paper": {"k_x": 300.0}, "robust": {}}
+# The daemon's gain presets (`control.preset`, src/control/mod.rs `GainPreset`): "paper" is
+# Table 1 (K_X 300, no stabilizer extras), "robust" the daemon's default. A case's gains dict
+# holds the preset under the key "preset" and the [control.gains] overrides beside it.
+PRESETS = ("paper", "robust")
 ESTIMATORS = ("kinematic_inertial", "ground_truth")
 PUSH_DURATION_S = 0.1
 # Lockstep results do not depend on the wall clock, so both peers wait long for each other: a
@@ -101,7 +102,7 @@ class Case:
     axis: str  # "nominal" or an AXES key
     value: float
     preset: str
-    gains: dict
+    gains: dict  # [control.gains] overrides; key "preset": control.preset (default: the daemon's)
     estimator: str = "ground_truth"
     sensors: str = "realistic"  # plant sensor mode: "realistic" (harness/plant.toml) or "ideal"
     seed: int = 0
@@ -126,20 +127,41 @@ class Case:
         return self.axis == "nominal" or AXES[self.axis].is_nominal(self.value)
 
 
-def parse_preset(s):
-    """'paper' / 'kx30' (PRESETS) or 'k_x=30,k_ob=300' -> (label, gain overrides)."""
-    if s in PRESETS:
-        return s, dict(PRESETS[s])
+def _gain_value(k, v):
+    if v in ("true", "false"):
+        return v == "true"
     try:
-        return s, W.parse_gains(s)
-    except argparse.ArgumentTypeError:
-        raise argparse.ArgumentTypeError(f"gains {s!r}: a preset ({', '.join(PRESETS)}) or name=value,...") from None
+        return float(v)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"gain {k}={v!r}: expected a number or true/false") from None
 
 
-def estimator_config(mode):
-    """Daemon config tables of a case: the long lockstep waits (DAEMON_LOOP) and the state
-    source (`estimator = "kinematic_inertial"`, the daemon's default, or `"ground_truth"`)."""
-    return dict(DAEMON_LOOP, estimator=mode)
+def parse_preset(s):
+    """'paper' / 'robust' (PRESETS), 'robust:k_xi=100,cop_hold=true' (a preset with
+    [control.gains] overrides) or 'k_x=30,k_ob=300' (overrides of the daemon's default preset)
+    -> (label, {"preset": name, gain: value, ...})."""
+    name, sep, rest = s.partition(":")
+    if not sep and name not in PRESETS:
+        name, rest = "", s
+    if name and name not in PRESETS:
+        raise argparse.ArgumentTypeError(f"gains {s!r}: unknown preset {name!r} (presets: {', '.join(PRESETS)})")
+    out = {"preset": name} if name else {}
+    for item in filter(None, (x.strip() for x in rest.split(","))):
+        k, eq, v = item.partition("=")
+        if not eq or not k.strip():
+            raise argparse.ArgumentTypeError(f"gains {s!r}: a preset ({', '.join(PRESETS)}) or name=value,...")
+        out[k.strip()] = _gain_value(k.strip(), v.strip())
+    return s, out
+
+
+def estimator_config(mode, preset=None):
+    """Daemon config tables of a case: the long lockstep waits (DAEMON_LOOP), the state
+    source (`estimator = "kinematic_inertial"`, the daemon's default, or `"ground_truth"`) and
+    the gain preset (`control.preset`; None = the daemon's default)."""
+    cfg = dict(DAEMON_LOOP, estimator=mode)
+    if preset:
+        cfg["control"] = {"preset": preset}
+    return cfg
 
 
 def make_cases(scenario, grid, presets, estimators, seed=0, timeout_s=300.0, nominal=True, sensors=("realistic",)):
@@ -184,11 +206,12 @@ def run_case(case, out_root):
            "sensors": d.sensors,
            "nominal_range": d.nominal_range, "plant_args": d.plant_args, "push": d.push}
     t0 = time.monotonic()
+    gains = {k: v for k, v in d.gains.items() if k != "preset"}
     try:
-        s = W.walk(d.scenario, out, push=d.push, gains=d.gains or None, plots=False, progress=False,
+        s = W.walk(d.scenario, out, push=d.push, gains=gains or None, plots=False, progress=False,
                    build=False, plant_args=["--peer-timeout", f"{PLANT_PEER_TIMEOUT_S:g}"] + list(d.plant_args),
                    timeout_s=d.timeout_s,
-                   extra_config=estimator_config(d.estimator), sensors=d.sensors)
+                   extra_config=estimator_config(d.estimator, d.gains.get("preset")), sensors=d.sensors)
         res.update(status="pass" if passed(s) else "fail", fell=s["fell"], fell_at_s=s["fell_at_s"],
                    steps=f"{s['steps_completed']}/{s['steps_planned']}", first_fault=s.get("first_fault"),
                    min_cop_margin_m=s["min_cop_margin_m"], max_tilt_deg=s["max_base_tilt_deg"],
@@ -397,8 +420,9 @@ def build_parser():
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("scenario", nargs="?", default="flat", choices=sorted(SCENARIOS))
     ap.add_argument("--gains", action="append", default=[],
-                    help=f"gain preset ({', '.join(PRESETS)}) or overrides k_x=30,...; repeatable (default: robust, paper)")
-    ap.add_argument("--estimator", action="append", default=[], help="estimator mode; repeatable (default ground_truth)")
+                    help=f"gain preset ({', '.join(PRESETS)}), PRESET:k_xi=100,cop_hold=true, or overrides of the "
+                         "daemon's default k_x=30,...; repeatable (default: robust, paper)")
+    ap.add_argument("--estimator", action="append", default=[], help="estimator mode (kinematic_inertial, ground_truth); repeatable (default: both)")
     ap.add_argument("--sensors", action="append", default=[], choices=("realistic", "ideal"),
                     help="plant sensor mode; repeatable (default realistic: harness/plant.toml)")
     ap.add_argument("--grid", action="append", default=[],

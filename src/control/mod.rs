@@ -36,6 +36,26 @@ pub struct Gains {
     pub k_o: f64,
     /// `K_w` [1/s], end-link angular velocity (21).
     pub k_w: f64,
+    /// `K_I` [1/s²], DCM integral gain: `K_I y` adds to (12), `y` the leaky integral of the
+    /// horizontal DCM error ([`dcm::DcmIntegral`]; not in the paper; 0 = off).
+    pub k_xi: f64,
+    /// `λ` [1/s], leak rate of the DCM integral (`ẏ = e − λ y`; 0 = pure integral).
+    pub xi_leak: f64,
+    /// `y_max` [m·s], the anti-windup bound of each axis of the DCM integral.
+    pub xi_max: f64,
+    /// CoP hold: in single support the reference VRP (11) is held in the stance sole rectangle
+    /// shrunk by `cop_hold_inset` ([`dcm::hold_vrp`]; not in the paper; default off).
+    pub cop_hold: bool,
+    /// Inset of the CoP-hold rectangle from the sole edges [m].
+    pub cop_hold_inset: f64,
+    /// Landing: a swing foot whose measured normal force exceeds `landing_force_n` in the last
+    /// `landing_window_s` of its swing is a contact from then on (double support early:
+    /// [`crate::controller::Controller::set_foot_forces`]; not in the paper; default off).
+    pub landing: bool,
+    /// Normal force [N] that makes an early touch-down.
+    pub landing_force_n: f64,
+    /// The end of the swing [s] in which an early touch-down is accepted.
+    pub landing_window_s: f64,
 }
 
 impl Default for Gains {
@@ -51,6 +71,14 @@ impl Default for Gains {
             k_v: 500.0,
             k_o: 3000.0,
             k_w: 500.0,
+            k_xi: 0.0,
+            xi_leak: 0.0,
+            xi_max: 0.0,
+            cop_hold: false,
+            cop_hold_inset: 0.005,
+            landing: false,
+            landing_force_n: 10.0,
+            landing_window_s: 0.05,
         }
     }
 }

@@ -328,6 +328,12 @@ impl Config {
             ("control.gains.k_v", g.k_v),
             ("control.gains.k_o", g.k_o),
             ("control.gains.k_w", g.k_w),
+            ("control.gains.k_xi", g.k_xi),
+            ("control.gains.xi_leak", g.xi_leak),
+            ("control.gains.xi_max", g.xi_max),
+            ("control.gains.cop_hold_inset", g.cop_hold_inset),
+            ("control.gains.landing_force_n", g.landing_force_n),
+            ("control.gains.landing_window_s", g.landing_window_s),
         ] {
             if !(v.is_finite() && v >= 0.0) {
                 return range(field, v.to_string(), "must be finite and >= 0");

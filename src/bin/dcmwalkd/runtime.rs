@@ -185,6 +185,9 @@ impl Runtime {
         .err();
         if fault.is_none() && self.safe.fault.is_none() {
             let support = self.controller.report().support;
+            // The measured normal forces, for the landing rule (`control.gains.landing`).
+            let (f_r, f_l) = (s.wrench_r_sole_w.fm[2], s.wrench_l_sole_w.fm[2]);
+            self.controller.set_foot_forces(f_r, f_l);
             match self
                 .state_source
                 .state(self.controller.model(), s, support, &cfg.safety)
