@@ -24,7 +24,8 @@
 
 use crate::control::angular::{angular_stage, AngularInput, AngularRef, BaseOrientationRef};
 use crate::control::dcm::{
-    dcm_stage_with, omega_x, DcmExtras, DcmInput, DcmIntegral, DcmRef, VrpHold,
+    cop_shift, dcm_stage_with, omega_x, DcmExtras, DcmInput, DcmIntegral, DcmRef, HoldRegion,
+    VrpHold,
 };
 use crate::control::distribution::{
     distribute, vrp_index_point, wrench_demand, ContactFoot, Contacts, DistributionInput,
@@ -427,24 +428,30 @@ fn early_touchdown(
     false
 }
 
-/// The CoP-hold region of the stance foot in single support (`control.gains.cop_hold`): its
-/// sole rectangle shrunk by `cop_hold_inset`, about the sole frame turned by its yaw.
+/// The CoP-hold region (`control.gains.cop_hold`): in single support the stance sole's
+/// rectangle shrunk by `cop_hold_inset`, about the sole frame turned by its yaw; in double
+/// support the convex hull of both.
 fn vrp_hold<const NV: usize>(
     g: &Gains,
     sole: &crate::control::distribution::SoleRect,
     feet: &[FootKin<NV>; 2],
     contacts: Contacts,
-) -> Option<VrpHold> {
-    let (stance, _) = contacts.single().filter(|_| g.cop_hold)?;
-    let f = &feet[stance];
+) -> Option<HoldRegion> {
+    if !g.cop_hold {
+        return None;
+    }
     let d = g.cop_hold_inset;
-    Some(VrpHold {
+    let rect = |f: &FootKin<NV>| VrpHold {
         r_sole_w: f.r_w,
         yaw: f.rot_w[(1, 0)].atan2(f.rot_w[(0, 0)]),
         x_min: sole.x_min + d,
         x_max: sole.x_max - d,
         y_min: sole.y_min + d,
         y_max: sole.y_max - d,
+    };
+    Some(match contacts.single() {
+        Some((stance, _)) => HoldRegion::One(rect(&feet[stance])),
+        None => HoldRegion::Two([rect(&feet[RIGHT]), rect(&feet[LEFT])]),
     })
 }
 
@@ -938,6 +945,15 @@ impl<const NJ: usize, const NV: usize> Controller<NJ, NV> {
             Phase::of(s)
         };
         clock.mark(TickStage::Plan);
+        // §5 CRB angular momentum (13)–(14) (independent of §4; first, so the CoP hold can
+        // account for its moment). The base-orientation reference: the setup orientation
+        // turned about world z by the plan's base yaw (held when the feet do not turn).
+        let base_des = BaseOrientationRef {
+            rot_w: rot_z(s.base.yaw - self.yaw0) * self.rot_base0_w,
+            omega_w: s.base.omega_w,
+            omegad_w: s.base.alpha_w,
+        };
+        out.angular = angular_stage(g.k_wb, g.k_ob, &base_des, &angular_input(cen, dy));
         // §4 DCM tracking (10)–(12), with the integral term and the CoP hold when configured
         // (the integral is frozen while the last tick held the VRP: anti-windup).
         let x_in = dcm_input(cen.mass, self.omega_x, g.k_x, dy, s);
@@ -945,6 +961,9 @@ impl<const NJ: usize, const NV: usize> Controller<NJ, NV> {
             hold: vrp_hold(g, &cfg.sole, &dy.feet, phase.contacts),
             ..DcmExtras::default()
         };
+        if extras.hold.is_some() {
+            extras.cop_shift_w = cop_shift(&out.angular.l_dot_ref_w, -cen.mass * G_W.z);
+        }
         if g.k_xi > 0.0 {
             let e_w = s.xi_w - crate::control::dcm::dcm(&dy.r_com_w, &dy.v_com_w, self.omega_x);
             out.dcm_integral
@@ -953,14 +972,6 @@ impl<const NJ: usize, const NV: usize> Controller<NJ, NV> {
         }
         let dcm_ext = dcm_stage_with(&x_in, &extras)?;
         (out.dcm, out.vrp_held) = (dcm_ext.dcm, dcm_ext.vrp_held);
-        // §5 CRB angular momentum (13)–(14). The base-orientation reference: the setup
-        // orientation turned about world z by the plan's base yaw (held when the feet do not turn).
-        let base_des = BaseOrientationRef {
-            rot_w: rot_z(s.base.yaw - self.yaw0) * self.rot_base0_w,
-            omega_w: s.base.omega_w,
-            omegad_w: s.base.alpha_w,
-        };
-        out.angular = angular_stage(g.k_wb, g.k_ob, &base_des, &angular_input(cen, dy));
         let (dcm, ang) = (&out.dcm, &out.angular);
         clock.mark(TickStage::Momentum);
         // §6 wrench distribution (15)–(16) at the sole frames, by the configured rule.
@@ -969,7 +980,13 @@ impl<const NJ: usize, const NV: usize> Controller<NJ, NV> {
             r_com_w: dy.r_com_w,
             feet: [dy.feet[RIGHT].contact(), dy.feet[LEFT].contact()],
             contacts: phase.contacts,
-            r_vrp_index_w: vrp_index_point(cfg.vrp_index, &s.r_vrp_w, &dcm.r_vrp_ref_w),
+            // With the CoP hold the lever follows the held reference VRP, so each foot's share
+            // keeps its CoP on its sole.
+            r_vrp_index_w: if g.cop_hold {
+                dcm.r_vrp_ref_w
+            } else {
+                vrp_index_point(cfg.vrp_index, &s.r_vrp_w, &dcm.r_vrp_ref_w)
+            },
             v_com_w: dy.v_com_w,
             omega_x: self.omega_x,
         };

@@ -118,51 +118,55 @@ fn controller_tick_allocates_nothing_across_every_phase_change() {
 }
 
 /// The stabilizer extras (DCM integral, CoP hold, landing with forces measured) allocate
-/// nothing either; the ticks hold the VRP, bound the integral and land early at least once.
+/// nothing either; the ticks hold the VRP, bound the integral and land early at least once
+/// (the integral without the hold: a held VRP freezes it).
 #[test]
 fn controller_tick_with_the_stabilizer_extras_allocates_nothing() {
     assert!(installed(), "the counting allocator must see a Vec");
-    let cfg = ControllerConfig {
-        scenario: Scenario::Flat,
-        control: ControlConfig {
-            gains: Gains {
-                k_xi: 100.0,
-                xi_leak: 1.0,
-                xi_max: 1e-6,
-                cop_hold: true,
-                landing: true,
-                ..Gains::robust()
+    let (mut held, mut bounded, mut landed) = (false, false, false);
+    for cop_hold in [false, true] {
+        let cfg = ControllerConfig {
+            scenario: Scenario::Flat,
+            control: ControlConfig {
+                gains: Gains {
+                    k_xi: 100.0,
+                    xi_leak: 1.0,
+                    xi_max: 1e-6,
+                    cop_hold,
+                    landing: true,
+                    ..Gains::robust()
+                },
+                ..Default::default()
             },
-            ..Default::default()
-        },
-        walk: None,
-    };
-    let s = state(Scenario::Flat);
-    let mut c = Controller::<NJ, NV>::new(hoap2(), cfg, &s).expect("setup");
-    let ts = tick_times(c.plan().expect("a walking plan"));
-    c.set_foot_forces(50.0, 50.0);
-    c.tick(0.0, &s).expect("warm-up tick");
-    let (mut held, mut bounded, mut landed, mut allocations) = (false, false, false, 0);
-    for &t in &ts {
-        let (res, n) = count_in(|| c.tick(t, &s));
-        res.unwrap_or_else(|e| panic!("tick at t = {t}: {e}"));
-        allocations += n;
-        let r = c.report();
-        (held, bounded, landed) = (
-            held || r.vrp_held,
-            bounded || r.dcm_integral_saturated,
-            landed || r.early_touchdown,
+            walk: None,
+        };
+        let s = state(Scenario::Flat);
+        let mut c = Controller::<NJ, NV>::new(hoap2(), cfg, &s).expect("setup");
+        let ts = tick_times(c.plan().expect("a walking plan"));
+        c.set_foot_forces(50.0, 50.0);
+        c.tick(0.0, &s).expect("warm-up tick");
+        let mut allocations = 0;
+        for &t in &ts {
+            let (res, n) = count_in(|| c.tick(t, &s));
+            res.unwrap_or_else(|e| panic!("tick at t = {t}: {e}"));
+            allocations += n;
+            let r = c.report();
+            (held, bounded, landed) = (
+                held || r.vrp_held,
+                bounded || r.dcm_integral_saturated,
+                landed || r.early_touchdown,
+            );
+        }
+        assert_eq!(
+            allocations,
+            0,
+            "cop_hold {cop_hold}: {allocations} heap allocations in {} ticks",
+            ts.len()
         );
     }
     assert!(
         held && bounded && landed,
         "held {held}, bounded {bounded}, landed {landed}"
-    );
-    assert_eq!(
-        allocations,
-        0,
-        "{allocations} heap allocations in {} ticks",
-        ts.len()
     );
 }
 

@@ -5,10 +5,11 @@
 mod common;
 
 use common::*;
+use dcmwalk::control::dcm::cop_shift;
 use dcmwalk::control::{ControlConfig, Gains};
 use dcmwalk::controller::{Controller, ControllerConfig, Scenario, SetupError};
 use dcmwalk::plan::Support;
-use dcmwalk::rbd::RobotState;
+use dcmwalk::rbd::{RobotState, G_W};
 
 fn state() -> RobotState<NJ> {
     crouch_state(&hoap2(), (-30.0, 60.0, -30.0))
@@ -100,7 +101,7 @@ fn in_sole(c: &Controller<NJ, NV>, p: &nalgebra::Vector3<f64>) -> (f64, f64) {
 }
 
 #[test]
-fn the_cop_hold_keeps_the_reference_vrp_on_the_inset_sole() {
+fn the_cop_hold_keeps_the_commanded_cop_on_the_inset_sole() {
     // The robot standing still while the plan walks: the DCM error grows, the VRP runs out.
     let s = state();
     let mut free = controller(Gains::robust()).unwrap();
@@ -117,7 +118,10 @@ fn the_cop_hold_keeps_the_reference_vrp_on_the_inset_sole() {
         let t = t_lift + (t_touch - t_lift) * (k as f64 + 0.5) / 20.0;
         free.tick(t, &s).unwrap();
         held.tick(t, &s).unwrap();
-        let (x, y) = in_sole(&held, &held.report().r_vrp_ref_w);
+        // The CoP the held wrench asks for: the VRP shifted by the angular-momentum rate.
+        let f_z = -held.data().centroidal.mass * G_W.z;
+        let cop = held.report().r_vrp_ref_w + cop_shift(&held.report().l_dot_ref_w, f_z);
+        let (x, y) = in_sole(&held, &cop);
         let tol = 1e-12;
         assert!(
             x >= sole.x_min + d - tol
@@ -126,7 +130,8 @@ fn the_cop_hold_keeps_the_reference_vrp_on_the_inset_sole() {
                 && y <= sole.y_max - d + tol,
             "t {t}: held VRP at ({x}, {y}) in the sole"
         );
-        let (xf, yf) = in_sole(&free, &free.report().r_vrp_ref_w);
+        let cop_free = free.report().r_vrp_ref_w + cop_shift(&free.report().l_dot_ref_w, f_z);
+        let (xf, yf) = in_sole(&free, &cop_free);
         let outside = xf < sole.x_min + d
             || xf > sole.x_max - d
             || yf < sole.y_min + d

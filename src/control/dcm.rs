@@ -172,13 +172,111 @@ pub fn hold_vrp(r_vrp_w: &Vector3<f64>, hold: &VrpHold) -> (Vector3<f64>, bool) 
     (held, true)
 }
 
+/// The support region the reference VRP is held in: the stance sole (single support) or the
+/// convex hull of both soles (double support).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum HoldRegion {
+    One(VrpHold),
+    Two([VrpHold; 2]),
+}
+
+/// The rectangle's corners (world x, y), counter-clockwise.
+fn corners(h: &VrpHold) -> [[f64; 2]; 4] {
+    let (s, c) = h.yaw.sin_cos();
+    [
+        (h.x_min, h.y_min),
+        (h.x_max, h.y_min),
+        (h.x_max, h.y_max),
+        (h.x_min, h.y_max),
+    ]
+    .map(|(x, y)| [h.r_sole_w.x + c * x - s * y, h.r_sole_w.y + s * x + c * y])
+}
+
+fn cross(o: [f64; 2], a: [f64; 2], b: [f64; 2]) -> f64 {
+    (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
+}
+
+/// Convex hull of `p` (Andrew's monotone chain, counter-clockwise) into `hull`; its length.
+fn convex_hull(mut p: [[f64; 2]; 8], hull: &mut [[f64; 2]; 16]) -> usize {
+    p.sort_unstable_by(|a, b| a[0].total_cmp(&b[0]).then(a[1].total_cmp(&b[1])));
+    let mut k = 0;
+    for i in 0..8 {
+        while k >= 2 && cross(hull[k - 2], hull[k - 1], p[i]) <= 0.0 {
+            k -= 1;
+        }
+        hull[k] = p[i];
+        k += 1;
+    }
+    let lower = k + 1;
+    for i in (0..7).rev() {
+        while k >= lower && cross(hull[k - 2], hull[k - 1], p[i]) <= 0.0 {
+            k -= 1;
+        }
+        hull[k] = p[i];
+        k += 1;
+    }
+    k - 1 // the last point repeats the first
+}
+
+/// `r_vrp` held horizontally in the convex hull of both rectangles (z unchanged): the nearest
+/// hull point when outside; and whether it had to move.
+fn hold_vrp_two(r_vrp_w: &Vector3<f64>, h: &[VrpHold; 2]) -> (Vector3<f64>, bool) {
+    let (a, b) = (corners(&h[0]), corners(&h[1]));
+    let pts = [a[0], a[1], a[2], a[3], b[0], b[1], b[2], b[3]];
+    let mut hull = [[0.0; 2]; 16];
+    let n = convex_hull(pts, &mut hull);
+    let q = [r_vrp_w.x, r_vrp_w.y];
+    if (0..n).all(|i| cross(hull[i], hull[(i + 1) % n], q) >= 0.0) {
+        return (*r_vrp_w, false);
+    }
+    let (mut best, mut d2) = (q, f64::INFINITY);
+    for i in 0..n {
+        let (p0, p1) = (hull[i], hull[(i + 1) % n]);
+        let e = [p1[0] - p0[0], p1[1] - p0[1]];
+        let len2 = e[0] * e[0] + e[1] * e[1];
+        let u = if len2 > 0.0 {
+            (((q[0] - p0[0]) * e[0] + (q[1] - p0[1]) * e[1]) / len2).clamp(0.0, 1.0)
+        } else {
+            0.0
+        };
+        let c = [p0[0] + u * e[0], p0[1] + u * e[1]];
+        let dd = (q[0] - c[0]).powi(2) + (q[1] - c[1]).powi(2);
+        if dd < d2 {
+            (best, d2) = (c, dd);
+        }
+    }
+    (Vector3::new(best[0], best[1], r_vrp_w.z), true)
+}
+
+/// `r_vrp` held in `region` horizontally (z unchanged) and whether it had to move.
+pub fn hold_vrp_in(r_vrp_w: &Vector3<f64>, region: &HoldRegion) -> (Vector3<f64>, bool) {
+    match region {
+        HoldRegion::One(h) => hold_vrp(r_vrp_w, h),
+        HoldRegion::Two(h) => hold_vrp_two(r_vrp_w, h),
+    }
+}
+
 /// What the tick adds to the paper's DCM stage (all off in the `paper` preset).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct DcmExtras {
     /// The integral term `K_I y` [m/s] added to (12).
     pub v_integral_w: Vector3<f64>,
-    /// Hold the reference VRP (11) in this region (single support), else `None`.
-    pub hold: Option<VrpHold>,
+    /// Hold the reference VRP (11) in this region, else `None`.
+    pub hold: Option<HoldRegion>,
+    /// The CoP's horizontal offset from the VRP that the angular-momentum rate adds,
+    /// `(−l̇_y, l̇_x, 0) / f_z` (see [`cop_shift`]): the hold keeps `VRP + shift` in the region.
+    pub cop_shift_w: Vector3<f64>,
+}
+
+/// The CoP's horizontal offset from the VRP for a centroidal moment `l̇` and vertical force
+/// `f_z` [N]: `(−l̇_y, l̇_x, 0) / f_z` (the moment balance about the CoM of one ground force);
+/// zero for `f_z ≤ 0`.
+pub fn cop_shift(l_dot_w: &Vector3<f64>, f_z: f64) -> Vector3<f64> {
+    if f_z > 0.0 {
+        Vector3::new(-l_dot_w.y / f_z, l_dot_w.x / f_z, 0.0)
+    } else {
+        Vector3::zeros()
+    }
 }
 
 /// Output of [`dcm_stage_with`]: the DCM stage's and whether the VRP was held.
@@ -206,8 +304,9 @@ pub fn dcm_stage_with(x: &DcmInput, extras: &DcmExtras) -> Result<DcmRefExt, Sta
     out.r_vrp_ref_w = vrp_ref(&out.r_dcm_w, &out.v_dcm_ref_w, omega_x);
     let mut vrp_held = false;
     if let Some(hold) = &extras.hold {
-        let (r, held) = hold_vrp(&out.r_vrp_ref_w, hold);
+        let (cop, held) = hold_vrp_in(&(out.r_vrp_ref_w + extras.cop_shift_w), hold);
         if held {
+            let r = cop - extras.cop_shift_w;
             out.r_vrp_ref_w = r;
             out.v_dcm_ref_w = omega_x * (out.r_dcm_w - r);
             vrp_held = true;
@@ -305,6 +404,34 @@ mod tests {
     }
 
     #[test]
+    fn double_support_hold_is_the_hull_of_both_soles() {
+        let right = hold();
+        let left = VrpHold {
+            r_sole_w: Vector3::new(0.1, 0.04, 0.0),
+            ..right
+        };
+        let two = HoldRegion::Two([right, left]);
+        // Between the feet (inside the hull, outside both rectangles): unchanged.
+        let mid = Vector3::new(0.05, 0.0, 0.24);
+        assert_eq!(hold_vrp_in(&mid, &two), (mid, false));
+        // Beyond the left sole's outer edge: onto that edge (y = 0.04 + 0.0265).
+        let (r, held) = hold_vrp_in(&Vector3::new(0.12, 0.2, 0.24), &two);
+        assert!(held);
+        assert!((r - Vector3::new(0.12, 0.0665, 0.24)).norm() < 1e-15, "{r}");
+        // Beside the hull's diagonal edge (right sole's rear-left corner to the left sole's
+        // rear-left corner): the foot of the perpendicular on it.
+        let (p0, p1) = ([-0.035, -0.04 + 0.0265], [0.1 - 0.035, 0.04 + 0.0265]);
+        let q = [0.0, 0.06];
+        let (r, held) = hold_vrp_in(&Vector3::new(q[0], q[1], 0.24), &two);
+        let e = [p1[0] - p0[0], p1[1] - p0[1]];
+        let u = ((q[0] - p0[0]) * e[0] + (q[1] - p0[1]) * e[1]) / (e[0] * e[0] + e[1] * e[1]);
+        assert!(held && (0.0..=1.0).contains(&u));
+        assert!(
+            (r.x - (p0[0] + u * e[0])).abs() < 1e-12 && (r.y - (p0[1] + u * e[1])).abs() < 1e-12
+        );
+    }
+
+    #[test]
     fn extras_off_is_the_paper_stage_and_on_keeps_10_to_12_consistent() {
         let x = input();
         let paper = dcm_stage(&x).unwrap();
@@ -318,6 +445,7 @@ mod tests {
             &DcmExtras {
                 v_integral_w: v_i,
                 hold: None,
+                cop_shift_w: Vector3::zeros(),
             },
         )
         .unwrap()
@@ -333,17 +461,37 @@ mod tests {
             &far,
             &DcmExtras {
                 v_integral_w: Vector3::zeros(),
-                hold: Some(hold()),
+                hold: Some(HoldRegion::One(hold())),
+                cop_shift_w: Vector3::zeros(),
             },
         )
         .unwrap();
         assert!(ext.vrp_held);
         let d = ext.dcm;
-        assert_eq!((d.r_vrp_ref_w.x, d.r_vrp_ref_w.y), (0.053, -0.04 + 0.0265));
+        // The desired DCM is ahead: the VRP runs behind, to the rear-right corner.
+        assert!((d.r_vrp_ref_w.x + 0.035).abs() < 1e-15);
+        assert!((d.r_vrp_ref_w.y - (-0.04 - 0.0265)).abs() < 1e-15);
         let w = far.omega_x;
         assert!((d.v_dcm_ref_w - w * (d.r_dcm_w - d.r_vrp_ref_w)).norm() < 1e-12);
         let p = far.mass * w * w * (far.r_com_w - d.r_vrp_ref_w);
         assert!((d.p_dot_ref_w - p).norm() < 1e-12);
         assert_eq!(d.r_dcm_w, paper.r_dcm_w);
+        // With an angular-momentum rate, VRP + its CoP shift is what lies on the edge.
+        let l_dot = Vector3::new(0.7, -0.3, 0.0);
+        let shift = cop_shift(&l_dot, 61.0);
+        assert!((shift - Vector3::new(0.3 / 61.0, 0.7 / 61.0, 0.0)).norm() < 1e-15);
+        let d = dcm_stage_with(
+            &far,
+            &DcmExtras {
+                v_integral_w: Vector3::zeros(),
+                hold: Some(HoldRegion::One(hold())),
+                cop_shift_w: shift,
+            },
+        )
+        .unwrap()
+        .dcm;
+        let cop = d.r_vrp_ref_w + shift;
+        assert!((cop.x + 0.035).abs() < 1e-15 && (cop.y - (-0.04 - 0.0265)).abs() < 1e-15);
+        assert_eq!(cop_shift(&l_dot, 0.0), Vector3::zeros());
     }
 }

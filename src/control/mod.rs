@@ -43,8 +43,10 @@ pub struct Gains {
     pub xi_leak: f64,
     /// `y_max` [m·s], the anti-windup bound of each axis of the DCM integral.
     pub xi_max: f64,
-    /// CoP hold: in single support the reference VRP (11) is held in the stance sole rectangle
-    /// shrunk by `cop_hold_inset` ([`dcm::hold_vrp`]; not in the paper; default off).
+    /// CoP hold: the reference VRP (11) is held in the support region, the stance sole
+    /// rectangle shrunk by `cop_hold_inset` (single support) or the convex hull of both
+    /// (double support; the lever rule then follows the held reference VRP), and (10)–(12)
+    /// follow it ([`dcm::dcm_stage_with`]; not in the paper; default off).
     pub cop_hold: bool,
     /// Inset of the CoP-hold rectangle from the sole edges [m].
     pub cop_hold_inset: f64,
