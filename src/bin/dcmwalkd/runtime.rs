@@ -273,6 +273,9 @@ impl Runtime {
                 r.support,
                 planned_sole_heights(self.controller.plan(), r.step),
             );
+            // The measured normal forces, for the landing rule (`control.gains.landing`).
+            let (f_r, f_l) = (s.wrench_r_sole_w.fm[2], s.wrench_l_sole_w.fm[2]);
+            self.controller.set_foot_forces(f_r, f_l);
             match self
                 .state_source
                 .state(self.controller.model(), s, support, sole_z, &cfg.safety)
