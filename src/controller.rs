@@ -41,8 +41,8 @@ use crate::plan::{
     WalkConfig, WalkError,
 };
 use crate::rbd::{
-    bias_to_quasi, centroidal, frame_bias_acceleration, frame_jacobian, frame_placement,
-    frame_velocity, jacobian_to_quasi, kinematics, qdd_usual_from_quasi, rnea, t_mul, Centroidal,
+    centroidal, frame_bias_acceleration, frame_bias_centroidal, frame_jacobian_centroidal,
+    frame_placement, frame_velocity, kinematics, qdd_usual_from_quasi, rnea, t_mul, Centroidal,
     Data, RobotState, G_W,
 };
 use nalgebra::{Matrix3, SMatrix, SVector, Vector3, Vector6};
@@ -266,9 +266,6 @@ struct FootKin<const NV: usize> {
     rot_w: Matrix3<f64>,
     v_w: Vector3<f64>,
     omega_w: Vector3<f64>,
-    /// Usual-coordinate Jacobian `J` (scratch of [`Self::update`]; the bias `J̇ qd` is not
-    /// kept).
-    j_w: SMatrix<f64, 6, NV>,
     /// Quasi-velocity Jacobian `Ĵ = J T⁻¹` and bias `J̇̂ qd_m`.
     j_hat: SMatrix<f64, 6, NV>,
     jdot_qd_hat: Vector6<f64>,
@@ -281,7 +278,6 @@ impl<const NV: usize> Default for FootKin<NV> {
             rot_w: Matrix3::identity(),
             v_w: Vector3::zeros(),
             omega_w: Vector3::zeros(),
-            j_w: SMatrix::zeros(),
             j_hat: SMatrix::zeros(),
             jdot_qd_hat: Vector6::zeros(),
         }
@@ -291,7 +287,6 @@ impl<const NV: usize> Default for FootKin<NV> {
 impl<const NV: usize> FootKin<NV> {
     /// The sole frame `frame` after [`kinematics`] and [`centroidal`] at the current state.
     fn update<const NJ: usize>(&mut self, model: &Model<NJ>, data: &Data<NJ, NV>, frame: FrameId) {
-        let cen = &data.centroidal;
         let (p, rot) = frame_placement(model, data, frame);
         let v = frame_velocity(model, data, frame);
         let jdot_qd = frame_bias_acceleration(model, data, frame);
@@ -299,9 +294,8 @@ impl<const NV: usize> FootKin<NV> {
         self.rot_w = mat_to_na(rot);
         self.v_w = v.fixed_rows::<3>(0).into_owned();
         self.omega_w = v.fixed_rows::<3>(3).into_owned();
-        frame_jacobian(model, data, frame, &mut self.j_w);
-        self.j_hat = jacobian_to_quasi(&self.j_w, &cen.r_cb_w, &cen.j_com_theta);
-        self.jdot_qd_hat = bias_to_quasi(&jdot_qd, &self.j_w, &to_na(data.a_com_bias_w));
+        frame_jacobian_centroidal(model, data, frame, &mut self.j_hat);
+        self.jdot_qd_hat = frame_bias_centroidal(data, &jdot_qd);
     }
 
     /// The contact geometry of the distribution stage.

@@ -112,7 +112,8 @@ pub struct Task2<'a, const NV: usize> {
 /// Workspace of the prioritized IK with `R1` task-1 rows. No allocation.
 #[derive(Clone, Debug)]
 pub struct PrioritizedIk<const R1: usize, const NV: usize> {
-    /// Pseudo-inverse of `A₁`.
+    /// Pseudo-inverse of `A₁` without its linear-momentum rows and `v_C` columns (the block
+    /// `C` of [`Self::solve_task1`]: `R1 − 3` rows, columns `3..NV`).
     pub task1: DampedPinv<R1, NV>,
     /// Pseudo-inverse of `J̄_m = Ĵ_m N(A₁)`.
     pub task2: DampedPinv<6, NV>,
@@ -150,16 +151,33 @@ impl<const R1: usize, const NV: usize> PrioritizedIk<R1, NV> {
 
     /// (18) task 1: `q̈_1 = A₁⁺ b₁`, `A₁ = [A_M; Ĵ_c]`, `b₁ = [L̇_ref − [0; c_m]; −J̇̂_c qd_m]`.
     /// Leaves `A₁⁺` factored in `self.task1` for the projections of tasks 2 and 3.
+    ///
+    /// By the block structure of `A_M` (method.md (8)): its linear rows are `[M E, 0, 0]`, so
+    /// `v̇_C = ṗ^ref / M` exactly and the remaining rows `C` (angular momentum and contacts,
+    /// columns `ω_B, θ`) are solved for the rest: `q̈_1 = [ṗ^ref / M; C⁺ (b_C − B v̇_C)]`
+    /// (`B` = their `v_C` columns), the same minimum-norm solution as the dense `A₁⁺ b₁` for
+    /// full row rank (the damping then acts on `C` only: a relative `O(λ²/σ²)` difference).
+    /// Likewise `N(A₁) = diag(0, N(C))`. Errors if `M` is not positive and finite.
     pub fn solve_task1<const NC: usize>(
         &mut self,
         t1: &Task1<'_, NC, NV>,
         lambda: f64,
     ) -> Result<(), StageError> {
         const { assert!(R1 == 6 + 6 * NC, "R1 must be 6 + 6 NC") };
+        let mass = t1.a_m[(0, 0)];
+        if !(mass.is_finite() && mass > 0.0) {
+            return Err(StageError::Factorization(Stage::IkTask1));
+        }
+        debug_assert!(
+            t1.a_m.fixed_rows::<3>(0).iter().filter(|x| **x != 0.0).count() <= 3,
+            "A_M's linear rows must be [M E, 0, 0]"
+        );
+        // Aᵀ of C in the first R1 − 3 columns of the workspace (entries 0..3 = B, not factored).
         let at = self.task1.a_transpose_mut();
-        at.fixed_view_mut::<NV, 6>(0, 0).tr_copy_from(t1.a_m);
+        at.fixed_view_mut::<NV, 3>(0, 0)
+            .tr_copy_from(&t1.a_m.fixed_rows::<3>(3));
         for (k, jc) in t1.j_contact_hat.iter().enumerate() {
-            at.fixed_view_mut::<NV, 6>(0, 6 + 6 * k).tr_copy_from(jc);
+            at.fixed_view_mut::<NV, 6>(0, 3 + 6 * k).tr_copy_from(jc);
         }
         self.b1.fixed_rows_mut::<6>(0).copy_from(t1.l_dot_ref);
         for i in 0..3 {
@@ -168,22 +186,38 @@ impl<const R1: usize, const NV: usize> PrioritizedIk<R1, NV> {
         for (k, b) in t1.jdot_qd_contact_hat.iter().enumerate() {
             self.b1.fixed_rows_mut::<6>(6 + 6 * k).copy_from(&(-b));
         }
+        let v_c = self.b1.fixed_rows::<3>(0) / mass;
+        // Right-hand side of C: b_C − B v̇_C (rows 0..R1 − 3).
+        let mut b_c = SVector::<f64, R1>::zeros();
+        let at = self.task1.a_transpose();
+        for i in 0..R1 - 3 {
+            let b = at.fixed_view::<3, 1>(0, i);
+            b_c[i] = self.b1[3 + i] - (b[0] * v_c[0] + b[1] * v_c[1] + b[2] * v_c[2]);
+        }
         self.task1
-            .factor_loaded(lambda)
+            .factor_loaded_block(lambda, R1 - 3, 3)
             .map_err(|_| StageError::Factorization(Stage::IkTask1))?;
-        self.qdd_1 = self.task1.solve(&self.b1);
+        self.qdd_1 = self.task1.solve(&b_c);
+        self.qdd_1.fixed_rows_mut::<3>(0).copy_from(&v_c);
         Ok(())
     }
 
+    /// `v ← N(A₁) v = [0; N(C) v_r]` after [`Self::solve_task1`].
+    fn project_task1(&self, v: &mut SVector<f64, NV>) {
+        self.task1.project_mut(v);
+        v.fixed_rows_mut::<3>(0).fill(0.0);
+    }
+
     /// (19) task 2 after [`Self::solve_task1`]: `q̈_2 = J̄_m⁺ (V̇_ref − J̇̂_m qd_m − Ĵ_m q̈_1)`,
-    /// `J̄_m = Ĵ_m N(A₁)` (formed as `J̄_mᵀ = N(A₁) Ĵ_mᵀ`, column by column).
-    /// Leaves `J̄_m⁺` factored in `self.task2`.
+    /// `J̄_m = Ĵ_m N(A₁)` (formed as `J̄_mᵀ = N(A₁) Ĵ_mᵀ`, column by column; its `v_C` columns
+    /// are zero, so only the others are factored). Leaves `J̄_m⁺` factored in `self.task2`.
     pub fn solve_task2(&mut self, t2: &Task2<'_, NV>, lambda: f64) -> Result<(), StageError> {
         let jbar_t = self.task2.a_transpose_mut();
         jbar_t.tr_copy_from(t2.j_hat);
         self.task1.project_columns_mut(jbar_t);
+        jbar_t.fixed_rows_mut::<3>(0).fill(0.0);
         self.task2
-            .factor_loaded(lambda)
+            .factor_loaded_block(lambda, 6, 3)
             .map_err(|_| StageError::Factorization(Stage::IkTask2))?;
         let b2 = t2.v_dot_ref - t2.jdot_qd_hat - t2.j_hat * self.qdd_1;
         self.qdd_2 = self.task2.solve(&b2);
@@ -197,7 +231,7 @@ impl<const R1: usize, const NV: usize> PrioritizedIk<R1, NV> {
         if with_task2 {
             self.task2.project_mut(&mut v);
         }
-        self.task1.project_mut(&mut v);
+        self.project_task1(&mut v);
         self.qdd_3 = v;
     }
 

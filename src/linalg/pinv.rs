@@ -6,6 +6,11 @@
 //! `v − Zᵀ (Z v)` and never formed (facts.md "nalgebra": this order is ~3× faster than
 //! solving with the N columns of `A` as right-hand sides).
 //!
+//! A block form skips structure the caller knows: [`DampedPinv::factor_loaded_block`] factors
+//! only the leading `rows` rows of `A` and only its columns `col0..N` (the caller guarantees
+//! or removes the rest, e.g. the prioritized IK eliminates the CoM-velocity columns first);
+//! `solve` then returns 0 in the entries `< col0` and the projector leaves them unchanged.
+//!
 //! Accuracy: for full row rank `A` the result differs from the exact `A⁺` by a relative
 //! `O(λ² / σ_min²)` (σ_min the smallest singular value of `A`): with the default
 //! `λ = 1e-8` that is below round-off unless `σ_min < 1e-4`. Near singularity the damping
@@ -14,7 +19,7 @@
 //! e.g. NaN in `A`, or a rank-deficient `A` with `λ` below round-off) returns
 //! [`PinvError::NotPositiveDefinite`], never panics, and leaves the workspace zeroed, so
 //! `solve` then returns 0 and `project` returns its argument unchanged.
-use nalgebra::{Cholesky, SMatrix, SVector};
+use nalgebra::{SMatrix, SVector};
 
 /// Default damping λ (method.md §10: λ = 1e-8 walked, ≤ 1e-4 walked, 1e-2 fell; the rows
 /// are not scaled, so λ is in the units of the rows of `A`).
@@ -29,6 +34,34 @@ pub enum PinvError {
     /// λ was negative or not finite.
     #[error("damping λ must be finite and ≥ 0")]
     BadDamping,
+    /// The block of [`DampedPinv::factor_loaded_block`] was empty or outside `A`.
+    #[error("block outside A: need 0 < rows <= R and col0 < N")]
+    BadBlock,
+}
+
+/// `a · b` of two equal-length slices, four partial sums (a fixed order, vectorizable).
+#[inline(always)]
+fn dot(a: &[f64], b: &[f64]) -> f64 {
+    let mut s = [0.0f64; 4];
+    let (a4, b4) = (a.chunks_exact(4), b.chunks_exact(4));
+    let (ar, br) = (a4.remainder(), b4.remainder());
+    for (x, y) in a4.zip(b4) {
+        for i in 0..4 {
+            s[i] += x[i] * y[i];
+        }
+    }
+    for (i, (x, y)) in ar.iter().zip(br).enumerate() {
+        s[i] += x * y;
+    }
+    (s[0] + s[1]) + (s[2] + s[3])
+}
+
+/// `x ← x − c y` on equal-length slices.
+#[inline(always)]
+fn axpy_neg(x: &mut [f64], c: f64, y: &[f64]) {
+    for (a, b) in x.iter_mut().zip(y) {
+        *a -= c * b;
+    }
 }
 
 /// Workspace of the damped pseudo-inverse of an R×N matrix (R ≤ N). No allocation.
@@ -36,10 +69,14 @@ pub enum PinvError {
 pub struct DampedPinv<const R: usize, const N: usize> {
     /// `Aᵀ` (N×R), loaded by [`Self::factor`] or through [`Self::a_transpose_mut`].
     at: SMatrix<f64, N, R>,
-    /// Lower Cholesky factor of `A Aᵀ + λ² E` (strict upper part is garbage).
+    /// Lower Cholesky factor of `A Aᵀ + λ² E` (the active `rows × rows` block; the strict
+    /// upper part is zero).
     l: SMatrix<f64, R, R>,
-    /// `Zᵀ = Aᵀ L⁻ᵀ` (N×R).
+    /// `Zᵀ = Aᵀ L⁻ᵀ` (N×R), zero outside the active block.
     zt: SMatrix<f64, N, R>,
+    /// Active block of the last factorization: rows `0..rows`, columns `col0..N`.
+    rows: usize,
+    col0: usize,
     /// Smallest and largest Cholesky pivot of the last successful factorization.
     pivot_min: f64,
     pivot_max: f64,
@@ -64,6 +101,8 @@ impl<const R: usize, const N: usize> DampedPinv<R, N> {
             at: SMatrix::zeros(),
             l: SMatrix::zeros(),
             zt: SMatrix::zeros(),
+            rows: R,
+            col0: 0,
             pivot_min: 0.0,
             pivot_max: 0.0,
         }
@@ -88,48 +127,69 @@ impl<const R: usize, const N: usize> DampedPinv<R, N> {
 
     /// Factors `A Aᵀ + λ² E` for the `Aᵀ` already in the workspace and forms `Zᵀ = Aᵀ L⁻ᵀ`.
     pub fn factor_loaded(&mut self, lambda: f64) -> Result<(), PinvError> {
+        self.factor_loaded_block(lambda, R, 0)
+    }
+
+    /// [`Self::factor_loaded`] of the block `A[0..rows, col0..N]` only: the pseudo-inverse of
+    /// that block, embedded (entries `< col0` of a solution are 0, of a projection unchanged;
+    /// right-hand-side entries `≥ rows` are not read).
+    pub fn factor_loaded_block(
+        &mut self,
+        lambda: f64,
+        rows: usize,
+        col0: usize,
+    ) -> Result<(), PinvError> {
         if !(lambda.is_finite() && lambda >= 0.0) {
             self.clear();
             return Err(PinvError::BadDamping);
         }
-        // Gram matrix, lower triangle only (Cholesky reads only that): dots of columns of Aᵀ.
-        let mut gram = SMatrix::<f64, R, R>::zeros();
-        for j in 0..R {
-            let col_j = self.at.column(j);
-            for i in j..R {
-                gram[(i, j)] = self.at.column(i).dot(&col_j);
-            }
-            gram[(j, j)] += lambda * lambda;
-        }
-        let Some(chol) = Cholesky::new(gram) else {
+        if rows == 0 || rows > R || col0 >= N {
             self.clear();
-            return Err(PinvError::NotPositiveDefinite);
-        };
-        self.l = chol.unpack_dirty();
+            return Err(PinvError::BadBlock);
+        }
+        self.rows = rows;
+        self.col0 = col0;
+        let at = self.at.as_slice();
+        let col = |j: usize| &at[j * N + col0..(j + 1) * N];
+        // Gram matrix (lower triangle: dots of the active parts of columns of Aᵀ) and its
+        // Cholesky factor, left-looking, column by column.
+        let l = &mut self.l;
+        l.fill(0.0);
         let mut pmin = f64::INFINITY;
         let mut pmax = 0.0_f64;
-        for j in 0..R {
-            let p = self.l[(j, j)];
-            if !(p.is_finite() && p > 0.0) {
+        for j in 0..rows {
+            let cj = col(j);
+            let mut d = dot(cj, cj) + lambda * lambda;
+            for k in 0..j {
+                d -= l[(j, k)] * l[(j, k)];
+            }
+            if !(d.is_finite() && d > 0.0) {
                 self.clear();
                 return Err(PinvError::NotPositiveDefinite);
             }
-            pmin = pmin.min(p);
-            pmax = pmax.max(p);
+            let ljj = d.sqrt();
+            l[(j, j)] = ljj;
+            pmin = pmin.min(ljj);
+            pmax = pmax.max(ljj);
+            let inv = 1.0 / ljj;
+            for i in (j + 1)..rows {
+                let mut g = dot(col(i), cj);
+                for k in 0..j {
+                    g -= l[(i, k)] * l[(j, k)];
+                }
+                l[(i, j)] = g * inv;
+            }
         }
         // Zᵀ Lᵀ = Aᵀ, column by column: zt_j = (at_j − Σ_{k<j} L_jk zt_k) / L_jj (axpy form).
         let l = &self.l;
-        let at = self.at.as_slice();
         let zs = self.zt.as_mut_slice();
-        for j in 0..R {
+        zs.fill(0.0);
+        for j in 0..rows {
             let (done, rest) = zs.split_at_mut(j * N);
-            let col_j = &mut rest[..N];
-            col_j.copy_from_slice(&at[j * N..(j + 1) * N]);
+            let col_j = &mut rest[col0..N];
+            col_j.copy_from_slice(col(j));
             for (k, col_k) in done.chunks_exact(N).enumerate() {
-                let ljk = l[(j, k)];
-                for (x, y) in col_j.iter_mut().zip(col_k) {
-                    *x -= ljk * y;
-                }
+                axpy_neg(col_j, l[(j, k)], &col_k[col0..]);
             }
             let inv = 1.0 / l[(j, j)];
             for x in col_j.iter_mut() {
@@ -159,26 +219,30 @@ impl<const R: usize, const N: usize> DampedPinv<R, N> {
         }
     }
 
-    /// `Zᵀ = Aᵀ L⁻ᵀ` (N×R) of the last factorization; `A⁺ A = Zᵀ Z`.
+    /// `Zᵀ = Aᵀ L⁻ᵀ` (N×R) of the last factorization (zero outside the active block);
+    /// `A⁺ A = Zᵀ Z`.
     pub fn zt(&self) -> &SMatrix<f64, N, R> {
         &self.zt
     }
 
     /// `x = A⁺ b = Zᵀ (L⁻¹ b)`.
     pub fn solve(&self, b: &SVector<f64, R>) -> SVector<f64, N> {
+        let rows = self.rows.min(R);
         // Forward substitution y = L⁻¹ b.
         let mut y = *b;
-        for j in 0..R {
+        for j in 0..rows {
             let ljj = self.l[(j, j)];
             let yj = if ljj > 0.0 { y[j] / ljj } else { 0.0 };
             y[j] = yj;
-            for i in (j + 1)..R {
+            for i in (j + 1)..rows {
                 y[i] -= self.l[(i, j)] * yj;
             }
         }
         let mut x = SVector::<f64, N>::zeros();
-        for j in 0..R {
-            x.axpy(y[j], &self.zt.column(j), 1.0);
+        let zs = self.zt.as_slice();
+        let xs = &mut x.as_mut_slice()[self.col0..];
+        for (j, zj) in zs.chunks_exact(N).take(rows).enumerate() {
+            axpy_neg(xs, -y[j], &zj[self.col0..]);
         }
         x
     }
@@ -192,29 +256,31 @@ impl<const R: usize, const N: usize> DampedPinv<R, N> {
 
     /// In-place `v ← N(A) v`.
     pub fn project_mut(&self, v: &mut SVector<f64, N>) {
-        let mut c = SVector::<f64, R>::zeros();
-        for j in 0..R {
-            c[j] = self.zt.column(j).dot(v);
+        self.project_slice(v.as_mut_slice());
+    }
+
+    /// `v ← N(A) v` on a slice of length N.
+    #[inline]
+    fn project_slice(&self, v: &mut [f64]) {
+        let (rows, c0) = (self.rows.min(R), self.col0);
+        let zs = self.zt.as_slice();
+        let v = &mut v[c0..];
+        let mut c = [0.0f64; R];
+        for (cj, zj) in c.iter_mut().zip(zs.chunks_exact(N)).take(rows) {
+            *cj = dot(&zj[c0..], v);
         }
-        for j in 0..R {
-            v.axpy(-c[j], &self.zt.column(j), 1.0);
+        for (cj, zj) in c.iter().zip(zs.chunks_exact(N)).take(rows) {
+            axpy_neg(v, *cj, &zj[c0..]);
         }
     }
 
     /// In-place `M ← N(A) M` column by column (e.g. `J̄ᵀ = N(A) Jᵀ`).
     pub fn project_columns_mut<const C: usize>(&self, m: &mut SMatrix<f64, N, C>) {
-        for mut col in m.column_iter_mut() {
-            let mut c = SVector::<f64, R>::zeros();
-            for j in 0..R {
-                c[j] = self.zt.column(j).dot(&col);
-            }
-            for j in 0..R {
-                col.axpy(-c[j], &self.zt.column(j), 1.0);
-            }
+        for col in m.as_mut_slice().chunks_exact_mut(N) {
+            self.project_slice(col);
         }
     }
 }
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -229,6 +295,34 @@ mod tests {
         assert!((x - SVector::<f64, 3>::new(3.0, 2.0, 0.0)).norm() < 1e-14);
         let n = p.project(&SVector::<f64, 3>::new(1.0, 1.0, 1.0));
         assert!((n - SVector::<f64, 3>::new(0.0, 0.0, 1.0)).norm() < 1e-14);
+    }
+
+    #[test]
+    fn block_factor_is_the_pinv_of_the_block_embedded() {
+        // A 3×5 with its last row and first two columns outside the block [0..2, 2..5].
+        let a = SMatrix::<f64, 3, 5>::from_row_slice(&[
+            9.0, -4.0, 1.0, 2.0, 0.5, //
+            7.0, 3.0, -1.0, 0.25, 3.0, //
+            5.0, 5.0, 5.0, 5.0, 5.0,
+        ]);
+        let sub = SMatrix::<f64, 2, 3>::from_row_slice(&[1.0, 2.0, 0.5, -1.0, 0.25, 3.0]);
+        let (mut p, mut q) = (DampedPinv::<3, 5>::new(), DampedPinv::<2, 3>::new());
+        a.transpose_to(p.a_transpose_mut());
+        p.factor_loaded_block(DEFAULT_DAMPING, 2, 2).unwrap();
+        q.factor(&sub, DEFAULT_DAMPING).unwrap();
+        let x = p.solve(&SVector::<f64, 3>::new(1.0, -2.0, 100.0));
+        let y = q.solve(&SVector::<f64, 2>::new(1.0, -2.0));
+        assert_eq!((x[0], x[1]), (0.0, 0.0));
+        assert!((x.fixed_rows::<3>(2) - y).norm() < 1e-14);
+        // The block's rows are met; the projector leaves the entries before col0 alone.
+        assert!((sub * x.fixed_rows::<3>(2) - SVector::<f64, 2>::new(1.0, -2.0)).norm() < 1e-12);
+        let v = SVector::<f64, 5>::new(3.0, 4.0, 1.0, 1.0, 1.0);
+        let n = p.project(&v);
+        assert_eq!((n[0], n[1]), (3.0, 4.0));
+        assert!((n.fixed_rows::<3>(2) - q.project(&SVector::<f64, 3>::repeat(1.0))).norm() < 1e-14);
+        assert_eq!(p.factor_loaded_block(1e-8, 0, 0), Err(PinvError::BadBlock));
+        assert_eq!(p.factor_loaded_block(1e-8, 4, 0), Err(PinvError::BadBlock));
+        assert_eq!(p.factor_loaded_block(1e-8, 2, 5), Err(PinvError::BadBlock));
     }
 
     #[test]

@@ -1,5 +1,5 @@
 //! Centroidal quantities (method.md §1–2); the `T` maps that use them are in [`super::quasi`].
-use super::com::{com, j_com_col};
+use super::com::j_com_col;
 use super::crba::{composite_inertias, joint_momentum};
 use super::Data;
 use crate::geom::{mat_to_na, to_na};
@@ -46,66 +46,88 @@ impl<const NJ: usize, const NV: usize> Default for Centroidal<NJ, NV> {
     }
 }
 
-/// `[ω]× I − I [ω]×` (rate of a world inertia of a body spinning at ω).
+/// `[ω]× I` (3 cross products); the rate of a world inertia spinning at ω is `X + Xᵀ`
+/// (`[ω]× I − I [ω]×` with `I` symmetric).
 #[inline]
-fn spin_rate(omega: DVec3, i_w: DMat3) -> DMat3 {
-    let w = DMat3::from_cols(
-        DVec3::new(0.0, omega.z, -omega.y),
-        DVec3::new(-omega.z, 0.0, omega.x),
-        DVec3::new(omega.y, -omega.x, 0.0),
-    );
-    w * i_w - i_w * w
+fn spin_half(omega: DVec3, i_w: DMat3) -> DMat3 {
+    DMat3::from_cols(
+        omega.cross(i_w.x_axis),
+        omega.cross(i_w.y_axis),
+        omega.cross(i_w.z_axis),
+    )
 }
 
-/// `m (2 dᵀḋ E − ḋ dᵀ − d ḋᵀ)`: rate of the point inertia `m (|d|²E − d dᵀ)`.
+/// `a bᵀ`.
 #[inline]
-fn point_rate(m: f64, d: DVec3, dd: DVec3) -> DMat3 {
-    let s = 2.0 * d.dot(dd);
-    let outer = |a: DVec3, b: DVec3| DMat3::from_cols(a * b.x, a * b.y, a * b.z);
-    (DMat3::from_diagonal(DVec3::splat(s)) - outer(dd, d) - outer(d, dd)) * m
+fn outer(a: DVec3, b: DVec3) -> DMat3 {
+    DMat3::from_cols(a * b.x, a * b.y, a * b.z)
 }
 
-/// Centroidal quantities of method.md §1–2 into `data.centroidal` (also runs [`com`]; reuses the
-/// subtree inertias of [`super::crba`] when it ran after the last [`super::kinematics`]):
-/// `I_C`, `H_C` (l_C = I_C ω_B + H_C θ̇), `A_M` (8), `c_m` (6) of method.md = `l̇_C` at `qdd_M = 0`
+/// Centroidal quantities of method.md §1–2 into `data.centroidal`, and the CoM of [`super::com()`]
+/// (`data.r_com_w`, `v_com_w`, `a_com_bias_w`, subtree sums), in one pass over the bodies with the
+/// subtree inertias (those of [`super::crba`] when it ran after the last [`super::kinematics`]):
+/// `I_C = J_B − M [r_CB]×ᵀ[r_CB]×` (the whole-robot composite about `r_B` moved to the CoM),
+/// `H_C` (l_C = I_C ω_B + H_C θ̇), `A_M` (8), `c_m` (6) of method.md = `l̇_C` at `qdd_M = 0`
 /// = `Σ_i (c_i − r_C) × m_i a_ci + I_i α_i + ω_i × I_i ω_i` with the bias accelerations,
-/// `İ_C` (method.md §10), `r_CB`, `J_Cθ`. After [`super::kinematics`].
+/// `İ_C` (method.md §10) = `Σ_i [ω_i]× I_i − I_i [ω_i]× + m_i (2 dᵀḋ E − ḋ dᵀ − d ḋᵀ)`
+/// (`d = c_i − r_C`, sums taken about `r_B` and shifted), `r_CB`, `J_Cθ`. After
+/// [`super::kinematics`].
 pub fn centroidal<const NJ: usize, const NV: usize>(model: &Model<NJ>, data: &mut Data<NJ, NV>) {
-    com(model, data);
     if !data.composite_valid {
         composite_inertias(model, data); // else reuse those of `crba` at this state
     }
-    let r_c = data.r_com_w;
-    let v_c = data.v_com_w;
     let rb = data.base.r_w;
-    let m_tot = data.mass;
-
-    let mut i_c = DMat3::ZERO;
-    let mut i_c_dot = DMat3::ZERO;
-    let mut c_m = DVec3::ZERO;
+    // One pass: Σ m c̃, Σ m v_c, Σ m a_c, Σ m c̃ v_cᵀ, Σ m c̃ × a_c, Σ [ω]× I, Σ I α + ω × I ω
+    // (c̃ = c − r_B; v_c, a_c the body CoM velocity and acceleration at qdd = 0).
+    let mut m_tot = 0.0;
+    let (mut m_r, mut m_v, mut m_a) = (DVec3::ZERO, DVec3::ZERO, DVec3::ZERO);
+    let (mut p_cv, mut x_spin) = (DMat3::ZERO, DMat3::ZERO);
+    let (mut n_lin, mut n_rot) = (DVec3::ZERO, DVec3::ZERO);
     let mut acc = |m: f64, b: &super::BodyState| {
         let rc = b.c_w - b.r_w;
-        let d = b.c_w - r_c;
-        let dd = b.v_w + b.omega_w.cross(rc) - v_c;
+        let c_rel = b.c_w - rb;
+        let v_c = b.v_w + b.omega_w.cross(rc);
         let a_c = b.a_bias_w + b.alpha_bias_w.cross(rc) + b.omega_w.cross(b.omega_w.cross(rc));
-        i_c += b.inertia_w + point_inertia(m, d);
-        i_c_dot += spin_rate(b.omega_w, b.inertia_w) + point_rate(m, d, dd);
-        c_m += d.cross(a_c * m)
-            + b.inertia_w * b.alpha_bias_w
-            + b.omega_w.cross(b.inertia_w * b.omega_w);
+        m_tot += m;
+        m_r += c_rel * m;
+        m_v += v_c * m;
+        m_a += a_c * m;
+        p_cv += outer(c_rel * m, v_c);
+        x_spin += spin_half(b.omega_w, b.inertia_w);
+        n_lin += c_rel.cross(a_c * m);
+        n_rot += b.inertia_w * b.alpha_bias_w + b.omega_w.cross(b.inertia_w * b.omega_w);
     };
     acc(model.base.mass, &data.base);
     for k in 0..NJ {
         acc(model.bodies[k].inertia.mass, &data.bodies[k]);
     }
+    // The CoM (as `com`): subtree sums are the composites' mass and first moment.
+    data.mass = m_tot;
+    data.r_com_w = rb + m_r / m_tot;
+    data.v_com_w = m_v / m_tot;
+    data.a_com_bias_w = m_a / m_tot;
+    for k in 0..NJ {
+        data.sub_mass[k] = data.composite[k].mass;
+        data.sub_m_d[k] = data.composite[k].m_d;
+    }
+    let d = data.r_com_w - rb;
+    let v_c = data.v_com_w;
+    let i_c = data.composite_base.j_o - point_inertia(m_tot, d);
+    // Σ m (c − r_C)(v − v_C)ᵀ = Σ m c̃ vᵀ − M r_CB v_Cᵀ.
+    let dm = p_cv - outer(d * m_tot, v_c);
+    let tr = dm.x_axis.x + dm.y_axis.y + dm.z_axis.z;
+    let i_c_dot = x_spin + x_spin.transpose() + DMat3::from_diagonal(DVec3::splat(2.0 * tr))
+        - dm
+        - dm.transpose();
+    // Σ (c − r_C) × m a_c = Σ c̃ × m a_c − r_CB × Σ m a_c.
+    let c_m = n_lin - d.cross(m_a) + n_rot;
 
     let cen = &mut data.centroidal;
     cen.mass = m_tot;
     cen.i_c = mat_to_na(i_c);
     cen.i_c_dot = mat_to_na(i_c_dot);
     cen.c_m = to_na(c_m);
-    cen.r_cb_w = to_na(r_c - rb);
-    let d = r_c - rb;
+    cen.r_cb_w = to_na(d);
     for k in 0..NJ {
         let (h, l0) = joint_momentum(&data.composite[k], &data.bodies[k], rb);
         let l_c = l0 - d.cross(h);

@@ -49,8 +49,11 @@ pub(crate) fn joint_momentum(c: &Composite, b: &BodyState, r_base_w: DVec3) -> (
 }
 
 /// Mass matrix `M(q)` (usual coordinates) into `data.mass_matrix`. Column of joint `k`:
-/// momentum of subtree `k` under unit `θ̇_k` — `[h; L_B]` on the base rows and
-/// `s_i · (L_B − (r_i − r_B) × h)` on each ancestor joint `i`. After [`super::kinematics`].
+/// momentum `(h_k, L_B,k)` of subtree `k` under unit `θ̇_k` on the base rows, and on each ancestor
+/// joint `i` (the only nonzero joint rows: the tree's sparsity) the power of that momentum in
+/// the unit twist of joint `i` at `r_B`, `v_i · h_k + s_i · L_B,k` (`v_i = −s_i × (r_i − r_B)`),
+/// which is `s_i · (L_B,k − (r_i − r_B) × h_k)`. Full symmetric `M`. After
+/// [`super::kinematics`].
 pub fn crba<const NJ: usize, const NV: usize>(model: &Model<NJ>, data: &mut Data<NJ, NV>) {
     composite_inertias(model, data);
     let Data {
@@ -61,38 +64,43 @@ pub fn crba<const NJ: usize, const NV: usize>(model: &Model<NJ>, data: &mut Data
         base,
         ..
     } = data;
-    m.fill(0.0);
+    *m = nalgebra::SMatrix::zeros();
     let cb = *composite_base;
-    for i in 0..3 {
-        m[(i, i)] = cb.mass;
-    }
-    // M_vω = −[m d]×, M_ωv = [m d]×, M_ωω = J.
+    // M_vω = −[m d]×, M_ωv = [m d]×, M_ωω = J (upper triangle of J mirrored: exact symmetry).
     let md = cb.m_d;
-    let x = [[0.0, -md.z, md.y], [md.z, 0.0, -md.x], [-md.y, md.x, 0.0]];
-    for r in 0..3 {
-        for c in 0..3 {
-            m[(r, 3 + c)] = -x[r][c];
-            m[(3 + r, c)] = x[r][c];
-            // Upper triangle of J mirrored (exact symmetry).
-            m[(3 + r, 3 + c)] = cb.j_o.col(c.max(r))[c.min(r)];
-        }
+    let j = cb.j_o;
+    let s = m.as_mut_slice(); // column-major: entry (r, c) at s[r + NV c]
+    let base_cols: [[f64; 6]; 6] = [
+        [cb.mass, 0.0, 0.0, 0.0, md.z, -md.y],
+        [0.0, cb.mass, 0.0, -md.z, 0.0, md.x],
+        [0.0, 0.0, cb.mass, md.y, -md.x, 0.0],
+        [0.0, -md.z, md.y, j.x_axis.x, j.y_axis.x, j.z_axis.x],
+        [md.z, 0.0, -md.x, j.y_axis.x, j.y_axis.y, j.z_axis.y],
+        [-md.y, md.x, 0.0, j.z_axis.x, j.z_axis.y, j.z_axis.z],
+    ];
+    for (c, col) in base_cols.iter().enumerate() {
+        s[NV * c..NV * c + 6].copy_from_slice(col);
     }
     let rb = base.r_w;
+    // Unit twists (v_i, s_i) at r_B of every joint.
+    let mut twist = [(DVec3::ZERO, DVec3::ZERO); NJ];
+    for (t, b) in twist.iter_mut().zip(bodies.iter()) {
+        *t = (-b.axis_w.cross(b.r_w - rb), b.axis_w);
+    }
     for k in 0..NJ {
         let (h, l0) = joint_momentum(&composite[k], &bodies[k], rb);
         let col = 6 + k;
-        for r in 0..3 {
-            m[(r, col)] = h[r];
-            m[(col, r)] = h[r];
-            m[(3 + r, col)] = l0[r];
-            m[(col, 3 + r)] = l0[r];
+        let base_rows = [h.x, h.y, h.z, l0.x, l0.y, l0.z];
+        s[NV * col..NV * col + 6].copy_from_slice(&base_rows);
+        for (r, x) in base_rows.iter().enumerate() {
+            s[r * NV + col] = *x;
         }
         let mut anc = Some(k);
         while let Some(i) = anc {
-            let b = &bodies[i];
-            let v = b.axis_w.dot(l0 - (b.r_w - rb).cross(h));
-            m[(6 + i, col)] = v;
-            m[(col, 6 + i)] = v;
+            let (v_i, s_i) = twist[i];
+            let x = v_i.dot(h) + s_i.dot(l0);
+            s[NV * col + 6 + i] = x;
+            s[NV * (6 + i) + col] = x;
             anc = model.bodies[i].parent;
         }
     }

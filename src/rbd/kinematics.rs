@@ -33,10 +33,13 @@ pub fn kinematics<const NJ: usize, const NV: usize>(
         let p = *data.body(body.parent);
         let theta = state.theta[k];
         let theta_dot = state.theta_dot[k];
-        let rot_j = p.rot_w * body.origin_rotation;
-        let rot_w = rot_j * DMat3::from_axis_angle(body.axis, theta);
+        let rot_j = if body.origin_rotation == DMat3::IDENTITY {
+            p.rot_w
+        } else {
+            p.rot_w * body.origin_rotation
+        };
+        let (rot_w, axis_w) = joint_rotation(rot_j, body.axis, theta);
         let r_w = p.r_w + p.rot_w * body.origin_translation;
-        let axis_w = rot_j * body.axis;
         let d = r_w - p.r_w;
         let s_dot = axis_w * theta_dot;
         data.bodies[k] = BodyState {
@@ -50,6 +53,25 @@ pub fn kinematics<const NJ: usize, const NV: usize>(
             a_bias_w: p.a_bias_w + p.alpha_bias_w.cross(d) + p.omega_w.cross(p.omega_w.cross(d)),
             alpha_bias_w: p.alpha_bias_w + p.omega_w.cross(s_dot),
         };
+    }
+}
+
+/// `(R_j Rot(a, θ), R_j a)`: a coordinate axis (`x`, `y` or `z`, as every HOAP-2 joint) mixes
+/// two columns of `R_j` by `(cos θ, sin θ)`; any other axis takes the general rotation.
+#[inline(always)]
+fn joint_rotation(rot_j: DMat3, axis: DVec3, theta: f64) -> (DMat3, DVec3) {
+    let (x, y, z) = (rot_j.x_axis, rot_j.y_axis, rot_j.z_axis);
+    if axis == DVec3::X {
+        let (s, c) = theta.sin_cos();
+        (DMat3::from_cols(x, y * c + z * s, z * c - y * s), x)
+    } else if axis == DVec3::Y {
+        let (s, c) = theta.sin_cos();
+        (DMat3::from_cols(x * c - z * s, y, z * c + x * s), y)
+    } else if axis == DVec3::Z {
+        let (s, c) = theta.sin_cos();
+        (DMat3::from_cols(x * c + y * s, y * c - x * s, z), z)
+    } else {
+        (rot_j * DMat3::from_axis_angle(axis, theta), rot_j * axis)
     }
 }
 

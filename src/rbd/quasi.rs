@@ -119,6 +119,73 @@ pub fn jacobian_centroidal<const R: usize, const NJ: usize, const NV: usize>(
     *out = jacobian_to_quasi(j, &data.centroidal.r_cb_w, &data.centroidal.j_com_theta);
 }
 
+/// Frame Jacobian in quasi-velocities, `Ĵ = J T⁻¹`, written directly from the kinematics (no
+/// usual-coordinate `J` formed): `[[E, −[p − r_C]×, J_θ,lin − J_Cθ], [0, E, J_θ,ang]]` with `p`
+/// the frame origin and `J_θ` nonzero only on the frame's chain — the same matrix as
+/// [`super::frame_jacobian`] then [`jacobian_centroidal`]. After [`super::centroidal()`].
+pub fn frame_jacobian_centroidal<const NJ: usize, const NV: usize>(
+    model: &crate::model::Model<NJ>,
+    data: &Data<NJ, NV>,
+    frame: crate::model::FrameId,
+    out: &mut SMatrix<f64, 6, NV>,
+) {
+    const { assert!(NV == NJ + 6, "NV must be NJ + 6") };
+    let (_, body, p, _) = super::kinematics::frame_point(model, data, frame);
+    let cen = &data.centroidal;
+    let jc = &cen.j_com_theta;
+    let r_cb = glam::DVec3::new(cen.r_cb_w.x, cen.r_cb_w.y, cen.r_cb_w.z);
+    // −[p − r_C]× = [r_CB]× − [p − r_B]×, formed as in `jacobian_to_quasi`.
+    let d = p - data.base.r_w;
+    let s = out.as_mut_slice();
+    s[..18].copy_from_slice(&[
+        1.0, 0.0, 0.0, 0.0, 0.0, 0.0, //
+        0.0, 1.0, 0.0, 0.0, 0.0, 0.0, //
+        0.0, 0.0, 1.0, 0.0, 0.0, 0.0,
+    ]);
+    s[18..36].copy_from_slice(&[
+        0.0,
+        r_cb.z - d.z,
+        d.y - r_cb.y,
+        1.0,
+        0.0,
+        0.0,
+        d.z - r_cb.z,
+        0.0,
+        r_cb.x - d.x,
+        0.0,
+        1.0,
+        0.0,
+        r_cb.y - d.y,
+        d.x - r_cb.x,
+        0.0,
+        0.0,
+        0.0,
+        1.0,
+    ]);
+    let jcs = jc.as_slice();
+    for (col, c) in s[36..].chunks_exact_mut(6).zip(jcs.chunks_exact(3)) {
+        col.copy_from_slice(&[-c[0], -c[1], -c[2], 0.0, 0.0, 0.0]);
+    }
+    super::jacobian::chain_columns(model, data, body, p, s, |k| {
+        glam::DVec3::new(jc[(0, k)], jc[(1, k)], jc[(2, k)])
+    });
+}
+
+/// Frame bias in quasi-velocity coordinates, `J̇̂ qd_m = [a − a_C0; α]` from the frame's
+/// classical acceleration `[a; α]` at `qdd = 0` ([`super::frame_bias_acceleration`]): the form
+/// of [`bias_to_quasi`] for a frame Jacobian, whose first three columns are `[E; 0]`.
+pub fn frame_bias_centroidal<const NJ: usize, const NV: usize>(
+    data: &Data<NJ, NV>,
+    jdot_qd_w: &SVector<f64, 6>,
+) -> SVector<f64, 6> {
+    let a = data.a_com_bias_w;
+    let mut out = *jdot_qd_w;
+    out[0] -= a.x;
+    out[1] -= a.y;
+    out[2] -= a.z;
+    out
+}
+
 /// Frame bias in quasi-velocity coordinates: `J̇̂ qd_m = J̇ qd − Ĵ [a_C0; 0; 0] = J̇ qd − J_v a_C0`
 /// (`a_C0` = `a_com_bias_w`, the CoM acceleration at `qdd = 0`; `J_v` = first three columns of
 /// `J`, equal to those of `Ĵ`).
