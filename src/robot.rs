@@ -9,6 +9,7 @@
 use crate::control::Gains;
 use crate::model::{Model, ModelError};
 use crate::safety::SafetyConfig;
+use glam::{DMat3, DVec3};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -55,6 +56,21 @@ pub struct Contact {
     /// Coulomb friction coefficient μ at this contact.
     pub friction_mu: f64,
 }
+
+/// A frame the description adds to the model (e.g. a sole frame the URDF lacks): fixed to the
+/// model frame `parent` at `xyz_m` (parent axes) and rotated by `rpy_deg` (URDF convention,
+/// `Rz(y) Ry(p) Rx(r)`, parent → new frame).
+#[derive(Clone, Debug, PartialEq, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct ExtraFrame {
+    pub name: String,
+    pub parent: String,
+    pub xyz_m: [f64; 3],
+    pub rpy_deg: [f64; 3],
+}
+
+/// Prefix of a URDF path resolved in the package directories ([`RobotDescription::resolve_urdf`]).
+pub const PACKAGE_PREFIX: &str = "package://";
 
 /// End-effector frames.
 #[derive(Clone, Debug, PartialEq, Deserialize, Serialize)]
@@ -152,7 +168,8 @@ pub struct DefaultGains {
 #[serde(deny_unknown_fields)]
 pub struct RobotDescription {
     pub name: String,
-    /// URDF path, relative to the description file.
+    /// URDF path: relative to the description file, or `package://<package>/<path>` (looked up
+    /// in the package directories, [`RobotDescription::resolve_urdf`]).
     pub urdf: String,
     pub joint_count: usize,
     /// A posture name of [`Crouch::postures`].
@@ -164,6 +181,9 @@ pub struct RobotDescription {
     pub crouch: Crouch,
     pub safety: Safety,
     pub gains: DefaultGains,
+    /// Frames added to the model before the frame checks (none for HOAP-2: its URDF has them).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub extra_frames: Vec<ExtraFrame>,
 }
 
 /// Largest joint angle a posture may name [deg].
@@ -192,9 +212,83 @@ impl RobotDescription {
         Self::from_toml_str(&text)
     }
 
-    /// The URDF path for a description that lives in directory `dir`.
+    /// The URDF path for a description that lives in directory `dir` (a `package://` path is
+    /// returned as written: see [`Self::resolve_urdf`]).
     pub fn urdf_path(&self, dir: &Path) -> PathBuf {
         dir.join(&self.urdf)
+    }
+
+    /// The URDF file: `dir/urdf` for a relative path; for `package://<package>/<path>` the
+    /// first `<d>/<package>/<path>` that exists, `d` in `package_dirs` in order (the directories
+    /// that hold packages, as ROS_PACKAGE_PATH; example-robot-data's is its install's `share`).
+    /// Setup (looks at the file system); fails naming the searched directories.
+    pub fn resolve_urdf(
+        &self,
+        dir: &Path,
+        package_dirs: &[PathBuf],
+    ) -> Result<PathBuf, RobotError> {
+        let Some(rest) = self.urdf.strip_prefix(PACKAGE_PREFIX) else {
+            return Ok(self.urdf_path(dir));
+        };
+        let (package, _) = rest.split_once('/').unwrap_or((rest, ""));
+        if package.is_empty() || rest.split('/').any(|c| c == "..") {
+            return Err(invalid(
+                "urdf",
+                format!("`{}`: want package://<package>/<path>", self.urdf),
+            ));
+        }
+        package_dirs
+            .iter()
+            .map(|d| d.join(rest))
+            .find(|p| p.is_file())
+            .ok_or_else(|| {
+                invalid(
+                    "urdf",
+                    format!(
+                        "`{}`: no package directory holds it (searched: {:?}; give the directory \
+                         that contains `{package}/` with --package-path or DCMWALK_PACKAGE_PATH)",
+                        self.urdf, package_dirs
+                    ),
+                )
+            })
+    }
+
+    /// The model of this description: its URDF ([`Self::resolve_urdf`]) with
+    /// [`RobotDescription::extra_frames`] added, checked against the description
+    /// ([`Self::check_model`]). Setup.
+    pub fn load_model<const NJ: usize>(
+        &self,
+        dir: &Path,
+        package_dirs: &[PathBuf],
+    ) -> Result<Model<NJ>, RobotError> {
+        let urdf = self.resolve_urdf(dir, package_dirs)?;
+        let mut model = Model::<NJ>::from_urdf_file(&urdf)?;
+        self.add_extra_frames(&mut model)?;
+        self.check_model(&model)?;
+        Ok(model)
+    }
+
+    /// Adds [`RobotDescription::extra_frames`] to `model` (in file order: a frame may hang from
+    /// an earlier one).
+    pub fn add_extra_frames<const NJ: usize>(
+        &self,
+        model: &mut Model<NJ>,
+    ) -> Result<(), RobotError> {
+        for (i, f) in self.extra_frames.iter().enumerate() {
+            let parent = model.frame_id(&f.parent).map_err(|_| {
+                invalid(
+                    format!("extra_frames[{i}].parent"),
+                    format!("frame `{}` is not in the URDF", f.parent),
+                )
+            })?;
+            let [r, p, y] = f.rpy_deg.map(f64::to_radians);
+            let rot =
+                DMat3::from_rotation_z(y) * DMat3::from_rotation_y(p) * DMat3::from_rotation_x(r);
+            model
+                .add_frame(&f.name, parent, DVec3::from_array(f.xyz_m), rot)
+                .map_err(|e| invalid(format!("extra_frames[{i}].name"), e.to_string()))?;
+        }
+        Ok(())
     }
 
     /// Joints of one group.
@@ -278,6 +372,7 @@ impl RobotDescription {
         if self.joint_count == 0 {
             return Err(invalid("joint_count", "must be > 0"));
         }
+        self.validate_extra_frames()?;
         self.validate_contacts()?;
         self.validate_groups()?;
         self.validate_crouch()?;
@@ -293,6 +388,34 @@ impl RobotDescription {
         }
         self.validate_safety()?;
         self.validate_gains()
+    }
+
+    fn validate_extra_frames(&self) -> Result<(), RobotError> {
+        for (i, f) in self.extra_frames.iter().enumerate() {
+            let field = |k: &str| format!("extra_frames[{i}].{k}");
+            if f.name.trim().is_empty() {
+                return Err(invalid(field("name"), "empty"));
+            }
+            if self.extra_frames[..i].iter().any(|o| o.name == f.name) {
+                return Err(invalid(field("name"), format!("`{}` listed twice", f.name)));
+            }
+            if f.parent.trim().is_empty() {
+                return Err(invalid(field("parent"), "empty"));
+            }
+            if f.xyz_m.iter().any(|v| !v.is_finite() || v.abs() > 10.0) {
+                return Err(invalid(
+                    field("xyz_m"),
+                    format!("{:?}: must be finite, |v| <= 10 m", f.xyz_m),
+                ));
+            }
+            if f.rpy_deg.iter().any(|v| !v.is_finite() || v.abs() > 360.0) {
+                return Err(invalid(
+                    field("rpy_deg"),
+                    format!("{:?}: must be finite, |v| <= 360 deg", f.rpy_deg),
+                ));
+            }
+        }
+        Ok(())
     }
 
     fn validate_contacts(&self) -> Result<(), RobotError> {

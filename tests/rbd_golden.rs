@@ -1,76 +1,11 @@
-//! Every rigid-body quantity against Pinocchio golden values (harness/tools/gen_golden.py).
-//! Tolerance per entry: `|ours − pin| ≤ 1e-9 (|pin| + 1e-3 max|PIN|)` — relative, with a floor
-//! at a thousandth of the quantity's largest entry (structural zeros compare near-absolutely).
-use dcmwalk::model::{FrameId, Model, HOAP2_NJ, HOAP2_NV};
-use dcmwalk::rbd::{self, Data, RobotState};
-use glam::{DQuat, DVec3};
-use nalgebra::{SMatrix, SVector};
+//! Every rigid-body quantity of HOAP-2 against Pinocchio golden values (committed fixtures from
+//! harness/tools/gen_golden.py; the comparison and its tolerance: tests/golden/mod.rs).
+mod golden;
+use dcmwalk::model::{Model, HOAP2_NJ, HOAP2_NV};
 use serde_json::Value;
 
 fn root() -> std::path::PathBuf {
     std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-}
-
-fn vals(v: &Value) -> Vec<f64> {
-    v.as_array()
-        .expect("array")
-        .iter()
-        .map(|x| x.as_f64().expect("number"))
-        .collect()
-}
-
-fn v3(v: &Value) -> DVec3 {
-    let a = vals(v);
-    DVec3::new(a[0], a[1], a[2])
-}
-
-struct Checker {
-    worst: Vec<(String, f64)>,
-}
-
-impl Checker {
-    /// Compare flat row-major `ours` with `pin`.
-    fn cmp(&mut self, what: &str, ours: &[f64], pin: &[f64]) {
-        assert_eq!(ours.len(), pin.len(), "{what}: length");
-        let scale = pin.iter().fold(0.0f64, |m, x| m.max(x.abs()));
-        let mut worst = 0.0f64;
-        for (i, (a, b)) in ours.iter().zip(pin).enumerate() {
-            let tol = 1e-9 * (b.abs() + 1e-3 * scale) + 1e-300;
-            let e = (a - b).abs();
-            assert!(
-                e <= tol,
-                "{what}[{i}]: ours {a:e} vs pinocchio {b:e} (err {e:e}, tol {tol:e})"
-            );
-            worst = worst.max(e / (b.abs() + 1e-3 * scale).max(1e-300));
-        }
-        if let Some(w) = self.worst.iter_mut().find(|w| w.0 == what) {
-            w.1 = w.1.max(worst);
-        } else {
-            self.worst.push((what.to_string(), worst));
-        }
-    }
-}
-
-fn row_major<const R: usize, const C: usize>(m: &SMatrix<f64, R, C>) -> Vec<f64> {
-    let mut out = Vec::with_capacity(R * C);
-    for r in 0..R {
-        for c in 0..C {
-            out.push(m[(r, c)]);
-        }
-    }
-    out
-}
-
-fn state_of<const NJ: usize>(c: &Value) -> RobotState<NJ> {
-    let q = vals(&c["quat_base_w"]);
-    RobotState {
-        r_base_w: v3(&c["r_base_w"]),
-        quat_base_w: DQuat::from_xyzw(q[0], q[1], q[2], q[3]),
-        theta: SVector::from_column_slice(&vals(&c["theta"])),
-        v_base_w: v3(&c["v_base_w"]),
-        omega_base_w: v3(&c["omega_base_w"]),
-        theta_dot: SVector::from_column_slice(&vals(&c["theta_dot"])),
-    }
 }
 
 #[test]
@@ -91,121 +26,12 @@ fn check<const NJ: usize, const NV: usize>(urdf: &str, fixture: &str, min_cases:
     let text = std::fs::read_to_string(root().join(fixture)).expect("fixture");
     let g: Value = serde_json::from_str(&text).expect("json");
     let model = Model::<NJ>::from_urdf_file(root().join(urdf)).expect("model");
-    let mut data = Data::<NJ, NV>::new(&model);
-    let names: Vec<String> = g["joint_names"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .map(|n| n.as_str().unwrap().to_string())
-        .collect();
-    assert_eq!(
-        names.as_slice(),
-        model.joint_names.as_slice(),
-        "joint order"
+    golden::check_fixture::<NJ, NV>(
+        urdf,
+        &model,
+        &g,
+        &["r_sole", "l_sole", "r_hand_ee", "l_hand_ee"],
+        &["r_sole", "l_sole"],
+        min_cases,
     );
-    assert!((model.total_mass() - g["mass"].as_f64().unwrap()).abs() < 1e-12);
-    let cases = g["cases"].as_array().unwrap();
-    assert!(cases.len() >= min_cases);
-    let mut ck = Checker { worst: Vec::new() };
-    for c in cases {
-        let st = state_of::<NJ>(c);
-        rbd::kinematics(&model, &mut data, &st);
-        for name in ["r_sole", "l_sole", "r_hand_ee", "l_hand_ee"] {
-            let f = model.frame_id(name).unwrap();
-            let gf = &c["frames"][name];
-            let (p, r) = rbd::frame_placement(&model, &data, f);
-            ck.cmp(
-                "frame translation",
-                &p.to_array(),
-                &vals(&gf["translation"]),
-            );
-            ck.cmp(
-                "frame rotation",
-                &r.transpose().to_cols_array(),
-                &vals(&gf["rotation"]),
-            );
-            ck.cmp(
-                "frame velocity",
-                rbd::frame_velocity(&model, &data, f).as_slice(),
-                &vals(&gf["velocity"]),
-            );
-            let mut j = SMatrix::<f64, 6, NV>::zeros();
-            rbd::frame_jacobian(&model, &data, f, &mut j);
-            ck.cmp("frame jacobian", &row_major(&j), &vals(&gf["jacobian"]));
-            ck.cmp(
-                "frame bias acceleration",
-                rbd::frame_bias_acceleration(&model, &data, f).as_slice(),
-                &vals(&gf["bias_acc"]),
-            );
-        }
-        rbd::crba(&model, &mut data);
-        let upper: Vec<f64> = (0..NV)
-            .flat_map(|r| (r..NV).map(move |c| (r, c)))
-            .map(|(r, c)| data.mass_matrix[(r, c)])
-            .collect();
-        ck.cmp("mass matrix", &upper, &vals(&c["mass_matrix_upper"]));
-        let sym = (data.mass_matrix - data.mass_matrix.transpose())
-            .abs()
-            .max();
-        assert!(sym == 0.0, "M symmetric");
-        let qdd = SVector::<f64, NV>::from_column_slice(&vals(&c["qdd"]));
-        ck.cmp(
-            "rnea",
-            rbd::rnea(&model, &mut data, &qdd, &[]).as_slice(),
-            &vals(&c["rnea"]),
-        );
-        let wr: Vec<(FrameId, SVector<f64, 6>)> = ["r_sole", "l_sole"]
-            .iter()
-            .map(|n| {
-                (
-                    model.frame_id(n).unwrap(),
-                    SVector::from_column_slice(&vals(&c["wrenches"][*n])),
-                )
-            })
-            .collect();
-        ck.cmp(
-            "rnea with wrenches",
-            rbd::rnea(&model, &mut data, &qdd, &wr).as_slice(),
-            &vals(&c["rnea_ext"]),
-        );
-        ck.cmp(
-            "nonlinear effects",
-            rbd::nonlinear_effects(&model, &mut data).as_slice(),
-            &vals(&c["nle"]),
-        );
-        ck.cmp(
-            "gravity",
-            rbd::gravity(&model, &mut data).as_slice(),
-            &vals(&c["gravity"]),
-        );
-        rbd::com(&model, &mut data);
-        ck.cmp("r_com_w", &data.r_com_w.to_array(), &vals(&c["r_com_w"]));
-        ck.cmp("v_com_w", &data.v_com_w.to_array(), &vals(&c["v_com_w"]));
-        ck.cmp(
-            "a_com_bias_w",
-            &data.a_com_bias_w.to_array(),
-            &vals(&c["a_com_bias_w"]),
-        );
-        let mut jc = SMatrix::<f64, 3, NV>::zeros();
-        rbd::com_jacobian(&model, &data, &mut jc);
-        ck.cmp("com jacobian", &row_major(&jc), &vals(&c["com_jacobian"]));
-        rbd::centroidal(&model, &mut data);
-        let cen = &data.centroidal;
-        ck.cmp("a_m", &row_major(&cen.a_m), &vals(&c["a_m"]));
-        ck.cmp("l_c", cen.l_c.as_slice(), &vals(&c["l_c"]));
-        ck.cmp("c_m", cen.c_m.as_slice(), &vals(&c["c_m"]));
-        // Linear momentum M v_C equals Pinocchio's.
-        ck.cmp(
-            "p = M v_com",
-            &(data.v_com_w * data.mass).to_array(),
-            &vals(&c["p_lin"]),
-        );
-        // l_C = I_C ω_B + H_C θ̇ with Pinocchio's l_C (the h_c / i_c blocks of A_M also checked above).
-        let l =
-            cen.i_c * nalgebra::Vector3::from(st.omega_base_w.to_array()) + cen.h_c * st.theta_dot;
-        ck.cmp("I_C w + H_C thetadot", l.as_slice(), &vals(&c["l_c"]));
-    }
-    for (w, e) in &ck.worst {
-        println!("{urdf}: {w:28} worst relative error {e:.2e}");
-    }
 }

@@ -11,14 +11,22 @@ Conversions (R = base rotation, S = diag(R, R, E)):
   vdot_pin = [R^T vdot_B - (R^T w_B) x (R^T v_B); R^T wdot_B; theta_ddot]
 Pinocchio's q stores the base quaternion as (x, y, z, w).
 
-Usage: python harness/tools/gen_golden.py [--urdf models/hoap2.urdf] [--out FILE] [--n 20] [--seed 1]
+Usage: python harness/tools/gen_golden.py [--urdf models/hoap2.urdf | --robot models/g1.toml]
+       [--out FILE] [--n 20] [--seed 1]
 The committed fixtures: the defaults (tests/fixtures/golden_hoap2.json) and
   --urdf models/hoap2_25.urdf --out tests/fixtures/golden_hoap2_25.json --n 3 --seed 2
+With --robot (a robot description, docs/robots.md) the URDF is the description's (package://
+resolved in the installed example-robot-data), its extra frames are added to the Pinocchio model,
+the frames compared are its feet and hands and the wrenches act at its feet; the fixture names
+the description and the package directories. tests/rbd_golden_robots.rs runs this at test time
+for G1, Talos and Bolt (no committed fixture).
 """
 import argparse
 import json
 import os
 import xml.etree.ElementTree as ET
+
+import sys
 
 import numpy as np
 import pinocchio as pin
@@ -61,13 +69,34 @@ def random_rotation(rng):
 
 def main():
     ap = argparse.ArgumentParser()
-    ap.add_argument("--urdf", default=URDF)
+    ap.add_argument("--urdf", default=None)
+    ap.add_argument("--robot", default=None, help="robot description (models/<robot>.toml)")
     ap.add_argument("--out", default=OUT)
     ap.add_argument("--n", type=int, default=20)
     ap.add_argument("--seed", type=int, default=1)
     args = ap.parse_args()
+    frames_cmp, wrench_frames, description = FRAMES, WRENCH_FRAMES, None
+    if args.robot is not None:
+        if args.urdf is not None:
+            ap.error("give --urdf or --robot, not both")
+        sys.path.insert(0, os.path.join(ROOT, "harness"))
+        from dcmwalk_harness import robot
+
+        description = robot.load(args.robot)
+        args.urdf = robot.urdf_path(args.robot)
+        ee = description["end_effectors"]
+        frames_cmp, wrench_frames = ee["feet"] + ee["hands"], ee["feet"]
+    elif args.urdf is None:
+        args.urdf = URDF
 
     model = pin.buildModelFromUrdf(args.urdf, pin.JointModelFreeFlyer())
+    for f in (description or {}).get("extra_frames", []):
+        pid = model.getFrameId(f["parent"])
+        assert pid < len(model.frames), f"extra frame parent {f['parent']} not in the URDF"
+        pf = model.frames[pid]
+        r, p_, y = np.radians(f.get("rpy_deg", [0.0, 0.0, 0.0]))
+        local = pin.SE3(pin.rpy.rpyToMatrix(r, p_, y), np.array(f["xyz_m"], dtype=float))
+        model.addFrame(pin.Frame(f["name"], pf.parentJoint, pid, pf.placement * local, pin.FrameType.OP_FRAME))
     data = model.createData()
     joints = urdf_joints(args.urdf)
     nj = len(joints)
@@ -81,7 +110,8 @@ def main():
     P[:6, :6] = np.eye(6)
     for k, i in enumerate(iv):
         P[6 + k, i] = 1.0
-    fids = {f: model.getFrameId(f) for f in FRAMES}
+    fids = {f: model.getFrameId(f) for f in frames_cmp}
+    assert all(i < len(model.frames) for i in fids.values()), fids
     mass = sum(model.inertias[i].mass for i in range(1, model.njoints))
 
     rng = np.random.default_rng(args.seed)
@@ -96,7 +126,7 @@ def main():
         theta_dot = np.array(rnd(rng.uniform(-3, 3, nj)))
         qdd = np.array(rnd(np.concatenate([rng.normal(0, 2, 3), rng.normal(0, 5, 3), rng.normal(0, 20, nj)])))
         wrenches = {
-            f: np.array(rnd(np.concatenate([rng.normal(0, 20, 3), rng.normal(0, 1, 3)]))) for f in WRENCH_FRAMES
+            f: np.array(rnd(np.concatenate([rng.normal(0, 20, 3), rng.normal(0, 1, 3)]))) for f in wrench_frames
         }
 
         R = pin.Quaternion(quat[3], quat[0], quat[1], quat[2]).toRotationMatrix()
@@ -128,7 +158,7 @@ def main():
         pin.updateFramePlacements(model, data)
         pin.computeJointJacobians(model, data, q)
         frames = {}
-        for f in FRAMES:
+        for f in frames_cmp:
             fid = fids[f]
             M_f = data.oMf[fid]
             J = pin.getFrameJacobian(model, data, fid, pin.LOCAL_WORLD_ALIGNED) @ conv_j
@@ -222,10 +252,16 @@ def main():
         "layout": "matrices row-major (mass_matrix_upper: upper triangle row by row); "
         "spatial vectors [linear; angular], world-aligned; quat (x, y, z, w)",
         "joint_names": [n for n, _, _ in joints],
+        "frames": frames_cmp,
+        "wrench_frames": wrench_frames,
         "mass": mass,
         "cases": cases,
     }
-    os.makedirs(os.path.dirname(args.out), exist_ok=True)
+    if description is not None:
+        out["robot"] = os.path.abspath(args.robot)
+        out["package_dirs"] = robot.package_dirs()
+        out["urdf"] = os.path.abspath(args.urdf)
+    os.makedirs(os.path.dirname(os.path.abspath(args.out)), exist_ok=True)
     with open(args.out, "w") as fh:
         json.dump(out, fh, separators=(",", ":"))
     print("wrote %s (%d cases, %d bytes)" % (args.out, len(cases), os.path.getsize(args.out)))

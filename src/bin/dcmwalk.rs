@@ -1,11 +1,13 @@
-//! `dcmwalk` command-line tool. `dcmwalk model models/hoap2.urdf [--joints 20|25]` prints the
-//! joint list, total mass, CoM heights (q = 0 and the paper's crouch), `z̄` and `ω_X`;
-//! `dcmwalk robot [--robot models/hoap2.toml] [--json]` the robot description resolved, with the
-//! facts derived from it.
+//! `dcmwalk` command-line tool. `dcmwalk model models/hoap2.urdf [--joints N]` prints the
+//! joint list, total mass, CoM heights (q = 0 and, for HOAP-2, the paper's crouch), `z̄` and
+//! `ω_X`, for any URDF whose joint count is compiled in (`dispatch_joint_count!`);
+//! `dcmwalk robot [--robot models/hoap2.toml] [--package-path DIR] [--json]` the robot
+//! description resolved, with the facts derived from it.
 //! `dcmwalk plan [flat|stairs|stand] [--config FILE] [--json]` prints a resolved walk.
 use clap::{Parser, Subcommand};
 use dcmwalk::control::dcm;
-use dcmwalk::model::{Model, ModelError, HOAP2_NJ, HOAP2_NV};
+use dcmwalk::dispatch_joint_count;
+use dcmwalk::model::{urdf_file_joint_count, Model, ModelError, HOAP2_NJ, HOAP2_NV};
 use dcmwalk::plan::walk_config::{leg_extension, resolve_nominal};
 use dcmwalk::plan::{Preset, WalkConfig};
 use dcmwalk::rbd::{posture, Data, G_W};
@@ -24,24 +26,15 @@ struct Cli {
     command: Command,
 }
 
-/// Supported joint counts (one model instantiation each).
-#[derive(Clone, Copy, clap::ValueEnum)]
-enum Joints {
-    #[value(name = "20")]
-    J20,
-    #[value(name = "25")]
-    J25,
-}
-
 #[derive(Subcommand)]
 enum Command {
     /// Load a URDF and print joints, mass, CoM heights, z̄ and ω_X.
     Model {
         /// URDF file (e.g. models/hoap2.urdf).
         urdf: PathBuf,
-        /// Number of revolute joints; detected from the file when omitted.
-        #[arg(long, value_enum)]
-        joints: Option<Joints>,
+        /// Number of revolute joints expected; detected from the file when omitted.
+        #[arg(long)]
+        joints: Option<usize>,
     },
     /// Print the robot description resolved, with the facts derived from it (total mass,
     /// joint order, per crouch posture: joint angles, base height, z̄ and ω_X).
@@ -49,6 +42,10 @@ enum Command {
         /// Robot description file.
         #[arg(long, default_value = "models/hoap2.toml")]
         robot: PathBuf,
+        /// A directory holding packages, for a `package://<package>/…` URDF (repeatable; searched
+        /// before the `:`-separated directories of $DCMWALK_PACKAGE_PATH).
+        #[arg(long)]
+        package_path: Vec<PathBuf>,
         /// Print JSON (for the harness) instead of text.
         #[arg(long)]
         json: bool,
@@ -189,6 +186,21 @@ fn report<const NJ: usize, const NV: usize>(urdf: &PathBuf) -> Result<(), RobotE
         );
     }
     println!("total mass: {:.6} kg", model.total_mass());
+    let hoap2_like = model.frame_id("r_sole").is_ok()
+        && model.frame_id("l_sole").is_ok()
+        && posture::paper_crouch(&model).is_ok();
+    if !hoap2_like {
+        // Another robot: its sole frames and crouch are in its robot description (`dcmwalk robot`).
+        dcmwalk::rbd::kinematics(&model, &mut data, &Default::default());
+        dcmwalk::rbd::com(&model, &mut data);
+        let c = data.r_com_w;
+        println!(
+            "CoM at q = 0 in the base frame: ({:.5}, {:.5}, {:.5}) m (sole frames and crouch: \
+             `dcmwalk robot --robot <description>.toml`)",
+            c.x, c.y, c.z
+        );
+        return Ok(());
+    }
     let z0 = posture::com_height_above_soles(&model, &mut data, &nalgebra::SVector::zeros())?;
     println!("CoM height above the soles, q = 0 (legs straight, arms forward): {z0:.5} m");
     let crouch = posture::paper_crouch(&model)?;
@@ -199,17 +211,13 @@ fn report<const NJ: usize, const NV: usize>(urdf: &PathBuf) -> Result<(), RobotE
     Ok(())
 }
 
-fn run(urdf: &PathBuf, joints: Option<Joints>) -> Result<(), RobotError> {
-    match joints {
-        Some(Joints::J20) => report::<HOAP2_NJ, HOAP2_NV>(urdf),
-        Some(Joints::J25) => report::<25, 31>(urdf),
-        None => match report::<HOAP2_NJ, HOAP2_NV>(urdf) {
-            Err(RobotError::Model(ModelError::JointCount { found: 25, .. })) => {
-                report::<25, 31>(urdf)
-            }
-            r => r,
-        },
+/// `dcmwalk model`: the URDF's joint count (or `--joints`) picks the instantiation.
+fn run(urdf: &PathBuf, joints: Option<usize>) -> Result<(), RobotError> {
+    let found = urdf_file_joint_count(urdf)?;
+    if let Some(expected) = joints.filter(|&n| n != found) {
+        return Err(ModelError::JointCount { found, expected }.into());
     }
+    dispatch_joint_count!(found, report(urdf)).map_err(RobotError::from)?
 }
 
 fn main() -> ExitCode {
@@ -230,7 +238,11 @@ fn main() -> ExitCode {
                 ExitCode::FAILURE
             }
         },
-        Command::Robot { robot, json } => match robot_cmd::run(&robot, json) {
+        Command::Robot {
+            robot,
+            package_path,
+            json,
+        } => match robot_cmd::run(&robot, &package_path, json) {
             Ok(()) => ExitCode::SUCCESS,
             Err(e) => {
                 eprintln!("error: {e}");
@@ -239,6 +251,10 @@ fn main() -> ExitCode {
         },
         Command::Model { urdf, joints } => match run(&urdf, joints) {
             Ok(()) => ExitCode::SUCCESS,
+            Err(RobotError::Model(e)) => {
+                eprintln!("error: {}: {e}", urdf.display());
+                ExitCode::FAILURE
+            }
             Err(e) => {
                 eprintln!("error: {e}");
                 ExitCode::FAILURE
@@ -250,28 +266,31 @@ fn main() -> ExitCode {
 /// `dcmwalk robot`: the description and the facts derived from it.
 mod robot_cmd {
     use dcmwalk::control::dcm;
-    use dcmwalk::model::Model;
+    use dcmwalk::dispatch_joint_count;
     use dcmwalk::rbd::{posture, Data, G_W};
     use dcmwalk::robot::{RobotDescription, RobotError};
     use serde_json::{json, Value};
-    use std::path::Path;
+    use std::path::{Path, PathBuf};
 
-    /// Joint counts with a compiled model instantiation.
-    pub const SUPPORTED_JOINT_COUNTS: [usize; 2] = [20, 25];
+    /// Package directories: `--package-path` then `$DCMWALK_PACKAGE_PATH` (`:`-separated).
+    fn package_dirs(cli: &[PathBuf]) -> Vec<PathBuf> {
+        let env = std::env::var_os("DCMWALK_PACKAGE_PATH").unwrap_or_default();
+        cli.iter()
+            .cloned()
+            .chain(std::env::split_paths(&env).filter(|p| !p.as_os_str().is_empty()))
+            .collect()
+    }
 
-    pub fn run(path: &Path, as_json: bool) -> Result<(), RobotError> {
+    pub fn run(path: &Path, package_path: &[PathBuf], as_json: bool) -> Result<(), RobotError> {
         let robot = RobotDescription::load(path)?;
         let dir = path.parent().unwrap_or(Path::new("."));
-        let v = match robot.joint_count {
-            20 => derived::<20, 26>(&robot, dir)?,
-            25 => derived::<25, 31>(&robot, dir)?,
-            n => {
-                return Err(RobotError::Invalid {
-                    field: "joint_count".into(),
-                    why: format!("{n}: supported joint counts are {SUPPORTED_JOINT_COUNTS:?}"),
-                })
-            }
-        };
+        let dirs = package_dirs(package_path);
+        let v = dispatch_joint_count!(robot.joint_count, derived(&robot, dir, &dirs)).map_err(
+            |e| RobotError::Invalid {
+                field: "joint_count".into(),
+                why: e.to_string(),
+            },
+        )??;
         let out = json!({ "robot_file": path.display().to_string(), "robot": robot, "derived": v });
         if as_json {
             println!("{out}");
@@ -285,17 +304,23 @@ mod robot_cmd {
     fn derived<const NJ: usize, const NV: usize>(
         robot: &RobotDescription,
         dir: &Path,
+        package_dirs: &[PathBuf],
     ) -> Result<Value, RobotError> {
-        let urdf = robot.urdf_path(dir);
-        let model = Model::<NJ>::from_urdf_file(&urdf)?;
-        robot.check_model(&model)?;
+        let urdf = robot.resolve_urdf(dir, package_dirs)?;
+        let model = robot.load_model::<NJ>(dir, package_dirs)?;
+        let feet = robot
+            .end_effectors
+            .feet
+            .iter()
+            .map(|f| model.frame_id(f))
+            .collect::<Result<Vec<_>, _>>()?;
         let mut data = Data::<NJ, NV>::new(&model);
         let g = -G_W.z;
         let mut crouch = serde_json::Map::new();
         for name in robot.posture_names() {
             let theta = posture::crouch(&model, robot, name)?;
-            let z_bar = posture::com_height_above_soles(&model, &mut data, &theta)?;
-            let s = posture::standing_on_soles(&model, &mut data, &theta)?;
+            let z_bar = posture::com_height_above_feet(&model, &mut data, &theta, &feet)?;
+            let s = posture::standing_on_feet(&model, &mut data, &theta, &feet);
             crouch.insert(
                 name.to_string(),
                 json!({

@@ -18,6 +18,35 @@ pub const HOAP2_NV: usize = HOAP2_NJ + 6;
 /// The HOAP-2 model type (its workspace type is `rbd::Hoap2Data`).
 pub type Hoap2Model = Model<HOAP2_NJ>;
 
+/// Calls `f::<NJ, NV>(args…)` for the compiled joint count `NJ = n` (`NV = NJ + 6`):
+/// `Ok(f(…))`, or `Err(`[`ModelError::UnsupportedJointCount`]`)` listing the supported counts.
+/// `dispatch_joint_count!(@list)` is the list of counts. The sizes: HOAP-2 (20), its 25-joint
+/// variant, Bolt (6), Unitree G1 29 dof, Talos reduced (32); adding a size is one `[NJ NV]` pair
+/// in the `@table` rule.
+#[macro_export]
+macro_rules! dispatch_joint_count {
+    (@table $($rest:tt)*) => {
+        $crate::dispatch_joint_count!(@go [6 12] [20 26] [25 31] [29 35] [32 38] ; $($rest)*)
+    };
+    (@go $([$nj:literal $nv:literal])* ; list) => { [$($nj),*] };
+    (@go $([$nj:literal $nv:literal])* ; $n:expr, $f:ident $args:tt) => {
+        match $n {
+            $($nj => Ok($f::<$nj, $nv> $args),)*
+            found => Err($crate::model::ModelError::UnsupportedJointCount {
+                found,
+                supported: $crate::model::SUPPORTED_JOINT_COUNTS.to_vec(),
+            }),
+        }
+    };
+    (@list) => { $crate::dispatch_joint_count!(@table list) };
+    ($n:expr, $f:ident $args:tt) => {
+        $crate::dispatch_joint_count!(@table $n, $f $args)
+    };
+}
+
+/// Joint counts with a compiled instantiation (see [`dispatch_joint_count!`]).
+pub const SUPPORTED_JOINT_COUNTS: [usize; 5] = dispatch_joint_count!(@list);
+
 /// Why a URDF could not become a [`Model`].
 #[derive(Debug, thiserror::Error)]
 pub enum ModelError {
@@ -31,6 +60,13 @@ pub enum ModelError {
     Parse(String),
     #[error("wrong number of revolute joints: found {found}, expected {expected}")]
     JointCount { found: usize, expected: usize },
+    #[error(
+        "{found} revolute joints: no compiled instantiation for this count (supported joint \
+         counts: {supported:?}; add one in dispatch_joint_count!, src/model/mod.rs)"
+    )]
+    UnsupportedJointCount { found: usize, supported: Vec<usize> },
+    #[error("frame '{name}' already exists in the model")]
+    DuplicateFrame { name: String },
     #[error("joint '{joint}' has unsupported type {kind} (only revolute, continuous and fixed)")]
     UnsupportedJointType { joint: String, kind: String },
     #[error("joint '{joint}' names link '{link}', which does not exist")]
@@ -195,6 +231,35 @@ impl<const NJ: usize> Model<NJ> {
         Self::from_robot(&robot)
     }
 
+    /// Adds a frame `name` fixed to frame `parent` at `translation` (m, in `parent`'s axes) and
+    /// `rotation` (parent frame → new frame), e.g. a sole frame the URDF lacks (setup).
+    pub fn add_frame(
+        &mut self,
+        name: &str,
+        parent: FrameId,
+        translation: DVec3,
+        rotation: DMat3,
+    ) -> Result<FrameId, ModelError> {
+        if self.frame_id(name).is_ok() {
+            return Err(ModelError::DuplicateFrame {
+                name: name.to_string(),
+            });
+        }
+        let p = self
+            .frame(parent)
+            .ok_or_else(|| ModelError::UnknownFrame {
+                name: format!("#{}", parent.0),
+            })?
+            .clone();
+        self.frames.push(Frame {
+            name: name.to_string(),
+            body: p.body,
+            translation: p.translation + p.rotation * translation,
+            rotation: p.rotation * rotation,
+        });
+        Ok(FrameId(self.frames.len() - 1))
+    }
+
     fn from_robot(robot: &urdf_rs::Robot) -> Result<Self, ModelError> {
         let link_idx = index_links(robot)?;
         let graph = JointGraph::new(robot, &link_idx)?;
@@ -240,6 +305,24 @@ impl<const NJ: usize> Model<NJ> {
     pub fn total_mass(&self) -> f64 {
         self.total_mass
     }
+}
+
+/// Number of moving (revolute or continuous) joints of a URDF file: the `NJ` to load it with.
+pub fn urdf_file_joint_count(path: impl AsRef<Path>) -> Result<usize, ModelError> {
+    let path = path.as_ref();
+    let text = std::fs::read_to_string(path).map_err(|source| ModelError::Io {
+        path: path.display().to_string(),
+        source,
+    })?;
+    urdf_joint_count(&text)
+}
+
+/// Number of moving (revolute or continuous) joints of URDF text (after the same checks of the
+/// joint graph as the loader).
+pub fn urdf_joint_count(text: &str) -> Result<usize, ModelError> {
+    let robot = urdf_rs::read_from_string(text).map_err(|e| ModelError::Parse(e.to_string()))?;
+    let link_idx = index_links(&robot)?;
+    Ok(JointGraph::new(&robot, &link_idx)?.n_moving)
 }
 
 /// Links by name; refuses a name defined twice.
@@ -330,8 +413,8 @@ impl JointGraph {
     }
 }
 
-/// Per-link inertia in its own link frame, validated (a zero mass only on a link hanging from
-/// a fixed joint).
+/// Per-link inertia in its own link frame, validated (a zero mass, or a zero rotational inertia,
+/// only on a link hanging from a fixed joint).
 fn link_inertias(
     robot: &urdf_rs::Robot,
     graph: &JointGraph,
@@ -353,7 +436,10 @@ fn link_inertias(
             DVec3::new(t.ixy, t.iyy, t.iyz),
             DVec3::new(t.ixz, t.iyz, t.izz),
         );
-        if m > 0.0 && !is_pos_def(&i_urdf) {
+        // A point mass (zero rotational inertia) is allowed on a fixed joint (Talos's camera
+        // frames): it only adds mass and a parallel-axis term to its moving body.
+        let point_mass_on_fixed = attached_fixed && i_urdf == DMat3::ZERO;
+        if m > 0.0 && !is_pos_def(&i_urdf) && !point_mass_on_fixed {
             return Err(ModelError::InertiaNotPositiveDefinite {
                 link: l.name.clone(),
             });

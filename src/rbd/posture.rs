@@ -1,7 +1,7 @@
 //! Setup-time posture helpers (may allocate / fail): crouch postures of a robot description
 //! (`models/<robot>.toml`), CoM heights, the robot standing on its soles.
 use super::{com, frame_placement, kinematics, Data, RobotState};
-use crate::model::{Model, ModelError};
+use crate::model::{FrameId, Model, ModelError};
 use crate::robot::{RobotDescription, RobotError};
 use nalgebra::SVector;
 
@@ -40,14 +40,39 @@ pub fn com_height_above_soles<const NJ: usize, const NV: usize>(
     data: &mut Data<NJ, NV>,
     theta: &SVector<f64, NJ>,
 ) -> Result<f64, ModelError> {
-    let (r, l) = (model.frame_id("r_sole")?, model.frame_id("l_sole")?);
+    let feet = [model.frame_id("r_sole")?, model.frame_id("l_sole")?];
+    com_height_above_feet(model, data, theta, &feet)
+}
+
+/// Mean height of frames `feet` (base at the origin, upright) after kinematics at `theta`.
+fn mean_foot_height<const NJ: usize, const NV: usize>(
+    model: &Model<NJ>,
+    data: &mut Data<NJ, NV>,
+    theta: &SVector<f64, NJ>,
+    feet: &[FrameId],
+) -> f64 {
     let state = RobotState {
         theta: *theta,
         ..RobotState::default()
     };
     kinematics(model, data, &state);
+    let sum: f64 = feet
+        .iter()
+        .map(|&f| frame_placement(model, data, f).0.z)
+        .sum();
+    sum / feet.len().max(1) as f64
+}
+
+/// [`com_height_above_soles`] for any robot: the CoM height above the mean height of the frames
+/// `feet` (a robot description's `end_effectors.feet`).
+pub fn com_height_above_feet<const NJ: usize, const NV: usize>(
+    model: &Model<NJ>,
+    data: &mut Data<NJ, NV>,
+    theta: &SVector<f64, NJ>,
+    feet: &[FrameId],
+) -> Result<f64, ModelError> {
+    let z_sole = mean_foot_height(model, data, theta, feet);
     com(model, data);
-    let z_sole = 0.5 * (frame_placement(model, data, r).0.z + frame_placement(model, data, l).0.z);
     Ok(data.r_com_w.z - z_sole)
 }
 
@@ -58,13 +83,21 @@ pub fn standing_on_soles<const NJ: usize, const NV: usize>(
     data: &mut Data<NJ, NV>,
     theta: &SVector<f64, NJ>,
 ) -> Result<RobotState<NJ>, ModelError> {
-    let (r, l) = (model.frame_id("r_sole")?, model.frame_id("l_sole")?);
-    let mut state = RobotState {
+    let feet = [model.frame_id("r_sole")?, model.frame_id("l_sole")?];
+    Ok(standing_on_feet(model, data, theta, &feet))
+}
+
+/// [`standing_on_soles`] for any robot: the mean height of the frames `feet` is 0.
+pub fn standing_on_feet<const NJ: usize, const NV: usize>(
+    model: &Model<NJ>,
+    data: &mut Data<NJ, NV>,
+    theta: &SVector<f64, NJ>,
+    feet: &[FrameId],
+) -> RobotState<NJ> {
+    let z_sole = mean_foot_height(model, data, theta, feet);
+    RobotState {
         theta: *theta,
+        r_base_w: glam::DVec3::new(0.0, 0.0, -z_sole),
         ..RobotState::default()
-    };
-    kinematics(model, data, &state);
-    let z_sole = 0.5 * (frame_placement(model, data, r).0.z + frame_placement(model, data, l).0.z);
-    state.r_base_w.z = -z_sole;
-    Ok(state)
+    }
 }
