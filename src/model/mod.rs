@@ -5,8 +5,11 @@
 //! link) is stored apart in [`Model::base`]. Fixed joints are merged: the child link's inertia is
 //! added to the moving body it hangs from (as Pinocchio does) and the child becomes a named
 //! [`Frame`] (parent body + fixed placement). Every link is a frame (a moving link's frame has
-//! identity placement). `continuous` joints are treated as revolute with infinite position
-//! limits; prismatic, floating, planar and spherical joints are refused.
+//! identity placement). A link on a fixed joint may be massless or a point mass (zero rotational
+//! inertia). `continuous` joints are treated as revolute with infinite position limits;
+//! prismatic, floating, planar and spherical joints are refused. The root link is the floating
+//! base, whatever its name. Which `NJ` a URDF needs: [`urdf_joint_count`],
+//! [`dispatch_joint_count!`] (docs/robots.md).
 use glam::{DMat3, DVec3};
 use std::collections::HashMap;
 use std::path::Path;
