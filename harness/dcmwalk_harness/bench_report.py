@@ -372,6 +372,35 @@ def section_ipc(ipc_text, lockstep: dict) -> list[str]:
     return lines
 
 
+def section_robots(doc) -> list[str]:
+    """Per-robot rows (dcmwalk-bench-robots, docs/robots.md): tick and rigid-body sequence."""
+    lines = ["## Per robot (dcmwalk-bench-robots)", ""]
+    if not doc:
+        return lines + [f"Per-robot rows: {NM} (robots.json missing).", ""]
+    lines += [
+        "Each robot description's crouch, the paper's flat walk recorded in closed loop with the model plant and "
+        "replayed (as section 1); the rigid-body sequence of the dynamics stage (kinematics, CRBA, nonlinear "
+        "effects, CoM and its Jacobian, centroidal, the feet's Jacobians and bias accelerations) on seeded random "
+        "states. Ours only: no Pinocchio peer per robot yet. µs:",
+        "",
+    ]
+    rows = []
+    for r in doc.get("rows", []):
+        rec = r.get("recorded") or {}
+        if "tick" in r:
+            done = "finished" if rec.get("plan_finished") else f"NOT finished ({rec.get('stopped')})"
+            note = (f"{rec.get('steps')} steps, plan {done}, base travel x "
+                    f"{fmt((rec.get('base_travel_m') or [float('nan')])[0], 3)} m")
+        else:
+            note = f"tick not measured: {r.get('tick_not_measured')}"
+        tick = r.get("tick") or {}
+        seq = r.get("rbd_sequence") or {}
+        rows.append([r.get("robot", "?"), str(r.get("joints")), fmt(us(tick)), fmt(us(tick, "p99_ns")),
+                     fmt(us(seq)), fmt(us(seq, "p99_ns")), note])
+    lines += table(["robot", "joints", "tick p50", "tick p99", "rbd sequence p50", "rbd sequence p99", "walk"], rows)
+    return lines + [""]
+
+
 def missing(bench: Path) -> list[str]:
     want = ["env.json", "tick_latency.json", "rust_kernels.json", "pinocchio_kernels.json", "qp_wbc.json", "ipc.txt"]
     out = [f for f in want if not (bench / f).exists()]
@@ -413,6 +442,7 @@ def render(bench: Path) -> str:
     lines += section_kernels(rust, pin)
     lines += section_pipeline(tick, qp)
     lines += section_ipc(ipc_text, read_lockstep(bench))
+    lines += section_robots(load_json(bench / "robots.json"))
     miss = missing(bench)
     lines += ["## Not measured", ""]
     lines += [f"- `{m}`: {NM}" for m in miss] if miss else ["Everything above was measured in this run."]

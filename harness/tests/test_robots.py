@@ -113,3 +113,40 @@ def test_model_command_names_the_supported_counts(dcmwalk_cli):
     r = subprocess.run([dcmwalk_cli, "model", urdf], capture_output=True, text=True, timeout=120)
     assert r.returncode == 1 and r.stdout == ""
     assert "44 revolute joints" in r.stderr and "[6, 20, 25, 29, 32]" in r.stderr, r.stderr
+
+
+@pytest.fixture(scope="module")
+def bench_robots(tmp_path_factory):
+    """dcmwalk-bench-robots (test profile) run briefly on the four descriptions: its JSON."""
+    subprocess.run(["cargo", "build", "--quiet", "--profile", "test", "--bin", "dcmwalk-bench-robots"],
+                   cwd=robot.ROOT, check=True, timeout=900)
+    out = tmp_path_factory.mktemp("bench_robots") / "robots.json"
+    exe = os.path.join(robot.ROOT, "target", "debug", "dcmwalk-bench-robots")
+    r = subprocess.run([exe, "--ticks", "300", "--package-path", robot.example_robot_data_share(), "--out", str(out)],
+                       cwd=robot.ROOT, capture_output=True, text=True, timeout=600)
+    assert r.returncode == 0, r.stderr
+    return json.loads(out.read_text())
+
+
+def test_bench_rows_per_robot_and_the_model_plant_walk(bench_robots):
+    rows = {r["robot"]: r for r in bench_robots["rows"]}
+    assert list(rows) == ["hoap2", "g1", "talos", "bolt"]
+    for name in ("hoap2", "g1", "talos"):
+        r, rec = rows[name], rows[name]["recorded"]
+        # The paper's flat walk (8 steps, 0.70 m) in the model plant, whole plan, no stop.
+        assert rec["stopped"] is None and rec["plan_finished"] and rec["steps"] == 8, (name, rec)
+        assert rec["base_travel_m"][0] == pytest.approx(0.70, abs=0.02), (name, rec)
+        assert r["tick"]["samples"] == 300 and r["rbd_sequence"]["samples"] == 300
+    assert rows["bolt"]["rbd_sequence"]["samples"] == 300 and "tick" not in rows["bolt"]
+    assert "6 revolute joints" in rows["bolt"]["tick_not_measured"] and "[20, 25, 29, 32]" in rows["bolt"][
+        "tick_not_measured"]
+
+
+def test_bench_report_has_the_per_robot_rows(bench_robots):
+    from dcmwalk_harness import bench_report
+
+    text = "\n".join(bench_report.section_robots(bench_robots))
+    for name in ("hoap2", "g1", "talos", "bolt"):
+        assert f"| {name} |" in text, text
+    assert text.count("plan finished") == 3 and "tick not measured" in text
+    assert "robots.json missing" in "\n".join(bench_report.section_robots(None))

@@ -25,7 +25,9 @@ pub type Hoap2Model = Model<HOAP2_NJ>;
 /// `Ok(f(…))`, or `Err(`[`ModelError::UnsupportedJointCount`]`)` listing the supported counts.
 /// `dispatch_joint_count!(@list)` is the list of counts. The sizes: HOAP-2 (20), its 25-joint
 /// variant, Bolt (6), Unitree G1 29 dof, Talos reduced (32); adding a size is one `[NJ NV]` pair
-/// in the `@table` rule.
+/// in the `@table` rule. `dispatch_joint_count!(in [NJ NV] …; n, f(args…))` dispatches over
+/// the given sizes only (e.g. those a generic function compiles for: the controller needs
+/// `NV >= 18`, so not Bolt's 6 joints).
 #[macro_export]
 macro_rules! dispatch_joint_count {
     (@table $($rest:tt)*) => {
@@ -37,11 +39,14 @@ macro_rules! dispatch_joint_count {
             $($nj => Ok($f::<$nj, $nv> $args),)*
             found => Err($crate::model::ModelError::UnsupportedJointCount {
                 found,
-                supported: $crate::model::SUPPORTED_JOINT_COUNTS.to_vec(),
+                supported: vec![$($nj),*],
             }),
         }
     };
     (@list) => { $crate::dispatch_joint_count!(@table list) };
+    (in $([$nj:literal $nv:literal])* ; $n:expr, $f:ident $args:tt) => {
+        $crate::dispatch_joint_count!(@go $([$nj $nv])* ; $n, $f $args)
+    };
     ($n:expr, $f:ident $args:tt) => {
         $crate::dispatch_joint_count!(@table $n, $f $args)
     };

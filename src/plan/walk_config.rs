@@ -220,11 +220,18 @@ impl LegReach {
         state0: &RobotState<NJ>,
     ) -> Result<Self, ModelError> {
         let (r_sole, l_sole) = (model.frame_id("r_sole")?, model.frame_id("l_sole")?);
-        let names = ["r_hip_pitch", "r_knee", "r_ankle_pitch", "l_hip_pitch"];
-        let [hip_r, knee_r, ankle_r, hip_l] = names.map(|n| model.joint_index(n));
-        let (hip_r, knee_r, ankle_r, hip_l) = (hip_r?, knee_r?, ankle_r?, hip_l?);
         let mut data = Data::<NJ, NV>::new(model);
         kinematics(model, &mut data, state0);
+        let names = ["r_hip_pitch", "r_knee", "r_ankle_pitch", "l_hip_pitch"];
+        let [hip_r, knee_r, ankle_r, hip_l] = names.map(|n| model.joint_index(n));
+        let (hip_r, knee_r, ankle_r, hip_l) = match (hip_r, knee_r, ankle_r, hip_l) {
+            (Ok(a), Ok(b), Ok(c), Ok(d)) => (a, b, c, d),
+            // Another robot (docs/robots.md): its legs' pitch joints by structure.
+            _ => {
+                let [a, b, c] = leg_pitch_joints(model, &data, r_sole)?;
+                (a, b, c, leg_pitch_joints(model, &data, l_sole)?[0])
+            }
+        };
         let p = |k: usize| data.bodies[k].r_w;
         let (s_r, s_l) = (
             frame_placement(model, &data, r_sole).0,
@@ -250,6 +257,35 @@ impl LegReach {
             hip_from_com,
         })
     }
+}
+
+/// Hip pitch, knee and ankle pitch of the leg ending at frame `sole` of a robot without HOAP-2's
+/// joint names: the first three joints of the base → sole chain whose axis is lateral
+/// (`|axis_w.y| > 0.9` in `data`'s posture), as for G1 and Talos.
+fn leg_pitch_joints<const NJ: usize, const NV: usize>(
+    model: &Model<NJ>,
+    data: &Data<NJ, NV>,
+    sole: crate::model::FrameId,
+) -> Result<[usize; 3], ModelError> {
+    let mut chain = Vec::new();
+    let mut b = model.frame(sole).and_then(|f| f.body);
+    while let Some(k) = b {
+        chain.push(k);
+        b = model.bodies[k].parent;
+    }
+    let pitch: Vec<usize> = chain
+        .into_iter()
+        .rev()
+        .filter(|&k| data.bodies[k].axis_w.y.abs() > 0.9)
+        .take(3)
+        .collect();
+    pitch.try_into().map_err(|_| ModelError::UnknownJoint {
+        name: format!(
+            "hip pitch / knee / ankle pitch of the leg to frame #{} (no r_hip_pitch, r_knee, \
+             r_ankle_pitch, l_hip_pitch and fewer than three lateral-axis joints in the chain)",
+            sole.index()
+        ),
+    })
 }
 
 /// The largest hip-to-ankle distance of a plan as a fraction of the straight leg, and where.
