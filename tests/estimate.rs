@@ -332,6 +332,8 @@ fn base_velocity_is_recovered_from_leg_kinematics() {
             EstimatorConfig {
                 init_tilt_from_accelerometer: false,
                 acc_compensation,
+                // The fixed sole turns with the base here: not flat, no flat-foot reference.
+                attitude_sole_kp: 0.0,
                 ..Default::default()
             },
         )
@@ -739,6 +741,74 @@ fn a_touch_down_anchors_the_height_at_the_plan_foothold() {
     // Inside the gate the plan wins (4 mm plan error moves the estimate 4 mm).
     let (e, _, rejected) = anchor_run(EstimatorConfig::default(), 0.0, 4e-3);
     assert!(!rejected && (e - 4e-3).abs() < 1e-5, "{e}");
+}
+
+/// Static stance with both soles flat on the floor, accelerometer biased by `acc_bias`:
+/// the tilt error (deg) after 30 s.
+fn sole_tilt_run(cfg: EstimatorConfig, acc_bias: DVec3) -> f64 {
+    let (model, mut est, x0) = setup(cfg);
+    // The base orientation that makes the (symmetric) crouch's soles flat.
+    let rot = LegChain::new(&model, "r_sole")
+        .unwrap()
+        .forward(&model, &x0.theta, &x0.theta_dot)
+        .rot_sole_b;
+    let q_true = DQuat::from_mat3(&rot.transpose()).normalize();
+    est.reset(x0.r_base_w, q_true);
+    let tr = Truth {
+        q: q_true,
+        ..Truth::standing(&x0)
+    };
+    let mut e = 0.0;
+    for k in 0..30_000 {
+        let mut m = tr.measure(k as f64 * DT, (35.0, 35.0), (true, true));
+        m.acc_imu += acc_bias;
+        e = tilt_error_deg(
+            update(&model, &mut est, &m).unwrap().state.quat_base_w,
+            q_true,
+        );
+    }
+    e
+}
+
+#[test]
+fn flat_stance_soles_give_the_tilt_despite_an_accelerometer_bias() {
+    // 0.05 m/s² bias: the accelerometer alone tilts the estimate by 0.29 deg.
+    let bias = DVec3::new(0.05, 0.0, 0.0);
+    let acc_only = sole_tilt_run(
+        EstimatorConfig {
+            attitude_sole_kp: 0.0,
+            ..Default::default()
+        },
+        bias,
+    );
+    assert!(acc_only > 0.25, "accelerometer only: {acc_only} deg");
+    let both = EstimatorConfig {
+        attitude_sole_kp: 3.0,
+        ..Default::default()
+    };
+    let e = sole_tilt_run(both, bias);
+    // Equilibrium of the two references: the bias's share k_a / (k_a + k_s) = 1/4.
+    assert!(
+        (e - acc_only / 4.0).abs() < 0.01,
+        "soles k 3 + accelerometer k 1: {e} deg"
+    );
+    // The default k_s = 2: a third.
+    let e = sole_tilt_run(EstimatorConfig::default(), bias);
+    assert!((e - acc_only / 3.0).abs() < 0.01, "defaults: {e} deg");
+    let soles_only = EstimatorConfig {
+        attitude_kp: 0.0,
+        attitude_sole_kp: 3.0,
+        ..Default::default()
+    };
+    assert!(sole_tilt_run(soles_only, bias) < 1e-3);
+    // A sole normal outside the gate (here: every one) is not used.
+    let gated = EstimatorConfig {
+        attitude_sole_kp: 3.0,
+        attitude_sole_gate_deg: 1e-4,
+        ..Default::default()
+    };
+    let e = sole_tilt_run(gated, bias);
+    assert!((e - acc_only).abs() < 0.01, "gated: {e} deg");
 }
 
 #[test]

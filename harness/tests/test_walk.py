@@ -4,7 +4,7 @@ of the issue "Lockstep walking in pybullet", one assertion per criterion.
 Each walk is two processes on a unique iceoryx2 instance, ~5–15 s wall with the release daemon
 (built once by the session fixture; ~3 min cold). `flat` is `harness/walk flat` as a user runs it:
 the daemon's defaults (the `robust` gain preset, the kinematic-inertial estimator) on the plant's
-realistic sensors; `stairs` the same defaults on ideal sensors (see WALKS). `paper_flat` reproduces the paper: Table 1 (`control.preset =
+realistic sensors, and `stairs` the same. `paper_flat` reproduces the paper: Table 1 (`control.preset =
 "paper"`, K_X 300), the simulator's ground-truth base, ideal sensors.
 
 VRP continuity bound: the issue asks for no jump over 1 mm per tick. With the paper's flat
@@ -23,13 +23,11 @@ from dcmwalk_harness import walk as W
 from dcmwalk_harness.scenarios import load_plan
 
 VRP_JUMP_MAX_M = {"flat": 2e-3, "stairs": 1e-3}
-# name -> (scenario, harness walk() settings). "stairs" runs the defaults on ideal sensors: on the
-# realistic ones the estimate drifts ~8 mm over the 12 s walk and footstep 11 (going down) misses
-# its tread (docs/estimator.md "Open points"); the ground-truth base on realistic sensors and the
-# estimator on ideal ones both walk it.
+# name -> (scenario, harness walk() settings). "flat" and "stairs" are the defaults (estimator on
+# the plant's realistic sensors, seed 0; docs/estimator.md "Measured" has the margins).
 WALKS = {
     "flat": ("flat", {}),
-    "stairs": ("stairs", {"sensors": "ideal"}),
+    "stairs": ("stairs", {}),
     "paper_flat": ("flat", {"control": {"preset": "paper"}, "sensors": "ideal",
                             "extra_config": {"estimator": "ground_truth"}}),
 }
@@ -161,3 +159,14 @@ def test_default_walks_on_the_estimator(walks):
     assert s["estimator_active"] is True, s
     assert s["est_max_tilt_error_deg"] < 2.0, s
     assert s["est_base_velocity_rms_error_mps"] < 0.02, s
+
+
+def test_stairs_estimate_holds_heading_and_height(walks):
+    """Stairs on the estimator (docs/estimator.md): the attitude input's heading holds the yaw
+    (gyro only: 1.04 deg, and the feet drift 8 mm sideways into the other column of treads) and
+    the touch-down anchors at the planned tread heights hold the position (measured 0.24 deg,
+    2.2 mm)."""
+    s, _ = walks("stairs")
+    assert s["estimator_active"] is True, s
+    assert s["est_max_orientation_error_deg"] < 0.6, s
+    assert s["est_max_base_position_error_m"] < 0.005, s

@@ -55,6 +55,13 @@ pub struct EstimatorConfig {
     /// the yaw gyro bias is then estimated too (`gyro_bias_gain`). 0, or no input (NaN
     /// quaternion): yaw is the gyro integral.
     pub attitude_input_yaw_kp: f64,
+    /// Mahony gain on the stance soles' normal [rad/s] (flat-foot assumption: a sole flat on a
+    /// level tread has world "up" as its z axis, so the leg kinematics give the base's tilt at
+    /// encoder precision; force-weighted over the stance feet); 0 = off.
+    pub attitude_sole_kp: f64,
+    /// A stance sole's normal is used only within this angle of the estimated "up" [deg] (a
+    /// foot tipping over an edge is not flat).
+    pub attitude_sole_gate_deg: f64,
     /// The accelerometer corrects the attitude only while `| |g_m| − g | ≤ acc_gate · g`.
     pub acc_gate: f64,
     /// Subtract the base acceleration seen by the stance-leg kinematics from the
@@ -101,6 +108,8 @@ impl Default for EstimatorConfig {
             gyro_bias_gain: 0.25,
             attitude_input_kp: 0.0,
             attitude_input_yaw_kp: 1.0,
+            attitude_sole_kp: 2.0,
+            attitude_sole_gate_deg: 3.0,
             acc_gate: 0.3,
             acc_compensation: true,
             acc_compensation_hz: 5.0,
@@ -130,6 +139,7 @@ impl EstimatorConfig {
             ("gyro_bias_gain", self.gyro_bias_gain),
             ("attitude_input_kp", self.attitude_input_kp),
             ("attitude_input_yaw_kp", self.attitude_input_yaw_kp),
+            ("attitude_sole_kp", self.attitude_sole_kp),
             ("acc_gate", self.acc_gate),
             ("joint_velocity_cutoff_hz", self.joint_velocity_cutoff_hz),
         ];
@@ -140,6 +150,7 @@ impl EstimatorConfig {
         }
         let pos = [
             ("acc_compensation_hz", self.acc_compensation_hz),
+            ("attitude_sole_gate_deg", self.attitude_sole_gate_deg),
             ("position_break_hz", self.position_break_hz),
             ("velocity_break_hz", self.velocity_break_hz),
             ("max_dt_s", self.max_dt_s),
@@ -588,6 +599,15 @@ pub fn update<'a, const NJ: usize>(
             let e = (g_meas_b / g_norm).cross(u);
             omega_mes += e * cfg.attitude_kp;
             est.innovation_lp += (e - est.innovation_lp) * al.innovation;
+        }
+        if cfg.attitude_sole_kp > 0.0 && n_contact > 0 {
+            let cos_gate = cfg.attitude_sole_gate_deg.to_radians().cos();
+            for k in 0..2 {
+                let up_sole = sole[k].rot_sole_b * DVec3::Z;
+                if w[k] > 0.0 && up_sole.dot(u) >= cos_gate {
+                    omega_mes += up_sole.cross(u) * (cfg.attitude_sole_kp * w[k] / w_sum);
+                }
+            }
         }
         if let (Some(q), true) = (m.quat_imu_w, cfg.attitude_input_kp > 0.0) {
             let up_q = q.inverse() * DVec3::Z;
