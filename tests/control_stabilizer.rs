@@ -38,6 +38,7 @@ fn an_early_touchdown_in_the_window_makes_double_support_until_the_step_ends() {
     let s = state();
     let landing = Gains {
         landing: true,
+        cop_hold: false,
         ..Gains::robust()
     };
     let mut c = controller(landing).unwrap();
@@ -104,11 +105,13 @@ fn in_sole(c: &Controller<NJ, NV>, p: &nalgebra::Vector3<f64>) -> (f64, f64) {
 fn the_cop_hold_keeps_the_commanded_cop_on_the_inset_sole() {
     // The robot standing still while the plan walks: the DCM error grows, the VRP runs out.
     let s = state();
-    let mut free = controller(Gains::robust()).unwrap();
-    let hold = Gains {
-        cop_hold: true,
-        ..Gains::robust()
-    };
+    let hold = Gains::robust();
+    assert!(hold.cop_hold, "the robust preset holds the CoP");
+    let mut free = controller(Gains {
+        cop_hold: false,
+        ..hold
+    })
+    .unwrap();
     let mut held = controller(hold).unwrap();
     let (t_lift, t_touch) = first_swing(&free);
     let sole = ControlConfig::default().sole;
@@ -153,6 +156,7 @@ fn the_dcm_integral_grows_with_the_error_and_reports_its_bound() {
         k_xi: 100.0,
         xi_leak: 0.0,
         xi_max: 2e-4,
+        cop_hold: false, // a held VRP would freeze the integral
         ..Gains::robust()
     };
     let mut c = controller(g).unwrap();

@@ -37,6 +37,9 @@ PUSH_DURATION_S = 0.1
 # 1 s sample timeout fired on a loaded 2-core VM). A stall that still ends a walk is a crash row.
 DAEMON_LOOP = {"loop": {"sample_timeout_ms": 20000}}
 PLANT_PEER_TIMEOUT_S = 20.0
+# The plant never holds on its own (its restart hold, --hold-after, fires after 0.2 s without an
+# answer: a loaded machine is not a dead controller in a lockstep matrix).
+PLANT_WAIT_ARGS = ["--peer-timeout", f"{PLANT_PEER_TIMEOUT_S:g}", "--hold-after", "0"]
 STALL_FAULTS = ("plant missing",)
 # Pass: walked every planned step, no fall, no supervisor fault, final DCM error below this.
 FINAL_DCM_ERROR_MAX_M = 0.02
@@ -133,7 +136,7 @@ def _gain_value(k, v):
     try:
         return float(v)
     except ValueError:
-        raise argparse.ArgumentTypeError(f"gain {k}={v!r}: expected a number or true/false") from None
+        raise argparse.ArgumentTypeError(f"gains {k}={v}: expected a number or true/false") from None
 
 
 def parse_preset(s):
@@ -209,7 +212,7 @@ def run_case(case, out_root):
     gains = {k: v for k, v in d.gains.items() if k != "preset"}
     try:
         s = W.walk(d.scenario, out, push=d.push, gains=gains or None, plots=False, progress=False,
-                   build=False, plant_args=["--peer-timeout", f"{PLANT_PEER_TIMEOUT_S:g}"] + list(d.plant_args),
+                   build=False, plant_args=PLANT_WAIT_ARGS + list(d.plant_args),
                    timeout_s=d.timeout_s,
                    extra_config=estimator_config(d.estimator, d.gains.get("preset")), sensors=d.sensors)
         res.update(status="pass" if passed(s) else "fail", fell=s["fell"], fell_at_s=s["fell_at_s"],
@@ -396,11 +399,20 @@ def _commit():
         return "unknown"
 
 
+def split_grid(grid, nominal):
+    """The values of `grid` inside (nominal=True) or outside the nominal range, per axis."""
+    out = {k: tuple(v for v in vs if AXES[k].is_nominal(v) == nominal) for k, vs in grid.items()}
+    return {k: vs for k, vs in out.items() if vs}
+
+
 def parse_grid(items):
-    """['mass_scale=0.85,1.15', 'friction=0.4'] -> {axis: values}; 'moderate' / 'full' presets."""
+    """['mass_scale=0.85,1.15', 'friction=0.4'] -> {axis: values}; 'moderate' / 'full' presets,
+    'moderate-nominal' / 'moderate-extreme': its nominal-range / extreme values only."""
     grid = {}
     for it in items:
-        if it == "moderate":
+        if it in ("moderate-nominal", "moderate-extreme"):
+            grid.update(split_grid(MODERATE, it.endswith("nominal")))
+        elif it == "moderate":
             grid.update(MODERATE)
         elif it == "full":
             grid.update({a.name: a.values for a in AXES.values()})
@@ -426,7 +438,7 @@ def build_parser():
     ap.add_argument("--sensors", action="append", default=[], choices=("realistic", "ideal"),
                     help="plant sensor mode; repeatable (default realistic: harness/plant.toml)")
     ap.add_argument("--grid", action="append", default=[],
-                    help="AXIS=v1,v2 or 'moderate' (default) or 'full'; repeatable. Axes: " + ", ".join(AXES))
+                    help="AXIS=v1,v2, 'moderate' (default), 'moderate-nominal', 'moderate-extreme' or 'full'; repeatable. Axes: " + ", ".join(AXES))
     ap.add_argument("--no-nominal", action="store_true", help="leave out the unperturbed case")
     ap.add_argument("--seed", type=int, default=0, help="plant seed (sensor noise, CoM-offset directions)")
     ap.add_argument("--jobs", type=int, help="parallel cases (default: the number of cores)")

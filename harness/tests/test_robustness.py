@@ -3,9 +3,10 @@ pass with a robust gain setting, the case bookkeeping (crash/timeout rows are ke
 outputs, and the Ray path on a one-node Ray started by the test (skipped when Ray is not installed;
 Ray 2.61 has no local_mode any more).
 
-CI subset: the daemon's defaults, the `robust` gain preset (Table 1 with K_X 30) and the
-kinematic-inertial estimator. Six flat walks, two at a time, with the default (realistic)
-sensors: ~7 s simulated each.
+CI subset: the daemon's defaults, the `robust` gain preset (K_X 30, K_v = K_w = 200, CoP hold)
+and the kinematic-inertial estimator. Seven flat walks, two at a time, with the default
+(realistic) sensors: ~7 s simulated each. The 1 N·s lateral push in single support is the case
+the CoP hold decides (without it the robust gains fall: docs/robustness.md).
 """
 import json
 import os
@@ -17,9 +18,9 @@ from dcmwalk_harness import walk as W
 
 CI_GAINS = ("robust", {})
 CI_ESTIMATOR = "kinematic_inertial"
-# Measured with realistic sensors: each passes with K_X 30 (mass x0.9 does not: docs/robustness.md).
+# Measured with realistic sensors and the estimator: each passes with the robust preset.
 CI_GRID = {"base_mass_scale": (1.1,), "mass_scale": (1.1,), "solver_iterations": (10,), "friction": (0.5,),
-           "push_lateral_ss": (0.5,)}
+           "push_lateral_ss": (0.5, 1.0)}
 
 
 @pytest.fixture(scope="module")
@@ -149,7 +150,18 @@ def test_bad_grid_and_gains_are_clear_errors():
     assert [(c.perturbation, c.sensors) for c in ideal] == [
         ("nominal", "realistic"), ("nominal", "ideal"), ("sensor_noise=3", "realistic"),
         ("friction=0.4", "realistic"), ("friction=0.4", "ideal")]  # no sensor axis on ideal sensors
-    assert R.parse_preset("paper") == ("paper", {"k_x": 300.0}) and R.parse_preset("k_x=30") == ("k_x=30", {"k_x": 30.0})
+    assert R.parse_preset("paper") == ("paper", {"preset": "paper"}) and R.parse_preset("k_x=30") == ("k_x=30", {"k_x": 30.0})
+    assert R.parse_preset("robust:cop_hold=false,k_xi=5") == (
+        "robust:cop_hold=false,k_xi=5", {"preset": "robust", "cop_hold": False, "k_xi": 5.0})
+    with pytest.raises(Exception, match="stiff"):
+        R.parse_preset("stiff:k_x=1")
+    with pytest.raises(Exception, match="cop_hold"):
+        R.parse_preset("robust:cop_hold=maybe")
+    # The preset reaches the daemon config as control.preset, the rest as [control.gains].
+    assert R.estimator_config("ground_truth", "paper")["control"] == {"preset": "paper"}
+    assert "control" not in R.estimator_config("kinematic_inertial")
+    assert R.split_grid({"mass_scale": (0.85, 0.9), "friction": (0.4,)}, True) == {"mass_scale": (0.9,)}
+    assert R.PLANT_WAIT_ARGS[-2:] == ["--hold-after", "0"]
     assert R.main(["--grid", "nope=1", "--no-build"]) == 2
 
 

@@ -94,13 +94,18 @@ impl Gains {
         Self::default()
     }
 
-    /// The `robust` preset, the daemon's default: Table 1 with K_X 30 1/s (DCM time constant
-    /// 33 ms, K_X / ω_X ≈ 4.7 in mc_rtc's units, IHMC's ICP gains are ≈ 6–8 1/s). Chosen from
-    /// the robustness matrix (docs/robustness.md): it passes where `paper` falls on the
-    /// realistic sensors.
+    /// The `robust` preset, the daemon's default, chosen from the robustness matrix on the
+    /// estimator and the realistic sensors (docs/robustness.md): Table 1 with K_X 30 1/s (DCM
+    /// time constant 33 ms, K_X / ω_X ≈ 4.7 in mc_rtc's units; IHMC's ICP gains are ≈ 6–8 1/s),
+    /// swing-foot velocity gains K_v = K_w = 200 1/s (500 is unstable with the driver's
+    /// filtered, delayed joint velocity) and the CoP hold on. The DCM integral and the landing
+    /// rule stay off: the matrix showed no case they turn from fail to pass.
     pub fn robust() -> Self {
         Self {
             k_x: 30.0,
+            k_v: 200.0,
+            k_w: 200.0,
+            cop_hold: true,
             ..Self::paper()
         }
     }

@@ -430,6 +430,16 @@ mod tests {
             .unwrap_err()
             .to_string();
         assert!(e.contains("control.preset"), "{e}");
+        // The stabilizer options come with the preset too, and a file may switch them.
+        assert_eq!(c.control.gains, dcmwalk::control::Gains::robust());
+        assert!(c.control.gains.cop_hold && !p.control.gains.cop_hold);
+        let l = parse("[control.gains]\nlanding = true\nk_xi = 50.0\n").unwrap();
+        assert!(l.control.gains.landing && l.control.gains.cop_hold);
+        assert_eq!(l.control.gains.k_xi, 50.0);
+        let e = parse("[control.gains]\nxi_max = -1.0\n")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("control.gains.xi_max"), "{e}");
     }
 
     #[test]
