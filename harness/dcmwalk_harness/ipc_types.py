@@ -40,7 +40,7 @@ STEER_REFUSED = 3
 STEP_REFUSED = {
     "VERSION": 1, "SEQ": 2, "MODE": 3, "COUNT": 4, "NON_FINITE": 5, "SIDE": 6, "LENGTH": 7,
     "WIDTH": 8, "HEIGHT": 9, "YAW": 10, "OVERLAP": 11, "REACH": 12, "TIMING": 13,
-    "SWING_HEIGHT": 14, "CAPACITY": 15, "PLAN": 16, "VELOCITY": 17, "SUPERSEDED": 18,
+    "SWING_HEIGHT": 14, "CAPACITY": 15, "PLAN": 16, "VELOCITY": 17,
 }
 for _k, _v in STEP_REFUSED.items():
     globals()["STEP_REFUSED_" + _k] = _v

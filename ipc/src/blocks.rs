@@ -379,10 +379,9 @@ pub const STEP_REFUSED_SWING_HEIGHT: u32 = 14;
 pub const STEP_REFUSED_CAPACITY: u32 = 15;
 /// The planner refused the re-plan (a `PlanError`).
 pub const STEP_REFUSED_PLAN: u32 = 16;
-/// A velocity beyond what the step limits allow.
+/// The velocity mode could not plan its next footsteps (the mode ends; the planned ones are
+/// walked to a stop).
 pub const STEP_REFUSED_VELOCITY: u32 = 17;
-/// A newer command arrived before this one's safe point.
-pub const STEP_REFUSED_SUPERSEDED: u32 = 18;
 
 /// `STEPS_MAX` unsigned values (one per footstep).
 #[repr(C)]

@@ -150,7 +150,6 @@ pub fn constants() -> Vec<(&'static str, u64)> {
         ("STEP_REFUSED_CAPACITY", STEP_REFUSED_CAPACITY as u64),
         ("STEP_REFUSED_PLAN", STEP_REFUSED_PLAN as u64),
         ("STEP_REFUSED_VELOCITY", STEP_REFUSED_VELOCITY as u64),
-        ("STEP_REFUSED_SUPERSEDED", STEP_REFUSED_SUPERSEDED as u64),
     ]
 }
 

@@ -95,7 +95,6 @@ pub enum Refusal {
     Capacity,
     Plan,
     Velocity,
-    Superseded,
 }
 
 impl Refusal {
@@ -401,8 +400,9 @@ impl Steering {
     }
 
     /// A command arriving at plan time `t` while `plan` runs: validated against the walk
-    /// limits from the feet at the next safe point, planned, kept until that point (a pending
-    /// older command is superseded). Refusals leave the walk unchanged.
+    /// limits from the feet at the next safe point, planned, kept until that point (it
+    /// replaces a pending older command). A refused command changes nothing (a pending
+    /// command and the velocity mode go on); the status reports the newest command.
     pub fn command(&mut self, plan: &Plan, t: f64, cmd: &StepCommand) {
         if self.last_seq.is_some_and(|l| cmd.seq <= l) {
             self.status.seq = cmd.seq;
@@ -414,15 +414,15 @@ impl Steering {
         }
         self.last_seq = Some(cmd.seq);
         self.status.seq = cmd.seq;
-        self.pending = None;
-        self.velocity = None;
         match self.plan_command(plan, plan.next_safe_point(t), cmd) {
             Ok(p) => {
+                // Replaces a pending command and ends the velocity mode (unless it is one).
                 self.pending = Some(p);
                 self.status.state = SteerState::Pending;
-                if let StepMode::Velocity { v_x, v_y, yaw_rate } = cmd.mode {
-                    self.velocity = Some((v_x, v_y, yaw_rate));
-                }
+                self.velocity = match cmd.mode {
+                    StepMode::Velocity { v_x, v_y, yaw_rate } => Some((v_x, v_y, yaw_rate)),
+                    _ => None,
+                };
             }
             Err((reason, index)) => {
                 self.status.state = SteerState::Refused { reason, index };

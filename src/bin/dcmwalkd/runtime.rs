@@ -547,7 +547,6 @@ mod tests {
             (Refusal::Capacity, STEP_REFUSED_CAPACITY),
             (Refusal::Plan, STEP_REFUSED_PLAN),
             (Refusal::Velocity, STEP_REFUSED_VELOCITY),
-            (Refusal::Superseded, STEP_REFUSED_SUPERSEDED),
         ];
         for (r, c) in pairs {
             assert_eq!(r.code(), c, "{r:?}");
