@@ -1,7 +1,8 @@
 """Riser sweep (docs/walking.md "Stairs of any riser"): the paper's stairs layout (70 mm steps,
 6 up, 1 level, 6 down, boxes 0.10 × 0.10 m, 9 mm ahead, y = ±0.05 m) as an explicit `[walk]`
 footstep list with riser r = 20, 30, … mm, walked in pybullet until one fails; prints one row per
-riser with the first fault and the limiting figures, and writes `sweep.json`.
+riser with the first fault, the first joint at a position or torque limit (from the plant's
+log) and the limiting figures, and writes `sweep.json`.
 
     PYTHONPATH=harness python harness/tools/riser_sweep.py [--max-mm 80] [--setting ideal|paper|defaults]
         [--drop 1.0] [--edge-clearance 0.01] [--swing-height 0.01] [--out out/riser_sweep]
@@ -18,8 +19,12 @@ reach and step-height limits are lifted (`[walk.limits]`) so that the walk, not 
 shows what fails; the planned leg extension and the planned edge margins are printed beside it.
 """
 import argparse
+import contextlib
 import json
 import os
+import xml.etree.ElementTree as ET
+
+import numpy as np
 
 from dcmwalk_harness import walk as W
 from dcmwalk_harness.scenarios import load_plan
@@ -60,12 +65,67 @@ def stairs_toml(riser, swing_height=0.010, edge_clearance=0.010, drop=1.0, forwa
     return "\n".join(out)
 
 
-def limiting_factor(s):
-    """The first failure of a walk in words, from the daemon's first fault and the run's figures."""
-    if not s["fell"] and s["plan_finished"] and s["first_fault"] is None:
+@contextlib.contextmanager
+def keep_plant_log():
+    """`walk.walk` deletes the plant's log (large) after the analysis; the sweep reads it."""
+    remove = os.remove
+    os.remove = lambda p: None if str(p).endswith("plant_log.npz") else remove(p)
+    try:
+        yield
+    finally:
+        os.remove = remove
+
+
+def position_limits(path=W.URDF):
+    """(lower, upper) rad of the revolute joints, URDF order."""
+    lo, hi = [], []
+    for j in ET.parse(path).getroot().iter("joint"):
+        if j.get("type") == "revolute":
+            lim = j.find("limit")
+            lo.append(float(lim.get("lower")))
+            hi.append(float(lim.get("upper")))
+    return np.array(lo), np.array(hi)
+
+
+def first_limits(log_path, t_from, margin_rad=np.radians(0.1), tau_frac=0.99):
+    """From the plant's log: the first leg joint within `margin_rad` of a position limit after
+    `t_from` (s), and the first joint at ≥ `tau_frac` of its torque limit (the arms rest on
+    their shoulder-roll limits in the crouch)."""
+    names, effort, _ = W.urdf_limits()
+    lo, hi = position_limits()
+    log = dict(np.load(log_path))
+    t, q, tau = log["t"], log["q"], log["tau"]
+    out = {}
+    late = t > t_from
+    leg = np.array([any(k in n for k in ("hip", "knee", "ankle")) for n in names])
+    at_pos = late[:, None] & leg[None, :] & ((q <= lo + margin_rad) | (q >= hi - margin_rad))
+    at_tau = late[:, None] & (np.abs(tau) >= tau_frac * effort)
+    for key, hit in (("joint_limit", at_pos), ("torque_limit", at_tau)):
+        rows = np.flatnonzero(hit.any(axis=1))
+        if len(rows):
+            i = rows[0]
+            j = int(np.flatnonzero(hit[i])[0])
+            out[key] = {"joint": names[j], "t_s": round(float(t[i]), 3), "deg": round(float(np.degrees(q[i, j])), 1)}
+    return out
+
+
+def failed(s):
+    return s["fell"] or not s["plan_finished"] or s["first_fault"] is not None
+
+
+def t_failure(s):
+    """The first fault's or the fall's time (s), whichever is earlier."""
+    return min(x for x in (s.get("first_fault_t_s"), s["fell_at_s"], float("inf")) if x is not None)
+
+
+def limiting_factor(s, limits):
+    """The first failure of a walk: the daemon's first fault, the fall, and the first joint that
+    reached a position or torque limit in the 0.5 s before it (None when it walked)."""
+    if not failed(s):
         return None
+    before = {k: v for k, v in limits.items() if v["t_s"] <= t_failure(s)}
     return {"first_fault": s["first_fault"], "first_fault_t_s": s.get("first_fault_t_s"),
-            "fell_at_s": s["fell_at_s"], "steps": f"{s['steps_completed']}/{s['steps_planned']}"}
+            "fell_at_s": s["fell_at_s"], "steps": f"{s['steps_completed']}/{s['steps_planned']}", **before}
 
 
 def main():
@@ -91,8 +151,14 @@ def main():
             fh.write(stairs_toml(mm * 1e-3, a.swing_height, a.edge_clearance, a.drop, not a.no_forward_lift))
         plan = load_plan(f)
         steps = plan.raw["footsteps"]
-        s = W.walk(f, d, plots=False, progress=False, build=False, control=setting["control"],
-                   sensors=setting["sensors"], extra_config=setting["extra_config"])
+        with keep_plant_log():
+            s = W.walk(f, d, plots=False, progress=False, build=False, control=setting["control"],
+                       sensors=setting["sensors"], extra_config=setting["extra_config"])
+        log_path = os.path.join(d, "plant_log.npz")
+        t_from = t_failure(s) - 0.5 if failed(s) else 0.1
+        limits = first_limits(log_path, t_from) if os.path.exists(log_path) else {}
+        if os.path.exists(log_path):
+            os.remove(log_path)
         row = {"riser_mm": mm, "setting": s["setting"], "leg_ext": plan.raw["max_leg_extension"],
                "min_edge_margin_planned_m": min((x["edge_margin"] for x in steps if x.get("edge_margin") is not None),
                                                 default=None),
@@ -104,7 +170,8 @@ def main():
                "max_tau_ratio": s["max_torque_ratio"], "max_tau_joint": s["max_torque_joint"],
                "max_qd_ratio": s["max_joint_velocity_ratio"], "max_qd_joint": s.get("max_joint_velocity_joint"),
                "min_tread_margin_m": s.get("min_tread_margin_m"), "max_touchdown_error_m": s["max_touchdown_error_m"],
-               "max_tilt_deg": s["max_base_tilt_deg"], "limiting": limiting_factor(s)}
+               "max_tilt_deg": s["max_base_tilt_deg"], "limits_reached": limits,
+               "limiting": limiting_factor(s, limits)}
         rows.append(row)
         print(json.dumps(row), flush=True)
         if row["limiting"] is not None and not a.keep_going:
