@@ -69,9 +69,9 @@ fn axpy_neg(x: &mut [f64], c: f64, y: &[f64]) {
 pub struct DampedPinv<const R: usize, const N: usize> {
     /// `Aᵀ` (N×R), loaded by [`Self::factor`] or through [`Self::a_transpose_mut`].
     at: SMatrix<f64, N, R>,
-    /// Lower Cholesky factor of `A Aᵀ + λ² E` (the active `rows × rows` block; the strict
-    /// upper part is zero).
-    l: SMatrix<f64, R, R>,
+    /// `Lᵀ`, `L` the lower Cholesky factor of `A Aᵀ + λ² E` (the active `rows × rows` block;
+    /// stored transposed so that a row of `L` is a contiguous column; zero below the diagonal).
+    lt: SMatrix<f64, R, R>,
     /// `Zᵀ = Aᵀ L⁻ᵀ` (N×R), zero outside the active block.
     zt: SMatrix<f64, N, R>,
     /// Active block of the last factorization: rows `0..rows`, columns `col0..N`.
@@ -99,7 +99,7 @@ impl<const R: usize, const N: usize> DampedPinv<R, N> {
         };
         Self {
             at: SMatrix::zeros(),
-            l: SMatrix::zeros(),
+            lt: SMatrix::zeros(),
             zt: SMatrix::zeros(),
             rows: R,
             col0: 0,
@@ -152,36 +152,34 @@ impl<const R: usize, const N: usize> DampedPinv<R, N> {
         let at = self.at.as_slice();
         let col = |j: usize| &at[j * N + col0..(j + 1) * N];
         // Gram matrix (lower triangle: dots of the active parts of columns of Aᵀ) and its
-        // Cholesky factor, left-looking, column by column.
-        let l = &mut self.l;
-        l.fill(0.0);
+        // Cholesky factor, left-looking, row by row of L (= column of Lᵀ).
+        let lt = &mut self.lt;
+        lt.fill(0.0);
         let mut pmin = f64::INFINITY;
         let mut pmax = 0.0_f64;
         for j in 0..rows {
             let cj = col(j);
-            let mut d = dot(cj, cj) + lambda * lambda;
-            for k in 0..j {
-                d -= l[(j, k)] * l[(j, k)];
-            }
-            if !(d.is_finite() && d > 0.0) {
-                self.clear();
-                return Err(PinvError::NotPositiveDefinite);
-            }
-            let ljj = d.sqrt();
-            l[(j, j)] = ljj;
-            pmin = pmin.min(ljj);
-            pmax = pmax.max(ljj);
-            let inv = 1.0 / ljj;
-            for i in (j + 1)..rows {
-                let mut g = dot(col(i), cj);
-                for k in 0..j {
-                    g -= l[(i, k)] * l[(j, k)];
+            for i in 0..=j {
+                // L_ji = (G_ji − Σ_{k<i} L_jk L_ik) / L_ii, G_jj with λ².
+                let (li, lj) = (lt.column(i), lt.column(j));
+                let g = dot(col(i), cj) - dot(&li.as_slice()[..i], &lj.as_slice()[..i]);
+                if i < j {
+                    lt[(i, j)] = g / lt[(i, i)];
+                } else {
+                    let d = g + lambda * lambda;
+                    if !(d.is_finite() && d > 0.0) {
+                        self.clear();
+                        return Err(PinvError::NotPositiveDefinite);
+                    }
+                    let ljj = d.sqrt();
+                    lt[(j, j)] = ljj;
+                    pmin = pmin.min(ljj);
+                    pmax = pmax.max(ljj);
                 }
-                l[(i, j)] = g * inv;
             }
         }
         // Zᵀ Lᵀ = Aᵀ, column by column: zt_j = (at_j − Σ_{k<j} L_jk zt_k) / L_jj (axpy form).
-        let l = &self.l;
+        let lt = &self.lt;
         let zs = self.zt.as_mut_slice();
         zs.fill(0.0);
         for j in 0..rows {
@@ -189,9 +187,9 @@ impl<const R: usize, const N: usize> DampedPinv<R, N> {
             let col_j = &mut rest[col0..N];
             col_j.copy_from_slice(col(j));
             for (k, col_k) in done.chunks_exact(N).enumerate() {
-                axpy_neg(col_j, l[(j, k)], &col_k[col0..]);
+                axpy_neg(col_j, lt[(k, j)], &col_k[col0..]);
             }
-            let inv = 1.0 / l[(j, j)];
+            let inv = 1.0 / lt[(j, j)];
             for x in col_j.iter_mut() {
                 *x *= inv;
             }
@@ -202,7 +200,7 @@ impl<const R: usize, const N: usize> DampedPinv<R, N> {
     }
 
     fn clear(&mut self) {
-        self.l.fill(0.0);
+        self.lt.fill(0.0);
         self.zt.fill(0.0);
         self.pivot_min = 0.0;
         self.pivot_max = 0.0;
@@ -228,15 +226,12 @@ impl<const R: usize, const N: usize> DampedPinv<R, N> {
     /// `x = A⁺ b = Zᵀ (L⁻¹ b)`.
     pub fn solve(&self, b: &SVector<f64, R>) -> SVector<f64, N> {
         let rows = self.rows.min(R);
-        // Forward substitution y = L⁻¹ b.
+        // Forward substitution y = L⁻¹ b, y_j = (b_j − L[j, ..j] · y[..j]) / L_jj.
         let mut y = *b;
         for j in 0..rows {
-            let ljj = self.l[(j, j)];
-            let yj = if ljj > 0.0 { y[j] / ljj } else { 0.0 };
-            y[j] = yj;
-            for i in (j + 1)..rows {
-                y[i] -= self.l[(i, j)] * yj;
-            }
+            let ljj = self.lt[(j, j)];
+            let r = dot(&self.lt.column(j).as_slice()[..j], &y.as_slice()[..j]);
+            y[j] = if ljj > 0.0 { (y[j] - r) / ljj } else { 0.0 };
         }
         let mut x = SVector::<f64, N>::zeros();
         let zs = self.zt.as_slice();
