@@ -523,7 +523,7 @@ def run(args) -> int:
             summary["holds"] += 1
             hs = T.SensorBlock()
             q_hold, _ = robot.joint_state()
-            k, pace, offered, quiet_k = 0, time.perf_counter(), False, 0
+            k, pace, offered, quiet_k, t_offer = 0, time.perf_counter(), False, 0, 0.0
             print(f"plant: no answer for {args.hold_after:.3g} s at t = {t:.3f} s: holding, waiting for a controller",
                   file=sys.stderr, flush=True)
             while True:
@@ -548,7 +548,7 @@ def run(args) -> int:
                     quiet_k * DT >= HOLD_QUIET_S or k * DT >= args.hold_damping + args.hold_settle + HOLD_QUIET_MAX_S)
                 if offered or settled:
                     if not offered:
-                        offered = True
+                        offered, t_offer = True, time.perf_counter()
                         zr, zl = (float(r[2]) for r in robot.sole_positions())
                         fr, fl = (float(w[2]) for w in sens.wrench_true)
                         print(f"plant: held {k} steps, offering the state (soles z {zr * 1e3:.2f} / {zl * 1e3:.2f} mm, "
@@ -568,9 +568,11 @@ def run(args) -> int:
                         print(f"plant: controller answered the handshake after {k} hold steps",
                               file=sys.stderr, flush=True)
                         return k * DT
-                if time.perf_counter() - last_answer_t > args.peer_timeout:
+                # --peer-timeout counts from the last answer, and from the offer once made (the
+                # wait for rest may take longer than the timeout itself).
+                if time.perf_counter() - max(last_answer_t, t_offer) > args.peer_timeout:
                     summary["error"] = (f"controller dead or stalled: no answer within {args.peer_timeout:.3g} s "
-                                        f"of the last one (held {k} steps)")
+                                        f"of the last one or of the offer (held {k} steps)")
                     return EXIT_PEER
 
         for n in range(1, n_ticks + 1):

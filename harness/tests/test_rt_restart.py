@@ -1,9 +1,11 @@
 """Restart mid-walk: the daemon walking the flat walk (the plant's default sensors, the daemon's
-default estimator) is SIGKILLed in its first double-support phase (the walk under way); the plant, without an answer for --hold-after (0.2 s), holds on its own
-(joint damping, then pybullet's position motors on the last posture) and sends its state as a
-hello each step; a new daemon started at once on the same instance (Scenario Stand) shakes
-hands, plans from the current state and stands: the plant finishes its run (>= 3 s after the
-restart) without falling."""
+default estimator) is SIGKILLed in its first blend, in a later double support and in a single
+support; the plant, without an answer for --hold-after (0.2 s), holds on its own (joint damping,
+then pybullet's position motors on the last posture), and once at rest (on both feet) sends its
+state as a hello each step; a new daemon started at once on the same instance (Scenario Stand)
+shakes hands, plans from the current state (each sole as measured) and stands: the plant
+finishes its run (>= 3 s after the restart) without falling. Also: a listener wait due in
+< 1 us returns (the hold's stall with the realistic sensors)."""
 import ctypes
 import os
 import signal
@@ -17,8 +19,8 @@ PY = sys.executable
 # Death detection is not under test here: a 5 s sample timeout keeps a plant that a loaded
 # machine descheduled for > 100 ms (seen here beside parallel builds) from ending the walk.
 SLOW_OK = ("--sample-timeout-ms", "5000")
-# the hold is paced in real time: a loaded machine needs more than the 2 s default to reach
-# the offer (hold-after + hold-damping + hold-settle of simulated time) and the new handshake
+# the hold is paced in real time: a loaded machine needs more than the 2 s default between the
+# offer and the new daemon's answer (its start-up beside parallel builds)
 HOLD = ("--peer-timeout", "10")
 
 
