@@ -13,6 +13,7 @@ stopped answering (dead or stalled) / link failure, 4 handshake timeout, 5 the r
 130 terminated by a signal.
 """
 import argparse
+import ctypes
 import json
 import math
 import os
@@ -511,19 +512,21 @@ def run(args) -> int:
         t_held = 0.0  # simulated time spent holding (no controller), shifts t of the later ticks
         t_loop = time.perf_counter()
 
-        def hold_until_handshake(t):
+        def hold_until_handshake(t, n):
             """No controller answers: step on at real-time pace on our own, joint damping for
             --hold-damping s, then pybullet's position motors on the last posture (the safe hold:
             facts.md); after --hold-settle s of that, once the robot is at rest (the walk's
             momentum gone: a held robot rocks onto one foot and back, and a state taken then
             is single support) or HOLD_QUIET_MAX_S later, send the current state as a hello
             each step. Returns the simulated seconds held once a controller
-            answers a hello (it planned from that state), or an exit code (no controller within
-            --peer-timeout, or a fall)."""
+            answers a hello (it planned from that state) with the late answer to tick `n` of a
+            stalled (not dead) controller that came back, if one came (else None); or an exit code
+            (no controller within --peer-timeout, or a fall)."""
             summary["holds"] += 1
             hs = T.SensorBlock()
             q_hold, _ = robot.joint_state()
             k, pace, offered, quiet_k, t_offer = 0, time.perf_counter(), False, 0, 0.0
+            late = None  # the answer to tick n, when the controller was stalled, not dead
             print(f"plant: no answer for {args.hold_after:.3g} s at t = {t:.3f} s: holding, waiting for a controller",
                   file=sys.stderr, flush=True)
             while True:
@@ -563,11 +566,13 @@ def run(args) -> int:
                     # answer is seen however slow the step is.
                     if not link.wait_one(c, max(0.0, pace - time.perf_counter())):
                         break
+                    if c.seq == n and not c.flags & (T.CMD_FLAG_HELLO | T.CMD_FLAG_SHUTDOWN):
+                        late = T.CommandBlock.from_buffer_copy(c)
                     if c.seq == 0 and c.flags & T.CMD_FLAG_HELLO:
                         robot.disable_motors()  # hand-over again: only commanded torques from here
-                        print(f"plant: controller answered the handshake after {k} hold steps",
-                              file=sys.stderr, flush=True)
-                        return k * DT
+                        print(f"plant: controller answered the handshake after {k} hold steps"
+                              + (f" (and tick {n}, late)" if late is not None else ""), file=sys.stderr, flush=True)
+                        return k * DT, late
                 # --peer-timeout counts from the last answer, and from the offer once made (the
                 # wait for rest may take longer than the timeout itself).
                 if time.perf_counter() - max(last_answer_t, t_offer) > args.peer_timeout:
@@ -589,11 +594,21 @@ def run(args) -> int:
                         break
                     # Lockstep, no answer: hold until a (new) controller shakes hands, then
                     # send this tick again with the state reached.
-                    res = hold_until_handshake(t)
+                    res = hold_until_handshake(t, n)
                     if isinstance(res, int):
                         summary["exit"] = res
                         return res
-                    t_held += res
+                    held_s, late = res
+                    if late is not None:
+                        # A stalled controller answered tick n during the hold: that answer
+                        # (for the held posture, the state of tick n) is this tick's; sending
+                        # tick n again would repeat a seq it has answered. Its clock goes on
+                        # from tick n (the held time is not added: its estimator integrates
+                        # one tick per sample, and the held posture is the state of tick n).
+                        ctypes.memmove(ctypes.addressof(c), ctypes.addressof(late), ctypes.sizeof(c))
+                        got = True
+                        break
+                    t_held += held_s
                     t = (n - 1) * DT + t_held
                     q, qd, r_b, R = sens.fill(s, n, t, base_flags, tau_meas, sat, summary["misses"])
                     link.send(s)

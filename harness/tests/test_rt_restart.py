@@ -133,3 +133,29 @@ def test_kill_9_in_single_support_then_a_new_daemon_stands(tmp_path):
     # single support (one foot swinging): the held robot comes to rest on both feet (the swing
     # foot lands while it rocks), then offers its state; the new daemon stands on it
     assert_stood(*kill_walker_then_stand(tmp_path, "single", 2.0, 4.5, False))
+
+
+def test_a_daemon_stalled_longer_than_hold_after_continues_after_the_hold(tmp_path):
+    """SIGSTOP of the standing daemon for 0.5 s (> --hold-after): the plant holds; the daemon,
+    continued, answers the tick it had pending (late, during the hold) and the hellos; the plant
+    takes that late answer as the tick's and goes on with the next seq: no repeated seq, no fault."""
+    inst = f"trs-restart-stall-{os.getpid()}"
+    p = Child([PY, "-m", "dcmwalk_harness.plant", "--scenario", "flat", "--duration", "4", "--instance", inst,
+               *HOLD], str(tmp_path), "plant")
+    d = Child([daemon_binary(), "--instance", inst, "--scenario", "stand", "--no-rt", *SLOW_OK], str(tmp_path),
+              "stander")
+    try:
+        assert p.wait_stderr("handshake done", 120), p.stderr()
+        assert wait_for_support(inst, 1.0, 3.0, True, 60) is not None, d.stderr()
+        d.proc.send_signal(signal.SIGSTOP)
+        time.sleep(0.5)
+        d.proc.send_signal(signal.SIGCONT)
+        assert p.wait(120) == 0, f"{p.stdout()}\n{p.stderr()}\n--- stander:\n{d.stderr()}"
+        assert d.wait(30) == 0, d.stderr()
+        ps, ds = p.json_line("SUMMARY"), d.json_line("SUMMARY")
+        assert ps["holds"] == 1 and "(and tick" in p.stderr(), p.stderr()
+        assert ds["first_fault"] is None and ds["exit"] == "plant_shutdown", ds
+        assert ps["ticks"] == 4000 and ps["answered"] == 4000 and ps["max_tilt_deg"] < 10.0, ps
+    finally:
+        for c in (d, p):
+            c.close()
