@@ -573,11 +573,11 @@ def run(args) -> int:
                         print(f"plant: controller answered the handshake after {k} hold steps"
                               + (f" (and tick {n}, late)" if late is not None else ""), file=sys.stderr, flush=True)
                         return k * DT, late
-                # --peer-timeout counts from the last answer, and from the offer once made (the
-                # wait for rest may take longer than the timeout itself).
-                if time.perf_counter() - max(last_answer_t, t_offer) > args.peer_timeout:
+                # --peer-timeout counts from the offer: before it no controller can answer (and
+                # the way to rest, at most HOLD_QUIET_MAX_S of plant time, may take longer).
+                if offered and time.perf_counter() - t_offer > args.peer_timeout:
                     summary["error"] = (f"controller dead or stalled: no answer within {args.peer_timeout:.3g} s "
-                                        f"of the last one or of the offer (held {k} steps)")
+                                        f"of the offer (held {k} steps)")
                     return EXIT_PEER
 
         for n in range(1, n_ticks + 1):
