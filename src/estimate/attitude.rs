@@ -2,8 +2,8 @@
 //! integral (Mahony, Hamel, Pflimlin 2008, "explicit complementary filter").
 //!
 //! With `u = R̂ᵀ e_z` the estimated "up" direction in IMU axes and reference directions `v_i`
-//! measured in IMU axes (the accelerometer's gravity direction, optionally the "up" of an
-//! attitude-quaternion input), the correction `ω_mes = Σ k_i (v_i × u)` drives
+//! measured in IMU axes (the accelerometer's gravity direction, the stance soles' normals,
+//! optionally the "up" of an attitude-quaternion input), the correction `ω_mes = Σ k_i (v_i × u)` drives
 //! `R̂̇ = R̂ [ω_gyro − b̂ + ω_mes]×` and `b̂̇ = −k_b ω_mes`. Only the directions of gravity are
 //! references, so roll and pitch (and the roll/pitch gyro biases) converge; yaw is the gyro
 //! integral (its bias is not observable here) unless an attitude input's heading is fused: then

@@ -12,7 +12,8 @@
 //! 5. attitude ([`attitude`]): Mahony filter, gravity reference = accelerometer minus the base
 //!    acceleration seen by the stance-leg kinematics (`acc_compensation`; in world axes, both
 //!    through the same second-order low-pass), gated when
-//!    `| |g_m| − g | > acc_gate · g`; optional attitude-input "up" as a second reference and
+//!    `| |g_m| − g | > acc_gate · g`; the stance soles' normals (flat-foot assumption,
+//!    `attitude_sole_kp`); optional attitude-input "up" as a further reference and
 //!    the attitude input's heading change as the yaw reference (`attitude_input_yaw_kp`; without
 //!    an input yaw is the gyro integral);
 //! 6. base position and velocity: IMU prediction `v̂ += (R̂ f + g) dt`,
