@@ -200,19 +200,19 @@ fn cross(o: [f64; 2], a: [f64; 2], b: [f64; 2]) -> f64 {
 fn convex_hull(mut p: [[f64; 2]; 8], hull: &mut [[f64; 2]; 16]) -> usize {
     p.sort_unstable_by(|a, b| a[0].total_cmp(&b[0]).then(a[1].total_cmp(&b[1])));
     let mut k = 0;
-    for i in 0..8 {
-        while k >= 2 && cross(hull[k - 2], hull[k - 1], p[i]) <= 0.0 {
+    for &q in &p {
+        while k >= 2 && cross(hull[k - 2], hull[k - 1], q) <= 0.0 {
             k -= 1;
         }
-        hull[k] = p[i];
+        hull[k] = q;
         k += 1;
     }
     let lower = k + 1;
-    for i in (0..7).rev() {
-        while k >= lower && cross(hull[k - 2], hull[k - 1], p[i]) <= 0.0 {
+    for &q in p[..7].iter().rev() {
+        while k >= lower && cross(hull[k - 2], hull[k - 1], q) <= 0.0 {
             k -= 1;
         }
-        hull[k] = p[i];
+        hull[k] = q;
         k += 1;
     }
     k - 1 // the last point repeats the first
