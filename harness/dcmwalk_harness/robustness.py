@@ -344,7 +344,7 @@ def heatmap(results, path, dpi=130):
     colour = {"pass": (0.55, 0.82, 0.55), "fail": (0.93, 0.45, 0.42), "crash": (0.6, 0.6, 0.6),
               "timeout": (0.6, 0.6, 0.6), None: (1, 1, 1)}
     img = np.ones((len(rows), ncol, 3))
-    fig, ax = plt.subplots(figsize=(max(4.0, 1.2 + 0.75 * ncol), max(2.2, 0.8 + 0.32 * len(rows))))
+    fig, ax = plt.subplots(figsize=(max(4.0, 1.2 + 0.75 * ncol), max(2.2, 1.3 + 0.32 * len(rows))))
     for i, p in enumerate(rows):
         for j, c in enumerate(configs):
             r = by.get((p, c))
@@ -364,7 +364,8 @@ def heatmap(results, path, dpi=130):
     ax.set_xticks(range(ncol))
     ax.set_xticklabels([m[0] for _ in configs for m in metrics], fontsize=7)
     for j, c in enumerate(configs):
-        ax.text(j * len(metrics) + 1, -0.9, c, ha="center", va="bottom", fontsize=8, fontweight="bold")
+        ax.text(j * len(metrics) + 1, -0.7, c.replace("/", "\n"), ha="center", va="bottom", fontsize=8,
+                fontweight="bold")
         if j:
             ax.axvline(j * len(metrics) - 0.5, color="k", lw=1.5)
     ax.set_yticks(range(len(rows)))
