@@ -2,7 +2,8 @@
 //! method.md §3–8 as a fixed sequence of typed stages, each returning its own output struct:
 //!
 //! rbd (kinematics, centroidal, sole Jacobians in quasi-velocities) → plan sample (§3), whose
-//! support is resolved once → DCM tracking (10–12) → CRB angular momentum (13–14) → wrench
+//! support is resolved once → CRB angular momentum (13–14) and DCM tracking (10–12) (independent;
+//! the angular stage first, so the optional CoP hold can use its moment) → wrench
 //! distribution (15–16) → prioritized IK (17–21) → joint torques by RNEA (22) + the base-row
 //! self-check. The report is filled from the stage outputs in one place.
 //!
@@ -15,7 +16,8 @@
 //!   plan's base yaw (the mean of the feet yaws, docs/walking.md "Turning"), with its rate and
 //!   acceleration (set in one place of the tick: `base_des`); on the paper's walks (yaw 0) this
 //!   is the paper's fixed setup orientation;
-//! - the contact state follows the plan, not the sensors (method.md §10);
+//! - the contact state follows the plan, not the sensors (method.md §10); the optional landing
+//!   rule (`control.gains.landing`) makes an early touch-down measured by the F/T a contact;
 //! - task 3 damps every joint that is not on a leg chain (base → sole): the arms of the 20-joint
 //!   model; on the 25-joint variant also waist, neck and hands (method.md §7);
 //! - `z̄` is the CoM height above the mean sole height in the state given at setup, so the

@@ -3,7 +3,8 @@
 //! [`crate::controller`] feeds them the rigid-body quantities (`rbd`, with the quasi-velocity
 //! maps of `rbd::quasi`) and the plan sample, and resolves the plan's support once per tick.
 //!
-//! Order per tick: [`dcm`] (5, 10–12) → [`angular`] (13–14) → [`distribution`] (15–16)
+//! Order per tick: [`angular`] (13–14) and [`dcm`] (5, 10–12) (independent; angular first for the
+//! CoP hold) → [`distribution`] (15–16)
 //! → [`ik`] (17–21) → [`torque`] (22). Each stage returns its own output struct. No stage
 //! allocates except the [`DistributionRule::Qp`] comparison rule of [`distribution::distribute`].
 pub mod angular;
