@@ -66,15 +66,16 @@ def _client(instance, log, out, stop_evt):
         s = st.command("override", ov)
         out["override_state"] = outcome(s).steer_state
         b = until(lambda b: b.steer_seq == s and b.steer_state == T.STEER_APPLIED)
-        first_override = b.step_completed + 1
+        first_override = b.steps_planned - len(ov) + 1  # the override's footsteps end the plan
         # Append two more (feet together at the end) once the override's first one has landed.
         until(lambda b: b.step_completed >= first_override)
         ap = [{"side": "left", "x": x2 + 0.12, "y": yl}, {"side": "right", "x": x2 + 0.12, "y": yr}]
         s = st.command("append", ap)
         out["append_state"] = outcome(s).steer_state
-        until(lambda b: b.steer_seq == s and b.steer_state == T.STEER_APPLIED)
+        b = until(lambda b: b.steer_seq == s and b.steer_state == T.STEER_APPLIED)
+        last = b.steps_planned  # the appended footsteps end the plan
+        out["append_first"] = last - len(ap) + 1
         # Velocity after the walk came to rest on the appended feet.
-        last = first_override + 3
         until(lambda b: b.step_completed >= last)
         s = st.command("velocity", velocity=(V_X, 0.0, 0.0))
         out["velocity_state"] = outcome(s).steer_state
@@ -84,7 +85,7 @@ def _client(instance, log, out, stop_evt):
         until(lambda b: b.steer_seq == s and b.steer_state == T.STEER_APPLIED)
         b = until(lambda b: b.support == T.SUPPORT_BOTH and b.step_started == b.step_completed)
         stopped_at = b.step_completed
-        out.update(commands={first_override: ov, first_override + 2: ap}, last=last, stopped_at=stopped_at,
+        out.update(commands={first_override: ov, out["append_first"]: ap}, last=last, stopped_at=stopped_at,
                    landings=landings)
         log.append("done")
     except Exception as e:  # reported by the test
