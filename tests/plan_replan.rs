@@ -330,3 +330,65 @@ fn commands_allocate_nothing() {
     assert_eq!(n, 0, "{n} allocations");
     assert_eq!(st.status().state, SteerState::Applied, "{:?}", st.status());
 }
+
+/// Override then append (the online sequence of `harness/tests/test_steer.py`): continuous
+/// references (VRP, DCM, feet, base yaw) across both swaps.
+#[test]
+fn override_then_append_stays_continuous() {
+    let (mut plan, mut st, _) = flat();
+    let f = plan.footsteps().to_vec();
+    let (x2, yl, yr) = (f[1].r_sole_w.x, f[0].r_sole_w.y, f[1].r_sole_w.y);
+    let mut prev: Option<PlanSample> = None;
+    let mut t = 0.0;
+    let mut max_foot = 0.0f64;
+    let mut max_yaw = 0.0f64;
+    let mut sent = (false, false);
+    let mut landings = Vec::new();
+    while t < 8.0 {
+        if !sent.0 && st.status().completed >= 1 {
+            let mut c = StepCommand::new(1, StepMode::Override);
+            c.push(step(Side::Left, x2 + 0.04, yl));
+            c.push(step(Side::Right, x2 + 0.08, yr));
+            st.command(&plan, t, &c);
+            sent.0 = true;
+        }
+        if !sent.1 && st.status().completed >= 3 {
+            let mut c = StepCommand::new(2, StepMode::Append);
+            c.push(step(Side::Left, x2 + 0.12, yl));
+            c.push(step(Side::Right, x2 + 0.12, yr));
+            st.command(&plan, t, &c);
+            assert_eq!(st.status().state, SteerState::Pending, "{:?}", st.status());
+            sent.1 = true;
+        }
+        st.apply(&mut plan, t);
+        let s = plan.sample(t);
+        if let Some(p) = prev {
+            assert!((s.r_vrp_w - p.r_vrp_w).norm() <= 2e-3, "t {t}: VRP");
+            max_foot = max_foot
+                .max((s.left.r_w - p.left.r_w).norm())
+                .max((s.right.r_w - p.right.r_w).norm());
+            max_yaw = max_yaw.max((s.base.yaw - p.base.yaw).abs());
+        }
+        prev = Some(s);
+        let before = st.status().completed;
+        st.progress(&plan, t, &s.left.r_w, &s.right.r_w);
+        if st.status().completed > before {
+            landings.push(st.status().landing_w);
+        }
+        t += DT;
+    }
+    // Every landing reported is its footstep's (the feet references at touch-down).
+    let want = [f[0].r_sole_w, f[1].r_sole_w];
+    for (k, w) in want.iter().enumerate() {
+        assert!((landings[k] - w).norm() < 1e-9, "landing {}", k + 1);
+    }
+    let cmd_y = [yl, yr, yl, yr];
+    for (k, y) in cmd_y.iter().enumerate() {
+        assert!((landings[k + 2].y - y).abs() < 1e-9, "landing {}", k + 3);
+    }
+    eprintln!("max foot step {max_foot}, max yaw step {max_yaw}");
+    assert!(max_foot < 2e-3, "foot reference jumps {max_foot}");
+    assert!(max_yaw < 1e-3);
+    assert_eq!(st.status().completed, 6);
+    assert!(plan.sample(8.0).finished);
+}

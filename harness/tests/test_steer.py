@@ -18,7 +18,7 @@ import pytest
 from dcmwalk_harness import ipc_types as T
 from dcmwalk_harness import walk as W
 from dcmwalk_harness.scenarios import load_plan
-from dcmwalk_harness.steer import Steer
+from dcmwalk_harness.steer import Steer, describe
 
 LANDING_MAX_M = 0.010
 V_X = 0.06
@@ -38,7 +38,7 @@ def _client(instance, log, out, stop_evt):
     def until(pred, timeout_s=120.0):
         b = st.wait(lambda b: pred(watch(b)), timeout_s, alive)
         if b is None:
-            raise TimeoutError("telemetry condition not reached")
+            raise TimeoutError(f"telemetry condition not reached (stage {out.get('stage')}: {describe(st.last)})")
         return b
 
     def outcome(seq):
@@ -59,14 +59,17 @@ def _client(instance, log, out, stop_evt):
         bad["version"] = outcome(s)
         s = st.command("override", [{"side": "left", "x": x2, "y": yr}])
         bad["overlap"] = outcome(s)
-        bad["seq"] = outcome(st.command("override", [{"side": "left", "x": x2 + 0.04, "y": yl}], seq=s))
+        st.command("override", [{"side": "left", "x": x2 + 0.04, "y": yl}], seq=s)  # the same seq again
+        bad["seq"] = until(lambda b: b.steer_seq == s and b.steer_reason == T.STEP_REFUSED_SEQ, 10.0)
         out["refused"] = {k: (b.steer_state, b.steer_reason, b.steer_index) for k, b in bad.items()}
+        out["stage"] = "override"
         # Override from the next touch-down (footstep 2 lands first): two 40 mm steps.
         ov = [{"side": "left", "x": x2 + 0.04, "y": yl}, {"side": "right", "x": x2 + 0.08, "y": yr}]
         s = st.command("override", ov)
         out["override_state"] = outcome(s).steer_state
         b = until(lambda b: b.steer_seq == s and b.steer_state == T.STEER_APPLIED)
         first_override = b.steps_planned - len(ov) + 1  # the override's footsteps end the plan
+        out["stage"] = "append"
         # Append two more (feet together at the end) once the override's first one has landed.
         until(lambda b: b.step_completed >= first_override)
         ap = [{"side": "left", "x": x2 + 0.12, "y": yl}, {"side": "right", "x": x2 + 0.12, "y": yr}]
@@ -75,12 +78,14 @@ def _client(instance, log, out, stop_evt):
         b = until(lambda b: b.steer_seq == s and b.steer_state == T.STEER_APPLIED)
         last = b.steps_planned  # the appended footsteps end the plan
         out["append_first"] = last - len(ap) + 1
+        out["stage"] = "velocity"
         # Velocity after the walk came to rest on the appended feet.
         until(lambda b: b.step_completed >= last)
         s = st.command("velocity", velocity=(V_X, 0.0, 0.0))
         out["velocity_state"] = outcome(s).steer_state
         until(lambda b: b.steer_seq == s and b.steer_state == T.STEER_APPLIED)
         until(lambda b: b.step_completed >= last + 5)
+        out["stage"] = "stop"
         s = st.command("stop")
         until(lambda b: b.steer_seq == s and b.steer_state == T.STEER_APPLIED)
         b = until(lambda b: b.support == T.SUPPORT_BOTH and b.step_started == b.step_completed)

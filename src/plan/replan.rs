@@ -263,6 +263,7 @@ impl Plan {
         if footsteps.is_empty() {
             let mut plan = Plan::standing(&sp.placed, &r_rest, self.omega)?;
             if !sp.at_rest {
+                // One step period: the VRP bound held by the planner tests at the defaults.
                 let dur = params.t_step;
                 let rest = [r_rest, Vector3::zeros(), Vector3::zeros()];
                 plan.phases[0] = DcmPhase {
@@ -282,27 +283,61 @@ impl Plan {
             }
             return Ok(plan);
         }
-        let blend = match (sp.at_rest, timing.first()) {
+        let mut blend = match (sp.at_rest, timing.first()) {
             (false, Some(t0)) => t0.t_ds,
             _ => params.t_blend_first,
         };
-        let p = PlanParams {
-            t_rest0: sp.t_walk,
-            t_blend_first: blend,
-            ..*params
-        };
-        let mut plan = Plan::with_timing(&p, &sp.placed, footsteps, timing, &r_rest)?;
-        // Phase 0 is the rest before `t_walk`, phase 1 the first blend: start it from sp.state.
-        if let Some(ph) = plan.phases.get_mut(1) {
-            if let DcmSegment::Blend { q } = ph.segment {
-                let end = q.eval(q.duration());
-                ph.segment = DcmSegment::Blend {
-                    q: Quintic3::new(&sp.state, &end, ph.t_end - ph.t_start),
+        loop {
+            let p = PlanParams {
+                t_rest0: sp.t_walk,
+                t_blend_first: blend,
+                ..*params
+            };
+            let mut plan = Plan::with_timing(&p, &sp.placed, footsteps, timing, &r_rest)?;
+            // Phase 0 is the rest before `t_walk`, phase 1 the first blend: from sp.state.
+            if let Some(ph) = plan.phases.get_mut(1) {
+                if let DcmSegment::Blend { q } = ph.segment {
+                    let end = q.eval(q.duration());
+                    ph.segment = DcmSegment::Blend {
+                        q: Quintic3::new(&sp.state, &end, ph.t_end - ph.t_start),
+                    };
+                }
+            }
+            // A state far from the new walk's (e.g. an append at the last touch-down, where the
+            // old DCM was coming to rest) needs a longer blend to keep the VRP bound: double it,
+            // up to the first blend from rest (the double support before the first new swing
+            // gets longer; the single supports do not change).
+            let ok = vrp_steps_within(&plan, sp.t_walk, sp.t_walk + blend + 0.01);
+            if ok || blend >= params.t_blend_first {
+                return if ok {
+                    Ok(plan)
+                } else {
+                    Err(PlanError::BadParam {
+                        field: "re-plan blend",
+                        value: blend,
+                        why: "the desired VRP would move faster than VRP_STEP_MAX",
+                    })
                 };
             }
+            blend = (2.0 * blend).min(params.t_blend_first);
         }
-        Ok(plan)
     }
+}
+
+/// The bound on the desired VRP's change per 1 ms tick of the planner tests
+/// (`vrp_and_dcm_are_smooth`), kept by every re-plan (m).
+pub const VRP_STEP_MAX: f64 = 2e-3;
+
+/// The desired VRP moves at most [`VRP_STEP_MAX`] per 1 ms over `[t0, t1]`.
+fn vrp_steps_within(plan: &Plan, t0: f64, t1: f64) -> bool {
+    let mut prev = plan.sample(t0).r_vrp_w;
+    let n = ((t1 - t0) / 1e-3).ceil() as usize;
+    (1..=n).all(|k| {
+        let v = plan.sample(t0 + k as f64 * 1e-3).r_vrp_w;
+        let ok = (v - prev).norm() <= VRP_STEP_MAX;
+        prev = v;
+        ok
+    })
 }
 
 /// A validated command's plan, waiting for its safe point.
@@ -310,6 +345,8 @@ impl Plan {
 struct Pending {
     t_swap: f64,
     committed: usize,
+    /// Side of the old plan's footstep landing at the swap (its landing is reported then).
+    last_side: Option<Side>,
     plan: Plan,
     timing: [StepTiming; MAX_STEPS],
 }
@@ -336,6 +373,8 @@ pub struct Steering {
     step_base: usize,
     last_seq: Option<u64>,
     status: SteerStatus,
+    /// Side of the footstep that landed at the last swap.
+    swap_side: Option<Side>,
 }
 
 fn default_of(v: f64, default: f64) -> Result<f64, Refusal> {
@@ -370,6 +409,7 @@ impl Steering {
             step_base: 0,
             last_seq: None,
             status: SteerStatus::default(),
+            swap_side: None,
         }
     }
 
@@ -537,6 +577,7 @@ impl Steering {
         Ok(Pending {
             t_swap: sp.t,
             committed: sp.committed,
+            last_side: sp.last_side,
             plan: new,
             timing,
         })
@@ -600,6 +641,7 @@ impl Steering {
             *plan = p.plan;
             self.timing = p.timing;
             self.step_base += p.committed;
+            self.swap_side = p.last_side;
             self.status.state = SteerState::Applied;
         }
         if let Some((v_x, v_y, yaw_rate)) = self.velocity {
@@ -635,11 +677,15 @@ impl Steering {
         let landed = swings.iter().filter(|w| w.t_touch <= t).count();
         let completed = self.step_base + landed;
         if completed > self.status.completed {
-            if let Some(w) = landed.checked_sub(1).and_then(|k| swings.get(k)) {
-                self.status.landing_w = match w.to.side {
-                    Side::Left => *r_sole_left_w,
-                    Side::Right => *r_sole_right_w,
-                };
+            // The footstep that landed: this plan's last, or the old plan's at the swap.
+            let side = match landed.checked_sub(1).and_then(|k| swings.get(k)) {
+                Some(w) => Some(w.to.side),
+                None => self.swap_side,
+            };
+            match side {
+                Some(Side::Left) => self.status.landing_w = *r_sole_left_w,
+                Some(Side::Right) => self.status.landing_w = *r_sole_right_w,
+                None => {}
             }
         }
         self.status.completed = completed;
