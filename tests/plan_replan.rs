@@ -137,8 +137,10 @@ fn stop_rests_at_the_next_double_support() {
     st.command(&plan, 2.0, &StepCommand::new(1, StepMode::Stop));
     run(&mut plan, &mut st, 2.0, landing + 1.5, &mut prev);
     assert_eq!(st.status().state, SteerState::Applied);
-    assert_eq!(st.status().completed, k + 1);
+    // One more footstep brings the feet together beside the one that landed.
+    assert_eq!(st.status().completed, k + 2);
     let s = plan.sample(landing + 1.5);
+    assert!((s.left.r_w.x - s.right.r_w.x).abs() < 1e-9, "feet together");
     assert!(s.finished && s.support == Support::Both);
     assert!((s.xi_w - plan.final_dcm()).norm() < 1e-12);
     assert!(s.xi_dot_w.norm() < 1e-12);
@@ -162,14 +164,24 @@ fn velocity_mode_generates_steps_until_stopped() {
     );
     st.command(&plan, 0.2, &cmd);
     assert_eq!(st.status().state, SteerState::Pending);
-    run(&mut plan, &mut st, 0.2, 6.0, &mut prev);
+    let mut landings_x = Vec::new();
+    for k in 0..5800 {
+        let t = 0.2 + k as f64 * DT;
+        let before = st.status().completed;
+        run(&mut plan, &mut st, t, t + DT, &mut prev);
+        if st.status().completed > before {
+            landings_x.push(st.status().landing_w.x);
+        }
+    }
     let done = st.status().completed;
     assert!(done >= 8, "only {done} footsteps in 6 s");
     assert!(st.status().planned > done, "still walking");
-    // Consecutive footsteps advance by v_x t_step.
-    let f = plan.footsteps();
-    let adv = f[1].r_sole_w.x - f[0].r_sole_w.x;
-    assert!((adv - v_x * r.params.t_step).abs() < 1e-9, "advance {adv}");
+    // Every footstep lands v_x t_step ahead of the one before (across the re-plans).
+    assert!(landings_x.len() >= 8);
+    for w in landings_x.windows(2).skip(1) {
+        let adv = w[1] - w[0];
+        assert!((adv - v_x * r.params.t_step).abs() < 1e-9, "advance {adv}");
+    }
     st.command(&plan, 6.0, &StepCommand::new(2, StepMode::Stop));
     run(&mut plan, &mut st, 6.0, 8.0, &mut prev);
     assert!(plan.sample(8.0).finished);

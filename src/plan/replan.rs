@@ -546,6 +546,27 @@ impl Steering {
             }
             n += 1;
         }
+        // Stop while walking: one footstep beside the foot that landed last (feet together),
+        // then the walk's own last blend to rest (a blend straight to rest from a walking DCM
+        // overshoots sideways out of the feet).
+        if let (StepMode::Stop, Some(last)) = (cmd.mode, sp.last_side) {
+            let stance = *sp.placed.foot(last);
+            let side = last.other();
+            let f = Footstep {
+                side,
+                r_sole_w: stance.r_sole_w
+                    + super::swing::rot_z(stance.yaw)
+                        * Vector3::new(0.0, side.sign() * self.lim.width, 0.0),
+                yaw: stance.yaw,
+            };
+            let from = *sp.placed.foot(side);
+            timing[0] = StepTiming {
+                swing: swing_for(&from, &f, swing_height_of(&self.lim.params.swing)),
+                ..StepTiming::uniform(&self.lim.params)
+            };
+            steps[0] = f;
+            n = 1;
+        }
         if let StepMode::Velocity { v_x, v_y, yaw_rate } = cmd.mode {
             if !(v_x.is_finite() && v_y.is_finite() && yaw_rate.is_finite()) {
                 return Err((Refusal::NonFinite, 0));
@@ -584,8 +605,9 @@ impl Steering {
     }
 
     /// Velocity mode: [`VELOCITY_PREVIEW`] footsteps from the feet at `sp`, alternating from
-    /// the side after the last landed one; each advances the midpoint by `(v_x, v_y) t_step`
-    /// in the heading and turns it by `yaw_rate t_step`, the feet `width` apart across it.
+    /// the side after the last landed one; each advances a midline point (under the foot that
+    /// landed last, or between the feet at rest) by `(v_x, v_y) t_step` in the heading and
+    /// turns it by `yaw_rate t_step`, the feet `width` apart across it.
     fn velocity_steps(
         &self,
         sp: &SafePoint,
@@ -596,8 +618,18 @@ impl Steering {
         let p = &self.lim.params;
         let t = p.t_step;
         let (l, r) = (&sp.placed.left, &sp.placed.right);
-        let mut yaw = r.yaw + 0.5 * super::swing::wrap_pi(l.yaw - r.yaw);
-        let mut mid = sp.placed.midpoint_w();
+        // The midline point under the foot that landed last (walking), or between the feet.
+        let (mut yaw, mut mid) = match sp.last_side {
+            Some(last) => {
+                let f = sp.placed.foot(last);
+                let across = Vector3::new(0.0, last.sign() * 0.5 * self.lim.width, 0.0);
+                (f.yaw, f.r_sole_w - super::swing::rot_z(f.yaw) * across)
+            }
+            None => (
+                r.yaw + 0.5 * super::swing::wrap_pi(l.yaw - r.yaw),
+                sp.placed.midpoint_w(),
+            ),
+        };
         let mut side = match sp.last_side {
             Some(s) => s.other(),
             None if v_y < 0.0 || (v_y == 0.0 && yaw_rate < 0.0) => Side::Right,
