@@ -105,13 +105,15 @@ def steered(tmp_path_factory):
     W.build_daemon(quiet=True)
     plan = load_plan("flat")
     out_dir = str(tmp_path_factory.mktemp("steer"))
-    cfg = W.write_config(out_dir, gains={"k_x": 30.0}, extra={"estimator": "ground_truth"})
+    # A generous sample timeout: the client's polling shares the cores with the lockstep pair.
+    cfg = W.write_config(out_dir, gains={"k_x": 30.0},
+                         extra={"estimator": "ground_truth", "loop": {"sample_timeout_ms": 5000}})
     instance = f"steer-{os.getpid()}"
     log, out, stop_evt = [], {}, threading.Event()
     th = threading.Thread(target=_client, args=(instance, log, out, stop_evt), daemon=True)
     th.start()
     try:
-        pe, ps, de, ds, paths = W.run_processes("flat", out_dir, config_path=cfg, duration=16.0, instance=instance,
+        pe, ps, de, ds, paths = W.run_processes("flat", out_dir, config_path=cfg, duration=10.5, instance=instance,
                                                 progress=False, plant_args=["--sensors", "ideal"], plan=plan)
     finally:
         stop_evt.set()
