@@ -137,8 +137,10 @@ fn stop_rests_at_the_next_double_support() {
     st.command(&plan, 2.0, &StepCommand::new(1, StepMode::Stop));
     run(&mut plan, &mut st, 2.0, landing + 1.5, &mut prev);
     assert_eq!(st.status().state, SteerState::Applied);
-    assert_eq!(st.status().completed, k + 1);
+    // One more footstep brings the feet together beside the one that landed.
+    assert_eq!(st.status().completed, k + 2);
     let s = plan.sample(landing + 1.5);
+    assert!((s.left.r_w.x - s.right.r_w.x).abs() < 1e-9, "feet together");
     assert!(s.finished && s.support == Support::Both);
     assert!((s.xi_w - plan.final_dcm()).norm() < 1e-12);
     assert!(s.xi_dot_w.norm() < 1e-12);
@@ -162,14 +164,24 @@ fn velocity_mode_generates_steps_until_stopped() {
     );
     st.command(&plan, 0.2, &cmd);
     assert_eq!(st.status().state, SteerState::Pending);
-    run(&mut plan, &mut st, 0.2, 6.0, &mut prev);
+    let mut landings_x = Vec::new();
+    for k in 0..5800 {
+        let t = 0.2 + k as f64 * DT;
+        let before = st.status().completed;
+        run(&mut plan, &mut st, t, t + DT, &mut prev);
+        if st.status().completed > before {
+            landings_x.push(st.status().landing_w.x);
+        }
+    }
     let done = st.status().completed;
     assert!(done >= 8, "only {done} footsteps in 6 s");
     assert!(st.status().planned > done, "still walking");
-    // Consecutive footsteps advance by v_x t_step.
-    let f = plan.footsteps();
-    let adv = f[1].r_sole_w.x - f[0].r_sole_w.x;
-    assert!((adv - v_x * r.params.t_step).abs() < 1e-9, "advance {adv}");
+    // Every footstep lands v_x t_step ahead of the one before (across the re-plans).
+    assert!(landings_x.len() >= 8);
+    for w in landings_x.windows(2).skip(1) {
+        let adv = w[1] - w[0];
+        assert!((adv - v_x * r.params.t_step).abs() < 1e-9, "advance {adv}");
+    }
     st.command(&plan, 6.0, &StepCommand::new(2, StepMode::Stop));
     run(&mut plan, &mut st, 6.0, 8.0, &mut prev);
     assert!(plan.sample(8.0).finished);
@@ -329,4 +341,66 @@ fn commands_allocate_nothing() {
     .1;
     assert_eq!(n, 0, "{n} allocations");
     assert_eq!(st.status().state, SteerState::Applied, "{:?}", st.status());
+}
+
+/// Override then append (the online sequence of `harness/tests/test_steer.py`): continuous
+/// references (VRP, DCM, feet, base yaw) across both swaps.
+#[test]
+fn override_then_append_stays_continuous() {
+    let (mut plan, mut st, _) = flat();
+    let f = plan.footsteps().to_vec();
+    let (x2, yl, yr) = (f[1].r_sole_w.x, f[0].r_sole_w.y, f[1].r_sole_w.y);
+    let mut prev: Option<PlanSample> = None;
+    let mut t = 0.0;
+    let mut max_foot = 0.0f64;
+    let mut max_yaw = 0.0f64;
+    let mut sent = (false, false);
+    let mut landings = Vec::new();
+    while t < 8.0 {
+        if !sent.0 && st.status().completed >= 1 {
+            let mut c = StepCommand::new(1, StepMode::Override);
+            c.push(step(Side::Left, x2 + 0.04, yl));
+            c.push(step(Side::Right, x2 + 0.08, yr));
+            st.command(&plan, t, &c);
+            sent.0 = true;
+        }
+        if !sent.1 && st.status().completed >= 3 {
+            let mut c = StepCommand::new(2, StepMode::Append);
+            c.push(step(Side::Left, x2 + 0.12, yl));
+            c.push(step(Side::Right, x2 + 0.12, yr));
+            st.command(&plan, t, &c);
+            assert_eq!(st.status().state, SteerState::Pending, "{:?}", st.status());
+            sent.1 = true;
+        }
+        st.apply(&mut plan, t);
+        let s = plan.sample(t);
+        if let Some(p) = prev {
+            assert!((s.r_vrp_w - p.r_vrp_w).norm() <= 2e-3, "t {t}: VRP");
+            max_foot = max_foot
+                .max((s.left.r_w - p.left.r_w).norm())
+                .max((s.right.r_w - p.right.r_w).norm());
+            max_yaw = max_yaw.max((s.base.yaw - p.base.yaw).abs());
+        }
+        prev = Some(s);
+        let before = st.status().completed;
+        st.progress(&plan, t, &s.left.r_w, &s.right.r_w);
+        if st.status().completed > before {
+            landings.push(st.status().landing_w);
+        }
+        t += DT;
+    }
+    // Every landing reported is its footstep's (the feet references at touch-down).
+    let want = [f[0].r_sole_w, f[1].r_sole_w];
+    for (k, w) in want.iter().enumerate() {
+        assert!((landings[k] - w).norm() < 1e-9, "landing {}", k + 1);
+    }
+    let cmd_y = [yl, yr, yl, yr];
+    for (k, y) in cmd_y.iter().enumerate() {
+        assert!((landings[k + 2].y - y).abs() < 1e-9, "landing {}", k + 3);
+    }
+    eprintln!("max foot step {max_foot}, max yaw step {max_yaw}");
+    assert!(max_foot < 2e-3, "foot reference jumps {max_foot}");
+    assert!(max_yaw < 1e-3);
+    assert_eq!(st.status().completed, 6);
+    assert!(plan.sample(8.0).finished);
 }
