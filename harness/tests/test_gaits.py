@@ -74,3 +74,23 @@ def test_gait_walks_onto_every_footstep(gait_walks, name):
         if "tread_margin_m" in td:
             assert td["tread_margin_m"] > 0.0 and abs(td["height_error_m"]) < 0.003, td
     assert s["allocations_in_ticks"] == 0
+
+
+STAIRS_GAIT = "stairs_20mm"
+
+
+def test_stairs_gait_plans_its_edge_clearance_and_com_drop():
+    """The stairs gait (the highest riser the sweep walks, docs/walking.md "Stairs of any riser"):
+    12 treads of 20 mm risers, every swing's planned edge margin at least its `edge_clearance`,
+    the steps up with the forward lift, the CoM lowered on the treads; walked by the test above."""
+    import tomllib
+
+    with open(gait_file(STAIRS_GAIT), "rb") as f:
+        walk = tomllib.load(f)["walk"]
+    plan = load_plan(gait_file(STAIRS_GAIT))
+    zs = sorted({round(f["r_sole_w"][2], 6) for f in plan.footsteps})
+    assert len(zs) == 7 and abs(zs[1] - zs[0] - 0.020) < 1e-9, zs
+    margins = [f["edge_margin"] for f in plan.footsteps if f.get("edge_margin") is not None]
+    assert len(margins) >= 12 and min(margins) >= walk["edge_clearance"] - 1e-9, margins
+    assert sum(f["swing"] == "forward_lift" for f in plan.footsteps) == 7  # footsteps 2-8
+    assert min(f["com_dz"] for f in plan.footsteps) < -0.005

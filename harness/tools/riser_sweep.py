@@ -37,11 +37,11 @@ SETTINGS = {
 }
 
 
-def stairs_toml(riser, swing_height=0.010, edge_clearance=0.010, drop=1.0, forward_lift=True, step=0.07, box=0.10,
-                ahead=0.009, box_y=0.05, y=0.039, lift_limits=True):
+def stairs_toml(riser, swing_height=0.010, edge_clearance=0.010, drop=1.0, forward_lift=True, crouch="deep",
+                step=0.07, box=0.10, ahead=0.009, box_y=0.05, y=0.039, lift_limits=True):
     """The `[walk]` TOML of the paper's stairs layout with riser `riser` (m); `edge_clearance` < 0:
     none (the paper's swing)."""
-    out = ["[walk]", "t_step = 0.8", "t_ds = 0.2", f"swing_height = {swing_height}", "crouch = \"deep\""]
+    out = ["[walk]", "t_step = 0.8", "t_ds = 0.2", f"swing_height = {swing_height}", f"crouch = \"{crouch}\""]
     if edge_clearance >= 0:
         out.append(f"edge_clearance = {edge_clearance}")
     if drop > 0:
@@ -137,6 +137,7 @@ def main():
     ap.add_argument("--edge-clearance", type=float, default=0.010, help="m; < 0: none (the paper's swing)")
     ap.add_argument("--swing-height", type=float, default=0.010)
     ap.add_argument("--no-forward-lift", action="store_true", help="steps up with the paper's lift-across-lower")
+    ap.add_argument("--crouch", choices=("deep", "paper"), default="deep")
     ap.add_argument("--keep-going", action="store_true", help="do not stop at the first failing riser")
     ap.add_argument("--out", default=os.path.join(W.ROOT, "out", "riser_sweep"))
     a = ap.parse_args()
@@ -148,12 +149,14 @@ def main():
         os.makedirs(d, exist_ok=True)
         f = os.path.join(d, "walk.toml")
         with open(f, "w") as fh:
-            fh.write(stairs_toml(mm * 1e-3, a.swing_height, a.edge_clearance, a.drop, not a.no_forward_lift))
+            fh.write(stairs_toml(mm * 1e-3, a.swing_height, a.edge_clearance, a.drop, not a.no_forward_lift, a.crouch))
         plan = load_plan(f)
         steps = plan.raw["footsteps"]
+        # Lockstep: a plant stalled by a loaded machine is not the walk's failure.
+        extra = {**(setting["extra_config"] or {}), "loop": {"sample_timeout_ms": 5000}}
         with keep_plant_log():
             s = W.walk(f, d, plots=False, progress=False, build=False, control=setting["control"],
-                       sensors=setting["sensors"], extra_config=setting["extra_config"])
+                       sensors=setting["sensors"], extra_config=extra)
         log_path = os.path.join(d, "plant_log.npz")
         t_from = t_failure(s) - 0.5 if failed(s) else 0.1
         limits = first_limits(log_path, t_from) if os.path.exists(log_path) else {}
