@@ -4,19 +4,21 @@ footstep list with riser r = 20, 30, … mm, walked in pybullet until one fails;
 riser with the first fault, the first joint at a position or torque limit (from the plant's
 log) and the limiting figures, and writes `sweep.json`.
 
-    PYTHONPATH=harness python harness/tools/riser_sweep.py [--max-mm 80] [--setting ideal|paper|defaults]
-        [--drop 1.0] [--edge-clearance 0.01] [--swing-height 0.01] [--out out/riser_sweep]
+    PYTHONPATH=harness python harness/tools/riser_sweep.py [--min-mm 20] [--max-mm 80]
+        [--setting ideal|paper|defaults] [--drop 1.0] [--edge-clearance 0.01] [--swing-height 0.01]
+        [--no-forward-lift] [--crouch deep|paper] [--keep-going] [--out out/riser_sweep]
 
 Settings: `ideal` (default; the setting of harness/tests/test_gaits.py) = the daemon's robust
 gains (K_X 30) with the ground-truth base on ideal sensors; `paper` = the paper's gains (K_X 300),
 the ground-truth base, ideal sensors; `defaults` = the daemon's defaults (robust gains,
-kinematic-inertial estimator) on the plant's realistic sensors.
+kinematic-inertial estimator) on the plant's realistic sensors. Every walk gets a 5 s sample
+timeout (`[loop] sample_timeout_ms`): a plant stalled by a loaded machine is not a failure.
 The walk uses the edge clearance, the CoM drop per tread and the forward lift on steps up
-(`edge_clearance`, `tread_com_drop`, `forward_lift`);
-`--drop 0 --edge-clearance -1 --no-forward-lift` is the paper's swing and CoM height (the sweep
-before them). The
-reach and step-height limits are lifted (`[walk.limits]`) so that the walk, not the validation,
-shows what fails; the planned leg extension and the planned edge margins are printed beside it.
+(`edge_clearance`, `tread_com_drop`, `forward_lift`); `--drop 0 --edge-clearance -1
+--no-forward-lift` is the paper's swing and CoM height (the sweep before them). The reach,
+step-height, swing-height and CoM-offset limits are lifted (`[walk.limits]`) so that the walk,
+not the validation, shows what fails; the planned leg extension, swing height, CoM offset and
+edge margin are printed beside it.
 """
 import argparse
 import contextlib
