@@ -4,19 +4,21 @@ footstep list with riser r = 20, 30, … mm, walked in pybullet until one fails;
 riser with the first fault, the first joint at a position or torque limit (from the plant's
 log) and the limiting figures, and writes `sweep.json`.
 
-    PYTHONPATH=harness python harness/tools/riser_sweep.py [--max-mm 80] [--setting ideal|paper|defaults]
-        [--drop 1.0] [--edge-clearance 0.01] [--swing-height 0.01] [--out out/riser_sweep]
+    PYTHONPATH=harness python harness/tools/riser_sweep.py [--min-mm 20] [--max-mm 80]
+        [--setting ideal|paper|defaults] [--drop 1.0] [--edge-clearance 0.01] [--swing-height 0.01]
+        [--no-forward-lift] [--crouch deep|paper] [--keep-going] [--out out/riser_sweep]
 
 Settings: `ideal` (default; the setting of harness/tests/test_gaits.py) = the daemon's robust
 gains (K_X 30) with the ground-truth base on ideal sensors; `paper` = the paper's gains (K_X 300),
 the ground-truth base, ideal sensors; `defaults` = the daemon's defaults (robust gains,
-kinematic-inertial estimator) on the plant's realistic sensors.
+kinematic-inertial estimator) on the plant's realistic sensors. Every walk gets a 5 s sample
+timeout (`[loop] sample_timeout_ms`): a plant stalled by a loaded machine is not a failure.
 The walk uses the edge clearance, the CoM drop per tread and the forward lift on steps up
-(`edge_clearance`, `tread_com_drop`, `forward_lift`);
-`--drop 0 --edge-clearance -1 --no-forward-lift` is the paper's swing and CoM height (the sweep
-before them). The
-reach and step-height limits are lifted (`[walk.limits]`) so that the walk, not the validation,
-shows what fails; the planned leg extension and the planned edge margins are printed beside it.
+(`edge_clearance`, `tread_com_drop`, `forward_lift`); `--drop 0 --edge-clearance -1
+--no-forward-lift` is the paper's swing and CoM height (the sweep before them). The reach,
+step-height, swing-height and CoM-offset limits are lifted (`[walk.limits]`) so that the walk,
+not the validation, shows what fails; the planned leg extension, swing height, CoM offset and
+edge margin are printed beside it.
 """
 import argparse
 import contextlib
@@ -37,11 +39,11 @@ SETTINGS = {
 }
 
 
-def stairs_toml(riser, swing_height=0.010, edge_clearance=0.010, drop=1.0, forward_lift=True, step=0.07, box=0.10,
-                ahead=0.009, box_y=0.05, y=0.039, lift_limits=True):
+def stairs_toml(riser, swing_height=0.010, edge_clearance=0.010, drop=1.0, forward_lift=True, crouch="deep",
+                step=0.07, box=0.10, ahead=0.009, box_y=0.05, y=0.039, lift_limits=True):
     """The `[walk]` TOML of the paper's stairs layout with riser `riser` (m); `edge_clearance` < 0:
     none (the paper's swing)."""
-    out = ["[walk]", "t_step = 0.8", "t_ds = 0.2", f"swing_height = {swing_height}", "crouch = \"deep\""]
+    out = ["[walk]", "t_step = 0.8", "t_ds = 0.2", f"swing_height = {swing_height}", f"crouch = \"{crouch}\""]
     if edge_clearance >= 0:
         out.append(f"edge_clearance = {edge_clearance}")
     if drop > 0:
@@ -137,6 +139,7 @@ def main():
     ap.add_argument("--edge-clearance", type=float, default=0.010, help="m; < 0: none (the paper's swing)")
     ap.add_argument("--swing-height", type=float, default=0.010)
     ap.add_argument("--no-forward-lift", action="store_true", help="steps up with the paper's lift-across-lower")
+    ap.add_argument("--crouch", choices=("deep", "paper"), default="deep")
     ap.add_argument("--keep-going", action="store_true", help="do not stop at the first failing riser")
     ap.add_argument("--out", default=os.path.join(W.ROOT, "out", "riser_sweep"))
     a = ap.parse_args()
@@ -148,12 +151,14 @@ def main():
         os.makedirs(d, exist_ok=True)
         f = os.path.join(d, "walk.toml")
         with open(f, "w") as fh:
-            fh.write(stairs_toml(mm * 1e-3, a.swing_height, a.edge_clearance, a.drop, not a.no_forward_lift))
+            fh.write(stairs_toml(mm * 1e-3, a.swing_height, a.edge_clearance, a.drop, not a.no_forward_lift, a.crouch))
         plan = load_plan(f)
         steps = plan.raw["footsteps"]
+        # Lockstep: a plant stalled by a loaded machine is not the walk's failure.
+        extra = {**(setting["extra_config"] or {}), "loop": {"sample_timeout_ms": 5000}}
         with keep_plant_log():
             s = W.walk(f, d, plots=False, progress=False, build=False, control=setting["control"],
-                       sensors=setting["sensors"], extra_config=setting["extra_config"])
+                       sensors=setting["sensors"], extra_config=extra)
         log_path = os.path.join(d, "plant_log.npz")
         t_from = t_failure(s) - 0.5 if failed(s) else 0.1
         limits = first_limits(log_path, t_from) if os.path.exists(log_path) else {}
