@@ -83,3 +83,61 @@ fn identities_between_algorithms() {
     let nle0 = *rbd::nonlinear_effects(&m, &mut d);
     assert!((nle0 - g).amax() < 1e-12);
 }
+
+/// `placements` = `kinematics` at zero velocity: the same poses, zero velocities and biases, so
+/// the position-only algorithms (CRBA, frame Jacobians, gravity) give the same results after
+/// either; the quasi-velocity sole Jacobian written directly equals `J T⁻¹` formed from `J`.
+#[test]
+fn placements_are_kinematics_at_zero_velocity() {
+    let m = Hoap2Model::from_urdf_file(
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("models/hoap2.urdf"),
+    )
+    .unwrap();
+    let (mut d, mut p) = (Hoap2Data::new(&m), Hoap2Data::new(&m));
+    let s = RobotState::<HOAP2_NJ> {
+        r_base_w: DVec3::new(-0.2, 0.4, 0.22),
+        quat_base_w: DQuat::from_axis_angle(DVec3::new(0.5, -0.3, 1.0).normalize(), 0.8),
+        theta: SVector::from_fn(|k, _| 0.5 * (1.1 * k as f64).cos()),
+        v_base_w: DVec3::new(0.1, 0.2, -0.3),
+        omega_base_w: DVec3::new(0.4, -0.9, 0.2),
+        theta_dot: SVector::from_fn(|k, _| 1.5 * (0.8 * k as f64).sin()),
+    };
+    rbd::kinematics(&m, &mut d, &s);
+    rbd::placements(&m, &mut p, &s);
+    for (a, b) in d.bodies.iter().zip(p.bodies.iter()) {
+        assert_eq!(
+            (a.r_w, a.rot_w, a.axis_w, a.c_w),
+            (b.r_w, b.rot_w, b.axis_w, b.c_w)
+        );
+        assert_eq!(a.inertia_w, b.inertia_w);
+        assert_eq!((b.v_w, b.omega_w), (DVec3::ZERO, DVec3::ZERO));
+        assert_eq!((b.a_bias_w, b.alpha_bias_w), (DVec3::ZERO, DVec3::ZERO));
+    }
+    assert_eq!(p.qd, SVector::<f64, NV>::zeros());
+    assert!(d.qd.norm() > 1.0);
+    rbd::crba(&m, &mut d);
+    rbd::crba(&m, &mut p);
+    assert_eq!(d.mass_matrix, p.mass_matrix);
+    assert_eq!(*rbd::gravity(&m, &mut d), *rbd::gravity(&m, &mut p));
+    let f = m.frame_id("l_sole").unwrap();
+    let (mut jd, mut jp) = (
+        SMatrix::<f64, 6, NV>::zeros(),
+        SMatrix::<f64, 6, NV>::zeros(),
+    );
+    rbd::frame_jacobian(&m, &d, f, &mut jd);
+    rbd::frame_jacobian(&m, &p, f, &mut jp);
+    assert_eq!(jd, jp);
+    // At zero velocity NLE is gravity.
+    assert!((*rbd::nonlinear_effects(&m, &mut p) - p.g).amax() < 1e-12);
+    // Ĵ written directly = J T⁻¹ by the block maps.
+    rbd::centroidal(&m, &mut d);
+    let mut j_hat = SMatrix::<f64, 6, NV>::zeros();
+    rbd::frame_jacobian_centroidal(&m, &d, f, &mut j_hat);
+    let mut j_ref = SMatrix::<f64, 6, NV>::zeros();
+    rbd::jacobian_centroidal(&d, &jd, &mut j_ref);
+    assert!((j_hat - j_ref).amax() < 1e-15, "{}", (j_hat - j_ref).amax());
+    assert!(
+        j_hat.fixed_view::<3, 8>(3, 6 + 12).amax() == 0.0,
+        "no arm columns"
+    );
+}

@@ -634,6 +634,35 @@ fn run_kernels(
         },
         alone
     );
+    // Like for like with Pinocchio's position-only calls: our placement pass (`placements`,
+    // kinematics at zero velocity) + the kernel, from q.
+    rows.push(json!({
+        "name": "placements",
+        "peer": "fk_q",
+        "note": "from q: poses, axes, CoM positions and world inertias (velocities zero); Pinocchio forwardKinematics(q): joint placements",
+        "alone": Value::Null,
+        "from_state": time_calls("placements", n, reps, w, |i| rbd::placements(model, &mut d, black_box(&st[i].state))),
+    }));
+    let fj4 = time_calls("placements + frame_jacobian x4", n, reps, w, |i| {
+        rbd::placements(model, &mut d, black_box(&st[i].state));
+        for (f, j) in fid.iter().zip(js.iter_mut()) {
+            rbd::frame_jacobian(model, &d, *f, j);
+        }
+        black_box(&js);
+    });
+    rows.push(
+        json!({"name": "frame_jacobian x4 from q", "peer": "frame_jacobians_4",
+        "note": "from q, the same inputs and work as Pinocchio's: placements + 4 frame Jacobians",
+        "alone": Value::Null, "from_state": fj4}),
+    );
+    let crba_q = time_calls("placements + crba", n, reps, w, |i| {
+        rbd::placements(model, &mut d, black_box(&st[i].state));
+        rbd::crba(model, &mut d);
+        black_box(&d.mass_matrix);
+    });
+    rows.push(json!({"name": "crba from q", "peer": "crba",
+        "note": "from q, the same inputs as Pinocchio's crba(q): placements + crba (ours fills the full symmetric M)",
+        "alone": Value::Null, "from_state": crba_q}));
     kernel!(
         "rnea",
         "rnea",

@@ -169,7 +169,12 @@ impl<const R1: usize, const NV: usize> PrioritizedIk<R1, NV> {
             return Err(StageError::Factorization(Stage::IkTask1));
         }
         debug_assert!(
-            t1.a_m.fixed_rows::<3>(0).iter().filter(|x| **x != 0.0).count() <= 3,
+            t1.a_m
+                .fixed_rows::<3>(0)
+                .iter()
+                .filter(|x| **x != 0.0)
+                .count()
+                <= 3,
             "A_M's linear rows must be [M E, 0, 0]"
         );
         // Aᵀ of C in the first R1 − 3 columns of the workspace (entries 0..3 = B, not factored).

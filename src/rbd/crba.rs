@@ -37,15 +37,25 @@ pub(crate) fn composite_inertias<const NJ: usize, const NV: usize>(
     }
 }
 
-/// Momentum `(h, L about r_B)` of subtree `k` moving with unit rate of joint `k`.
+/// Unit twist `(v_0, s)` of joint `k` at `r_B`: `v_0 = −s × (r_k − r_B)` is the velocity of the
+/// point `r_B` under unit rotation about the joint axis.
 #[inline]
-pub(crate) fn joint_momentum(c: &Composite, b: &BodyState, r_base_w: DVec3) -> (DVec3, DVec3) {
-    let s = b.axis_w;
-    let p = b.r_w - r_base_w;
-    let v0 = -s.cross(p); // velocity of the point r_B under rotation s about r_k
+fn unit_twist(b: &BodyState, r_base_w: DVec3) -> (DVec3, DVec3) {
+    (-b.axis_w.cross(b.r_w - r_base_w), b.axis_w)
+}
+
+/// Momentum `(h, L about r_B)` of a subtree `c` moving with the twist `(v0, s)` at `r_B`.
+#[inline]
+fn twist_momentum(c: &Composite, (v0, s): (DVec3, DVec3)) -> (DVec3, DVec3) {
     let h = v0 * c.mass + s.cross(c.m_d);
     let l0 = c.j_o * s + c.m_d.cross(v0);
     (h, l0)
+}
+
+/// Momentum `(h, L about r_B)` of subtree `k` moving with unit rate of joint `k`.
+#[inline]
+pub(crate) fn joint_momentum(c: &Composite, b: &BodyState, r_base_w: DVec3) -> (DVec3, DVec3) {
+    twist_momentum(c, unit_twist(b, r_base_w))
 }
 
 /// Mass matrix `M(q)` (usual coordinates) into `data.mass_matrix`. Column of joint `k`:
@@ -85,10 +95,10 @@ pub fn crba<const NJ: usize, const NV: usize>(model: &Model<NJ>, data: &mut Data
     // Unit twists (v_i, s_i) at r_B of every joint.
     let mut twist = [(DVec3::ZERO, DVec3::ZERO); NJ];
     for (t, b) in twist.iter_mut().zip(bodies.iter()) {
-        *t = (-b.axis_w.cross(b.r_w - rb), b.axis_w);
+        *t = unit_twist(b, rb);
     }
     for k in 0..NJ {
-        let (h, l0) = joint_momentum(&composite[k], &bodies[k], rb);
+        let (h, l0) = twist_momentum(&composite[k], twist[k]);
         let col = 6 + k;
         let base_rows = [h.x, h.y, h.z, l0.x, l0.y, l0.z];
         s[NV * col..NV * col + 6].copy_from_slice(&base_rows);

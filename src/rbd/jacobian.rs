@@ -18,7 +18,7 @@ pub fn frame_jacobian<const NJ: usize, const NV: usize>(
     *j = SMatrix::zeros();
     let d = p - data.base.r_w;
     let s = j.as_mut_slice(); // column-major: column c = s[6c..6c + 6]
-    // [E; 0] and [−[d]×; E].
+                              // [E; 0] and [−[d]×; E].
     s[0] = 1.0;
     s[7] = 1.0;
     s[14] = 1.0;

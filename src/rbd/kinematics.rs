@@ -14,25 +14,56 @@ pub fn kinematics<const NJ: usize, const NV: usize>(
     data: &mut Data<NJ, NV>,
     state: &RobotState<NJ>,
 ) {
+    forward::<true, NJ, NV>(model, data, state);
+}
+
+/// [`kinematics`] at zero velocity, from the positions of `state` only (its velocities are not
+/// read): poses, axes, CoM positions and world inertias; velocities, bias accelerations and
+/// `data.qd` zero. What a position-only algorithm needs (e.g. [`super::crba`],
+/// [`super::frame_jacobian`]), the work of a placement pass such as Pinocchio's
+/// `forwardKinematics(q)`.
+pub fn placements<const NJ: usize, const NV: usize>(
+    model: &Model<NJ>,
+    data: &mut Data<NJ, NV>,
+    state: &RobotState<NJ>,
+) {
+    forward::<false, NJ, NV>(model, data, state);
+}
+
+/// The forward pass; `VEL = false` skips the velocity and acceleration terms (all zero).
+#[inline(always)]
+fn forward<const VEL: bool, const NJ: usize, const NV: usize>(
+    model: &Model<NJ>,
+    data: &mut Data<NJ, NV>,
+    state: &RobotState<NJ>,
+) {
     let rot_b = DMat3::from_quat(state.quat_base_w.normalize());
+    let (v_b, omega_b) = if VEL {
+        (state.v_base_w, state.omega_base_w)
+    } else {
+        (DVec3::ZERO, DVec3::ZERO)
+    };
     data.base = BodyState {
         r_w: state.r_base_w,
         rot_w: rot_b,
         axis_w: DVec3::ZERO,
         c_w: state.r_base_w + rot_b * model.base.com_b,
         inertia_w: rot_b * model.base.inertia_com_b * rot_b.transpose(),
-        v_w: state.v_base_w,
-        omega_w: state.omega_base_w,
+        v_w: v_b,
+        omega_w: omega_b,
         a_bias_w: DVec3::ZERO,
         alpha_bias_w: DVec3::ZERO,
     };
-    data.qd = state.qd::<NV>();
+    data.qd = if VEL {
+        state.qd::<NV>()
+    } else {
+        SVector::zeros()
+    };
     data.composite_valid = false;
     for &k in &model.topo {
         let body = &model.bodies[k];
         let p = *data.body(body.parent);
         let theta = state.theta[k];
-        let theta_dot = state.theta_dot[k];
         let rot_j = if body.origin_rotation == DMat3::IDENTITY {
             p.rot_w
         } else {
@@ -40,18 +71,28 @@ pub fn kinematics<const NJ: usize, const NV: usize>(
         };
         let (rot_w, axis_w) = joint_rotation(rot_j, body.axis, theta);
         let r_w = p.r_w + p.rot_w * body.origin_translation;
-        let d = r_w - p.r_w;
-        let s_dot = axis_w * theta_dot;
+        let (v_w, omega_w, a_bias_w, alpha_bias_w) = if VEL {
+            let d = r_w - p.r_w;
+            let s_dot = axis_w * state.theta_dot[k];
+            (
+                p.v_w + p.omega_w.cross(d),
+                p.omega_w + s_dot,
+                p.a_bias_w + p.alpha_bias_w.cross(d) + p.omega_w.cross(p.omega_w.cross(d)),
+                p.alpha_bias_w + p.omega_w.cross(s_dot),
+            )
+        } else {
+            (DVec3::ZERO, DVec3::ZERO, DVec3::ZERO, DVec3::ZERO)
+        };
         data.bodies[k] = BodyState {
             r_w,
             rot_w,
             axis_w,
             c_w: r_w + rot_w * body.inertia.com_b,
             inertia_w: rot_w * body.inertia.inertia_com_b * rot_w.transpose(),
-            v_w: p.v_w + p.omega_w.cross(d),
-            omega_w: p.omega_w + s_dot,
-            a_bias_w: p.a_bias_w + p.alpha_bias_w.cross(d) + p.omega_w.cross(p.omega_w.cross(d)),
-            alpha_bias_w: p.alpha_bias_w + p.omega_w.cross(s_dot),
+            v_w,
+            omega_w,
+            a_bias_w,
+            alpha_bias_w,
         };
     }
 }

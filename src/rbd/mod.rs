@@ -7,6 +7,8 @@
 //! Call order per tick (each function documents what it reads):
 //! 1. [`kinematics`] — poses, velocities, bias accelerations (`qdd = 0`) of every body. Everything
 //!    else reads its results, so call it first with the current state.
+//!    [`placements`] is the same at zero velocity from the positions only (enough for
+//!    [`crba`], [`frame_jacobian`], [`frame_placement`], [`gravity`]).
 //! 2. Then in any order: [`frame_placement`], [`frame_velocity`], [`frame_jacobian`],
 //!    [`frame_bias_acceleration`], [`crba`], [`rnea`], [`nonlinear_effects`], [`gravity`],
 //!    [`com`], [`com_jacobian`] (after `com`), [`centroidal`] (computes the CoM itself).
@@ -39,12 +41,11 @@ pub use centroidal::{centroidal, Centroidal};
 pub use com::{com, com_jacobian};
 pub use crba::crba;
 pub use jacobian::{frame_bias_acceleration, frame_jacobian};
-pub use kinematics::{frame_placement, frame_velocity, kinematics};
+pub use kinematics::{frame_placement, frame_velocity, kinematics, placements};
 pub use quasi::{
     bias_to_quasi, frame_bias_centroidal, frame_jacobian_centroidal, jacobian_centroidal,
-    jacobian_to_quasi, mass_matrix_centroidal,
-    qdd_quasi_from_usual, qdd_usual_from_quasi, quasi_from_usual, t_inv_mul, t_mul,
-    usual_from_quasi,
+    jacobian_to_quasi, mass_matrix_centroidal, qdd_quasi_from_usual, qdd_usual_from_quasi,
+    quasi_from_usual, t_inv_mul, t_mul, usual_from_quasi,
 };
 pub use rnea::{gravity, nonlinear_effects, rnea};
 
