@@ -36,6 +36,10 @@ fn bench(c: &mut Criterion) {
     c.bench_function("kinematics (FK + velocities + bias accelerations)", |b| {
         b.iter(|| rbd::kinematics(&model, &mut data, black_box(&state)))
     });
+    c.bench_function("placements (poses only, from q)", |b| {
+        b.iter(|| rbd::placements(&model, &mut data, black_box(&state)))
+    });
+    rbd::kinematics(&model, &mut data, &state); // the velocities back for the benches below
     let mut js = [SMatrix::<f64, 6, NV>::zeros(); 4];
     c.bench_function("frame_jacobian x4", |b| {
         b.iter(|| {
@@ -65,6 +69,15 @@ fn bench(c: &mut Criterion) {
     });
     c.bench_function("centroidal", |b| {
         b.iter(|| rbd::centroidal(&model, &mut data))
+    });
+    let mut j_hat = SMatrix::<f64, 6, NV>::zeros();
+    c.bench_function("frame_jacobian_centroidal x2 (the soles' Ĵ)", |b| {
+        b.iter(|| {
+            for f in &frames[..2] {
+                rbd::frame_jacobian_centroidal(&model, &data, *f, &mut j_hat);
+                black_box(&j_hat);
+            }
+        })
     });
     let mut mm = SMatrix::<f64, NV, NV>::zeros();
     c.bench_function("mass_matrix_centroidal", |b| {
