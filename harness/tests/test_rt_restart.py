@@ -16,9 +16,10 @@ from dcmwalk_harness import ipc_types as T
 from dcmwalk_harness.fake_plant import Child, daemon_binary
 
 PY = sys.executable
-# Death detection is not under test here: a 5 s sample timeout keeps a plant that a loaded
-# machine descheduled for > 100 ms (seen here beside parallel builds) from ending the walk.
-SLOW_OK = ("--sample-timeout-ms", "5000")
+# Death detection is not under test here: a 30 s sample timeout keeps a plant that a loaded
+# machine descheduled (seen here beside parallel builds: > 1 s) from ending the walk, and lets a
+# stalled daemon wait out the plant's hold, paced in real time but slower on a loaded machine.
+SLOW_OK = ("--sample-timeout-ms", "30000")
 # the hold is paced in real time: a loaded machine needs more than the 2 s default between the
 # offer and the new daemon's answer (its start-up beside parallel builds)
 HOLD = ("--peer-timeout", "10")
