@@ -653,7 +653,7 @@ fn check_config(cfg: &ControlConfig) -> Result<(), SetupError> {
 pub const WALK_MAX_SOLE_DZ_M: f64 = 1e-3;
 /// Largest height difference of the two soles at setup for standing [m]. Standing takes each
 /// sole's measured pose (position and yaw) as its foot reference, so soles a few mm apart (a
-/// restart in a later double support of a walk: 2–4 mm, docs/daemon.md "Restart") are stood
+/// hand-over from a robot not quite at rest on both feet: docs/daemon.md "Restart") are stood
 /// from as they are; more means one foot is off the ground (single support) and is refused.
 pub const STAND_MAX_SOLE_DZ_M: f64 = 6e-3;
 

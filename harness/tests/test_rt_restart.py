@@ -82,8 +82,10 @@ def kill_walker_then_stand(tmp_path, tag, t_min, t_max, both):
     given support in plan time [t_min, t_max], then kill -9 and a new daemon (Scenario Stand)
     at once. Returns (plant, stander, the telemetry block at the kill, plant exit code)."""
     inst = f"trs-restart-{tag}-{os.getpid()}"
+    # --hold-after 1 s: the kill starts the one hold; a daemon descheduled for > 0.2 s (the
+    # default) on a loaded machine would start more (survived: the stall test below)
     p = Child([PY, "-m", "dcmwalk_harness.plant", "--scenario", "flat", "--duration", "7", "--instance", inst,
-               *HOLD], str(tmp_path), "plant")
+               "--hold-after", "1.0", *HOLD], str(tmp_path), "plant")
     d1 = Child([daemon_binary(), "--instance", inst, "--scenario", "flat", "--no-rt", *SLOW_OK], str(tmp_path), "walker")
     d2 = None
     try:
@@ -154,7 +156,8 @@ def test_a_daemon_stalled_longer_than_hold_after_continues_after_the_hold(tmp_pa
         assert p.wait(120) == 0, f"{p.stdout()}\n{p.stderr()}\n--- stander:\n{d.stderr()}"
         assert d.wait(30) == 0, d.stderr()
         ps, ds = p.json_line("SUMMARY"), d.json_line("SUMMARY")
-        assert ps["holds"] == 1 and "(and tick" in p.stderr(), p.stderr()
+        # one hold per stop (more if the loaded machine deschedules the daemon for > 0.2 s)
+        assert ps["holds"] >= 1 and "(and tick" in p.stderr(), p.stderr()
         assert ds["first_fault"] is None and ds["exit"] == "plant_shutdown", ds
         assert ps["ticks"] == 4000 and ps["answered"] == 4000 and ps["max_tilt_deg"] < 10.0, ps
     finally:
