@@ -74,6 +74,13 @@ fn an_unsupported_count_is_refused_listing_the_supported_ones() {
         msg.contains("3 revolute joints") && msg.contains("[6, 20, 25, 29, 32]"),
         "{msg}"
     );
+    // A subset (code that compiles only for some sizes) names its own sizes.
+    assert_eq!(
+        dispatch_joint_count!(in [20 26] [29 35]; 29, sizes()).unwrap(),
+        (29, 35)
+    );
+    let e = dispatch_joint_count!(in [20 26] [29 35]; 6, sizes()).unwrap_err();
+    assert!(e.to_string().contains("[20, 29]"), "{e}");
     // The joint count of a malformed file is the loader's error, not a count.
     assert!(matches!(
         urdf_joint_count("<robot"),

@@ -28,7 +28,7 @@ mod telemetry;
 use clap::Parser;
 use config::{Config, LoopMode};
 use dcmwalk::controller::{Controller, ControllerConfig, Scenario};
-use dcmwalk::model::{Model, HOAP2_NV};
+use dcmwalk::model::{Model, ModelError, HOAP2_NV};
 use dcmwalk::plan::WalkConfig;
 use dcmwalk_ipc::lockstep::Outbox;
 use dcmwalk_ipc::{
@@ -258,6 +258,15 @@ fn main() -> ExitCode {
     };
     let model = match Model::<NJ>::from_urdf_file(&cfg.model.urdf) {
         Ok(m) => m,
+        // Other robots load in the tools, not here (docs/robots.md).
+        Err(e @ ModelError::JointCount { .. }) => {
+            let why = format!(
+                "{}: {e}: dcmwalkd runs {NJ} joints, the size of its IPC blocks \
+                 (ipc/src/blocks.rs); other robots: docs/robots.md",
+                cfg.model.urdf.display()
+            );
+            return fail(why, EXIT_SETUP);
+        }
         Err(e) => return fail(format!("{}: {e}", cfg.model.urdf.display()), EXIT_SETUP),
     };
     // The walk checked at load, for the nominal stance (the controller re-resolves it against
