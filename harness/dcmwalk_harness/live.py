@@ -27,8 +27,9 @@ from . import ipc_types as T
 VEC3 = {"type": "object", "properties": {k: {"type": ["number", "null"]} for k in "xyz"}}
 WRENCH_KEYS = ("fx", "fy", "fz", "mx", "my", "mz")
 WRENCH = {"type": "object", "properties": {k: {"type": ["number", "null"]} for k in WRENCH_KEYS}}
-VECTOR_FIELDS = ("r_dcm_w", "r_dcm_des_w", "r_vrp_des_w", "r_vrp_ref_w", "r_com_w")
-WRENCH_FIELDS = ("wrench_r_sole_w", "wrench_l_sole_w", "base_residual")
+# Vector and wrench fields by their ctypes type, so fields added to the block are typed too.
+VECTOR_FIELDS = tuple(n for n, t in T.TelemetryBlock._fields_ if t is T.Vec3)
+WRENCH_FIELDS = tuple(n for n, t in T.TelemetryBlock._fields_ if t is T.Wrench)
 SCALAR_FIELDS = ("seq", "t", "status", "support", "step", "mode", "cop_margin_r", "cop_margin_l", "friction_r",
                  "friction_l", "compute_ns")
 
