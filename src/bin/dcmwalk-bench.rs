@@ -272,18 +272,25 @@ struct Samples {
     stage: [Vec<u64>; 6],
 }
 
+impl Samples {
+    /// Empty sample vectors with room for `n_ticks` (the stage vectors stay empty).
+    fn with_capacity(n_ticks: usize) -> Self {
+        Samples {
+            total: Vec::with_capacity(n_ticks),
+            support: Vec::with_capacity(n_ticks),
+            scenario: Vec::with_capacity(n_ticks),
+            ..Default::default()
+        }
+    }
+}
+
 fn replay(
     model: &Model<NJ>,
     recs: &[Recording],
     n_ticks: usize,
     staged: bool,
 ) -> Result<Samples, String> {
-    let mut out = Samples {
-        total: Vec::with_capacity(n_ticks),
-        support: Vec::with_capacity(n_ticks),
-        scenario: Vec::with_capacity(n_ticks),
-        ..Default::default()
-    };
+    let mut out = Samples::with_capacity(n_ticks);
     if staged {
         for v in out.stage.iter_mut() {
             v.reserve(n_ticks);
@@ -371,12 +378,7 @@ fn replay_estimated(
     meas: &[Vec<Measurements<NJ>>],
     n_ticks: usize,
 ) -> Result<Samples, String> {
-    let mut out = Samples {
-        total: Vec::with_capacity(n_ticks),
-        support: Vec::with_capacity(n_ticks),
-        scenario: Vec::with_capacity(n_ticks),
-        ..Default::default()
-    };
+    let mut out = Samples::with_capacity(n_ticks);
     let mut est = EstimatorState::new(model, EstimatorConfig::default())
         .map_err(|e| format!("estimator setup: {e}"))?;
     'passes: loop {
