@@ -992,6 +992,12 @@ impl<const NJ: usize, const NV: usize> Controller<NJ, NV> {
         self.steering.status()
     }
 
+    /// The report's footstep as an index into [`Self::current_plan`]'s footsteps
+    /// ([`TickReport::step`] counts across re-plans).
+    pub fn plan_step(&self) -> usize {
+        self.report.step.saturating_sub(self.steering.step_base())
+    }
+
     /// The plan the tick samples (the setup plan, or the last re-planned one).
     pub fn current_plan(&self) -> &Plan {
         &self.plan

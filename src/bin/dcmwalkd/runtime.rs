@@ -268,11 +268,10 @@ impl Runtime {
                     }
                 }
             }
-            let r = self.controller.report();
-            let (support, sole_z) = (
-                r.support,
-                planned_sole_heights(self.controller.plan(), r.step),
-            );
+            // Tread heights of the plan the tick samples (after a re-plan: the new one, and the
+            // footstep index within it).
+            let support = self.controller.report().support;
+            let sole_z = planned_sole_heights(self.controller.plan(), self.controller.plan_step());
             // The measured normal forces, for the landing rule (`control.gains.landing`).
             let (f_r, f_l) = (s.wrench_r_sole_w.fm[2], s.wrench_l_sole_w.fm[2]);
             self.controller.set_foot_forces(f_r, f_l);
