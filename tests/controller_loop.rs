@@ -213,3 +213,73 @@ fn non_finite_state_gives_an_error_status_not_a_panic() {
     assert!(c.tick(0.002, &s0).is_ok());
     assert!(c.report().tau.iter().all(|x| x.is_finite()));
 }
+
+/// After a re-plan `TickReport::step` counts across plans and `Controller::plan_step` indexes
+/// the current plan (the daemon takes the estimator's tread heights with it): an override in
+/// the first swing of the flat walk, in closed loop with the model plant; at every touch-down
+/// after the swap, the footstep `plan_step` names is the commanded one the sole landed on.
+#[test]
+fn plan_step_indexes_the_current_plan_after_a_replan() {
+    use dcmwalk::plan::replan::{StepCommand, StepMode};
+    use dcmwalk::plan::{Footstep, Side};
+    let (mut c, mut s) = controller(Scenario::Flat, (-30.0, 60.0, -30.0));
+    let model = hoap2();
+    let (r_sole, l_sole) = (
+        model.frame_id("r_sole").unwrap(),
+        model.frame_id("l_sole").unwrap(),
+    );
+    let mut plant = ModelPlant::new(&model);
+    let old = c.plan().unwrap().footsteps().to_vec();
+    // After footstep 1 (left) lands: right short, left short, right beside.
+    let step = |side: Side, x: f64| Footstep {
+        side,
+        r_sole_w: nalgebra::Vector3::new(x, old[0].r_sole_w.y * side.sign(), 0.0),
+        yaw: 0.0,
+    };
+    let x0 = old[0].r_sole_w.x;
+    let mut cmd = StepCommand::new(1, StepMode::Override);
+    cmd.push(step(Side::Right, x0 + 0.03));
+    cmd.push(step(Side::Left, x0 + 0.06));
+    cmd.push(step(Side::Right, x0 + 0.06));
+    let dt = 1e-3;
+    let (mut prev, mut checked, mut sent) = (Support::Both, 0, false);
+    for k in 0..6000 {
+        let t = k as f64 * dt;
+        if !sent && t >= 1.3 {
+            c.steer(t, &cmd);
+            sent = true;
+        }
+        c.tick(t, &s)
+            .unwrap_or_else(|e| panic!("tick at t = {t}: {e}"));
+        let r = *c.report();
+        if r.support == Support::Both
+            && prev != Support::Both
+            && c.plan_step() > 0
+            && r.step > c.plan_step()
+        {
+            let f = c.current_plan().footsteps()[c.plan_step() - 1];
+            let sole = if prev == Support::Right {
+                r.r_sole_left_w
+            } else {
+                r.r_sole_right_w
+            };
+            assert!(
+                (sole - f.r_sole_w).norm() < 1e-3,
+                "touch-down {} at t = {t}: sole {sole} vs footstep {}",
+                r.step,
+                f.r_sole_w
+            );
+            assert_eq!(f, cmd.footsteps[checked], "touch-down {}", r.step);
+            checked += 1;
+        }
+        prev = r.support;
+        let contacts: &[_] = match r.support {
+            Support::Both => &[r_sole, l_sole],
+            Support::Right => &[r_sole],
+            Support::Left => &[l_sole],
+        };
+        let qdd = plant.qdd(&model, &s, &r.tau, contacts).expect("KKT");
+        integrate(&mut s, &qdd, dt);
+    }
+    assert_eq!(checked, 3, "every commanded footstep landed");
+}
