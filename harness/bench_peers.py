@@ -6,7 +6,9 @@ Subcommands (each idempotent; run from anywhere, paths are relative to the repos
   build        install harness/requirements.txt into the venv (if needed), compile benches/peers/
   pin-kernels  Pinocchio C++ kernel timings → out/bench/pinocchio_kernels.json
   qp           QP whole-body controller timings (C++, plus the Python reference) → out/bench/qp_wbc.json
-  all          the four above in order
+  pin-robots   Pinocchio C++ rigid-body sequence per robot description (models/*.toml)
+               → out/bench/pinocchio_robots.json (beside dcmwalk-bench-robots' robots.json)
+  all          gen-states, build, pin-kernels, qp in order
 The venv is $VIRTUAL_ENV, else the running interpreter's. Exit status is non-zero only when
 nothing could be measured (a missing dependency, a failed build or run).
 """
@@ -26,7 +28,7 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT / "harness"))
 
 try:
-    from dcmwalk_harness import bench_states  # noqa: E402
+    from dcmwalk_harness import bench_states, robot  # noqa: E402
 except ModuleNotFoundError as _e:
     print(f"bench_peers: cannot measure: missing Python package {_e.name} "
           "(run with the venv's Python, harness/requirements.txt)", file=sys.stderr)
@@ -37,7 +39,7 @@ STATES = OUT / "states.json"
 URDF = ROOT / "models" / "hoap2.urdf"
 BIN = OUT / "peers-bin"
 REQ_BENCH = ROOT / "harness" / "requirements.txt"
-KERNEL_REPS, QP_REPS, PY_REPS = 50000, 20000, 1000
+KERNEL_REPS, QP_REPS, PY_REPS, ROBOT_REPS = 50000, 20000, 1000, 20000
 
 
 class CannotMeasure(RuntimeError):
@@ -131,6 +133,54 @@ def cmd_pin_kernels(args) -> None:
     cmd_build(args)
     run_binary("pin_kernels", ["--out", str(OUT / "pinocchio_kernels.json"), "--reps", str(args.reps)])
     print(f"(figures in ns per call in {OUT / 'pinocchio_kernels.json'})")
+
+
+ROBOTS = ("hoap2",) + robot.OTHER_ROBOTS
+
+
+def robot_spec_line(name: str) -> str:
+    """One line of pin_robots' spec file: NAME URDF, then per foot FRAME PARENT X Y Z (PARENT "-" when
+    the URDF has the frame; else the description's `[[extra_frames]]` entry)."""
+    path = robot.description_path(name)
+    desc = robot.load(path)
+    extra = {f["name"]: f for f in desc.get("extra_frames", [])}
+    fields = [name, robot.urdf_path(path)]
+    for foot in desc["end_effectors"]["feet"]:
+        f = extra.get(foot)
+        if f is None:
+            fields += [foot, "-", "0", "0", "0"]
+            continue
+        if any(a != 0.0 for a in f["rpy_deg"]):
+            raise CannotMeasure(f"{path}: extra frame {foot}: rpy_deg {f['rpy_deg']} not supported by pin_robots "
+                                "(only translations)")
+        fields += [foot, f["parent"]] + [repr(float(x)) for x in f["xyz_m"]]
+    if any(" " in x for x in fields):
+        raise CannotMeasure(f"{path}: a path or name with a space: {fields}")
+    return " ".join(fields)
+
+
+def cmd_pin_robots(args) -> None:
+    cmd_build(args)
+    lines, skipped = [], []
+    for name in args.robots:
+        try:
+            lines.append(robot_spec_line(name))
+        except FileNotFoundError as e:  # example-robot-data not installed: the others still run
+            skipped.append(f"{name}: {e}")
+    for s in skipped:
+        print(f"pin-robots: skipped {s}", file=sys.stderr)
+    if not lines:
+        raise CannotMeasure("no robot description could be resolved")
+    spec = OUT / "pin_robots_spec.txt"
+    spec.parent.mkdir(parents=True, exist_ok=True)
+    spec.write_text("\n".join(lines) + "\n")
+    exe = BIN / "pin_robots"
+    if not exe.exists():
+        raise CannotMeasure(f"{exe} missing (run: harness/bench_peers.py build)")
+    out = OUT / "pinocchio_robots.json"
+    r = subprocess.run([str(exe), "--spec", str(spec), "--out", str(out), "--reps", str(args.reps)], cwd=ROOT)
+    if r.returncode != 0:
+        raise CannotMeasure(f"pin_robots failed (exit {r.returncode})")
 
 
 def stats_ns(name: str, ns: list[float]) -> dict:
@@ -244,6 +294,9 @@ def main(argv=None) -> int:
     sub.add_parser("build", help="install bench requirements, compile benches/peers").add_argument("--force", action="store_true")
     sub.add_parser("pin-kernels", help="Pinocchio C++ kernel timings")
     sub.add_parser("qp", help="QP whole-body controller timings")
+    pr = sub.add_parser("pin-robots", help="Pinocchio C++ rigid-body sequence per robot description")
+    pr.add_argument("--reps", type=int, default=ROBOT_REPS)
+    pr.add_argument("--robots", nargs="+", default=list(ROBOTS), help="description names (models/NAME.toml)")
     sub.choices["pin-kernels"].add_argument("--reps", type=int, default=KERNEL_REPS)
     sub.choices["qp"].add_argument("--reps", type=int, default=QP_REPS)
     sub.choices["qp"].add_argument("--py-reps", type=int, default=PY_REPS)
@@ -251,7 +304,8 @@ def main(argv=None) -> int:
     sub.choices["all"].add_argument("--qp-reps", type=int, default=QP_REPS)
     sub.choices["all"].add_argument("--py-reps", type=int, default=PY_REPS)
     args = p.parse_args(argv)
-    handlers = {"gen-states": cmd_gen_states, "build": cmd_build, "pin-kernels": cmd_pin_kernels, "qp": cmd_qp, "all": cmd_all}
+    handlers = {"gen-states": cmd_gen_states, "build": cmd_build, "pin-kernels": cmd_pin_kernels, "qp": cmd_qp, "pin-robots": cmd_pin_robots,
+                "all": cmd_all}
     try:
         handlers[args.cmd](args)
     except CannotMeasure as e:

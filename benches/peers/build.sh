@@ -58,11 +58,11 @@ if stale "$OUT/common.o" "$HERE/common.cpp" "$HERE/common.hpp"; then
   echo "== g++ common.o"
   "$CXX" "${CXXFLAGS[@]}" -c "$HERE/common.cpp" -o "$OUT/common.o"
 fi
-for prog in pin_kernels qp_wbc; do
+for prog in pin_kernels pin_robots qp_wbc; do
   if stale "$OUT/$prog" "$HERE/$prog.cpp" "$HERE/common.hpp" "$OUT/common.o"; then
     echo "== g++ $prog (about a minute)"
     "$CXX" "${CXXFLAGS[@]}" "$HERE/$prog.cpp" "$OUT/common.o" -o "$OUT/$prog" "${LDFLAGS[@]}"
   fi
 done
 echo "$FLAGS_NOW" > "$STAMP"
-echo "built: $OUT/pin_kernels $OUT/qp_wbc"
+echo "built: $OUT/pin_kernels $OUT/pin_robots $OUT/qp_wbc"

@@ -372,8 +372,20 @@ def section_ipc(ipc_text, lockstep: dict) -> list[str]:
     return lines
 
 
-def section_robots(doc) -> list[str]:
-    """Per-robot rows (dcmwalk-bench-robots, docs/robots.md): tick and rigid-body sequence."""
+def robot_rows(doc, pin_doc) -> list[dict]:
+    """One dict per robot of robots.json, with Pinocchio's rigid-body sequence (pinocchio_robots.json,
+    benches/peers/pin_robots.cpp) and the ratio Pinocchio ÷ ours of the medians (None when a side is missing)."""
+    pin = {r.get("robot"): r.get("rbd_sequence") for r in (pin_doc or {}).get("rows", [])}
+    out = []
+    for r in (doc or {}).get("rows", []):
+        seq, peer = r.get("rbd_sequence") or {}, pin.get(r.get("robot")) or {}
+        out.append({**r, "pin_sequence": peer or None, "ratio": ratio(us(peer), us(seq))})
+    return out
+
+
+def section_robots(doc, pin_doc=None) -> list[str]:
+    """Per-robot rows (dcmwalk-bench-robots, docs/robots.md): tick and rigid-body sequence, beside
+    Pinocchio's sequence per robot (benches/peers/pin_robots.cpp)."""
     lines = ["## Per robot (dcmwalk-bench-robots)", ""]
     if not doc:
         return lines + [f"Per-robot rows: {NM} (robots.json missing).", ""]
@@ -381,11 +393,13 @@ def section_robots(doc) -> list[str]:
         "Each robot description's crouch, the paper's flat walk recorded in closed loop with the model plant and "
         "replayed (as section 1); the rigid-body sequence of the dynamics stage (kinematics, CRBA, nonlinear "
         "effects, CoM and its Jacobian, centroidal, the feet's Jacobians and bias accelerations) on seeded random "
-        "states. Ours only: no Pinocchio peer per robot yet. µs:",
+        "states; Pinocchio's: the same quantities from its C++ calls (forwardKinematics with velocities, "
+        "computeJointJacobians, 2 × getFrameJacobian + getFrameClassicalAcceleration, crba, nonLinearEffects, "
+        "jacobianCenterOfMass, dccrba; benches/peers/pin_robots.cpp). Ratio = Pinocchio ÷ ours (> 1: ours faster). µs:",
         "",
     ]
     rows = []
-    for r in doc.get("rows", []):
+    for r in robot_rows(doc, pin_doc):
         rec = r.get("recorded") or {}
         if "tick" in r:
             done = "finished" if rec.get("plan_finished") else f"NOT finished ({rec.get('stopped')})"
@@ -395,9 +409,11 @@ def section_robots(doc) -> list[str]:
             note = f"tick not measured: {r.get('tick_not_measured')}"
         tick = r.get("tick") or {}
         seq = r.get("rbd_sequence") or {}
+        pin = r.get("pin_sequence")
         rows.append([r.get("robot", "?"), str(r.get("joints")), fmt(us(tick)), fmt(us(tick, "p99_ns")),
-                     fmt(us(seq)), fmt(us(seq, "p99_ns")), note])
-    lines += table(["robot", "joints", "tick p50", "tick p99", "rbd sequence p50", "rbd sequence p99", "walk"], rows)
+                     fmt(us(seq)), fmt(us(seq, "p99_ns")), fmt(us(pin)), fmt(r["ratio"]), note])
+    lines += table(["robot", "joints", "tick p50", "tick p99", "rbd sequence p50", "rbd sequence p99",
+                    "Pinocchio sequence p50", "ratio", "walk"], rows)
     return lines + [""]
 
 
@@ -442,7 +458,7 @@ def render(bench: Path) -> str:
     lines += section_kernels(rust, pin)
     lines += section_pipeline(tick, qp)
     lines += section_ipc(ipc_text, read_lockstep(bench))
-    lines += section_robots(load_json(bench / "robots.json"))
+    lines += section_robots(load_json(bench / "robots.json"), load_json(bench / "pinocchio_robots.json"))
     miss = missing(bench)
     lines += ["## Not measured", ""]
     lines += [f"- `{m}`: {NM}" for m in miss] if miss else ["Everything above was measured in this run."]

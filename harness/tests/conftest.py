@@ -15,7 +15,7 @@ import pytest
 
 ROOT = os.path.normpath(os.path.join(os.path.dirname(__file__), "..", ".."))
 PEERS_BIN = os.path.join(ROOT, "out", "bench", "peers-bin")
-PEERS = ("pin_kernels", "qp_wbc")
+PEERS = ("pin_kernels", "pin_robots", "qp_wbc")
 
 
 def _peers_built():

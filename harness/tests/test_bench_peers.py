@@ -272,3 +272,26 @@ def test_qp_solves_every_state_of_the_default_file(model):
             assert solver.results.info.status == proxsuite.proxqp.QPSolverOutput.PROXQP_SOLVED
             r = bench_qp.residuals(qp, x)
             assert max(r.values()) < 1e-6, r
+
+
+def test_pin_robots_times_each_robot_of_the_spec(peers_bin, tmp_path):
+    """pin_robots (the per-robot Pinocchio row of harness/bench): one row per spec line with the
+    model's nv; an added sole frame on a body; a malformed line is an error naming the line."""
+    spec, out = tmp_path / "spec.txt", tmp_path / "r.json"
+    # HOAP-2's soles are URDF frames ("-"); the second line adds them again as extra frames.
+    spec.write_text(f"hoap2 {URDF} r_sole - 0 0 0 l_sole - 0 0 0\n"
+                    f"hoap2x {URDF} rs r_foot 0 0 -0.02 ls l_foot 0 0 -0.02\n")
+    r = subprocess.run([str(peers_bin / "pin_robots"), "--spec", str(spec), "--out", str(out), "--reps", "20",
+                        "--warmup", "2"], capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    doc = json.loads(out.read_text())
+    assert [(row["robot"], row["nv"]) for row in doc["rows"]] == [("hoap2", 26), ("hoap2x", 26)]
+    assert all(row["rbd_sequence"]["samples"] == 20 for row in doc["rows"])
+    spec.write_text(f"hoap2 {URDF} r_sole - 0 0\n")
+    r = subprocess.run([str(peers_bin / "pin_robots"), "--spec", str(spec), "--out", str(out)],
+                       capture_output=True, text=True)
+    assert r.returncode == 1 and "spec.txt:1: expected 12 fields" in r.stderr, r.stderr
+    spec.write_text(f"hoap2 {URDF} r_sole no_such_link 0 0 0 l_sole - 0 0 0\n")
+    r = subprocess.run([str(peers_bin / "pin_robots"), "--spec", str(spec), "--out", str(out)],
+                       capture_output=True, text=True)
+    assert r.returncode == 1 and "parent body not in model: no_such_link" in r.stderr, r.stderr

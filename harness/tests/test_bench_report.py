@@ -149,3 +149,20 @@ def test_ratio_and_docs_copy():
     assert "\n## dcmwalk benchmarks\n" in once and "\n### 1. Tick\n" in once
     twice = br.with_report(once, "# other\n")
     assert twice.count(br.DOCS_MARKER) == 1 and "### 1. Tick" not in twice and "## other" in twice
+
+
+def test_robot_rows_put_pinocchio_beside_ours(tmp_path):
+    ours = {"rows": [
+        {"robot": "hoap2", "joints": 20, "rbd_sequence": stats("s", 4000), "tick": stats("t", 5000),
+         "recorded": {"steps": 8, "plan_finished": True, "base_travel_m": [0.3, 0, 0]}},
+        {"robot": "bolt", "joints": 6, "rbd_sequence": stats("s", 1000), "tick_not_measured": "IK rows"},
+    ]}
+    pin = {"rows": [{"robot": "hoap2", "nv": 26, "rbd_sequence": stats("p", 10000)}]}
+    rows = {r["robot"]: r for r in br.robot_rows(ours, pin)}
+    assert rows["hoap2"]["ratio"] == approx(2.5)  # Pinocchio 10 µs ÷ ours 4 µs
+    assert rows["bolt"]["ratio"] is None and rows["bolt"]["pin_sequence"] is None
+    text = "\n".join(br.section_robots(ours, pin))
+    assert "| hoap2 | 20 | 5.00 | 7.50 | 4.00 | 6.00 | 10.00 | 2.50 |" in text
+    assert "| bolt | 6 | not measured | not measured | 1.00 | 1.50 | not measured | not measured |" in text
+    # Without the peer's file every Pinocchio cell says so.
+    assert "| 4.00 | 6.00 | not measured | not measured |" in "\n".join(br.section_robots(ours, None))
