@@ -1,30 +1,120 @@
-//! `dcmwalkd` with another robot's URDF: the daemon runs the 20 joints of its IPC blocks, and a
-//! URDF with another joint count is refused at setup (exit 5) naming the counts, the reason and
-//! where other robots are described (docs/robots.md). No plant needed: the model loads first.
-use std::process::Command;
+//! `dcmwalkd` with other robots: the joint count of the URDF (`--urdf`) or of the robot
+//! description (`--robot`) picks the compiled instantiation at setup. No plant here: a supported
+//! robot gets through the model, the walk check and the iceoryx2 setup to the handshake and
+//! ends there with "no plant" (exit 4); an unsupported count is refused at setup (exit 5)
+//! naming the file and the supported counts; a description whose `package://` URDF is not
+//! found is refused naming the search path. The runs with a plant: `tests/daemon_robot_run.rs`.
+use std::process::{Command, Output};
 
-#[test]
-fn a_urdf_with_another_joint_count_is_refused_naming_why() {
-    let instance = format!("daemon-robots-{}", std::process::id());
-    let out = Command::new(env!("CARGO_BIN_EXE_dcmwalkd"))
+fn daemon(args: &[&str], tag: &str) -> Output {
+    let instance = format!("daemon-robots-{tag}-{}", std::process::id());
+    Command::new(env!("CARGO_BIN_EXE_dcmwalkd"))
+        .args(args)
         .args([
-            "--urdf",
-            "models/hoap2_25.urdf",
             "--instance",
             &instance,
             "--no-rt",
+            "--connect-timeout-ms",
+            "300",
         ])
         .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .env_remove("DCMWALK_PACKAGE_PATH")
         .output()
-        .expect("run dcmwalkd");
+        .expect("run dcmwalkd")
+}
+
+/// A floating base with a chain of three revolute joints (a joint count with no instantiation).
+fn three_joint_urdf() -> String {
+    let link = |name: &str| {
+        format!(
+            r#"<link name="{name}"><inertial><origin xyz="0 0 0"/><mass value="1.0"/>
+<inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/></inertial></link>"#
+        )
+    };
+    let joint = |k: usize, parent: &str, child: &str| {
+        format!(
+            r#"<joint name="j{k}" type="revolute"><parent link="{parent}"/><child link="{child}"/>
+<origin xyz="0 0 -0.1"/><axis xyz="0 1 0"/><limit lower="-1" upper="1" effort="10" velocity="5"/></joint>"#
+        )
+    };
+    format!(
+        r#"<robot name="three">{}{}{}{}{}{}{}</robot>"#,
+        link("base"),
+        link("a"),
+        link("b"),
+        link("c"),
+        joint(0, "base", "a"),
+        joint(1, "a", "b"),
+        joint(2, "b", "c"),
+    )
+}
+
+#[test]
+fn the_25_joint_urdf_is_set_up_until_the_handshake() {
+    let out = daemon(&["--urdf", "models/hoap2_25.urdf"], "h25");
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(4), "{err}");
+    assert!(err.contains("no plant within 300 ms"), "{err}");
+    assert!(err.contains("waiting for the plant"), "{err}");
+}
+
+#[test]
+fn an_unsupported_joint_count_is_refused_naming_the_supported_ones() {
+    let dir = std::env::temp_dir().join(format!("daemon-robots-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let urdf = dir.join("three.urdf");
+    std::fs::write(&urdf, three_joint_urdf()).unwrap();
+    let out = daemon(&["--urdf", urdf.to_str().unwrap()], "three");
+    let _ = std::fs::remove_dir_all(&dir);
     let err = String::from_utf8_lossy(&out.stderr);
     assert_eq!(out.status.code(), Some(5), "{err}");
     for needle in [
-        "models/hoap2_25.urdf",
-        "found 25, expected 20",
-        "ipc/src/blocks.rs",
-        "docs/robots.md",
+        "three.urdf",
+        "3 revolute joints",
+        // The daemon's sizes: the controller compiles for NV >= 18, not for Bolt's 6 joints.
+        "supported joint counts: [20, 25, 29, 32]",
     ] {
         assert!(err.contains(needle), "stderr lacks {needle:?}: {err}");
     }
+}
+
+#[test]
+fn a_description_without_its_package_directory_is_refused_naming_the_search() {
+    let out = daemon(&["--robot", "models/g1.toml"], "g1-nopkg");
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(5), "{err}");
+    for needle in [
+        "models/g1.toml",
+        "package://example-robot-data",
+        "--package-path",
+    ] {
+        assert!(err.contains(needle), "stderr lacks {needle:?}: {err}");
+    }
+}
+
+#[test]
+fn robot_and_urdf_together_are_refused_naming_both() {
+    let out = daemon(
+        &[
+            "--robot",
+            "models/g1.toml",
+            "--urdf",
+            "models/hoap2_25.urdf",
+        ],
+        "both",
+    );
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("model.urdf") && err.contains("model.robot"),
+        "{err}"
+    );
+}
+
+/// The HOAP-2 description gives the same robot as the default URDF: set up to the handshake.
+#[test]
+fn the_hoap2_description_is_set_up_until_the_handshake() {
+    let out = daemon(&["--robot", "models/hoap2.toml"], "hoap2-desc");
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(4), "{err}");
 }

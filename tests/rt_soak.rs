@@ -26,7 +26,7 @@ fn sensor_of(st: &RobotState<NJ>) -> SensorBlock {
         n_joints: NJ as u32,
         ..SensorBlock::default()
     };
-    s.q.v.copy_from_slice(st.theta.as_slice());
+    s.q.v[..NJ].copy_from_slice(st.theta.as_slice());
     s.gt_r_base_w.v = st.r_base_w.to_array();
     s.gt_quat_base_w.xyzw = [q.x, q.y, q.z, q.w];
     s.imu_quat_w.xyzw = [q.x, q.y, q.z, q.w];

@@ -34,7 +34,7 @@ FAULTS = {
     "inf_base": (1, "sensor field `gt_r_base_w` is NaN or infinite"),
     "qd_out_of_range": (2, "sensor field `qd` out of range"),
     "quat_norm": (2, "sensor field `gt_quat_base_w (norm)` out of range"),
-    "joint_count": (3, "n_joints = 25"),
+    "joint_count": (3, "sensor field `n_joints` = 25: the model has 20 joints"),
     "stale_seq": (4, "repeats or goes back"),
     "seq_gap": (5, "skips ticks"),
     "joint_limit": (6, "joint 3 at"),
@@ -127,8 +127,13 @@ class Script:
             return self.fail(f"daemon shut down instead of answering seq {seq}")
         if c.mode != mode or c.status != status:
             return self.fail(f"seq {seq}: mode {c.mode} status {c.status}, expected mode {mode} status {status}")
-        if kd is not None and any(abs(k - kd) > 1e-12 for k in c.kd.v):
+        n = self.good.n_joints
+        if c.n_joints != n:
+            return self.fail(f"seq {seq}: command n_joints {c.n_joints}, the plant's robot has {n}")
+        if kd is not None and any(abs(k - kd) > 1e-12 for k in T.joints(c.kd, n)):
             return self.fail(f"seq {seq}: kd {c.kd.v[0]}, expected {kd}")
+        if any(x != 0.0 for v in (c.tau, c.kd, c.kp, c.q_ref) for x in v.v[n:]):
+            return self.fail(f"seq {seq}: joint values past n_joints = {n} are not zero")
         return True
 
 

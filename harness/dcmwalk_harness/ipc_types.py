@@ -6,8 +6,13 @@ returns the versioned iceoryx2 type name, so a service only matches a peer with 
 import ctypes
 import os
 
+# Joint capacity of the blocks: each joint vector holds NJ_MAX values, the first `n_joints` valid
+# (the robot's joint count, URDF order), zeros after (ipc/src/blocks.rs).
+NJ_MAX = 32
+# HOAP-2's joint count, the default robot (callers that are not yet per-robot use it; a block's
+# valid count is its `n_joints`).
 NJ = 20
-LAYOUT_VERSION = 3
+LAYOUT_VERSION = 4
 
 SENSOR_FLAG_HELLO = 1
 SENSOR_FLAG_SHUTDOWN = 1 << 1
@@ -50,9 +55,24 @@ LAYOUT_FILE = os.path.normpath(os.path.join(os.path.dirname(__file__), "..", "..
 
 
 class JointVector(ctypes.Structure):
-    """NJ joint values (URDF joint order)."""
+    """NJ_MAX joint values (URDF joint order): the block's first `n_joints` valid, zeros after."""
 
-    _fields_ = [("v", ctypes.c_double * NJ)]
+    _fields_ = [("v", ctypes.c_double * NJ_MAX)]
+
+
+def set_joints(jv, values):
+    """Writes `values` (len <= NJ_MAX) into the head of JointVector `jv` and zeros after."""
+    values = [float(x) for x in values]
+    if len(values) > NJ_MAX:
+        raise ValueError(f"{len(values)} joint values, the blocks carry at most {NJ_MAX}")
+    jv.v[:] = values + [0.0] * (NJ_MAX - len(values))
+
+
+def joints(jv, n):
+    """The first `n` values of JointVector `jv` (a list)."""
+    if not 0 <= n <= NJ_MAX:
+        raise ValueError(f"n_joints = {n}, the blocks carry 0..{NJ_MAX}")
+    return jv.v[:n]
 
 
 class Vec3(ctypes.Structure):
@@ -100,7 +120,7 @@ class SensorBlock(ctypes.Structure):
 
     @staticmethod
     def type_name() -> str:
-        return "dcmwalk::SensorBlock::v3"
+        return "dcmwalk::SensorBlock::v4"
 
 
 class CommandBlock(ctypes.Structure):
@@ -121,7 +141,7 @@ class CommandBlock(ctypes.Structure):
 
     @staticmethod
     def type_name() -> str:
-        return "dcmwalk::CommandBlock::v3"
+        return "dcmwalk::CommandBlock::v4"
 
 
 class TelemetryBlock(ctypes.Structure):
@@ -161,7 +181,7 @@ class TelemetryBlock(ctypes.Structure):
 
     @staticmethod
     def type_name() -> str:
-        return "dcmwalk::TelemetryBlock::v3"
+        return "dcmwalk::TelemetryBlock::v4"
 
 
 class StepU32(ctypes.Structure):
@@ -196,7 +216,7 @@ class StepCommandBlock(ctypes.Structure):
 
     @staticmethod
     def type_name() -> str:
-        return "dcmwalk::StepCommandBlock::v3"
+        return "dcmwalk::StepCommandBlock::v4"
 
 
 def service_names(instance: str = DEFAULT_INSTANCE) -> dict:
@@ -214,7 +234,7 @@ def service_names(instance: str = DEFAULT_INSTANCE) -> dict:
 
 
 _SCALAR = {ctypes.c_uint32: "u32", ctypes.c_uint64: "u64", ctypes.c_double: "f64"}
-_ARRAY = {JointVector: f"f64[{NJ}]", Vec3: "f64[3]", Quat: "f64[4]", Wrench: "f64[6]",
+_ARRAY = {JointVector: f"f64[{NJ_MAX}]", Vec3: "f64[3]", Quat: "f64[4]", Wrench: "f64[6]",
           StepU32: f"u32[{STEPS_MAX}]", StepF64: f"f64[{STEPS_MAX}]"}
 
 

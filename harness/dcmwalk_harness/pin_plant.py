@@ -151,9 +151,9 @@ class PinPlant:
 def fill(s, plant, seq, t, flags):
     q, qd, r_b, quat, v_b, w_b = plant.state()
     rot = plant.pin.Quaternion(quat).toRotationMatrix()
-    s.seq, s.t_sim, s.flags, s.n_joints = seq, t, flags, T.NJ
-    s.q.v[:] = q.tolist()
-    s.qd.v[:] = qd.tolist()
+    s.seq, s.t_sim, s.flags, s.n_joints = seq, t, flags, len(q)
+    T.set_joints(s.q, q)
+    T.set_joints(s.qd, qd)
     s.imu_quat_w.xyzw[:] = quat.tolist()
     s.imu_omega_imu.v[:] = (rot.T @ w_b).tolist()
     s.wrench_r_sole_w.fm[:] = plant.wrench[0].tolist()
@@ -215,7 +215,7 @@ def run(args):
                 summary["exit"], summary["error"] = EXIT_PEER, f"controller did not answer seq {n}"
                 return summary
             summary["answered"] += 1
-            q = s.q.v[:]
+            q = T.joints(s.q, s.n_joints)
             a = plant.step(command_torques(c, np.array(q), qd))
             i = n - 1
             log["t"][i] = t

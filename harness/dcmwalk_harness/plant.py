@@ -388,10 +388,10 @@ class Sensing:
                                 "quat": quat_b, "wrench_r": wr, "wrench_l": wl})
         self.q_meas, self.qd_meas = m["q"], m["qd"]
         self.wrench_true = (wr, wl)
-        s.seq, s.t_sim, s.flags, s.n_joints = seq, t, flags, T.NJ
-        s.q.v[:] = m["q"].tolist()
-        s.qd.v[:] = m["qd"].tolist()
-        s.tau_meas.v[:] = list(tau_meas)
+        s.seq, s.t_sim, s.flags, s.n_joints = seq, t, flags, len(q)
+        T.set_joints(s.q, m["q"])
+        T.set_joints(s.qd, m["qd"])
+        T.set_joints(s.tau_meas, tau_meas)
         s.imu_quat_w.xyzw[:] = m["quat"].tolist()
         s.imu_omega_imu.v[:] = m["gyro"].tolist()
         s.imu_acc_imu.v[:] = m["acc"].tolist()
@@ -412,16 +412,18 @@ class Sensing:
 
 
 def command_torques(c, q, qd):
-    """Joint torques of a CommandBlock evaluated on the state (q, qd) the plant sent."""
-    tau = np.array(c.tau.v[:])
+    """Joint torques of a CommandBlock evaluated on the state (q, qd) the plant sent (its first
+    len(q) joint values)."""
+    n = len(q)
+    tau = np.array(T.joints(c.tau, n))
     if c.mode == T.MODE_TORQUE:
         return tau
-    kd = np.array(c.kd.v[:])
+    kd = np.array(T.joints(c.kd, n))
     if c.mode == T.MODE_DAMPING:
         return -kd * qd
     if c.mode == T.MODE_HOLD:
-        return tau + np.array(c.kp.v[:]) * (np.array(c.q_ref.v[:]) - q) - kd * qd
-    return np.zeros(T.NJ)
+        return tau + np.array(T.joints(c.kp, n)) * (np.array(T.joints(c.q_ref, n)) - q) - kd * qd
+    return np.zeros(n)
 
 
 def run(args) -> int:

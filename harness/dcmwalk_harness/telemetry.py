@@ -174,7 +174,7 @@ def csv_summary(d) -> dict:
         "cop_margin_min_mm": nanmin(np.fmin(d["cop_margin_r"], d["cop_margin_l"]) * 1e3),
         "friction_max": nanmax(np.fmax(d["friction_r"], d["friction_l"])),
         "base_residual_max": nanmax(d["base_residual"]),
-        "tau_max": float(np.max(np.abs(np.column_stack([d[f"tau_{j}"] for j in range(T.NJ)])))) if n else None,
+        "tau_max": float(np.max(np.abs(np.column_stack([d[k] for k in d if k.startswith("tau_")])))) if n else None,
         "compute_us_p50": float(np.percentile(c, 50)) if n else None,
         "compute_us_p99": float(np.percentile(c, 99)) if n else None,
         "compute_us_max": float(c.max()) if n else None,

@@ -191,7 +191,9 @@ def test_ideal_imu_is_base_axes_gyro_and_specific_force(sim):
     q, qd, _, R = sens.fill(s, 1, 0.0, 0, np.zeros(T.NJ), 0, 0)
     assert np.allclose(s.imu_omega_imu.v[:], R.T @ np.array([0.4, -1.0, 0.2]), atol=1e-12)
     assert np.allclose(s.imu_acc_imu.v[:], R.T @ np.array([0.0, 0.0, 9.81]), atol=1e-12)
-    assert np.allclose(s.imu_quat_w.xyzw[:], quat) and np.array_equal(np.array(s.q.v[:]), q)
+    assert np.allclose(s.imu_quat_w.xyzw[:], quat) and np.array_equal(np.array(T.joints(s.q, T.NJ)), q)
+    # IPC v4: the block says how many joint values are valid, the rest are zero.
+    assert s.n_joints == T.NJ and not any(s.q.v[T.NJ:]) and not any(s.qd.v[T.NJ:])
 
 
 def test_realistic_sensors_differ_from_the_truth_kept_in_gt(sim):
@@ -205,7 +207,7 @@ def test_realistic_sensors_differ_from_the_truth_kept_in_gt(sim):
     s = T.SensorBlock()
     q, _, r_b, _ = sens.fill(s, 1, 0.0, 0, np.zeros(T.NJ), 0, 0)
     res = 2 * math.pi / 65536
-    dq = np.array(s.q.v[:]) - q
+    dq = np.array(T.joints(s.q, s.n_joints)) - q
     assert np.all(np.abs(dq) < res / 2 + 5 * 2e-5) and np.any(dq != 0)
     assert not np.allclose(s.imu_omega_imu.v[:], 0.0, atol=1e-6)
     assert np.allclose(s.gt_r_base_w.v[:], r_b)

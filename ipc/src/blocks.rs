@@ -4,21 +4,25 @@
 //! wrenches `[f; m]` world-aligned, the environment on the robot, about the sole-frame origin).
 use iceoryx2::prelude::ZeroCopySend;
 
-/// Number of actuated joints the blocks carry (HOAP-2, 20-joint model, URDF order).
-pub const NJ: usize = 20;
+/// Joint capacity of the blocks: every joint vector holds `NJ_MAX` values, of which the first
+/// `n_joints` (the robot's joint count, URDF order) are valid and the rest zero. 32 covers every
+/// compiled joint count (`dispatch_joint_count!`: 6, 20, 25, 29, 32) and the 32 bits of
+/// `tau_sat_mask` / `qd_limit_mask`.
+pub const NJ_MAX: usize = 32;
 
-/// Version of the block layout. It is part of the type names (`...::v3`): a layout change
+/// Version of the block layout. It is part of the type names (`...::v4`): a layout change
 /// bumps it here, in the `type_name` attributes, in `ipc/layout.txt` and in the Python mirror.
-pub const LAYOUT_VERSION: u32 = 3;
+/// v4: joint vectors of `NJ_MAX` values with `n_joints` valid (v3: 20, HOAP-2 only).
+pub const LAYOUT_VERSION: u32 = 4;
 
 /// iceoryx2 type name of [`SensorBlock`] (must equal the `#[type_name]` attribute).
-pub const SENSOR_TYPE_NAME: &str = "dcmwalk::SensorBlock::v3";
+pub const SENSOR_TYPE_NAME: &str = "dcmwalk::SensorBlock::v4";
 /// iceoryx2 type name of [`CommandBlock`] (must equal the `#[type_name]` attribute).
-pub const COMMAND_TYPE_NAME: &str = "dcmwalk::CommandBlock::v3";
+pub const COMMAND_TYPE_NAME: &str = "dcmwalk::CommandBlock::v4";
 /// iceoryx2 type name of [`TelemetryBlock`] (must equal the `#[type_name]` attribute; same
 /// layout version as the lockstep pair). v2 added `misses` and `gap_max_ns`, v3 the steering
-/// status (`steer_*`, `step_*`, `landing_w`).
-pub const TELEMETRY_TYPE_NAME: &str = "dcmwalk::TelemetryBlock::v3";
+/// status (`steer_*`, `step_*`, `landing_w`); v4 changed only the joint vectors of the pair.
+pub const TELEMETRY_TYPE_NAME: &str = "dcmwalk::TelemetryBlock::v4";
 
 /// Sensor flag: handshake sample (seq 0); the controller answers with seq 0 and `CMD_FLAG_HELLO`.
 pub const SENSOR_FLAG_HELLO: u32 = 1;
@@ -40,11 +44,12 @@ pub const MODE_DAMPING: u32 = 2;
 /// `tau_j = tau_j + kp_j (q_ref_j - q_j) - kd_j qd_j`.
 pub const MODE_HOLD: u32 = 3;
 
-/// Fixed-size vector of `NJ` joint values (rad, rad/s or N·m; URDF joint order).
+/// Fixed-size vector of `NJ_MAX` joint values (rad, rad/s or N·m; URDF joint order): the first
+/// `n_joints` of the block are valid, the others zero.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
 pub struct JointVector {
-    pub v: [f64; NJ],
+    pub v: [f64; NJ_MAX],
 }
 
 /// 3-vector (x, y, z).
@@ -72,7 +77,7 @@ pub struct Wrench {
 /// no padding (checked by the layout test).
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
-#[type_name("dcmwalk::SensorBlock::v3")]
+#[type_name("dcmwalk::SensorBlock::v4")]
 pub struct SensorBlock {
     /// Tick number: 0 = handshake, then 1, 2, … one per plant step.
     pub seq: u64,
@@ -80,7 +85,8 @@ pub struct SensorBlock {
     pub t_sim: f64,
     /// `SENSOR_FLAG_*` bits.
     pub flags: u32,
-    /// Number of valid joints (= `NJ`).
+    /// Number of valid joints: the plant's robot (the controller faults on a count other than
+    /// its model's); the joint vectors hold values `0..n_joints`, zeros after.
     pub n_joints: u32,
     /// Joint positions (rad).
     pub q: JointVector,
@@ -121,7 +127,7 @@ pub struct SensorBlock {
 /// Controller → plant, one per tick, answering the sensor sample with the same `seq`.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
-#[type_name("dcmwalk::CommandBlock::v3")]
+#[type_name("dcmwalk::CommandBlock::v4")]
 pub struct CommandBlock {
     /// The sensor `seq` this command answers.
     pub seq: u64,
@@ -131,7 +137,7 @@ pub struct CommandBlock {
     pub flags: u32,
     /// Controller status code (0 = nominal; otherwise the controller's own code).
     pub status: u32,
-    /// Number of valid joints (= `NJ`).
+    /// Number of valid joints (the controller's model); values past it are zero.
     pub n_joints: u32,
     /// Joint torques (N·m): the command in `MODE_TORQUE`, a feed-forward in `MODE_HOLD`.
     pub tau: JointVector,
@@ -156,7 +162,7 @@ pub const SUPPORT_RIGHT: u32 = 2;
 /// its command. Undefined values (CoP margin, friction usage of an unloaded foot) are NaN.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
-#[type_name("dcmwalk::TelemetryBlock::v3")]
+#[type_name("dcmwalk::TelemetryBlock::v4")]
 pub struct TelemetryBlock {
     /// The sensor `seq` of this tick.
     pub seq: u64,
@@ -254,7 +260,24 @@ impl Default for TelemetryBlock {
 
 impl JointVector {
     /// All zeros.
-    pub const ZERO: Self = Self { v: [0.0; NJ] };
+    pub const ZERO: Self = Self { v: [0.0; NJ_MAX] };
+
+    /// The first `N` values (the valid ones of an `N`-joint robot). `N > NJ_MAX` does not
+    /// compile. No allocation.
+    #[inline]
+    pub fn head<const N: usize>(&self) -> [f64; N] {
+        const { assert!(N <= NJ_MAX, "more joints than the blocks carry (NJ_MAX)") };
+        core::array::from_fn(|j| self.v[j])
+    }
+
+    /// `head` in its first `N` values, zeros after. `N > NJ_MAX` does not compile.
+    #[inline]
+    pub fn from_head<const N: usize>(head: &[f64; N]) -> Self {
+        const { assert!(N <= NJ_MAX, "more joints than the blocks carry (NJ_MAX)") };
+        let mut out = Self::ZERO;
+        out.v[..N].copy_from_slice(head);
+        out
+    }
 }
 impl Vec3 {
     /// All zeros.
@@ -272,12 +295,13 @@ impl Wrench {
 }
 
 impl Default for SensorBlock {
+    /// All zero (`n_joints` 0: the sender sets its robot's count), identity quaternions.
     fn default() -> Self {
         Self {
             seq: 0,
             t_sim: 0.0,
             flags: 0,
-            n_joints: NJ as u32,
+            n_joints: 0,
             q: JointVector::ZERO,
             qd: JointVector::ZERO,
             tau_meas: JointVector::ZERO,
@@ -300,14 +324,15 @@ impl Default for SensorBlock {
 }
 
 impl Default for CommandBlock {
-    /// Zero damping command (`MODE_DAMPING`, kd = 0): the plant applies no torque.
+    /// Zero damping command (`MODE_DAMPING`, kd = 0): the plant applies no torque (`n_joints`
+    /// 0: the sender sets its model's count).
     fn default() -> Self {
         Self {
             seq: 0,
             mode: MODE_DAMPING,
             flags: 0,
             status: 0,
-            n_joints: NJ as u32,
+            n_joints: 0,
             tau: JointVector::ZERO,
             q_ref: JointVector::ZERO,
             kp: JointVector::ZERO,
@@ -322,7 +347,7 @@ pub const STEPS_MAX: usize = 16;
 /// Version of the step-command format carried in [`StepCommandBlock::version`].
 pub const STEP_COMMAND_VERSION: u32 = 1;
 /// iceoryx2 type name of [`StepCommandBlock`] (must equal the `#[type_name]` attribute).
-pub const STEP_COMMAND_TYPE_NAME: &str = "dcmwalk::StepCommandBlock::v3";
+pub const STEP_COMMAND_TYPE_NAME: &str = "dcmwalk::StepCommandBlock::v4";
 
 /// Step command mode: append the footsteps after the planned ones.
 pub const STEP_MODE_APPEND: u32 = 1;
@@ -403,7 +428,7 @@ pub struct StepF64 {
 /// (`STEP_REFUSED_*`, reported in the telemetry).
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
-#[type_name("dcmwalk::StepCommandBlock::v3")]
+#[type_name("dcmwalk::StepCommandBlock::v4")]
 pub struct StepCommandBlock {
     /// Strictly increasing per controller run (a repeated or older seq is refused).
     pub seq: u64,

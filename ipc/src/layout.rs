@@ -21,7 +21,8 @@ impl LayoutType for f64 {
     const NAME: &'static str = "f64";
 }
 impl LayoutType for JointVector {
-    const NAME: &'static str = "f64[20]";
+    /// `f64[NJ_MAX]` (checked by `tests/layout.rs`).
+    const NAME: &'static str = "f64[32]";
 }
 impl LayoutType for Vec3 {
     const NAME: &'static str = "f64[3]";
@@ -104,7 +105,7 @@ pub fn blocks() -> Vec<Block> {
 pub fn constants() -> Vec<(&'static str, u64)> {
     vec![
         ("LAYOUT_VERSION", LAYOUT_VERSION as u64),
-        ("NJ", NJ as u64),
+        ("NJ_MAX", NJ_MAX as u64),
         ("SENSOR_FLAG_HELLO", SENSOR_FLAG_HELLO as u64),
         ("SENSOR_FLAG_SHUTDOWN", SENSOR_FLAG_SHUTDOWN as u64),
         ("SENSOR_FLAG_FREE_RUNNING", SENSOR_FLAG_FREE_RUNNING as u64),

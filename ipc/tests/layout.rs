@@ -59,7 +59,9 @@ fn type_names_are_versioned_and_match_constants() {
     for b in &bs {
         assert!(b.type_name.ends_with(&v), "{} lacks {v}", b.type_name);
     }
-    assert_eq!(core::mem::size_of::<JointVector>(), 8 * NJ);
+    assert_eq!(core::mem::size_of::<JointVector>(), 8 * NJ_MAX);
+    use dcmwalk_ipc::layout::LayoutType;
+    assert_eq!(JointVector::NAME, format!("f64[{NJ_MAX}]"));
 }
 
 #[test]
@@ -73,4 +75,14 @@ fn service_names_are_per_instance() {
             assert_ne!(x, y);
         }
     }
+}
+
+#[test]
+fn joint_vectors_carry_the_valid_head_and_zeros_after() {
+    let head: [f64; 25] = core::array::from_fn(|j| j as f64 + 0.5);
+    let v = JointVector::from_head(&head);
+    assert_eq!(v.head::<25>(), head);
+    assert!(v.v[25..].iter().all(|&x| x == 0.0));
+    assert_eq!(v.head::<NJ_MAX>()[24], 24.5);
+    assert_eq!(SensorBlock::default().n_joints, 0);
 }

@@ -79,7 +79,6 @@ struct GravityFf {
 impl GravityFf {
     fn new(urdf: &str) -> Result<Self, String> {
         let model = Model::<HOAP2_NJ>::from_urdf_file(urdf).map_err(|e| format!("{urdf}: {e}"))?;
-        const _: () = assert!(HOAP2_NJ == NJ);
         let soles = [
             model.frame_id("r_sole").map_err(|e| e.to_string())?,
             model.frame_id("l_sole").map_err(|e| e.to_string())?,
@@ -100,7 +99,7 @@ impl GravityFf {
         let state = RobotState::<HOAP2_NJ> {
             r_base_w: DVec3::from_array(s.gt_r_base_w.v),
             quat_base_w: DQuat::from_xyzw(b[0], b[1], b[2], b[3]),
-            theta: SVector::from(s.q.v),
+            theta: SVector::from(s.q.head::<HOAP2_NJ>()),
             ..RobotState::default()
         };
         let (m, d) = (&self.model, &mut self.data);
@@ -119,7 +118,7 @@ impl GravityFf {
             );
         }
         let tau = rbd::rnea(m, d, &SVector::<f64, HOAP2_NV>::zeros(), &ext);
-        for j in 0..NJ {
+        for j in 0..HOAP2_NJ {
             out.v[j] = tau[6 + j];
         }
     }
@@ -154,7 +153,7 @@ fn hold_torques(
     tau_g: &JointVector,
 ) -> JointVector {
     let mut tau = JointVector::ZERO;
-    for j in 0..NJ {
+    for j in 0..HOAP2_NJ {
         tau.v[j] = kp.v[j] * (q_ref.v[j] - s.q.v[j]) - kd * s.qd.v[j] + tau_g.v[j];
     }
     tau
@@ -189,7 +188,7 @@ fn setup(args: &Args) -> Result<Hold, (String, u8)> {
     };
     let port = ControllerPort::open(&cfg).map_err(|e| (format!("setup failed: {e}"), EXIT_PEER))?;
     let mut kp = JointVector::ZERO;
-    for j in 0..NJ {
+    for j in 0..HOAP2_NJ {
         kp.v[j] = if j < N_LEG { args.kp_leg } else { args.kp_arm };
     }
     let gravity = if args.no_gravity {
@@ -253,6 +252,7 @@ impl Hold {
         let mut cmd = CommandBlock {
             seq: s.seq,
             mode: MODE_TORQUE,
+            n_joints: HOAP2_NJ as u32,
             tau: hold_torques(s, &q_ref, &self.kp, self.kd, &self.tau_g),
             ..CommandBlock::default()
         };

@@ -85,7 +85,8 @@ fn echo(instance: &str, wait: &str, hold: bool, peer_timeout: f64) -> Result<(),
         if hold && !have_ref {
             cmd.mode = MODE_HOLD;
             cmd.q_ref = s.q;
-            for j in 0..NJ {
+            cmd.n_joints = s.n_joints;
+            for j in 0..(s.n_joints as usize).min(NJ_MAX) {
                 cmd.kp.v[j] = if j < 12 { 30.0 } else { 5.0 };
                 cmd.kd.v[j] = 0.05;
             }

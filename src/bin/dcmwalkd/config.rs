@@ -48,18 +48,32 @@ impl Default for LoopConfig {
     }
 }
 
-/// `[model]`.
+/// `[model]`: the robot, a robot description (`robot`, docs/robots.md) or a bare URDF (`urdf`,
+/// HOAP-2's by default). The joint count of the one given picks the compiled instantiation.
 #[derive(Debug, Clone, Deserialize, Serialize, PartialEq)]
 #[serde(deny_unknown_fields, default)]
 pub struct ModelConfig {
-    /// URDF path, relative to the working directory.
+    /// URDF path, relative to the working directory (used when `robot` is not given).
     pub urdf: PathBuf,
+    /// Robot description (`models/<robot>.toml`), relative to the working directory; its URDF
+    /// (relative to the description, or `package://`) replaces `urdf`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub robot: Option<PathBuf>,
+    /// Directories holding packages for a `package://` URDF, searched after `--package-path`
+    /// and before `$DCMWALK_PACKAGE_PATH`.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub package_path: Vec<PathBuf>,
 }
+
+/// The default `model.urdf` (HOAP-2).
+pub const DEFAULT_URDF: &str = "models/hoap2.urdf";
 
 impl Default for ModelConfig {
     fn default() -> Self {
         Self {
-            urdf: PathBuf::from("models/hoap2.urdf"),
+            urdf: PathBuf::from(DEFAULT_URDF),
+            robot: None,
+            package_path: Vec::new(),
         }
     }
 }
@@ -289,6 +303,13 @@ impl Config {
                 "give either `scenario` or a `[walk]` table, not both",
             );
         }
+        if self.model.robot.is_some() && self.model.urdf != Path::new(DEFAULT_URDF) {
+            return range(
+                "model.urdf",
+                self.model.urdf.display().to_string(),
+                "give either `model.robot` (its description names the URDF) or `model.urdf`",
+            );
+        }
         if !(100..=100_000).contains(&self.loop_.period_us) {
             return range(
                 "loop.period_us",
@@ -497,6 +518,19 @@ mod tests {
             .unwrap_err()
             .to_string();
         assert!(e.contains("mode") || e.contains("sometimes"), "{e}");
+    }
+
+    #[test]
+    fn model_robot_or_urdf() {
+        let c = parse("[model]\nrobot = \"models/g1.toml\"\npackage_path = [\"/p\"]\n").unwrap();
+        assert_eq!(c.model.robot, Some(PathBuf::from("models/g1.toml")));
+        assert_eq!(c.model.package_path, vec![PathBuf::from("/p")]);
+        assert_eq!(parse(&c.to_toml()).unwrap(), c);
+        let e = parse("[model]\nrobot = \"models/g1.toml\"\nurdf = \"x.urdf\"\n")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("model.urdf") && e.contains("model.robot"), "{e}");
+        assert!(!Config::default().to_toml().contains("robot"));
     }
 
     #[test]

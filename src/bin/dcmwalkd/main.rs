@@ -28,17 +28,19 @@ mod telemetry;
 use clap::Parser;
 use config::{Config, LoopMode};
 use dcmwalk::controller::{Controller, ControllerConfig, Scenario};
-use dcmwalk::model::{Model, ModelError, HOAP2_NV};
+use dcmwalk::dispatch_joint_count;
+use dcmwalk::model::{urdf_file_joint_count, Model};
 use dcmwalk::plan::WalkConfig;
+use dcmwalk::robot::RobotDescription;
 use dcmwalk_ipc::lockstep::{Inbox, Outbox};
 use dcmwalk_ipc::{
     ControllerPort, LinkError, LockstepConfig, SensorBlock, ServiceNames, StepCommandBlock,
-    TelemetryBlock, WaitMode, NJ, SENSOR_FLAG_HELLO,
+    TelemetryBlock, WaitMode, SENSOR_FLAG_HELLO,
 };
 use runtime::{Exit, Pacer, Runtime, EXIT_CONFIG, EXIT_NO_PLANT, EXIT_PEER, EXIT_SETUP};
 use state_source::{EstimatorKind, StateSource};
 use stats::Live;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::sync::atomic::AtomicBool;
 use std::sync::Arc;
@@ -53,7 +55,7 @@ static GLOBAL: rtalloc::RtAlloc = rtalloc::RtAlloc;
 #[derive(Parser, Debug)]
 #[command(
     name = "dcmwalkd",
-    about = "Whole-body DCM/VRP walking controller daemon (HOAP-2)"
+    about = "Whole-body DCM/VRP walking controller daemon (HOAP-2 by default; any robot description)"
 )]
 struct Cli {
     /// TOML config file (defaults: the paper's gains, models/hoap2.urdf, flat walk).
@@ -86,6 +88,13 @@ struct Cli {
     /// URDF (overrides `model.urdf`).
     #[arg(long)]
     urdf: Option<PathBuf>,
+    /// Robot description, e.g. models/g1.toml (overrides `model.robot`; docs/robots.md).
+    #[arg(long)]
+    robot: Option<PathBuf>,
+    /// A directory holding packages for a `package://` URDF (repeatable; searched before
+    /// `model.package_path`, then `$DCMWALK_PACKAGE_PATH`, `:`-separated).
+    #[arg(long)]
+    package_path: Vec<PathBuf>,
     /// DCM feedback gain K_X [1/s] (overrides `control.gains.k_x`).
     #[arg(long)]
     k_x: Option<f64>,
@@ -147,6 +156,9 @@ fn effective_config(cli: &Cli) -> Result<Config, String> {
     }
     if let Some(u) = &cli.urdf {
         cfg.model.urdf = u.clone();
+    }
+    if let Some(r) = &cli.robot {
+        cfg.model.robot = Some(r.clone());
     }
     if let Some(k) = cli.k_x {
         cfg.control.gains.k_x = k;
@@ -252,27 +264,101 @@ fn main() -> ExitCode {
         print!("{}", cfg.to_toml());
         return ExitCode::SUCCESS;
     }
-    let fail = |msg: String, code: u8| {
-        eprintln!("dcmwalkd: error: {msg}");
-        ExitCode::from(code)
+    let robot = match Robot::from_config(&cfg, &cli.package_path) {
+        Ok(r) => r,
+        Err(e) => return fail(e, EXIT_SETUP),
     };
-    let model = match Model::<NJ>::from_urdf_file(&cfg.model.urdf) {
-        Ok(m) => m,
-        // Other robots load in the tools, not here (docs/robots.md).
-        Err(e @ ModelError::JointCount { .. }) => {
-            let why = format!(
-                "{}: {e}: dcmwalkd runs {NJ} joints, the size of its IPC blocks \
-                 (ipc/src/blocks.rs); other robots: docs/robots.md",
-                cfg.model.urdf.display()
-            );
-            return fail(why, EXIT_SETUP);
+    // The joint count picks the compiled instantiation; the controller compiles for NV >= 18
+    // (not Bolt's 6 joints).
+    match dispatch_joint_count!(
+        in [20 26] [25 31] [29 35] [32 38];
+        robot.joint_count,
+        run(&cli, cfg, &robot)
+    ) {
+        Ok(code) => code,
+        Err(e) => fail(format!("{}: {e}", robot.source.display()), EXIT_SETUP),
+    }
+}
+
+fn fail(msg: String, code: u8) -> ExitCode {
+    eprintln!("dcmwalkd: error: {msg}");
+    ExitCode::from(code)
+}
+
+/// The robot of the run: a description (`model.robot`) or a bare URDF (`model.urdf`), its
+/// joint count, the URDF file and the package directories (setup).
+struct Robot {
+    /// The file the user named (description or URDF), for messages.
+    source: PathBuf,
+    /// The description and its directory (relative URDF paths start there).
+    description: Option<(RobotDescription, PathBuf)>,
+    urdf: PathBuf,
+    package_dirs: Vec<PathBuf>,
+    joint_count: usize,
+}
+
+impl Robot {
+    fn from_config(cfg: &Config, cli_package_path: &[PathBuf]) -> Result<Self, String> {
+        let env = std::env::var_os("DCMWALK_PACKAGE_PATH").unwrap_or_default();
+        let package_dirs: Vec<PathBuf> = cli_package_path
+            .iter()
+            .chain(&cfg.model.package_path)
+            .cloned()
+            .chain(std::env::split_paths(&env).filter(|p| !p.as_os_str().is_empty()))
+            .collect();
+        match &cfg.model.robot {
+            Some(path) => {
+                let at = |e: String| format!("{}: {e}", path.display());
+                let desc = RobotDescription::load(path).map_err(|e| at(e.to_string()))?;
+                let dir = path.parent().unwrap_or(Path::new(".")).to_path_buf();
+                let urdf = desc
+                    .resolve_urdf(&dir, &package_dirs)
+                    .map_err(|e| at(e.to_string()))?;
+                Ok(Self {
+                    source: path.clone(),
+                    joint_count: desc.joint_count,
+                    description: Some((desc, dir)),
+                    urdf,
+                    package_dirs,
+                })
+            }
+            None => {
+                let urdf = cfg.model.urdf.clone();
+                let joint_count =
+                    urdf_file_joint_count(&urdf).map_err(|e| format!("{}: {e}", urdf.display()))?;
+                Ok(Self {
+                    source: urdf.clone(),
+                    description: None,
+                    urdf,
+                    package_dirs,
+                    joint_count,
+                })
+            }
         }
-        Err(e) => return fail(format!("{}: {e}", cfg.model.urdf.display()), EXIT_SETUP),
+    }
+
+    /// The `NJ`-joint model: the description's ([`RobotDescription::load_model`]: URDF, extra
+    /// frames, checks) or the URDF's.
+    fn model<const NJ: usize>(&self) -> Result<Model<NJ>, String> {
+        match &self.description {
+            Some((desc, dir)) => desc
+                .load_model::<NJ>(dir, &self.package_dirs)
+                .map_err(|e| format!("{}: {e}", self.source.display())),
+            None => Model::<NJ>::from_urdf_file(&self.urdf)
+                .map_err(|e| format!("{}: {e}", self.urdf.display())),
+        }
+    }
+}
+
+/// Setup and the loop for an `NJ`-joint robot (`NV = NJ + 6`), chosen once at start.
+fn run<const NJ: usize, const NV: usize>(cli: &Cli, cfg: Config, robot: &Robot) -> ExitCode {
+    let model = match robot.model::<NJ>() {
+        Ok(m) => m,
+        Err(e) => return fail(e, EXIT_SETUP),
     };
     // The walk checked at load, for the nominal stance (the controller re-resolves it against
     // the measured one at the hand-over).
-    if let Err(e) = dcmwalk::plan::walk_config::resolve_nominal::<NJ, HOAP2_NV>(&model, &cfg.walk())
-    {
+    if let Err(e) = dcmwalk::plan::walk_config::resolve_nominal::<NJ, NV>(&model, &cfg.walk()) {
         return fail(format!("config: {e}"), EXIT_CONFIG);
     }
     let lower = model.lower;
@@ -309,6 +395,18 @@ fn main() -> ExitCode {
         Ok(s) => s,
         Err((msg, code)) => return fail(msg, code),
     };
+    if hello.n_joints as usize != NJ {
+        let _ = port.send_shutdown(0);
+        return fail(
+            format!(
+                "the plant's hello has sensor field `n_joints` = {}, the model ({}) has {NJ} \
+                 joints: plant and controller run different robots",
+                hello.n_joints,
+                robot.source.display()
+            ),
+            EXIT_SETUP,
+        );
+    }
     let mut state_source = match StateSource::new(cfg.estimator, &cfg.kinematic_inertial, &model) {
         Ok(x) => x,
         Err(e) => {
@@ -341,7 +439,13 @@ fn main() -> ExitCode {
     let mcap = match (cfg.telemetry.format, &cfg.telemetry.file) {
         (config::TelemetryFormat::Mcap, Some(_)) => {
             let steps = controller.plan().map_or(&[][..], |p| p.footsteps());
-            match mcap_log::Setup::from_daemon(&cfg, controller.model(), steps, &state0) {
+            match mcap_log::Setup::from_daemon::<NV>(
+                &cfg,
+                &robot.urdf,
+                controller.model(),
+                steps,
+                &state0,
+            ) {
                 Ok(s) => Some(s),
                 Err(e) => {
                     let _ = port.send_shutdown(0);
@@ -351,7 +455,7 @@ fn main() -> ExitCode {
         }
         _ => None,
     };
-    let sinks = match Sinks::start(cfg.telemetry.file.clone(), mcap) {
+    let sinks = match Sinks::<NJ>::start::<NV>(cfg.telemetry.file.clone(), mcap) {
         Ok(s) => s,
         Err(e) => {
             let _ = port.send_shutdown(0);
@@ -393,7 +497,7 @@ fn main() -> ExitCode {
         LoopMode::Lockstep => Pacer::lockstep(timeout),
         LoopMode::FreeRunning => Pacer::free(cfg.loop_.period_us, timeout),
     };
-    let mut d = Runtime::new(
+    let mut d = Runtime::<NJ, NV>::new(
         cfg,
         port,
         telemetry,

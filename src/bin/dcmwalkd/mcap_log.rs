@@ -23,11 +23,10 @@
 use crate::config::Config;
 use crate::telemetry::{header, row, Record};
 use dcmwalk::control::distribution::SoleRect;
-use dcmwalk::model::{FrameId, Model, HOAP2_NV};
+use dcmwalk::model::{FrameId, Model};
 use dcmwalk::plan::walk_config::LegReach;
 use dcmwalk::plan::{Footstep, InitialFeet, Side, StairBox, Support};
 use dcmwalk::rbd::{centroidal, frame_placement, kinematics, Data, RobotState};
-use dcmwalk_ipc::NJ;
 use glam::{DMat3, DQuat, DVec3};
 use std::borrow::Cow;
 use std::collections::BTreeMap;
@@ -38,7 +37,7 @@ use std::sync::Arc;
 use std::time::Duration;
 
 /// What the writer needs besides the records (built at setup, moved into the thread).
-pub struct Setup {
+pub struct Setup<const NJ: usize> {
     pub model: Model<NJ>,
     /// URDF text (attached and published) and its file name.
     pub urdf: String,
@@ -52,20 +51,20 @@ pub struct Setup {
     pub metadata: BTreeMap<String, String>,
 }
 
-impl Setup {
-    /// From the daemon's setup: the URDF file of `model.urdf`, the plan's footsteps, the stairs
-    /// boxes (same definition as the plant's, from the initial soles of `state0`).
-    pub fn from_daemon(
+impl<const NJ: usize> Setup<NJ> {
+    /// From the daemon's setup: the URDF file `path` (the model's), the plan's footsteps, the
+    /// stairs boxes (same definition as the plant's, from the initial soles of `state0`).
+    pub fn from_daemon<const NV: usize>(
         cfg: &Config,
+        path: &std::path::Path,
         model: &Model<NJ>,
         footsteps: &[Footstep],
         state0: &RobotState<NJ>,
     ) -> Result<Self, String> {
-        let path = &cfg.model.urdf;
         let urdf = std::fs::read_to_string(path)
             .map_err(|e| format!("telemetry URDF {}: {e}", path.display()))?;
         // The walk's terrain, resolved as the controller resolves it (from the hand-over soles).
-        let mut data = Data::<NJ, HOAP2_NV>::new(model);
+        let mut data = Data::<NJ, NV>::new(model);
         kinematics(model, &mut data, state0);
         centroidal(model, &mut data);
         let sole = |name| {
@@ -77,8 +76,8 @@ impl Setup {
         };
         let initial = InitialFeet::new(sole("l_sole")?, sole("r_sole")?);
         let z_bar = data.r_com_w.z - 0.5 * (initial.left.r_sole_w.z + initial.right.r_sole_w.z);
-        let reach = LegReach::from_model::<NJ, HOAP2_NV>(model, state0)
-            .map_err(|e| format!("telemetry: {e}"))?;
+        let reach =
+            LegReach::from_model::<NJ, NV>(model, state0).map_err(|e| format!("telemetry: {e}"))?;
         let boxes = cfg
             .walk()
             .resolve(&initial, z_bar, &reach)
@@ -104,7 +103,10 @@ impl Setup {
 }
 
 /// URDF joints as (parent, child) frame ids of the model: every link is a model frame.
-fn urdf_joints(model: &Model<NJ>, urdf: &str) -> Result<Vec<(FrameId, FrameId)>, String> {
+fn urdf_joints<const NJ: usize>(
+    model: &Model<NJ>,
+    urdf: &str,
+) -> Result<Vec<(FrameId, FrameId)>, String> {
     let robot = urdf_rs::read_from_string(urdf).map_err(|e| format!("telemetry URDF: {e}"))?;
     robot
         .joints
@@ -152,9 +154,9 @@ fn scene_update_schema() -> String {
     )
 }
 
-fn tick_schema() -> String {
+fn tick_schema<const NJ: usize>() -> String {
     let mut props = String::new();
-    for (i, c) in header().split(',').enumerate() {
+    for (i, c) in header::<NJ>().split(',').enumerate() {
         if i > 0 {
             props.push(',');
         }
@@ -275,13 +277,13 @@ struct Channels {
 }
 
 /// The writer: an MCAP file plus the forward-kinematics buffers of the 3-D channels.
-pub struct McapLog<W: Write + Seek> {
+pub struct McapLog<W: Write + Seek, const NJ: usize, const NV: usize> {
     w: mcap::Writer<W>,
     ch: Channels,
     seq: [u32; 7],
-    setup: Setup,
+    setup: Setup<NJ>,
     joints: Vec<(FrameId, FrameId)>,
-    data: Data<NJ, HOAP2_NV>,
+    data: Data<NJ, NV>,
     placements: Vec<(DVec3, DMat3)>,
     landed: Vec<(Side, DVec3)>,
     last_support: Option<Support>,
@@ -296,9 +298,9 @@ fn io_err(e: mcap::McapError) -> std::io::Error {
     std::io::Error::other(e)
 }
 
-impl<W: Write + Seek> McapLog<W> {
+impl<W: Write + Seek, const NJ: usize, const NV: usize> McapLog<W, NJ, NV> {
     /// Starts the file: header, schemas, channels, URDF attachment, run metadata.
-    pub fn new(out: W, setup: Setup) -> Result<Self, String> {
+    pub fn new(out: W, setup: Setup<NJ>) -> Result<Self, String> {
         let joints = urdf_joints(&setup.model, &setup.urdf)?;
         if setup.every_3d == 0 {
             return Err("telemetry.mcap_3d_every must be >= 1".into());
@@ -318,7 +320,7 @@ impl<W: Write + Seek> McapLog<W> {
         let su = scene_update_schema();
         let ch = (|| {
             Ok::<_, mcap::McapError>(Channels {
-                tick: channel(&mut w, "dcmwalk.Tick", &tick_schema(), "/tick")?,
+                tick: channel(&mut w, "dcmwalk.Tick", &tick_schema::<NJ>(), "/tick")?,
                 state: channel(&mut w, "dcmwalk.State", &state_schema(), "/state")?,
                 tf: channel(
                     &mut w,
@@ -367,7 +369,7 @@ impl<W: Write + Seek> McapLog<W> {
             n: 0,
             buf: String::with_capacity(1 << 14),
             line: String::with_capacity(4096),
-            cols: header().split(',').map(String::from).collect(),
+            cols: header::<NJ>().split(',').map(String::from).collect(),
         })
     }
 
@@ -385,7 +387,7 @@ impl<W: Write + Seek> McapLog<W> {
     }
 
     /// Writes one record's messages.
-    pub fn record(&mut self, r: &Record) -> std::io::Result<()> {
+    pub fn record(&mut self, r: &Record<NJ>) -> std::io::Result<()> {
         let ns = if r.t_sim.is_finite() && r.t_sim > 0.0 {
             (r.t_sim * 1e9).round() as u64
         } else {
@@ -446,7 +448,7 @@ impl<W: Write + Seek> McapLog<W> {
         Ok(())
     }
 
-    fn write_tf(&mut self, ns: u64, r_b: DVec3, q_b: DQuat, r: &Record) -> std::io::Result<()> {
+    fn write_tf(&mut self, ns: u64, r_b: DVec3, q_b: DQuat, r: &Record<NJ>) -> std::io::Result<()> {
         let state = RobotState {
             r_base_w: r_b,
             quat_base_w: q_b,
@@ -487,7 +489,7 @@ impl<W: Write + Seek> McapLog<W> {
         write_transform(&mut self.buf, ns, parent, child, t, q);
     }
 
-    fn write_markers(&mut self, ns: u64, r: &Record) -> std::io::Result<()> {
+    fn write_markers(&mut self, ns: u64, r: &Record<NJ>) -> std::io::Result<()> {
         let p = &r.report;
         let ball = DVec3::splat(0.015);
         let mut spheres = String::new();
@@ -651,13 +653,13 @@ fn write_transform(out: &mut String, ns: u64, parent: &str, child: &str, t: DVec
 }
 
 /// The thread body: drains the ring into `out` until `stop` (then drains the rest).
-pub fn run<W: Write + Seek>(
+pub fn run<W: Write + Seek, const NJ: usize, const NV: usize>(
     out: W,
-    setup: Setup,
-    mut rx: rtrb::Consumer<Record>,
+    setup: Setup<NJ>,
+    mut rx: rtrb::Consumer<Record<NJ>>,
     stop: Arc<AtomicBool>,
 ) -> std::io::Result<u64> {
-    let mut log = McapLog::new(out, setup).map_err(std::io::Error::other)?;
+    let mut log = McapLog::<W, NJ, NV>::new(out, setup).map_err(std::io::Error::other)?;
     loop {
         let done = stop.load(Ordering::Acquire);
         while let Ok(r) = rx.pop() {
@@ -675,10 +677,12 @@ pub fn run<W: Write + Seek>(
 mod tests {
     use super::*;
     use dcmwalk::controller::TickReport;
+    use dcmwalk::model::HOAP2_NV;
 
+    const NJ: usize = dcmwalk::model::HOAP2_NJ;
     const URDF: &str = include_str!("../../../models/hoap2.urdf");
 
-    fn setup() -> Setup {
+    fn setup() -> Setup<NJ> {
         Setup {
             model: Model::from_urdf_str(URDF).unwrap(),
             urdf: URDF.to_string(),
@@ -694,7 +698,7 @@ mod tests {
         }
     }
 
-    fn rec(k: u64, support: Support) -> Record {
+    fn rec(k: u64, support: Support) -> Record<NJ> {
         let mut report = TickReport {
             support,
             ..Default::default()
@@ -735,7 +739,7 @@ mod tests {
     #[test]
     fn synthetic_records_read_back() {
         let mut cur = std::io::Cursor::new(Vec::new());
-        let mut log = McapLog::new(&mut cur, setup()).unwrap();
+        let mut log = McapLog::<_, NJ, HOAP2_NV>::new(&mut cur, setup()).unwrap();
         let n = 10u64;
         for k in 0..n {
             let s = if (3..6).contains(&k) {
@@ -769,7 +773,7 @@ mod tests {
         assert_eq!(counts["/robot_description"], 1);
         let mut line = String::new();
         row(&rec(7, Support::Both), &mut line);
-        let cols: Vec<_> = header().split(',').map(String::from).collect();
+        let cols: Vec<_> = header::<NJ>().split(',').map(String::from).collect();
         for (c, x) in cols.iter().zip(line.split(',')) {
             let got = &ticks[7][c.as_str()];
             match x.parse::<f64>() {
@@ -822,7 +826,7 @@ mod tests {
     fn zero_decimation_is_refused() {
         let mut s = setup();
         s.every_3d = 0;
-        let e = McapLog::new(std::io::Cursor::new(Vec::new()), s)
+        let e = McapLog::<_, NJ, HOAP2_NV>::new(std::io::Cursor::new(Vec::new()), s)
             .err()
             .unwrap();
         assert!(e.contains("mcap_3d_every"), "{e}");

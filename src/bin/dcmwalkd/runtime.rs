@@ -14,14 +14,13 @@ use crate::stats::Live;
 use crate::supervisor::{check_outcome, check_sensor_with, Fault, SafetyConfig};
 use crate::telemetry::{Event, Record, Sinks};
 use dcmwalk::controller::Controller;
-use dcmwalk::model::HOAP2_NV;
 use dcmwalk::plan::replan::{Refusal, SteerState, StepCommand, StepMode, MAX_COMMAND_STEPS};
 use dcmwalk::plan::Support;
 use dcmwalk::plan::{Footstep, Side};
 use dcmwalk_ipc::lockstep::{Inbox, Outbox};
 use dcmwalk_ipc::{
     CommandBlock, ControllerPort, JointVector, LinkError, SensorBlock, StepCommandBlock,
-    TelemetryBlock, Vec3, Wrench, MODE_DAMPING, MODE_TORQUE, NJ, SENSOR_FLAG_HELLO,
+    TelemetryBlock, Vec3, Wrench, MODE_DAMPING, MODE_TORQUE, SENSOR_FLAG_HELLO,
     SENSOR_FLAG_SHUTDOWN, STEER_APPLIED, STEER_NONE, STEER_PENDING, STEER_REFUSED, STEPS_MAX,
     STEP_COMMAND_VERSION, STEP_MODE_APPEND, STEP_MODE_OVERRIDE, STEP_MODE_STOP, STEP_MODE_VELOCITY,
     STEP_SIDE_LEFT, STEP_SIDE_RIGHT, SUPPORT_BOTH, SUPPORT_LEFT, SUPPORT_RIGHT,
@@ -58,8 +57,8 @@ impl Safe {
         }
     }
 
-    /// The safe command answering `seq` at plant time `t_sim`.
-    pub fn command(
+    /// The safe command of an `NJ`-joint robot answering `seq` at plant time `t_sim`.
+    pub fn command<const NJ: usize>(
         &mut self,
         seq: u64,
         t_sim: f64,
@@ -81,9 +80,7 @@ impl Safe {
             mode: MODE_DAMPING,
             status,
             n_joints: NJ as u32,
-            kd: JointVector {
-                v: [if damping { cfg.safe_damping } else { 0.0 }; NJ],
-            },
+            kd: JointVector::from_head(&[if damping { cfg.safe_damping } else { 0.0 }; NJ]),
             ..CommandBlock::default()
         }
     }
@@ -168,17 +165,17 @@ pub fn step_command(b: &StepCommandBlock) -> Result<StepCommand, (Refusal, usize
     Ok(cmd)
 }
 
-/// Everything the loop owns.
-pub struct Runtime {
+/// Everything the loop owns, for an `NJ`-joint model (`NV = NJ + 6`).
+pub struct Runtime<const NJ: usize, const NV: usize> {
     pub cfg: Config,
     pub port: ControllerPort,
     pub telemetry: Outbox<TelemetryBlock>,
     /// Step commands (`dcmwalk/<instance>/steps`), polled each tick; `None`: not opened.
     pub steps: Option<Inbox<StepCommandBlock>>,
-    pub controller: Controller<NJ, HOAP2_NV>,
+    pub controller: Controller<NJ, NV>,
     /// Where the tick's state comes from (ground truth or the estimator).
-    pub state_source: StateSource,
-    pub sinks: Sinks,
+    pub state_source: StateSource<NJ>,
+    pub sinks: Sinks<NJ>,
     pub safe: Safe,
     pub live: Arc<Live>,
     pub first_fault_seq: u64,
@@ -194,16 +191,16 @@ pub struct Runtime {
     slab0: u64,
 }
 
-impl Runtime {
+impl<const NJ: usize, const NV: usize> Runtime<NJ, NV> {
     /// Assembles the loop's state (setup; the handshake is done, `t_handover` from its sample).
     #[allow(clippy::too_many_arguments)]
     pub fn new(
         cfg: Config,
         port: ControllerPort,
         telemetry: Outbox<TelemetryBlock>,
-        controller: Controller<NJ, HOAP2_NV>,
-        state_source: StateSource,
-        sinks: Sinks,
+        controller: Controller<NJ, NV>,
+        state_source: StateSource<NJ>,
+        sinks: Sinks<NJ>,
         live: Arc<Live>,
         limits: ([f64; NJ], [f64; NJ]),
         t_handover: f64,
@@ -305,15 +302,13 @@ impl Runtime {
                 seq: s.seq,
                 mode: MODE_TORQUE,
                 n_joints: NJ as u32,
-                tau: JointVector {
-                    v: self.controller.report().tau.into(),
-                },
+                tau: JointVector::from_head(&self.controller.report().tau.into()),
                 ..CommandBlock::default()
             },
             Some(f) => {
                 Live::add(&live.faulted_ticks, 1);
                 self.safe
-                    .command(s.seq, s.t_sim, period_s, &cfg.safety, f.code())
+                    .command::<NJ>(s.seq, s.t_sim, period_s, &cfg.safety, f.code())
             }
         };
         let compute_ns = rt::now_ns().saturating_sub(t_rx_ns);
@@ -377,7 +372,7 @@ impl Runtime {
             base: self.state_source.record(s),
             r_base_w: s.gt_r_base_w.v,
             quat_base_w: s.gt_quat_base_w.xyzw,
-            q: s.q.v,
+            q: s.q.head(),
             steer: *self.controller.steering(),
         });
         // Telemetry is best effort: a failed publish is not a link failure of the pair.
@@ -484,9 +479,13 @@ impl Runtime {
         let mut safe = Safe::default();
         safe.latch(Fault::PlantMissing, 0.0, 0.0, 0.0);
         let period_s = self.period_s();
-        let _ = self
-            .port
-            .send_command(&safe.command(seq, 0.0, period_s, &self.cfg.safety, status));
+        let _ = self.port.send_command(&safe.command::<NJ>(
+            seq,
+            0.0,
+            period_s,
+            &self.cfg.safety,
+            status,
+        ));
         let _ = self.port.send_shutdown(seq);
     }
 }
@@ -512,7 +511,7 @@ mod tests {
             let t0 = 1.234;
             safe.latch(Fault::PlantMissing, t0, t0 - dt, dt);
             let n = (0..200)
-                .map(|k| safe.command(k, t0 + k as f64 * dt, dt, &cfg(30), 10))
+                .map(|k| safe.command::<20>(k, t0 + k as f64 * dt, dt, &cfg(30), 10))
                 .take_while(|c| c.kd.v[0] > 0.0)
                 .count();
             assert_eq!(n, damped, "dt {dt}");
@@ -525,8 +524,8 @@ mod tests {
         let mut safe = Safe::default();
         safe.latch(Fault::PlantMissing, f64::NAN, 0.0, 1e-3);
         let n = (0..100)
-            .map(|k| safe.command(k, f64::NAN, 1e-3, &cfg(20), 1))
-            .take_while(|c| c.kd.v[0] > 0.0)
+            .map(|k| safe.command::<29>(k, f64::NAN, 1e-3, &cfg(20), 1))
+            .take_while(|c| c.kd.v[0] > 0.0 && c.kd.v[28] > 0.0 && c.kd.v[29] == 0.0)
             .count();
         assert_eq!(n, 20);
     }

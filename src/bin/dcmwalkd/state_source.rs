@@ -9,7 +9,7 @@ use dcmwalk::estimate::{update, EstimatorConfig, EstimatorState};
 use dcmwalk::model::Model;
 use dcmwalk::plan::{Plan, Side, Support};
 use dcmwalk::rbd::RobotState;
-use dcmwalk_ipc::{SensorBlock, NJ};
+use dcmwalk_ipc::SensorBlock;
 use serde::{Deserialize, Serialize};
 
 /// Config `estimator`: the source of the base state.
@@ -26,8 +26,8 @@ pub enum EstimatorKind {
     KinematicInertial,
 }
 
-/// The state source of the loop (setup allocates; `state` does not).
-pub enum StateSource {
+/// The state source of the loop for an `NJ`-joint model (setup allocates; `state` does not).
+pub enum StateSource<const NJ: usize> {
     GroundTruth,
     Estimator(Box<EstimatorState<NJ>>),
 }
@@ -71,14 +71,14 @@ pub fn planned_sole_heights(plan: Option<&Plan>, step: usize) -> [Option<f64>; 2
     z
 }
 
-fn pack(x: &RobotState<NJ>) -> [f64; 13] {
+fn pack<const NJ: usize>(x: &RobotState<NJ>) -> [f64; 13] {
     let (r, q, v, w) = (x.r_base_w, x.quat_base_w, x.v_base_w, x.omega_base_w);
     [
         r.x, r.y, r.z, q.x, q.y, q.z, q.w, v.x, v.y, v.z, w.x, w.y, w.z,
     ]
 }
 
-impl StateSource {
+impl<const NJ: usize> StateSource<NJ> {
     /// Setup for `kind`; the estimator's leg chains come from `model`.
     pub fn new(
         kind: EstimatorKind,
@@ -151,7 +151,7 @@ impl StateSource {
 
     /// Estimate and ground truth of sample `s` for the telemetry record.
     pub fn record(&self, s: &SensorBlock) -> BaseRecord {
-        let gt = pack(&robot_state_from_sensor(s));
+        let gt = pack(&robot_state_from_sensor::<NJ>(s));
         match self {
             StateSource::GroundTruth => BaseRecord {
                 est: gt,

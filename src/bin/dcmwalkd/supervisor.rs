@@ -4,7 +4,7 @@
 
 use dcmwalk::control::StageError;
 use dcmwalk::estimate::EstimateError;
-use dcmwalk_ipc::{SensorBlock, NJ};
+use dcmwalk_ipc::{SensorBlock, NJ_MAX};
 use glam::DQuat;
 
 pub use dcmwalk::safety::SafetyConfig;
@@ -16,7 +16,7 @@ pub enum Fault {
     NonFinite { field: &'static str },
     #[error("sensor field `{field}` out of range ({value})")]
     OutOfRange { field: &'static str, value: f64 },
-    #[error("sensor sample has n_joints = {got}, expected {expected}")]
+    #[error("sensor field `n_joints` = {got}: the model has {expected} joints")]
     JointCount { got: u32, expected: u32 },
     #[error("sensor seq {got} repeats or goes back (last answered {last})")]
     StaleSeq { got: u64, last: u64 },
@@ -81,7 +81,7 @@ pub enum BaseSource {
 
 /// [`check_sensor_with`] for the ground-truth base (the unit tests' shorthand).
 #[cfg(test)]
-pub fn check_sensor(
+pub fn check_sensor<const NJ: usize>(
     s: &SensorBlock,
     last_seq: Option<u64>,
     allow_gaps: bool,
@@ -114,9 +114,10 @@ pub fn check_tilt(quat_base_w: DQuat, cfg: &SafetyConfig) -> Result<(), Fault> {
 /// Checks a sensor sample before the tick uses it: every field the controller reads is finite,
 /// the base quaternion is unit (±1e-3), joint speeds plausible, joint positions within their
 /// limits (+ margin), `seq` = `last_seq + 1` (`last_seq = None` before the first tick; with
-/// `allow_gaps`, as in free-running mode, only a repeated or older `seq` is a fault). `base`
-/// chooses the base fields checked ([`BaseSource`]).
-pub fn check_sensor_with(
+/// `allow_gaps`, as in free-running mode, only a repeated or older `seq` is a fault), `n_joints`
+/// = the model's `NJ` (only the first `NJ` joint values are read). `base` chooses the base
+/// fields checked ([`BaseSource`]).
+pub fn check_sensor_with<const NJ: usize>(
     s: &SensorBlock,
     last_seq: Option<u64>,
     allow_gaps: bool,
@@ -125,6 +126,7 @@ pub fn check_sensor_with(
     cfg: &SafetyConfig,
     base: BaseSource,
 ) -> Result<(), Fault> {
+    const { assert!(NJ <= NJ_MAX, "more joints than the IPC blocks carry") };
     if let Some(last) = last_seq {
         if s.seq <= last {
             return Err(Fault::StaleSeq { got: s.seq, last });
@@ -143,8 +145,8 @@ pub fn check_sensor_with(
         });
     }
     finite("t_sim", &[s.t_sim])?;
-    finite("q", &s.q.v)?;
-    finite("qd", &s.qd.v)?;
+    finite("q", &s.q.v[..NJ])?;
+    finite("qd", &s.qd.v[..NJ])?;
     let qn = match base {
         BaseSource::GroundTruth => {
             finite("gt_r_base_w", &s.gt_r_base_w.v)?;
@@ -219,6 +221,8 @@ pub fn check_outcome(com_z: f64, dcm_des_z: f64, cfg: &SafetyConfig) -> Result<(
 mod tests {
     use super::*;
 
+    const NJ: usize = 20;
+
     fn good() -> SensorBlock {
         SensorBlock {
             seq: 8,
@@ -277,7 +281,40 @@ mod tests {
         }
         let mut s = good();
         s.n_joints = 25;
-        assert!(matches!(check(&s), Err(Fault::JointCount { got: 25, .. })));
+        let e = check(&s).unwrap_err();
+        assert_eq!(
+            e,
+            Fault::JointCount {
+                got: 25,
+                expected: 20
+            }
+        );
+        assert_eq!(
+            e.to_string(),
+            "sensor field `n_joints` = 25: the model has 20 joints"
+        );
+        assert_eq!(e.code(), 3);
+        // Values past the valid joints are not read (the plant sends zeros there).
+        let mut s = good();
+        s.q.v[NJ] = f64::NAN;
+        s.qd.v[NJ_MAX - 1] = 1e9;
+        assert_eq!(check(&s), Ok(()));
+        // The count is the model's: a 25-joint model takes the 25-joint sample.
+        let (lo, hi) = ([-1.0; 25], [1.0; 25]);
+        let mut s = good();
+        s.n_joints = 25;
+        assert_eq!(
+            check_sensor(&s, Some(7), false, &lo, &hi, &SafetyConfig::default()),
+            Ok(())
+        );
+        s.n_joints = 20;
+        assert_eq!(
+            check_sensor(&s, Some(7), false, &lo, &hi, &SafetyConfig::default()),
+            Err(Fault::JointCount {
+                got: 20,
+                expected: 25
+            })
+        );
         assert!(check_outcome(0.10, 0.24, &SafetyConfig::default()).is_err());
         assert!(check_outcome(0.23, 0.24, &SafetyConfig::default()).is_ok());
         // Measured base: the gt fields are not read, the IMU and wrench fields are.

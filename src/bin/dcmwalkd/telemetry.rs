@@ -6,7 +6,6 @@
 use crate::supervisor::Fault;
 use dcmwalk::controller::TickReport;
 use dcmwalk::plan::Support;
-use dcmwalk_ipc::NJ;
 use std::io::Write;
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -14,9 +13,9 @@ use std::sync::Arc;
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
-/// One tick as recorded.
+/// One tick of an `NJ`-joint robot as recorded.
 #[derive(Clone, Copy, Debug)]
-pub struct Record {
+pub struct Record<const NJ: usize> {
     pub seq: u64,
     /// Plant time of the sample (s).
     pub t_sim: f64,
@@ -72,8 +71,8 @@ fn support_code(s: Support) -> u8 {
     }
 }
 
-/// CSV header (one line, no newline).
-pub fn header() -> String {
+/// CSV header of an `NJ`-joint robot (one line, no newline; `tau_0` … `tau_{NJ-1}`).
+pub fn header<const NJ: usize>() -> String {
     let mut h = vec![
         "seq",
         "t",
@@ -138,7 +137,7 @@ pub fn header() -> String {
 }
 
 /// One CSV row (empty fields for undefined CoP/margin/friction).
-pub fn row(r: &Record, out: &mut String) {
+pub fn row<const NJ: usize>(r: &Record<NJ>, out: &mut String) {
     use std::fmt::Write as _;
     let p = &r.report;
     out.clear();
@@ -236,8 +235,8 @@ pub fn row(r: &Record, out: &mut String) {
 }
 
 /// The non-RT side: a CSV writer thread (when a file is given) and a logger thread.
-pub struct Sinks {
-    pub records: Option<rtrb::Producer<Record>>,
+pub struct Sinks<const NJ: usize> {
+    pub records: Option<rtrb::Producer<Record<NJ>>>,
     pub events: rtrb::Producer<Event>,
     stop: Arc<AtomicBool>,
     threads: Vec<JoinHandle<std::io::Result<u64>>>,
@@ -249,12 +248,12 @@ pub struct Sinks {
 const RECORD_RING: usize = 1 << 16;
 const EVENT_RING: usize = 1 << 10;
 
-impl Sinks {
+impl<const NJ: usize> Sinks<NJ> {
     /// Opens the file (setup: fails with the path named) and starts the threads: the MCAP
     /// writer when `mcap` is given, else the CSV writer.
-    pub fn start(
+    pub fn start<const NV: usize>(
         file: Option<PathBuf>,
-        mcap: Option<crate::mcap_log::Setup>,
+        mcap: Option<crate::mcap_log::Setup<NJ>>,
     ) -> Result<Self, String> {
         let stop = Arc::new(AtomicBool::new(false));
         let mut threads = Vec::new();
@@ -266,17 +265,17 @@ impl Sinks {
                 }
                 let f = std::fs::File::create(&path)
                     .map_err(|e| format!("telemetry file {}: {e}", path.display()))?;
-                let (tx, mut rx) = rtrb::RingBuffer::<Record>::new(RECORD_RING);
+                let (tx, mut rx) = rtrb::RingBuffer::<Record<NJ>>::new(RECORD_RING);
                 let stop_w = stop.clone();
                 if let Some(setup) = mcap {
                     let w = std::io::BufWriter::new(f);
                     threads.push(std::thread::spawn(move || {
-                        crate::mcap_log::run(w, setup, rx, stop_w)
+                        crate::mcap_log::run::<_, NJ, NV>(w, setup, rx, stop_w)
                     }));
                 } else {
                     threads.push(std::thread::spawn(move || {
                         let mut w = std::io::BufWriter::new(f);
-                        writeln!(w, "{}", header())?;
+                        writeln!(w, "{}", header::<NJ>())?;
                         let mut line = String::with_capacity(4096);
                         let mut n = 0u64;
                         loop {
@@ -366,7 +365,7 @@ impl Sinks {
 
     /// Tick side: hands a record over (never blocks).
     #[inline]
-    pub fn record(&mut self, r: Record) {
+    pub fn record(&mut self, r: Record<NJ>) {
         if let Some(tx) = self.records.as_mut() {
             if tx.push(r).is_err() {
                 self.dropped_records += 1;
@@ -402,6 +401,8 @@ impl Sinks {
 mod tests {
     use super::*;
 
+    const NJ: usize = 20;
+
     #[test]
     fn header_and_row_have_the_same_columns() {
         let r = Record {
@@ -422,7 +423,7 @@ mod tests {
         };
         let mut line = String::new();
         row(&r, &mut line);
-        assert_eq!(header().split(',').count(), line.split(',').count());
+        assert_eq!(header::<NJ>().split(',').count(), line.split(',').count());
         assert!(line.starts_with("3,0.002000,0,1,0,0,0,12.345,0.000"));
     }
 
@@ -430,7 +431,7 @@ mod tests {
     fn records_reach_the_file_in_order() {
         let dir = std::env::temp_dir().join(format!("dcmwalkd-tel-{}", std::process::id()));
         let path = dir.join("t.csv");
-        let mut s = Sinks::start(Some(path.clone()), None).unwrap();
+        let mut s = Sinks::<NJ>::start::<26>(Some(path.clone()), None).unwrap();
         for k in 0..1000u64 {
             s.record(Record {
                 seq: k + 1,
