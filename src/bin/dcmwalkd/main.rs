@@ -31,6 +31,7 @@ use dcmwalk::controller::{Controller, ControllerConfig, Scenario};
 use dcmwalk::dispatch_joint_count;
 use dcmwalk::model::{urdf_file_joint_count, Model};
 use dcmwalk::plan::WalkConfig;
+use dcmwalk::rbd::{posture, Data};
 use dcmwalk::robot::RobotDescription;
 use dcmwalk_ipc::lockstep::{Inbox, Outbox};
 use dcmwalk_ipc::{
@@ -350,6 +351,41 @@ impl Robot {
     }
 }
 
+/// The load-time check of the walk. A bare URDF: HOAP-2's crouch names
+/// (`resolve_nominal`). A description: the controller set up as at the hand-over, standing in
+/// the description's `default_gait` crouch with its feet on z = 0 (what
+/// `dcmwalk-bench-robots` walks), so the same walk resolution runs for any robot.
+fn check_walk<const NJ: usize, const NV: usize>(
+    model: &Model<NJ>,
+    robot: &Robot,
+    cfg: &Config,
+) -> Result<(), String> {
+    let Some((desc, _)) = &robot.description else {
+        return dcmwalk::plan::walk_config::resolve_nominal::<NJ, NV>(model, &cfg.walk())
+            .map(drop)
+            .map_err(|e| e.to_string());
+    };
+    let at = |e: String| format!("{} in its `{}` crouch: {e}", desc.name, desc.default_gait);
+    let theta = posture::crouch(model, desc, &desc.default_gait).map_err(|e| at(e.to_string()))?;
+    let feet = desc
+        .end_effectors
+        .feet
+        .iter()
+        .map(|f| model.frame_id(f))
+        .collect::<Result<Vec<_>, _>>()
+        .map_err(|e| at(e.to_string()))?;
+    let mut data = Data::<NJ, NV>::new(model);
+    let s0 = posture::standing_on_feet(model, &mut data, &theta, &feet);
+    let config = ControllerConfig {
+        control: cfg.control,
+        walk: Some(cfg.walk()),
+        ..Default::default()
+    };
+    Controller::<NJ, NV>::new(model.clone(), config, &s0)
+        .map(drop)
+        .map_err(|e| at(e.to_string()))
+}
+
 /// Setup and the loop for an `NJ`-joint robot (`NV = NJ + 6`), chosen once at start.
 fn run<const NJ: usize, const NV: usize>(cli: &Cli, cfg: Config, robot: &Robot) -> ExitCode {
     let model = match robot.model::<NJ>() {
@@ -358,7 +394,7 @@ fn run<const NJ: usize, const NV: usize>(cli: &Cli, cfg: Config, robot: &Robot) 
     };
     // The walk checked at load, for the nominal stance (the controller re-resolves it against
     // the measured one at the hand-over).
-    if let Err(e) = dcmwalk::plan::walk_config::resolve_nominal::<NJ, NV>(&model, &cfg.walk()) {
+    if let Err(e) = check_walk::<NJ, NV>(&model, robot, &cfg) {
         return fail(format!("config: {e}"), EXIT_CONFIG);
     }
     let lower = model.lower;

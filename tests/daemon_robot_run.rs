@@ -1,0 +1,304 @@
+//! `dcmwalkd` for joint counts other than HOAP-2's 20, in lockstep over iceoryx2 against the
+//! model plant (`dcmwalk::sim::ModelPlant`, in this process: forward dynamics with both soles
+//! rigid, the daemon's torques integrated every 1 ms tick): the 25-joint HOAP-2 variant
+//! (`--urdf models/hoap2_25.urdf`, no download) and Unitree G1 29 dof (`--robot
+//! models/g1.toml`, its URDF from example-robot-data in the project venv; skipped with a
+//! message without one). Each run stands a few hundred ticks: every answer its seq with
+//! `MODE_TORQUE`, status 0 and `n_joints` = the robot's count (zeros past it), no fault, the
+//! robot still in its crouch (joint and base drift bounded), and the daemon's counting
+//! allocator reports `heap_in_loop` 0 (the RT loop of that instantiation allocates nothing) and
+//! the slab's two publishes per tick. Not an independent oracle of the controller (the plant
+//! shares the rigid-body code); what it checks is the daemon's path for another size.
+use core::time::Duration;
+use dcmwalk::model::{FrameId, Model};
+use dcmwalk::rbd::{posture, Data, RobotState};
+use dcmwalk::robot::RobotDescription;
+use dcmwalk::sim::{integrate, ModelPlant};
+use dcmwalk_ipc::lockstep::{open_node, Inbox, Outbox};
+use dcmwalk_ipc::*;
+use std::io::Read;
+use std::path::PathBuf;
+use std::process::{Command, Stdio};
+use std::time::Instant;
+
+const TICKS: u64 = 400;
+const DT: f64 = 1e-3;
+
+fn root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+fn sensor_of<const NJ: usize>(st: &RobotState<NJ>, wrenches: &[[f64; 6]; 2]) -> SensorBlock {
+    let q = st.quat_base_w;
+    SensorBlock {
+        n_joints: NJ as u32,
+        q: JointVector::from_head(&st.theta.into()),
+        qd: JointVector::from_head(&st.theta_dot.into()),
+        gt_r_base_w: Vec3 {
+            v: st.r_base_w.to_array(),
+        },
+        gt_quat_base_w: Quat {
+            xyzw: [q.x, q.y, q.z, q.w],
+        },
+        gt_v_base_w: Vec3 {
+            v: st.v_base_w.to_array(),
+        },
+        gt_omega_base_w: Vec3 {
+            v: st.omega_base_w.to_array(),
+        },
+        imu_quat_w: Quat {
+            xyzw: [q.x, q.y, q.z, q.w],
+        },
+        imu_acc_imu: Vec3 {
+            v: [0.0, 0.0, 9.81],
+        },
+        wrench_r_sole_w: Wrench { fm: wrenches[0] },
+        wrench_l_sole_w: Wrench { fm: wrenches[1] },
+        contact_r: 1,
+        contact_l: 1,
+        ..SensorBlock::default()
+    }
+}
+
+struct Outcome {
+    summary: serde_json::Value,
+    answered: u64,
+    /// Largest joint excursion from the crouch (rad) and base height change (m).
+    joint_drift: f64,
+    base_dz: f64,
+}
+
+/// Runs the daemon (`args` choose the robot) against the model plant from `s0` for `TICKS`.
+fn run<const NJ: usize, const NV: usize>(
+    tag: &str,
+    model: &Model<NJ>,
+    s0: RobotState<NJ>,
+    args: &[&str],
+) -> Outcome {
+    let inst = format!("daemon-robot-run-{tag}-{}", std::process::id());
+    let feet: [FrameId; 2] = [
+        model.frame_id("r_sole").expect("r_sole"),
+        model.frame_id("l_sole").expect("l_sole"),
+    ];
+    let err_path = std::env::temp_dir().join(format!("{inst}.err"));
+    let mut daemon = Command::new(env!("CARGO_BIN_EXE_dcmwalkd"))
+        .current_dir(root())
+        .args(args)
+        // The plant has exact base fields and no IMU model: the ground-truth state source.
+        .args(["--scenario", "stand", "--instance", &inst, "--no-rt"])
+        .args(["--estimator", "ground_truth", "--wait", "hybrid"])
+        .args([
+            "--max-ticks",
+            &TICKS.to_string(),
+            "--telemetry",
+            "/dev/null",
+        ])
+        .args(["--sample-timeout-ms", "5000"])
+        .stdout(Stdio::piped())
+        .stderr(std::fs::File::create(&err_path).expect("stderr file"))
+        .spawn()
+        .expect("start dcmwalkd");
+    let stderr = || std::fs::read_to_string(&err_path).unwrap_or_default();
+    let names = ServiceNames::new(&inst);
+    let node = open_node("daemon-robot-run-plant").expect("node");
+    let sensor: Outbox<SensorBlock> =
+        Outbox::open(&node, &names.sensor, &names.sensor_event).expect("sensor outbox");
+    let command: Inbox<CommandBlock> =
+        Inbox::open(&node, &names.command, &names.command_event).expect("command inbox");
+    let spin = Duration::from_micros(50);
+    let mut plant = ModelPlant::<NJ, NV>::new(model);
+    let mut st = s0;
+    // The standing wrenches of the first solve (zero torque) stand in for the hello's.
+    let mut wrenches = [[0.0; 6]; 2];
+    let mut c = CommandBlock::default();
+    let hello = SensorBlock {
+        flags: SENSOR_FLAG_HELLO,
+        ..sensor_of(&st, &wrenches)
+    };
+    let t0 = Instant::now();
+    loop {
+        sensor.send(&hello, true).expect("send hello");
+        let got = command.wait_one(
+            &node,
+            &mut c,
+            WaitMode::Hybrid,
+            spin,
+            Duration::from_millis(20),
+        );
+        if got.is_ok() && c.seq == 0 && c.flags & CMD_FLAG_HELLO != 0 {
+            break;
+        }
+        assert!(
+            t0.elapsed() < Duration::from_secs(60) && daemon.try_wait().ok().flatten().is_none(),
+            "no handshake answer: {}",
+            stderr()
+        );
+    }
+    let (mut answered, mut joint_drift) = (0u64, 0.0f64);
+    let mut seq = 0u64;
+    'ticks: loop {
+        seq += 1;
+        let mut s = sensor_of(&st, &wrenches);
+        s.seq = seq;
+        s.t_sim = (seq - 1) as f64 * DT;
+        sensor.send(&s, true).expect("send sample");
+        loop {
+            command
+                .wait_one(
+                    &node,
+                    &mut c,
+                    WaitMode::Hybrid,
+                    spin,
+                    Duration::from_secs(10),
+                )
+                .unwrap_or_else(|e| panic!("no answer to seq {seq}: {e}: {}", stderr()));
+            if c.flags & CMD_FLAG_SHUTDOWN != 0 {
+                break 'ticks;
+            }
+            if c.seq == 0 {
+                continue; // a queued hello answered again
+            }
+            if c.seq == seq && c.mode == MODE_DAMPING && seq == TICKS + 1 {
+                continue; // the final safe command answers the pending sample
+            }
+            assert_eq!(c.seq, seq, "answers in order");
+            assert_eq!(
+                (c.mode, c.status, c.n_joints),
+                (MODE_TORQUE, 0, NJ as u32),
+                "seq {seq}: nominal torque for {NJ} joints: {}",
+                stderr()
+            );
+            assert!(
+                c.tau.v[NJ..].iter().all(|&x| x == 0.0),
+                "seq {seq}: torques past joint {NJ} are not zero"
+            );
+            answered += 1;
+            break;
+        }
+        let tau = nalgebra::SVector::<f64, NJ>::from(c.tau.head::<NJ>());
+        assert!(tau.iter().all(|x| x.is_finite()), "seq {seq}: torque {tau}");
+        let qdd = plant
+            .qdd(model, &st, &tau, &feet)
+            .unwrap_or_else(|| panic!("seq {seq}: singular contact dynamics"));
+        for (k, (_, w)) in plant.last_wrenches.iter().enumerate() {
+            wrenches[k] = (*w).into();
+        }
+        integrate(&mut st, &qdd, DT);
+        joint_drift = joint_drift.max((st.theta - s0.theta).amax());
+    }
+    let status = daemon.wait().expect("daemon exit");
+    let mut out = String::new();
+    daemon
+        .stdout
+        .take()
+        .expect("stdout")
+        .read_to_string(&mut out)
+        .expect("read stdout");
+    let err = stderr();
+    let _ = std::fs::remove_file(&err_path);
+    assert!(status.success(), "daemon exit {status:?}: {err}");
+    let line = out
+        .lines()
+        .rev()
+        .find_map(|l| l.strip_prefix("SUMMARY "))
+        .unwrap_or_else(|| panic!("no SUMMARY: {out}\n{err}"));
+    Outcome {
+        summary: serde_json::from_str(line).expect("SUMMARY json"),
+        answered,
+        joint_drift,
+        base_dz: st.r_base_w.z - s0.r_base_w.z,
+    }
+}
+
+fn check(name: &str, o: &Outcome) {
+    let s = &o.summary;
+    let n = |k: &str| s[k].as_u64().unwrap_or_else(|| panic!("SUMMARY.{k}: {s}"));
+    println!(
+        "{name}: {} ticks answered, joint drift {:.2e} rad, base dz {:.2e} m, heap {} slab {}, compute {}",
+        o.answered,
+        o.joint_drift,
+        o.base_dz,
+        n("heap_in_loop"),
+        n("slab_in_loop"),
+        s["compute"]
+    );
+    assert_eq!(s["exit"], "max_ticks", "{s}");
+    assert_eq!(n("ticks"), TICKS);
+    assert_eq!(o.answered, TICKS, "every tick answered with torques");
+    assert_eq!(n("first_fault_code"), 0, "{s}");
+    assert_eq!(n("faulted_ticks"), 0, "{s}");
+    assert_eq!(n("heap_in_loop"), 0, "heap allocations in the loop: {s}");
+    let slab = n("slab_in_loop");
+    assert!(
+        (2 * TICKS..2 * TICKS + 64).contains(&slab),
+        "slab allocations {slab} for {TICKS} ticks"
+    );
+    // Standing: the crouch held (a wrong joint mapping or torque sign moves it at once).
+    assert!(
+        o.joint_drift < 0.02,
+        "{name}: joints moved {} rad",
+        o.joint_drift
+    );
+    assert!(o.base_dz.abs() < 2e-3, "{name}: base moved {} m", o.base_dz);
+}
+
+#[test]
+fn the_25_joint_hoap2_stands_with_dcmwalkd_and_its_loop_allocates_nothing() {
+    let model = Model::<25>::from_urdf_file(root().join("models/hoap2_25.urdf")).unwrap();
+    let theta = posture::paper_crouch(&model).unwrap();
+    let mut d = Data::<25, 31>::new(&model);
+    let s0 = posture::standing_on_soles(&model, &mut d, &theta).unwrap();
+    let o = run::<25, 31>("h25", &model, s0, &["--urdf", "models/hoap2_25.urdf"]);
+    check("hoap2_25", &o);
+}
+
+/// example-robot-data's `share` directory from the project venv, or `None` (with why).
+fn example_robot_data_share() -> Option<PathBuf> {
+    let py = match std::env::var_os("DCMWALK_PYTHON") {
+        Some(p) => PathBuf::from(p),
+        None => std::env::var_os("DCMWALK_VENV")
+            .map(PathBuf::from)
+            .unwrap_or_else(|| root().join(".venv"))
+            .join("bin/python"),
+    };
+    let out = Command::new(&py)
+        .args([
+            "-c",
+            "from dcmwalk_harness import robot; print(robot.example_robot_data_share())",
+        ])
+        .env("PYTHONPATH", root().join("harness"))
+        .output();
+    match out {
+        Ok(o) if o.status.success() => {
+            let dir = PathBuf::from(String::from_utf8_lossy(&o.stdout).trim());
+            dir.join("example-robot-data").is_dir().then_some(dir)
+        }
+        _ => None,
+    }
+}
+
+#[test]
+fn unitree_g1_stands_with_dcmwalkd_and_its_loop_allocates_nothing() {
+    let Some(share) = example_robot_data_share() else {
+        eprintln!(
+            "SKIPPED unitree_g1_stands_with_dcmwalkd: example-robot-data not found in the project \
+             venv (set DCMWALK_VENV or DCMWALK_PYTHON; harness/check creates .venv)"
+        );
+        return;
+    };
+    let desc = RobotDescription::load(root().join("models/g1.toml")).unwrap();
+    let model = desc
+        .load_model::<29>(&root().join("models"), std::slice::from_ref(&share))
+        .unwrap();
+    let theta = posture::crouch(&model, &desc, &desc.default_gait).unwrap();
+    let mut d = Data::<29, 35>::new(&model);
+    let s0 = posture::standing_on_soles(&model, &mut d, &theta).unwrap();
+    let share = share.to_string_lossy().into_owned();
+    let o = run::<29, 35>(
+        "g1",
+        &model,
+        s0,
+        &["--robot", "models/g1.toml", "--package-path", &share],
+    );
+    check("g1", &o);
+}
