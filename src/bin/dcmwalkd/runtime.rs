@@ -234,70 +234,102 @@ impl<const NJ: usize, const NV: usize> Runtime<NJ, NV> {
     /// One tick for sample `s` (already received): supervisor, controller, command, telemetry.
     /// No allocation, no I/O, no lock, no panic path.
     fn tick(&mut self, s: &SensorBlock, t_rx_ns: u64, wake_ns: u64) -> Result<(), LinkError> {
+        if let Some(f) = self.compute(s) {
+            self.latch(s, f);
+        }
+        let cmd = self.command(s);
+        let compute_ns = rt::now_ns().saturating_sub(t_rx_ns);
+        let cmd = CommandBlock { compute_ns, ..cmd };
+        self.port.send_command(&cmd)?;
+        self.count(s, compute_ns, wake_ns);
+        self.publish(s, &cmd, compute_ns, wake_ns);
+        Ok(())
+    }
+
+    /// The supervisor's check of `s`, then (nominal so far) steering, the state and the
+    /// controller's tick with its outcome check: the fault of this tick, if any.
+    fn compute(&mut self, s: &SensorBlock) -> Option<Fault> {
         let cfg = &self.cfg;
-        let live = &*self.live;
-        let period_s = cfg.loop_.period_us as f64 * 1e-6;
         let allow_gaps = cfg.loop_.mode == LoopMode::FreeRunning;
-        let mut fault = check_sensor_with(
+        let base = self.state_source.base_source();
+        let (lower, upper) = (&self.lower, &self.upper);
+        if let Err(f) = check_sensor_with(
             s,
             self.last_seq,
             allow_gaps,
-            &self.lower,
-            &self.upper,
+            lower,
+            upper,
             &cfg.safety,
-            self.state_source.base_source(),
-        )
-        .err();
-        if fault.is_none() && self.safe.fault.is_none() {
-            // Step commands pending on the service (at most its buffer per tick).
-            if let Some(inbox) = &self.steps {
-                let t = s.t_sim - self.t_handover;
-                let mut b = StepCommandBlock::default();
-                for _ in 0..dcmwalk_ipc::SUBSCRIBER_BUFFER {
-                    match inbox.take_one(&mut b) {
-                        Ok(true) => match step_command(&b) {
-                            Ok(cmd) => self.controller.steer(t, &cmd),
-                            Err((reason, index)) => {
-                                self.controller.steer_refuse(b.seq, reason, index)
-                            }
-                        },
-                        _ => break,
-                    }
-                }
+            base,
+        ) {
+            return Some(f);
+        }
+        if self.safe.fault.is_some() {
+            return None;
+        }
+        let t = s.t_sim - self.t_handover;
+        self.poll_steering(t);
+        let (support, sole_z) = self.plan_context();
+        // The measured normal forces, for the landing rule (`control.gains.landing`).
+        let (f_r, f_l) = (s.wrench_r_sole_w.fm[2], s.wrench_l_sole_w.fm[2]);
+        self.controller.set_foot_forces(f_r, f_l);
+        let model = self.controller.model();
+        let state = match self
+            .state_source
+            .state(model, s, support, sole_z, &self.cfg.safety)
+        {
+            Ok(x) => x,
+            Err(f) => return Some(f),
+        };
+        match self.controller.tick(t, &state) {
+            Ok(()) => {
+                let r = self.controller.report();
+                check_outcome(r.r_com_w.z, r.r_dcm_des_w.z, &self.cfg.safety).err()
             }
-            // Tread heights of the plan the tick samples (after a re-plan: the new one, and the
-            // footstep index within it).
-            let support = self.controller.report().support;
-            let sole_z = planned_sole_heights(self.controller.plan(), self.controller.plan_step());
-            // The measured normal forces, for the landing rule (`control.gains.landing`).
-            let (f_r, f_l) = (s.wrench_r_sole_w.fm[2], s.wrench_l_sole_w.fm[2]);
-            self.controller.set_foot_forces(f_r, f_l);
-            match self
-                .state_source
-                .state(self.controller.model(), s, support, sole_z, &cfg.safety)
-            {
-                Err(f) => fault = Some(f),
-                Ok(state) => match self.controller.tick(s.t_sim - self.t_handover, &state) {
-                    Ok(()) => {
-                        let r = self.controller.report();
-                        fault = check_outcome(r.r_com_w.z, r.r_dcm_des_w.z, &cfg.safety).err();
-                    }
-                    Err(e) => fault = Some(Fault::Controller(e)),
+            Err(e) => Some(Fault::Controller(e)),
+        }
+    }
+
+    /// Step commands pending on the service (at most its buffer per tick), at plan time `t`.
+    fn poll_steering(&mut self, t: f64) {
+        let Some(inbox) = &self.steps else { return };
+        let mut b = StepCommandBlock::default();
+        for _ in 0..dcmwalk_ipc::SUBSCRIBER_BUFFER {
+            match inbox.take_one(&mut b) {
+                Ok(true) => match step_command(&b) {
+                    Ok(cmd) => self.controller.steer(t, &cmd),
+                    Err((reason, index)) => self.controller.steer_refuse(b.seq, reason, index),
                 },
+                _ => break,
             }
         }
-        if let Some(f) = fault {
-            if self.safe.fault.is_none() {
-                self.safe.latch(f, s.t_sim, self.last_t_sim, period_s);
-                self.first_fault_seq = s.seq;
-                Live::set(&live.status, f.code() as u64);
-            }
-            self.sinks.event(Event::Fault {
-                seq: s.seq,
-                fault: f,
-            });
+    }
+
+    /// The plan's support phase and tread heights (right, left) for the state source, from the
+    /// last report: after a re-plan, the new plan and the footstep index within it.
+    fn plan_context(&self) -> (Support, [Option<f64>; 2]) {
+        let c = &self.controller;
+        let sole_z = planned_sole_heights(c.plan(), c.plan_step());
+        (c.report().support, sole_z)
+    }
+
+    /// Latches the first fault (the safe state) and hands every fault to the logger.
+    fn latch(&mut self, s: &SensorBlock, f: Fault) {
+        if self.safe.fault.is_none() {
+            self.safe
+                .latch(f, s.t_sim, self.last_t_sim, self.period_s());
+            self.first_fault_seq = s.seq;
+            Live::set(&self.live.status, f.code() as u64);
         }
-        let cmd = match self.safe.fault {
+        self.sinks.event(Event::Fault {
+            seq: s.seq,
+            fault: f,
+        });
+    }
+
+    /// The command answering `s`: the controller's torques, or the safe command.
+    fn command(&mut self, s: &SensorBlock) -> CommandBlock {
+        match self.safe.fault {
             None => CommandBlock {
                 seq: s.seq,
                 mode: MODE_TORQUE,
@@ -306,14 +338,17 @@ impl<const NJ: usize, const NV: usize> Runtime<NJ, NV> {
                 ..CommandBlock::default()
             },
             Some(f) => {
-                Live::add(&live.faulted_ticks, 1);
+                Live::add(&self.live.faulted_ticks, 1);
+                let period_s = self.period_s();
                 self.safe
-                    .command::<NJ>(s.seq, s.t_sim, period_s, &cfg.safety, f.code())
+                    .command::<NJ>(s.seq, s.t_sim, period_s, &self.cfg.safety, f.code())
             }
-        };
-        let compute_ns = rt::now_ns().saturating_sub(t_rx_ns);
-        let cmd = CommandBlock { compute_ns, ..cmd };
-        self.port.send_command(&cmd)?;
+        }
+    }
+
+    /// The live counters after the answer: last seq and plant time, ticks, timings, overruns.
+    fn count(&mut self, s: &SensorBlock, compute_ns: u64, wake_ns: u64) {
+        let live = &*self.live;
         if self.last_seq.is_none_or(|l| s.seq > l) {
             self.last_seq = Some(s.seq);
             Live::set(&live.last_seq, s.seq);
@@ -324,15 +359,19 @@ impl<const NJ: usize, const NV: usize> Runtime<NJ, NV> {
         Live::add(&live.ticks, 1);
         live.compute.record(compute_ns);
         live.wake.record(wake_ns);
-        if compute_ns > cfg.loop_.period_us * 1000 {
+        if compute_ns > self.cfg.loop_.period_us * 1000 {
             Live::add(&live.overruns, 1);
             self.sinks.event(Event::Overrun {
                 seq: s.seq,
                 compute_ns,
             });
         }
-        let misses = Live::get(&live.misses);
-        let gap_max_ns = Live::get(&live.gap_max_ns);
+    }
+
+    /// The tick's telemetry: the iceoryx2 block (best effort) and the record for the writer.
+    fn publish(&mut self, s: &SensorBlock, cmd: &CommandBlock, compute_ns: u64, wake_ns: u64) {
+        let misses = Live::get(&self.live.misses);
+        let gap_max_ns = Live::get(&self.live.gap_max_ns);
         let r = self.controller.report();
         let nan = f64::NAN;
         let tel = TelemetryBlock {
@@ -377,7 +416,6 @@ impl<const NJ: usize, const NV: usize> Runtime<NJ, NV> {
         });
         // Telemetry is best effort: a failed publish is not a link failure of the pair.
         let _ = self.telemetry.send(&tel, false);
-        Ok(())
     }
 
     fn done(&self) -> bool {
