@@ -14,14 +14,13 @@ use crate::stats::Live;
 use crate::supervisor::{check_outcome, check_sensor_with, Fault, SafetyConfig};
 use crate::telemetry::{Event, Record, Sinks};
 use dcmwalk::controller::Controller;
-use dcmwalk::model::HOAP2_NV;
 use dcmwalk::plan::replan::{Refusal, SteerState, StepCommand, StepMode, MAX_COMMAND_STEPS};
 use dcmwalk::plan::Support;
 use dcmwalk::plan::{Footstep, Side};
 use dcmwalk_ipc::lockstep::{Inbox, Outbox};
 use dcmwalk_ipc::{
     CommandBlock, ControllerPort, JointVector, LinkError, SensorBlock, StepCommandBlock,
-    TelemetryBlock, Vec3, Wrench, MODE_DAMPING, MODE_TORQUE, NJ, SENSOR_FLAG_HELLO,
+    TelemetryBlock, Vec3, Wrench, MODE_DAMPING, MODE_TORQUE, SENSOR_FLAG_HELLO,
     SENSOR_FLAG_SHUTDOWN, STEER_APPLIED, STEER_NONE, STEER_PENDING, STEER_REFUSED, STEPS_MAX,
     STEP_COMMAND_VERSION, STEP_MODE_APPEND, STEP_MODE_OVERRIDE, STEP_MODE_STOP, STEP_MODE_VELOCITY,
     STEP_SIDE_LEFT, STEP_SIDE_RIGHT, SUPPORT_BOTH, SUPPORT_LEFT, SUPPORT_RIGHT,
@@ -58,8 +57,8 @@ impl Safe {
         }
     }
 
-    /// The safe command answering `seq` at plant time `t_sim`.
-    pub fn command(
+    /// The safe command of an `NJ`-joint robot answering `seq` at plant time `t_sim`.
+    pub fn command<const NJ: usize>(
         &mut self,
         seq: u64,
         t_sim: f64,
@@ -81,9 +80,7 @@ impl Safe {
             mode: MODE_DAMPING,
             status,
             n_joints: NJ as u32,
-            kd: JointVector {
-                v: [if damping { cfg.safe_damping } else { 0.0 }; NJ],
-            },
+            kd: JointVector::from_head(&[if damping { cfg.safe_damping } else { 0.0 }; NJ]),
             ..CommandBlock::default()
         }
     }
@@ -168,17 +165,17 @@ pub fn step_command(b: &StepCommandBlock) -> Result<StepCommand, (Refusal, usize
     Ok(cmd)
 }
 
-/// Everything the loop owns.
-pub struct Runtime {
+/// Everything the loop owns, for an `NJ`-joint model (`NV = NJ + 6`).
+pub struct Runtime<const NJ: usize, const NV: usize> {
     pub cfg: Config,
     pub port: ControllerPort,
     pub telemetry: Outbox<TelemetryBlock>,
     /// Step commands (`dcmwalk/<instance>/steps`), polled each tick; `None`: not opened.
     pub steps: Option<Inbox<StepCommandBlock>>,
-    pub controller: Controller<NJ, HOAP2_NV>,
+    pub controller: Controller<NJ, NV>,
     /// Where the tick's state comes from (ground truth or the estimator).
-    pub state_source: StateSource,
-    pub sinks: Sinks,
+    pub state_source: StateSource<NJ>,
+    pub sinks: Sinks<NJ>,
     pub safe: Safe,
     pub live: Arc<Live>,
     pub first_fault_seq: u64,
@@ -194,16 +191,16 @@ pub struct Runtime {
     slab0: u64,
 }
 
-impl Runtime {
+impl<const NJ: usize, const NV: usize> Runtime<NJ, NV> {
     /// Assembles the loop's state (setup; the handshake is done, `t_handover` from its sample).
     #[allow(clippy::too_many_arguments)]
     pub fn new(
         cfg: Config,
         port: ControllerPort,
         telemetry: Outbox<TelemetryBlock>,
-        controller: Controller<NJ, HOAP2_NV>,
-        state_source: StateSource,
-        sinks: Sinks,
+        controller: Controller<NJ, NV>,
+        state_source: StateSource<NJ>,
+        sinks: Sinks<NJ>,
         live: Arc<Live>,
         limits: ([f64; NJ], [f64; NJ]),
         t_handover: f64,
@@ -237,88 +234,121 @@ impl Runtime {
     /// One tick for sample `s` (already received): supervisor, controller, command, telemetry.
     /// No allocation, no I/O, no lock, no panic path.
     fn tick(&mut self, s: &SensorBlock, t_rx_ns: u64, wake_ns: u64) -> Result<(), LinkError> {
+        if let Some(f) = self.compute(s) {
+            self.latch(s, f);
+        }
+        let cmd = self.command(s);
+        let compute_ns = rt::now_ns().saturating_sub(t_rx_ns);
+        let cmd = CommandBlock { compute_ns, ..cmd };
+        self.port.send_command(&cmd)?;
+        self.count(s, compute_ns, wake_ns);
+        self.publish(s, &cmd, compute_ns, wake_ns);
+        Ok(())
+    }
+
+    /// The supervisor's check of `s`, then (nominal so far) steering, the state and the
+    /// controller's tick with its outcome check: the fault of this tick, if any.
+    fn compute(&mut self, s: &SensorBlock) -> Option<Fault> {
         let cfg = &self.cfg;
-        let live = &*self.live;
-        let period_s = cfg.loop_.period_us as f64 * 1e-6;
         let allow_gaps = cfg.loop_.mode == LoopMode::FreeRunning;
-        let mut fault = check_sensor_with(
+        let base = self.state_source.base_source();
+        let (lower, upper) = (&self.lower, &self.upper);
+        if let Err(f) = check_sensor_with(
             s,
             self.last_seq,
             allow_gaps,
-            &self.lower,
-            &self.upper,
+            lower,
+            upper,
             &cfg.safety,
-            self.state_source.base_source(),
-        )
-        .err();
-        if fault.is_none() && self.safe.fault.is_none() {
-            // Step commands pending on the service (at most its buffer per tick).
-            if let Some(inbox) = &self.steps {
-                let t = s.t_sim - self.t_handover;
-                let mut b = StepCommandBlock::default();
-                for _ in 0..dcmwalk_ipc::SUBSCRIBER_BUFFER {
-                    match inbox.take_one(&mut b) {
-                        Ok(true) => match step_command(&b) {
-                            Ok(cmd) => self.controller.steer(t, &cmd),
-                            Err((reason, index)) => {
-                                self.controller.steer_refuse(b.seq, reason, index)
-                            }
-                        },
-                        _ => break,
-                    }
-                }
+            base,
+        ) {
+            return Some(f);
+        }
+        if self.safe.fault.is_some() {
+            return None;
+        }
+        let t = s.t_sim - self.t_handover;
+        self.poll_steering(t);
+        let (support, sole_z) = self.plan_context();
+        // The measured normal forces, for the landing rule (`control.gains.landing`).
+        let (f_r, f_l) = (s.wrench_r_sole_w.fm[2], s.wrench_l_sole_w.fm[2]);
+        self.controller.set_foot_forces(f_r, f_l);
+        let model = self.controller.model();
+        let state = match self
+            .state_source
+            .state(model, s, support, sole_z, &self.cfg.safety)
+        {
+            Ok(x) => x,
+            Err(f) => return Some(f),
+        };
+        match self.controller.tick(t, &state) {
+            Ok(()) => {
+                let r = self.controller.report();
+                check_outcome(r.r_com_w.z, r.r_dcm_des_w.z, &self.cfg.safety).err()
             }
-            // Tread heights of the plan the tick samples (after a re-plan: the new one, and the
-            // footstep index within it).
-            let support = self.controller.report().support;
-            let sole_z = planned_sole_heights(self.controller.plan(), self.controller.plan_step());
-            // The measured normal forces, for the landing rule (`control.gains.landing`).
-            let (f_r, f_l) = (s.wrench_r_sole_w.fm[2], s.wrench_l_sole_w.fm[2]);
-            self.controller.set_foot_forces(f_r, f_l);
-            match self
-                .state_source
-                .state(self.controller.model(), s, support, sole_z, &cfg.safety)
-            {
-                Err(f) => fault = Some(f),
-                Ok(state) => match self.controller.tick(s.t_sim - self.t_handover, &state) {
-                    Ok(()) => {
-                        let r = self.controller.report();
-                        fault = check_outcome(r.r_com_w.z, r.r_dcm_des_w.z, &cfg.safety).err();
-                    }
-                    Err(e) => fault = Some(Fault::Controller(e)),
+            Err(e) => Some(Fault::Controller(e)),
+        }
+    }
+
+    /// Step commands pending on the service (at most its buffer per tick), at plan time `t`.
+    fn poll_steering(&mut self, t: f64) {
+        let Some(inbox) = &self.steps else { return };
+        let mut b = StepCommandBlock::default();
+        for _ in 0..dcmwalk_ipc::SUBSCRIBER_BUFFER {
+            match inbox.take_one(&mut b) {
+                Ok(true) => match step_command(&b) {
+                    Ok(cmd) => self.controller.steer(t, &cmd),
+                    Err((reason, index)) => self.controller.steer_refuse(b.seq, reason, index),
                 },
+                _ => break,
             }
         }
-        if let Some(f) = fault {
-            if self.safe.fault.is_none() {
-                self.safe.latch(f, s.t_sim, self.last_t_sim, period_s);
-                self.first_fault_seq = s.seq;
-                Live::set(&live.status, f.code() as u64);
-            }
-            self.sinks.event(Event::Fault {
-                seq: s.seq,
-                fault: f,
-            });
+    }
+
+    /// The plan's support phase and tread heights (right, left) for the state source, from the
+    /// last report: after a re-plan, the new plan and the footstep index within it.
+    fn plan_context(&self) -> (Support, [Option<f64>; 2]) {
+        let c = &self.controller;
+        let sole_z = planned_sole_heights(c.plan(), c.plan_step());
+        (c.report().support, sole_z)
+    }
+
+    /// Latches the first fault (the safe state) and hands every fault to the logger.
+    fn latch(&mut self, s: &SensorBlock, f: Fault) {
+        if self.safe.fault.is_none() {
+            self.safe
+                .latch(f, s.t_sim, self.last_t_sim, self.period_s());
+            self.first_fault_seq = s.seq;
+            Live::set(&self.live.status, f.code() as u64);
         }
-        let cmd = match self.safe.fault {
+        self.sinks.event(Event::Fault {
+            seq: s.seq,
+            fault: f,
+        });
+    }
+
+    /// The command answering `s`: the controller's torques, or the safe command.
+    fn command(&mut self, s: &SensorBlock) -> CommandBlock {
+        match self.safe.fault {
             None => CommandBlock {
                 seq: s.seq,
                 mode: MODE_TORQUE,
                 n_joints: NJ as u32,
-                tau: JointVector {
-                    v: self.controller.report().tau.into(),
-                },
+                tau: JointVector::from_head(&self.controller.report().tau.into()),
                 ..CommandBlock::default()
             },
             Some(f) => {
-                Live::add(&live.faulted_ticks, 1);
+                Live::add(&self.live.faulted_ticks, 1);
+                let period_s = self.period_s();
                 self.safe
-                    .command(s.seq, s.t_sim, period_s, &cfg.safety, f.code())
+                    .command::<NJ>(s.seq, s.t_sim, period_s, &self.cfg.safety, f.code())
             }
-        };
-        let compute_ns = rt::now_ns().saturating_sub(t_rx_ns);
-        let cmd = CommandBlock { compute_ns, ..cmd };
-        self.port.send_command(&cmd)?;
+        }
+    }
+
+    /// The live counters after the answer: last seq and plant time, ticks, timings, overruns.
+    fn count(&mut self, s: &SensorBlock, compute_ns: u64, wake_ns: u64) {
+        let live = &*self.live;
         if self.last_seq.is_none_or(|l| s.seq > l) {
             self.last_seq = Some(s.seq);
             Live::set(&live.last_seq, s.seq);
@@ -329,15 +359,19 @@ impl Runtime {
         Live::add(&live.ticks, 1);
         live.compute.record(compute_ns);
         live.wake.record(wake_ns);
-        if compute_ns > cfg.loop_.period_us * 1000 {
+        if compute_ns > self.cfg.loop_.period_us * 1000 {
             Live::add(&live.overruns, 1);
             self.sinks.event(Event::Overrun {
                 seq: s.seq,
                 compute_ns,
             });
         }
-        let misses = Live::get(&live.misses);
-        let gap_max_ns = Live::get(&live.gap_max_ns);
+    }
+
+    /// The tick's telemetry: the iceoryx2 block (best effort) and the record for the writer.
+    fn publish(&mut self, s: &SensorBlock, cmd: &CommandBlock, compute_ns: u64, wake_ns: u64) {
+        let misses = Live::get(&self.live.misses);
+        let gap_max_ns = Live::get(&self.live.gap_max_ns);
         let r = self.controller.report();
         let nan = f64::NAN;
         let tel = TelemetryBlock {
@@ -377,12 +411,11 @@ impl Runtime {
             base: self.state_source.record(s),
             r_base_w: s.gt_r_base_w.v,
             quat_base_w: s.gt_quat_base_w.xyzw,
-            q: s.q.v,
+            q: s.q.head(),
             steer: *self.controller.steering(),
         });
         // Telemetry is best effort: a failed publish is not a link failure of the pair.
         let _ = self.telemetry.send(&tel, false);
-        Ok(())
     }
 
     fn done(&self) -> bool {
@@ -484,9 +517,13 @@ impl Runtime {
         let mut safe = Safe::default();
         safe.latch(Fault::PlantMissing, 0.0, 0.0, 0.0);
         let period_s = self.period_s();
-        let _ = self
-            .port
-            .send_command(&safe.command(seq, 0.0, period_s, &self.cfg.safety, status));
+        let _ = self.port.send_command(&safe.command::<NJ>(
+            seq,
+            0.0,
+            period_s,
+            &self.cfg.safety,
+            status,
+        ));
         let _ = self.port.send_shutdown(seq);
     }
 }
@@ -512,7 +549,7 @@ mod tests {
             let t0 = 1.234;
             safe.latch(Fault::PlantMissing, t0, t0 - dt, dt);
             let n = (0..200)
-                .map(|k| safe.command(k, t0 + k as f64 * dt, dt, &cfg(30), 10))
+                .map(|k| safe.command::<20>(k, t0 + k as f64 * dt, dt, &cfg(30), 10))
                 .take_while(|c| c.kd.v[0] > 0.0)
                 .count();
             assert_eq!(n, damped, "dt {dt}");
@@ -525,8 +562,8 @@ mod tests {
         let mut safe = Safe::default();
         safe.latch(Fault::PlantMissing, f64::NAN, 0.0, 1e-3);
         let n = (0..100)
-            .map(|k| safe.command(k, f64::NAN, 1e-3, &cfg(20), 1))
-            .take_while(|c| c.kd.v[0] > 0.0)
+            .map(|k| safe.command::<29>(k, f64::NAN, 1e-3, &cfg(20), 1))
+            .take_while(|c| c.kd.v[0] > 0.0 && c.kd.v[28] > 0.0 && c.kd.v[29] == 0.0)
             .count();
         assert_eq!(n, 20);
     }
