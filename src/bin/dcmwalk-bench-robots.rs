@@ -57,26 +57,13 @@ enum Walk {
     Stand,
 }
 
-/// Nanosecond samples → median, p99, p99.9, max (`ceil(p n) − 1` order statistics).
+#[path = "bench_common/stats.rs"]
+mod bench_stats;
+
+/// Nanosecond samples → median, p99, p99.9, p99.99, mean, min, max (the shared module's
+/// `ceil(p n) − 1` order statistics).
 fn stats(ns: &mut [u64]) -> Value {
-    if ns.is_empty() {
-        return json!({ "samples": 0 });
-    }
-    ns.sort_unstable();
-    let n = ns.len();
-    let pick = |p: f64| {
-        ns[((p * n as f64).ceil() as usize)
-            .saturating_sub(1)
-            .min(n - 1)] as f64
-    };
-    json!({
-        "samples": n,
-        "median_ns": pick(0.5),
-        "p99_ns": pick(0.99),
-        "p999_ns": pick(0.999),
-        "mean_ns": ns.iter().map(|&x| x as f64).sum::<f64>() / n as f64,
-        "max_ns": ns[n - 1] as f64,
-    })
+    bench_stats::stats(None, ns)
 }
 
 /// The recorded closed loop: every `(t, state)` the controller saw, and how it ended.

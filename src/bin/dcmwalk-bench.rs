@@ -76,33 +76,31 @@ enum Cmd {
         #[arg(long, default_value = "out/bench/rust_kernels.json")]
         out: PathBuf,
     },
+    /// Every replay tick's outputs (ground truth and estimated) to a file; with `--compare`,
+    /// the largest difference to an earlier file (exit 1 above `--tol`): the equality check
+    /// of a speed change (docs/bench.md "Speed work").
+    Outputs {
+        #[arg(long, default_value = "out/bench/tick_outputs.bin")]
+        out: PathBuf,
+        #[arg(long)]
+        compare: Option<PathBuf>,
+        #[arg(long, default_value_t = 1e-12)]
+        tol: f64,
+        /// Replay this recording (written here first when missing), so that a build whose
+        /// closed loop differs by round-off replays the same states.
+        #[arg(long)]
+        recording: Option<PathBuf>,
+    },
 }
 
+#[path = "bench_common/stats.rs"]
+mod bench_stats;
+use bench_stats::interleave;
+
 /// Nanosecond samples → the statistics of the peers (`ceil(p n) − 1` order statistics) plus
-/// p99.99.
+/// p99.99 (the shared module's).
 fn stats(name: &str, ns: &mut [u64]) -> Value {
-    if ns.is_empty() {
-        return json!({ "name": name, "samples": 0 });
-    }
-    ns.sort_unstable();
-    let n = ns.len();
-    let pick = |p: f64| {
-        ns[((p * n as f64).ceil() as usize)
-            .saturating_sub(1)
-            .min(n - 1)] as f64
-    };
-    let mean = ns.iter().map(|&x| x as f64).sum::<f64>() / n as f64;
-    json!({
-        "name": name,
-        "samples": n,
-        "median_ns": pick(0.5),
-        "p99_ns": pick(0.99),
-        "p999_ns": pick(0.999),
-        "p9999_ns": pick(0.9999),
-        "mean_ns": mean,
-        "min_ns": ns[0] as f64,
-        "max_ns": ns[n - 1] as f64,
-    })
+    bench_stats::stats(Some(name), ns)
 }
 
 fn us(v: &Value, key: &str) -> f64 {
@@ -406,6 +404,98 @@ fn replay_estimated(
     Ok(out)
 }
 
+/// A replay position of one variant of an interleaved comparison: its own controller (and
+/// estimator) walking through the recordings in order, cycling; the controller is rebuilt
+/// (untimed) at the start of each recording.
+struct Cursor<'a> {
+    model: &'a Model<NJ>,
+    recs: &'a [Recording],
+    meas: &'a [Vec<Measurements<NJ>>],
+    ri: usize,
+    k: usize,
+    ctrl: Controller<NJ, NV>,
+    /// `Some`: each tick is preceded by an estimator update and ticks on its estimate.
+    est: Option<EstimatorState<NJ>>,
+}
+
+impl<'a> Cursor<'a> {
+    fn new(
+        model: &'a Model<NJ>,
+        recs: &'a [Recording],
+        meas: &'a [Vec<Measurements<NJ>>],
+        estimated: bool,
+    ) -> Result<Self, String> {
+        let est = if estimated {
+            let mut e = EstimatorState::new(model, EstimatorConfig::default())
+                .map_err(|e| format!("estimator setup: {e}"))?;
+            e.reset(recs[0].state0.r_base_w, recs[0].state0.quat_base_w);
+            Some(e)
+        } else {
+            None
+        };
+        Ok(Self {
+            model,
+            recs,
+            meas,
+            ri: 0,
+            k: 0,
+            ctrl: new_controller(model, recs[0].scenario, &recs[0].state0)?,
+            est,
+        })
+    }
+
+    /// Times the next tick (ns), both clock reads around the (update +) tick only.
+    fn step(&mut self) -> Result<u64, String> {
+        if self.k >= self.recs[self.ri].ticks.len() {
+            self.ri = (self.ri + 1) % self.recs.len();
+            self.k = 0;
+            let r = &self.recs[self.ri];
+            self.ctrl = new_controller(self.model, r.scenario, &r.state0)?;
+            if let Some(e) = &mut self.est {
+                e.reset(r.state0.r_base_w, r.state0.quat_base_w);
+            }
+        }
+        let rec = &self.recs[self.ri];
+        let (t, s, _) = &rec.ticks[self.k];
+        let t0 = Instant::now();
+        let res = match &mut self.est {
+            None => self.ctrl.tick(*t, black_box(s)).map_err(|e| e.to_string()),
+            Some(est) => {
+                match estimate_update(self.model, est, black_box(&self.meas[self.ri][self.k])) {
+                    Ok(e) => self.ctrl.tick(*t, &e.state).map_err(|e| e.to_string()),
+                    Err(e) => Err(format!("estimator: {e}")),
+                }
+            }
+        };
+        let dt = t0.elapsed().as_nanos() as u64;
+        res.map_err(|e| format!("replay {}: tick at t = {t}: {e}", rec.name))?;
+        black_box(&self.ctrl.report().tau);
+        self.k += 1;
+        Ok(dt)
+    }
+}
+
+/// The interleaved comparisons of the tick run (docs/bench.md "Paired comparisons").
+fn run_pairs(
+    model: &Model<NJ>,
+    recs: &[Recording],
+    meas: &[Vec<Measurements<NJ>>],
+    quick: bool,
+) -> Result<Vec<Value>, String> {
+    let (blocks, len) = if quick { (80, 250) } else { (400, 500) };
+    let mut out = Vec::new();
+    let mut gt = Cursor::new(model, recs, meas, false)?;
+    let mut est = Cursor::new(model, recs, meas, true)?;
+    out.push(interleave(
+        "estimator: tick (ground truth) → estimator update + tick",
+        blocks,
+        len,
+        &mut || gt.step(),
+        &mut || est.step(),
+    )?);
+    Ok(out)
+}
+
 fn select(v: &[u64], keep: impl Fn(usize) -> bool) -> Vec<u64> {
     v.iter()
         .enumerate()
@@ -471,6 +561,7 @@ fn run_tick(
     let staged = replay(model, &recs, n_ticks, true)?;
     let meas: Vec<_> = recs.iter().map(|r| measurements(model, r)).collect();
     let estimated = replay_estimated(model, &recs, &meas, n_ticks)?;
+    let pairs = run_pairs(model, &recs, &meas, cli.quick)?;
     let tick = split_stats("tick", &plain.total, &plain, &recs);
     let tick_estimated = split_stats(
         "tick_estimated (estimator update + tick)",
@@ -501,6 +592,7 @@ fn run_tick(
         "tick_timed_total": timed_total,
         "tick_estimated": tick_estimated,
         "stages": Value::Object(stages),
+        "pairs": pairs,
     });
     write_json(out, &doc)?;
     println!("clock read (Instant::now): median {clk_med:.0} ns, mean {clk_mean:.1} ns");
@@ -527,8 +619,251 @@ fn run_tick(
     for (_, name) in STAGES {
         row(&format!("  stage {name}"), &doc["stages"][name]["all"]);
     }
+    print_pairs(&doc["pairs"]);
     println!("wrote {}", out.display());
     Ok(())
+}
+
+/// The paired rows: B − A, its 95 % interval, the medians of the block medians.
+fn print_pairs(pairs: &Value) {
+    println!(
+        "{:<58} {:>8} {:>17} {:>8} {:>8}",
+        "paired, interleaved (µs)", "B − A", "95 % interval", "A", "B"
+    );
+    for p in pairs.as_array().into_iter().flatten() {
+        let ci = &p["diff_ci95_ns"];
+        let f = |v: &Value| v.as_f64().unwrap_or(f64::NAN) / 1e3;
+        println!(
+            "{:<58} {:>+8.3} [{:>+7.3}, {:>+7.3}] {:>8.3} {:>8.3}",
+            p["name"].as_str().unwrap_or("?"),
+            f(&p["diff_median_ns"]),
+            f(&ci[0]),
+            f(&ci[1]),
+            f(&p["a_median_ns"]),
+            f(&p["b_median_ns"]),
+        );
+    }
+}
+
+/// Names of the groups of [`tick_outputs`] (number of values each), per tick.
+const OUTPUT_GROUPS: [(&str, usize); 12] = [
+    ("tau", NJ),
+    ("base_residual", 6),
+    ("f_right_w", 6),
+    ("f_left_w", 6),
+    ("r_com_w", 3),
+    ("v_com_w", 3),
+    ("p_dot_ref_w", 3),
+    ("l_dot_ref_w", 3),
+    ("r_sole_right_w", 3),
+    ("r_sole_left_w", 3),
+    ("swing_error_m", 1),
+    ("estimate (r, q, v, ω)", 13),
+];
+
+/// One tick's outputs in [`OUTPUT_GROUPS`] order (`x` = the estimate, zeros on ground truth).
+fn push_outputs(c: &Controller<NJ, NV>, x: Option<&RobotState<NJ>>, v: &mut Vec<f64>) {
+    let r = c.report();
+    v.extend(r.tau.iter());
+    v.extend(r.base_residual.iter());
+    v.extend(r.f_right_w.iter().chain(r.f_left_w.iter()));
+    for w in [
+        r.r_com_w,
+        r.v_com_w,
+        r.p_dot_ref_w,
+        r.l_dot_ref_w,
+        r.r_sole_right_w,
+        r.r_sole_left_w,
+    ] {
+        v.extend(w.iter());
+    }
+    v.push(r.swing_error_m);
+    match x {
+        Some(x) => {
+            let q = x.quat_base_w;
+            v.extend(x.r_base_w.to_array());
+            v.extend([q.x, q.y, q.z, q.w]);
+            v.extend(
+                x.v_base_w
+                    .to_array()
+                    .iter()
+                    .chain(&x.omega_base_w.to_array()),
+            );
+        }
+        None => v.extend([0.0; 13]),
+    }
+}
+
+/// Every recorded tick once on ground truth, then once on the estimator: the outputs.
+fn tick_outputs(
+    model: &Model<NJ>,
+    recs: &[Recording],
+    meas: &[Vec<Measurements<NJ>>],
+) -> Result<Vec<f64>, String> {
+    let mut v = Vec::new();
+    for rec in recs {
+        let mut c = new_controller(model, rec.scenario, &rec.state0)?;
+        for (t, s, _) in &rec.ticks {
+            c.tick(*t, s)
+                .map_err(|e| format!("{}: t = {t}: {e}", rec.name))?;
+            push_outputs(&c, None, &mut v);
+        }
+    }
+    let mut est = EstimatorState::new(model, EstimatorConfig::default())
+        .map_err(|e| format!("estimator setup: {e}"))?;
+    for (rec, ms) in recs.iter().zip(meas) {
+        let mut c = new_controller(model, rec.scenario, &rec.state0)?;
+        est.reset(rec.state0.r_base_w, rec.state0.quat_base_w);
+        for ((t, _, _), m) in rec.ticks.iter().zip(ms) {
+            let x = estimate_update(model, &mut est, m)
+                .map_err(|e| format!("{} (estimated): t = {t}: {e}", rec.name))?
+                .state;
+            c.tick(*t, &x)
+                .map_err(|e| format!("{} (estimated): t = {t}: {e}", rec.name))?;
+            push_outputs(&c, Some(&x), &mut v);
+        }
+    }
+    Ok(v)
+}
+
+fn state_values(s: &RobotState<NJ>, v: &mut Vec<f64>) {
+    let q = s.quat_base_w;
+    v.extend(s.r_base_w.to_array());
+    v.extend([q.x, q.y, q.z, q.w]);
+    v.extend(s.theta.iter());
+    v.extend(
+        s.v_base_w
+            .to_array()
+            .iter()
+            .chain(&s.omega_base_w.to_array()),
+    );
+    v.extend(s.theta_dot.iter());
+}
+
+fn state_from(v: &[f64]) -> RobotState<NJ> {
+    let d3 = |i: usize| DVec3::new(v[i], v[i + 1], v[i + 2]);
+    RobotState {
+        r_base_w: d3(0),
+        quat_base_w: DQuat::from_xyzw(v[3], v[4], v[5], v[6]),
+        theta: SVector::from_column_slice(&v[7..7 + NJ]),
+        v_base_w: d3(7 + NJ),
+        omega_base_w: d3(10 + NJ),
+        theta_dot: SVector::from_column_slice(&v[13 + NJ..13 + 2 * NJ]),
+    }
+}
+
+/// The flat and stairs recordings, read from `path` when it exists, else recorded (and written
+/// there when a path is given). File: per recording its tick count, the initial state, then
+/// per tick `t`, the state, the support (0 both, 1 right, 2 left), f64 little-endian.
+fn recordings(model: &Model<NJ>, path: Option<&Path>) -> Result<Vec<Recording>, String> {
+    const SV: usize = 13 + 2 * NJ;
+    let mut recs = vec![
+        record(model, "flat", Scenario::Flat)?,
+        record(model, "stairs", Scenario::Stairs)?,
+    ];
+    let Some(path) = path else { return Ok(recs) };
+    if let Ok(b) = std::fs::read(path) {
+        let v: Vec<f64> = b
+            .chunks_exact(8)
+            .map(|c| f64::from_le_bytes(c.try_into().unwrap_or([0; 8])))
+            .collect();
+        let mut i = 0;
+        for r in recs.iter_mut() {
+            let n = *v.get(i).ok_or("recording file too short")? as usize;
+            if v.len() < i + 1 + SV + n * (SV + 2) {
+                return Err(format!("{}: too short", path.display()));
+            }
+            r.state0 = state_from(&v[i + 1..]);
+            i += 1 + SV;
+            r.ticks = (0..n)
+                .map(|k| {
+                    let x = &v[i + k * (SV + 2)..];
+                    let sup = match x[1 + SV] as u8 {
+                        1 => Support::Right,
+                        2 => Support::Left,
+                        _ => Support::Both,
+                    };
+                    (x[0], state_from(&x[1..]), sup)
+                })
+                .collect();
+            i += n * (SV + 2);
+        }
+        println!("replaying the recording {}", path.display());
+        return Ok(recs);
+    }
+    let mut v = Vec::new();
+    for r in &recs {
+        v.push(r.ticks.len() as f64);
+        state_values(&r.state0, &mut v);
+        for (t, s, sup) in &r.ticks {
+            v.push(*t);
+            state_values(s, &mut v);
+            v.push(match sup {
+                Support::Both => 0.0,
+                Support::Right => 1.0,
+                Support::Left => 2.0,
+            });
+        }
+    }
+    let bytes: Vec<u8> = v.iter().flat_map(|x| x.to_le_bytes()).collect();
+    std::fs::write(path, bytes).map_err(|e| format!("{}: {e}", path.display()))?;
+    println!("wrote the recording {}", path.display());
+    Ok(recs)
+}
+
+/// `dcmwalk-bench outputs`: writes the outputs; compares them with `compare` when given.
+fn run_outputs(
+    model: &Model<NJ>,
+    out: &Path,
+    compare: Option<&Path>,
+    tol: f64,
+    recording: Option<&Path>,
+) -> Result<bool, String> {
+    let recs = recordings(model, recording)?;
+    let meas: Vec<_> = recs.iter().map(|r| measurements(model, r)).collect();
+    let v = tick_outputs(model, &recs, &meas)?;
+    let bytes: Vec<u8> = v.iter().flat_map(|x| x.to_le_bytes()).collect();
+    if let Some(dir) = out.parent() {
+        std::fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
+    }
+    std::fs::write(out, &bytes).map_err(|e| format!("{}: {e}", out.display()))?;
+    let per_tick: usize = OUTPUT_GROUPS.iter().map(|g| g.1).sum();
+    println!(
+        "wrote {} ({} ticks × {per_tick} values)",
+        out.display(),
+        v.len() / per_tick
+    );
+    let Some(other) = compare else {
+        return Ok(true);
+    };
+    let b = std::fs::read(other).map_err(|e| format!("{}: {e}", other.display()))?;
+    let w: Vec<f64> = b
+        .chunks_exact(8)
+        .map(|c| f64::from_le_bytes(c.try_into().unwrap_or([0; 8])))
+        .collect();
+    if w.len() != v.len() {
+        return Err(format!(
+            "{}: {} values, this run {}",
+            other.display(),
+            w.len(),
+            v.len()
+        ));
+    }
+    let mut worst = 0.0f64;
+    let mut off = 0;
+    for (name, n) in OUTPUT_GROUPS {
+        let mut m = 0.0f64;
+        for (tick_v, tick_w) in v.chunks_exact(per_tick).zip(w.chunks_exact(per_tick)) {
+            for i in off..off + n {
+                m = m.max((tick_v[i] - tick_w[i]).abs());
+            }
+        }
+        println!("max |Δ| {name:<24} {m:.3e}");
+        worst = worst.max(m);
+        off += n;
+    }
+    println!("max |Δ| over every tick and output: {worst:.3e} (tolerance {tol:e})");
+    Ok(worst <= tol)
 }
 
 fn write_json(path: &Path, doc: &Value) -> Result<(), String> {
@@ -874,6 +1209,16 @@ fn main() -> ExitCode {
             warmup,
             out,
         } => run_kernels(&cli, states, *reps, *warmup, out, &model, &pin),
+        Cmd::Outputs {
+            out,
+            compare,
+            tol,
+            recording,
+        } => match run_outputs(&model, out, compare.as_deref(), *tol, recording.as_deref()) {
+            Ok(true) => Ok(()),
+            Ok(false) => return ExitCode::from(1),
+            Err(e) => Err(e),
+        },
     };
     match res {
         Ok(()) => ExitCode::SUCCESS,
