@@ -48,8 +48,8 @@ use crate::plan::{
 };
 use crate::rbd::{
     centroidal, frame_bias_acceleration, frame_bias_centroidal, frame_jacobian_centroidal,
-    frame_placement, frame_velocity, kinematics, qdd_usual_from_quasi, rnea, t_mul, Centroidal,
-    Data, RobotState, G_W,
+    frame_placement, frame_velocity, kinematics, qdd_usual_from_quasi, rnea_after_centroidal,
+    t_mul, Centroidal, Data, RobotState, G_W,
 };
 use nalgebra::{Matrix3, SMatrix, SVector, Vector3, Vector6};
 
@@ -616,7 +616,7 @@ fn motion_stage<const NJ: usize, const NV: usize>(
     }
 }
 
-/// §8 joint torques (22): RNEA at `q̈^ref = T⁻¹ (q̈_M^ref − [a_C0; 0; 0])` with the contact
+/// §8 joint torques (22): RNEA (reusing the bias wrenches of `centroidal`) at `q̈^ref = T⁻¹ (q̈_M^ref − [a_C0; 0; 0])` with the contact
 /// wrenches `f_w` (right first) as external forces at the sole frames, split into τ and the
 /// base-row residual (checked for finiteness by the caller, after the report has them).
 fn torque_stage<const NJ: usize, const NV: usize>(
@@ -634,7 +634,7 @@ fn torque_stage<const NJ: usize, const NV: usize>(
         &to_na(data.a_com_bias_w),
     );
     let f_ext = [(soles[RIGHT], f_w[RIGHT]), (soles[LEFT], f_w[LEFT])];
-    split_torques::<NJ, NV>(rnea(model, data, &qdd, &f_ext))
+    split_torques::<NJ, NV>(rnea_after_centroidal(model, data, &qdd, &f_ext))
 }
 
 /// Each stage's output of the last tick, in tick order (the report is filled from these).

@@ -493,6 +493,47 @@ fn run_pairs(
         &mut || gt.step(),
         &mut || est.step(),
     )?);
+    // A kernel before/after: the general RNEA against the tick's, which reuses the bias
+    // wrenches of `centroidal`; each call on the next recorded state after an untimed
+    // kinematics + centroidal.
+    let states: Vec<&RobotState<NJ>> = recs
+        .iter()
+        .flat_map(|r| r.ticks.iter().map(|x| &x.1))
+        .collect();
+    let qdd = SVector::<f64, NV>::from_fn(|i, _| 0.1 * (i as f64 + 1.0).sin());
+    let f_ext = [
+        (
+            model.frame_id("r_sole").map_err(|e| e.to_string())?,
+            SVector::<f64, 6>::from_fn(|i, _| 5.0 + i as f64),
+        ),
+        (
+            model.frame_id("l_sole").map_err(|e| e.to_string())?,
+            SVector::<f64, 6>::from_fn(|i, _| 7.0 - i as f64),
+        ),
+    ];
+    let mut kernel = |i: &mut usize, d: &mut Data<NJ, NV>, reuse: bool| -> Result<u64, String> {
+        *i = (*i + 1) % states.len();
+        rbd::kinematics(model, d, states[*i]);
+        rbd::centroidal(model, d);
+        let t0 = Instant::now();
+        let tau = if reuse {
+            rbd::rnea_after_centroidal(model, d, black_box(&qdd), &f_ext)
+        } else {
+            rbd::rnea(model, d, black_box(&qdd), &f_ext)
+        };
+        black_box(tau);
+        Ok(t0.elapsed().as_nanos() as u64)
+    };
+    let (mut da, mut db) = (Data::<NJ, NV>::new(model), Data::<NJ, NV>::new(model));
+    let (mut ia, mut ib) = (0, 0);
+    let kernel = std::cell::RefCell::new(&mut kernel);
+    out.push(interleave(
+        "kernel: rnea → rnea_after_centroidal (the tick's torque pass)",
+        blocks,
+        len,
+        &mut || (kernel.borrow_mut())(&mut ia, &mut da, false),
+        &mut || (kernel.borrow_mut())(&mut ib, &mut db, true),
+    )?);
     Ok(out)
 }
 

@@ -83,24 +83,30 @@ pub fn centroidal<const NJ: usize, const NV: usize>(model: &Model<NJ>, data: &mu
     let (mut m_r, mut m_v, mut m_a) = (DVec3::ZERO, DVec3::ZERO, DVec3::ZERO);
     let (mut p_cv, mut x_spin) = (DMat3::ZERO, DMat3::ZERO);
     let (mut n_lin, mut n_rot) = (DVec3::ZERO, DVec3::ZERO);
+    // Returns the body's wrench at qdd = 0 without gravity (kept for `rnea_after_centroidal`).
     let mut acc = |m: f64, b: &super::BodyState| {
         let rc = b.c_w - b.r_w;
         let c_rel = b.c_w - rb;
         let v_c = b.v_w + b.omega_w.cross(rc);
         let a_c = b.a_bias_w + b.alpha_bias_w.cross(rc) + b.omega_w.cross(b.omega_w.cross(rc));
+        let f = a_c * m;
+        let n_f = c_rel.cross(f);
+        let n_i = b.inertia_w * b.alpha_bias_w + b.omega_w.cross(b.inertia_w * b.omega_w);
         m_tot += m;
         m_r += c_rel * m;
         m_v += v_c * m;
-        m_a += a_c * m;
+        m_a += f;
         p_cv += outer(c_rel * m, v_c);
         x_spin += spin_half(b.omega_w, b.inertia_w);
-        n_lin += c_rel.cross(a_c * m);
-        n_rot += b.inertia_w * b.alpha_bias_w + b.omega_w.cross(b.inertia_w * b.omega_w);
+        n_lin += n_f;
+        n_rot += n_i;
+        (f, n_i + n_f)
     };
-    acc(model.base.mass, &data.base);
+    data.wrench_bias_base = acc(model.base.mass, &data.base);
     for k in 0..NJ {
-        acc(model.bodies[k].inertia.mass, &data.bodies[k]);
+        data.wrench_bias[k] = acc(model.bodies[k].inertia.mass, &data.bodies[k]);
     }
+    data.bias_valid = true;
     // The CoM (as `com`): subtree sums are the composites' mass and first moment.
     data.mass = m_tot;
     data.r_com_w = rb + m_r / m_tot;

@@ -60,6 +60,7 @@ fn forward<const VEL: bool, const NJ: usize, const NV: usize>(
         SVector::zeros()
     };
     data.composite_valid = false;
+    data.bias_valid = false;
     for &k in &model.topo {
         let body = &model.bodies[k];
         let p = *data.body(body.parent);

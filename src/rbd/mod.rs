@@ -11,7 +11,8 @@
 //!    [`crba`], [`frame_jacobian`], [`frame_placement`], [`gravity`]).
 //! 2. Then in any order: [`frame_placement`], [`frame_velocity`], [`frame_jacobian`],
 //!    [`frame_bias_acceleration`], [`crba`], [`rnea`], [`nonlinear_effects`], [`gravity`],
-//!    [`com`], [`com_jacobian`] (after `com`), [`centroidal`] (computes the CoM itself).
+//!    [`com`], [`com_jacobian`] (after `com`), [`centroidal`] (computes the CoM itself);
+//!    [`rnea_after_centroidal`] (after `centroidal`: reuses its bias wrenches).
 //! 3. The `T` maps of [`quasi`] (usual ↔ quasi-velocity coordinates): [`t_mul`],
 //!    [`t_inv_mul`], [`jacobian_centroidal`] read `data.centroidal` (after [`centroidal`]);
 //!    [`mass_matrix_centroidal`] reads `data.mass_matrix` and `data.centroidal` (after [`crba`]
@@ -47,7 +48,7 @@ pub use quasi::{
     jacobian_to_quasi, mass_matrix_centroidal, qdd_quasi_from_usual, qdd_usual_from_quasi,
     quasi_from_usual, t_inv_mul, t_mul, usual_from_quasi,
 };
-pub use rnea::{gravity, nonlinear_effects, rnea};
+pub use rnea::{gravity, nonlinear_effects, rnea, rnea_after_centroidal};
 
 use crate::model::{Model, HOAP2_NJ, HOAP2_NV};
 use glam::{DMat3, DQuat, DVec3};
@@ -201,8 +202,14 @@ pub struct Data<const NJ: usize, const NV: usize> {
     // RNEA scratch: (angular, linear origin) accelerations and (force, moment about r_base_w).
     pub(crate) acc: [(DVec3, DVec3); NJ],
     pub(crate) wrench: [(DVec3, DVec3); NJ],
+    // Each body's Newton–Euler wrench at `qdd = 0` without gravity, `(m a_c, I α + ω × I ω +
+    // (c − r_B) × m a_c)`, base first, from `centroidal` (for `rnea_after_centroidal`).
+    pub(crate) wrench_bias_base: (DVec3, DVec3),
+    pub(crate) wrench_bias: [(DVec3, DVec3); NJ],
     // `composite` holds the subtree inertias of the current kinematics (reset by `kinematics`).
     pub(crate) composite_valid: bool,
+    // `wrench_bias` is that of the current kinematics (set by `centroidal`, reset by `kinematics`).
+    pub(crate) bias_valid: bool,
 }
 
 impl<const NJ: usize, const NV: usize> Data<NJ, NV> {
@@ -231,7 +238,10 @@ impl<const NJ: usize, const NV: usize> Data<NJ, NV> {
             centroidal: Centroidal::default(),
             acc: [(DVec3::ZERO, DVec3::ZERO); NJ],
             wrench: [(DVec3::ZERO, DVec3::ZERO); NJ],
+            wrench_bias_base: (DVec3::ZERO, DVec3::ZERO),
+            wrench_bias: [(DVec3::ZERO, DVec3::ZERO); NJ],
             composite_valid: false,
+            bias_valid: false,
         }
     }
 

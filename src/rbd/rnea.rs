@@ -123,6 +123,68 @@ pub fn rnea<'a, const NJ: usize, const NV: usize>(
     &data.tau
 }
 
+/// [`rnea`] after [`super::centroidal()`] at the same state, by superposition: the velocity
+/// terms of every body's acceleration and wrench are those at `qdd = 0`, which `centroidal`
+/// formed for `c_m` and kept (`(m a_c, I α + ω × I ω + (c − r_B) × m a_c)` per body); this
+/// pass adds only the parts linear in `qdd` (`α_k = α_p + s_k θ̈_k`, `a_k = a_p + α_p × d`,
+/// `a_c = a_k + α_k × (c − r_k)`) and gravity. The same `τ` as [`rnea`] up to round-off, fewer
+/// cross products per body; falls back to [`rnea`] when `centroidal` has not run since the last
+/// [`super::kinematics`].
+pub fn rnea_after_centroidal<'a, const NJ: usize, const NV: usize>(
+    model: &Model<NJ>,
+    data: &'a mut Data<NJ, NV>,
+    qdd: &SVector<f64, NV>,
+    f_ext: &[(FrameId, SVector<f64, 6>)],
+) -> &'a SVector<f64, NV> {
+    if !data.bias_valid {
+        return rnea(model, data, qdd, f_ext);
+    }
+    let rb = data.base.r_w;
+    let alpha_b = DVec3::new(qdd[3], qdd[4], qdd[5]);
+    let a_b = DVec3::new(qdd[0], qdd[1], qdd[2]);
+    // The qdd-linear wrench part plus gravity, `(m (a_c − g), I α + (c − r_B) × m (a_c − g))`.
+    let wrench = |m: f64, b: &super::BodyState, alpha: DVec3, a: DVec3, bias: (DVec3, DVec3)| {
+        let f = (a + alpha.cross(b.c_w - b.r_w) - G_W) * m;
+        let n = b.inertia_w * alpha + (b.c_w - rb).cross(f);
+        (bias.0 + f, bias.1 + n)
+    };
+    let mut base = wrench(
+        model.base.mass,
+        &data.base,
+        alpha_b,
+        a_b,
+        data.wrench_bias_base,
+    );
+    for &k in &model.topo {
+        let body = &model.bodies[k];
+        let (alpha_p, a_p, r_p) = match body.parent {
+            None => (alpha_b, a_b, rb),
+            Some(p) => (data.acc[p].0, data.acc[p].1, data.bodies[p].r_w),
+        };
+        let b = &data.bodies[k];
+        let alpha = alpha_p + b.axis_w * qdd[6 + k];
+        let a = a_p + alpha_p.cross(b.r_w - r_p);
+        data.acc[k] = (alpha, a);
+        data.wrench[k] = wrench(body.inertia.mass, b, alpha, a, data.wrench_bias[k]);
+    }
+    for (fid, w) in f_ext {
+        let (_, body, p, _) = frame_point(model, data, *fid);
+        let f = DVec3::new(w[0], w[1], w[2]);
+        let n = DVec3::new(w[3], w[4], w[5]) + (p - rb).cross(f);
+        let dst = match body {
+            None => &mut base,
+            Some(k) => match data.wrench.get_mut(k) {
+                Some(x) => x,
+                None => &mut base,
+            },
+        };
+        dst.0 -= f;
+        dst.1 -= n;
+    }
+    data.tau = project(model, data, base);
+    &data.tau
+}
+
 /// Nonlinear effects `c(q, qd) + g(q)` (= [`rnea`] at `qdd = 0`, no external wrench) into
 /// `data.nle`.
 pub fn nonlinear_effects<'a, const NJ: usize, const NV: usize>(
