@@ -457,51 +457,55 @@ fn check_inputs<const NJ: usize>(m: &Measurements<NJ>) -> Result<(), EstimateErr
     Ok(())
 }
 
-/// One estimator update with measurements `m` (no allocation, fixed cost). On an error
-/// [`EstimatorState::estimate`] still holds the last good estimate and the error names the input
-/// or the check that failed (a bad input leaves the state untouched).
-pub fn update<'a, const NJ: usize>(
-    model: &Model<NJ>,
-    est: &'a mut EstimatorState<NJ>,
+/// The feet used as kinematic anchors this update and their weights (normal forces; equal
+/// when every contact reads ≤ 0 N).
+#[derive(Clone, Copy, Debug)]
+struct Stance {
+    contact: [bool; 2],
+    w: [f64; 2],
+    w_sum: f64,
+    n_contact: usize,
+}
+
+/// Whether this is the first update (no time step) and the time step `dt` [s] (0 at the first).
+fn time_step<const NJ: usize>(
+    est: &EstimatorState<NJ>,
     m: &Measurements<NJ>,
-) -> Result<&'a Estimate<NJ>, EstimateError> {
-    check_inputs(m)?;
-    let cfg = est.cfg;
-    let first = est.t_prev.is_none();
-    let dt = match est.t_prev {
-        None => 0.0,
-        Some(tp) => {
-            let dt = m.t - tp;
-            if !(dt > 0.0 && dt <= cfg.max_dt_s) {
-                return Err(EstimateError::TimeStep {
-                    dt_s: dt,
-                    max_s: cfg.max_dt_s,
-                });
-            }
-            dt
-        }
+) -> Result<(bool, f64), EstimateError> {
+    let Some(tp) = est.t_prev else {
+        return Ok((true, 0.0));
     };
+    let dt = m.t - tp;
+    if !(dt > 0.0 && dt <= est.cfg.max_dt_s) {
+        return Err(EstimateError::TimeStep {
+            dt_s: dt,
+            max_s: est.cfg.max_dt_s,
+        });
+    }
+    Ok((false, dt))
+}
 
-    let al = est.alphas.for_dt(&cfg, dt);
-
-    // 2. Joint velocities.
-    if first || cfg.joint_velocity_cutoff_hz <= 0.0 {
+/// Step 2: the optional first-order low-pass of the joint velocities into `theta_dot_f`.
+fn filter_joint_velocities<const NJ: usize>(
+    est: &mut EstimatorState<NJ>,
+    m: &Measurements<NJ>,
+    first: bool,
+    al: &Alphas,
+) {
+    if first || est.cfg.joint_velocity_cutoff_hz <= 0.0 {
         est.theta_dot_f = m.theta_dot;
     } else {
-        let a = al.joint_velocity;
-        est.theta_dot_f += (m.theta_dot - est.theta_dot_f) * a;
+        est.theta_dot_f += (m.theta_dot - est.theta_dot_f) * al.joint_velocity;
     }
+}
 
-    // 3. Leg kinematics in the base frame.
-    let sole = [
-        est.legs[0].forward(model, &m.theta, &est.theta_dot_f),
-        est.legs[1].forward(model, &m.theta, &est.theta_dot_f),
-    ];
-
-    // 4. Contacts and their weights (normal forces).
+/// Step 4: contact per foot (plan ∧ normal-force hysteresis) and the anchor weights.
+fn stance<const NJ: usize>(est: &mut EstimatorState<NJ>, m: &Measurements<NJ>) -> Stance {
+    let cfg = &est.cfg;
     let f_n = [m.wrench_r_w[2], m.wrench_l_w[2]];
     let plan = [m.plan_stance_r, m.plan_stance_l];
     let mut contact = [false; 2];
+    let mut w = [0.0; 2];
     for k in 0..2 {
         contact[k] = est.hyst[k].update(
             f_n[k],
@@ -510,73 +514,148 @@ pub fn update<'a, const NJ: usize>(
             cfg.contact_off_n,
             cfg.contact_mode,
         );
-    }
-    let mut w = [0.0; 2];
-    for k in 0..2 {
         if contact[k] {
             w[k] = f_n[k].max(0.0);
         }
     }
-    let w_sum = w[0] + w[1];
     let n_contact = contact.iter().filter(|c| **c).count();
-    if n_contact > 0 && w_sum <= 1e-9 {
+    if n_contact > 0 && w[0] + w[1] <= 1e-9 {
         for k in 0..2 {
             w[k] = if contact[k] { 1.0 } else { 0.0 };
         }
     }
-    let w_sum = w[0] + w[1];
+    Stance {
+        contact,
+        w,
+        w_sum: w[0] + w[1],
+        n_contact,
+    }
+}
 
-    // 5. Attitude: gyro prediction, then the correction formed on it.
+/// Base velocity seen by the stance legs, base axes, for the body rate `omega_b` (independent
+/// of the attitude): `Σ w_k (−ω × p_sole − v_sole,rel) / Σ w`.
+fn kinematic_velocity_b(sole: &[SoleKin; 2], st: &Stance, omega_b: DVec3) -> DVec3 {
+    let mut v_kin_b = DVec3::ZERO;
+    if st.n_contact > 0 {
+        for k in 0..2 {
+            if st.w[k] > 0.0 {
+                let vk = -omega_b.cross(sole[k].p_sole_b) - sole[k].v_sole_rel_b;
+                v_kin_b += vk * (st.w[k] / st.w_sum);
+            }
+        }
+    }
+    v_kin_b
+}
+
+/// Step 5a, the attitude filter's gravity reference (IMU axes): the specific force minus the
+/// kinematic base acceleration, in world axes (`R̂ f − d/dt v_kin_w`, so the body's rotation
+/// is not filtered), both through the same second-order low-pass (no lag between them, the
+/// derivative's noise rolled off); the raw accelerometer without `acc_compensation` or contact.
+fn gravity_reference<const NJ: usize>(
+    est: &mut EstimatorState<NJ>,
+    acc_imu: DVec3,
+    q_pred: DQuat,
+    v_kin_b: DVec3,
+    st: &Stance,
+    (first, dt, a): (bool, f64, f64),
+) -> DVec3 {
+    if !(est.cfg.acc_compensation && st.n_contact > 0) {
+        est.acc_lp.valid = false;
+        return acc_imu;
+    }
+    let f_w = q_pred * acc_imu;
+    let v_w = q_pred * v_kin_b;
+    let lp = &mut est.acc_lp;
+    if lp.valid && !first {
+        lp.f1 += (f_w - lp.f1) * a;
+        lp.f2 += (lp.f1 - lp.f2) * a;
+        lp.v1 += (v_w - lp.v1) * a;
+        let v2_prev = lp.v2;
+        lp.v2 += (lp.v1 - lp.v2) * a;
+        let a_kin_w = (lp.v2 - v2_prev) / dt;
+        q_pred.inverse() * (lp.f2 - a_kin_w)
+    } else {
+        // Start as if the base had been moving at `v_w` with no acceleration: both filters at
+        // rest, the specific force at −g (consistent whatever the true acceleration; this tick
+        // gives no correction).
+        let up_w = DVec3::new(0.0, 0.0, -G_W.z);
+        *lp = AccLowPass {
+            f1: up_w,
+            f2: up_w,
+            v1: v_w,
+            v2: v_w,
+            valid: true,
+        };
+        q_pred.inverse() * up_w
+    }
+}
+
+/// Step 5b, the Mahony correction rate `ω_mes = Σ k_i (v_i × u)` on the prediction `q_pred`
+/// (`u` its "up" in IMU axes): accelerometer (when `acc_ok`), stance soles' normals, attitude
+/// input's up and heading. Returns `ω_mes` and whether the input's heading was used.
+fn correction_rate<const NJ: usize>(
+    est: &mut EstimatorState<NJ>,
+    m: &Measurements<NJ>,
+    sole: &[SoleKin; 2],
+    st: &Stance,
+    q_pred: DQuat,
+    g_dir_b: Option<DVec3>,
+    yaw_input: Option<f64>,
+) -> (DVec3, bool) {
+    let (cfg, al) = (&est.cfg, &est.alphas);
+    let u = q_pred.inverse() * DVec3::Z;
+    let mut omega_mes = DVec3::ZERO;
+    if let Some(g_dir) = g_dir_b {
+        let e = g_dir.cross(u);
+        omega_mes += e * cfg.attitude_kp;
+        est.innovation_lp += (e - est.innovation_lp) * al.innovation;
+    }
+    if cfg.attitude_sole_kp > 0.0 && st.n_contact > 0 {
+        let cos_gate = cfg.attitude_sole_gate_deg.to_radians().cos();
+        for k in 0..2 {
+            let up_sole = sole[k].rot_sole_b * DVec3::Z;
+            if st.w[k] > 0.0 && up_sole.dot(u) >= cos_gate {
+                omega_mes += up_sole.cross(u) * (cfg.attitude_sole_kp * st.w[k] / st.w_sum);
+            }
+        }
+    }
+    if let (Some(q), true) = (m.quat_imu_w, cfg.attitude_input_kp > 0.0) {
+        let up_q = q.inverse() * DVec3::Z;
+        omega_mes += up_q.cross(u) * cfg.attitude_input_kp;
+    }
+    // Heading: a rate about world "up" (`u` in IMU axes) towards the input's heading in the
+    // walk's frame; the first sample with an input fixes its yaw origin.
+    let Some(psi_q) = yaw_input else {
+        return (omega_mes, false);
+    };
+    let offset = *est
+        .yaw_input_offset
+        .get_or_insert_with(|| wrap_angle(heading(q_pred) - psi_q));
+    let e_yaw = wrap_angle(psi_q + offset - heading(q_pred));
+    omega_mes += u * (est.cfg.attitude_input_yaw_kp * e_yaw);
+    (omega_mes, true)
+}
+
+/// Step 5: the attitude (gyro prediction, then the correction formed on it; at the first
+/// update the accelerometer's tilt and the input's yaw origin). Returns (the accelerometer
+/// was inside its gate, the attitude input's heading was used).
+fn attitude_step<const NJ: usize>(
+    est: &mut EstimatorState<NJ>,
+    m: &Measurements<NJ>,
+    sole: &[SoleKin; 2],
+    st: &Stance,
+    (first, dt): (bool, f64),
+) -> (bool, bool) {
     let omega_raw_b = m.gyro_imu - est.att.gyro_bias_imu;
     let q_pred = if first {
         est.att.quat_base_w
     } else {
         est.att.predict(m.gyro_imu, dt)
     };
-    // Base velocity seen by the stance legs, base axes (independent of the attitude).
-    let mut v_kin_b = DVec3::ZERO;
-    if n_contact > 0 {
-        for k in 0..2 {
-            if w[k] > 0.0 {
-                let vk = -omega_raw_b.cross(sole[k].p_sole_b) - sole[k].v_sole_rel_b;
-                v_kin_b += vk * (w[k] / w_sum);
-            }
-        }
-    }
-    // Gravity reference: specific force minus the kinematic base acceleration, in world axes
-    // (`R̂ f − d/dt v_kin_w`, so the body's rotation is not filtered), both through the same
-    // second-order low-pass (no lag between them, the derivative's noise rolled off).
-    let mut g_meas_b = m.acc_imu;
-    if cfg.acc_compensation && n_contact > 0 {
-        let f_w = q_pred * m.acc_imu;
-        let v_w = q_pred * v_kin_b;
-        let lp = &mut est.acc_lp;
-        if lp.valid && !first {
-            let a = al.acc_compensation;
-            lp.f1 += (f_w - lp.f1) * a;
-            lp.f2 += (lp.f1 - lp.f2) * a;
-            lp.v1 += (v_w - lp.v1) * a;
-            let v2_prev = lp.v2;
-            lp.v2 += (lp.v1 - lp.v2) * a;
-            let a_kin_w = (lp.v2 - v2_prev) / dt;
-            g_meas_b = q_pred.inverse() * (lp.f2 - a_kin_w);
-        } else {
-            // Start as if the base had been moving at `v_w` with no acceleration: both filters
-            // at rest, the specific force at −g (consistent whatever the true acceleration;
-            // this tick gives no correction).
-            let up_w = DVec3::new(0.0, 0.0, -G_W.z);
-            *lp = AccLowPass {
-                f1: up_w,
-                f2: up_w,
-                v1: v_w,
-                v2: v_w,
-                valid: true,
-            };
-            g_meas_b = q_pred.inverse() * up_w;
-        }
-    } else {
-        est.acc_lp.valid = false;
-    }
+    let v_kin_b = kinematic_velocity_b(sole, st, omega_raw_b);
+    let a = est.alphas.acc_compensation;
+    let g_meas_b = gravity_reference(est, m.acc_imu, q_pred, v_kin_b, st, (first, dt, a));
+    let cfg = est.cfg;
     let g = -G_W.z;
     let g_norm = g_meas_b.length();
     let acc_ok = g_norm > 1e-6 && (g_norm - g).abs() <= cfg.acc_gate * g;
@@ -584,7 +663,6 @@ pub fn update<'a, const NJ: usize>(
         Some(q) if cfg.attitude_input_yaw_kp > 0.0 => Some(heading(q)),
         _ => None,
     };
-    let mut yaw_input_used = false;
     if first {
         if cfg.init_tilt_from_accelerometer && acc_ok {
             let tilt = tilt_from_up(g_meas_b / g_norm);
@@ -593,78 +671,71 @@ pub fn update<'a, const NJ: usize>(
         if let Some(psi_q) = yaw_input {
             est.yaw_input_offset = Some(wrap_angle(heading(est.att.quat_base_w) - psi_q));
         }
-    } else {
-        let u = q_pred.inverse() * DVec3::Z;
-        let mut omega_mes = DVec3::ZERO;
-        if acc_ok {
-            let e = (g_meas_b / g_norm).cross(u);
-            omega_mes += e * cfg.attitude_kp;
-            est.innovation_lp += (e - est.innovation_lp) * al.innovation;
-        }
-        if cfg.attitude_sole_kp > 0.0 && n_contact > 0 {
-            let cos_gate = cfg.attitude_sole_gate_deg.to_radians().cos();
-            for k in 0..2 {
-                let up_sole = sole[k].rot_sole_b * DVec3::Z;
-                if w[k] > 0.0 && up_sole.dot(u) >= cos_gate {
-                    omega_mes += up_sole.cross(u) * (cfg.attitude_sole_kp * w[k] / w_sum);
-                }
-            }
-        }
-        if let (Some(q), true) = (m.quat_imu_w, cfg.attitude_input_kp > 0.0) {
-            let up_q = q.inverse() * DVec3::Z;
-            omega_mes += up_q.cross(u) * cfg.attitude_input_kp;
-        }
-        // Heading: a rate about world "up" (`u` in IMU axes) towards the input's heading in the
-        // walk's frame; the first sample with an input fixes its yaw origin.
-        if let Some(psi_q) = yaw_input {
-            let offset = *est
-                .yaw_input_offset
-                .get_or_insert_with(|| wrap_angle(heading(q_pred) - psi_q));
-            let e_yaw = wrap_angle(psi_q + offset - heading(q_pred));
-            omega_mes += u * (cfg.attitude_input_yaw_kp * e_yaw);
-            yaw_input_used = true;
-        }
-        est.att.correct(q_pred, omega_mes, cfg.gyro_bias_gain, dt);
+        return (acc_ok, false);
     }
-    let rot = est.att.quat_base_w;
-    let omega_b = m.gyro_imu - est.att.gyro_bias_imu;
-    let omega_w = rot * omega_b;
+    let g_dir_b = acc_ok.then(|| g_meas_b / g_norm);
+    let (omega_mes, yaw_used) = correction_rate(est, m, sole, st, q_pred, g_dir_b, yaw_input);
+    est.att.correct(q_pred, omega_mes, cfg.gyro_bias_gain, dt);
+    (acc_ok, yaw_used)
+}
 
-    // 6. Base position and velocity.
+/// What the position step reports: each stance foot's kinematic base position and the
+/// touch-down anchor height correction (plan − estimate, m) or its rejection.
+struct Anchoring {
+    r_kin: [DVec3; 2],
+    height_correction_m: f64,
+    height_rejected: bool,
+}
+
+/// Step 6: base position and velocity: the IMU prediction, the stance feet's anchors (frozen
+/// at touch-down, height optionally from the plan), then the complementary corrections towards
+/// the kinematics.
+fn position_step<const NJ: usize>(
+    est: &mut EstimatorState<NJ>,
+    m: &Measurements<NJ>,
+    sole: &[SoleKin; 2],
+    st: &Stance,
+    (first, dt): (bool, f64),
+) -> Anchoring {
+    let (cfg, al) = (est.cfg, est.alphas);
+    let rot = est.att.quat_base_w;
+    let omega_w = rot * (m.gyro_imu - est.att.gyro_bias_imu);
     let a_w = rot * m.acc_imu + G_W;
     if !first {
         est.r_base_w += est.v_base_w * dt + a_w * (0.5 * dt * dt);
         est.v_base_w += a_w * dt;
     }
-    let mut r_kin = [DVec3::ZERO; 2];
-    let mut r_kin_avg = DVec3::ZERO;
-    let mut v_kin_w = DVec3::ZERO;
+    let mut out = Anchoring {
+        r_kin: [DVec3::ZERO; 2],
+        height_correction_m: 0.0,
+        height_rejected: false,
+    };
+    let (mut r_kin_avg, mut v_kin_w) = (DVec3::ZERO, DVec3::ZERO);
     let plan_z = [m.plan_sole_z_r_w, m.plan_sole_z_l_w];
-    let (mut anchor_height_correction_m, mut anchor_height_rejected) = (0.0, false);
     for k in 0..2 {
         let p_w = rot * sole[k].p_sole_b;
-        if contact[k] && !est.contact[k] {
+        if st.contact[k] && !est.contact[k] {
             let mut a = est.r_base_w + p_w;
             if let (true, Some(z)) = (cfg.anchor_height_from_plan, plan_z[k]) {
                 let c = z - a.z;
                 if c.abs() <= cfg.anchor_height_max_correction_m {
                     a.z = z;
-                    anchor_height_correction_m = c;
+                    out.height_correction_m = c;
                 } else {
-                    anchor_height_rejected = true;
+                    out.height_rejected = true;
                 }
             }
             est.anchor_w[k] = a;
         }
-        if contact[k] {
-            r_kin[k] = est.anchor_w[k] - p_w;
+        if st.contact[k] {
+            out.r_kin[k] = est.anchor_w[k] - p_w;
             let vk = -omega_w.cross(p_w) - rot * sole[k].v_sole_rel_b;
-            r_kin_avg += r_kin[k] * (w[k] / w_sum);
-            v_kin_w += vk * (w[k] / w_sum);
+            r_kin_avg += out.r_kin[k] * (st.w[k] / st.w_sum);
+            v_kin_w += vk * (st.w[k] / st.w_sum);
         }
     }
-    est.contact = contact;
-    if n_contact > 0 {
+    est.contact = st.contact;
+    if st.n_contact > 0 {
         if first {
             est.v_base_w = v_kin_w;
         } else {
@@ -672,10 +743,18 @@ pub fn update<'a, const NJ: usize>(
             est.r_base_w += (r_kin_avg - est.r_base_w) * al.position;
         }
     }
-    est.t_prev = Some(m.t);
+    out
+}
 
-    // 7. Quality.
-    let feet_disagreement_m = if n_contact == 2 {
+/// Step 7: the quality checks (non-finite estimate, speed, attitude innovation, two stance
+/// feet disagreeing). Returns (feet disagreement [m], low-passed innovation [deg]).
+fn quality<const NJ: usize>(
+    est: &EstimatorState<NJ>,
+    st: &Stance,
+    r_kin: &[DVec3; 2],
+) -> Result<(f64, f64), EstimateError> {
+    let cfg = &est.cfg;
+    let feet_disagreement_m = if st.n_contact == 2 {
         (r_kin[0] - r_kin[1]).length()
     } else {
         0.0
@@ -714,25 +793,53 @@ pub fn update<'a, const NJ: usize>(
             bound: cfg.max_feet_disagreement_m,
         });
     }
+    Ok((feet_disagreement_m, innovation_deg))
+}
+
+/// One estimator update with measurements `m` (no allocation, fixed cost): the steps of the
+/// module doc in order. On an error [`EstimatorState::estimate`] still holds the last good
+/// estimate and the error names the input or the check that failed (a bad input leaves the
+/// state untouched).
+pub fn update<'a, const NJ: usize>(
+    model: &Model<NJ>,
+    est: &'a mut EstimatorState<NJ>,
+    m: &Measurements<NJ>,
+) -> Result<&'a Estimate<NJ>, EstimateError> {
+    check_inputs(m)?;
+    let (first, dt) = time_step(est, m)?;
+    let cfg = est.cfg;
+    let al = est.alphas.for_dt(&cfg, dt);
+    filter_joint_velocities(est, m, first, &al);
+    // 3. Leg kinematics in the base frame.
+    let sole = [
+        est.legs[0].forward(model, &m.theta, &est.theta_dot_f),
+        est.legs[1].forward(model, &m.theta, &est.theta_dot_f),
+    ];
+    let st = stance(est, m);
+    let (acc_ok, yaw_input_used) = attitude_step(est, m, &sole, &st, (first, dt));
+    let anchoring = position_step(est, m, &sole, &st, (first, dt));
+    est.t_prev = Some(m.t);
+    let (feet_disagreement_m, innovation_deg) = quality(est, &st, &anchoring.r_kin)?;
+    let rot = est.att.quat_base_w;
     est.out = Estimate {
         state: RobotState {
             r_base_w: est.r_base_w,
             quat_base_w: rot,
             theta: m.theta,
             v_base_w: est.v_base_w,
-            omega_base_w: omega_w,
+            omega_base_w: rot * (m.gyro_imu - est.att.gyro_bias_imu),
             theta_dot: est.theta_dot_f,
         },
         quality: Quality {
-            contact_r: contact[0],
-            contact_l: contact[1],
+            contact_r: st.contact[0],
+            contact_l: st.contact[1],
             acc_used: acc_ok && !first,
             attitude_innovation_deg: innovation_deg,
             feet_disagreement_m,
             gyro_bias_imu: est.att.gyro_bias_imu,
             yaw_input_used,
-            anchor_height_correction_m,
-            anchor_height_rejected,
+            anchor_height_correction_m: anchoring.height_correction_m,
+            anchor_height_rejected: anchoring.height_rejected,
         },
     };
     Ok(&est.out)
