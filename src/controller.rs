@@ -544,6 +544,8 @@ struct MotionInput<'a, const NJ: usize, const NV: usize> {
     gains: &'a Gains,
     /// λ of the damped pseudo-inverses.
     lambda: f64,
+    /// Where the soles' angular Jacobian rows end (right, left; [`Task1::contact_angular_end`]).
+    angular_end: &'a [usize; 2],
 }
 
 /// Output of the IK stage.
@@ -574,6 +576,7 @@ fn motion_stage<const NJ: usize, const NV: usize>(
     let (a_m, c_m, l_dot_ref) = (&x.cen.a_m, &x.cen.c_m, &x.l_dot_ref);
     match (phase.contacts.single(), phase.swing_ref) {
         (Some((stance, swing)), Some(swing_ref)) => {
+            let ends = (x.angular_end[stance], x.angular_end[swing]);
             let (stance, swing, des) = (&feet[stance], &feet[swing], end_link_desired(swing_ref));
             let v_dot_ref = end_link_accel_ref(
                 &des,
@@ -589,11 +592,13 @@ fn motion_stage<const NJ: usize, const NV: usize>(
                 l_dot_ref,
                 j_contact_hat: core::array::from_ref(&stance.j_hat),
                 jdot_qd_contact_hat: core::array::from_ref(&stance.jdot_qd_hat),
+                contact_angular_end: &[ends.0],
             };
             let t2 = Task2 {
                 j_hat: &swing.j_hat,
                 jdot_qd_hat: &swing.jdot_qd_hat,
                 v_dot_ref: &v_dot_ref,
+                angular_end: ends.1,
             };
             Ok(Motion {
                 qdd_m: ik.single.solve(&t1, Some(&t2), &x.qdd_dh, x.lambda)?,
@@ -607,6 +612,7 @@ fn motion_stage<const NJ: usize, const NV: usize>(
                 l_dot_ref,
                 j_contact_hat: &[feet[RIGHT].j_hat, feet[LEFT].j_hat],
                 jdot_qd_contact_hat: &[feet[RIGHT].jdot_qd_hat, feet[LEFT].jdot_qd_hat],
+                contact_angular_end: x.angular_end,
             };
             Ok(Motion {
                 qdd_m: ik.double.solve(&t1, None, &x.qdd_dh, x.lambda)?,
@@ -697,6 +703,9 @@ pub struct Controller<const NJ: usize, const NV: usize> {
     yaw0: f64,
     theta0: SVector<f64, NJ>,
     damped: [bool; NJ],
+    /// Where each sole's angular Jacobian rows end (`7 +` the chain's largest joint index;
+    /// right, left): the leg-chain extents the IK skips zeros by.
+    angular_end: [usize; 2],
     ik: IkWorkspace<NV>,
     out: StageOutputs<NJ, NV>,
     report: TickReport<NJ>,
@@ -716,6 +725,27 @@ fn chain_joints<const NJ: usize>(model: &Model<NJ>, frame: FrameId, on: &mut [bo
         }
         body = model.bodies.get(k).and_then(|b| b.parent);
     }
+}
+
+/// Column end of the angular Jacobian rows of `frame` in quasi-velocities: `ω_B` (3..6) and
+/// the joints of its chain (`6 + k`), so `7 +` the largest joint index (6 on the base).
+fn angular_end<const NJ: usize>(model: &Model<NJ>, frame: FrameId) -> usize {
+    let mut on = [false; NJ];
+    chain_joints(model, frame, &mut on);
+    on.iter().rposition(|x| *x).map_or(6, |k| 7 + k)
+}
+
+/// The IK workspaces with task 3's damped columns (the hull of `6 + j` over the damped `j`).
+fn ik_workspace<const NJ: usize, const NV: usize>(damped: &[bool; NJ]) -> IkWorkspace<NV> {
+    let lo = damped.iter().position(|x| *x).map_or(NV, |j| 6 + j);
+    let hi = damped.iter().rposition(|x| *x).map_or(NV, |j| 7 + j);
+    let mut ik = IkWorkspace {
+        double: IkDoubleSupport::new(),
+        single: IkSingleSupport::new(),
+    };
+    ik.double.set_damped_columns(lo, hi);
+    ik.single.set_damped_columns(lo, hi);
+    ik
 }
 
 /// Task 3 damps the joints with no task: everything off the leg chains (base → each sole).
@@ -910,8 +940,11 @@ impl<const NJ: usize, const NV: usize> Controller<NJ, NV> {
             .clone()
             .unwrap_or_else(|| WalkConfig::preset(cfg.scenario.preset()));
         let (plan, standing, steering) = plan_for::<NJ, NV>(&walk, &model, state0, &h, omega_x)?;
+        let damped = damped_joints(&model, &soles);
         Ok(Self {
-            damped: damped_joints(&model, &soles),
+            damped,
+            angular_end: soles.map(|f| angular_end(&model, f)),
+            ik: ik_workspace(&damped),
             out: StageOutputs::new(plan.sample(0.0)),
             model,
             data,
@@ -929,10 +962,6 @@ impl<const NJ: usize, const NV: usize> Controller<NJ, NV> {
             )
             .yaw,
             theta0: state0.theta,
-            ik: IkWorkspace {
-                double: IkDoubleSupport::new(),
-                single: IkSingleSupport::new(),
-            },
             report: TickReport::default(),
             f_n_meas: [f64::NAN; 2],
             landed_step: None,
@@ -1110,6 +1139,7 @@ impl<const NJ: usize, const NV: usize> Controller<NJ, NV> {
             qdd_dh: task3_accel(state, &self.theta0, &self.damped, g),
             gains: g,
             lambda: cfg.pinv_damping,
+            angular_end: &self.angular_end,
         };
         out.motion = motion_stage(&mut self.ik, &dy.feet, &phase, &motion_in)?;
         clock.mark(TickStage::Ik);

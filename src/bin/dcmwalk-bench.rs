@@ -534,7 +534,84 @@ fn run_pairs(
         &mut || (kernel.borrow_mut())(&mut ia, &mut da, false),
         &mut || (kernel.borrow_mut())(&mut ib, &mut db, true),
     )?);
+    out.push(ik_pair(model, &states, blocks, len)?);
     Ok(out)
+}
+
+/// Kernel before/after: the single-support IK (tasks 1–3, right stance, left swing) with dense
+/// contact rows against the tick's leg-chain extents, on the recorded states' kinematics.
+fn ik_pair(
+    model: &Model<NJ>,
+    states: &[&RobotState<NJ>],
+    blocks: usize,
+    len: usize,
+) -> Result<Value, String> {
+    use dcmwalk::control::ik::{IkSingleSupport, Task1, Task2};
+    let sole = |n: &str| model.frame_id(n).map_err(|e| e.to_string());
+    let (r, l) = (sole("r_sole")?, sole("l_sole")?);
+    // The inputs of every recorded state, computed once (untimed).
+    type Inputs = (
+        SMatrix<f64, 6, NV>,
+        nalgebra::Vector3<f64>,
+        [SMatrix<f64, 6, NV>; 2],
+        [SVector<f64, 6>; 2],
+    );
+    let mut d = Data::<NJ, NV>::new(model);
+    let inputs: Vec<Inputs> = states
+        .iter()
+        .map(|s| {
+            rbd::kinematics(model, &mut d, s);
+            rbd::centroidal(model, &mut d);
+            let mut j = [SMatrix::<f64, 6, NV>::zeros(); 2];
+            let mut b = [SVector::<f64, 6>::zeros(); 2];
+            for (k, f) in [r, l].into_iter().enumerate() {
+                rbd::frame_jacobian_centroidal(model, &d, f, &mut j[k]);
+                b[k] = rbd::frame_bias_centroidal(&d, &rbd::frame_bias_acceleration(model, &d, f));
+            }
+            (d.centroidal.a_m, d.centroidal.c_m, j, b)
+        })
+        .collect();
+    let l_dot_ref = SVector::<f64, 6>::new(0.1, -0.2, 68.0, 0.01, 0.02, -0.01);
+    let v_dot_ref = SVector::<f64, 6>::new(0.5, 0.1, -0.3, 0.2, -0.1, 0.05);
+    let qdd_dh = SVector::<f64, NV>::from_fn(|i, _| if i >= 18 { 0.3 } else { 0.0 });
+    let mut run = |ik: &mut IkSingleSupport<NV>,
+                   i: &mut usize,
+                   ends: (usize, usize)|
+     -> Result<u64, String> {
+        *i = (*i + 1) % inputs.len();
+        let (a_m, c_m, j, b) = &inputs[*i];
+        let t1 = Task1::<1, NV> {
+            a_m,
+            c_m,
+            l_dot_ref: &l_dot_ref,
+            j_contact_hat: core::array::from_ref(&j[0]),
+            jdot_qd_contact_hat: core::array::from_ref(&b[0]),
+            contact_angular_end: &[ends.0],
+        };
+        let t2 = Task2 {
+            j_hat: &j[1],
+            jdot_qd_hat: &b[1],
+            v_dot_ref: &v_dot_ref,
+            angular_end: ends.1,
+        };
+        let t0 = Instant::now();
+        let q = ik.solve(&t1, Some(&t2), black_box(&qdd_dh), 1e-8);
+        let dt = t0.elapsed().as_nanos() as u64;
+        black_box(q.map_err(|e| e.to_string())?);
+        Ok(dt)
+    };
+    let (mut ia, mut ib) = (0, 0);
+    let mut dense = IkSingleSupport::<NV>::new();
+    let mut sparse = IkSingleSupport::<NV>::new();
+    sparse.set_damped_columns(18, NV);
+    let run = std::cell::RefCell::new(&mut run);
+    interleave(
+        "kernel: IK single support, dense → leg-chain extents",
+        blocks,
+        len,
+        &mut || (run.borrow_mut())(&mut dense, &mut ia, (NV, NV)),
+        &mut || (run.borrow_mut())(&mut sparse, &mut ib, (12, 18)),
+    )
 }
 
 fn select(v: &[u64], keep: impl Fn(usize) -> bool) -> Vec<u64> {

@@ -96,6 +96,10 @@ pub struct Task1<'a, const NC: usize, const NV: usize> {
     pub j_contact_hat: &'a [SMatrix<f64, 6, NV>; NC],
     /// Contact biases `J̇̂_c,k qd_m`.
     pub jdot_qd_contact_hat: &'a [Vector6<f64>; NC],
+    /// Per contact, where the nonzeros of its angular rows end: they touch `ω_B` and the
+    /// joints of its chain only (columns `3..end`, `end = 7 +` the chain's largest joint index
+    /// for a chain from the base; the caller guarantees zeros beyond). `NV` = dense.
+    pub contact_angular_end: &'a [usize; NC],
 }
 
 /// Task 2 inputs: one free end link (the swing foot).
@@ -107,6 +111,8 @@ pub struct Task2<'a, const NV: usize> {
     pub jdot_qd_hat: &'a Vector6<f64>,
     /// `V̇_m^ref` from (21).
     pub v_dot_ref: &'a Vector6<f64>,
+    /// Where the nonzeros of `Ĵ_m`'s angular rows end (as [`Task1::contact_angular_end`]).
+    pub angular_end: usize,
 }
 
 /// Workspace of the prioritized IK with `R1` task-1 rows. No allocation.
@@ -123,6 +129,8 @@ pub struct PrioritizedIk<const R1: usize, const NV: usize> {
     pub qdd_1: SVector<f64, NV>,
     pub qdd_2: SVector<f64, NV>,
     pub qdd_3: SVector<f64, NV>,
+    /// `q̈_DH` of task 3 is zero outside these columns ([`Self::set_damped_columns`]).
+    damped_cols: (usize, usize),
 }
 
 /// Single support: task 1 has 12 rows (+ the swing task).
@@ -146,7 +154,14 @@ impl<const R1: usize, const NV: usize> PrioritizedIk<R1, NV> {
             qdd_1: SVector::zeros(),
             qdd_2: SVector::zeros(),
             qdd_3: SVector::zeros(),
+            damped_cols: (0, NV),
         }
+    }
+
+    /// Declares `q̈_DH` (task 3) zero outside columns `lo..hi` (setup: the hull of the damped
+    /// joints `6 + j`); its products with the projectors skip the rest. Default: all columns.
+    pub fn set_damped_columns(&mut self, lo: usize, hi: usize) {
+        self.damped_cols = (lo.min(NV), hi.min(NV));
     }
 
     /// (18) task 1: `q̈_1 = A₁⁺ b₁`, `A₁ = [A_M; Ĵ_c]`, `b₁ = [L̇_ref − [0; c_m]; −J̇̂_c qd_m]`.
@@ -177,13 +192,19 @@ impl<const R1: usize, const NV: usize> PrioritizedIk<R1, NV> {
                 <= 3,
             "A_M's linear rows must be [M E, 0, 0]"
         );
-        // Aᵀ of C in the first R1 − 3 columns of the workspace (entries 0..3 = B, not factored).
+        // Aᵀ of C in the first R1 − 3 columns of the workspace (entries 0..3 = B, not
+        // factored), rows ordered by their nonzeros: the contacts' angular rows (ω_B and their
+        // chains only), the angular-momentum rows, the contacts' linear rows (a permutation of
+        // the rows of C: the same pseudo-inverse).
         let at = self.task1.a_transpose_mut();
-        at.fixed_view_mut::<NV, 3>(0, 0)
-            .tr_copy_from(&t1.a_m.fixed_rows::<3>(3));
         for (k, jc) in t1.j_contact_hat.iter().enumerate() {
-            at.fixed_view_mut::<NV, 6>(0, 3 + 6 * k).tr_copy_from(jc);
+            at.fixed_view_mut::<NV, 3>(0, 3 * k)
+                .tr_copy_from(&jc.fixed_rows::<3>(3));
+            at.fixed_view_mut::<NV, 3>(0, 3 * NC + 3 + 3 * k)
+                .tr_copy_from(&jc.fixed_rows::<3>(0));
         }
+        at.fixed_view_mut::<NV, 3>(0, 3 * NC)
+            .tr_copy_from(&t1.a_m.fixed_rows::<3>(3));
         self.b1.fixed_rows_mut::<6>(0).copy_from(t1.l_dot_ref);
         for i in 0..3 {
             self.b1[3 + i] -= t1.c_m[i];
@@ -192,15 +213,26 @@ impl<const R1: usize, const NV: usize> PrioritizedIk<R1, NV> {
             self.b1.fixed_rows_mut::<6>(6 + 6 * k).copy_from(&(-b));
         }
         let v_c = self.b1.fixed_rows::<3>(0) / mass;
-        // Right-hand side of C: b_C − B v̇_C (rows 0..R1 − 3).
+        // Right-hand side of C in the same row order: b_C − B v̇_C (rows 0..R1 − 3).
         let mut b_c = SVector::<f64, R1>::zeros();
+        let mut ends = [NV; R1];
+        for k in 0..NC {
+            for r in 0..3 {
+                b_c[3 * k + r] = self.b1[6 + 6 * k + 3 + r];
+                b_c[3 * NC + 3 + 3 * k + r] = self.b1[6 + 6 * k + r];
+                ends[3 * k + r] = t1.contact_angular_end[k];
+            }
+        }
+        for r in 0..3 {
+            b_c[3 * NC + r] = self.b1[3 + r];
+        }
         let at = self.task1.a_transpose();
         for i in 0..R1 - 3 {
             let b = at.fixed_view::<3, 1>(0, i);
-            b_c[i] = self.b1[3 + i] - (b[0] * v_c[0] + b[1] * v_c[1] + b[2] * v_c[2]);
+            b_c[i] -= b[0] * v_c[0] + b[1] * v_c[1] + b[2] * v_c[2];
         }
         self.task1
-            .factor_loaded_block(lambda, R1 - 3, 3)
+            .factor_loaded_sparse(lambda, R1 - 3, 3, &ends[..3 * NC])
             .map_err(|_| StageError::Factorization(Stage::IkTask1))?;
         self.qdd_1 = self.task1.solve(&b_c);
         self.qdd_1.fixed_rows_mut::<3>(0).copy_from(&v_c);
@@ -219,7 +251,9 @@ impl<const R1: usize, const NV: usize> PrioritizedIk<R1, NV> {
     pub fn solve_task2(&mut self, t2: &Task2<'_, NV>, lambda: f64) -> Result<(), StageError> {
         let jbar_t = self.task2.a_transpose_mut();
         jbar_t.tr_copy_from(t2.j_hat);
-        self.task1.project_columns_mut(jbar_t);
+        let e = t2.angular_end;
+        self.task1
+            .project_columns_sparse_mut(jbar_t, &[NV, NV, NV, e, e, e]);
         jbar_t.fixed_rows_mut::<3>(0).fill(0.0);
         self.task2
             .factor_loaded_block(lambda, 6, 3)
@@ -233,10 +267,14 @@ impl<const R1: usize, const NV: usize> PrioritizedIk<R1, NV> {
     /// left; `with_task2 = false` drops `N(J̄_m)`, as in double support).
     pub fn solve_task3(&mut self, qdd_dh: &SVector<f64, NV>, with_task2: bool) {
         let mut v = *qdd_dh;
+        let (lo, hi) = self.damped_cols;
         if with_task2 {
-            self.task2.project_mut(&mut v);
+            self.task2.project_sparse_mut(&mut v, lo, hi);
+            self.project_task1(&mut v);
+        } else {
+            self.task1.project_sparse_mut(&mut v, lo, hi);
+            v.fixed_rows_mut::<3>(0).fill(0.0);
         }
-        self.project_task1(&mut v);
         self.qdd_3 = v;
     }
 

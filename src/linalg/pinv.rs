@@ -10,6 +10,11 @@
 //! only the leading `rows` rows of `A` and only its columns `col0..N` (the caller guarantees
 //! or removes the rest, e.g. the prioritized IK eliminates the CoM-velocity columns first);
 //! `solve` then returns 0 in the entries `< col0` and the projector leaves them unchanged.
+//! [`DampedPinv::factor_loaded_sparse`] also takes, for the leading rows, where each row's
+//! nonzeros end (`A[i, end_i..] = 0`, e.g. a contact's angular rows touch only `ω_B` and its
+//! leg chain): the Gram entries, `Zᵀ` and every product with `Zᵀ` then skip the known zeros
+//! (`Zᵀ`'s column `j` is zero beyond the largest end of rows `0..=j`). The same result up to
+//! round-off, a fixed flop count for fixed ends.
 //!
 //! Accuracy: for full row rank `A` the result differs from the exact `A⁺` by a relative
 //! `O(λ² / σ_min²)` (σ_min the smallest singular value of `A`): with the default
@@ -77,6 +82,10 @@ pub struct DampedPinv<const R: usize, const N: usize> {
     /// Active block of the last factorization: rows `0..rows`, columns `col0..N`.
     rows: usize,
     col0: usize,
+    /// Per row `j`: `Zᵀ`'s column `j` is zero at and beyond `zend[j]` (N = dense).
+    zend: [usize; R],
+    /// `1 / L_jj` of the active block (0 after a failure).
+    inv_diag: [f64; R],
     /// Smallest and largest Cholesky pivot of the last successful factorization.
     pivot_min: f64,
     pivot_max: f64,
@@ -103,6 +112,8 @@ impl<const R: usize, const N: usize> DampedPinv<R, N> {
             zt: SMatrix::zeros(),
             rows: R,
             col0: 0,
+            zend: [N; R],
+            inv_diag: [0.0; R],
             pivot_min: 0.0,
             pivot_max: 0.0,
         }
@@ -139,57 +150,97 @@ impl<const R: usize, const N: usize> DampedPinv<R, N> {
         rows: usize,
         col0: usize,
     ) -> Result<(), PinvError> {
+        self.factor_loaded_sparse(lambda, rows, col0, &[])
+    }
+
+    /// [`Self::factor_loaded_block`] for an `A` whose leading rows `i < ends.len()` are zero at
+    /// and beyond column `ends[i]` (the caller guarantees it; checked in debug builds); the
+    /// other rows are dense. Errors with [`PinvError::BadBlock`] for an end outside
+    /// `col0 + 1..=N` or more ends than rows.
+    pub fn factor_loaded_sparse(
+        &mut self,
+        lambda: f64,
+        rows: usize,
+        col0: usize,
+        ends: &[usize],
+    ) -> Result<(), PinvError> {
         if !(lambda.is_finite() && lambda >= 0.0) {
             self.clear();
             return Err(PinvError::BadDamping);
         }
-        if rows == 0 || rows > R || col0 >= N {
+        if rows == 0
+            || rows > R
+            || col0 >= N
+            || ends.len() > rows
+            || ends.iter().any(|&e| e <= col0 || e > N)
+        {
             self.clear();
             return Err(PinvError::BadBlock);
         }
         self.rows = rows;
         self.col0 = col0;
         let at = self.at.as_slice();
-        let col = |j: usize| &at[j * N + col0..(j + 1) * N];
-        // Gram matrix (lower triangle: dots of the active parts of columns of Aᵀ) and its
-        // Cholesky factor, left-looking, row by row of L (= column of Lᵀ).
+        let end = |j: usize| ends.get(j).copied().unwrap_or(N);
+        debug_assert!(
+            (0..rows).all(|j| at[j * N + end(j)..(j + 1) * N].iter().all(|x| *x == 0.0)),
+            "a row of A is nonzero beyond its declared end"
+        );
+        // Zᵀ's column j is zero beyond the largest end of rows 0..=j.
+        let mut zmax = col0;
+        for j in 0..R {
+            zmax = zmax.max(if j < rows { end(j) } else { N });
+            self.zend[j] = zmax;
+        }
+        let col = |j: usize, hi: usize| &at[j * N + col0..j * N + hi];
+        // Gram matrix (lower triangle: dots of the active parts of columns of Aᵀ over their
+        // common nonzeros; independent of each other), then its Cholesky factor in place,
+        // left-looking, row by row of L (= column of Lᵀ), multiplying by the reciprocal
+        // pivots (no division on the dependency chain).
         let lt = &mut self.lt;
         lt.fill(0.0);
+        for j in 0..rows {
+            for i in 0..=j {
+                let hi = end(i).min(end(j));
+                lt[(i, j)] = dot(col(i, hi), col(j, hi));
+            }
+        }
+        let inv = &mut self.inv_diag;
         let mut pmin = f64::INFINITY;
         let mut pmax = 0.0_f64;
         for j in 0..rows {
-            let cj = col(j);
-            for i in 0..=j {
-                // L_ji = (G_ji − Σ_{k<i} L_jk L_ik) / L_ii, G_jj with λ².
+            for i in 0..j {
+                // L_ji = (G_ji − Σ_{k<i} L_jk L_ik) / L_ii.
                 let (li, lj) = (lt.column(i), lt.column(j));
-                let g = dot(col(i), cj) - dot(&li.as_slice()[..i], &lj.as_slice()[..i]);
-                if i < j {
-                    lt[(i, j)] = g / lt[(i, i)];
-                } else {
-                    let d = g + lambda * lambda;
-                    if !(d.is_finite() && d > 0.0) {
-                        self.clear();
-                        return Err(PinvError::NotPositiveDefinite);
-                    }
-                    let ljj = d.sqrt();
-                    lt[(j, j)] = ljj;
-                    pmin = pmin.min(ljj);
-                    pmax = pmax.max(ljj);
-                }
+                let g = lj[i] - dot(&li.as_slice()[..i], &lj.as_slice()[..i]);
+                lt[(i, j)] = g * inv[i];
             }
+            let lj = lt.column(j);
+            let d = lj[j] - dot(&lj.as_slice()[..j], &lj.as_slice()[..j]) + lambda * lambda;
+            if !(d.is_finite() && d > 0.0) {
+                self.clear();
+                return Err(PinvError::NotPositiveDefinite);
+            }
+            let ljj = d.sqrt();
+            lt[(j, j)] = ljj;
+            inv[j] = 1.0 / ljj;
+            pmin = pmin.min(ljj);
+            pmax = pmax.max(ljj);
         }
-        // Zᵀ Lᵀ = Aᵀ, column by column: zt_j = (at_j − Σ_{k<j} L_jk zt_k) / L_jj (axpy form).
+        // Zᵀ Lᵀ = Aᵀ, column by column: zt_j = (at_j − Σ_{k<j} L_jk zt_k) / L_jj (axpy form,
+        // each zt_k over its nonzeros).
         let lt = &self.lt;
+        let zend = self.zend;
         let zs = self.zt.as_mut_slice();
         zs.fill(0.0);
         for j in 0..rows {
             let (done, rest) = zs.split_at_mut(j * N);
-            let col_j = &mut rest[col0..N];
-            col_j.copy_from_slice(col(j));
+            let col_j = &mut rest[col0..zend[j]];
+            col_j[..end(j) - col0].copy_from_slice(col(j, end(j)));
             for (k, col_k) in done.chunks_exact(N).enumerate() {
-                axpy_neg(col_j, lt[(k, j)], &col_k[col0..]);
+                let hi = zend[k] - col0;
+                axpy_neg(&mut col_j[..hi], lt[(k, j)], &col_k[col0..zend[k]]);
             }
-            let inv = 1.0 / lt[(j, j)];
+            let inv = self.inv_diag[j];
             for x in col_j.iter_mut() {
                 *x *= inv;
             }
@@ -200,6 +251,8 @@ impl<const R: usize, const N: usize> DampedPinv<R, N> {
     }
 
     fn clear(&mut self) {
+        self.zend = [N; R];
+        self.inv_diag = [0.0; R];
         self.lt.fill(0.0);
         self.zt.fill(0.0);
         self.pivot_min = 0.0;
@@ -229,15 +282,16 @@ impl<const R: usize, const N: usize> DampedPinv<R, N> {
         // Forward substitution y = L⁻¹ b, y_j = (b_j − L[j, ..j] · y[..j]) / L_jj.
         let mut y = *b;
         for j in 0..rows {
-            let ljj = self.lt[(j, j)];
             let r = dot(&self.lt.column(j).as_slice()[..j], &y.as_slice()[..j]);
-            y[j] = if ljj > 0.0 { (y[j] - r) / ljj } else { 0.0 };
+            let inv = self.inv_diag[j];
+            y[j] = if inv > 0.0 { (y[j] - r) * inv } else { 0.0 };
         }
         let mut x = SVector::<f64, N>::zeros();
-        let zs = self.zt.as_slice();
-        let xs = &mut x.as_mut_slice()[self.col0..];
+        let (zs, c0) = (self.zt.as_slice(), self.col0);
+        let xs = x.as_mut_slice();
         for (j, zj) in zs.chunks_exact(N).take(rows).enumerate() {
-            axpy_neg(xs, -y[j], &zj[self.col0..]);
+            let hi = self.zend[j];
+            axpy_neg(&mut xs[c0..hi], -y[j], &zj[c0..hi]);
         }
         x
     }
@@ -257,22 +311,48 @@ impl<const R: usize, const N: usize> DampedPinv<R, N> {
     /// `v ← N(A) v` on a slice of length N.
     #[inline]
     fn project_slice(&self, v: &mut [f64]) {
+        self.project_slice_sparse(v, 0, N);
+    }
+
+    /// `v ← N(A) v` for a `v` known to be zero outside `lo..hi` (its products with `Z` then
+    /// skip those entries; the result is in general dense).
+    #[inline]
+    fn project_slice_sparse(&self, v: &mut [f64], lo: usize, hi: usize) {
         let (rows, c0) = (self.rows.min(R), self.col0);
+        let lo = lo.max(c0);
         let zs = self.zt.as_slice();
-        let v = &mut v[c0..];
         let mut c = [0.0f64; R];
-        for (cj, zj) in c.iter_mut().zip(zs.chunks_exact(N)).take(rows) {
-            *cj = dot(&zj[c0..], v);
+        for (j, (cj, zj)) in c.iter_mut().zip(zs.chunks_exact(N)).take(rows).enumerate() {
+            let h = hi.min(self.zend[j]);
+            if lo < h {
+                *cj = dot(&zj[lo..h], &v[lo..h]);
+            }
         }
-        for (cj, zj) in c.iter().zip(zs.chunks_exact(N)).take(rows) {
-            axpy_neg(v, *cj, &zj[c0..]);
+        for (j, (cj, zj)) in c.iter().zip(zs.chunks_exact(N)).take(rows).enumerate() {
+            let h = self.zend[j];
+            axpy_neg(&mut v[c0..h], *cj, &zj[c0..h]);
         }
+    }
+
+    /// In-place `v ← N(A) v` for a `v` that is zero outside `lo..hi` (not checked).
+    pub fn project_sparse_mut(&self, v: &mut SVector<f64, N>, lo: usize, hi: usize) {
+        self.project_slice_sparse(v.as_mut_slice(), lo, hi.min(N));
     }
 
     /// In-place `M ← N(A) M` column by column (e.g. `J̄ᵀ = N(A) Jᵀ`).
     pub fn project_columns_mut<const C: usize>(&self, m: &mut SMatrix<f64, N, C>) {
-        for col in m.as_mut_slice().chunks_exact_mut(N) {
-            self.project_slice(col);
+        self.project_columns_sparse_mut(m, &[N; C]);
+    }
+
+    /// [`Self::project_columns_mut`] for an `M` whose column `c` is zero at and beyond
+    /// `ends[c]` (not checked).
+    pub fn project_columns_sparse_mut<const C: usize>(
+        &self,
+        m: &mut SMatrix<f64, N, C>,
+        ends: &[usize; C],
+    ) {
+        for (col, &e) in m.as_mut_slice().chunks_exact_mut(N).zip(ends) {
+            self.project_slice_sparse(col, 0, e.min(N));
         }
     }
 }
