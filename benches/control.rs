@@ -87,6 +87,7 @@ fn bench(c: &mut Criterion) {
                 l_dot_ref: &ldr,
                 j_contact_hat: &d.j,
                 jdot_qd_contact_hat: &d.jdot,
+                contact_angular_end: &[NV; 2],
             };
             let q = ik_ds.solve(&t1, None, &d.qdd_dh, DEFAULT_DAMPING);
             black_box((f, q))
@@ -107,11 +108,13 @@ fn bench(c: &mut Criterion) {
                 l_dot_ref: &ldr,
                 j_contact_hat: &jc,
                 jdot_qd_contact_hat: &bc,
+                contact_angular_end: &[NV; 1],
             };
             let t2 = Task2 {
                 j_hat: &d.j[1],
                 jdot_qd_hat: &d.jdot[1],
                 v_dot_ref: &d.v_ref,
+                angular_end: NV,
             };
             let q = ik_ss.solve(&t1, Some(&t2), &d.qdd_dh, DEFAULT_DAMPING);
             black_box((f, q))

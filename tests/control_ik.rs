@@ -204,11 +204,13 @@ fn single_support_priorities_hold() {
         l_dot_ref: &l_dot_ref,
         j_contact_hat: &jc,
         jdot_qd_contact_hat: &jc_b,
+        contact_angular_end: &[NV; 1],
     };
     let t2 = Task2 {
         j_hat: &jm,
         jdot_qd_hat: &jm_b,
         v_dot_ref: &v_ref,
+        angular_end: NV,
     };
     let mut ik = IkSingleSupport::<NV>::new();
     let qdd = ik.solve(&t1, Some(&t2), &qdd_dh, DEFAULT_DAMPING).unwrap();
@@ -255,6 +257,7 @@ fn double_support_priorities_hold() {
         l_dot_ref: &l_dot_ref,
         j_contact_hat: &jc,
         jdot_qd_contact_hat: &jc_b,
+        contact_angular_end: &[NV; 2],
     };
     let mut ik = IkDoubleSupport::<NV>::new();
     let qdd = ik.solve(&t1, None, &qdd_dh, DEFAULT_DAMPING).unwrap();
@@ -267,6 +270,77 @@ fn double_support_priorities_hold() {
     assert!(ik.qdd_3.norm() > 1e-3);
     // q̈_1 is the minimum-norm solution: orthogonal to the null space of A₁.
     assert!(ik.qdd_1.dot(&ik.qdd_3).abs() < 1e-9 * ik.qdd_1.norm() * ik.qdd_3.norm());
+}
+
+/// Contact and swing Jacobians with a leg chain's structure: angular rows `[0, E, J_ω]` with
+/// `J_ω` on the joint columns `6..end` only.
+fn chain_jacobian(rng: &mut Lcg, end: usize) -> SMatrix<f64, 6, NV> {
+    let mut j: SMatrix<f64, 6, NV> = rng.mat();
+    j.fixed_view_mut::<3, 3>(3, 0).fill(0.0);
+    j.fixed_view_mut::<3, 3>(3, 3)
+        .copy_from(&Matrix3::identity());
+    for c in end..NV {
+        j.fixed_view_mut::<3, 1>(3, c).fill(0.0);
+    }
+    j
+}
+
+/// The leg-chain extents skip zeros only: the same q̈ (all three tasks) as the dense rows, in
+/// single support (either stance) and double support; an extent outside the block is an error.
+#[test]
+fn leg_chain_extents_give_the_dense_solution() {
+    let mut rng = Lcg(24);
+    let a_m = structured_a_m(&mut rng);
+    let c_m = rng.vec3();
+    let l_dot_ref: Vector6<f64> = 10.0 * rng.vec::<6>();
+    let (end_r, end_l) = (12, 18);
+    let jc = [chain_jacobian(&mut rng, end_r), chain_jacobian(&mut rng, end_l)];
+    let jc_b = [rng.vec::<6>(), rng.vec::<6>()];
+    let v_ref: Vector6<f64> = rng.vec();
+    let qdd_dh = SVector::<f64, NV>::from_fn(|i, _| if i >= 18 { 1.0 + i as f64 } else { 0.0 });
+    for (st, sw) in [(0, 1), (1, 0)] {
+        let ends = [end_r, end_l];
+        let solve = |dense: bool| {
+            let t1 = Task1::<1, NV> {
+                a_m: &a_m,
+                c_m: &c_m,
+                l_dot_ref: &l_dot_ref,
+                j_contact_hat: core::array::from_ref(&jc[st]),
+                jdot_qd_contact_hat: core::array::from_ref(&jc_b[st]),
+                contact_angular_end: &[if dense { NV } else { ends[st] }],
+            };
+            let t2 = Task2 {
+                j_hat: &jc[sw],
+                jdot_qd_hat: &jc_b[sw],
+                v_dot_ref: &v_ref,
+                angular_end: if dense { NV } else { ends[sw] },
+            };
+            let mut ik = IkSingleSupport::<NV>::new();
+            if !dense {
+                ik.set_damped_columns(18, NV);
+            }
+            ik.solve(&t1, Some(&t2), &qdd_dh, DEFAULT_DAMPING).unwrap()
+        };
+        let (d, s) = (solve(true), solve(false));
+        assert!(d.norm() > 1.0);
+        assert!(max_abs(&(d - s)) < 1e-12 * d.norm(), "stance {st}: {}", max_abs(&(d - s)));
+    }
+    let solve2 = |ends: [usize; 2]| {
+        let t1 = Task1 {
+            a_m: &a_m,
+            c_m: &c_m,
+            l_dot_ref: &l_dot_ref,
+            j_contact_hat: &jc,
+            jdot_qd_contact_hat: &jc_b,
+            contact_angular_end: &ends,
+        };
+        IkDoubleSupport::<NV>::new().solve(&t1, None, &qdd_dh, DEFAULT_DAMPING)
+    };
+    let (d, s) = (solve2([NV, NV]).unwrap(), solve2([end_r, end_l]).unwrap());
+    assert!(max_abs(&(d - s)) < 1e-12 * d.norm());
+    // An extent inside the v_C columns or beyond NV is refused (a status, no panic).
+    assert!(solve2([3, NV]).is_err());
+    assert!(solve2([NV + 1, NV]).is_err());
 }
 
 /// The stages agree on the centroidal dynamics: with `q̈` from the IK (task 1) and `F` from the
@@ -294,6 +368,7 @@ fn ik_and_distribution_agree_on_centroidal_dynamics() {
         l_dot_ref: &l_dot_ref,
         j_contact_hat: &jc,
         jdot_qd_contact_hat: &jc_b,
+        contact_angular_end: &[NV; 2],
     };
     let mut ik = IkDoubleSupport::<NV>::new();
     let qdd = ik

@@ -241,6 +241,10 @@ def section_tick(tick) -> list[str]:
         s = (tick.get("tick") or {}).get(key)
         rows.append([label, s.get("samples") if s else NM] + [fmt(us(s, f)) for f in
                     ("median_ns", "p99_ns", "p999_ns", "p9999_ns", "max_ns")])
+    est = (tick.get("tick_estimated") or {}).get("all")
+    if est:
+        rows.append(["estimator update + tick, all ticks", est.get("samples")] + [fmt(us(est, f)) for f in
+                    ("median_ns", "p99_ns", "p999_ns", "p9999_ns", "max_ns")])
     lines += table(["tick", "n", "p50", "p99", "p99.9", "p99.99", "max"], rows) + [""]
     stages = tick.get("stages") or {}
     timed = (tick.get("tick_timed_total") or {}).get("all")
@@ -256,7 +260,30 @@ def section_tick(tick) -> list[str]:
         rows.append([name, fmt(us(a)), fmt(us(s.get("double_support"))), fmt(us(s.get("single_support"))),
                      fmt(us(a, "p99_ns")), fmt(us(a, "p999_ns")), fmt(us(a, "max_ns")), fmt(share, 0)])
     lines += table(["stage", "p50", "p50 double", "p50 single", "p99", "p99.9", "max", "% of Σ p50"], rows) + [""]
-    return lines
+    return lines + section_pairs(tick)
+
+
+def section_pairs(tick) -> list[str]:
+    """The paired, interleaved comparisons of `dcmwalk-bench tick` (`pairs`), when present."""
+    pairs = tick.get("pairs") or []
+    if not pairs:
+        return []
+    p0 = pairs[0]
+    lines = [f"Paired comparisons in the same process (docs/bench.md \"How each figure is taken\"): variants A and "
+             f"B in alternating blocks of {p0.get('block_len')} calls (A first in even blocks, B first in odd ones), "
+             f"{p0.get('blocks')} blocks each; each block reduced to its median; *B − A* is the median of the "
+             f"per-block differences with its distribution-free 95 % interval (order statistics of the binomial), "
+             f"A and B the medians of the block medians. µs:", ""]
+    def u(x):
+        x = _num(x)
+        return None if x is None else x / 1e3
+
+    rows = []
+    for p in pairs:
+        lo, hi = (list(p.get("diff_ci95_ns") or []) + [None, None])[:2]
+        rows.append([str(p.get("name")), fmt(u(p.get("diff_median_ns")), 3), f"{fmt(u(lo), 3)} … {fmt(u(hi), 3)}",
+                     fmt(u(p.get("a_median_ns")), 3), fmt(u(p.get("b_median_ns")), 3)])
+    return lines + table(["A → B", "B − A", "95 % interval", "A", "B"], rows) + [""]
 
 
 def section_kernels(rust, pin) -> list[str]:

@@ -34,7 +34,11 @@ def write_all(d):
         "pinning": {"cpu": 1, "warning": None}, "clock": {"read_overhead_median_ns": 20, "read_overhead_mean_ns": 21},
         "recorded": [{"name": "flat", "ticks": 10, "double_support": 4, "single_support": 6, "steps": 8,
                       "plan_finished": True, "dcm_error_max_m": 1e-4}], "ticks": 100,
-        "tick": split("tick", 7000, 8000, 6000), "tick_timed_total": split("t", 7100, 8100, 6100), "stages": stages}))
+        "tick": split("tick", 7000, 8000, 6000), "tick_timed_total": split("t", 7100, 8100, 6100), "stages": stages,
+        "tick_estimated": split("e", 7600, 8600, 6600),
+        "pairs": [{"name": "estimator: ground truth → estimator", "blocks": 40, "block_len": 250,
+                   "a_median_ns": 7000.0, "b_median_ns": 7612.0, "diff_median_ns": 612.0,
+                   "diff_ci95_ns": [546.0, 642.0]}]}))
     (d / "rust_kernels.json").write_text(json.dumps({"states": 64, "reps": 100, "warmup": 10,
         "timer_overhead": stats("timer_overhead", 20),
         "kernels": [
@@ -91,6 +95,10 @@ def test_all_inputs_every_section_and_the_ratios(tmp_path):
     assert "pinned to CPU 1" in text
     assert "flat 10 ticks (4 double / 6 single support, 8 steps, plan finished, max DCM error 0.100 mm)" in text
     assert text.index("| dynamics |") < text.index("| plan |") < text.index("| ik |") < text.index("| torque |")
+    # The estimator's row and the paired comparison (µs, 3 decimals, its interval).
+    assert "| estimator update + tick, all ticks | 100 | 7.60 |" in text
+    assert "| estimator: ground truth → estimator | 0.612 | 0.546 … 0.642 | 7.000 | 7.612 |" in text
+    assert "blocks of 250 calls" in text and "40 blocks each" in text
 
 
 def test_tick_set_is_the_sum_of_the_tick_kernels():
