@@ -47,9 +47,8 @@ use crate::plan::{
     WalkConfig, WalkError,
 };
 use crate::rbd::{
-    centroidal, frame_bias_acceleration, frame_bias_centroidal, frame_jacobian_centroidal,
-    frame_placement, frame_velocity, kinematics, qdd_usual_from_quasi, rnea_after_centroidal,
-    t_mul, Centroidal, Data, RobotState, G_W,
+    centroidal, frame_centroidal, frame_placement, kinematics, qdd_usual_from_quasi,
+    rnea_after_centroidal, t_mul, Centroidal, Data, RobotState, G_W,
 };
 use nalgebra::{Matrix3, SMatrix, SVector, Vector3, Vector6};
 
@@ -325,17 +324,15 @@ impl<const NV: usize> Default for FootKin<NV> {
 }
 
 impl<const NV: usize> FootKin<NV> {
-    /// The sole frame `frame` after [`kinematics`] and [`centroidal`] at the current state.
+    /// The sole frame `frame` after [`kinematics`] and [`centroidal`] at the current state
+    /// (placed once: [`frame_centroidal`]).
     fn update<const NJ: usize>(&mut self, model: &Model<NJ>, data: &Data<NJ, NV>, frame: FrameId) {
-        let (p, rot) = frame_placement(model, data, frame);
-        let v = frame_velocity(model, data, frame);
-        let jdot_qd = frame_bias_acceleration(model, data, frame);
-        self.r_w = to_na(p);
-        self.rot_w = mat_to_na(rot);
-        self.v_w = v.fixed_rows::<3>(0).into_owned();
-        self.omega_w = v.fixed_rows::<3>(3).into_owned();
-        frame_jacobian_centroidal(model, data, frame, &mut self.j_hat);
-        self.jdot_qd_hat = frame_bias_centroidal(data, &jdot_qd);
+        let f = frame_centroidal(model, data, frame, &mut self.j_hat);
+        self.r_w = to_na(f.r_w);
+        self.rot_w = mat_to_na(f.rot_w);
+        self.v_w = to_na(f.v_w);
+        self.omega_w = to_na(f.omega_w);
+        self.jdot_qd_hat = f.jdot_qd_hat;
     }
 
     /// The contact geometry of the distribution stage.

@@ -294,7 +294,10 @@ fn leg_chain_extents_give_the_dense_solution() {
     let c_m = rng.vec3();
     let l_dot_ref: Vector6<f64> = 10.0 * rng.vec::<6>();
     let (end_r, end_l) = (12, 18);
-    let jc = [chain_jacobian(&mut rng, end_r), chain_jacobian(&mut rng, end_l)];
+    let jc = [
+        chain_jacobian(&mut rng, end_r),
+        chain_jacobian(&mut rng, end_l),
+    ];
     let jc_b = [rng.vec::<6>(), rng.vec::<6>()];
     let v_ref: Vector6<f64> = rng.vec();
     let qdd_dh = SVector::<f64, NV>::from_fn(|i, _| if i >= 18 { 1.0 + i as f64 } else { 0.0 });
@@ -323,7 +326,11 @@ fn leg_chain_extents_give_the_dense_solution() {
         };
         let (d, s) = (solve(true), solve(false));
         assert!(d.norm() > 1.0);
-        assert!(max_abs(&(d - s)) < 1e-12 * d.norm(), "stance {st}: {}", max_abs(&(d - s)));
+        assert!(
+            max_abs(&(d - s)) < 1e-12 * d.norm(),
+            "stance {st}: {}",
+            max_abs(&(d - s))
+        );
     }
     let solve2 = |ends: [usize; 2]| {
         let t1 = Task1 {

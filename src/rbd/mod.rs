@@ -44,9 +44,9 @@ pub use crba::crba;
 pub use jacobian::{frame_bias_acceleration, frame_jacobian};
 pub use kinematics::{frame_placement, frame_velocity, kinematics, placements};
 pub use quasi::{
-    bias_to_quasi, frame_bias_centroidal, frame_jacobian_centroidal, jacobian_centroidal,
-    jacobian_to_quasi, mass_matrix_centroidal, qdd_quasi_from_usual, qdd_usual_from_quasi,
-    quasi_from_usual, t_inv_mul, t_mul, usual_from_quasi,
+    bias_to_quasi, frame_bias_centroidal, frame_centroidal, frame_jacobian_centroidal,
+    jacobian_centroidal, jacobian_to_quasi, mass_matrix_centroidal, qdd_quasi_from_usual,
+    qdd_usual_from_quasi, quasi_from_usual, t_inv_mul, t_mul, usual_from_quasi, FrameCentroidal,
 };
 pub use rnea::{gravity, nonlinear_effects, rnea, rnea_after_centroidal};
 

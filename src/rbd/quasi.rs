@@ -129,8 +129,19 @@ pub fn frame_jacobian_centroidal<const NJ: usize, const NV: usize>(
     frame: crate::model::FrameId,
     out: &mut SMatrix<f64, 6, NV>,
 ) {
-    const { assert!(NV == NJ + 6, "NV must be NJ + 6") };
     let (_, body, p, _) = super::kinematics::frame_point(model, data, frame);
+    jacobian_centroidal_at(model, data, body, p, out);
+}
+
+/// [`frame_jacobian_centroidal`] of a point `p` on `body` (its chain from the root).
+fn jacobian_centroidal_at<const NJ: usize, const NV: usize>(
+    model: &crate::model::Model<NJ>,
+    data: &Data<NJ, NV>,
+    body: Option<usize>,
+    p: glam::DVec3,
+    out: &mut SMatrix<f64, 6, NV>,
+) {
+    const { assert!(NV == NJ + 6, "NV must be NJ + 6") };
     let cen = &data.centroidal;
     let jc = &cen.j_com_theta;
     let r_cb = glam::DVec3::new(cen.r_cb_w.x, cen.r_cb_w.y, cen.r_cb_w.z);
@@ -169,6 +180,45 @@ pub fn frame_jacobian_centroidal<const NJ: usize, const NV: usize>(
     super::jacobian::chain_columns(model, data, body, p, s, |k| {
         glam::DVec3::new(jc[(0, k)], jc[(1, k)], jc[(2, k)])
     });
+}
+
+/// Everything the controller needs of one frame, from one placement of it (after
+/// [`super::centroidal()`]): its pose, twist and quasi-velocity bias, and its quasi-velocity
+/// Jacobian written to `j_hat` — the results of [`super::frame_placement`],
+/// [`super::frame_velocity`], [`frame_bias_centroidal`] of [`super::frame_bias_acceleration`]
+/// and [`frame_jacobian_centroidal`] without placing the frame four times.
+pub fn frame_centroidal<const NJ: usize, const NV: usize>(
+    model: &crate::model::Model<NJ>,
+    data: &Data<NJ, NV>,
+    frame: crate::model::FrameId,
+    j_hat: &mut SMatrix<f64, 6, NV>,
+) -> FrameCentroidal {
+    let (b, body, p, rot) = super::kinematics::frame_point(model, data, frame);
+    let r = p - b.r_w;
+    let v = b.v_w + b.omega_w.cross(r);
+    let a = b.a_bias_w + b.alpha_bias_w.cross(r) + b.omega_w.cross(b.omega_w.cross(r))
+        - data.a_com_bias_w;
+    let al = b.alpha_bias_w;
+    jacobian_centroidal_at(model, data, body, p, j_hat);
+    FrameCentroidal {
+        r_w: p,
+        rot_w: rot,
+        v_w: v,
+        omega_w: b.omega_w,
+        jdot_qd_hat: SVector::<f64, 6>::new(a.x, a.y, a.z, al.x, al.y, al.z),
+    }
+}
+
+/// Output of [`frame_centroidal`] (world-aligned, at the frame origin).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct FrameCentroidal {
+    pub r_w: glam::DVec3,
+    /// Rotation frame → world.
+    pub rot_w: glam::DMat3,
+    pub v_w: glam::DVec3,
+    pub omega_w: glam::DVec3,
+    /// `J̇̂ qd_m = [a − a_C0; α]` (classical frame acceleration at `qdd = 0`, CoM's removed).
+    pub jdot_qd_hat: SVector<f64, 6>,
 }
 
 /// Frame bias in quasi-velocity coordinates, `J̇̂ qd_m = [a − a_C0; α]` from the frame's
