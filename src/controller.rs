@@ -47,9 +47,8 @@ use crate::plan::{
     WalkConfig, WalkError,
 };
 use crate::rbd::{
-    centroidal, frame_bias_acceleration, frame_bias_centroidal, frame_jacobian_centroidal,
-    frame_placement, frame_velocity, kinematics, qdd_usual_from_quasi, rnea, t_mul, Centroidal,
-    Data, RobotState, G_W,
+    centroidal, frame_centroidal, frame_placement, kinematics, qdd_usual_from_quasi,
+    rnea_after_centroidal, t_mul, Centroidal, Data, RobotState, G_W,
 };
 use nalgebra::{Matrix3, SMatrix, SVector, Vector3, Vector6};
 
@@ -325,17 +324,15 @@ impl<const NV: usize> Default for FootKin<NV> {
 }
 
 impl<const NV: usize> FootKin<NV> {
-    /// The sole frame `frame` after [`kinematics`] and [`centroidal`] at the current state.
+    /// The sole frame `frame` after [`kinematics`] and [`centroidal`] at the current state
+    /// (placed once: [`frame_centroidal`]).
     fn update<const NJ: usize>(&mut self, model: &Model<NJ>, data: &Data<NJ, NV>, frame: FrameId) {
-        let (p, rot) = frame_placement(model, data, frame);
-        let v = frame_velocity(model, data, frame);
-        let jdot_qd = frame_bias_acceleration(model, data, frame);
-        self.r_w = to_na(p);
-        self.rot_w = mat_to_na(rot);
-        self.v_w = v.fixed_rows::<3>(0).into_owned();
-        self.omega_w = v.fixed_rows::<3>(3).into_owned();
-        frame_jacobian_centroidal(model, data, frame, &mut self.j_hat);
-        self.jdot_qd_hat = frame_bias_centroidal(data, &jdot_qd);
+        let f = frame_centroidal(model, data, frame, &mut self.j_hat);
+        self.r_w = to_na(f.r_w);
+        self.rot_w = mat_to_na(f.rot_w);
+        self.v_w = to_na(f.v_w);
+        self.omega_w = to_na(f.omega_w);
+        self.jdot_qd_hat = f.jdot_qd_hat;
     }
 
     /// The contact geometry of the distribution stage.
@@ -544,6 +541,8 @@ struct MotionInput<'a, const NJ: usize, const NV: usize> {
     gains: &'a Gains,
     /// λ of the damped pseudo-inverses.
     lambda: f64,
+    /// Where the soles' angular Jacobian rows end (right, left; [`Task1::contact_angular_end`]).
+    angular_end: &'a [usize; 2],
 }
 
 /// Output of the IK stage.
@@ -574,6 +573,7 @@ fn motion_stage<const NJ: usize, const NV: usize>(
     let (a_m, c_m, l_dot_ref) = (&x.cen.a_m, &x.cen.c_m, &x.l_dot_ref);
     match (phase.contacts.single(), phase.swing_ref) {
         (Some((stance, swing)), Some(swing_ref)) => {
+            let ends = (x.angular_end[stance], x.angular_end[swing]);
             let (stance, swing, des) = (&feet[stance], &feet[swing], end_link_desired(swing_ref));
             let v_dot_ref = end_link_accel_ref(
                 &des,
@@ -589,11 +589,13 @@ fn motion_stage<const NJ: usize, const NV: usize>(
                 l_dot_ref,
                 j_contact_hat: core::array::from_ref(&stance.j_hat),
                 jdot_qd_contact_hat: core::array::from_ref(&stance.jdot_qd_hat),
+                contact_angular_end: &[ends.0],
             };
             let t2 = Task2 {
                 j_hat: &swing.j_hat,
                 jdot_qd_hat: &swing.jdot_qd_hat,
                 v_dot_ref: &v_dot_ref,
+                angular_end: ends.1,
             };
             Ok(Motion {
                 qdd_m: ik.single.solve(&t1, Some(&t2), &x.qdd_dh, x.lambda)?,
@@ -607,6 +609,7 @@ fn motion_stage<const NJ: usize, const NV: usize>(
                 l_dot_ref,
                 j_contact_hat: &[feet[RIGHT].j_hat, feet[LEFT].j_hat],
                 jdot_qd_contact_hat: &[feet[RIGHT].jdot_qd_hat, feet[LEFT].jdot_qd_hat],
+                contact_angular_end: x.angular_end,
             };
             Ok(Motion {
                 qdd_m: ik.double.solve(&t1, None, &x.qdd_dh, x.lambda)?,
@@ -616,7 +619,7 @@ fn motion_stage<const NJ: usize, const NV: usize>(
     }
 }
 
-/// §8 joint torques (22): RNEA at `q̈^ref = T⁻¹ (q̈_M^ref − [a_C0; 0; 0])` with the contact
+/// §8 joint torques (22): RNEA (reusing the bias wrenches of `centroidal`) at `q̈^ref = T⁻¹ (q̈_M^ref − [a_C0; 0; 0])` with the contact
 /// wrenches `f_w` (right first) as external forces at the sole frames, split into τ and the
 /// base-row residual (checked for finiteness by the caller, after the report has them).
 fn torque_stage<const NJ: usize, const NV: usize>(
@@ -634,7 +637,7 @@ fn torque_stage<const NJ: usize, const NV: usize>(
         &to_na(data.a_com_bias_w),
     );
     let f_ext = [(soles[RIGHT], f_w[RIGHT]), (soles[LEFT], f_w[LEFT])];
-    split_torques::<NJ, NV>(rnea(model, data, &qdd, &f_ext))
+    split_torques::<NJ, NV>(rnea_after_centroidal(model, data, &qdd, &f_ext))
 }
 
 /// Each stage's output of the last tick, in tick order (the report is filled from these).
@@ -697,6 +700,9 @@ pub struct Controller<const NJ: usize, const NV: usize> {
     yaw0: f64,
     theta0: SVector<f64, NJ>,
     damped: [bool; NJ],
+    /// Where each sole's angular Jacobian rows end (`7 +` the chain's largest joint index;
+    /// right, left): the leg-chain extents the IK skips zeros by.
+    angular_end: [usize; 2],
     ik: IkWorkspace<NV>,
     out: StageOutputs<NJ, NV>,
     report: TickReport<NJ>,
@@ -716,6 +722,27 @@ fn chain_joints<const NJ: usize>(model: &Model<NJ>, frame: FrameId, on: &mut [bo
         }
         body = model.bodies.get(k).and_then(|b| b.parent);
     }
+}
+
+/// Column end of the angular Jacobian rows of `frame` in quasi-velocities: `ω_B` (3..6) and
+/// the joints of its chain (`6 + k`), so `7 +` the largest joint index (6 on the base).
+fn angular_end<const NJ: usize>(model: &Model<NJ>, frame: FrameId) -> usize {
+    let mut on = [false; NJ];
+    chain_joints(model, frame, &mut on);
+    on.iter().rposition(|x| *x).map_or(6, |k| 7 + k)
+}
+
+/// The IK workspaces with task 3's damped columns (the hull of `6 + j` over the damped `j`).
+fn ik_workspace<const NJ: usize, const NV: usize>(damped: &[bool; NJ]) -> IkWorkspace<NV> {
+    let lo = damped.iter().position(|x| *x).map_or(NV, |j| 6 + j);
+    let hi = damped.iter().rposition(|x| *x).map_or(NV, |j| 7 + j);
+    let mut ik = IkWorkspace {
+        double: IkDoubleSupport::new(),
+        single: IkSingleSupport::new(),
+    };
+    ik.double.set_damped_columns(lo, hi);
+    ik.single.set_damped_columns(lo, hi);
+    ik
 }
 
 /// Task 3 damps the joints with no task: everything off the leg chains (base → each sole).
@@ -910,8 +937,11 @@ impl<const NJ: usize, const NV: usize> Controller<NJ, NV> {
             .clone()
             .unwrap_or_else(|| WalkConfig::preset(cfg.scenario.preset()));
         let (plan, standing, steering) = plan_for::<NJ, NV>(&walk, &model, state0, &h, omega_x)?;
+        let damped = damped_joints(&model, &soles);
         Ok(Self {
-            damped: damped_joints(&model, &soles),
+            damped,
+            angular_end: soles.map(|f| angular_end(&model, f)),
+            ik: ik_workspace(&damped),
             out: StageOutputs::new(plan.sample(0.0)),
             model,
             data,
@@ -929,10 +959,6 @@ impl<const NJ: usize, const NV: usize> Controller<NJ, NV> {
             )
             .yaw,
             theta0: state0.theta,
-            ik: IkWorkspace {
-                double: IkDoubleSupport::new(),
-                single: IkSingleSupport::new(),
-            },
             report: TickReport::default(),
             f_n_meas: [f64::NAN; 2],
             landed_step: None,
@@ -1110,6 +1136,7 @@ impl<const NJ: usize, const NV: usize> Controller<NJ, NV> {
             qdd_dh: task3_accel(state, &self.theta0, &self.damped, g),
             gains: g,
             lambda: cfg.pinv_damping,
+            angular_end: &self.angular_end,
         };
         out.motion = motion_stage(&mut self.ik, &dy.feet, &phase, &motion_in)?;
         clock.mark(TickStage::Ik);
