@@ -24,6 +24,7 @@
 //!   first VRP waypoint is exactly the initial CoM;
 //! - standing ([`Scenario::Stand`]) runs [`Plan::standing`]: DCM = VRP = the initial CoM.
 
+use crate::contact::{SoleRect, SOLE_FRAMES};
 use crate::control::angular::{angular_stage, AngularInput, AngularRef, BaseOrientationRef};
 use crate::control::dcm::{
     cop_shift, dcm_stage_with, omega_x, DcmExtras, DcmInput, DcmIntegral, DcmRef, HoldRegion,
@@ -444,7 +445,7 @@ fn early_touchdown(
 /// support the convex hull of both.
 fn vrp_hold<const NV: usize>(
     g: &Gains,
-    sole: &crate::control::distribution::SoleRect,
+    sole: &SoleRect,
     feet: &[FootKin<NV>; 2],
     contacts: Contacts,
 ) -> Option<HoldRegion> {
@@ -727,8 +728,15 @@ fn damped_joints<const NJ: usize>(model: &Model<NJ>, soles: &[FrameId; 2]) -> [b
     legs.map(|on_leg| !on_leg)
 }
 
-/// Gains finite and ≥ 0, pseudo-inverse damping in [0, 1e-2].
+/// Gains finite and ≥ 0, the feet's sole and μ usable, pseudo-inverse damping in [0, 1e-2].
 fn check_config(cfg: &ControlConfig) -> Result<(), SetupError> {
+    cfg.sole.check().map_err(SetupError::Config)?;
+    let mu = cfg.friction_mu;
+    if !(mu.is_finite() && mu > 0.0) {
+        return Err(SetupError::Config(format!(
+            "friction_mu = {mu}: must be finite and > 0"
+        )));
+    }
     let g = &cfg.gains;
     let all_gains = [
         ("k_x", g.k_x),
@@ -867,12 +875,13 @@ fn plan_for<const NJ: usize, const NV: usize>(
     state0: &RobotState<NJ>,
     h: &Handover,
     omega_x: f64,
+    sole: &SoleRect,
 ) -> Result<(Plan, bool, Steering), SetupError> {
     let (p_l, p_r) = (h.initial.left.r_sole_w, h.initial.right.r_sole_w);
     if walk.preset != Some(Preset::Stand) {
         check_soles_apart(&p_r, &p_l, WALK_MAX_SOLE_DZ_M, "walk")?;
     }
-    let reach = LegReach::from_model::<NJ, NV>(model, state0)?;
+    let reach = LegReach::from_model::<NJ, NV>(model, state0, sole)?;
     let resolved = walk.resolve(&InitialFeet::new(p_l, p_r), h.z_bar, &reach)?;
     // Step commands are checked with the walk's limits and completed with its defaults.
     let lim = SteerLimits {
@@ -900,7 +909,10 @@ impl<const NJ: usize, const NV: usize> Controller<NJ, NV> {
         cfg: ControllerConfig,
         state0: &RobotState<NJ>,
     ) -> Result<Self, SetupError> {
-        let soles = [model.frame_id("r_sole")?, model.frame_id("l_sole")?];
+        let soles = [
+            model.frame_id(SOLE_FRAMES[RIGHT])?,
+            model.frame_id(SOLE_FRAMES[LEFT])?,
+        ];
         check_config(&cfg.control)?;
         let mut data = Data::new(&model);
         let h = handover(&model, &mut data, &soles, state0)?;
@@ -909,7 +921,8 @@ impl<const NJ: usize, const NV: usize> Controller<NJ, NV> {
             .walk
             .clone()
             .unwrap_or_else(|| WalkConfig::preset(cfg.scenario.preset()));
-        let (plan, standing, steering) = plan_for::<NJ, NV>(&walk, &model, state0, &h, omega_x)?;
+        let (plan, standing, steering) =
+            plan_for::<NJ, NV>(&walk, &model, state0, &h, omega_x, &cfg.control.sole)?;
         Ok(Self {
             damped: damped_joints(&model, &soles),
             out: StageOutputs::new(plan.sample(0.0)),

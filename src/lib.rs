@@ -1,10 +1,12 @@
 //! dcmwalk: whole-body DCM/VRP walking controller (see `../shared/docs/method.md`).
 pub mod alloc_count;
+pub mod contact;
 pub mod control;
 pub mod controller;
 pub mod estimate;
 pub mod geom;
 pub mod linalg;
+pub mod lipm;
 pub mod model;
 pub mod plan;
 pub mod rbd;

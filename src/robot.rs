@@ -6,6 +6,8 @@
 //! [`RobotDescription::from_toml_str`]; [`RobotDescription::load`] is the one thin file read;
 //! [`RobotDescription::hoap2`] parses the HOAP-2 file embedded at compile time (no I/O).
 //! Python reads the same file: `harness/dcmwalk_harness/robot.py`.
+pub use crate::contact::Contact;
+use crate::contact::FootContact;
 use crate::control::Gains;
 use crate::model::{Model, ModelError};
 use crate::safety::SafetyConfig;
@@ -42,19 +44,6 @@ fn invalid(field: impl Into<String>, why: impl Into<String>) -> RobotError {
         field: field.into(),
         why: why.into(),
     }
-}
-
-/// A contact frame and its sole rectangle in that frame (x forward, y left) [m].
-#[derive(Clone, Debug, PartialEq, Deserialize, Serialize)]
-#[serde(deny_unknown_fields)]
-pub struct Contact {
-    pub frame: String,
-    pub x_min_m: f64,
-    pub x_max_m: f64,
-    pub y_min_m: f64,
-    pub y_max_m: f64,
-    /// Coulomb friction coefficient μ at this contact.
-    pub friction_mu: f64,
 }
 
 /// A frame the description adds to the model (e.g. a sole frame the URDF lacks): fixed to the
@@ -305,6 +294,12 @@ impl RobotDescription {
     /// The contact entry of `frame`.
     pub fn contact(&self, frame: &str) -> Option<&Contact> {
         self.contacts.iter().find(|c| c.frame == frame)
+    }
+
+    /// The feet's sole rectangle and μ for the controller and the planner: the `[[contacts]]`
+    /// of the sole frames `r_sole` / `l_sole`, which must agree ([`FootContact::from_contacts`]).
+    pub fn foot_contact(&self) -> Result<FootContact, RobotError> {
+        FootContact::from_contacts(&self.contacts).map_err(|e| invalid(e.field, e.why))
     }
 
     /// `(joint, deg)` of a crouch posture: `common_deg` then the posture's own joints.

@@ -10,7 +10,7 @@ use dcmwalk::control::dcm::{dcm, dcm_stage, omega_x, DcmInput};
 use dcmwalk::control::distribution::{
     contact_map, contact_map_double, distribute, distribute_double, distribute_single, foot_check,
     lever_shares, uniform_shares, vrp_index_point, wrench_demand, ContactFoot, Contacts,
-    DistributionInput, Shares, SoleRect, Vector12,
+    DistributionInput, Shares, Vector12,
 };
 use dcmwalk::control::ik::{end_link_accel_ref, EndLinkDesired};
 use dcmwalk::control::torque::{split_torques, subtract_contact_forces};
@@ -331,7 +331,7 @@ fn share_rules_behind_one_interface() {
     let w = omega_x(9.81, Z_BAR);
     let vrp_des = r_l + 0.25 * (r_r - r_l);
     let vrp_ref = r_l + 0.75 * (r_r - r_l);
-    let sole = SoleRect::default();
+    let sole = dcmwalk::contact::FootContact::hoap2().unwrap().sole;
     let shares = |rule, inp: &DistributionInput| distribute(rule, inp, &sole, 1.0).unwrap().shares;
     let mut inp = dist_input(
         r_r,
@@ -391,7 +391,7 @@ fn share_rules_behind_one_interface() {
 
 #[test]
 fn foot_check_cop_margin_friction() {
-    let sole = SoleRect::default();
+    let sole = dcmwalk::contact::FootContact::hoap2().unwrap().sole;
     // Sole yawed by 90°: sole x = world y. CoP at sole (0.01, −0.02).
     let rot =
         *Rotation3::from_scaled_axis(Vector3::new(0.0, 0.0, core::f64::consts::FRAC_PI_2)).matrix();

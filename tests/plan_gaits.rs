@@ -7,7 +7,7 @@
 #[allow(unused_imports)]
 mod common;
 
-use common::{hoap2, NJ, NV};
+use common::{hoap2, hoap2_sole, NJ, NV};
 use dcmwalk::plan::walk_config::resolve_nominal;
 use dcmwalk::plan::*;
 
@@ -59,7 +59,7 @@ fn random_valid_gaits_keep_the_plan_properties() {
     let (mut valid, mut refused) = (0, 0);
     for n in 0..120 {
         let g = random_gait(&mut rng);
-        let (r, plan) = match resolve_nominal::<NJ, NV>(&model, &g) {
+        let (r, plan) = match resolve_nominal::<NJ, NV>(&model, &g, &hoap2_sole()) {
             Ok(x) => x,
             Err(_) => {
                 refused += 1;
@@ -167,7 +167,7 @@ fn base_yaw_reference_turns_smoothly_with_the_feet() {
         step_width: Some(0.09),
         ..Default::default()
     };
-    let (_, plan) = resolve_nominal::<NJ, NV>(&model, &g).unwrap();
+    let (_, plan) = resolve_nominal::<NJ, NV>(&model, &g, &hoap2_sole()).unwrap();
     let plan = plan.unwrap();
     assert!(plan.sample(0.0).base.yaw.abs() < 1e-12);
     let end = plan.sample(plan.duration());

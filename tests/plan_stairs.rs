@@ -5,7 +5,7 @@
 #[allow(unused_imports)]
 mod common;
 
-use common::{hoap2, NJ, NV};
+use common::{hoap2, hoap2_sole, NJ, NV};
 use dcmwalk::plan::walk_config::{
     leg_extension, resolve_nominal, swing_clearance, swing_height_for_clearance,
 };
@@ -21,7 +21,7 @@ fn walk(toml_text: &str) -> WalkConfig {
 }
 
 fn resolve(text: &str) -> Result<(ResolvedWalk, Option<Plan>), WalkError> {
-    resolve_nominal::<NJ, NV>(&hoap2(), &walk(text))
+    resolve_nominal::<NJ, NV>(&hoap2(), &walk(text), &hoap2_sole())
 }
 
 /// The paper's stairs layout (as harness/tools/riser_sweep.py writes it): 70 mm steps, one
@@ -67,9 +67,10 @@ fn swing(from: Footstep, to: Footstep, profile: SwingProfile) -> SwingTrajectory
 /// Independent of the library's separating-axis test (yaw 0 only): the sole's x and y
 /// intervals against the box's; `Some(true)` = straddles an edge.
 fn over_box_axis_aligned(r: &Vector3<f64>, b: &StairBox) -> Option<bool> {
+    let sole = hoap2_sole();
     let (sx, sy) = (
-        (r.x + SOLE_X_MIN, r.x + SOLE_X_MAX),
-        (r.y - SOLE_HALF_WIDTH, r.y + SOLE_HALF_WIDTH),
+        (r.x + sole.x_min, r.x + sole.x_max),
+        (r.y + sole.y_min, r.y + sole.y_max),
     );
     let bx = (
         b.centre_w.x - 0.5 * b.size[0],
@@ -188,12 +189,12 @@ fn edge_clearance_is_achieved_against_the_boxes() {
     // heel is over the box's near edge until u ≈ 0.75, while the foot already descends (the
     // lower window starts at 0.6): more than c above the higher tread is needed.
     let (from, to, boxes) = step_up();
-    let need = swing_height_for_clearance(&from, &to, lal, &boxes, c);
+    let need = swing_height_for_clearance(&from, &to, lal, &boxes, c, &hoap2_sole());
     assert!(need > 1.2 * c && need < 2.0 * c, "{need}");
     let s = swing(from, to, SwingProfile::LiftAcrossLower { clearance: need });
     let dense = dense_edge_margin(&s, &boxes);
     assert!(dense >= c - 2e-4, "dense edge margin {dense}");
-    assert!((swing_clearance(&s, &boxes).edge - c).abs() < 1e-9);
+    assert!((swing_clearance(&s, &boxes, &hoap2_sole()).edge - c).abs() < 1e-9);
     // Approach from above: the first sample over the upper box is already c above its top.
     let dur = s.t_touch - s.t_lift;
     let first = (0..=20_000)
@@ -220,12 +221,12 @@ fn edge_clearance_is_achieved_against_the_boxes() {
         height: h,
     };
     let down_boxes = vec![b(0.0, 0.15), b(0.14, 0.05)];
-    let need = swing_height_for_clearance(&down_from, &down_to, lal, &down_boxes, c);
+    let need = swing_height_for_clearance(&down_from, &down_to, lal, &down_boxes, c, &hoap2_sole());
     assert_eq!(need, 0.0);
     let s = swing(down_from, down_to, lal);
     let (edge, tread) = dense_margins(&s, &down_boxes);
     assert!(edge > 0.07 && tread >= -1e-12, "{edge} {tread}");
-    let lib = swing_clearance(&s, &down_boxes);
+    let lib = swing_clearance(&s, &down_boxes, &hoap2_sole());
     assert!(
         (lib.edge - edge).abs() < 1e-3 && lib.tread >= -1e-12,
         "{lib:?}"
@@ -234,7 +235,7 @@ fn edge_clearance_is_achieved_against_the_boxes() {
     // Forward lift from the lower tread: the sole moves off it at once (no clearance needed
     // there) and must still cross the upper edge c above it.
     let fl = SwingProfile::ForwardLift { clearance: 0.0 };
-    let need = swing_height_for_clearance(&from, &to, fl, &boxes, c);
+    let need = swing_height_for_clearance(&from, &to, fl, &boxes, c, &hoap2_sole());
     assert!(need >= c - 1e-9 && need < 2.0 * c, "{need}");
     let s = swing(from, to, fl.with_height(need));
     let (edge, tread) = dense_margins(&s, &boxes);
@@ -250,7 +251,14 @@ fn edge_clearance_is_achieved_against_the_boxes() {
         size: [0.02, 0.2],
         height: 0.015,
     }];
-    let need = swing_height_for_clearance(&a, &b, SwingProfile::Bump { height: 0.0 }, &bar, 0.005);
+    let need = swing_height_for_clearance(
+        &a,
+        &b,
+        SwingProfile::Bump { height: 0.0 },
+        &bar,
+        0.005,
+        &hoap2_sole(),
+    );
     let s = swing(a, b, SwingProfile::Bump { height: need });
     let dense = dense_edge_margin(&s, &bar);
     assert!((dense - 0.005).abs() < 2e-4, "{need}: {dense}");
@@ -262,6 +270,7 @@ fn edge_clearance_is_achieved_against_the_boxes() {
         SwingProfile::LiftAcrossLower { clearance: 0.0 },
         &boxes,
         c,
+        &hoap2_sole(),
     );
     assert!(inf.is_infinite());
 }

@@ -1,6 +1,10 @@
 //! Walking pattern tests (method.md §3, §10) against independent oracles: forward integration
 //! of the DCM dynamics, finite differences, the box layout, exact identities.
 
+#[allow(unused_imports)] // the shared helpers' re-exports this test does not use
+mod common;
+
+use common::hoap2_sole;
 use dcmwalk::plan::*;
 use nalgebra::Vector3;
 
@@ -107,12 +111,10 @@ fn stairs_footsteps_sit_on_their_boxes() {
     feet.push(initial.left);
     feet.push(initial.right);
     let mut min_margin = f64::INFINITY;
+    let sole = hoap2_sole();
     for f in &feet {
-        let (x0, x1) = (f.r_sole_w.x + SOLE_X_MIN, f.r_sole_w.x + SOLE_X_MAX);
-        let (y0, y1) = (
-            f.r_sole_w.y - SOLE_HALF_WIDTH,
-            f.r_sole_w.y + SOLE_HALF_WIDTH,
-        );
+        let (x0, x1) = (f.r_sole_w.x + sole.x_min, f.r_sole_w.x + sole.x_max);
+        let (y0, y1) = (f.r_sole_w.y + sole.y_min, f.r_sole_w.y + sole.y_max);
         let mut on = 0;
         for b in &boxes {
             let (bx0, bx1) = (
@@ -445,13 +447,14 @@ fn stairs_swing_clears_every_box_edge() {
     let mut min_cross = f64::INFINITY;
     let mut min_any = f64::INFINITY;
     let mut n_overlap = 0;
+    let sole = hoap2_sole();
     for s in plan.swings() {
         let steps = ((s.t_touch - s.t_lift) / 1e-4).round() as usize;
         for k in 0..=steps {
             let t = s.t_lift + (s.t_touch - s.t_lift) * k as f64 / steps as f64;
             let f = s.eval(t);
-            let (x0, x1) = (f.r_w.x + SOLE_X_MIN, f.r_w.x + SOLE_X_MAX);
-            let (y0, y1) = (f.r_w.y - SOLE_HALF_WIDTH, f.r_w.y + SOLE_HALF_WIDTH);
+            let (x0, x1) = (f.r_w.x + sole.x_min, f.r_w.x + sole.x_max);
+            let (y0, y1) = (f.r_w.y + sole.y_min, f.r_w.y + sole.y_max);
             for b in &boxes {
                 let (bx0, bx1) = (
                     b.centre_w.x - 0.5 * b.size[0],

@@ -5,7 +5,7 @@
 #[allow(unused_imports)]
 mod common;
 
-use common::{hoap2, NJ, NV};
+use common::{hoap2, hoap2_sole, NJ, NV};
 use dcmwalk::plan::walk_config::{resolve_nominal, sole_gap};
 use dcmwalk::plan::*;
 use nalgebra::Vector3;
@@ -19,7 +19,7 @@ fn walk(toml_text: &str) -> WalkConfig {
 }
 
 fn resolve(w: &WalkConfig) -> Result<(ResolvedWalk, Option<Plan>), WalkError> {
-    resolve_nominal::<NJ, NV>(&hoap2(), w)
+    resolve_nominal::<NJ, NV>(&hoap2(), w, &hoap2_sole())
 }
 
 fn err(toml_text: &str) -> String {
@@ -148,8 +148,9 @@ swing_height = 0.02
     assert_eq!(r.terrain.len(), 2);
     let b = r.terrain[0];
     assert!((b.height - 0.02).abs() < 1e-12);
-    assert!((b.size[0] - (SOLE_X_MAX - SOLE_X_MIN + 0.01)).abs() < 1e-12);
-    assert!((b.centre_w.x - (0.10 + 0.5 * (SOLE_X_MIN + SOLE_X_MAX))).abs() < 1e-12);
+    let sole = hoap2_sole();
+    assert!((b.size[0] - (sole.x_max - sole.x_min + 0.01)).abs() < 1e-12);
+    assert!((b.centre_w.x - (0.10 + 0.5 * (sole.x_min + sole.x_max))).abs() < 1e-12);
     // The longer step 2 shows in the timeline: its swing lasts 1.0 − 0.2 s.
     let s = plan.unwrap();
     let sw = s.swings();
@@ -161,12 +162,13 @@ swing_height = 0.02
 fn sole_gap_is_the_distance_of_the_rectangles() {
     let a = Footstep::new(Side::Left, Vector3::new(0.0, 0.039, 0.0));
     let b = Footstep::new(Side::Right, Vector3::new(0.0, -0.039, 0.0));
-    assert!((sole_gap(&a, &b) - (0.078 - 2.0 * SOLE_HALF_WIDTH)).abs() < 1e-12);
+    let sole = hoap2_sole();
+    assert!((sole_gap(&a, &b, &sole) - (0.078 - (sole.y_max - sole.y_min))).abs() < 1e-12);
     let c = Footstep::new(Side::Right, Vector3::new(0.0, 0.0, 0.0));
-    assert!(sole_gap(&a, &c) < 0.0);
+    assert!(sole_gap(&a, &c, &sole) < 0.0);
     // Ahead by more than the sole length: the gap is along x.
     let d = Footstep::new(Side::Right, Vector3::new(0.2, 0.039, 0.0));
-    assert!((sole_gap(&a, &d) - (0.2 - (SOLE_X_MAX - SOLE_X_MIN))).abs() < 1e-12);
+    assert!((sole_gap(&a, &d, &sole) - (0.2 - (sole.x_max - sole.x_min))).abs() < 1e-12);
 }
 
 #[test]
@@ -286,7 +288,7 @@ fn unknown_walk_keys_are_refused_by_name() {
 fn leg_reach_is_the_models() {
     let model = hoap2();
     let s0 = common::crouch_state(&model, (-30.0, 60.0, -30.0));
-    let r = LegReach::from_model::<NJ, NV>(&model, &s0).unwrap();
+    let r = LegReach::from_model::<NJ, NV>(&model, &s0, &hoap2_sole()).unwrap();
     // In the crouch (knee 60°, thigh and shank about equal) the hip-to-ankle distance is
     // about cos 30° of the straight leg; the hips stand above the feet, ~ ±39 mm apart.
     let hip_ankle = (r.hip_height - r.ankle_height).hypot(r.hip_ahead);

@@ -13,6 +13,8 @@
 //! recording is not a walking test: a robot that falls in the model plant is reported as such
 //! (its ticks up to the fall are still timed).
 use clap::Parser;
+use dcmwalk::contact::{FootContact, SOLE_FRAMES};
+use dcmwalk::control::ControlConfig;
 use dcmwalk::controller::{Controller, ControllerConfig, Scenario};
 use dcmwalk::dispatch_joint_count;
 use dcmwalk::model::{FrameId, Model};
@@ -95,10 +97,12 @@ struct Recording<const NJ: usize> {
 fn controller<const NJ: usize, const NV: usize>(
     model: &Model<NJ>,
     scenario: Scenario,
+    contact: &FootContact,
     s0: &RobotState<NJ>,
 ) -> Result<Controller<NJ, NV>, String> {
     let cfg = ControllerConfig {
         scenario,
+        control: ControlConfig::default().with_feet(contact),
         ..Default::default()
     };
     Controller::new(model.clone(), cfg, s0).map_err(|e| format!("controller setup: {e}"))
@@ -108,9 +112,10 @@ fn record<const NJ: usize, const NV: usize>(
     model: &Model<NJ>,
     feet: [FrameId; 2],
     scenario: Scenario,
+    contact: &FootContact,
     s0: RobotState<NJ>,
 ) -> Result<Recording<NJ>, String> {
-    let mut c = controller::<NJ, NV>(model, scenario, &s0)?;
+    let mut c = controller::<NJ, NV>(model, scenario, contact, &s0)?;
     let duration = c.plan().map_or(2.0, |p| p.duration() + 0.2);
     let mut plant = ModelPlant::<NJ, NV>::new(model);
     let dt = 1e-3;
@@ -160,6 +165,7 @@ fn record<const NJ: usize, const NV: usize>(
 fn replay<const NJ: usize, const NV: usize>(
     model: &Model<NJ>,
     scenario: Scenario,
+    contact: &FootContact,
     rec: &Recording<NJ>,
     n: usize,
 ) -> Result<Vec<u64>, String> {
@@ -168,7 +174,7 @@ fn replay<const NJ: usize, const NV: usize>(
         return Ok(ns);
     }
     'passes: loop {
-        let mut c = controller::<NJ, NV>(model, scenario, &rec.state0)?;
+        let mut c = controller::<NJ, NV>(model, scenario, contact, &rec.state0)?;
         for (t, s, _) in &rec.ticks {
             if ns.len() >= n {
                 break 'passes;
@@ -266,8 +272,8 @@ fn setup<const NJ: usize, const NV: usize>(
         .load_model::<NJ>(dir, package_dirs)
         .map_err(|e| e.to_string())?;
     let feet = [
-        model.frame_id("r_sole").map_err(|e| e.to_string())?,
-        model.frame_id("l_sole").map_err(|e| e.to_string())?,
+        model.frame_id(SOLE_FRAMES[0]).map_err(|e| e.to_string())?,
+        model.frame_id(SOLE_FRAMES[1]).map_err(|e| e.to_string())?,
     ];
     let theta = posture::crouch(&model, desc, &desc.default_gait).map_err(|e| e.to_string())?;
     let mut d = Data::<NJ, NV>::new(&model);
@@ -304,8 +310,9 @@ fn bench_tick<const NJ: usize, const NV: usize>(
         Walk::Flat => Scenario::Flat,
         Walk::Stand => Scenario::Stand,
     };
-    let rec = record::<NJ, NV>(&model, feet, scenario, s0)?;
-    let mut tick_ns = replay::<NJ, NV>(&model, scenario, &rec, n_ticks)?;
+    let contact = desc.foot_contact().map_err(|e| e.to_string())?;
+    let rec = record::<NJ, NV>(&model, feet, scenario, &contact, s0)?;
+    let mut tick_ns = replay::<NJ, NV>(&model, scenario, &contact, &rec, n_ticks)?;
     Ok((
         json!({
             "ticks": rec.ticks.len(),

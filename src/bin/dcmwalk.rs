@@ -5,13 +5,13 @@
 //! description resolved, with the facts derived from it.
 //! `dcmwalk plan [flat|stairs|stand] [--config FILE] [--json]` prints a resolved walk.
 use clap::{Parser, Subcommand};
-use dcmwalk::control::dcm;
 use dcmwalk::dispatch_joint_count;
+use dcmwalk::lipm;
 use dcmwalk::model::{urdf_file_joint_count, Model, ModelError, HOAP2_NJ, HOAP2_NV};
 use dcmwalk::plan::walk_config::{leg_extension, resolve_nominal};
 use dcmwalk::plan::{Preset, WalkConfig};
 use dcmwalk::rbd::{posture, Data, G_W};
-use dcmwalk::robot::RobotError;
+use dcmwalk::robot::{RobotDescription, RobotError};
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -63,6 +63,9 @@ enum Command {
         /// URDF (the leg reach and the stance come from its kinematics).
         #[arg(long, default_value = "models/hoap2.urdf")]
         urdf: PathBuf,
+        /// Robot description: the feet's sole rectangle (the footstep rules, the terrain).
+        #[arg(long, default_value = "models/hoap2.toml")]
+        robot: PathBuf,
         /// Print JSON (footsteps, timing, terrain); default: a table.
         #[arg(long)]
         json: bool,
@@ -100,12 +103,17 @@ fn walk_of_file(path: &PathBuf) -> Result<WalkConfig, String> {
     }
 }
 
-fn plan_cmd(
+/// `dcmwalk plan`'s arguments.
+struct PlanArgs {
     scenario: Option<PlanScenario>,
-    config: Option<&PathBuf>,
-    urdf: &PathBuf,
+    config: Option<PathBuf>,
+    urdf: PathBuf,
+    robot: PathBuf,
     json: bool,
-) -> Result<String, String> {
+}
+
+fn plan_cmd(a: &PlanArgs) -> Result<String, String> {
+    let (scenario, config, urdf, json) = (a.scenario, a.config.as_ref(), &a.urdf, a.json);
     let walk = match (config, scenario) {
         (Some(_), Some(_)) => return Err("give a scenario or --config, not both".into()),
         (Some(c), None) => walk_of_file(c)?,
@@ -117,8 +125,11 @@ fn plan_cmd(
     };
     let model =
         Model::<HOAP2_NJ>::from_urdf_file(urdf).map_err(|e| format!("{}: {e}", urdf.display()))?;
-    let (resolved, plan) =
-        resolve_nominal::<HOAP2_NJ, HOAP2_NV>(&model, &walk).map_err(|e| e.to_string())?;
+    let feet = RobotDescription::load(&a.robot)
+        .and_then(|r| r.foot_contact())
+        .map_err(|e| format!("{}: {e}", a.robot.display()))?;
+    let (resolved, plan) = resolve_nominal::<HOAP2_NJ, HOAP2_NV>(&model, &walk, &feet.sole)
+        .map_err(|e| e.to_string())?;
     if json {
         return Ok(resolved.to_json(plan.as_ref()).to_string());
     }
@@ -206,7 +217,7 @@ fn report<const NJ: usize, const NV: usize>(urdf: &PathBuf) -> Result<(), RobotE
     let crouch = posture::paper_crouch(&model)?;
     let z_bar = posture::com_height_above_soles(&model, &mut data, &crouch)?;
     println!("CoM height above the soles, paper's crouch (-30/+60/-30 deg, shoulder +100, elbow -30): {z_bar:.5} m");
-    let omega_x = dcm::omega_x(-G_W.z, z_bar);
+    let omega_x = lipm::omega_x(-G_W.z, z_bar);
     println!("z_bar = {z_bar:.5} m, omega_X = sqrt(g / z_bar) = {omega_x:.4} rad/s");
     Ok(())
 }
@@ -227,8 +238,15 @@ fn main() -> ExitCode {
             scenario,
             config,
             urdf,
+            robot,
             json,
-        } => match plan_cmd(scenario, config.as_ref(), &urdf, json) {
+        } => match plan_cmd(&PlanArgs {
+            scenario,
+            config,
+            urdf,
+            robot,
+            json,
+        }) {
             Ok(j) => {
                 println!("{}", j.trim_end());
                 ExitCode::SUCCESS
@@ -265,8 +283,8 @@ fn main() -> ExitCode {
 
 /// `dcmwalk robot`: the description and the facts derived from it.
 mod robot_cmd {
-    use dcmwalk::control::dcm;
     use dcmwalk::dispatch_joint_count;
+    use dcmwalk::lipm;
     use dcmwalk::rbd::{posture, Data, G_W};
     use dcmwalk::robot::{RobotDescription, RobotError};
     use serde_json::{json, Value};
@@ -327,7 +345,7 @@ mod robot_cmd {
                     "theta_rad": theta.iter().copied().collect::<Vec<f64>>(),
                     "base_height_above_soles_m": s.r_base_w.z,
                     "z_bar_m": z_bar,
-                    "omega_x": dcm::omega_x(g, z_bar),
+                    "omega_x": lipm::omega_x(g, z_bar),
                 }),
             );
         }

@@ -2,10 +2,8 @@
 use super::{Stage, StageError};
 use nalgebra::Vector3;
 
-/// (3) `ω_X = sqrt(g / z̄)` [rad/s] from gravity magnitude `g` [m/s²] and CoM height `z̄` [m].
-pub fn omega_x(g: f64, z_bar: f64) -> f64 {
-    (g / z_bar).sqrt()
-}
+/// (3) `ω_X` (defined in [`crate::lipm`], shared with the planner).
+pub use crate::lipm::omega_x;
 
 /// (5) DCM `r_X = r_C + ṙ_C / ω_X`.
 pub fn dcm(r_com_w: &Vector3<f64>, v_com_w: &Vector3<f64>, omega_x: f64) -> Vector3<f64> {

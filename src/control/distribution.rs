@@ -6,7 +6,6 @@
 //! contact reference point `r_k` (the sole frame origin); docs/conventions.md.
 use super::{skew, DistributionRule, Stage, StageError, VrpIndex};
 use nalgebra::{Cholesky, Matrix3, Matrix6, SMatrix, SVector, Vector2, Vector3, Vector6};
-use serde::Deserialize;
 
 /// Contact wrenches of double support, `[F_R; F_L]` (right foot first, as the joint order).
 pub type Vector12 = SVector<f64, 12>;
@@ -368,27 +367,8 @@ pub fn distribute_double(
     }
 }
 
-/// Sole rectangle relative to the sole frame [m] (HOAP-2 default: x ∈ [−0.040, 0.058],
-/// y ∈ [−0.0315, 0.0315]).
-#[derive(Clone, Copy, Debug, PartialEq, Deserialize, serde::Serialize)]
-#[serde(deny_unknown_fields)]
-pub struct SoleRect {
-    pub x_min: f64,
-    pub x_max: f64,
-    pub y_min: f64,
-    pub y_max: f64,
-}
-
-impl Default for SoleRect {
-    fn default() -> Self {
-        Self {
-            x_min: -0.040,
-            x_max: 0.058,
-            y_min: -0.0315,
-            y_max: 0.0315,
-        }
-    }
-}
+/// The sole rectangle (its values: the robot description's `[[contacts]]`).
+pub use crate::contact::SoleRect;
 
 /// Per-foot wrench report (sole frame).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -583,7 +563,7 @@ mod qp_tests {
         let r_l = Vector3::new(0.0, 0.039, 0.0);
         let r_c = Vector3::new(0.01, 0.0, 0.24);
         let rot = Matrix3::identity();
-        let sole = SoleRect::default();
+        let sole = crate::contact::FootContact::hoap2().unwrap().sole;
         let g = Vector3::new(0.0, 0.0, -9.81);
         let w = wrench_demand(&Vector3::new(1.0, 0.0, 0.0), &Vector3::zeros(), 6.24, &g);
         let f = distribute_qp(

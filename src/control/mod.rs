@@ -1,5 +1,6 @@
 //! The control stages of method.md §4–8, one file each, as pure functions over nalgebra
-//! fixed-size types. They use `linalg` and `geom` only (not `model`, `rbd` or `plan`):
+//! fixed-size types. They use `linalg`, `geom` and the shared facts of `contact` and `lipm` only
+//! (not `model`, `rbd` or `plan`):
 //! [`crate::controller`] feeds them the rigid-body quantities (`rbd`, with the quasi-velocity
 //! maps of `rbd::quasi`) and the plan sample, and resolves the plan's support once per tick.
 //!
@@ -176,22 +177,43 @@ pub struct ControlConfig {
     pub vrp_index: VrpIndex,
     /// λ of the damped pseudo-inverses of the IK (method.md §10; ≤ 1e-4 walked).
     pub pinv_damping: f64,
-    /// Friction coefficient μ used for the friction-usage report.
+    /// Friction coefficient μ of the feet (the friction-usage report, the QP's cones): a robot
+    /// fact, from the description ([`ControlConfig::with_feet`]), not a config key.
+    #[serde(skip)]
     pub friction_mu: f64,
-    /// Sole rectangle relative to the sole frame, for the CoP-margin report.
+    /// Sole rectangle in the sole frame (the CoP-margin report, the CoP hold, the QP's CoP
+    /// bounds, the walk's footstep rules): a robot fact, from the description, not a config key.
+    #[serde(skip)]
     pub sole: distribution::SoleRect,
 }
 
+impl ControlConfig {
+    /// This configuration with the feet's sole and μ of a robot description
+    /// ([`crate::robot::RobotDescription::foot_contact`]).
+    pub fn with_feet(self, feet: &crate::contact::FootContact) -> Self {
+        Self {
+            sole: feet.sole,
+            friction_mu: feet.friction_mu,
+            ..self
+        }
+    }
+}
+
 impl Default for ControlConfig {
+    /// The `paper` gains and HOAP-2's feet (`models/hoap2.toml`, embedded): another robot sets
+    /// its own with [`ControlConfig::with_feet`].
     fn default() -> Self {
+        let feet = crate::contact::FootContact::hoap2().expect(
+            "models/hoap2.toml (embedded) gives HOAP-2's feet (tests/robot_description.rs)",
+        );
         Self {
             preset: GainPreset::Paper,
             gains: Gains::paper(),
             distribution: DistributionRule::default(),
             vrp_index: VrpIndex::default(),
             pinv_damping: crate::linalg::DEFAULT_DAMPING,
-            friction_mu: 1.0,
-            sole: distribution::SoleRect::default(),
+            friction_mu: feet.friction_mu,
+            sole: feet.sole,
         }
     }
 }

@@ -97,13 +97,6 @@ impl InitialFeet {
     }
 }
 
-/// Sole rectangle of HOAP-2 in the sole frame (contact.csv): x ∈ [−0.040, 0.058] m.
-pub const SOLE_X_MIN: f64 = -0.040;
-/// Sole rectangle front edge in the sole frame (m).
-pub const SOLE_X_MAX: f64 = 0.058;
-/// Sole rectangle half width (m): y ∈ [−0.0315, 0.0315].
-pub const SOLE_HALF_WIDTH: f64 = 0.0315;
-
 /// Straight walk along world +x (flat scenario of the paper, method.md §3).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct FlatParams {

@@ -26,7 +26,7 @@ pub use dcm::{
 };
 pub use footsteps::{
     boxes_json, flat, stairs, stairs_boxes, FlatParams, Footstep, InitialFeet, Side, StairBox,
-    StairsParams, SOLE_HALF_WIDTH, SOLE_X_MAX, SOLE_X_MIN,
+    StairsParams,
 };
 pub use swing::{bump, rot_z, smooth5, wrap_pi, FootRef, SwingProfile, SwingTrajectory};
 pub use walk_config::{
@@ -160,7 +160,7 @@ impl PlanParams {
 
     /// `ω_X = sqrt(g / z̄)` (method.md (3)).
     pub fn omega(&self) -> f64 {
-        (self.g / self.z_bar).sqrt()
+        crate::lipm::omega_x(self.g, self.z_bar)
     }
 
     fn check(&self) -> Result<(), PlanError> {

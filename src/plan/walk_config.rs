@@ -10,10 +10,10 @@ use serde::{Deserialize, Serialize};
 
 use super::footsteps::{
     flat, stairs, stairs_boxes, FlatParams, Footstep, InitialFeet, Side, StairBox, StairsParams,
-    SOLE_HALF_WIDTH, SOLE_X_MAX, SOLE_X_MIN,
 };
 use super::swing::{rot_z, SwingProfile, SwingTrajectory};
 use super::{HeelToe, Plan, PlanError, PlanParams, StepTiming, MAX_STEPS};
+use crate::contact::{SoleRect, SOLE_FRAMES};
 use crate::model::{Model, ModelError};
 use crate::rbd::{frame_placement, kinematics, Data, RobotState};
 
@@ -218,7 +218,8 @@ fn step_err(index: usize, why: impl Into<String>) -> WalkError {
     }
 }
 
-/// What the robot's legs can reach, from its kinematics in the initial posture.
+/// What the robot's legs can reach, from its kinematics in the initial posture, and the sole
+/// rectangle its feet stand on (from its description): what the footstep rules check against.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct LegReach {
     /// Hip-pitch axis to ankle-pitch axis with the knee straight (m).
@@ -233,16 +234,19 @@ pub struct LegReach {
     pub ankle_height: f64,
     /// Hip-pitch joints' midpoint minus the CoM in the initial posture (world, m).
     pub hip_from_com: Vector3<f64>,
+    /// Sole rectangle of both feet in their sole frames (the description's `[[contacts]]`).
+    pub sole: SoleRect,
 }
 
 impl LegReach {
     /// From `model` at `state0` (standing on both soles, base yaw ≈ 0): the leg length by
-    /// kinematics at the straight leg, the hip placement at `state0`.
+    /// kinematics at the straight leg, the hip placement at `state0`; `sole` as given.
     pub fn from_model<const NJ: usize, const NV: usize>(
         model: &Model<NJ>,
         state0: &RobotState<NJ>,
+        sole: &SoleRect,
     ) -> Result<Self, ModelError> {
-        let (r_sole, l_sole) = (model.frame_id("r_sole")?, model.frame_id("l_sole")?);
+        let [r_sole, l_sole] = sole_frames(model)?;
         let mut data = Data::<NJ, NV>::new(model);
         kinematics(model, &mut data, state0);
         let names = ["r_hip_pitch", "r_knee", "r_ankle_pitch", "l_hip_pitch"];
@@ -278,8 +282,19 @@ impl LegReach {
             hip_half_width,
             ankle_height,
             hip_from_com,
+            sole: *sole,
         })
     }
+}
+
+/// The frames of [`SOLE_FRAMES`] (right, left).
+fn sole_frames<const NJ: usize>(
+    model: &Model<NJ>,
+) -> Result<[crate::model::FrameId; 2], ModelError> {
+    Ok([
+        model.frame_id(SOLE_FRAMES[0])?,
+        model.frame_id(SOLE_FRAMES[1])?,
+    ])
 }
 
 /// Hip pitch, knee and ankle pitch of the leg ending at frame `sole` of a robot without HOAP-2's
@@ -459,20 +474,15 @@ pub fn swing_for(from: &Footstep, to: &Footstep, h: f64) -> SwingProfile {
 }
 
 /// Sole rectangle corners (x, y) of a footstep in world.
-fn corners(f: &Footstep) -> [[f64; 2]; 4] {
+fn corners(f: &Footstep, sole: &SoleRect) -> [[f64; 2]; 4] {
     let (s, c) = f.yaw.sin_cos();
-    let local = [
-        [SOLE_X_MIN, -SOLE_HALF_WIDTH],
-        [SOLE_X_MAX, -SOLE_HALF_WIDTH],
-        [SOLE_X_MAX, SOLE_HALF_WIDTH],
-        [SOLE_X_MIN, SOLE_HALF_WIDTH],
-    ];
-    local.map(|[x, y]| [f.r_sole_w.x + c * x - s * y, f.r_sole_w.y + s * x + c * y])
+    sole.corners()
+        .map(|[x, y]| [f.r_sole_w.x + c * x - s * y, f.r_sole_w.y + s * x + c * y])
 }
 
 /// Gap between the sole rectangles of two footsteps ([`quad_gap`]).
-pub fn sole_gap(a: &Footstep, b: &Footstep) -> f64 {
-    quad_gap(&corners(a), &corners(b))
+pub fn sole_gap(a: &Footstep, b: &Footstep, sole: &SoleRect) -> f64 {
+    quad_gap(&corners(a, sole), &corners(b, sole))
 }
 
 /// Gap between two convex quadrilaterals (corners in order) by separating axes (m; < 0: they
@@ -545,9 +555,14 @@ fn over_box(c: &[[f64; 2]; 4], b: &StairBox) -> Option<bool> {
 /// [`over_box`] for a swing that lifts off from `from`: a box under the lift-off sole counts as
 /// a tread all along (the sole leaves it from its top: it must not enter it, and the edge it
 /// moves off is below it), every other box by its edges.
-fn over_box_from(c: &[[f64; 2]; 4], b: &StairBox, from: &Footstep) -> Option<bool> {
+fn over_box_from(
+    c: &[[f64; 2]; 4],
+    b: &StairBox,
+    from: &Footstep,
+    sole: &SoleRect,
+) -> Option<bool> {
     let o = over_box(c, b)?;
-    Some(o && over_box(&corners(from), b).is_none())
+    Some(o && over_box(&corners(from, sole), b).is_none())
 }
 
 /// The sole along a swing above the terrain (m; +∞ where no box is concerned): `edge`, the
@@ -562,8 +577,13 @@ pub struct SwingClearance {
     pub tread: f64,
 }
 
-/// [`SwingClearance`] of `swing` over `boxes` ([`CLEARANCE_SAMPLES`] samples of its time).
-pub fn swing_clearance(swing: &SwingTrajectory, boxes: &[StairBox]) -> SwingClearance {
+/// [`SwingClearance`] of `swing` over `boxes` ([`CLEARANCE_SAMPLES`] samples of its time), the
+/// foot's sole being `sole`.
+pub fn swing_clearance(
+    swing: &SwingTrajectory,
+    boxes: &[StairBox],
+    sole: &SoleRect,
+) -> SwingClearance {
     let mut out = SwingClearance {
         edge: f64::INFINITY,
         u_edge: 0.0,
@@ -573,14 +593,17 @@ pub fn swing_clearance(swing: &SwingTrajectory, boxes: &[StairBox]) -> SwingClea
     for j in 0..=CLEARANCE_SAMPLES {
         let u = j as f64 / CLEARANCE_SAMPLES as f64;
         let r = swing.eval(swing.t_lift + u * dur);
-        let c = corners(&Footstep {
-            side: swing.to.side,
-            r_sole_w: r.r_w,
-            yaw: r.yaw,
-        });
+        let c = corners(
+            &Footstep {
+                side: swing.to.side,
+                r_sole_w: r.r_w,
+                yaw: r.yaw,
+            },
+            sole,
+        );
         for b in boxes {
             let dz = r.r_w.z - b.top_z();
-            match over_box_from(&c, b, &swing.from) {
+            match over_box_from(&c, b, &swing.from, sole) {
                 Some(true) if dz < out.edge => {
                     out.edge = dz;
                     out.u_edge = u;
@@ -594,8 +617,9 @@ pub fn swing_clearance(swing: &SwingTrajectory, boxes: &[StairBox]) -> SwingClea
 }
 
 /// The lowest height `h` of `profile` (its `height` / `clearance`) with which the swing from
-/// `from` to `to` keeps its sole `edge_clearance` above every box edge it straddles and does not
-/// enter a box it lies over ([`swing_clearance`], same samples); +∞ when no height does (an
+/// `from` to `to` keeps its sole (rectangle `sole`) `edge_clearance` above every box edge it
+/// straddles and does not enter a box it lies over ([`swing_clearance`], same samples); +∞ when
+/// no height does (an
 /// edge straddled at touch-down, where the profile cannot rise). The sole height
 /// is affine in `h` at every u, with the horizontal path independent of `h` (both profiles).
 pub fn swing_height_for_clearance(
@@ -604,6 +628,7 @@ pub fn swing_height_for_clearance(
     profile: SwingProfile,
     boxes: &[StairBox],
     edge_clearance: f64,
+    sole: &SoleRect,
 ) -> f64 {
     let with = |h: f64| SwingTrajectory {
         from: *from,
@@ -618,13 +643,16 @@ pub fn swing_height_for_clearance(
         let u = j as f64 / CLEARANCE_SAMPLES as f64;
         let (r0, r1) = (s0.eval(u), s1.eval(u));
         let (z0, g) = (r0.r_w.z, r1.r_w.z - r0.r_w.z);
-        let c = corners(&Footstep {
-            side: to.side,
-            r_sole_w: r0.r_w,
-            yaw: r0.yaw,
-        });
+        let c = corners(
+            &Footstep {
+                side: to.side,
+                r_sole_w: r0.r_w,
+                yaw: r0.yaw,
+            },
+            sole,
+        );
         for b in boxes {
-            let (min_z, tol) = match over_box_from(&c, b, from) {
+            let (min_z, tol) = match over_box_from(&c, b, from, sole) {
                 Some(true) => (b.top_z() + edge_clearance, 0.0),
                 Some(false) => (b.top_z(), TREAD_TOL),
                 None => continue,
@@ -762,7 +790,7 @@ impl WalkConfig {
             ));
         }
         let specs: Vec<StepSpec> = if self.footsteps.is_empty() {
-            self.gait_footsteps(initial)?
+            self.gait_footsteps(initial, &reach.sole)?
                 .into_iter()
                 .map(|f| StepSpec {
                     f: Some(f),
@@ -822,14 +850,15 @@ impl WalkConfig {
             });
         }
         self.check_steps(initial, &footsteps, &timing, &params, reach)?;
-        let terrain = self.terrain_boxes(initial, &footsteps)?;
+        let terrain = self.terrain_boxes(initial, &footsteps, &reach.sole)?;
         for (i, sp) in specs.iter().enumerate() {
             let Some(c) = sp.edge_clearance.or(edge_clearance) else {
                 continue;
             };
             let (from, to) = (froms[i], footsteps[i]);
             let h0 = timing[i].swing.height();
-            let need = swing_height_for_clearance(&from, &to, timing[i].swing, &terrain, c);
+            let need =
+                swing_height_for_clearance(&from, &to, timing[i].swing, &terrain, c, &reach.sole);
             let max = self.limits.max_swing_height;
             if need > max {
                 return Err(step_err(
@@ -922,7 +951,11 @@ impl WalkConfig {
     /// Gait footsteps: the walking frame (midpoint, yaw ψ) starts at the initial feet; footstep
     /// k = 1…n turns it to ψ_k = k Δψ and moves it by R(ψ_k) (L, s); the footstep sits at
     /// ±w/2 across that frame. Footstep n + 1 brings the other foot beside footstep n.
-    fn gait_footsteps(&self, initial: &InitialFeet) -> Result<Vec<Footstep>, WalkError> {
+    fn gait_footsteps(
+        &self,
+        initial: &InitialFeet,
+        sole: &SoleRect,
+    ) -> Result<Vec<Footstep>, WalkError> {
         let n = self.n_steps.unwrap_or(0);
         if n == 0 {
             return Err(field("n_steps", "must be >= 1 for a gait"));
@@ -958,12 +991,12 @@ impl WalkConfig {
         let d0 = initial.left.r_sole_w - initial.right.r_sole_w;
         let w0 = (d0.x * d0.x + d0.y * d0.y).sqrt();
         let w = finite("step_width", self.step_width.unwrap_or(w0))?;
-        if w < 2.0 * SOLE_HALF_WIDTH + lim.min_sole_gap {
+        if w < sole.width() + lim.min_sole_gap {
             return Err(field(
                 "step_width",
                 format!(
                     "{w} m: the soles ({} m wide) would overlap (limits.min_sole_gap = {} m)",
-                    2.0 * SOLE_HALF_WIDTH,
+                    sole.width(),
                     lim.min_sole_gap
                 ),
             ));
@@ -1079,6 +1112,7 @@ impl WalkConfig {
         &self,
         initial: &InitialFeet,
         steps: &[Footstep],
+        sole: &SoleRect,
     ) -> Result<Vec<StairBox>, WalkError> {
         let ground = initial.midpoint_w().z;
         let derive = self.terrain_from_footsteps.unwrap_or(false);
@@ -1125,7 +1159,7 @@ impl WalkConfig {
                 if height <= Z_TOL {
                     continue;
                 }
-                let c = corners(f);
+                let c = corners(f, sole);
                 let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
                 for p in c {
                     for a in 0..2 {
@@ -1142,7 +1176,7 @@ impl WalkConfig {
         }
         // Every footstep stands on the ground or on the top of a box it lies on.
         for (i, f) in steps.iter().enumerate() {
-            let top = support_height(&out, f, ground);
+            let top = support_height(&out, f, ground, sole);
             if (f.r_sole_w.z - top).abs() > 1e-4 {
                 return Err(step_err(
                     i + 1,
@@ -1158,8 +1192,8 @@ impl WalkConfig {
 }
 
 /// Highest terrain top under a sole rectangle (the ground when no box is under it).
-fn support_height(boxes: &[StairBox], f: &Footstep, ground: f64) -> f64 {
-    let c = corners(f);
+fn support_height(boxes: &[StairBox], f: &Footstep, ground: f64, sole: &SoleRect) -> f64 {
+    let c = corners(f, sole);
     boxes
         .iter()
         .filter(|b| {
@@ -1378,7 +1412,7 @@ pub fn check_step(
             max: lim.max_step_yaw_deg,
         });
     }
-    let gap = sole_gap(f, &stance);
+    let gap = sole_gap(f, &stance, &reach.sole);
     if gap < lim.min_sole_gap {
         return Err(StepViolation::Overlap {
             gap,
@@ -1404,17 +1438,19 @@ pub const DEEP_CROUCH_LEGS_DEG: [f64; 3] = [-35.0, 70.0, -35.0];
 /// Resolves `walk` for `model` standing in its crouch ([`Crouch`]; the paper's tried first
 /// for `auto`) with its soles on z = 0: the load-time check of a config, and what `dcmwalk
 /// plan` prints (with the crouch, for the plant). The controller resolves the same walk
-/// against the stance it measures at the hand-over.
+/// against the stance it measures at the hand-over. `sole`: the feet's rectangle, from the
+/// robot's description (`RobotDescription::foot_contact`).
 pub fn resolve_nominal<const NJ: usize, const NV: usize>(
     model: &Model<NJ>,
     walk: &WalkConfig,
+    sole: &SoleRect,
 ) -> Result<(ResolvedWalk, Option<Plan>), WalkError> {
     const PAPER: [f64; 3] = [-30.0, 60.0, -30.0];
     let legs = match walk.crouch.unwrap_or(Crouch::Auto) {
         Crouch::Paper => PAPER,
         Crouch::Deep => DEEP_CROUCH_LEGS_DEG,
         Crouch::Auto => {
-            let paper = resolve_in_crouch::<NJ, NV>(model, walk, PAPER);
+            let paper = resolve_in_crouch::<NJ, NV>(model, walk, PAPER, sole);
             match &paper {
                 Ok((r, _)) if r.terrain.is_empty() => return paper,
                 Ok(_) => DEEP_CROUCH_LEGS_DEG,
@@ -1425,13 +1461,14 @@ pub fn resolve_nominal<const NJ: usize, const NV: usize>(
             }
         }
     };
-    resolve_in_crouch::<NJ, NV>(model, walk, legs)
+    resolve_in_crouch::<NJ, NV>(model, walk, legs, sole)
 }
 
 fn resolve_in_crouch<const NJ: usize, const NV: usize>(
     model: &Model<NJ>,
     walk: &WalkConfig,
     legs_deg: [f64; 3],
+    sole: &SoleRect,
 ) -> Result<(ResolvedWalk, Option<Plan>), WalkError> {
     let mut data = Data::<NJ, NV>::new(model);
     let mut crouch = crate::rbd::posture::paper_crouch(model)?;
@@ -1443,13 +1480,13 @@ fn resolve_in_crouch<const NJ: usize, const NV: usize>(
     let state0 = crate::rbd::posture::standing_on_soles(model, &mut data, &crouch)?;
     kinematics(model, &mut data, &state0);
     crate::rbd::com(model, &mut data);
-    let (r_sole, l_sole) = (model.frame_id("r_sole")?, model.frame_id("l_sole")?);
+    let [r_sole, l_sole] = sole_frames(model)?;
     let p_r = crate::geom::to_na(frame_placement(model, &data, r_sole).0);
     let p_l = crate::geom::to_na(frame_placement(model, &data, l_sole).0);
     let r_com0_w = crate::geom::to_na(data.r_com_w);
     let initial = InitialFeet::new(p_l, p_r);
     let z_bar = r_com0_w.z - 0.5 * (p_l.z + p_r.z);
-    let reach = LegReach::from_model::<NJ, NV>(model, &state0)?;
+    let reach = LegReach::from_model::<NJ, NV>(model, &state0, sole)?;
     let mut resolved = walk.resolve(&initial, z_bar, &reach)?;
     resolved.crouch_legs_deg = Some(legs_deg);
     let plan = resolved.plan(&r_com0_w)?;
@@ -1496,7 +1533,7 @@ impl ResolvedWalk {
                     v["t_lift"] = json!(s.t_lift);
                     v["t_touch"] = json!(s.t_touch);
                     if !self.terrain.is_empty() {
-                        let c = swing_clearance(s, &self.terrain);
+                        let c = swing_clearance(s, &self.terrain, &self.reach.sole);
                         let fin = |x: f64| x.is_finite().then_some(x);
                         v["edge_margin"] = json!(fin(c.edge));
                         v["tread_margin"] = json!(fin(c.tread));
@@ -1519,6 +1556,7 @@ impl ResolvedWalk {
             None => serde_json::Value::Null,
         };
         let ext = plan.map(|p| leg_extension(p, &self.reach, &p.initial_vrp()));
+        let sole = &self.reach.sole;
         json!({
             "preset": preset,
             "crouch_legs_deg": self.crouch_legs_deg,
@@ -1527,7 +1565,7 @@ impl ResolvedWalk {
             "footsteps": steps,
             "duration": plan.map(|p| p.duration()),
             "frame": if self.world_frame { "world" } else { "initial_feet" },
-            "sole": {"x_min": SOLE_X_MIN, "x_max": SOLE_X_MAX, "half_width": SOLE_HALF_WIDTH},
+            "sole": {"x_min": sole.x_min, "x_max": sole.x_max, "half_width": 0.5 * sole.width()},
             "terrain": terrain,
         })
     }

@@ -1,9 +1,11 @@
-//! Shared test helpers: the HOAP-2 model and crouch state; the model plant of `dcmwalk::sim`.
+//! Shared test helpers: the HOAP-2 model, sole and crouch state; the model plant of `dcmwalk::sim`.
 #![allow(dead_code)]
 
+use dcmwalk::contact::SoleRect;
 use dcmwalk::geom::to_na;
 use dcmwalk::model::{Model, HOAP2_NJ, HOAP2_NV};
 use dcmwalk::rbd::{frame_placement, kinematics, posture, Data, RobotState};
+use dcmwalk::robot::RobotDescription;
 use glam::DVec3;
 use nalgebra::Vector3;
 
@@ -17,6 +19,17 @@ pub fn urdf_path() -> std::path::PathBuf {
 
 pub fn hoap2() -> Model<NJ> {
     Model::from_urdf_file(urdf_path()).expect("models/hoap2.urdf loads")
+}
+
+/// HOAP-2's sole rectangle, from its robot description (`models/hoap2.toml`; parsed once).
+pub fn hoap2_sole() -> SoleRect {
+    static SOLE: std::sync::OnceLock<SoleRect> = std::sync::OnceLock::new();
+    *SOLE.get_or_init(|| {
+        RobotDescription::hoap2()
+            .and_then(|r| r.foot_contact())
+            .expect("models/hoap2.toml gives the feet's contact")
+            .sole
+    })
 }
 
 /// The paper's crouch (method.md §3) with joint angles `legs_deg` = (hip, knee, ankle) pitch,

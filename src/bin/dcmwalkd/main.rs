@@ -271,8 +271,11 @@ fn main() -> ExitCode {
     };
     // The walk checked at load, for the nominal stance (the controller re-resolves it against
     // the measured one at the hand-over).
-    if let Err(e) = dcmwalk::plan::walk_config::resolve_nominal::<NJ, HOAP2_NV>(&model, &cfg.walk())
-    {
+    if let Err(e) = dcmwalk::plan::walk_config::resolve_nominal::<NJ, HOAP2_NV>(
+        &model,
+        &cfg.walk(),
+        &cfg.control.sole,
+    ) {
         return fail(format!("config: {e}"), EXIT_CONFIG);
     }
     let lower = model.lower;

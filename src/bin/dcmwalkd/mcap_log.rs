@@ -77,7 +77,7 @@ impl Setup {
         };
         let initial = InitialFeet::new(sole("l_sole")?, sole("r_sole")?);
         let z_bar = data.r_com_w.z - 0.5 * (initial.left.r_sole_w.z + initial.right.r_sole_w.z);
-        let reach = LegReach::from_model::<NJ, HOAP2_NV>(model, state0)
+        let reach = LegReach::from_model::<NJ, HOAP2_NV>(model, state0, &cfg.control.sole)
             .map_err(|e| format!("telemetry: {e}"))?;
         let boxes = cfg
             .walk()
@@ -688,7 +688,7 @@ mod tests {
                 nalgebra::Vector3::new(0.1, 0.039, 0.0),
             )],
             boxes: vec![],
-            sole: SoleRect::default(),
+            sole: dcmwalk::contact::FootContact::hoap2().unwrap().sole,
             every_3d: 2,
             metadata: BTreeMap::new(),
         }
