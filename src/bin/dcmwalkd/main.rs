@@ -254,7 +254,7 @@ fn main() -> ExitCode {
     // First, before any thread exists: SIGUSR1 is taken by the reporter thread only.
     stats::block_sigusr1();
     let cli = Cli::parse();
-    let cfg = match effective_config(&cli) {
+    let mut cfg = match effective_config(&cli) {
         Ok(c) => c,
         Err(e) => {
             eprintln!("dcmwalkd: {e}");
@@ -269,6 +269,13 @@ fn main() -> ExitCode {
         Ok(r) => r,
         Err(e) => return fail(e, EXIT_SETUP),
     };
+    // The feet (sole rectangle, μ) are robot facts: the description's (HOAP-2's by default).
+    if let Some((desc, _)) = &robot.description {
+        match desc.foot_contact() {
+            Ok(feet) => cfg.control = cfg.control.with_feet(&feet),
+            Err(e) => return fail(format!("{}: {e}", robot.source.display()), EXIT_SETUP),
+        }
+    }
     // The joint count picks the compiled instantiation; the controller compiles for NV >= 18
     // (not Bolt's 6 joints).
     match dispatch_joint_count!(
@@ -361,9 +368,13 @@ fn check_walk<const NJ: usize, const NV: usize>(
     cfg: &Config,
 ) -> Result<(), String> {
     let Some((desc, _)) = &robot.description else {
-        return dcmwalk::plan::walk_config::resolve_nominal::<NJ, NV>(model, &cfg.walk())
-            .map(drop)
-            .map_err(|e| e.to_string());
+        return dcmwalk::plan::walk_config::resolve_nominal::<NJ, NV>(
+            model,
+            &cfg.walk(),
+            &cfg.control.sole,
+        )
+        .map(drop)
+        .map_err(|e| e.to_string());
     };
     let at = |e: String| format!("{} in its `{}` crouch: {e}", desc.name, desc.default_gait);
     let theta = posture::crouch(model, desc, &desc.default_gait).map_err(|e| at(e.to_string()))?;
