@@ -28,6 +28,10 @@ SUPPORT_RIGHT = 2
 SUBSCRIBER_BUFFER = 4
 MAX_PORTS = 2
 DEFAULT_INSTANCE = "default"
+# TelemetryBlock.stabilizer bits (v4): CoP hold active, DCM-integral bound hit, early touch-down.
+STAB_VRP_HELD = 1
+STAB_DCM_INTEGRAL_SATURATED = 1 << 1
+STAB_EARLY_TOUCHDOWN = 1 << 2
 
 # Step commands (StepCommandBlock, dcmwalk/<instance>/steps; docs/walking.md "Steering").
 STEPS_MAX = 16
@@ -177,6 +181,9 @@ class TelemetryBlock(ctypes.Structure):
         ("step_completed", ctypes.c_uint32),
         ("steps_planned", ctypes.c_uint32),
         ("landing_w", Vec3),
+        ("stabilizer", ctypes.c_uint32),
+        ("n_joints", ctypes.c_uint32),
+        ("dcm_integral_w", Vec3),
     ]
 
     @staticmethod

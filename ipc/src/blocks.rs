@@ -21,7 +21,8 @@ pub const SENSOR_TYPE_NAME: &str = "dcmwalk::SensorBlock::v4";
 pub const COMMAND_TYPE_NAME: &str = "dcmwalk::CommandBlock::v4";
 /// iceoryx2 type name of [`TelemetryBlock`] (must equal the `#[type_name]` attribute; same
 /// layout version as the lockstep pair). v2 added `misses` and `gap_max_ns`, v3 the steering
-/// status (`steer_*`, `step_*`, `landing_w`); v4 changed only the joint vectors of the pair.
+/// status (`steer_*`, `step_*`, `landing_w`); v4 the stabilizer (`stabilizer`, `n_joints`,
+/// `dcm_integral_w`).
 pub const TELEMETRY_TYPE_NAME: &str = "dcmwalk::TelemetryBlock::v4";
 
 /// Sensor flag: handshake sample (seq 0); the controller answers with seq 0 and `CMD_FLAG_HELLO`.
@@ -220,7 +221,22 @@ pub struct TelemetryBlock {
     pub steps_planned: u32,
     /// Measured sole-frame position of footstep `step_completed` at its touch-down (m, world).
     pub landing_w: Vec3,
+    /// Stabilizer (v4): `STAB_*` bits of this tick (CoP hold, DCM-integral bound, landing).
+    pub stabilizer: u32,
+    /// Joint count of the controller's model (the robot; `CommandBlock::n_joints`).
+    pub n_joints: u32,
+    /// DCM integral `y` of the feedback (m·s, world; zero when `control.gains.k_xi` is off).
+    pub dcm_integral_w: Vec3,
 }
+
+/// [`TelemetryBlock::stabilizer`] bit: the CoP hold moved the reference VRP to the stance
+/// sole's (inset) edge this tick.
+pub const STAB_VRP_HELD: u32 = 1;
+/// Bit: the anti-windup bound of the DCM integral held an axis this tick.
+pub const STAB_DCM_INTEGRAL_SATURATED: u32 = 1 << 1;
+/// Bit: the swing foot touched down early (landing rule): this single support runs as double
+/// support.
+pub const STAB_EARLY_TOUCHDOWN: u32 = 1 << 2;
 
 impl Default for TelemetryBlock {
     fn default() -> Self {
@@ -254,6 +270,9 @@ impl Default for TelemetryBlock {
             step_completed: 0,
             steps_planned: 0,
             landing_w: Vec3 { v: [f64::NAN; 3] },
+            stabilizer: 0,
+            n_joints: 0,
+            dcm_integral_w: Vec3::ZERO,
         }
     }
 }

@@ -95,7 +95,8 @@ pub fn blocks() -> Vec<Block> {
         block!(TelemetryBlock; seq, t, status, support, step, mode, r_dcm_w, r_dcm_des_w,
             r_vrp_des_w, r_vrp_ref_w, r_com_w, wrench_r_sole_w, wrench_l_sole_w, cop_margin_r,
             cop_margin_l, friction_r, friction_l, compute_ns, base_residual, misses, gap_max_ns, steer_seq, steer_state, steer_reason,
-            steer_index, step_started, step_completed, steps_planned, landing_w),
+            steer_index, step_started, step_completed, steps_planned, landing_w, stabilizer, n_joints,
+            dcm_integral_w),
         block!(StepCommandBlock; seq, version, mode, n_steps, flags, side, x, y, z, yaw, t_step,
             t_ds, swing_height, v_x, v_y, yaw_rate),
     ]
@@ -151,6 +152,12 @@ pub fn constants() -> Vec<(&'static str, u64)> {
         ("STEP_REFUSED_CAPACITY", STEP_REFUSED_CAPACITY as u64),
         ("STEP_REFUSED_PLAN", STEP_REFUSED_PLAN as u64),
         ("STEP_REFUSED_VELOCITY", STEP_REFUSED_VELOCITY as u64),
+        ("STAB_VRP_HELD", STAB_VRP_HELD as u64),
+        (
+            "STAB_DCM_INTEGRAL_SATURATED",
+            STAB_DCM_INTEGRAL_SATURATED as u64,
+        ),
+        ("STAB_EARLY_TOUCHDOWN", STAB_EARLY_TOUCHDOWN as u64),
     ]
 }
 

@@ -13,7 +13,7 @@ use crate::state_source::{planned_sole_heights, StateSource};
 use crate::stats::Live;
 use crate::supervisor::{check_outcome, check_sensor_with, Fault, SafetyConfig};
 use crate::telemetry::{Event, Record, Sinks};
-use dcmwalk::controller::Controller;
+use dcmwalk::controller::{Controller, TickReport};
 use dcmwalk::plan::replan::{Refusal, SteerState, StepCommand, StepMode, MAX_COMMAND_STEPS};
 use dcmwalk::plan::Support;
 use dcmwalk::plan::{Footstep, Side};
@@ -21,9 +21,10 @@ use dcmwalk_ipc::lockstep::{Inbox, Outbox};
 use dcmwalk_ipc::{
     CommandBlock, ControllerPort, JointVector, LinkError, SensorBlock, StepCommandBlock,
     TelemetryBlock, Vec3, Wrench, MODE_DAMPING, MODE_TORQUE, SENSOR_FLAG_HELLO,
-    SENSOR_FLAG_SHUTDOWN, STEER_APPLIED, STEER_NONE, STEER_PENDING, STEER_REFUSED, STEPS_MAX,
-    STEP_COMMAND_VERSION, STEP_MODE_APPEND, STEP_MODE_OVERRIDE, STEP_MODE_STOP, STEP_MODE_VELOCITY,
-    STEP_SIDE_LEFT, STEP_SIDE_RIGHT, SUPPORT_BOTH, SUPPORT_LEFT, SUPPORT_RIGHT,
+    SENSOR_FLAG_SHUTDOWN, STAB_DCM_INTEGRAL_SATURATED, STAB_EARLY_TOUCHDOWN, STAB_VRP_HELD,
+    STEER_APPLIED, STEER_NONE, STEER_PENDING, STEER_REFUSED, STEPS_MAX, STEP_COMMAND_VERSION,
+    STEP_MODE_APPEND, STEP_MODE_OVERRIDE, STEP_MODE_STOP, STEP_MODE_VELOCITY, STEP_SIDE_LEFT,
+    STEP_SIDE_RIGHT, SUPPORT_BOTH, SUPPORT_LEFT, SUPPORT_RIGHT,
 };
 use std::sync::Arc;
 
@@ -105,6 +106,14 @@ pub(crate) fn steer_fields(st: &dcmwalk::plan::replan::SteerStatus) -> Telemetry
         landing_w: v3(&st.landing_w),
         ..TelemetryBlock::default()
     }
+}
+
+/// The `STAB_*` bits of a tick's report.
+pub(crate) fn stabilizer_bits<const NJ: usize>(r: &TickReport<NJ>) -> u32 {
+    let bit = |on: bool, b: u32| if on { b } else { 0 };
+    bit(r.vrp_held, STAB_VRP_HELD)
+        | bit(r.dcm_integral_saturated, STAB_DCM_INTEGRAL_SATURATED)
+        | bit(r.early_touchdown, STAB_EARLY_TOUCHDOWN)
 }
 
 fn support_code(s: Support) -> u32 {
@@ -396,6 +405,9 @@ impl<const NJ: usize, const NV: usize> Runtime<NJ, NV> {
             base_residual: w6(&r.base_residual),
             misses,
             gap_max_ns,
+            stabilizer: stabilizer_bits(r),
+            n_joints: NJ as u32,
+            dcm_integral_w: v3(&r.dcm_integral_w),
             ..steer_fields(self.controller.steering())
         };
         self.sinks.record(Record {
@@ -633,6 +645,24 @@ mod tests {
             step_command(&v).unwrap().mode,
             StepMode::Velocity { v_x, .. } if v_x == 0.1
         ));
+    }
+
+    /// Each report flag sets its own `STAB_*` bit of the telemetry.
+    #[test]
+    fn stabilizer_flags_map_to_their_bits() {
+        let mut r = TickReport::<20>::default();
+        assert_eq!(stabilizer_bits(&r), 0);
+        r.vrp_held = true;
+        assert_eq!(stabilizer_bits(&r), STAB_VRP_HELD);
+        r.early_touchdown = true;
+        assert_eq!(stabilizer_bits(&r), STAB_VRP_HELD | STAB_EARLY_TOUCHDOWN);
+        r = TickReport::default();
+        r.dcm_integral_saturated = true;
+        assert_eq!(stabilizer_bits(&r), STAB_DCM_INTEGRAL_SATURATED);
+        assert_eq!(
+            STAB_VRP_HELD | STAB_DCM_INTEGRAL_SATURATED | STAB_EARLY_TOUCHDOWN,
+            7
+        );
     }
 
     #[test]

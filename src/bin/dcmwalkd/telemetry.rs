@@ -130,6 +130,12 @@ pub fn header<const NJ: usize>() -> String {
         "landing_x",
         "landing_y",
         "landing_z",
+        "vrp_held",
+        "dcm_int_saturated",
+        "early_touchdown",
+        "dcm_int_x",
+        "dcm_int_y",
+        "dcm_int_z",
     ] {
         h.push(c.into());
     }
@@ -231,6 +237,14 @@ pub fn row<const NJ: usize>(r: &Record<NJ>, out: &mut String) {
         } else {
             out.push(',');
         }
+    }
+    let _ = write!(
+        out,
+        ",{},{},{}",
+        p.vrp_held as u8, p.dcm_integral_saturated as u8, p.early_touchdown as u8
+    );
+    for x in p.dcm_integral_w.iter() {
+        let _ = write!(out, ",{x:.9e}");
     }
 }
 
