@@ -376,6 +376,96 @@ fn check_footstep(index: usize, f: &Footstep) -> Result<(), PlanError> {
     Ok(())
 }
 
+/// [`Plan::with_timing`]'s input checks, in order: the parameters, the footstep count and the
+/// timing's length, every foot and the initial CoM finite, sides alternating.
+fn check_inputs(
+    params: &PlanParams,
+    initial: &InitialFeet,
+    footsteps: &[Footstep],
+    timing: &[StepTiming],
+    r_com0_w: &Vector3<f64>,
+) -> Result<(), PlanError> {
+    params.check()?;
+    let n = footsteps.len();
+    if n == 0 {
+        return Err(PlanError::NoSteps);
+    }
+    if n > MAX_STEPS {
+        return Err(PlanError::TooManySteps {
+            count: n,
+            max: MAX_STEPS,
+        });
+    }
+    if timing.len() != n {
+        return Err(PlanError::BadParam {
+            field: "timing",
+            value: timing.len() as f64,
+            why: "must have one entry per footstep",
+        });
+    }
+    check_footstep(0, &initial.left)?;
+    check_footstep(0, &initial.right)?;
+    if !r_com0_w.iter().all(|v| v.is_finite()) {
+        return Err(PlanError::BadParam {
+            field: "r_com0_w",
+            value: f64::NAN,
+            why: "must be finite",
+        });
+    }
+    for (i, f) in footsteps.iter().enumerate() {
+        check_footstep(i, f)?;
+        if i > 0 && footsteps[i - 1].side == f.side {
+            return Err(PlanError::SameSideTwice { index: i });
+        }
+    }
+    Ok(())
+}
+
+/// Where a stance's VRP goes: z̄ above its sole frame + the constant CoM offset `r_com0 −
+/// (feet midpoint + z̄ ẑ)` (§10) + the heel/toe shift + the stance's CoM height offset. The sole
+/// frame, not the sole-rectangle centre 9 mm ahead (method.md §10; the constant CoM offset,
+/// −12 mm in x for HOAP-2, dominates that difference anyway).
+struct VrpPlacement {
+    z_up: Vector3<f64>,
+    offset: Vector3<f64>,
+}
+
+impl VrpPlacement {
+    /// Fails when the offset's vertical part exceeds 5 mm ([`PlanError::ComHeightMismatch`]).
+    fn new(
+        params: &PlanParams,
+        initial: &InitialFeet,
+        r_com0_w: &Vector3<f64>,
+    ) -> Result<Self, PlanError> {
+        let z_up = Vector3::new(0.0, 0.0, params.z_bar);
+        let offset = r_com0_w - (initial.midpoint_w() + z_up);
+        if offset.z.abs() > 0.005 {
+            return Err(PlanError::ComHeightMismatch { dz: offset.z });
+        }
+        Ok(VrpPlacement { z_up, offset })
+    }
+
+    /// The VRP of stance `f` shifted by `local_x` along its sole and `inward` toward the other
+    /// foot, raised by `dz` ([`StepTiming::com_dz`]).
+    fn at(&self, f: &Footstep, local_x: f64, inward: f64, dz: f64) -> Vector3<f64> {
+        let rot = rot_z(f.yaw);
+        let shift = rot * Vector3::new(local_x, -f.side.sign() * inward, dz);
+        f.r_sole_w + self.z_up + self.offset + shift
+    }
+}
+
+/// One step's stance as [`Plan::push_stance_waypoints`] needs it: the stance foot and its CoM
+/// height offset, the step period, the blends after its start and before its end, the single
+/// support between them (s).
+struct StanceSegment {
+    stance: Footstep,
+    dz: f64,
+    t_step: f64,
+    after: f64,
+    before: f64,
+    t_ss: f64,
+}
+
 impl Plan {
     /// Plans the walk (setup; allocates nothing on the heap).
     ///
@@ -411,57 +501,36 @@ impl Plan {
         timing: &[StepTiming],
         r_com0_w: &Vector3<f64>,
     ) -> Result<Plan, PlanError> {
-        params.check()?;
+        check_inputs(params, initial, footsteps, timing, r_com0_w)?;
+        let vrp = VrpPlacement::new(params, initial, r_com0_w)?;
+        for (i, st) in timing.iter().enumerate() {
+            st.check(i)?;
+        }
+        let mut plan = Plan::empty(params, initial, footsteps.len(), r_com0_w);
+        let t_s1 = plan.place_steps(params, initial, footsteps, timing, &vrp)?;
         let n = footsteps.len();
-        if n == 0 {
-            return Err(PlanError::NoSteps);
-        }
-        if n > MAX_STEPS {
-            return Err(PlanError::TooManySteps {
-                count: n,
-                max: MAX_STEPS,
-            });
-        }
-        if timing.len() != n {
-            return Err(PlanError::BadParam {
-                field: "timing",
-                value: timing.len() as f64,
-                why: "must have one entry per footstep",
-            });
-        }
-        check_footstep(0, &initial.left)?;
-        check_footstep(0, &initial.right)?;
-        if !r_com0_w.iter().all(|v| v.is_finite()) {
-            return Err(PlanError::BadParam {
-                field: "r_com0_w",
-                value: f64::NAN,
-                why: "must be finite",
-            });
-        }
-        for (i, f) in footsteps.iter().enumerate() {
-            check_footstep(i, f)?;
-            if i > 0 && footsteps[i - 1].side == f.side {
-                return Err(PlanError::SameSideTwice { index: i });
-            }
-        }
-        let omega = params.omega();
-        let z_up = Vector3::new(0.0, 0.0, params.z_bar);
-        let offset = r_com0_w - (initial.midpoint_w() + z_up);
-        if offset.z.abs() > 0.005 {
-            return Err(PlanError::ComHeightMismatch { dz: offset.z });
-        }
-        // VRP of a stance foot: z̄ above its sole frame + the CoM offset (+ heel/toe shift).
-        // The sole frame, not the sole-rectangle centre 9 mm ahead (method.md §10; the
-        // constant CoM offset, −12 mm in x for HOAP-2, dominates that difference anyway).
-        // `dz`: the CoM height offset of that stance ([`StepTiming::com_dz`]).
-        let vrp_of = |f: &Footstep, local_x: f64, inward: f64, dz: f64| {
-            let rot = rot_z(f.yaw);
-            let shift = rot * Vector3::new(local_x, -f.side.sign() * inward, dz);
-            f.r_sole_w + z_up + offset + shift
-        };
+        let z_final = Vector3::new(0.0, 0.0, params.z_bar + timing[n - 1].com_dz);
+        plan.r_vrp_final_w = plan.placed[n].midpoint_w() + z_final + vrp.offset;
+        let nw = plan.n_waypoints;
+        recursion(
+            &plan.waypoints[..nw],
+            &plan.r_vrp_final_w,
+            plan.omega,
+            &mut plan.xi_eos[..nw],
+        );
+        plan.build_phases(params, t_s1)?;
+        Ok(plan)
+    }
 
-        let mut plan = Plan {
-            omega,
+    /// A plan of `n` footsteps with nothing placed yet (every array at a neutral value).
+    fn empty(
+        params: &PlanParams,
+        initial: &InitialFeet,
+        n: usize,
+        r_com0_w: &Vector3<f64>,
+    ) -> Plan {
+        Plan {
+            omega: params.omega(),
             n_steps: n,
             footsteps: [initial.left; MAX_STEPS],
             swings: [SwingTrajectory {
@@ -480,12 +549,20 @@ impl Plan {
             r_vrp0_w: *r_com0_w,
             r_vrp_final_w: Vector3::zeros(),
             t_end: 0.0,
-        };
-
-        // Step timeline: step i starts at t_s,i; the first blend ends (1 − α) t_ds after t_s,1.
-        for (i, st) in timing.iter().enumerate() {
-            st.check(i)?;
         }
+    }
+
+    /// The step timeline: per footstep its swing, the feet placed after it and the VRP
+    /// segment(s) of its stance. Step i starts at t_s,i; returns t_s,1 (the first blend ends
+    /// (1 − α) t_ds after it).
+    fn place_steps(
+        &mut self,
+        params: &PlanParams,
+        initial: &InitialFeet,
+        footsteps: &[Footstep],
+        timing: &[StepTiming],
+        vrp: &VrpPlacement,
+    ) -> Result<f64, PlanError> {
         let alpha = params.alpha_ds;
         let after_of = |i: usize| timing.get(i).map_or(0.0, |s| (1.0 - alpha) * s.t_ds);
         let before_of = |i: usize| {
@@ -494,28 +571,18 @@ impl Plan {
         };
         let t_s1 = params.t_rest0 + params.t_blend_first - after_of(0);
         let stance0 = *initial.foot(footsteps[0].side.other());
-
         let mut placed = *initial;
         let mut t_start = t_s1;
         for (i, f) in footsteps.iter().enumerate() {
-            plan.footsteps[i] = *f;
+            self.footsteps[i] = *f;
             let st = timing[i];
             let (after, before) = (after_of(i), before_of(i));
             let t_ss = st.t_step - after - before;
-            if t_ss <= 0.0 {
+            if t_ss <= 0.0 || params.heel_to_toe.is_some_and(|ht| ht.blend >= t_ss) {
                 return Err(PlanError::TimingDoesNotFit { index: i, t_ss });
             }
-            if let Some(ht) = params.heel_to_toe {
-                if ht.blend >= t_ss {
-                    return Err(PlanError::TimingDoesNotFit { index: i, t_ss });
-                }
-            }
-            let from = match f.side {
-                Side::Left => placed.left,
-                Side::Right => placed.right,
-            };
-            plan.swings[i] = SwingTrajectory {
-                from,
+            self.swings[i] = SwingTrajectory {
+                from: *placed.foot(f.side),
                 to: *f,
                 t_lift: t_start + after,
                 t_touch: t_start + st.t_step - before,
@@ -525,56 +592,69 @@ impl Plan {
                 Side::Left => placed.left = *f,
                 Side::Right => placed.right = *f,
             }
-            plan.placed[i + 1] = placed;
-
+            self.placed[i + 1] = placed;
             // The VRP segment(s) of step i: support on the foot that does not swing.
             let (stance, dz) = if i == 0 {
                 (stance0, 0.0)
             } else {
                 (footsteps[i - 1], timing[i - 1].com_dz)
             };
-            match params.heel_to_toe {
-                None => {
-                    plan.waypoints[plan.n_waypoints] = Waypoint {
-                        r_vrp_w: vrp_of(&stance, 0.0, 0.0, dz),
-                        duration: st.t_step,
-                        blend_after_start: after,
-                        blend_before_end: before,
-                    };
-                    plan.n_waypoints += 1;
-                }
-                Some(ht) => {
-                    // Heel→toe transition in the middle of the single support.
-                    let half = 0.5 * ht.blend;
-                    plan.waypoints[plan.n_waypoints] = Waypoint {
-                        r_vrp_w: vrp_of(&stance, ht.heel_x, ht.inward, dz),
-                        duration: after + 0.5 * t_ss,
-                        blend_after_start: after,
-                        blend_before_end: half,
-                    };
-                    plan.waypoints[plan.n_waypoints + 1] = Waypoint {
-                        r_vrp_w: vrp_of(&stance, ht.toe_x, ht.inward, dz),
-                        duration: before + 0.5 * t_ss,
-                        blend_after_start: half,
-                        blend_before_end: before,
-                    };
-                    plan.n_waypoints += 2;
-                }
-            }
+            let segment = StanceSegment {
+                stance,
+                dz,
+                t_step: st.t_step,
+                after,
+                before,
+                t_ss,
+            };
+            self.push_stance_waypoints(params.heel_to_toe, vrp, &segment);
             t_start += st.t_step;
         }
-        let z_final = Vector3::new(0.0, 0.0, params.z_bar + timing[n - 1].com_dz);
-        plan.r_vrp_final_w = placed.midpoint_w() + z_final + offset;
+        Ok(t_s1)
+    }
 
-        let nw = plan.n_waypoints;
-        recursion(
-            &plan.waypoints[..nw],
-            &plan.r_vrp_final_w,
-            omega,
-            &mut plan.xi_eos[..nw],
-        );
+    /// The VRP waypoint(s) of one stance: one at its sole frame, or heel then toe with the
+    /// transition in the middle of the single support.
+    fn push_stance_waypoints(
+        &mut self,
+        heel_to_toe: Option<HeelToe>,
+        vrp: &VrpPlacement,
+        s: &StanceSegment,
+    ) {
+        let k = self.n_waypoints;
+        match heel_to_toe {
+            None => {
+                self.waypoints[k] = Waypoint {
+                    r_vrp_w: vrp.at(&s.stance, 0.0, 0.0, s.dz),
+                    duration: s.t_step,
+                    blend_after_start: s.after,
+                    blend_before_end: s.before,
+                };
+                self.n_waypoints += 1;
+            }
+            Some(ht) => {
+                let half = 0.5 * ht.blend;
+                self.waypoints[k] = Waypoint {
+                    r_vrp_w: vrp.at(&s.stance, ht.heel_x, ht.inward, s.dz),
+                    duration: s.after + 0.5 * s.t_ss,
+                    blend_after_start: s.after,
+                    blend_before_end: half,
+                };
+                self.waypoints[k + 1] = Waypoint {
+                    r_vrp_w: vrp.at(&s.stance, ht.toe_x, ht.inward, s.dz),
+                    duration: s.before + 0.5 * s.t_ss,
+                    blend_after_start: half,
+                    blend_before_end: s.before,
+                };
+                self.n_waypoints += 2;
+            }
+        }
+    }
 
-        // Phases.
+    /// The DCM phases from the waypoints and their end-of-segment DCMs: rest on the initial
+    /// CoM, per waypoint a blend into it and its exponential, the last blend, the final rest.
+    fn build_phases(&mut self, params: &PlanParams, t_s1: f64) -> Result<(), PlanError> {
+        let omega = self.omega;
         let mut phases = [DcmPhase::default(); MAX_PHASES];
         let mut np = 0;
         let mut push = |t_start: f64, t_end: f64, segment: DcmSegment| {
@@ -585,18 +665,16 @@ impl Plan {
             };
             np += 1;
         };
-        let rest0 = [*r_com0_w, Vector3::zeros(), Vector3::zeros()];
-        push(0.0, params.t_rest0, DcmSegment::Rest { r_vrp_w: *r_com0_w });
+        let r_com0_w = self.r_vrp0_w;
+        push(0.0, params.t_rest0, DcmSegment::Rest { r_vrp_w: r_com0_w });
         let mut t_seg = t_s1;
         let mut blend_start = params.t_rest0;
-        let mut blend_from = rest0;
-        for j in 0..nw {
-            let w = plan.waypoints[j];
-            let xi_eos = plan.xi_eos[j];
+        let mut blend_from = [r_com0_w, Vector3::zeros(), Vector3::zeros()];
+        for (j, (w, xi_eos)) in self.waypoints().iter().zip(self.xi_eos()).enumerate() {
             let t_eos = t_seg + w.duration;
             // Blend into segment j, ending `blend_after_start` after its start.
             let t_in = t_seg + w.blend_after_start;
-            let to = exp_state(&w.r_vrp_w, &xi_eos, omega, t_eos - t_in);
+            let to = exp_state(&w.r_vrp_w, xi_eos, omega, t_eos - t_in);
             push(
                 blend_start,
                 t_in,
@@ -615,18 +693,18 @@ impl Plan {
                     t_out,
                     DcmSegment::Exp {
                         r_vrp_w: w.r_vrp_w,
-                        xi_eos_w: xi_eos,
+                        xi_eos_w: *xi_eos,
                         t_eos,
                     },
                 );
             }
             blend_start = t_out;
-            blend_from = exp_state(&w.r_vrp_w, &xi_eos, omega, t_eos - t_out);
+            blend_from = exp_state(&w.r_vrp_w, xi_eos, omega, t_eos - t_out);
             t_seg = t_eos;
         }
         // Last blend to rest on the final VRP.
         let t_end = blend_start + params.t_blend_last;
-        let rest_final = [plan.r_vrp_final_w, Vector3::zeros(), Vector3::zeros()];
+        let rest_final = [self.r_vrp_final_w, Vector3::zeros(), Vector3::zeros()];
         push(
             blend_start,
             t_end,
@@ -638,13 +716,13 @@ impl Plan {
             t_end,
             f64::INFINITY,
             DcmSegment::Rest {
-                r_vrp_w: plan.r_vrp_final_w,
+                r_vrp_w: self.r_vrp_final_w,
             },
         );
-        plan.phases = phases;
-        plan.n_phases = np;
-        plan.t_end = t_end;
-        Ok(plan)
+        self.phases = phases;
+        self.n_phases = np;
+        self.t_end = t_end;
+        Ok(())
     }
 
     /// Samples the plan at time t (s since the start of the walk). Tick path: no allocation,

@@ -391,6 +391,52 @@ fn swing_height_of(p: &SwingProfile) -> f64 {
     p.height()
 }
 
+/// The footsteps of a command's plan being built (fixed capacity).
+struct Queue {
+    steps: [Footstep; MAX_STEPS],
+    timing: [StepTiming; MAX_STEPS],
+    n: usize,
+}
+
+impl Queue {
+    /// Appends a footstep (the caller checked the capacity).
+    fn push(&mut self, f: Footstep, st: StepTiming) {
+        if let (Some(s), Some(t)) = (self.steps.get_mut(self.n), self.timing.get_mut(self.n)) {
+            *s = f;
+            *t = st;
+            self.n += 1;
+        }
+    }
+}
+
+/// Where a command's new footsteps start in its [`Queue`] and what they step from: the side
+/// and the feet before the first one, the count the command gave.
+struct NewSteps {
+    first: usize,
+    given: usize,
+    prev_side: Option<Side>,
+    placed: InitialFeet,
+}
+
+/// The footstep count a command of its mode may carry: 1…[`MAX_COMMAND_STEPS`] to append or
+/// override, none to stop or for the velocity mode.
+fn given_count(cmd: &StepCommand) -> Result<usize, (Refusal, usize)> {
+    match cmd.mode {
+        StepMode::Append | StepMode::Override => {
+            if cmd.n == 0 || cmd.n > MAX_COMMAND_STEPS {
+                return Err((Refusal::Count, 0));
+            }
+            Ok(cmd.n)
+        }
+        StepMode::Stop | StepMode::Velocity { .. } => {
+            if cmd.n != 0 {
+                return Err((Refusal::Count, 0));
+            }
+            Ok(0)
+        }
+    }
+}
+
 impl Steering {
     /// For a plan whose footsteps have `timing` (setup).
     pub fn new(lim: SteerLimits, timing: &[StepTiming]) -> Self {
@@ -485,95 +531,128 @@ impl Steering {
         })
     }
 
+    /// The plan of `cmd` from safe point `sp`: the footsteps it keeps and adds (given, a stop
+    /// step or the velocity mode's), each checked against the walk limits, then the re-plan.
     fn plan_command(
         &self,
         plan: &Plan,
         sp: SafePoint,
         cmd: &StepCommand,
     ) -> Result<Pending, (Refusal, usize)> {
-        let mut steps = [sp.placed.left; MAX_STEPS];
-        let mut timing = [StepTiming::uniform(&self.lim.params); MAX_STEPS];
-        let mut n = 0;
-        let given = match cmd.mode {
-            StepMode::Append | StepMode::Override => {
-                if cmd.n == 0 || cmd.n > MAX_COMMAND_STEPS {
-                    return Err((Refusal::Count, 0));
-                }
-                cmd.n
-            }
-            StepMode::Stop | StepMode::Velocity { .. } => {
-                if cmd.n != 0 {
-                    return Err((Refusal::Count, 0));
-                }
-                0
-            }
+        let given = given_count(cmd)?;
+        let mut q = Queue {
+            steps: [sp.placed.left; MAX_STEPS],
+            timing: [StepTiming::uniform(&self.lim.params); MAX_STEPS],
+            n: 0,
         };
         // Append: the footsteps still to come stay in front of the new ones.
         if cmd.mode == StepMode::Append {
             let old = plan.footsteps();
-            let rest = old.iter().zip(&self.timing).skip(sp.committed);
-            for (f, st) in rest {
-                steps[n] = *f;
-                timing[n] = *st;
-                n += 1;
+            for (f, st) in old.iter().zip(&self.timing).skip(sp.committed) {
+                q.push(*f, *st);
             }
         }
-        if n + given > MAX_STEPS {
+        if q.n + given > MAX_STEPS {
             return Err((Refusal::Capacity, 0));
         }
-        let mut placed = plan
+        let placed = plan
             .placed
-            .get(sp.committed + n)
+            .get(sp.committed + q.n)
             .copied()
             .unwrap_or(sp.placed);
-        let mut prev_side = match n {
+        let prev_side = match q.n {
             0 => sp.last_side,
-            _ => Some(steps[n - 1].side),
+            n => Some(q.steps[n - 1].side),
         };
-        let first_new = n;
+        let first_new = q.n;
+        self.push_given(cmd, given, placed, &mut q)?;
+        match cmd.mode {
+            StepMode::Stop => {
+                if let Some(last) = sp.last_side {
+                    self.push_stop(&sp, last, &mut q);
+                }
+            }
+            StepMode::Velocity { v_x, v_y, yaw_rate } => {
+                if !(v_x.is_finite() && v_y.is_finite() && yaw_rate.is_finite()) {
+                    return Err((Refusal::NonFinite, 0));
+                }
+                q.n = self.velocity_steps(&sp, (v_x, v_y, yaw_rate), &mut q.steps, &mut q.timing);
+            }
+            StepMode::Append | StepMode::Override => {}
+        }
+        let new_steps = NewSteps {
+            first: first_new,
+            given,
+            prev_side,
+            placed,
+        };
+        self.check_new_steps(&q, &new_steps)?;
+        let new = plan
+            .replan(&sp, &self.lim.params, &q.steps[..q.n], &q.timing[..q.n])
+            .map_err(|e| (Refusal::of_plan(&e), 0))?;
+        Ok(Pending {
+            t_swap: sp.t,
+            committed: sp.committed,
+            last_side: sp.last_side,
+            plan: new,
+            timing: q.timing,
+        })
+    }
+
+    /// The command's own footsteps (finite, timing completed from the walk's defaults), each
+    /// swinging from where its side's foot is after the footsteps before it (`placed` first).
+    fn push_given(
+        &self,
+        cmd: &StepCommand,
+        given: usize,
+        placed: InitialFeet,
+        q: &mut Queue,
+    ) -> Result<(), (Refusal, usize)> {
         let mut cur = placed;
         for (i, f) in cmd.footsteps.iter().enumerate().take(given) {
             if !(f.r_sole_w.iter().all(|v| v.is_finite()) && f.yaw.is_finite()) {
                 return Err((Refusal::NonFinite, i + 1));
             }
             let from = *cur.foot(f.side);
-            timing[n] = self.timing_of(cmd, i, &from).map_err(|r| (r, i + 1))?;
-            steps[n] = *f;
+            let st = self.timing_of(cmd, i, &from).map_err(|r| (r, i + 1))?;
+            q.push(*f, st);
             match f.side {
                 Side::Left => cur.left = *f,
                 Side::Right => cur.right = *f,
             }
-            n += 1;
         }
-        // Stop while walking: one footstep beside the foot that landed last (feet together),
-        // then the walk's own last blend to rest (a blend straight to rest from a walking DCM
-        // overshoots sideways out of the feet).
-        if let (StepMode::Stop, Some(last)) = (cmd.mode, sp.last_side) {
-            let stance = *sp.placed.foot(last);
-            let side = last.other();
-            let f = Footstep {
-                side,
-                r_sole_w: stance.r_sole_w
-                    + super::swing::rot_z(stance.yaw)
-                        * Vector3::new(0.0, side.sign() * self.lim.width, 0.0),
-                yaw: stance.yaw,
-            };
-            let from = *sp.placed.foot(side);
-            timing[0] = StepTiming {
-                swing: swing_for(&from, &f, swing_height_of(&self.lim.params.swing)),
-                ..StepTiming::uniform(&self.lim.params)
-            };
-            steps[0] = f;
-            n = 1;
-        }
-        if let StepMode::Velocity { v_x, v_y, yaw_rate } = cmd.mode {
-            if !(v_x.is_finite() && v_y.is_finite() && yaw_rate.is_finite()) {
-                return Err((Refusal::NonFinite, 0));
-            }
-            n = self.velocity_steps(&sp, (v_x, v_y, yaw_rate), &mut steps, &mut timing);
-        }
-        // The walk limits, footstep by footstep from the feet they step from.
-        for j in first_new..n {
+        Ok(())
+    }
+
+    /// Stop while walking: one footstep beside the foot that landed last (`last`: feet
+    /// together), then the walk's own last blend to rest (a blend straight to rest from a
+    /// walking DCM overshoots sideways out of the feet).
+    fn push_stop(&self, sp: &SafePoint, last: Side, q: &mut Queue) {
+        let stance = *sp.placed.foot(last);
+        let side = last.other();
+        let f = Footstep {
+            side,
+            r_sole_w: stance.r_sole_w
+                + super::swing::rot_z(stance.yaw)
+                    * Vector3::new(0.0, side.sign() * self.lim.width, 0.0),
+            yaw: stance.yaw,
+        };
+        let from = *sp.placed.foot(side);
+        q.timing[0] = StepTiming {
+            swing: swing_for(&from, &f, swing_height_of(&self.lim.params.swing)),
+            ..StepTiming::uniform(&self.lim.params)
+        };
+        q.steps[0] = f;
+        q.n = 1;
+    }
+
+    /// The walk limits on the new footsteps `q.steps[s.first..]`, footstep by footstep from the
+    /// feet they step from; a refusal names the given footstep (1-based; 0 for a stop or the
+    /// velocity mode).
+    fn check_new_steps(&self, q: &Queue, s: &NewSteps) -> Result<(), (Refusal, usize)> {
+        let (steps, timing, n) = (&q.steps, &q.timing, q.n);
+        let (mut placed, mut prev_side) = (s.placed, s.prev_side);
+        for j in s.first..n {
             let step = StepCheck {
                 prev_side,
                 timing: &timing[j],
@@ -581,7 +660,7 @@ impl Steering {
                 alpha_ds: self.lim.params.alpha_ds,
                 prev_com_dz: if j > 0 { timing[j - 1].com_dz } else { 0.0 },
             };
-            let index = if given > 0 { j - first_new + 1 } else { 0 };
+            let index = if s.given > 0 { j - s.first + 1 } else { 0 };
             check_step(
                 &self.lim.limits,
                 &self.lim.reach,
@@ -592,16 +671,7 @@ impl Steering {
             .map_err(|v| (Refusal::of(&v), index))?;
             prev_side = Some(steps[j].side);
         }
-        let new = plan
-            .replan(&sp, &self.lim.params, &steps[..n], &timing[..n])
-            .map_err(|e| (Refusal::of_plan(&e), 0))?;
-        Ok(Pending {
-            t_swap: sp.t,
-            committed: sp.committed,
-            last_side: sp.last_side,
-            plan: new,
-            timing,
-        })
+        Ok(())
     }
 
     /// Velocity mode: [`VELOCITY_PREVIEW`] footsteps from the feet at `sp`, alternating from

@@ -445,6 +445,40 @@ struct StepSpec {
     com_dz: Option<f64>,
 }
 
+/// The `[walk]` timing values of [`WalkConfig::resolve`], checked (defaults filled in).
+#[derive(Clone, Copy, Debug)]
+struct StepDefaults {
+    t_step: f64,
+    t_ds: f64,
+    swing_height: f64,
+    edge_clearance: Option<f64>,
+    /// `tread_com_drop`.
+    drop: f64,
+}
+
+impl StepDefaults {
+    /// The plan parameters: the flat walk's with these timings (the last blend = `t_ds`).
+    fn plan_params(&self, z_bar: f64, heel_to_toe: bool) -> PlanParams {
+        let mut params = PlanParams::flat(z_bar);
+        params.t_step = self.t_step;
+        params.t_ds = self.t_ds;
+        params.t_blend_last = self.t_ds;
+        params.swing = SwingProfile::Bump {
+            height: self.swing_height,
+        };
+        params.heel_to_toe = heel_to_toe.then(HeelToe::default);
+        params
+    }
+}
+
+/// The footsteps of a walk being resolved: with their per-step fields, and the foot each one's
+/// swing lifts off from.
+struct Steps<'a> {
+    specs: &'a [StepSpec],
+    footsteps: &'a [Footstep],
+    froms: &'a [Footstep],
+}
+
 /// Paper flat defaults of the timing fields.
 const T_STEP: f64 = 0.5;
 const T_DS: f64 = 0.1;
@@ -714,6 +748,42 @@ impl WalkConfig {
         z_bar: f64,
         reach: &LegReach,
     ) -> Result<ResolvedWalk, WalkError> {
+        if let Some(p) = self.preset_to_resolve()? {
+            return self.resolve_preset(p, initial, z_bar, reach);
+        }
+        self.check_limits()?;
+        let d = self.step_defaults()?;
+        let params = d.plan_params(z_bar, self.heel_to_toe.unwrap_or(false));
+        let specs = self.step_specs(initial, &reach.sole)?;
+        let footsteps: Vec<Footstep> = specs.iter().filter_map(|s| s.f).collect();
+        let froms = swing_origins(initial, &footsteps);
+        let steps = Steps {
+            specs: &specs,
+            footsteps: &footsteps,
+            froms: &froms,
+        };
+        let mut timing = self.step_timing(&steps, &d)?;
+        self.check_steps(initial, &footsteps, &timing, &params, reach)?;
+        let terrain = self.terrain_boxes(initial, &footsteps, &reach.sole)?;
+        self.raise_for_clearance(&steps, &terrain, d.edge_clearance, &reach.sole, &mut timing)?;
+        Ok(ResolvedWalk {
+            preset: None,
+            initial: *initial,
+            params,
+            footsteps,
+            timing,
+            terrain,
+            world_frame: !self.footsteps.is_empty(),
+            reach: *reach,
+            crouch_legs_deg: None,
+            max_leg_extension: Some(self.limits.max_leg_extension),
+        })
+    }
+
+    /// The preset to resolve: `preset` (nothing else may be given with it), or the paper's flat
+    /// walk when neither a gait nor footsteps are (nor timing or terrain); `None` for a gait or a
+    /// footstep list (not both).
+    fn preset_to_resolve(&self) -> Result<Option<Preset>, WalkError> {
         let gait = self.gait_fields();
         let timing_set = [
             ("t_step", self.t_step.is_some()),
@@ -742,7 +812,7 @@ impl WalkConfig {
                     format!("a preset is exactly the paper's walk: remove walk.{f}"),
                 ));
             }
-            return self.resolve_preset(p, initial, z_bar, reach);
+            return Ok(Some(p));
         }
         if !self.footsteps.is_empty() {
             if let Some(f) = gait.first() {
@@ -759,20 +829,16 @@ impl WalkConfig {
                     "timing or terrain given without a gait (n_steps …) or footsteps",
                 ));
             }
-            return self.resolve_preset(Preset::PaperFlat, initial, z_bar, reach);
+            return Ok(Some(Preset::PaperFlat));
         }
-        self.check_limits()?;
+        Ok(None)
+    }
+
+    /// The `[walk]` values every footstep defaults to, checked.
+    fn step_defaults(&self) -> Result<StepDefaults, WalkError> {
         let t_step = finite("t_step", self.t_step.unwrap_or(T_STEP))?;
         let t_ds = finite("t_ds", self.t_ds.unwrap_or(T_DS))?;
         let swing_height = finite("swing_height", self.swing_height.unwrap_or(SWING_HEIGHT))?;
-        let mut params = PlanParams::flat(z_bar);
-        params.t_step = t_step;
-        params.t_ds = t_ds;
-        params.t_blend_last = t_ds;
-        params.swing = SwingProfile::Bump {
-            height: swing_height,
-        };
-        params.heel_to_toe = self.heel_to_toe.unwrap_or(false).then(HeelToe::default);
         let edge_clearance = match self.edge_clearance {
             Some(c) if !(c.is_finite() && c >= 0.0) => {
                 return Err(field(
@@ -789,8 +855,23 @@ impl WalkConfig {
                 format!("{drop}: must be in [0, 1]"),
             ));
         }
+        Ok(StepDefaults {
+            t_step,
+            t_ds,
+            swing_height,
+            edge_clearance,
+            drop,
+        })
+    }
+
+    /// The footsteps with their per-step fields: the gait's, or the list's (within capacity).
+    fn step_specs(
+        &self,
+        initial: &InitialFeet,
+        sole: &SoleRect,
+    ) -> Result<Vec<StepSpec>, WalkError> {
         let specs: Vec<StepSpec> = if self.footsteps.is_empty() {
-            self.gait_footsteps(initial, &reach.sole)?
+            self.gait_footsteps(initial, sole)?
                 .into_iter()
                 .map(|f| StepSpec {
                     f: Some(f),
@@ -810,12 +891,18 @@ impl WalkConfig {
                 format!("{} footsteps exceed the capacity {MAX_STEPS}", specs.len()),
             ));
         }
-        let footsteps: Vec<Footstep> = specs.iter().filter_map(|s| s.f).collect();
-        let froms = swing_origins(initial, &footsteps);
-        let mut timing = Vec::with_capacity(specs.len());
-        for (i, (sp, f)) in specs.iter().zip(&footsteps).enumerate() {
+        Ok(specs)
+    }
+
+    /// Each footstep's timing: its own fields or the defaults; the swing profile from the
+    /// heights it moves between; the CoM height offset of its stance (given, or from
+    /// `tread_com_drop`), within `limits.max_com_offset`.
+    fn step_timing(&self, s: &Steps, d: &StepDefaults) -> Result<Vec<StepTiming>, WalkError> {
+        let (footsteps, froms) = (s.footsteps, s.froms);
+        let mut timing = Vec::with_capacity(s.specs.len());
+        for (i, (sp, f)) in s.specs.iter().zip(footsteps).enumerate() {
             let from = froms[i];
-            let h = sp.swing_height.unwrap_or(swing_height);
+            let h = sp.swing_height.unwrap_or(d.swing_height);
             let up = f.r_sole_w.z - from.r_sole_w.z;
             let swing = if up > STEP_Z_MIN && self.forward_lift.unwrap_or(false) {
                 SwingProfile::ForwardLift { clearance: h }
@@ -828,7 +915,7 @@ impl WalkConfig {
             let auto_dz = match (footsteps.get(i + 1), froms.get(i + 1)) {
                 (Some(to), Some(from)) => {
                     let low = to.r_sole_w.z.min(from.r_sole_w.z);
-                    -drop * (f.r_sole_w.z - low).max(0.0)
+                    -d.drop * (f.r_sole_w.z - low).max(0.0)
                 }
                 _ => 0.0,
             };
@@ -843,22 +930,33 @@ impl WalkConfig {
                 ));
             }
             timing.push(StepTiming {
-                t_step: sp.t_step.unwrap_or(t_step),
-                t_ds: sp.t_ds.unwrap_or(t_ds),
+                t_step: sp.t_step.unwrap_or(d.t_step),
+                t_ds: sp.t_ds.unwrap_or(d.t_ds),
                 swing,
                 com_dz,
             });
         }
-        self.check_steps(initial, &footsteps, &timing, &params, reach)?;
-        let terrain = self.terrain_boxes(initial, &footsteps, &reach.sole)?;
-        for (i, sp) in specs.iter().enumerate() {
+        Ok(timing)
+    }
+
+    /// Raises the swing of every footstep with an edge clearance (its own, else `edge_clearance`)
+    /// to the lowest height that keeps it ([`swing_height_for_clearance`]), within
+    /// `limits.max_swing_height`.
+    fn raise_for_clearance(
+        &self,
+        s: &Steps,
+        terrain: &[StairBox],
+        edge_clearance: Option<f64>,
+        sole: &SoleRect,
+        timing: &mut [StepTiming],
+    ) -> Result<(), WalkError> {
+        for (i, sp) in s.specs.iter().enumerate() {
             let Some(c) = sp.edge_clearance.or(edge_clearance) else {
                 continue;
             };
-            let (from, to) = (froms[i], footsteps[i]);
+            let (from, to) = (s.froms[i], s.footsteps[i]);
             let h0 = timing[i].swing.height();
-            let need =
-                swing_height_for_clearance(&from, &to, timing[i].swing, &terrain, c, &reach.sole);
+            let need = swing_height_for_clearance(&from, &to, timing[i].swing, terrain, c, sole);
             let max = self.limits.max_swing_height;
             if need > max {
                 return Err(step_err(
@@ -872,18 +970,7 @@ impl WalkConfig {
             }
             timing[i].swing = timing[i].swing.with_height(h0.max(need));
         }
-        Ok(ResolvedWalk {
-            preset: None,
-            initial: *initial,
-            params,
-            footsteps,
-            timing,
-            terrain,
-            world_frame: !self.footsteps.is_empty(),
-            reach: *reach,
-            crouch_legs_deg: None,
-            max_leg_extension: Some(self.limits.max_leg_extension),
-        })
+        Ok(())
     }
 
     fn resolve_preset(
