@@ -1,13 +1,14 @@
 //! Model loading: HOAP-2 figures (shared/models/hoap2/check.py), genericity, every ModelError.
-use dcmwalk::model::{Hoap2Model, Model, ModelError, HOAP2_NJ, HOAP2_NV};
+#[allow(unused_imports)] // the shared helpers' re-exports this test does not use
+mod common;
+
+use common::hoap2;
+use common::urdf::{joint, robot};
+use dcmwalk::model::{Model, ModelError, HOAP2_NJ, HOAP2_NV};
 use dcmwalk::rbd::{self, posture, Data, Hoap2Data};
 
 fn root() -> std::path::PathBuf {
     std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-}
-
-fn hoap2() -> Hoap2Model {
-    Hoap2Model::from_urdf_file(root().join("models/hoap2.urdf")).expect("hoap2.urdf loads")
 }
 
 #[test]
@@ -99,22 +100,7 @@ const GOOD_LINK: &str = r#"<inertial><origin xyz="0 0 0.1"/><mass value="1"/>
 <inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/></inertial>"#;
 
 fn link(name: &str) -> String {
-    format!(r#"<link name="{name}">{GOOD_LINK}</link>"#)
-}
-
-fn joint(name: &str, kind: &str, parent: &str, child: &str) -> String {
-    format!(
-        r#"<joint name="{name}" type="{kind}"><parent link="{parent}"/><child link="{child}"/>
-<origin xyz="0 0 0.2" rpy="0 0 0"/><axis xyz="0 1 0"/>
-<limit lower="-1" upper="1" effort="9" velocity="5"/></joint>"#
-    )
-}
-
-fn robot(parts: &[String]) -> String {
-    format!(
-        r#"<?xml version="1.0"?><robot name="t">{}</robot>"#,
-        parts.concat()
-    )
+    common::urdf::link(name, GOOD_LINK)
 }
 
 fn two_joint() -> Vec<String> {
@@ -208,8 +194,11 @@ fn error_duplicate_joint() {
 fn error_non_positive_mass() {
     for mass in ["0", "-1"] {
         let mut p = two_joint();
-        p[2] = format!(
-            r#"<link name="c"><inertial><mass value="{mass}"/><inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/></inertial></link>"#
+        p[2] = common::urdf::link(
+            "c",
+            &format!(
+                r#"<inertial><mass value="{mass}"/><inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/></inertial>"#
+            ),
         );
         let e = err2(&p);
         assert!(
@@ -220,7 +209,7 @@ fn error_non_positive_mass() {
     }
     // A massless link on a fixed joint is a pure frame: allowed.
     let mut p = two_joint();
-    p.push(r#"<link name="tip"/>"#.to_string());
+    p.push(common::urdf::link("tip", ""));
     p.push(joint("tip_joint", "fixed", "c", "tip"));
     let m = Model::<2>::from_urdf_str(&robot(&p)).unwrap();
     assert!(m.frame_id("tip").is_ok());
@@ -229,7 +218,10 @@ fn error_non_positive_mass() {
 #[test]
 fn error_inertia_not_positive_definite() {
     let mut p = two_joint();
-    p[1] = r#"<link name="b"><inertial><mass value="1"/><inertia ixx="0.01" ixy="0.02" ixz="0" iyy="0.01" iyz="0" izz="0.01"/></inertial></link>"#.to_string();
+    p[1] = common::urdf::link(
+        "b",
+        r#"<inertial><mass value="1"/><inertia ixx="0.01" ixy="0.02" ixz="0" iyy="0.01" iyz="0" izz="0.01"/></inertial>"#,
+    );
     let e = err2(&p);
     assert!(
         matches!(&e, ModelError::InertiaNotPositiveDefinite { link } if link == "b"),
@@ -276,8 +268,14 @@ fn error_parse_and_io() {
 fn fixed_joint_merge_matches_single_body() {
     // Body c split into c + a fixed child cc must give the same merged inertia as one link.
     let mut p = two_joint();
-    p[2] = r#"<link name="c"><inertial><origin xyz="0 0 0.1"/><mass value="0.5"/><inertia ixx="0.004" ixy="0" ixz="0" iyy="0.004" iyz="0" izz="0.004"/></inertial></link>"#.to_string();
-    p.push(r#"<link name="cc"><inertial><origin xyz="0 0 -0.1" rpy="0 0 1.5707963267948966"/><mass value="0.5"/><inertia ixx="0.001" ixy="0" ixz="0" iyy="0.004" iyz="0" izz="0.004"/></inertial></link>"#.to_string());
+    p[2] = common::urdf::link(
+        "c",
+        r#"<inertial><origin xyz="0 0 0.1"/><mass value="0.5"/><inertia ixx="0.004" ixy="0" ixz="0" iyy="0.004" iyz="0" izz="0.004"/></inertial>"#,
+    );
+    p.push(common::urdf::link(
+        "cc",
+        r#"<inertial><origin xyz="0 0 -0.1" rpy="0 0 1.5707963267948966"/><mass value="0.5"/><inertia ixx="0.001" ixy="0" ixz="0" iyy="0.004" iyz="0" izz="0.004"/></inertial>"#,
+    ));
     p.push(joint("cc_joint", "fixed", "c", "cc")); // origin z = 0.2: cc CoM at z = 0.1 in c
     let m = Model::<2>::from_urdf_str(&robot(&p)).unwrap();
     let b = &m.bodies[1].inertia;

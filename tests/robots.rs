@@ -3,6 +3,10 @@
 //! and the three descriptions of models/ (g1, talos, bolt) parsed and valid on their own. Their
 //! models against Pinocchio: tests/rbd_golden_robots.rs; the CLI on the real URDFs:
 //! harness/tests/test_robots.py (both need example-robot-data, the venv).
+#[allow(unused_imports)] // the shared helpers' re-exports this test does not use
+mod common;
+
+use common::urdf::{joint, robot};
 use dcmwalk::dispatch_joint_count;
 use dcmwalk::model::{urdf_joint_count, Model, ModelError, SUPPORTED_JOINT_COUNTS};
 use dcmwalk::rbd::{self, Data, RobotState};
@@ -18,15 +22,7 @@ const GOOD_LINK: &str = r#"<inertial><origin xyz="0.01 0 0.05" rpy="0 0 0"/><mas
 <inertia ixx="0.01" ixy="0" ixz="0" iyy="0.02" iyz="0" izz="0.03"/></inertial>"#;
 
 fn link(name: &str) -> String {
-    format!(r#"<link name="{name}">{GOOD_LINK}</link>"#)
-}
-
-fn joint(name: &str, kind: &str, parent: &str, child: &str) -> String {
-    format!(
-        r#"<joint name="{name}" type="{kind}"><parent link="{parent}"/><child link="{child}"/>
-<origin xyz="0 0 0.2" rpy="0 0 0"/><axis xyz="0 1 0"/>
-<limit lower="-1" upper="1" effort="9" velocity="5"/></joint>"#
-    )
+    common::urdf::link(name, GOOD_LINK)
 }
 
 /// A chain of `n` revolute joints (links `l0` … `ln`).
@@ -40,10 +36,7 @@ fn chain(n: usize) -> String {
             &format!("l{}", i + 1),
         ));
     }
-    format!(
-        r#"<?xml version="1.0"?><robot name="t">{}</robot>"#,
-        p.concat()
-    )
+    robot(&p)
 }
 
 /// `(NJ, NV)` of the instantiation the dispatch picks.
@@ -124,14 +117,16 @@ fn a_point_mass_is_allowed_on_a_fixed_joint_only() {
 <inertia ixx="0" ixy="0" ixz="0" iyy="0" iyz="0" izz="0"/></inertial>"#;
     let base = chain(2).replace("</robot>", "");
     let fixed = format!(
-        r#"{base}<link name="cam">{point}</link>{}</robot>"#,
+        "{base}{}{}</robot>",
+        common::urdf::link("cam", point),
         joint("cam_joint", "fixed", "l2", "cam")
     );
     let m = Model::<2>::from_urdf_str(&fixed).expect("point mass on a fixed joint");
     assert!((m.total_mass() - (3.0 * 1.5 + 0.01)).abs() < 1e-12);
     assert!((m.bodies[1].inertia.mass - 1.51).abs() < 1e-12);
     let moving = format!(
-        r#"{base}<link name="cam">{point}</link>{}</robot>"#,
+        "{base}{}{}</robot>",
+        common::urdf::link("cam", point),
         joint("cam_joint", "revolute", "l2", "cam")
     );
     let e = Model::<3>::from_urdf_str(&moving).unwrap_err();

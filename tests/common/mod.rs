@@ -9,6 +9,8 @@ use dcmwalk::robot::RobotDescription;
 use glam::DVec3;
 use nalgebra::Vector3;
 
+pub mod urdf;
+
 pub const NJ: usize = HOAP2_NJ;
 pub const NV: usize = HOAP2_NV;
 
