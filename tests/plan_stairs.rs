@@ -5,20 +5,12 @@
 #[allow(unused_imports)]
 mod common;
 
-use common::{hoap2, hoap2_sole, NJ, NV};
+use common::{hoap2, hoap2_sole, walk, NJ, NV};
 use dcmwalk::plan::walk_config::{
     leg_extension, resolve_nominal, swing_clearance, swing_height_for_clearance,
 };
 use dcmwalk::plan::*;
 use nalgebra::Vector3;
-
-fn walk(toml_text: &str) -> WalkConfig {
-    #[derive(serde::Deserialize)]
-    struct F {
-        walk: WalkConfig,
-    }
-    toml::from_str::<F>(toml_text).expect("valid TOML").walk
-}
 
 fn resolve(text: &str) -> Result<(ResolvedWalk, Option<Plan>), WalkError> {
     resolve_nominal::<NJ, NV>(&hoap2(), &walk(text), &hoap2_sole())

@@ -5,18 +5,10 @@
 #[allow(unused_imports)]
 mod common;
 
-use common::{hoap2, hoap2_sole, NJ, NV};
+use common::{hoap2, hoap2_sole, walk, NJ, NV};
 use dcmwalk::plan::walk_config::{resolve_nominal, sole_gap};
 use dcmwalk::plan::*;
 use nalgebra::Vector3;
-
-fn walk(toml_text: &str) -> WalkConfig {
-    #[derive(serde::Deserialize)]
-    struct F {
-        walk: WalkConfig,
-    }
-    toml::from_str::<F>(toml_text).expect("valid TOML").walk
-}
 
 fn resolve(w: &WalkConfig) -> Result<(ResolvedWalk, Option<Plan>), WalkError> {
     resolve_nominal::<NJ, NV>(&hoap2(), w, &hoap2_sole())

@@ -376,6 +376,20 @@ fn check_footstep(index: usize, f: &Footstep) -> Result<(), PlanError> {
     Ok(())
 }
 
+/// Both initial feet and the initial CoM finite.
+fn check_start(initial: &InitialFeet, r_com0_w: &Vector3<f64>) -> Result<(), PlanError> {
+    check_footstep(0, &initial.left)?;
+    check_footstep(0, &initial.right)?;
+    if !r_com0_w.iter().all(|v| v.is_finite()) {
+        return Err(PlanError::BadParam {
+            field: "r_com0_w",
+            value: f64::NAN,
+            why: "must be finite",
+        });
+    }
+    Ok(())
+}
+
 /// [`Plan::with_timing`]'s input checks, in order: the parameters, the footstep count and the
 /// timing's length, every foot and the initial CoM finite, sides alternating.
 fn check_inputs(
@@ -403,15 +417,7 @@ fn check_inputs(
             why: "must have one entry per footstep",
         });
     }
-    check_footstep(0, &initial.left)?;
-    check_footstep(0, &initial.right)?;
-    if !r_com0_w.iter().all(|v| v.is_finite()) {
-        return Err(PlanError::BadParam {
-            field: "r_com0_w",
-            value: f64::NAN,
-            why: "must be finite",
-        });
-    }
+    check_start(initial, r_com0_w)?;
     for (i, f) in footsteps.iter().enumerate() {
         check_footstep(i, f)?;
         if i > 0 && footsteps[i - 1].side == f.side {

@@ -1,8 +1,8 @@
 //! The standing plan: both feet on their initial soles, desired DCM = VRP = the CoM at the
 //! hand-over, forever (the controller's `Scenario::Stand`).
 use super::{
-    check_footstep, DcmPhase, DcmSegment, InitialFeet, Plan, PlanError, SwingProfile,
-    SwingTrajectory, Waypoint, MAX_PHASES, MAX_STEPS, MAX_WAYPOINTS,
+    check_start, DcmPhase, DcmSegment, InitialFeet, Plan, PlanError, SwingProfile, SwingTrajectory,
+    Waypoint, MAX_PHASES, MAX_STEPS, MAX_WAYPOINTS,
 };
 use nalgebra::Vector3;
 
@@ -16,15 +16,7 @@ impl Plan {
         r_com0_w: &Vector3<f64>,
         omega: f64,
     ) -> Result<Plan, PlanError> {
-        check_footstep(0, &initial.left)?;
-        check_footstep(0, &initial.right)?;
-        if !r_com0_w.iter().all(|v| v.is_finite()) {
-            return Err(PlanError::BadParam {
-                field: "r_com0_w",
-                value: f64::NAN,
-                why: "must be finite",
-            });
-        }
+        check_start(initial, r_com0_w)?;
         if !(omega.is_finite() && omega > 0.0) {
             return Err(PlanError::BadParam {
                 field: "omega",

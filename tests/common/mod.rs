@@ -23,6 +23,15 @@ pub fn hoap2() -> Model<NJ> {
     Model::from_urdf_file(urdf_path()).expect("models/hoap2.urdf loads")
 }
 
+/// The `[walk]` table of a TOML text.
+pub fn walk(toml_text: &str) -> dcmwalk::plan::WalkConfig {
+    #[derive(serde::Deserialize)]
+    struct F {
+        walk: dcmwalk::plan::WalkConfig,
+    }
+    toml::from_str::<F>(toml_text).expect("valid TOML").walk
+}
+
 /// HOAP-2's sole rectangle, from its robot description (`models/hoap2.toml`; parsed once).
 pub fn hoap2_sole() -> SoleRect {
     static SOLE: std::sync::OnceLock<SoleRect> = std::sync::OnceLock::new();
