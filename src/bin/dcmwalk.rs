@@ -5,6 +5,7 @@
 //! description resolved, with the facts derived from it.
 //! `dcmwalk plan [flat|stairs|stand] [--config FILE] [--json]` prints a resolved walk.
 use clap::{Parser, Subcommand};
+use dcmwalk::contact::SOLE_FRAMES;
 use dcmwalk::dispatch_joint_count;
 use dcmwalk::lipm;
 use dcmwalk::model::{urdf_file_joint_count, Model, ModelError, HOAP2_NJ, HOAP2_NV};
@@ -197,8 +198,7 @@ fn report<const NJ: usize, const NV: usize>(urdf: &PathBuf) -> Result<(), RobotE
         );
     }
     println!("total mass: {:.6} kg", model.total_mass());
-    let hoap2_like = model.frame_id("r_sole").is_ok()
-        && model.frame_id("l_sole").is_ok()
+    let hoap2_like = SOLE_FRAMES.iter().all(|f| model.frame_id(f).is_ok())
         && posture::paper_crouch(&model).is_ok();
     if !hoap2_like {
         // Another robot: its sole frames and crouch are in its robot description (`dcmwalk robot`).
