@@ -211,3 +211,33 @@ fn the_feet_must_agree_and_be_symmetric() {
     );
     assert!(e.contains("no entry for the sole frame `l_sole`"), "{e}");
 }
+
+/// `dcmwalk plan ARGS` from the package root: (success, stdout, stderr).
+fn dcmwalk_plan(args: &[&str]) -> (bool, String, String) {
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_dcmwalk"))
+        .arg("plan")
+        .args(args)
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .output()
+        .expect("run dcmwalk");
+    let text = |b: &[u8]| String::from_utf8_lossy(b).into_owned();
+    (out.status.success(), text(&out.stdout), text(&out.stderr))
+}
+
+#[test]
+fn dcmwalk_plan_takes_the_sole_of_its_robot_description() {
+    let sole_of = |args: &[&str]| {
+        let (ok, out, err) = dcmwalk_plan(args);
+        assert!(ok, "{err}");
+        let v: serde_json::Value = serde_json::from_str(&out).expect("JSON");
+        v["sole"].clone()
+    };
+    let hoap2 = json!({"x_min": -0.04, "x_max": 0.058, "half_width": 0.0315});
+    assert_eq!(sole_of(&["flat", "--json"]), hoap2);
+    assert_eq!(
+        sole_of(&["flat", "--robot", "models/g1.toml", "--json"]),
+        json!({"x_min": -0.05, "x_max": 0.12, "half_width": 0.025})
+    );
+    let (ok, _, err) = dcmwalk_plan(&["flat", "--robot", "no/such.toml"]);
+    assert!(!ok && err.contains("no/such.toml"), "{err}");
+}
