@@ -9,6 +9,8 @@ use dcmwalk::robot::RobotDescription;
 use glam::DVec3;
 use nalgebra::Vector3;
 
+pub mod urdf;
+
 pub const NJ: usize = HOAP2_NJ;
 pub const NV: usize = HOAP2_NV;
 
@@ -19,6 +21,15 @@ pub fn urdf_path() -> std::path::PathBuf {
 
 pub fn hoap2() -> Model<NJ> {
     Model::from_urdf_file(urdf_path()).expect("models/hoap2.urdf loads")
+}
+
+/// The `[walk]` table of a TOML text.
+pub fn walk(toml_text: &str) -> dcmwalk::plan::WalkConfig {
+    #[derive(serde::Deserialize)]
+    struct F {
+        walk: dcmwalk::plan::WalkConfig,
+    }
+    toml::from_str::<F>(toml_text).expect("valid TOML").walk
 }
 
 /// HOAP-2's sole rectangle, from its robot description (`models/hoap2.toml`; parsed once).
