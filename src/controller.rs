@@ -368,7 +368,7 @@ fn dynamics_stage<const NJ: usize, const NV: usize>(
     centroidal(model, data);
     out.r_com_w = to_na(data.r_com_w);
     out.v_com_w = to_na(data.v_com_w);
-    out.rot_base_w = mat_to_na(glam::DMat3::from_quat(state.quat_base_w));
+    out.rot_base_w = mat_to_na(data.base.rot_w); // kinematics' (normalized quaternion)
     out.omega_base_w = to_na(state.omega_base_w);
     for (foot, &frame) in out.feet.iter_mut().zip(soles) {
         foot.update(model, data, frame);

@@ -234,15 +234,9 @@ impl<const R1: usize, const NV: usize> PrioritizedIk<R1, NV> {
         self.task1
             .factor_loaded_sparse(lambda, R1 - 3, 3, &ends[..3 * NC])
             .map_err(|_| StageError::Factorization(Stage::IkTask1))?;
-        self.qdd_1 = self.task1.solve(&b_c);
+        self.task1.solve_into(&b_c, &mut self.qdd_1);
         self.qdd_1.fixed_rows_mut::<3>(0).copy_from(&v_c);
         Ok(())
-    }
-
-    /// `v ← N(A₁) v = [0; N(C) v_r]` after [`Self::solve_task1`].
-    fn project_task1(&self, v: &mut SVector<f64, NV>) {
-        self.task1.project_mut(v);
-        v.fixed_rows_mut::<3>(0).fill(0.0);
     }
 
     /// (19) task 2 after [`Self::solve_task1`]: `q̈_2 = J̄_m⁺ (V̇_ref − J̇̂_m qd_m − Ĵ_m q̈_1)`,
@@ -259,23 +253,24 @@ impl<const R1: usize, const NV: usize> PrioritizedIk<R1, NV> {
             .factor_loaded_block(lambda, 6, 3)
             .map_err(|_| StageError::Factorization(Stage::IkTask2))?;
         let b2 = t2.v_dot_ref - t2.jdot_qd_hat - t2.j_hat * self.qdd_1;
-        self.qdd_2 = self.task2.solve(&b2);
+        self.task2.solve_into(&b2, &mut self.qdd_2);
         Ok(())
     }
 
     /// (20) task 3: `q̈_3 = N(A₁) N(J̄_m) q̈_DH` (projectors applied to the vector, right to
     /// left; `with_task2 = false` drops `N(J̄_m)`, as in double support).
     pub fn solve_task3(&mut self, qdd_dh: &SVector<f64, NV>, with_task2: bool) {
-        let mut v = *qdd_dh;
         let (lo, hi) = self.damped_cols;
+        let (task1, task2, v) = (&self.task1, &self.task2, &mut self.qdd_3);
+        v.copy_from(qdd_dh);
         if with_task2 {
-            self.task2.project_sparse_mut(&mut v, lo, hi);
-            self.project_task1(&mut v);
+            task2.project_sparse_mut(v, lo, hi);
+            task1.project_mut(v);
         } else {
-            self.task1.project_sparse_mut(&mut v, lo, hi);
-            v.fixed_rows_mut::<3>(0).fill(0.0);
+            task1.project_sparse_mut(v, lo, hi);
         }
-        self.qdd_3 = v;
+        // N(A₁) = diag(0, N(C)).
+        v.fixed_rows_mut::<3>(0).fill(0.0);
     }
 
     /// (17) `q̈_M^ref = q̈_1 + q̈_2 + q̈_3` for one tick: task 1, task 2 if `swing` is given

@@ -235,7 +235,10 @@ impl<const R: usize, const N: usize> DampedPinv<R, N> {
         for j in 0..rows {
             let (done, rest) = zs.split_at_mut(j * N);
             let col_j = &mut rest[col0..zend[j]];
-            col_j[..end(j) - col0].copy_from_slice(col(j, end(j)));
+            // += onto the zeros (a copy loop would become a memcpy call).
+            for (x, a) in col_j.iter_mut().zip(col(j, end(j))) {
+                *x += *a;
+            }
             for (k, col_k) in done.chunks_exact(N).enumerate() {
                 let hi = zend[k] - col0;
                 axpy_neg(&mut col_j[..hi], lt[(k, j)], &col_k[col0..zend[k]]);
@@ -278,6 +281,13 @@ impl<const R: usize, const N: usize> DampedPinv<R, N> {
 
     /// `x = A⁺ b = Zᵀ (L⁻¹ b)`.
     pub fn solve(&self, b: &SVector<f64, R>) -> SVector<f64, N> {
+        let mut x = SVector::<f64, N>::zeros();
+        self.solve_into(b, &mut x);
+        x
+    }
+
+    /// [`Self::solve`] into `x` (overwritten; no copy of the result).
+    pub fn solve_into(&self, b: &SVector<f64, R>, x: &mut SVector<f64, N>) {
         let rows = self.rows.min(R);
         // Forward substitution y = L⁻¹ b, y_j = (b_j − L[j, ..j] · y[..j]) / L_jj.
         let mut y = *b;
@@ -286,14 +296,13 @@ impl<const R: usize, const N: usize> DampedPinv<R, N> {
             let inv = self.inv_diag[j];
             y[j] = if inv > 0.0 { (y[j] - r) * inv } else { 0.0 };
         }
-        let mut x = SVector::<f64, N>::zeros();
+        x.fill(0.0);
         let (zs, c0) = (self.zt.as_slice(), self.col0);
         let xs = x.as_mut_slice();
         for (j, zj) in zs.chunks_exact(N).take(rows).enumerate() {
             let hi = self.zend[j];
             axpy_neg(&mut xs[c0..hi], -y[j], &zj[c0..hi]);
         }
-        x
     }
 
     /// `N(A) v = v − Zᵀ (Z v)` (the damped null-space projector applied to a vector).

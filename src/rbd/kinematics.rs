@@ -63,23 +63,26 @@ fn forward<const VEL: bool, const NJ: usize, const NV: usize>(
     data.bias_valid = false;
     for &k in &model.topo {
         let body = &model.bodies[k];
-        let p = *data.body(body.parent);
+        // The parent's fields this body needs (not the whole state: no 300-byte copy).
+        let p = data.body(body.parent);
+        let (p_rot, p_r) = (p.rot_w, p.r_w);
+        let (p_v, p_omega, p_a, p_alpha) = (p.v_w, p.omega_w, p.a_bias_w, p.alpha_bias_w);
         let theta = state.theta[k];
         let rot_j = if body.origin_rotation == DMat3::IDENTITY {
-            p.rot_w
+            p_rot
         } else {
-            p.rot_w * body.origin_rotation
+            p_rot * body.origin_rotation
         };
         let (rot_w, axis_w) = joint_rotation(rot_j, body.axis, theta);
-        let r_w = p.r_w + p.rot_w * body.origin_translation;
+        let r_w = p_r + p_rot * body.origin_translation;
         let (v_w, omega_w, a_bias_w, alpha_bias_w) = if VEL {
-            let d = r_w - p.r_w;
+            let d = r_w - p_r;
             let s_dot = axis_w * state.theta_dot[k];
             (
-                p.v_w + p.omega_w.cross(d),
-                p.omega_w + s_dot,
-                p.a_bias_w + p.alpha_bias_w.cross(d) + p.omega_w.cross(p.omega_w.cross(d)),
-                p.alpha_bias_w + p.omega_w.cross(s_dot),
+                p_v + p_omega.cross(d),
+                p_omega + s_dot,
+                p_a + p_alpha.cross(d) + p_omega.cross(p_omega.cross(d)),
+                p_alpha + p_omega.cross(s_dot),
             )
         } else {
             (DVec3::ZERO, DVec3::ZERO, DVec3::ZERO, DVec3::ZERO)

@@ -148,31 +148,15 @@ fn jacobian_centroidal_at<const NJ: usize, const NV: usize>(
     // −[p − r_C]× = [r_CB]× − [p − r_B]×, formed as in `jacobian_to_quasi`.
     let d = p - data.base.r_w;
     let s = out.as_mut_slice();
-    s[..18].copy_from_slice(&[
-        1.0, 0.0, 0.0, 0.0, 0.0, 0.0, //
-        0.0, 1.0, 0.0, 0.0, 0.0, 0.0, //
-        0.0, 0.0, 1.0, 0.0, 0.0, 0.0,
-    ]);
-    s[18..36].copy_from_slice(&[
-        0.0,
-        r_cb.z - d.z,
-        d.y - r_cb.y,
-        1.0,
-        0.0,
-        0.0,
-        d.z - r_cb.z,
-        0.0,
-        r_cb.x - d.x,
-        0.0,
-        1.0,
-        0.0,
-        r_cb.y - d.y,
-        d.x - r_cb.x,
-        0.0,
-        0.0,
-        0.0,
-        1.0,
-    ]);
+    // Columns v_C = [E; 0] and ω_B = [−[p − r_C]×; E], element by element (no copy).
+    s[..36].fill(0.0);
+    for i in 0..3 {
+        s[7 * i] = 1.0; // (i, i)
+        s[18 + 7 * i + 3] = 1.0; // (3 + i, 3 + i)
+    }
+    (s[19], s[20]) = (r_cb.z - d.z, d.y - r_cb.y);
+    (s[24], s[26]) = (d.z - r_cb.z, r_cb.x - d.x);
+    (s[30], s[31]) = (r_cb.y - d.y, d.x - r_cb.x);
     let jcs = jc.as_slice();
     for (col, c) in s[36..].chunks_exact_mut(6).zip(jcs.chunks_exact(3)) {
         col.copy_from_slice(&[-c[0], -c[1], -c[2], 0.0, 0.0, 0.0]);
