@@ -193,38 +193,35 @@ impl<const R: usize, const N: usize> DampedPinv<R, N> {
         }
         let col = |j: usize, hi: usize| &at[j * N + col0..j * N + hi];
         // Gram matrix (lower triangle: dots of the active parts of columns of Aᵀ over their
-        // common nonzeros; independent of each other), then its Cholesky factor in place,
-        // left-looking, row by row of L (= column of Lᵀ), multiplying by the reciprocal
-        // pivots (no division on the dependency chain).
+        // common nonzeros) and its Cholesky factor, left-looking, row by row of L (= column of
+        // Lᵀ), fused (a separate Gram pass measured slower), multiplying by the reciprocal
+        // pivots.
         let lt = &mut self.lt;
         lt.fill(0.0);
-        for j in 0..rows {
-            for i in 0..=j {
-                let hi = end(i).min(end(j));
-                lt[(i, j)] = dot(col(i, hi), col(j, hi));
-            }
-        }
         let inv = &mut self.inv_diag;
         let mut pmin = f64::INFINITY;
         let mut pmax = 0.0_f64;
         for j in 0..rows {
-            for i in 0..j {
-                // L_ji = (G_ji − Σ_{k<i} L_jk L_ik) / L_ii.
+            for i in 0..=j {
+                // L_ji = (G_ji − Σ_{k<i} L_jk L_ik) / L_ii, G_jj with λ².
+                let hi = end(i).min(end(j));
                 let (li, lj) = (lt.column(i), lt.column(j));
-                let g = lj[i] - dot(&li.as_slice()[..i], &lj.as_slice()[..i]);
-                lt[(i, j)] = g * inv[i];
+                let g = dot(col(i, hi), col(j, hi)) - dot(&li.as_slice()[..i], &lj.as_slice()[..i]);
+                if i < j {
+                    lt[(i, j)] = g * inv[i];
+                } else {
+                    let d = g + lambda * lambda;
+                    if !(d.is_finite() && d > 0.0) {
+                        self.clear();
+                        return Err(PinvError::NotPositiveDefinite);
+                    }
+                    let ljj = d.sqrt();
+                    lt[(j, j)] = ljj;
+                    inv[j] = 1.0 / ljj;
+                    pmin = pmin.min(ljj);
+                    pmax = pmax.max(ljj);
+                }
             }
-            let lj = lt.column(j);
-            let d = lj[j] - dot(&lj.as_slice()[..j], &lj.as_slice()[..j]) + lambda * lambda;
-            if !(d.is_finite() && d > 0.0) {
-                self.clear();
-                return Err(PinvError::NotPositiveDefinite);
-            }
-            let ljj = d.sqrt();
-            lt[(j, j)] = ljj;
-            inv[j] = 1.0 / ljj;
-            pmin = pmin.min(ljj);
-            pmax = pmax.max(ljj);
         }
         // Zᵀ Lᵀ = Aᵀ, column by column: zt_j = (at_j − Σ_{k<j} L_jk zt_k) / L_jj (axpy form,
         // each zt_k over its nonzeros).
