@@ -63,6 +63,54 @@ fn outer(a: DVec3, b: DVec3) -> DMat3 {
     DMat3::from_cols(a * b.x, a * b.y, a * b.z)
 }
 
+/// The sums over the bodies of [`centroidal`]'s one pass (start at [`BodySums::ZERO`]; glam's
+/// `DMat3::default()` is the identity).
+struct BodySums {
+    m_tot: f64,
+    m_r: DVec3,
+    m_v: DVec3,
+    m_a: DVec3,
+    p_cv: DMat3,
+    x_spin: DMat3,
+    n_lin: DVec3,
+    n_rot: DVec3,
+}
+
+impl BodySums {
+    const ZERO: Self = Self {
+        m_tot: 0.0,
+        m_r: DVec3::ZERO,
+        m_v: DVec3::ZERO,
+        m_a: DVec3::ZERO,
+        p_cv: DMat3::ZERO,
+        x_spin: DMat3::ZERO,
+        n_lin: DVec3::ZERO,
+        n_rot: DVec3::ZERO,
+    };
+
+    /// Adds body `b` (mass `m`); returns its wrench at qdd = 0 without gravity, moment about
+    /// `rb` (kept for `rnea_after_centroidal`).
+    #[inline(always)]
+    fn add(&mut self, m: f64, b: &super::BodyState, rb: DVec3) -> (DVec3, DVec3) {
+        let rc = b.c_w - b.r_w;
+        let c_rel = b.c_w - rb;
+        let v_c = b.v_w + b.omega_w.cross(rc);
+        let a_c = b.a_bias_w + b.alpha_bias_w.cross(rc) + b.omega_w.cross(b.omega_w.cross(rc));
+        let f = a_c * m;
+        let n_f = c_rel.cross(f);
+        let n_i = b.inertia_w * b.alpha_bias_w + b.omega_w.cross(b.inertia_w * b.omega_w);
+        self.m_tot += m;
+        self.m_r += c_rel * m;
+        self.m_v += v_c * m;
+        self.m_a += f;
+        self.p_cv += outer(c_rel * m, v_c);
+        self.x_spin += spin_half(b.omega_w, b.inertia_w);
+        self.n_lin += n_f;
+        self.n_rot += n_i;
+        (f, n_i + n_f)
+    }
+}
+
 /// Centroidal quantities of method.md §1–2 into `data.centroidal`, and the CoM of [`super::com()`]
 /// (`data.r_com_w`, `v_com_w`, `a_com_bias_w`, subtree sums), in one pass over the bodies with the
 /// subtree inertias (those of [`super::crba`] when it ran after the last [`super::kinematics`]):
@@ -79,34 +127,22 @@ pub fn centroidal<const NJ: usize, const NV: usize>(model: &Model<NJ>, data: &mu
     let rb = data.base.r_w;
     // One pass: Σ m c̃, Σ m v_c, Σ m a_c, Σ m c̃ v_cᵀ, Σ m c̃ × a_c, Σ [ω]× I, Σ I α + ω × I ω
     // (c̃ = c − r_B; v_c, a_c the body CoM velocity and acceleration at qdd = 0).
-    let mut m_tot = 0.0;
-    let (mut m_r, mut m_v, mut m_a) = (DVec3::ZERO, DVec3::ZERO, DVec3::ZERO);
-    let (mut p_cv, mut x_spin) = (DMat3::ZERO, DMat3::ZERO);
-    let (mut n_lin, mut n_rot) = (DVec3::ZERO, DVec3::ZERO);
-    // Returns the body's wrench at qdd = 0 without gravity (kept for `rnea_after_centroidal`).
-    let mut acc = |m: f64, b: &super::BodyState| {
-        let rc = b.c_w - b.r_w;
-        let c_rel = b.c_w - rb;
-        let v_c = b.v_w + b.omega_w.cross(rc);
-        let a_c = b.a_bias_w + b.alpha_bias_w.cross(rc) + b.omega_w.cross(b.omega_w.cross(rc));
-        let f = a_c * m;
-        let n_f = c_rel.cross(f);
-        let n_i = b.inertia_w * b.alpha_bias_w + b.omega_w.cross(b.inertia_w * b.omega_w);
-        m_tot += m;
-        m_r += c_rel * m;
-        m_v += v_c * m;
-        m_a += f;
-        p_cv += outer(c_rel * m, v_c);
-        x_spin += spin_half(b.omega_w, b.inertia_w);
-        n_lin += n_f;
-        n_rot += n_i;
-        (f, n_i + n_f)
-    };
-    data.wrench_bias_base = acc(model.base.mass, &data.base);
+    let mut sums = BodySums::ZERO;
+    data.wrench_bias_base = sums.add(model.base.mass, &data.base, rb);
     for k in 0..NJ {
-        data.wrench_bias[k] = acc(model.bodies[k].inertia.mass, &data.bodies[k]);
+        data.wrench_bias[k] = sums.add(model.bodies[k].inertia.mass, &data.bodies[k], rb);
     }
     data.bias_valid = true;
+    let BodySums {
+        m_tot,
+        m_r,
+        m_v,
+        m_a,
+        p_cv,
+        x_spin,
+        n_lin,
+        n_rot,
+    } = sums;
     // The CoM (as `com`): subtree sums are the composites' mass and first moment.
     data.mass = m_tot;
     data.r_com_w = rb + m_r / m_tot;
