@@ -33,14 +33,16 @@ G_W = np.array([0.0, 0.0, -9.81])
 
 
 EXIT_OK, EXIT_USAGE, EXIT_PEER, EXIT_HANDSHAKE, EXIT_FELL, EXIT_SIGNAL = 0, 2, 3, 4, 5, 130
-FALL_BASE_Z = 0.12  # m: base-link origin this close to the sole level at the hand-over = fallen
+FALL_BASE_Z = 0.12  # m: HOAP-2's base-link origin this close to the sole level = fallen
+HOAP2_BASE_HEIGHT_M = 0.2102  # m: models/hoap2.toml base_height_flat_m (other robots: scaled)
+NJ_MAX = getattr(T, "NJ_MAX", T.NJ)  # joints an IPC block carries
 FALL_TILT_DEG = 60.0
 
 
-def crouch_posture(names, scenario="flat"):
+def crouch_posture(names, scenario="flat", description=robot_description.DEFAULT):
     """Joint vector (rad, URDF order) of the initial walking crouch for `scenario` (its posture
-    of models/hoap2.toml, method.md §3)."""
-    return np.array(robot_description.crouch_rad(names, scenario))
+    of the robot description, default models/hoap2.toml, method.md §3)."""
+    return np.array(robot_description.crouch_rad(names, scenario, description))
 
 
 def plant_terrain(args):
@@ -66,31 +68,141 @@ def quat_to_matrix(q):
     ])
 
 
-class Hoap2:
-    """The robot in one pybullet client: joint bookkeeping, base-link frame conversion,
-    contact wrenches at the sole frames, torque application with URDF limits."""
+def _rpy_quat(rpy):
+    """(x, y, z, w) of URDF roll-pitch-yaw angles (rad): R = Rz(y) Ry(p) Rx(r)."""
+    r, pi, y = (0.5 * a for a in rpy)
+    cr, sr, cp, sp, cy, sy = math.cos(r), math.sin(r), math.cos(pi), math.sin(pi), math.cos(y), math.sin(y)
+    return (sr * cp * cy - cr * sp * sy, cr * sp * cy + sr * cp * sy, cr * cp * sy - sr * sp * cy,
+            cr * cp * cy + sr * sp * sy)
 
-    def __init__(self, p, cid, urdf=DEFAULT_URDF, foot_friction=1.0):
+
+def plant_urdf(src, out_dir, package_dirs=()):
+    """The URDF pybullet loads for `src`: `src` itself when it needs no change (HOAP-2), else a
+    copy in `out_dir` with (1) every mesh `<collision>` removed (the plant's contacts are the
+    URDF's simple shapes: G1's four spheres per foot; pybullet checks no self-collision, and
+    mesh collisions are slow), (2) the leaf links on fixed joints without `<inertial>` removed
+    (pybullet would load each as 1 kg with unit inertia: facts.md; the model gives them no
+    mass), (3) the visual meshes' `package://` / relative paths made absolute (for --gui)."""
+    import xml.etree.ElementTree as ET
+
+    tree = ET.parse(src)
+    root = tree.getroot()
+    changed = False
+    for link in root.iter("link"):
+        for col in link.findall("collision"):
+            if col.find("geometry/mesh") is not None:
+                link.remove(col)
+                changed = True
+    parents = {j.find("child").get("link"): j for j in root.iter("joint")}
+    has_children = {j.find("parent").get("link") for j in root.iter("joint")}
+    for link in list(root.iter("link")):
+        name = link.get("name")
+        j = parents.get(name)
+        if link.find("inertial") is None and j is not None and j.get("type") == "fixed" and name not in has_children:
+            root.remove(link)
+            root.remove(j)
+            changed = True
+    if not changed:
+        return src
+    base = os.path.dirname(os.path.abspath(src))
+    for mesh in root.iter("mesh"):
+        fn = mesh.get("filename", "")
+        if fn.startswith(robot_description.PACKAGE_PREFIX):
+            rest = fn[len(robot_description.PACKAGE_PREFIX):]
+            hits = [os.path.join(d, rest) for d in package_dirs if os.path.isfile(os.path.join(d, rest))]
+            if hits:
+                mesh.set("filename", hits[0])
+        elif not os.path.isabs(fn):
+            mesh.set("filename", os.path.join(base, fn))
+    dst = os.path.join(out_dir, os.path.splitext(os.path.basename(src))[0] + "_plant.urdf")
+    tree.write(dst)
+    return dst
+
+
+class Robot:
+    """A robot of a description (models/<robot>.toml) in one pybullet client: joint bookkeeping
+    (the model's order: the URDF's revolute joints in file order, pybullet indices mapped by
+    name, fixed joints skipped), base-link frame conversion, sole frames (a URDF link, or an
+    `[[extra_frames]]` entry: parent link pose ∘ offset), contact wrenches at the sole frames,
+    torque application with the URDF's effort limits. `urdf`: the file to load (default: the
+    description's, through `plant_urdf`)."""
+
+    def __init__(self, p, cid, description=robot_description.DEFAULT, urdf=None, foot_friction=1.0):
+        import xml.etree.ElementTree as ET
+
         self.p, self.cid = p, cid
+        self.description = description
+        desc = robot_description.load(description)
+        self._tmp = None
+        if urdf is None:
+            import tempfile
+
+            src = robot_description.urdf_path(description)
+            self._tmp = tempfile.mkdtemp(prefix="dcmwalk-plant-")
+            urdf = plant_urdf(src, self._tmp, robot_description.package_dirs())
+        self.urdf = urdf
         self.body = p.loadURDF(urdf, [0, 0, 0.5], flags=p.URDF_USE_INERTIA_FROM_FILE, physicsClientId=cid)
-        self.joints, self.names, self.effort, self.vel_limit, self.lower, self.upper = [], [], [], [], [], []
-        self.link = {}
+        # The model's joint order: revolute/continuous joints in URDF file order (src/model).
+        order = [j.get("name") for j in ET.parse(urdf).getroot().iter("joint")
+                 if j.get("type") in ("revolute", "continuous")]
+        if self._tmp is not None:
+            import shutil
+
+            shutil.rmtree(self._tmp, ignore_errors=True)
+        index, self.link, parent, jtype = {}, {}, {}, {}
         for i in range(p.getNumJoints(self.body, physicsClientId=cid)):
             info = p.getJointInfo(self.body, i, physicsClientId=cid)
             self.link[info[12].decode()] = i
-            if info[2] == p.JOINT_REVOLUTE:
-                self.joints.append(i)
-                self.names.append(info[1].decode())
-                self.lower.append(info[8])
-                self.upper.append(info[9])
-                self.effort.append(info[10])
-                self.vel_limit.append(info[11])
-        if len(self.joints) != T.NJ:
-            raise RuntimeError(f"{urdf}: {len(self.joints)} revolute joints, the blocks carry {T.NJ}")
+            index[info[1].decode()] = (i, info)
+            parent[i], jtype[i] = info[16], info[2]
+        self.link.setdefault(p.getBodyInfo(self.body, physicsClientId=cid)[0].decode(), -1)
+        self.joints, self.names, self.effort, self.vel_limit, self.lower, self.upper = [], [], [], [], [], []
+        for name in order:
+            i, info = index[name]
+            self.joints.append(i)
+            self.names.append(name)
+            self.lower.append(info[8])
+            self.upper.append(info[9])
+            self.effort.append(info[10])
+            self.vel_limit.append(info[11])
+        self.nj = len(self.joints)
+        if self.nj != desc["joint_count"]:
+            raise RuntimeError(f"{urdf}: {self.nj} revolute joints, {description} says joint_count = "
+                               f"{desc['joint_count']}")
         self.effort = np.array(self.effort)
         self.vel_limit = np.array(self.vel_limit)
-        self.feet = (self.link["r_foot"], self.link["l_foot"])
-        self.soles = (self.link["r_sole"], self.link["l_sole"])
+        self.base_height_flat_m = desc["crouch"]["base_height_flat_m"]
+        # Sole frames (right, left: end_effectors.feet): (pybullet link, offset pose or None).
+        extra = {e["name"]: e for e in desc.get("extra_frames", [])}
+        self.sole_frames = []
+        for name in desc["end_effectors"]["feet"]:
+            if name in self.link:
+                self.sole_frames.append((self.link[name], None))
+            elif name in extra:
+                e = extra[name]
+                self.sole_frames.append((self.link[e["parent"]], (
+                    tuple(e["xyz_m"]), _rpy_quat([math.radians(a) for a in e["rpy_deg"]]))))
+            else:
+                raise RuntimeError(f"{description}: sole frame {name!r} is neither a link of {urdf} nor an extra frame")
+        self.soles = tuple(link for link, _ in self.sole_frames)
+        # Contact links of each foot: its rigid body (the links joined to the sole's link by
+        # fixed joints), the moving link first.
+        children = {}
+        for i, pi in parent.items():
+            children.setdefault(pi, []).append(i)
+
+        def rigid_group(i):
+            while i >= 0 and jtype[i] == p.JOINT_FIXED:
+                i = parent[i]
+            group, todo = [], [i]
+            while todo:
+                k = todo.pop(0)
+                group.append(k)
+                todo += [c for c in children.get(k, []) if jtype[c] == p.JOINT_FIXED]
+            return group
+
+        self.contact_links = tuple(rigid_group(link) for link in self.soles)
+        self.feet = tuple(g[0] for g in self.contact_links)
         dyn = p.getDynamicsInfo(self.body, -1, physicsClientId=cid)
         # Base inertial frame in the base-link frame (pybullet reports the base at this frame).
         self.base_inertial = (dyn[3], dyn[4])
@@ -100,15 +212,16 @@ class Hoap2:
         for i in range(-1, p.getNumJoints(self.body, physicsClientId=cid)):
             p.changeDynamics(self.body, i, linearDamping=0.0, angularDamping=0.0, jointDamping=0.0,
                              restitution=0.0, physicsClientId=cid)
-        for f in self.feet:
-            p.changeDynamics(self.body, f, lateralFriction=foot_friction, physicsClientId=cid)
+        for g in self.contact_links:
+            for f in g:
+                p.changeDynamics(self.body, f, lateralFriction=foot_friction, physicsClientId=cid)
         self.disable_motors()
 
     # --- motors ---------------------------------------------------------------------------
     def disable_motors(self):
         """Zero-force velocity motors: pybullet's default motors would otherwise hold the joints."""
         self.p.setJointMotorControlArray(self.body, self.joints, self.p.VELOCITY_CONTROL,
-                                         forces=[0.0] * T.NJ, physicsClientId=self.cid)
+                                         forces=[0.0] * self.nj, physicsClientId=self.cid)
 
     def position_motors(self, q_target, qd_target):
         """pybullet's implicit position motors (settle phase), force limited to the URDF effort."""
@@ -180,8 +293,16 @@ class Hoap2:
         self.p.resetBaseVelocity(self.body, [0, 0, 0], [0, 0, 0], physicsClientId=self.cid)
 
     def sole_positions(self):
+        return [r for r, _ in self.sole_poses()]
+
+    def sole_poses(self):
+        """[(origin (3,), quaternion x,y,z,w)] of the sole frames (right, left), world."""
         ls = self.p.getLinkStates(self.body, list(self.soles), computeForwardKinematics=1, physicsClientId=self.cid)
-        return [np.array(s[4]) for s in ls]
+        out = []
+        for s, (_, off) in zip(ls, self.sole_frames):
+            pos, orn = (s[4], s[5]) if off is None else self.p.multiplyTransforms(s[4], s[5], *off)
+            out.append((np.array(pos), np.array(orn)))
+        return out
 
     def stand_on_ground(self, q, ground_z=0.0):
         """Sets the joints, base upright, and lowers the base until the lower sole is on z = ground_z."""
@@ -197,11 +318,12 @@ class Hoap2:
         if sole_w is None:
             sole_w = self.sole_positions()
         out = []
-        for foot, r_s in zip(self.feet, sole_w):
+        for links, r_s in zip(self.contact_links, sole_w):
             f_tot = np.zeros(3)
             m_tot = np.zeros(3)
             contact = 0
-            for c in p.getContactPoints(bodyA=self.body, linkIndexA=foot, physicsClientId=self.cid):
+            for c in (c for foot in links
+                      for c in p.getContactPoints(bodyA=self.body, linkIndexA=foot, physicsClientId=self.cid)):
                 f = c[9] * np.array(c[7]) + c[10] * np.array(c[11]) + c[12] * np.array(c[13])
                 f_tot += f
                 m_tot += _cross(np.array(c[6]) - r_s, f)
@@ -209,6 +331,13 @@ class Hoap2:
                     contact = 1
             out.append((np.concatenate([f_tot, m_tot]), contact))
         return out
+
+
+class Hoap2(Robot):
+    """HOAP-2 (models/hoap2.toml) from `urdf` (default: the repository's)."""
+
+    def __init__(self, p, cid, urdf=DEFAULT_URDF, foot_friction=1.0):
+        super().__init__(p, cid, robot_description.DEFAULT, urdf, foot_friction)
 
 
 def com_offset_urdf(src, dst, offset_m, seed):
@@ -309,7 +438,9 @@ def build_parser():
     ap.add_argument("--com-offset", type=float, help="every link's CoM moved this far (m), seeded direction")
     ap.add_argument("--joint-damping", type=float, help="unmodelled joint viscous damping (N*m*s/rad)")
     ap.add_argument("--joint-coulomb", type=float, help="unmodelled joint Coulomb friction (N*m)")
-    ap.add_argument("--urdf", default=DEFAULT_URDF)
+    ap.add_argument("--robot", default=robot_description.DEFAULT,
+                    help="robot description (models/<robot>.toml; default HOAP-2's, docs/robots.md)")
+    ap.add_argument("--urdf", help="URDF to load instead of the description's (same joints)")
     ap.add_argument("--no-fall-stop", action="store_true", help="keep running after a fall (default: exit 5)")
     return ap
 
@@ -326,41 +457,42 @@ def settle_ruckig(p, cid, robot, q_goal, settle_s):
     position motors, then `settle_s` holding it. Returns the simulated seconds used."""
     from ruckig import InputParameter, OutputParameter, Result, Ruckig
 
-    robot.stand_on_ground(np.zeros(T.NJ))
-    otg = Ruckig(T.NJ, DT)
-    inp, out = InputParameter(T.NJ), OutputParameter(T.NJ)
-    inp.current_position = [0.0] * T.NJ
-    inp.current_velocity = [0.0] * T.NJ
-    inp.current_acceleration = [0.0] * T.NJ
+    n = robot.nj
+    robot.stand_on_ground(np.zeros(n))
+    otg = Ruckig(n, DT)
+    inp, out = InputParameter(n), OutputParameter(n)
+    inp.current_position = [0.0] * n
+    inp.current_velocity = [0.0] * n
+    inp.current_acceleration = [0.0] * n
     inp.target_position = list(q_goal)
-    inp.target_velocity = [0.0] * T.NJ
-    inp.target_acceleration = [0.0] * T.NJ
-    inp.max_velocity = [1.0] * T.NJ
-    inp.max_acceleration = [4.0] * T.NJ
-    inp.max_jerk = [40.0] * T.NJ
-    n = 0
+    inp.target_velocity = [0.0] * n
+    inp.target_acceleration = [0.0] * n
+    inp.max_velocity = [1.0] * n
+    inp.max_acceleration = [4.0] * n
+    inp.max_jerk = [40.0] * n
+    k = 0
     while True:
         res = otg.update(inp, out)
         robot.position_motors(out.new_position, out.new_velocity)
         p.stepSimulation(physicsClientId=cid)
-        n += 1
+        k += 1
         out.pass_to_input(inp)
         if res == Result.Finished:
             break
         if res != Result.Working:
             raise RuntimeError(f"ruckig failed: {res}")
     for _ in range(int(round(settle_s / DT))):
-        robot.position_motors(q_goal, np.zeros(T.NJ))
+        robot.position_motors(q_goal, np.zeros(n))
         p.stepSimulation(physicsClientId=cid)
-        n += 1
-    return n * DT
+        k += 1
+    return k * DT
 
 
-def ideal_sensor_model():
+def ideal_sensor_model(n_joints=T.NJ):
     """The sensor models with `sensors.mode = "ideal"`: exact values, no delay."""
     from .sensors import SensorModel, load_config
 
-    return SensorModel(load_config(overrides={"sensors.mode": "ideal"}), 0, T.NJ, DT)
+    return SensorModel(load_config(overrides={"sensors.mode": "ideal"}), 0, n_joints, DT)
 
 
 class Sensing:
@@ -388,10 +520,11 @@ class Sensing:
                                 "quat": quat_b, "wrench_r": wr, "wrench_l": wl})
         self.q_meas, self.qd_meas = m["q"], m["qd"]
         self.wrench_true = (wr, wl)
-        s.seq, s.t_sim, s.flags, s.n_joints = seq, t, flags, T.NJ
-        s.q.v[:] = m["q"].tolist()
-        s.qd.v[:] = m["qd"].tolist()
-        s.tau_meas.v[:] = list(tau_meas)
+        n = r.nj  # the block's joints past n stay zero
+        s.seq, s.t_sim, s.flags, s.n_joints = seq, t, flags, n
+        s.q.v[:n] = m["q"].tolist()
+        s.qd.v[:n] = m["qd"].tolist()
+        s.tau_meas.v[:n] = list(tau_meas)
         s.imu_quat_w.xyzw[:] = m["quat"].tolist()
         s.imu_omega_imu.v[:] = m["gyro"].tolist()
         s.imu_acc_imu.v[:] = m["acc"].tolist()
@@ -412,16 +545,18 @@ class Sensing:
 
 
 def command_torques(c, q, qd):
-    """Joint torques of a CommandBlock evaluated on the state (q, qd) the plant sent."""
-    tau = np.array(c.tau.v[:])
+    """Joint torques of a CommandBlock evaluated on the state (q, qd) the plant sent (its first
+    len(q) joints)."""
+    n = len(q)
+    tau = np.array(c.tau.v[:n])
     if c.mode == T.MODE_TORQUE:
         return tau
-    kd = np.array(c.kd.v[:])
+    kd = np.array(c.kd.v[:n])
     if c.mode == T.MODE_DAMPING:
         return -kd * qd
     if c.mode == T.MODE_HOLD:
-        return tau + np.array(c.kp.v[:]) * (np.array(c.q_ref.v[:]) - q) - kd * qd
-    return np.zeros(T.NJ)
+        return tau + np.array(c.kp.v[:n]) * (np.array(c.q_ref.v[:n]) - q) - kd * qd
+    return np.zeros(n)
 
 
 def run(args) -> int:
@@ -448,23 +583,28 @@ def run(args) -> int:
         p.setPhysicsEngineParameter(fixedTimeStep=DT, numSolverIterations=args.solver_iterations,
                                     numSubSteps=0, physicsClientId=cid)
         build_terrain(p, cid, plant_terrain(args), args.friction)
-        urdf = args.urdf
+        import shutil
+        import tempfile
+
+        tmp = tempfile.mkdtemp(prefix="dcmwalk-plant-")
+        src = args.urdf or robot_description.urdf_path(args.robot)
+        urdf = plant_urdf(src, tmp, robot_description.package_dirs())
         if pert["com_offset_m"] > 0:
-            import tempfile
-
-            tmp = tempfile.mkdtemp(prefix="dcmwalk-plant-")
-            urdf = os.path.join(tmp, "hoap2_com.urdf")
-            com_offset_urdf(args.urdf, urdf, pert["com_offset_m"], args.seed)
-        robot = Hoap2(p, cid, urdf, foot_friction=1.0)
-        if urdf != args.urdf:
-            import shutil
-
-            shutil.rmtree(os.path.dirname(urdf), ignore_errors=True)
+            com = os.path.join(tmp, os.path.splitext(os.path.basename(src))[0] + "_com.urdf")
+            com_offset_urdf(urdf, com, pert["com_offset_m"], args.seed)
+            urdf = com
+        robot = Robot(p, cid, args.robot, urdf, foot_friction=1.0)
+        shutil.rmtree(tmp, ignore_errors=True)
+        nj = robot.nj
+        if nj > NJ_MAX:
+            raise RuntimeError(f"{urdf}: {nj} joints, the IPC blocks carry at most {NJ_MAX}")
+        # Fallen: the base-link origin this close to the sole level (HOAP-2's 0.12 m, scaled).
+        fall_base_z = FALL_BASE_Z * robot.base_height_flat_m / HOAP2_BASE_HEIGHT_M
         robot.scale_masses(pert["mass_scale"], pert["base_mass_scale"])
         robot.set_joint_friction(pert["joint_viscous_damping"], pert["joint_coulomb_friction"],
                                  pert["coulomb_velocity_eps"])
         summary["plant_config"] = pcfg
-        q0 = crouch_posture(robot.names, args.scenario)
+        q0 = crouch_posture(robot.names, args.scenario, args.robot)
         if args.init == "ruckig":
             summary["settle_s"] = settle_ruckig(p, cid, robot, q0, args.settle)
         else:
@@ -476,13 +616,13 @@ def run(args) -> int:
         summary["mass"] = robot.mass
 
         link = PlantLink(args.instance, args.wait, args.spin_budget_us * 1e-6)
-        sens = Sensing(robot, SensorModel(pcfg, args.seed, T.NJ, DT))
+        sens = Sensing(robot, SensorModel(pcfg, args.seed, nj, DT))
         s, c = T.SensorBlock(), T.CommandBlock()
         free = args.run == "free"
         base_flags = T.SENSOR_FLAG_FREE_RUNNING if free else 0
 
         # Handshake: no history on the services, so repeat the hello until the controller answers it.
-        sens.fill(s, 0, 0.0, base_flags | T.SENSOR_FLAG_HELLO, np.zeros(T.NJ), 0, 0)
+        sens.fill(s, 0, 0.0, base_flags | T.SENSOR_FLAG_HELLO, np.zeros(nj), 0, 0)
         t_hs = time.perf_counter()
         while True:
             link.send(s)
@@ -500,10 +640,10 @@ def run(args) -> int:
         log = None
         if args.log:
             log = {k: np.zeros((n_ticks,) + sh) for k, sh in (
-                ("t", ()), ("q", (T.NJ,)), ("qd", (T.NJ,)), ("tau", (T.NJ,)), ("r_base_w", (3,)),
+                ("t", ()), ("q", (nj,)), ("qd", (nj,)), ("tau", (nj,)), ("r_base_w", (3,)),
                 ("quat_base_w", (4,)), ("v_base_w", (3,)), ("omega_base_w", (3,)), ("wrench_r", (6,)),
                 ("wrench_l", (6,)), ("contact", (2,)), ("answered", ()), ("compute_ns", ()))}
-        tau_meas = np.zeros(T.NJ)
+        tau_meas = np.zeros(nj)
         sat = 0
         last_cmd = T.CommandBlock()  # zero damping until the first answer
         last_answer_t = time.perf_counter()
@@ -534,13 +674,13 @@ def run(args) -> int:
                 if k * DT < args.hold_damping:
                     robot.apply_torques(-args.hold_kd * qd_k)
                 elif k * DT - DT < args.hold_damping:
-                    robot.position_motors(q_hold, np.zeros(T.NJ))
+                    robot.position_motors(q_hold, np.zeros(nj))
                 p.stepSimulation(physicsClientId=cid)
                 k += 1
                 summary["hold_ticks"] += 1
-                _, _, r_h, R_h = sens.fill(hs, 0, t + k * DT, base_flags | T.SENSOR_FLAG_HELLO, np.zeros(T.NJ), 0,
+                _, _, r_h, R_h = sens.fill(hs, 0, t + k * DT, base_flags | T.SENSOR_FLAG_HELLO, np.zeros(nj), 0,
                                            summary["misses"])
-                if not args.no_fall_stop and (r_h[2] - ground_z < FALL_BASE_Z
+                if not args.no_fall_stop and (r_h[2] - ground_z < fall_base_z
                                               or math.degrees(math.acos(max(-1.0, min(1.0, R_h[2, 2])))) > FALL_TILT_DEG):
                     summary["error"] = f"robot fell while holding at t = {t + k * DT:.3f} s"
                     return EXIT_FELL
@@ -670,7 +810,7 @@ def run(args) -> int:
             summary["max_tilt_deg"] = max(summary["max_tilt_deg"], tilt)
             zb = float(r_b[2])
             summary["min_base_z"] = zb if summary["min_base_z"] is None else min(summary["min_base_z"], zb)
-            if not args.no_fall_stop and (zb - ground_z < FALL_BASE_Z or tilt > FALL_TILT_DEG):
+            if not args.no_fall_stop and (zb - ground_z < fall_base_z or tilt > FALL_TILT_DEG):
                 summary["exit"], summary["error"] = EXIT_FELL, f"robot fell at t = {t:.3f} s"
                 break
         summary["interrupts"] = link.interrupts

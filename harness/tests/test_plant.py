@@ -1,10 +1,12 @@
 """The plant without IPC: terrain layout, base-link frame conversion, contact wrenches, settle."""
 import math
+import os
 
 import numpy as np
 import pytest
 
 from dcmwalk_harness import plant as P
+from dcmwalk_harness import robot as R
 from dcmwalk_harness.scenarios import load_plan
 from dcmwalk_harness.terrain import build_terrain
 
@@ -271,3 +273,81 @@ def test_joint_friction_torques_slow_a_free_joint(sim):
     robot.set_joint_friction(0.1, 0.05, 0.01)
     tau = robot.joint_friction_torque(np.array([1.0, -1.0, 0.0]))
     assert np.allclose(tau, [-0.1 - 0.05 * math.tanh(100), 0.1 + 0.05 * math.tanh(100), 0.0])
+
+
+# --- Unitree G1 (models/g1.toml, example-robot-data): the plant built from a robot description ---
+
+G1 = os.path.join(R.MODELS, "g1.toml")
+needs_erd = pytest.mark.skipif(R.example_robot_data_share() is None,
+                               reason="example-robot-data not installed (pip install the pinned "
+                                      "harness/requirements.txt): no G1 URDF")
+
+
+def _urdf_masses(path):
+    """{link: mass} of the links with an <inertial> (the URDF's own numbers, not pybullet's)."""
+    import xml.etree.ElementTree as ET
+
+    return {l.get("name"): float(l.find("inertial/mass").get("value"))
+            for l in ET.parse(path).getroot().iter("link") if l.find("inertial") is not None}
+
+
+@needs_erd
+def test_g1_plant_urdf_joint_order_sole_frames_and_mass(sim, tmp_path):
+    """G1's plant URDF keeps only simple collision shapes (the foot spheres) and drops the four
+    inertia-less sensor frames (1 kg each in pybullet); the joints are the model's 29 in URDF
+    order, the total mass the URDF's, the sole frames 35 mm below the ankle roll links."""
+    import xml.etree.ElementTree as ET
+
+    p, cid = sim
+    src = R.urdf_path(G1)
+    dst = P.plant_urdf(src, str(tmp_path), R.package_dirs())
+    assert dst != src and P.plant_urdf(P.DEFAULT_URDF, str(tmp_path)) == P.DEFAULT_URDF
+    root = ET.parse(dst).getroot()
+    kept = [(l.get("name"), c.find("geometry")[0].tag) for l in root.iter("link") for c in l.findall("collision")]
+    spheres = [name for name, tag in kept if tag == "sphere"]
+    assert all(tag != "mesh" for _, tag in kept)
+    assert sorted(spheres) == ["left_ankle_roll_link"] * 4 + ["right_ankle_roll_link"] * 4  # the contacts
+    assert len(kept) == 12  # and the shoulders' four cylinders
+    robot = P.Robot(p, cid, G1)
+    order = [j.get("name") for j in ET.parse(src).getroot().iter("joint") if j.get("type") == "revolute"]
+    assert robot.nj == 29 and robot.names == order
+    assert robot.mass == pytest.approx(sum(_urdf_masses(src).values()), rel=1e-12)
+    assert robot.effort[robot.names.index("left_knee_joint")] == 139.0
+    robot.set_state(np.zeros(29), [0.0, 0.0, 1.0])
+    for (r_s, q_s), ankle in zip(robot.sole_poses(), ("right_ankle_roll_link", "left_ankle_roll_link")):
+        st = p.getLinkState(robot.body, robot.link[ankle], computeForwardKinematics=1, physicsClientId=cid)
+        assert np.allclose(r_s, np.array(st[4]) + [0.0, 0.0, -0.035], atol=1e-12)
+        assert np.allclose(q_s, st[5], atol=1e-12)
+
+
+@needs_erd
+def test_g1_stands_under_the_position_hold(sim):
+    """The plant proved without a controller: from the zero posture, ruckig to G1's crouch under
+    pybullet's position motors, then 3 s of holding it. The contact spheres put the sole frames on
+    the ground, the base stays at the description's height above the soles, the feet carry the
+    weight with the CoP inside the sole rectangle, and the base does not move."""
+    p, cid = sim
+    build_terrain(p, cid, [], 1.0)
+    robot = P.Robot(p, cid, G1)
+    q0 = P.crouch_posture(robot.names, "flat", G1)
+    P.settle_ruckig(p, cid, robot, q0, 0.5)
+    r0 = robot.base_link_pose()[0]
+    for _ in range(3000):
+        robot.position_motors(q0, np.zeros(robot.nj))
+        p.stepSimulation(physicsClientId=cid)
+    q, _ = robot.joint_state()
+    assert np.max(np.abs(q - q0)) < math.radians(0.5)
+    soles = robot.sole_positions()
+    assert max(abs(s[2]) for s in soles) < 1e-3
+    r_b, quat_b, _ = robot.base_link_pose()
+    assert r_b[2] - soles[0][2] == pytest.approx(R.base_height_flat_m(G1), abs=2e-3)
+    assert np.linalg.norm(r_b - r0) < 5e-3
+    assert math.degrees(math.acos(min(1.0, P.quat_to_matrix(quat_b)[2, 2]))) < 1.0
+    x_min, x_max, y_min, y_max = R.sole_rect("r_sole", G1)
+    fz = 0.0
+    for w, c in robot.foot_wrenches():
+        assert c == 1
+        fz += w[2]
+        cop = np.array([-w[4], w[3]]) / w[2]
+        assert x_min < cop[0] < x_max and y_min < cop[1] < y_max, cop
+    assert fz == pytest.approx(robot.mass * 9.81, rel=1e-3)
