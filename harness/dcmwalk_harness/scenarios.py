@@ -153,14 +153,22 @@ def plan_args(walk):
 _CACHE = {}
 
 
-def load_plan(walk, urdf=None):
-    """The resolved plan of `walk` (preset name or TOML file), from `dcmwalk plan --json`."""
-    key = (walk, urdf)
+def load_plan(walk, urdf=None, robot=None):
+    """The resolved plan of `walk` (preset name or TOML file), from `dcmwalk plan --json`;
+    `robot`: a robot description (default HOAP-2's; its `package://` URDF found as
+    robot.package_dirs())."""
+    key = (walk, urdf, robot)
     if key not in _CACHE:
         cmd = [plan_binary(), "plan", *plan_args(walk), "--json"]
         if urdf:
             cmd += ["--urdf", urdf]
-        r = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, timeout=120)
+        env = None
+        if robot:
+            from . import robot as robot_description
+
+            cmd += ["--robot", os.path.abspath(robot)]
+            env = dict(os.environ, DCMWALK_PACKAGE_PATH=os.pathsep.join(robot_description.package_dirs()))
+        r = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, timeout=120, env=env)
         if r.returncode != 0:
             raise ValueError(f"dcmwalk plan {walk}: {r.stderr.strip()}")
         _CACHE[key] = WalkPlan.from_json(walk, json.loads(r.stdout))

@@ -48,10 +48,10 @@ def build_daemon(quiet=False):
 
 
 def urdf_limits(path=URDF):
-    """(names, effort N·m, velocity rad/s) of the revolute joints, URDF order."""
+    """(names, effort N·m, velocity rad/s) of the revolute joints, URDF order (the model's)."""
     names, eff, vel = [], [], []
     for j in ET.parse(path).getroot().iter("joint"):
-        if j.get("type") == "revolute":
+        if j.get("type") in ("revolute", "continuous"):
             lim = j.find("limit")
             names.append(j.get("name"))
             eff.append(float(lim.get("effort")))
@@ -178,24 +178,31 @@ def run_setting(cfg_path, sensors):
     return f"{gains}, {cfg.get('estimator', 'kinematic_inertial')}, {sensors or 'plant-config'} sensors"
 
 
-def crouch_posture_name(legs_deg):
-    """The robot description's crouch posture (models/hoap2.toml) whose hip/knee/ankle pitch
-    (deg) are `legs_deg`: the plant starts in the posture the walk was planned for."""
+def crouch_posture_name(legs_deg, description=None):
+    """The robot description's crouch posture (default models/hoap2.toml) whose hip/knee/ankle
+    pitch (deg) are `legs_deg`: the plant starts in the posture the walk was planned for. A plan
+    without `crouch_legs_deg` (`legs_deg` None: another robot's, planned in its description's
+    `default_gait` posture) starts in that posture."""
     from . import robot
 
-    for name in robot.load()["crouch"]["postures"]:
-        deg = robot.crouch_deg(name)
+    description = description or robot.DEFAULT
+    if legs_deg is None:
+        return robot.load(description)["default_gait"]
+    for name in robot.load(description)["crouch"]["postures"]:
+        deg = robot.crouch_deg(name, description)
         if [deg.get(j, 0.0) for j in ("r_hip_pitch", "r_knee", "r_ankle_pitch")] == list(legs_deg):
             return name
     raise ValueError(f"plan crouch {legs_deg} deg is no posture of the robot description")
 
 
 def run_processes(scenario, out_dir, push=(), config_path=None, duration=None, instance=None,
-                  progress=True, timeout_s=None, plant_args=(), plan=None, telemetry_format="mcap"):
+                  progress=True, timeout_s=None, plant_args=(), plan=None, telemetry_format="mcap",
+                  robot=None):
     """Starts the plant and the daemon, follows the telemetry, waits for both. `scenario`: a
     preset name, a walk file, or the daemon config itself (when it holds the walk). `plant_args`:
-    more plant flags (e.g. ["--mass-scale", "1.1"]). Returns (plant exit, plant summary, daemon
-    exit, daemon summary, paths)."""
+    more plant flags (e.g. ["--mass-scale", "1.1"]). `robot`: a robot description (default
+    HOAP-2's; the daemon config must name the same, `write_config(robot=...)`). Returns (plant
+    exit, plant summary, daemon exit, daemon summary, paths)."""
     sc = plan or load_plan(scenario)
     duration = sc.duration + 1.0 if duration is None else duration
     instance = instance or f"walk-{os.getpid()}-{uuid.uuid4().hex[:8]}"
@@ -208,13 +215,20 @@ def run_processes(scenario, out_dir, push=(), config_path=None, duration=None, i
             os.remove(p)
     env = dict(os.environ)
     env["PYTHONPATH"] = os.path.join(ROOT, "harness") + (os.pathsep + env["PYTHONPATH"] if env.get("PYTHONPATH") else "")
+    if robot is not None:
+        # `package://` URDFs: the daemon searches $DCMWALK_PACKAGE_PATH (docs/robots.md).
+        from . import robot as robot_description
+
+        env["DCMWALK_PACKAGE_PATH"] = os.pathsep.join(robot_description.package_dirs())
     with open(paths["plan"], "w") as f:
         json.dump(sc.raw, f)
     # The plant's initial crouch is the one the walk was planned for (plan JSON "crouch_legs_deg").
-    crouch = crouch_posture_name(sc.raw["crouch_legs_deg"])
+    crouch = crouch_posture_name(sc.raw.get("crouch_legs_deg"), robot)
     plant_cmd = [sys.executable, "-m", "dcmwalk_harness.plant", "--scenario", crouch, "--plan", paths["plan"],
                  "--duration", f"{duration}", "--instance", instance, "--summary", paths["plant_summary"],
                  "--log", paths["plant_log"]]
+    if robot is not None:
+        plant_cmd += ["--robot", robot]
     for p in push:
         plant_cmd += ["--push", p]
     plant_cmd += [str(a) for a in plant_args]
@@ -229,7 +243,7 @@ def run_processes(scenario, out_dir, push=(), config_path=None, duration=None, i
     perr = open(paths["plant_err"], "w")
     derr = open(paths["daemon_err"], "w")
     plant = subprocess.Popen(plant_cmd, cwd=ROOT, env=env, stdout=subprocess.PIPE, stderr=perr, text=True)
-    daemon = subprocess.Popen(daemon_cmd, cwd=ROOT, stdout=subprocess.PIPE, stderr=derr, text=True)
+    daemon = subprocess.Popen(daemon_cmd, cwd=ROOT, env=env, stdout=subprocess.PIPE, stderr=derr, text=True)
     procs = [plant, daemon]
     outs = {}
     import threading
@@ -383,9 +397,10 @@ def estimator_errors(d):
     }
 
 
-def analyze(plan, d, plant_exit, plant_sum, daemon_exit, daemon_sum, plant_log=None):
-    """summary.json figures of one walk against its `scenarios.WalkPlan` (docs/walking.md)."""
-    names, effort, vel_lim = urdf_limits()
+def analyze(plan, d, plant_exit, plant_sum, daemon_exit, daemon_sum, plant_log=None, urdf=URDF):
+    """summary.json figures of one walk against its `scenarios.WalkPlan` (docs/walking.md);
+    `urdf`: the robot's (joint names and limits)."""
+    names, effort, vel_lim = urdf_limits(urdf)
     sole_l, sole_r = vec(d, "sole_l"), vec(d, "sole_r")
     planned = plan.planned_footsteps(sole_l[0], sole_r[0])
     boxes = plan.boxes_shifted(sole_l[0], sole_r[0])
@@ -472,31 +487,74 @@ def analyze(plan, d, plant_exit, plant_sum, daemon_exit, daemon_sum, plant_log=N
     return s
 
 
+def robot_setup(robot, scenario):
+    """For a robot description other than HOAP-2's: (its walk, its daemon config tables). The
+    walk: `scenario` unless it is a preset and harness/gaits/<robot name>_<preset>.toml exists
+    (G1's flat walk: harness/gaits/g1_flat.toml, scaled to its size; docs/robots.md). The config:
+    `[model] robot` and `[control.gains]` = the description's `[gains]` (dcmwalkd takes its gains
+    from the config; the description holds each robot's tuned set)."""
+    from . import robot as robot_description
+
+    desc = robot_description.load(robot)
+    gait = os.path.join(ROOT, "harness", "gaits", f"{desc['name']}_{scenario}.toml")
+    walk_name = gait if scenario in ("flat", "stairs", "stand") and os.path.exists(gait) else scenario
+    return walk_name, {"model": {"robot": os.path.abspath(robot)}, "control": {"gains": dict(desc["gains"])}}
+
+
+def robot_description_name(robot):
+    """The description's `name` (hoap2 when None)."""
+    from . import robot as robot_description
+
+    return robot_description.load(robot or robot_description.DEFAULT)["name"]
+
+
+def _is_default_robot(robot):
+    from . import robot as robot_description
+
+    return robot is None or os.path.abspath(robot) == os.path.abspath(robot_description.DEFAULT)
+
+
 def walk(scenario, out_dir, push=(), config=None, gains=None, control=None, duration=None,
          plots=True, progress=True, build=True, plant_args=(), timeout_s=None, extra_config=None,
-         sensors=SENSORS_DEFAULT, telemetry_format="mcap"):
+         sensors=SENSORS_DEFAULT, telemetry_format="mcap", robot=None):
     """One walk end to end; writes walk.mcap (or telemetry.csv), summary.json and the PNGs into
     out_dir, all figures from that file (`summary["telemetry_file"]` names it). `scenario`: a
     preset (flat, stairs) or a TOML file with a `[walk]` table; `plant_args`: more plant flags;
     `timeout_s`: TimeoutError after this wall time; `extra_config`: more daemon config tables
     ({"table": {...}}, merged over `config`); `sensors`: the plant's sensor mode ("realistic" /
-    "ideal"; None: the plant config's)."""
+    "ideal"; None: the plant config's); `robot`: a robot description (default HOAP-2's;
+    another robot: `robot_setup`)."""
     os.makedirs(out_dir, exist_ok=True)
     if build:
         build_daemon(quiet=not progress)
+    urdf = URDF
+    if not _is_default_robot(robot):
+        from . import robot as robot_description
+
+        scenario, tables = robot_setup(robot, scenario)
+        for k, v in (extra_config or {}).items():  # the caller's tables over the robot's
+            if isinstance(v, dict) and isinstance(tables.get(k), dict):
+                tables[k] = {**tables[k], **v}
+            else:
+                tables[k] = v
+        extra_config = tables
+        urdf = robot_description.urdf_path(robot)
+    else:
+        robot = None
     cfg_path = write_config(out_dir, config, gains, control, extra_config)
     source = walk_source(scenario, cfg_path)
-    plan = load_plan(source)
+    plan = load_plan(source, robot=robot)
     plant_args = (["--sensors", sensors] if sensors else []) + list(plant_args)
     pe, ps, de, ds, paths = run_processes(source, out_dir, push, cfg_path, duration, progress=progress,
                                           timeout_s=timeout_s, plant_args=plant_args, plan=plan,
-                                          telemetry_format=telemetry_format)
+                                          telemetry_format=telemetry_format, robot=robot)
     if not os.path.exists(paths["telemetry"]) or os.path.getsize(paths["telemetry"]) == 0:
         raise RuntimeError(f"no telemetry (plant exit {pe}, daemon exit {de}); see {paths['plant_err']}, "
                            f"{paths['daemon_err']}")
     d = load_telemetry(paths["telemetry"])
     log = dict(np.load(paths["plant_log"])) if os.path.exists(paths["plant_log"]) else None
-    s = analyze(plan, d, pe, ps, de, ds, log)
+    s = analyze(plan, d, pe, ps, de, ds, log, urdf)
+    s["robot"] = robot_description_name(robot)
     s["setting"] = run_setting(cfg_path, sensors)
     s["push"] = list(push)
     s["plant_args"] = [str(a) for a in plant_args]
@@ -531,6 +589,8 @@ def build_parser():
                     help=f"plant sensors (default {SENSORS_DEFAULT}; realistic: harness/plant.toml)")
     ap.add_argument("--telemetry-format", choices=sorted(TELEMETRY_FILE), default="mcap",
                     help="walk.mcap (default, Foxglove; docs/telemetry.md) or telemetry.csv")
+    ap.add_argument("--robot", help="robot description (default models/hoap2.toml; models/g1.toml: "
+                                    "Unitree G1, its flat walk harness/gaits/g1_flat.toml; docs/robots.md)")
     return ap
 
 
@@ -544,9 +604,11 @@ KEYS = ("fell", "steps_planned", "steps_completed", "final_dcm_error_m", "max_to
 def main(argv=None):
     a = build_parser().parse_args(argv)
     name = os.path.splitext(os.path.basename(a.walk))[0] if a.walk else a.scenario
+    if not a.walk and not _is_default_robot(a.robot):
+        name = f"{robot_description_name(a.robot)}_{name}"
     out = a.out or os.path.join(ROOT, "out", name)
     s = walk(a.walk or a.scenario, out, a.push, a.config, a.gains, None, a.duration, plots=not a.no_plots,
-             build=not a.no_build, sensors=a.sensors, telemetry_format=a.telemetry_format)
+             build=not a.no_build, sensors=a.sensors, telemetry_format=a.telemetry_format, robot=a.robot)
     for k in KEYS:
         v = s.get(k)
         print(f"  {k:28s} {v:.4g}" if isinstance(v, float) else f"  {k:28s} {v}")

@@ -13,10 +13,13 @@ from concurrent.futures import ThreadPoolExecutor
 import pytest
 
 from dcmwalk_harness import walk as W
+from dcmwalk_harness.robot import OTHER_ROBOTS
 from dcmwalk_harness.scenarios import load_plan
 
 GAITS_DIR = os.path.join(W.ROOT, "harness", "gaits")
-GAITS = sorted(os.path.splitext(os.path.basename(p))[0] for p in glob.glob(os.path.join(GAITS_DIR, "*.toml")))
+# HOAP-2's gaits: every file but another robot's (`<robot>_*.toml`, e.g. g1_flat.toml: test_walk.py).
+GAITS = sorted(n for n in (os.path.splitext(os.path.basename(p))[0] for p in glob.glob(os.path.join(GAITS_DIR, "*.toml")))
+               if not n.startswith(tuple(f"{r}_" for r in OTHER_ROBOTS)))
 TOUCHDOWN_MAX_M = 0.010
 
 
