@@ -19,6 +19,7 @@ import os
 import numpy as np
 import pytest
 
+from dcmwalk_harness import robot as robot_description
 from dcmwalk_harness import walk as W
 from dcmwalk_harness.scenarios import load_plan
 
@@ -170,3 +171,30 @@ def test_stairs_estimate_holds_heading_and_height(walks):
     assert s["estimator_active"] is True, s
     assert s["est_max_orientation_error_deg"] < 0.6, s
     assert s["est_max_base_position_error_m"] < 0.005, s
+
+
+# --- Unitree G1 (models/g1.toml, example-robot-data): stands, then walks its flat gait ---------
+
+G1 = os.path.join(W.ROOT, "models", "g1.toml")
+needs_g1 = pytest.mark.skipif(robot_description.example_robot_data_share() is None,
+                              reason="example-robot-data not installed (pip install the pinned "
+                                     "harness/requirements.txt): no G1 URDF, G1 not walked")
+G1_STAND_S = 10.0
+
+
+@pytest.fixture(scope="session")
+def g1_walks(daemon, tmp_path_factory):
+    """G1's runs, each once (lazily): `stand` (the controller holds the crouch G1_STAND_S s) and
+    `flat` (harness/gaits/g1_flat.toml, with the figures), the defaults otherwise (the robust
+    preset with the description's gains, the estimator, realistic sensors)."""
+    cache = {}
+
+    def get(name):
+        if name not in cache:
+            out = tmp_path_factory.mktemp(f"g1_{name}")
+            kw = {"duration": G1_STAND_S} if name == "stand" else {}
+            s = W.walk(name, str(out), plots=name == "flat", progress=False, build=False, robot=G1, **kw)
+            cache[name] = (s, W.load_telemetry(os.path.join(out, s["telemetry_file"])), str(out))
+        return cache[name]
+
+    return get
