@@ -35,7 +35,7 @@ G_W = np.array([0.0, 0.0, -9.81])
 EXIT_OK, EXIT_USAGE, EXIT_PEER, EXIT_HANDSHAKE, EXIT_FELL, EXIT_SIGNAL = 0, 2, 3, 4, 5, 130
 FALL_BASE_Z = 0.12  # m: HOAP-2's base-link origin this close to the sole level = fallen
 HOAP2_BASE_HEIGHT_M = 0.2102  # m: models/hoap2.toml base_height_flat_m (other robots: scaled)
-NJ_MAX = getattr(T, "NJ_MAX", T.NJ)  # joints an IPC block carries
+NJ_MAX = T.NJ_MAX  # joints an IPC block carries
 FALL_TILT_DEG = 60.0
 
 
@@ -520,11 +520,10 @@ class Sensing:
                                 "quat": quat_b, "wrench_r": wr, "wrench_l": wl})
         self.q_meas, self.qd_meas = m["q"], m["qd"]
         self.wrench_true = (wr, wl)
-        n = r.nj  # the block's joints past n stay zero
-        s.seq, s.t_sim, s.flags, s.n_joints = seq, t, flags, n
-        s.q.v[:n] = m["q"].tolist()
-        s.qd.v[:n] = m["qd"].tolist()
-        s.tau_meas.v[:n] = list(tau_meas)
+        s.seq, s.t_sim, s.flags, s.n_joints = seq, t, flags, len(q)
+        T.set_joints(s.q, m["q"])
+        T.set_joints(s.qd, m["qd"])
+        T.set_joints(s.tau_meas, tau_meas)
         s.imu_quat_w.xyzw[:] = m["quat"].tolist()
         s.imu_omega_imu.v[:] = m["gyro"].tolist()
         s.imu_acc_imu.v[:] = m["acc"].tolist()
@@ -546,16 +545,16 @@ class Sensing:
 
 def command_torques(c, q, qd):
     """Joint torques of a CommandBlock evaluated on the state (q, qd) the plant sent (its first
-    len(q) joints)."""
+    len(q) joint values)."""
     n = len(q)
-    tau = np.array(c.tau.v[:n])
+    tau = np.array(T.joints(c.tau, n))
     if c.mode == T.MODE_TORQUE:
         return tau
-    kd = np.array(c.kd.v[:n])
+    kd = np.array(T.joints(c.kd, n))
     if c.mode == T.MODE_DAMPING:
         return -kd * qd
     if c.mode == T.MODE_HOLD:
-        return tau + np.array(c.kp.v[:n]) * (np.array(c.q_ref.v[:n]) - q) - kd * qd
+        return tau + np.array(T.joints(c.kp, n)) * (np.array(T.joints(c.q_ref, n)) - q) - kd * qd
     return np.zeros(n)
 
 
