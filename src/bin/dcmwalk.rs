@@ -8,10 +8,12 @@ use clap::{Parser, Subcommand};
 use dcmwalk::control::dcm;
 use dcmwalk::dispatch_joint_count;
 use dcmwalk::model::{urdf_file_joint_count, Model, ModelError, HOAP2_NJ, HOAP2_NV};
-use dcmwalk::plan::walk_config::{leg_extension, resolve_nominal};
-use dcmwalk::plan::{Preset, WalkConfig};
+use dcmwalk::plan::walk_config::{
+    leg_extension, resolve_nominal, resolve_nominal_for, ResolvedWalk,
+};
+use dcmwalk::plan::{Plan, Preset, WalkConfig};
 use dcmwalk::rbd::{posture, Data, G_W};
-use dcmwalk::robot::RobotError;
+use dcmwalk::robot::{RobotDescription, RobotError};
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -63,6 +65,10 @@ enum Command {
         /// URDF (the leg reach and the stance come from its kinematics).
         #[arg(long, default_value = "models/hoap2.urdf")]
         urdf: PathBuf,
+        /// Robot description instead of the URDF (any supported joint count; the walk resolved
+        /// in its `default_gait` crouch posture; `package://` found as `dcmwalk robot` does).
+        #[arg(long, conflicts_with = "urdf")]
+        robot: Option<PathBuf>,
         /// Print JSON (footsteps, timing, terrain); default: a table.
         #[arg(long)]
         json: bool,
@@ -100,10 +106,39 @@ fn walk_of_file(path: &PathBuf) -> Result<WalkConfig, String> {
     }
 }
 
+/// The walk resolved for the robot of description `path` (dispatched on its joint count).
+fn resolve_for_description(
+    path: &PathBuf,
+    walk: &WalkConfig,
+) -> Result<(ResolvedWalk, Option<Plan>), String> {
+    fn resolve<const NJ: usize, const NV: usize>(
+        path: &std::path::Path,
+        walk: &WalkConfig,
+    ) -> Result<(ResolvedWalk, Option<Plan>), String> {
+        let at = |e: String| format!("{}: {e}", path.display());
+        let desc = RobotDescription::load(path).map_err(|e| at(e.to_string()))?;
+        let dir = path.parent().unwrap_or(std::path::Path::new("."));
+        let env = std::env::var_os("DCMWALK_PACKAGE_PATH").unwrap_or_default();
+        let dirs: Vec<PathBuf> = std::env::split_paths(&env)
+            .filter(|p| !p.as_os_str().is_empty())
+            .collect();
+        let model = desc
+            .load_model::<NJ>(dir, &dirs)
+            .map_err(|e| at(e.to_string()))?;
+        resolve_nominal_for::<NJ, NV>(&model, walk, Some(&desc)).map_err(|e| e.to_string())
+    }
+    let n = RobotDescription::load(path)
+        .map_err(|e| format!("{}: {e}", path.display()))?
+        .joint_count;
+    dispatch_joint_count!(in [20 26] [25 31] [29 35] [32 38]; n, resolve(path, walk))
+        .map_err(|e| format!("{}: {e}", path.display()))?
+}
+
 fn plan_cmd(
     scenario: Option<PlanScenario>,
     config: Option<&PathBuf>,
     urdf: &PathBuf,
+    robot: Option<&PathBuf>,
     json: bool,
 ) -> Result<String, String> {
     let walk = match (config, scenario) {
@@ -115,10 +150,14 @@ fn plan_cmd(
             PlanScenario::Stand => Preset::Stand,
         }),
     };
-    let model =
-        Model::<HOAP2_NJ>::from_urdf_file(urdf).map_err(|e| format!("{}: {e}", urdf.display()))?;
-    let (resolved, plan) =
-        resolve_nominal::<HOAP2_NJ, HOAP2_NV>(&model, &walk).map_err(|e| e.to_string())?;
+    let (resolved, plan) = match robot {
+        Some(r) => resolve_for_description(r, &walk)?,
+        None => {
+            let model = Model::<HOAP2_NJ>::from_urdf_file(urdf)
+                .map_err(|e| format!("{}: {e}", urdf.display()))?;
+            resolve_nominal::<HOAP2_NJ, HOAP2_NV>(&model, &walk).map_err(|e| e.to_string())?
+        }
+    };
     if json {
         return Ok(resolved.to_json(plan.as_ref()).to_string());
     }
@@ -228,7 +267,8 @@ fn main() -> ExitCode {
             config,
             urdf,
             json,
-        } => match plan_cmd(scenario, config.as_ref(), &urdf, json) {
+            robot,
+        } => match plan_cmd(scenario, config.as_ref(), &urdf, robot.as_ref(), json) {
             Ok(j) => {
                 println!("{}", j.trim_end());
                 ExitCode::SUCCESS

@@ -1433,14 +1433,44 @@ fn resolve_in_crouch<const NJ: usize, const NV: usize>(
     walk: &WalkConfig,
     legs_deg: [f64; 3],
 ) -> Result<(ResolvedWalk, Option<Plan>), WalkError> {
-    let mut data = Data::<NJ, NV>::new(model);
     let mut crouch = crate::rbd::posture::paper_crouch(model)?;
     for side in ["r", "l"] {
         for (joint, deg) in ["hip_pitch", "knee", "ankle_pitch"].iter().zip(legs_deg) {
             crouch[model.joint_index(&format!("{side}_{joint}"))?] = deg.to_radians();
         }
     }
-    let state0 = crate::rbd::posture::standing_on_soles(model, &mut data, &crouch)?;
+    let (mut resolved, plan) = resolve_in_posture::<NJ, NV>(model, walk, &crouch)?;
+    resolved.crouch_legs_deg = Some(legs_deg);
+    Ok((resolved, plan))
+}
+
+/// [`resolve_nominal`] for a model with HOAP-2's leg joints (the paper's crouch angles set by
+/// name); any other robot (`robot`: its description) in the description's `default_gait`
+/// crouch posture ([`resolve_in_posture`]).
+pub fn resolve_nominal_for<const NJ: usize, const NV: usize>(
+    model: &Model<NJ>,
+    walk: &WalkConfig,
+    robot: Option<&crate::robot::RobotDescription>,
+) -> Result<(ResolvedWalk, Option<Plan>), WalkError> {
+    match robot {
+        Some(r) if crate::rbd::posture::paper_crouch(model).is_err() => {
+            let crouch = crate::rbd::posture::crouch(model, r, &r.default_gait)?;
+            resolve_in_posture::<NJ, NV>(model, walk, &crouch)
+        }
+        _ => resolve_nominal::<NJ, NV>(model, walk),
+    }
+}
+
+/// Resolves `walk` for `model` standing with its soles on z = 0 at the joint angles `crouch`
+/// (any robot: its description's crouch posture, `rbd::posture::crouch`; HOAP-2's
+/// [`resolve_nominal`] picks it among the paper's). `crouch_legs_deg` stays `None`.
+pub fn resolve_in_posture<const NJ: usize, const NV: usize>(
+    model: &Model<NJ>,
+    walk: &WalkConfig,
+    crouch: &nalgebra::SVector<f64, NJ>,
+) -> Result<(ResolvedWalk, Option<Plan>), WalkError> {
+    let mut data = Data::<NJ, NV>::new(model);
+    let state0 = crate::rbd::posture::standing_on_soles(model, &mut data, crouch)?;
     kinematics(model, &mut data, &state0);
     crate::rbd::com(model, &mut data);
     let (r_sole, l_sole) = (model.frame_id("r_sole")?, model.frame_id("l_sole")?);
@@ -1450,8 +1480,7 @@ fn resolve_in_crouch<const NJ: usize, const NV: usize>(
     let initial = InitialFeet::new(p_l, p_r);
     let z_bar = r_com0_w.z - 0.5 * (p_l.z + p_r.z);
     let reach = LegReach::from_model::<NJ, NV>(model, &state0)?;
-    let mut resolved = walk.resolve(&initial, z_bar, &reach)?;
-    resolved.crouch_legs_deg = Some(legs_deg);
+    let resolved = walk.resolve(&initial, z_bar, &reach)?;
     let plan = resolved.plan(&r_com0_w)?;
     Ok((resolved, plan))
 }

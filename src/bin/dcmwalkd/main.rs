@@ -357,8 +357,11 @@ fn run<const NJ: usize, const NV: usize>(cli: &Cli, cfg: Config, robot: &Robot) 
         Err(e) => return fail(e, EXIT_SETUP),
     };
     // The walk checked at load, for the nominal stance (the controller re-resolves it against
-    // the measured one at the hand-over).
-    if let Err(e) = dcmwalk::plan::walk_config::resolve_nominal::<NJ, NV>(&model, &cfg.walk()) {
+    // the measured one at the hand-over); another robot's in its description's crouch.
+    let desc = robot.description.as_ref().map(|(d, _)| d);
+    if let Err(e) =
+        dcmwalk::plan::walk_config::resolve_nominal_for::<NJ, NV>(&model, &cfg.walk(), desc)
+    {
         return fail(format!("config: {e}"), EXIT_CONFIG);
     }
     let lower = model.lower;
