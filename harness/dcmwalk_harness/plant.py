@@ -467,9 +467,12 @@ def settle_ruckig(p, cid, robot, q_goal, settle_s):
     inp.target_position = list(q_goal)
     inp.target_velocity = [0.0] * n
     inp.target_acceleration = [0.0] * n
-    inp.max_velocity = [1.0] * n
-    inp.max_acceleration = [4.0] * n
-    inp.max_jerk = [40.0] * n
+    # HOAP-2's limits, slower for a larger robot by the time scale of dynamic similarity,
+    # sqrt(size ratio) (G1: x 0.55; at HOAP-2's 1 rad/s it tips over its heels crouching).
+    ts = math.sqrt(HOAP2_BASE_HEIGHT_M / robot.base_height_flat_m)
+    inp.max_velocity = [1.0 * ts] * n
+    inp.max_acceleration = [4.0 * ts * ts] * n
+    inp.max_jerk = [40.0 * ts * ts * ts] * n
     k = 0
     while True:
         res = otg.update(inp, out)
