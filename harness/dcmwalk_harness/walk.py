@@ -574,8 +574,8 @@ def walk(scenario, out_dir, push=(), config=None, gains=None, control=None, dura
 def build_parser():
     ap = argparse.ArgumentParser(prog="harness/walk", description=__doc__,
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("scenario", nargs="?", default="flat", choices=("flat", "stairs"),
-                    help="the paper's preset walks (ignored with --walk)")
+    ap.add_argument("scenario", nargs="?", default="flat", choices=("flat", "stairs", "stand"),
+                    help="the paper's preset walks, or standing (with --duration; ignored with --walk)")
     ap.add_argument("--walk", help="TOML file with a [walk] table (harness/gaits/*.toml)")
     ap.add_argument("--push", action="append", default=[],
                     help="plant push fx,fy,fz@px,py,pz:start:duration (world N, base-frame m, s); repeatable")

@@ -198,3 +198,45 @@ def g1_walks(daemon, tmp_path_factory):
         return cache[name]
 
     return get
+
+
+@needs_g1
+@pytest.mark.parametrize("name", ["stand", "flat"])
+def test_g1_runs_without_a_fall_or_a_fault(g1_walks, name):
+    """G1 (29 joints, IPC blocks of 32) in lockstep pybullet on the estimator and the realistic
+    sensors: 10 s standing under the controller, then (a second run) its flat gait to the end."""
+    s, d, _ = g1_walks(name)
+    assert s["robot"] == "g1" and s["setting"].endswith("kinematic_inertial, realistic sensors"), s
+    assert not s["fell"], s
+    assert s["plant_exit"] == 0 and s["daemon_exit"] == 0, s
+    assert s["first_fault"] is None and np.all(d["status"] == 0), s
+    assert s["allocations_in_ticks"] == 0 and s["torque_saturated_ticks"] == 0, s
+    assert s["max_torque_ratio"] < 1.0 and s["max_joint_velocity_ratio"] < 1.0, s
+    assert s["estimator_active"] is True and s["est_max_tilt_error_deg"] < 0.5, s
+    assert s["est_base_velocity_rms_error_mps"] < 0.01, s
+    if name == "stand":
+        assert s["ticks"] == round(G1_STAND_S / W.DT) and s["steps_planned"] == 0, s
+        assert s["max_base_tilt_deg"] < 0.5 and s["max_dcm_tracking_error_m"] < 0.005, s
+
+
+@needs_g1
+def test_g1_walks_its_flat_gait_to_the_planned_footsteps(g1_walks):
+    """The gait (harness/gaits/g1_flat.toml: 6 footsteps of 0.15 m, 0.8 s, then the feet together,
+    0.90 m) as `dcmwalk plan --robot models/g1.toml` resolves it: every touch-down on its planned
+    footstep, the DCM at rest on the final target, the base upright, the figures and summary.json
+    of a HOAP-2 walk written."""
+    s, d, out = g1_walks("flat")
+    plan = load_plan(os.path.join(W.ROOT, "harness", "gaits", "g1_flat.toml"), robot=G1)
+    assert s["plan_finished"] and s["steps_planned"] == plan.n_footsteps == 7 == s["steps_completed"], s
+    steps = plan.planned_footsteps()
+    mid0 = 0.5 * (np.asarray(plan.raw["initial"][0]["r_sole_w"]) + np.asarray(plan.raw["initial"][1]["r_sole_w"]))
+    assert np.isclose(steps[-1][2][0] - mid0[0], 0.90) and np.isclose(steps[0][2][0] - mid0[0], 0.15)
+    for td in s["touchdowns"]:
+        assert td["side"] == td["planned_side"] and td["error_50ms_m"] < 0.005, td
+    assert s["final_dcm_error_m"] < 0.005 and s["max_dcm_tracking_error_m"] < 0.03, s
+    assert s["max_base_tilt_deg"] < 2.0, s
+    # The base travelled the plan's 0.90 m (it is not standing in place).
+    travel = d["sole_l_x"][-1] - d["sole_l_x"][0]
+    assert abs(travel - 0.90) < 0.01, travel
+    written = set(os.listdir(out))
+    assert {"summary.json", "walk.mcap", "overview.png", "timeseries.png", "wrenches.png", "ground.png"} <= written
