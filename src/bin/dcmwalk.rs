@@ -5,8 +5,9 @@
 //! description resolved, with the facts derived from it.
 //! `dcmwalk plan [flat|stairs|stand] [--config FILE] [--json]` prints a resolved walk.
 use clap::{Parser, Subcommand};
-use dcmwalk::control::dcm;
+use dcmwalk::contact::SoleRect;
 use dcmwalk::dispatch_joint_count;
+use dcmwalk::lipm;
 use dcmwalk::model::{urdf_file_joint_count, Model, ModelError, HOAP2_NJ, HOAP2_NV};
 use dcmwalk::plan::walk_config::{
     leg_extension, resolve_nominal, resolve_nominal_for, ResolvedWalk,
@@ -65,10 +66,11 @@ enum Command {
         /// URDF (the leg reach and the stance come from its kinematics).
         #[arg(long, default_value = "models/hoap2.urdf")]
         urdf: PathBuf,
-        /// Robot description instead of the URDF (any supported joint count; the walk resolved
-        /// in its `default_gait` crouch posture; `package://` found as `dcmwalk robot` does).
-        #[arg(long, conflicts_with = "urdf")]
-        robot: Option<PathBuf>,
+        /// Robot description: the feet's sole rectangle (the footstep rules, the terrain); a
+        /// robot other than HOAP-2 (another joint count) is loaded from it entirely (its URDF,
+        /// `package://` in $DCMWALK_PACKAGE_PATH; the walk resolved in its `default_gait` crouch).
+        #[arg(long, default_value = "models/hoap2.toml")]
+        robot: PathBuf,
         /// Print JSON (footsteps, timing, terrain); default: a table.
         #[arg(long)]
         json: bool,
@@ -110,10 +112,12 @@ fn walk_of_file(path: &PathBuf) -> Result<WalkConfig, String> {
 fn resolve_for_description(
     path: &PathBuf,
     walk: &WalkConfig,
+    sole: &SoleRect,
 ) -> Result<(ResolvedWalk, Option<Plan>), String> {
     fn resolve<const NJ: usize, const NV: usize>(
         path: &std::path::Path,
         walk: &WalkConfig,
+        sole: &SoleRect,
     ) -> Result<(ResolvedWalk, Option<Plan>), String> {
         let at = |e: String| format!("{}: {e}", path.display());
         let desc = RobotDescription::load(path).map_err(|e| at(e.to_string()))?;
@@ -125,22 +129,26 @@ fn resolve_for_description(
         let model = desc
             .load_model::<NJ>(dir, &dirs)
             .map_err(|e| at(e.to_string()))?;
-        resolve_nominal_for::<NJ, NV>(&model, walk, Some(&desc)).map_err(|e| e.to_string())
+        resolve_nominal_for::<NJ, NV>(&model, walk, sole, Some(&desc)).map_err(|e| e.to_string())
     }
     let n = RobotDescription::load(path)
         .map_err(|e| format!("{}: {e}", path.display()))?
         .joint_count;
-    dispatch_joint_count!(in [20 26] [25 31] [29 35] [32 38]; n, resolve(path, walk))
+    dispatch_joint_count!(in [20 26] [25 31] [29 35] [32 38]; n, resolve(path, walk, sole))
         .map_err(|e| format!("{}: {e}", path.display()))?
 }
 
-fn plan_cmd(
+/// `dcmwalk plan`'s arguments.
+struct PlanArgs {
     scenario: Option<PlanScenario>,
-    config: Option<&PathBuf>,
-    urdf: &PathBuf,
-    robot: Option<&PathBuf>,
+    config: Option<PathBuf>,
+    urdf: PathBuf,
+    robot: PathBuf,
     json: bool,
-) -> Result<String, String> {
+}
+
+fn plan_cmd(a: &PlanArgs) -> Result<String, String> {
+    let (scenario, config, urdf, json) = (a.scenario, a.config.as_ref(), &a.urdf, a.json);
     let walk = match (config, scenario) {
         (Some(_), Some(_)) => return Err("give a scenario or --config, not both".into()),
         (Some(c), None) => walk_of_file(c)?,
@@ -150,13 +158,18 @@ fn plan_cmd(
             PlanScenario::Stand => Preset::Stand,
         }),
     };
-    let (resolved, plan) = match robot {
-        Some(r) => resolve_for_description(r, &walk)?,
-        None => {
-            let model = Model::<HOAP2_NJ>::from_urdf_file(urdf)
-                .map_err(|e| format!("{}: {e}", urdf.display()))?;
-            resolve_nominal::<HOAP2_NJ, HOAP2_NV>(&model, &walk).map_err(|e| e.to_string())?
-        }
+    let desc =
+        RobotDescription::load(&a.robot).map_err(|e| format!("{}: {e}", a.robot.display()))?;
+    let feet = desc
+        .foot_contact()
+        .map_err(|e| format!("{}: {e}", a.robot.display()))?;
+    let (resolved, plan) = if desc.joint_count == HOAP2_NJ {
+        let model = Model::<HOAP2_NJ>::from_urdf_file(urdf)
+            .map_err(|e| format!("{}: {e}", urdf.display()))?;
+        resolve_nominal::<HOAP2_NJ, HOAP2_NV>(&model, &walk, &feet.sole)
+            .map_err(|e| e.to_string())?
+    } else {
+        resolve_for_description(&a.robot, &walk, &feet.sole)?
     };
     if json {
         return Ok(resolved.to_json(plan.as_ref()).to_string());
@@ -245,7 +258,7 @@ fn report<const NJ: usize, const NV: usize>(urdf: &PathBuf) -> Result<(), RobotE
     let crouch = posture::paper_crouch(&model)?;
     let z_bar = posture::com_height_above_soles(&model, &mut data, &crouch)?;
     println!("CoM height above the soles, paper's crouch (-30/+60/-30 deg, shoulder +100, elbow -30): {z_bar:.5} m");
-    let omega_x = dcm::omega_x(-G_W.z, z_bar);
+    let omega_x = lipm::omega_x(-G_W.z, z_bar);
     println!("z_bar = {z_bar:.5} m, omega_X = sqrt(g / z_bar) = {omega_x:.4} rad/s");
     Ok(())
 }
@@ -266,9 +279,15 @@ fn main() -> ExitCode {
             scenario,
             config,
             urdf,
-            json,
             robot,
-        } => match plan_cmd(scenario, config.as_ref(), &urdf, robot.as_ref(), json) {
+            json,
+        } => match plan_cmd(&PlanArgs {
+            scenario,
+            config,
+            urdf,
+            robot,
+            json,
+        }) {
             Ok(j) => {
                 println!("{}", j.trim_end());
                 ExitCode::SUCCESS
@@ -305,8 +324,8 @@ fn main() -> ExitCode {
 
 /// `dcmwalk robot`: the description and the facts derived from it.
 mod robot_cmd {
-    use dcmwalk::control::dcm;
     use dcmwalk::dispatch_joint_count;
+    use dcmwalk::lipm;
     use dcmwalk::rbd::{posture, Data, G_W};
     use dcmwalk::robot::{RobotDescription, RobotError};
     use serde_json::{json, Value};
@@ -367,7 +386,7 @@ mod robot_cmd {
                     "theta_rad": theta.iter().copied().collect::<Vec<f64>>(),
                     "base_height_above_soles_m": s.r_base_w.z,
                     "z_bar_m": z_bar,
-                    "omega_x": dcm::omega_x(g, z_bar),
+                    "omega_x": lipm::omega_x(g, z_bar),
                 }),
             );
         }

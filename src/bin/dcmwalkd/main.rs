@@ -351,17 +351,27 @@ impl Robot {
 }
 
 /// Setup and the loop for an `NJ`-joint robot (`NV = NJ + 6`), chosen once at start.
-fn run<const NJ: usize, const NV: usize>(cli: &Cli, cfg: Config, robot: &Robot) -> ExitCode {
+fn run<const NJ: usize, const NV: usize>(cli: &Cli, mut cfg: Config, robot: &Robot) -> ExitCode {
     let model = match robot.model::<NJ>() {
         Ok(m) => m,
         Err(e) => return fail(e, EXIT_SETUP),
     };
+    // The feet's sole and μ of the robot's description (HOAP-2's by default).
+    if let Some((desc, _)) = &robot.description {
+        match desc.foot_contact() {
+            Ok(feet) => cfg.control = cfg.control.with_feet(&feet),
+            Err(e) => return fail(format!("{}: {e}", robot.source.display()), EXIT_SETUP),
+        }
+    }
     // The walk checked at load, for the nominal stance (the controller re-resolves it against
     // the measured one at the hand-over); another robot's in its description's crouch.
     let desc = robot.description.as_ref().map(|(d, _)| d);
-    if let Err(e) =
-        dcmwalk::plan::walk_config::resolve_nominal_for::<NJ, NV>(&model, &cfg.walk(), desc)
-    {
+    if let Err(e) = dcmwalk::plan::walk_config::resolve_nominal_for::<NJ, NV>(
+        &model,
+        &cfg.walk(),
+        &cfg.control.sole,
+        desc,
+    ) {
         return fail(format!("config: {e}"), EXIT_CONFIG);
     }
     let lower = model.lower;
