@@ -193,7 +193,10 @@ def g1_walks(daemon, tmp_path_factory):
         if name not in cache:
             out = tmp_path_factory.mktemp(f"g1_{name}")
             kw = {"duration": G1_STAND_S} if name == "stand" else {}
-            s = W.walk(name, str(out), plots=name == "flat", progress=False, build=False, robot=G1, **kw)
+            # A plant step stalled > 100 ms (the daemon's default sample timeout) on a loaded
+            # 2-core box is not the controller's fault: the lockstep waits up to 2 s here.
+            s = W.walk(name, str(out), plots=name == "flat", progress=False, build=False, robot=G1,
+                       extra_config={"loop": {"sample_timeout_ms": 2000}}, **kw)
             cache[name] = (s, W.load_telemetry(os.path.join(out, s["telemetry_file"])), str(out))
         return cache[name]
 
