@@ -115,6 +115,34 @@ def test_model_command_names_the_supported_counts(dcmwalk_cli):
     assert "44 revolute joints" in r.stderr and "[6, 20, 25, 29, 32]" in r.stderr, r.stderr
 
 
+def test_plan_command_resolves_another_robots_walk_in_its_crouch(dcmwalk_cli):
+    """`dcmwalk plan --robot` loads G1 from its description: the walk's stance is G1's in its
+    crouch (the soles 0.237 m apart, as Pinocchio places them), the plan's sole is G1's
+    `[[contacts]]` rectangle; Bolt (6 joints: no controller) is refused naming the counts."""
+    env = dict(os.environ, DCMWALK_PACKAGE_PATH=robot.example_robot_data_share())
+    g1 = robot.description_path("g1")
+    r = subprocess.run([dcmwalk_cli, "plan", "--robot", g1, "--json"], capture_output=True, text=True,
+                       timeout=120, env=env)
+    assert r.returncode == 0, r.stderr
+    plan = json.loads(r.stdout)
+    x_min, x_max, y_min, y_max = robot.sole_rect("r_sole", g1)
+    assert plan["sole"] == {"x_min": x_min, "x_max": x_max, "half_width": y_max} and y_min == -y_max
+    assert plan["crouch_legs_deg"] is None and len(plan["footsteps"]) == 8
+    d, model = pin_model("g1")
+    data = model.createData()
+    names = urdf_joint_names(robot.urdf_path(g1))
+    q = pin.neutral(model)
+    for n, th in zip(names, robot.crouch_rad(names, "flat", g1)):
+        q[model.joints[model.getJointId(n)].idx_q] = th
+    pin.framesForwardKinematics(model, data, q)
+    width = data.oMf[model.getFrameId("l_sole")].translation[1] - data.oMf[model.getFrameId("r_sole")].translation[1]
+    left, right = (f["r_sole_w"] for f in plan["initial"])
+    assert left[1] - right[1] == pytest.approx(width, abs=1e-9)
+    r = subprocess.run([dcmwalk_cli, "plan", "--robot", robot.description_path("bolt"), "--json"],
+                       capture_output=True, text=True, timeout=120, env=env)
+    assert r.returncode == 1 and "6 revolute joints" in r.stderr and "[20, 25, 29, 32]" in r.stderr, r.stderr
+
+
 @pytest.fixture(scope="module")
 def bench_robots(tmp_path_factory):
     """dcmwalk-bench-robots (test profile) run briefly on the four descriptions: its JSON."""
