@@ -118,3 +118,45 @@ fn the_hoap2_description_is_set_up_until_the_handshake() {
     let err = String::from_utf8_lossy(&out.stderr);
     assert_eq!(out.status.code(), Some(4), "{err}");
 }
+
+/// The stairs walk passes the load-time check both ways: the HOAP-2 description (the
+/// controller set up in its `flat` crouch) and the bare URDF (`resolve_nominal`).
+#[test]
+fn the_stairs_walk_is_set_up_with_the_description_and_with_the_urdf() {
+    let out = daemon(
+        &["--robot", "models/hoap2.toml", "--scenario", "stairs"],
+        "hoap2-stairs",
+    );
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(4), "{err}");
+    let out = daemon(
+        &["--urdf", "models/hoap2.urdf", "--scenario", "stairs"],
+        "urdf-stairs",
+    );
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(4), "{err}");
+}
+
+/// A walk the description's robot cannot set up from its crouch is refused at load (exit 2)
+/// naming the robot, the posture and the walk's cause.
+#[test]
+fn a_walk_refused_in_the_descriptions_crouch_names_the_robot_and_posture() {
+    let dir = std::env::temp_dir().join(format!("daemon-robots-walk-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let walk = dir.join("long.toml");
+    std::fs::write(&walk, "[walk]\nn_steps = 4\nstep_length = 0.5\n").unwrap();
+    let out = daemon(
+        &[
+            "--robot",
+            "models/hoap2.toml",
+            "--walk",
+            walk.to_str().unwrap(),
+        ],
+        "long-walk",
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(err.contains("config: hoap2 in its `flat` crouch"), "{err}");
+    assert!(err.contains("step_length"), "{err}");
+}

@@ -1,6 +1,8 @@
 //! `dcmwalkd`: the whole-body walking controller as a daemon beside a plant.
 //!
-//! Setup (may allocate, fail and log): config, model, iceoryx2 ports, handshake with the plant
+//! Setup (may allocate, fail and log): config, the robot (a description or a URDF: its joint
+//! count picks the compiled `run::<NJ, NV>` once, `dispatch_joint_count!`), model, walk check,
+//! iceoryx2 ports, handshake with the plant
 //! (its hello sample carries the hand-over state, from which the walk is planned), telemetry
 //! threads, real-time set-up. Then the one loop of `runtime.rs` over a pacer, lockstep (answer
 //! every sensor sample) or free-running (fixed period, absolute-time sleeps, newest sample):
@@ -56,7 +58,7 @@ static GLOBAL: rtalloc::RtAlloc = rtalloc::RtAlloc;
 #[derive(Parser, Debug)]
 #[command(
     name = "dcmwalkd",
-    about = "Whole-body DCM/VRP walking controller daemon (HOAP-2 by default; any robot description)"
+    about = "Whole-body DCM/VRP walking controller daemon (HOAP-2 by default; a robot description of 20, 25, 29 or 32 joints)"
 )]
 struct Cli {
     /// TOML config file (defaults: the paper's gains, models/hoap2.urdf, flat walk).
