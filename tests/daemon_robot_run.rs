@@ -87,12 +87,7 @@ fn run<const NJ: usize, const NV: usize>(
         // The plant has exact base fields and no IMU model: the ground-truth state source.
         .args(["--scenario", "stand", "--instance", &inst, "--no-rt"])
         .args(["--estimator", "ground_truth", "--wait", "hybrid"])
-        .args([
-            "--max-ticks",
-            &TICKS.to_string(),
-            "--telemetry",
-            "/dev/null",
-        ])
+        .args(["--max-ticks", &TICKS.to_string()])
         .args(["--sample-timeout-ms", "5000"])
         .stdout(Stdio::piped())
         .stderr(std::fs::File::create(&err_path).expect("stderr file"))
@@ -248,8 +243,28 @@ fn the_25_joint_hoap2_stands_with_dcmwalkd_and_its_loop_allocates_nothing() {
     let theta = posture::paper_crouch(&model).unwrap();
     let mut d = Data::<25, 31>::new(&model);
     let s0 = posture::standing_on_soles(&model, &mut d, &theta).unwrap();
-    let o = run::<25, 31>("h25", &model, s0, &["--urdf", "models/hoap2_25.urdf"]);
+    let csv = std::env::temp_dir().join(format!("daemon-robot-run-{}.csv", std::process::id()));
+    let csv_arg = csv.to_string_lossy().into_owned();
+    let o = run::<25, 31>(
+        "h25",
+        &model,
+        s0,
+        &["--urdf", "models/hoap2_25.urdf", "--telemetry", &csv_arg],
+    );
     check("hoap2_25", &o);
+    // The CSV of the 25-joint instantiation: one torque column per joint, a row per tick.
+    let text = std::fs::read_to_string(&csv).expect("telemetry CSV");
+    let _ = std::fs::remove_file(&csv);
+    let header: Vec<&str> = text.lines().next().unwrap().split(',').collect();
+    let taus = header.iter().filter(|c| c.starts_with("tau_")).count();
+    assert_eq!(taus, 25, "torque columns");
+    assert!(header.contains(&"tau_24") && header.contains(&"dcm_int_z"));
+    assert_eq!(
+        text.lines().count() as u64,
+        TICKS + 1,
+        "header + a row per tick"
+    );
+    assert_eq!(o.summary["telemetry_rows"].as_u64(), Some(TICKS));
 }
 
 /// example-robot-data's `share` directory from the project venv, or `None` (with why).
@@ -294,11 +309,31 @@ fn unitree_g1_stands_with_dcmwalkd_and_its_loop_allocates_nothing() {
     let mut d = Data::<29, 35>::new(&model);
     let s0 = posture::standing_on_soles(&model, &mut d, &theta).unwrap();
     let share = share.to_string_lossy().into_owned();
+    // MCAP telemetry: its writer sets up from the description's URDF and the G1 model.
+    let mcap = std::env::temp_dir().join(format!("daemon-robot-run-{}.mcap", std::process::id()));
+    let mcap_arg = mcap.to_string_lossy().into_owned();
     let o = run::<29, 35>(
         "g1",
         &model,
         s0,
-        &["--robot", "models/g1.toml", "--package-path", &share],
+        &[
+            "--robot",
+            "models/g1.toml",
+            "--package-path",
+            &share,
+            "--telemetry",
+            &mcap_arg,
+            "--telemetry-format",
+            "mcap",
+        ],
     );
+    let size = std::fs::metadata(&mcap).map(|m| m.len()).unwrap_or(0);
+    let _ = std::fs::remove_file(&mcap);
     check("g1", &o);
+    assert_eq!(
+        o.summary["telemetry_rows"].as_u64(),
+        Some(TICKS),
+        "MCAP records"
+    );
+    assert!(size > 10_000, "MCAP file of {size} B");
 }
