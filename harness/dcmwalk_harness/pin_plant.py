@@ -54,7 +54,7 @@ class PinPlant:
         self.data = self.model.createData()
         names = urdf_joint_names(urdf)
         if len(names) != T.NJ:
-            raise RuntimeError(f"{urdf}: {len(names)} revolute joints, the blocks carry {T.NJ}")
+            raise RuntimeError(f"{urdf}: {len(names)} revolute joints, this plant runs HOAP-2's {T.NJ}")
         # dcmwalk joint k ↔ Pinocchio q index / v index
         self.iq = np.array([self.model.joints[self.model.getJointId(n)].idx_q for n in names])
         self.iv = np.array([self.model.joints[self.model.getJointId(n)].idx_v for n in names])
