@@ -1,6 +1,8 @@
 //! `dcmwalkd`: the whole-body walking controller as a daemon beside a plant.
 //!
-//! Setup (may allocate, fail and log): config, model, iceoryx2 ports, handshake with the plant
+//! Setup (may allocate, fail and log): config, the robot (a description or a URDF: its joint
+//! count picks the compiled `run::<NJ, NV>` once, `dispatch_joint_count!`), model, walk check,
+//! iceoryx2 ports, handshake with the plant
 //! (its hello sample carries the hand-over state, from which the walk is planned), telemetry
 //! threads, real-time set-up. Then the one loop of `runtime.rs` over a pacer, lockstep (answer
 //! every sensor sample) or free-running (fixed period, absolute-time sleeps, newest sample):
@@ -31,6 +33,7 @@ use dcmwalk::controller::{Controller, ControllerConfig, Scenario};
 use dcmwalk::dispatch_joint_count;
 use dcmwalk::model::{urdf_file_joint_count, Model};
 use dcmwalk::plan::WalkConfig;
+use dcmwalk::rbd::{posture, Data};
 use dcmwalk::robot::RobotDescription;
 use dcmwalk_ipc::lockstep::{Inbox, Outbox};
 use dcmwalk_ipc::{
@@ -55,7 +58,7 @@ static GLOBAL: rtalloc::RtAlloc = rtalloc::RtAlloc;
 #[derive(Parser, Debug)]
 #[command(
     name = "dcmwalkd",
-    about = "Whole-body DCM/VRP walking controller daemon (HOAP-2 by default; any robot description)"
+    about = "Whole-body DCM/VRP walking controller daemon (HOAP-2 by default; a robot description of 20, 25, 29 or 32 joints)"
 )]
 struct Cli {
     /// TOML config file (defaults: the paper's gains, models/hoap2.urdf, flat walk).
@@ -350,6 +353,45 @@ impl Robot {
     }
 }
 
+/// The load-time check of the walk. A bare URDF: HOAP-2's crouch names
+/// (`resolve_nominal`). A description: the controller set up as at the hand-over, standing in
+/// the description's `default_gait` crouch with its feet on z = 0 (what
+/// `dcmwalk-bench-robots` walks), so the same walk resolution runs for any robot.
+fn check_walk<const NJ: usize, const NV: usize>(
+    model: &Model<NJ>,
+    robot: &Robot,
+    cfg: &Config,
+) -> Result<(), String> {
+    let Some((desc, _)) = &robot.description else {
+        return dcmwalk::plan::walk_config::resolve_nominal::<NJ, NV>(
+            model,
+            &cfg.walk(),
+            &cfg.control.sole,
+        )
+        .map(drop)
+            .map_err(|e| e.to_string());
+    };
+    let at = |e: String| format!("{} in its `{}` crouch: {e}", desc.name, desc.default_gait);
+    let theta = posture::crouch(model, desc, &desc.default_gait).map_err(|e| at(e.to_string()))?;
+    let feet = desc
+        .end_effectors
+        .feet
+        .iter()
+        .map(|f| model.frame_id(f))
+        .collect::<Result<Vec<_>, _>>()
+        .map_err(|e| at(e.to_string()))?;
+    let mut data = Data::<NJ, NV>::new(model);
+    let s0 = posture::standing_on_feet(model, &mut data, &theta, &feet);
+    let config = ControllerConfig {
+        control: cfg.control,
+        walk: Some(cfg.walk()),
+        ..Default::default()
+    };
+    Controller::<NJ, NV>::new(model.clone(), config, &s0)
+        .map(drop)
+        .map_err(|e| at(e.to_string()))
+}
+
 /// Setup and the loop for an `NJ`-joint robot (`NV = NJ + 6`), chosen once at start.
 fn run<const NJ: usize, const NV: usize>(cli: &Cli, mut cfg: Config, robot: &Robot) -> ExitCode {
     let model = match robot.model::<NJ>() {
@@ -364,14 +406,8 @@ fn run<const NJ: usize, const NV: usize>(cli: &Cli, mut cfg: Config, robot: &Rob
         }
     }
     // The walk checked at load, for the nominal stance (the controller re-resolves it against
-    // the measured one at the hand-over); another robot's in its description's crouch.
-    let desc = robot.description.as_ref().map(|(d, _)| d);
-    if let Err(e) = dcmwalk::plan::walk_config::resolve_nominal_for::<NJ, NV>(
-        &model,
-        &cfg.walk(),
-        &cfg.control.sole,
-        desc,
-    ) {
+    // the measured one at the hand-over).
+    if let Err(e) = check_walk::<NJ, NV>(&model, robot, &cfg) {
         return fail(format!("config: {e}"), EXIT_CONFIG);
     }
     let lower = model.lower;
