@@ -279,5 +279,16 @@ mod tests {
         assert_eq!(c.pinv_damping, 1e-8);
         let c: ControlConfig = toml::from_str("distribution = \"qp\"").unwrap();
         assert_eq!(c.distribution, DistributionRule::Qp);
+        // The feet's sole and μ are the robot description's, not config keys.
+        assert_eq!((c.sole, c.friction_mu), {
+            let d = ControlConfig::default();
+            (d.sole, d.friction_mu)
+        });
+        for key in ["friction_mu = 0.5", "[sole]\nx_min = -0.1"] {
+            let e = toml::from_str::<ControlConfig>(key)
+                .unwrap_err()
+                .to_string();
+            assert!(e.contains("unknown field"), "{key}: {e}");
+        }
     }
 }
