@@ -234,10 +234,21 @@ fn dcmwalk_plan_takes_the_sole_of_its_robot_description() {
     };
     let hoap2 = json!({"x_min": -0.04, "x_max": 0.058, "half_width": 0.0315});
     assert_eq!(sole_of(&["flat", "--json"]), hoap2);
+    // A 20-joint description with longer soles (HOAP-2's model from --urdf; a robot of another
+    // joint count, G1, is loaded from its description: harness/tests/test_robots.py).
+    let dir = std::env::temp_dir().join(format!("plan-sole-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let long = dir.join("hoap2_long_soles.toml");
+    std::fs::write(
+        &long,
+        HOAP2_TOML.replace("x_max_m = 0.058", "x_max_m = 0.07"),
+    )
+    .unwrap();
     assert_eq!(
-        sole_of(&["flat", "--robot", "models/g1.toml", "--json"]),
-        json!({"x_min": -0.05, "x_max": 0.12, "half_width": 0.025})
+        sole_of(&["flat", "--robot", long.to_str().unwrap(), "--json"]),
+        json!({"x_min": -0.04, "x_max": 0.07, "half_width": 0.0315})
     );
+    std::fs::remove_dir_all(&dir).ok();
     let (ok, _, err) = dcmwalk_plan(&["flat", "--robot", "no/such.toml"]);
     assert!(!ok && err.contains("no/such.toml"), "{err}");
 }
