@@ -1,5 +1,7 @@
-"""pybullet HOAP-2 plant process: steps the physics at 1 kHz in lockstep with a controller
-over iceoryx2 (protocol: ipc/README.md). `python -m dcmwalk_harness.plant --help`.
+"""pybullet plant process: steps the physics at 1 kHz in lockstep with a controller over
+iceoryx2 (protocol: ipc/README.md). `python -m dcmwalk_harness.plant --help`. The robot is
+HOAP-2 by default, any robot description with `--robot models/<robot>.toml` (`Robot`,
+`plant_urdf`; docs/robots.md "G1 in pybullet").
 
 Physics settings (shared/docs/facts.md): fixedTimeStep 1 ms, 50 solver iterations, no sub-steps,
 gravity -9.81, restitution 0, no link/joint damping, effective friction 1.0 (Bullet multiplies
@@ -66,14 +68,6 @@ def quat_to_matrix(q):
         [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
         [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
     ])
-
-
-def _rpy_quat(rpy):
-    """(x, y, z, w) of URDF roll-pitch-yaw angles (rad): R = Rz(y) Ry(p) Rx(r)."""
-    r, pi, y = (0.5 * a for a in rpy)
-    cr, sr, cp, sp, cy, sy = math.cos(r), math.sin(r), math.cos(pi), math.sin(pi), math.cos(y), math.sin(y)
-    return (sr * cp * cy - cr * sp * sy, cr * sp * cy + sr * cp * sy, cr * cp * sy - sr * sp * cy,
-            cr * cp * cy + sr * sp * sy)
 
 
 def plant_urdf(src, out_dir, package_dirs=()):
@@ -180,8 +174,10 @@ class Robot:
                 self.sole_frames.append((self.link[name], None))
             elif name in extra:
                 e = extra[name]
+                # URDF rpy (R = Rz Ry Rx) is pybullet's Euler convention.
+                rpy = [math.radians(a) for a in e["rpy_deg"]]
                 self.sole_frames.append((self.link[e["parent"]], (
-                    tuple(e["xyz_m"]), _rpy_quat([math.radians(a) for a in e["rpy_deg"]]))))
+                    tuple(e["xyz_m"]), p.getQuaternionFromEuler(rpy, physicsClientId=cid))))
             else:
                 raise RuntimeError(f"{description}: sole frame {name!r} is neither a link of {urdf} nor an extra frame")
         self.soles = tuple(link for link, _ in self.sole_frames)

@@ -353,3 +353,14 @@ def test_g1_stands_under_the_position_hold(sim):
         cop = np.array([-w[4], w[3]]) / w[2]
         assert x_min < cop[0] < x_max and y_min < cop[1] < y_max, cop
     assert fz == pytest.approx(robot.mass * 9.81, rel=1e-3)
+
+
+def test_extra_frame_rpy_is_pybullets_euler_convention(sim):
+    """The plant turns an `[[extra_frames]]` rpy into a quaternion with pybullet's Euler
+    convention: the rotation is URDF's R = Rz(yaw) Ry(pitch) Rx(roll) (Pinocchio's rpyToMatrix)."""
+    import pinocchio as pin
+
+    p, cid = sim
+    rpy = np.radians([20.0, -35.0, 110.0])
+    R = P.quat_to_matrix(p.getQuaternionFromEuler(rpy.tolist(), physicsClientId=cid))
+    assert np.allclose(R, pin.rpy.rpyToMatrix(*rpy), atol=1e-12)
