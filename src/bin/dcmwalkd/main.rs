@@ -369,7 +369,7 @@ fn check_walk<const NJ: usize, const NV: usize>(
             &cfg.control.sole,
         )
         .map(drop)
-            .map_err(|e| e.to_string());
+        .map_err(|e| e.to_string());
     };
     let at = |e: String| format!("{} in its `{}` crouch: {e}", desc.name, desc.default_gait);
     let theta = posture::crouch(model, desc, &desc.default_gait).map_err(|e| at(e.to_string()))?;
