@@ -292,3 +292,33 @@ fn leg_reach_is_the_models() {
     assert!((r.hip_half_width - 0.039).abs() < 0.01, "{r:?}");
     assert!(r.leg_length > 0.15 && r.leg_length < 0.30, "{r:?}");
 }
+
+#[test]
+fn rest_s_stands_that_long_before_the_first_step() {
+    // The same gait with 10 s at rest instead of the default 0.4 s: every phase after the rest
+    // starts 9.6 s later, the plan lasts 9.6 s longer, the footsteps are the same.
+    let gait = "[walk]\nn_steps = 4\nstep_length = 0.05\n";
+    let (r0, p0) = resolve(&walk(gait)).unwrap();
+    let (r1, p1) = resolve(&walk(&format!("{gait}rest_s = 10.0\n"))).unwrap();
+    let (p0, p1) = (p0.unwrap(), p1.unwrap());
+    assert_eq!(r0.params.t_rest0, 0.4);
+    assert_eq!(r1.params.t_rest0, 10.0);
+    assert_eq!(r0.footsteps, r1.footsteps);
+    assert!((p1.duration() - p0.duration() - 9.6).abs() < 1e-12);
+    // At rest until 10 s: the reference VRP stays on the initial CoM, then it moves.
+    let c0 = p1.initial_vrp();
+    for t in [0.0, 5.0, 9.99] {
+        assert!((p1.sample(t).r_vrp_w - c0).norm() < 1e-12, "t = {t}");
+    }
+    for (a, b) in [(0.5, 10.1), (1.0, 10.6), (2.0, 11.6)] {
+        let (s0, s1) = (p0.sample(a), p1.sample(b));
+        assert!((s0.r_vrp_w - s1.r_vrp_w).norm() < 1e-9, "t = {a} / {b}");
+    }
+    // Bad values name the field; a preset is exactly the paper's walk.
+    for bad in ["-0.1", "nan", "3600.5", "inf"] {
+        let e = err(&format!("{gait}rest_s = {bad}\n"));
+        assert!(e.contains("rest_s"), "{bad}: {e}");
+    }
+    let e = err("[walk]\npreset = \"paper_flat\"\nrest_s = 2.0\n");
+    assert!(e.contains("walk.rest_s"), "{e}");
+}

@@ -22,6 +22,7 @@ import pytest
 from dcmwalk_harness import robot as robot_description
 from dcmwalk_harness import walk as W
 from dcmwalk_harness.scenarios import load_plan
+from dcmwalk_harness.telemetry import dcm_error_m
 
 VRP_JUMP_MAX_M = {"flat": 2e-3, "stairs": 1e-3}
 # name -> (scenario, harness walk() settings). "flat" and "stairs" are the defaults (estimator on
@@ -179,36 +180,27 @@ G1 = os.path.join(W.ROOT, "models", "g1.toml")
 needs_g1 = pytest.mark.skipif(robot_description.example_robot_data_share() is None,
                               reason="example-robot-data not installed (pip install the pinned "
                                      "harness/requirements.txt): no G1 URDF, G1 not walked")
-G1_STAND_S = 10.0
+G1_STAND_S = 10.0  # harness/gaits/g1_flat.toml `rest_s`: the time at rest before the first step
 
 
 @pytest.fixture(scope="session")
-def g1_walks(daemon, tmp_path_factory):
-    """G1's runs, each once (lazily): `stand` (the controller holds the crouch G1_STAND_S s) and
-    `flat` (harness/gaits/g1_flat.toml, with the figures), the defaults otherwise (the robust
-    preset with the description's gains, the estimator, realistic sensors)."""
-    cache = {}
-
-    def get(name):
-        if name not in cache:
-            out = tmp_path_factory.mktemp(f"g1_{name}")
-            kw = {"duration": G1_STAND_S} if name == "stand" else {}
-            # A plant step stalled > 100 ms (the daemon's default sample timeout) on a loaded
-            # 2-core box is not the controller's fault: the lockstep waits up to 2 s here.
-            s = W.walk(name, str(out), plots=name == "flat", progress=False, build=False, robot=G1,
-                       extra_config={"loop": {"sample_timeout_ms": 2000}}, **kw)
-            cache[name] = (s, W.load_telemetry(os.path.join(out, s["telemetry_file"])), str(out))
-        return cache[name]
-
-    return get
+def g1_walk(daemon, tmp_path_factory):
+    """G1's run (once): it stands G1_STAND_S s under the controller, then walks
+    harness/gaits/g1_flat.toml, with the figures; the defaults otherwise (the robust preset with
+    the description's gains, the estimator, realistic sensors)."""
+    out = tmp_path_factory.mktemp("g1_flat")
+    # A plant step stalled > 100 ms (the daemon's default sample timeout) on a loaded 2-core box
+    # is not the controller's fault: the lockstep waits up to 2 s here.
+    s = W.walk("flat", str(out), progress=False, build=False, robot=G1,
+               extra_config={"loop": {"sample_timeout_ms": 2000}})
+    return s, W.load_telemetry(os.path.join(out, s["telemetry_file"])), str(out)
 
 
 @needs_g1
-@pytest.mark.parametrize("name", ["stand", "flat"])
-def test_g1_runs_without_a_fall_or_a_fault(g1_walks, name):
+def test_g1_stands_then_walks_without_a_fall_or_a_fault(g1_walk):
     """G1 (29 joints, IPC blocks of 32) in lockstep pybullet on the estimator and the realistic
-    sensors: 10 s standing under the controller, then (a second run) its flat gait to the end."""
-    s, d, _ = g1_walks(name)
+    sensors: G1_STAND_S s standing under the controller, then its flat gait to the end, one run."""
+    s, d, _ = g1_walk
     assert s["robot"] == "g1" and s["setting"].endswith("kinematic_inertial, realistic sensors"), s
     assert not s["fell"], s
     assert s["plant_exit"] == 0 and s["daemon_exit"] == 0, s
@@ -217,9 +209,12 @@ def test_g1_runs_without_a_fall_or_a_fault(g1_walks, name):
     assert s["max_torque_ratio"] < 1.0 and s["max_joint_velocity_ratio"] < 1.0, s
     assert s["estimator_active"] is True and s["est_max_tilt_error_deg"] < 0.5, s
     assert s["est_base_velocity_rms_error_mps"] < 0.01, s
-    if name == "stand":
-        assert s["ticks"] == round(G1_STAND_S / W.DT) and s["steps_planned"] == 0, s
-        assert s["max_base_tilt_deg"] < 0.5 and s["max_dcm_tracking_error_m"] < 0.005, s
+    # The stand: no footstep before G1_STAND_S, the DCM held on its reference.
+    rest = d["t"] < G1_STAND_S
+    assert rest.sum() >= round((G1_STAND_S - 0.1) / W.DT) and np.all(d["step"][rest] == 0), s
+    err = dcm_error_m(W.vec(d, "dcm"), W.vec(d, "dcm_des"))
+    assert np.max(err[rest]) < 0.005, np.max(err[rest])
+    assert s["touchdowns"][0]["t"] > G1_STAND_S, s["touchdowns"][0]
 
 
 @needs_g1
@@ -228,7 +223,7 @@ def test_g1_walks_its_flat_gait_to_the_planned_footsteps(g1_walks):
     0.90 m) as `dcmwalk plan --robot models/g1.toml` resolves it: every touch-down on its planned
     footstep, the DCM at rest on the final target, the base upright, the figures and summary.json
     of a HOAP-2 walk written."""
-    s, d, out = g1_walks("flat")
+    s, d, out = g1_walk
     plan = load_plan(os.path.join(W.ROOT, "harness", "gaits", "g1_flat.toml"), robot=G1)
     assert s["plan_finished"] and s["steps_planned"] == plan.n_footsteps == 7 == s["steps_completed"], s
     steps = plan.planned_footsteps()

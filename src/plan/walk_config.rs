@@ -133,6 +133,11 @@ pub struct WalkConfig {
     /// to the right).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub first_foot: Option<Side>,
+    /// Time at rest in the initial stance before the first step starts (s; default 0.4, the
+    /// paper's `t_rest0`); at most [`MAX_REST_S`]. A robot that should stand a while after the
+    /// hand-over and then walk, in one run, sets it (e.g. 10).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub rest_s: Option<f64>,
     /// Step period (s); default 0.5.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub t_step: Option<f64>,
@@ -489,6 +494,21 @@ const Z_TOL: f64 = 1e-6;
 /// (m); the two initial soles may differ by up to 1 mm at the hand-over (controller setup).
 const STEP_Z_MIN: f64 = 0.002;
 
+/// Longest `[walk] rest_s` (s): an hour at rest before the first step.
+pub const MAX_REST_S: f64 = 3600.0;
+
+/// `rest_s` checked: finite, in `[0, MAX_REST_S]`.
+fn rest_s(r: f64) -> Result<f64, WalkError> {
+    if (0.0..=MAX_REST_S).contains(&r) {
+        Ok(r)
+    } else {
+        Err(field(
+            "rest_s",
+            format!("{r}: must be finite and in [0, {MAX_REST_S}] s"),
+        ))
+    }
+}
+
 fn finite(name: &'static str, v: f64) -> Result<f64, WalkError> {
     if v.is_finite() {
         Ok(v)
@@ -753,7 +773,10 @@ impl WalkConfig {
         }
         self.check_limits()?;
         let d = self.step_defaults()?;
-        let params = d.plan_params(z_bar, self.heel_to_toe.unwrap_or(false));
+        let mut params = d.plan_params(z_bar, self.heel_to_toe.unwrap_or(false));
+        if let Some(r) = self.rest_s {
+            params.t_rest0 = rest_s(r)?;
+        }
         let specs = self.step_specs(initial, &reach.sole)?;
         let footsteps: Vec<Footstep> = specs.iter().filter_map(|s| s.f).collect();
         let froms = swing_origins(initial, &footsteps);
@@ -786,6 +809,7 @@ impl WalkConfig {
     fn preset_to_resolve(&self) -> Result<Option<Preset>, WalkError> {
         let gait = self.gait_fields();
         let timing_set = [
+            ("rest_s", self.rest_s.is_some()),
             ("t_step", self.t_step.is_some()),
             ("t_ds", self.t_ds.is_some()),
             ("swing_height", self.swing_height.is_some()),
