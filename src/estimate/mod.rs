@@ -537,10 +537,10 @@ fn stance<const NJ: usize>(est: &mut EstimatorState<NJ>, m: &Measurements<NJ>) -
 fn kinematic_velocity_b(sole: &[SoleKin; 2], st: &Stance, omega_b: DVec3) -> DVec3 {
     let mut v_kin_b = DVec3::ZERO;
     if st.n_contact > 0 {
-        for k in 0..2 {
-            if st.w[k] > 0.0 {
-                let vk = -omega_b.cross(sole[k].p_sole_b) - sole[k].v_sole_rel_b;
-                v_kin_b += vk * (st.w[k] / st.w_sum);
+        for (s, &w) in sole.iter().zip(&st.w) {
+            if w > 0.0 {
+                let vk = -omega_b.cross(s.p_sole_b) - s.v_sole_rel_b;
+                v_kin_b += vk * (w / st.w_sum);
             }
         }
     }
@@ -612,10 +612,10 @@ fn correction_rate<const NJ: usize>(
     }
     if cfg.attitude_sole_kp > 0.0 && st.n_contact > 0 {
         let cos_gate = cfg.attitude_sole_gate_deg.to_radians().cos();
-        for k in 0..2 {
-            let up_sole = sole[k].rot_sole_b * DVec3::Z;
-            if st.w[k] > 0.0 && up_sole.dot(u) >= cos_gate {
-                omega_mes += up_sole.cross(u) * (cfg.attitude_sole_kp * st.w[k] / st.w_sum);
+        for (s, &w) in sole.iter().zip(&st.w) {
+            let up_sole = s.rot_sole_b * DVec3::Z;
+            if w > 0.0 && up_sole.dot(u) >= cos_gate {
+                omega_mes += up_sole.cross(u) * (cfg.attitude_sole_kp * w / st.w_sum);
             }
         }
     }
