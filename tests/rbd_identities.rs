@@ -47,6 +47,15 @@ fn identities_between_algorithms() {
     }
     let tau_f = *rbd::rnea(&m, &mut d, &qdd, &[(f[0], w[0]), (f[1], w[1])]);
     assert!((tau_f - (tau - jt_f)).amax() < 1e-12);
+    // The tick's RNEA on centroidal's bias wrenches (superposition) = the general RNEA; before
+    // `centroidal` (after a new kinematics) it falls back to it.
+    rbd::centroidal(&m, &mut d);
+    let tau_c = *rbd::rnea_after_centroidal(&m, &mut d, &qdd, &[(f[0], w[0]), (f[1], w[1])]);
+    assert!(tau_f.amax() > 1.0 && (tau_c - tau_f).amax() < 1e-12 * tau_f.amax());
+    rbd::kinematics(&m, &mut d, &s);
+    let tau_k = *rbd::rnea_after_centroidal(&m, &mut d, &qdd, &[(f[0], w[0]), (f[1], w[1])]);
+    assert_eq!(tau_k, tau_f);
+    rbd::crba(&m, &mut d);
     // Frame velocity = J qd.
     rbd::frame_jacobian(&m, &d, f[1], &mut j);
     assert!((j * qd - rbd::frame_velocity(&m, &d, f[1])).amax() < 1e-13);
@@ -140,4 +149,20 @@ fn placements_are_kinematics_at_zero_velocity() {
         j_hat.fixed_view::<3, 8>(3, 6 + 12).amax() == 0.0,
         "no arm columns"
     );
+    // The one-placement form gives the four separate results.
+    let mut j_one = SMatrix::<f64, 6, NV>::zeros();
+    let one = rbd::frame_centroidal(&m, &d, f, &mut j_one);
+    let (pos, rot) = rbd::frame_placement(&m, &d, f);
+    let vel = rbd::frame_velocity(&m, &d, f);
+    let bias = rbd::frame_bias_centroidal(&d, &rbd::frame_bias_acceleration(&m, &d, f));
+    assert_eq!((j_one, one.r_w, one.rot_w), (j_hat, pos, rot));
+    let v6 = SVector::<f64, 6>::new(
+        one.v_w.x,
+        one.v_w.y,
+        one.v_w.z,
+        one.omega_w.x,
+        one.omega_w.y,
+        one.omega_w.z,
+    );
+    assert!((v6 - vel).amax() < 1e-15 && (one.jdot_qd_hat - bias).amax() < 1e-15);
 }
