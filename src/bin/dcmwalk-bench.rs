@@ -1091,193 +1091,192 @@ fn time_calls(name: &str, n: usize, reps: usize, warmup: usize, mut f: impl FnMu
     stats(name, &mut ns)
 }
 
-fn run_kernels(
-    cli: &Cli,
-    states: &Path,
-    reps: Option<usize>,
+/// What every kernel row times: the states, the model, the sample counts.
+struct KernelRun<'a> {
+    model: &'a Model<NJ>,
+    st: &'a [BenchState],
+    reps: usize,
     warmup: usize,
-    out: &Path,
-    model: &Model<NJ>,
-    pin: &Value,
-) -> Result<(), String> {
-    let reps = reps.unwrap_or(if cli.quick { 5_000 } else { 50_000 });
-    let st = read_states(states, model)?;
-    let n = st.len();
-    let fid = ["r_sole", "l_sole", "r_hand_ee", "l_hand_ee"]
-        .iter()
-        .map(|f| model.frame_id(f))
-        .collect::<Result<Vec<FrameId>, _>>()
-        .map_err(|e| e.to_string())?;
-    let mut d = Data::<NJ, NV>::new(model);
+}
+
+impl KernelRun<'_> {
+    /// One row: `f(i, d)` *alone* (after an untimed `kinematics` of state `i`) and *from (q, v)*
+    /// (`kinematics` + `f`, both timed).
+    fn row(
+        &self,
+        d: &mut Data<NJ, NV>,
+        (name, peer, note): (&str, &str, &str),
+        mut f: impl FnMut(usize, &mut Data<NJ, NV>),
+    ) -> Value {
+        let (model, st, n) = (self.model, self.st, self.st.len());
+        let mut ns = Vec::with_capacity(self.reps);
+        for k in 0..(self.warmup + self.reps) {
+            let i = k % n;
+            rbd::kinematics(model, d, &st[i].state);
+            let t0 = Instant::now();
+            f(i, d);
+            let dt = t0.elapsed().as_nanos() as u64;
+            if k >= self.warmup {
+                ns.push(dt);
+            }
+        }
+        let alone = stats(&format!("{name} (after kinematics)"), &mut ns);
+        let full = time_calls(
+            &format!("kinematics + {name}"),
+            n,
+            self.reps,
+            self.warmup,
+            |i| {
+                rbd::kinematics(model, d, black_box(&st[i].state));
+                f(i, d);
+            },
+        );
+        json!({"name": name, "peer": peer, "note": note, "alone": alone, "from_state": full})
+    }
+
+    /// A row timed from the state only (no *alone* figure).
+    fn from_state(&self, (name, peer, note): (&str, &str, &str), f: impl FnMut(usize)) -> Value {
+        let t = time_calls(name, self.st.len(), self.reps, self.warmup, f);
+        json!({"name": name, "peer": peer, "note": note, "alone": Value::Null, "from_state": t})
+    }
+}
+
+/// The per-kernel rows with an *alone* figure (after kinematics) and their from-(q, v) figure.
+fn kernel_rows(k: &KernelRun<'_>, fid: &[FrameId], d: &mut Data<NJ, NV>) -> Vec<Value> {
+    let model = k.model;
     let mut js = [SMatrix::<f64, 6, NV>::zeros(); 4];
     let mut bias = [SVector::<f64, 6>::zeros(); 4];
     let none: [(FrameId, SVector<f64, 6>); 0] = [];
-    let w = warmup;
-    // (name, Pinocchio row, note, alone (after kinematics, untimed), from the state).
-    let mut rows: Vec<Value> = Vec::new();
-    let timer = time_calls("timer_overhead", n, reps, w, |_| {});
-    macro_rules! kernel {
-        ($name:expr, $peer:expr, $note:expr, |$i:ident, $d:ident| $body:block, alone) => {{
-            let alone = {
-                let mut ns = Vec::with_capacity(reps);
-                for k in 0..(w + reps) {
-                    let $i = k % n;
-                    rbd::kinematics(model, &mut d, &st[$i].state);
-                    let $d = &mut d;
-                    let t0 = Instant::now();
-                    $body;
-                    let dt = t0.elapsed().as_nanos() as u64;
-                    if k >= w {
-                        ns.push(dt);
-                    }
-                }
-                stats(concat!($name, " (after kinematics)"), &mut ns)
-            };
-            let full = time_calls(concat!("kinematics + ", $name), n, reps, w, |$i| {
-                rbd::kinematics(model, &mut d, black_box(&st[$i].state));
-                let $d = &mut d;
-                $body;
-            });
-            rows.push(json!({"name": $name, "peer": $peer, "note": $note, "alone": alone, "from_state": full}));
-        }};
-    }
-    rows.push(json!({
-        "name": "kinematics",
-        "peer": "fk_qva",
-        "note": "ours also gives every body's classical acceleration at qdd = 0 (bias), world inertias and CoM positions; Pinocchio's forwardKinematics(q, v, a) propagates the given a",
-        "alone": Value::Null,
-        "from_state": time_calls("kinematics", n, reps, w, |i| rbd::kinematics(model, &mut d, black_box(&st[i].state))),
-    }));
-    kernel!(
-        "frame_jacobian x4",
-        "frame_jacobians_4",
-        "Pinocchio: computeJointJacobians(q) (a placement pass) + 4 getFrameJacobian; ours reads the poses of kinematics, which also does velocities and biases",
-        |i, dd| {
+    let mut rows = vec![k.row(d, ("frame_jacobian x4", "frame_jacobians_4",
+        "Pinocchio: computeJointJacobians(q) (a placement pass) + 4 getFrameJacobian; ours reads the poses of kinematics, which also does velocities and biases"),
+        |_, dd| {
             for (f, j) in fid.iter().zip(js.iter_mut()) {
                 rbd::frame_jacobian(model, dd, *f, j);
             }
             black_box(&js);
-        },
-        alone
-    );
-    kernel!(
-        "frame_bias_acceleration x4",
-        "fk_qva_classical_acc_4",
-        "same work: FK with velocities at a = 0 + 4 classical frame accelerations",
-        |i, dd| {
+        })];
+    rows.push(k.row(
+        d,
+        (
+            "frame_bias_acceleration x4",
+            "fk_qva_classical_acc_4",
+            "same work: FK with velocities at a = 0 + 4 classical frame accelerations",
+        ),
+        |_, dd| {
             for (f, b) in fid.iter().zip(bias.iter_mut()) {
                 *b = rbd::frame_bias_acceleration(model, dd, *f);
             }
             black_box(&bias);
         },
-        alone
-    );
-    kernel!(
-        "crba",
-        "crba",
-        "Pinocchio crba(q) does its own placement pass (no velocities) and fills the upper triangle; ours the full symmetric M after kinematics",
-        |i, dd| {
+    ));
+    rows.push(k.row(d, ("crba", "crba",
+        "Pinocchio crba(q) does its own placement pass (no velocities) and fills the upper triangle; ours the full symmetric M after kinematics"),
+        |_, dd| {
             rbd::crba(model, dd);
             black_box(&dd.mass_matrix);
-        },
-        alone
-    );
-    // Like for like with Pinocchio's position-only calls: our placement pass (`placements`,
-    // kinematics at zero velocity) + the kernel, from q.
-    rows.push(json!({
-        "name": "placements",
-        "peer": "fk_q",
-        "note": "from q: poses, axes, CoM positions and world inertias (velocities zero); Pinocchio forwardKinematics(q): joint placements",
-        "alone": Value::Null,
-        "from_state": time_calls("placements", n, reps, w, |i| rbd::placements(model, &mut d, black_box(&st[i].state))),
-    }));
-    let fj4 = time_calls("placements + frame_jacobian x4", n, reps, w, |i| {
-        rbd::placements(model, &mut d, black_box(&st[i].state));
-        for (f, j) in fid.iter().zip(js.iter_mut()) {
-            rbd::frame_jacobian(model, &d, *f, j);
-        }
-        black_box(&js);
-    });
-    rows.push(
-        json!({"name": "frame_jacobian x4 from q", "peer": "frame_jacobians_4",
-        "note": "from q, the same inputs and work as Pinocchio's: placements + 4 frame Jacobians",
-        "alone": Value::Null, "from_state": fj4}),
-    );
-    let crba_q = time_calls("placements + crba", n, reps, w, |i| {
-        rbd::placements(model, &mut d, black_box(&st[i].state));
-        rbd::crba(model, &mut d);
-        black_box(&d.mass_matrix);
-    });
-    rows.push(json!({"name": "crba from q", "peer": "crba",
-        "note": "from q, the same inputs as Pinocchio's crba(q): placements + crba (ours fills the full symmetric M)",
-        "alone": Value::Null, "from_state": crba_q}));
-    kernel!(
-        "rnea",
-        "rnea",
-        "same work: τ(q, v, a); ours in usual (world) coordinates, no external wrench",
+        }));
+    rows.push(k.row(
+        d,
+        (
+            "rnea",
+            "rnea",
+            "same work: τ(q, v, a); ours in usual (world) coordinates, no external wrench",
+        ),
         |i, dd| {
-            black_box(*rbd::rnea(model, dd, &st[i].qdd, &none));
+            black_box(*rbd::rnea(model, dd, &k.st[i].qdd, &none));
         },
-        alone
-    );
-    kernel!(
-        "nonlinear_effects",
-        "nle",
-        "same work: c + g (ours = RNEA at qdd = 0)",
-        |i, dd| {
+    ));
+    rows.push(k.row(
+        d,
+        (
+            "nonlinear_effects",
+            "nle",
+            "same work: c + g (ours = RNEA at qdd = 0)",
+        ),
+        |_, dd| {
             black_box(*rbd::nonlinear_effects(model, dd));
         },
-        alone
-    );
-    kernel!(
-        "centroidal",
-        "dccrba",
-        "different quantities: ours A_M (quasi-velocities, method.md (8)), c_m, İ_C, J_Cθ and the CoM; Pinocchio dccrba A_G and Ȧ_G (usual coordinates)",
-        |i, dd| {
+    ));
+    rows.push(k.row(d, ("centroidal", "dccrba",
+        "different quantities: ours A_M (quasi-velocities, method.md (8)), c_m, İ_C, J_Cθ and the CoM; Pinocchio dccrba A_G and Ȧ_G (usual coordinates)"),
+        |_, dd| {
             rbd::centroidal(model, dd);
             black_box(&dd.centroidal);
-        },
-        alone
-    );
-    kernel!(
-        "com",
-        "com_qv",
-        "ours also gives the CoM bias acceleration and the subtree sums of the CoM Jacobian",
-        |i, dd| {
+        }));
+    rows.push(k.row(
+        d,
+        (
+            "com",
+            "com_qv",
+            "ours also gives the CoM bias acceleration and the subtree sums of the CoM Jacobian",
+        ),
+        |_, dd| {
             rbd::com(model, dd);
             black_box(dd.r_com_w);
         },
-        alone
+    ));
+    rows
+}
+
+/// Like for like with Pinocchio's position-only calls: our placement pass (`placements`,
+/// kinematics at zero velocity) + the kernel, from q.
+fn from_q_rows(k: &KernelRun<'_>, fid: &[FrameId], d: &mut Data<NJ, NV>) -> Vec<Value> {
+    let (model, st) = (k.model, k.st);
+    let mut js = [SMatrix::<f64, 6, NV>::zeros(); 4];
+    let placements = k.from_state(("placements", "fk_q",
+        "from q: poses, axes, CoM positions and world inertias (velocities zero); Pinocchio forwardKinematics(q): joint placements"),
+        |i| rbd::placements(model, d, black_box(&st[i].state)));
+    let fj4 = k.from_state(
+        (
+            "frame_jacobian x4 from q",
+            "frame_jacobians_4",
+            "from q, the same inputs and work as Pinocchio's: placements + 4 frame Jacobians",
+        ),
+        |i| {
+            rbd::placements(model, d, black_box(&st[i].state));
+            for (f, j) in fid.iter().zip(js.iter_mut()) {
+                rbd::frame_jacobian(model, d, *f, j);
+            }
+            black_box(&js);
+        },
     );
-    let mut tick_seq = |i: usize| {
-        rbd::kinematics(model, &mut d, black_box(&st[i].state));
-        for ((f, j), b) in fid.iter().zip(js.iter_mut()).zip(bias.iter_mut()) {
-            rbd::frame_jacobian(model, &d, *f, j);
-            *b = rbd::frame_bias_acceleration(model, &d, *f);
-        }
-        rbd::crba(model, &mut d);
-        black_box(*rbd::nonlinear_effects(model, &mut d));
-        rbd::centroidal(model, &mut d); // includes com
-        black_box((&js, &bias, &d.mass_matrix, &d.centroidal));
-    };
-    let seq = time_calls("per-tick sequence", n, reps, w, &mut tick_seq);
-    rows.push(json!({"name": "per-tick sequence", "peer": "tick",
-        "note": "kinematics, 4 × (Jacobian + bias), CRBA, NLE, centroidal (reuses CRBA's subtree inertias, includes the CoM); Pinocchio: each call as a user writes it",
-        "alone": Value::Null, "from_state": seq.clone()}));
-    rows.push(json!({"name": "per-tick sequence", "peer": "tick_reuse",
-        "note": "the same against Pinocchio without redundant work (one dccrba for A_G, Ȧ_G and the CoM)",
-        "alone": Value::Null, "from_state": seq}));
-    let doc = json!({
-        "format": "dcmwalk-bench-kernels/1",
-        "pinning": pin,
-        "states": n,
-        "states_file": states.display().to_string(),
-        "reps": reps,
-        "warmup": warmup,
-        "timer_overhead": timer,
-        "kernels": rows,
+    let crba_q = k.from_state(("crba from q", "crba",
+        "from q, the same inputs as Pinocchio's crba(q): placements + crba (ours fills the full symmetric M)"), |i| {
+        rbd::placements(model, d, black_box(&st[i].state));
+        rbd::crba(model, d);
+        black_box(&d.mass_matrix);
     });
-    write_json(out, &doc)?;
+    vec![placements, fj4, crba_q]
+}
+
+/// The full per-tick sequence (kinematics, 4 × (Jacobian + bias), CRBA, NLE, centroidal), as
+/// the rows of both Pinocchio sequences.
+fn tick_sequence_rows(k: &KernelRun<'_>, fid: &[FrameId], d: &mut Data<NJ, NV>) -> Vec<Value> {
+    let (model, st) = (k.model, k.st);
+    let mut js = [SMatrix::<f64, 6, NV>::zeros(); 4];
+    let mut bias = [SVector::<f64, 6>::zeros(); 4];
+    let seq = time_calls("per-tick sequence", st.len(), k.reps, k.warmup, |i| {
+        rbd::kinematics(model, d, black_box(&st[i].state));
+        for ((f, j), b) in fid.iter().zip(js.iter_mut()).zip(bias.iter_mut()) {
+            rbd::frame_jacobian(model, d, *f, j);
+            *b = rbd::frame_bias_acceleration(model, d, *f);
+        }
+        rbd::crba(model, d);
+        black_box(*rbd::nonlinear_effects(model, d));
+        rbd::centroidal(model, d); // includes com
+        black_box((&js, &bias, &d.mass_matrix, &d.centroidal));
+    });
+    vec![
+        json!({"name": "per-tick sequence", "peer": "tick",
+            "note": "kinematics, 4 × (Jacobian + bias), CRBA, NLE, centroidal (reuses CRBA's subtree inertias, includes the CoM); Pinocchio: each call as a user writes it",
+            "alone": Value::Null, "from_state": seq.clone()}),
+        json!({"name": "per-tick sequence", "peer": "tick_reuse",
+            "note": "the same against Pinocchio without redundant work (one dccrba for A_G, Ȧ_G and the CoM)",
+            "alone": Value::Null, "from_state": seq}),
+    ]
+}
+
+fn print_kernels(doc: &Value) {
     println!(
         "{:<32} {:>12} {:>12} {:>12} {:>12}",
         "kernel (µs)", "alone p50", "from q,v p50", "p99", "Pinocchio row"
@@ -1298,6 +1297,54 @@ fn run_kernels(
             .as_f64()
             .unwrap_or(f64::NAN)
     );
+}
+
+fn run_kernels(
+    cli: &Cli,
+    states: &Path,
+    reps: Option<usize>,
+    warmup: usize,
+    out: &Path,
+    model: &Model<NJ>,
+    pin: &Value,
+) -> Result<(), String> {
+    let reps = reps.unwrap_or(if cli.quick { 5_000 } else { 50_000 });
+    let st = read_states(states, model)?;
+    let fid = ["r_sole", "l_sole", "r_hand_ee", "l_hand_ee"]
+        .iter()
+        .map(|f| model.frame_id(f))
+        .collect::<Result<Vec<FrameId>, _>>()
+        .map_err(|e| e.to_string())?;
+    let mut d = Data::<NJ, NV>::new(model);
+    let k = KernelRun {
+        model,
+        st: &st,
+        reps,
+        warmup,
+    };
+    let timer = time_calls("timer_overhead", st.len(), reps, warmup, |_| {});
+    // Row order of the report: kinematics, the per-kernel rows, from q, the tick sequence.
+    let mut rows = vec![k.from_state(("kinematics", "fk_qva",
+        "ours also gives every body's classical acceleration at qdd = 0 (bias), world inertias and CoM positions; Pinocchio's forwardKinematics(q, v, a) propagates the given a"),
+        |i| rbd::kinematics(model, &mut d, black_box(&st[i].state)))];
+    let per_kernel = kernel_rows(&k, &fid, &mut d);
+    let (crba_at, rest) = per_kernel.split_at(3);
+    rows.extend_from_slice(crba_at);
+    rows.extend(from_q_rows(&k, &fid, &mut d));
+    rows.extend_from_slice(rest);
+    rows.extend(tick_sequence_rows(&k, &fid, &mut d));
+    let doc = json!({
+        "format": "dcmwalk-bench-kernels/1",
+        "pinning": pin,
+        "states": st.len(),
+        "states_file": states.display().to_string(),
+        "reps": reps,
+        "warmup": warmup,
+        "timer_overhead": timer,
+        "kernels": rows,
+    });
+    write_json(out, &doc)?;
+    print_kernels(&doc);
     println!("wrote {}", out.display());
     Ok(())
 }
