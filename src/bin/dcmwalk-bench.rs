@@ -1135,7 +1135,11 @@ impl KernelRun<'_> {
     }
 
     /// A row timed from the state only (no *alone* figure).
-    fn from_state(&self, (name, peer, note): (&str, &str, &str), f: impl FnMut(usize)) -> Value {
+    fn row_from_state(
+        &self,
+        (name, peer, note): (&str, &str, &str),
+        f: impl FnMut(usize),
+    ) -> Value {
         let t = time_calls(name, self.st.len(), self.reps, self.warmup, f);
         json!({"name": name, "peer": peer, "note": note, "alone": Value::Null, "from_state": t})
     }
@@ -1223,10 +1227,10 @@ fn kernel_rows(k: &KernelRun<'_>, fid: &[FrameId], d: &mut Data<NJ, NV>) -> Vec<
 fn from_q_rows(k: &KernelRun<'_>, fid: &[FrameId], d: &mut Data<NJ, NV>) -> Vec<Value> {
     let (model, st) = (k.model, k.st);
     let mut js = [SMatrix::<f64, 6, NV>::zeros(); 4];
-    let placements = k.from_state(("placements", "fk_q",
+    let placements = k.row_from_state(("placements", "fk_q",
         "from q: poses, axes, CoM positions and world inertias (velocities zero); Pinocchio forwardKinematics(q): joint placements"),
         |i| rbd::placements(model, d, black_box(&st[i].state)));
-    let fj4 = k.from_state(
+    let fj4 = k.row_from_state(
         (
             "frame_jacobian x4 from q",
             "frame_jacobians_4",
@@ -1240,7 +1244,7 @@ fn from_q_rows(k: &KernelRun<'_>, fid: &[FrameId], d: &mut Data<NJ, NV>) -> Vec<
             black_box(&js);
         },
     );
-    let crba_q = k.from_state(("crba from q", "crba",
+    let crba_q = k.row_from_state(("crba from q", "crba",
         "from q, the same inputs as Pinocchio's crba(q): placements + crba (ours fills the full symmetric M)"), |i| {
         rbd::placements(model, d, black_box(&st[i].state));
         rbd::crba(model, d);
@@ -1324,7 +1328,7 @@ fn run_kernels(
     };
     let timer = time_calls("timer_overhead", st.len(), reps, warmup, |_| {});
     // Row order of the report: kinematics, the per-kernel rows, from q, the tick sequence.
-    let mut rows = vec![k.from_state(("kinematics", "fk_qva",
+    let mut rows = vec![k.row_from_state(("kinematics", "fk_qva",
         "ours also gives every body's classical acceleration at qdd = 0 (bias), world inertias and CoM positions; Pinocchio's forwardKinematics(q, v, a) propagates the given a"),
         |i| rbd::kinematics(model, &mut d, black_box(&st[i].state)))];
     let per_kernel = kernel_rows(&k, &fid, &mut d);
