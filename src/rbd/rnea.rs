@@ -35,6 +35,31 @@ fn project<const NJ: usize, const NV: usize>(
     out
 }
 
+/// Subtracts the external wrenches `f_ext` (`[f; m]` at each frame's origin, world-aligned)
+/// from the wrenches of their bodies (`base` for the base), moments about `r_B`.
+fn subtract_external<const NJ: usize, const NV: usize>(
+    model: &Model<NJ>,
+    data: &mut Data<NJ, NV>,
+    base: &mut (DVec3, DVec3),
+    f_ext: &[(FrameId, SVector<f64, 6>)],
+) {
+    let rb = data.base.r_w;
+    for (fid, w) in f_ext {
+        let (_, body, p, _) = frame_point(model, data, *fid);
+        let f = DVec3::new(w[0], w[1], w[2]);
+        let n = DVec3::new(w[3], w[4], w[5]) + (p - rb).cross(f);
+        let dst = match body {
+            None => &mut *base,
+            Some(k) => match data.wrench.get_mut(k) {
+                Some(x) => x,
+                None => &mut *base,
+            },
+        };
+        dst.0 -= f;
+        dst.1 -= n;
+    }
+}
+
 /// Newton–Euler wrench `(m (a_c − g), I α + ω × I ω)` of a body, moment about `r_B`.
 #[inline]
 fn body_wrench(
@@ -105,20 +130,7 @@ pub fn rnea<'a, const NJ: usize, const NV: usize>(
         );
     }
     let mut base = base;
-    for (fid, w) in f_ext {
-        let (_, body, p, _) = frame_point(model, data, *fid);
-        let f = DVec3::new(w[0], w[1], w[2]);
-        let n = DVec3::new(w[3], w[4], w[5]) + (p - rb).cross(f);
-        let dst = match body {
-            None => &mut base,
-            Some(k) => match data.wrench.get_mut(k) {
-                Some(x) => x,
-                None => &mut base,
-            },
-        };
-        dst.0 -= f;
-        dst.1 -= n;
-    }
+    subtract_external(model, data, &mut base, f_ext);
     data.tau = project(model, data, base);
     &data.tau
 }
@@ -167,20 +179,7 @@ pub fn rnea_after_centroidal<'a, const NJ: usize, const NV: usize>(
         data.acc[k] = (alpha, a);
         data.wrench[k] = wrench(body.inertia.mass, b, alpha, a, data.wrench_bias[k]);
     }
-    for (fid, w) in f_ext {
-        let (_, body, p, _) = frame_point(model, data, *fid);
-        let f = DVec3::new(w[0], w[1], w[2]);
-        let n = DVec3::new(w[3], w[4], w[5]) + (p - rb).cross(f);
-        let dst = match body {
-            None => &mut base,
-            Some(k) => match data.wrench.get_mut(k) {
-                Some(x) => x,
-                None => &mut base,
-            },
-        };
-        dst.0 -= f;
-        dst.1 -= n;
-    }
+    subtract_external(model, data, &mut base, f_ext);
     data.tau = project(model, data, base);
     &data.tau
 }
