@@ -76,8 +76,8 @@ impl<const NJ: usize> Setup<NJ> {
         };
         let initial = InitialFeet::new(sole("l_sole")?, sole("r_sole")?);
         let z_bar = data.r_com_w.z - 0.5 * (initial.left.r_sole_w.z + initial.right.r_sole_w.z);
-        let reach =
-            LegReach::from_model::<NJ, NV>(model, state0).map_err(|e| format!("telemetry: {e}"))?;
+        let reach = LegReach::from_model::<NJ, NV>(model, state0, &cfg.control.sole)
+            .map_err(|e| format!("telemetry: {e}"))?;
         let boxes = cfg
             .walk()
             .resolve(&initial, z_bar, &reach)
@@ -692,7 +692,7 @@ mod tests {
                 nalgebra::Vector3::new(0.1, 0.039, 0.0),
             )],
             boxes: vec![],
-            sole: SoleRect::default(),
+            sole: dcmwalk::contact::FootContact::hoap2().unwrap().sole,
             every_3d: 2,
             metadata: BTreeMap::new(),
         }
