@@ -119,8 +119,8 @@ fn the_hoap2_description_is_set_up_until_the_handshake() {
     assert_eq!(out.status.code(), Some(4), "{err}");
 }
 
-/// The stairs walk passes the load-time check both ways: the HOAP-2 description (the
-/// controller set up in its `flat` crouch) and the bare URDF (`resolve_nominal`).
+/// The stairs walk passes the load-time check both ways: the HOAP-2 description
+/// (`resolve_nominal_for`) and the bare URDF (`resolve_nominal`).
 #[test]
 fn the_stairs_walk_is_set_up_with_the_description_and_with_the_urdf() {
     let out = daemon(
@@ -137,10 +137,9 @@ fn the_stairs_walk_is_set_up_with_the_description_and_with_the_urdf() {
     assert_eq!(out.status.code(), Some(4), "{err}");
 }
 
-/// A walk the description's robot cannot set up from its crouch is refused at load (exit 2)
-/// naming the robot, the posture and the walk's cause.
+/// A walk the description's robot cannot take is refused at load (exit 2) naming the field.
 #[test]
-fn a_walk_refused_in_the_descriptions_crouch_names_the_robot_and_posture() {
+fn a_walk_refused_with_the_description_names_the_field() {
     let dir = std::env::temp_dir().join(format!("daemon-robots-walk-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let walk = dir.join("long.toml");
@@ -157,6 +156,5 @@ fn a_walk_refused_in_the_descriptions_crouch_names_the_robot_and_posture() {
     let _ = std::fs::remove_dir_all(&dir);
     let err = String::from_utf8_lossy(&out.stderr);
     assert_eq!(out.status.code(), Some(2), "{err}");
-    assert!(err.contains("config: hoap2 in its `flat` crouch"), "{err}");
-    assert!(err.contains("step_length"), "{err}");
+    assert!(err.contains("config: walk.step_length"), "{err}");
 }

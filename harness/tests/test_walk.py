@@ -218,7 +218,7 @@ def test_g1_stands_then_walks_without_a_fall_or_a_fault(g1_walk):
 
 
 @needs_g1
-def test_g1_walks_its_flat_gait_to_the_planned_footsteps(g1_walks):
+def test_g1_walks_its_flat_gait_to_the_planned_footsteps(g1_walk):
     """The gait (harness/gaits/g1_flat.toml: 6 footsteps of 0.15 m, 0.8 s, then the feet together,
     0.90 m) as `dcmwalk plan --robot models/g1.toml` resolves it: every touch-down on its planned
     footstep, the DCM at rest on the final target, the base upright, the figures and summary.json
