@@ -317,8 +317,8 @@ pub struct EstimatorState<const NJ: usize> {
     out: Estimate<NJ>,
 }
 
-/// Sole frames of the two legs (right, left).
-pub const SOLE_FRAMES: [&str; 2] = ["r_sole", "l_sole"];
+/// Sole frames of the two legs (right, left): the controller's ([`crate::contact::SOLE_FRAMES`]).
+pub use crate::contact::SOLE_FRAMES;
 
 fn alpha(f_hz: f64, dt: f64) -> f64 {
     1.0 - (-2.0 * std::f64::consts::PI * f_hz * dt).exp()

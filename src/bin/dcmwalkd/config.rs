@@ -375,13 +375,6 @@ impl Config {
                 "must be in [0, 1e-2] (<= 1e-4 walked)",
             );
         }
-        if !(self.control.friction_mu.is_finite() && self.control.friction_mu > 0.0) {
-            return range(
-                "control.friction_mu",
-                self.control.friction_mu.to_string(),
-                "must be > 0",
-            );
-        }
         let s = &self.safety;
         if !(s.max_tilt_deg > 0.0 && s.max_tilt_deg <= 90.0) {
             return range(
