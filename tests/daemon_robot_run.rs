@@ -19,7 +19,10 @@ use dcmwalk_ipc::*;
 use std::io::Read;
 use std::path::PathBuf;
 use std::process::{Command, Stdio};
-use std::time::Instant;
+
+#[path = "common/handshake.rs"]
+mod handshake;
+use handshake::handshake;
 
 const TICKS: u64 = 400;
 const DT: f64 = 1e-3;
@@ -106,29 +109,15 @@ fn run<const NJ: usize, const NV: usize>(
     // The standing wrenches of the first solve (zero torque) stand in for the hello's.
     let mut wrenches = [[0.0; 6]; 2];
     let mut c = CommandBlock::default();
-    let hello = SensorBlock {
-        flags: SENSOR_FLAG_HELLO,
-        ..sensor_of(&st, &wrenches)
-    };
-    let t0 = Instant::now();
-    loop {
-        sensor.send(&hello, true).expect("send hello");
-        let got = command.wait_one(
-            &node,
-            &mut c,
-            WaitMode::Hybrid,
-            spin,
-            Duration::from_millis(20),
-        );
-        if got.is_ok() && c.seq == 0 && c.flags & CMD_FLAG_HELLO != 0 {
-            break;
-        }
-        assert!(
-            t0.elapsed() < Duration::from_secs(60) && daemon.try_wait().ok().flatten().is_none(),
-            "no handshake answer: {}",
-            stderr()
-        );
-    }
+    handshake(
+        &node,
+        &sensor,
+        &command,
+        &sensor_of(&st, &wrenches),
+        &mut c,
+        || daemon.try_wait().ok().flatten().is_none(),
+        stderr,
+    );
     let (mut answered, mut joint_drift) = (0u64, 0.0f64);
     let mut seq = 0u64;
     'ticks: loop {

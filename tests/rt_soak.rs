@@ -18,6 +18,10 @@ use dcmwalk_ipc::lockstep::{open_node, Inbox, Outbox};
 use dcmwalk_ipc::*;
 use std::io::Read;
 use std::process::{Command, Stdio};
+
+#[path = "common/handshake.rs"]
+mod handshake;
+use handshake::handshake;
 use std::time::Instant;
 
 fn sensor_of(st: &RobotState<NJ>) -> SensorBlock {
@@ -67,29 +71,15 @@ fn soak(ticks: u64) -> Run {
     let spin = Duration::from_micros(50);
     let mut c = CommandBlock::default();
     // Handshake: repeat the hello until it is answered.
-    let hello = SensorBlock {
-        flags: SENSOR_FLAG_HELLO,
-        ..good
-    };
-    let t0 = Instant::now();
-    loop {
-        sensor.send(&hello, true).expect("send hello");
-        let got = command.wait_one(
-            &node,
-            &mut c,
-            WaitMode::Hybrid,
-            spin,
-            Duration::from_millis(20),
-        );
-        if got.is_ok() && c.seq == 0 && c.flags & CMD_FLAG_HELLO != 0 {
-            break;
-        }
-        assert!(
-            t0.elapsed() < Duration::from_secs(60),
-            "no handshake answer: {}",
-            std::fs::read_to_string(&err_path).unwrap_or_default()
-        );
-    }
+    handshake(
+        &node,
+        &sensor,
+        &command,
+        &good,
+        &mut c,
+        || true,
+        || std::fs::read_to_string(&err_path).unwrap_or_default(),
+    );
     let t_loop = Instant::now();
     let mut s = good;
     let mut answered = 0u64;

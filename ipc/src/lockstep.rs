@@ -118,6 +118,9 @@ impl core::fmt::Display for LinkError {
 
 type Ipc = iceoryx2::service::ipc::Service;
 
+/// The iceoryx2 node of [`open_node`] (for a plant or a test written in Rust).
+pub type IpcNode = Node<Ipc>;
+
 /// True when SIGINT or SIGTERM was received since the last call (iceoryx2's handler; it reports
 /// a request once: callers latch it). A zero-length `Node::wait` that another signal interrupts
 /// (`NodeWaitFailure::Interrupt`) is not a termination request.
