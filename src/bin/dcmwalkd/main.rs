@@ -376,31 +376,10 @@ fn run<const NJ: usize, const NV: usize>(cli: &Cli, cfg: Config, robot: &Robot) 
     ) {
         return fail(format!("config: {e}"), EXIT_CONFIG);
     }
-    let lower = model.lower;
-    let upper = model.upper;
-    let Some(wait) = WaitMode::parse(&cfg.ipc.wait) else {
-        return fail(format!("ipc.wait = {:?}", cfg.ipc.wait), EXIT_CONFIG);
-    };
-    let port = match ControllerPort::open(&LockstepConfig {
-        instance: cfg.ipc.instance.clone(),
-        node_name: "dcmwalkd".into(),
-        wait,
-        spin_budget: Duration::from_micros(cfg.ipc.spin_budget_us),
-    }) {
-        Ok(p) => p,
-        Err(e) => return fail(format!("iceoryx2 setup: {e}"), EXIT_SETUP),
-    };
-    let names = ServiceNames::new(&cfg.ipc.instance);
-    let telemetry =
-        match Outbox::<TelemetryBlock>::open(port.node(), &names.telemetry, &names.telemetry_event)
-        {
-            Ok(t) => t,
-            Err(e) => return fail(format!("iceoryx2 telemetry service: {e}"), EXIT_SETUP),
-        };
-    let steps = match Inbox::<StepCommandBlock>::open(port.node(), &names.steps, &names.steps_event)
-    {
-        Ok(s) => s,
-        Err(e) => return fail(format!("iceoryx2 steps service: {e}"), EXIT_SETUP),
+    let limits = (model.lower, model.upper);
+    let (port, telemetry, steps) = match open_services(&cfg) {
+        Ok(x) => x,
+        Err((msg, code)) => return fail(msg, code),
     };
     eprintln!(
         "dcmwalkd: waiting for the plant on instance {:?} ({:?} mode, {} wait)",
@@ -410,68 +389,9 @@ fn run<const NJ: usize, const NV: usize>(cli: &Cli, cfg: Config, robot: &Robot) 
         Ok(s) => s,
         Err((msg, code)) => return fail(msg, code),
     };
-    if hello.n_joints as usize != NJ {
-        let _ = port.send_shutdown(0);
-        return fail(
-            format!(
-                "the plant's hello has sensor field `n_joints` = {}, the model ({}) has {NJ} \
-                 joints: plant and controller run different robots",
-                hello.n_joints,
-                robot.source.display()
-            ),
-            EXIT_SETUP,
-        );
-    }
-    let mut state_source = match StateSource::new(cfg.estimator, &cfg.kinematic_inertial, &model) {
+    let (state_source, controller, sinks) = match after_hello::<NJ, NV>(&cfg, robot, model, &hello)
+    {
         Ok(x) => x,
-        Err(e) => {
-            let _ = port.send_shutdown(0);
-            return fail(e, EXIT_SETUP);
-        }
-    };
-    let state0 = match state_source.initial(&model, &hello) {
-        Ok(x) => x,
-        Err(e) => {
-            let _ = port.send_shutdown(0);
-            return fail(e, EXIT_SETUP);
-        }
-    };
-    let controller = match Controller::new(
-        model,
-        ControllerConfig {
-            control: cfg.control,
-            walk: Some(cfg.walk()),
-            ..Default::default()
-        },
-        &state0,
-    ) {
-        Ok(c) => c,
-        Err(e) => {
-            let _ = port.send_shutdown(0);
-            return fail(format!("controller setup: {e}"), EXIT_SETUP);
-        }
-    };
-    let mcap = match (cfg.telemetry.format, &cfg.telemetry.file) {
-        (config::TelemetryFormat::Mcap, Some(_)) => {
-            let steps = controller.plan().map_or(&[][..], |p| p.footsteps());
-            match mcap_log::Setup::from_daemon::<NV>(
-                &cfg,
-                &robot.urdf,
-                controller.model(),
-                steps,
-                &state0,
-            ) {
-                Ok(s) => Some(s),
-                Err(e) => {
-                    let _ = port.send_shutdown(0);
-                    return fail(e, EXIT_SETUP);
-                }
-            }
-        }
-        _ => None,
-    };
-    let sinks = match Sinks::<NJ>::start::<NV>(cfg.telemetry.file.clone(), mcap) {
-        Ok(s) => s,
         Err(e) => {
             let _ = port.send_shutdown(0);
             return fail(e, EXIT_SETUP);
@@ -489,14 +409,14 @@ fn run<const NJ: usize, const NV: usize>(cli: &Cli, cfg: Config, robot: &Robot) 
             );
         }
     };
-    let (z_bar, omega_x) = controller.z_bar();
-    let (plan_duration_s, plan_steps) = controller
-        .plan()
-        .map(|p| (p.duration(), p.n_steps()))
-        .unwrap_or((0.0, 0));
+    let facts = PlanFacts::of(&controller);
     eprintln!(
-        "dcmwalkd: plant connected; walk {:?}, z_bar {z_bar:.4} m, omega_x {omega_x:.3} 1/s, {plan_steps} steps over {plan_duration_s:.2} s",
-        cfg.walk().preset.map_or("gait/footsteps", |_| "preset")
+        "dcmwalkd: plant connected; walk {:?}, z_bar {:.4} m, omega_x {:.3} 1/s, {} steps over {:.2} s",
+        cfg.walk().preset.map_or("gait/footsteps", |_| "preset"),
+        facts.z_bar,
+        facts.omega_x,
+        facts.steps,
+        facts.duration_s
     );
     if !cli.no_rt {
         for w in rt::setup(&cfg.rt) {
@@ -520,12 +440,116 @@ fn run<const NJ: usize, const NV: usize>(cli: &Cli, cfg: Config, robot: &Robot) 
         state_source,
         sinks,
         live,
-        (lower, upper),
+        limits,
         hello.t_sim,
     );
     d.steps = Some(steps);
     let exit = d.run(&mut pacer);
     d.stop(exit);
+    stop_reporter.store(true, std::sync::atomic::Ordering::Relaxed);
+    let _ = reporter.join();
+    finish(d, exit, mode, &facts)
+}
+
+/// The lockstep port, the telemetry outbox and the step-command inbox.
+type Services = (
+    ControllerPort,
+    Outbox<TelemetryBlock>,
+    Inbox<StepCommandBlock>,
+);
+
+/// The lockstep port and the telemetry and step-command services (setup).
+fn open_services(cfg: &Config) -> Result<Services, (String, u8)> {
+    let Some(wait) = WaitMode::parse(&cfg.ipc.wait) else {
+        return Err((format!("ipc.wait = {:?}", cfg.ipc.wait), EXIT_CONFIG));
+    };
+    let setup = |what: &str, e: String| (format!("{what}: {e}"), EXIT_SETUP);
+    let port = ControllerPort::open(&LockstepConfig {
+        instance: cfg.ipc.instance.clone(),
+        node_name: "dcmwalkd".into(),
+        wait,
+        spin_budget: Duration::from_micros(cfg.ipc.spin_budget_us),
+    })
+    .map_err(|e| setup("iceoryx2 setup", e.to_string()))?;
+    let names = ServiceNames::new(&cfg.ipc.instance);
+    let telemetry =
+        Outbox::<TelemetryBlock>::open(port.node(), &names.telemetry, &names.telemetry_event)
+            .map_err(|e| setup("iceoryx2 telemetry service", e.to_string()))?;
+    let steps = Inbox::<StepCommandBlock>::open(port.node(), &names.steps, &names.steps_event)
+        .map_err(|e| setup("iceoryx2 steps service", e.to_string()))?;
+    Ok((port, telemetry, steps))
+}
+
+/// After the plant's hello (setup): its joint count checked, the state source, the controller
+/// set up on the hello's state, the telemetry sinks. An error: the caller shuts the plant down.
+fn after_hello<const NJ: usize, const NV: usize>(
+    cfg: &Config,
+    robot: &Robot,
+    model: Model<NJ>,
+    hello: &SensorBlock,
+) -> Result<(StateSource<NJ>, Controller<NJ, NV>, Sinks<NJ>), String> {
+    if hello.n_joints as usize != NJ {
+        return Err(format!(
+            "the plant's hello has sensor field `n_joints` = {}, the model ({}) has {NJ} \
+             joints: plant and controller run different robots",
+            hello.n_joints,
+            robot.source.display()
+        ));
+    }
+    let mut state_source = StateSource::new(cfg.estimator, &cfg.kinematic_inertial, &model)?;
+    let state0 = state_source.initial(&model, hello)?;
+    let config = ControllerConfig {
+        control: cfg.control,
+        walk: Some(cfg.walk()),
+        ..Default::default()
+    };
+    let controller =
+        Controller::new(model, config, &state0).map_err(|e| format!("controller setup: {e}"))?;
+    let mcap = match (cfg.telemetry.format, &cfg.telemetry.file) {
+        (config::TelemetryFormat::Mcap, Some(_)) => {
+            let steps = controller.plan().map_or(&[][..], |p| p.footsteps());
+            Some(mcap_log::Setup::from_daemon::<NV>(
+                cfg,
+                &robot.urdf,
+                controller.model(),
+                steps,
+                &state0,
+            )?)
+        }
+        _ => None,
+    };
+    let sinks = Sinks::<NJ>::start::<NV>(cfg.telemetry.file.clone(), mcap)?;
+    Ok((state_source, controller, sinks))
+}
+
+/// The plan's facts the log and the SUMMARY report.
+struct PlanFacts {
+    z_bar: f64,
+    omega_x: f64,
+    duration_s: f64,
+    steps: usize,
+}
+
+impl PlanFacts {
+    fn of<const NJ: usize, const NV: usize>(c: &Controller<NJ, NV>) -> Self {
+        let (z_bar, omega_x) = c.z_bar();
+        let (duration_s, steps) = c.plan().map_or((0.0, 0), |p| (p.duration(), p.n_steps()));
+        Self {
+            z_bar,
+            omega_x,
+            duration_s,
+            steps,
+        }
+    }
+}
+
+/// After the loop: the exit's message, the telemetry flushed, `SUMMARY {json}` on stdout.
+fn finish<const NJ: usize, const NV: usize>(
+    d: Runtime<NJ, NV>,
+    exit: Exit,
+    mode: LoopMode,
+    facts: &PlanFacts,
+) -> ExitCode {
     let code = exit.code();
     let seq = d.last_seq.unwrap_or(0);
     match exit {
@@ -540,8 +564,6 @@ fn run<const NJ: usize, const NV: usize>(cli: &Cli, cfg: Config, robot: &Robot) 
         }
         Exit::MaxTicks | Exit::PlantShutdown => {}
     }
-    stop_reporter.store(true, std::sync::atomic::Ordering::Relaxed);
-    let _ = reporter.join();
     let r = d.controller.report();
     let snap = d.live.snapshot();
     let mut summary = Summary {
@@ -566,10 +588,10 @@ fn run<const NJ: usize, const NV: usize>(cli: &Cli, cfg: Config, robot: &Robot) 
         heap_in_loop: snap.heap_in_loop,
         slab_in_loop: snap.slab_in_loop,
         allocations_in_ticks: snap.heap_in_loop,
-        z_bar_m: z_bar,
-        omega_x,
-        plan_duration_s,
-        plan_steps,
+        z_bar_m: facts.z_bar,
+        omega_x: facts.omega_x,
+        plan_duration_s: facts.duration_s,
+        plan_steps: facts.steps,
         final_step: r.step,
         plan_finished: r.finished,
         telemetry_dropped: d.sinks.dropped_records,
