@@ -7,6 +7,7 @@ use dcmwalk::control::ik::{
     joint_damping_accel, joint_mask, IkDoubleSupport, IkSingleSupport, Task1, Task2,
     HOAP2_ARM_JOINTS,
 };
+use dcmwalk::control::{Stage, StageError};
 use dcmwalk::geom::skew;
 use dcmwalk::linalg::{DampedPinv, DEFAULT_DAMPING};
 use dcmwalk::rbd::quasi::{
@@ -229,13 +230,92 @@ fn single_support_priorities_hold() {
     // Task 2 met exactly (feasible: 12 + 6 ≤ 26, random full rank).
     let res_2 = jm * qdd - (v_ref - jm_b);
     assert!(max_abs(&res_2) < 1e-9, "task 2: {}", max_abs(&res_2));
+    // The textbook order (J̄_m formed and factored, projectors applied one by one) gives the
+    // same q̈ and its three parts.
+    let [q1, q2, q3] = ik1
+        .solve_explicit(&t1, Some(&t2), &qdd_dh, DEFAULT_DAMPING)
+        .unwrap();
+    let diff = max_abs(&(q1 + q2 + q3 - qdd));
+    assert!(diff < 1e-12 * qdd.norm(), "fused vs explicit: {diff}");
+    assert!(max_abs(&(ik.qdd_null - q2 - q3)) < 1e-12 * qdd.norm());
     // Task 3 does not disturb task 2 and is non-trivial.
-    assert!(max_abs(&(jm * ik.qdd_3)) < 1e-9);
-    assert!(ik.qdd_3.norm() > 1e-3);
+    assert!(max_abs(&(jm * q3)) < 1e-9);
+    assert!(q3.norm() > 1e-3);
     // Task 3 is the projection of q̈_DH: it decreases the distance to q̈_DH only along the
     // null spaces, so q̈_DH − q̈_3 is orthogonal to q̈_3 (projector is orthogonal, symmetric).
-    let cross = (qdd_dh - ik.qdd_3).dot(&ik.qdd_3);
+    let cross = (qdd_dh - q3).dot(&q3);
     assert!(cross.abs() < 1e-9 * qdd_dh.norm_squared(), "{cross}");
+    // The same for the fused solve's task-3 part: q̈(q̈_DH) − q̈(0).
+    let q3_fused = qdd
+        - ik.solve(&t1, Some(&t2), &SVector::zeros(), DEFAULT_DAMPING)
+            .unwrap();
+    assert!(max_abs(&(jm * q3_fused)) < 1e-9);
+    assert!(max_abs(&(a1 * q3_fused)) < 1e-9);
+    assert!(max_abs(&(q3_fused - q3)) < 1e-12 * qdd.norm());
+}
+
+/// A singular swing Jacobian (two equal rows): the damping bounds the solution, the fused
+/// tasks 2–3 give the textbook order's result, and a NaN is a status, not a panic.
+#[test]
+fn singular_swing_task_is_a_status_or_damped() {
+    let mut rng = Lcg(23);
+    let a_m = structured_a_m(&mut rng);
+    let c_m = rng.vec3();
+    let l_dot_ref: Vector6<f64> = 10.0 * rng.vec::<6>();
+    let jc = [rng.mat::<6, NV>()];
+    let jc_b = [rng.vec::<6>()];
+    let mut jm: SMatrix<f64, 6, NV> = rng.mat();
+    let row = jm.row(0).into_owned();
+    jm.row_mut(1).copy_from(&row);
+    let (jm_b, v_ref): (Vector6<f64>, Vector6<f64>) = (rng.vec(), rng.vec());
+    let t1 = Task1 {
+        a_m: &a_m,
+        c_m: &c_m,
+        l_dot_ref: &l_dot_ref,
+        j_contact_hat: &jc,
+        jdot_qd_contact_hat: &jc_b,
+        contact_angular_end: &[NV; 1],
+    };
+    let t2 = Task2 {
+        j_hat: &jm,
+        jdot_qd_hat: &jm_b,
+        v_dot_ref: &v_ref,
+        angular_end: NV,
+    };
+    let qdd_dh = SVector::<f64, NV>::zeros();
+    let mut ik = IkSingleSupport::<NV>::new();
+    // λ = 1e-3: the singular direction is damped (‖J̄⁺ b‖ ≤ ‖b‖ / 2λ), as in the textbook order.
+    let lambda = 1e-3;
+    let qdd = ik.solve(&t1, Some(&t2), &qdd_dh, lambda).unwrap();
+    let [q1, q2, q3] = IkSingleSupport::<NV>::new()
+        .solve_explicit(&t1, Some(&t2), &qdd_dh, lambda)
+        .unwrap();
+    let b2 = v_ref - jm_b - jm * q1;
+    assert!(ik.qdd_null.norm() <= 1.01 * b2.norm() / (2.0 * lambda));
+    // Along the singular direction the two orders differ by their damping (N² vs N: both
+    // O(λ²)); task 1's residual stays that of the textbook order.
+    let (a1, b1) = stacked_task1::<12, 1>(&a_m, &c_m, &l_dot_ref, &jc, &jc_b);
+    let (res, res_x) = (
+        max_abs(&(a1 * qdd - b1)),
+        max_abs(&(a1 * (q1 + q2 + q3) - b1)),
+    );
+    assert!(
+        res <= 1.01 * res_x + 1e-12,
+        "task 1: fused {res}, textbook {res_x}"
+    );
+    let rel = (qdd.norm() - (q1 + q2 + q3).norm()).abs() / qdd.norm();
+    assert!(rel < 1e-3, "‖q̈‖ fused vs textbook: relative {rel}");
+    // A NaN in the swing Jacobian: the error of task 2's factorization, no panic.
+    let mut jm_nan = jm;
+    jm_nan[(2, 7)] = f64::NAN;
+    let t2 = Task2 {
+        j_hat: &jm_nan,
+        ..t2
+    };
+    assert_eq!(
+        ik.solve(&t1, Some(&t2), &qdd_dh, 1e-8),
+        Err(StageError::Factorization(Stage::IkTask2))
+    );
 }
 
 #[test]
@@ -266,10 +346,16 @@ fn double_support_priorities_hold() {
     let res_full = a1 * qdd - b1;
     assert!(max_abs(&res_1) < 1e-9);
     assert!(max_abs(&(res_full - res_1)) < 1e-9);
-    assert_eq!(ik.qdd_2.norm(), 0.0);
-    assert!(ik.qdd_3.norm() > 1e-3);
+    let q3 = ik.qdd_null;
+    assert!(q3.norm() > 1e-3);
     // q̈_1 is the minimum-norm solution: orthogonal to the null space of A₁.
-    assert!(ik.qdd_1.dot(&ik.qdd_3).abs() < 1e-9 * ik.qdd_1.norm() * ik.qdd_3.norm());
+    assert!(ik.qdd_1.dot(&q3).abs() < 1e-9 * ik.qdd_1.norm() * q3.norm());
+    // The textbook order agrees (no swing task: q̈_2 = 0).
+    let [q1, q2, q3x] = ik
+        .solve_explicit(&t1, None, &qdd_dh, DEFAULT_DAMPING)
+        .unwrap();
+    assert_eq!(q2.norm(), 0.0);
+    assert!(max_abs(&(q1 + q3x - qdd)) < 1e-12 * qdd.norm());
 }
 
 /// Contact and swing Jacobians with a leg chain's structure: angular rows `[0, E, J_ω]` with

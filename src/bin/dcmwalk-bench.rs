@@ -538,8 +538,9 @@ fn run_pairs(
     Ok(out)
 }
 
-/// Kernel before/after: the single-support IK (tasks 1–3, right stance, left swing) with dense
-/// contact rows against the tick's leg-chain extents, on the recorded states' kinematics.
+/// Kernel before/after: the single-support IK (tasks 1–3, right stance, left swing, the
+/// tick's leg-chain extents) in the textbook order (`J̄_m` formed: `solve_explicit`) against
+/// the tick's fused tasks 2–3 (`solve`), on the recorded states' kinematics.
 fn ik_pair(
     model: &Model<NJ>,
     states: &[&RobotState<NJ>],
@@ -574,43 +575,48 @@ fn ik_pair(
     let l_dot_ref = SVector::<f64, 6>::new(0.1, -0.2, 68.0, 0.01, 0.02, -0.01);
     let v_dot_ref = SVector::<f64, 6>::new(0.5, 0.1, -0.3, 0.2, -0.1, 0.05);
     let qdd_dh = SVector::<f64, NV>::from_fn(|i, _| if i >= 18 { 0.3 } else { 0.0 });
-    let mut run = |ik: &mut IkSingleSupport<NV>,
-                   i: &mut usize,
-                   ends: (usize, usize)|
-     -> Result<u64, String> {
-        *i = (*i + 1) % inputs.len();
-        let (a_m, c_m, j, b) = &inputs[*i];
-        let t1 = Task1::<1, NV> {
-            a_m,
-            c_m,
-            l_dot_ref: &l_dot_ref,
-            j_contact_hat: core::array::from_ref(&j[0]),
-            jdot_qd_contact_hat: core::array::from_ref(&b[0]),
-            contact_angular_end: &[ends.0],
+    let mut run =
+        |ik: &mut IkSingleSupport<NV>, i: &mut usize, fused: bool| -> Result<u64, String> {
+            let ends = (12, 18);
+            *i = (*i + 1) % inputs.len();
+            let (a_m, c_m, j, b) = &inputs[*i];
+            let t1 = Task1::<1, NV> {
+                a_m,
+                c_m,
+                l_dot_ref: &l_dot_ref,
+                j_contact_hat: core::array::from_ref(&j[0]),
+                jdot_qd_contact_hat: core::array::from_ref(&b[0]),
+                contact_angular_end: &[ends.0],
+            };
+            let t2 = Task2 {
+                j_hat: &j[1],
+                jdot_qd_hat: &b[1],
+                v_dot_ref: &v_dot_ref,
+                angular_end: ends.1,
+            };
+            let t0 = Instant::now();
+            let q = if fused {
+                ik.solve(&t1, Some(&t2), black_box(&qdd_dh), 1e-8)
+            } else {
+                ik.solve_explicit(&t1, Some(&t2), black_box(&qdd_dh), 1e-8)
+                    .map(|[a, b, c]| a + b + c)
+            };
+            let dt = t0.elapsed().as_nanos() as u64;
+            black_box(q.map_err(|e| e.to_string())?);
+            Ok(dt)
         };
-        let t2 = Task2 {
-            j_hat: &j[1],
-            jdot_qd_hat: &b[1],
-            v_dot_ref: &v_dot_ref,
-            angular_end: ends.1,
-        };
-        let t0 = Instant::now();
-        let q = ik.solve(&t1, Some(&t2), black_box(&qdd_dh), 1e-8);
-        let dt = t0.elapsed().as_nanos() as u64;
-        black_box(q.map_err(|e| e.to_string())?);
-        Ok(dt)
-    };
     let (mut ia, mut ib) = (0, 0);
-    let mut dense = IkSingleSupport::<NV>::new();
-    let mut sparse = IkSingleSupport::<NV>::new();
-    sparse.set_damped_columns(18, NV);
+    let mut explicit = IkSingleSupport::<NV>::new();
+    let mut fused = IkSingleSupport::<NV>::new();
+    explicit.set_damped_columns(18, NV);
+    fused.set_damped_columns(18, NV);
     let run = std::cell::RefCell::new(&mut run);
     interleave(
-        "kernel: IK single support, dense → leg-chain extents",
+        "kernel: IK single support, J̄_m formed → fused tasks 2–3",
         blocks,
         len,
-        &mut || (run.borrow_mut())(&mut dense, &mut ia, (NV, NV)),
-        &mut || (run.borrow_mut())(&mut sparse, &mut ib, (12, 18)),
+        &mut || (run.borrow_mut())(&mut explicit, &mut ia, false),
+        &mut || (run.borrow_mut())(&mut fused, &mut ib, true),
     )
 }
 

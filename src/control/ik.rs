@@ -8,8 +8,8 @@
 //! with [`crate::rbd::quasi`].
 use super::angular::rotation_error;
 use super::{Gains, Stage, StageError};
-use crate::linalg::DampedPinv;
-use nalgebra::{Matrix3, SMatrix, SVector, Vector3, Vector6};
+use crate::linalg::{axpy_neg, dot, DampedPinv};
+use nalgebra::{Cholesky, Matrix3, Matrix6, SMatrix, SVector, Vector3, Vector6};
 
 /// `L̇_C^ref = [ṗ^ref; l̇_C^ref]` (the centroidal rows of task 1, (18)).
 pub fn momentum_rate_ref(p_dot_ref_w: &Vector3<f64>, l_dot_ref_w: &Vector3<f64>) -> Vector6<f64> {
@@ -121,16 +121,27 @@ pub struct PrioritizedIk<const R1: usize, const NV: usize> {
     /// Pseudo-inverse of `A₁` without its linear-momentum rows and `v_C` columns (the block
     /// `C` of [`Self::solve_task1`]: `R1 − 3` rows, columns `3..NV`).
     pub task1: DampedPinv<R1, NV>,
-    /// Pseudo-inverse of `J̄_m = Ĵ_m N(A₁)`.
+    /// Task 2 of the tick ([`Self::solve_tasks23`]): `Ĵ_mᵀ`, `W = Z Ĵ_mᵀ` and the Cholesky
+    /// factor of `J̄_m J̄_mᵀ + λ² E`.
+    swing: SwingWork<R1, NV>,
+    /// Pseudo-inverse of `J̄_m = Ĵ_m N(A₁)` formed explicitly ([`Self::solve_explicit`] only).
     pub task2: DampedPinv<6, NV>,
     /// `b₁` of the last solve.
     pub b1: SVector<f64, R1>,
-    /// The three parts of (17) of the last solve.
+    /// `q̈_1` (task 1) and `q̈_2 + q̈_3` (tasks 2 and 3, both in `N(A₁)`) of (17), last solve.
     pub qdd_1: SVector<f64, NV>,
-    pub qdd_2: SVector<f64, NV>,
-    pub qdd_3: SVector<f64, NV>,
+    pub qdd_null: SVector<f64, NV>,
     /// `q̈_DH` of task 3 is zero outside these columns ([`Self::set_damped_columns`]).
     damped_cols: (usize, usize),
+}
+
+/// Task-2 workspace of [`PrioritizedIk::solve_tasks23`].
+#[derive(Clone, Debug)]
+struct SwingWork<const R1: usize, const NV: usize> {
+    /// `Ĵ_mᵀ` (rows contiguous per column).
+    jt: SMatrix<f64, NV, 6>,
+    /// `W = Z Ĵ_mᵀ` (`Z` of task 1: its first `R1 − 3` rows are used).
+    w: SMatrix<f64, R1, 6>,
 }
 
 /// Single support: task 1 has 12 rows (+ the swing task).
@@ -149,11 +160,14 @@ impl<const R1: usize, const NV: usize> PrioritizedIk<R1, NV> {
     pub fn new() -> Self {
         Self {
             task1: DampedPinv::new(),
+            swing: SwingWork {
+                jt: SMatrix::zeros(),
+                w: SMatrix::zeros(),
+            },
             task2: DampedPinv::new(),
             b1: SVector::zeros(),
             qdd_1: SVector::zeros(),
-            qdd_2: SVector::zeros(),
-            qdd_3: SVector::zeros(),
+            qdd_null: SVector::zeros(),
             damped_cols: (0, NV),
         }
     }
@@ -239,42 +253,66 @@ impl<const R1: usize, const NV: usize> PrioritizedIk<R1, NV> {
         Ok(())
     }
 
-    /// (19) task 2 after [`Self::solve_task1`]: `q̈_2 = J̄_m⁺ (V̇_ref − J̇̂_m qd_m − Ĵ_m q̈_1)`,
-    /// `J̄_m = Ĵ_m N(A₁)` (formed as `J̄_mᵀ = N(A₁) Ĵ_mᵀ`, column by column; its `v_C` columns
-    /// are zero, so only the others are factored). Leaves `J̄_m⁺` factored in `self.task2`.
-    pub fn solve_task2(&mut self, t2: &Task2<'_, NV>, lambda: f64) -> Result<(), StageError> {
-        let jbar_t = self.task2.a_transpose_mut();
-        jbar_t.tr_copy_from(t2.j_hat);
+    /// (19)–(20) tasks 2 and 3 after [`Self::solve_task1`], without forming `J̄_m = Ĵ_m N`
+    /// (`N = N(A₁) = diag(0, N(C))`, symmetric and idempotent up to the damping):
+    /// `J̄_m J̄_mᵀ = Ĵ N Ĵᵀ = Ĵ₃ Ĵ₃ᵀ − Wᵀ W` (`Ĵ₃` = the columns `3..` of `Ĵ_m`, `W = Z Ĵ₃ᵀ`,
+    /// `ZᵀZ = C⁺C`), so with `G = J̄ J̄ᵀ + λ² E`, `w = N q̈_DH` and `b₂ = V̇_ref − J̇̂_m qd_m − Ĵ_m q̈_1`:
+    /// `q̈_2 = N Ĵᵀ G⁻¹ b₂`, `q̈_3 = N (q̈_DH − Ĵᵀ G⁻¹ Ĵ w)`, hence
+    /// `q̈_2 + q̈_3 = w + N Ĵ₃ᵀ G⁻¹ (b₂ − Ĵ₃ w)`: two projections of a vector instead of six
+    /// projected columns, the same result as [`Self::solve_explicit`] up to round-off.
+    pub fn solve_tasks23(
+        &mut self,
+        t2: &Task2<'_, NV>,
+        qdd_dh: &SVector<f64, NV>,
+        lambda: f64,
+    ) -> Result<(), StageError> {
         let e = t2.angular_end;
-        self.task1
-            .project_columns_sparse_mut(jbar_t, &[NV, NV, NV, e, e, e]);
-        jbar_t.fixed_rows_mut::<3>(0).fill(0.0);
-        self.task2
-            .factor_loaded_block(lambda, 6, 3)
-            .map_err(|_| StageError::Factorization(Stage::IkTask2))?;
+        let ends = [NV, NV, NV, e, e, e];
+        let (jt, w) = (&mut self.swing.jt, &mut self.swing.w);
+        jt.tr_copy_from(t2.j_hat);
+        self.task1.z_mul_columns(jt, &ends, w);
+        let col = |c: usize, hi: usize| &jt.as_slice()[c * NV + 3..c * NV + hi];
+        let mut g = Matrix6::<f64>::zeros();
+        for a in 0..6 {
+            for b in 0..=a {
+                let hi = ends[a].min(ends[b]);
+                let wab = dot(w.column(a).as_slice(), w.column(b).as_slice());
+                g[(a, b)] = dot(col(a, hi), col(b, hi)) - wab;
+            }
+            g[(a, a)] += lambda * lambda;
+        }
+        // G is positive definite for λ > 0 or a full-rank J̄_m (a NaN or a non-positive pivot: None).
+        let chol = Cholesky::new(g).ok_or(StageError::Factorization(Stage::IkTask2))?;
         let b2 = t2.v_dot_ref - t2.jdot_qd_hat - t2.j_hat * self.qdd_1;
-        self.task2.solve_into(&b2, &mut self.qdd_2);
+        let (lo, hi) = self.damped_cols;
+        let v = &mut self.qdd_null;
+        v.copy_from(qdd_dh);
+        self.task1.project_sparse_mut(v, lo, hi);
+        let r = Vector6::from_fn(|c, _| b2[c] - dot(col(c, ends[c]), &v.as_slice()[3..ends[c]]));
+        let u = chol.solve(&r);
+        let mut x = SVector::<f64, NV>::zeros();
+        for (c, &uc) in u.iter().enumerate() {
+            axpy_neg(&mut x.as_mut_slice()[3..ends[c]], -uc, col(c, ends[c]));
+        }
+        self.task1.project_mut(&mut x);
+        *v += x;
+        // N(A₁) = diag(0, N(C)).
+        v.fixed_rows_mut::<3>(0).fill(0.0);
         Ok(())
     }
 
-    /// (20) task 3: `q̈_3 = N(A₁) N(J̄_m) q̈_DH` (projectors applied to the vector, right to
-    /// left; `with_task2 = false` drops `N(J̄_m)`, as in double support).
-    pub fn solve_task3(&mut self, qdd_dh: &SVector<f64, NV>, with_task2: bool) {
+    /// (20) task 3 alone (double support: no swing task): `q̈_3 = N(A₁) q̈_DH`.
+    pub fn solve_task3(&mut self, qdd_dh: &SVector<f64, NV>) {
         let (lo, hi) = self.damped_cols;
-        let (task1, task2, v) = (&self.task1, &self.task2, &mut self.qdd_3);
+        let v = &mut self.qdd_null;
         v.copy_from(qdd_dh);
-        if with_task2 {
-            task2.project_sparse_mut(v, lo, hi);
-            task1.project_mut(v);
-        } else {
-            task1.project_sparse_mut(v, lo, hi);
-        }
-        // N(A₁) = diag(0, N(C)).
+        self.task1.project_sparse_mut(v, lo, hi);
         v.fixed_rows_mut::<3>(0).fill(0.0);
     }
 
-    /// (17) `q̈_M^ref = q̈_1 + q̈_2 + q̈_3` for one tick: task 1, task 2 if `swing` is given
-    /// (single support), task 3. Errors if a factorization fails or the result is not finite.
+    /// (17) `q̈_M^ref = q̈_1 + q̈_2 + q̈_3` for one tick: task 1, tasks 2 and 3 if `swing` is
+    /// given (single support, [`Self::solve_tasks23`]), else task 3 alone. Errors if a
+    /// factorization fails or the result is not finite.
     pub fn solve<const NC: usize>(
         &mut self,
         t1: &Task1<'_, NC, NV>,
@@ -284,15 +322,50 @@ impl<const R1: usize, const NV: usize> PrioritizedIk<R1, NV> {
     ) -> Result<SVector<f64, NV>, StageError> {
         self.solve_task1(t1, lambda)?;
         match swing {
-            Some(t2) => self.solve_task2(t2, lambda)?,
-            None => self.qdd_2.fill(0.0),
+            Some(t2) => self.solve_tasks23(t2, qdd_dh, lambda)?,
+            None => self.solve_task3(qdd_dh),
         }
-        self.solve_task3(qdd_dh, swing.is_some());
-        let qdd_m = self.qdd_1 + self.qdd_2 + self.qdd_3;
-        if qdd_m.iter().all(|x| x.is_finite()) {
-            Ok(qdd_m)
-        } else {
-            Err(StageError::NonFinite(Stage::IkTask1))
+        finite(self.qdd_1 + self.qdd_null)
+    }
+
+    /// (17)–(20) in the textbook order, the reference of [`Self::solve`] (tests, benchmark):
+    /// `J̄_mᵀ = N(A₁) Ĵ_mᵀ` formed column by column and factored, `q̈_2 = J̄_m⁺ b₂`,
+    /// `q̈_3 = N(A₁) N(J̄_m) q̈_DH`. Returns `[q̈_1, q̈_2, q̈_3]` (`q̈_2 = 0` without a swing task).
+    pub fn solve_explicit<const NC: usize>(
+        &mut self,
+        t1: &Task1<'_, NC, NV>,
+        swing: Option<&Task2<'_, NV>>,
+        qdd_dh: &SVector<f64, NV>,
+        lambda: f64,
+    ) -> Result<[SVector<f64, NV>; 3], StageError> {
+        self.solve_task1(t1, lambda)?;
+        let (mut q2, mut q3) = (SVector::<f64, NV>::zeros(), *qdd_dh);
+        if let Some(t2) = swing {
+            let jbar_t = self.task2.a_transpose_mut();
+            jbar_t.tr_copy_from(t2.j_hat);
+            let e = t2.angular_end;
+            self.task1
+                .project_columns_sparse_mut(jbar_t, &[NV, NV, NV, e, e, e]);
+            jbar_t.fixed_rows_mut::<3>(0).fill(0.0);
+            self.task2
+                .factor_loaded_block(lambda, 6, 3)
+                .map_err(|_| StageError::Factorization(Stage::IkTask2))?;
+            let b2 = t2.v_dot_ref - t2.jdot_qd_hat - t2.j_hat * self.qdd_1;
+            self.task2.solve_into(&b2, &mut q2);
+            self.task2.project_mut(&mut q3);
         }
+        self.task1.project_mut(&mut q3);
+        q3.fixed_rows_mut::<3>(0).fill(0.0);
+        finite(self.qdd_1 + q2 + q3)?;
+        Ok([self.qdd_1, q2, q3])
+    }
+}
+
+/// `x` if every entry is finite.
+fn finite<const NV: usize>(x: SVector<f64, NV>) -> Result<SVector<f64, NV>, StageError> {
+    if x.iter().all(|v| v.is_finite()) {
+        Ok(x)
+    } else {
+        Err(StageError::NonFinite(Stage::IkTask1))
     }
 }

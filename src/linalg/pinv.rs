@@ -46,7 +46,7 @@ pub enum PinvError {
 
 /// `a · b` of two equal-length slices, four partial sums (a fixed order, vectorizable).
 #[inline(always)]
-fn dot(a: &[f64], b: &[f64]) -> f64 {
+pub(crate) fn dot(a: &[f64], b: &[f64]) -> f64 {
     let mut s = [0.0f64; 4];
     let (a4, b4) = (a.chunks_exact(4), b.chunks_exact(4));
     let (ar, br) = (a4.remainder(), b4.remainder());
@@ -63,7 +63,7 @@ fn dot(a: &[f64], b: &[f64]) -> f64 {
 
 /// `x ← x − c y` on equal-length slices.
 #[inline(always)]
-fn axpy_neg(x: &mut [f64], c: f64, y: &[f64]) {
+pub(crate) fn axpy_neg(x: &mut [f64], c: f64, y: &[f64]) {
     for (a, b) in x.iter_mut().zip(y) {
         *a -= c * b;
     }
@@ -343,6 +343,28 @@ impl<const R: usize, const N: usize> DampedPinv<R, N> {
     /// In-place `v ← N(A) v` for a `v` that is zero outside `lo..hi` (not checked).
     pub fn project_sparse_mut(&self, v: &mut SVector<f64, N>, lo: usize, hi: usize) {
         self.project_slice_sparse(v.as_mut_slice(), lo, hi.min(N));
+    }
+
+    /// `W = Z M` for an `M` (N×C) whose column `c` is zero at and beyond `ends[c]` (not
+    /// checked): `W[j, c] = Zᵀ_j · M_c` over their common nonzeros in the active block, rows
+    /// `≥ rows` zero. With it `M ᵀ N(A) M = Mᵀ M − Wᵀ W` (for `M`'s rows in the block).
+    pub fn z_mul_columns<const C: usize>(
+        &self,
+        m: &SMatrix<f64, N, C>,
+        ends: &[usize; C],
+        w: &mut SMatrix<f64, R, C>,
+    ) {
+        let (rows, c0) = (self.rows.min(R), self.col0);
+        let zs = self.zt.as_slice();
+        w.fill(0.0);
+        for (c, mc) in m.as_slice().chunks_exact(N).enumerate() {
+            for (j, zj) in zs.chunks_exact(N).take(rows).enumerate() {
+                let h = ends[c].min(self.zend[j]);
+                if c0 < h {
+                    w[(j, c)] = dot(&zj[c0..h], &mc[c0..h]);
+                }
+            }
+        }
     }
 
     /// In-place `M ← N(A) M` column by column (e.g. `J̄ᵀ = N(A) Jᵀ`).
