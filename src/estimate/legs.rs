@@ -149,7 +149,7 @@ impl LegChain {
                 rot * b.origin_rotation
             };
             // rot_j · Rot(axis, θ), by columns for a principal axis (θ signed by the axis).
-            let (sn, cs) = (theta[k] * self.sign[i]).sin_cos();
+            let (sn, cs) = libm::sincos(theta[k] * self.sign[i]);
             let (c0, c1, c2) = (rot_j.x_axis, rot_j.y_axis, rot_j.z_axis);
             let a = match self.axis[i] {
                 Axis::X => {

@@ -197,7 +197,7 @@ impl<const R: usize, const N: usize> DampedPinv<R, N> {
         // Lᵀ), fused (a separate Gram pass measured slower), multiplying by the reciprocal
         // pivots.
         let lt = &mut self.lt;
-        lt.fill(0.0);
+        lt.as_mut_slice().fill(0.0);
         let inv = &mut self.inv_diag;
         let mut pmin = f64::INFINITY;
         let mut pmax = 0.0_f64;
@@ -293,7 +293,7 @@ impl<const R: usize, const N: usize> DampedPinv<R, N> {
             let inv = self.inv_diag[j];
             y[j] = if inv > 0.0 { (y[j] - r) * inv } else { 0.0 };
         }
-        x.fill(0.0);
+        x.as_mut_slice().fill(0.0);
         let (zs, c0) = (self.zt.as_slice(), self.col0);
         let xs = x.as_mut_slice();
         for (j, zj) in zs.chunks_exact(N).take(rows).enumerate() {
@@ -356,7 +356,7 @@ impl<const R: usize, const N: usize> DampedPinv<R, N> {
     ) {
         let (rows, c0) = (self.rows.min(R), self.col0);
         let zs = self.zt.as_slice();
-        w.fill(0.0);
+        w.as_mut_slice().fill(0.0);
         for (c, mc) in m.as_slice().chunks_exact(N).enumerate() {
             for (j, zj) in zs.chunks_exact(N).take(rows).enumerate() {
                 let h = ends[c].min(self.zend[j]);

@@ -181,7 +181,7 @@ pub fn centroidal<const NJ: usize, const NV: usize>(model: &Model<NJ>, data: &mu
         }
     }
     let cen = &mut data.centroidal;
-    cen.a_m.fill(0.0);
+    cen.a_m.as_mut_slice().fill(0.0); // a slice fill: a memset (a matrix `fill` iterates element by element)
     for i in 0..3 {
         cen.a_m[(i, i)] = m_tot;
     }

@@ -55,7 +55,7 @@ pub fn com_jacobian<const NJ: usize, const NV: usize>(
     j: &mut SMatrix<f64, 3, NV>,
 ) {
     let d = data.r_com_w - data.base.r_w;
-    j.fill(0.0);
+    j.as_mut_slice().fill(0.0);
     for i in 0..3 {
         j[(i, i)] = 1.0;
     }

@@ -107,13 +107,13 @@ fn forward<const VEL: bool, const NJ: usize, const NV: usize>(
 fn joint_rotation(rot_j: DMat3, axis: DVec3, theta: f64) -> (DMat3, DVec3) {
     let (x, y, z) = (rot_j.x_axis, rot_j.y_axis, rot_j.z_axis);
     if axis == DVec3::X {
-        let (s, c) = theta.sin_cos();
+        let (s, c) = libm::sincos(theta);
         (DMat3::from_cols(x, y * c + z * s, z * c - y * s), x)
     } else if axis == DVec3::Y {
-        let (s, c) = theta.sin_cos();
+        let (s, c) = libm::sincos(theta);
         (DMat3::from_cols(x * c - z * s, y, z * c + x * s), y)
     } else if axis == DVec3::Z {
-        let (s, c) = theta.sin_cos();
+        let (s, c) = libm::sincos(theta);
         (DMat3::from_cols(x * c + y * s, y * c - x * s, z), z)
     } else {
         (rot_j * DMat3::from_axis_angle(axis, theta), rot_j * axis)
