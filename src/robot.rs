@@ -327,7 +327,8 @@ impl RobotDescription {
         self.crouch.postures.keys().map(String::as_str).collect()
     }
 
-    /// The default gains as the controller's [`Gains`].
+    /// The default gains as the controller's [`Gains`]: what `dcmwalkd` runs this robot with
+    /// when its config names no `control.preset` (docs/daemon.md "Robot defaults").
     pub fn default_gains(&self) -> Gains {
         let g = &self.gains;
         Gains {
@@ -340,9 +341,9 @@ impl RobotDescription {
             k_v: g.k_v,
             k_o: g.k_o,
             k_w: g.k_w,
-            // The stabilizer extras (DCM integral, CoP hold, landing) are not robot facts: off,
-            // as in the `paper` preset.
-            ..Gains::paper()
+            // The stabilizer options (DCM integral, CoP hold, landing) are not robot facts: the
+            // daemon's default preset's (`robust`: the CoP hold on).
+            ..Gains::robust()
         }
     }
 
@@ -594,26 +595,11 @@ impl RobotDescription {
         Ok(())
     }
 
+    /// The supervisor's ranges ([`SafetyConfig::validate`], the daemon config's check too).
     fn validate_safety(&self) -> Result<(), RobotError> {
-        let s = &self.safety;
-        for (k, v, hi) in [
-            ("max_tilt_deg", s.max_tilt_deg, 90.0),
-            ("max_com_drop_m", s.max_com_drop_m, 1.0),
-            ("joint_limit_margin_rad", s.joint_limit_margin_rad, 1.0),
-            ("max_joint_speed", s.max_joint_speed, 1e3),
-            ("safe_damping", s.safe_damping, 10.0),
-        ] {
-            if !(v.is_finite() && v > 0.0 && v <= hi) {
-                return Err(invalid(
-                    format!("safety.{k}"),
-                    format!("{v}: must be in (0, {hi}]"),
-                ));
-            }
-        }
-        if s.safe_damping_ms == 0 {
-            return Err(invalid("safety.safe_damping_ms", "must be > 0"));
-        }
-        Ok(())
+        self.safety_config()
+            .validate()
+            .map_err(|e| invalid(e.field, format!("{}: {}", e.value, e.why)))
     }
 
     fn validate_gains(&self) -> Result<(), RobotError> {

@@ -1,5 +1,6 @@
 //! The supervisor's bounds (config `[safety]`, robot description `[safety]`): plain data, read
-//! by the daemon's supervisor (src/bin/dcmwalkd/supervisor.rs).
+//! by the daemon's supervisor (src/bin/dcmwalkd/supervisor.rs), and their ranges
+//! ([`SafetyConfig::validate`], the one check of both files).
 
 /// Bounds of the checks (config `[safety]`).
 #[derive(Clone, Copy, Debug, PartialEq, serde::Deserialize, serde::Serialize)]
@@ -29,5 +30,71 @@ impl Default for SafetyConfig {
             safe_damping: 0.05,
             safe_damping_ms: 500,
         }
+    }
+}
+
+/// A `[safety]` value out of its range: the field (`safety.<key>`), the value and the range.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SafetyError {
+    pub field: &'static str,
+    pub value: f64,
+    pub why: &'static str,
+}
+
+impl SafetyConfig {
+    /// Checks every bound (setup): the daemon config's `[safety]` and a robot description's
+    /// `[safety]` are refused with the same field and reason.
+    pub fn validate(&self) -> Result<(), SafetyError> {
+        // (field, value, 0 allowed, upper bound, the range for the message)
+        for (field, value, zero_ok, hi, why) in [
+            (
+                "safety.max_tilt_deg",
+                self.max_tilt_deg,
+                false,
+                90.0,
+                "must be in (0, 90] deg",
+            ),
+            (
+                "safety.max_com_drop_m",
+                self.max_com_drop_m,
+                false,
+                1.0,
+                "must be in (0, 1] m",
+            ),
+            (
+                "safety.joint_limit_margin_rad",
+                self.joint_limit_margin_rad,
+                false,
+                1.0,
+                "must be in (0, 1] rad",
+            ),
+            (
+                "safety.max_joint_speed",
+                self.max_joint_speed,
+                false,
+                1e3,
+                "must be in (0, 1000] rad/s",
+            ),
+            (
+                "safety.safe_damping",
+                self.safe_damping,
+                true,
+                1.0,
+                "must be in [0, 1] N·m·s/rad (≲ 0.05 is stable at 1 ms)",
+            ),
+        ] {
+            let ok = value.is_finite() && value <= hi && (value > 0.0 || zero_ok && value == 0.0);
+            if !ok {
+                return Err(SafetyError { field, value, why });
+            }
+        }
+        if self.safe_damping_ms == 0 {
+            return Err(SafetyError {
+                field: "safety.safe_damping_ms",
+                value: 0.0,
+                why: "must be > 0 ms",
+            });
+        }
+        Ok(())
     }
 }

@@ -54,7 +54,8 @@ fn hoap2_file_loads_and_matches_its_urdf() {
         assert_eq!(mask[k], r.group(Group::Arms).contains(name), "{name}");
     }
     // The copies of the defaults still in code agree with the file (one value each).
-    assert_eq!(r.default_gains(), Gains::default());
+    // HOAP-2's default gains are the daemon's default preset (`robust`, not Table 1).
+    assert_eq!(r.default_gains(), Gains::robust());
     assert_eq!(r.safety_config(), SafetyConfig::default());
 }
 
@@ -351,22 +352,22 @@ fn safety_and_gains_are_checked() {
         "",
     );
     assert_refused(
-        &edited("safe_damping = 0.05", "safe_damping = 20.0"),
+        &edited("safe_damping = 0.05", "safe_damping = 2.0"),
         "`safety.safe_damping`",
-        "(0, 10]",
+        "[0, 1]",
     );
     assert_refused(
         &edited("safe_damping_ms = 500", "safe_damping_ms = 0"),
         "`safety.safe_damping_ms`",
         "> 0",
     );
-    assert_refused(&edited("k_x = 300.0", "k_x = 0.0"), "`gains.k_x`", "> 0");
+    assert_refused(&edited("k_x = 30.0", "k_x = 0.0"), "`gains.k_x`", "> 0");
     assert_refused(
         &edited("k_theta = 0.0", "k_theta = -1.0"),
         "`gains.k_theta`",
         ">= 0",
     );
-    assert_refused(&edited("k_w = 500.0", "k_w = inf"), "`gains.k_w`", "finite");
+    assert_refused(&edited("k_w = 200.0", "k_w = inf"), "`gains.k_w`", "finite");
     // k_theta = 0 is allowed (the paper has no posture term), the others must be > 0.
     RobotDescription::from_toml_str(&edited("k_theta = 0.0", "k_theta = 5.0")).unwrap();
 }

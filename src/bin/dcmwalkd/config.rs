@@ -1,13 +1,16 @@
-//! The daemon's one TOML config: defaults are the paper's gains and the HOAP-2 model; unknown keys
-//! and out-of-range values are refused with the field named. CLI flags override the file.
+//! The daemon's one TOML config. Each value comes from, lowest first: the built-in defaults
+//! (HOAP-2's: the `robust` preset, HOAP-2's model), the robot description's `[safety]` and
+//! `[gains]` (`model.robot`), the config file's keys (key by key), the command-line flags.
+//! Unknown keys and out-of-range values are refused with the field (and the file) named.
 
 use crate::rt::RtConfig;
 use crate::state_source::EstimatorKind;
 use crate::supervisor::SafetyConfig;
-use dcmwalk::control::{ControlConfig, DistributionRule, GainPreset};
+use dcmwalk::control::{ControlConfig, DistributionRule, GainPreset, Gains};
 use dcmwalk::controller::Scenario;
 use dcmwalk::estimate::EstimatorConfig;
 use dcmwalk::plan::WalkConfig;
+use dcmwalk::robot::{RobotDescription, RobotError};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 
@@ -158,6 +161,32 @@ pub struct Config {
     pub loop_: LoopConfig,
     pub rt: RtConfig,
     pub telemetry: TelemetryConfig,
+    /// The description `model.robot` names, read once at load: its `[safety]` and `[gains]`
+    /// are the defaults under the file's keys (not a key itself).
+    #[serde(skip)]
+    pub robot: Option<RobotSource>,
+}
+
+/// A robot description and the file it was read from.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RobotSource {
+    pub path: PathBuf,
+    pub description: RobotDescription,
+}
+
+impl RobotSource {
+    /// Reads and checks the description (setup): a bad value is refused naming the file and
+    /// the field (`safety.*` with the config's ranges, `gains.*`).
+    pub fn load(path: &Path) -> Result<Self, ConfigError> {
+        let description = RobotDescription::load(path).map_err(|source| ConfigError::Robot {
+            path: path.to_path_buf(),
+            source,
+        })?;
+        Ok(Self {
+            path: path.to_path_buf(),
+            description,
+        })
+    }
 }
 
 /// A config that cannot be used, with the field named.
@@ -182,6 +211,9 @@ pub enum ConfigError {
         value: String,
         why: &'static str,
     },
+    /// The robot description `model.robot` names cannot be read or has a bad value.
+    #[error("{path}: {source}")]
+    Robot { path: PathBuf, source: RobotError },
 }
 
 impl Default for Config {
@@ -204,19 +236,34 @@ impl Default for Config {
             loop_: LoopConfig::default(),
             rt: RtConfig::default(),
             telemetry: TelemetryConfig::default(),
+            robot: None,
         }
     }
 }
 
+/// The table `key` of `table` (created empty when absent).
+fn subtable<'a>(table: &'a mut toml::Table, key: &str) -> Result<&'a mut toml::Table, String> {
+    table
+        .entry(key)
+        .or_insert_with(|| toml::Value::Table(toml::Table::new()))
+        .as_table_mut()
+        .ok_or_else(|| format!("`{key}` must be a table"))
+}
+
+/// Adds to `table` the keys of `defaults` it does not have (key by key: `table` wins).
+fn fill_missing<T: Serialize>(table: &mut toml::Table, defaults: &T) -> Result<(), String> {
+    for (k, v) in toml::Table::try_from(defaults).map_err(|e| e.to_string())? {
+        table.entry(k).or_insert(v);
+    }
+    Ok(())
+}
+
 /// Fills the `[control.gains]` keys the text does not give from `control.preset` (default
-/// `robust`), so a file states only what differs from its preset.
-fn apply_gain_preset(table: &mut toml::Table) -> Result<(), String> {
-    let control = table
-        .entry("control")
-        .or_insert_with(|| toml::Value::Table(toml::Table::new()));
-    let Some(control) = control.as_table_mut() else {
-        return Err("`control` must be a table".into());
-    };
+/// `robust`), so a file states only what differs from its preset. `robust` is the robot's own
+/// set (`robot_gains`: its description's `[gains]`, else HOAP-2's [`Gains::robust`]); `paper`
+/// is Table 1 whatever the robot.
+fn apply_gain_preset(table: &mut toml::Table, robot_gains: Option<Gains>) -> Result<(), String> {
+    let control = subtable(table, "control")?;
     let preset = match control.get("preset") {
         None => GainPreset::Robust,
         Some(v) => v
@@ -228,43 +275,63 @@ fn apply_gain_preset(table: &mut toml::Table) -> Result<(), String> {
         "preset".into(),
         toml::Value::try_from(preset).map_err(|e| e.to_string())?,
     );
-    let gains = control
-        .entry("gains")
-        .or_insert_with(|| toml::Value::Table(toml::Table::new()));
-    let Some(gains) = gains.as_table_mut() else {
-        return Err("`control.gains` must be a table".into());
+    let gains = match preset {
+        GainPreset::Robust => robot_gains.unwrap_or_else(Gains::robust),
+        GainPreset::Paper => Gains::paper(),
     };
-    let preset_gains = toml::Table::try_from(preset.gains()).map_err(|e| e.to_string())?;
-    for (k, v) in preset_gains {
-        gains.entry(k).or_insert(v);
+    fill_missing(subtable(control, "gains")?, &gains)
+}
+
+/// Fills the `[safety]` keys the text does not give from the robot description's `[safety]`
+/// (none: the built-in defaults, HOAP-2's, come with deserializing).
+fn apply_robot_safety(table: &mut toml::Table, robot: Option<&RobotSource>) -> Result<(), String> {
+    match robot {
+        Some(r) => fill_missing(subtable(table, "safety")?, &r.description.safety_config()),
+        None => Ok(()),
     }
-    Ok(())
 }
 
 impl Config {
-    /// Parses TOML text (`path` only names the source in errors), fills the gains from
-    /// `control.preset`, and checks ranges.
-    pub fn from_toml(text: &str, path: &Path) -> Result<Self, ConfigError> {
+    /// Parses TOML text (`path` only names the source in errors), reads the robot description
+    /// `robot` names (else the text's `model.robot`, if any), fills the values the text does
+    /// not give from the description and the gain preset, and checks ranges (setup).
+    pub fn from_toml(text: &str, path: &Path, robot: Option<&Path>) -> Result<Self, ConfigError> {
         let parse_err = |message: String| ConfigError::Parse {
             path: path.to_path_buf(),
             message: message.trim_end().replace('\n', " | "),
         };
         let mut table: toml::Table = toml::from_str(text).map_err(|e| parse_err(e.to_string()))?;
-        apply_gain_preset(&mut table).map_err(parse_err)?;
-        let cfg: Config = toml::Value::Table(table)
+        if let Some(r) = robot {
+            let model = subtable(&mut table, "model").map_err(parse_err)?;
+            let r = toml::Value::try_from(r).map_err(|e| parse_err(e.to_string()))?;
+            model.insert("robot".into(), r);
+        }
+        let robot = match table.get("model").and_then(|m| m.get("robot")) {
+            Some(toml::Value::String(p)) => Some(RobotSource::load(Path::new(p))?),
+            _ => None, // none, or not a string: refused below by the model table's type
+        };
+        let robot_gains = robot.as_ref().map(|r| r.description.default_gains());
+        apply_gain_preset(&mut table, robot_gains).map_err(parse_err)?;
+        apply_robot_safety(&mut table, robot.as_ref()).map_err(parse_err)?;
+        let mut cfg: Config = toml::Value::Table(table)
             .try_into()
             .map_err(|e: toml::de::Error| parse_err(e.to_string()))?;
+        cfg.robot = robot;
         cfg.validate()?;
         Ok(cfg)
     }
 
-    /// Reads and parses a file.
-    pub fn from_file(path: &Path) -> Result<Self, ConfigError> {
+    /// Reads and parses a config file (none: the empty file), with the robot description
+    /// `robot` (a command-line `--robot`) instead of the file's `model.robot`.
+    pub fn load(path: Option<&Path>, robot: Option<&Path>) -> Result<Self, ConfigError> {
+        let Some(path) = path else {
+            return Self::from_toml("", Path::new("(no config file)"), robot);
+        };
         let text = std::fs::read_to_string(path).map_err(|source| ConfigError::Read {
             path: path.to_path_buf(),
             source,
         })?;
-        Self::from_toml(&text, path)
+        Self::from_toml(&text, path, robot)
     }
 
     /// The walk the controller plans: `[walk]` when given, else the preset of `scenario`.
@@ -295,7 +362,34 @@ impl Config {
 
     /// Range checks that serde's types cannot express.
     pub fn validate(&self) -> Result<(), ConfigError> {
-        let range = |field, value: String, why| Err(ConfigError::Range { field, value, why });
+        self.validate_choices()?;
+        self.validate_loop()?;
+        self.validate_control()?;
+        if let Err(e) = self.safety.validate() {
+            return range(e.field, e.value.to_string(), e.why);
+        }
+        if let Err((field, value, why)) = self.kinematic_inertial.validate() {
+            return Err(ConfigError::Estimator { field, value, why });
+        }
+        if self.telemetry.mcap_3d_every == 0 {
+            return range(
+                "telemetry.mcap_3d_every",
+                "0".into(),
+                "must be >= 1 (a 3-D message every N ticks)",
+            );
+        }
+        if !(0..=99).contains(&self.rt.fifo_priority) {
+            return range(
+                "rt.fifo_priority",
+                self.rt.fifo_priority.to_string(),
+                "must be 0 (off) or 1..=99",
+            );
+        }
+        Ok(())
+    }
+
+    /// Keys that exclude each other, and the named choices.
+    fn validate_choices(&self) -> Result<(), ConfigError> {
         if self.scenario.is_some() && self.walk != WalkConfig::default() {
             return range(
                 "scenario",
@@ -310,6 +404,25 @@ impl Config {
                 "give either `model.robot` (its description names the URDF) or `model.urdf`",
             );
         }
+        if dcmwalk_ipc::WaitMode::parse(&self.ipc.wait).is_none() {
+            return range(
+                "ipc.wait",
+                self.ipc.wait.clone(),
+                "must be listener, spin or hybrid",
+            );
+        }
+        if !cfg!(feature = "qp") && self.control.distribution == DistributionRule::Qp {
+            return range(
+                "control.distribution",
+                "qp".into(),
+                "this build has no `qp` feature (the QP comparison rule needs clarabel)",
+            );
+        }
+        Ok(())
+    }
+
+    /// `[loop]`: the period and the bounded waits.
+    fn validate_loop(&self) -> Result<(), ConfigError> {
         if !(100..=100_000).contains(&self.loop_.period_us) {
             return range(
                 "loop.period_us",
@@ -331,13 +444,11 @@ impl Config {
                 "must be > 0 (waits are bounded)",
             );
         }
-        if dcmwalk_ipc::WaitMode::parse(&self.ipc.wait).is_none() {
-            return range(
-                "ipc.wait",
-                self.ipc.wait.clone(),
-                "must be listener, spin or hybrid",
-            );
-        }
+        Ok(())
+    }
+
+    /// `[control]`: every gain finite and >= 0, the pseudo-inverse damping.
+    fn validate_control(&self) -> Result<(), ConfigError> {
         let g = &self.control.gains;
         for (field, v) in [
             ("control.gains.k_x", g.k_x),
@@ -360,13 +471,6 @@ impl Config {
                 return range(field, v.to_string(), "must be finite and >= 0");
             }
         }
-        if !cfg!(feature = "qp") && self.control.distribution == DistributionRule::Qp {
-            return range(
-                "control.distribution",
-                "qp".into(),
-                "this build has no `qp` feature (the QP comparison rule needs clarabel)",
-            );
-        }
         let lam = self.control.pinv_damping;
         if !(lam.is_finite() && (0.0..=1e-2).contains(&lam)) {
             return range(
@@ -375,45 +479,43 @@ impl Config {
                 "must be in [0, 1e-2] (<= 1e-4 walked)",
             );
         }
-        let s = &self.safety;
-        if !(s.max_tilt_deg > 0.0 && s.max_tilt_deg <= 90.0) {
-            return range(
-                "safety.max_tilt_deg",
-                s.max_tilt_deg.to_string(),
-                "must be in (0, 90]",
-            );
-        }
-        if !(s.safe_damping >= 0.0 && s.safe_damping <= 1.0) {
-            return range(
-                "safety.safe_damping",
-                s.safe_damping.to_string(),
-                "must be in [0, 1] N·m·s/rad (≲ 0.05 is stable at 1 ms)",
-            );
-        }
-        if let Err((field, value, why)) = self.kinematic_inertial.validate() {
-            return Err(ConfigError::Estimator { field, value, why });
-        }
-        if self.telemetry.mcap_3d_every == 0 {
-            return range(
-                "telemetry.mcap_3d_every",
-                "0".into(),
-                "must be >= 1 (a 3-D message every N ticks)",
-            );
-        }
-        if !(0..=99).contains(&self.rt.fifo_priority) {
-            return range(
-                "rt.fifo_priority",
-                self.rt.fifo_priority.to_string(),
-                "must be 0 (off) or 1..=99",
-            );
-        }
         Ok(())
     }
 
-    /// The effective config as TOML (`--print-config`).
-    pub fn to_toml(&self) -> String {
-        toml::to_string_pretty(self).unwrap_or_else(|e| format!("# cannot print config: {e}\n"))
+    /// Where the robot defaults came from, as the first line of `--print-config`.
+    fn defaults_comment(&self) -> String {
+        match (&self.robot, self.control.preset) {
+            (None, _) => {
+                "# robot defaults: built in (HOAP-2's: the [safety] and [gains] values of \
+                          models/hoap2.toml)\n"
+                    .into()
+            }
+            (Some(r), GainPreset::Robust) => format!(
+                "# robot defaults: [safety] and the robust preset's gains from {} ([safety], \
+                 [gains]); the keys below are the effective values\n",
+                r.path.display()
+            ),
+            (Some(r), GainPreset::Paper) => format!(
+                "# robot defaults: [safety] from {}; the gains are the paper preset's (Table 1: \
+                 the description's [gains] are the robust preset's)\n",
+                r.path.display()
+            ),
+        }
     }
+
+    /// The effective config as TOML (`--print-config`), after a comment line naming where the
+    /// robot defaults came from.
+    pub fn to_toml(&self) -> String {
+        match toml::to_string_pretty(self) {
+            Ok(t) => format!("{}{t}", self.defaults_comment()),
+            Err(e) => format!("# cannot print config: {e}\n"),
+        }
+    }
+}
+
+/// A range error for `field`.
+fn range(field: &'static str, value: String, why: &'static str) -> Result<(), ConfigError> {
+    Err(ConfigError::Range { field, value, why })
 }
 
 #[cfg(test)]
@@ -421,7 +523,7 @@ mod tests {
     use super::*;
 
     fn parse(s: &str) -> Result<Config, ConfigError> {
-        Config::from_toml(s, Path::new("test.toml"))
+        Config::from_toml(s, Path::new("test.toml"), None)
     }
 
     #[test]
@@ -523,7 +625,7 @@ mod tests {
             .unwrap_err()
             .to_string();
         assert!(e.contains("model.urdf") && e.contains("model.robot"), "{e}");
-        assert!(!Config::default().to_toml().contains("robot"));
+        assert!(!Config::default().to_toml().contains("robot ="));
     }
 
     #[test]
@@ -540,5 +642,117 @@ mod tests {
         assert!(e.contains("n_step"), "{e}");
         let c = parse("scenario = \"stairs\"\n").unwrap();
         assert_eq!(c.walk().preset, Some(dcmwalk::plan::Preset::PaperStairs));
+    }
+
+    const G1: &str = "[model]\nrobot = \"models/g1.toml\"\n";
+
+    #[test]
+    fn a_description_gives_the_robots_gains_and_safety() {
+        let c = parse(G1).unwrap();
+        let g = c.control.gains;
+        // models/g1.toml [gains]: d_js 30; the rest of the robust preset's (K_X 30, K_v 200),
+        // the preset's CoP hold on.
+        assert_eq!(
+            (g.d_js, g.k_x, g.k_v, g.k_w, g.k_ob),
+            (30.0, 30.0, 200.0, 200.0, 300.0)
+        );
+        assert!(g.cop_hold && !g.landing);
+        assert_eq!(c.control.preset, GainPreset::Robust);
+        // models/g1.toml [safety]: max_com_drop_m 0.2 (HOAP-2's 0.08).
+        assert_eq!(c.safety.max_com_drop_m, 0.2);
+        assert_eq!(c.safety.max_tilt_deg, 30.0);
+        // Writing the default preset out changes nothing.
+        let explicit = parse(&format!("{G1}[control]\npreset = \"robust\"\n")).unwrap();
+        assert_eq!(explicit, c);
+    }
+
+    #[test]
+    fn config_keys_override_the_description_key_by_key() {
+        let c = parse(&format!(
+            "{G1}[control.gains]\nd_js = 50.0\n[safety]\nmax_tilt_deg = 20.0\n"
+        ))
+        .unwrap();
+        assert_eq!((c.control.gains.d_js, c.control.gains.k_x), (50.0, 30.0));
+        assert_eq!(
+            (c.safety.max_tilt_deg, c.safety.max_com_drop_m),
+            (20.0, 0.2)
+        );
+        // The paper preset is Table 1 whatever the robot; the robot's safety stays.
+        let p = parse(&format!("{G1}[control]\npreset = \"paper\"\n")).unwrap();
+        assert_eq!(p.control.gains, Gains::paper());
+        assert_eq!(p.safety.max_com_drop_m, 0.2);
+        assert!(p.to_toml().contains("paper preset"), "{}", p.to_toml());
+        // A command-line --robot replaces the file's model.robot.
+        let h = Config::from_toml(
+            G1,
+            Path::new("t.toml"),
+            Some(Path::new("models/hoap2.toml")),
+        );
+        assert_eq!(h.unwrap().safety.max_com_drop_m, 0.08);
+    }
+
+    #[test]
+    fn hoap2s_description_gives_the_built_in_defaults() {
+        let c = parse("[model]\nrobot = \"models/hoap2.toml\"\n").unwrap();
+        assert_eq!(c.control, Config::default().control);
+        assert_eq!(c.safety, Config::default().safety);
+        let d = RobotDescription::hoap2().unwrap();
+        assert_eq!(d.default_gains(), Config::default().control.gains);
+        assert_eq!(d.safety_config(), Config::default().safety);
+    }
+
+    #[test]
+    fn print_config_names_the_description_and_round_trips() {
+        let c = parse(&format!("{G1}[control.gains]\nk_x = 20.0\n")).unwrap();
+        let text = c.to_toml();
+        let first = text.lines().next().unwrap();
+        assert!(
+            first.starts_with('#') && first.contains("models/g1.toml"),
+            "{first}"
+        );
+        assert!(
+            text.contains("d_js = 30.0") && text.contains("k_x = 20.0"),
+            "{text}"
+        );
+        let back = parse(&text).unwrap();
+        assert_eq!((back.to_toml(), &back), (text, &c));
+        assert!(Config::default()
+            .to_toml()
+            .starts_with("# robot defaults: built in"));
+    }
+
+    #[test]
+    fn a_bad_description_value_is_refused_naming_the_file_and_field() {
+        let dir = std::env::temp_dir().join(format!("dcmwalkd-config-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let good = std::fs::read_to_string("models/g1.toml").unwrap();
+        let bad = |name: &str, old: &str, new: &str| {
+            assert_eq!(good.matches(old).count(), 1, "{old}");
+            let p = dir.join(name);
+            std::fs::write(&p, good.replace(old, new)).unwrap();
+            let cfg = format!("[model]\nrobot = \"{}\"\n", p.display());
+            (p, parse(&cfg).unwrap_err().to_string())
+        };
+        let (p, e) = bad("damping.toml", "safe_damping = 0.05", "safe_damping = 5.0");
+        assert!(e.contains(&p.display().to_string()), "{e}");
+        // The same field and range as the config's own [safety] check.
+        let own = parse("[safety]\nsafe_damping = 5.0\n")
+            .unwrap_err()
+            .to_string();
+        let why = "must be in [0, 1] N·m·s/rad";
+        assert!(
+            e.contains("`safety.safe_damping`") && e.contains(why),
+            "{e}"
+        );
+        assert!(
+            own.contains("`safety.safe_damping`") && own.contains(why),
+            "{own}"
+        );
+        let (_, e) = bad("djs.toml", "d_js = 30.0", "d_js = -1.0");
+        assert!(e.contains("djs.toml") && e.contains("`gains.d_js`"), "{e}");
+        let (_, e) = bad("key.toml", "k_theta = 0.0", "k_theta = 0.0\nk_q = 1.0");
+        assert!(e.contains("key.toml") && e.contains("k_q"), "{e}");
+        let e = parse("[model]\nrobot = \"/nonexistent/r.toml\"\n").unwrap_err();
+        assert!(e.to_string().contains("/nonexistent/r.toml"), "{e}");
     }
 }

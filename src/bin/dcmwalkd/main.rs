@@ -60,10 +60,11 @@ static GLOBAL: rtalloc::RtAlloc = rtalloc::RtAlloc;
     about = "Whole-body DCM/VRP walking controller daemon (HOAP-2 by default; a robot description of 20, 25, 29 or 32 joints)"
 )]
 struct Cli {
-    /// TOML config file (defaults: the paper's gains, models/hoap2.urdf, flat walk).
+    /// TOML config file (defaults: the robot's: the robust preset, models/hoap2.urdf, flat walk;
+    /// a description's [safety] and [gains] under the file's keys).
     #[arg(long)]
     config: Option<PathBuf>,
-    /// Print the effective config (file + flags) as TOML and exit.
+    /// Print the effective config (defaults, robot description, file, flags) as TOML and exit.
     #[arg(long)]
     print_config: bool,
     /// Scenario (overrides `scenario` and `[walk]`).
@@ -125,10 +126,10 @@ enum ScenarioArg {
 }
 
 fn effective_config(cli: &Cli) -> Result<Config, String> {
-    let mut cfg = match &cli.config {
-        Some(p) => Config::from_file(p).map_err(|e| e.to_string())?,
-        None => Config::default(),
-    };
+    // The robot (`--robot` over `model.robot`) first: its description's defaults lie under the
+    // file's keys; the other flags override both.
+    let mut cfg =
+        Config::load(cli.config.as_deref(), cli.robot.as_deref()).map_err(|e| e.to_string())?;
     if let Some(s) = cli.scenario {
         cfg.scenario = Some(match s {
             ScenarioArg::Flat => Scenario::Flat,
@@ -158,9 +159,6 @@ fn effective_config(cli: &Cli) -> Result<Config, String> {
     }
     if let Some(u) = &cli.urdf {
         cfg.model.urdf = u.clone();
-    }
-    if let Some(r) = &cli.robot {
-        cfg.model.robot = Some(r.clone());
     }
     if let Some(k) = cli.k_x {
         cfg.control.gains.k_x = k;
@@ -315,18 +313,17 @@ impl Robot {
             .cloned()
             .chain(std::env::split_paths(&env).filter(|p| !p.as_os_str().is_empty()))
             .collect();
-        match &cfg.model.robot {
-            Some(path) => {
-                let at = |e: String| format!("{}: {e}", path.display());
-                let desc = RobotDescription::load(path).map_err(|e| at(e.to_string()))?;
+        // The description `model.robot` names, read with the config (`Config::load`).
+        match &cfg.robot {
+            Some(config::RobotSource { path, description }) => {
                 let dir = path.parent().unwrap_or(Path::new(".")).to_path_buf();
-                let urdf = desc
+                let urdf = description
                     .resolve_urdf(&dir, &package_dirs)
-                    .map_err(|e| at(e.to_string()))?;
+                    .map_err(|e| format!("{}: {e}", path.display()))?;
                 Ok(Self {
                     source: path.clone(),
-                    joint_count: desc.joint_count,
-                    description: Some((desc, dir)),
+                    joint_count: description.joint_count,
+                    description: Some((description.clone(), dir)),
                     urdf,
                     package_dirs,
                 })
