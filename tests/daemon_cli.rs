@@ -1,7 +1,8 @@
 //! The `dcmwalkd` binary's config handling, run as a process (no plant needed): a bad config
 //! file, an unknown key and an out-of-range value (in the file or from a flag) exit 2 with the
 //! field named; `--print-config` prints the defaults, and its output read back as a config file
-//! prints the same text (round trip), flags included.
+//! prints the same text (round trip), flags included; a robot description's `[gains]` and
+//! `[safety]` are that robot's defaults, under the file's keys and the flags.
 use std::path::PathBuf;
 use std::process::{Command, Output};
 
@@ -109,6 +110,77 @@ fn print_config_round_trips() {
     let p2 = tmp_file("changed.toml", &changed);
     let back = daemon(&["--config", p2.to_str().unwrap(), "--print-config"]);
     assert_eq!(String::from_utf8(back.stdout).unwrap(), changed);
+}
+
+/// `d_js = <v>` of `[control.gains]` in printed TOML.
+fn printed_d_js(text: &str) -> f64 {
+    let gains = &text[text.find("[control.gains]").expect("[control.gains]")..];
+    let line = gains
+        .lines()
+        .find(|l| l.starts_with("d_js = "))
+        .expect("d_js");
+    line["d_js = ".len()..].parse().expect("a number")
+}
+
+#[test]
+fn a_robot_description_gives_its_defaults_under_the_file_and_the_flags() {
+    // G1's description: d_js 30 and max_com_drop_m 0.2 (models/g1.toml), the comment names it.
+    let out = daemon(&["--robot", "models/g1.toml", "--print-config"]);
+    assert_eq!(out.status.code(), Some(0), "{out:?}");
+    let g1 = String::from_utf8(out.stdout).unwrap();
+    assert!(
+        g1.lines().next().unwrap().contains("models/g1.toml"),
+        "{g1}"
+    );
+    assert_eq!(printed_d_js(&g1), 30.0, "{g1}");
+    assert!(g1.contains("max_com_drop_m = 0.2\n"), "{g1}");
+    // Without it: HOAP-2's D_js 100.
+    let hoap2 = String::from_utf8(daemon(&["--print-config"]).stdout).unwrap();
+    assert_eq!(printed_d_js(&hoap2), 100.0);
+    // A file's key overrides the description's, the other keys stay; a flag overrides both.
+    let p = tmp_file(
+        "g1_djs.toml",
+        "[model]\nrobot = \"models/g1.toml\"\n[control.gains]\nd_js = 40.0\nk_x = 25.0\n",
+    );
+    let out = daemon(&[
+        "--config",
+        p.to_str().unwrap(),
+        "--k-x",
+        "12",
+        "--print-config",
+    ]);
+    let text = String::from_utf8(out.stdout).unwrap();
+    assert_eq!(printed_d_js(&text), 40.0, "{text}");
+    assert!(
+        text.contains("k_x = 12.0") && text.contains("max_com_drop_m = 0.2\n"),
+        "{text}"
+    );
+    // The printed config reads back to itself.
+    let p2 = tmp_file("g1_printed.toml", &g1);
+    let back = daemon(&["--config", p2.to_str().unwrap(), "--print-config"]);
+    assert_eq!(String::from_utf8(back.stdout).unwrap(), g1);
+}
+
+#[test]
+fn a_bad_robot_description_exits_2_naming_the_file_and_the_field() {
+    let g1 =
+        std::fs::read_to_string(PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("models/g1.toml"))
+            .unwrap();
+    let bad = tmp_file(
+        "g1_bad.toml",
+        &g1.replace("max_tilt_deg = 30.0", "max_tilt_deg = 120.0"),
+    );
+    let b = bad.to_str().unwrap();
+    refused(
+        &["--robot", b, "--print-config"],
+        &["g1_bad.toml", "`safety.max_tilt_deg`", "(0, 90]"],
+    );
+    // The config's own [safety] is refused with the same field and range.
+    let own = tmp_file("tilt.toml", "[safety]\nmax_tilt_deg = 120.0\n");
+    refused(
+        &["--config", own.to_str().unwrap()],
+        &["`safety.max_tilt_deg`", "(0, 90]"],
+    );
 }
 
 #[test]
