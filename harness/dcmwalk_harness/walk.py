@@ -491,14 +491,14 @@ def robot_setup(robot, scenario):
     """For a robot description other than HOAP-2's: (its walk, its daemon config tables). The
     walk: `scenario` unless it is a preset and harness/gaits/<robot name>_<preset>.toml exists
     (G1's flat walk: harness/gaits/g1_flat.toml, scaled to its size; docs/robots.md). The config:
-    `[model] robot` and `[control.gains]` = the description's `[gains]` (dcmwalkd takes its gains
-    from the config; the description holds each robot's tuned set)."""
+    `[model] robot` only (dcmwalkd takes the robot's `[gains]` and `[safety]` from its
+    description: docs/daemon.md "Robot defaults")."""
     from . import robot as robot_description
 
     desc = robot_description.load(robot)
     gait = os.path.join(ROOT, "harness", "gaits", f"{desc['name']}_{scenario}.toml")
     walk_name = gait if scenario in ("flat", "stairs", "stand") and os.path.exists(gait) else scenario
-    return walk_name, {"model": {"robot": os.path.abspath(robot)}, "control": {"gains": dict(desc["gains"])}}
+    return walk_name, {"model": {"robot": os.path.abspath(robot)}}
 
 
 def robot_description_name(robot):

@@ -15,6 +15,8 @@ forward) in the 0.1 s double support: 1.27 mm/ms on average and 1.92 mm/ms at th
 the plan — would show as a single-tick step of the size of a foot spacing (tens of mm).
 """
 import os
+import subprocess
+import tomllib
 
 import numpy as np
 import pytest
@@ -215,6 +217,23 @@ def test_g1_stands_then_walks_without_a_fall_or_a_fault(g1_walk):
     err = dcm_error_m(W.vec(d, "dcm"), W.vec(d, "dcm_des"))
     assert np.max(err[rest]) < 0.005, np.max(err[rest])
     assert s["touchdowns"][0]["t"] > G1_STAND_S, s["touchdowns"][0]
+
+
+@needs_g1
+def test_g1_runs_on_its_descriptions_gains(g1_walk, daemon):
+    """The run's config names the robot only; the daemon's effective config for it has G1's
+    D_js 30 1/s (models/g1.toml [gains]; HOAP-2's 100 lets G1 fall: docs/robots.md)."""
+    _, _, out = g1_walk
+    cfg_path = os.path.join(out, "dcmwalkd.toml")
+    with open(cfg_path, "rb") as f:
+        cfg = tomllib.load(f)
+    assert "gains" not in cfg.get("control", {}), cfg
+    r = subprocess.run([daemon, "--config", cfg_path, "--print-config"], cwd=W.ROOT,
+                       capture_output=True, text=True, check=True)
+    assert "models/g1.toml" in r.stdout.splitlines()[0], r.stdout
+    d_js = robot_description.load(G1)["gains"]["d_js"]
+    assert d_js == 30.0 != robot_description.load()["gains"]["d_js"]
+    assert tomllib.loads(r.stdout)["control"]["gains"]["d_js"] == d_js, r.stdout
 
 
 @needs_g1
