@@ -129,7 +129,7 @@ fn syntax_types_unknown_and_missing_keys_are_refused() {
         "mu",
         "unknown field",
     );
-    assert_refused(&edited("k_w = 500.0\n", ""), "k_w", "missing field");
+    assert_refused(&edited("k_w = 200.0\n", ""), "k_w", "missing field");
     assert_refused(
         &edited("safe_damping_ms = 500\n", ""),
         "safe_damping_ms",

@@ -59,7 +59,8 @@ pub struct ModelConfig {
     /// URDF path, relative to the working directory (used when `robot` is not given).
     pub urdf: PathBuf,
     /// Robot description (`models/<robot>.toml`), relative to the working directory; its URDF
-    /// (relative to the description, or `package://`) replaces `urdf`.
+    /// (relative to the description, or `package://`) replaces `urdf`, its `[gains]` and
+    /// `[safety]` are the defaults of `[control.gains]` and `[safety]`.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub robot: Option<PathBuf>,
     /// Directories holding packages for a `package://` URDF, searched after `--package-path`
@@ -147,8 +148,9 @@ pub struct Config {
     /// `[walk]`: a preset, a gait or a footstep list, and the terrain (docs/walking.md).
     pub walk: WalkConfig,
     pub model: ModelConfig,
-    /// Gains (`control.preset`: `robust` by default, `paper` = Table 1; `[control.gains]`
-    /// overrides single gains), distribution rule, IK damping, μ, sole.
+    /// Gains (`control.preset`: `robust` by default, the robot description's `[gains]` if any;
+    /// `paper` = Table 1; `[control.gains]` overrides single gains), distribution rule, IK
+    /// damping, μ, sole.
     pub control: ControlConfig,
     pub safety: SafetyConfig,
     /// Source of the base state: `ground_truth` (simulator) or `kinematic_inertial`.
