@@ -7,7 +7,7 @@ use crate::supervisor::Fault;
 use dcmwalk::controller::TickReport;
 use dcmwalk::plan::Support;
 use std::io::Write;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 use std::thread::JoinHandle;
@@ -142,11 +142,19 @@ pub fn header<const NJ: usize>() -> String {
     h.join(",")
 }
 
-/// One CSV row (empty fields for undefined CoP/margin/friction).
+/// One CSV row (empty fields for undefined CoP/margin/friction), in the columns of
+/// [`header`]: the controller's report, then the base state, then steering and the stabilizer.
 pub fn row<const NJ: usize>(r: &Record<NJ>, out: &mut String) {
+    out.clear();
+    row_report(r, out);
+    row_base(r, out);
+    row_steer(r, out);
+}
+
+/// `seq` … `tau_{NJ-1}`, `misses`, `gap_max_us`: the tick and the controller's report.
+fn row_report<const NJ: usize>(r: &Record<NJ>, out: &mut String) {
     use std::fmt::Write as _;
     let p = &r.report;
-    out.clear();
     let _ = write!(
         out,
         "{},{:.6},{},{},{},{},{},{:.3},{:.3}",
@@ -181,6 +189,23 @@ pub fn row<const NJ: usize>(r: &Record<NJ>, out: &mut String) {
             let _ = write!(out, ",{x:.6e}");
         }
     }
+    row_feet(p, out);
+    let _ = write!(
+        out,
+        ",{:.6e},{:.6e}",
+        p.swing_error_m,
+        p.base_residual.norm()
+    );
+    for t in p.tau.iter() {
+        let _ = write!(out, ",{t:.6e}");
+    }
+    let _ = write!(out, ",{},{:.3}", r.misses, r.gap_max_ns as f64 / 1e3);
+}
+
+/// `share_r` … `friction_l`: each foot's share, normal force, CoP, CoP margin and friction
+/// usage (empty when undefined).
+fn row_feet<const NJ: usize>(p: &TickReport<NJ>, out: &mut String) {
+    use std::fmt::Write as _;
     for (share, fc) in [
         (p.shares.right, &p.foot_right),
         (p.shares.left, &p.foot_left),
@@ -201,16 +226,11 @@ pub fn row<const NJ: usize>(r: &Record<NJ>, out: &mut String) {
             }
         }
     }
-    let _ = write!(
-        out,
-        ",{:.6e},{:.6e}",
-        p.swing_error_m,
-        p.base_residual.norm()
-    );
-    for t in p.tau.iter() {
-        let _ = write!(out, ",{t:.6e}");
-    }
-    let _ = write!(out, ",{},{:.3}", r.misses, r.gap_max_ns as f64 / 1e3);
+}
+
+/// `est_*`, `gt_*`, `est_contact_r/l`: the tick's base state and the ground truth.
+fn row_base<const NJ: usize>(r: &Record<NJ>, out: &mut String) {
+    use std::fmt::Write as _;
     for x in r.base.est.iter().chain(r.base.gt.iter()) {
         let _ = write!(out, ",{x:.9e}");
     }
@@ -219,6 +239,13 @@ pub fn row<const NJ: usize>(r: &Record<NJ>, out: &mut String) {
         ",{},{}",
         r.base.contact_r as u8, r.base.contact_l as u8
     );
+}
+
+/// `steer_seq` … `dcm_int_z`: steering status, the landing point, the stabilizer's flags and
+/// the DCM integral.
+fn row_steer<const NJ: usize>(r: &Record<NJ>, out: &mut String) {
+    use std::fmt::Write as _;
+    let p = &r.report;
     let b = crate::runtime::steer_fields(&r.steer);
     let _ = write!(
         out,
@@ -264,7 +291,7 @@ const EVENT_RING: usize = 1 << 10;
 
 impl<const NJ: usize> Sinks<NJ> {
     /// Opens the file (setup: fails with the path named) and starts the threads: the MCAP
-    /// writer when `mcap` is given, else the CSV writer.
+    /// writer when `mcap` is given, else the CSV writer; and the logger.
     pub fn start<const NV: usize>(
         file: Option<PathBuf>,
         mcap: Option<crate::mcap_log::Setup<NJ>>,
@@ -273,100 +300,25 @@ impl<const NJ: usize> Sinks<NJ> {
         let mut threads = Vec::new();
         let records = match file {
             Some(path) => {
-                if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
-                    std::fs::create_dir_all(dir)
-                        .map_err(|e| format!("telemetry dir {}: {e}", dir.display()))?;
-                }
-                let f = std::fs::File::create(&path)
-                    .map_err(|e| format!("telemetry file {}: {e}", path.display()))?;
-                let (tx, mut rx) = rtrb::RingBuffer::<Record<NJ>>::new(RECORD_RING);
+                let f = create_file(&path)?;
+                let (tx, rx) = rtrb::RingBuffer::<Record<NJ>>::new(RECORD_RING);
                 let stop_w = stop.clone();
-                if let Some(setup) = mcap {
-                    let w = std::io::BufWriter::new(f);
-                    threads.push(std::thread::spawn(move || {
-                        crate::mcap_log::run::<_, NJ, NV>(w, setup, rx, stop_w)
-                    }));
-                } else {
-                    threads.push(std::thread::spawn(move || {
-                        let mut w = std::io::BufWriter::new(f);
-                        writeln!(w, "{}", header::<NJ>())?;
-                        let mut line = String::with_capacity(4096);
-                        let mut n = 0u64;
-                        loop {
-                            let done = stop_w.load(Ordering::Acquire);
-                            while let Ok(r) = rx.pop() {
-                                row(&r, &mut line);
-                                writeln!(w, "{line}")?;
-                                n += 1;
-                            }
-                            if done {
-                                break;
-                            }
-                            std::thread::sleep(Duration::from_millis(5));
-                        }
-                        w.flush()?;
-                        Ok(n)
-                    }));
-                }
+                threads.push(match mcap {
+                    Some(setup) => {
+                        let w = std::io::BufWriter::new(f);
+                        std::thread::spawn(move || {
+                            crate::mcap_log::run::<_, NJ, NV>(w, setup, rx, stop_w)
+                        })
+                    }
+                    None => std::thread::spawn(move || write_csv(f, rx, &stop_w)),
+                });
                 Some(tx)
             }
             None => None,
         };
-        let (events, mut erx) = rtrb::RingBuffer::<Event>::new(EVENT_RING);
+        let (events, erx) = rtrb::RingBuffer::<Event>::new(EVENT_RING);
         let stop_l = stop.clone();
-        threads.push(std::thread::spawn(move || {
-            // Rate limit: one line per fault code per second, with the count of the others.
-            let mut last: [Option<Instant>; 16] = [None; 16];
-            let mut suppressed = [0u64; 16];
-            let mut n = 0u64;
-            loop {
-                let done = stop_l.load(Ordering::Acquire);
-                while let Ok(e) = erx.pop() {
-                    n += 1;
-                    let (code, text) = match e {
-                        Event::Fault { seq, fault } => (
-                            fault.code() as usize,
-                            format!("seq {seq}: {fault}; safe state"),
-                        ),
-                        Event::Overrun { seq, compute_ns } => (
-                            15,
-                            format!(
-                                "seq {seq}: tick took {:.1} us, over the period",
-                                compute_ns as f64 / 1e3
-                            ),
-                        ),
-                    };
-                    let k = code.min(15);
-                    let now = Instant::now();
-                    if last[k].is_none_or(|t| now - t >= Duration::from_secs(1)) {
-                        let more = std::mem::take(&mut suppressed[k]);
-                        if more > 0 {
-                            eprintln!("dcmwalkd: error: {text} (+{more} similar suppressed)");
-                        } else {
-                            eprintln!("dcmwalkd: error: {text}");
-                        }
-                        last[k] = Some(now);
-                    } else {
-                        suppressed[k] += 1;
-                    }
-                }
-                if done {
-                    break;
-                }
-                std::thread::sleep(Duration::from_millis(10));
-            }
-            for (k, more) in suppressed.iter().enumerate().filter(|(_, m)| **m > 0) {
-                let what = if k == 15 {
-                    "overrun".to_string()
-                } else {
-                    format!("fault code {k}")
-                };
-                eprintln!(
-                    "dcmwalkd: error: {more} more {what} messages suppressed (rate limit 1/s)"
-                );
-            }
-            Ok(n)
-        }));
+        threads.push(std::thread::spawn(move || log_events(erx, &stop_l)));
         Ok(Self {
             records,
             events,
@@ -409,6 +361,103 @@ impl<const NJ: usize> Sinks<NJ> {
         }
         Ok(written)
     }
+}
+
+/// Creates the telemetry file and its directory (setup: fails with the path named).
+fn create_file(path: &Path) -> Result<std::fs::File, String> {
+    if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
+        std::fs::create_dir_all(dir)
+            .map_err(|e| format!("telemetry dir {}: {e}", dir.display()))?;
+    }
+    std::fs::File::create(path).map_err(|e| format!("telemetry file {}: {e}", path.display()))
+}
+
+/// The CSV writer thread: the header, then one row per record until `stop` and the ring is
+/// empty. Returns the number of rows.
+fn write_csv<const NJ: usize>(
+    f: std::fs::File,
+    mut rx: rtrb::Consumer<Record<NJ>>,
+    stop: &AtomicBool,
+) -> std::io::Result<u64> {
+    let mut w = std::io::BufWriter::new(f);
+    writeln!(w, "{}", header::<NJ>())?;
+    let mut line = String::with_capacity(4096);
+    let mut n = 0u64;
+    loop {
+        let done = stop.load(Ordering::Acquire);
+        while let Ok(r) = rx.pop() {
+            row(&r, &mut line);
+            writeln!(w, "{line}")?;
+            n += 1;
+        }
+        if done {
+            break;
+        }
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    w.flush()?;
+    Ok(n)
+}
+
+/// Slot of the overrun messages in the logger's rate limit (fault codes below it).
+const OVERRUN_SLOT: usize = 15;
+
+/// An event's rate-limit slot (its fault code, or [`OVERRUN_SLOT`]) and its message.
+fn event_text(e: Event) -> (usize, String) {
+    match e {
+        Event::Fault { seq, fault } => (
+            (fault.code() as usize).min(OVERRUN_SLOT),
+            format!("seq {seq}: {fault}; safe state"),
+        ),
+        Event::Overrun { seq, compute_ns } => (
+            OVERRUN_SLOT,
+            format!(
+                "seq {seq}: tick took {:.1} us, over the period",
+                compute_ns as f64 / 1e3
+            ),
+        ),
+    }
+}
+
+/// The logger thread: prints the events until `stop`, rate-limited to one line per fault code
+/// per second with the count of the others; at the end, the counts still suppressed. Returns
+/// the number of events.
+fn log_events(mut erx: rtrb::Consumer<Event>, stop: &AtomicBool) -> std::io::Result<u64> {
+    let mut last: [Option<Instant>; OVERRUN_SLOT + 1] = [None; OVERRUN_SLOT + 1];
+    let mut suppressed = [0u64; OVERRUN_SLOT + 1];
+    let mut n = 0u64;
+    loop {
+        let done = stop.load(Ordering::Acquire);
+        while let Ok(e) = erx.pop() {
+            n += 1;
+            let (k, text) = event_text(e);
+            let now = Instant::now();
+            if last[k].is_none_or(|t| now - t >= Duration::from_secs(1)) {
+                let more = std::mem::take(&mut suppressed[k]);
+                if more > 0 {
+                    eprintln!("dcmwalkd: error: {text} (+{more} similar suppressed)");
+                } else {
+                    eprintln!("dcmwalkd: error: {text}");
+                }
+                last[k] = Some(now);
+            } else {
+                suppressed[k] += 1;
+            }
+        }
+        if done {
+            break;
+        }
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    for (k, more) in suppressed.iter().enumerate().filter(|(_, m)| **m > 0) {
+        let what = if k == OVERRUN_SLOT {
+            "overrun".to_string()
+        } else {
+            format!("fault code {k}")
+        };
+        eprintln!("dcmwalkd: error: {more} more {what} messages suppressed (rate limit 1/s)");
+    }
+    Ok(n)
 }
 
 #[cfg(test)]
