@@ -10,6 +10,16 @@ use serde::{Deserialize, Serialize};
 /// (docs/robots.md: `[[extra_frames]]` adds them when the URDF lacks them).
 pub const SOLE_FRAMES: [&str; 2] = ["r_sole", "l_sole"];
 
+/// The model's frames of [`SOLE_FRAMES`] (right, left); setup (a name lookup).
+pub fn sole_frame_ids<const NJ: usize>(
+    model: &crate::model::Model<NJ>,
+) -> Result<[crate::model::FrameId; 2], crate::model::ModelError> {
+    Ok([
+        model.frame_id(SOLE_FRAMES[0])?,
+        model.frame_id(SOLE_FRAMES[1])?,
+    ])
+}
+
 /// A contact frame and its sole rectangle in that frame (x forward, y left) [m]: one
 /// `[[contacts]]` entry of a robot description (checked there).
 #[derive(Clone, Debug, PartialEq, Deserialize, Serialize)]

@@ -23,6 +23,7 @@ mod rt;
 
 use clap::Parser;
 use core::time::Duration;
+use dcmwalk::contact::sole_frame_ids;
 use dcmwalk::model::{FrameId, Model, HOAP2_NJ, HOAP2_NV};
 use dcmwalk::rbd::{self, Data, RobotState, G_W};
 use dcmwalk_ipc::*;
@@ -79,10 +80,7 @@ struct GravityFf {
 impl GravityFf {
     fn new(urdf: &str) -> Result<Self, String> {
         let model = Model::<HOAP2_NJ>::from_urdf_file(urdf).map_err(|e| format!("{urdf}: {e}"))?;
-        let soles = [
-            model.frame_id("r_sole").map_err(|e| e.to_string())?,
-            model.frame_id("l_sole").map_err(|e| e.to_string())?,
-        ];
+        let soles = sole_frame_ids(&model).map_err(|e| e.to_string())?;
         let weight = model.total_mass() * -G_W.z;
         let data = Data::new(&model);
         Ok(Self {

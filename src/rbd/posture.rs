@@ -1,6 +1,7 @@
 //! Setup-time posture helpers (may allocate / fail): crouch postures of a robot description
 //! (`models/<robot>.toml`), CoM heights, the robot standing on its soles.
 use super::{com, frame_placement, kinematics, Data, RobotState};
+use crate::contact::sole_frame_ids;
 use crate::model::{FrameId, Model, ModelError};
 use crate::robot::{RobotDescription, RobotError};
 use nalgebra::SVector;
@@ -33,14 +34,14 @@ pub fn paper_crouch<const NJ: usize>(model: &Model<NJ>) -> Result<SVector<f64, N
     crouch(model, &RobotDescription::hoap2()?, "flat")
 }
 
-/// CoM height above the mean height of the two sole frames (`r_sole`, `l_sole`), base upright,
+/// CoM height above the mean height of the two sole frames ([`crate::contact::SOLE_FRAMES`]), base upright,
 /// zero velocity, at joint angles `theta` (m). This is `z̄` of method.md (3) for the crouch.
 pub fn com_height_above_soles<const NJ: usize, const NV: usize>(
     model: &Model<NJ>,
     data: &mut Data<NJ, NV>,
     theta: &SVector<f64, NJ>,
 ) -> Result<f64, ModelError> {
-    let feet = [model.frame_id("r_sole")?, model.frame_id("l_sole")?];
+    let feet = sole_frame_ids(model)?;
     com_height_above_feet(model, data, theta, &feet)
 }
 
@@ -83,7 +84,7 @@ pub fn standing_on_soles<const NJ: usize, const NV: usize>(
     data: &mut Data<NJ, NV>,
     theta: &SVector<f64, NJ>,
 ) -> Result<RobotState<NJ>, ModelError> {
-    let feet = [model.frame_id("r_sole")?, model.frame_id("l_sole")?];
+    let feet = sole_frame_ids(model)?;
     Ok(standing_on_feet(model, data, theta, &feet))
 }
 

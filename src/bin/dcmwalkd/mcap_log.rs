@@ -22,6 +22,7 @@
 
 use crate::config::Config;
 use crate::telemetry::{header, row, Record};
+use dcmwalk::contact::sole_frame_ids;
 use dcmwalk::control::distribution::SoleRect;
 use dcmwalk::model::{FrameId, Model};
 use dcmwalk::plan::walk_config::LegReach;
@@ -67,14 +68,14 @@ impl<const NJ: usize> Setup<NJ> {
         let mut data = Data::<NJ, NV>::new(model);
         kinematics(model, &mut data, state0);
         centroidal(model, &mut data);
-        let sole = |name| {
-            model
-                .frame_id(name)
-                .map(|f| frame_placement(model, &data, f).0)
-                .map(|p| nalgebra::Vector3::new(p.x, p.y, p.z))
-                .map_err(|e| format!("telemetry: {e}"))
-        };
-        let initial = InitialFeet::new(sole("l_sole")?, sole("r_sole")?);
+        // The soles of the robot the daemon runs (its model's `SOLE_FRAMES`).
+        let [right, left] = sole_frame_ids(model)
+            .map_err(|e| format!("telemetry: {e}"))?
+            .map(|f| {
+                let p = frame_placement(model, &data, f).0;
+                nalgebra::Vector3::new(p.x, p.y, p.z)
+            });
+        let initial = InitialFeet::new(left, right);
         let z_bar = data.r_com_w.z - 0.5 * (initial.left.r_sole_w.z + initial.right.r_sole_w.z);
         let reach = LegReach::from_model::<NJ, NV>(model, state0, &cfg.control.sole)
             .map_err(|e| format!("telemetry: {e}"))?;
@@ -676,6 +677,7 @@ pub fn run<W: Write + Seek, const NJ: usize, const NV: usize>(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use dcmwalk::contact::SOLE_FRAMES;
     use dcmwalk::controller::TickReport;
     use dcmwalk::model::HOAP2_NV;
 
@@ -798,7 +800,7 @@ mod tests {
             );
         }
         let (mut p, mut q) = (DVec3::ZERO, DQuat::IDENTITY);
-        let mut frame = "r_sole".to_string();
+        let mut frame = SOLE_FRAMES[0].to_string();
         while let Some((parent, (t, r))) = parent_of.get(&frame) {
             p = *t + *r * p;
             q = *r * q;
@@ -814,7 +816,8 @@ mod tests {
             ..RobotState::default()
         };
         kinematics(&s.model, &mut data, &state);
-        let (p_ref, r_ref) = frame_placement(&s.model, &data, s.model.frame_id("r_sole").unwrap());
+        let (p_ref, r_ref) =
+            frame_placement(&s.model, &data, s.model.frame_id(SOLE_FRAMES[0]).unwrap());
         assert!((p - p_ref).length() < 1e-12, "{p} vs {p_ref}");
         assert!(
             DMat3::from_quat(q).abs_diff_eq(r_ref, 1e-12),
