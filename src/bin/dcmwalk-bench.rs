@@ -13,6 +13,7 @@
 //!   benches/peers/README.md), timed like the Pinocchio binary (each call between two clock
 //!   reads, `--reps` calls cycling through the states after `--warmup` untimed ones).
 use clap::{Parser, Subcommand};
+use dcmwalk::contact::{sole_frame_ids, SOLE_FRAMES};
 use dcmwalk::controller::{Controller, ControllerConfig, Scenario, StageClock, TickStage};
 use dcmwalk::estimate::{update as estimate_update, EstimatorConfig, EstimatorState, Measurements};
 use dcmwalk::model::{FrameId, Model, HOAP2_NJ, HOAP2_NV};
@@ -205,10 +206,7 @@ fn record(model: &Model<NJ>, name: &'static str, scenario: Scenario) -> Result<R
     let s0 = initial_state(model, scenario)?;
     let mut c = new_controller(model, scenario, &s0)?;
     let duration = c.plan().map(|p| p.duration()).ok_or("no plan")? + 0.2;
-    let (r_sole, l_sole) = (
-        model.frame_id("r_sole").map_err(|e| e.to_string())?,
-        model.frame_id("l_sole").map_err(|e| e.to_string())?,
-    );
+    let [r_sole, l_sole] = sole_frame_ids(model).map_err(|e| e.to_string())?;
     let mut plant = ModelPlant::<NJ, NV>::new(model);
     let dt = 1e-3;
     let n = (duration / dt) as usize;
@@ -501,15 +499,10 @@ fn run_pairs(
         .flat_map(|r| r.ticks.iter().map(|x| &x.1))
         .collect();
     let qdd = SVector::<f64, NV>::from_fn(|i, _| 0.1 * (i as f64 + 1.0).sin());
+    let [r_sole, l_sole] = sole_frame_ids(model).map_err(|e| e.to_string())?;
     let f_ext = [
-        (
-            model.frame_id("r_sole").map_err(|e| e.to_string())?,
-            SVector::<f64, 6>::from_fn(|i, _| 5.0 + i as f64),
-        ),
-        (
-            model.frame_id("l_sole").map_err(|e| e.to_string())?,
-            SVector::<f64, 6>::from_fn(|i, _| 7.0 - i as f64),
-        ),
+        (r_sole, SVector::<f64, 6>::from_fn(|i, _| 5.0 + i as f64)),
+        (l_sole, SVector::<f64, 6>::from_fn(|i, _| 7.0 - i as f64)),
     ];
     let mut kernel = |i: &mut usize, d: &mut Data<NJ, NV>, reuse: bool| -> Result<u64, String> {
         *i = (*i + 1) % states.len();
@@ -548,8 +541,7 @@ fn ik_pair(
     len: usize,
 ) -> Result<Value, String> {
     use dcmwalk::control::ik::{IkSingleSupport, Task1, Task2};
-    let sole = |n: &str| model.frame_id(n).map_err(|e| e.to_string());
-    let (r, l) = (sole("r_sole")?, sole("l_sole")?);
+    let [r, l] = sole_frame_ids(model).map_err(|e| e.to_string())?;
     // The inputs of every recorded state, computed once (untimed).
     type Inputs = (
         SMatrix<f64, 6, NV>,
@@ -1320,7 +1312,8 @@ fn run_kernels(
 ) -> Result<(), String> {
     let reps = reps.unwrap_or(if cli.quick { 5_000 } else { 50_000 });
     let st = read_states(states, model)?;
-    let fid = ["r_sole", "l_sole", "r_hand_ee", "l_hand_ee"]
+    // The peers' four frames: the soles and HOAP-2's hand frames (benches/peers).
+    let fid = [SOLE_FRAMES[0], SOLE_FRAMES[1], "r_hand_ee", "l_hand_ee"]
         .iter()
         .map(|f| model.frame_id(f))
         .collect::<Result<Vec<FrameId>, _>>()
