@@ -1,5 +1,4 @@
 //! Centroidal quantities (method.md §1–2); the `T` maps that use them are in [`super::quasi`].
-use super::com::j_com_col;
 use super::crba::{composite_inertias, joint_momentum};
 use super::Data;
 use crate::geom::{mat_to_na, to_na};
@@ -170,15 +169,16 @@ pub fn centroidal<const NJ: usize, const NV: usize>(model: &Model<NJ>, data: &mu
     cen.i_c_dot = mat_to_na(i_c_dot);
     cen.c_m = to_na(c_m);
     cen.r_cb_w = to_na(d);
+    // Column k of J_Cθ is the subtree's linear momentum under unit θ̇_k over M (the same
+    // `h` as H_C's, not recomputed).
+    let inv_m = 1.0 / m_tot;
     for k in 0..NJ {
         let (h, l0) = joint_momentum(&data.composite[k], &data.bodies[k], rb);
         let l_c = l0 - d.cross(h);
-        let jc = j_com_col(data, k);
+        let jc = h * inv_m;
         let cen = &mut data.centroidal;
-        for i in 0..3 {
-            cen.h_c[(i, k)] = l_c[i];
-            cen.j_com_theta[(i, k)] = jc[i];
-        }
+        cen.h_c.as_mut_slice()[3 * k..3 * k + 3].copy_from_slice(&l_c.to_array());
+        cen.j_com_theta.as_mut_slice()[3 * k..3 * k + 3].copy_from_slice(&jc.to_array());
     }
     let cen = &mut data.centroidal;
     cen.a_m.as_mut_slice().fill(0.0); // a slice fill: a memset (a matrix `fill` iterates element by element)
