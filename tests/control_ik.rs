@@ -180,17 +180,70 @@ fn stacked_task1<const R1: usize, const NC: usize>(
     (a1, b1)
 }
 
+/// A random single-support problem: task 1 (`A_M` with its structure, one dense contact) and
+/// a dense swing task.
+struct SingleSupportCase {
+    a_m: SMatrix<f64, 6, NV>,
+    c_m: Vector3<f64>,
+    l_dot_ref: Vector6<f64>,
+    jc: [SMatrix<f64, 6, NV>; 1],
+    jc_b: [Vector6<f64>; 1],
+    jm: SMatrix<f64, 6, NV>,
+    jm_b: Vector6<f64>,
+    v_ref: Vector6<f64>,
+}
+
+impl SingleSupportCase {
+    fn random(rng: &mut Lcg) -> Self {
+        let a_m = structured_a_m(rng);
+        let c_m = rng.vec3();
+        let l_dot_ref = 10.0 * rng.vec::<6>();
+        let (jc, jc_b) = ([rng.mat::<6, NV>()], [rng.vec::<6>()]);
+        let jm = rng.mat();
+        let (jm_b, v_ref) = (rng.vec(), rng.vec());
+        Self {
+            a_m,
+            c_m,
+            l_dot_ref,
+            jc,
+            jc_b,
+            jm,
+            jm_b,
+            v_ref,
+        }
+    }
+
+    fn t1(&self) -> Task1<'_, 1, NV> {
+        Task1 {
+            a_m: &self.a_m,
+            c_m: &self.c_m,
+            l_dot_ref: &self.l_dot_ref,
+            j_contact_hat: &self.jc,
+            jdot_qd_contact_hat: &self.jc_b,
+            contact_angular_end: &[NV; 1],
+        }
+    }
+
+    fn t2(&self) -> Task2<'_, NV> {
+        Task2 {
+            j_hat: &self.jm,
+            jdot_qd_hat: &self.jm_b,
+            v_dot_ref: &self.v_ref,
+            angular_end: NV,
+        }
+    }
+
+    /// The stacked `A₁`, `b₁` of task 1 (independent of the IK).
+    fn stacked(&self) -> (SMatrix<f64, 12, NV>, SVector<f64, 12>) {
+        stacked_task1::<12, 1>(&self.a_m, &self.c_m, &self.l_dot_ref, &self.jc, &self.jc_b)
+    }
+}
+
 #[test]
 fn single_support_priorities_hold() {
     let mut rng = Lcg(21);
-    let a_m = structured_a_m(&mut rng);
-    let c_m = rng.vec3();
-    let l_dot_ref: Vector6<f64> = 10.0 * rng.vec::<6>();
-    let jc = [rng.mat::<6, NV>()];
-    let jc_b = [rng.vec::<6>()];
-    let jm: SMatrix<f64, 6, NV> = rng.mat();
-    let jm_b: Vector6<f64> = rng.vec();
-    let v_ref: Vector6<f64> = rng.vec();
+    let case = SingleSupportCase::random(&mut rng);
+    let (jm, jm_b, v_ref) = (case.jm, case.jm_b, case.v_ref);
     let theta_dot: SVector<f64, NJ> = rng.vec();
     let theta: SVector<f64, NJ> = rng.vec();
     let mask = joint_mask::<NJ>(HOAP2_ARM_JOINTS);
@@ -199,24 +252,10 @@ fn single_support_priorities_hold() {
     assert_eq!(qdd_dh[6 + 11], 0.0);
     assert_eq!(qdd_dh.fixed_rows::<6>(0).norm(), 0.0);
 
-    let t1 = Task1 {
-        a_m: &a_m,
-        c_m: &c_m,
-        l_dot_ref: &l_dot_ref,
-        j_contact_hat: &jc,
-        jdot_qd_contact_hat: &jc_b,
-        contact_angular_end: &[NV; 1],
-    };
-    let t2 = Task2 {
-        j_hat: &jm,
-        jdot_qd_hat: &jm_b,
-        v_dot_ref: &v_ref,
-        angular_end: NV,
-    };
+    let (t1, t2) = (case.t1(), case.t2());
     let mut ik = IkSingleSupport::<NV>::new();
     let qdd = ik.solve(&t1, Some(&t2), &qdd_dh, DEFAULT_DAMPING).unwrap();
-    // Independent A₁, b₁.
-    let (a1, b1) = stacked_task1::<12, 1>(&a_m, &c_m, &l_dot_ref, &jc, &jc_b);
+    let (a1, b1) = case.stacked();
     let res_full = a1 * qdd - b1;
     let mut ik1 = IkSingleSupport::<NV>::new();
     ik1.solve_task1(&t1, DEFAULT_DAMPING).unwrap();
@@ -258,30 +297,11 @@ fn single_support_priorities_hold() {
 /// tasks 2–3 give the textbook order's result, and a NaN is a status, not a panic.
 #[test]
 fn singular_swing_task_is_a_status_or_damped() {
-    let mut rng = Lcg(23);
-    let a_m = structured_a_m(&mut rng);
-    let c_m = rng.vec3();
-    let l_dot_ref: Vector6<f64> = 10.0 * rng.vec::<6>();
-    let jc = [rng.mat::<6, NV>()];
-    let jc_b = [rng.vec::<6>()];
-    let mut jm: SMatrix<f64, 6, NV> = rng.mat();
-    let row = jm.row(0).into_owned();
-    jm.row_mut(1).copy_from(&row);
-    let (jm_b, v_ref): (Vector6<f64>, Vector6<f64>) = (rng.vec(), rng.vec());
-    let t1 = Task1 {
-        a_m: &a_m,
-        c_m: &c_m,
-        l_dot_ref: &l_dot_ref,
-        j_contact_hat: &jc,
-        jdot_qd_contact_hat: &jc_b,
-        contact_angular_end: &[NV; 1],
-    };
-    let t2 = Task2 {
-        j_hat: &jm,
-        jdot_qd_hat: &jm_b,
-        v_dot_ref: &v_ref,
-        angular_end: NV,
-    };
+    let mut case = SingleSupportCase::random(&mut Lcg(23));
+    let row = case.jm.row(0).into_owned();
+    case.jm.row_mut(1).copy_from(&row);
+    let (jm, jm_b, v_ref) = (case.jm, case.jm_b, case.v_ref);
+    let (t1, t2) = (case.t1(), case.t2());
     let qdd_dh = SVector::<f64, NV>::zeros();
     let mut ik = IkSingleSupport::<NV>::new();
     // λ = 1e-3: the singular direction is damped (‖J̄⁺ b‖ ≤ ‖b‖ / 2λ), as in the textbook order.
@@ -294,7 +314,7 @@ fn singular_swing_task_is_a_status_or_damped() {
     assert!(ik.qdd_null.norm() <= 1.01 * b2.norm() / (2.0 * lambda));
     // Along the singular direction the two orders differ by their damping (N² vs N: both
     // O(λ²)); task 1's residual stays that of the textbook order.
-    let (a1, b1) = stacked_task1::<12, 1>(&a_m, &c_m, &l_dot_ref, &jc, &jc_b);
+    let (a1, b1) = case.stacked();
     let (res, res_x) = (
         max_abs(&(a1 * qdd - b1)),
         max_abs(&(a1 * (q1 + q2 + q3) - b1)),
