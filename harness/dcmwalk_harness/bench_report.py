@@ -211,7 +211,21 @@ def section_env(env, pin=None) -> list[str]:
     return lines + table(["", ""], rows) + [""]
 
 
-def section_tick(tick) -> list[str]:
+def section_tick_native(tick, native) -> list[str]:
+    """The same replay built with `-C target-cpu=native` (`tick_latency_native.json`, when
+    harness/bench could build it), beside the portable build's p50."""
+    if not native:
+        return []
+    rows = []
+    for key, label in [("all", "all ticks"), ("double_support", "double support"), ("single_support", "single support")]:
+        a, b = us((tick.get("tick") or {}).get(key)), us((native.get("tick") or {}).get(key))
+        rows.append([label, fmt(a), fmt(b), fmt(None if a is None or b is None else 100 * (b - a) / a, 1)])
+    return [f"The same replay built with `RUSTFLAGS=\"-C target-cpu=native\"` (this CPU's vector units; the "
+            f"same outputs, not the default build: docs/bench.md \"Session 5\"), {native.get('ticks')} ticks, p50 µs:",
+            ""] + table(["tick", "portable", "native", "change %"], rows) + [""]
+
+
+def section_tick(tick, native=None) -> list[str]:
     lines = ["## 1. Tick latency (replay of recorded walks)", ""]
     if not tick:
         return lines + [f"Tick latency: {NM} (tick_latency.json missing).", ""]
@@ -246,6 +260,7 @@ def section_tick(tick) -> list[str]:
         rows.append(["estimator update + tick, all ticks", est.get("samples")] + [fmt(us(est, f)) for f in
                     ("median_ns", "p99_ns", "p999_ns", "p9999_ns", "max_ns")])
     lines += table(["tick", "n", "p50", "p99", "p99.9", "p99.99", "max"], rows) + [""]
+    lines += section_tick_native(tick, native)
     stages = tick.get("stages") or {}
     timed = (tick.get("tick_timed_total") or {}).get("all")
     lines += [f"Per stage (`tick_timed` with a monotonic `StageClock`: one clock read at each stage's end, "
@@ -481,7 +496,7 @@ def render(bench: Path) -> str:
         "",
     ]
     lines += section_env(env, pin)
-    lines += section_tick(tick)
+    lines += section_tick(tick, load_json(bench / "tick_latency_native.json"))
     lines += section_kernels(rust, pin)
     lines += section_pipeline(tick, qp)
     lines += section_ipc(ipc_text, read_lockstep(bench))

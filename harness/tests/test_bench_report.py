@@ -174,3 +174,15 @@ def test_robot_rows_put_pinocchio_beside_ours(tmp_path):
     assert "| bolt | 6 | not measured | not measured | 1.00 | 1.50 | not measured | not measured |" in text
     # Without the peer's file every Pinocchio cell says so.
     assert "| 4.00 | 6.00 | not measured | not measured |" in "\n".join(br.section_robots(ours, None))
+
+
+def test_native_build_row_beside_the_portable_one(tmp_path):
+    write_all(tmp_path)
+    assert "target-cpu=native" not in br.render(tmp_path)  # optional: absent, no row
+    (tmp_path / "tick_latency_native.json").write_text(json.dumps({
+        "ticks": 100, "tick": split("tick", 6300, 7600, 5400)}))
+    text = br.render(tmp_path)
+    assert "target-cpu=native" in text
+    # all ticks: portable 7.00 µs, native 6.30 µs: −10.0 %.
+    assert "| all ticks | 7.00 | 6.30 | -10.0 |" in text
+    assert "| single support | 6.00 | 5.40 | -10.0 |" in text
