@@ -9,23 +9,19 @@
 //! allocator reports `heap_in_loop` 0 (the RT loop of that instantiation allocates nothing) and
 //! the slab's two publishes per tick. Not an independent oracle of the controller (the plant
 //! shares the rigid-body code); what it checks is the daemon's path for another size.
-use core::time::Duration;
 use dcmwalk::model::{FrameId, Model};
 use dcmwalk::rbd::{posture, Data, RobotState};
 use dcmwalk::robot::RobotDescription;
 use dcmwalk::sim::{integrate, ModelPlant};
-use dcmwalk_ipc::lockstep::{open_node, Inbox, Outbox};
 use dcmwalk_ipc::*;
-use std::io::Read;
 use std::path::PathBuf;
-use std::process::{Command, Stdio};
+use std::process::Command;
 
-#[path = "common/handshake.rs"]
-mod handshake;
-use handshake::handshake;
+#[path = "common/lockstep.rs"]
+mod lockstep;
+use lockstep::{assert_clean, Daemon, Plant, DT};
 
 const TICKS: u64 = 400;
-const DT: f64 = 1e-3;
 
 fn root() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
@@ -83,82 +79,30 @@ fn run<const NJ: usize, const NV: usize>(
         model.frame_id("r_sole").expect("r_sole"),
         model.frame_id("l_sole").expect("l_sole"),
     ];
-    let err_path = std::env::temp_dir().join(format!("{inst}.err"));
-    let mut daemon = Command::new(env!("CARGO_BIN_EXE_dcmwalkd"))
-        .current_dir(root())
-        .args(args)
-        // The plant has exact base fields and no IMU model: the ground-truth state source.
-        .args(["--scenario", "stand", "--instance", &inst, "--no-rt"])
-        .args(["--estimator", "ground_truth", "--wait", "hybrid"])
-        .args(["--max-ticks", &TICKS.to_string()])
-        .args(["--sample-timeout-ms", "5000"])
-        .stdout(Stdio::piped())
-        .stderr(std::fs::File::create(&err_path).expect("stderr file"))
-        .spawn()
-        .expect("start dcmwalkd");
-    let stderr = || std::fs::read_to_string(&err_path).unwrap_or_default();
-    let names = ServiceNames::new(&inst);
-    let node = open_node("daemon-robot-run-plant").expect("node");
-    let sensor: Outbox<SensorBlock> =
-        Outbox::open(&node, &names.sensor, &names.sensor_event).expect("sensor outbox");
-    let command: Inbox<CommandBlock> =
-        Inbox::open(&node, &names.command, &names.command_event).expect("command inbox");
-    let spin = Duration::from_micros(50);
+    // The plant has exact base fields and no IMU model: the ground-truth state source.
+    let mut daemon = Daemon::start(&inst, TICKS, args);
+    let mut link = Plant::open(&inst, "daemon-robot-run-plant");
     let mut plant = ModelPlant::<NJ, NV>::new(model);
     let mut st = s0;
     // The standing wrenches of the first solve (zero torque) stand in for the hello's.
     let mut wrenches = [[0.0; 6]; 2];
-    let mut c = CommandBlock::default();
-    handshake(
-        &node,
-        &sensor,
-        &command,
-        &sensor_of(&st, &wrenches),
-        &mut c,
-        || daemon.try_wait().ok().flatten().is_none(),
-        stderr,
-    );
+    link.handshake(&sensor_of(&st, &wrenches), &mut daemon);
     let (mut answered, mut joint_drift) = (0u64, 0.0f64);
-    let mut seq = 0u64;
-    'ticks: loop {
-        seq += 1;
-        let mut s = sensor_of(&st, &wrenches);
-        s.seq = seq;
-        s.t_sim = (seq - 1) as f64 * DT;
-        sensor.send(&s, true).expect("send sample");
-        loop {
-            command
-                .wait_one(
-                    &node,
-                    &mut c,
-                    WaitMode::Hybrid,
-                    spin,
-                    Duration::from_secs(10),
-                )
-                .unwrap_or_else(|e| panic!("no answer to seq {seq}: {e}: {}", stderr()));
-            if c.flags & CMD_FLAG_SHUTDOWN != 0 {
-                break 'ticks;
-            }
-            if c.seq == 0 {
-                continue; // a queued hello answered again
-            }
-            if c.seq == seq && c.mode == MODE_DAMPING && seq == TICKS + 1 {
-                continue; // the final safe command answers the pending sample
-            }
-            assert_eq!(c.seq, seq, "answers in order");
-            assert_eq!(
-                (c.mode, c.status, c.n_joints),
-                (MODE_TORQUE, 0, NJ as u32),
-                "seq {seq}: nominal torque for {NJ} joints: {}",
-                stderr()
-            );
-            assert!(
-                c.tau.v[NJ..].iter().all(|&x| x == 0.0),
-                "seq {seq}: torques past joint {NJ} are not zero"
-            );
-            answered += 1;
+    for seq in 1.. {
+        let Some(c) = link.tick(seq, TICKS, &sensor_of(&st, &wrenches), &daemon) else {
             break;
-        }
+        };
+        assert_eq!(
+            (c.mode, c.status, c.n_joints),
+            (MODE_TORQUE, 0, NJ as u32),
+            "seq {seq}: nominal torque for {NJ} joints: {}",
+            daemon.stderr()
+        );
+        assert!(
+            c.tau.v[NJ..].iter().all(|&x| x == 0.0),
+            "seq {seq}: torques past joint {NJ} are not zero"
+        );
+        answered += 1;
         let tau = nalgebra::SVector::<f64, NJ>::from(c.tau.head::<NJ>());
         assert!(tau.iter().all(|x| x.is_finite()), "seq {seq}: torque {tau}");
         let qdd = plant
@@ -170,24 +114,8 @@ fn run<const NJ: usize, const NV: usize>(
         integrate(&mut st, &qdd, DT);
         joint_drift = joint_drift.max((st.theta - s0.theta).amax());
     }
-    let status = daemon.wait().expect("daemon exit");
-    let mut out = String::new();
-    daemon
-        .stdout
-        .take()
-        .expect("stdout")
-        .read_to_string(&mut out)
-        .expect("read stdout");
-    let err = stderr();
-    let _ = std::fs::remove_file(&err_path);
-    assert!(status.success(), "daemon exit {status:?}: {err}");
-    let line = out
-        .lines()
-        .rev()
-        .find_map(|l| l.strip_prefix("SUMMARY "))
-        .unwrap_or_else(|| panic!("no SUMMARY: {out}\n{err}"));
     Outcome {
-        summary: serde_json::from_str(line).expect("SUMMARY json"),
+        summary: daemon.summary(),
         answered,
         joint_drift,
         base_dz: st.r_base_w.z - s0.r_base_w.z,
@@ -206,17 +134,8 @@ fn check(name: &str, o: &Outcome) {
         n("slab_in_loop"),
         s["compute"]
     );
-    assert_eq!(s["exit"], "max_ticks", "{s}");
-    assert_eq!(n("ticks"), TICKS);
-    assert_eq!(o.answered, TICKS, "every tick answered with torques");
-    assert_eq!(n("first_fault_code"), 0, "{s}");
+    assert_clean(s, TICKS, o.answered);
     assert_eq!(n("faulted_ticks"), 0, "{s}");
-    assert_eq!(n("heap_in_loop"), 0, "heap allocations in the loop: {s}");
-    let slab = n("slab_in_loop");
-    assert!(
-        (2 * TICKS..2 * TICKS + 64).contains(&slab),
-        "slab allocations {slab} for {TICKS} ticks"
-    );
     // Standing: the crouch held (a wrong joint mapping or torque sign moves it at once).
     assert!(
         o.joint_drift < 0.02,

@@ -12,17 +12,13 @@
 #[allow(unused_imports)]
 mod common;
 use common::{crouch_state, hoap2, NJ};
-use core::time::Duration;
 use dcmwalk::rbd::RobotState;
-use dcmwalk_ipc::lockstep::{open_node, Inbox, Outbox};
 use dcmwalk_ipc::*;
-use std::io::Read;
-use std::process::{Command, Stdio};
-
-#[path = "common/handshake.rs"]
-mod handshake;
-use handshake::handshake;
 use std::time::Instant;
+
+#[path = "common/lockstep.rs"]
+mod lockstep;
+use lockstep::{assert_clean, Daemon, Plant};
 
 fn sensor_of(st: &RobotState<NJ>) -> SensorBlock {
     let q = st.quat_base_w;
@@ -50,93 +46,26 @@ fn soak(ticks: u64) -> Run {
     let inst = format!("rt-soak-{}-{ticks}", std::process::id());
     let model = hoap2();
     let good = sensor_of(&crouch_state(&model, (-30.0, 60.0, -30.0)));
-    let err_path = std::env::temp_dir().join(format!("{inst}.err"));
-    let mut daemon = Command::new(env!("CARGO_BIN_EXE_dcmwalkd"))
-        .current_dir(env!("CARGO_MANIFEST_DIR"))
-        // The fake plant here has exact base fields and no F/T model: the ground-truth source.
-        .args(["--scenario", "stand", "--instance", &inst, "--no-rt"])
-        .args(["--estimator", "ground_truth"])
-        .args(["--wait", "hybrid", "--max-ticks", &ticks.to_string()])
-        .args(["--telemetry", "/dev/null", "--sample-timeout-ms", "5000"])
-        .stdout(Stdio::piped())
-        .stderr(std::fs::File::create(&err_path).expect("stderr file"))
-        .spawn()
-        .expect("start dcmwalkd");
-    let names = ServiceNames::new(&inst);
-    let node = open_node("rt-soak-plant").expect("node");
-    let sensor: Outbox<SensorBlock> =
-        Outbox::open(&node, &names.sensor, &names.sensor_event).expect("sensor outbox");
-    let command: Inbox<CommandBlock> =
-        Inbox::open(&node, &names.command, &names.command_event).expect("command inbox");
-    let spin = Duration::from_micros(50);
-    let mut c = CommandBlock::default();
-    // Handshake: repeat the hello until it is answered.
-    handshake(
-        &node,
-        &sensor,
-        &command,
-        &good,
-        &mut c,
-        || true,
-        || std::fs::read_to_string(&err_path).unwrap_or_default(),
-    );
+    // The fake plant here has exact base fields and no F/T model: the ground-truth source.
+    let mut daemon = Daemon::start(&inst, ticks, &["--telemetry", "/dev/null"]);
+    let mut plant = Plant::open(&inst, "rt-soak-plant");
+    plant.handshake(&good, &mut daemon);
     let t_loop = Instant::now();
-    let mut s = good;
     let mut answered = 0u64;
-    let mut seq = 0u64;
-    'ticks: loop {
-        seq += 1;
-        s.seq = seq;
-        s.t_sim = (seq - 1) as f64 * 1e-3;
-        sensor.send(&s, true).expect("send sample");
-        loop {
-            command
-                .wait_one(
-                    &node,
-                    &mut c,
-                    WaitMode::Hybrid,
-                    spin,
-                    Duration::from_secs(10),
-                )
-                .unwrap_or_else(|e| panic!("no answer to seq {seq}: {e}"));
-            if c.flags & CMD_FLAG_SHUTDOWN != 0 {
-                break 'ticks;
-            }
-            if c.seq == 0 {
-                continue; // a queued hello answered again
-            }
-            if c.seq == seq && c.mode == MODE_DAMPING && seq == ticks + 1 {
-                continue; // the final safe command answers the pending sample
-            }
-            assert_eq!(c.seq, seq, "answers in order");
-            assert_eq!(
-                (c.mode, c.status),
-                (MODE_TORQUE, 0),
-                "seq {seq}: nominal torque"
-            );
-            answered += 1;
+    for seq in 1.. {
+        let Some(c) = plant.tick(seq, ticks, &good, &daemon) else {
             break;
-        }
+        };
+        assert_eq!(
+            (c.mode, c.status),
+            (MODE_TORQUE, 0),
+            "seq {seq}: nominal torque"
+        );
+        answered += 1;
     }
     let wall_s = t_loop.elapsed().as_secs_f64();
-    let status = daemon.wait().expect("daemon exit");
-    let mut out = String::new();
-    daemon
-        .stdout
-        .take()
-        .expect("stdout")
-        .read_to_string(&mut out)
-        .expect("read stdout");
-    let err = std::fs::read_to_string(&err_path).unwrap_or_default();
-    let _ = std::fs::remove_file(&err_path);
-    assert!(status.success(), "daemon exit {status:?}: {err}");
-    let line = out
-        .lines()
-        .rev()
-        .find_map(|l| l.strip_prefix("SUMMARY "))
-        .unwrap_or_else(|| panic!("no SUMMARY: {out}\n{err}"));
     Run {
-        summary: serde_json::from_str(line).expect("SUMMARY json"),
+        summary: daemon.summary(),
         answered,
         wall_s,
     }
@@ -157,17 +86,7 @@ fn check(ticks: u64) {
         n("heap_in_loop"),
         n("slab_in_loop")
     );
-    assert_eq!(s["exit"], "max_ticks", "{s}");
-    assert_eq!(n("ticks"), ticks);
-    assert_eq!(r.answered, ticks, "every tick answered with torques");
-    assert_eq!(n("first_fault_code"), 0, "{s}");
-    assert_eq!(n("heap_in_loop"), 0, "heap allocations in the loop: {s}");
-    // two publishes per tick through the slab, plus one per hello answered inside the loop
-    let slab = n("slab_in_loop");
-    assert!(
-        (2 * ticks..2 * ticks + 64).contains(&slab),
-        "slab allocations {slab} for {ticks} ticks"
-    );
+    assert_clean(s, ticks, r.answered);
 }
 
 /// The CI version: 100 000 ticks (`DCMWALK_SOAK_TICKS` overrides).
