@@ -137,16 +137,6 @@ class Script:
         return True
 
 
-def handshake(link, hello, timeout_s):
-    c = T.CommandBlock()
-    t0 = time.perf_counter()
-    while time.perf_counter() - t0 < timeout_s:
-        link.send(hello)
-        if link.wait_one(c, 0.02) and c.seq == 0 and c.flags & T.CMD_FLAG_HELLO:
-            return True
-    return False
-
-
 def run(args):
     from .lockstep import PlantLink
 
@@ -155,7 +145,7 @@ def run(args):
     link = PlantLink(args.instance, "listener", node_name="dcmwalk-fake-plant")
     try:
         print("fake_plant: waiting for the controller", file=sys.stderr, flush=True)
-        if not handshake(link, good, args.handshake_timeout):
+        if not link.handshake(good, args.handshake_timeout):
             result.update(error="no controller answered the handshake", exit=4)
             return result
         print("fake_plant: handshake done", file=sys.stderr, flush=True)

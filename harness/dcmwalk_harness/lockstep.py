@@ -10,6 +10,7 @@ import ctypes
 import time
 
 from .ipc_types import (
+    CMD_FLAG_HELLO,
     DEFAULT_INSTANCE,
     MAX_PORTS,
     SUBSCRIBER_BUFFER,
@@ -186,6 +187,19 @@ class PlantLink(_Endpoint):
         super().__init__(
             node_name, instance, ("command", CommandBlock), ("sensor", SensorBlock), wait, spin_budget_s
         )
+
+    def handshake(self, hello, timeout_s, c=None) -> bool:
+        """Sends `hello` (a SensorBlock flagged SENSOR_FLAG_HELLO) until the controller answers it
+        (seq 0, CMD_FLAG_HELLO; the services keep no history, so it is repeated): True, with the
+        answer in `c` if given; False when none came within `timeout_s`."""
+        c = CommandBlock() if c is None else c
+        t0 = time.perf_counter()
+        while True:
+            self.send(hello)
+            if self.wait_one(c, 0.02) and c.seq == 0 and c.flags & CMD_FLAG_HELLO:
+                return True
+            if time.perf_counter() - t0 > timeout_s:
+                return False
 
 
 class ControllerLink(_Endpoint):

@@ -183,14 +183,9 @@ def run(args):
     s, c = T.SensorBlock(), T.CommandBlock()
     try:
         fill(s, plant, 0, 0.0, T.SENSOR_FLAG_HELLO)
-        t_hs = time.perf_counter()
-        while True:
-            link.send(s)
-            if link.wait_one(c, 0.02) and c.seq == 0 and c.flags & T.CMD_FLAG_HELLO:
-                break
-            if time.perf_counter() - t_hs > args.handshake_timeout:
-                summary["exit"], summary["error"] = EXIT_HANDSHAKE, "no controller answered the handshake"
-                return summary
+        if not link.handshake(s, args.handshake_timeout, c):
+            summary["exit"], summary["error"] = EXIT_HANDSHAKE, "no controller answered the handshake"
+            return summary
         print(f"pin_plant: handshake done, instance {args.instance!r}", file=sys.stderr, flush=True)
         t_loop = time.perf_counter()
         for n in range(1, n_ticks + 1):

@@ -619,16 +619,11 @@ def run(args) -> int:
         free = args.run == "free"
         base_flags = T.SENSOR_FLAG_FREE_RUNNING if free else 0
 
-        # Handshake: no history on the services, so repeat the hello until the controller answers it.
         sens.fill(s, 0, 0.0, base_flags | T.SENSOR_FLAG_HELLO, np.zeros(nj), 0, 0)
         t_hs = time.perf_counter()
-        while True:
-            link.send(s)
-            if link.wait_one(c, 0.02) and c.seq == 0 and c.flags & T.CMD_FLAG_HELLO:
-                break
-            if time.perf_counter() - t_hs > args.handshake_timeout:
-                summary["exit"], summary["error"] = EXIT_HANDSHAKE, "no controller answered the handshake"
-                return EXIT_HANDSHAKE
+        if not link.handshake(s, args.handshake_timeout, c):
+            summary["exit"], summary["error"] = EXIT_HANDSHAKE, "no controller answered the handshake"
+            return EXIT_HANDSHAKE
         summary["handshake_s"] = time.perf_counter() - t_hs
         print(f"plant: handshake done, instance {args.instance!r}, {args.run}, wait {args.wait}",
               file=sys.stderr, flush=True)
