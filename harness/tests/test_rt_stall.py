@@ -4,6 +4,7 @@ counted (`misses`, `gap_max_us` in SUMMARY); SIGUSR1 during a stall prints a sna
 plant is found within the sample timeout. Against the scripted fake plant (fast) and the real
 pybullet plant (the flat walk). Unique instance names; the stall lengths (50 ms) are well inside
 the timeouts, which are the only time bounds asserted (generous: a loaded 2-core machine)."""
+import contextlib
 import os
 import signal
 import sys
@@ -45,6 +46,23 @@ def built():
     daemon_binary()
 
 
+@contextlib.contextmanager
+def connected(tmp_path, name, *daemon_extra):
+    """The daemon and the fake plant on a fresh instance, 0.3 s past "plant connected"; both
+    resumed and closed afterwards."""
+    inst = instance(name)
+    d = daemon(tmp_path, inst, *daemon_extra)
+    fp = fake(tmp_path, inst)
+    try:
+        assert d.wait_stderr("plant connected", 60), d.stderr()
+        time.sleep(0.3)
+        yield d, fp
+    finally:
+        for c in (fp, d):
+            c.signal(signal.SIGCONT)
+            c.close()
+
+
 def finish(d, fp):
     d.signal(signal.SIGTERM)
     assert d.wait(30) == 0, d.stderr()
@@ -56,12 +74,7 @@ def finish(d, fp):
 
 
 def test_stop_continue_of_either_side_during_the_run(tmp_path):
-    inst = instance("run")
-    d = daemon(tmp_path, inst, "--sample-timeout-ms", "1000")
-    fp = fake(tmp_path, inst)
-    try:
-        assert d.wait_stderr("plant connected", 60), d.stderr()
-        time.sleep(0.3)
+    with connected(tmp_path, "run", "--sample-timeout-ms", "1000") as (d, fp):
         for _ in range(3):
             stall(d)
             time.sleep(0.2)
@@ -73,9 +86,6 @@ def test_stop_continue_of_either_side_during_the_run(tmp_path):
         assert summ["gap_max_us"] >= 0.8 * STALL_S * 1e6, summ
         assert summ["misses"] >= 6 * 40, summ
         assert res["answers"] == summ["ticks"] + 1
-    finally:
-        fp.close()
-        d.close()
 
 
 def test_stop_continue_of_either_side_during_the_handshake(tmp_path):
@@ -106,12 +116,7 @@ def test_stop_continue_of_either_side_during_the_handshake(tmp_path):
 def test_sigusr1_snapshot_during_a_stall(tmp_path):
     import json
 
-    inst = instance("usr1")
-    d = daemon(tmp_path, inst, "--sample-timeout-ms", "1000")
-    fp = fake(tmp_path, inst)
-    try:
-        assert d.wait_stderr("plant connected", 60), d.stderr()
-        time.sleep(0.3)
+    with connected(tmp_path, "usr1", "--sample-timeout-ms", "1000") as (d, fp):
         fp.signal(signal.SIGSTOP)  # the daemon now waits for a sample
         time.sleep(0.01)
         d.signal(signal.SIGUSR1)
@@ -126,21 +131,12 @@ def test_sigusr1_snapshot_during_a_stall(tmp_path):
         res, summ = finish(d, fp)
         assert 0 < snap["ticks"] < summ["ticks"]
         assert "misses" in snap and "gap_max_us" in snap and snap["heap_in_loop"] == 0
-    finally:
-        fp.signal(signal.SIGCONT)
-        fp.close()
-        d.close()
 
 
 def test_dead_plant_found_within_the_default_sample_timeout(tmp_path):
     """kill -9 of the plant: the daemon's default sample timeout (100 ms) ends the run with the
     safe command, `plant_missing` and exit 3; the wall bound asserted is generous."""
-    inst = instance("dead")
-    d = daemon(tmp_path, inst)
-    fp = fake(tmp_path, inst)
-    try:
-        assert d.wait_stderr("plant connected", 60), d.stderr()
-        time.sleep(0.3)
+    with connected(tmp_path, "dead") as (d, fp):
         fp.proc.kill()
         t0 = time.perf_counter()
         assert d.wait(30) == 3, d.stderr()
@@ -149,9 +145,6 @@ def test_dead_plant_found_within_the_default_sample_timeout(tmp_path):
         assert summ["exit"] == "plant_missing" and summ["first_fault_code"] == 10, summ
         assert "no sensor sample within 100 ms" in d.stderr()
         assert wall < 5.0, wall
-    finally:
-        fp.close()
-        d.close()
 
 
 def test_flat_walk_survives_stalls_of_either_side(tmp_path):
