@@ -14,19 +14,9 @@ use std::hint::black_box;
 const NJ: usize = 20;
 const NV: usize = 26;
 
-struct Lcg(u64);
-impl Lcg {
-    fn next_f64(&mut self) -> f64 {
-        self.0 = self
-            .0
-            .wrapping_mul(6364136223846793005)
-            .wrapping_add(1442695040888963407);
-        ((self.0 >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
-    }
-    fn mat<const R: usize, const C: usize>(&mut self) -> SMatrix<f64, R, C> {
-        SMatrix::from_fn(|_, _| self.next_f64())
-    }
-}
+#[path = "../tests/control_common/mod.rs"]
+mod control_common;
+use control_common::Lcg;
 
 struct Data {
     a_m: SMatrix<f64, 6, NV>,

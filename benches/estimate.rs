@@ -11,16 +11,9 @@ use std::hint::black_box;
 
 const NJ: usize = HOAP2_NJ;
 
-struct Lcg(u64);
-impl Lcg {
-    fn next_f64(&mut self) -> f64 {
-        self.0 = self
-            .0
-            .wrapping_mul(6364136223846793005)
-            .wrapping_add(1442695040888963407);
-        ((self.0 >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
-    }
-}
+#[path = "../tests/control_common/mod.rs"]
+mod control_common;
+use control_common::Lcg;
 
 fn bench(c: &mut Criterion) {
     let model =

@@ -2,33 +2,26 @@
 //! comparison with Pinocchio C++ on the same random states is `dcmwalk-bench kernels`, run by
 //! `harness/bench` (docs/bench.md).
 use criterion::{criterion_group, criterion_main, Criterion};
-use dcmwalk::model::{Hoap2Model, HOAP2_NJ, HOAP2_NV};
-use dcmwalk::rbd::{self, Hoap2Data, RobotState};
-use glam::{DQuat, DVec3};
-use nalgebra::{SMatrix, SVector};
+use dcmwalk::model::HOAP2_NV;
+use dcmwalk::rbd::{self, Hoap2Data};
+use glam::DQuat;
+use nalgebra::SMatrix;
 use std::hint::black_box;
+
+#[path = "../tests/common/rbd_inputs.rs"]
+mod rbd_inputs;
 
 const NV: usize = HOAP2_NV;
 
 fn bench(c: &mut Criterion) {
-    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("models/hoap2.urdf");
-    let model = Hoap2Model::from_urdf_file(path).expect("model");
+    let rbd_inputs::RbdInputs {
+        model,
+        frames,
+        state,
+        qdd,
+        wrenches,
+    } = rbd_inputs::RbdInputs::new(DQuat::from_rotation_y(0.1));
     let mut data = Hoap2Data::new(&model);
-    let frames =
-        ["r_sole", "l_sole", "r_hand_ee", "l_hand_ee"].map(|n| model.frame_id(n).expect("frame"));
-    let state = RobotState::<HOAP2_NJ> {
-        r_base_w: DVec3::new(0.0, 0.0, 0.21),
-        quat_base_w: DQuat::from_rotation_y(0.1),
-        theta: SVector::from_fn(|k, _| 0.05 * k as f64),
-        v_base_w: DVec3::new(0.1, 0.0, 0.0),
-        omega_base_w: DVec3::new(0.0, 0.2, 0.1),
-        theta_dot: SVector::from_fn(|k, _| 0.1 * k as f64 - 1.0),
-    };
-    let qdd = SVector::<f64, NV>::from_fn(|k, _| (k as f64).sin());
-    let wrenches = [
-        (frames[0], SVector::<f64, 6>::repeat(1.0)),
-        (frames[1], SVector::<f64, 6>::repeat(-0.5)),
-    ];
     rbd::kinematics(&model, &mut data, &state);
     rbd::crba(&model, &mut data);
     rbd::centroidal(&model, &mut data);

@@ -1,8 +1,11 @@
 //! Zero heap allocation after setup: every rbd algorithm runs inside a counting window.
-use dcmwalk::model::{Hoap2Model, HOAP2_NJ, HOAP2_NV};
-use dcmwalk::rbd::{self, Hoap2Data, RobotState};
-use glam::{DQuat, DVec3};
-use nalgebra::{SMatrix, SVector};
+use dcmwalk::model::HOAP2_NV;
+use dcmwalk::rbd::{self, Hoap2Data};
+use glam::DQuat;
+use nalgebra::SMatrix;
+
+#[path = "common/rbd_inputs.rs"]
+mod rbd_inputs;
 
 #[global_allocator]
 static GLOBAL: dcmwalk::alloc_count::CountingAlloc = dcmwalk::alloc_count::CountingAlloc;
@@ -14,25 +17,14 @@ fn window<R>(f: impl FnOnce() -> R) -> (R, u64) {
 #[test]
 fn rbd_tick_allocates_nothing() {
     const NV: usize = HOAP2_NV;
-    let model = Hoap2Model::from_urdf_file(
-        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("models/hoap2.urdf"),
-    )
-    .unwrap();
+    let rbd_inputs::RbdInputs {
+        model,
+        frames,
+        state,
+        qdd,
+        wrenches,
+    } = rbd_inputs::RbdInputs::new(DQuat::from_rotation_x(0.3));
     let mut data = Hoap2Data::new(&model);
-    let frames = ["r_sole", "l_sole", "r_hand_ee", "l_hand_ee"].map(|n| model.frame_id(n).unwrap());
-    let state = RobotState::<HOAP2_NJ> {
-        r_base_w: DVec3::new(0.0, 0.0, 0.21),
-        quat_base_w: DQuat::from_rotation_x(0.3),
-        theta: SVector::from_fn(|k, _| 0.05 * k as f64),
-        v_base_w: DVec3::new(0.1, 0.0, 0.0),
-        omega_base_w: DVec3::new(0.0, 0.2, 0.1),
-        theta_dot: SVector::from_fn(|k, _| 0.1 * k as f64 - 1.0),
-    };
-    let qdd = SVector::<f64, NV>::from_fn(|k, _| (k as f64).sin());
-    let wrenches = [
-        (frames[0], SVector::<f64, 6>::repeat(1.0)),
-        (frames[1], SVector::<f64, 6>::repeat(-0.5)),
-    ];
     let mut j = SMatrix::<f64, 6, NV>::zeros();
     let mut jc = SMatrix::<f64, 3, NV>::zeros();
     let mut mm = SMatrix::<f64, NV, NV>::zeros();
