@@ -30,6 +30,22 @@ fn assert_refused(text: &str, field: &str, why: &str) {
     assert!(e.contains(why), "`{why}` not in: {e}");
 }
 
+/// Each `(old, new, field, why)`: HOAP-2's file with `old` replaced by `new` is refused, the
+/// message naming `field` and containing `why`.
+fn assert_edits_refused(cases: &[(&str, &str, &str, &str)]) {
+    for &(old, new, field, why) in cases {
+        let e = match RobotDescription::from_toml_str(&edited(old, new)) {
+            Ok(_) => panic!("accepted `{old}` -> `{new}`"),
+            Err(e) => e.to_string(),
+        };
+        assert!(
+            e.contains(field),
+            "`{old}` -> `{new}`: `{field}` not named in: {e}"
+        );
+        assert!(e.contains(why), "`{old}` -> `{new}`: `{why}` not in: {e}");
+    }
+}
+
 #[test]
 fn hoap2_file_loads_and_matches_its_urdf() {
     let r = RobotDescription::hoap2().expect("models/hoap2.toml");
@@ -108,116 +124,114 @@ fn crouch_postures_and_the_stated_base_height() {
 #[test]
 fn syntax_types_unknown_and_missing_keys_are_refused() {
     assert_refused("name = ", "TOML", "");
-    assert_refused(
-        &edited("joint_count = 20", "joint_count = \"20\""),
-        "joint_count",
-        "",
-    );
-    assert_refused(
-        &edited(
+    assert_edits_refused(&[
+        (
+            "joint_count = 20",
+            "joint_count = \"20\"",
+            "joint_count",
+            "",
+        ),
+        (
             "default_gait = \"flat\"",
             "default_gait = \"flat\"\ncolour = 1",
+            "colour",
+            "unknown field",
         ),
-        "colour",
-        "unknown field",
-    );
-    assert_refused(
-        &edited(
+        (
             "friction_mu = 1.0\n\n[[contacts]]",
             "mu = 1.0\n\n[[contacts]]",
+            "mu",
+            "unknown field",
         ),
-        "mu",
-        "unknown field",
-    );
-    assert_refused(&edited("k_w = 200.0\n", ""), "k_w", "missing field");
-    assert_refused(
-        &edited("safe_damping_ms = 500\n", ""),
-        "safe_damping_ms",
-        "missing field",
-    );
-    assert_refused(
-        &edited(
+        ("k_w = 200.0\n", "", "k_w", "missing field"),
+        (
+            "safe_damping_ms = 500\n",
+            "",
+            "safe_damping_ms",
+            "missing field",
+        ),
+        (
             "damped = [\"arms\", \"waist\", \"head\"]",
             "damped = [\"arms\", \"tail\"]",
+            "tail",
+            "unknown variant",
         ),
-        "tail",
-        "unknown variant",
-    );
+    ]);
 }
 
 #[test]
 fn top_level_values_are_checked() {
-    assert_refused(
-        &edited("name = \"hoap2\"", "name = \" \""),
-        "`name`",
-        "empty",
-    );
-    assert_refused(
-        &edited("urdf = \"hoap2.urdf\"", "urdf = \"\""),
-        "`urdf`",
-        "empty",
-    );
-    assert_refused(
-        &edited("joint_count = 20", "joint_count = 0"),
-        "`joint_count`",
-        "> 0",
-    );
-    assert_refused(
-        &edited("joint_count = 20", "joint_count = 21"),
-        "`joint_groups`",
-        "20 joints in the groups, joint_count is 21",
-    );
-    assert_refused(
-        &edited("default_gait = \"flat\"", "default_gait = \"run\""),
-        "`default_gait`",
-        "not a crouch posture",
-    );
+    assert_edits_refused(&[
+        ("name = \"hoap2\"", "name = \" \"", "`name`", "empty"),
+        ("urdf = \"hoap2.urdf\"", "urdf = \"\"", "`urdf`", "empty"),
+        (
+            "joint_count = 20",
+            "joint_count = 0",
+            "`joint_count`",
+            "> 0",
+        ),
+        (
+            "joint_count = 20",
+            "joint_count = 21",
+            "`joint_groups`",
+            "20 joints in the groups, joint_count is 21",
+        ),
+        (
+            "default_gait = \"flat\"",
+            "default_gait = \"run\"",
+            "`default_gait`",
+            "not a crouch posture",
+        ),
+    ]);
 }
 
 #[test]
 fn contacts_and_end_effectors_are_checked() {
     let first = "frame = \"r_sole\"\nx_min_m = -0.040\nx_max_m = 0.058";
-    assert_refused(
-        &edited(
+    assert_edits_refused(&[
+        (
             first,
             "frame = \"r_sole\"\nx_min_m = 0.010\nx_max_m = 0.058",
+            "`contacts[0].x_min_m`",
+            "sole frame origin",
         ),
-        "`contacts[0].x_min_m`",
-        "sole frame origin",
-    );
-    assert_refused(
-        &edited(first, "frame = \"r_sole\"\nx_min_m = -0.040\nx_max_m = nan"),
-        "`contacts[0].x_max_m`",
-        "finite",
-    );
-    assert_refused(
-        &edited(first, "frame = \"r_sole\"\nx_min_m = -0.040\nx_max_m = 2.0"),
-        "`contacts[0].x_max_m`",
-        "|v| <= 1 m",
-    );
-    assert_refused(
-        &edited(
+        (
+            first,
+            "frame = \"r_sole\"\nx_min_m = -0.040\nx_max_m = nan",
+            "`contacts[0].x_max_m`",
+            "finite",
+        ),
+        (
+            first,
+            "frame = \"r_sole\"\nx_min_m = -0.040\nx_max_m = 2.0",
+            "`contacts[0].x_max_m`",
+            "|v| <= 1 m",
+        ),
+        (
             "frame = \"l_sole\"\nx_min_m = -0.040\nx_max_m = 0.058\ny_min_m = -0.0315",
             "frame = \"l_sole\"\nx_min_m = -0.040\nx_max_m = 0.058\ny_min_m = 0.0315",
+            "`contacts[1].y_min_m`",
+            "sole frame origin",
         ),
-        "`contacts[1].y_min_m`",
-        "sole frame origin",
-    );
-    assert_refused(
-        &edited("frame = \"l_sole\"", "frame = \"r_sole\""),
-        "`contacts[1].frame`",
-        "listed twice",
-    );
-    assert_refused(
-        &edited("frame = \"l_sole\"", "frame = \"\""),
-        "`contacts[1].frame`",
-        "empty",
-    );
-    assert_refused(
-        &edited("friction_mu = 1.0\n\n# End", "friction_mu = 0.0\n\n# End"),
-        "`contacts[1].friction_mu`",
-        "> 0",
-    );
+        (
+            "frame = \"l_sole\"",
+            "frame = \"r_sole\"",
+            "`contacts[1].frame`",
+            "listed twice",
+        ),
+        (
+            "frame = \"l_sole\"",
+            "frame = \"\"",
+            "`contacts[1].frame`",
+            "empty",
+        ),
+        (
+            "friction_mu = 1.0\n\n# End",
+            "friction_mu = 0.0\n\n# End",
+            "`contacts[1].friction_mu`",
+            "> 0",
+        ),
+    ]);
     let no_contacts = {
         let start = HOAP2_TOML.find("[[contacts]]").unwrap();
         let end = HOAP2_TOML.find("# End-effector").unwrap();
@@ -228,62 +242,62 @@ fn contacts_and_end_effectors_are_checked() {
         )
     };
     assert_refused(&no_contacts, "`contacts`", "at least one");
-    assert_refused(
-        &edited(
+    assert_edits_refused(&[
+        (
             "feet = [\"r_sole\", \"l_sole\"]",
             "feet = [\"r_sole\", \"l_hand_ee\"]",
+            "`end_effectors.feet[1]`",
+            "not a frame of [[contacts]]",
         ),
-        "`end_effectors.feet[1]`",
-        "not a frame of [[contacts]]",
-    );
-    assert_refused(
-        &edited("feet = [\"r_sole\", \"l_sole\"]", "feet = []"),
-        "`end_effectors.feet`",
-        "at least one",
-    );
-    assert_refused(
-        &edited("hands = [\"r_hand_ee\", \"l_hand_ee\"]", "hands = [\"\"]"),
-        "`end_effectors.hands[0]`",
-        "empty",
-    );
+        (
+            "feet = [\"r_sole\", \"l_sole\"]",
+            "feet = []",
+            "`end_effectors.feet`",
+            "at least one",
+        ),
+        (
+            "hands = [\"r_hand_ee\", \"l_hand_ee\"]",
+            "hands = [\"\"]",
+            "`end_effectors.hands[0]`",
+            "empty",
+        ),
+    ]);
 }
 
 #[test]
 fn joint_groups_and_tasks_are_checked() {
-    assert_refused(
-        &edited("waist = []", "waist = [\"r_knee\"]"),
-        "`joint_groups.waist[0]`",
-        "already in group legs",
-    );
-    assert_refused(
-        &edited(
+    assert_edits_refused(&[
+        (
+            "waist = []",
+            "waist = [\"r_knee\"]",
+            "`joint_groups.waist[0]`",
+            "already in group legs",
+        ),
+        (
             "  \"l_shoulder_pitch\", \"l_shoulder_roll\"",
             "  \"l_shoulder_roll\", \"l_shoulder_roll\"",
+            "`joint_groups.arms[5]`",
+            "already in group arms",
         ),
-        "`joint_groups.arms[5]`",
-        "already in group arms",
-    );
-    assert_refused(
-        &edited("end_links = [\"legs\"]", "end_links = [\"legs\", \"arms\"]"),
-        "`tasks.damped[0]`",
-        "also in tasks.end_links",
-    );
-    assert_refused(
-        &edited(
+        (
+            "end_links = [\"legs\"]",
+            "end_links = [\"legs\", \"arms\"]",
+            "`tasks.damped[0]`",
+            "also in tasks.end_links",
+        ),
+        (
             "damped = [\"arms\", \"waist\", \"head\"]",
             "damped = [\"waist\", \"head\"]",
+            "`tasks`",
+            "group arms has joints but no task",
         ),
-        "`tasks`",
-        "group arms has joints but no task",
-    );
-    assert_refused(
-        &edited(
+        (
             "damped = [\"arms\", \"waist\", \"head\"]",
             "damped = [\"arms\", \"waist\", \"waist\"]",
+            "`tasks`",
+            "group waist listed more than once",
         ),
-        "`tasks`",
-        "group waist listed more than once",
-    );
+    ]);
     let legs_damped = edited("end_links = [\"legs\"]", "end_links = []").replacen(
         "damped = [\"arms\", \"waist\", \"head\"]",
         "damped = [\"legs\", \"arms\", \"waist\", \"head\"]",
@@ -294,80 +308,89 @@ fn joint_groups_and_tasks_are_checked() {
 
 #[test]
 fn crouch_values_are_checked() {
-    assert_refused(
-        &edited("base_height_flat_m = 0.2102", "base_height_flat_m = -0.2"),
-        "`crouch.base_height_flat_m`",
-        "> 0",
-    );
-    assert_refused(
-        &edited("[crouch.postures.flat]", "[crouch.postures.level]"),
-        "`crouch.postures`",
-        "posture `flat` is needed",
-    );
-    assert_refused(
-        &edited("r_elbow_pitch = -30.0", "r_elbow_pitch = -300.0"),
-        "`crouch.common_deg.r_elbow_pitch`",
-        "|deg| <= 180",
-    );
-    assert_refused(
-        &edited("r_elbow_pitch = -30.0", "r_elbow = -30.0"),
-        "`crouch.common_deg.r_elbow`",
-        "not a joint of joint_groups",
-    );
-    assert_refused(
-        &edited("r_knee = 70.0", "r_knee = inf"),
-        "`crouch.postures.stairs.r_knee`",
-        "finite",
-    );
-    assert_refused(
-        &edited("r_knee = 70.0", "r_knee = 70.0\nr_shoulder_pitch = 90.0"),
-        "`crouch.postures.stairs.r_shoulder_pitch`",
-        "already set in crouch.common_deg",
-    );
+    assert_edits_refused(&[
+        (
+            "base_height_flat_m = 0.2102",
+            "base_height_flat_m = -0.2",
+            "`crouch.base_height_flat_m`",
+            "> 0",
+        ),
+        (
+            "[crouch.postures.flat]",
+            "[crouch.postures.level]",
+            "`crouch.postures`",
+            "posture `flat` is needed",
+        ),
+        (
+            "r_elbow_pitch = -30.0",
+            "r_elbow_pitch = -300.0",
+            "`crouch.common_deg.r_elbow_pitch`",
+            "|deg| <= 180",
+        ),
+        (
+            "r_elbow_pitch = -30.0",
+            "r_elbow = -30.0",
+            "`crouch.common_deg.r_elbow`",
+            "not a joint of joint_groups",
+        ),
+        (
+            "r_knee = 70.0",
+            "r_knee = inf",
+            "`crouch.postures.stairs.r_knee`",
+            "finite",
+        ),
+        (
+            "r_knee = 70.0",
+            "r_knee = 70.0\nr_shoulder_pitch = 90.0",
+            "`crouch.postures.stairs.r_shoulder_pitch`",
+            "already set in crouch.common_deg",
+        ),
+    ]);
 }
 
 #[test]
 fn safety_and_gains_are_checked() {
-    assert_refused(
-        &edited("max_tilt_deg = 30.0", "max_tilt_deg = 95.0"),
-        "`safety.max_tilt_deg`",
-        "(0, 90]",
-    );
-    assert_refused(
-        &edited("max_com_drop_m = 0.08", "max_com_drop_m = 0.0"),
-        "`safety.max_com_drop_m`",
-        "(0, 1]",
-    );
-    assert_refused(
-        &edited(
+    assert_edits_refused(&[
+        (
+            "max_tilt_deg = 30.0",
+            "max_tilt_deg = 95.0",
+            "`safety.max_tilt_deg`",
+            "(0, 90]",
+        ),
+        (
+            "max_com_drop_m = 0.08",
+            "max_com_drop_m = 0.0",
+            "`safety.max_com_drop_m`",
+            "(0, 1]",
+        ),
+        (
             "joint_limit_margin_rad = 0.05",
             "joint_limit_margin_rad = nan",
+            "`safety.joint_limit_margin_rad`",
+            "",
         ),
-        "`safety.joint_limit_margin_rad`",
-        "",
-    );
-    assert_refused(
-        &edited("max_joint_speed = 50.0", "max_joint_speed = -1.0"),
-        "`safety.max_joint_speed`",
-        "",
-    );
-    assert_refused(
-        &edited("safe_damping = 0.05", "safe_damping = 2.0"),
-        "`safety.safe_damping`",
-        "[0, 1]",
-    );
-    assert_refused(
-        &edited("safe_damping_ms = 500", "safe_damping_ms = 0"),
-        "`safety.safe_damping_ms`",
-        "> 0",
-    );
-    assert_refused(&edited("k_x = 30.0", "k_x = 0.0"), "`gains.k_x`", "> 0");
-    assert_refused(
-        &edited("k_theta = 0.0", "k_theta = -1.0"),
-        "`gains.k_theta`",
-        ">= 0",
-    );
-    assert_refused(&edited("k_w = 200.0", "k_w = inf"), "`gains.k_w`", "finite");
+        (
+            "max_joint_speed = 50.0",
+            "max_joint_speed = -1.0",
+            "`safety.max_joint_speed`",
+            "",
+        ),
+        (
+            "safe_damping = 0.05",
+            "safe_damping = 2.0",
+            "`safety.safe_damping`",
+            "[0, 1]",
+        ),
+        (
+            "safe_damping_ms = 500",
+            "safe_damping_ms = 0",
+            "`safety.safe_damping_ms`",
+            "> 0",
+        ),
+        ("k_x = 30.0", "k_x = 0.0", "`gains.k_x`", "> 0"),
+        ("k_theta = 0.0", "k_theta = -1.0", "`gains.k_theta`", ">= 0"),
+        ("k_w = 200.0", "k_w = inf", "`gains.k_w`", "finite"),
+    ]);
     // k_theta = 0 is allowed (the paper has no posture term), the others must be > 0.
     RobotDescription::from_toml_str(&edited("k_theta = 0.0", "k_theta = 5.0")).unwrap();
 }
