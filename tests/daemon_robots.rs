@@ -23,6 +23,16 @@ fn daemon(args: &[&str], tag: &str) -> Output {
         .expect("run dcmwalkd")
 }
 
+/// Runs the daemon with `args`: it exits with `code`, its stderr containing each of `needles`.
+fn assert_exit(args: &[&str], tag: &str, code: i32, needles: &[&str]) {
+    let out = daemon(args, tag);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(code), "{err}");
+    for needle in needles {
+        assert!(err.contains(needle), "stderr lacks {needle:?}: {err}");
+    }
+}
+
 /// A floating base with a chain of three revolute joints (a joint count with no instantiation).
 fn three_joint_urdf() -> String {
     let link = |name: &str| {
@@ -51,11 +61,12 @@ fn three_joint_urdf() -> String {
 
 #[test]
 fn the_25_joint_urdf_is_set_up_until_the_handshake() {
-    let out = daemon(&["--urdf", "models/hoap2_25.urdf"], "h25");
-    let err = String::from_utf8_lossy(&out.stderr);
-    assert_eq!(out.status.code(), Some(4), "{err}");
-    assert!(err.contains("no plant within 300 ms"), "{err}");
-    assert!(err.contains("waiting for the plant"), "{err}");
+    assert_exit(
+        &["--urdf", "models/hoap2_25.urdf"],
+        "h25",
+        4,
+        &["no plant within 300 ms", "waiting for the plant"],
+    );
 }
 
 #[test]
@@ -64,37 +75,37 @@ fn an_unsupported_joint_count_is_refused_naming_the_supported_ones() {
     std::fs::create_dir_all(&dir).unwrap();
     let urdf = dir.join("three.urdf");
     std::fs::write(&urdf, three_joint_urdf()).unwrap();
-    let out = daemon(&["--urdf", urdf.to_str().unwrap()], "three");
+    assert_exit(
+        &["--urdf", urdf.to_str().unwrap()],
+        "three",
+        5,
+        &[
+            "three.urdf",
+            "3 revolute joints",
+            // The daemon's sizes: the controller compiles for NV >= 18, not for Bolt's 6 joints.
+            "supported joint counts: [20, 25, 29, 32]",
+        ],
+    );
     let _ = std::fs::remove_dir_all(&dir);
-    let err = String::from_utf8_lossy(&out.stderr);
-    assert_eq!(out.status.code(), Some(5), "{err}");
-    for needle in [
-        "three.urdf",
-        "3 revolute joints",
-        // The daemon's sizes: the controller compiles for NV >= 18, not for Bolt's 6 joints.
-        "supported joint counts: [20, 25, 29, 32]",
-    ] {
-        assert!(err.contains(needle), "stderr lacks {needle:?}: {err}");
-    }
 }
 
 #[test]
 fn a_description_without_its_package_directory_is_refused_naming_the_search() {
-    let out = daemon(&["--robot", "models/g1.toml"], "g1-nopkg");
-    let err = String::from_utf8_lossy(&out.stderr);
-    assert_eq!(out.status.code(), Some(5), "{err}");
-    for needle in [
-        "models/g1.toml",
-        "package://example-robot-data",
-        "--package-path",
-    ] {
-        assert!(err.contains(needle), "stderr lacks {needle:?}: {err}");
-    }
+    assert_exit(
+        &["--robot", "models/g1.toml"],
+        "g1-nopkg",
+        5,
+        &[
+            "models/g1.toml",
+            "package://example-robot-data",
+            "--package-path",
+        ],
+    );
 }
 
 #[test]
 fn robot_and_urdf_together_are_refused_naming_both() {
-    let out = daemon(
+    assert_exit(
         &[
             "--robot",
             "models/g1.toml",
@@ -102,39 +113,33 @@ fn robot_and_urdf_together_are_refused_naming_both() {
             "models/hoap2_25.urdf",
         ],
         "both",
-    );
-    let err = String::from_utf8_lossy(&out.stderr);
-    assert_eq!(out.status.code(), Some(2), "{err}");
-    assert!(
-        err.contains("model.urdf") && err.contains("model.robot"),
-        "{err}"
+        2,
+        &["model.urdf", "model.robot"],
     );
 }
 
 /// The HOAP-2 description gives the same robot as the default URDF: set up to the handshake.
 #[test]
 fn the_hoap2_description_is_set_up_until_the_handshake() {
-    let out = daemon(&["--robot", "models/hoap2.toml"], "hoap2-desc");
-    let err = String::from_utf8_lossy(&out.stderr);
-    assert_eq!(out.status.code(), Some(4), "{err}");
+    assert_exit(&["--robot", "models/hoap2.toml"], "hoap2-desc", 4, &[]);
 }
 
 /// The stairs walk passes the load-time check both ways: the HOAP-2 description
 /// (`resolve_nominal_for`) and the bare URDF (`resolve_nominal`).
 #[test]
 fn the_stairs_walk_is_set_up_with_the_description_and_with_the_urdf() {
-    let out = daemon(
+    assert_exit(
         &["--robot", "models/hoap2.toml", "--scenario", "stairs"],
         "hoap2-stairs",
+        4,
+        &[],
     );
-    let err = String::from_utf8_lossy(&out.stderr);
-    assert_eq!(out.status.code(), Some(4), "{err}");
-    let out = daemon(
+    assert_exit(
         &["--urdf", "models/hoap2.urdf", "--scenario", "stairs"],
         "urdf-stairs",
+        4,
+        &[],
     );
-    let err = String::from_utf8_lossy(&out.stderr);
-    assert_eq!(out.status.code(), Some(4), "{err}");
 }
 
 /// A walk the description's robot cannot take is refused at load (exit 2) naming the field.
@@ -144,7 +149,7 @@ fn a_walk_refused_with_the_description_names_the_field() {
     std::fs::create_dir_all(&dir).unwrap();
     let walk = dir.join("long.toml");
     std::fs::write(&walk, "[walk]\nn_steps = 4\nstep_length = 0.5\n").unwrap();
-    let out = daemon(
+    assert_exit(
         &[
             "--robot",
             "models/hoap2.toml",
@@ -152,9 +157,8 @@ fn a_walk_refused_with_the_description_names_the_field() {
             walk.to_str().unwrap(),
         ],
         "long-walk",
+        2,
+        &["config: walk.step_length"],
     );
     let _ = std::fs::remove_dir_all(&dir);
-    let err = String::from_utf8_lossy(&out.stderr);
-    assert_eq!(out.status.code(), Some(2), "{err}");
-    assert!(err.contains("config: walk.step_length"), "{err}");
 }
