@@ -238,34 +238,61 @@ mod tests {
         check_sensor(s, Some(7), false, &LO, &HI, &SafetyConfig::default())
     }
 
+    /// `good()` edited by `edit`, with what `check` gives for it.
+    type Case = (fn(&mut SensorBlock), Result<(), Fault>);
+
     #[test]
     fn every_bad_input_is_named() {
         assert_eq!(check(&good()), Ok(()));
-        let mut s = good();
-        s.qd.v[4] = f64::NAN;
-        assert_eq!(check(&s), Err(Fault::NonFinite { field: "qd" }));
-        let mut s = good();
-        s.gt_r_base_w.v[2] = f64::INFINITY;
-        assert_eq!(
-            check(&s),
-            Err(Fault::NonFinite {
-                field: "gt_r_base_w"
-            })
-        );
-        let mut s = good();
-        s.seq = 7;
-        assert_eq!(check(&s), Err(Fault::StaleSeq { got: 7, last: 7 }));
+        let cases: [Case; 6] = [
+            (
+                |s| s.qd.v[4] = f64::NAN,
+                Err(Fault::NonFinite { field: "qd" }),
+            ),
+            (
+                |s| s.gt_r_base_w.v[2] = f64::INFINITY,
+                Err(Fault::NonFinite {
+                    field: "gt_r_base_w",
+                }),
+            ),
+            (|s| s.seq = 7, Err(Fault::StaleSeq { got: 7, last: 7 })),
+            (
+                |s| s.seq = 10,
+                Err(Fault::SeqGap {
+                    got: 10,
+                    expected: 8,
+                }),
+            ),
+            (
+                |s| s.n_joints = 25,
+                Err(Fault::JointCount {
+                    got: 25,
+                    expected: 20,
+                }),
+            ),
+            // Values past the valid joints are not read (the plant sends zeros there).
+            (
+                |s| {
+                    s.q.v[NJ] = f64::NAN;
+                    s.qd.v[NJ_MAX - 1] = 1e9;
+                },
+                Ok(()),
+            ),
+        ];
+        for (k, (edit, want)) in cases.into_iter().enumerate() {
+            let mut s = good();
+            edit(&mut s);
+            assert_eq!(check(&s), want, "case {k}");
+        }
+        // A gap is no fault where gaps are allowed.
         let mut s = good();
         s.seq = 10;
-        assert_eq!(
-            check(&s),
-            Err(Fault::SeqGap {
-                got: 10,
-                expected: 8
-            })
-        );
         let cfg = SafetyConfig::default();
         assert_eq!(check_sensor(&s, Some(7), true, &LO, &HI, &cfg), Ok(()));
+    }
+
+    #[test]
+    fn joint_limits_quaternions_and_tilt_are_named() {
         let mut s = good();
         s.q.v[2] = 1.2;
         assert!(matches!(check(&s), Err(Fault::JointLimit { joint: 2, .. })));
@@ -279,45 +306,43 @@ mod tests {
             Err(Fault::Tilted { tilt_deg }) => assert!((tilt_deg - 40.0).abs() < 1e-9),
             r => panic!("{r:?}"),
         }
+        let cfg = SafetyConfig::default();
+        match check_tilt(DQuat::from_rotation_y(40f64.to_radians()), &cfg) {
+            Err(Fault::Tilted { tilt_deg }) => assert!((tilt_deg - 40.0).abs() < 1e-9),
+            r => panic!("{r:?}"),
+        }
+        assert_eq!(check_tilt(DQuat::from_rotation_z(2.0), &cfg), Ok(()));
+        assert!(check_outcome(0.10, 0.24, &cfg).is_err());
+        assert!(check_outcome(0.23, 0.24, &cfg).is_ok());
+    }
+
+    #[test]
+    fn the_joint_count_is_the_models() {
         let mut s = good();
         s.n_joints = 25;
         let e = check(&s).unwrap_err();
-        assert_eq!(
-            e,
-            Fault::JointCount {
-                got: 25,
-                expected: 20
-            }
-        );
         assert_eq!(
             e.to_string(),
             "sensor field `n_joints` = 25: the model has 20 joints"
         );
         assert_eq!(e.code(), 3);
-        // Values past the valid joints are not read (the plant sends zeros there).
-        let mut s = good();
-        s.q.v[NJ] = f64::NAN;
-        s.qd.v[NJ_MAX - 1] = 1e9;
-        assert_eq!(check(&s), Ok(()));
-        // The count is the model's: a 25-joint model takes the 25-joint sample.
+        // A 25-joint model takes the 25-joint sample.
         let (lo, hi) = ([-1.0; 25], [1.0; 25]);
-        let mut s = good();
-        s.n_joints = 25;
-        assert_eq!(
-            check_sensor(&s, Some(7), false, &lo, &hi, &SafetyConfig::default()),
-            Ok(())
-        );
+        let cfg = SafetyConfig::default();
+        assert_eq!(check_sensor(&s, Some(7), false, &lo, &hi, &cfg), Ok(()));
         s.n_joints = 20;
         assert_eq!(
-            check_sensor(&s, Some(7), false, &lo, &hi, &SafetyConfig::default()),
+            check_sensor(&s, Some(7), false, &lo, &hi, &cfg),
             Err(Fault::JointCount {
                 got: 20,
                 expected: 25
             })
         );
-        assert!(check_outcome(0.10, 0.24, &SafetyConfig::default()).is_err());
-        assert!(check_outcome(0.23, 0.24, &SafetyConfig::default()).is_ok());
-        // Measured base: the gt fields are not read, the IMU and wrench fields are.
+    }
+
+    /// Measured base: the gt fields are not read, the IMU and wrench fields are.
+    #[test]
+    fn a_measured_base_reads_the_imu_and_wrenches_not_the_ground_truth() {
         let cfg = SafetyConfig::default();
         let measured = |s: &SensorBlock| {
             check_sensor_with(s, Some(7), false, &LO, &HI, &cfg, BaseSource::Measured)
@@ -342,20 +367,20 @@ mod tests {
                 field: "wrench_l_sole_w"
             })
         );
-        let a = 40f64.to_radians();
-        match check_tilt(DQuat::from_rotation_y(a), &cfg) {
-            Err(Fault::Tilted { tilt_deg }) => assert!((tilt_deg - 40.0).abs() < 1e-9),
-            r => panic!("{r:?}"),
-        }
-        assert_eq!(check_tilt(DQuat::from_rotation_z(2.0), &cfg), Ok(()));
-        // Codes are distinct and non-zero.
+    }
+
+    #[test]
+    fn fault_codes_are_distinct_and_non_zero() {
         let codes = [
             Fault::NonFinite { field: "" }.code(),
             Fault::StaleSeq { got: 0, last: 0 }.code(),
             Fault::PlantMissing.code(),
             Fault::Estimator(EstimateError::NonFinite { field: "" }).code(),
         ];
-        assert!(codes.iter().all(|&c| c > 0) && codes[0] != codes[1]);
+        assert!(codes.iter().all(|&c| c > 0), "{codes:?}");
+        for (k, c) in codes.iter().enumerate() {
+            assert!(!codes[k + 1..].contains(c), "{codes:?}");
+        }
         assert_eq!(codes[3], 11);
     }
 }
