@@ -14,13 +14,7 @@ mod rbd_inputs;
 const NV: usize = HOAP2_NV;
 
 fn bench(c: &mut Criterion) {
-    let rbd_inputs::RbdInputs {
-        model,
-        frames,
-        state,
-        qdd,
-        wrenches,
-    } = rbd_inputs::RbdInputs::new(DQuat::from_rotation_y(0.1));
+    let (model, frames, state, qdd, wrenches) = rbd_inputs::rbd_inputs(DQuat::from_rotation_y(0.1));
     let mut data = Hoap2Data::new(&model);
     rbd::kinematics(&model, &mut data, &state);
     rbd::crba(&model, &mut data);

@@ -17,13 +17,7 @@ fn window<R>(f: impl FnOnce() -> R) -> (R, u64) {
 #[test]
 fn rbd_tick_allocates_nothing() {
     const NV: usize = HOAP2_NV;
-    let rbd_inputs::RbdInputs {
-        model,
-        frames,
-        state,
-        qdd,
-        wrenches,
-    } = rbd_inputs::RbdInputs::new(DQuat::from_rotation_x(0.3));
+    let (model, frames, state, qdd, wrenches) = rbd_inputs::rbd_inputs(DQuat::from_rotation_x(0.3));
     let mut data = Hoap2Data::new(&model);
     let mut j = SMatrix::<f64, 6, NV>::zeros();
     let mut jc = SMatrix::<f64, 3, NV>::zeros();
