@@ -4,6 +4,7 @@ instance names): every bad input and fault gives the safe command from the same 
 rate-limited message naming the fault on the daemon's stderr, and no crash; SIGTERM/SIGINT end
 with a final safe command, the telemetry flushed and exit 0; SIGUSR1 prints a snapshot without
 disturbing the ticks; the telemetry service carries one TelemetryBlock per tick."""
+import contextlib
 import os
 import signal
 import sys
@@ -42,6 +43,21 @@ def start_fake(tmp_path, instance, fault, *extra):
 
 def instance(name):
     return f"tdf-{name}-{os.getpid()}"
+
+
+@contextlib.contextmanager
+def running(tmp_path, name, *daemon_extra):
+    """The daemon and the fake plant (`run`, no good ticks to wait for) on a fresh instance,
+    past "plant connected"; both closed afterwards."""
+    inst = instance(name)
+    d = start_daemon(tmp_path, inst, *daemon_extra)
+    fp = start_fake(tmp_path, inst, "run", "--good-ticks", "0")
+    try:
+        assert d.wait_stderr("plant connected", 30), d.stderr()
+        yield inst, d, fp
+    finally:
+        fp.close()
+        d.close()
 
 
 @pytest.fixture(scope="module", autouse=True)
@@ -91,13 +107,9 @@ def test_fault_gives_safe_command_and_named_error(tmp_path, fault):
 
 @pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGINT])
 def test_signal_final_safe_command_flush_exit_0(tmp_path, sig):
-    inst = instance(f"sig{int(sig)}")
     csv = tmp_path / "tel.csv"
-    d = start_daemon(tmp_path, inst, "--telemetry", str(csv))
-    fp = start_fake(tmp_path, inst, "run", "--good-ticks", "0")
-    try:
+    with running(tmp_path, f"sig{int(sig)}", "--telemetry", str(csv)) as (_, d, fp):
         assert fp.wait_stderr("handshake done", 30), fp.stderr()
-        assert d.wait_stderr("plant connected", 30)
         import time
 
         time.sleep(0.4)
@@ -132,19 +144,12 @@ def test_signal_final_safe_command_flush_exit_0(tmp_path, sig):
             assert figs["ticks"] == summ["ticks"] and figs["faulted_ticks"] == 0
             assert figs["dcm_err_max_mm"] < 5.0  # standing on a frozen state: the DCM stays put
             assert figs["compute_us_max"] > 0 and png.stat().st_size > 10_000
-    finally:
-        fp.close()
-        d.close()
 
 
 def test_sigusr1_snapshot_does_not_disturb_the_ticks(tmp_path):
     import time
 
-    inst = instance("usr1")
-    d = start_daemon(tmp_path, inst)
-    fp = start_fake(tmp_path, inst, "run", "--good-ticks", "0")
-    try:
-        assert d.wait_stderr("plant connected", 30), d.stderr()
+    with running(tmp_path, "usr1") as (_, d, fp):
         time.sleep(0.3)
         d.signal(signal.SIGUSR1)
         time.sleep(0.3)
@@ -172,32 +177,23 @@ def test_sigusr1_snapshot_does_not_disturb_the_ticks(tmp_path):
             assert k in b["compute"] and k in b["wake"]
         assert "overruns" in b and b["status"] == 0
         assert d.stderr().count("SIGUSR1:") == 2
-    finally:
-        fp.close()
-        d.close()
 
 
 def test_live_telemetry_reader(tmp_path):
-    inst = instance("live")
-    d = start_daemon(tmp_path, inst)
-    fp = start_fake(tmp_path, inst, "run", "--good-ticks", "0")
-    reader = None
-    try:
-        assert d.wait_stderr("plant connected", 30), d.stderr()
+    with running(tmp_path, "live") as (inst, d, fp):
         reader = Child([PY, "-m", "dcmwalk_harness.telemetry", "live", "--instance", inst, "--every", "100",
                         "--count", "3", "--timeout", "20"], str(tmp_path), "reader")
-        assert reader.wait(30) == 0, reader.stderr()
-        lines = [ln for ln in reader.stdout().splitlines() if ln.startswith("seq")]
-        assert len(lines) == 3, reader.stdout()
-        seqs = [int(ln.split()[1]) for ln in lines]
-        assert seqs == sorted(seqs) and len(set(s // 100 for s in seqs)) == 3
-        assert all("status 0 mode 1" in ln for ln in lines)
-        d.signal(signal.SIGTERM)
-        assert d.wait(20) == 0
-        assert fp.wait(20) == 0, fp.stderr()
-        summ = d.json_line("SUMMARY")
-        assert summ["ticks"] > seqs[-1]
-    finally:
-        for c in (reader, fp, d):
-            if c is not None:
-                c.close()
+        try:
+            assert reader.wait(30) == 0, reader.stderr()
+            lines = [ln for ln in reader.stdout().splitlines() if ln.startswith("seq")]
+            assert len(lines) == 3, reader.stdout()
+            seqs = [int(ln.split()[1]) for ln in lines]
+            assert seqs == sorted(seqs) and len(set(s // 100 for s in seqs)) == 3
+            assert all("status 0 mode 1" in ln for ln in lines)
+            d.signal(signal.SIGTERM)
+            assert d.wait(20) == 0
+            assert fp.wait(20) == 0, fp.stderr()
+            summ = d.json_line("SUMMARY")
+            assert summ["ticks"] > seqs[-1]
+        finally:
+            reader.close()
