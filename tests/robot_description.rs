@@ -405,22 +405,34 @@ fn the_model_check_names_what_the_urdf_lacks() {
             Ok(()) => panic!("accepted by the model check:\n{text}"),
         }
     };
-    let e = check(&edited(
-        "\"r_hip_yaw\", \"r_hip_roll\"",
-        "\"r_hip_twist\", \"r_hip_roll\"",
-    ));
-    assert!(
-        e.contains("`joint_groups.legs[0]`") && e.contains("r_hip_twist"),
-        "{e}"
-    );
-    let e = check(&edited(
-        "hands = [\"r_hand_ee\", \"l_hand_ee\"]",
-        "hands = [\"r_hand_ee\", \"l_palm\"]",
-    ));
-    assert!(
-        e.contains("`end_effectors.hands`") && e.contains("l_palm"),
-        "{e}"
-    );
+    let cases = [
+        (
+            "\"r_hip_yaw\", \"r_hip_roll\"",
+            "\"r_hip_twist\", \"r_hip_roll\"",
+            "`joint_groups.legs[0]`",
+            "r_hip_twist",
+        ),
+        (
+            "hands = [\"r_hand_ee\", \"l_hand_ee\"]",
+            "hands = [\"r_hand_ee\", \"l_palm\"]",
+            "`end_effectors.hands`",
+            "l_palm",
+        ),
+        // hoap2.urdf: knee limits [0, 130] deg.
+        (
+            "r_knee = 70.0",
+            "r_knee = -10.0",
+            "`crouch.postures.stairs.r_knee`",
+            "outside the URDF limits",
+        ),
+    ];
+    for (old, new, field, why) in cases {
+        let e = check(&edited(old, new));
+        assert!(
+            e.contains(field) && e.contains(why),
+            "`{old}` -> `{new}`: {e}"
+        );
+    }
     let e = check(
         &edited("frame = \"l_sole\"", "frame = \"l_toe_tip\"").replacen(
             "\"r_sole\", \"l_sole\"]",
@@ -429,12 +441,6 @@ fn the_model_check_names_what_the_urdf_lacks() {
         ),
     );
     assert!(e.contains("`contacts`") && e.contains("l_toe_tip"), "{e}");
-    // hoap2.urdf: knee limits [0, 130] deg.
-    let e = check(&edited("r_knee = 70.0", "r_knee = -10.0"));
-    assert!(
-        e.contains("`crouch.postures.stairs.r_knee`") && e.contains("outside the URDF limits"),
-        "{e}"
-    );
     // A 25-joint model against the 20-joint description.
     let m25 = dcmwalk::model::Model::<25>::from_urdf_file(
         std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("models/hoap2_25.urdf"),
