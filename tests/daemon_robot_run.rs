@@ -14,6 +14,7 @@ use dcmwalk::rbd::{posture, Data, RobotState};
 use dcmwalk::robot::RobotDescription;
 use dcmwalk::sim::{integrate, ModelPlant};
 use dcmwalk_ipc::*;
+use nalgebra::SVector;
 use std::path::PathBuf;
 use std::process::Command;
 
@@ -67,13 +68,15 @@ struct Outcome {
     base_dz: f64,
 }
 
-/// Runs the daemon (`args` choose the robot) against the model plant from `s0` for `TICKS`.
+/// Runs the daemon (`args` choose the robot) against the model plant for `TICKS`, from the
+/// joint angles `theta` standing on both soles.
 fn run<const NJ: usize, const NV: usize>(
     tag: &str,
     model: &Model<NJ>,
-    s0: RobotState<NJ>,
+    theta: &SVector<f64, NJ>,
     args: &[&str],
 ) -> Outcome {
+    let s0 = posture::standing_on_soles(model, &mut Data::<NJ, NV>::new(model), theta).unwrap();
     let inst = format!("daemon-robot-run-{tag}-{}", std::process::id());
     let feet: [FrameId; 2] = [
         model.frame_id("r_sole").expect("r_sole"),
@@ -122,6 +125,13 @@ fn run<const NJ: usize, const NV: usize>(
     }
 }
 
+/// A telemetry file of this process in the temporary directory, and its path as an argument.
+fn temp_file(ext: &str) -> (PathBuf, String) {
+    let path = std::env::temp_dir().join(format!("daemon-robot-run-{}.{ext}", std::process::id()));
+    let arg = path.to_string_lossy().into_owned();
+    (path, arg)
+}
+
 fn check(name: &str, o: &Outcome) {
     let s = &o.summary;
     let n = |k: &str| s[k].as_u64().unwrap_or_else(|| panic!("SUMMARY.{k}: {s}"));
@@ -149,14 +159,11 @@ fn check(name: &str, o: &Outcome) {
 fn the_25_joint_hoap2_stands_with_dcmwalkd_and_its_loop_allocates_nothing() {
     let model = Model::<25>::from_urdf_file(root().join("models/hoap2_25.urdf")).unwrap();
     let theta = posture::paper_crouch(&model).unwrap();
-    let mut d = Data::<25, 31>::new(&model);
-    let s0 = posture::standing_on_soles(&model, &mut d, &theta).unwrap();
-    let csv = std::env::temp_dir().join(format!("daemon-robot-run-{}.csv", std::process::id()));
-    let csv_arg = csv.to_string_lossy().into_owned();
+    let (csv, csv_arg) = temp_file("csv");
     let o = run::<25, 31>(
         "h25",
         &model,
-        s0,
+        &theta,
         &["--urdf", "models/hoap2_25.urdf", "--telemetry", &csv_arg],
     );
     check("hoap2_25", &o);
@@ -214,16 +221,13 @@ fn unitree_g1_stands_with_dcmwalkd_and_its_loop_allocates_nothing() {
         .load_model::<29>(&root().join("models"), std::slice::from_ref(&share))
         .unwrap();
     let theta = posture::crouch(&model, &desc, &desc.default_gait).unwrap();
-    let mut d = Data::<29, 35>::new(&model);
-    let s0 = posture::standing_on_soles(&model, &mut d, &theta).unwrap();
     let share = share.to_string_lossy().into_owned();
     // MCAP telemetry: its writer sets up from the description's URDF and the G1 model.
-    let mcap = std::env::temp_dir().join(format!("daemon-robot-run-{}.mcap", std::process::id()));
-    let mcap_arg = mcap.to_string_lossy().into_owned();
+    let (mcap, mcap_arg) = temp_file("mcap");
     let o = run::<29, 35>(
         "g1",
         &model,
-        s0,
+        &theta,
         &[
             "--robot",
             "models/g1.toml",
