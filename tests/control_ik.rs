@@ -451,9 +451,32 @@ fn leg_chain_extents_give_the_dense_solution() {
     };
     let (d, s) = (solve2([NV, NV]).unwrap(), solve2([end_r, end_l]).unwrap());
     assert!(max_abs(&(d - s)) < 1e-12 * d.norm());
-    // An extent inside the v_C columns or beyond NV is refused (a status, no panic).
+    // An extent inside the v_C columns or beyond NV is refused (a status, no panic), for a
+    // contact and for the swing foot.
     assert!(solve2([3, NV]).is_err());
     assert!(solve2([NV + 1, NV]).is_err());
+    for e in [0, 3, NV + 1] {
+        let t1 = Task1::<1, NV> {
+            a_m: &a_m,
+            c_m: &c_m,
+            l_dot_ref: &l_dot_ref,
+            j_contact_hat: core::array::from_ref(&jc[0]),
+            jdot_qd_contact_hat: core::array::from_ref(&jc_b[0]),
+            contact_angular_end: &[end_r],
+        };
+        let t2 = Task2 {
+            j_hat: &jc[1],
+            jdot_qd_hat: &jc_b[1],
+            v_dot_ref: &v_ref,
+            angular_end: e,
+        };
+        let r = IkSingleSupport::<NV>::new().solve(&t1, Some(&t2), &qdd_dh, DEFAULT_DAMPING);
+        assert_eq!(
+            r,
+            Err(StageError::Factorization(Stage::IkTask2)),
+            "swing end {e}"
+        );
+    }
 }
 
 /// The stages agree on the centroidal dynamics: with `q̈` from the IK (task 1) and `F` from the

@@ -111,7 +111,8 @@ pub struct Task2<'a, const NV: usize> {
     pub jdot_qd_hat: &'a Vector6<f64>,
     /// `V̇_m^ref` from (21).
     pub v_dot_ref: &'a Vector6<f64>,
-    /// Where the nonzeros of `Ĵ_m`'s angular rows end (as [`Task1::contact_angular_end`]).
+    /// Where the nonzeros of `Ĵ_m`'s angular rows end (as [`Task1::contact_angular_end`]; one
+    /// outside `4..=NV` is refused by the solve).
     pub angular_end: usize,
 }
 
@@ -267,6 +268,11 @@ impl<const R1: usize, const NV: usize> PrioritizedIk<R1, NV> {
         lambda: f64,
     ) -> Result<(), StageError> {
         let e = t2.angular_end;
+        // The swing's angular rows touch ω_B at least (columns 3..6): an end outside 4..=NV is
+        // a bad task (a status, no panic on the slices below).
+        if !(e > 3 && e <= NV) {
+            return Err(StageError::Factorization(Stage::IkTask2));
+        }
         let ends = [NV, NV, NV, e, e, e];
         let (jt, w) = (&mut self.swing.jt, &mut self.swing.w);
         jt.tr_copy_from(t2.j_hat);
