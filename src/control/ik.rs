@@ -122,8 +122,8 @@ pub struct PrioritizedIk<const R1: usize, const NV: usize> {
     /// Pseudo-inverse of `A₁` without its linear-momentum rows and `v_C` columns (the block
     /// `C` of [`Self::solve_task1`]: `R1 − 3` rows, columns `3..NV`).
     pub task1: DampedPinv<R1, NV>,
-    /// Task 2 of the tick ([`Self::solve_tasks23`]): `Ĵ_mᵀ`, `W = Z Ĵ_mᵀ` and the Cholesky
-    /// factor of `J̄_m J̄_mᵀ + λ² E`.
+    /// Task 2 of the tick ([`Self::solve_tasks23`]): `Ĵ_mᵀ` and `W = Z Ĵ_mᵀ` (the 6 × 6
+    /// Cholesky factor of `J̄_m J̄_mᵀ + λ² E` is local to the solve).
     swing: SwingWork<R1, NV>,
     /// Pseudo-inverse of `J̄_m = Ĵ_m N(A₁)` formed explicitly ([`Self::solve_explicit`] only).
     pub task2: DampedPinv<6, NV>,
