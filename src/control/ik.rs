@@ -290,10 +290,10 @@ impl<const R1: usize, const NV: usize> PrioritizedIk<R1, NV> {
         // G is positive definite for λ > 0 or a full-rank J̄_m (a NaN or a non-positive pivot: None).
         let chol = Cholesky::new(g).ok_or(StageError::Factorization(Stage::IkTask2))?;
         let b2 = t2.v_dot_ref - t2.jdot_qd_hat - t2.j_hat * self.qdd_1;
-        let (lo, hi) = self.damped_cols;
-        let v = &mut self.qdd_null;
-        v.copy_from(qdd_dh);
-        self.task1.project_sparse_mut(v, lo, hi);
+        // w = N q̈_DH (task 3 alone) into qdd_null, then the swing task's part added to it.
+        self.solve_task3(qdd_dh);
+        let (jt, v) = (&self.swing.jt, &mut self.qdd_null);
+        let col = |c: usize, hi: usize| &jt.as_slice()[c * NV + 3..c * NV + hi];
         let r = Vector6::from_fn(|c, _| b2[c] - dot(col(c, ends[c]), &v.as_slice()[3..ends[c]]));
         let u = chol.solve(&r);
         let mut x = SVector::<f64, NV>::zeros();
