@@ -275,8 +275,7 @@ fn single_support_priorities_hold() {
         .solve_explicit(&t1, Some(&t2), &qdd_dh, DEFAULT_DAMPING)
         .unwrap();
     let diff = max_abs(&(q1 + q2 + q3 - qdd));
-    assert!(diff < 1e-12 * qdd.norm(), "fused vs explicit: {diff}");
-    assert!(max_abs(&(ik.qdd_null - q2 - q3)) < 1e-12 * qdd.norm());
+    assert!(diff < 1e-12 * qdd.norm(), "stacked vs explicit: {diff}");
     // Task 3 does not disturb task 2 and is non-trivial.
     assert!(max_abs(&(jm * q3)) < 1e-9);
     assert!(q3.norm() > 1e-3);
@@ -284,17 +283,17 @@ fn single_support_priorities_hold() {
     // null spaces, so q̈_DH − q̈_3 is orthogonal to q̈_3 (projector is orthogonal, symmetric).
     let cross = (qdd_dh - q3).dot(&q3);
     assert!(cross.abs() < 1e-9 * qdd_dh.norm_squared(), "{cross}");
-    // The same for the fused solve's task-3 part: q̈(q̈_DH) − q̈(0).
-    let q3_fused = qdd
+    // The same for the stacked solve's task-3 part: q̈(q̈_DH) − q̈(0).
+    let q3_stacked = qdd
         - ik.solve(&t1, Some(&t2), &SVector::zeros(), DEFAULT_DAMPING)
             .unwrap();
-    assert!(max_abs(&(jm * q3_fused)) < 1e-9);
-    assert!(max_abs(&(a1 * q3_fused)) < 1e-9);
-    assert!(max_abs(&(q3_fused - q3)) < 1e-12 * qdd.norm());
+    assert!(max_abs(&(jm * q3_stacked)) < 1e-9);
+    assert!(max_abs(&(a1 * q3_stacked)) < 1e-9);
+    assert!(max_abs(&(q3_stacked - q3)) < 1e-12 * qdd.norm());
 }
 
-/// A singular swing Jacobian (two equal rows): the damping bounds the solution, the fused
-/// tasks 2–3 give the textbook order's result, and a NaN is a status, not a panic.
+/// A singular swing Jacobian (two equal rows): the damping bounds the solution, the stacked
+/// solve gives the textbook order's result, and a NaN is a status, not a panic.
 #[test]
 fn singular_swing_task_is_a_status_or_damped() {
     let mut case = SingleSupportCase::random(&mut Lcg(23));
@@ -311,7 +310,7 @@ fn singular_swing_task_is_a_status_or_damped() {
         .solve_explicit(&t1, Some(&t2), &qdd_dh, lambda)
         .unwrap();
     let b2 = v_ref - jm_b - jm * q1;
-    assert!(ik.qdd_null.norm() <= 1.01 * b2.norm() / (2.0 * lambda));
+    assert!((qdd - q1).norm() <= 1.01 * b2.norm() / (2.0 * lambda));
     // Along the singular direction the two orders differ by their damping (N² vs N: both
     // O(λ²)); task 1's residual stays that of the textbook order.
     let (a1, b1) = case.stacked();
@@ -321,10 +320,10 @@ fn singular_swing_task_is_a_status_or_damped() {
     );
     assert!(
         res <= 1.01 * res_x + 1e-12,
-        "task 1: fused {res}, textbook {res_x}"
+        "task 1: stacked {res}, textbook {res_x}"
     );
     let rel = (qdd.norm() - (q1 + q2 + q3).norm()).abs() / qdd.norm();
-    assert!(rel < 1e-3, "‖q̈‖ fused vs textbook: relative {rel}");
+    assert!(rel < 1e-3, "‖q̈‖ stacked vs textbook: relative {rel}");
     // A NaN in the swing Jacobian: the error of task 2's factorization, no panic.
     let mut jm_nan = jm;
     jm_nan[(2, 7)] = f64::NAN;
@@ -362,11 +361,12 @@ fn double_support_priorities_hold() {
     let mut ik = IkDoubleSupport::<NV>::new();
     let qdd = ik.solve(&t1, None, &qdd_dh, DEFAULT_DAMPING).unwrap();
     let (a1, b1) = stacked_task1::<18, 2>(&a_m, &c_m, &l_dot_ref, &jc, &jc_b);
+    ik.solve_task1(&t1, DEFAULT_DAMPING).unwrap();
     let res_1 = a1 * ik.qdd_1 - b1;
     let res_full = a1 * qdd - b1;
     assert!(max_abs(&res_1) < 1e-9);
     assert!(max_abs(&(res_full - res_1)) < 1e-9);
-    let q3 = ik.qdd_null;
+    let q3 = qdd - ik.qdd_1;
     assert!(q3.norm() > 1e-3);
     // q̈_1 is the minimum-norm solution: orthogonal to the null space of A₁.
     assert!(ik.qdd_1.dot(&q3).abs() < 1e-9 * ik.qdd_1.norm() * q3.norm());

@@ -533,7 +533,7 @@ fn run_pairs(
 
 /// Kernel before/after: the single-support IK (tasks 1–3, right stance, left swing, the
 /// tick's leg-chain extents) in the textbook order (`J̄_m` formed: `solve_explicit`) against
-/// the tick's fused tasks 2–3 (`solve`), on the recorded states' kinematics.
+/// the tick's one stacked factorization (`solve`), on the recorded states' kinematics.
 fn ik_pair(
     model: &Model<NJ>,
     states: &[&RobotState<NJ>],
@@ -568,7 +568,7 @@ fn ik_pair(
     let v_dot_ref = SVector::<f64, 6>::new(0.5, 0.1, -0.3, 0.2, -0.1, 0.05);
     let qdd_dh = SVector::<f64, NV>::from_fn(|i, _| if i >= 18 { 0.3 } else { 0.0 });
     let mut run =
-        |ik: &mut IkSingleSupport<NV>, i: &mut usize, fused: bool| -> Result<u64, String> {
+        |ik: &mut IkSingleSupport<NV>, i: &mut usize, stacked: bool| -> Result<u64, String> {
             let ends = (12, 18);
             *i = (*i + 1) % inputs.len();
             let (a_m, c_m, j, b) = &inputs[*i];
@@ -587,7 +587,7 @@ fn ik_pair(
                 angular_end: ends.1,
             };
             let t0 = Instant::now();
-            let q = if fused {
+            let q = if stacked {
                 ik.solve(&t1, Some(&t2), black_box(&qdd_dh), 1e-8)
             } else {
                 ik.solve_explicit(&t1, Some(&t2), black_box(&qdd_dh), 1e-8)
@@ -599,16 +599,16 @@ fn ik_pair(
         };
     let (mut ia, mut ib) = (0, 0);
     let mut explicit = IkSingleSupport::<NV>::new();
-    let mut fused = IkSingleSupport::<NV>::new();
+    let mut stacked = IkSingleSupport::<NV>::new();
     explicit.set_damped_columns(18, NV);
-    fused.set_damped_columns(18, NV);
+    stacked.set_damped_columns(18, NV);
     let run = std::cell::RefCell::new(&mut run);
     interleave(
-        "kernel: IK single support, J̄_m formed → fused tasks 2–3",
+        "kernel: IK single support, J̄_m formed → one stacked factorization",
         blocks,
         len,
         &mut || (run.borrow_mut())(&mut explicit, &mut ia, false),
-        &mut || (run.borrow_mut())(&mut fused, &mut ib, true),
+        &mut || (run.borrow_mut())(&mut stacked, &mut ib, true),
     )
 }
 

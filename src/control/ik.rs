@@ -8,8 +8,8 @@
 //! with [`crate::rbd::quasi`].
 use super::angular::rotation_error;
 use super::{Gains, Stage, StageError};
-use crate::linalg::{axpy_neg, dot, DampedPinv};
-use nalgebra::{Cholesky, Matrix3, Matrix6, SMatrix, SVector, Vector3, Vector6};
+use crate::linalg::DampedPinv;
+use nalgebra::{Matrix3, SMatrix, SVector, Vector3, Vector6};
 
 /// `L̇_C^ref = [ṗ^ref; l̇_C^ref]` (the centroidal rows of task 1, (18)).
 pub fn momentum_rate_ref(p_dot_ref_w: &Vector3<f64>, l_dot_ref_w: &Vector3<f64>) -> Vector6<f64> {
@@ -116,71 +116,194 @@ pub struct Task2<'a, const NV: usize> {
     pub angular_end: usize,
 }
 
-/// Workspace of the prioritized IK with `R1` task-1 rows. No allocation.
+/// Workspace of the prioritized IK with `R1` task-1 rows and `RS = R1 + 3` rows of the
+/// stacked system ([`Self::solve`]: task 1's `R1 − 3` rows `C` and the swing task's 6). No
+/// allocation.
 #[derive(Clone, Debug)]
-pub struct PrioritizedIk<const R1: usize, const NV: usize> {
+pub struct PrioritizedIk<const R1: usize, const RS: usize, const NV: usize> {
+    /// The tick's one factorization ([`Self::solve`]): `S = [C; Ĵ_m,3]` by priority.
+    stacked: DampedPinv<RS, NV>,
     /// Pseudo-inverse of `A₁` without its linear-momentum rows and `v_C` columns (the block
-    /// `C` of [`Self::solve_task1`]: `R1 − 3` rows, columns `3..NV`).
+    /// `C` of [`Self::solve_task1`]: `R1 − 3` rows, columns `3..NV`; the textbook order).
     pub task1: DampedPinv<R1, NV>,
-    /// Task 2 of the tick ([`Self::solve_tasks23`]): `Ĵ_mᵀ` and `W = Z Ĵ_mᵀ` (the 6 × 6
-    /// Cholesky factor of `J̄_m J̄_mᵀ + λ² E` is local to the solve).
-    swing: SwingWork<R1, NV>,
     /// Pseudo-inverse of `J̄_m = Ĵ_m N(A₁)` formed explicitly ([`Self::solve_explicit`] only).
     pub task2: DampedPinv<6, NV>,
-    /// `b₁` of the last solve.
-    pub b1: SVector<f64, R1>,
-    /// `q̈_1` (task 1) and `q̈_2 + q̈_3` (tasks 2 and 3, both in `N(A₁)`) of (17), last solve.
+    /// `q̈_1` (task 1) of the last [`Self::solve_task1`].
     pub qdd_1: SVector<f64, NV>,
-    pub qdd_null: SVector<f64, NV>,
     /// `q̈_DH` of task 3 is zero outside these columns ([`Self::set_damped_columns`]).
     damped_cols: (usize, usize),
 }
 
-/// Task-2 workspace of [`PrioritizedIk::solve_tasks23`].
-#[derive(Clone, Debug)]
-struct SwingWork<const R1: usize, const NV: usize> {
-    /// `Ĵ_mᵀ` (rows contiguous per column).
-    jt: SMatrix<f64, NV, 6>,
-    /// `W = Z Ĵ_mᵀ` (`Z` of task 1: its first `R1 − 3` rows are used).
-    w: SMatrix<f64, R1, 6>,
-}
-
 /// Single support: task 1 has 12 rows (+ the swing task).
-pub type IkSingleSupport<const NV: usize> = PrioritizedIk<12, NV>;
+pub type IkSingleSupport<const NV: usize> = PrioritizedIk<12, 15, NV>;
 /// Double support: task 1 has 18 rows (no swing task).
-pub type IkDoubleSupport<const NV: usize> = PrioritizedIk<18, NV>;
+pub type IkDoubleSupport<const NV: usize> = PrioritizedIk<18, 21, NV>;
 
-impl<const R1: usize, const NV: usize> Default for PrioritizedIk<R1, NV> {
+impl<const R1: usize, const RS: usize, const NV: usize> Default for PrioritizedIk<R1, RS, NV> {
     fn default() -> Self {
         Self::new()
     }
 }
 
-impl<const R1: usize, const NV: usize> PrioritizedIk<R1, NV> {
+/// Task 1's rows `C` into the columns `0..R1 − 3` of `at` (`Aᵀ`, all `NV` rows: the `v_C`
+/// entries `0..3` are `B`), their right-hand side `b_C` into `b` and their ends into `ends`,
+/// ordered by their nonzeros: the contacts' angular rows (ω_B and their chains only), the
+/// angular-momentum rows, the contacts' linear rows (a permutation of the rows of C: the same
+/// pseudo-inverse). Returns `v̇_C = ṗ^ref / M`; errors if `M` is not positive and finite.
+fn load_task1<const NC: usize, const R: usize, const NV: usize>(
+    t1: &Task1<'_, NC, NV>,
+    at: &mut SMatrix<f64, NV, R>,
+    b: &mut SVector<f64, R>,
+    ends: &mut [usize; R],
+) -> Result<Vector3<f64>, StageError> {
+    let mass = t1.a_m[(0, 0)];
+    if !(mass.is_finite() && mass > 0.0) {
+        return Err(StageError::Factorization(Stage::IkTask1));
+    }
+    debug_assert!(
+        t1.a_m
+            .fixed_rows::<3>(0)
+            .iter()
+            .filter(|x| **x != 0.0)
+            .count()
+            <= 3,
+        "A_M's linear rows must be [M E, 0, 0]"
+    );
+    for (k, (jc, bk)) in t1
+        .j_contact_hat
+        .iter()
+        .zip(t1.jdot_qd_contact_hat)
+        .enumerate()
+    {
+        at.fixed_view_mut::<NV, 3>(0, 3 * k)
+            .tr_copy_from(&jc.fixed_rows::<3>(3));
+        at.fixed_view_mut::<NV, 3>(0, 3 * NC + 3 + 3 * k)
+            .tr_copy_from(&jc.fixed_rows::<3>(0));
+        for r in 0..3 {
+            b[3 * k + r] = -bk[3 + r];
+            b[3 * NC + 3 + 3 * k + r] = -bk[r];
+            ends[3 * k + r] = t1.contact_angular_end[k];
+            ends[3 * NC + 3 + 3 * k + r] = NV;
+        }
+    }
+    at.fixed_view_mut::<NV, 3>(0, 3 * NC)
+        .tr_copy_from(&t1.a_m.fixed_rows::<3>(3));
+    for r in 0..3 {
+        b[3 * NC + r] = t1.l_dot_ref[3 + r] - t1.c_m[r];
+        ends[3 * NC + r] = NV;
+    }
+    Ok(t1.l_dot_ref.fixed_rows::<3>(0) / mass)
+}
+
+/// `b_i −= B_i v̇_C` for the rows `0..rows` of `Aᵀ` (`B` = their `v_C` entries): the right-hand
+/// side of the rows without their `v_C` columns.
+fn remove_v_c<const R: usize, const NV: usize>(
+    at: &SMatrix<f64, NV, R>,
+    b: &mut SVector<f64, R>,
+    rows: usize,
+    v_c: &Vector3<f64>,
+) {
+    for i in 0..rows {
+        let a = at.fixed_view::<3, 1>(0, i);
+        b[i] -= a[0] * v_c[0] + a[1] * v_c[1] + a[2] * v_c[2];
+    }
+}
+
+impl<const R1: usize, const RS: usize, const NV: usize> PrioritizedIk<R1, RS, NV> {
     /// Zeroed workspace.
     pub fn new() -> Self {
+        const {
+            assert!(
+                RS == R1 + 3,
+                "RS must be R1 + 3 (task 1's rows C and a swing task)"
+            )
+        };
         Self {
+            stacked: DampedPinv::new(),
             task1: DampedPinv::new(),
-            swing: SwingWork {
-                jt: SMatrix::zeros(),
-                w: SMatrix::zeros(),
-            },
             task2: DampedPinv::new(),
-            b1: SVector::zeros(),
             qdd_1: SVector::zeros(),
-            qdd_null: SVector::zeros(),
             damped_cols: (0, NV),
         }
     }
 
     /// Declares `q̈_DH` (task 3) zero outside columns `lo..hi` (setup: the hull of the damped
-    /// joints `6 + j`); its products with the projectors skip the rest. Default: all columns.
+    /// joints `6 + j`); its products with the task rows skip the rest. Default: all columns.
     pub fn set_damped_columns(&mut self, lo: usize, hi: usize) {
         self.damped_cols = (lo.min(NV), hi.min(NV));
     }
 
-    /// (18) task 1: `q̈_1 = A₁⁺ b₁`, `A₁ = [A_M; Ĵ_c]`, `b₁ = [L̇_ref − [0; c_m]; −J̇̂_c qd_m]`.
-    /// Leaves `A₁⁺` factored in `self.task1` for the projections of tasks 2 and 3.
+    /// (17) `q̈_M^ref = q̈_1 + q̈_2 + q̈_3` for one tick with one factorization: tasks 1 and 2
+    /// (if `swing` is given: single support) stacked by priority, `S = [C; Ĵ_m,3]` (`C` = task
+    /// 1 without its linear-momentum rows and `v_C` columns, as in [`Self::solve_task1`];
+    /// `Ĵ_m,3` = the swing rows' columns `3..`), and
+    /// `q̈ = [v̇_C; q̈_DH + S⁺ (b_S − S q̈_DH)]` (`b_S` = both tasks' right-hand sides less their
+    /// `v̇_C` columns).
+    ///
+    /// Why this is the prioritized solution of [`Self::solve_explicit`] with the same damping:
+    /// the Cholesky factor of `S Sᵀ + λ² E` is `[[L, 0], [Wᵀ, L₂]]` with `L Lᵀ = C Cᵀ + λ² E`
+    /// (task 1's factor), `W = L⁻¹ C Ĵ₃ᵀ = Z Ĵ₃ᵀ` and `L₂ L₂ᵀ = Ĵ₃ Ĵ₃ᵀ − Wᵀ W + λ² E`, which is
+    /// `J̄_m J̄_mᵀ + λ² E` (`J̄_m = Ĵ_m N(A₁)`, `N = E − ZᵀZ`, up to the damping's `N² ≈ N`).
+    /// Solving through it gives `Sᵀ (S Sᵀ + λ² E)⁻¹ b = C⁺ b_C + N Ĵ₃ᵀ (L₂ L₂ᵀ)⁻¹ (b₂ − Ĵ₃ C⁺
+    /// b_C)`, that is `q̈_1 + q̈_2`, and the offset by `q̈_DH` adds `N(A₁) N(J̄_m) q̈_DH = q̈_3`.
+    /// The task-1 rows come first, so a failing pivot names its task. Errors if a
+    /// factorization fails or the result is not finite.
+    pub fn solve<const NC: usize>(
+        &mut self,
+        t1: &Task1<'_, NC, NV>,
+        swing: Option<&Task2<'_, NV>>,
+        qdd_dh: &SVector<f64, NV>,
+        lambda: f64,
+    ) -> Result<SVector<f64, NV>, StageError> {
+        const { assert!(R1 == 6 + 6 * NC, "R1 must be 6 + 6 NC") };
+        let n1 = R1 - 3;
+        let mut b = SVector::<f64, RS>::zeros();
+        let mut ends = [NV; RS];
+        let at = self.stacked.a_transpose_mut();
+        let v_c = load_task1(t1, at, &mut b, &mut ends)?;
+        let rows = match swing {
+            Some(t2) => {
+                let e = t2.angular_end;
+                // The swing's angular rows touch ω_B at least (columns 3..6): an end outside
+                // 4..=NV is a bad task (a status, no panic on the slices below).
+                if !(e > 3 && e <= NV) {
+                    return Err(StageError::Factorization(Stage::IkTask2));
+                }
+                at.fixed_view_mut::<NV, 3>(0, n1)
+                    .tr_copy_from(&t2.j_hat.fixed_rows::<3>(3));
+                at.fixed_view_mut::<NV, 3>(0, n1 + 3)
+                    .tr_copy_from(&t2.j_hat.fixed_rows::<3>(0));
+                for r in 0..3 {
+                    b[n1 + r] = t2.v_dot_ref[3 + r] - t2.jdot_qd_hat[3 + r];
+                    b[n1 + 3 + r] = t2.v_dot_ref[r] - t2.jdot_qd_hat[r];
+                    ends[n1 + r] = e;
+                }
+                n1 + 6
+            }
+            None => n1,
+        };
+        remove_v_c(at, &mut b, rows, &v_c);
+        match self
+            .stacked
+            .factor_gram_sparse(lambda, rows, 3, &ends[..rows])
+        {
+            Ok(()) => {}
+            Err(_) if self.stacked.failed_row().is_some_and(|r| r >= n1) => {
+                return Err(StageError::Factorization(Stage::IkTask2))
+            }
+            Err(_) => return Err(StageError::Factorization(Stage::IkTask1)),
+        }
+        let (lo, hi) = self.damped_cols;
+        b -= self.stacked.a_mul_sparse(qdd_dh, lo, hi);
+        let mut qdd = *qdd_dh;
+        self.stacked.solve_add_into(&b, &mut qdd);
+        qdd.fixed_rows_mut::<3>(0).copy_from(&v_c);
+        finite(qdd)
+    }
+
+    /// (18) task 1 alone: `q̈_1 = A₁⁺ b₁`, `A₁ = [A_M; Ĵ_c]`, `b₁ = [L̇_ref − [0; c_m]; −J̇̂_c qd_m]`
+    /// into `self.qdd_1`, leaving `A₁⁺` factored in `self.task1` for the projections of
+    /// [`Self::solve_explicit`].
     ///
     /// By the block structure of `A_M` (method.md (8)): its linear rows are `[M E, 0, 0]`, so
     /// `v̇_C = ṗ^ref / M` exactly and the remaining rows `C` (angular momentum and contacts,
@@ -194,58 +317,11 @@ impl<const R1: usize, const NV: usize> PrioritizedIk<R1, NV> {
         lambda: f64,
     ) -> Result<(), StageError> {
         const { assert!(R1 == 6 + 6 * NC, "R1 must be 6 + 6 NC") };
-        let mass = t1.a_m[(0, 0)];
-        if !(mass.is_finite() && mass > 0.0) {
-            return Err(StageError::Factorization(Stage::IkTask1));
-        }
-        debug_assert!(
-            t1.a_m
-                .fixed_rows::<3>(0)
-                .iter()
-                .filter(|x| **x != 0.0)
-                .count()
-                <= 3,
-            "A_M's linear rows must be [M E, 0, 0]"
-        );
-        // Aᵀ of C in the first R1 − 3 columns of the workspace (entries 0..3 = B, not
-        // factored), rows ordered by their nonzeros: the contacts' angular rows (ω_B and their
-        // chains only), the angular-momentum rows, the contacts' linear rows (a permutation of
-        // the rows of C: the same pseudo-inverse).
-        let at = self.task1.a_transpose_mut();
-        for (k, jc) in t1.j_contact_hat.iter().enumerate() {
-            at.fixed_view_mut::<NV, 3>(0, 3 * k)
-                .tr_copy_from(&jc.fixed_rows::<3>(3));
-            at.fixed_view_mut::<NV, 3>(0, 3 * NC + 3 + 3 * k)
-                .tr_copy_from(&jc.fixed_rows::<3>(0));
-        }
-        at.fixed_view_mut::<NV, 3>(0, 3 * NC)
-            .tr_copy_from(&t1.a_m.fixed_rows::<3>(3));
-        self.b1.fixed_rows_mut::<6>(0).copy_from(t1.l_dot_ref);
-        for i in 0..3 {
-            self.b1[3 + i] -= t1.c_m[i];
-        }
-        for (k, b) in t1.jdot_qd_contact_hat.iter().enumerate() {
-            self.b1.fixed_rows_mut::<6>(6 + 6 * k).copy_from(&(-b));
-        }
-        let v_c = self.b1.fixed_rows::<3>(0) / mass;
-        // Right-hand side of C in the same row order: b_C − B v̇_C (rows 0..R1 − 3).
         let mut b_c = SVector::<f64, R1>::zeros();
         let mut ends = [NV; R1];
-        for k in 0..NC {
-            for r in 0..3 {
-                b_c[3 * k + r] = self.b1[6 + 6 * k + 3 + r];
-                b_c[3 * NC + 3 + 3 * k + r] = self.b1[6 + 6 * k + r];
-                ends[3 * k + r] = t1.contact_angular_end[k];
-            }
-        }
-        for r in 0..3 {
-            b_c[3 * NC + r] = self.b1[3 + r];
-        }
-        let at = self.task1.a_transpose();
-        for i in 0..R1 - 3 {
-            let b = at.fixed_view::<3, 1>(0, i);
-            b_c[i] -= b[0] * v_c[0] + b[1] * v_c[1] + b[2] * v_c[2];
-        }
+        let at = self.task1.a_transpose_mut();
+        let v_c = load_task1(t1, at, &mut b_c, &mut ends)?;
+        remove_v_c(at, &mut b_c, R1 - 3, &v_c);
         self.task1
             .factor_loaded_sparse(lambda, R1 - 3, 3, &ends[..3 * NC])
             .map_err(|_| StageError::Factorization(Stage::IkTask1))?;
@@ -254,89 +330,10 @@ impl<const R1: usize, const NV: usize> PrioritizedIk<R1, NV> {
         Ok(())
     }
 
-    /// (19)–(20) tasks 2 and 3 after [`Self::solve_task1`], without forming `J̄_m = Ĵ_m N`
-    /// (`N = N(A₁) = diag(0, N(C))`, symmetric and idempotent up to the damping):
-    /// `J̄_m J̄_mᵀ = Ĵ N Ĵᵀ = Ĵ₃ Ĵ₃ᵀ − Wᵀ W` (`Ĵ₃` = the columns `3..` of `Ĵ_m`, `W = Z Ĵ₃ᵀ`,
-    /// `ZᵀZ = C⁺C`), so with `G = J̄ J̄ᵀ + λ² E`, `w = N q̈_DH` and `b₂ = V̇_ref − J̇̂_m qd_m − Ĵ_m q̈_1`:
-    /// `q̈_2 = N Ĵᵀ G⁻¹ b₂`, `q̈_3 = N (q̈_DH − Ĵᵀ G⁻¹ Ĵ w)`, hence
-    /// `q̈_2 + q̈_3 = w + N Ĵ₃ᵀ G⁻¹ (b₂ − Ĵ₃ w)`: two projections of a vector instead of six
-    /// projected columns, the same result as [`Self::solve_explicit`] up to round-off.
-    pub fn solve_tasks23(
-        &mut self,
-        t2: &Task2<'_, NV>,
-        qdd_dh: &SVector<f64, NV>,
-        lambda: f64,
-    ) -> Result<(), StageError> {
-        let e = t2.angular_end;
-        // The swing's angular rows touch ω_B at least (columns 3..6): an end outside 4..=NV is
-        // a bad task (a status, no panic on the slices below).
-        if !(e > 3 && e <= NV) {
-            return Err(StageError::Factorization(Stage::IkTask2));
-        }
-        let ends = [NV, NV, NV, e, e, e];
-        let (jt, w) = (&mut self.swing.jt, &mut self.swing.w);
-        jt.tr_copy_from(t2.j_hat);
-        self.task1.z_mul_columns(jt, &ends, w);
-        let col = |c: usize, hi: usize| &jt.as_slice()[c * NV + 3..c * NV + hi];
-        let mut g = Matrix6::<f64>::zeros();
-        for a in 0..6 {
-            for b in 0..=a {
-                let hi = ends[a].min(ends[b]);
-                let wab = dot(w.column(a).as_slice(), w.column(b).as_slice());
-                g[(a, b)] = dot(col(a, hi), col(b, hi)) - wab;
-            }
-            g[(a, a)] += lambda * lambda;
-        }
-        // G is positive definite for λ > 0 or a full-rank J̄_m (a NaN or a non-positive pivot: None).
-        let chol = Cholesky::new(g).ok_or(StageError::Factorization(Stage::IkTask2))?;
-        let b2 = t2.v_dot_ref - t2.jdot_qd_hat - t2.j_hat * self.qdd_1;
-        // w = N q̈_DH (task 3 alone) into qdd_null, then the swing task's part added to it.
-        self.solve_task3(qdd_dh);
-        let (jt, v) = (&self.swing.jt, &mut self.qdd_null);
-        let col = |c: usize, hi: usize| &jt.as_slice()[c * NV + 3..c * NV + hi];
-        let r = Vector6::from_fn(|c, _| b2[c] - dot(col(c, ends[c]), &v.as_slice()[3..ends[c]]));
-        let u = chol.solve(&r);
-        let mut x = SVector::<f64, NV>::zeros();
-        for (c, &uc) in u.iter().enumerate() {
-            axpy_neg(&mut x.as_mut_slice()[3..ends[c]], -uc, col(c, ends[c]));
-        }
-        self.task1.project_mut(&mut x);
-        *v += x;
-        // N(A₁) = diag(0, N(C)).
-        v.fixed_rows_mut::<3>(0).fill(0.0);
-        Ok(())
-    }
-
-    /// (20) task 3 alone (double support: no swing task): `q̈_3 = N(A₁) q̈_DH`.
-    pub fn solve_task3(&mut self, qdd_dh: &SVector<f64, NV>) {
-        let (lo, hi) = self.damped_cols;
-        let v = &mut self.qdd_null;
-        v.copy_from(qdd_dh);
-        self.task1.project_sparse_mut(v, lo, hi);
-        v.fixed_rows_mut::<3>(0).fill(0.0);
-    }
-
-    /// (17) `q̈_M^ref = q̈_1 + q̈_2 + q̈_3` for one tick: task 1, tasks 2 and 3 if `swing` is
-    /// given (single support, [`Self::solve_tasks23`]), else task 3 alone. Errors if a
-    /// factorization fails or the result is not finite.
-    pub fn solve<const NC: usize>(
-        &mut self,
-        t1: &Task1<'_, NC, NV>,
-        swing: Option<&Task2<'_, NV>>,
-        qdd_dh: &SVector<f64, NV>,
-        lambda: f64,
-    ) -> Result<SVector<f64, NV>, StageError> {
-        self.solve_task1(t1, lambda)?;
-        match swing {
-            Some(t2) => self.solve_tasks23(t2, qdd_dh, lambda)?,
-            None => self.solve_task3(qdd_dh),
-        }
-        finite(self.qdd_1 + self.qdd_null)
-    }
-
     /// (17)–(20) in the textbook order, the reference of [`Self::solve`] (tests, benchmark):
-    /// `J̄_mᵀ = N(A₁) Ĵ_mᵀ` formed column by column and factored, `q̈_2 = J̄_m⁺ b₂`,
-    /// `q̈_3 = N(A₁) N(J̄_m) q̈_DH`. Returns `[q̈_1, q̈_2, q̈_3]` (`q̈_2 = 0` without a swing task).
+    /// `q̈_1` by [`Self::solve_task1`], `J̄_mᵀ = N(A₁) Ĵ_mᵀ` formed column by column and
+    /// factored, `q̈_2 = J̄_m⁺ b₂`, `q̈_3 = N(A₁) N(J̄_m) q̈_DH`. Returns `[q̈_1, q̈_2, q̈_3]`
+    /// (`q̈_2 = 0` without a swing task).
     pub fn solve_explicit<const NC: usize>(
         &mut self,
         t1: &Task1<'_, NC, NV>,
@@ -347,9 +344,12 @@ impl<const R1: usize, const NV: usize> PrioritizedIk<R1, NV> {
         self.solve_task1(t1, lambda)?;
         let (mut q2, mut q3) = (SVector::<f64, NV>::zeros(), *qdd_dh);
         if let Some(t2) = swing {
+            let e = t2.angular_end;
+            if !(e > 3 && e <= NV) {
+                return Err(StageError::Factorization(Stage::IkTask2));
+            }
             let jbar_t = self.task2.a_transpose_mut();
             jbar_t.tr_copy_from(t2.j_hat);
-            let e = t2.angular_end;
             self.task1
                 .project_columns_sparse_mut(jbar_t, &[NV, NV, NV, e, e, e]);
             jbar_t.fixed_rows_mut::<3>(0).fill(0.0);

@@ -2,5 +2,4 @@
 //! projector (method.md §7), on nalgebra's allocation-free fixed-size Cholesky.
 mod pinv;
 
-pub(crate) use pinv::{axpy_neg, dot};
 pub use pinv::{DampedPinv, PinvError, DEFAULT_DAMPING};

@@ -84,6 +84,13 @@ pub struct DampedPinv<const R: usize, const N: usize> {
     col0: usize,
     /// Per row `j`: `Zᵀ`'s column `j` is zero at and beyond `zend[j]` (N = dense).
     zend: [usize; R],
+    /// Per row `j` of `A`: zero at and beyond column `aend[j]` (the declared ends; N = dense).
+    aend: [usize; R],
+    /// Whether `Zᵀ` belongs to the last factorization ([`Self::factor_gram_sparse`] does not
+    /// form it: solves and projections then go through `Aᵀ` and the factor).
+    zt_valid: bool,
+    /// The row whose pivot failed in the last factorization (R after a success).
+    failed_row: usize,
     /// `1 / L_jj` of the active block (0 after a failure).
     inv_diag: [f64; R],
     /// Smallest and largest Cholesky pivot of the last successful factorization.
@@ -113,6 +120,9 @@ impl<const R: usize, const N: usize> DampedPinv<R, N> {
             rows: R,
             col0: 0,
             zend: [N; R],
+            aend: [N; R],
+            zt_valid: true,
+            failed_row: R,
             inv_diag: [0.0; R],
             pivot_min: 0.0,
             pivot_max: 0.0,
@@ -164,6 +174,41 @@ impl<const R: usize, const N: usize> DampedPinv<R, N> {
         col0: usize,
         ends: &[usize],
     ) -> Result<(), PinvError> {
+        self.cholesky(lambda, rows, col0, ends)?;
+        self.form_zt();
+        Ok(())
+    }
+
+    /// [`Self::factor_loaded_sparse`] without forming `Zᵀ` (for a caller that solves once:
+    /// [`Self::solve_into`] and the projections then take `Aᵀ (A Aᵀ + λ² E)⁻¹` through the
+    /// factor, the same result up to round-off). On failure [`Self::failed_row`] names the row.
+    pub fn factor_gram_sparse(
+        &mut self,
+        lambda: f64,
+        rows: usize,
+        col0: usize,
+        ends: &[usize],
+    ) -> Result<(), PinvError> {
+        self.cholesky(lambda, rows, col0, ends)?;
+        self.zt_valid = false;
+        Ok(())
+    }
+
+    /// The row of `A` whose Cholesky pivot failed in the last factorization (`None` after a
+    /// success or a refused block): with rows stacked by priority, the task that failed.
+    pub fn failed_row(&self) -> Option<usize> {
+        (self.failed_row < R).then_some(self.failed_row)
+    }
+
+    /// Checks the block, records the row ends and factors `A Aᵀ + λ² E` into `Lᵀ`.
+    fn cholesky(
+        &mut self,
+        lambda: f64,
+        rows: usize,
+        col0: usize,
+        ends: &[usize],
+    ) -> Result<(), PinvError> {
+        self.failed_row = R;
         if !(lambda.is_finite() && lambda >= 0.0) {
             self.clear();
             return Err(PinvError::BadDamping);
@@ -179,18 +224,15 @@ impl<const R: usize, const N: usize> DampedPinv<R, N> {
         }
         self.rows = rows;
         self.col0 = col0;
+        for (j, e) in self.aend.iter_mut().enumerate() {
+            *e = ends.get(j).copied().unwrap_or(N);
+        }
         let at = self.at.as_slice();
-        let end = |j: usize| ends.get(j).copied().unwrap_or(N);
+        let end = self.aend;
         debug_assert!(
-            (0..rows).all(|j| at[j * N + end(j)..(j + 1) * N].iter().all(|x| *x == 0.0)),
+            (0..rows).all(|j| at[j * N + end[j]..(j + 1) * N].iter().all(|x| *x == 0.0)),
             "a row of A is nonzero beyond its declared end"
         );
-        // Zᵀ's column j is zero beyond the largest end of rows 0..=j.
-        let mut zmax = col0;
-        for j in 0..R {
-            zmax = zmax.max(if j < rows { end(j) } else { N });
-            self.zend[j] = zmax;
-        }
         let col = |j: usize, hi: usize| &at[j * N + col0..j * N + hi];
         // Gram matrix (lower triangle: dots of the active parts of columns of Aᵀ over their
         // common nonzeros) and its Cholesky factor, left-looking, row by row of L (= column of
@@ -204,7 +246,7 @@ impl<const R: usize, const N: usize> DampedPinv<R, N> {
         for j in 0..rows {
             for i in 0..=j {
                 // L_ji = (G_ji − Σ_{k<i} L_jk L_ik) / L_ii, G_jj with λ².
-                let hi = end(i).min(end(j));
+                let hi = end[i].min(end[j]);
                 let (li, lj) = (lt.column(i), lt.column(j));
                 let g = dot(col(i, hi), col(j, hi)) - dot(&li.as_slice()[..i], &lj.as_slice()[..i]);
                 if i < j {
@@ -213,6 +255,7 @@ impl<const R: usize, const N: usize> DampedPinv<R, N> {
                     let d = g + lambda * lambda;
                     if !(d.is_finite() && d > 0.0) {
                         self.clear();
+                        self.failed_row = j;
                         return Err(PinvError::NotPositiveDefinite);
                     }
                     let ljj = d.sqrt();
@@ -223,17 +266,31 @@ impl<const R: usize, const N: usize> DampedPinv<R, N> {
                 }
             }
         }
-        // Zᵀ Lᵀ = Aᵀ, column by column: zt_j = (at_j − Σ_{k<j} L_jk zt_k) / L_jj (axpy form,
-        // each zt_k over its nonzeros).
+        self.pivot_min = pmin;
+        self.pivot_max = pmax;
+        Ok(())
+    }
+
+    /// `Zᵀ Lᵀ = Aᵀ` after [`Self::cholesky`], column by column: `zt_j = (at_j − Σ_{k<j} L_jk
+    /// zt_k) / L_jj` (axpy form, each `zt_k` over its nonzeros; `Zᵀ`'s column `j` is zero
+    /// beyond the largest end of rows `0..=j`).
+    fn form_zt(&mut self) {
+        let (rows, col0) = (self.rows, self.col0);
+        let mut zmax = col0;
+        for j in 0..R {
+            zmax = zmax.max(if j < rows { self.aend[j] } else { N });
+            self.zend[j] = zmax;
+        }
+        let at = self.at.as_slice();
         let lt = &self.lt;
-        let zend = self.zend;
+        let (zend, aend) = (self.zend, self.aend);
         let zs = self.zt.as_mut_slice();
         zs.fill(0.0);
         for j in 0..rows {
             let (done, rest) = zs.split_at_mut(j * N);
             let col_j = &mut rest[col0..zend[j]];
             // += onto the zeros (a copy loop would become a memcpy call).
-            for (x, a) in col_j.iter_mut().zip(col(j, end(j))) {
+            for (x, a) in col_j.iter_mut().zip(&at[j * N + col0..j * N + aend[j]]) {
                 *x += *a;
             }
             for (k, col_k) in done.chunks_exact(N).enumerate() {
@@ -245,13 +302,39 @@ impl<const R: usize, const N: usize> DampedPinv<R, N> {
                 *x *= inv;
             }
         }
-        self.pivot_min = pmin;
-        self.pivot_max = pmax;
-        Ok(())
+        self.zt_valid = true;
+    }
+
+    /// `u ← (L Lᵀ)⁻¹ u` on the active rows (forward then backward substitution; 0 after a
+    /// failure).
+    fn gram_solve(&self, u: &mut [f64]) {
+        let rows = self.rows.min(R);
+        for j in 0..rows {
+            let r = dot(&self.lt.column(j).as_slice()[..j], &u[..j]);
+            let inv = self.inv_diag[j];
+            u[j] = if inv > 0.0 { (u[j] - r) * inv } else { 0.0 };
+        }
+        for i in (0..rows).rev() {
+            // Lᵀ u = y by columns of L's rows: u_i, then y_k −= L_ik u_i for k < i.
+            u[i] *= self.inv_diag[i];
+            let ui = u[i];
+            axpy_neg(&mut u[..i], ui, &self.lt.column(i).as_slice()[..i]);
+        }
+    }
+
+    /// `x −= Aᵀ u` on the active block (each row over its nonzeros).
+    fn sub_at_mul(&self, u: &[f64], x: &mut [f64]) {
+        let (at, c0) = (self.at.as_slice(), self.col0);
+        for (j, aj) in at.chunks_exact(N).take(self.rows.min(R)).enumerate() {
+            let hi = self.aend[j];
+            axpy_neg(&mut x[c0..hi], u[j], &aj[c0..hi]);
+        }
     }
 
     fn clear(&mut self) {
         self.zend = [N; R];
+        self.aend = [N; R];
+        self.zt_valid = true;
         self.inv_diag = [0.0; R];
         self.lt.fill(0.0);
         self.zt.fill(0.0);
@@ -270,13 +353,7 @@ impl<const R: usize, const N: usize> DampedPinv<R, N> {
         }
     }
 
-    /// `Zᵀ = Aᵀ L⁻ᵀ` (N×R) of the last factorization (zero outside the active block);
-    /// `A⁺ A = Zᵀ Z`.
-    pub fn zt(&self) -> &SMatrix<f64, N, R> {
-        &self.zt
-    }
-
-    /// `x = A⁺ b = Zᵀ (L⁻¹ b)`.
+    /// `x = A⁺ b = Zᵀ (L⁻¹ b)` (or `Aᵀ (L Lᵀ)⁻¹ b` after [`Self::factor_gram_sparse`]).
     pub fn solve(&self, b: &SVector<f64, R>) -> SVector<f64, N> {
         let mut x = SVector::<f64, N>::zeros();
         self.solve_into(b, &mut x);
@@ -285,20 +362,58 @@ impl<const R: usize, const N: usize> DampedPinv<R, N> {
 
     /// [`Self::solve`] into `x` (overwritten; no copy of the result).
     pub fn solve_into(&self, b: &SVector<f64, R>, x: &mut SVector<f64, N>) {
-        let rows = self.rows.min(R);
-        // Forward substitution y = L⁻¹ b, y_j = (b_j − L[j, ..j] · y[..j]) / L_jj.
-        let mut y = *b;
-        for j in 0..rows {
-            let r = dot(&self.lt.column(j).as_slice()[..j], &y.as_slice()[..j]);
-            let inv = self.inv_diag[j];
-            y[j] = if inv > 0.0 { (y[j] - r) * inv } else { 0.0 };
-        }
         x.as_mut_slice().fill(0.0);
-        let (zs, c0) = (self.zt.as_slice(), self.col0);
+        self.solve_add_into(b, x);
+    }
+
+    /// `x += A⁺ b` (e.g. a minimum-norm correction of a particular solution `x`).
+    pub fn solve_add_into(&self, b: &SVector<f64, R>, x: &mut SVector<f64, N>) {
+        let rows = self.rows.min(R);
+        let mut y = [0.0; R];
+        y.copy_from_slice(b.as_slice());
         let xs = x.as_mut_slice();
-        for (j, zj) in zs.chunks_exact(N).take(rows).enumerate() {
-            let hi = self.zend[j];
-            axpy_neg(&mut xs[c0..hi], -y[j], &zj[c0..hi]);
+        if self.zt_valid {
+            // Forward substitution y = L⁻¹ b, y_j = (b_j − L[j, ..j] · y[..j]) / L_jj.
+            for j in 0..rows {
+                let r = dot(&self.lt.column(j).as_slice()[..j], &y[..j]);
+                let inv = self.inv_diag[j];
+                y[j] = if inv > 0.0 { (y[j] - r) * inv } else { 0.0 };
+            }
+            let (zs, c0) = (self.zt.as_slice(), self.col0);
+            for (j, zj) in zs.chunks_exact(N).take(rows).enumerate() {
+                let hi = self.zend[j];
+                axpy_neg(&mut xs[c0..hi], -y[j], &zj[c0..hi]);
+            }
+        } else {
+            self.gram_solve(&mut y);
+            for u in &mut y {
+                *u = -*u;
+            }
+            self.sub_at_mul(&y, xs);
+        }
+    }
+
+    /// `A v` for a `v` known to be zero outside `lo..hi` (rows `≥ rows` and the columns
+    /// before `col0` are not read: 0).
+    pub fn a_mul_sparse(&self, v: &SVector<f64, N>, lo: usize, hi: usize) -> SVector<f64, R> {
+        let mut c = SVector::<f64, R>::zeros();
+        self.a_mul_slice(v.as_slice(), lo, hi.min(N), c.as_mut_slice());
+        c
+    }
+
+    fn a_mul_slice(&self, v: &[f64], lo: usize, hi: usize, c: &mut [f64]) {
+        let lo = lo.max(self.col0);
+        let at = self.at.as_slice();
+        for (j, (cj, aj)) in c
+            .iter_mut()
+            .zip(at.chunks_exact(N))
+            .take(self.rows.min(R))
+            .enumerate()
+        {
+            let h = hi.min(self.aend[j]);
+            if lo < h {
+                *cj = dot(&aj[lo..h], &v[lo..h]);
+            }
         }
     }
 
@@ -324,6 +439,14 @@ impl<const R: usize, const N: usize> DampedPinv<R, N> {
     /// skip those entries; the result is in general dense).
     #[inline]
     fn project_slice_sparse(&self, v: &mut [f64], lo: usize, hi: usize) {
+        if !self.zt_valid {
+            // v − Aᵀ (L Lᵀ)⁻¹ A v.
+            let mut c = [0.0f64; R];
+            self.a_mul_slice(v, lo, hi, &mut c);
+            self.gram_solve(&mut c);
+            self.sub_at_mul(&c, v);
+            return;
+        }
         let (rows, c0) = (self.rows.min(R), self.col0);
         let lo = lo.max(c0);
         let zs = self.zt.as_slice();
@@ -343,28 +466,6 @@ impl<const R: usize, const N: usize> DampedPinv<R, N> {
     /// In-place `v ← N(A) v` for a `v` that is zero outside `lo..hi` (not checked).
     pub fn project_sparse_mut(&self, v: &mut SVector<f64, N>, lo: usize, hi: usize) {
         self.project_slice_sparse(v.as_mut_slice(), lo, hi.min(N));
-    }
-
-    /// `W = Z M` for an `M` (N×C) whose column `c` is zero at and beyond `ends[c]` (not
-    /// checked): `W[j, c] = Zᵀ_j · M_c` over their common nonzeros in the active block, rows
-    /// `≥ rows` zero. With it `M ᵀ N(A) M = Mᵀ M − Wᵀ W` (for `M`'s rows in the block).
-    pub fn z_mul_columns<const C: usize>(
-        &self,
-        m: &SMatrix<f64, N, C>,
-        ends: &[usize; C],
-        w: &mut SMatrix<f64, R, C>,
-    ) {
-        let (rows, c0) = (self.rows.min(R), self.col0);
-        let zs = self.zt.as_slice();
-        w.as_mut_slice().fill(0.0);
-        for (c, mc) in m.as_slice().chunks_exact(N).enumerate() {
-            for (j, zj) in zs.chunks_exact(N).take(rows).enumerate() {
-                let h = ends[c].min(self.zend[j]);
-                if c0 < h {
-                    w[(j, c)] = dot(&zj[c0..h], &mc[c0..h]);
-                }
-            }
-        }
     }
 
     /// In-place `M ← N(A) M` column by column (e.g. `J̄ᵀ = N(A) Jᵀ`).
@@ -426,6 +527,46 @@ mod tests {
         assert_eq!(p.factor_loaded_block(1e-8, 0, 0), Err(PinvError::BadBlock));
         assert_eq!(p.factor_loaded_block(1e-8, 4, 0), Err(PinvError::BadBlock));
         assert_eq!(p.factor_loaded_block(1e-8, 2, 5), Err(PinvError::BadBlock));
+    }
+
+    #[test]
+    fn gram_only_factor_solves_and_projects_as_the_z_form() {
+        // Row 0 zero beyond column 3 (declared), rows 1–2 dense; block col0 = 1.
+        let a = SMatrix::<f64, 3, 6>::from_row_slice(&[
+            0.5, 2.0, -1.0, 0.0, 0.0, 0.0, //
+            1.0, 0.3, 4.0, -2.0, 1.5, 0.7, //
+            -3.0, 1.0, 0.2, 0.9, -0.4, 2.5,
+        ]);
+        let (mut z, mut g) = (DampedPinv::<3, 6>::new(), DampedPinv::<3, 6>::new());
+        for p in [&mut z, &mut g] {
+            a.transpose_to(p.a_transpose_mut());
+        }
+        z.factor_loaded_sparse(1e-3, 3, 1, &[3]).unwrap();
+        g.factor_gram_sparse(1e-3, 3, 1, &[3]).unwrap();
+        let b = SVector::<f64, 3>::new(1.0, -2.0, 0.5);
+        assert!((z.solve(&b) - g.solve(&b)).norm() < 1e-14);
+        let v = SVector::<f64, 6>::new(3.0, 1.0, -1.0, 2.0, 0.5, 4.0);
+        assert!((z.project(&v) - g.project(&v)).norm() < 1e-14);
+        // A v restricted to v's support, and x += A⁺ b.
+        let w = SVector::<f64, 6>::new(0.0, 0.0, 0.0, 2.0, 0.5, 0.0);
+        let aw = g.a_mul_sparse(&w, 3, 5);
+        assert!((aw - a * w).norm() < 1e-14);
+        let mut x = v;
+        g.solve_add_into(&b, &mut x);
+        assert!((x - v - z.solve(&b)).norm() < 1e-14);
+        // A failing pivot names its row.
+        let mut bad = a;
+        bad[(2, 4)] = f64::NAN;
+        bad.transpose_to(g.a_transpose_mut());
+        assert_eq!(
+            g.factor_gram_sparse(1e-3, 3, 1, &[3]),
+            Err(PinvError::NotPositiveDefinite)
+        );
+        assert_eq!(g.failed_row(), Some(2));
+        assert_eq!(g.solve(&b), SVector::<f64, 6>::zeros());
+        a.transpose_to(g.a_transpose_mut());
+        g.factor_gram_sparse(1e-3, 3, 1, &[3]).unwrap();
+        assert_eq!(g.failed_row(), None);
     }
 
     #[test]
