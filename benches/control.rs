@@ -75,7 +75,7 @@ fn bench(c: &mut Criterion) {
                 a_m: &d.a_m,
                 c_m: &d.c_m,
                 l_dot_ref: &ldr,
-                j_contact_hat: &d.j,
+                j_contact_hat: d.j.each_ref(),
                 jdot_qd_contact_hat: &d.jdot,
                 contact_angular_end: &[NV; 2],
             };
@@ -96,7 +96,7 @@ fn bench(c: &mut Criterion) {
                 a_m: &d.a_m,
                 c_m: &d.c_m,
                 l_dot_ref: &ldr,
-                j_contact_hat: &jc,
+                j_contact_hat: jc.each_ref(),
                 jdot_qd_contact_hat: &bc,
                 contact_angular_end: &[NV; 1],
             };

@@ -588,7 +588,7 @@ fn motion_stage<const NJ: usize, const NV: usize>(
                 a_m,
                 c_m,
                 l_dot_ref,
-                j_contact_hat: core::array::from_ref(&stance.j_hat),
+                j_contact_hat: [&stance.j_hat],
                 jdot_qd_contact_hat: core::array::from_ref(&stance.jdot_qd_hat),
                 contact_angular_end: &[ends.0],
             };
@@ -608,7 +608,7 @@ fn motion_stage<const NJ: usize, const NV: usize>(
                 a_m,
                 c_m,
                 l_dot_ref,
-                j_contact_hat: &[feet[RIGHT].j_hat, feet[LEFT].j_hat],
+                j_contact_hat: [&feet[RIGHT].j_hat, &feet[LEFT].j_hat],
                 jdot_qd_contact_hat: &[feet[RIGHT].jdot_qd_hat, feet[LEFT].jdot_qd_hat],
                 contact_angular_end: x.angular_end,
             };

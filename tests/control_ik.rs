@@ -218,7 +218,7 @@ impl SingleSupportCase {
             a_m: &self.a_m,
             c_m: &self.c_m,
             l_dot_ref: &self.l_dot_ref,
-            j_contact_hat: &self.jc,
+            j_contact_hat: self.jc.each_ref(),
             jdot_qd_contact_hat: &self.jc_b,
             contact_angular_end: &[NV; 1],
         }
@@ -354,7 +354,7 @@ fn double_support_priorities_hold() {
         a_m: &a_m,
         c_m: &c_m,
         l_dot_ref: &l_dot_ref,
-        j_contact_hat: &jc,
+        j_contact_hat: jc.each_ref(),
         jdot_qd_contact_hat: &jc_b,
         contact_angular_end: &[NV; 2],
     };
@@ -414,7 +414,7 @@ fn leg_chain_extents_give_the_dense_solution() {
                 a_m: &a_m,
                 c_m: &c_m,
                 l_dot_ref: &l_dot_ref,
-                j_contact_hat: core::array::from_ref(&jc[st]),
+                j_contact_hat: [&jc[st]],
                 jdot_qd_contact_hat: core::array::from_ref(&jc_b[st]),
                 contact_angular_end: &[if dense { NV } else { ends[st] }],
             };
@@ -443,7 +443,7 @@ fn leg_chain_extents_give_the_dense_solution() {
             a_m: &a_m,
             c_m: &c_m,
             l_dot_ref: &l_dot_ref,
-            j_contact_hat: &jc,
+            j_contact_hat: jc.each_ref(),
             jdot_qd_contact_hat: &jc_b,
             contact_angular_end: &ends,
         };
@@ -460,7 +460,7 @@ fn leg_chain_extents_give_the_dense_solution() {
             a_m: &a_m,
             c_m: &c_m,
             l_dot_ref: &l_dot_ref,
-            j_contact_hat: core::array::from_ref(&jc[0]),
+            j_contact_hat: [&jc[0]],
             jdot_qd_contact_hat: core::array::from_ref(&jc_b[0]),
             contact_angular_end: &[end_r],
         };
@@ -502,7 +502,7 @@ fn ik_and_distribution_agree_on_centroidal_dynamics() {
         a_m: &a_m,
         c_m: &c_m,
         l_dot_ref: &l_dot_ref,
-        j_contact_hat: &jc,
+        j_contact_hat: jc.each_ref(),
         jdot_qd_contact_hat: &jc_b,
         contact_angular_end: &[NV; 2],
     };

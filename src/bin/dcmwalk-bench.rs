@@ -576,7 +576,7 @@ fn ik_pair(
                 a_m,
                 c_m,
                 l_dot_ref: &l_dot_ref,
-                j_contact_hat: core::array::from_ref(&j[0]),
+                j_contact_hat: [&j[0]],
                 jdot_qd_contact_hat: core::array::from_ref(&b[0]),
                 contact_angular_end: &[ends.0],
             };

@@ -93,7 +93,7 @@ pub struct Task1<'a, const NC: usize, const NV: usize> {
     /// `L̇_C^ref = [ṗ^ref; l̇_C^ref]`.
     pub l_dot_ref: &'a Vector6<f64>,
     /// Contact Jacobians `Ĵ_c,k` (quasi-velocity coordinates).
-    pub j_contact_hat: &'a [SMatrix<f64, 6, NV>; NC],
+    pub j_contact_hat: [&'a SMatrix<f64, 6, NV>; NC],
     /// Contact biases `J̇̂_c,k qd_m`.
     pub jdot_qd_contact_hat: &'a [Vector6<f64>; NC],
     /// Per contact, where the nonzeros of its angular rows end: they touch `ω_B` and the
