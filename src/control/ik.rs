@@ -175,10 +175,8 @@ fn load_task1<const NC: usize, const R: usize, const NV: usize>(
         .zip(t1.jdot_qd_contact_hat)
         .enumerate()
     {
-        at.fixed_view_mut::<NV, 3>(0, 3 * k)
-            .tr_copy_from(&jc.fixed_rows::<3>(3));
-        at.fixed_view_mut::<NV, 3>(0, 3 * NC + 3 + 3 * k)
-            .tr_copy_from(&jc.fixed_rows::<3>(0));
+        rows_to_columns(jc, 3, at, 3 * k);
+        rows_to_columns(jc, 0, at, 3 * NC + 3 + 3 * k);
         for r in 0..3 {
             b[3 * k + r] = -bk[3 + r];
             b[3 * NC + 3 + 3 * k + r] = -bk[r];
@@ -186,13 +184,37 @@ fn load_task1<const NC: usize, const R: usize, const NV: usize>(
             ends[3 * NC + 3 + 3 * k + r] = NV;
         }
     }
-    at.fixed_view_mut::<NV, 3>(0, 3 * NC)
-        .tr_copy_from(&t1.a_m.fixed_rows::<3>(3));
+    rows_to_columns(t1.a_m, 3, at, 3 * NC);
     for r in 0..3 {
         b[3 * NC + r] = t1.l_dot_ref[3 + r] - t1.c_m[r];
         ends[3 * NC + r] = NV;
     }
     Ok(t1.l_dot_ref.fixed_rows::<3>(0) / mass)
+}
+
+/// Rows `r0..r0 + 3` of the 6×NV `j` into the columns `c0..c0 + 3` of `at` (NV×R): a
+/// transposed copy that reads `j` column by column (contiguous) instead of through strided views.
+#[inline(always)]
+fn rows_to_columns<const NV: usize, const R: usize>(
+    j: &SMatrix<f64, 6, NV>,
+    r0: usize,
+    at: &mut SMatrix<f64, NV, R>,
+    c0: usize,
+) {
+    let (Some(dst), js) = (
+        at.as_mut_slice().get_mut(c0 * NV..(c0 + 3) * NV),
+        j.as_slice(),
+    ) else {
+        return;
+    };
+    let (d0, rest) = dst.split_at_mut(NV);
+    let (d1, d2) = rest.split_at_mut(NV);
+    for (c, col) in js.chunks_exact(6).enumerate() {
+        let x = &col[r0..r0 + 3];
+        d0[c] = x[0];
+        d1[c] = x[1];
+        d2[c] = x[2];
+    }
 }
 
 /// `b_i −= B_i v̇_C` for the rows `0..rows` of `Aᵀ` (`B` = their `v_C` entries): the right-hand
@@ -269,10 +291,8 @@ impl<const R1: usize, const RS: usize, const NV: usize> PrioritizedIk<R1, RS, NV
                 if !(e > 3 && e <= NV) {
                     return Err(StageError::Factorization(Stage::IkTask2));
                 }
-                at.fixed_view_mut::<NV, 3>(0, n1)
-                    .tr_copy_from(&t2.j_hat.fixed_rows::<3>(3));
-                at.fixed_view_mut::<NV, 3>(0, n1 + 3)
-                    .tr_copy_from(&t2.j_hat.fixed_rows::<3>(0));
+                rows_to_columns(t2.j_hat, 3, at, n1);
+                rows_to_columns(t2.j_hat, 0, at, n1 + 3);
                 for r in 0..3 {
                     b[n1 + r] = t2.v_dot_ref[3 + r] - t2.jdot_qd_hat[3 + r];
                     b[n1 + 3 + r] = t2.v_dot_ref[r] - t2.jdot_qd_hat[r];
