@@ -8,7 +8,7 @@
 mod common;
 
 use common::{hoap2, hoap2_sole, NJ, NV};
-use dcmwalk::plan::walk_config::resolve_nominal;
+use dcmwalk::plan::walk_config::{resolve_nominal, LegReach};
 use dcmwalk::plan::*;
 
 /// splitmix64: a tiny seeded generator (no dependency).
@@ -52,6 +52,43 @@ fn random_gait(rng: &mut Rng) -> WalkConfig {
     }
 }
 
+/// The largest change of the desired VRP between samples `dt` apart over the plan.
+fn max_vrp_step(plan: &Plan, dt: f64) -> f64 {
+    let mut prev = plan.sample(0.0).r_vrp_w;
+    let mut m: f64 = 0.0;
+    let mut t = dt;
+    while t < plan.duration() + 0.1 {
+        let v = plan.sample(t).r_vrp_w;
+        m = m.max((v - prev).norm());
+        prev = v;
+        t += dt;
+    }
+    m
+}
+
+/// The largest hip–ankle distance over the leg length along the plan, the CoM recomputed with
+/// another integrator (explicit Euler of ẋ = ω (ξ − x) at 0.5 ms).
+fn worst_leg_extension(plan: &Plan, reach: &LegReach) -> f64 {
+    let omega = plan.omega();
+    let mut com = plan.initial_vrp();
+    let mut t = 0.0;
+    let mut worst: f64 = 0.0;
+    while t <= plan.duration() {
+        let s = plan.sample(t);
+        let rot = rot_z(s.base.yaw);
+        for (foot, side) in [(&s.left, 1.0), (&s.right, -1.0)] {
+            let hip = com
+                + rot * reach.hip_from_com
+                + rot * nalgebra::Vector3::new(0.0, side * reach.hip_half_width, 0.0);
+            let ankle = foot.r_w + nalgebra::Vector3::new(0.0, 0.0, reach.ankle_height);
+            worst = worst.max((hip - ankle).norm() / reach.leg_length);
+        }
+        com += 5e-4 * omega * (s.xi_w - com);
+        t += 5e-4;
+    }
+    worst
+}
+
 #[test]
 fn random_valid_gaits_keep_the_plan_properties() {
     let model = hoap2();
@@ -71,19 +108,7 @@ fn random_valid_gaits_keep_the_plan_properties() {
 
         // VRP continuity: the largest change over 1 ms is bounded, and over 0.1 ms it is about a
         // tenth of it (a jump would be the same at both steps).
-        let max_step = |dt: f64| {
-            let mut prev = plan.sample(0.0).r_vrp_w;
-            let mut m: f64 = 0.0;
-            let mut t = dt;
-            while t < plan.duration() + 0.1 {
-                let v = plan.sample(t).r_vrp_w;
-                m = m.max((v - prev).norm());
-                prev = v;
-                t += dt;
-            }
-            m
-        };
-        let (m1, m01) = (max_step(1e-3), max_step(1e-4));
+        let (m1, m01) = (max_vrp_step(&plan, 1e-3), max_vrp_step(&plan, 1e-4));
         assert!(m1 < 6e-3, "gait {n}: VRP moved {m1} m in one tick: {g:?}");
         assert!(
             m01 < 0.2 * m1 + 1e-9,
@@ -114,29 +139,7 @@ fn random_valid_gaits_keep_the_plan_properties() {
         // Reach along the plan, recomputed with another integrator (explicit Euler of
         // ẋ = ω (ξ − x) at 0.5 ms): both hips within max_leg_extension of the straight leg
         // (+ 0.5 % for the integrators' difference).
-        let reach = r.reach;
-        let omega = plan.omega();
-        let mut com = plan.initial_vrp();
-        let mut t = 0.0;
-        let mut worst: f64 = 0.0;
-        while t <= plan.duration() {
-            let s = plan.sample(t);
-            let rot = rot_z(s.base.yaw);
-            for foot in [&s.left, &s.right] {
-                let side = if std::ptr::eq(foot, &s.left) {
-                    1.0
-                } else {
-                    -1.0
-                };
-                let hip = com
-                    + rot * reach.hip_from_com
-                    + rot * nalgebra::Vector3::new(0.0, side * reach.hip_half_width, 0.0);
-                let ankle = foot.r_w + nalgebra::Vector3::new(0.0, 0.0, reach.ankle_height);
-                worst = worst.max((hip - ankle).norm() / reach.leg_length);
-            }
-            com += 5e-4 * omega * (s.xi_w - com);
-            t += 5e-4;
-        }
+        let worst = worst_leg_extension(&plan, &r.reach);
         assert!(
             worst <= 0.95 * 1.005,
             "gait {n}: leg extension {worst}: {g:?}"

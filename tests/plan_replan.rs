@@ -286,7 +286,18 @@ fn bad_commands_are_refused_with_their_reason() {
         },
         (Refusal::Reach, 1),
     );
-    // A repeated seq is refused as such; an older one too.
+}
+
+/// An older seq than the last command's is refused as such (a refused command's seq counts);
+/// an append beyond the plan's capacity too.
+#[test]
+fn stale_seq_and_overflow_are_refused() {
+    let (plan, mut st, r) = flat();
+    let f0 = plan.footsteps()[0];
+    let (x, y) = (f0.r_sole_w.x, f0.r_sole_w.y);
+    let w = r.initial.left.r_sole_w.y;
+    st.command(&plan, 0.0, &StepCommand::new(10, StepMode::Override));
+    assert_eq!(refused(&st), Some((Refusal::Count, 0)));
     let mut ok = StepCommand::new(5, StepMode::Override);
     ok.push(step(Side::Left, x, y));
     st.command(&plan, 0.0, &ok);

@@ -107,102 +107,135 @@ pub fn check_fixture<const NJ: usize, const NV: usize>(
     for c in cases {
         let st = state_of::<NJ>(c);
         rbd::kinematics(model, &mut data, &st);
-        for &name in frames {
-            let f = model.frame_id(name).unwrap();
-            let gf = &c["frames"][name];
-            let (p, r) = rbd::frame_placement(model, &data, f);
-            ck.cmp(
-                "frame translation",
-                &p.to_array(),
-                &vals(&gf["translation"]),
-            );
-            ck.cmp(
-                "frame rotation",
-                &r.transpose().to_cols_array(),
-                &vals(&gf["rotation"]),
-            );
-            ck.cmp(
-                "frame velocity",
-                rbd::frame_velocity(model, &data, f).as_slice(),
-                &vals(&gf["velocity"]),
-            );
-            let mut j = SMatrix::<f64, 6, NV>::zeros();
-            rbd::frame_jacobian(model, &data, f, &mut j);
-            ck.cmp("frame jacobian", &row_major(&j), &vals(&gf["jacobian"]));
-            ck.cmp(
-                "frame bias acceleration",
-                rbd::frame_bias_acceleration(model, &data, f).as_slice(),
-                &vals(&gf["bias_acc"]),
-            );
-        }
-        rbd::crba(model, &mut data);
-        let upper: Vec<f64> = (0..NV)
-            .flat_map(|r| (r..NV).map(move |c| (r, c)))
-            .map(|(r, c)| data.mass_matrix[(r, c)])
-            .collect();
-        ck.cmp("mass matrix", &upper, &vals(&c["mass_matrix_upper"]));
-        let sym = (data.mass_matrix - data.mass_matrix.transpose())
-            .abs()
-            .max();
-        assert!(sym == 0.0, "M symmetric");
-        let qdd = SVector::<f64, NV>::from_column_slice(&vals(&c["qdd"]));
-        ck.cmp(
-            "rnea",
-            rbd::rnea(model, &mut data, &qdd, &[]).as_slice(),
-            &vals(&c["rnea"]),
-        );
-        let wr: Vec<(FrameId, SVector<f64, 6>)> = wrench_frames
-            .iter()
-            .map(|n| {
-                (
-                    model.frame_id(n).unwrap(),
-                    SVector::from_column_slice(&vals(&c["wrenches"][*n])),
-                )
-            })
-            .collect();
-        ck.cmp(
-            "rnea with wrenches",
-            rbd::rnea(model, &mut data, &qdd, &wr).as_slice(),
-            &vals(&c["rnea_ext"]),
-        );
-        ck.cmp(
-            "nonlinear effects",
-            rbd::nonlinear_effects(model, &mut data).as_slice(),
-            &vals(&c["nle"]),
-        );
-        ck.cmp(
-            "gravity",
-            rbd::gravity(model, &mut data).as_slice(),
-            &vals(&c["gravity"]),
-        );
-        rbd::com(model, &mut data);
-        ck.cmp("r_com_w", &data.r_com_w.to_array(), &vals(&c["r_com_w"]));
-        ck.cmp("v_com_w", &data.v_com_w.to_array(), &vals(&c["v_com_w"]));
-        ck.cmp(
-            "a_com_bias_w",
-            &data.a_com_bias_w.to_array(),
-            &vals(&c["a_com_bias_w"]),
-        );
-        let mut jc = SMatrix::<f64, 3, NV>::zeros();
-        rbd::com_jacobian(model, &data, &mut jc);
-        ck.cmp("com jacobian", &row_major(&jc), &vals(&c["com_jacobian"]));
-        rbd::centroidal(model, &mut data);
-        let cen = &data.centroidal;
-        ck.cmp("a_m", &row_major(&cen.a_m), &vals(&c["a_m"]));
-        ck.cmp("l_c", cen.l_c.as_slice(), &vals(&c["l_c"]));
-        ck.cmp("c_m", cen.c_m.as_slice(), &vals(&c["c_m"]));
-        // Linear momentum M v_C equals Pinocchio's.
-        ck.cmp(
-            "p = M v_com",
-            &(data.v_com_w * data.mass).to_array(),
-            &vals(&c["p_lin"]),
-        );
-        // l_C = I_C ω_B + H_C θ̇ with Pinocchio's l_C (the h_c / i_c blocks of A_M also checked above).
-        let l =
-            cen.i_c * nalgebra::Vector3::from(st.omega_base_w.to_array()) + cen.h_c * st.theta_dot;
-        ck.cmp("I_C w + H_C thetadot", l.as_slice(), &vals(&c["l_c"]));
+        check_frames(&mut ck, model, &data, c, frames);
+        check_dynamics(&mut ck, model, &mut data, c, wrench_frames);
+        check_centroidal(&mut ck, model, &mut data, c, &st);
     }
     for (w, e) in &ck.worst {
         println!("{label}: {w:28} worst relative error {e:.2e}");
     }
+}
+
+/// Placement, velocity, Jacobian and bias acceleration of each named frame (after kinematics).
+fn check_frames<const NJ: usize, const NV: usize>(
+    ck: &mut Checker,
+    model: &Model<NJ>,
+    data: &Data<NJ, NV>,
+    c: &Value,
+    frames: &[&str],
+) {
+    for &name in frames {
+        let f = model.frame_id(name).unwrap();
+        let gf = &c["frames"][name];
+        let (p, r) = rbd::frame_placement(model, data, f);
+        ck.cmp(
+            "frame translation",
+            &p.to_array(),
+            &vals(&gf["translation"]),
+        );
+        ck.cmp(
+            "frame rotation",
+            &r.transpose().to_cols_array(),
+            &vals(&gf["rotation"]),
+        );
+        ck.cmp(
+            "frame velocity",
+            rbd::frame_velocity(model, data, f).as_slice(),
+            &vals(&gf["velocity"]),
+        );
+        let mut j = SMatrix::<f64, 6, NV>::zeros();
+        rbd::frame_jacobian(model, data, f, &mut j);
+        ck.cmp("frame jacobian", &row_major(&j), &vals(&gf["jacobian"]));
+        ck.cmp(
+            "frame bias acceleration",
+            rbd::frame_bias_acceleration(model, data, f).as_slice(),
+            &vals(&gf["bias_acc"]),
+        );
+    }
+}
+
+/// Mass matrix (exactly symmetric), RNEA without and with contact wrenches, nonlinear effects
+/// and gravity (after kinematics).
+fn check_dynamics<const NJ: usize, const NV: usize>(
+    ck: &mut Checker,
+    model: &Model<NJ>,
+    data: &mut Data<NJ, NV>,
+    c: &Value,
+    wrench_frames: &[&str],
+) {
+    rbd::crba(model, data);
+    let upper: Vec<f64> = (0..NV)
+        .flat_map(|r| (r..NV).map(move |c| (r, c)))
+        .map(|(r, c)| data.mass_matrix[(r, c)])
+        .collect();
+    ck.cmp("mass matrix", &upper, &vals(&c["mass_matrix_upper"]));
+    let sym = (data.mass_matrix - data.mass_matrix.transpose())
+        .abs()
+        .max();
+    assert!(sym == 0.0, "M symmetric");
+    let qdd = SVector::<f64, NV>::from_column_slice(&vals(&c["qdd"]));
+    ck.cmp(
+        "rnea",
+        rbd::rnea(model, data, &qdd, &[]).as_slice(),
+        &vals(&c["rnea"]),
+    );
+    let wr: Vec<(FrameId, SVector<f64, 6>)> = wrench_frames
+        .iter()
+        .map(|n| {
+            (
+                model.frame_id(n).unwrap(),
+                SVector::from_column_slice(&vals(&c["wrenches"][*n])),
+            )
+        })
+        .collect();
+    ck.cmp(
+        "rnea with wrenches",
+        rbd::rnea(model, data, &qdd, &wr).as_slice(),
+        &vals(&c["rnea_ext"]),
+    );
+    ck.cmp(
+        "nonlinear effects",
+        rbd::nonlinear_effects(model, data).as_slice(),
+        &vals(&c["nle"]),
+    );
+    ck.cmp(
+        "gravity",
+        rbd::gravity(model, data).as_slice(),
+        &vals(&c["gravity"]),
+    );
+}
+
+/// CoM, its Jacobian, and the centroidal quantities of state `st` (after kinematics).
+fn check_centroidal<const NJ: usize, const NV: usize>(
+    ck: &mut Checker,
+    model: &Model<NJ>,
+    data: &mut Data<NJ, NV>,
+    c: &Value,
+    st: &RobotState<NJ>,
+) {
+    rbd::com(model, data);
+    ck.cmp("r_com_w", &data.r_com_w.to_array(), &vals(&c["r_com_w"]));
+    ck.cmp("v_com_w", &data.v_com_w.to_array(), &vals(&c["v_com_w"]));
+    ck.cmp(
+        "a_com_bias_w",
+        &data.a_com_bias_w.to_array(),
+        &vals(&c["a_com_bias_w"]),
+    );
+    let mut jc = SMatrix::<f64, 3, NV>::zeros();
+    rbd::com_jacobian(model, data, &mut jc);
+    ck.cmp("com jacobian", &row_major(&jc), &vals(&c["com_jacobian"]));
+    rbd::centroidal(model, data);
+    let cen = &data.centroidal;
+    ck.cmp("a_m", &row_major(&cen.a_m), &vals(&c["a_m"]));
+    ck.cmp("l_c", cen.l_c.as_slice(), &vals(&c["l_c"]));
+    ck.cmp("c_m", cen.c_m.as_slice(), &vals(&c["c_m"]));
+    // Linear momentum M v_C equals Pinocchio's.
+    ck.cmp(
+        "p = M v_com",
+        &(data.v_com_w * data.mass).to_array(),
+        &vals(&c["p_lin"]),
+    );
+    // l_C = I_C ω_B + H_C θ̇ with Pinocchio's l_C (the h_c / i_c blocks of A_M also checked above).
+    let l = cen.i_c * nalgebra::Vector3::from(st.omega_base_w.to_array()) + cen.h_c * st.theta_dot;
+    ck.cmp("I_C w + H_C thetadot", l.as_slice(), &vals(&c["l_c"]));
 }
