@@ -116,6 +116,19 @@ pub struct Task2<'a, const NV: usize> {
     pub angular_end: usize,
 }
 
+impl<const NV: usize> Task2<'_, NV> {
+    /// [`Self::angular_end`], refused outside `4..=NV` (the angular rows touch `ω_B` at least,
+    /// columns `3..6`): a bad task is the status `Factorization(IkTask2)`, not a slice panic.
+    fn checked_angular_end(&self) -> Result<usize, StageError> {
+        let e = self.angular_end;
+        if e > 3 && e <= NV {
+            Ok(e)
+        } else {
+            Err(StageError::Factorization(Stage::IkTask2))
+        }
+    }
+}
+
 /// Workspace of the prioritized IK with `R1` task-1 rows and `RS = R1 + 3` rows of the
 /// stacked system ([`Self::solve`]: task 1's `R1 − 3` rows `C` and the swing task's 6). No
 /// allocation.
@@ -285,12 +298,7 @@ impl<const R1: usize, const RS: usize, const NV: usize> PrioritizedIk<R1, RS, NV
         let v_c = load_task1(t1, at, &mut b, &mut ends)?;
         let rows = match swing {
             Some(t2) => {
-                let e = t2.angular_end;
-                // The swing's angular rows touch ω_B at least (columns 3..6): an end outside
-                // 4..=NV is a bad task (a status, no panic on the slices below).
-                if !(e > 3 && e <= NV) {
-                    return Err(StageError::Factorization(Stage::IkTask2));
-                }
+                let e = t2.checked_angular_end()?;
                 rows_to_columns(t2.j_hat, 3, at, n1);
                 rows_to_columns(t2.j_hat, 0, at, n1 + 3);
                 for r in 0..3 {
@@ -364,10 +372,7 @@ impl<const R1: usize, const RS: usize, const NV: usize> PrioritizedIk<R1, RS, NV
         self.solve_task1(t1, lambda)?;
         let (mut q2, mut q3) = (SVector::<f64, NV>::zeros(), *qdd_dh);
         if let Some(t2) = swing {
-            let e = t2.angular_end;
-            if !(e > 3 && e <= NV) {
-                return Err(StageError::Factorization(Stage::IkTask2));
-            }
+            let e = t2.checked_angular_end()?;
             let jbar_t = self.task2.a_transpose_mut();
             jbar_t.tr_copy_from(t2.j_hat);
             self.task1
