@@ -305,16 +305,21 @@ impl<const R: usize, const N: usize> DampedPinv<R, N> {
         self.zt_valid = true;
     }
 
+    /// Forward substitution `y ← L⁻¹ y` on the active rows, `y_j = (y_j − L[j, ..j] · y[..j]) /
+    /// L_jj` (0 after a failure).
+    fn forward_solve(&self, y: &mut [f64]) {
+        for j in 0..self.rows.min(R) {
+            let r = dot(&self.lt.column(j).as_slice()[..j], &y[..j]);
+            let inv = self.inv_diag[j];
+            y[j] = if inv > 0.0 { (y[j] - r) * inv } else { 0.0 };
+        }
+    }
+
     /// `u ← (L Lᵀ)⁻¹ u` on the active rows (forward then backward substitution; 0 after a
     /// failure).
     fn gram_solve(&self, u: &mut [f64]) {
-        let rows = self.rows.min(R);
-        for j in 0..rows {
-            let r = dot(&self.lt.column(j).as_slice()[..j], &u[..j]);
-            let inv = self.inv_diag[j];
-            u[j] = if inv > 0.0 { (u[j] - r) * inv } else { 0.0 };
-        }
-        for i in (0..rows).rev() {
+        self.forward_solve(u);
+        for i in (0..self.rows.min(R)).rev() {
             // Lᵀ u = y by columns of L's rows: u_i, then y_k −= L_ik u_i for k < i.
             u[i] *= self.inv_diag[i];
             let ui = u[i];
@@ -373,12 +378,7 @@ impl<const R: usize, const N: usize> DampedPinv<R, N> {
         y.copy_from_slice(b.as_slice());
         let xs = x.as_mut_slice();
         if self.zt_valid {
-            // Forward substitution y = L⁻¹ b, y_j = (b_j − L[j, ..j] · y[..j]) / L_jj.
-            for j in 0..rows {
-                let r = dot(&self.lt.column(j).as_slice()[..j], &y[..j]);
-                let inv = self.inv_diag[j];
-                y[j] = if inv > 0.0 { (y[j] - r) * inv } else { 0.0 };
-            }
+            self.forward_solve(&mut y);
             let (zs, c0) = (self.zt.as_slice(), self.col0);
             for (j, zj) in zs.chunks_exact(N).take(rows).enumerate() {
                 let hi = self.zend[j];
