@@ -214,10 +214,17 @@ fn rows_to_columns<const NV: usize, const R: usize>(
     at: &mut SMatrix<f64, NV, R>,
     c0: usize,
 ) {
+    // The callers' layouts put c0 + 3 ≤ R (const-asserted row counts): the `else` is
+    // unreachable, kept as a checked no-op rather than a slice panic in the tick.
     let (Some(dst), js) = (
         at.as_mut_slice().get_mut(c0 * NV..(c0 + 3) * NV),
         j.as_slice(),
     ) else {
+        debug_assert!(
+            false,
+            "rows_to_columns: columns {c0}..{} outside Aᵀ",
+            c0 + 3
+        );
         return;
     };
     let (d0, rest) = dst.split_at_mut(NV);
