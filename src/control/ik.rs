@@ -7,6 +7,7 @@
 //! The quasi-velocity Jacobians and biases (`Ĵ = J T⁻¹`, `J̇̂ qd_m`) are formed by the caller
 //! with [`crate::rbd::quasi`].
 use super::angular::rotation_error;
+use super::limits;
 use super::{Gains, Stage, StageError};
 use crate::linalg::DampedPinv;
 use nalgebra::{Matrix3, SMatrix, SVector, Vector3, Vector6};
@@ -298,6 +299,73 @@ impl<const R1: usize, const RS: usize, const NV: usize> PrioritizedIk<R1, RS, NV
         lambda: f64,
     ) -> Result<SVector<f64, NV>, StageError> {
         const { assert!(R1 == 6 + 6 * NC, "R1 must be 6 + 6 NC") };
+        let (rows, mut b, ends, v_c) = self.load_stacked(t1, swing)?;
+        self.factor_stacked(rows, &ends, lambda)?;
+        let (lo, hi) = self.damped_cols;
+        b -= self.stacked.a_mul_sparse(qdd_dh, lo, hi);
+        let mut qdd = *qdd_dh;
+        self.stacked.solve_add_into(&b, &mut qdd);
+        qdd.fixed_rows_mut::<3>(0).copy_from(&v_c);
+        finite(qdd)
+    }
+
+    /// [`Self::solve`] split by priority for the joint bounds (docs/limits.md): `(q̈_13, q̈_2)`,
+    /// with `q̈_13 = [v̇_C; q̈_DH + C⁺ (b_C − C q̈_DH)]` (task 1, and task 3 in task 1's null space)
+    /// and `q̈_2` the swing task's correction in the null space of task 1 (zero without a swing
+    /// task); `q̈_13 + q̈_2` is [`Self::solve`]'s result up to round-off, from the same one
+    /// factorization ([`DampedPinv::solve_split_add_into`]). `q̈_13 + s q̈_2` for `s ∈ [0, 1]` meets
+    /// task 1 exactly whatever `s`; `s = 0` drops the swing task (task 3 then acts in task 1's
+    /// null space). `q̈_DH` may be nonzero on any joint (task 3's limit-avoidance term): its
+    /// products take the hull of its nonzeros.
+    pub fn solve_split<const NC: usize>(
+        &mut self,
+        t1: &Task1<'_, NC, NV>,
+        swing: Option<&Task2<'_, NV>>,
+        qdd_dh: &SVector<f64, NV>,
+        lambda: f64,
+    ) -> Result<(SVector<f64, NV>, SVector<f64, NV>), StageError> {
+        const { assert!(R1 == 6 + 6 * NC, "R1 must be 6 + 6 NC") };
+        let (rows, mut b, ends, v_c) = self.load_stacked(t1, swing)?;
+        self.factor_stacked(rows, &ends, lambda)?;
+        let (lo, hi) = nonzero_hull(qdd_dh);
+        if lo < hi {
+            b -= self.stacked.a_mul_sparse(qdd_dh, lo, hi);
+        }
+        let (mut q13, mut q2) = (*qdd_dh, SVector::<f64, NV>::zeros());
+        self.stacked
+            .solve_split_add_into(&b, R1 - 3, &mut q13, &mut q2);
+        q13.fixed_rows_mut::<3>(0).copy_from(&v_c);
+        Ok((finite(q13)?, finite(q2)?))
+    }
+
+    /// Factors the stacked system of `rows` rows; a failing pivot names its task (task 1's rows
+    /// come first).
+    fn factor_stacked(
+        &mut self,
+        rows: usize,
+        ends: &[usize; RS],
+        lambda: f64,
+    ) -> Result<(), StageError> {
+        match self
+            .stacked
+            .factor_gram_sparse(lambda, rows, 3, &ends[..rows])
+        {
+            Ok(()) => Ok(()),
+            Err(_) if self.stacked.failed_row().is_some_and(|r| r >= R1 - 3) => {
+                Err(StageError::Factorization(Stage::IkTask2))
+            }
+            Err(_) => Err(StageError::Factorization(Stage::IkTask1)),
+        }
+    }
+
+    /// Loads `Sᵀ` of [`Self::solve`] into the workspace; returns the number of rows, their
+    /// right-hand side less the `v̇_C` columns, their ends and `v̇_C`.
+    #[allow(clippy::type_complexity)]
+    fn load_stacked<const NC: usize>(
+        &mut self,
+        t1: &Task1<'_, NC, NV>,
+        swing: Option<&Task2<'_, NV>>,
+    ) -> Result<(usize, SVector<f64, RS>, [usize; RS], Vector3<f64>), StageError> {
         let n1 = R1 - 3;
         let mut b = SVector::<f64, RS>::zeros();
         let mut ends = [NV; RS];
@@ -318,22 +386,7 @@ impl<const R1: usize, const RS: usize, const NV: usize> PrioritizedIk<R1, RS, NV
             None => n1,
         };
         remove_v_c(at, &mut b, rows, &v_c);
-        match self
-            .stacked
-            .factor_gram_sparse(lambda, rows, 3, &ends[..rows])
-        {
-            Ok(()) => {}
-            Err(_) if self.stacked.failed_row().is_some_and(|r| r >= n1) => {
-                return Err(StageError::Factorization(Stage::IkTask2))
-            }
-            Err(_) => return Err(StageError::Factorization(Stage::IkTask1)),
-        }
-        let (lo, hi) = self.damped_cols;
-        b -= self.stacked.a_mul_sparse(qdd_dh, lo, hi);
-        let mut qdd = *qdd_dh;
-        self.stacked.solve_add_into(&b, &mut qdd);
-        qdd.fixed_rows_mut::<3>(0).copy_from(&v_c);
-        finite(qdd)
+        Ok((rows, b, ends, v_c))
     }
 
     /// (18) task 1 alone: `q̈_1 = A₁⁺ b₁`, `A₁ = [A_M; Ĵ_c]`, `b₁ = [L̇_ref − [0; c_m]; −J̇̂_c qd_m]`
@@ -399,6 +452,13 @@ impl<const R1: usize, const RS: usize, const NV: usize> PrioritizedIk<R1, RS, NV
     }
 }
 
+/// The columns `lo..hi` outside which `x` is zero (`lo == hi` when it is zero everywhere).
+fn nonzero_hull<const NV: usize>(x: &SVector<f64, NV>) -> (usize, usize) {
+    let lo = x.iter().position(|v| *v != 0.0).unwrap_or(NV);
+    let hi = x.iter().rposition(|v| *v != 0.0).map_or(lo, |j| j + 1);
+    (lo, hi)
+}
+
 /// `x` if every entry is finite.
 fn finite<const NV: usize>(x: SVector<f64, NV>) -> Result<SVector<f64, NV>, StageError> {
     if x.iter().all(|v| v.is_finite()) {
@@ -407,3 +467,48 @@ fn finite<const NV: usize>(x: SVector<f64, NV>) -> Result<SVector<f64, NV>, Stag
         Err(StageError::NonFinite(Stage::IkTask1))
     }
 }
+
+/// The IK's output with the joint bounds applied ([`PrioritizedIk::solve_bounded`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct BoundedMotion<const NV: usize> {
+    /// `q̈_M^ref = q̈_13 + s q̈_2`.
+    pub qdd_m: SVector<f64, NV>,
+    /// The swing task's scale `s` (1 without a swing task or when no bound binds).
+    pub swing_scale: f64,
+    /// The joint whose bound set `s < 1`.
+    pub scale_joint: Option<usize>,
+    /// Joints whose acceleration is still outside its bound (task 1, or task 3 in its null
+    /// space, needs more): bit j = joint j.
+    pub unmet: u64,
+}
+
+impl<const R1: usize, const RS: usize, const NV: usize> PrioritizedIk<R1, RS, NV> {
+    /// The joint bounds in priority order (docs/limits.md), a fixed sequence: `(q̈_13, q̈_2)` of
+    /// [`Self::solve_split`], the swing task's largest scale `s ∈ [0, 1]` with every joint of
+    /// `q̈_13 + s q̈_2` inside `bounds` (or no further outside where `q̈_13` already is:
+    /// [`limits::task_scale`]), and the joints still outside. Task 1 is never scaled.
+    pub fn solve_bounded<const NC: usize, const NJ: usize>(
+        &mut self,
+        t1: &Task1<'_, NC, NV>,
+        swing: Option<&Task2<'_, NV>>,
+        qdd_dh: &SVector<f64, NV>,
+        lambda: f64,
+        bounds: &limits::AccelBounds<NJ>,
+    ) -> Result<BoundedMotion<NV>, StageError> {
+        const { assert!(NV == NJ + 6, "NV must be NJ + 6") };
+        let (q13, q2) = self.solve_split(t1, swing, qdd_dh, lambda)?;
+        let (s, scale_joint) =
+            limits::task_scale(&q13.as_slice()[6..], &q2.as_slice()[6..], bounds);
+        let qdd_m = if s < 1.0 { q13 + s * q2 } else { q13 + q2 };
+        let unmet = limits::accel_outside(&qdd_m.as_slice()[6..], bounds, UNMET_TOL);
+        Ok(BoundedMotion {
+            qdd_m,
+            swing_scale: s,
+            scale_joint,
+            unmet,
+        })
+    }
+}
+
+/// Relative tolerance [-] of [`BoundedMotion::unmet`] (round-off of `q̈_13 + s q̈_2` at a bound).
+const UNMET_TOL: f64 = 1e-9;

@@ -12,6 +12,7 @@ pub mod angular;
 pub mod dcm;
 pub mod distribution;
 pub mod ik;
+pub mod limits;
 pub mod torque;
 
 use serde::Deserialize;
@@ -60,6 +61,11 @@ pub struct Gains {
     pub landing_force_n: f64,
     /// The end of the swing [s] in which an early touch-down is accepted.
     pub landing_window_s: f64,
+    /// Joint limits in the tick (docs/limits.md; not in the paper; default off): acceleration
+    /// bounds from the position and velocity limits applied to the swing task, task 3's
+    /// limit avoidance, the torques clamped to their limits and reported
+    /// ([`limits`], parameters `[control.limits]`).
+    pub joint_limits: bool,
 }
 
 impl Default for Gains {
@@ -83,6 +89,7 @@ impl Default for Gains {
             landing: false,
             landing_force_n: 10.0,
             landing_window_s: 0.05,
+            joint_limits: false,
         }
     }
 }
@@ -101,13 +108,15 @@ impl Gains {
     /// time constant 33 ms, K_X / ω_X ≈ 4.7 in mc_rtc's units; IHMC's ICP gains are ≈ 6–8 1/s),
     /// swing-foot velocity gains K_v = K_w = 200 1/s (500 is unstable with the driver's
     /// filtered, delayed joint velocity) and the CoP hold on. The DCM integral and the landing
-    /// rule stay off: the matrix showed no case they turn from fail to pass.
+    /// rule stay off: the matrix showed no case they turn from fail to pass. The joint limits
+    /// are on (docs/limits.md).
     pub fn robust() -> Self {
         Self {
             k_x: 30.0,
             k_v: 200.0,
             k_w: 200.0,
             cop_hold: true,
+            joint_limits: true,
             ..Self::paper()
         }
     }
@@ -177,6 +186,8 @@ pub struct ControlConfig {
     pub vrp_index: VrpIndex,
     /// λ of the damped pseudo-inverses of the IK (method.md §10; ≤ 1e-4 walked).
     pub pinv_damping: f64,
+    /// Parameters of the joint limits in the tick (used when `gains.joint_limits` is on).
+    pub limits: limits::LimitParams,
     /// Friction coefficient μ of the feet (the friction-usage report, the QP's cones): a robot
     /// fact, from the description ([`ControlConfig::with_feet`]), not a config key.
     #[serde(skip)]
@@ -212,6 +223,7 @@ impl Default for ControlConfig {
             distribution: DistributionRule::default(),
             vrp_index: VrpIndex::default(),
             pinv_damping: crate::linalg::DEFAULT_DAMPING,
+            limits: limits::LimitParams::default(),
             friction_mu: feet.friction_mu,
             sole: feet.sole,
         }
