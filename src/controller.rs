@@ -38,6 +38,7 @@ use crate::control::ik::{
     end_link_accel_ref, joint_damping_accel, momentum_rate_ref, EndLinkDesired, IkDoubleSupport,
     IkSingleSupport, Task1, Task2,
 };
+use crate::control::limits::{self, AccelBounds, JointLimits, LimitReport};
 use crate::control::torque::{split_torques, TorqueSplit};
 use crate::control::{ControlConfig, Gains, Stage, StageError};
 use crate::geom::{mat_to_na, to_na};
@@ -162,8 +163,11 @@ pub struct TickReport<const NJ: usize> {
     pub swing_error_m: f64,
     /// Six base rows of `M q̈ + c + g − Σ Jᵀ F` at `(q̈_ref, F_ref)`: ≈ 0 (method.md §8).
     pub base_residual: Vector6<f64>,
-    /// Joint torques (22) [N·m].
+    /// Joint torques (22) [N·m] (with `gains.joint_limits`, each within its effort limit).
     pub tau: SVector<f64, NJ>,
+    /// Each joint's ratio to its position, velocity and torque limit this tick, the swing
+    /// task's scale and what was not met (docs/limits.md; the ratios also with the limits off).
+    pub limits: LimitReport<NJ>,
 }
 
 impl<const NJ: usize> Default for TickReport<NJ> {
@@ -200,6 +204,7 @@ impl<const NJ: usize> Default for TickReport<NJ> {
             swing_error_m: 0.0,
             base_residual: Vector6::zeros(),
             tau: SVector::zeros(),
+            limits: LimitReport::default(),
         }
     }
 }
@@ -239,6 +244,7 @@ impl<const NJ: usize> TickReport<NJ> {
             swing_error_m,
             base_residual,
             tau,
+            limits,
         } = self;
         *t = o.t;
         *support = s.support;
@@ -268,6 +274,7 @@ impl<const NJ: usize> TickReport<NJ> {
         *swing_error_m = o.motion.swing_error_m;
         *base_residual = o.torque.base_residual;
         *tau = o.torque.tau;
+        *limits = o.limits;
     }
 }
 
@@ -544,6 +551,8 @@ struct MotionInput<'a, const NJ: usize, const NV: usize> {
     lambda: f64,
     /// Where the soles' angular Jacobian rows end (right, left; [`Task1::contact_angular_end`]).
     angular_end: &'a [usize; 2],
+    /// The joint acceleration bounds (`gains.joint_limits`), else `None`.
+    bounds: Option<&'a AccelBounds<NJ>>,
 }
 
 /// Output of the IK stage.
@@ -553,6 +562,11 @@ struct Motion<const NV: usize> {
     qdd_m: SVector<f64, NV>,
     /// Swing-foot position error |r_des − r| (m); 0 in double support.
     swing_error_m: f64,
+    /// With the joint limits: the swing task's scale, the joint that set it, the joints whose
+    /// bound was not met ([`crate::control::ik::BoundedMotion`]).
+    swing_scale: f64,
+    scale_joint: Option<usize>,
+    accel_unmet: u64,
 }
 
 impl<const NV: usize> Default for Motion<NV> {
@@ -560,6 +574,31 @@ impl<const NV: usize> Default for Motion<NV> {
         Self {
             qdd_m: SVector::zeros(),
             swing_error_m: 0.0,
+            swing_scale: 1.0,
+            scale_joint: None,
+            accel_unmet: 0,
+        }
+    }
+}
+
+impl<const NV: usize> Motion<NV> {
+    /// The IK's result without the bounds.
+    fn unbounded(qdd_m: SVector<f64, NV>, swing_error_m: f64) -> Self {
+        Self {
+            qdd_m,
+            swing_error_m,
+            ..Self::default()
+        }
+    }
+
+    /// The IK's result with the bounds.
+    fn bounded(b: crate::control::ik::BoundedMotion<NV>, swing_error_m: f64) -> Self {
+        Self {
+            qdd_m: b.qdd_m,
+            swing_error_m,
+            swing_scale: b.swing_scale,
+            scale_joint: b.scale_joint,
+            accel_unmet: b.unmet,
         }
     }
 }
@@ -598,9 +637,14 @@ fn motion_stage<const NJ: usize, const NV: usize>(
                 v_dot_ref: &v_dot_ref,
                 angular_end: ends.1,
             };
-            Ok(Motion {
-                qdd_m: ik.single.solve(&t1, Some(&t2), &x.qdd_dh, x.lambda)?,
-                swing_error_m: (des.r_w - swing.r_w).norm(),
+            let e = (des.r_w - swing.r_w).norm();
+            Ok(match x.bounds {
+                None => Motion::unbounded(ik.single.solve(&t1, Some(&t2), &x.qdd_dh, x.lambda)?, e),
+                Some(b) => Motion::bounded(
+                    ik.single
+                        .solve_bounded(&t1, Some(&t2), &x.qdd_dh, x.lambda, b)?,
+                    e,
+                ),
             })
         }
         _ => {
@@ -612,9 +656,12 @@ fn motion_stage<const NJ: usize, const NV: usize>(
                 jdot_qd_contact_hat: &[feet[RIGHT].jdot_qd_hat, feet[LEFT].jdot_qd_hat],
                 contact_angular_end: x.angular_end,
             };
-            Ok(Motion {
-                qdd_m: ik.double.solve(&t1, None, &x.qdd_dh, x.lambda)?,
-                swing_error_m: 0.0,
+            Ok(match x.bounds {
+                None => Motion::unbounded(ik.double.solve(&t1, None, &x.qdd_dh, x.lambda)?, 0.0),
+                Some(b) => Motion::bounded(
+                    ik.double.solve_bounded(&t1, None, &x.qdd_dh, x.lambda, b)?,
+                    0.0,
+                ),
             })
         }
     }
@@ -641,6 +688,24 @@ fn torque_stage<const NJ: usize, const NV: usize>(
     split_torques::<NJ, NV>(rnea_after_centroidal(model, data, &qdd, &f_ext))
 }
 
+/// The tick's [`LimitReport`]: the state's position and velocity ratios, the IK's scale and
+/// unmet bounds, the torque ratios and, with `clamp` (`gains.joint_limits`), the torques clamped
+/// to their effort limits.
+fn limits_report<const NJ: usize, const NV: usize>(
+    r: &mut LimitReport<NJ>,
+    state: &RobotState<NJ>,
+    lim: &JointLimits<NJ>,
+    motion: &Motion<NV>,
+    tau: &mut SVector<f64, NJ>,
+    clamp: bool,
+) {
+    limits::state_report(&state.theta, &state.theta_dot, lim, r);
+    r.swing_scale = motion.swing_scale;
+    r.swing_scale_joint = motion.scale_joint;
+    r.accel_unmet = motion.accel_unmet;
+    limits::clamp_torques(tau.as_mut_slice(), lim, clamp, r);
+}
+
 /// Each stage's output of the last tick, in tick order (the report is filled from these).
 #[derive(Clone, Copy, Debug)]
 struct StageOutputs<const NJ: usize, const NV: usize> {
@@ -655,6 +720,7 @@ struct StageOutputs<const NJ: usize, const NV: usize> {
     wrenches: Wrenches,
     motion: Motion<NV>,
     torque: TorqueSplit<NJ>,
+    limits: LimitReport<NJ>,
 }
 
 impl<const NJ: usize, const NV: usize> StageOutputs<NJ, NV> {
@@ -675,6 +741,7 @@ impl<const NJ: usize, const NV: usize> StageOutputs<NJ, NV> {
                 tau: SVector::zeros(),
                 base_residual: Vector6::zeros(),
             },
+            limits: LimitReport::default(),
         }
     }
 }
@@ -705,6 +772,8 @@ pub struct Controller<const NJ: usize, const NV: usize> {
     /// right, left): the leg-chain extents the IK skips zeros by.
     angular_end: [usize; 2],
     ik: IkWorkspace<NV>,
+    /// Each joint's position, velocity and torque limit (the model's URDF limits).
+    joint_limits: JointLimits<NJ>,
     out: StageOutputs<NJ, NV>,
     report: TickReport<NJ>,
     /// Measured normal forces of the feet [N], right first (NaN = not measured), for the
@@ -895,7 +964,9 @@ fn check_soles_apart(
 
 /// The plan of `walk` (the paper's presets, a gait or a footstep list) resolved against the
 /// hand-over soles (level within [`WALK_MAX_SOLE_DZ_M`], yaw taken as 0); a standing plan on
-/// the soles as measured when the walk is `stand` (then `true`).
+/// the soles as measured when the walk is `stand` (then `true`). With `joint_limits` (the gains'
+/// `joint_limits` on) its step timing is fitted to the joint speed limits
+/// ([`crate::control::plan_limits::fit_walk_timing`]).
 fn plan_for<const NJ: usize, const NV: usize>(
     walk: &WalkConfig,
     model: &Model<NJ>,
@@ -903,13 +974,14 @@ fn plan_for<const NJ: usize, const NV: usize>(
     h: &Handover,
     omega_x: f64,
     sole: &SoleRect,
+    joint_limits: Option<&JointLimits<NJ>>,
 ) -> Result<(Plan, bool, Steering), SetupError> {
     let (p_l, p_r) = (h.initial.left.r_sole_w, h.initial.right.r_sole_w);
     if walk.preset != Some(Preset::Stand) {
         check_soles_apart(&p_r, &p_l, WALK_MAX_SOLE_DZ_M, "walk")?;
     }
     let reach = LegReach::from_model::<NJ, NV>(model, state0, sole)?;
-    let resolved = walk.resolve(&InitialFeet::new(p_l, p_r), h.z_bar, &reach)?;
+    let mut resolved = walk.resolve(&InitialFeet::new(p_l, p_r), h.z_bar, &reach)?;
     // Step commands are checked with the walk's limits and completed with its defaults.
     let lim = SteerLimits {
         limits: walk.limits,
@@ -918,7 +990,19 @@ fn plan_for<const NJ: usize, const NV: usize>(
         width: (h.initial.left.r_sole_w - h.initial.right.r_sole_w).norm(),
     };
     let steering = Steering::new(lim, &resolved.timing);
-    Ok(match resolved.plan(&h.r_com0_w)? {
+    let plan = match joint_limits {
+        Some(jl) => crate::control::plan_limits::fit_walk_timing::<NJ, NV>(
+            model,
+            &mut resolved,
+            state0,
+            &h.r_com0_w,
+            jl,
+            crate::control::plan_limits::PLAN_SPEED_RATIO,
+        )?
+        .map(|(p, _, _)| p),
+        None => resolved.plan(&h.r_com0_w)?,
+    };
+    Ok(match plan {
         Some(p) => (p, false, steering),
         None => (
             Plan::standing(&h.initial, &h.r_com0_w, omega_x)?,
@@ -948,10 +1032,19 @@ impl<const NJ: usize, const NV: usize> Controller<NJ, NV> {
             .walk
             .clone()
             .unwrap_or_else(|| WalkConfig::preset(cfg.scenario.preset()));
+        let joint_limits = crate::control::plan_limits::model_limits(&model);
+        let on = cfg.control.gains.joint_limits;
+        if on {
+            joint_limits.check().map_err(SetupError::Config)?;
+            cfg.control.limits.check().map_err(SetupError::Config)?;
+        }
+        let sole = &cfg.control.sole;
+        let fit = on.then_some(&joint_limits);
         let (plan, standing, steering) =
-            plan_for::<NJ, NV>(&walk, &model, state0, &h, omega_x, &cfg.control.sole)?;
+            plan_for::<NJ, NV>(&walk, &model, state0, &h, omega_x, sole, fit)?;
         let damped = damped_joints(&model, &soles);
         Ok(Self {
+            joint_limits,
             damped,
             angular_end: soles.map(|f| angular_end(&model, f)),
             ik: ik_workspace(&damped),
@@ -1143,19 +1236,38 @@ impl<const NJ: usize, const NV: usize> Controller<NJ, NV> {
         out.wrenches = distribute(cfg.distribution, &dist_in, &cfg.sole, cfg.friction_mu)?;
         clock.mark(TickStage::Distribution);
         // §7 prioritized IK (17)–(21) in quasi-velocities; task 3 damps the joints off the legs.
+        // With the joint limits: task 3's limit avoidance, the swing task scaled to the
+        // acceleration bounds (docs/limits.md).
+        let lim = &self.joint_limits;
+        let mut qdd_dh: SVector<f64, NV> = task3_accel(state, &self.theta0, &self.damped, g);
+        let bounds = g.joint_limits.then(|| {
+            let (th, thd) = (&state.theta, &state.theta_dot);
+            limits::add_avoidance_accel(&mut qdd_dh.as_mut_slice()[6..], th, thd, lim, &cfg.limits);
+            limits::accel_bounds(th, thd, lim, &cfg.limits)
+        });
         let motion_in = MotionInput {
             cen,
             l_dot_ref: momentum_rate_ref(&dcm.p_dot_ref_w, &ang.l_dot_ref_w),
-            qdd_dh: task3_accel(state, &self.theta0, &self.damped, g),
+            qdd_dh,
             gains: g,
             lambda: cfg.pinv_damping,
             angular_end: &self.angular_end,
+            bounds: bounds.as_ref(),
         };
         out.motion = motion_stage(&mut self.ik, &dy.feet, &phase, &motion_in)?;
         clock.mark(TickStage::Ik);
-        // §8 joint torques (22) by RNEA with the contact wrenches as external forces.
+        // §8 joint torques (22) by RNEA with the contact wrenches as external forces; with the
+        // joint limits each clamped to its effort limit, reported.
         let (qdd_m, f_w) = (&out.motion.qdd_m, &out.wrenches.f_w);
         out.torque = torque_stage(model, &mut self.data, soles, qdd_m, f_w);
+        limits_report(
+            &mut out.limits,
+            state,
+            lim,
+            &out.motion,
+            &mut out.torque.tau,
+            g.joint_limits,
+        );
         clock.mark(TickStage::Torque);
         if out.torque.tau.iter().all(|x| x.is_finite()) {
             Ok(())

@@ -11,8 +11,8 @@ use dcmwalk::control::limits::{
     accel_bounds, add_avoidance_accel, allowed_speed, clamp_torques, joint_accel_bounds,
     joint_avoidance_accel, task_scale, AccelBounds, JointLimits, LimitParams, LimitReport,
 };
-use dcmwalk::linalg::{DampedPinv, DEFAULT_DAMPING};
-use nalgebra::{DMatrix, DVector, Matrix3, SMatrix, SVector, Vector3, Vector6};
+use dcmwalk::linalg::DEFAULT_DAMPING;
+use nalgebra::{Matrix3, SMatrix, SVector, Vector3, Vector6};
 
 const NJ: usize = 20;
 const NV: usize = 26;
@@ -199,79 +199,77 @@ impl<const NC: usize> Case<NC> {
     }
 }
 
-/// The textbook-order parts (`solve_explicit`): `q̈_13 = q̈_1 + N(A₁) q̈_DH` and the full solution.
+/// The textbook-order parts (`solve_explicit`): the solution with the swing foot's reference
+/// acceleration zero (`q̈_a`), and the full solution.
 fn textbook_parts(case: &Case<1>) -> (SVector<f64, NV>, SVector<f64, NV>) {
     let mut ik = IkSingleSupport::<NV>::new();
-    let [a, _, c] = ik
-        .solve_explicit(&case.t1(), None, &case.qdd_dh, DEFAULT_DAMPING)
+    let zero = Vector6::zeros();
+    let t2_zero = Task2 {
+        v_dot_ref: &zero,
+        ..case.t2()
+    };
+    let [a, b, c] = ik
+        .solve_explicit(&case.t1(), Some(&t2_zero), &case.qdd_dh, DEFAULT_DAMPING)
         .unwrap();
     let [p, q, r] = ik
         .solve_explicit(&case.t1(), Some(&case.t2()), &case.qdd_dh, DEFAULT_DAMPING)
         .unwrap();
-    (a + c, p + q + r)
+    (a + b + c, p + q + r)
 }
 
-/// `solve_split`'s two parts against the textbook order: their sum is `solve`'s result, the
-/// first is task 1 with task 3 in its null space, the second moves nothing task 1 sees.
+/// `solve_split`'s two parts against the textbook order: their sum is `solve`'s result, task 1
+/// holds whatever the scale, and `q̈_a + s q̈_b` gives the swing foot `s` times its reference
+/// acceleration.
 #[test]
-fn solve_split_parts_are_the_textbook_parts() {
+fn solve_split_scales_the_swing_reference() {
     for seed in 0..20 {
         let case = Case::<1>::random(&mut Lcg(100 + seed));
         let mut ik = IkSingleSupport::<NV>::new();
-        let (q13, q2) = ik
+        let (qa, qb) = ik
             .solve_split(&case.t1(), Some(&case.t2()), &case.qdd_dh, DEFAULT_DAMPING)
             .unwrap();
         let full = ik
             .solve(&case.t1(), Some(&case.t2()), &case.qdd_dh, DEFAULT_DAMPING)
             .unwrap();
         let scale = full.norm();
-        assert!(max_abs(&(q13 + q2 - full)) < 1e-12 * scale, "seed {seed}");
-        let (q13_ref, full_ref) = textbook_parts(&case);
-        assert!(
-            max_abs(&(q13 - q13_ref)) < 1e-10 * scale,
-            "seed {seed}: q13"
-        );
+        assert!(max_abs(&(qa + qb - full)) < 1e-12 * scale, "seed {seed}");
+        let (qa_ref, full_ref) = textbook_parts(&case);
+        assert!(max_abs(&(qa - qa_ref)) < 1e-10 * scale, "seed {seed}: q_a");
         assert!(
             max_abs(&(full - full_ref)) < 1e-10 * scale,
             "seed {seed}: full"
         );
-        assert!(case.task1_residual(&q13) < 1e-9, "seed {seed}");
-        assert!(
-            case.task1_residual(&(q13 + 0.37 * q2)) < 1e-9,
-            "seed {seed}"
-        );
-        // The swing task is met by the sum, not by q̈_13 alone.
-        let r2 = |q: &SVector<f64, NV>| max_abs(&(case.jm * q + case.jm_b - case.v_ref));
-        assert!(r2(&full) < 1e-9 && r2(&q13) > 1e-3, "seed {seed}");
+        for s in [0.0, 0.37, 1.0] {
+            let q = qa + s * qb;
+            assert!(case.task1_residual(&q) < 1e-9, "seed {seed} s {s}: task 1");
+            let a_swing = case.jm * q + case.jm_b;
+            assert!(
+                max_abs(&(a_swing - s * case.v_ref)) < 1e-9,
+                "seed {seed} s {s}: swing foot acceleration"
+            );
+        }
     }
-    // Double support: no swing task, so q̈_2 = 0 and q̈_13 is the solution.
+    // Double support: no swing task, so q̈_b = 0 and q̈_a is the solution.
     let case = Case::<2>::random(&mut Lcg(7));
     let mut ik = IkDoubleSupport::<NV>::new();
-    let (q13, q2) = ik
+    let (qa, qb) = ik
         .solve_split(&case.t1(), None, &case.qdd_dh, DEFAULT_DAMPING)
         .unwrap();
     let full = ik
         .solve(&case.t1(), None, &case.qdd_dh, DEFAULT_DAMPING)
         .unwrap();
-    assert_eq!(q2.norm(), 0.0);
-    assert!(max_abs(&(q13 - full)) < 1e-12 * full.norm());
+    assert_eq!(qb.norm(), 0.0);
+    assert!(max_abs(&(qa - full)) < 1e-12 * full.norm());
 }
 
 /// The brute-force scale: the largest `s` of a dense grid in [0, 1] for which every joint of
-/// `x0 + s d` is inside its bound, or, for a joint outside at `s = 0`, no further outside and not
-/// past the other bound.
+/// `x0 + s d` that is inside its bound at `s = 0` stays inside.
 fn brute_force_scale(x0: &[f64], d: &[f64], b: &AccelBounds<NJ>) -> f64 {
     let ok = |s: f64| {
         (0..NJ).all(|j| {
             let (x, lo, hi) = (x0[j] + s * d[j], b.lo[j], b.hi[j]);
             let tol = 1e-9 * (1.0 + lo.abs().max(hi.abs()));
-            if x0[j] > hi {
-                x <= x0[j] + tol && x >= lo - tol
-            } else if x0[j] < lo {
-                x >= x0[j] - tol && x <= hi + tol
-            } else {
-                x >= lo - tol && x <= hi + tol
-            }
+            x0[j] > hi || x0[j] < lo || (x >= lo - tol && x <= hi + tol)
         })
     };
     let n = 200_000;
@@ -284,20 +282,21 @@ fn brute_force_scale(x0: &[f64], d: &[f64], b: &AccelBounds<NJ>) -> f64 {
 
 /// Random single-support problems with random bounds around the solution (some binding, some
 /// joints outside at `s = 0`): `solve_bounded`'s scale is the brute-force scale of the
-/// textbook-order parts, the joints inside their bounds at `s = 0` stay inside, task 1 is met.
+/// textbook-order parts, the joints inside their bounds at `s = 0` stay inside, task 1 is met,
+/// the swing foot gets `s` times its reference acceleration.
 #[test]
 fn swing_scale_is_the_largest_feasible_one() {
     let mut n_scaled = 0;
     for seed in 0..60 {
         let mut rng = Lcg(500 + seed);
         let case = Case::<1>::random(&mut rng);
-        let (q13_ref, full_ref) = textbook_parts(&case);
-        let d_ref = full_ref - q13_ref;
+        let (qa_ref, full_ref) = textbook_parts(&case);
+        let d_ref = full_ref - qa_ref;
         let mut b = AccelBounds::<NJ>::default();
         for j in 0..NJ {
-            // Bounds around q̈_13: a few joints outside already, the rest inside with a margin
+            // Bounds around q̈_a: a few joints outside already, the rest inside with a margin
             // that the swing part may or may not exceed.
-            let (x, dj) = (q13_ref[6 + j], d_ref[6 + j]);
+            let (x, dj) = (qa_ref[6 + j], d_ref[6 + j]);
             let w = dj.abs() * (0.2 + 2.0 * (rng.next_f64() + 1.0));
             let shift = if rng.next_f64() > 0.9 { 1.5 * w } else { 0.0 };
             b.lo[j] = x - w * (0.5 * (rng.next_f64() + 1.0)) + shift;
@@ -313,7 +312,7 @@ fn swing_scale_is_the_largest_feasible_one() {
                 &b,
             )
             .unwrap();
-        let s_bf = brute_force_scale(&q13_ref.as_slice()[6..], &d_ref.as_slice()[6..], &b);
+        let s_bf = brute_force_scale(&qa_ref.as_slice()[6..], &d_ref.as_slice()[6..], &b);
         assert!(
             (out.swing_scale - s_bf).abs() < 2e-5,
             "seed {seed}: scale {} vs brute force {s_bf}",
@@ -324,7 +323,7 @@ fn swing_scale_is_the_largest_feasible_one() {
             assert!(out.scale_joint.is_some());
         }
         for j in 0..NJ {
-            let (x0, x) = (q13_ref[6 + j], out.qdd_m[6 + j]);
+            let (x0, x) = (qa_ref[6 + j], out.qdd_m[6 + j]);
             let tol = 1e-7 * (1.0 + b.hi[j].abs().max(b.lo[j].abs()));
             if (b.lo[j]..=b.hi[j]).contains(&x0) {
                 assert!(
@@ -471,42 +470,6 @@ fn task_scale_names_the_tightest_joint() {
     assert_eq!(task_scale(&x0, &d, &b), (0.75, Some(9)));
     d[9] = 0.0;
     assert_eq!(task_scale(&x0, &d, &b), (1.0, None));
-}
-
-/// `DampedPinv::solve_split_add_into` on both of its paths (`Zᵀ` formed, or the Gram factor only)
-/// against an SVD oracle: the leading rows' part is their own pseudo-inverse on their right-hand
-/// side, the two parts sum to the full solve.
-#[test]
-fn pinv_split_matches_the_pseudo_inverse_of_the_leading_rows() {
-    let mut rng = Lcg(11);
-    let a: SMatrix<f64, 15, NV> = rng.mat();
-    let b: SVector<f64, 15> = rng.vec();
-    let split = 9;
-    let pinv = |m: DMatrix<f64>| m.svd(true, true).pseudo_inverse(1e-14).unwrap();
-    let ad = DMatrix::from_column_slice(15, NV, a.as_slice());
-    let bd = DVector::from_column_slice(b.as_slice());
-    let lead_ref = pinv(ad.rows(0, split).into_owned()) * bd.rows(0, split);
-    let full_ref = pinv(ad.clone()) * &bd;
-    for gram in [false, true] {
-        let mut p = DampedPinv::<15, NV>::new();
-        a.transpose_to(p.a_transpose_mut());
-        if gram {
-            p.factor_gram_sparse(DEFAULT_DAMPING, 15, 0, &[]).unwrap();
-        } else {
-            p.factor_loaded(DEFAULT_DAMPING).unwrap();
-        }
-        let (mut lead, mut rest) = (SVector::<f64, NV>::zeros(), SVector::<f64, NV>::zeros());
-        p.solve_split_add_into(&b, split, &mut lead, &mut rest);
-        let e_lead = (DVector::from_column_slice(lead.as_slice()) - &lead_ref).amax();
-        let e_full = (DVector::from_column_slice((lead + rest).as_slice()) - &full_ref).amax();
-        assert!(
-            e_lead < 1e-11 && e_full < 1e-11,
-            "gram {gram}: {e_lead} {e_full}"
-        );
-        // The rest moves nothing the leading rows see.
-        let seen = (a.fixed_rows::<9>(0) * rest).amax();
-        assert!(seen < 1e-11, "gram {gram}: {seen}");
-    }
 }
 
 /// Setup checks name the field.

@@ -84,6 +84,25 @@ enum PlanScenario {
     Stand,
 }
 
+/// Whether the daemon runs the config `path` (none: its defaults) with the joint limits on
+/// (docs/limits.md): `[control.gains] joint_limits`, else by `[control] preset` (`robust`, the
+/// default: on; `paper`: off). With them on the controller fits the step timing to the joint
+/// speeds, and so does `dcmwalk plan`.
+fn joint_limits_on(path: Option<&PathBuf>) -> Result<bool, String> {
+    let Some(path) = path else { return Ok(true) };
+    let text = std::fs::read_to_string(path).map_err(|e| format!("{}: {e}", path.display()))?;
+    let table: toml::Table =
+        toml::from_str(&text).map_err(|e| format!("{}: {e}", path.display()))?;
+    let control = table.get("control").and_then(|c| c.as_table());
+    let get = |k: &str| control.and_then(|c| c.get(k));
+    if let Some(v) = get("gains").and_then(|g| g.get("joint_limits")) {
+        return v
+            .as_bool()
+            .ok_or_else(|| format!("{}: control.gains.joint_limits: a bool", path.display()));
+    }
+    Ok(get("preset").and_then(|p| p.as_str()) != Some("paper"))
+}
+
 /// The walk of a TOML file: its `[walk]` table, else its `scenario`, else the paper flat walk.
 fn walk_of_file(path: &PathBuf) -> Result<WalkConfig, String> {
     let text = std::fs::read_to_string(path).map_err(|e| format!("{}: {e}", path.display()))?;
@@ -166,8 +185,31 @@ fn plan_cmd(a: &PlanArgs) -> Result<String, String> {
     let (resolved, plan) = if desc.joint_count == HOAP2_NJ {
         let model = Model::<HOAP2_NJ>::from_urdf_file(urdf)
             .map_err(|e| format!("{}: {e}", urdf.display()))?;
-        resolve_nominal::<HOAP2_NJ, HOAP2_NV>(&model, &walk, &feet.sole)
-            .map_err(|e| e.to_string())?
+        let (mut resolved, plan) = resolve_nominal::<HOAP2_NJ, HOAP2_NV>(&model, &walk, &feet.sole)
+            .map_err(|e| e.to_string())?;
+        // With the joint limits on, the plan the controller makes: its timing fitted.
+        let plan = match (plan, resolved.crouch_legs_deg, joint_limits_on(config)?) {
+            (Some(_), Some(legs), true) => {
+                let mut crouch =
+                    dcmwalk::rbd::posture::paper_crouch(&model).map_err(|e| e.to_string())?;
+                for side in ["r", "l"] {
+                    for (j, deg) in ["hip_pitch", "knee", "ankle_pitch"].iter().zip(legs) {
+                        let k = model
+                            .joint_index(&format!("{side}_{j}"))
+                            .map_err(|e| e.to_string())?;
+                        crouch[k] = deg.to_radians();
+                    }
+                }
+                dcmwalk::control::plan_limits::fit_in_posture::<HOAP2_NJ, HOAP2_NV>(
+                    &model,
+                    &mut resolved,
+                    &crouch,
+                )
+                .map_err(|e| e.to_string())?
+            }
+            (plan, _, _) => plan,
+        };
+        (resolved, plan)
     } else {
         resolve_for_description(&a.robot, &walk, &feet.sole)?
     };

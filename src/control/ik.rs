@@ -309,14 +309,15 @@ impl<const R1: usize, const RS: usize, const NV: usize> PrioritizedIk<R1, RS, NV
         finite(qdd)
     }
 
-    /// [`Self::solve`] split by priority for the joint bounds (docs/limits.md): `(q̈_13, q̈_2)`,
-    /// with `q̈_13 = [v̇_C; q̈_DH + C⁺ (b_C − C q̈_DH)]` (task 1, and task 3 in task 1's null space)
-    /// and `q̈_2` the swing task's correction in the null space of task 1 (zero without a swing
-    /// task); `q̈_13 + q̈_2` is [`Self::solve`]'s result up to round-off, from the same one
-    /// factorization ([`DampedPinv::solve_split_add_into`]). `q̈_13 + s q̈_2` for `s ∈ [0, 1]` meets
-    /// task 1 exactly whatever `s`; `s = 0` drops the swing task (task 3 then acts in task 1's
-    /// null space). `q̈_DH` may be nonzero on any joint (task 3's limit-avoidance term): its
-    /// products take the hull of its nonzeros.
+    /// [`Self::solve`] split along the swing task's reference for the joint bounds
+    /// (docs/limits.md): `(q̈_a, q̈_b)` with `q̈_a` the solution for a swing-foot reference
+    /// acceleration `V̇_m^ref = 0` and `q̈_b = S⁺ [0; V̇_m^ref]`, so that `q̈_a + s q̈_b` is the
+    /// prioritized solution for the reference `s V̇_m^ref` (affine in the right-hand side; same
+    /// one factorization, one more solve); `q̈_a + q̈_b` is [`Self::solve`]'s result up to
+    /// round-off. Task 1 and task 3's place in the null spaces do not depend on `s`; `s = 0`
+    /// leaves the swing foot without acceleration (bias `J̇̂_m qd_m` compensated). `q̈_b = 0`
+    /// without a swing task. `q̈_DH` may be nonzero on any joint (task 3's limit avoidance): its
+    /// product takes the hull of its nonzeros.
     pub fn solve_split<const NC: usize>(
         &mut self,
         t1: &Task1<'_, NC, NV>,
@@ -327,15 +328,26 @@ impl<const R1: usize, const RS: usize, const NV: usize> PrioritizedIk<R1, RS, NV
         const { assert!(R1 == 6 + 6 * NC, "R1 must be 6 + 6 NC") };
         let (rows, mut b, ends, v_c) = self.load_stacked(t1, swing)?;
         self.factor_stacked(rows, &ends, lambda)?;
+        let mut b_ref = SVector::<f64, RS>::zeros();
+        if let Some(t2) = swing {
+            let n1 = R1 - 3;
+            for r in 0..3 {
+                b_ref[n1 + r] = t2.v_dot_ref[3 + r];
+                b_ref[n1 + 3 + r] = t2.v_dot_ref[r];
+            }
+            b -= b_ref;
+        }
         let (lo, hi) = nonzero_hull(qdd_dh);
         if lo < hi {
             b -= self.stacked.a_mul_sparse(qdd_dh, lo, hi);
         }
-        let (mut q13, mut q2) = (*qdd_dh, SVector::<f64, NV>::zeros());
-        self.stacked
-            .solve_split_add_into(&b, R1 - 3, &mut q13, &mut q2);
-        q13.fixed_rows_mut::<3>(0).copy_from(&v_c);
-        Ok((finite(q13)?, finite(q2)?))
+        let (mut qa, mut qb) = (*qdd_dh, SVector::<f64, NV>::zeros());
+        self.stacked.solve_add_into(&b, &mut qa);
+        qa.fixed_rows_mut::<3>(0).copy_from(&v_c);
+        if swing.is_some() {
+            self.stacked.solve_add_into(&b_ref, &mut qb);
+        }
+        Ok((finite(qa)?, finite(qb)?))
     }
 
     /// Factors the stacked system of `rows` rows; a failing pivot names its task (task 1's rows
@@ -471,22 +483,23 @@ fn finite<const NV: usize>(x: SVector<f64, NV>) -> Result<SVector<f64, NV>, Stag
 /// The IK's output with the joint bounds applied ([`PrioritizedIk::solve_bounded`]).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct BoundedMotion<const NV: usize> {
-    /// `q̈_M^ref = q̈_13 + s q̈_2`.
+    /// `q̈_M^ref = q̈_a + s q̈_b` ([`PrioritizedIk::solve_split`]).
     pub qdd_m: SVector<f64, NV>,
-    /// The swing task's scale `s` (1 without a swing task or when no bound binds).
+    /// The scale `s` of the swing task's reference acceleration (1 without a swing task or when
+    /// no bound binds).
     pub swing_scale: f64,
     /// The joint whose bound set `s < 1`.
     pub scale_joint: Option<usize>,
-    /// Joints whose acceleration is still outside its bound (task 1, or task 3 in its null
-    /// space, needs more): bit j = joint j.
+    /// Joints whose acceleration is still outside its bound (task 1, task 3 or the swing foot
+    /// without acceleration need more): bit j = joint j.
     pub unmet: u64,
 }
 
 impl<const R1: usize, const RS: usize, const NV: usize> PrioritizedIk<R1, RS, NV> {
-    /// The joint bounds in priority order (docs/limits.md), a fixed sequence: `(q̈_13, q̈_2)` of
-    /// [`Self::solve_split`], the swing task's largest scale `s ∈ [0, 1]` with every joint of
-    /// `q̈_13 + s q̈_2` inside `bounds` (or no further outside where `q̈_13` already is:
-    /// [`limits::task_scale`]), and the joints still outside. Task 1 is never scaled.
+    /// The joint bounds in priority order (docs/limits.md), a fixed sequence: `(q̈_a, q̈_b)` of
+    /// [`Self::solve_split`], the largest scale `s ∈ [0, 1]` of the swing task's reference
+    /// acceleration that keeps every joint of `q̈_a + s q̈_b` inside `bounds` that `q̈_a` keeps
+    /// inside ([`limits::task_scale`]), and the joints still outside. Task 1 is never scaled.
     pub fn solve_bounded<const NC: usize, const NJ: usize>(
         &mut self,
         t1: &Task1<'_, NC, NV>,
@@ -496,10 +509,9 @@ impl<const R1: usize, const RS: usize, const NV: usize> PrioritizedIk<R1, RS, NV
         bounds: &limits::AccelBounds<NJ>,
     ) -> Result<BoundedMotion<NV>, StageError> {
         const { assert!(NV == NJ + 6, "NV must be NJ + 6") };
-        let (q13, q2) = self.solve_split(t1, swing, qdd_dh, lambda)?;
-        let (s, scale_joint) =
-            limits::task_scale(&q13.as_slice()[6..], &q2.as_slice()[6..], bounds);
-        let qdd_m = if s < 1.0 { q13 + s * q2 } else { q13 + q2 };
+        let (qa, qb) = self.solve_split(t1, swing, qdd_dh, lambda)?;
+        let (s, scale_joint) = limits::task_scale(&qa.as_slice()[6..], &qb.as_slice()[6..], bounds);
+        let qdd_m = if s < 1.0 { qa + s * qb } else { qa + qb };
         let unmet = limits::accel_outside(&qdd_m.as_slice()[6..], bounds, UNMET_TOL);
         Ok(BoundedMotion {
             qdd_m,
@@ -510,5 +522,5 @@ impl<const R1: usize, const RS: usize, const NV: usize> PrioritizedIk<R1, RS, NV
     }
 }
 
-/// Relative tolerance [-] of [`BoundedMotion::unmet`] (round-off of `q̈_13 + s q̈_2` at a bound).
+/// Relative tolerance [-] of [`BoundedMotion::unmet`] (round-off of `q̈_a + s q̈_b` at a bound).
 const UNMET_TOL: f64 = 1e-9;

@@ -6,19 +6,19 @@
 //! pass over the joints.
 //!
 //! The sequence of one tick (with `control.gains.joint_limits` on):
-//! 1. [`accel_bounds`]: per joint `[a_lo, a_hi]` from `θ`, `θ̇` and the limits: the velocity
-//!    allowed toward a position limit shrinks as `v_max √(d / δ)` (`d` the distance to the limit,
-//!    `δ` the braking distance at full speed), capped at `v_max`; the bound brings `θ̇` to the
-//!    allowed velocity within the horizon `h_v`.
-//! 2. [`avoidance_accel`]: added to task 3's `q̈_DH` within a band of each position limit (the
-//!    lowest priority: it acts only in the null space of balance and swing).
-//! 3. The IK ([`crate::control::ik::PrioritizedIk::solve_limited`]) returns `q̈_13` (task 1 with
-//!    task 3 in its null space) and the swing task's part `q̈_2`; [`task_scale`] gives the
-//!    largest `s ∈ [0, 1]` with `q̈_13 + s q̈_2` inside the bounds (or, for a joint that task 1
-//!    already puts outside, no further outside). Task 1 (balance, contacts) is never scaled.
-//! 4. [`torque_report`] / [`clamp_torques`]: a torque beyond its effort limit (after the load was
-//!    moved between the feet in double support, [`crate::control::distribution`]) is clamped to
-//!    the limit — what the motor does — and reported, never silently.
+//! 1. [`accel_bounds`]: per joint `[a_lo, a_hi]` from `θ`, `θ̇` and the limits: the new speed at
+//!    most the one from which the joint can still stop before a position limit at the braking
+//!    deceleration `a_b = v_max² / 2δ` ([`allowed_speed`], exact in discrete time), and at most
+//!    `v_max`, approached within the horizon `h_v`.
+//! 2. [`avoidance_accel`](joint_avoidance_accel): added to task 3's `q̈_DH` within a band of each
+//!    position limit (the lowest priority: it acts only in the null space of balance and swing).
+//! 3. The IK ([`crate::control::ik::PrioritizedIk::solve_bounded`]) splits its solution along
+//!    the swing task's reference acceleration, `q̈_a + s q̈_b` (`s` scales `V̇_m^ref`), and
+//!    [`task_scale`] takes the largest `s ∈ [0, 1]` that keeps every joint inside its bounds that
+//!    is inside at `s = 0`. Task 1 (balance, contacts) is never scaled; a joint it (or the swing
+//!    foot without acceleration) already puts outside is reported ([`LimitReport::accel_unmet`]).
+//! 4. [`clamp_torques`]: a torque beyond its effort limit is clamped to the limit — what the
+//!    motor does — and reported, never silently.
 use nalgebra::SVector;
 use serde::Deserialize;
 
@@ -163,8 +163,8 @@ pub fn allowed_speed(d: f64, v_max: f64, braking_distance: f64, dt: f64) -> f64 
 
 /// One joint's acceleration bounds `[a_lo, a_hi]`: the tighter of the position bound, the new
 /// speed at most [`allowed_speed`] toward either limit (`(v_allow − θ̇) / Δt`), and the velocity
-/// bound, `(±v_max − θ̇) / h_v`. Always `a_lo ≤ a_hi` for a state inside the limits (`θ̇` within
-/// the allowed speeds), and for one beyond them the bounds still stop the motion further out.
+/// bound, `(±v_max − θ̇) / h_v`; `a_lo ≤ a_hi`. The two meet for a state inside the position limits;
+/// beyond one, where they may not, the position bound wins (the motion further out is stopped).
 #[inline]
 pub fn joint_accel_bounds(
     theta: f64,
@@ -181,14 +181,17 @@ pub fn joint_accel_bounds(
     );
     let v_up = allowed_speed(upper - theta, v_max, delta, dt);
     let v_down = allowed_speed(theta - lower, v_max, delta, dt);
-    let hi = ((v_up - theta_dot) / dt).min((v_max - theta_dot) / h);
-    let lo = ((-v_down - theta_dot) / dt).max((-v_max - theta_dot) / h);
+    let (p_lo, p_hi) = ((-v_down - theta_dot) / dt, (v_up - theta_dot) / dt);
+    let (v_lo, v_hi) = ((-v_max - theta_dot) / h, (v_max - theta_dot) / h);
+    let (lo, hi) = (p_lo.max(v_lo), p_hi.min(v_hi));
     if lo <= hi {
         (lo, hi)
+    } else if p_hi < v_lo {
+        // Beyond the upper limit and moving out: the position bound wins (stop the motion
+        // further out even if the speed must briefly pass its limit to do it).
+        (p_hi, p_hi)
     } else {
-        // Beyond both bounds of one side (a speed above v_max toward a limit): brake.
-        let mid = 0.5 * (lo + hi);
-        (mid, mid)
+        (p_lo, p_lo)
     }
 }
 
@@ -262,32 +265,16 @@ pub fn add_avoidance_accel<const NJ: usize>(
     any
 }
 
-/// The largest `s ∈ [0, 1]` that keeps `x0 + s d` inside `[lo, hi]`, or, when `x0` is already
-/// outside, that takes it no further outside (and not past the other bound).
+/// The largest `s ∈ [0, 1]` that keeps `x0 + s d` inside `[lo, hi]`; 1 when `x0` is already
+/// outside (the higher-priority part alone needs more than the bound: scaling the task cannot
+/// help, that joint is reported instead — e.g. a stance-leg joint at its limit, which the swing
+/// task touches only through the base's reaction). NaN gives 0.
 #[inline]
 pub fn joint_scale(x0: f64, d: f64, lo: f64, hi: f64) -> f64 {
-    let s = if x0 > hi {
-        // Outside above: only a move down is allowed, at most to `lo`.
-        if d >= 0.0 {
-            if d > 0.0 {
-                0.0
-            } else {
-                1.0
-            }
-        } else {
-            (lo - x0) / d
-        }
-    } else if x0 < lo {
-        if d <= 0.0 {
-            if d < 0.0 {
-                0.0
-            } else {
-                1.0
-            }
-        } else {
-            (hi - x0) / d
-        }
-    } else if d > 0.0 {
+    if x0 > hi || x0 < lo {
+        return 1.0;
+    }
+    let s = if d > 0.0 {
         (hi - x0) / d
     } else if d < 0.0 {
         (lo - x0) / d
@@ -468,12 +455,9 @@ mod tests {
         assert_eq!(joint_scale(0.0, 2.0, -1.0, 1.0), 0.5);
         assert_eq!(joint_scale(0.0, -4.0, -1.0, 1.0), 0.25);
         assert_eq!(joint_scale(0.0, 0.5, -1.0, 1.0), 1.0);
-        // Outside above: a move further up is refused, a move down allowed to the other bound.
-        assert_eq!(joint_scale(2.0, 1.0, -1.0, 1.0), 0.0);
-        assert_eq!(joint_scale(2.0, -1.0, -1.0, 1.0), 1.0);
-        assert_eq!(joint_scale(2.0, -6.0, -1.0, 1.0), 0.5);
-        assert_eq!(joint_scale(-2.0, -1.0, -1.0, 1.0), 0.0);
-        assert_eq!(joint_scale(-2.0, 6.0, -1.0, 1.0), 0.5);
+        // Outside already at s = 0: the task's scale cannot help; not limited by this joint.
+        assert_eq!(joint_scale(2.0, 1.0, -1.0, 1.0), 1.0);
+        assert_eq!(joint_scale(-2.0, -6.0, -1.0, 1.0), 1.0);
         assert_eq!(joint_scale(0.0, f64::NAN, -1.0, 1.0), 0.0);
     }
 

@@ -8,11 +8,14 @@
 //! CoP hold) → [`distribution`] (15–16)
 //! → [`ik`] (17–21) → [`torque`] (22). Each stage returns its own output struct. No stage
 //! allocates except the [`DistributionRule::Qp`] comparison rule of [`distribution::distribute`].
+//! [`plan_limits`] is setup code beside them (the joint limits checked along the plan: it reads
+//! the model and the plan).
 pub mod angular;
 pub mod dcm;
 pub mod distribution;
 pub mod ik;
 pub mod limits;
+pub mod plan_limits;
 pub mod torque;
 
 use serde::Deserialize;

@@ -393,68 +393,6 @@ impl<const R: usize, const N: usize> DampedPinv<R, N> {
         }
     }
 
-    /// [`Self::solve_add_into`] of rows stacked by priority, split at row `split`:
-    /// `x_lead += A_lead⁺ b_lead` (the pseudo-inverse of the leading `split` rows alone on their
-    /// right-hand side) and `x_rest += A⁺ b − A_lead⁺ b_lead` (the correction of the remaining
-    /// rows, in the null space of the leading ones); `x_lead + x_rest` gets what
-    /// [`Self::solve_add_into`] adds. Why this holds: the leading `split × split` block of `L`
-    /// is the factor of the leading rows alone and the forward substitution's leading entries
-    /// depend on them only, so `A_lead⁺ b_lead = Aᵀ [L₁₁⁻ᵀ y₁; 0]` (`y = L⁻¹ b`): one more back
-    /// substitution over the leading block. `split ≥` the active rows puts everything in `x_lead`.
-    pub fn solve_split_add_into(
-        &self,
-        b: &SVector<f64, R>,
-        split: usize,
-        x_lead: &mut SVector<f64, N>,
-        x_rest: &mut SVector<f64, N>,
-    ) {
-        let rows = self.rows.min(R);
-        let split = split.min(rows);
-        let mut y = [0.0; R];
-        y.copy_from_slice(b.as_slice());
-        self.forward_solve(&mut y);
-        if self.zt_valid {
-            // Zᵀ's leading columns are A_leadᵀ L₁₁⁻ᵀ: the split is the one of the sum.
-            let (zs, c0) = (self.zt.as_slice(), self.col0);
-            for (j, zj) in zs.chunks_exact(N).take(rows).enumerate() {
-                let hi = self.zend[j];
-                let x = if j < split {
-                    &mut *x_lead
-                } else {
-                    &mut *x_rest
-                };
-                axpy_neg(&mut x.as_mut_slice()[c0..hi], -y[j], &zj[c0..hi]);
-            }
-            return;
-        }
-        let mut u1 = [0.0; R];
-        u1[..split].copy_from_slice(&y[..split]);
-        self.back_solve(&mut u1, split);
-        self.back_solve(&mut y, rows);
-        for j in 0..split {
-            y[j] -= u1[j];
-        }
-        // x −= Aᵀ (−u): the leading rows' part into x_lead, the rest's into x_rest.
-        let (at, c0) = (self.at.as_slice(), self.col0);
-        for (j, aj) in at.chunks_exact(N).take(rows).enumerate() {
-            let hi = self.aend[j];
-            if j < split {
-                axpy_neg(&mut x_lead.as_mut_slice()[c0..hi], -u1[j], &aj[c0..hi]);
-            }
-            axpy_neg(&mut x_rest.as_mut_slice()[c0..hi], -y[j], &aj[c0..hi]);
-        }
-    }
-
-    /// Back substitution `u ← L⁻ᵀ u` on the leading `n` rows (the leading block of `L` is the
-    /// factor of the leading rows).
-    fn back_solve(&self, u: &mut [f64], n: usize) {
-        for i in (0..n).rev() {
-            u[i] *= self.inv_diag[i];
-            let ui = u[i];
-            axpy_neg(&mut u[..i], ui, &self.lt.column(i).as_slice()[..i]);
-        }
-    }
-
     /// `A v` for a `v` known to be zero outside `lo..hi` (rows `≥ rows` and the columns
     /// before `col0` are not read: 0).
     pub fn a_mul_sparse(&self, v: &SVector<f64, N>, lo: usize, hi: usize) -> SVector<f64, R> {
