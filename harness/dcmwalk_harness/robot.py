@@ -1,10 +1,16 @@
 """The robot description (models/<robot>.toml), read in Python: the same file src/robot.rs reads
 (`dcmwalk robot --json` prints Rust's view; harness/tests/test_robot.py checks the two agree).
-Only reading here; the checks of every field are Rust's (src/robot.rs)."""
+Only reading here; the checks of every field are Rust's (src/robot.rs).
+
+The plants take the robot's facts from Rust's resolution of the description (`facts`: joint
+order, feet order, gravity, crouch postures, base height), read in that one function."""
+import json
 import math
 import os
 import pathlib
+import subprocess
 import tomllib
+from dataclasses import dataclass
 
 ROOT = os.path.normpath(os.path.join(os.path.dirname(__file__), "..", ".."))
 DEFAULT = os.path.join(ROOT, "models", "hoap2.toml")
@@ -104,3 +110,63 @@ def friction_mu(frame="r_sole", path=DEFAULT):
         if c["frame"] == frame:
             return c["friction_mu"]
     raise KeyError(f"no contact frame {frame!r} in {path}")
+
+
+class DescriptionError(ValueError):
+    """`dcmwalk robot --json` refused the description (the message is its reason)."""
+
+
+@dataclass(frozen=True)
+class RobotFacts:
+    """A description as Rust resolves it (`dcmwalk robot --json`, src/robot.rs): what the plants
+    need of the robot. Joint vectors in `joint_order` (the model's: the URDF's revolute joints
+    in file order); feet (sole frames) in the controller's order, right then left."""
+
+    path: str  # the description file
+    name: str
+    joint_order: tuple
+    feet: tuple
+    gravity_m_s2: float
+    base_height_flat_m: float
+    total_mass_kg: float
+    crouch_rad: dict  # posture -> joint angles (rad), joint_order
+    raw: dict  # the whole JSON
+
+    def crouch(self, posture):
+        """Joint angles (rad, joint_order) of a crouch posture."""
+        if posture not in self.crouch_rad:
+            raise KeyError(f"no crouch posture {posture!r} in {self.path} (have: {', '.join(sorted(self.crouch_rad))})")
+        return list(self.crouch_rad[posture])
+
+    def gravity_w(self):
+        """Gravity in world coordinates (z up), m/s^2."""
+        return [0.0, 0.0, -self.gravity_m_s2]
+
+
+_FACTS = {}
+
+
+def facts(path=DEFAULT):
+    """The description's RobotFacts, from `dcmwalk robot --robot PATH --json` (once per path and
+    process; the binary: binaries.tool()). Raises DescriptionError with Rust's reason."""
+    from . import binaries
+
+    path = os.path.abspath(path)
+    if path not in _FACTS:
+        env = dict(os.environ, DCMWALK_PACKAGE_PATH=os.pathsep.join(package_dirs()))
+        r = subprocess.run([binaries.tool(), "robot", "--robot", path, "--json"], cwd=ROOT, capture_output=True,
+                           text=True, timeout=120, env=env)
+        if r.returncode != 0:
+            raise DescriptionError(f"dcmwalk robot {path}: {r.stderr.strip()}")
+        _FACTS[path] = _facts_of(path, json.loads(r.stdout))
+    return _FACTS[path]
+
+
+def _facts_of(path, j):
+    d, desc = j["derived"], j["robot"]
+    return RobotFacts(
+        path=path, name=desc["name"], joint_order=tuple(d["joint_order"]),
+        feet=tuple(d.get("feet", desc["end_effectors"]["feet"])),
+        gravity_m_s2=float(d["gravity_m_s2"]), base_height_flat_m=float(desc["crouch"]["base_height_flat_m"]),
+        total_mass_kg=float(d["total_mass_kg"]),
+        crouch_rad={k: tuple(v["theta_rad"]) for k, v in d["crouch"].items()}, raw=j)
