@@ -45,22 +45,25 @@ FAULTS = {
 
 
 def standing_state():
-    """SensorBlock (seq 0, HELLO) of the real plant's direct hand-over, plus the joint limits."""
+    """SensorBlock (seq 0, HELLO) of the real plant's direct hand-over (the pybullet engine placed
+    in the crouch, not stepped; ideal sensors), plus the joint limits."""
     import numpy as np
-    import pybullet as p
 
-    from .plant import Hoap2, Sensing, crouch_posture, ideal_sensor_model
+    from . import robot
+    from .engine import EngineSetup, make_engine
+    from .plant import crouch_posture
+    from .sensing import Sensing, ideal_sensor_model
 
-    cid = p.connect(p.DIRECT)
+    facts = robot.facts()
+    e = make_engine("pybullet", EngineSetup(robot=robot.DEFAULT, facts=facts))
     try:
-        robot = Hoap2(p, cid)
-        robot.stand_on_ground(crouch_posture(robot.names, "flat"))
+        e.settle(crouch_posture(e.names, "flat"), 0.0, "stand")
         s = T.SensorBlock()
-        Sensing(robot, ideal_sensor_model()).fill(
-            s, 0, 0.0, T.SENSOR_FLAG_HELLO, np.zeros(T.NJ), 0, 0)
-        return s, list(robot.lower), list(robot.upper)
+        Sensing(ideal_sensor_model(e.nj), e.vel_limit, facts.gravity_w()).fill(
+            s, e.truth(), 0, 0.0, T.SENSOR_FLAG_HELLO, np.zeros(e.nj), 0, 0)
+        return s, list(e.lower), list(e.upper)
     finally:
-        p.disconnect(cid)
+        e.close()
 
 
 def inject(s, fault, upper):
@@ -137,6 +140,98 @@ class Script:
         return True
 
 
+def _run_until_shutdown(sc, link, args, result, seq):
+    """`run`: good samples until the daemon's shutdown flag (or max_ticks); then the answers'
+    modes are checked."""
+    torque = T.MODE_TORQUE
+    while sc.error is None and seq < args.max_ticks:
+        seq += 1
+        c = sc.exchange(sc.sample(seq))
+        if c is None:
+            sc.fail(f"no answer to seq {seq}")
+        elif c.flags & T.CMD_FLAG_SHUTDOWN:
+            result["shutdown_seq"] = seq
+            break
+    result["ticks"] = seq
+    modes = [a[2] for a in sc.answers]
+    by_daemon = "shutdown_seq" in result  # else: max_ticks reached, we shut down
+    if not by_daemon:
+        modes = modes + [T.MODE_DAMPING]
+    if sc.error is None and (not modes or modes[-1] != T.MODE_DAMPING):
+        sc.fail(f"last answer mode {modes[-1] if modes else None}, expected the safe damping command")
+    elif sc.error is None and any(m != torque for m in modes[:-1]):
+        sc.fail("a nominal tick was not answered with MODE_TORQUE")
+    elif sc.error is None:
+        seqs = [a[0] for a in sc.answers]
+        if seqs != list(range(1, len(seqs) + 1)):
+            sc.fail("answers are not one per seq in order")
+    result["final_kd"] = sc.answers[-1][4] if sc.answers else None
+    return seq
+
+
+def _go_silent(sc, link, args, result, seq, code):
+    """`plant_missing`: silent; the daemon must notice within its sample timeout and send a safe
+    command with the fault's status, then its shutdown flag."""
+    t0 = time.perf_counter()
+    got_safe = shut = False
+    c = sc.cmd
+    while time.perf_counter() - t0 < args.answer_timeout and not shut:
+        if not link.wait_one(c, 0.1):
+            continue
+        if c.flags & T.CMD_FLAG_SHUTDOWN:
+            shut = True
+        elif c.mode == T.MODE_DAMPING and c.status == code and c.seq == seq + 1:
+            got_safe = True
+            result["missing_after_s"] = time.perf_counter() - t0
+    if not got_safe:
+        sc.fail("no damping command with status 10 after the plant went silent")
+    elif not shut:
+        sc.fail("no shutdown flag after the plant went silent")
+    return seq
+
+
+def _inject_fault(sc, args, result, seq, code):
+    """A value or seq fault at the next tick, then the damping answers it must get."""
+    if args.fault == "stale_seq":
+        fault_seq, s = seq, sc.sample(seq)
+    elif args.fault == "seq_gap":
+        seq += 3
+        fault_seq, s = seq, sc.sample(seq)
+    else:
+        seq += 1
+        fault_seq, s = seq, sc.sample(seq, args.fault)
+    result["fault_seq"] = fault_seq
+    sc.expect(sc.exchange(s), fault_seq, T.MODE_DAMPING, code, args.safe_damping)
+    persist = args.persist and args.fault not in ("stale_seq", "seq_gap")
+    for k in range(2, args.after_ticks + 2):
+        if sc.error:
+            break
+        seq += 1
+        kd = args.safe_damping if k <= args.safe_damping_ms else 0.0
+        s = sc.sample(seq, args.fault if persist else None)
+        sc.expect(sc.exchange(s), seq, T.MODE_DAMPING, code, kd)
+    return seq
+
+
+def _script(sc, link, args, result):
+    """The good ticks, then the fault's script; returns the last seq sent."""
+    seq = 0
+    for _ in range(args.good_ticks):
+        seq += 1
+        sc.expect(sc.exchange(sc.sample(seq)), seq, T.MODE_TORQUE, 0)
+    if args.fault == "run":
+        return _run_until_shutdown(sc, link, args, result, seq)
+    if args.fault not in FAULTS:
+        sc.fail(f"unknown fault {args.fault!r}")
+        return seq
+    if sc.error is not None:
+        return seq
+    code = FAULTS[args.fault][0]
+    if args.fault == "plant_missing":
+        return _go_silent(sc, link, args, result, seq, code)
+    return _inject_fault(sc, args, result, seq, code)
+
+
 def run(args):
     from .lockstep import PlantLink
 
@@ -151,75 +246,7 @@ def run(args):
         print("fake_plant: handshake done", file=sys.stderr, flush=True)
         sc = Script(link, good, args)
         sc.upper = upper
-        torque = T.MODE_TORQUE
-        seq = 0
-        for _ in range(args.good_ticks):
-            seq += 1
-            sc.expect(sc.exchange(sc.sample(seq)), seq, torque, 0)
-        if args.fault == "run":
-            while sc.error is None and seq < args.max_ticks:
-                seq += 1
-                c = sc.exchange(sc.sample(seq))
-                if c is None:
-                    sc.fail(f"no answer to seq {seq}")
-                elif c.flags & T.CMD_FLAG_SHUTDOWN:
-                    result["shutdown_seq"] = seq
-                    break
-            result["ticks"] = seq
-            modes = [a[2] for a in sc.answers]
-            by_daemon = "shutdown_seq" in result  # else: max_ticks reached, we shut down
-            if not by_daemon:
-                modes = modes + [T.MODE_DAMPING]
-            if sc.error is None and (not modes or modes[-1] != T.MODE_DAMPING):
-                sc.fail(f"last answer mode {modes[-1] if modes else None}, expected the safe damping command")
-            elif sc.error is None and any(m != torque for m in modes[:-1]):
-                sc.fail("a nominal tick was not answered with MODE_TORQUE")
-            elif sc.error is None:
-                seqs = [a[0] for a in sc.answers]
-                if seqs != list(range(1, len(seqs) + 1)):
-                    sc.fail("answers are not one per seq in order")
-            result["final_kd"] = sc.answers[-1][4] if sc.answers else None
-        elif args.fault not in FAULTS:
-            sc.fail(f"unknown fault {args.fault!r}")
-        elif sc.error is None:
-            code = FAULTS[args.fault][0]
-            if args.fault == "plant_missing":
-                # Go silent: the daemon must notice within its sample timeout and send a safe
-                # command with the fault's status, then its shutdown flag.
-                t0 = time.perf_counter()
-                got_safe = shut = False
-                c = sc.cmd
-                while time.perf_counter() - t0 < args.answer_timeout and not shut:
-                    if not link.wait_one(c, 0.1):
-                        continue
-                    if c.flags & T.CMD_FLAG_SHUTDOWN:
-                        shut = True
-                    elif c.mode == T.MODE_DAMPING and c.status == code and c.seq == seq + 1:
-                        got_safe = True
-                        result["missing_after_s"] = time.perf_counter() - t0
-                if not got_safe:
-                    sc.fail("no damping command with status 10 after the plant went silent")
-                elif not shut:
-                    sc.fail("no shutdown flag after the plant went silent")
-            else:
-                if args.fault == "stale_seq":
-                    fault_seq, s = seq, sc.sample(seq)
-                elif args.fault == "seq_gap":
-                    seq += 3
-                    fault_seq, s = seq, sc.sample(seq)
-                else:
-                    seq += 1
-                    fault_seq, s = seq, sc.sample(seq, args.fault)
-                result["fault_seq"] = fault_seq
-                sc.expect(sc.exchange(s), fault_seq, T.MODE_DAMPING, code, args.safe_damping)
-                persist = args.persist and args.fault not in ("stale_seq", "seq_gap")
-                for k in range(2, args.after_ticks + 2):
-                    if sc.error:
-                        break
-                    seq += 1
-                    kd = args.safe_damping if k <= args.safe_damping_ms else 0.0
-                    s = sc.sample(seq, args.fault if persist else None)
-                    sc.expect(sc.exchange(s), seq, T.MODE_DAMPING, code, kd)
+        seq = _script(sc, link, args, result)
         result["answers"] = len(sc.answers)
         result["interrupts"] = link.interrupts
         result["error"] = sc.error
@@ -270,21 +297,12 @@ if __name__ == "__main__":
 # --- test support: the daemon binary and a child-process wrapper (used by harness/tests) ---------
 
 ROOT = os.path.normpath(os.path.join(os.path.dirname(__file__), "..", ".."))
-_BUILT = {}
-
-
 def daemon_binary():
-    """Path of dcmwalkd: `$DCMWALK_DAEMON` when set, else target/debug/dcmwalkd after
-    `cargo build --profile test --bin dcmwalkd` (once per process): the binary `cargo test`
-    builds for the Rust tests (opt-level 2), so after `cargo test` this is a no-op, and the
-    two never rebuild each other's binary as a dev build would."""
-    env = os.environ.get("DCMWALK_DAEMON")
-    if env:
-        return env
-    if "path" not in _BUILT:
-        subprocess.run(["cargo", "build", "--quiet", "--profile", "test", "--bin", "dcmwalkd"], cwd=ROOT, check=True, timeout=900)
-        _BUILT["path"] = os.path.join(ROOT, "target", "debug", "dcmwalkd")
-    return _BUILT["path"]
+    """Path of dcmwalkd for the tests (binaries.test_daemon: `$DCMWALK_DAEMON`, else the `test`
+    profile's target/debug/dcmwalkd, built once per process)."""
+    from . import binaries
+
+    return binaries.test_daemon()
 
 
 class Child:

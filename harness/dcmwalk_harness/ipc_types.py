@@ -28,6 +28,9 @@ SUPPORT_RIGHT = 2
 SUBSCRIBER_BUFFER = 4
 MAX_PORTS = 2
 DEFAULT_INSTANCE = "default"
+# CommandBlock.status: 0 nominal, else the daemon's fault code (docs/daemon.md "Faults"); the
+# one the harness branches on: no sensor sample within the sample timeout (plant missing).
+STATUS_PLANT_MISSING = 10
 # TelemetryBlock.stabilizer bits (v4): CoP hold active, DCM-integral bound hit, early touch-down.
 STAB_VRP_HELD = 1
 STAB_DCM_INTEGRAL_SATURATED = 1 << 1

@@ -18,7 +18,10 @@ import traceback
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import asdict, dataclass, field
 
+from . import ipc_types as T
+from . import outcome as O
 from . import walk as W
+from .engine import DEFAULT_ENGINE, ENGINES
 from .scenarios import load_plan
 
 # The paper presets the matrix runs (plans from `dcmwalk plan --json`, the one source).
@@ -40,7 +43,6 @@ PLANT_PEER_TIMEOUT_S = 20.0
 # The plant never holds on its own (its restart hold, --hold-after, fires after 0.2 s without an
 # answer: a loaded machine is not a dead controller in a lockstep matrix).
 PLANT_WAIT_ARGS = ["--peer-timeout", f"{PLANT_PEER_TIMEOUT_S:g}", "--hold-after", "0"]
-STALL_FAULTS = ("plant missing",)
 # Pass: walked every planned step, no fall, no supervisor fault, final DCM error below this.
 FINAL_DCM_ERROR_MAX_M = 0.02
 
@@ -112,6 +114,7 @@ class Case:
     timeout_s: float = 300.0
     plant_args: list = field(default_factory=list)
     push: list = field(default_factory=list)
+    engine: str = DEFAULT_ENGINE
 
     @property
     def perturbation(self):
@@ -119,11 +122,13 @@ class Case:
 
     @property
     def config(self):
-        return f"{self.preset}/{self.estimator}/{self.sensors}"
+        base = f"{self.preset}/{self.estimator}/{self.sensors}"
+        return base if self.engine == DEFAULT_ENGINE else f"{self.engine}/{base}"
 
     @property
     def case_id(self):
-        return f"{self.scenario}-{self.perturbation}-{self.preset}-{self.estimator}-{self.sensors}".replace("=", "_")
+        base = f"{self.scenario}-{self.perturbation}-{self.preset}-{self.estimator}-{self.sensors}".replace("=", "_")
+        return base if self.engine == DEFAULT_ENGINE else f"{self.engine}-{base}"
 
     @property
     def nominal_range(self):
@@ -167,9 +172,10 @@ def estimator_config(mode, preset=None):
     return cfg
 
 
-def make_cases(scenario, grid, presets, estimators, seed=0, timeout_s=300.0, nominal=True, sensors=("realistic",)):
-    """Every (perturbation value, preset, estimator, sensor mode) of `grid` ({axis: values}),
-    plus the nominal plant first. `presets`: [(label, gains)]."""
+def make_cases(scenario, grid, presets, estimators, seed=0, timeout_s=300.0, nominal=True, sensors=("realistic",),
+               engines=(DEFAULT_ENGINE,)):
+    """Every (perturbation value, preset, estimator, sensor mode, engine) of `grid` ({axis:
+    values}), plus the nominal plant first. `presets`: [(label, gains)]."""
     pert = [("nominal", 0.0)] if nominal else []
     for name, values in grid.items():
         if name not in AXES:
@@ -185,8 +191,8 @@ def make_cases(scenario, grid, presets, estimators, seed=0, timeout_s=300.0, nom
                         raise ValueError(f"sensor mode {sm!r}: expected realistic or ideal")
                     if not applies(axis, sm):
                         continue
-                    cases.append(Case(scenario, axis, v, label, gains, est, sm, seed, timeout_s,
-                                      ["--seed", str(seed)] + flags, pushes))
+                    cases += [Case(scenario, axis, v, label, gains, est, sm, seed, timeout_s,
+                                   ["--seed", str(seed)] + flags, pushes, eng) for eng in engines]
     return cases
 
 
@@ -200,28 +206,34 @@ def passed(s):
             and s.get("first_fault") is None and s["final_dcm_error_m"] < FINAL_DCM_ERROR_MAX_M)
 
 
+def stalled(s):
+    """A walk ended by the harness, not the controller: the plant lost the controller, or the
+    daemon's first fault was a missing plant (a stalled plant process)."""
+    return s.get("plant_end") == O.END_PEER_LOST or s.get("first_fault_code") == T.STATUS_PLANT_MISSING
+
+
 def run_case(case, out_root):
     """One case -> result dict (status "pass" / "fail" / "crash" / "timeout", margins). Never raises."""
     d = Case(**case) if isinstance(case, dict) else case
     out = os.path.join(out_root, "cases", d.case_id)
     res = {"case_id": d.case_id, "perturbation": d.perturbation, "axis": d.axis, "value": d.value,
            "config": d.config, "preset": d.preset, "gains": d.gains, "estimator": d.estimator,
-           "sensors": d.sensors,
+           "sensors": d.sensors, "engine": d.engine,
            "nominal_range": d.nominal_range, "plant_args": d.plant_args, "push": d.push}
     t0 = time.monotonic()
     gains = {k: v for k, v in d.gains.items() if k != "preset"}
     try:
         s = W.walk(d.scenario, out, push=d.push, gains=gains or None, plots=False, progress=False,
                    build=False, plant_args=PLANT_WAIT_ARGS + list(d.plant_args),
-                   timeout_s=d.timeout_s,
+                   timeout_s=d.timeout_s, engine=d.engine,
                    extra_config=estimator_config(d.estimator, d.gains.get("preset")), sensors=d.sensors)
         res.update(status="pass" if passed(s) else "fail", fell=s["fell"], fell_at_s=s["fell_at_s"],
                    steps=f"{s['steps_completed']}/{s['steps_planned']}", first_fault=s.get("first_fault"),
                    min_cop_margin_m=s["min_cop_margin_m"], max_tilt_deg=s["max_base_tilt_deg"],
                    final_dcm_error_m=s["final_dcm_error_m"], max_dcm_error_m=s["max_dcm_tracking_error_m"])
-        ff = s.get("first_fault") or ""
-        if s["plant_exit"] == 3 or any(k in ff for k in STALL_FAULTS):
-            res.update(status="crash", error=f"harness stall (plant exit {s['plant_exit']}): {ff}")
+        if stalled(s):
+            res.update(status="crash", error=f"harness stall (plant end {s.get('plant_end')}, plant exit "
+                                             f"{s['plant_exit']}): {s.get('first_fault') or ''}")
         tel = os.path.join(out, "telemetry.csv")
         if os.path.exists(tel):
             os.remove(tel)  # large; the figures are in summary.json
@@ -442,6 +454,8 @@ def build_parser():
                     help="AXIS=v1,v2, 'moderate' (default), 'moderate-nominal', 'moderate-extreme' or 'full'; repeatable. Axes: " + ", ".join(AXES))
     ap.add_argument("--no-nominal", action="store_true", help="leave out the unperturbed case")
     ap.add_argument("--seed", type=int, default=0, help="plant seed (sensor noise, CoM-offset directions)")
+    ap.add_argument("--engine", action="append", default=[], choices=sorted(ENGINES),
+                    help=f"the plant's physics engine; repeatable: the cases on each (default {DEFAULT_ENGINE})")
     ap.add_argument("--jobs", type=int, help="parallel cases (default: the number of cores)")
     ap.add_argument("--ray", metavar="ADDRESS", help="run the cases as Ray tasks: a cluster address, 'auto', or 'local' (a one-node Ray started here)")
     ap.add_argument("--timeout", type=float, default=300.0, help="wall seconds per case before it is a timeout")
@@ -481,9 +495,10 @@ def main(argv=None):
         print(f"harness/robustness: {e}", file=sys.stderr)
         return 2
     if not a.no_build:
-        W.build_daemon(quiet=True)
+        W.build_binaries(quiet=True)
     cases = make_cases(a.scenario, grid, presets, a.estimator or list(ESTIMATORS), a.seed, a.timeout,
-                       nominal=not a.no_nominal, sensors=a.sensors or ["realistic"])
+                       nominal=not a.no_nominal, sensors=a.sensors or ["realistic"],
+                       engines=a.engine or [DEFAULT_ENGINE])
     t0 = time.monotonic()
     try:
         results = run_cases(cases, a.out, a.jobs, a.ray)
@@ -492,6 +507,7 @@ def main(argv=None):
         return 2
     meta = {"scenario": a.scenario, "date": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()),
             "commit": _commit(), "grid": grid, "presets": dict(presets), "seed": a.seed,
+            "engines": a.engine or [DEFAULT_ENGINE],
             "wall_s": time.monotonic() - t0, "pass_rule": f"no fall, every planned step, no supervisor fault, "
                                                           f"final DCM error < {FINAL_DCM_ERROR_MAX_M * 1e3:g} mm"}
     write_outputs(results, a.out, meta)

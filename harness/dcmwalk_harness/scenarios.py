@@ -15,22 +15,24 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from . import binaries
+
 ROOT = os.path.normpath(os.path.join(os.path.dirname(__file__), "..", ".."))
 PRESETS = {"flat": "flat", "stairs": "stairs", "stand": "stand"}
-_BUILT = {}
+
+
+class PlanError(ValueError):
+    """`dcmwalk plan` refused the walk (`reason`: its message; `exit_code`: its exit code)."""
+
+    def __init__(self, walk, reason, exit_code):
+        super().__init__(f"dcmwalk plan {walk}: {reason}")
+        self.walk, self.reason, self.exit_code = walk, reason, exit_code
 
 
 def plan_binary():
-    """target/debug/dcmwalk, built once per process with the test profile (as the daemon in
-    fake_plant.daemon_binary); `$DCMWALK_TOOL` when set."""
-    env = os.environ.get("DCMWALK_TOOL")
-    if env:
-        return env
-    if "path" not in _BUILT:
-        subprocess.run(["cargo", "build", "--quiet", "--profile", "test", "--bin", "dcmwalk"], cwd=ROOT,
-                       check=True, timeout=900)
-        _BUILT["path"] = os.path.join(ROOT, "target", "debug", "dcmwalk")
-    return _BUILT["path"]
+    """The `dcmwalk` binary (binaries.tool: the release one after the main job's build, else
+    `$DCMWALK_TOOL` or the `test` profile's, built once per process)."""
+    return binaries.tool()
 
 
 @dataclass(frozen=True)
@@ -170,6 +172,6 @@ def load_plan(walk, urdf=None, robot=None):
             env = dict(os.environ, DCMWALK_PACKAGE_PATH=os.pathsep.join(robot_description.package_dirs()))
         r = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, timeout=120, env=env)
         if r.returncode != 0:
-            raise ValueError(f"dcmwalk plan {walk}: {r.stderr.strip()}")
+            raise PlanError(walk, r.stderr.strip(), r.returncode)
         _CACHE[key] = WalkPlan.from_json(walk, json.loads(r.stdout))
     return _CACHE[key]

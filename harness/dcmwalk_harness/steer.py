@@ -5,6 +5,10 @@
     harness/steer --instance X stop
     harness/steer --instance X velocity 0.05 0 0.1      # v_x [m/s], v_y [m/s], yaw rate [rad/s]
     harness/steer --instance X status
+    harness/steer --instance X run [--engine pybullet] [--walk stand] [--duration 60]
+
+`run` starts a daemon and a plant on instance X (the release binaries, built first; the plant
+at real-time pace, `--engine` its physics) and waits for them: steer it from another shell.
 
 A footstep is `side,x,y,z,yaw_deg` in world coordinates (the sole frame; `dcmwalk plan --json`
 prints the planned ones). Each command publishes one `StepCommandBlock` on
@@ -15,10 +19,12 @@ clock in ns (strictly increasing across invocations, as the daemon requires).
 import argparse
 import ctypes
 import math
+import os
 import sys
 import time
 
 from . import ipc_types as T
+from .engine import DEFAULT_ENGINE, ENGINES
 from .lockstep import _block_service, _iox
 
 MODES = {"append": T.STEP_MODE_APPEND, "override": T.STEP_MODE_OVERRIDE, "stop": T.STEP_MODE_STOP,
@@ -120,7 +126,30 @@ def parse_step(text):
     return {"side": w[0], "x": x, "y": y, "z": z, "yaw": math.radians(yaw)}
 
 
-def main(argv=None):
+def run_walk(a):
+    """`run`: the daemon and the real-time plant on `a.instance` until the walk's duration;
+    exit 0 when both ended cleanly, 1 otherwise, 2 when the walk was refused."""
+    from . import walk as W
+    from .scenarios import PlanError, load_plan
+
+    W.build_binaries(quiet=True)
+    try:
+        plan = load_plan(a.walk)
+    except (PlanError, FileNotFoundError) as e:
+        print(f"harness/steer: {e}", file=sys.stderr)
+        return 2
+    out = a.out or os.path.join(W.ROOT, "out", f"steer-{a.instance}")
+    os.makedirs(out, exist_ok=True)
+    print(f"steer: {a.walk} on instance {a.instance!r} ({a.engine}), {a.duration:g} s; telemetry in {out}",
+          file=sys.stderr, flush=True)
+    pe, ps, de, ds, _ = W.run_processes(a.walk, out, duration=a.duration, instance=a.instance, progress=False,
+                                        plant_args=["--realtime", "--sensors", a.sensors], plan=plan,
+                                        engine=a.engine, timeout_s=60.0 + 2.0 * a.duration)
+    print(f"plant: exit {pe}, end {(ps or {}).get('end')}; daemon: exit {de}, {(ds or {}).get('exit')}")
+    return 0 if pe == 0 and de == 0 else 1
+
+
+def build_parser():
     ap = argparse.ArgumentParser(prog="harness/steer", description=__doc__.split("\n")[0])
     ap.add_argument("--instance", default=T.DEFAULT_INSTANCE)
     ap.add_argument("--timeout", type=float, default=10.0, help="wait for the outcome this long [s]")
@@ -137,7 +166,19 @@ def main(argv=None):
     v.add_argument("v_y", type=float)
     v.add_argument("yaw_rate", type=float)
     sp.add_parser("status")
-    a = ap.parse_args(argv)
+    r = sp.add_parser("run", help="start a daemon and a real-time plant on --instance")
+    r.add_argument("--engine", choices=sorted(ENGINES), default=DEFAULT_ENGINE, help="the plant's physics engine")
+    r.add_argument("--walk", default="stand", help="preset (stand, flat, stairs) or a [walk] TOML file")
+    r.add_argument("--duration", type=float, default=60.0, help="simulated (= wall) seconds")
+    r.add_argument("--sensors", choices=("realistic", "ideal"), default="realistic")
+    r.add_argument("--out", help="telemetry folder (default out/steer-INSTANCE)")
+    return ap
+
+
+def main(argv=None):
+    a = build_parser().parse_args(argv)
+    if a.cmd == "run":
+        return run_walk(a)
     st = Steer(a.instance)
     if a.cmd == "status":
         b = st.wait(lambda b: True, a.timeout)

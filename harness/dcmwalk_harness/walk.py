@@ -16,23 +16,40 @@ import json
 import os
 import subprocess
 import sys
+import threading
 import time
 import tomllib
 import uuid
-import xml.etree.ElementTree as ET
 
 import numpy as np
 
-from .scenarios import load_plan
+from . import binaries
+from . import outcome as O
+from . import urdf as U
+from .angles import angle_between, quat_angle, up_in_base
+from .engine import DEFAULT_ENGINE, ENGINES
+from .scenarios import PlanError, load_plan
 from .telemetry import dcm_error_m, dcm_error_vertical_m
 
 ROOT = os.path.normpath(os.path.join(os.path.dirname(__file__), "..", ".."))
-DAEMON = os.path.join(ROOT, "target", "release", "dcmwalkd")
+DAEMON = binaries.DAEMON
 URDF = os.path.join(ROOT, "models", "hoap2.urdf")
 DT = 1e-3
 # Wrenches below this normal force leave the CoP undefined (ill-conditioned): not counted.
 FN_MIN_N = 1.0
-EXIT_FELL = 5
+# harness/walk's exit codes: the walk passed; it fell or did not finish its plan; the input was
+# refused (a walk `dcmwalk plan` refuses, a bad config or robot, a plant setup error); the harness
+# failed (no telemetry, a timeout).
+EXIT_WALKED, EXIT_FAILED, EXIT_REFUSED, EXIT_HARNESS = 0, 1, 2, 3
+
+
+class WalkError(RuntimeError):
+    """A walk that could not run: the input refused (`exit_code` EXIT_REFUSED) or the harness
+    failed (EXIT_HARNESS). The message is one line naming the cause."""
+
+    def __init__(self, msg, exit_code=EXIT_HARNESS):
+        super().__init__(msg)
+        self.exit_code = exit_code
 # The main walk is what a user runs: the plant's realistic sensors (harness/plant.toml) and the
 # daemon's defaults (the `robust` gain preset, the kinematic-inertial estimator). `--sensors ideal`
 # with `control.preset = "paper"` and `estimator = "ground_truth"` reproduces the paper.
@@ -40,23 +57,23 @@ SENSORS_DEFAULT = "realistic"
 
 
 def build_daemon(quiet=False):
-    """`cargo build --release --bin dcmwalkd` (a no-op when up to date)."""
+    """`cargo build --release --bin dcmwalkd` (a no-op when up to date): the tests' release
+    daemon (their `dcmwalk` is the test profile's, which `cargo test` builds)."""
     out = subprocess.DEVNULL if quiet else None
     subprocess.run(["cargo", "build", "--release", "--bin", "dcmwalkd"], cwd=ROOT, check=True,
                    stdout=out, stderr=out)
     return DAEMON
 
 
+def build_binaries(quiet=False):
+    """The main job's build: dcmwalkd and dcmwalk in release, one cargo call; `dcmwalk plan` and
+    `dcmwalk robot` run that release binary from then on (binaries.build_release)."""
+    return binaries.build_release(quiet)
+
+
 def urdf_limits(path=URDF):
     """(names, effort N·m, velocity rad/s) of the revolute joints, URDF order (the model's)."""
-    names, eff, vel = [], [], []
-    for j in ET.parse(path).getroot().iter("joint"):
-        if j.get("type") in ("revolute", "continuous"):
-            lim = j.find("limit")
-            names.append(j.get("name"))
-            eff.append(float(lim.get("effort")))
-            vel.append(float(lim.get("velocity")))
-    return names, np.array(eff), np.array(vel)
+    return U.joint_limits(path)
 
 
 def _toml_value(v):
@@ -195,17 +212,8 @@ def crouch_posture_name(legs_deg, description=None):
     raise ValueError(f"plan crouch {legs_deg} deg is no posture of the robot description")
 
 
-def run_processes(scenario, out_dir, push=(), config_path=None, duration=None, instance=None,
-                  progress=True, timeout_s=None, plant_args=(), plan=None, telemetry_format="mcap",
-                  robot=None):
-    """Starts the plant and the daemon, follows the telemetry, waits for both. `scenario`: a
-    preset name, a walk file, or the daemon config itself (when it holds the walk). `plant_args`:
-    more plant flags (e.g. ["--mass-scale", "1.1"]). `robot`: a robot description (default
-    HOAP-2's; the daemon config must name the same, `write_config(robot=...)`). Returns (plant
-    exit, plant summary, daemon exit, daemon summary, paths)."""
-    sc = plan or load_plan(scenario)
-    duration = sc.duration + 1.0 if duration is None else duration
-    instance = instance or f"walk-{os.getpid()}-{uuid.uuid4().hex[:8]}"
+def _run_paths(out_dir, telemetry_format):
+    """The files of a run in `out_dir` (the old ones removed)."""
     paths = {k: os.path.join(out_dir, v) for k, v in (
         ("telemetry", TELEMETRY_FILE[telemetry_format]), ("plant_log", "plant_log.npz"),
         ("plant_summary", "plant_summary.json"), ("plant_err", "plant.log"), ("daemon_err", "dcmwalkd.log"),
@@ -213,71 +221,77 @@ def run_processes(scenario, out_dir, push=(), config_path=None, duration=None, i
     for p in paths.values():
         if os.path.exists(p):
             os.remove(p)
-    env = dict(os.environ)
+    return paths
+
+
+def _child_env(robot):
+    """The children's environment: the harness on PYTHONPATH, this process's `dcmwalk`
+    ($DCMWALK_TOOL), and for a `package://` robot the package path the daemon searches."""
+    env = binaries.child_env()
     env["PYTHONPATH"] = os.path.join(ROOT, "harness") + (os.pathsep + env["PYTHONPATH"] if env.get("PYTHONPATH") else "")
     if robot is not None:
         # `package://` URDFs: the daemon searches $DCMWALK_PACKAGE_PATH (docs/robots.md).
         from . import robot as robot_description
 
         env["DCMWALK_PACKAGE_PATH"] = os.pathsep.join(robot_description.package_dirs())
-    with open(paths["plan"], "w") as f:
-        json.dump(sc.raw, f)
+    return env
+
+
+def _plant_cmd(sc, paths, duration, instance, push, plant_args, robot, engine):
     # The plant's initial crouch is the one the walk was planned for (plan JSON "crouch_legs_deg").
     crouch = crouch_posture_name(sc.raw.get("crouch_legs_deg"), robot)
-    plant_cmd = [sys.executable, "-m", "dcmwalk_harness.plant", "--scenario", crouch, "--plan", paths["plan"],
-                 "--duration", f"{duration}", "--instance", instance, "--summary", paths["plant_summary"],
-                 "--log", paths["plant_log"]]
+    cmd = [sys.executable, "-m", "dcmwalk_harness.plant", "--engine", engine, "--scenario", crouch,
+           "--plan", paths["plan"], "--duration", f"{duration}", "--instance", instance,
+           "--summary", paths["plant_summary"], "--log", paths["plant_log"]]
     if robot is not None:
-        plant_cmd += ["--robot", robot]
+        cmd += ["--robot", robot]
     for p in push:
-        plant_cmd += ["--push", p]
-    plant_cmd += [str(a) for a in plant_args]
-    daemon_cmd = [DAEMON, "--instance", instance, "--telemetry", paths["telemetry"],
-                  "--telemetry-format", telemetry_format, "--no-rt"]
+        cmd += ["--push", p]
+    return cmd + [str(a) for a in plant_args]
+
+
+def _daemon_cmd(scenario, paths, instance, config_path, telemetry_format):
+    cmd = [DAEMON, "--instance", instance, "--telemetry", paths["telemetry"],
+           "--telemetry-format", telemetry_format, "--no-rt"]
     if config_path:
-        daemon_cmd += ["--config", config_path]
+        cmd += ["--config", config_path]
     if scenario in ("flat", "stairs", "stand"):
-        daemon_cmd += ["--scenario", scenario]
+        cmd += ["--scenario", scenario]
     elif os.path.abspath(scenario) != os.path.abspath(config_path or ""):
-        daemon_cmd += ["--walk", scenario]
-    perr = open(paths["plant_err"], "w")
-    derr = open(paths["daemon_err"], "w")
-    plant = subprocess.Popen(plant_cmd, cwd=ROOT, env=env, stdout=subprocess.PIPE, stderr=perr, text=True)
-    daemon = subprocess.Popen(daemon_cmd, cwd=ROOT, env=env, stdout=subprocess.PIPE, stderr=derr, text=True)
-    procs = [plant, daemon]
-    outs = {}
-    import threading
+        cmd += ["--walk", scenario]
+    return cmd
 
-    def reader(name, proc):
-        outs[name] = proc.stdout.read()
 
-    threads = [threading.Thread(target=reader, args=(n, pr), daemon=True) for n, pr in (("plant", plant), ("daemon", daemon))]
-    for th in threads:
-        th.start()
-    cols = None
+def _progress_line(sc, paths, duration, telemetry_format, cols, t_start):
+    """One progress line (the CSV's last row, or the elapsed time); returns the CSV columns."""
+    if cols is None and telemetry_format == "csv" and os.path.exists(paths["telemetry"]):
+        with open(paths["telemetry"]) as f:
+            head = f.readline().strip()
+        cols = head.split(",") if head.endswith("tau_19") or "tau_" in head else None
+    row = _last_row(paths["telemetry"], cols) if cols else None
+    if row:
+        err = float(dcm_error_m([row["dcm_x"], row["dcm_y"]], [row["dcm_des_x"], row["dcm_des_y"]])) * 1e3
+        sup = {0: "both ", 1: "left ", 2: "right"}.get(int(row["support"]), "?")
+        print(f"\r[walk {sc.name}] t {row['t']:6.2f}/{duration:.2f} s  step {int(row['step'])}/"
+              f"{sc.n_footsteps}  stance {sup}  |DCM err| {err:6.2f} mm  status {int(row['status'])}",
+              end="", file=sys.stderr, flush=True)
+    else:
+        what = "plant settling" if telemetry_format == "csv" else "running, recording walk.mcap"
+        print(f"\r[walk {sc.name}] {what} ({time.monotonic() - t_start:4.1f} s)",
+              end="", file=sys.stderr, flush=True)
+    return cols
+
+
+def _follow(procs, progress_line, timeout_s):
+    """Waits for both children, a progress line every 0.25 s; TimeoutError after `timeout_s`.
+    Our own children are ended by handle on the way out."""
     t_start = time.monotonic()
-    timeout_s = timeout_s or (60.0 + 20.0 * duration)
     try:
         while any(pr.poll() is None for pr in procs):
             time.sleep(0.25)
             if time.monotonic() - t_start > timeout_s:
                 raise TimeoutError(f"walk did not end within {timeout_s:.0f} s")
-            if progress:
-                if cols is None and telemetry_format == "csv" and os.path.exists(paths["telemetry"]):
-                    with open(paths["telemetry"]) as f:
-                        head = f.readline().strip()
-                    cols = head.split(",") if head.endswith("tau_19") or "tau_" in head else None
-                row = _last_row(paths["telemetry"], cols) if cols else None
-                if row:
-                    err = float(dcm_error_m([row["dcm_x"], row["dcm_y"]], [row["dcm_des_x"], row["dcm_des_y"]])) * 1e3
-                    sup = {0: "both ", 1: "left ", 2: "right"}.get(int(row["support"]), "?")
-                    print(f"\r[walk {sc.name}] t {row['t']:6.2f}/{duration:.2f} s  step {int(row['step'])}/"
-                          f"{sc.n_footsteps}  stance {sup}  |DCM err| {err:6.2f} mm  status {int(row['status'])}",
-                          end="", file=sys.stderr, flush=True)
-                else:
-                    what = "plant settling" if telemetry_format == "csv" else "running, recording walk.mcap"
-                    print(f"\r[walk {sc.name}] {what} ({time.monotonic() - t_start:4.1f} s)",
-                          end="", file=sys.stderr, flush=True)
+            progress_line()
     finally:
         for pr in procs:  # our own children only, by handle
             if pr.poll() is None:
@@ -287,10 +301,44 @@ def run_processes(scenario, out_dir, push=(), config_path=None, duration=None, i
                 except subprocess.TimeoutExpired:
                     pr.kill()
                     pr.wait()
+
+
+def run_processes(scenario, out_dir, push=(), config_path=None, duration=None, instance=None,
+                  progress=True, timeout_s=None, plant_args=(), plan=None, telemetry_format="mcap",
+                  robot=None, engine=DEFAULT_ENGINE):
+    """Starts the plant and the daemon, follows the telemetry, waits for both. `scenario`: a
+    preset name, a walk file, or the daemon config itself (when it holds the walk). `plant_args`:
+    more plant flags (e.g. ["--mass-scale", "1.1"]). `robot`: a robot description (default
+    HOAP-2's; the daemon config must name the same, `write_config(robot=...)`); `engine`: the
+    plant's (engine.ENGINES). Returns (plant exit, plant summary, daemon exit, daemon summary,
+    paths)."""
+    sc = plan or load_plan(scenario)
+    duration = sc.duration + 1.0 if duration is None else duration
+    instance = instance or f"walk-{os.getpid()}-{uuid.uuid4().hex[:8]}"
+    paths = _run_paths(out_dir, telemetry_format)
+    env = _child_env(robot)
+    with open(paths["plan"], "w") as f:
+        json.dump(sc.raw, f)
+    plant_cmd = _plant_cmd(sc, paths, duration, instance, push, plant_args, robot, engine)
+    daemon_cmd = _daemon_cmd(scenario, paths, instance, config_path, telemetry_format)
+    outs, t_start, cols = {}, time.monotonic(), [None]
+
+    def progress_line():
+        if progress:
+            cols[0] = _progress_line(sc, paths, duration, telemetry_format, cols[0], t_start)
+
+    with open(paths["plant_err"], "w") as perr, open(paths["daemon_err"], "w") as derr:
+        plant = subprocess.Popen(plant_cmd, cwd=ROOT, env=env, stdout=subprocess.PIPE, stderr=perr, text=True)
+        daemon = subprocess.Popen(daemon_cmd, cwd=ROOT, env=env, stdout=subprocess.PIPE, stderr=derr, text=True)
+        threads = [threading.Thread(target=lambda n=n, pr=pr: outs.__setitem__(n, pr.stdout.read()), daemon=True)
+                   for n, pr in (("plant", plant), ("daemon", daemon))]
         for th in threads:
-            th.join(5)
-        perr.close()
-        derr.close()
+            th.start()
+        try:
+            _follow([plant, daemon], progress_line, timeout_s or (60.0 + 20.0 * duration))
+        finally:
+            for th in threads:
+                th.join(5)
     if progress:
         print(file=sys.stderr)
     return plant.returncode, _summary_line(outs.get("plant", "")), daemon.returncode, \
@@ -344,33 +392,6 @@ def _nanmax(a):
     return float(np.nanmax(a)) if np.isfinite(a).any() else None
 
 
-def _fell_at(plant_sum):
-    """Time of the fall from the plant's error text ("robot fell at t = 1.234 s"), or None."""
-    err = (plant_sum or {}).get("error") or ""
-    if "fell at t =" in err:
-        try:
-            return float(err.split("fell at t =")[1].split()[0])
-        except (IndexError, ValueError):
-            return None
-    return None
-
-
-def _quat_angle_deg(qa, qb):
-    """Angle (deg) between rotations given as (n, 4) x,y,z,w quaternion rows."""
-    qa = qa / np.linalg.norm(qa, axis=1, keepdims=True)
-    qb = qb / np.linalg.norm(qb, axis=1, keepdims=True)
-    qb = qb * np.where(np.sum(qa * qb, axis=1) < 0.0, -1.0, 1.0)[:, None]
-    # 4·atan2(|a − b|, |a + b|): accurate near 0, unlike 2·acos(a·b).
-    return np.degrees(4.0 * np.arctan2(np.linalg.norm(qa - qb, axis=1), np.linalg.norm(qa + qb, axis=1)))
-
-
-def _up_in_base(q):
-    """R^T e_z (world up in base axes) of (n, 4) x,y,z,w quaternion rows: roll/pitch only."""
-    q = q / np.linalg.norm(q, axis=1, keepdims=True)
-    x, y, z, w = q.T
-    return np.stack([2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)], axis=1)
-
-
 def estimator_errors(d):
     """Base estimate (`est_*` columns) vs ground truth (`gt_*`) over the nominal ticks: max
     orientation error and max tilt (roll/pitch only, yaw excluded) error (deg), base velocity
@@ -385,28 +406,23 @@ def estimator_errors(d):
     q = lambda p: np.stack([d[f"{p}_q_{a}"] for a in "xyzw"], axis=1)[ok]
     r_err = (vec(d, "est_r") - vec(d, "gt_r"))[ok]
     v_err = (vec(d, "est_v") - vec(d, "gt_v"))[ok]
-    u_est, u_gt = _up_in_base(q("est")), _up_in_base(q("gt"))
+    u_est, u_gt = up_in_base(q("est")), up_in_base(q("gt"))
     return {
         "estimator_active": bool(np.any(r_err != 0.0) or np.any(q("est") != q("gt"))),
-        "est_max_orientation_error_deg": float(np.max(_quat_angle_deg(q("est"), q("gt")))),
-        "est_max_tilt_error_deg": float(np.degrees(np.max(2.0 * np.arctan2(
-            np.linalg.norm(u_est - u_gt, axis=1), np.linalg.norm(u_est + u_gt, axis=1))))),
+        "est_max_orientation_error_deg": float(np.max(np.degrees(quat_angle(q("est"), q("gt"))))),
+        "est_max_tilt_error_deg": float(np.degrees(np.max(angle_between(u_est, u_gt)))),
         "est_base_velocity_rms_error_mps": float(np.sqrt(np.mean(np.sum(v_err ** 2, axis=1)))),
         "est_base_position_drift_m": float(np.linalg.norm(r_err[-1] - r_err[0])),
         "est_max_base_position_error_m": float(np.max(np.linalg.norm(r_err, axis=1))),
     }
 
 
-def analyze(plan, d, plant_exit, plant_sum, daemon_exit, daemon_sum, plant_log=None, urdf=URDF):
-    """summary.json figures of one walk against its `scenarios.WalkPlan` (docs/walking.md);
-    `urdf`: the robot's (joint names and limits)."""
-    names, effort, vel_lim = urdf_limits(urdf)
-    sole_l, sole_r = vec(d, "sole_l"), vec(d, "sole_r")
+def _touchdown_records(plan, d, sole_l, sole_r):
+    """Each touch-down against its planned footstep (and the tread, on terrain)."""
     planned = plan.planned_footsteps(sole_l[0], sole_r[0])
     boxes = plan.boxes_shifted(sole_l[0], sole_r[0])
-    tds = touchdowns(d)
     td = []
-    for j, (i, side) in enumerate(tds[:len(planned)]):
+    for j, (i, side) in enumerate(touchdowns(d)[:len(planned)]):
         k, pside, r_plan, yaw = planned[j]
         r = (sole_l if side == "left" else sole_r)[i]
         i50 = min(i + 50, len(d) - 1)
@@ -419,32 +435,45 @@ def analyze(plan, d, plant_exit, plant_sum, daemon_exit, daemon_sum, plant_log=N
             rec["tread_margin_m"] = float(m)
             rec["height_error_m"] = float(r50[2] - top)
         td.append(rec)
+    return td, boxes
+
+
+def _run_figures(plan, d, td, plant_exit, plant_sum, daemon_exit, daemon_sum):
+    """The run's outcome (from both summaries) and the counts."""
+    ds, ps = daemon_sum or {}, plant_sum or {}
+    return {
+        "scenario": plan.name,
+        "preset": plan.preset,
+        "fell": ps.get("end") == O.END_FELL,
+        "plant_exit": plant_exit,
+        "daemon_exit": daemon_exit,
+        "fell_at_s": O.fell_at(ps),
+        "first_fault": ds.get("first_fault"),
+        "first_fault_t_s": float(d["t"][np.argmax(d["status"] != 0)]) if np.any(d["status"] != 0) else None,
+        "plan_finished": bool(ds.get("plan_finished", False)),
+        "steps_planned": int(ds.get("plan_steps", plan.n_footsteps)),
+        "steps_in_plan_json": plan.n_footsteps,
+        "steps_completed": len(td),
+    }
+
+
+def _tracking_figures(d, td, names, effort, plant_sum, daemon_sum):
+    """DCM, VRP, CoP, friction and torque figures of the telemetry; the timing of both sides."""
+    ds, ps = daemon_sum or {}, plant_sum or {}
     dcm, dcm_des = vec(d, "dcm"), vec(d, "dcm_des")
     vrp_des, vrp_ref = vec(d, "vrp_des"), vec(d, "vrp_ref")
     tau = np.stack([d[f"tau_{j}"] for j in range(len(names))], axis=1)
-    fell = plant_exit == EXIT_FELL
     # Commanded-wrench figures over the nominal ticks only (after a fault the report is stale).
     nominal = d["status"] == 0
     fn = {f: np.where((d[f"fn_{f}"] > FN_MIN_N) & nominal, 1.0, np.nan) for f in ("r", "l")}
-    s = {
-        "scenario": plan.name,
-        "preset": plan.preset,
-        "fell": bool(fell),
-        "plant_exit": plant_exit,
-        "daemon_exit": daemon_exit,
-        "fell_at_s": _fell_at(plant_sum),
-        "first_fault": (daemon_sum or {}).get("first_fault"),
-        "first_fault_t_s": float(d["t"][np.argmax(d["status"] != 0)]) if np.any(d["status"] != 0) else None,
-        "plan_finished": bool((daemon_sum or {}).get("plan_finished", False)),
-        "steps_planned": int((daemon_sum or {}).get("plan_steps", plan.n_footsteps)),
-        "steps_in_plan_json": plan.n_footsteps,
-        "steps_completed": len(td),
+    compute = ds.get("compute") or {}
+    return {
         "final_dcm_error_m": float(dcm_error_m(dcm[-1], dcm_des[-1])),
         "max_dcm_tracking_error_m": float(np.max(dcm_error_m(dcm, dcm_des))),
         "max_dcm_vertical_error_m": float(np.max(dcm_error_vertical_m(dcm, dcm_des))),
         "max_touchdown_error_m": max((r["error_m"] for r in td), default=None),
         "max_touchdown_error_50ms_m": max((r["error_50ms_m"] for r in td), default=None),
-        "max_base_tilt_deg": (plant_sum or {}).get("max_tilt_deg"),
+        "max_base_tilt_deg": ps.get("max_tilt_deg"),
         "max_vrp_jump_m": float(np.max(np.linalg.norm(np.diff(vrp_des, axis=0), axis=1))),
         "max_ref_vrp_jump_m": float(np.max(np.linalg.norm(np.diff(vrp_ref, axis=0), axis=1))),
         "min_cop_margin_m": _nanmin([d["cop_margin_r"] * fn["r"], d["cop_margin_l"] * fn["l"]]),
@@ -453,30 +482,45 @@ def analyze(plan, d, plant_exit, plant_sum, daemon_exit, daemon_sum, plant_log=N
         "max_torque_ratio": float(np.max(np.abs(tau) / effort)),
         "max_torque_joint": names[int(np.argmax(np.max(np.abs(tau) / effort, axis=0)))],
         "max_base_row_residual": float(np.nanmax(d["base_residual"])),
-        "ticks": int((daemon_sum or {}).get("ticks", len(d))),
-        "sim_ticks_per_s": (plant_sum or {}).get("ticks_per_s"),
-        "tick_us_p50": ((daemon_sum or {}).get("compute") or {}).get("p50_us"),
-        "tick_us_p99": ((daemon_sum or {}).get("compute") or {}).get("p99_us"),
-        "tick_us_max": ((daemon_sum or {}).get("compute") or {}).get("max_us"),
-        "overruns": (daemon_sum or {}).get("overruns"),
-        "allocations_in_ticks": (daemon_sum or {}).get("allocations_in_ticks"),
-        "torque_saturated_ticks": (plant_sum or {}).get("sat_ticks"),
+        "ticks": int(ds.get("ticks", len(d))),
+        "sim_ticks_per_s": ps.get("ticks_per_s"),
+        "tick_us_p50": compute.get("p50_us"),
+        "tick_us_p99": compute.get("p99_us"),
+        "tick_us_max": compute.get("max_us"),
+        "overruns": ds.get("overruns"),
+        "allocations_in_ticks": ds.get("allocations_in_ticks"),
+        "torque_saturated_ticks": ps.get("sat_ticks"),
     }
+
+
+def _plant_log_figures(s, plan, d, plant_log, names, vel_lim, sole_l, sole_r, lo):
+    """Joint speeds and the measured (engine contact) wrenches of the plant's per-tick log."""
+    qd = plant_log["qd"]
+    ratio = np.abs(qd) / vel_lim
+    s["max_joint_velocity_ratio"] = float(ratio.max())
+    s["max_joint_velocity_joint"] = names[int(np.argmax(ratio.max(axis=0)))]
+    # Measured wrenches, aligned by seq: plant row n-1 = seq n.
+    idx = np.clip(d["seq"].astype(int) - 1, 0, len(plant_log["t"]) - 1)
+    wr, wl = plant_log["wrench_r"][idx], plant_log["wrench_l"][idx]
+    s["min_cop_margin_measured_m"] = _nanmin([_cop_margin_measured(wr, sole_r, plan.sole),
+                                              _cop_margin_measured(wl, sole_l, plan.sole)])
+    lift_m = [float((wr if side == "right" else wl)[i, 2]) for i, side in lo]
+    s["max_liftoff_load_measured_n"] = max(lift_m, default=None)
+
+
+def analyze(plan, d, plant_exit, plant_sum, daemon_exit, daemon_sum, plant_log=None, urdf=URDF):
+    """summary.json figures of one walk against its `scenarios.WalkPlan` (docs/walking.md);
+    `urdf`: the robot's (joint names and limits)."""
+    names, effort, vel_lim = urdf_limits(urdf)
+    sole_l, sole_r = vec(d, "sole_l"), vec(d, "sole_r")
+    td, boxes = _touchdown_records(plan, d, sole_l, sole_r)
+    s = _run_figures(plan, d, td, plant_exit, plant_sum, daemon_exit, daemon_sum)
+    s.update(_tracking_figures(d, td, names, effort, plant_sum, daemon_sum))
     lo = liftoffs(d)
     lift = [float((d["fr_fz"] if side == "right" else d["fl_fz"])[i]) for i, side in lo]
     s["max_liftoff_load_n"] = max(lift, default=None)
     if plant_log is not None:
-        qd = plant_log["qd"]
-        ratio = np.abs(qd) / vel_lim
-        s["max_joint_velocity_ratio"] = float(ratio.max())
-        s["max_joint_velocity_joint"] = names[int(np.argmax(ratio.max(axis=0)))]
-        # Measured (pybullet contact points) wrenches, aligned by seq: plant row n-1 = seq n.
-        idx = np.clip(d["seq"].astype(int) - 1, 0, len(plant_log["t"]) - 1)
-        wr, wl = plant_log["wrench_r"][idx], plant_log["wrench_l"][idx]
-        s["min_cop_margin_measured_m"] = _nanmin([_cop_margin_measured(wr, sole_r, plan.sole),
-                                                  _cop_margin_measured(wl, sole_l, plan.sole)])
-        lift_m = [float((wr if side == "right" else wl)[i, 2]) for i, side in lo]
-        s["max_liftoff_load_measured_n"] = max(lift_m, default=None)
+        _plant_log_figures(s, plan, d, plant_log, names, vel_lim, sole_l, sole_r, lo)
     else:
         s["max_joint_velocity_ratio"] = None
     if boxes:
@@ -514,53 +558,65 @@ def _is_default_robot(robot):
     return robot is None or os.path.abspath(robot) == os.path.abspath(robot_description.DEFAULT)
 
 
+def _robot_tables(robot, scenario, extra_config):
+    """(walk, daemon config tables, URDF, robot or None) of the run's robot."""
+    if _is_default_robot(robot):
+        return scenario, extra_config, URDF, None
+    from . import robot as robot_description
+
+    scenario, tables = robot_setup(robot, scenario)
+    for k, v in (extra_config or {}).items():  # the caller's tables over the robot's
+        if isinstance(v, dict) and isinstance(tables.get(k), dict):
+            tables[k] = {**tables[k], **v}
+        else:
+            tables[k] = v
+    return scenario, tables, robot_description.urdf_path(robot), robot
+
+
+def _check_ran(paths, pe, ps, de):
+    """WalkError when the plant refused its setup or no telemetry was written."""
+    if (ps or {}).get("end") == O.END_SETUP:
+        raise WalkError(f"plant: {ps['error']}", EXIT_REFUSED)
+    if not os.path.exists(paths["telemetry"]) or os.path.getsize(paths["telemetry"]) == 0:
+        raise WalkError(f"no telemetry (plant exit {pe}, daemon exit {de}); see {paths['plant_err']}, "
+                        f"{paths['daemon_err']}")
+
+
 def walk(scenario, out_dir, push=(), config=None, gains=None, control=None, duration=None,
          plots=True, progress=True, build=True, plant_args=(), timeout_s=None, extra_config=None,
-         sensors=SENSORS_DEFAULT, telemetry_format="mcap", robot=None):
+         sensors=SENSORS_DEFAULT, telemetry_format="mcap", robot=None, engine=DEFAULT_ENGINE):
     """One walk end to end; writes walk.mcap (or telemetry.csv), summary.json and the PNGs into
     out_dir, all figures from that file (`summary["telemetry_file"]` names it). `scenario`: a
-    preset (flat, stairs) or a TOML file with a `[walk]` table; `plant_args`: more plant flags;
-    `timeout_s`: TimeoutError after this wall time; `extra_config`: more daemon config tables
-    ({"table": {...}}, merged over `config`); `sensors`: the plant's sensor mode ("realistic" /
-    "ideal"; None: the plant config's); `robot`: a robot description (default HOAP-2's;
-    another robot: `robot_setup`)."""
+    preset (flat, stairs) or a TOML file with a `[walk]` table; `build`: the main job's build
+    first (build_binaries); `plant_args`: more plant flags; `timeout_s`: TimeoutError after this
+    wall time; `extra_config`: more daemon config tables ({"table": {...}}, merged over
+    `config`); `sensors`: the plant's sensor mode ("realistic" / "ideal"; None: the plant
+    config's); `robot`: a robot description (default HOAP-2's; another robot: `robot_setup`);
+    `engine`: the plant's physics engine (engine.ENGINES). Raises WalkError when the walk is
+    refused (`dcmwalk plan`, the plant's setup) or the harness fails."""
     os.makedirs(out_dir, exist_ok=True)
     if build:
-        build_daemon(quiet=not progress)
-    urdf = URDF
-    if not _is_default_robot(robot):
-        from . import robot as robot_description
-
-        scenario, tables = robot_setup(robot, scenario)
-        for k, v in (extra_config or {}).items():  # the caller's tables over the robot's
-            if isinstance(v, dict) and isinstance(tables.get(k), dict):
-                tables[k] = {**tables[k], **v}
-            else:
-                tables[k] = v
-        extra_config = tables
-        urdf = robot_description.urdf_path(robot)
-    else:
-        robot = None
+        build_binaries(quiet=not progress)
+    scenario, extra_config, urdf, robot = _robot_tables(robot, scenario, extra_config)
     cfg_path = write_config(out_dir, config, gains, control, extra_config)
     source = walk_source(scenario, cfg_path)
-    plan = load_plan(source, robot=robot)
+    try:
+        plan = load_plan(source, robot=robot)
+    except (PlanError, FileNotFoundError) as e:
+        raise WalkError(str(e), EXIT_REFUSED) from None
     plant_args = (["--sensors", sensors] if sensors else []) + list(plant_args)
     pe, ps, de, ds, paths = run_processes(source, out_dir, push, cfg_path, duration, progress=progress,
                                           timeout_s=timeout_s, plant_args=plant_args, plan=plan,
-                                          telemetry_format=telemetry_format, robot=robot)
-    if not os.path.exists(paths["telemetry"]) or os.path.getsize(paths["telemetry"]) == 0:
-        raise RuntimeError(f"no telemetry (plant exit {pe}, daemon exit {de}); see {paths['plant_err']}, "
-                           f"{paths['daemon_err']}")
+                                          telemetry_format=telemetry_format, robot=robot, engine=engine)
+    _check_ran(paths, pe, ps, de)
     d = load_telemetry(paths["telemetry"])
     log = dict(np.load(paths["plant_log"])) if os.path.exists(paths["plant_log"]) else None
     s = analyze(plan, d, pe, ps, de, ds, log, urdf)
-    s["robot"] = robot_description_name(robot)
-    s["setting"] = run_setting(cfg_path, sensors)
-    s["push"] = list(push)
-    s["plant_args"] = [str(a) for a in plant_args]
-    s["config"] = cfg_path and os.path.relpath(cfg_path, out_dir)
-    s["telemetry_file"] = os.path.basename(paths["telemetry"])
-    s["telemetry_dropped"] = (ds or {}).get("telemetry_dropped")
+    s.update(robot=robot_description_name(robot), engine=engine, plant_end=(ps or {}).get("end"),
+             setting=run_setting(cfg_path, sensors), push=list(push), plant_args=[str(a) for a in plant_args],
+             config=cfg_path and os.path.relpath(cfg_path, out_dir), telemetry_file=os.path.basename(paths["telemetry"]),
+             telemetry_dropped=(ds or {}).get("telemetry_dropped"), daemon_end=(ds or {}).get("exit"),
+             first_fault_code=(ds or {}).get("first_fault_code"))
     with open(os.path.join(out_dir, "summary.json"), "w") as f:
         json.dump(s, f, indent=1)
     if os.path.exists(paths["plant_log"]):
@@ -591,6 +647,8 @@ def build_parser():
                     help="walk.mcap (default, Foxglove; docs/telemetry.md) or telemetry.csv")
     ap.add_argument("--robot", help="robot description (default models/hoap2.toml; models/g1.toml: "
                                     "Unitree G1, its flat walk harness/gaits/g1_flat.toml; docs/robots.md)")
+    ap.add_argument("--engine", choices=sorted(ENGINES), default=DEFAULT_ENGINE,
+                    help=f"the plant's physics engine (default {DEFAULT_ENGINE})")
     return ap
 
 
@@ -602,18 +660,27 @@ KEYS = ("fell", "steps_planned", "steps_completed", "final_dcm_error_m", "max_to
 
 
 def main(argv=None):
+    """harness/walk: exit 0 walked, 1 fell or did not finish, 2 refused input, 3 harness failure
+    (the EXIT_* codes), the reason of 2 and 3 on one stderr line."""
     a = build_parser().parse_args(argv)
     name = os.path.splitext(os.path.basename(a.walk))[0] if a.walk else a.scenario
     if not a.walk and not _is_default_robot(a.robot):
         name = f"{robot_description_name(a.robot)}_{name}"
     out = a.out or os.path.join(ROOT, "out", name)
-    s = walk(a.walk or a.scenario, out, a.push, a.config, a.gains, None, a.duration, plots=not a.no_plots,
-             build=not a.no_build, sensors=a.sensors, telemetry_format=a.telemetry_format, robot=a.robot)
+    if a.no_build and os.path.exists(binaries.RELEASE_TOOL):
+        binaries.use_release_tool()
+    try:
+        s = walk(a.walk or a.scenario, out, a.push, a.config, a.gains, None, a.duration, plots=not a.no_plots,
+                 build=not a.no_build, sensors=a.sensors, telemetry_format=a.telemetry_format, robot=a.robot,
+                 engine=a.engine)
+    except (WalkError, TimeoutError) as e:
+        print(f"harness/walk: {e}", file=sys.stderr)
+        return getattr(e, "exit_code", EXIT_HARNESS)
     for k in KEYS:
         v = s.get(k)
         print(f"  {k:28s} {v:.4g}" if isinstance(v, float) else f"  {k:28s} {v}")
     print(f"wrote {os.path.relpath(out, os.getcwd())}/ (summary.json, {s['telemetry_file']}, *.png)")
-    return 1 if s["fell"] or not s["plan_finished"] else 0
+    return EXIT_FAILED if s["fell"] or not s["plan_finished"] else EXIT_WALKED
 
 
 if __name__ == "__main__":

@@ -1,7 +1,12 @@
 """The controller against an independent plant: dcmwalkd in lockstep with Pinocchio's forward
-dynamics (`dcmwalk_harness.pin_plant`: the `pin` wheel's CRBA, NLE, Jacobians, rigid unilateral
-sole contacts). tests/controller_loop.rs closes the loop over dcmwalk's own model (a
-self-consistency check); here no dcmwalk rigid-body code computes the plant.
+dynamics (`dcmwalk_harness.pin_plant`: the plant loop on the Pinocchio engine, the `pin` wheel's
+CRBA, NLE, Jacobians, rigid unilateral sole contacts). tests/controller_loop.rs closes the loop
+over dcmwalk's own model (a self-consistency check); here no dcmwalk rigid-body code computes the
+plant.
+
+The plant's log row i is tick i + 1 as it was sent: the state after step i, and the contact
+wrenches that acted during step i, i.e. those the controller's command i (telemetry row i - 1)
+produced.
 
 - standing: the torques the controller sends, applied to Pinocchio's dynamics, give back the
   contact wrenches it commanded and zero acceleration (the KKT solution is unique, so this holds
@@ -18,6 +23,7 @@ import pytest
 
 from dcmwalk_harness import ipc_types as T
 from dcmwalk_harness import robot
+from dcmwalk_harness.angles import quat_to_matrix
 from dcmwalk_harness.fake_plant import Child, daemon_binary
 from dcmwalk_harness.telemetry import dcm_error_m, read_csv
 
@@ -58,13 +64,15 @@ def test_standing_on_pinocchio_dynamics_gives_the_commanded_wrenches(tmp_path):
     assert ps["ticks"] == ps["answered"] == ds["ticks"] == n and ds["first_fault"] is None
     assert ps["liftoffs"] == 0 and ps["touchdowns"] == 0
     assert np.all(tel["seq"] == np.arange(1, n + 1))
-    # Row i of both: tick seq i + 1 (the plant logs the wrenches its answer produced).
+    # Plant row i + 1 holds the wrenches that telemetry row i's command produced.
     fr, fl = commanded_wrenches(tel)
     weight = float(np.sum(fr[0, 2] + fl[0, 2]))
     assert weight == pytest.approx(ps["mass"] * 9.81, rel=2e-6)  # the CSV has 7 digits
-    err = max(np.max(np.abs(log["wrench_r"] - fr)), np.max(np.abs(log["wrench_l"] - fl)))
+    err = max(np.max(np.abs(log["wrench_r"][1:] - fr[:-1])), np.max(np.abs(log["wrench_l"][1:] - fl[:-1])))
     assert err < 1e-6 * weight, f"plant vs commanded wrench differ by {err:.3e} N (weight {weight:.2f} N)"
-    assert np.max(np.abs(log["a_base"])) < 1e-6, np.max(np.abs(log["a_base"]))
+    # zero acceleration: the base stays at rest (|v| after 2 s of |a| < 1e-6 m/s² would be < 2e-6)
+    v_max = max(np.max(np.abs(log["v_base_w"])), np.max(np.abs(log["omega_base_w"])))
+    assert v_max < 2e-6, v_max
     drift = np.max(np.linalg.norm(log["r_base_w"] - log["r_base_w"][0], axis=1))
     assert drift < 1e-6, f"base moved {drift:.2e} m"
     e = dcm_error_m(np.stack([tel["dcm_x"], tel["dcm_y"]], 1), np.stack([tel["dcm_des_x"], tel["dcm_des_y"]], 1))
@@ -85,7 +93,7 @@ def sole_margin_and_friction(w, rot):
 
 def test_flat_walk_on_pinocchio_dynamics(tmp_path):
     ps, ds, log, tel = lockstep(tmp_path, "flat", 6.0)
-    assert ps["exit"] == 0 and ps["ticks"] == ps["answered"] == ds["ticks"] == 6000
+    assert ps["exit"] == 0 and ps["end"] == "done" and ps["ticks"] == ps["answered"] == ds["ticks"] == 6000
     assert ds["first_fault"] is None and ds["plan_finished"], ds
     steps = ds["plan_steps"]
     assert ds["final_step"] == steps == 8
@@ -97,7 +105,10 @@ def test_flat_walk_on_pinocchio_dynamics(tmp_path):
     assert e.max() < 5e-4, f"DCM error {e.max() * 1e3:.3f} mm"  # measured 0.017 mm
     assert e[-1] < 1e-4
     # Where the plant's contacts are the plan's support (all but the ticks around a touch-down
-    # or lift-off), Pinocchio's contact wrenches are the ones the controller commanded.
+    # or lift-off), Pinocchio's contact wrenches are the ones the controller commanded (plant
+    # row i + 1: what telemetry row i's command produced).
+    log = {k: v[1:] for k, v in log.items()}
+    tel = {k: v[:-1] for k, v in tel.items()}
     sup, c = tel["support"], log["contact"]
     want = {T.SUPPORT_BOTH: (1, 1), T.SUPPORT_RIGHT: (1, 0), T.SUPPORT_LEFT: (0, 1)}  # (right, left)
     same = np.array([tuple(ci) == want[int(si)] for si, ci in zip(sup, c.astype(int))])
@@ -110,6 +121,7 @@ def test_flat_walk_on_pinocchio_dynamics(tmp_path):
     mu = robot.friction_mu()
     for k, w in ((0, log["wrench_r"]), (1, log["wrench_l"])):
         loaded = (log["contact"][:, k] > 0) & (w[:, 2] > 1.0)
-        margin, usage = sole_margin_and_friction(w[loaded], log["rot_sole"][loaded, k])
+        rot = np.array([quat_to_matrix(q) for q in log["sole_quat_w"][loaded, k]])
+        margin, usage = sole_margin_and_friction(w[loaded], rot)
         assert margin.min() > -1e-3, f"sole {k}: CoP {-margin.min() * 1e3:.2f} mm outside"
         assert usage.max() < mu

@@ -10,7 +10,7 @@ import pinocchio as pin
 import pytest
 
 from dcmwalk_harness import bench_qp, robot
-from dcmwalk_harness.pin_plant import urdf_joint_names
+from dcmwalk_harness.urdf import joint_order as urdf_joint_names
 from dcmwalk_harness.plant import crouch_posture
 
 

@@ -14,7 +14,7 @@ import pinocchio as pin
 import pytest
 
 from dcmwalk_harness import robot
-from dcmwalk_harness.pin_plant import urdf_joint_names
+from dcmwalk_harness.urdf import joint_order as urdf_joint_names
 
 JOINTS = {"g1": 29, "talos": 32, "bolt": 6}
 
