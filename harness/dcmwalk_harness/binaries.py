@@ -1,12 +1,14 @@
 """The project's binaries as the harness runs them: each built once, in one profile.
 
-- The main job (harness/walk, harness/robustness, harness/steer) builds `dcmwalkd` and `dcmwalk`
-  together in release, one cargo call (`build_release`); from then on this process and its
-  children (through `$DCMWALK_TOOL`, `child_env`) run target/release/dcmwalk for `dcmwalk plan
-  --json` and `dcmwalk robot --json`: no second profile is compiled.
-- Without a release build in this process, `tool()` is `$DCMWALK_TOOL` when set, else
-  target/debug/dcmwalk of the `test` profile (what `cargo test` builds; a no-op after it), built
-  once per process; `test_daemon()` likewise for dcmwalkd (`$DCMWALK_DAEMON`).
+- `tool()`, the `dcmwalk` that `dcmwalk plan --json` and `dcmwalk robot --json` run:
+  `$DCMWALK_TOOL` when set; else target/release/dcmwalk once the main job chose it; else
+  target/debug/dcmwalk of the `test` profile (what `cargo test` builds; a no-op after it),
+  built once per process.
+- The main job (harness/walk, harness/robustness, harness/steer run) builds `dcmwalkd` and
+  `dcmwalk` together in release, one cargo call (`build_release`), and chooses the release
+  `dcmwalk` for this process and its children (`$DCMWALK_TOOL`, `child_env`): no binary is
+  built twice, no second profile compiled.
+- `test_daemon()`: `$DCMWALK_DAEMON`, else the `test` profile's dcmwalkd, built once.
 """
 import os
 import subprocess
@@ -33,7 +35,10 @@ def build_release(quiet=False):
 
 
 def use_release_tool():
-    """target/release/dcmwalk from now on (this process and its children), built or not."""
+    """target/release/dcmwalk from now on, here and in the children (also Ray workers started
+    from here), unless `$DCMWALK_TOOL` names one already."""
+    if os.environ.get(TOOL_ENV):
+        return
     _BUILT["tool"] = RELEASE_TOOL
     os.environ[TOOL_ENV] = RELEASE_TOOL
 
@@ -48,11 +53,11 @@ def _test_profile(name, key):
 
 def tool():
     """Path of `dcmwalk` (see the module docstring)."""
-    if "tool" in _BUILT:
-        return _BUILT["tool"]
     env = os.environ.get(TOOL_ENV)
     if env:
         return env
+    if "tool" in _BUILT:
+        return _BUILT["tool"]
     return _test_profile("dcmwalk", "tool")
 
 

@@ -62,7 +62,7 @@ def main(argv=None):
     ap.add_argument("--out", default=os.path.join(W.ROOT, "out", "compare"))
     ap.add_argument("--only", help="comma-separated rule keys (vrp_desired,vrp_reference,uniform,dcm_gi,qp)")
     a = ap.parse_args(argv)
-    W.build_daemon()
+    W.build_binaries()
     rows = []
     only = set(a.only.split(",")) if a.only else None
     for label, key, control in RULES:

@@ -73,7 +73,7 @@ def main(argv=None):
     ap.add_argument("--gains", type=W.parse_gains, help="gain overrides, e.g. k_x=30")
     ap.add_argument("--out", default=os.path.join(W.ROOT, "out", "flat", "push_summary.json"))
     a = ap.parse_args(argv)
-    W.build_daemon()
+    W.build_binaries()
     r = search(a.direction, a.step, a.offset, a.duration, 0.0, a.hi, a.tol, a.config, a.gains)
     r["gains"] = a.gains
     os.makedirs(os.path.dirname(a.out), exist_ok=True)

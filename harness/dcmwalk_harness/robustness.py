@@ -18,6 +18,7 @@ import traceback
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import asdict, dataclass, field
 
+from . import binaries
 from . import ipc_types as T
 from . import outcome as O
 from . import walk as W
@@ -272,10 +273,12 @@ def run_cases(cases, out_root, jobs=None, ray_address=None, progress=True):
             raise RuntimeError("--ray: Ray is not installed in this venv (it is optional: pip install ray)") from None
 
         if not ray.is_initialized():
+            # The workers run this process's `dcmwalk` (binaries.tool), never a build of their own.
+            env = {"env_vars": {binaries.TOOL_ENV: binaries.tool()}}
             if ray_address == "local":  # a single-node Ray started here (Ray >= 2.4x has no local_mode)
-                ray.init(num_cpus=jobs or os.cpu_count() or 1, include_dashboard=False)
+                ray.init(num_cpus=jobs or os.cpu_count() or 1, include_dashboard=False, runtime_env=env)
             else:
-                ray.init(address=ray_address)
+                ray.init(address=ray_address, runtime_env=env)
         task = ray.remote(num_cpus=1)(run_case)
         refs = {task.remote(asdict(c), out_root): i for i, c in enumerate(cases)}
         pending = list(refs)

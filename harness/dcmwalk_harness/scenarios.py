@@ -22,9 +22,11 @@ PRESETS = {"flat": "flat", "stairs": "stairs", "stand": "stand"}
 
 
 class PlanError(ValueError):
-    """`dcmwalk plan` refused the walk (`reason`: its message; `exit_code`: its exit code)."""
+    """`dcmwalk plan` refused the walk (`reason`: its message on one line; `exit_code`: its exit
+    code)."""
 
     def __init__(self, walk, reason, exit_code):
+        reason = " ".join(ln.strip() for ln in reason.splitlines() if ln.strip())
         super().__init__(f"dcmwalk plan {walk}: {reason}")
         self.walk, self.reason, self.exit_code = walk, reason, exit_code
 

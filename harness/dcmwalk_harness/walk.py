@@ -668,7 +668,7 @@ def main(argv=None):
         name = f"{robot_description_name(a.robot)}_{name}"
     out = a.out or os.path.join(ROOT, "out", name)
     if a.no_build and os.path.exists(binaries.RELEASE_TOOL):
-        binaries.use_release_tool()
+        binaries.use_release_tool()  # "as it is", like the daemon
     try:
         s = walk(a.walk or a.scenario, out, a.push, a.config, a.gains, None, a.duration, plots=not a.no_plots,
                  build=not a.no_build, sensors=a.sensors, telemetry_format=a.telemetry_format, robot=a.robot,

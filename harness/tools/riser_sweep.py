@@ -143,7 +143,7 @@ def main():
     ap.add_argument("--keep-going", action="store_true", help="do not stop at the first failing riser")
     ap.add_argument("--out", default=os.path.join(W.ROOT, "out", "riser_sweep"))
     a = ap.parse_args()
-    W.build_daemon(quiet=True)
+    W.build_binaries(quiet=True)
     setting = SETTINGS[a.setting]
     rows = []
     for mm in range(a.min_mm, a.max_mm + 1, 10):
