@@ -67,7 +67,7 @@ def random_rotation(rng):
             return q  # (x, y, z, w)
 
 
-def main():
+def parse_args():
     ap = argparse.ArgumentParser()
     ap.add_argument("--urdf", default=None)
     ap.add_argument("--robot", default=None, help="robot description (models/<robot>.toml)")
@@ -75,10 +75,15 @@ def main():
     ap.add_argument("--n", type=int, default=20)
     ap.add_argument("--seed", type=int, default=1)
     args = ap.parse_args()
-    frames_cmp, wrench_frames, description = FRAMES, WRENCH_FRAMES, None
+    if args.robot is not None and args.urdf is not None:
+        ap.error("give --urdf or --robot, not both")
+    return args
+
+
+def load_model(args):
+    """(model, frames compared, wrench frames, description or None, robot module or None)."""
+    frames_cmp, wrench_frames, description, robot = FRAMES, WRENCH_FRAMES, None, None
     if args.robot is not None:
-        if args.urdf is not None:
-            ap.error("give --urdf or --robot, not both")
         sys.path.insert(0, os.path.join(ROOT, "harness"))
         from dcmwalk_harness import robot
 
@@ -88,7 +93,6 @@ def main():
         frames_cmp, wrench_frames = ee["feet"] + ee["hands"], ee["feet"]
     elif args.urdf is None:
         args.urdf = URDF
-
     model = pin.buildModelFromUrdf(args.urdf, pin.JointModelFreeFlyer())
     for f in (description or {}).get("extra_frames", []):
         pid = model.getFrameId(f["parent"])
@@ -97,155 +101,184 @@ def main():
         r, p_, y = np.radians(f.get("rpy_deg", [0.0, 0.0, 0.0]))
         local = pin.SE3(pin.rpy.rpyToMatrix(r, p_, y), np.array(f["xyz_m"], dtype=float))
         model.addFrame(pin.Frame(f["name"], pf.parentJoint, pid, pf.placement * local, pin.FrameType.OP_FRAME))
-    data = model.createData()
-    joints = urdf_joints(args.urdf)
-    nj = len(joints)
-    nv = model.nv
-    assert nv == nj + 6
-    # Our joint k -> Pinocchio q / v index.
-    iq = [model.joints[model.getJointId(n)].idx_q for n, _, _ in joints]
-    iv = [model.joints[model.getJointId(n)].idx_v for n, _, _ in joints]
-    # P maps Pinocchio v-ordering to ours: x_ours = P x_pin (base rows unchanged).
-    P = np.zeros((nv, nv))
-    P[:6, :6] = np.eye(6)
-    for k, i in enumerate(iv):
-        P[6 + k, i] = 1.0
-    fids = {f: model.getFrameId(f) for f in frames_cmp}
-    assert all(i < len(model.frames) for i in fids.values()), fids
-    mass = sum(model.inertias[i].mass for i in range(1, model.njoints))
+    return model, frames_cmp, wrench_frames, description, robot
 
-    rng = np.random.default_rng(args.seed)
-    cases = []
-    for _ in range(args.n):
-        # Inputs are rounded first (so the stored state is exactly the one evaluated).
+
+class Golden:
+    """The model and the index maps between Pinocchio's ordering and ours."""
+
+    def __init__(self, model, joints, frames_cmp, wrench_frames):
+        self.model, self.data, self.joints = model, model.createData(), joints
+        self.frames_cmp, self.wrench_frames = frames_cmp, wrench_frames
+        self.nj, self.nv = len(joints), model.nv
+        assert self.nv == self.nj + 6
+        # Our joint k -> Pinocchio q / v index.
+        self.iq = [model.joints[model.getJointId(n)].idx_q for n, _, _ in joints]
+        self.iv = [model.joints[model.getJointId(n)].idx_v for n, _, _ in joints]
+        # P maps Pinocchio v-ordering to ours: x_ours = P x_pin (base rows unchanged).
+        self.P = np.zeros((self.nv, self.nv))
+        self.P[:6, :6] = np.eye(6)
+        for k, i in enumerate(self.iv):
+            self.P[6 + k, i] = 1.0
+        self.fids = {f: model.getFrameId(f) for f in frames_cmp}
+        assert all(i < len(model.frames) for i in self.fids.values()), self.fids
+        self.mass = sum(model.inertias[i].mass for i in range(1, model.njoints))
+
+    def sample(self, rng):
+        """A seeded random state (inputs rounded first, so the stored state is the one evaluated)."""
         quat = np.array(rnd(random_rotation(rng)))
         quat /= np.linalg.norm(quat)
-        r_b = np.array(rnd(rng.uniform(-0.5, 0.5, 3) + np.array([0, 0, 0.25])))
-        theta = np.array(rnd([rng.uniform(lo, hi) for _, lo, hi in joints]))
-        v_b, w_b = np.array(rnd(rng.normal(0, 0.5, 3))), np.array(rnd(rng.normal(0, 1.5, 3)))
-        theta_dot = np.array(rnd(rng.uniform(-3, 3, nj)))
-        qdd = np.array(rnd(np.concatenate([rng.normal(0, 2, 3), rng.normal(0, 5, 3), rng.normal(0, 20, nj)])))
-        wrenches = {
-            f: np.array(rnd(np.concatenate([rng.normal(0, 20, 3), rng.normal(0, 1, 3)]))) for f in wrench_frames
-        }
+        st = {"quat": quat, "r_b": np.array(rnd(rng.uniform(-0.5, 0.5, 3) + np.array([0, 0, 0.25])))}
+        st["theta"] = np.array(rnd([rng.uniform(lo, hi) for _, lo, hi in self.joints]))
+        st["v_b"], st["w_b"] = np.array(rnd(rng.normal(0, 0.5, 3))), np.array(rnd(rng.normal(0, 1.5, 3)))
+        st["theta_dot"] = np.array(rnd(rng.uniform(-3, 3, self.nj)))
+        st["qdd"] = np.array(rnd(np.concatenate([rng.normal(0, 2, 3), rng.normal(0, 5, 3),
+                                                 rng.normal(0, 20, self.nj)])))
+        st["wrenches"] = {f: np.array(rnd(np.concatenate([rng.normal(0, 20, 3), rng.normal(0, 1, 3)])))
+                          for f in self.wrench_frames}
+        return st
 
-        R = pin.Quaternion(quat[3], quat[0], quat[1], quat[2]).toRotationMatrix()
-        q = np.zeros(model.nq)
-        q[:3] = r_b
-        q[3:7] = quat
-        q[iq] = theta
-        v = np.zeros(nv)
-        v[:3] = R.T @ v_b
-        v[3:6] = R.T @ w_b
-        v[iv] = theta_dot
-
-        def vdot_pin(qdd_ours):
-            a = np.zeros(nv)
-            a[:3] = R.T @ qdd_ours[:3] - np.cross(R.T @ w_b, R.T @ v_b)
-            a[3:6] = R.T @ qdd_ours[3:6]
-            a[iv] = qdd_ours[6:]
-            return a
-
+    def set_state(self, st):
+        """Pinocchio's q, v and the conversions of this state (docstring of the module)."""
+        R = pin.Quaternion(st["quat"][3], st["quat"][0], st["quat"][1], st["quat"][2]).toRotationMatrix()
+        q = np.zeros(self.model.nq)
+        q[:3], q[3:7], q[self.iq] = st["r_b"], st["quat"], st["theta"]
+        v = np.zeros(self.nv)
+        v[:3], v[3:6], v[self.iv] = R.T @ st["v_b"], R.T @ st["w_b"], st["theta_dot"]
         # Our generalized force from Pinocchio's: tau_ours = P S_pin tau_pin (S in pin ordering).
-        Sv = np.eye(nv)
+        Sv = np.eye(self.nv)
         Sv[:3, :3] = R
         Sv[3:6, 3:6] = R
-        conv_f = P @ Sv  # tau_ours = conv_f tau_pin
-        conv_j = Sv.T @ P.T  # J_ours = J_pin conv_j (since v_pin = Sv^T P^T qd)
+        self.R, self.q, self.v, self.st = R, q, v, st
+        self.conv_f = self.P @ Sv  # tau_ours = conv_f tau_pin
+        self.conv_j = Sv.T @ self.P.T  # J_ours = J_pin conv_j (since v_pin = Sv^T P^T qd)
+        self.a0 = self.vdot_pin(np.zeros(self.nv))
 
-        a0 = vdot_pin(np.zeros(nv))
-        pin.forwardKinematics(model, data, q, v, a0)
-        pin.updateFramePlacements(model, data)
-        pin.computeJointJacobians(model, data, q)
-        frames = {}
-        for f in frames_cmp:
-            fid = fids[f]
+    def vdot_pin(self, qdd_ours):
+        R, st = self.R, self.st
+        a = np.zeros(self.nv)
+        a[:3] = R.T @ qdd_ours[:3] - np.cross(R.T @ st["w_b"], R.T @ st["v_b"])
+        a[3:6] = R.T @ qdd_ours[3:6]
+        a[self.iv] = qdd_ours[6:]
+        return a
+
+    def kinematics(self):
+        pin.forwardKinematics(self.model, self.data, self.q, self.v, self.a0)
+        pin.updateFramePlacements(self.model, self.data)
+        pin.computeJointJacobians(self.model, self.data, self.q)
+
+    def frames(self):
+        model, data, st = self.model, self.data, self.st
+        self.kinematics()
+        out = {}
+        for f in self.frames_cmp:
+            fid = self.fids[f]
             M_f = data.oMf[fid]
-            J = pin.getFrameJacobian(model, data, fid, pin.LOCAL_WORLD_ALIGNED) @ conv_j
+            J = pin.getFrameJacobian(model, data, fid, pin.LOCAL_WORLD_ALIGNED) @ self.conv_j
             acc = pin.getFrameClassicalAcceleration(model, data, fid, pin.LOCAL_WORLD_ALIGNED)
             vel = pin.getFrameVelocity(model, data, fid, pin.LOCAL_WORLD_ALIGNED)
-            qd = np.concatenate([v_b, w_b, theta_dot])
+            qd = np.concatenate([st["v_b"], st["w_b"], st["theta_dot"]])
             assert np.allclose(J @ qd, vel.vector, atol=1e-12)
-            frames[f] = {
+            out[f] = {
                 "translation": rnd(M_f.translation),
                 "rotation": rnd(M_f.rotation),  # row-major
                 "velocity": rnd(vel.vector),
                 "jacobian": rnd(J),
                 "bias_acc": rnd(np.concatenate([acc.linear, acc.angular])),
             }
+        return out
 
+    def dynamics(self):
+        """(M, tau, tau_ext, nle, gravity) in our conventions, checked against each other."""
+        model, data, q, v, qdd = self.model, self.data, self.q, self.v, self.st["qdd"]
         Mp = pin.crba(model, data, q)
         Mp = np.triu(Mp) + np.triu(Mp, 1).T
-        M = conv_f @ Mp @ conv_f.T
-        tau = conv_f @ pin.rnea(model, data, q, v, vdot_pin(qdd))
+        M = self.conv_f @ Mp @ self.conv_f.T
+        tau = self.conv_f @ pin.rnea(model, data, q, v, self.vdot_pin(qdd))
         # External wrenches: world-aligned [f; m] at the frame origin -> local force at the joint.
         fext = [pin.Force.Zero() for _ in range(model.njoints)]
         tau_check = tau.copy()
-        pin.forwardKinematics(model, data, q, v, a0)
-        pin.updateFramePlacements(model, data)
-        pin.computeJointJacobians(model, data, q)
-        for f, w in wrenches.items():
-            fid = fids[f]
+        self.kinematics()
+        for f, w in self.st["wrenches"].items():
+            fid = self.fids[f]
             jid = model.frames[fid].parentJoint
             oMi = data.oMi[jid]
             p_f = data.oMf[fid].translation
             m_j = w[3:] + np.cross(p_f - oMi.translation, w[:3])
             fext[jid] = fext[jid] + pin.Force(oMi.rotation.T @ w[:3], oMi.rotation.T @ m_j)
-            J = pin.getFrameJacobian(model, data, fid, pin.LOCAL_WORLD_ALIGNED) @ conv_j
+            J = pin.getFrameJacobian(model, data, fid, pin.LOCAL_WORLD_ALIGNED) @ self.conv_j
             tau_check -= J.T @ w
-        tau_ext = conv_f @ pin.rnea(model, data, q, v, vdot_pin(qdd), fext)
+        tau_ext = self.conv_f @ pin.rnea(model, data, q, v, self.vdot_pin(qdd), fext)
         assert np.allclose(tau_ext, tau_check, atol=1e-9), np.abs(tau_ext - tau_check).max()
-        nle = conv_f @ pin.rnea(model, data, q, v, a0)
-        grav = conv_f @ pin.computeGeneralizedGravity(model, data, q)
+        nle = self.conv_f @ pin.rnea(model, data, q, v, self.a0)
+        grav = self.conv_f @ pin.computeGeneralizedGravity(model, data, q)
         assert np.allclose(M @ qdd + nle, tau, atol=1e-9)
+        return M, tau, tau_ext, nle, grav
 
-        com = pin.centerOfMass(model, data, q, v, a0)
+    def centroidal(self):
+        """(CoM, its velocity and bias acceleration, J_com, A_M, h_g, dh_g at qdd_M = 0)."""
+        model, data, q, v, nv = self.model, self.data, self.q, self.v, self.nv
+        com = pin.centerOfMass(model, data, q, v, self.a0)
         v_com = data.vcom[0].copy()
         a_com_bias = data.acom[0].copy()
-        J_com = pin.jacobianCenterOfMass(model, data, q) @ conv_j
+        J_com = pin.jacobianCenterOfMass(model, data, q) @ self.conv_j
         # Centroidal: Pinocchio's Ag (about the CoM, world axes, w.r.t. v_pin) -> usual -> quasi.
         pin.ccrba(model, data, q, v)
-        Ag = data.Ag.copy() @ conv_j
+        Ag = data.Ag.copy() @ self.conv_j
         hg = data.hg.copy()
         T = np.eye(nv)
         T[:3, :] = J_com
         A_M = Ag @ np.linalg.inv(T)
-        assert np.allclose(A_M[:3, :3], mass * np.eye(3), atol=1e-12)
+        assert np.allclose(A_M[:3, :3], self.mass * np.eye(3), atol=1e-12)
         assert np.allclose(A_M[:3, 3:], 0, atol=1e-12)
         assert np.allclose(A_M[3:, :3], 0, atol=1e-12)
         # c_m: dhg at qdd_M = 0, i.e. qdd = T^-1 (0 - Tdot qd) = [-a_com_bias; 0; 0].
         qdd_m0 = np.zeros(nv)
         qdd_m0[:3] = -a_com_bias
-        pin.computeCentroidalMomentumTimeVariation(model, data, q, v, vdot_pin(qdd_m0))
+        pin.computeCentroidalMomentumTimeVariation(model, data, q, v, self.vdot_pin(qdd_m0))
         dhg = data.dhg.copy()
         assert np.allclose(dhg.linear, 0, atol=1e-9)
+        return com, v_com, a_com_bias, J_com, A_M, hg, dhg
 
-        cases.append(
-            {
-                "r_base_w": rnd(r_b),
-                "quat_base_w": [float(x) for x in quat],
-                "theta": rnd(theta),
-                "v_base_w": rnd(v_b),
-                "omega_base_w": rnd(w_b),
-                "theta_dot": rnd(theta_dot),
-                "qdd": rnd(qdd),
-                "wrenches": {f: rnd(w) for f, w in wrenches.items()},
-                "frames": frames,
-                "mass_matrix_upper": rnd(M[np.triu_indices(nv)]),
-                "rnea": rnd(tau),
-                "rnea_ext": rnd(tau_ext),
-                "nle": rnd(nle),
-                "gravity": rnd(grav),
-                "r_com_w": rnd(com),
-                "v_com_w": rnd(v_com),
-                "a_com_bias_w": rnd(a_com_bias),
-                "com_jacobian": rnd(J_com),
-                "a_m": rnd(A_M),
-                "l_c": rnd(hg.angular),
-                "p_lin": rnd(hg.linear),
-                "c_m": rnd(dhg.angular),
-            }
-        )
+    def case(self, rng):
+        st = self.sample(rng)
+        self.set_state(st)
+        frames = self.frames()
+        M, tau, tau_ext, nle, grav = self.dynamics()
+        com, v_com, a_com_bias, J_com, A_M, hg, dhg = self.centroidal()
+        return {
+            "r_base_w": rnd(st["r_b"]),
+            "quat_base_w": [float(x) for x in st["quat"]],
+            "theta": rnd(st["theta"]),
+            "v_base_w": rnd(st["v_b"]),
+            "omega_base_w": rnd(st["w_b"]),
+            "theta_dot": rnd(st["theta_dot"]),
+            "qdd": rnd(st["qdd"]),
+            "wrenches": {f: rnd(w) for f, w in st["wrenches"].items()},
+            "frames": frames,
+            "mass_matrix_upper": rnd(M[np.triu_indices(self.nv)]),
+            "rnea": rnd(tau),
+            "rnea_ext": rnd(tau_ext),
+            "nle": rnd(nle),
+            "gravity": rnd(grav),
+            "r_com_w": rnd(com),
+            "v_com_w": rnd(v_com),
+            "a_com_bias_w": rnd(a_com_bias),
+            "com_jacobian": rnd(J_com),
+            "a_m": rnd(A_M),
+            "l_c": rnd(hg.angular),
+            "p_lin": rnd(hg.linear),
+            "c_m": rnd(dhg.angular),
+        }
+
+
+def main():
+    args = parse_args()
+    model, frames_cmp, wrench_frames, description, robot = load_model(args)
+    joints = urdf_joints(args.urdf)
+    g = Golden(model, joints, frames_cmp, wrench_frames)
+    rng = np.random.default_rng(args.seed)
+    cases = [g.case(rng) for _ in range(args.n)]
     out = {
         "generator": "harness/tools/gen_golden.py (Pinocchio %s)" % pin.__version__,
         "urdf": os.path.relpath(os.path.abspath(args.urdf), ROOT),
@@ -254,7 +287,7 @@ def main():
         "joint_names": [n for n, _, _ in joints],
         "frames": frames_cmp,
         "wrench_frames": wrench_frames,
-        "mass": mass,
+        "mass": g.mass,
         "cases": cases,
     }
     if description is not None:
