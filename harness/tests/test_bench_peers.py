@@ -19,6 +19,7 @@ pin = pytest.importorskip("pinocchio")
 pytest.importorskip("proxsuite")
 
 from dcmwalk_harness import bench_qp, bench_states  # noqa: E402
+from dcmwalk_harness.angles import quat_angle  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[2]
 URDF = ROOT / "models" / "hoap2.urdf"
@@ -65,7 +66,7 @@ def test_states_file_sizes_quaternions_limits(states_doc):
             assert all(math.isfinite(x) for x in s[key]), key
         quat = np.array(s["quat_base_w"])
         assert abs(np.linalg.norm(quat) - 1.0) < 1e-12
-        angle = 2.0 * math.acos(min(1.0, abs(quat[3])))
+        angle = quat_angle(quat, [0.0, 0.0, 0.0, 1.0])
         assert angle > 0.5, "base orientation should be far from the identity"
         for name, th, thd in zip(doc["joint_names"], s["theta"], s["theta_dot"]):
             lo, hi, vmax = limits[name]

@@ -9,7 +9,7 @@ import pytest
 from dcmwalk_harness import plant as P
 from dcmwalk_harness import robot as R
 from dcmwalk_harness import urdf as U
-from dcmwalk_harness.angles import quat_to_matrix
+from dcmwalk_harness.angles import quat_to_matrix, tilt_deg
 from dcmwalk_harness.engine import DT, EngineSetup, Perturbation, make_engine
 from dcmwalk_harness.engines.pybullet_robot import Robot
 from dcmwalk_harness.scenarios import load_plan
@@ -376,7 +376,7 @@ def test_g1_stands_under_the_position_hold():
         assert max(abs(s[2]) for s in soles) < 1e-3
         assert t.r_base_w[2] - soles[0][2] == pytest.approx(R.base_height_flat_m(G1), abs=2e-3)
         assert np.linalg.norm(t.r_base_w - r0) < 5e-3
-        assert math.degrees(math.acos(min(1.0, quat_to_matrix(t.quat_base_w)[2, 2]))) < 1.0
+        assert tilt_deg(t.quat_base_w) < 1.0
         x_min, x_max, y_min, y_max = R.sole_rect("r_sole", G1)
         fz = 0.0
         for w, c in ((t.wrench_r, t.contact_r), (t.wrench_l, t.contact_l)):

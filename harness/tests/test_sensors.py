@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from dcmwalk_harness import sensors as S
+from dcmwalk_harness.angles import yaw_rad
 
 DT = 1e-3
 
@@ -109,7 +110,7 @@ def test_attitude_yaw_drift_and_angle_noise():
     a = S.Attitude(None, DT, True, drift, 0.0, 1.0)
     for _ in range(10001):
         q = a(np.array([0.0, 0.0, 0.0, 1.0]))
-    yaw = 2 * math.atan2(q[2], q[3])
+    yaw = yaw_rad(q)
     assert yaw == pytest.approx(drift * 10.0, rel=1e-9)  # 10 s of drift
     n = S.Attitude(np.random.default_rng(5), DT, True, 0.0, 1.75e-3, 1.0)
     qs = np.array([n(np.array([0.0, 0.0, 0.0, 1.0])) for _ in range(5000)])
