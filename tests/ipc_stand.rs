@@ -174,6 +174,8 @@ fn plant(py: &PathBuf, instance: &str, duration: f64, peer_timeout: f64) -> Proc
     let mut cmd = Command::new(py);
     cmd.current_dir(root())
         .env("PYTHONPATH", root().join("harness"))
+        // the robot's facts (`dcmwalk robot --json`): this test build's dcmwalk, no other build
+        .env("DCMWALK_TOOL", env!("CARGO_BIN_EXE_dcmwalk"))
         .args(["-m", "dcmwalk_harness.plant", "--instance", instance])
         .args(["--duration", &duration.to_string()])
         .args(["--peer-timeout", &peer_timeout.to_string()])

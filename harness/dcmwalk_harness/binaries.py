@@ -8,8 +8,13 @@
   `dcmwalk` together in release, one cargo call (`build_release`), and chooses the release
   `dcmwalk` for this process and its children (`$DCMWALK_TOOL`, `child_env`): no binary is
   built twice, no second profile compiled.
+- A plant started by hand (`python -m dcmwalk_harness.plant` without `$DCMWALK_TOOL`) runs the
+  release `dcmwalk`, built if needed (`use_release_tool(build=True)`): the profile of the
+  release daemon beside it, never a test-profile build. The tests set `$DCMWALK_TOOL` to the
+  test profile's for their whole session (harness/tests/conftest.py).
 - `test_daemon()`: `$DCMWALK_DAEMON`, else the `test` profile's dcmwalkd, built once.
 """
+import sys
 import os
 import subprocess
 
@@ -34,11 +39,17 @@ def build_release(quiet=False):
     return DAEMON
 
 
-def use_release_tool():
+def use_release_tool(build=False):
     """target/release/dcmwalk from now on, here and in the children (also Ray workers started
-    from here), unless `$DCMWALK_TOOL` names one already."""
-    if os.environ.get(TOOL_ENV):
+    from here), unless `$DCMWALK_TOOL` names one already; `build`: `cargo build --release --bin
+    dcmwalk` first (a no-op when up to date)."""
+    if os.environ.get(TOOL_ENV) or _BUILT.get("tool") == RELEASE_TOOL:
         return
+    if build:
+        print("building target/release/dcmwalk (the robot facts and plans; set $DCMWALK_TOOL to use "
+              "another)", file=sys.stderr, flush=True)
+        subprocess.run(["cargo", "build", "--quiet", "--release", "--bin", "dcmwalk"], cwd=ROOT, check=True,
+                       timeout=BUILD_TIMEOUT_S)
     _BUILT["tool"] = RELEASE_TOOL
     os.environ[TOOL_ENV] = RELEASE_TOOL
 

@@ -281,7 +281,10 @@ def report(summary, path=None):
 
 
 def main(argv=None) -> int:
+    from . import binaries
+
     args = build_parser().parse_args(argv)
+    binaries.use_release_tool(build=True)  # started by hand: the release dcmwalk ($DCMWALK_TOOL wins)
     return run(args)
 
 

@@ -3,7 +3,8 @@
 - Each binary is built once per session: `release_daemon` (target/release/dcmwalkd, fat LTO,
   for every walking test; harness/check builds it in one step before pytest and sets
   DCMWALK_RELEASE_BUILT=1), `dcmwalk_cli` (target/debug/dcmwalk of the `test` profile, the
-  binary `cargo test` builds, so no second profile is compiled).
+  binary `cargo test` builds, so no second profile is compiled); that dcmwalk is $DCMWALK_TOOL
+  for every process of the session (pytest_configure), unless it is set already.
 - The C++ peers' oracle tests (fixture `peers_bin` of test_bench_peers.py) compile C++ for
   minutes: they run when harness/bench has built the peers (out/bench/peers-bin/) or with
   DCMWALK_PEERS_TESTS=1 (build here), and are skipped, with that reason, otherwise.
@@ -30,6 +31,14 @@ def pytest_collection_modifyitems(config, items):
     for item in items:
         if "peers_bin" in getattr(item, "fixturenames", ()):
             item.add_marker(skip)
+
+
+def pytest_configure(config):
+    """Every harness process the tests start runs the `test` profile's dcmwalk (the robot facts,
+    the plans): built once here (a no-op after `cargo test`), named in $DCMWALK_TOOL."""
+    from dcmwalk_harness import binaries
+
+    os.environ.setdefault(binaries.TOOL_ENV, binaries.tool())
 
 
 @pytest.fixture(scope="session")

@@ -125,3 +125,39 @@ def test_flat_walk_on_pinocchio_dynamics(tmp_path):
         margin, usage = sole_margin_and_friction(w[loaded], rot)
         assert margin.min() > -1e-3, f"sole {k}: CoP {-margin.min() * 1e3:.2f} mm outside"
         assert usage.max() < mu
+
+
+def test_pinocchio_engine_push_is_the_point_jacobians_transpose():
+    """The engine's push at a base-frame point, as a generalized force, equals J_pᵀ f with J_p
+    Pinocchio's Jacobian of that point (a frame added at it) in world axes; the engine refuses
+    what it does not model (terrain, perturbations, a position hold)."""
+    import pinocchio as pin
+
+    from dcmwalk_harness.engine import EngineError, EngineSetup, Perturbation, make_engine
+    from dcmwalk_harness.plant import crouch_posture
+    from dcmwalk_harness.scenarios import load_plan
+
+    facts = robot.facts()
+    e = make_engine("pinocchio", EngineSetup(robot=robot.DEFAULT, facts=facts))
+    e.settle(crouch_posture(e.names), 0.0, "stand")
+    t = e.truth()
+    assert t.contact_r == t.contact_l == 1 and abs(np.mean([p[2] for p, _ in t.sole_poses])) < 1e-12
+    e.q[3:7] = pin.Quaternion(pin.rpy.rpyToMatrix(0.2, -0.3, 0.9)).coeffs()  # a turned, tilted base
+    f_w, p_b = np.array([3.0, -1.0, 2.0]), np.array([0.02, -0.01, 0.05])
+    e.apply_push(f_w, p_b)
+    model = e.model.copy()
+    base = model.getJointId("root_joint")
+    fid = model.addFrame(pin.Frame("push", base, 0, pin.SE3(np.eye(3), p_b), pin.FrameType.OP_FRAME))
+    data = model.createData()
+    J = pin.computeFrameJacobian(model, data, e.q, fid, pin.LOCAL_WORLD_ALIGNED)
+    assert np.allclose(e.f_push, (J.T @ np.concatenate([f_w, np.zeros(3)]))[:6], atol=1e-12)
+    e.step()
+    assert np.all(e.f_push == 0.0)  # for one step only
+    for setup, what in ((EngineSetup(robot=robot.DEFAULT, facts=facts, terrain=tuple(load_plan("stairs").terrain)),
+                         "terrain"),
+                        (EngineSetup(robot=robot.DEFAULT, facts=facts, perturbation=Perturbation(friction=0.5)),
+                         "friction")):
+        with pytest.raises(EngineError, match=what):
+            make_engine("pinocchio", setup)
+    with pytest.raises(EngineError, match="no position hold"):
+        e.hold(e.truth().q)

@@ -89,15 +89,18 @@ def test_crash_and_timeout_are_rows_not_dropped(tmp_path, monkeypatch):
     monkeypatch.setattr(W, "walk", slow)
     r2 = R.run_case(_fake_case(tmp_path, 0.85), str(tmp_path))
     assert r2["status"] == "timeout"
-    def stalled(*a, **k):
-        return {"plant_exit": 0, "fell": False, "fell_at_s": None, "plan_finished": False, "steps_completed": 3,
-                "steps_planned": 8, "first_fault": "no sensor sample within the timeout: plant missing",
-                "min_cop_margin_m": 0.0, "max_base_tilt_deg": 1.0, "final_dcm_error_m": 0.0,
-                "max_dcm_tracking_error_m": 0.0}
-
-    monkeypatch.setattr(W, "walk", stalled)
-    r3 = R.run_case(_fake_case(tmp_path, 0.9), str(tmp_path))
-    assert r3["status"] == "crash" and "harness stall" in r3["error"]
+    # A stall is told by data: the daemon's first fault code (plant missing) or the plant's end
+    # (the controller lost), never by the fault's text.
+    base = {"plant_exit": 6, "fell": False, "fell_at_s": None, "plan_finished": False, "steps_completed": 3,
+            "steps_planned": 8, "first_fault": "(any text)", "first_fault_code": 10, "plant_end": "controller_fault",
+            "min_cop_margin_m": 0.0, "max_base_tilt_deg": 1.0, "final_dcm_error_m": 0.0,
+            "max_dcm_tracking_error_m": 0.0}
+    for summary, status in ((base, "crash"), (dict(base, first_fault_code=0, plant_end="peer_lost", plant_exit=3), "crash"),
+                            (dict(base, first_fault_code=7, first_fault="plant missing"), "fail")):
+        monkeypatch.setattr(W, "walk", lambda *a, s=summary, **k: s)
+        r3 = R.run_case(_fake_case(tmp_path, 0.9), str(tmp_path))
+        assert r3["status"] == status, (summary, r3)
+        assert status != "crash" or "harness stall" in r3["error"]
     assert R.estimator_config("ground_truth")["loop"]["sample_timeout_ms"] > 1000
     md = R.table([r, r2])
     assert "**CRASH**" in md and "**TIMEOUT**" in md
