@@ -2,12 +2,15 @@
 Rust ones (src/geom.rs; tests/fixtures/angles.json holds their inputs and Rust's outputs,
 harness/tests/test_angles.py compares):
 
-- `tilt_rad`: the angle between the base z axis and the world's up, acos(R[2, 2]);
-- `yaw_rad`: the heading of the base x axis in the horizontal plane, atan2(R[1, 0], R[0, 0]);
-- `wrap_angle`: an angle wrapped to [-pi, pi);
+- `tilt_rad`: the angle between the frame's z axis and the world's up, acos(R_zz), in [0, pi],
+  R_zz = 1 - 2 (x^2 + y^2) / |q|^2 (any nonzero norm);
+- `yaw_rad`: the heading of the frame's x axis in the horizontal plane, atan2(R_yx, R_xx), in
+  (-pi, pi] (the x axis as glam rotates it: (w^2 + x^2 - y^2 - z^2, 2xy + 2wz, ...));
+- `wrap_angle`: an angle wrapped to (-pi, pi], a - 2 pi round(a / 2 pi) (round half away from
+  zero, as Rust's f64::round);
 - `z_bar`: the CoM height above the mean of the two soles' heights.
 
-Quaternions are (x, y, z, w), base -> world."""
+Quaternions are (x, y, z, w), frame -> world."""
 import math
 
 import numpy as np
@@ -24,9 +27,10 @@ def quat_to_matrix(q):
 
 
 def tilt_rad(q):
-    """Tilt of the base (rad, 0...pi): the angle between its z axis and the world's up."""
-    x, y, _, _ = q
-    return math.acos(max(-1.0, min(1.0, 1 - 2 * (x * x + y * y))))
+    """Tilt of a frame (rad, 0...pi): the angle between its z axis and the world's up."""
+    x, y, z, w = (float(c) for c in q)
+    n2 = x * x + y * y + z * z + w * w
+    return math.acos(max(-1.0, min(1.0, 1.0 - 2.0 * (x * x + y * y) / n2)))
 
 
 def tilt_deg(q):
@@ -34,14 +38,26 @@ def tilt_deg(q):
 
 
 def yaw_rad(q):
-    """Heading of the base x axis in the world's horizontal plane (rad, (-pi, pi])."""
-    x, y, z, w = q
-    return math.atan2(2 * (x * y + z * w), 1 - 2 * (y * y + z * z))
+    """Heading of a frame's x axis in the world's horizontal plane (rad, (-pi, pi])."""
+    x, y, z, w = (float(c) for c in q)
+    b2 = x * x + y * y + z * z
+    return math.atan2(2.0 * x * y + 2.0 * w * z, (w * w - b2) + 2.0 * x * x)
+
+
+def _round_half_away(v):
+    """Rust's f64::round: to the nearest integer, halves away from zero (Python's round() is
+    to even)."""
+    r = math.floor(abs(v))
+    if abs(v) - r >= 0.5:
+        r += 1.0
+    return math.copysign(r, v)
 
 
 def wrap_angle(a):
-    """`a` wrapped to [-pi, pi)."""
-    return (a + math.pi) % (2.0 * math.pi) - math.pi
+    """`a` wrapped to (-pi, pi] (exact for |a| <= pi)."""
+    tau = 2.0 * math.pi
+    w = a - tau * _round_half_away(a / tau)
+    return w + tau if w <= -math.pi else w
 
 
 def z_bar(r_com_w, r_sole_r_w, r_sole_l_w):

@@ -1,6 +1,7 @@
 """The Python angle helpers (dcmwalk_harness.angles) against analytic identities and against the
 Rust functions (src/geom.rs) through tests/fixtures/angles.json: inputs and Rust's outputs, one
-list per function (written and checked by a Rust test):
+list per function (written and checked by a Rust test, tests/geom_angles.rs). The layout this
+test reads (to be agreed with that test's writer):
 
     {"tilt_rad": [{"quat_xyzw": [x, y, z, w], "out": θ}, ...],
      "yaw_rad": [{"quat_xyzw": [...], "out": ψ}, ...],
@@ -44,9 +45,19 @@ def test_yaw_of_a_rotation_about_z_is_its_angle(psi):
 def test_wrap_angle_interval_and_period():
     for a in np.linspace(-20.0, 20.0, 401):
         w = A.wrap_angle(a)
-        assert -math.pi <= w < math.pi
+        assert -math.pi < w <= math.pi
         assert math.remainder(w - a, 2 * math.pi) == pytest.approx(0.0, abs=1e-12)
-    assert A.wrap_angle(math.pi) == -math.pi and A.wrap_angle(-math.pi) == -math.pi
+    assert A.wrap_angle(math.pi) == math.pi and A.wrap_angle(-math.pi) == math.pi
+    assert A.wrap_angle(1.0) == 1.0 and A.wrap_angle(-1.0) == -1.0  # exact inside
+    # halves of the period round away from zero (Rust's round), not to even
+    assert A.wrap_angle(3 * math.pi) == pytest.approx(math.pi) and A.wrap_angle(5 * math.pi) == pytest.approx(math.pi)
+
+
+def test_tilt_and_yaw_do_not_need_a_unit_quaternion():
+    q = np.array(quat((1, 2, 0), 0.4))
+    assert A.tilt_rad(3.0 * q) == pytest.approx(A.tilt_rad(q), rel=1e-12) == pytest.approx(0.4)
+    q = np.array(quat((0, 0, 1), -2.0))
+    assert A.yaw_rad(0.5 * q) == pytest.approx(-2.0, rel=1e-12)
 
 
 def test_z_bar_is_the_com_height_over_the_soles_mean():
