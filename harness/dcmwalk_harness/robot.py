@@ -162,11 +162,23 @@ def facts(path=DEFAULT):
     return _FACTS[path]
 
 
+def _feet(d, desc):
+    """The sole frames, right then left: the resolved `feet` ([{frame, side, ...}], right first)
+    when the JSON has them, else the description's `end_effectors.feet`."""
+    feet = d.get("feet")
+    if feet is None:
+        return tuple(desc["end_effectors"]["feet"])
+    if all(isinstance(f, dict) for f in feet):
+        by_side = {f.get("side"): f["frame"] for f in feet}
+        return (by_side["right"], by_side["left"]) if set(by_side) == {"right", "left"} else \
+            tuple(f["frame"] for f in feet)
+    return tuple(feet)
+
+
 def _facts_of(path, j):
     d, desc = j["derived"], j["robot"]
     return RobotFacts(
-        path=path, name=desc["name"], joint_order=tuple(d["joint_order"]),
-        feet=tuple(d.get("feet", desc["end_effectors"]["feet"])),
+        path=path, name=desc["name"], joint_order=tuple(d["joint_order"]), feet=_feet(d, desc),
         gravity_m_s2=float(d["gravity_m_s2"]), base_height_flat_m=float(desc["crouch"]["base_height_flat_m"]),
         total_mass_kg=float(d["total_mass_kg"]),
         crouch_rad={k: tuple(v["theta_rad"]) for k, v in d["crouch"].items()}, raw=j)

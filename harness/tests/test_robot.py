@@ -70,3 +70,24 @@ def test_cli_refuses_a_bad_description_naming_the_field(dcmwalk_cli, tmp_path):
                        timeout=60)
     assert r.returncode == 1 and r.stdout == ""
     assert "`safety.max_tilt_deg`" in r.stderr and "(0, 90]" in r.stderr, r.stderr
+
+
+def test_facts_read_the_feet_in_either_json_shape():
+    """robot.facts reads `dcmwalk robot --json` in one place: the resolved feet (frame and side,
+    right first) when the JSON has them, else the description's end_effectors.feet."""
+    raw = {"derived": {"joint_order": ["a"], "gravity_m_s2": 9.81, "total_mass_kg": 1.0, "crouch": {}},
+           "robot": {"name": "x", "end_effectors": {"feet": ["r_sole", "l_sole"]},
+                     "crouch": {"base_height_flat_m": 0.2}}}
+    assert robot._facts_of("x.toml", raw).feet == ("r_sole", "l_sole")
+    raw["derived"]["feet"] = [{"frame": "left_foot", "side": "left"}, {"frame": "right_foot", "side": "right"}]
+    f = robot._facts_of("x.toml", raw)
+    assert f.feet == ("right_foot", "left_foot") and f.gravity_w() == [0.0, 0.0, -9.81]
+
+
+def test_facts_are_rusts_view_of_the_description(rust):
+    f = robot.facts()
+    assert list(f.joint_order) == rust["derived"]["joint_order"] == urdf_joint_names(robot.urdf_path())
+    assert f.feet == ("r_sole", "l_sole") and f.gravity_m_s2 == rust["derived"]["gravity_m_s2"]
+    assert f.crouch("flat") == rust["derived"]["crouch"]["flat"]["theta_rad"]
+    with pytest.raises(KeyError, match="no crouch posture 'run'"):
+        f.crouch("run")
