@@ -61,7 +61,7 @@ def standing_state():
         s = T.SensorBlock()
         Sensing(ideal_sensor_model(e.nj), e.vel_limit, facts.gravity_w()).fill(
             s, e.truth(), 0, 0.0, T.SENSOR_FLAG_HELLO, np.zeros(e.nj), 0, 0)
-        return s, list(e.lower), list(e.upper)
+        return s, [float(x) for x in e.lower], [float(x) for x in e.upper]
     finally:
         e.close()
 
