@@ -34,6 +34,7 @@ from .engine import DEFAULT_ENGINE, DT, ENGINES, EngineError, EngineSetup, Pertu
 
 NJ_MAX = T.NJ_MAX  # joints an IPC block carries
 INIT_MODES = {"ruckig": "ruckig", "direct": "stand"}  # --init -> engine settle mode
+HOLD_AFTER_S = 0.2  # --hold-after of an engine with a safe hold
 
 
 def crouch_posture(names, scenario="flat", description=robot_description.DEFAULT):
@@ -109,9 +110,10 @@ def _physics_args(ap):
                     help="contact solver iterations (default: the engine's, pybullet 50)")
     ap.add_argument("--push", type=parse_push, action="append", default=[],
                     help="external force on the base: fx,fy,fz@px,py,pz:start:duration (world N, base-frame m, s); repeatable")
-    ap.add_argument("--init", choices=tuple(INIT_MODES), default="ruckig",
-                    help="ruckig: zero posture -> crouch under the engine's position servo, settle, hand over; "
-                         "direct: crouch set directly, soles on the ground, zero velocity")
+    ap.add_argument("--init", choices=tuple(INIT_MODES),
+                    help="ruckig (default where the engine has it): zero posture -> crouch under the engine's "
+                         "position servo, settle, hand over; direct: crouch set directly, soles on the ground, "
+                         "zero velocity")
     ap.add_argument("--settle", type=float, default=0.5, help="ruckig: s held at the crouch before the hand-over")
     ap.add_argument("--robot", default=robot_description.DEFAULT,
                     help="robot description (models/<robot>.toml; default HOAP-2's, docs/robots.md)")
@@ -125,9 +127,10 @@ def _link_args(ap):
     ap.add_argument("--deadline-us", type=float, default=1000.0, help="free-running: wait for the answer this long")
     ap.add_argument("--peer-timeout", type=float, default=2.0,
                     help="s without an answer before the plant declares the controller dead (exit 3)")
-    ap.add_argument("--hold-after", type=float, default=0.2,
-                    help="lockstep: s without the answer before the plant holds on its own (damping, then a "
-                         "position hold of the last posture) and waits for a controller's handshake; 0 = never")
+    ap.add_argument("--hold-after", type=float,
+                    help=f"lockstep: s without the answer before the plant holds on its own (damping, then a "
+                         f"position hold of the last posture) and waits for a controller's handshake; 0 = never "
+                         f"(default {HOLD_AFTER_S:g}, 0 for an engine without a hold)")
     ap.add_argument("--hold-damping", type=float, default=0.02, help="hold: s of joint damping before the position hold")
     ap.add_argument("--hold-kd", type=float, default=0.05, help="hold: joint damping (N m s/rad; <= 0.05, facts.md)")
     ap.add_argument("--hold-settle", type=float, default=0.3,
@@ -173,6 +176,16 @@ def loop_options(args):
                        realtime=args.realtime)
 
 
+def _engine_defaults(args, engine):
+    """--init and --hold-after when not given: ruckig where the engine has it (else its first
+    settle mode), HOLD_AFTER_S where it can hold (else 0: never)."""
+    if args.init is None:
+        by_mode = {v: k for k, v in INIT_MODES.items()}
+        args.init = "ruckig" if "ruckig" in engine.settle_modes else by_mode[engine.settle_modes[0]]
+    if args.hold_after is None:
+        args.hold_after = HOLD_AFTER_S if engine.can_hold else 0.0
+
+
 def build_engine(args, pcfg):
     """The engine of the run, settled and released. Raises EngineError, DescriptionError,
     OSError or ValueError (a bad plan file) on bad input."""
@@ -184,6 +197,7 @@ def build_engine(args, pcfg):
     try:
         if engine.nj > NJ_MAX:
             raise EngineError(f"{engine.nj} joints, the IPC blocks carry at most {NJ_MAX}")
+        _engine_defaults(args, engine)
         mode = INIT_MODES[args.init]
         if mode not in engine.settle_modes:
             raise EngineError(f"engine {args.engine}: --init {args.init} is not supported "

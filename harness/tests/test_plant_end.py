@@ -92,7 +92,7 @@ def test_silent_controller_is_a_lost_peer(tmp_path):
 def test_setup_errors_end_with_exit_2_and_the_reason(tmp_path):
     for args, reason in ((["--engine", "pinocchio", "--mass-scale", "1.1", "--hold-after", "0"], "mass_scale"),
                          (["--engine", "pinocchio", "--init", "ruckig", "--hold-after", "0"], "--init ruckig"),
-                         (["--engine", "pinocchio", "--init", "direct"], "--hold-after 0"),
+                         (["--engine", "pinocchio", "--init", "direct", "--hold-after", "0.2"], "--hold-after 0"),
                          (["--scenario", "stairs", "--plan", str(tmp_path / "missing.json")], "missing.json")):
         r = subprocess.run([PY, "-m", "dcmwalk_harness.plant", "--instance", f"tpe-setup-{os.getpid()}",
                             "--handshake-timeout", "0.1", *args], env=ENV, capture_output=True, text=True, timeout=120)
@@ -103,6 +103,12 @@ def test_setup_errors_end_with_exit_2_and_the_reason(tmp_path):
     r = subprocess.run([PY, "-m", "dcmwalk_harness.plant", "--engine", "bullet"], env=ENV, capture_output=True,
                        text=True, timeout=60)
     assert r.returncode == 2 and "invalid choice: 'bullet'" in r.stderr
+    # without --init / --hold-after an engine gets what it supports: Pinocchio placed, no hold
+    r = subprocess.run([PY, "-m", "dcmwalk_harness.plant", "--engine", "pinocchio", "--no-terrain",
+                        "--instance", f"tpe-defaults-{os.getpid()}", "--handshake-timeout", "0.2"], env=ENV,
+                       capture_output=True, text=True, timeout=120)
+    s = json.loads(r.stdout.split("SUMMARY ", 1)[1])
+    assert r.returncode == O.EXIT_HANDSHAKE and s["end"] == O.END_HANDSHAKE and s["settle_s"] == 0.0, (s, r.stderr)
 
 
 def test_fall_is_data(tmp_path):
