@@ -1,0 +1,208 @@
+"""The robot double: a G1 behind PyPI cyclonedds as the robot and unitree_mujoco present it —
+`rt/lowstate` published at the robot's rate (tick in ms, CRC), `rt/lowcmd` read and, when its
+CRC is right and its `mode_machine` is the robot's, applied with the motor law
+τ = tau + kp(q_des − q) + kd(dq_des − dq) at every physics step, in real time. A command with a
+wrong CRC or `mode_machine` is counted and ignored (the robot's rule); without a command the
+motors are off; the last valid command is held (unitree_mujoco's behaviour).
+
+Physics: an `engines` engine (the rotor engine for the fault tests, pybullet's G1; h-mujoco's
+MuJoCo G1 plugs in with the same members). Faults for the tests (`--fault`, time windows in s):
+`bad_crc:T0:T1`, `freeze_tick:T0:T1` (the tick stops advancing), `silence:T0:T1` (no lowstate),
+`mode_machine:T0:V`. At the end (duration, SIGTERM/SIGINT) it writes `--log` (JSON: every
+command received, counters, the truth) and prints `DOUBLE {json}`.
+
+    python -m dcmwalk_harness.unitree.double --engine rotor --duration 5 --log /tmp/d.json
+"""
+import argparse
+import json
+import os
+import signal
+import sys
+import time
+
+import numpy as np
+
+from . import fastwire as F, interface, idl
+
+
+def parse_fault(s):
+    kind, *rest = s.split(":")
+    if kind in ("bad_crc", "freeze_tick", "silence") and len(rest) == 2:
+        return kind, float(rest[0]), float(rest[1])
+    if kind == "mode_machine" and len(rest) == 2:
+        return kind, float(rest[0]), int(rest[1])
+    raise argparse.ArgumentTypeError(f"--fault {s!r}: want bad_crc|freeze_tick|silence:T0:T1 or "
+                                     "mode_machine:T0:VALUE")
+
+
+def build_parser():
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--config", default=interface.DEFAULT, help="models/g1_dds.toml")
+    ap.add_argument("--engine", choices=("rotor", "pybullet"), default="rotor")
+    ap.add_argument("--duration", type=float, default=5.0, help="s of real time")
+    ap.add_argument("--rate-hz", type=float, default=None, help="default: the file's rate_hz")
+    ap.add_argument("--physics-dt", type=float, default=0.001)
+    ap.add_argument("--domain", type=int, default=None, help="default: the file's dds.domain")
+    ap.add_argument("--mode-machine", type=int, default=5)
+    ap.add_argument("--posture", choices=("crouch", "zero"), default="crouch",
+                    help="start posture (the bridge starts only near the crouch)")
+    ap.add_argument("--fault", type=parse_fault, action="append", default=[])
+    ap.add_argument("--log", default=None, help="JSON log written at the end")
+    return ap
+
+
+class Double:
+    """One robot double: the engine, its DDS ports, the command law, the log."""
+
+    def __init__(self, args, cfg):
+        from cyclonedds.core import Policy, Qos
+        from cyclonedds.domain import DomainParticipant
+        from cyclonedds.pub import DataWriter
+        from cyclonedds.sub import DataReader
+        from cyclonedds.topic import Topic
+
+        self.args, self.cfg = args, cfg
+        self.names = interface.joint_names(cfg)
+        self.motor = np.array([cfg["motors"][n] for n in self.names])
+        crouch = interface.crouch_by_name(cfg)
+        q0 = [crouch[n] if args.posture == "crouch" else 0.0 for n in self.names]
+        self.period = 1.0 / (args.rate_hz or cfg["rate_hz"])
+        self.substeps = max(1, round(self.period / args.physics_dt))
+        self.engine = make_engine(args.engine, self.names, q0, self.period / self.substeps)
+        domain = cfg["dds"]["domain"] if args.domain is None else args.domain
+        self.dp = DomainParticipant(domain)
+        t_state = Topic(self.dp, cfg["dds"]["lowstate_topic"], idl.LowState_)
+        t_cmd = Topic(self.dp, cfg["dds"]["lowcmd_topic"], idl.LowCmd_)
+        self.writer = DataWriter(self.dp, t_state, qos=Qos(Policy.Reliability.BestEffort,
+                                                           Policy.History.KeepLast(1)))
+        self.reader = DataReader(self.dp, t_cmd, qos=Qos(Policy.Reliability.BestEffort,
+                                                         Policy.History.KeepLast(64)))
+        self.flat = F.lowstate_flat(idl.zero_lowstate())
+        self.mode_machine = args.mode_machine
+        self.cmd = None  # the last valid command: (mode, q, dq, tau, kp, kd) arrays per joint
+        self.log = {"cmds": [], "truth": [], "states_sent": 0, "applied": 0,
+                    "rejected_crc": 0, "rejected_mode_machine": 0}
+        self.t0 = time.monotonic()
+
+    def fault(self, kind, t):
+        for f in self.args.fault:
+            if f[0] == kind and f[0] == "mode_machine" and t >= f[1]:
+                return f[2]
+            if f[0] == kind and f[0] != "mode_machine" and f[1] <= t < f[2]:
+                return True
+        return None
+
+    def read_commands(self, t):
+        from cyclonedds._clayer import ddspy_take
+        from cyclonedds.core import InstanceState, SampleState, ViewState
+
+        mask = SampleState.Any | ViewState.Any | InstanceState.Any
+        ret = ddspy_take(self.reader._ref, mask, 64)
+        for data, info in ([] if isinstance(ret, int) else ret):
+            if not info.valid_data:
+                continue
+            flat, crc_ok = F.lowcmd_from_payload(data)
+            rec = {"t": t, "crc_ok": crc_ok, "mode_pr": flat[0], "mode_machine": flat[1]}
+            for k, name in enumerate(("mode", "q", "dq", "tau", "kp", "kd")):
+                rec[name] = [flat[F.CMD_MOTOR0 + F.CMD_MOTOR_LEN * m + k] for m in self.motor]
+            self.log["cmds"].append(rec)
+            if not crc_ok:
+                self.log["rejected_crc"] += 1
+            elif rec["mode_machine"] != self.mode_machine:
+                self.log["rejected_mode_machine"] += 1
+            else:
+                self.log["applied"] += 1
+                self.cmd = tuple(np.array(rec[k], dtype=float) for k in
+                                 ("mode", "q", "dq", "tau", "kp", "kd"))
+
+    def torque(self, q, dq):
+        if self.cmd is None:
+            return np.zeros(len(self.names))
+        mode, q_des, dq_des, tau, kp, kd = self.cmd
+        return (mode > 0) * (tau + kp * (q_des - q) + kd * (dq_des - dq))
+
+    def publish(self, t, tick):
+        from cyclonedds._clayer import ddspy_write
+
+        f = self.flat
+        f[F.ST_TICK], f[F.ST_MODE_MACHINE] = tick, self.mode_machine
+        q, dq = self.engine.joint_state()
+        quat, gyro, acc = self.engine.imu()
+        f[F.ST_IMU:F.ST_IMU + 10] = [float(x) for x in (*quat, *gyro, *acc)]
+        tau = self.torque(q, dq)
+        for k, m in enumerate(self.motor):
+            i = F.ST_MOTOR0 + F.ST_MOTOR_LEN * m
+            f[i], f[i + 1], f[i + 2], f[i + 4] = 1, float(q[k]), float(dq[k]), float(tau[k])
+        payload = F.seal_lowstate(f)
+        if self.fault("bad_crc", t):
+            payload = payload[:-4] + bytes([payload[-4] ^ 1]) + payload[-3:]
+        ddspy_write(self.writer._ref, payload)
+        self.log["states_sent"] += 1
+
+    def step(self):
+        for _ in range(self.substeps):
+            q, dq = self.engine.joint_state()
+            self.engine.step(self.torque(q, dq))
+
+    def run(self, stop):
+        tick, k = 0, 0
+        while not stop["flag"]:
+            t = time.monotonic() - self.t0
+            if t >= self.args.duration:
+                break
+            mm = self.fault("mode_machine", t)
+            if mm is not None:
+                self.mode_machine = mm
+            self.read_commands(t)
+            self.step()
+            if not self.fault("freeze_tick", t):
+                tick = (tick + round(self.period * 1000)) % (1 << 32)
+            if not self.fault("silence", t):
+                self.publish(t, tick)
+            if k % 50 == 0:
+                self.log["truth"].append(self.engine.truth())
+            k += 1
+            wake = self.t0 + k * self.period
+            delay = wake - time.monotonic()
+            if delay > 0:
+                time.sleep(delay)
+            elif delay < -0.1:
+                k = int((time.monotonic() - self.t0) / self.period)  # fell behind: skip
+
+
+def make_engine(name, names, q0, dt):
+    from . import engines
+
+    if name == "pybullet":
+        return engines.PybulletEngine(names, q0, dt=dt)
+    return engines.RotorEngine(names, q0, dt=dt)
+
+
+def main(argv=None):
+    args = build_parser().parse_args(argv)
+    interface.set_cyclone_loopback()
+    cfg = interface.load(args.config)
+    stop = {"flag": False}
+
+    def on_signal(*_):
+        stop["flag"] = True
+
+    signal.signal(signal.SIGTERM, on_signal)
+    signal.signal(signal.SIGINT, on_signal)
+    d = Double(args, cfg)
+    d.run(stop)
+    log = d.log
+    summary = {k: log[k] for k in ("states_sent", "applied", "rejected_crc", "rejected_mode_machine")}
+    summary["cmds"] = len(log["cmds"])
+    summary["truth_last"] = log["truth"][-1] if log["truth"] else None
+    if args.log:
+        tmp = args.log + ".tmp"
+        with open(tmp, "w") as f:
+            json.dump({"names": d.names, **log}, f)
+        os.replace(tmp, args.log)
+    print("DOUBLE " + json.dumps(summary), flush=True)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

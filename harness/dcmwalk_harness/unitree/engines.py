@@ -1,0 +1,92 @@
+"""Physics behind the robot double: the small interface `Engine` (joint state, IMU, step with
+joint torques, ground truth) and two engines: `RotorEngine` (every joint an independent
+damped rotor on a fixed, upright base: the trivial engine of the fault tests) and
+`PybulletEngine` (the pybullet G1 of `plant.Robot`, floating base on the ground). The MuJoCo G1
+(h-mujoco's engine) plugs in with the same five members.
+"""
+import numpy as np
+
+G = 9.81
+
+
+class RotorEngine:
+    """Joint j: I q̈ = τ − b q̇ (I = 0.05 kg m², b = 0.01), base fixed and upright."""
+
+    def __init__(self, names, q0, dt=0.001, inertia=0.05, friction=0.01):
+        self.names, self.dt = list(names), dt
+        self.q = np.array(q0, dtype=float)
+        self.dq = np.zeros(len(names))
+        self.inertia, self.friction = inertia, friction
+        self.t = 0.0
+
+    def joint_state(self):
+        return self.q.copy(), self.dq.copy()
+
+    def imu(self):
+        """quaternion (w, x, y, z), gyro and specific force in IMU axes."""
+        return np.array([1.0, 0.0, 0.0, 0.0]), np.zeros(3), np.array([0.0, 0.0, G])
+
+    def step(self, tau):
+        acc = (np.asarray(tau) - self.friction * self.dq) / self.inertia
+        self.dq += acc * self.dt
+        self.q += self.dq * self.dt
+        self.t += self.dt
+
+    def truth(self):
+        return {"t": self.t, "base_height_m": float("nan"), "tilt_deg": 0.0}
+
+
+class PybulletEngine:
+    """The G1 of `plant.Robot` in pybullet (DIRECT), set in the crouch on the ground."""
+
+    def __init__(self, names, q0, dt=0.001, description=None):
+        import pybullet as pb
+        from .. import plant, robot as robot_description
+
+        self.pb, self.dt, self.names = pb, dt, list(names)
+        self.cid = pb.connect(pb.DIRECT)
+        pb.setGravity(0, 0, -G, physicsClientId=self.cid)
+        pb.setTimeStep(dt, physicsClientId=self.cid)
+        self._plane()
+        desc = description or robot_description.description_path("g1")
+        self.robot = plant.Robot(pb, self.cid, description=desc)
+        order = [self.robot.names.index(n) for n in names]
+        self.order = np.array(order)
+        q_urdf = np.zeros(len(names))
+        q_urdf[self.order] = q0
+        self.robot.stand_on_ground(q_urdf)
+        self.robot.disable_motors()
+        self.v_prev = np.zeros(3)
+        self.t = 0.0
+
+    def _plane(self):
+        pb = self.pb
+        col = pb.createCollisionShape(pb.GEOM_PLANE, physicsClientId=self.cid)
+        pb.createMultiBody(0, col, physicsClientId=self.cid)
+
+    def joint_state(self):
+        q, dq = self.robot.joint_state()
+        return np.asarray(q)[self.order], np.asarray(dq)[self.order]
+
+    def imu(self):
+        r, quat, rc = self.robot.base_link_pose()
+        v, w = self.robot.base_link_twist(r, rc)
+        R = np.array(self.pb.getMatrixFromQuaternion(quat)).reshape(3, 3)
+        a = (np.asarray(v) - self.v_prev) / self.dt
+        self.v_prev = np.asarray(v)
+        f = R.T @ (a + np.array([0.0, 0.0, G]))
+        x, y, z, qw = quat
+        return np.array([qw, x, y, z]), R.T @ np.asarray(w), f
+
+    def step(self, tau):
+        t = np.zeros(len(self.names))
+        t[self.order] = tau
+        self.robot.apply_torques(t)
+        self.pb.stepSimulation(physicsClientId=self.cid)
+        self.t += self.dt
+
+    def truth(self):
+        r, quat, _ = self.robot.base_link_pose()
+        R = np.array(self.pb.getMatrixFromQuaternion(quat)).reshape(3, 3)
+        tilt = float(np.degrees(np.arccos(np.clip(R[2, 2], -1.0, 1.0))))
+        return {"t": self.t, "base_height_m": float(r[2]), "tilt_deg": tilt}
