@@ -103,6 +103,8 @@ pub struct Counters {
     /// Joint-commands whose feed-forward torque was clipped to the effort limit.
     pub tau_clipped: u64,
     pub lowcmd_sent: u64,
+    /// Longest gap between two valid states after the first (ns).
+    pub state_gap_max_ns: u64,
 }
 
 /// The bridge state machine.
@@ -168,6 +170,9 @@ impl<const NJ: usize> Core<NJ> {
         }
         self.n.states_ok += 1;
         let gap = now_ns.saturating_sub(self.last_state_ns);
+        if self.last_tick.is_some() {
+            self.n.state_gap_max_ns = self.n.state_gap_max_ns.max(gap);
+        }
         let fresh = self.last_tick.is_some() && gap <= self.p.safety.state_stale_ms * 1_000_000;
         self.fresh_run = if fresh { self.fresh_run + 1 } else { 1 };
         let previous_mode = self.state.mode_machine;
@@ -334,6 +339,12 @@ impl<const NJ: usize> Core<NJ> {
         self.last_lowcmd_ns = now_ns;
         self.n.lowcmd_sent += 1;
         Some(cmd)
+    }
+
+    /// When the state that tick `seq` carried was received (ns), while it is remembered.
+    pub fn rx_ns(&self, seq: u64) -> Option<u64> {
+        let (s, t) = self.rx[(seq as usize) % RX_RING];
+        (s == seq && seq > 0).then_some(t)
     }
 
     /// Time of the last valid state (ns).

@@ -102,7 +102,7 @@ fn qos(reliable: bool) -> QosPolicies {
     QosPolicyBuilder::new()
         .reliability(r)
         .durability(Durability::Volatile)
-        .history(History::KeepLast { depth: 1 })
+        .history(History::KeepLast { depth: 32 })
         .build()
 }
 
@@ -145,22 +145,5 @@ impl Dds {
             lowcmd,
             _participant: dp,
         })
-    }
-
-    /// The next lowstate payload, if one is pending (non-blocking).
-    pub fn take_state(&mut self) -> Option<Vec<u8>> {
-        loop {
-            match self.lowstate.take_next_sample() {
-                Ok(Some(s)) => return Some(s.into_value().0),
-                Ok(None) => return None,
-                // A sample that did not deserialize: skip it.
-                Err(_) => continue,
-            }
-        }
-    }
-
-    /// Publishes a lowcmd payload (header + body); false if rustdds refused it.
-    pub fn write_cmd(&self, payload: &[u8]) -> bool {
-        self.lowcmd.write(Raw(payload.to_vec()), None).is_ok()
     }
 }

@@ -112,33 +112,32 @@ fn run_bridge(s: setup::Setup, cli: &Cli) -> ExitCode {
             return ExitCode::from(setup::EXIT_SETUP);
         }
     };
-    let link = match run::Link::open(&cli.instance) {
-        Ok(l) => l,
-        Err(e) => {
-            eprintln!("dcmwalk-g1bridge: error: iceoryx2: {e}");
-            return ExitCode::from(setup::EXIT_SETUP);
-        }
-    };
     eprintln!(
         "dcmwalk-g1bridge: domain {} on {}, {} Hz, instance {:?}",
         s.cfg.dds.domain, s.cfg.dds.interface_ip, s.cfg.rate_hz, cli.instance
     );
-    let mut b = run::Bridge::new(s, dds, link);
-    let end = b.run(cli.max_seconds);
-    summary(&b, end);
-    if end != run::End::Shutdown {
-        eprintln!("dcmwalk-g1bridge: error: {}", end.name());
+    match run::run(s, dds, &cli.instance, cli.max_seconds) {
+        Ok(r) => {
+            summary(&r);
+            if r.end != run::End::Shutdown {
+                eprintln!("dcmwalk-g1bridge: error: {}", r.end.name());
+            }
+            ExitCode::from(r.end.code())
+        }
+        Err(e) => {
+            eprintln!("dcmwalk-g1bridge: error: {e}");
+            ExitCode::from(setup::EXIT_SETUP)
+        }
     }
-    ExitCode::from(end.code())
 }
 
 #[cfg(feature = "dds")]
-fn summary(b: &run::Bridge, end: run::End) {
-    let n = &b.core.n;
+fn summary(r: &run::Report) {
+    let (n, end) = (&r.n, r.end);
     let v = serde_json::json!({
         "exit": end.name(),
         "code": end.code(),
-        "phase": run::describe(b.core.phase),
+        "phase": run::describe(r.phase),
         "states_ok": n.states_ok,
         "bad_crc": n.bad_crc,
         "bad_decode": n.bad_decode,
@@ -149,10 +148,11 @@ fn summary(b: &run::Bridge, end: run::End) {
         "damping_sent": n.damping_sent,
         "tau_clipped": n.tau_clipped,
         "lowcmd_sent": n.lowcmd_sent,
-        "latency_n": b.lat.us.len(),
-        "latency_p50_us": b.lat.quantile(0.5),
-        "latency_p99_us": b.lat.quantile(0.99),
-        "latency_max_us": b.lat.quantile(1.0),
+        "state_gap_max_ms": n.state_gap_max_ns as f64 * 1e-6,
+        "latency_n": r.lat.us.len(),
+        "latency_p50_us": r.lat.quantile(0.5),
+        "latency_p99_us": r.lat.quantile(0.99),
+        "latency_max_us": r.lat.quantile(1.0),
     });
     println!("SUMMARY {v}");
 }

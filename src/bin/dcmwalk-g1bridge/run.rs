@@ -1,13 +1,19 @@
-//! The bridge loop (feature `dds`): lowstate → checks → sensor block (iceoryx2), command block
-//! → lowcmd, damping on the period when needed; the typed end of the run. Not the daemon's
-//! allocation-free tick: rustdds allocates per sample (docs/g1-bridge.md).
-use crate::core::{Core, Phase, Reject, SafeCause, StateOut};
-use crate::dds::Dds;
+//! The bridge loop (feature `dds`), two threads around one [`Core`]: the lowstate thread (woken
+//! by rustdds) checks each state and publishes the sensor block; the main thread (woken by
+//! dcmwalkd's command event, or the period) sends the lowcmd, the period's damping, and ends
+//! the run. Not the daemon's allocation-free tick: rustdds allocates per sample
+//! (docs/g1-bridge.md).
+use crate::core::{Core, Counters, Phase, Reject, SafeCause, StateOut};
+use crate::dds::{Dds, Raw, RawAdapter};
 use crate::footforce::FootForce;
 use crate::msg::{LowCmd, LOWCMD_CDR_BYTES};
 use crate::setup::{Setup, EXIT_NO_ROBOT, EXIT_PEER};
 use dcmwalk_ipc::lockstep::{open_node, termination_requested, Inbox, IpcNode, Outbox};
 use dcmwalk_ipc::{CommandBlock, LinkError, SensorBlock, ServiceNames, WaitMode, Wrench};
+use rustdds::mio::{Events, Poll, PollOpt, Ready, Token};
+use rustdds::no_key::{DataReader, DataWriter};
+use std::sync::atomic::{AtomicBool, Ordering::Relaxed};
+use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
 /// How the run ended.
@@ -41,23 +47,30 @@ impl End {
     }
 }
 
-/// The iceoryx2 side: the plant's end of the pair.
-pub struct Link {
-    pub sensor: Outbox<SensorBlock>,
-    pub command: Inbox<CommandBlock>,
-    pub node: IpcNode,
+/// The robot side of the loop (its own thread): each lowstate → checks → the sensor block
+/// (iceoryx2 publisher of its own node), woken by rustdds's readiness (mio).
+struct StateSide {
+    reader: DataReader<Raw, RawAdapter>,
+    sensor: Outbox<SensorBlock>,
+    _node: IpcNode,
 }
 
-impl Link {
-    pub fn open(instance: &str) -> Result<Self, dcmwalk_ipc::SetupError> {
-        let names = ServiceNames::new(instance);
-        let node = open_node("dcmwalk-g1bridge")?;
-        Ok(Self {
-            sensor: Outbox::open(&node, &names.sensor, &names.sensor_event)?,
-            command: Inbox::open(&node, &names.command, &names.command_event)?,
-            node,
-        })
-    }
+/// The command side (the main thread): dcmwalkd's command blocks (iceoryx2 listener) → lowcmd,
+/// the period's damping, the end of the run.
+struct CommandSide {
+    command: Inbox<CommandBlock>,
+    writer: DataWriter<Raw, RawAdapter>,
+    node: IpcNode,
+    buf: [u8; 4 + LOWCMD_CDR_BYTES],
+}
+
+/// What both threads share.
+struct Shared {
+    core: Core<29>,
+    feet: FootForce<29, 35>,
+    sensor: SensorBlock,
+    phase_logged: Option<Phase>,
+    rejects_logged: u64,
 }
 
 /// State → lowcmd latency of the applied commands (µs), kept for `SUMMARY`.
@@ -76,101 +89,23 @@ impl Latency {
     }
 }
 
-pub struct Bridge {
-    pub core: Core<29>,
-    feet: FootForce<29, 35>,
-    pub dds: Dds,
-    pub link: Link,
+/// The end of a run with its counters.
+pub struct Report {
+    pub end: End,
+    pub phase: Phase,
+    pub n: Counters,
     pub lat: Latency,
-    t0: Instant,
-    rx_ns: [u64; 64],
-    phase_logged: Option<Phase>,
-    rejects_logged: u64,
-    buf: [u8; 4 + LOWCMD_CDR_BYTES],
-    sensor: SensorBlock,
 }
 
 fn now_ns(t0: Instant) -> u64 {
     t0.elapsed().as_nanos() as u64
 }
 
-impl Bridge {
-    pub fn new(setup: Setup, dds: Dds, link: Link) -> Self {
-        Self {
-            core: Core::new(setup.params),
-            feet: setup.feet,
-            dds,
-            link,
-            lat: Latency {
-                us: Vec::with_capacity(1 << 20),
-            },
-            t0: Instant::now(),
-            rx_ns: [0; 64],
-            phase_logged: None,
-            rejects_logged: 0,
-            buf: [0; 4 + LOWCMD_CDR_BYTES],
-            sensor: SensorBlock::default(),
-        }
-    }
+fn lock(m: &Mutex<Shared>) -> std::sync::MutexGuard<'_, Shared> {
+    m.lock().unwrap_or_else(|p| p.into_inner())
+}
 
-    fn write(&mut self, mut cmd: LowCmd, seq: Option<u64>) {
-        if cmd.seal_cdr(&mut self.buf).is_ok() && self.dds.write_cmd(&self.buf) {
-            if let Some(seq) = seq {
-                let t = now_ns(self.t0).saturating_sub(self.rx_ns[seq as usize % 64]);
-                if self.lat.us.len() < self.lat.us.capacity() {
-                    self.lat.us.push(t as f64 * 1e-3);
-                }
-            }
-        }
-    }
-
-    fn on_states(&mut self) -> Result<(), LinkError> {
-        while let Some(p) = self.dds.take_state() {
-            let now = now_ns(self.t0);
-            let out = self.core.on_state(&p, now);
-            match out {
-                Ok(StateOut::Hello) => self.publish(0)?,
-                Ok(StateOut::Tick(seq)) => {
-                    self.rx_ns[seq as usize % 64] = now;
-                    self.publish(seq)?
-                }
-                Ok(StateOut::Hold) | Ok(StateOut::Safe) => {}
-                Err(r) => self.log_reject(r),
-            }
-            self.log_phase();
-        }
-        Ok(())
-    }
-
-    fn publish(&mut self, seq: u64) -> Result<(), LinkError> {
-        self.core.sensor(seq, &mut self.sensor);
-        self.feet();
-        self.link.sensor.send(&self.sensor, true)
-    }
-
-    /// The foot wrenches from `tau_est` (no foot F/T on the G1): `footforce.rs`.
-    fn feet(&mut self) {
-        let s = &mut self.sensor;
-        let (q, tau) = (s.q.head::<29>(), s.tau_meas.head::<29>());
-        let w = &s.imu_quat_w;
-        let [x, y, z, qw] = w.xyzw;
-        let quat = glam::DQuat::from_xyzw(x, y, z, qw).normalize();
-        let est = self.feet.estimate(&q, &tau, quat);
-        let (wr, wl) = (est[0].unwrap_or([0.0; 6]), est[1].unwrap_or([0.0; 6]));
-        s.wrench_r_sole_w = Wrench { fm: wr };
-        s.wrench_l_sole_w = Wrench { fm: wl };
-        s.contact_r = u32::from(wr[2] > 0.0);
-        s.contact_l = u32::from(wl[2] > 0.0);
-    }
-
-    fn log_reject(&mut self, r: Reject) {
-        // The first few of each run on stderr; all of them counted in SUMMARY.
-        self.rejects_logged += 1;
-        if self.rejects_logged <= 5 {
-            eprintln!("dcmwalk-g1bridge: lowstate dropped: {r:?}");
-        }
-    }
-
+impl Shared {
     fn log_phase(&mut self) {
         let ph = self.core.phase;
         let changed = match (self.phase_logged, ph) {
@@ -184,72 +119,213 @@ impl Bridge {
         }
     }
 
-    /// The loop until the run ends.
-    pub fn run(&mut self, max_s: Option<f64>) -> End {
-        let s = self.core.p.safety;
-        let mut cmd = CommandBlock::default();
-        loop {
-            if let Err(e) = self.on_states() {
-                return End::Link(e);
-            }
-            let wait = self.link.command.wait_one(
-                &self.link.node,
-                &mut cmd,
-                WaitMode::Listener,
-                Duration::ZERO,
-                Duration::from_micros(200),
-            );
-            let now = now_ns(self.t0);
-            match wait {
-                Ok(()) => {
-                    if let Some(lc) = self.core.on_command(&cmd, now) {
-                        let applied = cmd.flags == 0;
-                        self.write(lc, applied.then_some(cmd.seq));
-                    }
-                }
-                Err(LinkError::Timeout) => {}
-                Err(LinkError::Terminated) => self.core.latch(SafeCause::Shutdown, now),
-                Err(e) => return End::Link(e),
-            }
-            if termination_requested(&self.link.node) {
-                self.core.latch(SafeCause::Shutdown, now);
-            }
-            if max_s.is_some_and(|m| now as f64 * 1e-9 > m) {
-                self.core.latch(SafeCause::Shutdown, now);
-            }
-            if let Some(lc) = self.core.on_timer(now) {
-                self.write(lc, None);
-            }
-            self.log_phase();
-            if let Some(end) = self.end(now, &s) {
-                return end;
-            }
+    fn log_reject(&mut self, r: Reject) {
+        // The first few of a run on stderr; all of them counted in SUMMARY.
+        self.rejects_logged += 1;
+        if self.rejects_logged <= 5 {
+            eprintln!("dcmwalk-g1bridge: lowstate dropped: {r:?}");
         }
     }
 
-    fn end(&self, now: u64, s: &crate::config::SafetyConfig) -> Option<End> {
-        let ms = |v: u64| v * 1_000_000;
-        match self.core.phase {
-            Phase::Connecting | Phase::Gated { .. } | Phase::Offering
-                if now > ms(s.connect_timeout_ms) =>
-            {
-                Some(End::NoRobot)
+    /// One lowstate: the sensor block to publish, if any.
+    fn on_state(&mut self, payload: &[u8], now: u64) -> Option<SensorBlock> {
+        let out = self.core.on_state(payload, now);
+        let seq = match out {
+            Ok(StateOut::Hello) => Some(0),
+            Ok(StateOut::Tick(seq)) => Some(seq),
+            Ok(StateOut::Hold) | Ok(StateOut::Safe) => None,
+            Err(r) => {
+                self.log_reject(r);
+                None
             }
-            Phase::Safe(SafeCause::Shutdown)
-                if self
-                    .core
-                    .safe_since()
-                    .is_some_and(|t| now.saturating_sub(t) > ms(s.shutdown_damping_ms)) =>
-            {
-                Some(End::Shutdown)
+        };
+        self.log_phase();
+        let seq = seq?;
+        self.core.sensor(seq, &mut self.sensor);
+        self.feet();
+        Some(self.sensor)
+    }
+
+    /// The foot wrenches from `tau_est` (no foot F/T on the G1): `footforce.rs`.
+    fn feet(&mut self) {
+        let s = &mut self.sensor;
+        let (q, tau) = (s.q.head::<29>(), s.tau_meas.head::<29>());
+        let [x, y, z, w] = s.imu_quat_w.xyzw;
+        let quat = glam::DQuat::from_xyzw(x, y, z, w).normalize();
+        let est = self.feet.estimate(&q, &tau, quat);
+        let (wr, wl) = (est[0].unwrap_or([0.0; 6]), est[1].unwrap_or([0.0; 6]));
+        s.wrench_r_sole_w = Wrench { fm: wr };
+        s.wrench_l_sole_w = Wrench { fm: wl };
+        s.contact_r = u32::from(wr[2] > 0.0);
+        s.contact_l = u32::from(wl[2] > 0.0);
+    }
+}
+
+/// Opens the iceoryx2 ports of both sides and runs the bridge until it ends.
+pub fn run(setup: Setup, dds: Dds, instance: &str, max_s: Option<f64>) -> Result<Report, String> {
+    let names = ServiceNames::new(instance);
+    let err = |e: dcmwalk_ipc::SetupError| format!("iceoryx2: {e}");
+    let node = open_node("dcmwalk-g1bridge").map_err(err)?;
+    let mut cmd = CommandSide {
+        command: Inbox::open(&node, &names.command, &names.command_event).map_err(err)?,
+        writer: dds.lowcmd,
+        node,
+        buf: [0; 4 + LOWCMD_CDR_BYTES],
+    };
+    let shared = Arc::new(Mutex::new(Shared {
+        core: Core::new(setup.params),
+        feet: setup.feet,
+        sensor: SensorBlock::default(),
+        phase_logged: None,
+        rejects_logged: 0,
+    }));
+    let stop = Arc::new(AtomicBool::new(false));
+    let t0 = Instant::now();
+    let reader = dds.lowstate;
+    let (sh, st, inst) = (shared.clone(), stop.clone(), instance.to_string());
+    let (tx, rx) = std::sync::mpsc::channel::<Result<(), String>>();
+    let robot = std::thread::Builder::new()
+        .name("lowstate".into())
+        .spawn(move || {
+            let names = ServiceNames::new(&inst);
+            let side = open_node("dcmwalk-g1bridge-state").and_then(|n| {
+                Ok(StateSide {
+                    reader,
+                    sensor: Outbox::open(&n, &names.sensor, &names.sensor_event)?,
+                    _node: n,
+                })
+            });
+            match side {
+                Ok(side) => {
+                    let _ = tx.send(Ok(()));
+                    state_loop(side, &sh, &st, t0)
+                }
+                Err(e) => {
+                    let _ = tx.send(Err(format!("iceoryx2: {e}")));
+                    Ok(())
+                }
             }
-            Phase::Running | Phase::Safe(_)
-                if now.saturating_sub(self.core.last_state_ns()) > ms(s.robot_timeout_ms) =>
-            {
-                Some(End::RobotLost)
+        })
+        .map_err(|e| format!("cannot start the lowstate thread: {e}"))?;
+    rx.recv().map_err(|e| e.to_string())??;
+    let (end, lat) = command_loop(&mut cmd, &shared, t0, max_s);
+    stop.store(true, Relaxed);
+    let state_end = robot.join().unwrap_or(Ok(()));
+    let g = lock(&shared);
+    Ok(Report {
+        end: match (end, state_end) {
+            (End::Shutdown, Err(e)) => End::Link(e),
+            (e, _) => e,
+        },
+        phase: g.core.phase,
+        n: g.core.n,
+        lat,
+    })
+}
+
+/// The lowstate thread: sleeps in mio until rustdds has a sample, then handles all pending.
+fn state_loop(
+    mut side: StateSide,
+    shared: &Mutex<Shared>,
+    stop: &AtomicBool,
+    t0: Instant,
+) -> Result<(), LinkError> {
+    let poll = Poll::new().map_err(|_| LinkError::Wait)?;
+    poll.register(&side.reader, Token(0), Ready::readable(), PollOpt::edge())
+        .map_err(|_| LinkError::Wait)?;
+    let mut events = Events::with_capacity(4);
+    while !stop.load(Relaxed) {
+        let _ = poll.poll(&mut events, Some(Duration::from_millis(5)));
+        loop {
+            let p = match side.reader.take_next_sample() {
+                Ok(Some(s)) => s.into_value().0,
+                Ok(None) => break,
+                Err(_) => continue,
+            };
+            let out = lock(shared).on_state(&p, now_ns(t0));
+            if let Some(sb) = out {
+                side.sensor.send(&sb, true)?;
             }
-            _ => None,
         }
+    }
+    Ok(())
+}
+
+fn write(side: &mut CommandSide, mut cmd: LowCmd) -> bool {
+    cmd.seal_cdr(&mut side.buf).is_ok() && side.writer.write(Raw(side.buf.to_vec()), None).is_ok()
+}
+
+/// The command side until the run ends: each command block, then the period's damping.
+fn command_loop(
+    side: &mut CommandSide,
+    shared: &Mutex<Shared>,
+    t0: Instant,
+    max_s: Option<f64>,
+) -> (End, Latency) {
+    let mut lat = Latency {
+        us: Vec::with_capacity(1 << 20),
+    };
+    let mut cmd = CommandBlock::default();
+    let period = Duration::from_nanos(lock(shared).core.p.period_ns);
+    loop {
+        let wait = side.command.wait_one(&side.node, &mut cmd, WaitMode::Listener, Duration::ZERO, period);
+        let now = now_ns(t0);
+        let mut g = lock(shared);
+        match wait {
+            Ok(()) => {
+                if let Some(lc) = g.core.on_command(&cmd, now) {
+                    let rx = g.core.rx_ns(cmd.seq);
+                    drop(g);
+                    if write(side, lc) && cmd.flags == 0 {
+                        if let (Some(t), true) = (rx, lat.us.len() < lat.us.capacity()) {
+                            lat.us.push(now_ns(t0).saturating_sub(t) as f64 * 1e-3);
+                        }
+                    }
+                    g = lock(shared);
+                }
+            }
+            Err(LinkError::Timeout) => {}
+            Err(LinkError::Terminated) => g.core.latch(SafeCause::Shutdown, now),
+            Err(e) => return (End::Link(e), lat),
+        }
+        if termination_requested(&side.node) || max_s.is_some_and(|m| now as f64 * 1e-9 > m) {
+            g.core.latch(SafeCause::Shutdown, now);
+        }
+        let timer = g.core.on_timer(now);
+        g.log_phase();
+        let end = ending(&g.core, now);
+        drop(g);
+        if let Some(lc) = timer {
+            write(side, lc);
+        }
+        if let Some(end) = end {
+            return (end, lat);
+        }
+    }
+}
+
+fn ending(core: &Core<29>, now: u64) -> Option<End> {
+    let s = core.p.safety;
+    let ms = |v: u64| v * 1_000_000;
+    match core.phase {
+        Phase::Connecting | Phase::Gated { .. } | Phase::Offering
+            if now > ms(s.connect_timeout_ms) =>
+        {
+            Some(End::NoRobot)
+        }
+        Phase::Safe(SafeCause::Shutdown)
+            if core
+                .safe_since()
+                .is_some_and(|t| now.saturating_sub(t) > ms(s.shutdown_damping_ms)) =>
+        {
+            Some(End::Shutdown)
+        }
+        Phase::Running | Phase::Safe(_)
+            if now.saturating_sub(core.last_state_ns()) > ms(s.robot_timeout_ms) =>
+        {
+            Some(End::RobotLost)
+        }
+        _ => None,
     }
 }
 
