@@ -467,6 +467,14 @@ def missing(bench: Path) -> list[str]:
     return out
 
 
+def section_g1bridge(rows) -> list[str]:
+    """The G1 bridge's state → command latency (dcmwalk_harness/unitree/bench.py)."""
+    lines = ["G1 bridge (`dcmwalk-g1bridge`, docs/g1-bridge.md): robot double at 500 Hz over DDS on lo, "
+             "lowstate received → lowcmd sent for the command answering it, µs:", ""]
+    body = [[r["controller"], r["n"], fmt(r["p50_us"]), fmt(r["p99_us"]), fmt(r["max_us"])] for r in rows or []]
+    return lines + table(["controller", "n", "p50", "p99", "max"], body or [[NM] * 5]) + [""]
+
+
 def read_lockstep(bench: Path) -> dict:
     out = {}
     for p in sorted(bench.glob("lockstep_*.json")):
@@ -500,6 +508,7 @@ def render(bench: Path) -> str:
     lines += section_kernels(rust, pin)
     lines += section_pipeline(tick, qp)
     lines += section_ipc(ipc_text, read_lockstep(bench))
+    lines += section_g1bridge(load_json(bench / "g1bridge.json"))
     lines += section_robots(load_json(bench / "robots.json"), load_json(bench / "pinocchio_robots.json"))
     miss = missing(bench)
     lines += ["## Not measured", ""]

@@ -7,7 +7,7 @@ motors are off; the last valid command is held (unitree_mujoco's behaviour).
 
 Physics: an `engines` engine (the rotor engine for the fault tests, pybullet's G1; h-mujoco's
 MuJoCo G1 plugs in with the same members). Faults for the tests (`--fault`, time windows in s):
-`bad_crc:T0:T1`, `freeze_tick:T0:T1` (the tick stops advancing), `silence:T0:T1` (no lowstate),
+`bad_crc:T0:T1[:EVERY]` (every EVERY-th state), `freeze_tick:T0:T1` (the tick stops advancing), `silence:T0:T1` (no lowstate),
 `mode_machine:T0:V`. At the end (duration, SIGTERM/SIGINT) it writes `--log` (JSON: every
 command received, counters, the truth) and prints `DOUBLE {json}`.
 
@@ -27,12 +27,14 @@ from . import fastwire as F, interface, idl
 
 def parse_fault(s):
     kind, *rest = s.split(":")
-    if kind in ("bad_crc", "freeze_tick", "silence") and len(rest) == 2:
+    if kind == "bad_crc" and len(rest) in (2, 3):
+        return kind, float(rest[0]), float(rest[1]), int(rest[2]) if len(rest) == 3 else 1
+    if kind in ("freeze_tick", "silence") and len(rest) == 2:
         return kind, float(rest[0]), float(rest[1])
     if kind == "mode_machine" and len(rest) == 2:
         return kind, float(rest[0]), int(rest[1])
-    raise argparse.ArgumentTypeError(f"--fault {s!r}: want bad_crc|freeze_tick|silence:T0:T1 or "
-                                     "mode_machine:T0:VALUE")
+    raise argparse.ArgumentTypeError(f"--fault {s!r}: want bad_crc:T0:T1[:EVERY], "
+                                     "freeze_tick|silence:T0:T1 or mode_machine:T0:VALUE")
 
 
 def build_parser():
@@ -80,16 +82,17 @@ class Double:
         self.flat = F.lowstate_flat(idl.zero_lowstate())
         self.mode_machine = args.mode_machine
         self.cmd = None  # the last valid command: (mode, q, dq, tau, kp, kd) arrays per joint
-        self.log = {"cmds": [], "truth": [], "states_sent": 0, "applied": 0,
-                    "rejected_crc": 0, "rejected_mode_machine": 0}
+        self.log = {"cmds": [], "truth": [], "states_sent": 0, "applied": 0, "crc_corrupted": 0,
+                    "rejected_crc": 0, "rejected_mode_machine": 0, "stopped_at": None}
         self.t0 = time.monotonic()
 
     def fault(self, kind, t):
+        """The active fault of `kind` at `t`: the new mode_machine, bad_crc's EVERY, True."""
         for f in self.args.fault:
-            if f[0] == kind and f[0] == "mode_machine" and t >= f[1]:
+            if f[0] == kind and kind == "mode_machine" and t >= f[1]:
                 return f[2]
-            if f[0] == kind and f[0] != "mode_machine" and f[1] <= t < f[2]:
-                return True
+            if f[0] == kind and f[1] <= t < f[2]:
+                return f[3] if kind == "bad_crc" else True
         return None
 
     def read_commands(self, t):
@@ -134,8 +137,10 @@ class Double:
             i = F.ST_MOTOR0 + F.ST_MOTOR_LEN * m
             f[i], f[i + 1], f[i + 2], f[i + 4] = 1, float(q[k]), float(dq[k]), float(tau[k])
         payload = F.seal_lowstate(f)
-        if self.fault("bad_crc", t):
+        every = self.fault("bad_crc", t)
+        if every and self.log["states_sent"] % every == 0:
             payload = payload[:-4] + bytes([payload[-4] ^ 1]) + payload[-3:]
+            self.log["crc_corrupted"] += 1
         ddspy_write(self.writer._ref, payload)
         self.log["states_sent"] += 1
 
@@ -192,7 +197,8 @@ def main(argv=None):
     d = Double(args, cfg)
     d.run(stop)
     log = d.log
-    summary = {k: log[k] for k in ("states_sent", "applied", "rejected_crc", "rejected_mode_machine")}
+    summary = {k: log[k] for k in ("states_sent", "applied", "crc_corrupted", "rejected_crc",
+                                   "rejected_mode_machine")}
     summary["cmds"] = len(log["cmds"])
     summary["truth_last"] = log["truth"][-1] if log["truth"] else None
     if args.log:

@@ -123,6 +123,7 @@ pub struct Core<const NJ: usize> {
     last_fresh_cmd_ns: u64,
     last_lowcmd_ns: u64,
     safe_since_ns: u64,
+    shutdown_ns: Option<u64>,
     /// Joints clipped in the last applied command (bit j), reported in the next sensor block.
     pub sat_mask: u32,
 }
@@ -144,6 +145,7 @@ impl<const NJ: usize> Core<NJ> {
             last_fresh_cmd_ns: 0,
             last_lowcmd_ns: 0,
             safe_since_ns: 0,
+            shutdown_ns: None,
             sat_mask: 0,
         }
     }
@@ -251,6 +253,18 @@ impl<const NJ: usize> Core<NJ> {
         }
     }
 
+    /// dcmwalkd's shutdown flag, a signal or the run's end: damping (latched), and the time of
+    /// the first request is kept even when another cause latched damping before.
+    pub fn request_shutdown(&mut self, now_ns: u64) {
+        self.latch(SafeCause::Shutdown, now_ns);
+        self.shutdown_ns.get_or_insert(now_ns);
+    }
+
+    /// Since when a shutdown was requested (ns), if it was.
+    pub fn shutdown_since(&self) -> Option<u64> {
+        self.shutdown_ns
+    }
+
     /// Since when the bridge is safe (ns), if it is.
     pub fn safe_since(&self) -> Option<u64> {
         matches!(self.phase, Phase::Safe(_)).then_some(self.safe_since_ns)
@@ -265,7 +279,7 @@ impl<const NJ: usize> Core<NJ> {
     /// A command block from dcmwalkd: the lowcmd to send now, if any.
     pub fn on_command(&mut self, c: &CommandBlock, now_ns: u64) -> Option<LowCmd> {
         if c.flags & CMD_FLAG_SHUTDOWN != 0 {
-            self.latch(SafeCause::Shutdown, now_ns);
+            self.request_shutdown(now_ns);
             return self.send(self.damping(), now_ns);
         }
         if c.flags & CMD_FLAG_HELLO != 0 {

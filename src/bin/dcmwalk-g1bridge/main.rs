@@ -138,6 +138,7 @@ fn summary(r: &run::Report) {
         "exit": end.name(),
         "code": end.code(),
         "phase": run::describe(r.phase),
+        "safe_since_s": r.safe_since_s,
         "states_ok": n.states_ok,
         "bad_crc": n.bad_crc,
         "bad_decode": n.bad_decode,

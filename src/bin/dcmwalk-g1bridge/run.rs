@@ -93,6 +93,8 @@ impl Latency {
 pub struct Report {
     pub end: End,
     pub phase: Phase,
+    /// Run time at which damping was latched (s), if it was.
+    pub safe_since_s: Option<f64>,
     pub n: Counters,
     pub lat: Latency,
 }
@@ -218,6 +220,7 @@ pub fn run(setup: Setup, dds: Dds, instance: &str, max_s: Option<f64>) -> Result
             (e, _) => e,
         },
         phase: g.core.phase,
+        safe_since_s: g.core.safe_since().map(|t| t as f64 * 1e-9),
         n: g.core.n,
         lat,
     })
@@ -285,11 +288,11 @@ fn command_loop(
                 }
             }
             Err(LinkError::Timeout) => {}
-            Err(LinkError::Terminated) => g.core.latch(SafeCause::Shutdown, now),
+            Err(LinkError::Terminated) => g.core.request_shutdown(now),
             Err(e) => return (End::Link(e), lat),
         }
         if termination_requested(&side.node) || max_s.is_some_and(|m| now as f64 * 1e-9 > m) {
-            g.core.latch(SafeCause::Shutdown, now);
+            g.core.request_shutdown(now);
         }
         let timer = g.core.on_timer(now);
         g.log_phase();
@@ -307,18 +310,17 @@ fn command_loop(
 fn ending(core: &Core<29>, now: u64) -> Option<End> {
     let s = core.p.safety;
     let ms = |v: u64| v * 1_000_000;
+    if core
+        .shutdown_since()
+        .is_some_and(|t| now.saturating_sub(t) > ms(s.shutdown_damping_ms))
+    {
+        return Some(End::Shutdown);
+    }
     match core.phase {
         Phase::Connecting | Phase::Gated { .. } | Phase::Offering
             if now > ms(s.connect_timeout_ms) =>
         {
             Some(End::NoRobot)
-        }
-        Phase::Safe(SafeCause::Shutdown)
-            if core
-                .safe_since()
-                .is_some_and(|t| now.saturating_sub(t) > ms(s.shutdown_damping_ms)) =>
-        {
-            Some(End::Shutdown)
         }
         Phase::Running | Phase::Safe(_)
             if now.saturating_sub(core.last_state_ns()) > ms(s.robot_timeout_ms) =>

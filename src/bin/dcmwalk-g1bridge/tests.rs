@@ -302,5 +302,12 @@ fn bad_commands_and_shutdown_give_damping() {
         ..CommandBlock::default()
     };
     assert!(is_damping(&c.on_command(&bye, 9 * MS).unwrap(), 2.0));
-    assert_eq!(c.safe_since(), Some(9 * MS));
+    assert_eq!((c.safe_since(), c.shutdown_since()), (Some(9 * MS), Some(9 * MS)));
+    // A shutdown after another latched cause keeps that cause and still ends the run.
+    let mut c = running();
+    assert!(c.on_timer(40 * MS).is_some());
+    assert_eq!(c.phase, Phase::Safe(SafeCause::StateLost));
+    c.request_shutdown(50 * MS);
+    assert_eq!(c.phase, Phase::Safe(SafeCause::StateLost));
+    assert_eq!(c.shutdown_since(), Some(50 * MS));
 }

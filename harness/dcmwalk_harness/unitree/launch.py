@@ -1,0 +1,138 @@
+"""Start the G1 bridge chain: the robot double (cyclonedds), `dcmwalk-g1bridge` (rustdds ↔
+iceoryx2) and a controller (dcmwalkd free-running at the robot's period, or the tests' scripted
+one). One command stands the G1 double through the bridge:
+
+    python -m dcmwalk_harness.unitree.launch --engine pybullet --scenario stand --duration 8
+
+Everything stays on the loopback interface (Cyclone on `lo`, rustdds restricted to 127.0.0.1).
+"""
+import argparse
+import json
+import os
+import subprocess
+import sys
+import tempfile
+import time
+
+from .. import robot as robot_description
+from . import interface
+
+ROOT = interface.ROOT
+BRIDGE = os.path.join(ROOT, "target", "debug", "dcmwalk-g1bridge")
+DAEMON = os.path.join(ROOT, "target", "release", "dcmwalkd")
+
+
+def build_bridge():
+    """target/debug/dcmwalk-g1bridge of the `test` profile with the `dds` feature."""
+    subprocess.run(["cargo", "build", "--quiet", "--profile", "test", "--features", "dds", "--bin",
+                    "dcmwalk-g1bridge"], cwd=ROOT, check=True, timeout=1800)
+    return BRIDGE
+
+
+def env():
+    e = dict(os.environ)
+    e["DCMWALK_PACKAGE_PATH"] = robot_description.example_robot_data_share()
+    e["CYCLONEDDS_URI"] = interface.cyclone_loopback_xml()
+    e["PYTHONPATH"] = os.path.join(ROOT, "harness") + (":" + e["PYTHONPATH"] if e.get("PYTHONPATH") else "")
+    return e
+
+
+def _py(module, args, out):
+    return subprocess.Popen([sys.executable, "-m", module, *args], cwd=ROOT, env=env(),
+                            stdout=out, stderr=subprocess.STDOUT, text=True)
+
+
+def start_double(args, out=subprocess.PIPE):
+    return _py("dcmwalk_harness.unitree.double", args, out)
+
+
+def start_fake_controller(args, out=subprocess.PIPE):
+    return _py("dcmwalk_harness.unitree.fake_controller", args, out)
+
+
+def start_bridge(args, bridge=BRIDGE, out=subprocess.PIPE):
+    return subprocess.Popen([bridge, *args], cwd=ROOT, env=env(), stdout=out, stderr=subprocess.PIPE,
+                            text=True)
+
+
+def tagged(text, tag):
+    """The JSON after `TAG ` on the last such line of `text`."""
+    lines = [ln for ln in text.splitlines() if ln.startswith(tag + " ")]
+    if not lines:
+        raise AssertionError(f"no {tag} line in:\n{text}")
+    return json.loads(lines[-1][len(tag) + 1:])
+
+
+def daemon_config(cfg, path):
+    """The daemon's config for the bridge: free-running at the robot's period."""
+    period_us = round(1e6 / cfg["rate_hz"])
+    with open(path, "w") as f:
+        f.write(f"[loop]\nmode = \"free-running\"\nperiod_us = {period_us}\nsample_timeout_ms = 200\n"
+                f"[model]\nrobot = \"models/g1.toml\"\n")
+    return path
+
+
+def stand(args):
+    cfg = interface.load(args.config)
+    bridge = BRIDGE if args.no_build else build_bridge()
+    inst = f"g1double-{os.getpid()}"
+    with tempfile.TemporaryDirectory(prefix="dcmwalk-g1-") as tmp:
+        dcfg = daemon_config(cfg, os.path.join(tmp, "daemon.toml"))
+        log = os.path.join(tmp, "double.json")
+        dbl = start_double(["--engine", args.engine, "--duration", str(args.duration + 3), "--log", log])
+        time.sleep(1.0)
+        br = start_bridge(["--instance", inst, "--max-seconds", str(args.duration + 2)], bridge)
+        dm = subprocess.Popen([args.daemon, "--config", dcfg, "--instance", inst, "--scenario",
+                               args.scenario, "--no-rt"], cwd=ROOT, env=env(), stdout=subprocess.PIPE,
+                              stderr=subprocess.PIPE, text=True)
+        outs = {}
+        for name, p in (("daemon", dm), ("bridge", br), ("double", dbl)):
+            try:
+                o, e = p.communicate(timeout=args.duration + 60)
+            except subprocess.TimeoutExpired:
+                p.kill()
+                o, e = p.communicate()
+            outs[name] = (p.returncode, o or "", e or "")
+        with open(log) as f:
+            truth = json.load(f)["truth"]
+    for name, (rc, o, e) in outs.items():
+        print(f"--- {name}: exit {rc}\n{o[-2000:]}{(e or '')[-2000:]}")
+    tilt = max(t["tilt_deg"] for t in truth)
+    print(f"RESULT max tilt {tilt:.1f} deg, last base height {truth[-1]['base_height_m']:.3f} m")
+    return 0 if tilt < 10.0 and all(rc == 0 for rc, _, _ in outs.values()) else 1
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--config", default=interface.DEFAULT)
+    ap.add_argument("--engine", choices=("rotor", "pybullet"), default="pybullet")
+    ap.add_argument("--scenario", default="stand")
+    ap.add_argument("--duration", type=float, default=8.0)
+    ap.add_argument("--daemon", default=DAEMON)
+    ap.add_argument("--no-build", action="store_true", help="use the bridge binary as built")
+    return stand(ap.parse_args(argv))
+
+
+if __name__ == "__main__":
+    sys.exit(main())
+
+
+def write_config(path, safety=None, motors=None, src=interface.DEFAULT):
+    """A copy of the interface file at `path` with `[safety]` values replaced and, optionally,
+    another `[motors]` table; `robot` made absolute."""
+    import re
+
+    with open(src) as f:
+        text = f.read()
+    robot = os.path.join(os.path.dirname(src), interface.load(src)["robot"])
+    text = re.sub(r'^robot = ".*"$', f'robot = "{robot}"', text, flags=re.M)
+    for key, value in (safety or {}).items():
+        text, n = re.subn(rf"^{key} = .*$", f"{key} = {value}", text, flags=re.M)
+        if n != 1:
+            raise KeyError(f"[safety] {key} not in {src}")
+    if motors is not None:
+        text = text[:text.index("[motors]")] + "[motors]\n" + "".join(
+            f"{n} = {i}\n" for n, i in motors.items())
+    with open(path, "w") as f:
+        f.write(text)
+    return path

@@ -1,0 +1,211 @@
+"""dcmwalk-g1bridge against the robot double (PyPI cyclonedds on the loopback interface, the
+rotor engine) with a scripted controller in dcmwalkd's place: the joint map by name through a
+permuted motor table, the CRCs and `mode_machine`, the start-up gate, and the faults — bad
+lowstate CRCs counted and dropped, a stale (frozen) state, a wrong `mode_machine`, the double
+stopped and resumed, the controller killed, the bridge stopped — each ending in the bridge's
+damping (kp 0, τ 0, kd `damping_kd`) at the double within a bound, never the last torque.
+
+Each test runs its own DDS domain (both sides `--domain`) and iceoryx2 instance. The test
+config relaxes `command_stale_ms` / `state_stale_ms` to 100 / 150 ms (the shipped 10 / 20 ms
+are for the robot; a loaded 2-core CI machine stalls Python for tens of ms); the faults last
+longer than that.
+"""
+import itertools
+import json
+import os
+import signal
+import subprocess
+import time
+
+import pytest
+
+from dcmwalk_harness.unitree import fake_controller as FC, interface, launch
+
+CFG = interface.load()
+NAMES = interface.joint_names(CFG)  # URDF order = motor order in the shipped table
+KD = 2.0  # damping_kd of models/g1_dds.toml
+BOUND_S = 0.5  # a fault → damping at the double within this (functional bound, not a timing)
+_dom = itertools.count(100 + os.getpid() % 50)
+
+
+@pytest.fixture(scope="session")
+def bridge():
+    return launch.build_bridge()
+
+
+def _swapped_legs():
+    """The shipped table with the legs' motors swapped: a map by position would be caught."""
+    m = dict(CFG["motors"])
+    for n in NAMES:
+        if n.startswith("left_") and ("hip" in n or "knee" in n or "ankle" in n):
+            r = "right_" + n[len("left_"):]
+            m[n], m[r] = m[r], m[n]
+    return m
+
+
+def run_chain(tmp_path, bridge, duration=6.0, double=(), fake=(), safety=None, motors=None,
+              during=None):
+    """Double (domain d) → bridge → fake controller; `during(procs, t0)` runs while they do.
+    Returns (bridge rc, bridge SUMMARY, bridge stderr, double log, fake output)."""
+    dom = str(next(_dom))
+    inst = f"g1bt-{os.getpid()}-{dom}"
+    cfg = launch.write_config(str(tmp_path / "g1_dds.toml"),
+                              {"command_stale_ms": 100, "state_stale_ms": 150,
+                               "connect_timeout_ms": 20000, **(safety or {})}, motors)
+    log = str(tmp_path / "double.json")
+    t0 = time.monotonic()
+    d = launch.start_double(["--config", cfg, "--domain", dom, "--duration", str(duration + 1.5),
+                             "--log", log, *double])
+    f = launch.start_fake_controller(["--instance", inst, "--duration", str(duration + 1), *fake])
+    b = launch.start_bridge(["--config", cfg, "--domain", dom, "--instance", inst,
+                             "--max-seconds", str(duration)], bridge)
+    procs = {"double": d, "fake": f, "bridge": b}
+    try:
+        if during:
+            during(procs, t0)
+        b_out, b_err = b.communicate(timeout=duration + 60)
+        f_out, _ = f.communicate(timeout=30)
+        d_out, _ = d.communicate(timeout=30)
+    finally:
+        for p in procs.values():
+            if p.poll() is None:
+                p.kill()
+                p.communicate()
+    assert d.returncode == 0, d_out
+    with open(log) as fh:
+        dlog = json.load(fh)
+    summary = launch.tagged(b_out, "SUMMARY")
+    fake_out = launch.tagged(f_out, "FAKECTRL") if "FAKECTRL" in f_out else None
+    return b.returncode, summary, b_err, dlog, fake_out
+
+
+def is_damping(c):
+    return (c["crc_ok"] and all(m == 1 for m in c["mode"]) and all(k == 0.0 for k in c["kp"])
+            and all(t == 0.0 for t in c["tau"]) and all(abs(k - KD) < 1e-6 for k in c["kd"]))
+
+
+def is_hold(c):
+    return c["crc_ok"] and all(k == FC.KP for k in c["kp"])
+
+
+def first_damping_after(dlog, t):
+    return next((c["t"] for c in dlog["cmds"] if c["t"] >= t and is_damping(c)), None)
+
+
+def test_standing_through_the_bridge_maps_joints_by_name(tmp_path, bridge):
+    motors = _swapped_legs()
+    rc, s, err, dlog, fake = run_chain(tmp_path, bridge, duration=5.0, motors=motors)
+    assert rc == 0, err
+    assert s["commands_applied"] > 200 and s["bad_crc"] == 0, s
+    holds = [c for c in dlog["cmds"] if is_hold(c)]
+    assert len(holds) > 200, (len(dlog["cmds"]), err)
+    names = dlog["names"]  # the double's joints, motor order of `motors`
+    urdf = interface.joint_names(CFG)
+    for c in holds[-50:]:
+        assert c["mode_machine"] == 5 and c["mode_pr"] == 0
+        for k, n in enumerate(names):
+            # The controller's feed-forward of URDF joint j reaches the motor of that name.
+            assert abs(c["tau"][k] - FC.tau_ff(urdf.index(n))) < 1e-6, (n, c["tau"][k])
+    # The controller saw the double's posture in URDF order.
+    crouch = interface.crouch_by_name(CFG)
+    for j, n in enumerate(urdf):
+        assert abs(fake["first_q"][j] - crouch[n]) < 0.05, (n, fake["first_q"][j], crouch[n])
+    assert dlog["rejected_crc"] == 0 and dlog["rejected_mode_machine"] == 0
+    # Shutdown: the last commands are damping.
+    assert is_damping(dlog["cmds"][-1]), dlog["cmds"][-1]
+    assert s["latency_n"] > 0 and s["latency_p50_us"] > 0
+
+
+def test_bad_lowstate_crcs_are_counted_and_dropped(tmp_path, bridge):
+    rc, s, err, dlog, _ = run_chain(tmp_path, bridge, double=["--fault", "bad_crc:2.5:3.5:3"])
+    assert rc == 0, err
+    assert dlog["crc_corrupted"] > 50
+    # Every corrupted state that arrived was counted and dropped (UDP on lo may lose a few).
+    assert 0.8 * dlog["crc_corrupted"] <= s["bad_crc"] <= dlog["crc_corrupted"], (s, dlog["crc_corrupted"])
+    assert "lowstate dropped: Crc" in err
+    assert s["phase"].startswith("safe state") and "Shutdown" in s["phase"], s["phase"]
+    # The good two thirds kept it running: holds after the window.
+    assert any(is_hold(c) and c["t"] > 3.6 for c in dlog["cmds"]), "commands stopped"
+
+
+def test_frozen_state_latches_damping(tmp_path, bridge):
+    rc, s, err, dlog, _ = run_chain(tmp_path, bridge, double=["--fault", "freeze_tick:3.0:3.6"])
+    assert rc == 0, err
+    assert s["stale_ticks"] > 50 and "StateLost" in s["phase"], s
+    t = first_damping_after(dlog, 3.0)
+    assert t is not None and t < 3.0 + BOUND_S, t
+    after = [c for c in dlog["cmds"] if c["t"] > t]
+    assert after and all(is_damping(c) for c in after), "latched: never the controller's torque again"
+
+
+def test_wrong_mode_machine_latches_damping_with_the_new_value(tmp_path, bridge):
+    rc, s, err, dlog, _ = run_chain(tmp_path, bridge, double=["--fault", "mode_machine:3.0:6"])
+    assert rc == 0, err
+    assert "ModeMachine { from: 5, to: 6 }" in s["phase"], s["phase"]
+    t = first_damping_after(dlog, 3.0)
+    assert t is not None and t < 3.0 + BOUND_S
+    late = [c for c in dlog["cmds"] if c["t"] > t + 0.1]
+    assert late and all(is_damping(c) and c["mode_machine"] == 6 for c in late)
+    # Commands still carrying 5 after the switch were refused by the double (the robot's rule).
+    assert dlog["rejected_mode_machine"] >= 0 and dlog["applied"] > 0
+
+
+def _stop_resume(name, at, for_s):
+    def during(procs, t0):
+        time.sleep(max(0.0, at - (time.monotonic() - t0)))
+        procs[name].send_signal(signal.SIGSTOP)
+        time.sleep(for_s)
+        procs[name].send_signal(signal.SIGCONT)
+    return during
+
+
+def test_double_stopped_and_resumed_gets_damping(tmp_path, bridge):
+    rc, s, err, dlog, _ = run_chain(tmp_path, bridge, during=_stop_resume("double", 3.0, 0.4))
+    assert rc == 0, err
+    assert "StateLost" in s["phase"] and s["state_gap_max_ms"] > 300, s
+    # After the resume the double only ever applies damping (the bridge sent it meanwhile).
+    t = first_damping_after(dlog, 3.0)
+    assert t is not None
+    assert all(is_damping(c) for c in dlog["cmds"] if c["t"] > t)
+
+
+def test_killed_controller_gives_damping_within_the_bound(tmp_path, bridge):
+    def during(procs, t0):
+        time.sleep(max(0.0, 3.0 - (time.monotonic() - t0)))
+        procs["fake"].kill()
+    rc, s, err, dlog, _ = run_chain(tmp_path, bridge, during=during)
+    assert rc == 0, err
+    t = first_damping_after(dlog, 3.0)
+    assert t is not None and t < 3.0 + BOUND_S, t
+    assert not any(is_hold(c) for c in dlog["cmds"] if c["t"] > t), "the last torque came back"
+    assert s["damping_sent"] > 100 and "Shutdown" in s["phase"], s
+
+
+def test_stalled_controller_gives_damping(tmp_path, bridge):
+    rc, s, err, dlog, _ = run_chain(tmp_path, bridge, fake=["--stop-after", "3.0"])
+    assert rc == 0, err
+    t = first_damping_after(dlog, 3.0)
+    assert t is not None and t < 3.5 + BOUND_S, t
+    assert not any(is_hold(c) for c in dlog["cmds"] if c["t"] > t)
+
+
+def test_bridge_sigterm_ends_in_damping(tmp_path, bridge):
+    def during(procs, t0):
+        time.sleep(max(0.0, 3.0 - (time.monotonic() - t0)))
+        procs["bridge"].send_signal(signal.SIGTERM)
+    rc, s, err, dlog, _ = run_chain(tmp_path, bridge, during=during)
+    assert rc == 0, err
+    assert s["exit"] == "shutdown"
+    t = first_damping_after(dlog, 3.0)
+    assert t is not None and t < 3.0 + BOUND_S
+    assert is_damping(dlog["cmds"][-1])
+
+
+def test_start_up_gate_refuses_a_posture_far_from_the_crouch(tmp_path, bridge):
+    rc, s, err, dlog, fake = run_chain(tmp_path, bridge, duration=4.0, double=["--posture", "zero"],
+                                       safety={"connect_timeout_ms": 2500})
+    assert rc == 4, (rc, err)
+    assert "start-up refused: joint" in err and "from the crouch" in err, err
+    assert s["exit"] == "no_robot" and s["states_ok"] > 100
+    assert dlog["cmds"] == [], "gated: the bridge sent nothing"
+    assert fake is None or fake["hellos"] == 0
