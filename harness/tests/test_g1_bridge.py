@@ -45,7 +45,8 @@ def _swapped_legs():
 
 def run_chain(tmp_path, bridge, duration=6.0, double=(), fake=(), safety=None, motors=None,
               during=None):
-    """Double (domain d) → bridge → fake controller; `during(procs, t0)` runs while they do.
+    """Double (domain d) → bridge → fake controller; `during(procs)` runs while they do and
+    returns the wall time of its event, stored as `event_t` in the double's time base.
     Returns (bridge rc, bridge SUMMARY, bridge stderr, double log, fake output)."""
     dom = str(next(_dom))
     inst = f"g1bt-{os.getpid()}-{dom}"
@@ -53,16 +54,16 @@ def run_chain(tmp_path, bridge, duration=6.0, double=(), fake=(), safety=None, m
                               {"command_stale_ms": 100, "state_stale_ms": 150,
                                "connect_timeout_ms": 20000, **(safety or {})}, motors)
     log = str(tmp_path / "double.json")
-    t0 = time.monotonic()
     d = launch.start_double(["--config", cfg, "--domain", dom, "--duration", str(duration + 1.5),
                              "--log", log, *double])
     f = launch.start_fake_controller(["--instance", inst, "--duration", str(duration + 1), *fake])
     b = launch.start_bridge(["--config", cfg, "--domain", dom, "--instance", inst,
                              "--max-seconds", str(duration)], bridge)
     procs = {"double": d, "fake": f, "bridge": b}
+    event_wall = None
     try:
         if during:
-            during(procs, t0)
+            event_wall = during(procs)
         b_out, b_err = b.communicate(timeout=duration + 60)
         f_out, _ = f.communicate(timeout=30)
         d_out, _ = d.communicate(timeout=30)
@@ -74,6 +75,7 @@ def run_chain(tmp_path, bridge, duration=6.0, double=(), fake=(), safety=None, m
     assert d.returncode == 0, d_out
     with open(log) as fh:
         dlog = json.load(fh)
+    dlog["event_t"] = None if event_wall is None else event_wall - dlog["t0_wall"]
     summary = launch.tagged(b_out, "SUMMARY")
     fake_out = launch.tagged(f_out, "FAKECTRL") if "FAKECTRL" in f_out else None
     return b.returncode, summary, b_err, dlog, fake_out
@@ -150,54 +152,62 @@ def test_wrong_mode_machine_latches_damping_with_the_new_value(tmp_path, bridge)
     assert dlog["rejected_mode_machine"] >= 0 and dlog["applied"] > 0
 
 
-def _stop_resume(name, at, for_s):
-    def during(procs, t0):
-        time.sleep(max(0.0, at - (time.monotonic() - t0)))
-        procs[name].send_signal(signal.SIGSTOP)
-        time.sleep(for_s)
-        procs[name].send_signal(signal.SIGCONT)
+def _at(t_s, action):
+    """`during`: `action(procs)` `t_s` after the start; its wall time."""
+    def during(procs):
+        time.sleep(t_s)
+        t = time.time()
+        action(procs)
+        return t
     return during
 
 
+def _stop_resume(name, for_s):
+    def action(procs):
+        procs[name].send_signal(signal.SIGSTOP)
+        time.sleep(for_s)
+        procs[name].send_signal(signal.SIGCONT)
+    return action
+
+
 def test_double_stopped_and_resumed_gets_damping(tmp_path, bridge):
-    rc, s, err, dlog, _ = run_chain(tmp_path, bridge, during=_stop_resume("double", 3.0, 0.4))
+    rc, s, err, dlog, _ = run_chain(tmp_path, bridge, during=_at(3.0, _stop_resume("double", 0.4)))
     assert rc == 0, err
     assert "StateLost" in s["phase"] and s["state_gap_max_ms"] > 300, s
     # After the resume the double only ever applies damping (the bridge sent it meanwhile).
-    t = first_damping_after(dlog, 3.0)
+    t = first_damping_after(dlog, dlog["event_t"])
     assert t is not None
     assert all(is_damping(c) for c in dlog["cmds"] if c["t"] > t)
 
 
 def test_killed_controller_gives_damping_within_the_bound(tmp_path, bridge):
-    def during(procs, t0):
-        time.sleep(max(0.0, 3.0 - (time.monotonic() - t0)))
-        procs["fake"].kill()
-    rc, s, err, dlog, _ = run_chain(tmp_path, bridge, during=during)
+    rc, s, err, dlog, _ = run_chain(tmp_path, bridge, during=_at(3.0, lambda p: p["fake"].kill()))
     assert rc == 0, err
-    t = first_damping_after(dlog, 3.0)
-    assert t is not None and t < 3.0 + BOUND_S, t
+    ev = dlog["event_t"]
+    assert any(is_hold(c) for c in dlog["cmds"] if c["t"] < ev), "running before the kill"
+    t = first_damping_after(dlog, ev)
+    assert t is not None and t < ev + BOUND_S, (t, ev)
     assert not any(is_hold(c) for c in dlog["cmds"] if c["t"] > t), "the last torque came back"
     assert s["damping_sent"] > 100 and "Shutdown" in s["phase"], s
 
 
 def test_stalled_controller_gives_damping(tmp_path, bridge):
-    rc, s, err, dlog, _ = run_chain(tmp_path, bridge, fake=["--stop-after", "3.0"])
+    rc, s, err, dlog, fake = run_chain(tmp_path, bridge, fake=["--stop-after", "3.0"])
     assert rc == 0, err
-    t = first_damping_after(dlog, 3.0)
-    assert t is not None and t < 3.5 + BOUND_S, t
+    ev = fake["stopped_wall"] - dlog["t0_wall"]
+    t = first_damping_after(dlog, ev)
+    assert t is not None and t < ev + BOUND_S, (t, ev)
     assert not any(is_hold(c) for c in dlog["cmds"] if c["t"] > t)
 
 
 def test_bridge_sigterm_ends_in_damping(tmp_path, bridge):
-    def during(procs, t0):
-        time.sleep(max(0.0, 3.0 - (time.monotonic() - t0)))
-        procs["bridge"].send_signal(signal.SIGTERM)
-    rc, s, err, dlog, _ = run_chain(tmp_path, bridge, during=during)
+    rc, s, err, dlog, _ = run_chain(tmp_path, bridge,
+                                    during=_at(3.0, lambda p: p["bridge"].send_signal(signal.SIGTERM)))
     assert rc == 0, err
     assert s["exit"] == "shutdown"
-    t = first_damping_after(dlog, 3.0)
-    assert t is not None and t < 3.0 + BOUND_S
+    ev = dlog["event_t"]
+    t = first_damping_after(dlog, ev)
+    assert t is not None and t < ev + BOUND_S, (t, ev)
     assert is_damping(dlog["cmds"][-1])
 
 

@@ -13,7 +13,6 @@ import os
 import subprocess
 import sys
 import tempfile
-import time
 
 from . import interface, launch
 
@@ -24,7 +23,6 @@ def one(bridge, controller, seconds, tmp, domain):
     cfg = launch.write_config(os.path.join(tmp, "g1_dds.toml"))
     inst = f"g1bench-{os.getpid()}-{controller}"
     d = launch.start_double(["--config", cfg, "--domain", str(domain), "--duration", str(seconds + 3)])
-    time.sleep(0.5)
     if controller == "echo":
         c = launch.start_fake_controller(["--instance", inst, "--duration", str(seconds + 2)])
     else:

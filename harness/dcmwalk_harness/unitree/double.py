@@ -84,7 +84,6 @@ class Double:
         self.cmd = None  # the last valid command: (mode, q, dq, tau, kp, kd) arrays per joint
         self.log = {"cmds": [], "truth": [], "states_sent": 0, "applied": 0, "crc_corrupted": 0,
                     "rejected_crc": 0, "rejected_mode_machine": 0, "stopped_at": None}
-        self.t0 = time.monotonic()
 
     def fault(self, kind, t):
         """The active fault of `kind` at `t`: the new mode_machine, bad_crc's EVERY, True."""
@@ -151,6 +150,9 @@ class Double:
 
     def run(self, stop):
         tick, k = 0, 0
+        print("DOUBLE-READY", flush=True)  # t = 0 of the log (launchers wait for this line)
+        self.t0 = time.monotonic()
+        self.log["t0_wall"] = time.time()
         while not stop["flag"]:
             t = time.monotonic() - self.t0
             if t >= self.args.duration:

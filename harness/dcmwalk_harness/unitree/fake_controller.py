@@ -32,7 +32,8 @@ def answer(link, s, q_hold):
 
 
 def run(args):
-    out = {"answers": 0, "hellos": 0, "first_q": None, "first_wrench_z": None, "last_seq": 0}
+    out = {"answers": 0, "hellos": 0, "first_q": None, "first_wrench_z": None, "last_seq": 0,
+           "stopped_wall": None}
     s = T.SensorBlock()
     q_hold = None
     t0 = time.monotonic()
@@ -52,6 +53,8 @@ def run(args):
                     out["first_q"] = list(q_hold)
                     out["first_wrench_z"] = [s.wrench_r_sole_w.fm[2], s.wrench_l_sole_w.fm[2]]
                 if args.stop_after is not None and time.monotonic() - t0 > args.stop_after:
+                    if out["stopped_wall"] is None:
+                        out["stopped_wall"] = time.time()
                     continue
                 if s.seq > out["last_seq"]:
                     answer(link, s, q_hold)

@@ -42,8 +42,18 @@ def _py(module, args, out):
                             stdout=out, stderr=subprocess.STDOUT, text=True)
 
 
-def start_double(args, out=subprocess.PIPE):
-    return _py("dcmwalk_harness.unitree.double", args, out)
+def start_double(args, out=subprocess.PIPE, ready_timeout_s=120.0):
+    """The double, returned once it publishes (its `DOUBLE-READY` line: its log's t = 0)."""
+    p = _py("dcmwalk_harness.unitree.double", args, out)
+    if out is subprocess.PIPE:
+        t0 = time.monotonic()
+        while time.monotonic() - t0 < ready_timeout_s:
+            line = p.stdout.readline()
+            if not line or line.startswith("DOUBLE-READY"):
+                break
+        if p.poll() is not None:
+            raise RuntimeError(f"the robot double exited ({p.returncode}): {p.stdout.read()}")
+    return p
 
 
 def start_fake_controller(args, out=subprocess.PIPE):
@@ -80,7 +90,6 @@ def stand(args):
         dcfg = daemon_config(cfg, os.path.join(tmp, "daemon.toml"))
         log = os.path.join(tmp, "double.json")
         dbl = start_double(["--engine", args.engine, "--duration", str(args.duration + 3), "--log", log])
-        time.sleep(1.0)
         br = start_bridge(["--instance", inst, "--max-seconds", str(args.duration + 2)], bridge)
         dm = subprocess.Popen([args.daemon, "--config", dcfg, "--instance", inst, "--scenario",
                                args.scenario, "--no-rt"], cwd=ROOT, env=env(), stdout=subprocess.PIPE,

@@ -3,7 +3,7 @@
 //! dcmwalkd's command event, or the period) sends the lowcmd, the period's damping, and ends
 //! the run. Not the daemon's allocation-free tick: rustdds allocates per sample
 //! (docs/g1-bridge.md).
-use crate::core::{Core, Counters, Phase, Reject, SafeCause, StateOut};
+use crate::core::{Core, Counters, Phase, Reject, StateOut};
 use crate::dds::{Dds, Raw, RawAdapter};
 use crate::footforce::FootForce;
 use crate::msg::{LowCmd, LOWCMD_CDR_BYTES};
