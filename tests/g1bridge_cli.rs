@@ -75,7 +75,7 @@ fn check_prints_the_map_by_name_and_the_rate() {
 
 #[test]
 fn bad_configurations_name_the_field_with_exit_2() {
-    let o = run(&config("kd", |t| t.replace("damping_kd = 2.0", "damping_kd = -1.0")), &["--check"]);
+    let o = run(&config("kd", |t| t.replace("damping_kd = 0.5", "damping_kd = -1.0")), &["--check"]);
     assert_eq!(o.status.code(), Some(2));
     assert!(stderr(&o).contains("`safety.damping_kd` = -1"), "{}", stderr(&o));
     let o = run(&config("key", |t| t.replace("mode_pr = 0", "mode_pr = 0\nmode_rp = 1")), &["--check"]);

@@ -23,7 +23,7 @@ from dcmwalk_harness.unitree import fake_controller as FC, interface, launch
 
 CFG = interface.load()
 NAMES = interface.joint_names(CFG)  # URDF order = motor order in the shipped table
-KD = 2.0  # damping_kd of models/g1_dds.toml
+KD = CFG["safety"]["damping_kd"]
 BOUND_S = 0.5  # a fault → damping at the double within this (functional bound, not a timing)
 _dom = itertools.count(100 + os.getpid() % 50)
 

@@ -2,8 +2,10 @@
 `rt/lowstate` published at the robot's rate (tick in ms, CRC), `rt/lowcmd` read and, when its
 CRC is right and its `mode_machine` is the robot's, applied with the motor law
 τ = tau + kp(q_des − q) + kd(dq_des − dq) at every physics step, in real time. A command with a
-wrong CRC or `mode_machine` is counted and ignored (the robot's rule); without a command the
-motors are off; the last valid command is held (unitree_mujoco's behaviour).
+wrong CRC or `mode_machine` is counted and ignored (the robot's rule); the last valid command
+is held (unitree_mujoco's behaviour). Before the first valid command the double holds its start
+posture with its own PD (`--pre-hold-kp/kd`: Unitree's own controller, or a gantry, until the
+bridge takes over; 0 = motors off).
 
 Physics: an `engines` engine (the rotor engine for the fault tests, pybullet's G1; h-mujoco's
 MuJoCo G1 plugs in with the same members). Faults for the tests (`--fault`, time windows in s):
@@ -48,6 +50,8 @@ def build_parser():
     ap.add_argument("--mode-machine", type=int, default=5)
     ap.add_argument("--posture", choices=("crouch", "zero"), default="crouch",
                     help="start posture (the bridge starts only near the crouch)")
+    ap.add_argument("--pre-hold-kp", type=float, default=300.0, help="rotor engine's pre-hold PD")
+    ap.add_argument("--pre-hold-kd", type=float, default=5.0)
     ap.add_argument("--fault", type=parse_fault, action="append", default=[])
     ap.add_argument("--log", default=None, help="JSON log written at the end")
     return ap
@@ -81,7 +85,16 @@ class Double:
                                                          Policy.History.KeepLast(64)))
         self.flat = F.lowstate_flat(idl.zero_lowstate())
         self.mode_machine = args.mode_machine
-        self.cmd = None  # the last valid command: (mode, q, dq, tau, kp, kd) arrays per joint
+        n = len(self.names)
+        # Until the first valid command: the start posture held by the engine's own position
+        # motors (pybullet) or by the double's PD.
+        self.holding = hasattr(self.engine, "hold")
+        if self.holding:
+            self.engine.hold(np.array(q0))
+            self.cmd = (np.zeros(n),) * 6
+        else:
+            self.cmd = (np.ones(n), np.array(q0), np.zeros(n), np.zeros(n),
+                        np.full(n, args.pre_hold_kp), np.full(n, args.pre_hold_kd))
         self.log = {"cmds": [], "truth": [], "states_sent": 0, "applied": 0, "crc_corrupted": 0,
                     "rejected_crc": 0, "rejected_mode_machine": 0, "stopped_at": None}
 
@@ -114,12 +127,13 @@ class Double:
                 self.log["rejected_mode_machine"] += 1
             else:
                 self.log["applied"] += 1
+                if self.holding:
+                    self.engine.release()
+                    self.holding = False
                 self.cmd = tuple(np.array(rec[k], dtype=float) for k in
                                  ("mode", "q", "dq", "tau", "kp", "kd"))
 
     def torque(self, q, dq):
-        if self.cmd is None:
-            return np.zeros(len(self.names))
         mode, q_des, dq_des, tau, kp, kd = self.cmd
         return (mode > 0) * (tau + kp * (q_des - q) + kd * (dq_des - dq))
 

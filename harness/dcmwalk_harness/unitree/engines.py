@@ -56,7 +56,7 @@ class PybulletEngine:
         q_urdf[self.order] = q0
         self.robot.stand_on_ground(q_urdf)
         self.robot.disable_motors()
-        self.v_prev = np.zeros(3)
+        self.v_prev, self.t_prev = np.zeros(3), None
         self.t = 0.0
 
     def _plane(self):
@@ -72,11 +72,24 @@ class PybulletEngine:
         r, quat, rc = self.robot.base_link_pose()
         v, w = self.robot.base_link_twist(r, rc)
         R = np.array(self.pb.getMatrixFromQuaternion(quat)).reshape(3, 3)
-        a = (np.asarray(v) - self.v_prev) / self.dt
-        self.v_prev = np.asarray(v)
+        # The origin's acceleration over the time since the last call (a publish period).
+        dt = self.dt if self.t_prev is None or self.t <= self.t_prev else self.t - self.t_prev
+        a = np.zeros(3) if self.t_prev is None else (np.asarray(v) - self.v_prev) / dt
+        self.v_prev, self.t_prev = np.asarray(v), self.t
         f = R.T @ (a + np.array([0.0, 0.0, G]))
         x, y, z, qw = quat
         return np.array([qw, x, y, z]), R.T @ np.asarray(w), f
+
+    def hold(self, q):
+        """pybullet's implicit position motors on `q` (Unitree's own stand until the bridge
+        takes over; an explicit PD at these gains is unstable on the light wrist and ankle-roll
+        links without the motors' armature)."""
+        qu = np.zeros(len(self.names))
+        qu[self.order] = q
+        self.robot.position_motors(qu, np.zeros(len(self.names)))
+
+    def release(self):
+        self.robot.disable_motors()
 
     def step(self, tau):
         t = np.zeros(len(self.names))

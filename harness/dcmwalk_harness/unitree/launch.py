@@ -83,14 +83,19 @@ def daemon_config(cfg, path):
 
 
 def stand(args):
+    if args.safety:
+        tmp_cfg = tempfile.NamedTemporaryFile("w", suffix=".toml", delete=False).name
+        args.config = write_config(tmp_cfg, dict(kv.split("=", 1) for kv in args.safety), src=args.config)
     cfg = interface.load(args.config)
     bridge = BRIDGE if args.no_build else build_bridge()
     inst = f"g1double-{os.getpid()}"
     with tempfile.TemporaryDirectory(prefix="dcmwalk-g1-") as tmp:
         dcfg = daemon_config(cfg, os.path.join(tmp, "daemon.toml"))
         log = os.path.join(tmp, "double.json")
-        dbl = start_double(["--engine", args.engine, "--duration", str(args.duration + 3), "--log", log])
-        br = start_bridge(["--instance", inst, "--max-seconds", str(args.duration + 2)], bridge)
+        dbl = start_double(["--config", args.config, "--engine", args.engine, "--duration",
+                            str(args.duration + 3), "--log", log])
+        br = start_bridge(["--config", args.config, "--instance", inst, "--max-seconds",
+                           str(args.duration + 2)], bridge)
         dm = subprocess.Popen([args.daemon, "--config", dcfg, "--instance", inst, "--scenario",
                                args.scenario, "--no-rt"], cwd=ROOT, env=env(), stdout=subprocess.PIPE,
                               stderr=subprocess.PIPE, text=True)
@@ -119,11 +124,11 @@ def main(argv=None):
     ap.add_argument("--duration", type=float, default=8.0)
     ap.add_argument("--daemon", default=DAEMON)
     ap.add_argument("--no-build", action="store_true", help="use the bridge binary as built")
+    ap.add_argument("--safety", action="append", default=[], metavar="KEY=VALUE",
+                    help="override a [safety] value of the interface file (e.g. state_stale_ms=150 "
+                         "on a loaded machine)")
     return stand(ap.parse_args(argv))
 
-
-if __name__ == "__main__":
-    sys.exit(main())
 
 
 def write_config(path, safety=None, motors=None, src=interface.DEFAULT):
@@ -145,3 +150,7 @@ def write_config(path, safety=None, motors=None, src=interface.DEFAULT):
     with open(path, "w") as f:
         f.write(text)
     return path
+
+
+if __name__ == "__main__":
+    sys.exit(main())

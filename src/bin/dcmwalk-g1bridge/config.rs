@@ -202,7 +202,7 @@ mod tests {
 
     #[test]
     fn out_of_range_and_unknown_fields_are_named() {
-        let (_d, p) = file(&G1.replace("damping_kd = 2.0", "damping_kd = -1.0"));
+        let (_d, p) = file(&G1.replace("damping_kd = 0.5", "damping_kd = -1.0"));
         let e = BridgeConfig::load(&p).unwrap_err().to_string();
         assert!(e.contains("safety.damping_kd") && e.contains("-1"), "{e}");
         let (_d, p) = file(&G1.replace("rate_hz = 500", "rate_hz = 500\nrate = 1"));

@@ -208,9 +208,12 @@ impl<const NJ: usize> Core<NJ> {
         }
     }
 
-    /// The start-up gate: enough fresh states and every joint near the crouch.
+    /// The start-up gate: enough fresh states and every joint near the crouch. Once offering,
+    /// only the posture is checked again (a late state then is the running rules' business:
+    /// `state_stale_ms` latches damping once dcmwalkd answered).
     fn gate(&self) -> Phase {
-        if self.fresh_run < self.p.safety.startup_fresh_states {
+        let offering = self.phase == Phase::Offering;
+        if !offering && self.fresh_run < self.p.safety.startup_fresh_states {
             return Phase::Connecting;
         }
         let tol = self.p.safety.startup_max_joint_error_deg.to_radians();

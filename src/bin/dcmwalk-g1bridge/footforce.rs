@@ -10,7 +10,7 @@ use dcmwalk::estimate::LegChain;
 use dcmwalk::model::{FrameId, Model};
 #[cfg(test)]
 use dcmwalk::rbd::kinematics;
-use dcmwalk::rbd::{frame_jacobian, gravity, placements, Data, RobotState};
+use dcmwalk::rbd::{frame_jacobian, frame_placement, gravity, placements, Data, RobotState};
 use glam::{DQuat, DVec3};
 use nalgebra::{SMatrix, SVector};
 
@@ -47,6 +47,23 @@ impl<const NJ: usize, const NV: usize> FootForce<NJ, NV> {
             legs,
             jac: SMatrix::zeros(),
         })
+    }
+
+    /// The hand-over mark of a robot without ground truth: the base pose in a world whose
+    /// origin is below the mid-point of the soles, on the lower sole (z = 0), with the base's
+    /// orientation `quat_base_w` (the IMU's). dcmwalkd starts its estimator there (the hello's
+    /// `gt_*` fields).
+    pub fn hand_over_mark(&mut self, q: &[f64; NJ], quat_base_w: DQuat) -> DVec3 {
+        let state = RobotState {
+            r_base_w: DVec3::ZERO,
+            quat_base_w,
+            theta: SVector::from(*q),
+            ..RobotState::default()
+        };
+        placements(&self.model, &mut self.data, &state);
+        let (r, _) = frame_placement(&self.model, &self.data, self.soles[0]);
+        let (l, _) = frame_placement(&self.model, &self.data, self.soles[1]);
+        -DVec3::new(0.5 * (r.x + l.x), 0.5 * (r.y + l.y), r.z.min(l.z))
     }
 
     /// The wrenches (right, left) for joint positions `q`, measured torques `tau`, base
@@ -139,5 +156,13 @@ mod tests {
         }
         // Straight legs: the knee's Jacobian is singular (rank < 6), no estimate for that foot.
         assert_eq!(ff.estimate(&[0.0; 20], &tau, quat), [None, None]);
+        // The mark puts the lower sole on z = 0 below the base, soles centred on the origin.
+        let r = ff.hand_over_mark(&q, quat);
+        let st = RobotState { r_base_w: r, ..st };
+        kinematics(&model, &mut data, &st);
+        let ids = dcmwalk::contact::sole_frame_ids(&model).unwrap();
+        let (pr, _) = frame_placement(&model, &data, ids[0]);
+        let (pl, _) = frame_placement(&model, &data, ids[1]);
+        assert!(pr.z.min(pl.z).abs() < 1e-12 && (pr.x + pl.x).abs() < 1e-12 && (pr.y + pl.y).abs() < 1e-12);
     }
 }

@@ -9,7 +9,9 @@ use crate::footforce::FootForce;
 use crate::msg::{LowCmd, LOWCMD_CDR_BYTES};
 use crate::setup::{Setup, EXIT_NO_ROBOT, EXIT_PEER};
 use dcmwalk_ipc::lockstep::{open_node, termination_requested, Inbox, IpcNode, Outbox};
-use dcmwalk_ipc::{CommandBlock, LinkError, SensorBlock, ServiceNames, WaitMode, Wrench};
+use dcmwalk_ipc::{
+    CommandBlock, LinkError, Quat, SensorBlock, ServiceNames, Vec3, WaitMode, Wrench,
+};
 use rustdds::mio::{Events, Poll, PollOpt, Ready, Token};
 use rustdds::no_key::{DataReader, DataWriter};
 use std::sync::atomic::{AtomicBool, Ordering::Relaxed};
@@ -145,7 +147,25 @@ impl Shared {
         let seq = seq?;
         self.core.sensor(seq, &mut self.sensor);
         self.feet();
+        if seq == 0 {
+            self.mark();
+        }
         Some(self.sensor)
+    }
+
+    /// The hello's hand-over mark in its `gt_*` fields (no ground truth on a robot; the ticks
+    /// keep NaN there): the base above the soles, the IMU's orientation, at rest.
+    fn mark(&mut self) {
+        let s = &mut self.sensor;
+        let [x, y, z, w] = s.imu_quat_w.xyzw;
+        let quat = glam::DQuat::from_xyzw(x, y, z, w).normalize();
+        let r = self.feet.hand_over_mark(&s.q.head::<29>(), quat);
+        s.gt_r_base_w = Vec3 { v: r.to_array() };
+        s.gt_quat_base_w = Quat {
+            xyzw: quat.to_array(),
+        };
+        s.gt_v_base_w = Vec3 { v: [0.0; 3] };
+        s.gt_omega_base_w = Vec3 { v: [0.0; 3] };
     }
 
     /// The foot wrenches from `tau_est` (no foot F/T on the G1): `footforce.rs`.
