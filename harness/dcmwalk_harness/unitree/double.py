@@ -180,8 +180,8 @@ class Double:
                 tick = (tick + round(self.period * 1000)) % (1 << 32)
             if not self.fault("silence", t):
                 self.publish(t, tick)
-            if k % 50 == 0:
-                self.log["truth"].append(self.engine.truth())
+            if k % 50 == 0:  # the engine's time `t` and the log's (wall) time `t_log`
+                self.log["truth"].append({"t_log": t, **self.engine.truth()})
             k += 1
             wake = self.t0 + k * self.period
             delay = wake - time.monotonic()

@@ -4,11 +4,17 @@ one). One command stands the G1 double through the bridge:
 
     python -m dcmwalk_harness.unitree.launch --engine pybullet --scenario stand --duration 8
 
+`--duration` is the daemon's run (`--max-ticks` = duration × rate); then its shutdown flag ends
+the bridge (damping first) and the double. Exit 0 when every process ended cleanly and the
+robot stayed upright (tilt < 10°, base above 0.5 m) while the controller commanded it.
+
 Everything stays on the loopback interface (Cyclone on `lo`, rustdds restricted to 127.0.0.1).
 """
 import argparse
 import json
 import os
+import shutil
+import signal
 import subprocess
 import sys
 import tempfile
@@ -77,9 +83,38 @@ def daemon_config(cfg, path):
     """The daemon's config for the bridge: free-running at the robot's period."""
     period_us = round(1e6 / cfg["rate_hz"])
     with open(path, "w") as f:
-        f.write(f"[loop]\nmode = \"free-running\"\nperiod_us = {period_us}\nsample_timeout_ms = 200\n"
+        f.write(f"[loop]\nmode = \"free-running\"\nperiod_us = {period_us}\nsample_timeout_ms = 1000\n"
                 f"[model]\nrobot = \"models/g1.toml\"\n")
     return path
+
+
+def _wait(p, timeout):
+    try:
+        o, e = p.communicate(timeout=timeout)
+    except subprocess.TimeoutExpired:
+        p.kill()
+        o, e = p.communicate()
+    return p.returncode, o or "", e or ""
+
+
+def verdict(dlog, kd):
+    """(stood?, text) over the controller's part of the run: from its first command to the
+    first of the bridge's damping commands (the daemon's end)."""
+    cmds = dlog["cmds"]
+    ctl = [c["t"] for c in cmds if any(k > 0.0 for k in c["kp"]) or any(t != 0.0 for t in c["tau"])]
+    if not ctl:
+        return False, "no controller command reached the double"
+    t_end = next((c["t"] for c in cmds if c["t"] > ctl[0] and all(k == kd for k in c["kd"])
+                  and all(t == 0.0 for t in c["tau"])), cmds[-1]["t"])
+    truth = [t for t in dlog["truth"] if ctl[0] <= t["t_log"] <= t_end]
+    if not truth:
+        return False, "no truth sample in the controller's part"
+    tilt = max(t["tilt_deg"] for t in truth)
+    h = min(t["base_height_m"] for t in truth)
+    sim = truth[-1]["t"] - truth[0]["t"]
+    return tilt < 10.0 and h > 0.5, (f"controller {ctl[0]:.2f}-{t_end:.2f} s of the double's log "
+                                     f"({sim:.2f} s simulated): max tilt {tilt:.1f} deg, min base "
+                                     f"height {h:.3f} m")
 
 
 def stand(args):
@@ -93,27 +128,25 @@ def stand(args):
         dcfg = daemon_config(cfg, os.path.join(tmp, "daemon.toml"))
         log = os.path.join(tmp, "double.json")
         dbl = start_double(["--config", args.config, "--engine", args.engine, "--duration",
-                            str(args.duration + 3), "--log", log])
-        br = start_bridge(["--config", args.config, "--instance", inst, "--max-seconds",
-                           str(args.duration + 2)], bridge)
+                            str(4 * args.duration + 30), "--log", log])
+        br = start_bridge(["--config", args.config, "--instance", inst], bridge)
+        ticks = round(args.duration * cfg["rate_hz"])
         dm = subprocess.Popen([args.daemon, "--config", dcfg, "--instance", inst, "--scenario",
-                               args.scenario, "--no-rt"], cwd=ROOT, env=env(), stdout=subprocess.PIPE,
-                              stderr=subprocess.PIPE, text=True)
-        outs = {}
-        for name, p in (("daemon", dm), ("bridge", br), ("double", dbl)):
-            try:
-                o, e = p.communicate(timeout=args.duration + 60)
-            except subprocess.TimeoutExpired:
-                p.kill()
-                o, e = p.communicate()
-            outs[name] = (p.returncode, o or "", e or "")
+                               args.scenario, "--no-rt", "--max-ticks", str(ticks)], cwd=ROOT,
+                              env=env(), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        outs = {"daemon": _wait(dm, 4 * args.duration + 60)}
+        outs["bridge"] = _wait(br, 30)  # the daemon's shutdown flag ends it after its damping
+        dbl.send_signal(signal.SIGTERM)
+        outs["double"] = _wait(dbl, 30)
         with open(log) as f:
-            truth = json.load(f)["truth"]
+            dlog = json.load(f)
+        if args.keep:
+            shutil.copy(log, args.keep)
     for name, (rc, o, e) in outs.items():
-        print(f"--- {name}: exit {rc}\n{o[-2000:]}{(e or '')[-2000:]}")
-    tilt = max(t["tilt_deg"] for t in truth)
-    print(f"RESULT max tilt {tilt:.1f} deg, last base height {truth[-1]['base_height_m']:.3f} m")
-    return 0 if tilt < 10.0 and all(rc == 0 for rc, _, _ in outs.values()) else 1
+        print(f"--- {name}: exit {rc}\n{o[-1500:]}{e[-1500:]}")
+    ok, text = verdict(dlog, cfg["safety"]["damping_kd"])
+    print(("RESULT stood: " if ok else "RESULT fell or did not run: ") + text)
+    return 0 if ok and all(rc == 0 for rc, _, _ in outs.values()) else 1
 
 
 def main(argv=None):
@@ -124,6 +157,7 @@ def main(argv=None):
     ap.add_argument("--duration", type=float, default=8.0)
     ap.add_argument("--daemon", default=DAEMON)
     ap.add_argument("--no-build", action="store_true", help="use the bridge binary as built")
+    ap.add_argument("--keep", default=None, help="copy the double's log (JSON) here")
     ap.add_argument("--safety", action="append", default=[], metavar="KEY=VALUE",
                     help="override a [safety] value of the interface file (e.g. state_stale_ms=150 "
                          "on a loaded machine)")
