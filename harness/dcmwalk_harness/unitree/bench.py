@@ -19,7 +19,7 @@ from . import interface, launch
 RELEASE = os.path.join(launch.ROOT, "target", "release", "dcmwalk-g1bridge")
 
 
-def one(bridge, controller, seconds, tmp, domain):
+def one(bridge, daemon, controller, seconds, tmp, domain):
     cfg = launch.write_config(os.path.join(tmp, "g1_dds.toml"))
     inst = f"g1bench-{os.getpid()}-{controller}"
     d = launch.start_double(["--config", cfg, "--domain", str(domain), "--duration", str(seconds + 3)])
@@ -27,7 +27,7 @@ def one(bridge, controller, seconds, tmp, domain):
         c = launch.start_fake_controller(["--instance", inst, "--duration", str(seconds + 2)])
     else:
         dcfg = launch.daemon_config(interface.load(cfg), os.path.join(tmp, "daemon.toml"))
-        c = subprocess.Popen([launch.DAEMON, "--config", dcfg, "--instance", inst, "--scenario", "stand",
+        c = subprocess.Popen([daemon, "--config", dcfg, "--instance", inst, "--scenario", "stand",
                               "--no-rt"], cwd=launch.ROOT, env=launch.env(), stdout=subprocess.PIPE,
                              stderr=subprocess.PIPE, text=True)
     b = launch.start_bridge(["--config", cfg, "--domain", str(domain), "--instance", inst,
@@ -49,13 +49,14 @@ def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seconds", type=float, default=5.0)
     ap.add_argument("--bridge", default=RELEASE)
+    ap.add_argument("--daemon", default=launch.DAEMON)
     ap.add_argument("--controllers", default="echo,dcmwalkd")
     ap.add_argument("--out", required=True)
     a = ap.parse_args(argv)
     rows = []
     with tempfile.TemporaryDirectory(prefix="dcmwalk-g1bench-") as tmp:
         for k, ctl in enumerate(a.controllers.split(",")):
-            rows.append(one(a.bridge, ctl, a.seconds, tmp, 150 + k))
+            rows.append(one(a.bridge, a.daemon, ctl, a.seconds, tmp, 150 + k))
             print(json.dumps(rows[-1]), flush=True)
     with open(a.out, "w") as f:
         json.dump(rows, f, indent=1)
