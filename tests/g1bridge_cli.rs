@@ -21,7 +21,9 @@ fn package_dir() -> PathBuf {
         .map(|e| e.path().join("site-packages/cmeel.prefix/share"))
         .find(|p| p.join("example-robot-data").is_dir());
     share.unwrap_or_else(|| {
-        panic!("example-robot-data not found under {lib:?}: run harness/check (it installs the venv)")
+        panic!(
+            "example-robot-data not found under {lib:?}: run harness/check (it installs the venv)"
+        )
     })
 }
 
@@ -61,7 +63,10 @@ fn check_prints_the_map_by_name_and_the_rate() {
     assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
     let out = String::from_utf8_lossy(&o.stdout);
     assert!(out.contains("joint  0 left_hip_pitch_joint"), "{out}");
-    assert!(out.contains("right_wrist_yaw_joint        motor 28"), "{out}");
+    assert!(
+        out.contains("right_wrist_yaw_joint        motor 28"),
+        "{out}"
+    );
     assert!(out.contains("loop.period_us = 2000"), "{out}");
     // A swapped table is followed by name.
     let swapped = config("swap", |t| {
@@ -69,16 +74,34 @@ fn check_prints_the_map_by_name_and_the_rate() {
             .replace("right_hip_pitch_joint = 6", "right_hip_pitch_joint = 0")
     });
     let out = String::from_utf8_lossy(&run(&swapped, &["--check"]).stdout).into_owned();
-    assert!(out.contains("left_hip_pitch_joint         motor  6"), "{out}");
-    assert!(out.contains("right_hip_pitch_joint        motor  0"), "{out}");
+    assert!(
+        out.contains("left_hip_pitch_joint         motor  6"),
+        "{out}"
+    );
+    assert!(
+        out.contains("right_hip_pitch_joint        motor  0"),
+        "{out}"
+    );
 }
 
 #[test]
 fn bad_configurations_name_the_field_with_exit_2() {
-    let o = run(&config("kd", |t| t.replace("damping_kd = 0.5", "damping_kd = -1.0")), &["--check"]);
+    let o = run(
+        &config("kd", |t| t.replace("damping_kd = 0.5", "damping_kd = -1.0")),
+        &["--check"],
+    );
     assert_eq!(o.status.code(), Some(2));
-    assert!(stderr(&o).contains("`safety.damping_kd` = -1"), "{}", stderr(&o));
-    let o = run(&config("key", |t| t.replace("mode_pr = 0", "mode_pr = 0\nmode_rp = 1")), &["--check"]);
+    assert!(
+        stderr(&o).contains("`safety.damping_kd` = -1"),
+        "{}",
+        stderr(&o)
+    );
+    let o = run(
+        &config("key", |t| {
+            t.replace("mode_pr = 0", "mode_pr = 0\nmode_rp = 1")
+        }),
+        &["--check"],
+    );
     assert_eq!(o.status.code(), Some(2));
     assert!(stderr(&o).contains("mode_rp"), "{}", stderr(&o));
     let o = run(&config("missing", |t| t), &["--check", "--domain", "x"]);
@@ -87,21 +110,53 @@ fn bad_configurations_name_the_field_with_exit_2() {
 
 #[test]
 fn bad_motor_tables_and_robots_are_setup_errors() {
-    let o = run(&config("nomotor", |t| t.replace("left_knee_joint = 3\n", "")), &["--check"]);
-    assert_eq!(o.status.code(), Some(5));
-    assert!(stderr(&o).contains("joint `left_knee_joint` of the robot has no motor index"), "{}", stderr(&o));
-    let o = run(&config("unknown", |t| t + "left_toe_joint = 30\n"), &["--check"]);
-    assert_eq!(o.status.code(), Some(5));
-    assert!(stderr(&o).contains("`left_toe_joint`, which is not a joint"), "{}", stderr(&o));
-    let o = run(&config("dup", |t| t.replace("left_knee_joint = 3", "left_knee_joint = 2")), &["--check"]);
-    assert_eq!(o.status.code(), Some(5));
-    assert!(stderr(&o).contains("both have motor index 2"), "{}", stderr(&o));
     let o = run(
-        &config("hoap", |t| t.replace(&format!("{ROOT}/models/g1.toml"), &format!("{ROOT}/models/hoap2.toml"))),
+        &config("nomotor", |t| t.replace("left_knee_joint = 3\n", "")),
         &["--check"],
     );
     assert_eq!(o.status.code(), Some(5));
-    assert!(stderr(&o).contains("20 joints; this bridge is for the 29-dof G1"), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("joint `left_knee_joint` of the robot has no motor index"),
+        "{}",
+        stderr(&o)
+    );
+    let o = run(
+        &config("unknown", |t| t + "left_toe_joint = 30\n"),
+        &["--check"],
+    );
+    assert_eq!(o.status.code(), Some(5));
+    assert!(
+        stderr(&o).contains("`left_toe_joint`, which is not a joint"),
+        "{}",
+        stderr(&o)
+    );
+    let o = run(
+        &config("dup", |t| {
+            t.replace("left_knee_joint = 3", "left_knee_joint = 2")
+        }),
+        &["--check"],
+    );
+    assert_eq!(o.status.code(), Some(5));
+    assert!(
+        stderr(&o).contains("both have motor index 2"),
+        "{}",
+        stderr(&o)
+    );
+    let o = run(
+        &config("hoap", |t| {
+            t.replace(
+                &format!("{ROOT}/models/g1.toml"),
+                &format!("{ROOT}/models/hoap2.toml"),
+            )
+        }),
+        &["--check"],
+    );
+    assert_eq!(o.status.code(), Some(5));
+    assert!(
+        stderr(&o).contains("20 joints; this bridge is for the 29-dof G1"),
+        "{}",
+        stderr(&o)
+    );
 }
 
 #[cfg(not(feature = "dds"))]
@@ -109,5 +164,9 @@ fn bad_motor_tables_and_robots_are_setup_errors() {
 fn without_dds_a_run_is_refused() {
     let o = run(&config("nodds", |t| t), &[]);
     assert_eq!(o.status.code(), Some(2));
-    assert!(stderr(&o).contains("built without the `dds` feature"), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("built without the `dds` feature"),
+        "{}",
+        stderr(&o)
+    );
 }

@@ -30,7 +30,7 @@ pub fn sensor_block<const NJ: usize>(
     let q: [f64; NJ] = std::array::from_fn(|j| f64::from(m(j).q));
     let qd: [f64; NJ] = std::array::from_fn(|j| f64::from(m(j).dq));
     let tau: [f64; NJ] = std::array::from_fn(|j| f64::from(m(j).tau_est));
-    let over = (0..NJ).filter(|&j| !(qd[j].abs() <= p.velocity[j]));
+    let over = (0..NJ).filter(|&j| qd[j].is_nan() || qd[j].abs() > p.velocity[j]);
     let [w, x, y, z] = s.imu_state.quaternion.map(f64::from);
     let nan3 = Vec3 { v: [f64::NAN; 3] };
     *out = SensorBlock {

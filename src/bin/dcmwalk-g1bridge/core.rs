@@ -221,7 +221,7 @@ impl<const NJ: usize> Core<NJ> {
         for j in 0..NJ {
             let q = f64::from(self.state.motor_state[self.p.map.motor[j]].q);
             let e = (q - self.p.crouch_q[j]).abs();
-            if !(e <= worst) {
+            if e.is_nan() || e > worst {
                 (joint, worst) = (j, e);
             }
         }
@@ -244,7 +244,8 @@ impl<const NJ: usize> Core<NJ> {
         }
         (0..NJ).find_map(|j| {
             let qd = f64::from(self.state.motor_state[self.p.map.motor[j]].dq);
-            (!(qd.abs() <= self.p.velocity[j])).then_some(SafeCause::VelocityLimit { joint: j, qd })
+            (qd.is_nan() || qd.abs() > self.p.velocity[j])
+                .then_some(SafeCause::VelocityLimit { joint: j, qd })
         })
     }
 

@@ -92,7 +92,7 @@ impl<const NJ: usize, const NV: usize> FootForce<NJ, NV> {
             }
             // A leg at (or next to) a singularity, e.g. a straight knee: no estimate.
             let sv = a.singular_values();
-            if !(sv.min() > SINGULAR * sv.max()) {
+            if sv.min().is_nan() || sv.min() <= SINGULAR * sv.max() {
                 return None;
             }
             let w = a.transpose().lu().solve(&b)?;
@@ -163,6 +163,10 @@ mod tests {
         let ids = dcmwalk::contact::sole_frame_ids(&model).unwrap();
         let (pr, _) = frame_placement(&model, &data, ids[0]);
         let (pl, _) = frame_placement(&model, &data, ids[1]);
-        assert!(pr.z.min(pl.z).abs() < 1e-12 && (pr.x + pl.x).abs() < 1e-12 && (pr.y + pl.y).abs() < 1e-12);
+        assert!(
+            pr.z.min(pl.z).abs() < 1e-12
+                && (pr.x + pl.x).abs() < 1e-12
+                && (pr.y + pl.y).abs() < 1e-12
+        );
     }
 }

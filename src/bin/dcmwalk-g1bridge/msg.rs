@@ -315,7 +315,7 @@ impl LowState {
 #[cfg(test)]
 impl LowState {
     /// Sets `crc` and returns the DDS payload (a robot's side, for the tests).
-    pub fn to_cdr(&mut self) -> Vec<u8> {
+    pub fn sealed_cdr(&mut self) -> Vec<u8> {
         self.crc = self.compute_crc();
         let mut out = vec![0u8; 4 + LOWSTATE_CDR_BYTES];
         out[..4].copy_from_slice(&wire::CDR_LE_HEADER);

@@ -291,7 +291,13 @@ fn command_loop(
     let mut cmd = CommandBlock::default();
     let period = Duration::from_nanos(lock(shared).core.p.period_ns);
     loop {
-        let wait = side.command.wait_one(&side.node, &mut cmd, WaitMode::Listener, Duration::ZERO, period);
+        let wait = side.command.wait_one(
+            &side.node,
+            &mut cmd,
+            WaitMode::Listener,
+            Duration::ZERO,
+            period,
+        );
         let now = now_ns(t0);
         let mut g = lock(shared);
         match wait {

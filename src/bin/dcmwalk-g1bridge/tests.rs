@@ -42,12 +42,12 @@ fn state(tick: u32, q: [f32; 3], mode_machine: u8) -> Vec<u8> {
         ..LowState::default()
     };
     let p = params();
-    for j in 0..3 {
-        s.motor_state[p.map.motor[j]].q = q[j];
-        s.motor_state[p.map.motor[j]].dq = 0.5 * j as f32;
-        s.motor_state[p.map.motor[j]].tau_est = -(j as f32);
+    for (j, (&m, &qj)) in p.map.motor.iter().zip(q.iter()).enumerate() {
+        s.motor_state[m].q = qj;
+        s.motor_state[m].dq = 0.5 * j as f32;
+        s.motor_state[m].tau_est = -(j as f32);
     }
-    s.to_cdr()
+    s.sealed_cdr()
 }
 
 const CROUCH: [f32; 3] = [0.1, 0.2, 0.3];
@@ -281,7 +281,7 @@ fn mode_machine_change_and_overspeed_latch_damping() {
         ..LowState::default()
     };
     s.motor_state[5].dq = 9.0;
-    assert_eq!(c.on_state(&s.to_cdr(), 10 * MS), Ok(StateOut::Safe));
+    assert_eq!(c.on_state(&s.sealed_cdr(), 10 * MS), Ok(StateOut::Safe));
     assert_eq!(
         c.phase,
         Phase::Safe(SafeCause::VelocityLimit { joint: 2, qd: 9.0 })
@@ -302,7 +302,10 @@ fn bad_commands_and_shutdown_give_damping() {
         ..CommandBlock::default()
     };
     assert!(is_damping(&c.on_command(&bye, 9 * MS).unwrap(), 2.0));
-    assert_eq!((c.safe_since(), c.shutdown_since()), (Some(9 * MS), Some(9 * MS)));
+    assert_eq!(
+        (c.safe_since(), c.shutdown_since()),
+        (Some(9 * MS), Some(9 * MS))
+    );
     // A shutdown after another latched cause keeps that cause and still ends the run.
     let mut c = running();
     assert!(c.on_timer(40 * MS).is_some());
