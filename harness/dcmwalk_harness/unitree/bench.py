@@ -1,8 +1,9 @@
 """State → command latency through the G1 bridge (harness/bench's row): the robot double (rotor
 engine) publishes rt/lowstate at 500 Hz; `dcmwalk-g1bridge` (release) measures, per applied
 command, lowstate received → lowcmd sent (its SUMMARY `latency_*`). Two controllers: the
-scripted one answering each sample at once (the bridge and iceoryx2 round trip), and dcmwalkd
-free-running at the robot's 2 ms period (what the robot sees: + the daemon's period phase).
+scripted one answering each sample at once (the bridge and iceoryx2 round trip; rotor
+engine), and dcmwalkd free-running at the robot's 2 ms period standing the pybullet G1 (what the
+robot sees: + the daemon's period phase).
 Writes a JSON list of rows; asserts nothing about time.
 
     python -m dcmwalk_harness.unitree.bench --seconds 5 --out out/bench/g1bridge.json
@@ -20,9 +21,15 @@ RELEASE = os.path.join(launch.ROOT, "target", "release", "dcmwalk-g1bridge")
 
 
 def one(bridge, daemon, controller, seconds, tmp, domain):
-    cfg = launch.write_config(os.path.join(tmp, "g1_dds.toml"))
+    # Stale bounds relaxed as in the tests: on a loaded machine the shipped 10 / 20 ms latch
+    # damping within a second and leave nothing to measure.
+    cfg = launch.write_config(os.path.join(tmp, "g1_dds.toml"),
+                              {"command_stale_ms": 100, "state_stale_ms": 150})
     inst = f"g1bench-{os.getpid()}-{controller}"
-    d = launch.start_double(["--config", cfg, "--domain", str(domain), "--duration", str(seconds + 3)])
+    # dcmwalkd's torques need the real G1 (pybullet); the echo's hold suits the rotor engine.
+    engine = "rotor" if controller == "echo" else "pybullet"
+    d = launch.start_double(["--config", cfg, "--engine", engine, "--domain", str(domain),
+                             "--duration", str(seconds + 3)])
     if controller == "echo":
         c = launch.start_fake_controller(["--instance", inst, "--duration", str(seconds + 2)])
     else:
@@ -42,7 +49,8 @@ def one(bridge, daemon, controller, seconds, tmp, domain):
     s = launch.tagged(out, "SUMMARY")
     return {"controller": controller, "n": s["latency_n"], "p50_us": s["latency_p50_us"],
             "p99_us": s["latency_p99_us"], "max_us": s["latency_max_us"], "states_ok": s["states_ok"],
-            "commands_applied": s["commands_applied"], "state_gap_max_ms": s["state_gap_max_ms"]}
+            "commands_applied": s["commands_applied"], "state_gap_max_ms": s["state_gap_max_ms"],
+            "phase": s["phase"]}
 
 
 def main(argv=None):
