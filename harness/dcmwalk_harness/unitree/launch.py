@@ -131,8 +131,9 @@ def stand(args):
                             str(4 * args.duration + 30), "--log", log])
         br = start_bridge(["--config", args.config, "--instance", inst], bridge)
         ticks = round(args.duration * cfg["rate_hz"])
-        dm = subprocess.Popen([args.daemon, "--config", dcfg, "--instance", inst, "--scenario",
-                               args.scenario, "--no-rt", "--max-ticks", str(ticks)], cwd=ROOT,
+        walk = ["--walk", args.walk] if args.walk else ["--scenario", args.scenario]
+        dm = subprocess.Popen([args.daemon, "--config", dcfg, "--instance", inst, *walk,
+                               "--no-rt", "--max-ticks", str(ticks)], cwd=ROOT,
                               env=env(), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
         outs = {"daemon": _wait(dm, 4 * args.duration + 60)}
         outs["bridge"] = _wait(br, 30)  # the daemon's shutdown flag ends it after its damping
@@ -154,6 +155,7 @@ def main(argv=None):
     ap.add_argument("--config", default=interface.DEFAULT)
     ap.add_argument("--engine", choices=("rotor", "pybullet"), default="pybullet")
     ap.add_argument("--scenario", default="stand")
+    ap.add_argument("--walk", default=None, help="a gait file for dcmwalkd (e.g. harness/gaits/g1_flat.toml)")
     ap.add_argument("--duration", type=float, default=8.0)
     ap.add_argument("--daemon", default=DAEMON)
     ap.add_argument("--no-build", action="store_true", help="use the bridge binary as built")
