@@ -147,9 +147,10 @@ def test_wrong_mode_machine_latches_damping_with_the_new_value(tmp_path, bridge)
     t = first_damping_after(dlog, 3.0)
     assert t is not None and t < 3.0 + BOUND_S
     late = [c for c in dlog["cmds"] if c["t"] > t + 0.1]
-    assert late and all(is_damping(c) and c["mode_machine"] == 6 for c in late)
-    # Commands still carrying 5 after the switch were refused by the double (the robot's rule).
-    assert dlog["rejected_mode_machine"] >= 0 and dlog["applied"] > 0
+    # The damping carries the robot's new value, so the robot takes it.
+    assert late and all(is_damping(c) and c["mode_machine"] == 6 and c["applied"] for c in late)
+    # Before the switch the controller's commands carried 5 and were applied.
+    assert any(is_hold(c) and c["mode_machine"] == 5 and c["applied"] for c in dlog["cmds"] if c["t"] < 3.0)
 
 
 def _at(t_s, action):

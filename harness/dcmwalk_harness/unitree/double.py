@@ -121,11 +121,13 @@ class Double:
             for k, name in enumerate(("mode", "q", "dq", "tau", "kp", "kd")):
                 rec[name] = [flat[F.CMD_MOTOR0 + F.CMD_MOTOR_LEN * m + k] for m in self.motor]
             self.log["cmds"].append(rec)
+            rec["applied"] = False
             if not crc_ok:
                 self.log["rejected_crc"] += 1
             elif rec["mode_machine"] != self.mode_machine:
                 self.log["rejected_mode_machine"] += 1
             else:
+                rec["applied"] = True
                 self.log["applied"] += 1
                 if self.holding:
                     self.engine.release()
