@@ -259,11 +259,18 @@ fn state_loop(
     let mut events = Events::with_capacity(4);
     while !stop.load(Relaxed) {
         let _ = poll.poll(&mut events, Some(Duration::from_millis(5)));
+        // All pending samples; a sample rustdds cannot hand over (another representation) is
+        // skipped, at most a bounded number per wake-up.
+        let mut skipped = 0u32;
         loop {
             let p = match side.reader.take_next_sample() {
                 Ok(Some(s)) => s.into_value().0,
                 Ok(None) => break,
-                Err(_) => continue,
+                Err(_) if skipped < 64 => {
+                    skipped += 1;
+                    continue;
+                }
+                Err(_) => break,
             };
             let out = lock(shared).on_state(&p, now_ns(t0));
             if let Some(sb) = out {
