@@ -139,6 +139,7 @@ fn summary(r: &run::Report) {
         "code": end.code(),
         "phase": run::describe(r.phase),
         "safe_since_s": r.safe_since_s,
+        "feet_fz_mean_n": r.feet_fz_mean_n,
         "states_ok": n.states_ok,
         "bad_crc": n.bad_crc,
         "bad_decode": n.bad_decode,

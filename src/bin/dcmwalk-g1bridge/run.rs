@@ -73,6 +73,9 @@ struct Shared {
     sensor: SensorBlock,
     phase_logged: Option<Phase>,
     rejects_logged: u64,
+    /// Sum and count of the estimated total normal force of the ticks (SUMMARY's mean).
+    fz_sum_n: f64,
+    fz_count: u64,
 }
 
 /// State → lowcmd latency of the applied commands (µs), kept for `SUMMARY`.
@@ -97,6 +100,8 @@ pub struct Report {
     pub phase: Phase,
     /// Run time at which damping was latched (s), if it was.
     pub safe_since_s: Option<f64>,
+    /// Mean estimated Σ f_z of both feet over the ticks (N): the weight when standing.
+    pub feet_fz_mean_n: f64,
     pub n: Counters,
     pub lat: Latency,
 }
@@ -180,6 +185,10 @@ impl Shared {
         s.wrench_l_sole_w = Wrench { fm: wl };
         s.contact_r = u32::from(wr[2] > 0.0);
         s.contact_l = u32::from(wl[2] > 0.0);
+        if s.seq > 0 {
+            self.fz_sum_n += wr[2] + wl[2];
+            self.fz_count += 1;
+        }
     }
 }
 
@@ -200,6 +209,8 @@ pub fn run(setup: Setup, dds: Dds, instance: &str, max_s: Option<f64>) -> Result
         sensor: SensorBlock::default(),
         phase_logged: None,
         rejects_logged: 0,
+        fz_sum_n: 0.0,
+        fz_count: 0,
     }));
     let stop = Arc::new(AtomicBool::new(false));
     let t0 = Instant::now();
@@ -241,6 +252,7 @@ pub fn run(setup: Setup, dds: Dds, instance: &str, max_s: Option<f64>) -> Result
         },
         phase: g.core.phase,
         safe_since_s: g.core.safe_since().map(|t| t as f64 * 1e-9),
+        feet_fz_mean_n: g.fz_sum_n / g.fz_count.max(1) as f64,
         n: g.core.n,
         lat,
     })
