@@ -33,6 +33,14 @@ def bridge():
     return launch.build_bridge()
 
 
+@pytest.fixture(scope="session")
+def daemon():
+    """target/debug/dcmwalkd of the `test` profile (a no-op after `cargo test`)."""
+    subprocess.run(["cargo", "build", "--quiet", "--profile", "test", "--bin", "dcmwalkd"], cwd=launch.ROOT,
+                   check=True, timeout=1800)
+    return os.path.join(launch.ROOT, "target", "debug", "dcmwalkd")
+
+
 def _swapped_legs():
     """The shipped table with the legs' motors swapped: a map by position would be caught."""
     m = dict(CFG["motors"])
@@ -116,6 +124,28 @@ def test_standing_through_the_bridge_maps_joints_by_name(tmp_path, bridge):
     # Shutdown: the last commands are damping.
     assert is_damping(dlog["cmds"][-1]), dlog["cmds"][-1]
     assert s["latency_n"] > 0 and s["latency_p50_us"] > 0
+
+
+def test_the_g1_double_stands_through_the_bridge_with_dcmwalkd(bridge, daemon):
+    """The chain of `python -m dcmwalk_harness.unitree.launch`: the pybullet G1 double, the
+    bridge, dcmwalkd free-running at 2 ms on its kinematic-inertial estimator fed without foot
+    F/T (the bridge's `tau_est` wrenches): upright, no fault, every process ends cleanly, and
+    the estimated foot forces carry the robot's weight. Stale bounds 300 / 500 ms: the Python
+    pybullet double stalls for a few hundred ms on a loaded machine (the stale faults have their
+    own tests above)."""
+    args = launch.build_parser().parse_args([
+        "--engine", "pybullet", "--scenario", "stand", "--duration", "3", "--no-build", "--daemon", daemon,
+        "--safety", "state_stale_ms=500", "--safety", "command_stale_ms=300"])
+    r = launch.run_stand(args)
+    outs = r["outs"]
+    assert {n: rc for n, (rc, _, _) in outs.items()} == {"daemon": 0, "bridge": 0, "double": 0}, \
+        {n: e[-800:] for n, (_, _, e) in outs.items()}
+    assert r["stood"], r["text"]
+    d = launch.tagged(outs["daemon"][1], "SUMMARY")
+    assert d["exit"] == "max_ticks" and d["faulted_ticks"] == 0, d
+    b = launch.tagged(outs["bridge"][1], "SUMMARY")
+    weight = r["dlog"]["mass_kg"] * 9.81
+    assert abs(b["feet_fz_mean_n"] - weight) < 0.05 * weight, (b["feet_fz_mean_n"], weight)
 
 
 def test_bad_lowstate_crcs_are_counted_and_dropped(tmp_path, bridge):

@@ -222,7 +222,7 @@ def main(argv=None):
     if args.log:
         tmp = args.log + ".tmp"
         with open(tmp, "w") as f:
-            json.dump({"names": d.names, **log}, f)
+            json.dump({"names": d.names, "mass_kg": d.engine.mass_kg, **log}, f)
         os.replace(tmp, args.log)
     print("DOUBLE " + json.dumps(summary), flush=True)
     return 0

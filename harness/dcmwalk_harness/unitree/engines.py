@@ -17,6 +17,7 @@ class RotorEngine:
         self.q = np.array(q0, dtype=float)
         self.dq = np.zeros(len(names))
         self.inertia, self.friction = inertia, friction
+        self.mass_kg = float("nan")  # no body: no weight on the feet
         self.t = 0.0
 
     def joint_state(self):
@@ -56,6 +57,7 @@ class PybulletEngine:
         q_urdf[self.order] = q0
         self.robot.stand_on_ground(q_urdf)
         self.robot.disable_motors()
+        self.mass_kg = self.robot.total_mass()
         self.v_prev, self.t_prev = np.zeros(3), None
         self.t = 0.0
 

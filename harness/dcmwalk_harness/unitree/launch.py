@@ -83,7 +83,7 @@ def daemon_config(cfg, path):
     """The daemon's config for the bridge: free-running at the robot's period."""
     period_us = round(1e6 / cfg["rate_hz"])
     with open(path, "w") as f:
-        f.write(f"[loop]\nmode = \"free-running\"\nperiod_us = {period_us}\nsample_timeout_ms = 1000\n"
+        f.write(f"[loop]\nmode = \"free-running\"\nperiod_us = {period_us}\nsample_timeout_ms = 5000\n"
                 f"[model]\nrobot = \"models/g1.toml\"\n")
     return path
 
@@ -118,6 +118,16 @@ def verdict(dlog, kd):
 
 
 def stand(args):
+    """Runs the chain; prints each process's output and the verdict; 0 when it stood cleanly."""
+    r = run_stand(args)
+    for name, (rc, o, e) in r["outs"].items():
+        print(f"--- {name}: exit {rc}\n{o[-1500:]}{e[-1500:]}")
+    print(("RESULT stood: " if r["stood"] else "RESULT fell or did not run: ") + r["text"])
+    return 0 if r["stood"] and all(rc == 0 for rc, _, _ in r["outs"].values()) else 1
+
+
+def run_stand(args):
+    """The chain of `stand`: {"outs": {name: (rc, stdout, stderr)}, "stood", "text", "dlog"}."""
     if args.safety:
         tmp_cfg = tempfile.NamedTemporaryFile("w", suffix=".toml", delete=False).name
         args.config = write_config(tmp_cfg, dict(kv.split("=", 1) for kv in args.safety), src=args.config)
@@ -143,14 +153,11 @@ def stand(args):
             dlog = json.load(f)
         if args.keep:
             shutil.copy(log, args.keep)
-    for name, (rc, o, e) in outs.items():
-        print(f"--- {name}: exit {rc}\n{o[-1500:]}{e[-1500:]}")
     ok, text = verdict(dlog, cfg["safety"]["damping_kd"])
-    print(("RESULT stood: " if ok else "RESULT fell or did not run: ") + text)
-    return 0 if ok and all(rc == 0 for rc, _, _ in outs.values()) else 1
+    return {"outs": outs, "stood": ok, "text": text, "dlog": dlog}
 
 
-def main(argv=None):
+def build_parser():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--config", default=interface.DEFAULT)
     ap.add_argument("--engine", choices=("rotor", "pybullet"), default="pybullet")
@@ -163,7 +170,11 @@ def main(argv=None):
     ap.add_argument("--safety", action="append", default=[], metavar="KEY=VALUE",
                     help="override a [safety] value of the interface file (e.g. state_stale_ms=150 "
                          "on a loaded machine)")
-    return stand(ap.parse_args(argv))
+    return ap
+
+
+def main(argv=None):
+    return stand(build_parser().parse_args(argv))
 
 
 
