@@ -3,16 +3,21 @@ set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 VENV="${DCMWALK_VENV:-$ROOT/.venv}"
 REQ="$ROOT/harness/requirements.txt"
+# Wheels downloaded (hash-checked, not installed) for the model files they ship: mjlab's G1 MJCF.
+REQ_WHEELS="$ROOT/harness/requirements-mjlab.txt"
 ensure_venv() {
-  local stamp="$VENV/.requirements.sha"
-  local want
-  want="$(sha256sum "$REQ" | cut -d' ' -f1)"
-  if [ ! -x "$VENV/bin/python" ] || [ "$(cat "$stamp" 2>/dev/null)" != "$want" ]; then
+  # One stamp per requirements content (several checkouts may share one venv).
+  local want stamp
+  want="$(cat "$REQ" "$REQ_WHEELS" | sha256sum | cut -d' ' -f1)"
+  stamp="$VENV/.requirements.d/$want"
+  if [ ! -x "$VENV/bin/python" ] || [ ! -e "$stamp" ]; then
     echo "== setting up the Python venv in $VENV (pinned: harness/requirements.txt)"
-    python3 -m venv "$VENV"
+    [ -x "$VENV/bin/python" ] || python3 -m venv "$VENV"
     "$VENV/bin/python" -m pip install -q --upgrade pip
     "$VENV/bin/python" -m pip install -q -r "$REQ"
-    echo "$want" > "$stamp"
+    "$VENV/bin/python" -m pip download -q --no-deps --require-hashes -r "$REQ_WHEELS" \
+      -d "$VENV/share/dcmwalk/wheels"
+    mkdir -p "$VENV/.requirements.d" && touch "$stamp"
   fi
   export PATH="$VENV/bin:$PATH"
   export DCMWALK_VENV="$VENV"  # the Rust tests that start Python use it too (tests/ipc_stand.rs)

@@ -1,0 +1,254 @@
+"""The MuJoCo engine of the plant loop (the Engine contract of harness/dcmwalk_harness/engine.py;
+model and settings: mujoco_model.py, mujoco_plant.toml, docs/mujoco.md). Usable on its own as
+a robot double (construct it from a robot description and/or an MJCF, step it, read the
+truth), without the plant loop or IPC.
+
+The state after the step: MuJoCo's mj_step computes the kinematics (site poses, contacts,
+sensors) of the state *before* it integrates. The engine splits it: `step()` runs mj_step2 (the
+ctrl set since the last step: motor torques or the servo, pushes), keeps the contact forces
+that acted over that step, then mj_step1 of the new state (kinematics, contacts, velocities:
+no control input enters it). `truth()` thus reads qpos/qvel and the kinematics of the same,
+after-step state (harness/tests/test_mujoco_engine.py checks it against a fresh mj_forward), and
+the contact wrenches of the step that led to it, as pybullet's getContactPoints after
+stepSimulation.
+
+Perturbations (harness/plant.toml [perturbation], plus friction and solver settings): masses,
+base mass, CoM offsets on the compiled model (mj_setConst after); joint viscous damping as
+MuJoCo joint damping, Coulomb friction as frictionloss; friction as the terrain geoms' (they
+have contact priority: every robot-terrain contact takes it); solver iterations/tolerance as
+opt.iterations/opt.tolerance (mujoco_model.perturb, build).
+"""
+import math
+
+import mujoco
+import numpy as np
+
+from . import mujoco_model
+from . import robot as robot_description
+
+DEFAULT_PERTURBATION = {"mass_scale": 1.0, "base_mass_scale": 1.0, "com_offset_m": 0.0,
+                        "joint_viscous_damping": 0.0, "joint_coulomb_friction": 0.0,
+                        "coulomb_velocity_eps": 0.01}
+HOAP2_BASE_HEIGHT_M = 0.2102  # the ruckig crouch's time scale (plant.settle_ruckig): HOAP-2's base height
+
+
+def _xyzw(q_wxyz):
+    return np.array([q_wxyz[1], q_wxyz[2], q_wxyz[3], q_wxyz[0]])
+
+
+class MujocoEngine:
+    """A robot description on MuJoCo. `robot`: models/<robot>.toml (or a name: "g1"); `mjcf`: an
+    MJCF to use instead of the robot's own MuJoCo model (its joints checked against the
+    description); `urdf`: the URDF to build from (same joints); `terrain`: scenarios.Box list;
+    `perturbation`: harness/plant.toml's [perturbation] fields; `friction`, `solver_iterations`,
+    `solver_tolerance`: the other perturbation axes (None: mujoco_plant.toml's)."""
+
+    def __init__(self, robot=robot_description.DEFAULT, *, mjcf=None, urdf=None, terrain=(), friction=1.0,
+                 solver_iterations=None, solver_tolerance=None, perturbation=None, seed=0, settings=None):
+        if not str(robot).endswith(".toml"):
+            robot = robot_description.description_path(robot)
+        self.description = robot
+        self.pm = mujoco_model.build(robot, urdf=urdf, mjcf=mjcf, terrain=terrain, friction=friction,
+                                     solver_iterations=solver_iterations, solver_tolerance=solver_tolerance,
+                                     settings=settings)
+        pert = dict(DEFAULT_PERTURBATION, **(perturbation or {}))
+        links = mujoco_model.urdf_inertial_links(self.pm.info["urdf"]) if self.pm.info["from_urdf"] else None
+        mujoco_model.perturb(self.pm, pert, seed, links)
+        self.model, self.data = self.pm.model, mujoco.MjData(self.pm.model)
+        m = self.model
+        self.dt = float(m.opt.timestep)
+        self.names = list(self.pm.names)
+        self.nj = len(self.names)
+        self.effort_limit = self.pm.effort.copy()
+        self.vel_limit = self.pm.vel_limit.copy()
+        self.mass = float(m.body_subtreemass[0])
+        self.base_height_flat_m = robot_description.base_height_flat_m(robot)
+        self._contact_geom_foot = np.full(m.ngeom, -1)
+        for k, bodies in enumerate(self.pm.foot_bodies):
+            for g in range(m.ngeom):
+                if m.geom_bodyid[g] in bodies:
+                    self._contact_geom_foot[g] = k
+        self._servo = False
+        self._wrench = [np.zeros(6), np.zeros(6)]
+        self._contact = [False, False]
+        self._f6 = np.zeros(6)
+        self.release()
+        mujoco.mj_forward(m, self.data)
+
+    # --- state -------------------------------------------------------------------------------
+    def set_state(self, q, r_base_w, quat_base_xyzw=(0, 0, 0, 1)):
+        """Joints and base-link pose, zero velocities, kinematics of that state."""
+        d, pm = self.data, self.pm
+        d.qvel[:] = 0.0
+        d.qpos[pm.qadr] = q
+        a = pm.base_qadr
+        d.qpos[a:a + 3] = r_base_w
+        x, y, z, w = quat_base_xyzw
+        d.qpos[a + 3:a + 7] = [w, x, y, z]
+        d.ctrl[:] = 0.0
+        d.xfrc_applied[:] = 0.0
+        mujoco.mj_forward(self.model, d)
+        self._wrench, self._contact = [np.zeros(6), np.zeros(6)], [False, False]
+
+    def joint_state(self):
+        return self.data.qpos[self.pm.qadr].copy(), self.data.qvel[self.pm.dadr].copy()
+
+    def sole_poses(self):
+        """[(origin (3,), quaternion x,y,z,w)] of the sole frames (right, left), world."""
+        out = []
+        for s in self.pm.sole_sites:
+            q = np.zeros(4)
+            mujoco.mju_mat2Quat(q, self.data.site_xmat[s])
+            out.append((self.data.site_xpos[s].copy(), _xyzw(q)))
+        return out
+
+    def stand_on_ground(self, q, ground_z=0.0):
+        """The joints `q`, base upright, lowered until the lower sole is on z = ground_z."""
+        self.set_state(q, [0.0, 0.0, 1.0])
+        z = min(p[2] for p, _ in self.sole_poses())
+        self.set_state(q, [0.0, 0.0, 1.0 - z + ground_z])
+
+    def truth(self):
+        """The state after the last step (docstring of the module): joints, base-link pose and
+        twist (world), the contact wrenches of that step about the sole origins (world axes),
+        contact flags, sole poses."""
+        d, pm = self.data, self.pm
+        q, qd = self.joint_state()
+        a, v = pm.base_qadr, pm.base_dadr
+        R = d.xmat[pm.base_body].reshape(3, 3)
+        return {"q": q, "qd": qd, "r_base_w": d.qpos[a:a + 3].copy(), "quat_base_w": _xyzw(d.qpos[a + 3:a + 7]),
+                "v_base_w": d.qvel[v:v + 3].copy(), "omega_base_w": R @ d.qvel[v + 3:v + 6],
+                "wrench_r": self._wrench[0].copy(), "wrench_l": self._wrench[1].copy(),
+                "contact_r": self._contact[0], "contact_l": self._contact[1], "soles": self.sole_poses()}
+
+    def _contact_wrenches(self):
+        """Per foot: [f; m] on the robot (world axes, about the sole origin at the step's start)
+        summed over its geoms' contacts, and whether any pushes (normal force > 0)."""
+        m, d = self.model, self.data
+        wr, on = [np.zeros(6), np.zeros(6)], [False, False]
+        n = d.ncon
+        if n == 0:
+            return wr, on
+        con = d.contact
+        k1, k2 = self._contact_geom_foot[con.geom1], self._contact_geom_foot[con.geom2]
+        f_c = np.zeros((n, 3))
+        for i in np.nonzero((k1 >= 0) | (k2 >= 0))[0]:
+            mujoco.mj_contactForce(m, d, int(i), self._f6)
+            f_c[i] = self._f6[:3]
+        # The contact frame's rows: normal (geom1 -> geom2), two tangents; the force is geom1's
+        # on geom2.
+        f_w = np.einsum("nji,nj->ni", con.frame.reshape(n, 3, 3), f_c)
+        for k in (0, 1):
+            r_s = d.site_xpos[self.pm.sole_sites[k]]
+            sign = (k2 == k).astype(float) - (k1 == k).astype(float)
+            sel = sign != 0
+            if not sel.any():
+                continue
+            f = sign[sel, None] * f_w[sel]
+            wr[k][:3] = f.sum(axis=0)
+            wr[k][3:] = np.cross(con.pos[sel] - r_s, f).sum(axis=0)
+            on[k] = bool((f_c[sel, 0] > 0.0).any())
+        return wr, on
+
+    # --- actuation ---------------------------------------------------------------------------
+    def _servo_on(self, on):
+        self._servo = on
+        m = self.model
+        if on:
+            m.opt.disableactuator &= ~(1 << mujoco_model.SERVO_GROUP)
+            m.opt.disableactuator |= 1 << 0
+        else:
+            m.opt.disableactuator &= ~(1 << 0)
+            m.opt.disableactuator |= 1 << mujoco_model.SERVO_GROUP
+
+    def release(self):
+        """Hand-over: from now on only the commanded motor torques act."""
+        self._servo_on(False)
+        self.data.ctrl[:self.nj] = 0.0
+
+    def hold(self, q_hold, qd_hold=None):
+        """The position servo on `q_hold` (implicit damping, force limited to the effort)."""
+        self._servo_on(True)
+        self.data.ctrl[self.nj:] = q_hold
+        if qd_hold is not None:  # velocity feed-forward of a trajectory: kv*qd_ref as an offset
+            kv = -self.model.actuator_biasprm[self.nj:, 2]
+            kp = self.model.actuator_gainprm[self.nj:, 0]
+            self.data.ctrl[self.nj:] = np.asarray(q_hold) + kv / kp * np.asarray(qd_hold)
+
+    def damp(self, kd):
+        """Joint damping torque -kd*qd (the current velocity) for the next step, on the motors."""
+        self._servo_on(False)
+        _, qd = self.joint_state()
+        self.apply_torques(-kd * qd)
+
+    def apply_torques(self, tau):
+        """Motor torques for the next step, clipped to the effort limits. Returns (applied, the
+        saturation bit mask). Joint friction perturbations act in the model (damping,
+        frictionloss), not here."""
+        tau = np.asarray(tau, dtype=float)
+        tau_c = np.clip(tau, -self.effort_limit, self.effort_limit)
+        sat = 0
+        for j in np.nonzero(np.abs(tau) > self.effort_limit)[0]:
+            sat |= 1 << int(j)
+        self.data.ctrl[:self.nj] = tau_c
+        return tau_c, sat
+
+    def apply_push(self, force_w, point_b):
+        """A world force at a base-link point (m, base frame) for the next step."""
+        d, b = self.data, self.pm.base_body
+        p_w = d.xpos[b] + d.xmat[b].reshape(3, 3) @ np.asarray(point_b, dtype=float)
+        f = np.asarray(force_w, dtype=float)
+        d.xfrc_applied[b, :3] += f
+        d.xfrc_applied[b, 3:] += np.cross(p_w - d.xipos[b], f)
+
+    # --- time --------------------------------------------------------------------------------
+    def step(self):
+        """Advance dt: mj_step2 with the ctrl and pushes set, the step's contact wrenches, then
+        mj_step1 of the new state (its kinematics and contacts; truth() reads them)."""
+        m, d = self.model, self.data
+        mujoco.mj_step2(m, d)
+        self._wrench, self._contact = self._contact_wrenches()
+        d.xfrc_applied[:] = 0.0
+        mujoco.mj_step1(m, d)
+
+    def settle(self, q0, settle_s, mode="ruckig"):
+        """The initial posture. 'stand': `q0` set, soles on the ground, zero velocity (0 s);
+        'ruckig': from the zero posture on the ground to `q0` along a jerk-limited ruckig
+        trajectory under the position servo, then `settle_s` held there (as the pybullet
+        plant's settle_ruckig: HOAP-2's limits, slowed by sqrt(HOAP-2's base height / this
+        robot's)). Returns the simulated seconds used; the servo stays on until release()."""
+        if mode == "stand":
+            self.stand_on_ground(q0)
+            return 0.0
+        if mode != "ruckig":
+            raise ValueError(f"settle mode {mode!r}: expected 'ruckig' or 'stand'")
+        from ruckig import InputParameter, OutputParameter, Result, Ruckig
+
+        n = self.nj
+        self.stand_on_ground(np.zeros(n))
+        otg, inp, out = Ruckig(n, self.dt), InputParameter(n), OutputParameter(n)
+        inp.current_position, inp.current_velocity, inp.current_acceleration = [0.0] * n, [0.0] * n, [0.0] * n
+        inp.target_position = list(q0)
+        inp.target_velocity, inp.target_acceleration = [0.0] * n, [0.0] * n
+        ts = math.sqrt(HOAP2_BASE_HEIGHT_M / self.base_height_flat_m)
+        inp.max_velocity, inp.max_acceleration = [1.0 * ts] * n, [4.0 * ts * ts] * n
+        inp.max_jerk = [40.0 * ts ** 3] * n
+        k = 0
+        while True:
+            res = otg.update(inp, out)
+            self.hold(out.new_position, out.new_velocity)
+            self.step()
+            k += 1
+            out.pass_to_input(inp)
+            if res == Result.Finished:
+                break
+            if res != Result.Working:
+                raise RuntimeError(f"ruckig failed: {res}")
+        self.hold(q0)
+        for _ in range(int(round(settle_s / self.dt))):
+            self.step()
+            k += 1
+        return k * self.dt
+
+    def close(self):
+        """Nothing to free (the model and data are Python objects)."""
