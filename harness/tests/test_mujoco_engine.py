@@ -1,0 +1,143 @@
+"""The MuJoCo engine without the plant loop: the state after the step (the same state read two
+ways), standing under the servo, contact wrenches, pushes, the hand-over (docs/mujoco.md)."""
+import copy
+
+import mujoco
+import numpy as np
+import pytest
+
+from dcmwalk_harness import robot as R
+from dcmwalk_harness.mujoco_engine import MujocoEngine
+from dcmwalk_harness.plant import crouch_posture
+from dcmwalk_harness.scenarios import load_plan
+
+
+def _standing(robot="hoap2", terrain=()):
+    e = MujocoEngine(robot, terrain=terrain)
+    q0 = crouch_posture(e.names, "flat", e.description)
+    e.stand_on_ground(q0)
+    e.hold(q0)
+    for _ in range(300):
+        e.step()
+    return e, q0
+
+
+def _fresh_kinematics(e):
+    """A new MjData with only qpos/qvel copied, and mj_forward: the kinematics of that state."""
+    d2 = mujoco.MjData(e.model)
+    d2.qpos[:], d2.qvel[:] = e.data.qpos, e.data.qvel
+    mujoco.mj_forward(e.model, d2)
+    return d2
+
+
+def test_truth_is_the_state_after_the_step():
+    """After step(), the sole poses and base twist of truth() are the kinematics of the new
+    qpos/qvel (a fresh mj_forward of them agrees to 1e-12), while plain mj_step leaves its
+    kinematics at the state before the step (they differ by the motion of one step)."""
+    e, q0 = _standing()
+    e.release()
+    tau = 0.5 * np.ones(e.nj)  # something moves
+    for _ in range(5):
+        e.apply_torques(tau)
+        e.step()
+    tr = e.truth()
+    d2 = _fresh_kinematics(e)
+    for (p, _), s in zip(tr["soles"], e.pm.sole_sites):
+        assert np.allclose(p, d2.site_xpos[s], atol=1e-12)
+    b = e.pm.base_body
+    R_w = d2.xmat[b].reshape(3, 3)
+    assert np.allclose(tr["omega_base_w"], R_w @ d2.qvel[e.pm.base_dadr + 3:e.pm.base_dadr + 6], atol=1e-12)
+    assert np.allclose(tr["r_base_w"], d2.xpos[b], atol=1e-12)
+    # The other way: mj_step's kinematics lag one step behind its qpos.
+    d3 = copy.copy(e.data)
+    mujoco.mj_step(e.model, d3)
+    d4 = _fresh_kinematics(type("E", (), {"model": e.model, "data": d3})())
+    lag = max(np.linalg.norm(d3.site_xpos[s] - d4.site_xpos[s]) for s in e.pm.sole_sites)
+    assert lag > 1e-7, "mj_step's site poses should be those of the state before the step"
+
+
+def test_split_step_integrates_as_mj_step():
+    """mj_step2 + mj_step1 (the engine's step) reaches the same qpos/qvel as mj_step from the
+    same state and ctrl (the split changes when the kinematics are computed, not the physics)."""
+    e, _ = _standing()
+    e.release()
+    e.apply_torques(np.linspace(-1, 1, e.nj))
+    d_ref = copy.copy(e.data)
+    mujoco.mj_step(e.model, d_ref)
+    e.step()
+    assert np.allclose(e.data.qpos, d_ref.qpos, atol=1e-12) and np.allclose(e.data.qvel, d_ref.qvel, atol=1e-10)
+
+
+@pytest.mark.parametrize("robot", ["hoap2", "g1"])
+def test_stands_under_the_servo(robot):
+    """In the crouch under the position servo: the weight on the feet (sum of the wrenches'
+    normal forces = m g within 0.5 %), both feet in contact, CoP inside each sole rectangle,
+    soles on the ground (< 0.5 mm), posture within 0.005 rad."""
+    e, q0 = _standing(robot)
+    for _ in range(700):
+        e.step()
+    tr = e.truth()
+    fz = tr["wrench_r"][2] + tr["wrench_l"][2]
+    assert fz == pytest.approx(e.mass * 9.81, rel=5e-3)
+    assert tr["contact_r"] and tr["contact_l"]
+    for frame, w, (p, _) in zip(("r_sole", "l_sole"), (tr["wrench_r"], tr["wrench_l"]), tr["soles"]):
+        x0, x1, y0, y1 = R.sole_rect(frame, e.description)
+        cop_x, cop_y = -w[4] / w[2], w[3] / w[2]
+        assert x0 < cop_x < x1 and y0 < cop_y < y1, (frame, cop_x, cop_y)
+        assert abs(p[2]) < 5e-4
+    q, _ = e.joint_state()
+    assert np.abs(q - q0).max() < 5e-3
+
+
+def test_release_leaves_only_the_motors():
+    """After release() the servos exert nothing: with zero motor torque the actuator forces
+    are zero and the robot sags (it is not held)."""
+    e, q0 = _standing()
+    e.release()
+    for _ in range(200):
+        e.apply_torques(np.zeros(e.nj))
+        e.step()
+    assert np.abs(e.data.qfrc_actuator).max() == 0.0
+    q, _ = e.joint_state()
+    assert np.abs(q - q0).max() > 0.05
+
+
+def test_torques_clipped_to_the_effort_limits():
+    e = MujocoEngine("hoap2")
+    tau = np.zeros(e.nj)
+    tau[3], tau[5] = 20.0, -9.0
+    applied, sat = e.apply_torques(tau)
+    assert applied[3] == 9.0 and applied[5] == -9.0 and sat == 1 << 3
+
+
+def test_push_changes_the_momentum_by_the_impulse():
+    """A push for one step of a robot in the air: the linear momentum changes by (F + m g) dt,
+    the angular momentum about the CoM by ((p - r_com) x F) dt."""
+    e = MujocoEngine("hoap2")
+    e.set_state(np.zeros(e.nj), [0, 0, 1.0])
+    m, d = e.model, e.data
+    mujoco.mj_subtreeVel(m, d)
+    p0, l0 = e.mass * d.subtree_linvel[0].copy(), d.subtree_angmom[0].copy()
+    f, point_b = np.array([3.0, -2.0, 1.0]), np.array([0.02, 0.01, 0.05])
+    p_w = d.xpos[e.pm.base_body] + d.xmat[e.pm.base_body].reshape(3, 3) @ point_b
+    r_com = d.subtree_com[0].copy()
+    e.apply_push(f, point_b)
+    e.step()
+    mujoco.mj_subtreeVel(m, d)
+    dp = e.mass * d.subtree_linvel[0] - p0
+    assert np.allclose(dp, (f + e.mass * np.array([0, 0, -9.81])) * e.dt, atol=1e-6)
+    assert np.allclose(d.subtree_angmom[0] - l0, np.cross(p_w - r_com, f) * e.dt, atol=1e-6)
+    e.step()  # the push lasts one step
+    mujoco.mj_subtreeVel(m, d)
+    assert np.allclose(e.mass * d.subtree_linvel[0] - p0 - dp, e.mass * np.array([0, 0, -9.81]) * e.dt, atol=1e-6)
+
+
+def test_stairs_terrain_is_the_plans_boxes():
+    """The terrain geoms are the plan's boxes (centre and half extents) on the ground plane."""
+    boxes = load_plan("stairs").terrain
+    e = MujocoEngine("hoap2", terrain=boxes)
+    m = e.model
+    assert m.geom("ground").type == mujoco.mjtGeom.mjGEOM_PLANE
+    for i, b in enumerate(boxes):
+        g = m.geom(f"terrain_box_{i}")
+        assert np.allclose(g.pos, b.center) and np.allclose(g.size, b.half_extents)
