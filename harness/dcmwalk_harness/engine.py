@@ -42,6 +42,7 @@ DT = 1e-3
 ENGINES = {
     "pybullet": ("dcmwalk_harness.engines.pybullet_engine", "PybulletEngine"),
     "pinocchio": ("dcmwalk_harness.engines.pinocchio_engine", "PinocchioEngine"),
+    "mujoco": ("dcmwalk_harness.engines.mujoco_engine", "MujocoEngine"),
 }
 DEFAULT_ENGINE = "pybullet"
 SETTLE_MODES = ("ruckig", "stand")

@@ -7,13 +7,13 @@ import numpy as np
 import pytest
 
 from dcmwalk_harness import robot as R
-from dcmwalk_harness.mujoco_engine import MujocoEngine
+from dcmwalk_harness.engines.mujoco_engine import MujocoEngine
 from dcmwalk_harness.plant import crouch_posture
 from dcmwalk_harness.scenarios import load_plan
 
 
 def _standing(robot="hoap2", terrain=()):
-    e = MujocoEngine(robot, terrain=terrain)
+    e = MujocoEngine.for_robot(robot, terrain=terrain)
     q0 = crouch_posture(e.names, "flat", e.description)
     e.stand_on_ground(q0)
     e.hold(q0)
@@ -42,12 +42,12 @@ def test_truth_is_the_state_after_the_step():
         e.step()
     tr = e.truth()
     d2 = _fresh_kinematics(e)
-    for (p, _), s in zip(tr["soles"], e.pm.sole_sites):
+    for (p, _), s in zip(tr.sole_poses, e.pm.sole_sites):
         assert np.allclose(p, d2.site_xpos[s], atol=1e-12)
     b = e.pm.base_body
     R_w = d2.xmat[b].reshape(3, 3)
-    assert np.allclose(tr["omega_base_w"], R_w @ d2.qvel[e.pm.base_dadr + 3:e.pm.base_dadr + 6], atol=1e-12)
-    assert np.allclose(tr["r_base_w"], d2.xpos[b], atol=1e-12)
+    assert np.allclose(tr.omega_base_w, R_w @ d2.qvel[e.pm.base_dadr + 3:e.pm.base_dadr + 6], atol=1e-12)
+    assert np.allclose(tr.r_base_w, d2.xpos[b], atol=1e-12)
     # The other way: mj_step's kinematics lag one step behind its qpos.
     d3 = copy.copy(e.data)
     mujoco.mj_step(e.model, d3)
@@ -77,10 +77,10 @@ def test_stands_under_the_servo(robot):
     for _ in range(700):
         e.step()
     tr = e.truth()
-    fz = tr["wrench_r"][2] + tr["wrench_l"][2]
+    fz = tr.wrench_r[2] + tr.wrench_l[2]
     assert fz == pytest.approx(e.mass * 9.81, rel=5e-3)
-    assert tr["contact_r"] and tr["contact_l"]
-    for frame, w, (p, _) in zip(("r_sole", "l_sole"), (tr["wrench_r"], tr["wrench_l"]), tr["soles"]):
+    assert tr.contact_r and tr.contact_l
+    for frame, w, (p, _) in zip(("r_sole", "l_sole"), (tr.wrench_r, tr.wrench_l), tr.sole_poses):
         x0, x1, y0, y1 = R.sole_rect(frame, e.description)
         cop_x, cop_y = -w[4] / w[2], w[3] / w[2]
         assert x0 < cop_x < x1 and y0 < cop_y < y1, (frame, cop_x, cop_y)
@@ -103,7 +103,7 @@ def test_release_leaves_only_the_motors():
 
 
 def test_torques_clipped_to_the_effort_limits():
-    e = MujocoEngine("hoap2")
+    e = MujocoEngine.for_robot("hoap2")
     tau = np.zeros(e.nj)
     tau[3], tau[5] = 20.0, -9.0
     applied, sat = e.apply_torques(tau)
@@ -113,7 +113,7 @@ def test_torques_clipped_to_the_effort_limits():
 def test_push_changes_the_momentum_by_the_impulse():
     """A push for one step of a robot in the air: the linear momentum changes by (F + m g) dt,
     the angular momentum about the CoM by ((p - r_com) x F) dt."""
-    e = MujocoEngine("hoap2")
+    e = MujocoEngine.for_robot("hoap2")
     e.set_state(np.zeros(e.nj), [0, 0, 1.0])
     m, d = e.model, e.data
     mujoco.mj_subtreeVel(m, d)
@@ -135,9 +135,31 @@ def test_push_changes_the_momentum_by_the_impulse():
 def test_stairs_terrain_is_the_plans_boxes():
     """The terrain geoms are the plan's boxes (centre and half extents) on the ground plane."""
     boxes = load_plan("stairs").terrain
-    e = MujocoEngine("hoap2", terrain=boxes)
+    e = MujocoEngine.for_robot("hoap2", terrain=boxes)
     m = e.model
     assert m.geom("ground").type == mujoco.mjtGeom.mjGEOM_PLANE
     for i, b in enumerate(boxes):
         g = m.geom(f"terrain_box_{i}")
         assert np.allclose(g.pos, b.center) and np.allclose(g.size, b.half_extents)
+
+
+def test_the_factory_builds_it_and_names_an_unknown_engine():
+    """`--engine mujoco` is the factory's MujocoEngine; an unknown name is an EngineError that
+    lists the engines."""
+    from dcmwalk_harness.engine import EngineError, EngineSetup, make_engine
+
+    setup = EngineSetup(robot=R.DEFAULT, facts=R.facts(R.DEFAULT))
+    e = make_engine("mujoco", setup)
+    assert isinstance(e, MujocoEngine) and e.nj == 20 and e.mass == pytest.approx(6.243169, abs=1e-6)
+    with pytest.raises(EngineError, match=r"unknown engine 'mujocoo' \(engines: .*mujoco"):
+        make_engine("mujocoo", setup)
+
+
+def test_a_bad_model_is_an_engine_error(tmp_path):
+    """A bad MJCF reaches the loop as EngineError (the plant's setup error), naming the file."""
+    from dcmwalk_harness.engine import EngineError
+
+    bad = tmp_path / "bad.xml"
+    bad.write_text("<mujoco>")
+    with pytest.raises(EngineError, match="bad.xml: MuJoCo cannot parse it"):
+        MujocoEngine.for_robot("g1", mjcf=str(bad))

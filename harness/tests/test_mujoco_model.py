@@ -7,10 +7,11 @@ import xml.etree.ElementTree as ET
 import numpy as np
 import pytest
 
-from dcmwalk_harness import mujoco_assets, mujoco_model as M
+from dcmwalk_harness.engine import Perturbation
+from dcmwalk_harness.engines import mujoco_assets, mujoco_model as M
 from dcmwalk_harness import plant as P
 from dcmwalk_harness import robot as R
-from dcmwalk_harness.mujoco_engine import MujocoEngine
+from dcmwalk_harness.engines.mujoco_engine import MujocoEngine
 
 G1 = R.description_path("g1")
 
@@ -78,8 +79,8 @@ def test_perturbations_on_the_model():
     friction become MuJoCo damping and frictionloss."""
     pert = {"mass_scale": 0.9, "base_mass_scale": 1.1, "com_offset_m": 0.005, "joint_viscous_damping": 0.1,
             "joint_coulomb_friction": 0.02}
-    nominal = MujocoEngine("hoap2")
-    e = MujocoEngine("hoap2", perturbation=pert, seed=3)
+    nominal = MujocoEngine.for_robot("hoap2")
+    e = MujocoEngine.for_robot("hoap2", perturbation=Perturbation(**pert, seed=3))
     m0, m = nominal.model, e.model
     base = e.pm.base_body
     assert m.body_mass[base] == pytest.approx(m0.body_mass[base] * 0.99)
@@ -91,8 +92,8 @@ def test_com_offsets_are_the_pybullet_plants(tmp_path):
     """The CoM offsets of a URDF robot are the ones plant.com_offset_urdf writes (same seed)."""
     urdf = R.urdf_path(R.DEFAULT)
     moved = P.com_offset_urdf(urdf, str(tmp_path / "c.urdf"), 0.004, 7)
-    nominal = MujocoEngine("hoap2")
-    e = MujocoEngine("hoap2", perturbation={"com_offset_m": 0.004}, seed=7)
+    nominal = MujocoEngine.for_robot("hoap2")
+    e = MujocoEngine.for_robot("hoap2", perturbation=Perturbation(com_offset_m=0.004, seed=7))
     for name, d in moved.items():
         b = e.model.body(name).id
         assert np.allclose(e.model.body_ipos[b] - nominal.model.body_ipos[b], d, atol=1e-12), name

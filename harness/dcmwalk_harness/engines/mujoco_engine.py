@@ -18,18 +18,12 @@ MuJoCo joint damping, Coulomb friction as frictionloss; friction as the terrain 
 have contact priority: every robot-terrain contact takes it); solver iterations/tolerance as
 opt.iterations/opt.tolerance (mujoco_model.perturb, build).
 """
-import math
-
 import mujoco
 import numpy as np
 
+from .. import robot as robot_description
+from ..engine import DT, EngineError, EngineSetup, Perturbation, Truth, ruckig_path, saturation
 from . import mujoco_model
-from . import robot as robot_description
-
-DEFAULT_PERTURBATION = {"mass_scale": 1.0, "base_mass_scale": 1.0, "com_offset_m": 0.0,
-                        "joint_viscous_damping": 0.0, "joint_coulomb_friction": 0.0,
-                        "coulomb_velocity_eps": 0.01}
-HOAP2_BASE_HEIGHT_M = 0.2102  # the ruckig crouch's time scale (plant.settle_ruckig): HOAP-2's base height
 
 
 def _xyzw(q_wxyz):
@@ -37,43 +31,63 @@ def _xyzw(q_wxyz):
 
 
 class MujocoEngine:
-    """A robot description on MuJoCo. `robot`: models/<robot>.toml (or a name: "g1"); `mjcf`: an
-    MJCF to use instead of the robot's own MuJoCo model (its joints checked against the
-    description); `urdf`: the URDF to build from (same joints); `terrain`: scenarios.Box list;
-    `perturbation`: harness/plant.toml's [perturbation] fields; `friction`, `solver_iterations`,
-    `solver_tolerance`: the other perturbation axes (None: mujoco_plant.toml's)."""
+    """A robot description on MuJoCo (engine.Engine). `setup.model`: an MJCF to use instead of
+    the robot's own MuJoCo model (mujoco_plant.toml `[robots.<name>]`, else its URDF); its
+    joints are checked against the description. `settings`: mujoco_plant.toml's content
+    (default: the file). Without the plant loop: `MujocoEngine.for_robot("g1")`."""
 
-    def __init__(self, robot=robot_description.DEFAULT, *, mjcf=None, urdf=None, terrain=(), friction=1.0,
-                 solver_iterations=None, solver_tolerance=None, perturbation=None, seed=0, settings=None):
-        if not str(robot).endswith(".toml"):
-            robot = robot_description.description_path(robot)
-        self.description = robot
-        self.pm = mujoco_model.build(robot, urdf=urdf, mjcf=mjcf, terrain=terrain, friction=friction,
-                                     solver_iterations=solver_iterations, solver_tolerance=solver_tolerance,
-                                     settings=settings)
-        pert = dict(DEFAULT_PERTURBATION, **(perturbation or {}))
+    name = "mujoco"
+    settle_modes = ("ruckig", "stand")
+    can_hold = True
+
+    def __init__(self, setup: EngineSetup, settings=None):
+        pert = setup.perturbation
+        try:
+            self.pm = mujoco_model.build(setup.robot, urdf=setup.urdf, mjcf=setup.model, terrain=setup.terrain,
+                                         friction=pert.friction, solver_iterations=pert.solver_iterations,
+                                         solver_tolerance=pert.solver_tolerance, settings=settings,
+                                         gravity_m_s2=setup.facts.gravity_m_s2)
+        except mujoco_model.ModelError as e:
+            raise EngineError(str(e)) from None
         links = mujoco_model.urdf_inertial_links(self.pm.info["urdf"]) if self.pm.info["from_urdf"] else None
-        mujoco_model.perturb(self.pm, pert, seed, links)
+        mujoco_model.perturb(self.pm, pert, links)
+        self.description = setup.robot
         self.model, self.data = self.pm.model, mujoco.MjData(self.pm.model)
         m = self.model
-        self.dt = float(m.opt.timestep)
+        if abs(m.opt.timestep - DT) > 1e-15:
+            raise EngineError(f"mujoco_plant.toml physics.timestep_s = {m.opt.timestep}: the tick is {DT} s")
+        self.dt = DT
         self.names = list(self.pm.names)
+        if tuple(self.names) != tuple(setup.facts.joint_order):
+            raise EngineError(f"{self.pm.source}: joints {self.names} are not the description's "
+                              f"{list(setup.facts.joint_order)}")
         self.nj = len(self.names)
         self.effort_limit = self.pm.effort.copy()
         self.vel_limit = self.pm.vel_limit.copy()
+        jid = [m.joint(n).id for n in self.names]
+        self.lower, self.upper = m.jnt_range[jid, 0].copy(), m.jnt_range[jid, 1].copy()
         self.mass = float(m.body_subtreemass[0])
-        self.base_height_flat_m = robot_description.base_height_flat_m(robot)
-        self._contact_geom_foot = np.full(m.ngeom, -1)
+        self.base_height_flat_m = setup.facts.base_height_flat_m
+        self._foot_of_geom = np.full(m.ngeom, -1)
         for k, bodies in enumerate(self.pm.foot_bodies):
             for g in range(m.ngeom):
                 if m.geom_bodyid[g] in bodies:
-                    self._contact_geom_foot[g] = k
-        self._servo = False
+                    self._foot_of_geom[g] = k
         self._wrench = [np.zeros(6), np.zeros(6)]
-        self._contact = [False, False]
+        self._contact = [0, 0]
         self._f6 = np.zeros(6)
         self.release()
         mujoco.mj_forward(m, self.data)
+
+    @classmethod
+    def for_robot(cls, robot="hoap2", mjcf=None, terrain=(), perturbation=Perturbation(), urdf=None, settings=None):
+        """The engine of a robot (a name: models/<name>.toml, or a description path) on its own,
+        e.g. as a robot double (no plant loop, no IPC)."""
+        if not str(robot).endswith(".toml"):
+            robot = robot_description.description_path(robot)
+        setup = EngineSetup(robot=robot, facts=robot_description.facts(robot), urdf=urdf, model=mjcf,
+                            terrain=tuple(terrain), perturbation=perturbation)
+        return cls(setup, settings)
 
     # --- state -------------------------------------------------------------------------------
     def set_state(self, q, r_base_w, quat_base_xyzw=(0, 0, 0, 1)):
@@ -88,7 +102,7 @@ class MujocoEngine:
         d.ctrl[:] = 0.0
         d.xfrc_applied[:] = 0.0
         mujoco.mj_forward(self.model, d)
-        self._wrench, self._contact = [np.zeros(6), np.zeros(6)], [False, False]
+        self._wrench, self._contact = [np.zeros(6), np.zeros(6)], [0, 0]
 
     def joint_state(self):
         return self.data.qpos[self.pm.qadr].copy(), self.data.qvel[self.pm.dadr].copy()
@@ -109,28 +123,28 @@ class MujocoEngine:
         self.set_state(q, [0.0, 0.0, 1.0 - z + ground_z])
 
     def truth(self):
-        """The state after the last step (docstring of the module): joints, base-link pose and
+        """The state after the last step (the module docstring): joints, base-link pose and
         twist (world), the contact wrenches of that step about the sole origins (world axes),
         contact flags, sole poses."""
         d, pm = self.data, self.pm
         q, qd = self.joint_state()
         a, v = pm.base_qadr, pm.base_dadr
         R = d.xmat[pm.base_body].reshape(3, 3)
-        return {"q": q, "qd": qd, "r_base_w": d.qpos[a:a + 3].copy(), "quat_base_w": _xyzw(d.qpos[a + 3:a + 7]),
-                "v_base_w": d.qvel[v:v + 3].copy(), "omega_base_w": R @ d.qvel[v + 3:v + 6],
-                "wrench_r": self._wrench[0].copy(), "wrench_l": self._wrench[1].copy(),
-                "contact_r": self._contact[0], "contact_l": self._contact[1], "soles": self.sole_poses()}
+        return Truth(q=q, qd=qd, r_base_w=d.qpos[a:a + 3].copy(), quat_base_w=_xyzw(d.qpos[a + 3:a + 7]),
+                     v_base_w=d.qvel[v:v + 3].copy(), omega_base_w=R @ d.qvel[v + 3:v + 6],
+                     wrench_r=self._wrench[0].copy(), wrench_l=self._wrench[1].copy(),
+                     contact_r=self._contact[0], contact_l=self._contact[1], sole_poses=self.sole_poses())
 
     def _contact_wrenches(self):
         """Per foot: [f; m] on the robot (world axes, about the sole origin at the step's start)
         summed over its geoms' contacts, and whether any pushes (normal force > 0)."""
         m, d = self.model, self.data
-        wr, on = [np.zeros(6), np.zeros(6)], [False, False]
+        wr, on = [np.zeros(6), np.zeros(6)], [0, 0]
         n = d.ncon
         if n == 0:
             return wr, on
         con = d.contact
-        k1, k2 = self._contact_geom_foot[con.geom1], self._contact_geom_foot[con.geom2]
+        k1, k2 = self._foot_of_geom[con.geom1], self._foot_of_geom[con.geom2]
         f_c = np.zeros((n, 3))
         for i in np.nonzero((k1 >= 0) | (k2 >= 0))[0]:
             mujoco.mj_contactForce(m, d, int(i), self._f6)
@@ -147,18 +161,17 @@ class MujocoEngine:
             f = sign[sel, None] * f_w[sel]
             wr[k][:3] = f.sum(axis=0)
             wr[k][3:] = np.cross(con.pos[sel] - r_s, f).sum(axis=0)
-            on[k] = bool((f_c[sel, 0] > 0.0).any())
+            on[k] = int((f_c[sel, 0] > 0.0).any())
         return wr, on
 
     # --- actuation ---------------------------------------------------------------------------
     def _servo_on(self, on):
-        self._servo = on
+        """The position servos (actuator group SERVO_GROUP) on or off; the motors stay on (with
+        zero ctrl while the servo holds, unless damp() sets them)."""
         m = self.model
         if on:
             m.opt.disableactuator &= ~(1 << mujoco_model.SERVO_GROUP)
-            m.opt.disableactuator |= 1 << 0
         else:
-            m.opt.disableactuator &= ~(1 << 0)
             m.opt.disableactuator |= 1 << mujoco_model.SERVO_GROUP
 
     def release(self):
@@ -166,30 +179,31 @@ class MujocoEngine:
         self._servo_on(False)
         self.data.ctrl[:self.nj] = 0.0
 
-    def hold(self, q_hold, qd_hold=None):
+    def hold(self, q_hold):
         """The position servo on `q_hold` (implicit damping, force limited to the effort)."""
+        self._servo_target(q_hold)
+
+    def _servo_target(self, q_ref, qd_ref=None):
+        """Servo on (q_ref, qd_ref): kp (q_ref - q) + kv (qd_ref - qd) = kp ctrl - kp q - kv qd with
+        ctrl = q_ref + kv/kp qd_ref."""
         self._servo_on(True)
-        self.data.ctrl[self.nj:] = q_hold
-        if qd_hold is not None:  # velocity feed-forward of a trajectory: kv*qd_ref as an offset
-            kv = -self.model.actuator_biasprm[self.nj:, 2]
-            kp = self.model.actuator_gainprm[self.nj:, 0]
-            self.data.ctrl[self.nj:] = np.asarray(q_hold) + kv / kp * np.asarray(qd_hold)
+        self.data.ctrl[:self.nj] = 0.0
+        ctrl = np.asarray(q_ref, dtype=float)
+        if qd_ref is not None:
+            m = self.model
+            ctrl = ctrl - m.actuator_biasprm[self.nj:, 2] / m.actuator_gainprm[self.nj:, 0] * np.asarray(qd_ref)
+        self.data.ctrl[self.nj:] = ctrl
 
     def damp(self, kd):
         """Joint damping torque -kd*qd (the current velocity) for the next step, on the motors."""
-        self._servo_on(False)
         _, qd = self.joint_state()
         self.apply_torques(-kd * qd)
 
     def apply_torques(self, tau):
         """Motor torques for the next step, clipped to the effort limits. Returns (applied, the
-        saturation bit mask). Joint friction perturbations act in the model (damping,
-        frictionloss), not here."""
-        tau = np.asarray(tau, dtype=float)
-        tau_c = np.clip(tau, -self.effort_limit, self.effort_limit)
-        sat = 0
-        for j in np.nonzero(np.abs(tau) > self.effort_limit)[0]:
-            sat |= 1 << int(j)
+        saturation bit mask). The joint-friction perturbation acts in the model (joint damping,
+        frictionloss: mujoco_model.perturb), not as a torque added here."""
+        tau_c, sat = saturation(np.asarray(tau, dtype=float), self.effort_limit)
         self.data.ctrl[:self.nj] = tau_c
         return tau_c, sat
 
@@ -208,42 +222,26 @@ class MujocoEngine:
         m, d = self.model, self.data
         mujoco.mj_step2(m, d)
         self._wrench, self._contact = self._contact_wrenches()
-        d.xfrc_applied[:] = 0.0
+        d.xfrc_applied[:] = 0.0  # pushes and motor torques act on one step (the contract)
+        d.ctrl[:self.nj] = 0.0
         mujoco.mj_step1(m, d)
 
     def settle(self, q0, settle_s, mode="ruckig"):
         """The initial posture. 'stand': `q0` set, soles on the ground, zero velocity (0 s);
-        'ruckig': from the zero posture on the ground to `q0` along a jerk-limited ruckig
-        trajectory under the position servo, then `settle_s` held there (as the pybullet
-        plant's settle_ruckig: HOAP-2's limits, slowed by sqrt(HOAP-2's base height / this
-        robot's)). Returns the simulated seconds used; the servo stays on until release()."""
+        'ruckig': from the zero posture on the ground to `q0` along engine.ruckig_path under
+        the position servo (its velocity fed forward), then `settle_s` held there. Returns the
+        simulated seconds used; the servo stays on until release()."""
         if mode == "stand":
             self.stand_on_ground(q0)
             return 0.0
         if mode != "ruckig":
-            raise ValueError(f"settle mode {mode!r}: expected 'ruckig' or 'stand'")
-        from ruckig import InputParameter, OutputParameter, Result, Ruckig
-
-        n = self.nj
-        self.stand_on_ground(np.zeros(n))
-        otg, inp, out = Ruckig(n, self.dt), InputParameter(n), OutputParameter(n)
-        inp.current_position, inp.current_velocity, inp.current_acceleration = [0.0] * n, [0.0] * n, [0.0] * n
-        inp.target_position = list(q0)
-        inp.target_velocity, inp.target_acceleration = [0.0] * n, [0.0] * n
-        ts = math.sqrt(HOAP2_BASE_HEIGHT_M / self.base_height_flat_m)
-        inp.max_velocity, inp.max_acceleration = [1.0 * ts] * n, [4.0 * ts * ts] * n
-        inp.max_jerk = [40.0 * ts ** 3] * n
+            raise EngineError(f"settle mode {mode!r}: the MuJoCo engine has {', '.join(self.settle_modes)}")
+        self.stand_on_ground(np.zeros(self.nj))
         k = 0
-        while True:
-            res = otg.update(inp, out)
-            self.hold(out.new_position, out.new_velocity)
+        for q_ref, qd_ref in ruckig_path(q0, self.base_height_flat_m, self.dt):
+            self._servo_target(q_ref, qd_ref)
             self.step()
             k += 1
-            out.pass_to_input(inp)
-            if res == Result.Finished:
-                break
-            if res != Result.Working:
-                raise RuntimeError(f"ruckig failed: {res}")
         self.hold(q0)
         for _ in range(int(round(settle_s / self.dt))):
             self.step()

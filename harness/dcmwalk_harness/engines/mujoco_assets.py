@@ -10,7 +10,7 @@ import re
 import sys
 import zipfile
 
-ROOT = os.path.normpath(os.path.join(os.path.dirname(__file__), "..", ".."))
+ROOT = os.path.normpath(os.path.join(os.path.dirname(__file__), "..", "..", ".."))
 WHEEL_REQUIREMENTS = os.path.join(ROOT, "harness", "requirements-mjlab.txt")
 FETCH_HINT = ("pip download --no-deps --require-hashes -r harness/requirements-mjlab.txt "
               "-d \"$VENV/share/dcmwalk/wheels\" (harness/_env.sh ensure_venv does it)")

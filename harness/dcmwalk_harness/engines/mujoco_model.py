@@ -27,7 +27,8 @@ import mujoco
 import numpy as np
 
 from . import mujoco_assets
-from . import robot as robot_description
+from .. import robot as robot_description
+from .. import urdf as urdf_rules
 
 SETTINGS = os.path.join(os.path.dirname(__file__), "mujoco_plant.toml")
 SERVO_GROUP = 1
@@ -70,16 +71,13 @@ class PlantModel:
 
 # --- the description's URDF ------------------------------------------------------------------
 def urdf_joint_limits(urdf):
-    """{joint: (effort N m, velocity rad/s)} of the URDF's revolute/continuous joints, and their
-    names in file order (the description's joint order)."""
-    names, lim = [], {}
-    for j in ET.parse(urdf).getroot().iter("joint"):
-        if j.get("type") in ("revolute", "continuous"):
-            e = j.find("limit")
-            names.append(j.get("name"))
-            lim[j.get("name")] = (float(e.get("effort", "nan")) if e is not None else math.nan,
-                                  float(e.get("velocity", "nan")) if e is not None else math.nan)
-    return names, lim
+    """(names in the description's joint order, {joint: (effort N m, velocity rad/s)}) of a URDF
+    (urdf.joint_limits: the one joint-order rule)."""
+    try:
+        names, eff, vel = urdf_rules.joint_limits(urdf)
+    except (OSError, ValueError, ET.ParseError) as e:
+        raise ModelError(f"{urdf}: {e}") from None
+    return names, {n: (float(a), float(b)) for n, a, b in zip(names, eff, vel)}
 
 
 def urdf_inertial_links(urdf):
@@ -337,7 +335,7 @@ def add_terrain(spec, boxes, friction, settings):
         g.solimp = list(ph["contact_solimp"])
 
 
-def set_options(spec, settings, iterations=None, tolerance=None):
+def set_options(spec, settings, gravity_m_s2, iterations=None, tolerance=None):
     ph = settings["physics"]
     o = spec.option
     o.timestep = ph["timestep_s"]
@@ -349,7 +347,7 @@ def set_options(spec, settings, iterations=None, tolerance=None):
                 "pgs": mujoco.mjtSolver.mjSOL_PGS}[ph["solver"]]
     o.iterations = int(iterations if iterations is not None else ph["iterations"])
     o.tolerance = float(tolerance if tolerance is not None else ph["tolerance"])
-    o.gravity = list(ph["gravity_mps2"])
+    o.gravity = [0.0, 0.0, -gravity_m_s2]
 
 
 def add_actuators(spec, names, effort, settings):
@@ -434,7 +432,7 @@ def robot_source(description, urdf=None, mjcf=None, settings=None):
 
 
 def build(description=robot_description.DEFAULT, urdf=None, mjcf=None, terrain=(), friction=1.0,
-          solver_iterations=None, solver_tolerance=None, settings=None):
+          solver_iterations=None, solver_tolerance=None, settings=None, gravity_m_s2=9.81):
     """The compiled plant of a robot description on a terrain (scenarios.Box list). The
     perturbations of the masses and joints: `perturb`. ModelError on a bad model."""
     settings = settings or load_settings()
@@ -447,7 +445,7 @@ def build(description=robot_description.DEFAULT, urdf=None, mjcf=None, terrain=(
         spec.joint(n).armature = a
     set_collisions(spec, settings)
     add_terrain(spec, terrain, friction, settings)
-    set_options(spec, settings, solver_iterations, solver_tolerance)
+    set_options(spec, settings, gravity_m_s2, solver_iterations, solver_tolerance)
     add_actuators(spec, rs.names, rs.effort, settings)
     base = free_base(spec, rs.source).name
     m = compile_spec(spec, rs.source)
@@ -477,27 +475,27 @@ def com_offsets(link_names, offset_m, seed):
     return out
 
 
-def perturb(pm, pert, seed=0, urdf_links=None):
-    """Plant-only model errors (harness/plant.toml [perturbation]) on the compiled model, then
-    mj_setConst: every body's mass and inertia x mass_scale (the base x base_mass_scale on top);
-    every body's CoM moved by com_offset_m (seeded directions, drawn in `urdf_links` order for a
-    URDF robot as the pybullet plant does, else in body order); joint viscous damping added to
-    the joints' own (MuJoCo integrates it implicitly) and Coulomb friction as MuJoCo's
-    frictionloss (a dry-friction constraint, not pybullet's tanh(qd/eps) torque)."""
+def perturb(pm, pert, urdf_links=None):
+    """Plant-only model errors (engine.Perturbation) on the compiled model, then mj_setConst:
+    every body's mass and inertia x mass_scale (the base x base_mass_scale on top); every body's
+    CoM moved by com_offset_m (seeded directions, drawn in `urdf_links` order for a URDF robot as
+    the pybullet plant does, else in body order); joint viscous damping added to the joints' own
+    (MuJoCo integrates it implicitly) and Coulomb friction as MuJoCo's frictionloss (a
+    dry-friction constraint, not pybullet's tanh(qd/eps) torque)."""
     m = pm.model
     for b in range(1, m.nbody):
-        k = pert["mass_scale"] * (pert["base_mass_scale"] if b == pm.base_body else 1.0)
+        k = pert.mass_scale * (pert.base_mass_scale if b == pm.base_body else 1.0)
         m.body_mass[b] *= k
         m.body_inertia[b] *= k
-    if pert["com_offset_m"] > 0:
+    if pert.com_offset_m > 0:
         bodies = {m.body(b).name: b for b in range(1, m.nbody)}
         order = urdf_links if urdf_links is not None else list(bodies)
-        for n, d in com_offsets(order, pert["com_offset_m"], seed).items():
+        for n, d in com_offsets(order, pert.com_offset_m, pert.seed).items():
             if n in bodies:
                 # body_ipos is in the body frame, as the URDF inertial origin in the link frame.
                 m.body_ipos[bodies[n]] += d
     for a in pm.dadr:
-        m.dof_damping[a] += pert["joint_viscous_damping"]
-        m.dof_frictionloss[a] += pert["joint_coulomb_friction"]
+        m.dof_damping[a] += pert.joint_viscous_damping
+        m.dof_frictionloss[a] += pert.joint_coulomb_friction
     d = mujoco.MjData(m)
     mujoco.mj_setConst(m, d)
