@@ -170,3 +170,29 @@ def test_the_shipped_mjcf_as_a_file_builds(tmp_path):
     pm = M.build(G1, mjcf=_mjcf(tmp_path, _g1_xml()))
     assert pm.names == M.build(G1).names and pm.effort[3] == 139.0
     assert os.path.basename(pm.source) == "robot.xml"
+
+
+def test_g1_model_differences():
+    """docs/robots.md's table of the controller's G1 (example-robot-data's URDF) against the
+    plant's (mjlab's MJCF): the same total mass; every moving body the same but 1 g moved from
+    the pelvis to the torso; the ankles' and waist pitch/roll's limits 50 N m (URDF 35); joint
+    armature only in the plant; the feet seven 10 mm capsules (URDF: four 5 mm spheres) reaching
+    the same sole plane, 35 mm below the ankle roll frame."""
+    from dcmwalk_harness.engines import mujoco_compare as C
+
+    ref = C.controller_model(G1)
+    pm = M.build(G1)
+    assert pm.model.body_subtreemass[0] == pytest.approx(ref.body_subtreemass[0], abs=1e-6)
+    rows, only_ref, only_plant = C.body_differences(ref, pm.model)
+    assert not only_ref and not only_plant and len(rows) == 30
+    differ = {n: m1 - m0 for n, m0, m1, dc, di, i0 in rows if abs(m1 - m0) > 1e-6 or dc > 1e-6 or di > 1e-4 * i0}
+    assert set(differ) == {"pelvis", "torso_link"} and differ["torso_link"] == pytest.approx(1e-3, abs=1e-9)
+    jd = {r[0]: r for r in C.joint_differences(M.urdf_joint_limits(R.urdf_path(G1)), pm)}
+    assert {n for n, r in jd.items() if r[1] != r[2]} == {
+        f"{s}_ankle_{a}_joint" for s in ("left", "right") for a in ("pitch", "roll")} | {"waist_roll_joint",
+                                                                                         "waist_pitch_joint"}
+    assert jd["left_ankle_pitch_joint"][1:3] == (35.0, 50.0)
+    desc_r, ext_r = C.foot_geometry(ref, M.rigid_bodies(ref, ref.body("right_ankle_roll_link").id))
+    desc_p, ext_p = C.foot_geometry(pm.model, pm.foot_bodies[0])
+    assert desc_r == "4 sphere r 5.0 mm" and desc_p == "7 capsule r 10.0 mm"
+    assert ext_r[4] == pytest.approx(-0.035, abs=1e-9) and ext_p[4] == pytest.approx(-0.035, abs=1e-9)
