@@ -9,7 +9,7 @@ import pytest
 
 from dcmwalk_harness.engine import Perturbation
 from dcmwalk_harness.engines import mujoco_assets, mujoco_model as M
-from dcmwalk_harness import plant as P
+from dcmwalk_harness import urdf as U
 from dcmwalk_harness import robot as R
 from dcmwalk_harness.engines.mujoco_engine import MujocoEngine
 
@@ -89,9 +89,9 @@ def test_perturbations_on_the_model():
 
 
 def test_com_offsets_are_the_pybullet_plants(tmp_path):
-    """The CoM offsets of a URDF robot are the ones plant.com_offset_urdf writes (same seed)."""
+    """The CoM offsets of a URDF robot are the ones urdf.com_offset_urdf writes for pybullet (same seed)."""
     urdf = R.urdf_path(R.DEFAULT)
-    moved = P.com_offset_urdf(urdf, str(tmp_path / "c.urdf"), 0.004, 7)
+    moved = U.com_offset_urdf(urdf, str(tmp_path / "c.urdf"), 0.004, 7)
     nominal = MujocoEngine.for_robot("hoap2")
     e = MujocoEngine.for_robot("hoap2", perturbation=Perturbation(com_offset_m=0.004, seed=7))
     for name, d in moved.items():

@@ -82,7 +82,7 @@ def urdf_joint_limits(urdf):
 
 def urdf_inertial_links(urdf):
     """Link names with an `<inertial><origin>`, in URDF file order (the pybullet plant's
-    CoM-offset draw order, plant.com_offset_urdf)."""
+    CoM-offset draw order, urdf.com_offset_urdf)."""
     return [ln.get("name") for ln in ET.parse(urdf).getroot().iter("link")
             if ln.find("inertial/origin") is not None]
 
@@ -466,7 +466,7 @@ def build(description=robot_description.DEFAULT, urdf=None, mjcf=None, terrain=(
 
 def com_offsets(link_names, offset_m, seed):
     """{link: offset (3,)} of length `offset_m` in seeded random directions, drawn in the order of
-    `link_names` (the pybullet plant's draw: plant.com_offset_urdf, the same generator)."""
+    `link_names` (the pybullet plant's draw: urdf.com_offset_urdf, the same generator)."""
     rng = np.random.default_rng([seed, 100])
     out = {}
     for n in link_names:
