@@ -44,7 +44,10 @@ class ModelError(ValueError):
     message names the file and the joint (or the field)."""
 
 
-def load_settings(path=SETTINGS):
+def load_settings(path=None):
+    """mujoco_plant.toml, or the file `$DCMWALK_MUJOCO_SETTINGS` names (a whole copy of it, for
+    experiments on the engine's settings: docs/mujoco.md)."""
+    path = path or os.environ.get("DCMWALK_MUJOCO_SETTINGS") or SETTINGS
     with open(path, "rb") as f:
         return tomllib.load(f)
 
