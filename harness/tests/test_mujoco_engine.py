@@ -163,3 +163,44 @@ def test_a_bad_model_is_an_engine_error(tmp_path):
     bad.write_text("<mujoco>")
     with pytest.raises(EngineError, match="bad.xml: MuJoCo cannot parse it"):
         MujocoEngine.for_robot("g1", mjcf=str(bad))
+
+
+@pytest.mark.parametrize("robot", ["hoap2", "g1"])
+def test_rigid_body_dynamics_agree_with_pybullet(robot, tmp_path, monkeypatch):
+    """Two engines as each other's oracle: the same robot (its URDF on both: for G1 MuJoCo's
+    URDF build, the mjlab MJCF's armature left out) in the air, the same random posture, base
+    pose and joint torques: one step's joint accelerations agree to 1e-6 of the largest,
+    the base's angular acceleration to 1e-5 rad/s^2, the sole poses to 1 um."""
+    from dcmwalk_harness.engine import EngineSetup, make_engine
+    from dcmwalk_harness.engines import mujoco_model as M
+
+    text = open(M.SETTINGS).read()
+    only = tmp_path / "urdf_only.toml"  # no [robots.*]: every robot from its URDF, its own collisions
+    only.write_text(text[:text.index("[robots.g1]")].replace("enabled = true", "enabled = false"))
+    monkeypatch.setenv("DCMWALK_MUJOCO_SETTINGS", str(only))
+    desc = R.description_path(robot)
+    setup = EngineSetup(robot=desc, facts=R.facts(desc))
+    pb, mj = make_engine("pybullet", setup), make_engine("mujoco", setup)
+    try:
+        assert pb.names == mj.names
+        rng = np.random.default_rng(1)
+        q = np.clip(rng.normal(0, 0.3, pb.nj), pb.lower + 0.1, pb.upper - 0.1)
+        tau = rng.normal(0, 1, pb.nj) * pb.effort_limit * 0.05
+        quat = np.array([0.1, -0.05, 0.2, 1.0]) / np.linalg.norm([0.1, -0.05, 0.2, 1.0])
+        pb.robot.set_state(q, [0, 0, 2.0], quat)
+        mj.set_state(q, [0, 0, 2.0], quat)
+        acc = []
+        for e in (pb, mj):
+            e.release()
+            t0 = e.truth()
+            e.apply_torques(tau)
+            e.step()
+            t1 = e.truth()
+            acc.append(((t1.qd - t0.qd) / e.dt, (t1.omega_base_w - t0.omega_base_w) / e.dt, t1.sole_poses))
+        assert np.abs(acc[0][0] - acc[1][0]).max() < 1e-6 * np.abs(acc[0][0]).max()
+        assert np.abs(acc[0][1] - acc[1][1]).max() < 1e-5
+        for (p0, _), (p1, _) in zip(acc[0][2], acc[1][2]):
+            assert np.linalg.norm(p0 - p1) < 1e-6
+    finally:
+        pb.close()
+        mj.close()
