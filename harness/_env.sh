@@ -23,4 +23,15 @@ ensure_venv() {
   export DCMWALK_VENV="$VENV"  # the Rust tests that start Python use it too (tests/ipc_stand.rs)
   export PYTHONPATH="$ROOT/harness${PYTHONPATH:+:$PYTHONPATH}"
 }
+# The optional Ray set (harness/requirements-ray.txt: the Ray path of harness/robustness), for
+# harness/check; a user who wants `--ray` runs this or pip installs the file.
+ensure_ray() {
+  local stamp
+  stamp="$VENV/.requirements.d/ray-$(sha256sum "$ROOT/harness/requirements-ray.txt" | cut -d' ' -f1)"
+  if [ ! -e "$stamp" ]; then
+    echo "== installing the optional Ray set in $VENV (harness/requirements-ray.txt)"
+    "$VENV/bin/python" -m pip install -q -r "$ROOT/harness/requirements-ray.txt"
+    mkdir -p "$VENV/.requirements.d" && touch "$stamp"
+  fi
+}
 cd "$ROOT"
