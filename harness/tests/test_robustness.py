@@ -10,6 +10,7 @@ the CoP hold decides (without it the robust gains fall: docs/robustness.md).
 """
 import json
 import os
+import sys
 
 import pytest
 
@@ -175,11 +176,8 @@ def test_ray_local_cluster(tmp_path):
     assert [r["status"] for r in res] == ["crash", "crash"]
 
 
-def test_ray_missing_is_a_clear_error(tmp_path, capsys):
-    try:
-        import ray  # noqa: F401
-        pytest.skip("Ray is installed")
-    except ImportError:
-        pass
+def test_ray_missing_is_a_clear_error(tmp_path, capsys, monkeypatch):
+    """Without Ray (its import made to fail, whether or not it is installed): exit 2 naming it."""
+    monkeypatch.setitem(sys.modules, "ray", None)
     assert R.main(["--no-build", "--ray", "auto", "--grid", "friction=0.4", "--out", str(tmp_path)]) == 2
     assert "Ray is not installed" in capsys.readouterr().err
