@@ -322,3 +322,25 @@ fn rest_s_stands_that_long_before_the_first_step() {
     let e = err("[walk]\npreset = \"paper_flat\"\nrest_s = 2.0\n");
     assert!(e.contains("walk.rest_s"), "{e}");
 }
+
+#[test]
+fn footsteps_on_the_ground_accept_soles_sunk_into_a_soft_floor() {
+    // A walk file's ground footsteps are at z = 0; the daemon resolves the walk from the
+    // measured soles, which a soft contact leaves below that (MuJoCo: 0.12 mm for HOAP-2).
+    let w = walk(
+        "[walk]\n[[walk.footsteps]]\nside = \"left\"\nx = 0.05\ny = 0.039\nz = 0.0\n\
+         [[walk.footsteps]]\nside = \"right\"\nx = 0.10\ny = -0.039\nz = 0.0\n",
+    );
+    let (r, _) = resolve(&w).unwrap();
+    let mut sunk = r.initial;
+    sunk.left.r_sole_w.z -= 1.2e-4;
+    sunk.right.r_sole_w.z -= 1.2e-4;
+    let again = w.resolve(&sunk, r.params.z_bar, &r.reach).unwrap();
+    assert_eq!(again.footsteps.len(), r.footsteps.len());
+    // 2 mm below is no longer the same floor: the ground footstep is refused, naming it.
+    let mut deep = r.initial;
+    deep.left.r_sole_w.z -= 2e-3;
+    deep.right.r_sole_w.z -= 2e-3;
+    let e = w.resolve(&deep, r.params.z_bar, &r.reach).unwrap_err().to_string();
+    assert!(e.contains("footstep 1") && e.contains("terrain under its sole"), "{e}");
+}

@@ -493,6 +493,11 @@ const Z_TOL: f64 = 1e-6;
 /// A swing between footsteps whose heights differ by more than this takes the stairs profile
 /// (m); the two initial soles may differ by up to 1 mm at the hand-over (controller setup).
 const STEP_Z_MIN: f64 = 0.002;
+/// A footstep's height and the terrain top under its sole agree within this (m): the ground is
+/// the measured initial soles' midpoint, which a soft contact leaves below the nominal floor
+/// (MuJoCo: HOAP-2's soles 0.12 mm down at the hand-over, docs/mujoco.md), while a walk file
+/// writes a ground footstep at z = 0; the two initial soles may differ by 1 mm (above).
+const SUPPORT_Z_TOL: f64 = 1e-3;
 
 /// Longest `[walk] rest_s` (s): an hour at rest before the first step.
 pub const MAX_REST_S: f64 = 3600.0;
@@ -1288,7 +1293,7 @@ impl WalkConfig {
         // Every footstep stands on the ground or on the top of a box it lies on.
         for (i, f) in steps.iter().enumerate() {
             let top = support_height(&out, f, ground, sole);
-            if (f.r_sole_w.z - top).abs() > 1e-4 {
+            if (f.r_sole_w.z - top).abs() > SUPPORT_Z_TOL {
                 return Err(step_err(
                     i + 1,
                     format!(
