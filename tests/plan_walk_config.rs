@@ -341,6 +341,12 @@ fn footsteps_on_the_ground_accept_soles_sunk_into_a_soft_floor() {
     let mut deep = r.initial;
     deep.left.r_sole_w.z -= 2e-3;
     deep.right.r_sole_w.z -= 2e-3;
-    let e = w.resolve(&deep, r.params.z_bar, &r.reach).unwrap_err().to_string();
-    assert!(e.contains("footstep 1") && e.contains("terrain under its sole"), "{e}");
+    let e = w
+        .resolve(&deep, r.params.z_bar, &r.reach)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("footstep 1") && e.contains("terrain under its sole"),
+        "{e}"
+    );
 }
