@@ -26,12 +26,19 @@ impl Daemon {
     /// Starts `dcmwalkd` as instance `inst` with `args`, standing from the ground-truth state
     /// (the test plants have exact base fields) for `ticks` ticks, hybrid wait, no RT.
     pub fn start(inst: &str, ticks: u64, args: &[&str]) -> Self {
+        let mut all = args.to_vec();
+        all.extend(["--scenario", "stand", "--estimator", "ground_truth"]);
+        Self::spawn(inst, ticks, &all)
+    }
+
+    /// Starts `dcmwalkd` as instance `inst` with `args` (the walk and the state source among
+    /// them) for `ticks` ticks, hybrid wait, no RT.
+    pub fn spawn(inst: &str, ticks: u64, args: &[&str]) -> Self {
         let err_path = std::env::temp_dir().join(format!("{inst}.err"));
         let child = Command::new(env!("CARGO_BIN_EXE_dcmwalkd"))
             .current_dir(env!("CARGO_MANIFEST_DIR"))
             .args(args)
-            .args(["--scenario", "stand", "--instance", inst, "--no-rt"])
-            .args(["--estimator", "ground_truth", "--wait", "hybrid"])
+            .args(["--instance", inst, "--no-rt", "--wait", "hybrid"])
             .args(["--max-ticks", &ticks.to_string()])
             .args(["--sample-timeout-ms", "5000"])
             .stdout(Stdio::piped())
@@ -92,6 +99,11 @@ impl Plant {
             command,
             c: CommandBlock::default(),
         }
+    }
+
+    /// The plant's iceoryx2 node (for the telemetry and steps services of a test).
+    pub fn node(&self) -> &IpcNode {
+        &self.node
     }
 
     /// Sends the hello built from `first` (its flags replaced by `SENSOR_FLAG_HELLO`) until the
