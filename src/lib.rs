@@ -1,5 +1,7 @@
 //! dcmwalk: whole-body DCM/VRP walking controller (see `../shared/docs/method.md`).
 pub mod alloc_count;
+#[cfg(feature = "daemon")]
+pub mod bin_support;
 pub mod contact;
 pub mod control;
 pub mod controller;

@@ -59,8 +59,7 @@ enum Walk {
     Stand,
 }
 
-#[path = "bench_common/stats.rs"]
-mod bench_stats;
+use dcmwalk::bin_support::bench_stats;
 
 /// Nanosecond samples → median, p99, p99.9, p99.99, mean, min, max (the shared module's
 /// `ceil(p n) − 1` order statistics).

@@ -94,9 +94,7 @@ enum Cmd {
     },
 }
 
-#[path = "bench_common/stats.rs"]
-mod bench_stats;
-use bench_stats::interleave;
+use dcmwalk::bin_support::bench_stats::{self, interleave};
 
 /// Nanosecond samples → the statistics of the peers (`ceil(p n) − 1` order statistics) plus
 /// p99.99 (the shared module's).

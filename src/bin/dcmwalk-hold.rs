@@ -12,24 +12,18 @@
 //! one, which is what a symmetric crouch needs. The base pose comes from the ground truth of the
 //! sensor block (a hold client, not the estimator). Exit codes: 0 the plant shut down cleanly, 3 no sensor sample within
 //! the peer timeout (plant dead or stalled) or link failure, 4 no plant at start, 130 signal.
-//! The waiting is the daemon's pacer (`dcmwalkd/pacer.rs`, lockstep): a stop/continue of either
+//! The waiting is the daemon's pacer (`dcmwalk::bin_support::pacer`, lockstep): a stop/continue of either
 //! side is retried and counted (`misses`, `gap_max_us`, `interrupts` in the SUMMARY).
-#[allow(dead_code)] // the daemon's exit codes and free-running pacer are not used here
-#[path = "dcmwalkd/pacer.rs"]
-mod pacer;
-#[allow(dead_code)] // only the clock of the daemon's RT module is used here
-#[path = "dcmwalkd/rt.rs"]
-mod rt;
-
 use clap::Parser;
 use core::time::Duration;
+use dcmwalk::bin_support::pacer::{missed_periods, Exit, Next, Pacer};
+use dcmwalk::bin_support::rt;
 use dcmwalk::contact::sole_frame_ids;
 use dcmwalk::model::{FrameId, Model, HOAP2_NJ, HOAP2_NV};
 use dcmwalk::rbd::{self, Data, RobotState, G_W};
 use dcmwalk_ipc::*;
 use glam::{DQuat, DVec3};
 use nalgebra::SVector;
-use pacer::{missed_periods, Exit, Next, Pacer};
 use std::process::ExitCode;
 use std::sync::atomic::AtomicU64;
 use std::time::Instant;

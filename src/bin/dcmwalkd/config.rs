@@ -3,9 +3,9 @@
 //! `[gains]` (`model.robot`), the config file's keys (key by key), the command-line flags.
 //! Unknown keys and out-of-range values are refused with the field (and the file) named.
 
-use crate::rt::RtConfig;
 use crate::state_source::EstimatorKind;
 use crate::supervisor::SafetyConfig;
+use dcmwalk::bin_support::rt::RtConfig;
 use dcmwalk::control::{ControlConfig, DistributionRule, GainPreset, Gains};
 use dcmwalk::controller::Scenario;
 use dcmwalk::estimate::EstimatorConfig;

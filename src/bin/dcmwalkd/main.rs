@@ -17,8 +17,6 @@
 mod config;
 mod histogram;
 mod mcap_log;
-mod pacer;
-mod rt;
 mod rtalloc;
 mod runtime;
 mod state;
@@ -29,6 +27,7 @@ mod telemetry;
 
 use clap::Parser;
 use config::{Config, LoopMode};
+use dcmwalk::bin_support::rt;
 use dcmwalk::controller::{Controller, ControllerConfig, Scenario};
 use dcmwalk::dispatch_joint_count;
 use dcmwalk::model::{urdf_file_joint_count, Model};

@@ -7,12 +7,12 @@
 //! (`rtalloc`): iceoryx2's one small allocation per publish comes from a fixed slab, so the
 //! whole loop makes no heap allocation; the counts are reported (`SUMMARY`, `SNAPSHOT`).
 use crate::config::{Config, LoopMode};
-use crate::rt;
 use crate::rtalloc;
 use crate::state_source::{planned_sole_heights, StateSource};
 use crate::stats::Live;
 use crate::supervisor::{check_outcome, check_sensor_with, Fault, SafetyConfig};
 use crate::telemetry::{Event, Record, Sinks};
+use dcmwalk::bin_support::rt;
 use dcmwalk::controller::{Controller, TickReport};
 use dcmwalk::plan::replan::{Refusal, SteerState, StepCommand, StepMode, MAX_COMMAND_STEPS};
 use dcmwalk::plan::Support;
@@ -28,7 +28,7 @@ use dcmwalk_ipc::{
 };
 use std::sync::Arc;
 
-pub use crate::pacer::*;
+pub use dcmwalk::bin_support::pacer::*;
 
 /// The safe state: once a fault latches, joint damping for `safe_damping_ms` of plant time
 /// (`t_sim`; a sample without a finite `t_sim` counts one `period_us`), then zero torque.

@@ -1,8 +1,6 @@
 //! Statistics shared by the benchmark binaries (`dcmwalk-bench`, `dcmwalk-bench-robots`):
 //! order statistics of nanosecond samples and the paired, interleaved comparison of two
 //! variants in one process (docs/bench.md "How each figure is taken").
-#![allow(dead_code)] // each binary uses a part
-
 use serde_json::{json, Value};
 use std::time::Instant;
 
