@@ -13,5 +13,6 @@ pub mod model;
 pub mod plan;
 pub mod rbd;
 pub mod robot;
+pub mod runtime;
 pub mod safety;
 pub mod sim;

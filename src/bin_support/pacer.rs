@@ -6,14 +6,9 @@ use dcmwalk_ipc::{ControllerPort, LinkError, SensorBlock};
 use std::sync::atomic::{AtomicU64, Ordering::Relaxed};
 use std::time::Duration;
 
-/// Exit code: bad CLI or config.
-pub const EXIT_CONFIG: u8 = 2;
-/// Exit code: plant missing after the handshake, or an iceoryx2 link failure.
+/// Exit code of a lost peer: plant missing after the handshake, or an iceoryx2 link failure
+/// (the binaries' other codes are their own).
 pub const EXIT_PEER: u8 = 3;
-/// Exit code: no plant within `loop.connect_timeout_ms`.
-pub const EXIT_NO_PLANT: u8 = 4;
-/// Exit code: setup failed (URDF, services, controller, telemetry file, threads).
-pub const EXIT_SETUP: u8 = 5;
 
 /// Why the loop ended.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]

@@ -3,14 +3,13 @@
 //! `[gains]` (`model.robot`), the config file's keys (key by key), the command-line flags.
 //! Unknown keys and out-of-range values are refused with the field (and the file) named.
 
-use crate::state_source::EstimatorKind;
-use crate::supervisor::SafetyConfig;
 use dcmwalk::bin_support::rt::RtConfig;
 use dcmwalk::control::{ControlConfig, DistributionRule, GainPreset, Gains};
 use dcmwalk::controller::Scenario;
 use dcmwalk::estimate::EstimatorConfig;
 use dcmwalk::plan::WalkConfig;
 use dcmwalk::robot::{RobotDescription, RobotError};
+use dcmwalk::runtime::{EstimatorKind, SafetyConfig};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 

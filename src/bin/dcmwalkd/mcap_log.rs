@@ -20,13 +20,13 @@
 //! record holds the setup, a `dcmwalk.writer` one the count of records written and the writer
 //! thread's CPU time.
 
-use crate::config::Config;
-use crate::telemetry::{header, row, Record};
+use crate::csv::{header, row};
+use crate::record::Record;
 use dcmwalk::contact::sole_frame_ids;
 use dcmwalk::control::distribution::SoleRect;
-use dcmwalk::model::{FrameId, Model};
-use dcmwalk::plan::walk_config::LegReach;
-use dcmwalk::plan::{Footstep, InitialFeet, Side, StairBox, Support};
+use dcmwalk::model::{FrameId, Model, ModelError};
+use dcmwalk::plan::walk_config::{LegReach, WalkError};
+use dcmwalk::plan::{Footstep, InitialFeet, Side, StairBox, Support, WalkConfig};
 use dcmwalk::rbd::{centroidal, frame_placement, kinematics, Data, RobotState};
 use glam::{DMat3, DQuat, DVec3};
 use std::borrow::Cow;
@@ -36,6 +36,37 @@ use std::io::{Seek, Write};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 use std::time::Duration;
+
+/// An MCAP writer that cannot start, with the cause named.
+#[derive(Debug, thiserror::Error)]
+pub enum McapSetupError {
+    #[error("telemetry URDF {path}: {source}")]
+    ReadUrdf {
+        path: std::path::PathBuf,
+        source: std::io::Error,
+    },
+    #[error("telemetry URDF: {0}")]
+    ParseUrdf(#[from] urdf_rs::UrdfError),
+    #[error("telemetry URDF joint {joint}: {source}")]
+    Joint { joint: String, source: ModelError },
+    #[error("telemetry: {0}")]
+    Model(#[from] ModelError),
+    #[error("telemetry: {0}")]
+    Walk(#[from] WalkError),
+    #[error("telemetry.mcap_3d_every must be >= 1")]
+    Decimation,
+    #[error("telemetry MCAP: {0}")]
+    Mcap(#[from] mcap::McapError),
+}
+
+/// What the daemon's setup gives the writer besides the model: the walk as configured, the
+/// feet's sole, the 3-D decimation and the effective config's text (`--print-config`).
+pub struct RunFacts<'a> {
+    pub walk: &'a WalkConfig,
+    pub sole: &'a SoleRect,
+    pub every_3d: u32,
+    pub config_toml: String,
+}
 
 /// What the writer needs besides the records (built at setup, moved into the thread).
 pub struct Setup<const NJ: usize> {
@@ -56,38 +87,33 @@ impl<const NJ: usize> Setup<NJ> {
     /// From the daemon's setup: the URDF file `path` (the model's), the plan's footsteps, the
     /// stairs boxes (same definition as the plant's, from the initial soles of `state0`).
     pub fn from_daemon<const NV: usize>(
-        cfg: &Config,
+        run: RunFacts<'_>,
         path: &std::path::Path,
         model: &Model<NJ>,
         footsteps: &[Footstep],
         state0: &RobotState<NJ>,
-    ) -> Result<Self, String> {
-        let urdf = std::fs::read_to_string(path)
-            .map_err(|e| format!("telemetry URDF {}: {e}", path.display()))?;
+    ) -> Result<Self, McapSetupError> {
+        let urdf = std::fs::read_to_string(path).map_err(|source| McapSetupError::ReadUrdf {
+            path: path.to_path_buf(),
+            source,
+        })?;
         // The walk's terrain, resolved as the controller resolves it (from the hand-over soles).
         let mut data = Data::<NJ, NV>::new(model);
         kinematics(model, &mut data, state0);
         centroidal(model, &mut data);
         // The soles of the robot the daemon runs (its model's `SOLE_FRAMES`).
-        let [right, left] = sole_frame_ids(model)
-            .map_err(|e| format!("telemetry: {e}"))?
-            .map(|f| {
-                let p = frame_placement(model, &data, f).0;
-                nalgebra::Vector3::new(p.x, p.y, p.z)
-            });
+        let [right, left] = sole_frame_ids(model)?.map(|f| {
+            let p = frame_placement(model, &data, f).0;
+            nalgebra::Vector3::new(p.x, p.y, p.z)
+        });
         let initial = InitialFeet::new(left, right);
         let z_bar = data.r_com_w.z - 0.5 * (initial.left.r_sole_w.z + initial.right.r_sole_w.z);
-        let reach = LegReach::from_model::<NJ, NV>(model, state0, &cfg.control.sole)
-            .map_err(|e| format!("telemetry: {e}"))?;
-        let boxes = cfg
-            .walk()
-            .resolve(&initial, z_bar, &reach)
-            .map_err(|e| format!("telemetry: {e}"))?
-            .terrain;
+        let reach = LegReach::from_model::<NJ, NV>(model, state0, run.sole)?;
+        let boxes = run.walk.resolve(&initial, z_bar, &reach)?.terrain;
         let mut metadata = BTreeMap::new();
-        metadata.insert("walk".into(), format!("{:?}", cfg.walk()));
+        metadata.insert("walk".into(), format!("{:?}", run.walk));
         metadata.insert("urdf".into(), path.display().to_string());
-        metadata.insert("config_toml".into(), cfg.to_toml());
+        metadata.insert("config_toml".into(), run.config_toml);
         Ok(Self {
             model: model.clone(),
             urdf,
@@ -96,8 +122,8 @@ impl<const NJ: usize> Setup<NJ> {
                 .map_or("robot.urdf".into(), |n| n.to_string_lossy().into_owned()),
             footsteps: footsteps.to_vec(),
             boxes,
-            sole: cfg.control.sole,
-            every_3d: cfg.telemetry.mcap_3d_every,
+            sole: *run.sole,
+            every_3d: run.every_3d,
             metadata,
         })
     }
@@ -107,8 +133,8 @@ impl<const NJ: usize> Setup<NJ> {
 fn urdf_joints<const NJ: usize>(
     model: &Model<NJ>,
     urdf: &str,
-) -> Result<Vec<(FrameId, FrameId)>, String> {
-    let robot = urdf_rs::read_from_string(urdf).map_err(|e| format!("telemetry URDF: {e}"))?;
+) -> Result<Vec<(FrameId, FrameId)>, McapSetupError> {
+    let robot = urdf_rs::read_from_string(urdf)?;
     robot
         .joints
         .iter()
@@ -116,7 +142,10 @@ fn urdf_joints<const NJ: usize>(
             let f = |name: &str| {
                 model
                     .frame_id(name)
-                    .map_err(|e| format!("telemetry URDF joint {}: {e}", j.name))
+                    .map_err(|source| McapSetupError::Joint {
+                        joint: j.name.clone(),
+                        source,
+                    })
             };
             Ok((f(&j.parent.link)?, f(&j.child.link)?))
         })
@@ -301,12 +330,12 @@ fn io_err(e: mcap::McapError) -> std::io::Error {
 
 impl<W: Write + Seek, const NJ: usize, const NV: usize> McapLog<W, NJ, NV> {
     /// Starts the file: header, schemas, channels, URDF attachment, run metadata.
-    pub fn new(out: W, setup: Setup<NJ>) -> Result<Self, String> {
+    pub fn new(out: W, setup: Setup<NJ>) -> Result<Self, McapSetupError> {
         let joints = urdf_joints(&setup.model, &setup.urdf)?;
         if setup.every_3d == 0 {
-            return Err("telemetry.mcap_3d_every must be >= 1".into());
+            return Err(McapSetupError::Decimation);
         }
-        let e = |e: mcap::McapError| format!("telemetry MCAP: {e}");
+        let e = McapSetupError::Mcap;
         let mut w = mcap::WriteOptions::new()
             .compression(Some(mcap::Compression::Zstd))
             .profile("")
@@ -389,8 +418,9 @@ impl<W: Write + Seek, const NJ: usize, const NV: usize> McapLog<W, NJ, NV> {
 
     /// Writes one record's messages.
     pub fn record(&mut self, r: &Record<NJ>) -> std::io::Result<()> {
-        let ns = if r.t_sim.is_finite() && r.t_sim > 0.0 {
-            (r.t_sim * 1e9).round() as u64
+        let t = &r.tick;
+        let ns = if t.t_sim.is_finite() && t.t_sim > 0.0 {
+            (t.t_sim * 1e9).round() as u64
         } else {
             0
         };
@@ -408,18 +438,18 @@ impl<W: Write + Seek, const NJ: usize, const NV: usize> McapLog<W, NJ, NV> {
         self.buf.push('}');
         self.put(0, self.ch.tick, ns)?;
         // /state.
-        let q_b = DQuat::from_array(r.quat_base_w);
+        let q_b = DQuat::from_array(t.quat_base_w);
         let q_b = if q_b.is_finite() && q_b.length() > 0.0 {
             q_b.normalize()
         } else {
             DQuat::IDENTITY
         };
-        let r_b = DVec3::from_array(r.r_base_w);
+        let r_b = DVec3::from_array(t.r_base_w);
         self.buf.clear();
-        let _ = write!(self.buf, "{{\"seq\":{},\"base\":", r.seq);
+        let _ = write!(self.buf, "{{\"seq\":{},\"base\":", t.seq);
         pose(&mut self.buf, r_b, q_b);
         self.buf.push_str(",\"q\":[");
-        for (j, x) in r.q.iter().enumerate() {
+        for (j, x) in t.q.iter().enumerate() {
             if j > 0 {
                 self.buf.push(',');
             }
@@ -427,7 +457,7 @@ impl<W: Write + Seek, const NJ: usize, const NV: usize> McapLog<W, NJ, NV> {
         }
         self.buf.push_str("]}");
         self.put(1, self.ch.state, ns)?;
-        let p = &r.report;
+        let p = &t.report;
         // Touch-down: single support → both; the landing foot is the one that swung.
         if let (Some(Support::Left), Support::Both) = (self.last_support, p.support) {
             self.landed.push((Side::Right, v(&p.r_sole_right_w)));
@@ -453,7 +483,7 @@ impl<W: Write + Seek, const NJ: usize, const NV: usize> McapLog<W, NJ, NV> {
         let state = RobotState {
             r_base_w: r_b,
             quat_base_w: q_b,
-            theta: nalgebra::SVector::from(r.q),
+            theta: nalgebra::SVector::from(r.tick.q),
             ..RobotState::default()
         };
         kinematics(&self.setup.model, &mut self.data, &state);
@@ -491,7 +521,7 @@ impl<W: Write + Seek, const NJ: usize, const NV: usize> McapLog<W, NJ, NV> {
     }
 
     fn write_markers(&mut self, ns: u64, r: &Record<NJ>) -> std::io::Result<()> {
-        let p = &r.report;
+        let p = &r.tick.report;
         let ball = DVec3::splat(0.015);
         let mut spheres = String::new();
         for (i, (x, c)) in [
@@ -680,6 +710,7 @@ mod tests {
     use dcmwalk::contact::SOLE_FRAMES;
     use dcmwalk::controller::TickReport;
     use dcmwalk::model::HOAP2_NV;
+    use dcmwalk::runtime::TickRecord;
 
     const NJ: usize = dcmwalk::model::HOAP2_NJ;
     const URDF: &str = include_str!("../../../models/hoap2.urdf");
@@ -708,20 +739,17 @@ mod tests {
         report.r_com_w.x = 0.01 * k as f64;
         report.foot_right.cop_margin_m = Some(0.02);
         Record {
-            seq: k + 1,
-            t_sim: k as f64 * 1e-3,
-            status: 0,
-            mode: 1,
+            tick: TickRecord {
+                seq: k + 1,
+                t_sim: k as f64 * 1e-3,
+                report,
+                r_base_w: [0.02, -0.01, 0.3],
+                quat_base_w: base_quat().to_array(),
+                q: joints(),
+                ..TickRecord::default()
+            },
             compute_ns: 1000 + k,
-            wake_ns: 0,
-            misses: 0,
-            gap_max_ns: 0,
-            report,
-            base: Default::default(),
-            r_base_w: [0.02, -0.01, 0.3],
-            quat_base_w: base_quat().to_array(),
-            q: joints(),
-            steer: Default::default(),
+            ..Record::default()
         }
     }
 
@@ -832,6 +860,6 @@ mod tests {
         let e = McapLog::<_, NJ, HOAP2_NV>::new(std::io::Cursor::new(Vec::new()), s)
             .err()
             .unwrap();
-        assert!(e.contains("mcap_3d_every"), "{e}");
+        assert!(e.to_string().contains("mcap_3d_every"), "{e}");
     }
 }

@@ -1,13 +1,15 @@
 //! Safety checks of the tick (no I/O, no allocation): bad sensor input, a broken sequence, joint
-//! limits, a fallen robot, a failed controller stage. A fault latches the safe state: the daemon
-//! commands joint damping for a while, then zero torque, and says why from a non-RT thread.
+//! limits, a fallen robot, a failed controller stage. A fault latches the safe state
+//! ([`super::safe::Safe`]): the runtime commands joint damping for a while, then zero torque;
+//! the host says why (the daemon from a non-RT thread). The field names of the messages are the
+//! sample's as a transport spells them (`gt_quat_base_w`, the wire's; docs/daemon.md "Faults").
 
-use dcmwalk::control::StageError;
-use dcmwalk::estimate::EstimateError;
-use dcmwalk_ipc::{SensorBlock, NJ_MAX};
+use super::sensors::Sensors;
+use crate::control::StageError;
+use crate::estimate::EstimateError;
 use glam::DQuat;
 
-pub use dcmwalk::safety::SafetyConfig;
+pub use crate::safety::SafetyConfig;
 
 /// Why the tick is not nominal. `code()` goes into `CommandBlock::status`.
 #[derive(Clone, Copy, Debug, PartialEq, thiserror::Error)]
@@ -68,7 +70,7 @@ fn finite(field: &'static str, v: &[f64]) -> Result<(), Fault> {
     }
 }
 
-/// Where the base state comes from: which sensor fields [`check_sensor_with`] checks.
+/// Where the base state comes from: which sensor fields [`check_sensors`] checks.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum BaseSource {
     /// The simulator's `gt_*` fields (checked, and the tilt taken from `gt_quat_base_w`).
@@ -77,27 +79,6 @@ pub enum BaseSource {
     /// (`imu_quat_w` may be NaN: no attitude given), no `gt_*` field is read; the tilt check is
     /// [`check_tilt`] on the estimate.
     Measured,
-}
-
-/// [`check_sensor_with`] for the ground-truth base (the unit tests' shorthand).
-#[cfg(test)]
-pub fn check_sensor<const NJ: usize>(
-    s: &SensorBlock,
-    last_seq: Option<u64>,
-    allow_gaps: bool,
-    lower: &[f64; NJ],
-    upper: &[f64; NJ],
-    cfg: &SafetyConfig,
-) -> Result<(), Fault> {
-    check_sensor_with(
-        s,
-        last_seq,
-        allow_gaps,
-        lower,
-        upper,
-        cfg,
-        BaseSource::GroundTruth,
-    )
 }
 
 /// Fallen: base tilt (angle between base z and world z) beyond `max_tilt_deg`.
@@ -115,10 +96,9 @@ pub fn check_tilt(quat_base_w: DQuat, cfg: &SafetyConfig) -> Result<(), Fault> {
 /// the base quaternion is unit (±1e-3), joint speeds plausible, joint positions within their
 /// limits (+ margin), `seq` = `last_seq + 1` (`last_seq = None` before the first tick; with
 /// `allow_gaps`, as in free-running mode, only a repeated or older `seq` is a fault), `n_joints`
-/// = the model's `NJ` (only the first `NJ` joint values are read). `base` chooses the base
-/// fields checked ([`BaseSource`]).
-pub fn check_sensor_with<const NJ: usize>(
-    s: &SensorBlock,
+/// = the model's `NJ`. `base` chooses the base fields checked ([`BaseSource`]).
+pub fn check_sensors<const NJ: usize>(
+    s: &Sensors<NJ>,
     last_seq: Option<u64>,
     allow_gaps: bool,
     lower: &[f64; NJ],
@@ -126,7 +106,6 @@ pub fn check_sensor_with<const NJ: usize>(
     cfg: &SafetyConfig,
     base: BaseSource,
 ) -> Result<(), Fault> {
-    const { assert!(NJ <= NJ_MAX, "more joints than the IPC blocks carry") };
     if let Some(last) = last_seq {
         if s.seq <= last {
             return Err(Fault::StaleSeq { got: s.seq, last });
@@ -145,17 +124,18 @@ pub fn check_sensor_with<const NJ: usize>(
         });
     }
     finite("t_sim", &[s.t_sim])?;
-    finite("q", &s.q.v[..NJ])?;
-    finite("qd", &s.qd.v[..NJ])?;
+    finite("q", &s.q)?;
+    finite("qd", &s.qd)?;
+    let gt = &s.gt;
     let qn = match base {
         BaseSource::GroundTruth => {
-            finite("gt_r_base_w", &s.gt_r_base_w.v)?;
-            finite("gt_quat_base_w", &s.gt_quat_base_w.xyzw)?;
-            finite("gt_v_base_w", &s.gt_v_base_w.v)?;
-            finite("gt_omega_base_w", &s.gt_omega_base_w.v)?;
-            let qn = s
-                .gt_quat_base_w
-                .xyzw
+            finite("gt_r_base_w", &gt.r_base_w.to_array())?;
+            finite("gt_quat_base_w", &gt.quat_base_w.to_array())?;
+            finite("gt_v_base_w", &gt.v_base_w.to_array())?;
+            finite("gt_omega_base_w", &gt.omega_base_w.to_array())?;
+            let qn = gt
+                .quat_base_w
+                .to_array()
                 .iter()
                 .map(|x| x * x)
                 .sum::<f64>()
@@ -169,22 +149,22 @@ pub fn check_sensor_with<const NJ: usize>(
             qn
         }
         BaseSource::Measured => {
-            finite("imu_omega_imu", &s.imu_omega_imu.v)?;
-            finite("imu_acc_imu", &s.imu_acc_imu.v)?;
-            finite("wrench_r_sole_w", &s.wrench_r_sole_w.fm)?;
-            finite("wrench_l_sole_w", &s.wrench_l_sole_w.fm)?;
+            finite("imu_omega_imu", &s.imu_omega_imu.to_array())?;
+            finite("imu_acc_imu", &s.imu_acc_imu.to_array())?;
+            finite("wrench_r_sole_w", s.wrench_r_sole_w.as_slice())?;
+            finite("wrench_l_sole_w", s.wrench_l_sole_w.as_slice())?;
             1.0
         }
     };
     for j in 0..NJ {
-        let qd = s.qd.v[j];
+        let qd = s.qd[j];
         if qd.abs() > cfg.max_joint_speed {
             return Err(Fault::OutOfRange {
                 field: "qd",
                 value: qd,
             });
         }
-        let q = s.q.v[j];
+        let q = s.q[j];
         if q < lower[j] - cfg.joint_limit_margin_rad || q > upper[j] + cfg.joint_limit_margin_rad {
             return Err(Fault::JointLimit {
                 joint: j,
@@ -198,7 +178,7 @@ pub fn check_sensor_with<const NJ: usize>(
         return Ok(());
     }
     // Fallen: base tilt from the quaternion (z axis of the base in world).
-    let [x, y, _, _] = s.gt_quat_base_w.xyzw;
+    let [x, y, _, _] = gt.quat_base_w.to_array();
     let cos_tilt = (1.0 - 2.0 * (x * x + y * y)) / (qn * qn);
     let tilt_deg = cos_tilt.clamp(-1.0, 1.0).acos().to_degrees();
     if tilt_deg > cfg.max_tilt_deg {
@@ -223,34 +203,53 @@ mod tests {
 
     const NJ: usize = 20;
 
-    fn good() -> SensorBlock {
-        SensorBlock {
+    fn good() -> Sensors<NJ> {
+        Sensors {
             seq: 8,
-            n_joints: NJ as u32,
-            ..SensorBlock::default()
+            ..Sensors::default()
         }
+    }
+
+    /// [`check_sensors`] for the ground-truth base.
+    fn check_sensor<const N: usize>(
+        s: &Sensors<N>,
+        last_seq: Option<u64>,
+        allow_gaps: bool,
+        lower: &[f64; N],
+        upper: &[f64; N],
+        cfg: &SafetyConfig,
+    ) -> Result<(), Fault> {
+        check_sensors(
+            s,
+            last_seq,
+            allow_gaps,
+            lower,
+            upper,
+            cfg,
+            BaseSource::GroundTruth,
+        )
     }
 
     const LO: [f64; NJ] = [-1.0; NJ];
     const HI: [f64; NJ] = [1.0; NJ];
 
-    fn check(s: &SensorBlock) -> Result<(), Fault> {
+    fn check(s: &Sensors<NJ>) -> Result<(), Fault> {
         check_sensor(s, Some(7), false, &LO, &HI, &SafetyConfig::default())
     }
 
     /// `good()` edited by `edit`, with what `check` gives for it.
-    type Case = (fn(&mut SensorBlock), Result<(), Fault>);
+    type Case = (fn(&mut Sensors<NJ>), Result<(), Fault>);
 
     #[test]
     fn every_bad_input_is_named() {
         assert_eq!(check(&good()), Ok(()));
-        let cases: [Case; 6] = [
+        let cases: [Case; 5] = [
             (
-                |s| s.qd.v[4] = f64::NAN,
+                |s| s.qd[4] = f64::NAN,
                 Err(Fault::NonFinite { field: "qd" }),
             ),
             (
-                |s| s.gt_r_base_w.v[2] = f64::INFINITY,
+                |s| s.gt.r_base_w.z = f64::INFINITY,
                 Err(Fault::NonFinite {
                     field: "gt_r_base_w",
                 }),
@@ -270,14 +269,6 @@ mod tests {
                     expected: 20,
                 }),
             ),
-            // Values past the valid joints are not read (the plant sends zeros there).
-            (
-                |s| {
-                    s.q.v[NJ] = f64::NAN;
-                    s.qd.v[NJ_MAX - 1] = 1e9;
-                },
-                Ok(()),
-            ),
         ];
         for (k, (edit, want)) in cases.into_iter().enumerate() {
             let mut s = good();
@@ -294,14 +285,14 @@ mod tests {
     #[test]
     fn joint_limits_quaternions_and_tilt_are_named() {
         let mut s = good();
-        s.q.v[2] = 1.2;
+        s.q[2] = 1.2;
         assert!(matches!(check(&s), Err(Fault::JointLimit { joint: 2, .. })));
         let mut s = good();
-        s.gt_quat_base_w.xyzw = [0.0, 0.0, 0.0, 2.0];
+        s.gt.quat_base_w = DQuat::from_xyzw(0.0, 0.0, 0.0, 2.0);
         assert!(matches!(check(&s), Err(Fault::OutOfRange { .. })));
         let mut s = good();
         let a = 40f64.to_radians() / 2.0;
-        s.gt_quat_base_w.xyzw = [a.sin(), 0.0, 0.0, a.cos()];
+        s.gt.quat_base_w = DQuat::from_xyzw(a.sin(), 0.0, 0.0, a.cos());
         match check(&s) {
             Err(Fault::Tilted { tilt_deg }) => assert!((tilt_deg - 40.0).abs() < 1e-9),
             r => panic!("{r:?}"),
@@ -329,10 +320,14 @@ mod tests {
         // A 25-joint model takes the 25-joint sample.
         let (lo, hi) = ([-1.0; 25], [1.0; 25]);
         let cfg = SafetyConfig::default();
-        assert_eq!(check_sensor(&s, Some(7), false, &lo, &hi, &cfg), Ok(()));
-        s.n_joints = 20;
+        let mut s25 = Sensors::<25> {
+            seq: 8,
+            ..Sensors::default()
+        };
+        assert_eq!(check_sensor(&s25, Some(7), false, &lo, &hi, &cfg), Ok(()));
+        s25.n_joints = 20;
         assert_eq!(
-            check_sensor(&s, Some(7), false, &lo, &hi, &cfg),
+            check_sensor(&s25, Some(7), false, &lo, &hi, &cfg),
             Err(Fault::JointCount {
                 got: 20,
                 expected: 25
@@ -344,15 +339,14 @@ mod tests {
     #[test]
     fn a_measured_base_reads_the_imu_and_wrenches_not_the_ground_truth() {
         let cfg = SafetyConfig::default();
-        let measured = |s: &SensorBlock| {
-            check_sensor_with(s, Some(7), false, &LO, &HI, &cfg, BaseSource::Measured)
+        let measured = |s: &Sensors<NJ>| {
+            check_sensors(s, Some(7), false, &LO, &HI, &cfg, BaseSource::Measured)
         };
         let mut s = good();
-        s.gt_r_base_w.v[0] = f64::NAN;
-        s.gt_quat_base_w.xyzw = [0.0; 4];
-        s.imu_quat_w.xyzw = [f64::NAN; 4];
+        s.gt.r_base_w.x = f64::NAN;
+        s.gt.quat_base_w = DQuat::from_xyzw(0.0, 0.0, 0.0, 0.0);
         assert_eq!(measured(&s), Ok(()));
-        s.imu_acc_imu.v[1] = f64::NAN;
+        s.imu_acc_imu.y = f64::NAN;
         assert_eq!(
             measured(&s),
             Err(Fault::NonFinite {
@@ -360,7 +354,7 @@ mod tests {
             })
         );
         let mut s = good();
-        s.wrench_l_sole_w.fm[3] = f64::INFINITY;
+        s.wrench_l_sole_w[3] = f64::INFINITY;
         assert_eq!(
             measured(&s),
             Err(Fault::NonFinite {

@@ -1,29 +1,35 @@
 //! Where the tick's `RobotState` comes from (config `estimator`): the simulator's ground truth,
-//! or the kinematic-inertial estimator on the measured fields (`dcmwalk::estimate`). Also the
-//! estimate-vs-ground-truth figures of the telemetry record.
+//! or the kinematic-inertial estimator on the measured fields (`crate::estimate`). Also the
+//! estimate-vs-ground-truth figures of the tick's record.
 
-use crate::state::{measurements_from_sensor, robot_state_from_sensor};
-use crate::supervisor::{check_tilt, BaseSource, Fault, SafetyConfig};
-use crate::telemetry::BaseRecord;
-use dcmwalk::estimate::{update, EstimatorConfig, EstimatorState};
-use dcmwalk::model::Model;
-use dcmwalk::plan::{Plan, Side, Support};
-use dcmwalk::rbd::RobotState;
-use dcmwalk_ipc::SensorBlock;
+use super::record::BaseRecord;
+use super::sensors::Sensors;
+use super::supervisor::{check_tilt, BaseSource, Fault, SafetyConfig};
+use crate::estimate::{update, EstimateError, EstimatorConfig, EstimatorState, LegError};
+use crate::model::Model;
+use crate::plan::{Plan, Side, Support};
+use crate::rbd::RobotState;
 use serde::{Deserialize, Serialize};
 
 /// Config `estimator`: the source of the base state.
-#[derive(Debug, Clone, Copy, Default, Deserialize, Serialize, PartialEq, Eq, clap::ValueEnum)]
+#[derive(Debug, Clone, Copy, Default, Deserialize, Serialize, PartialEq, Eq)]
 #[serde(rename_all = "snake_case")]
 pub enum EstimatorKind {
-    /// The simulator's `gt_*` fields (evaluation only; a robot has none).
-    #[value(name = "ground_truth")]
+    /// The simulator's ground-truth base fields (evaluation only; a robot has none).
     GroundTruth,
-    /// `dcmwalk::estimate` on encoders, IMU, foot wrenches and the plan (`[kinematic_inertial]`).
+    /// `crate::estimate` on encoders, IMU, foot wrenches and the plan (`[kinematic_inertial]`).
     /// The default: what a robot can run.
     #[default]
-    #[value(name = "kinematic_inertial")]
     KinematicInertial,
+}
+
+/// A state source that cannot start (setup).
+#[derive(Debug, thiserror::Error)]
+pub enum StateSourceError {
+    #[error("estimator setup: {0}")]
+    Setup(#[from] LegError),
+    #[error("estimator on the hello sample: {0}")]
+    Hello(EstimateError),
 }
 
 /// The state source of the loop for an `NJ`-joint model (setup allocates; `state` does not).
@@ -84,12 +90,12 @@ impl<const NJ: usize> StateSource<NJ> {
         kind: EstimatorKind,
         cfg: &EstimatorConfig,
         model: &Model<NJ>,
-    ) -> Result<Self, String> {
+    ) -> Result<Self, StateSourceError> {
         Ok(match kind {
             EstimatorKind::GroundTruth => StateSource::GroundTruth,
-            EstimatorKind::KinematicInertial => StateSource::Estimator(Box::new(
-                EstimatorState::new(model, *cfg).map_err(|e| format!("estimator setup: {e}"))?,
-            )),
+            EstimatorKind::KinematicInertial => {
+                StateSource::Estimator(Box::new(EstimatorState::new(model, *cfg)?))
+            }
         })
     }
 
@@ -108,16 +114,16 @@ impl<const NJ: usize> StateSource<NJ> {
     pub fn initial(
         &mut self,
         model: &Model<NJ>,
-        hello: &SensorBlock,
-    ) -> Result<RobotState<NJ>, String> {
-        let gt = robot_state_from_sensor(hello);
+        hello: &Sensors<NJ>,
+    ) -> Result<RobotState<NJ>, StateSourceError> {
+        let gt = hello.ground_truth_state();
         match self {
             StateSource::GroundTruth => Ok(gt),
             StateSource::Estimator(est) => {
                 est.reset(gt.r_base_w, gt.quat_base_w);
-                let m = measurements_from_sensor(hello, true, true);
+                let m = hello.measurements(true, true);
                 let x = update(model, est, &m)
-                    .map_err(|e| format!("estimator on the hello sample: {e}"))?
+                    .map_err(StateSourceError::Hello)?
                     .state;
                 est.reset(gt.r_base_w, gt.quat_base_w);
                 Ok(x)
@@ -131,16 +137,16 @@ impl<const NJ: usize> StateSource<NJ> {
     pub fn state(
         &mut self,
         model: &Model<NJ>,
-        s: &SensorBlock,
+        s: &Sensors<NJ>,
         support: Support,
         sole_z: [Option<f64>; 2],
         safety: &SafetyConfig,
     ) -> Result<RobotState<NJ>, Fault> {
         match self {
-            StateSource::GroundTruth => Ok(robot_state_from_sensor(s)),
+            StateSource::GroundTruth => Ok(s.ground_truth_state()),
             StateSource::Estimator(est) => {
                 let (r, l) = stance(support);
-                let mut m = measurements_from_sensor(s, r, l);
+                let mut m = s.measurements(r, l);
                 (m.plan_sole_z_r_w, m.plan_sole_z_l_w) = (sole_z[0], sole_z[1]);
                 let x = update(model, est, &m).map_err(Fault::Estimator)?.state;
                 check_tilt(x.quat_base_w, safety)?;
@@ -150,14 +156,14 @@ impl<const NJ: usize> StateSource<NJ> {
     }
 
     /// Estimate and ground truth of sample `s` for the telemetry record.
-    pub fn record(&self, s: &SensorBlock) -> BaseRecord {
-        let gt = pack(&robot_state_from_sensor::<NJ>(s));
+    pub fn record(&self, s: &Sensors<NJ>) -> BaseRecord {
+        let gt = pack(&s.ground_truth_state());
         match self {
             StateSource::GroundTruth => BaseRecord {
                 est: gt,
                 gt,
-                contact_r: s.contact_r != 0,
-                contact_l: s.contact_l != 0,
+                contact_r: s.contact_r,
+                contact_l: s.contact_l,
             },
             StateSource::Estimator(est) => {
                 let e = est.estimate();
@@ -175,7 +181,7 @@ impl<const NJ: usize> StateSource<NJ> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use dcmwalk::plan::{stairs, InitialFeet, PlanParams, StairsParams};
+    use crate::plan::{stairs, InitialFeet, PlanParams, StairsParams};
     use nalgebra::Vector3;
 
     #[test]
