@@ -10,19 +10,25 @@
 //! origin r_k (c: CoM). The two wrenches then sum to exactly the gravity wrench, so the six base
 //! rows vanish; the split between the feet (statically indeterminate) is the simple symmetric
 //! one, which is what a symmetric crouch needs. The base pose comes from the ground truth of the
-//! sensor block (a hold client, not the estimator). Exit codes: 0 the plant shut down cleanly, 3 no sensor sample within
-//! the peer timeout (plant dead or stalled) or link failure, 4 no plant at start, 130 signal.
-//! The waiting is the daemon's pacer (`dcmwalk::bin_support::pacer`, lockstep): a stop/continue of either
-//! side is retried and counted (`misses`, `gap_max_us`, `interrupts` in the SUMMARY).
+//! sensor block (a hold client, not the estimator), read through the library runtime's
+//! [`Sensors`] (`dcmwalk::bin_support::wire`, the daemon's conversion). Errors are typed
+//! ([`HoldError`]), each with its exit code: 0 the plant shut down cleanly, 2 a bad argument or
+//! model, 3 no sensor sample within the peer timeout (plant dead or stalled), a link failure or
+//! the iceoryx2 set-up, 4 no plant at start, 130 signal. The waiting is the daemon's pacer
+//! (`dcmwalk::bin_support::pacer`, lockstep): a stop/continue of either side is retried and
+//! counted (`misses`, `gap_max_us`, `interrupts` in the SUMMARY).
 use clap::Parser;
 use core::time::Duration;
 use dcmwalk::bin_support::pacer::{missed_periods, Exit, Next, Pacer};
 use dcmwalk::bin_support::rt;
+use dcmwalk::bin_support::wire;
 use dcmwalk::contact::sole_frame_ids;
-use dcmwalk::model::{FrameId, Model, HOAP2_NJ, HOAP2_NV};
+use dcmwalk::model::{FrameId, Model, ModelError, HOAP2_NJ, HOAP2_NV};
 use dcmwalk::rbd::{self, Data, RobotState, G_W};
+use dcmwalk::runtime::{Command, CommandMode, Sensors};
+use dcmwalk_ipc::lockstep::SetupError;
 use dcmwalk_ipc::*;
-use glam::{DQuat, DVec3};
+use glam::DVec3;
 use nalgebra::SVector;
 use std::process::ExitCode;
 use std::sync::atomic::AtomicU64;
@@ -71,10 +77,34 @@ struct GravityFf {
     weight: f64,
 }
 
+/// Why the hold does not start, each with its exit code ([`HoldError::code`]).
+#[derive(Debug, thiserror::Error)]
+enum HoldError {
+    #[error("--wait {0:?}: expected listener | spin | hybrid")]
+    Wait(String),
+    #[error("setup failed: {0}")]
+    Port(#[from] SetupError),
+    #[error("setup failed: {urdf}: {source}")]
+    Model { urdf: String, source: ModelError },
+}
+
+impl HoldError {
+    fn code(&self) -> u8 {
+        match self {
+            HoldError::Wait(_) | HoldError::Model { .. } => 2,
+            HoldError::Port(_) => EXIT_PEER,
+        }
+    }
+}
+
 impl GravityFf {
-    fn new(urdf: &str) -> Result<Self, String> {
-        let model = Model::<HOAP2_NJ>::from_urdf_file(urdf).map_err(|e| format!("{urdf}: {e}"))?;
-        let soles = sole_frame_ids(&model).map_err(|e| e.to_string())?;
+    fn new(urdf: &str) -> Result<Self, HoldError> {
+        let at = |source| HoldError::Model {
+            urdf: urdf.into(),
+            source,
+        };
+        let model = Model::<HOAP2_NJ>::from_urdf_file(urdf).map_err(at)?;
+        let soles = sole_frame_ids(&model).map_err(at)?;
         let weight = model.total_mass() * -G_W.z;
         let data = Data::new(&model);
         Ok(Self {
@@ -86,13 +116,12 @@ impl GravityFf {
     }
 
     /// Joint rows of RNEA(q, 0, 0) with half the weight on each sole, on the CoM vertical.
-    fn torques(&mut self, s: &SensorBlock, out: &mut JointVector) {
-        let b = &s.gt_quat_base_w.xyzw;
+    fn torques(&mut self, s: &Sensors<HOAP2_NJ>, out: &mut [f64; HOAP2_NJ]) {
         let state = RobotState::<HOAP2_NJ> {
-            r_base_w: DVec3::from_array(s.gt_r_base_w.v),
-            quat_base_w: DQuat::from_xyzw(b[0], b[1], b[2], b[3]),
-            theta: SVector::from(s.q.head::<HOAP2_NJ>()),
-            ..RobotState::default()
+            v_base_w: DVec3::ZERO,
+            omega_base_w: DVec3::ZERO,
+            theta_dot: SVector::zeros(),
+            ..s.ground_truth_state()
         };
         let (m, d) = (&self.model, &mut self.data);
         rbd::kinematics(m, d, &state);
@@ -110,13 +139,13 @@ impl GravityFf {
             );
         }
         let tau = rbd::rnea(m, d, &SVector::<f64, HOAP2_NV>::zeros(), &ext);
-        for j in 0..HOAP2_NJ {
-            out.v[j] = tau[6 + j];
+        for (j, x) in out.iter_mut().enumerate() {
+            *x = tau[6 + j];
         }
     }
 }
 
-const EXIT_PEER: u8 = 3;
+use dcmwalk::bin_support::pacer::EXIT_PEER;
 const EXIT_HANDSHAKE: u8 = 4;
 const EXIT_SIGNAL: u8 = 130;
 /// Legs are joints 0..12 in URDF order (docs/conventions.md).
@@ -136,64 +165,54 @@ struct Counters {
     gap_max_ns: u64,
 }
 
+type Joints = [f64; HOAP2_NJ];
+
 /// The hold law: joint PD about `q_ref` plus the gravity feed-forward `tau_g`.
 fn hold_torques(
-    s: &SensorBlock,
-    q_ref: &JointVector,
-    kp: &JointVector,
+    s: &Sensors<HOAP2_NJ>,
+    q_ref: &Joints,
+    kp: &Joints,
     kd: f64,
-    tau_g: &JointVector,
-) -> JointVector {
-    let mut tau = JointVector::ZERO;
-    for j in 0..HOAP2_NJ {
-        tau.v[j] = kp.v[j] * (q_ref.v[j] - s.q.v[j]) - kd * s.qd.v[j] + tau_g.v[j];
-    }
-    tau
+    tau_g: &Joints,
+) -> Joints {
+    std::array::from_fn(|j| kp[j] * (q_ref[j] - s.q[j]) - kd * s.qd[j] + tau_g[j])
 }
 
 /// Everything the hold loop owns, built once at setup.
 struct Hold {
     port: ControllerPort,
     /// Joint stiffness per joint (legs `kp_leg`, arms `kp_arm`).
-    kp: JointVector,
+    kp: Joints,
     kd: f64,
     gravity: Option<GravityFf>,
-    tau_g: JointVector,
+    tau_g: Joints,
     /// The posture held: the joints of the first tick.
-    q_ref: Option<JointVector>,
+    q_ref: Option<Joints>,
     c: Counters,
 }
 
 /// Setup (may allocate and fail): the lockstep port, the gains and the gravity model.
-fn setup(args: &Args) -> Result<Hold, (String, u8)> {
-    let wait = WaitMode::parse(&args.wait).ok_or_else(|| {
-        (
-            format!("--wait {:?}: expected listener | spin | hybrid", args.wait),
-            2,
-        )
-    })?;
+fn setup(args: &Args) -> Result<Hold, HoldError> {
+    let wait = WaitMode::parse(&args.wait).ok_or_else(|| HoldError::Wait(args.wait.clone()))?;
     let cfg = LockstepConfig {
         instance: args.instance.clone(),
         node_name: "dcmwalk-hold".to_string(),
         wait,
         spin_budget: Duration::from_secs_f64(args.spin_budget_us * 1e-6),
     };
-    let port = ControllerPort::open(&cfg).map_err(|e| (format!("setup failed: {e}"), EXIT_PEER))?;
-    let mut kp = JointVector::ZERO;
-    for j in 0..HOAP2_NJ {
-        kp.v[j] = if j < N_LEG { args.kp_leg } else { args.kp_arm };
-    }
+    let port = ControllerPort::open(&cfg)?;
+    let kp = std::array::from_fn(|j| if j < N_LEG { args.kp_leg } else { args.kp_arm });
     let gravity = if args.no_gravity {
         None
     } else {
-        Some(GravityFf::new(&args.urdf).map_err(|e| (format!("setup failed: {e}"), 2))?)
+        Some(GravityFf::new(&args.urdf)?)
     };
     Ok(Hold {
         port,
         kp,
         kd: args.kd,
         gravity,
-        tau_g: JointVector::ZERO,
+        tau_g: [0.0; HOAP2_NJ],
         q_ref: None,
         c: Counters::default(),
     })
@@ -212,12 +231,12 @@ enum Step {
 impl Hold {
     /// Answer one sample: shutdown, handshake, repeat, or a hold command. `gap_ns` is the wall
     /// time since the previous sample.
-    fn on_sample(&mut self, s: &SensorBlock, gap_ns: u64, t0: Instant) -> Step {
+    fn on_sample(&mut self, b: &SensorBlock, gap_ns: u64, t0: Instant) -> Step {
         let c = &mut self.c;
-        if s.flags & SENSOR_FLAG_SHUTDOWN != 0 {
+        if b.flags & SENSOR_FLAG_SHUTDOWN != 0 {
             return Step::Stop(0);
         }
-        if s.flags & SENSOR_FLAG_HELLO != 0 {
+        if b.flags & SENSOR_FLAG_HELLO != 0 {
             c.hellos += 1;
             if let Err(e) = self.port.answer_hello() {
                 eprintln!("dcmwalk-hold: error answering the handshake: {e}");
@@ -225,6 +244,7 @@ impl Hold {
             }
             return Step::Continue;
         }
+        let s = wire::sensors::<HOAP2_NJ>(b);
         if c.ticks > 0 && s.seq <= c.last_seq {
             c.repeats += 1; // already answered: answer each seq once
             return Step::Continue;
@@ -239,16 +259,16 @@ impl Hold {
         }
         let q_ref = *self.q_ref.get_or_insert(s.q);
         if let Some(g) = self.gravity.as_mut() {
-            g.torques(s, &mut self.tau_g);
+            g.torques(&s, &mut self.tau_g);
         }
-        let mut cmd = CommandBlock {
+        let hold = Command {
             seq: s.seq,
-            mode: MODE_TORQUE,
-            n_joints: HOAP2_NJ as u32,
-            tau: hold_torques(s, &q_ref, &self.kp, self.kd, &self.tau_g),
-            ..CommandBlock::default()
+            mode: CommandMode::Torque,
+            status: 0,
+            tau: hold_torques(&s, &q_ref, &self.kp, self.kd, &self.tau_g),
+            kd: [0.0; HOAP2_NJ],
         };
-        cmd.compute_ns = t0.elapsed().as_nanos() as u64;
+        let cmd = wire::command_block(&hold, t0.elapsed().as_nanos() as u64);
         if let Err(e) = self.port.send_command(&cmd) {
             eprintln!("dcmwalk-hold: error sending seq {}: {e}", s.seq);
             return Step::Stop(EXIT_PEER);
@@ -331,9 +351,9 @@ fn main() -> ExitCode {
     let args = Args::parse();
     let mut hold = match setup(&args) {
         Ok(h) => h,
-        Err((msg, code)) => {
-            eprintln!("dcmwalk-hold: {msg}");
-            return ExitCode::from(code);
+        Err(e) => {
+            eprintln!("dcmwalk-hold: {e}");
+            return ExitCode::from(e.code());
         }
     };
     let mut s = SensorBlock::default();

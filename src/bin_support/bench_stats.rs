@@ -73,24 +73,25 @@ pub fn median(v: &[f64]) -> f64 {
     }
 }
 
-/// One side of an interleaved comparison: `call()` runs and times one sample (ns), or fails.
-pub type Variant<'a> = &'a mut dyn FnMut() -> Result<u64, String>;
+/// One side of an interleaved comparison: `call()` runs and times one sample (ns), or fails
+/// with the caller's error `E`.
+pub type Variant<'a, E> = &'a mut dyn FnMut() -> Result<u64, E>;
 
 /// Paired comparison of variants A and B in one process: `blocks` blocks of `len` calls each,
 /// A then B in even blocks, B then A in odd ones (drift cancels), each block reduced to its
 /// median; the figure is the median of the per-block differences `med_B − med_A` with its
 /// distribution-free 95 % interval ([`median_ci`]), beside the medians of the block medians.
-pub fn interleave(
+pub fn interleave<E>(
     name: &str,
     blocks: usize,
     len: usize,
-    a: Variant<'_>,
-    b: Variant<'_>,
-) -> Result<Value, String> {
+    a: Variant<'_, E>,
+    b: Variant<'_, E>,
+) -> Result<Value, E> {
     let (mut med_a, mut med_b, mut diff) = (Vec::new(), Vec::new(), Vec::new());
     let mut buf = Vec::with_capacity(len);
     let t0 = Instant::now();
-    let mut block_median = |f: &mut dyn FnMut() -> Result<u64, String>| -> Result<f64, String> {
+    let mut block_median = |f: &mut dyn FnMut() -> Result<u64, E>| -> Result<f64, E> {
         buf.clear();
         for _ in 0..len {
             buf.push(f()? as f64);

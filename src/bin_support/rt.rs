@@ -26,21 +26,36 @@ impl Default for RtConfig {
     }
 }
 
-fn errno_text() -> String {
-    std::io::Error::last_os_error().to_string()
+/// A step of the real-time set-up that was not granted (the process goes on without it).
+#[derive(Debug, thiserror::Error)]
+pub enum RtWarning {
+    #[error("rt: mlockall not permitted ({0}): page faults may hit the tick")]
+    LockMemory(std::io::Error),
+    #[error(
+        "rt: SCHED_FIFO priority {priority} not permitted ({source}): running under the default scheduler"
+    )]
+    Fifo {
+        priority: i32,
+        source: std::io::Error,
+    },
+    #[error("rt: cpu {0} out of range: affinity unchanged")]
+    CpuRange(usize),
+    #[error("rt: pinning to cpu {cpu} failed ({source}): affinity unchanged")]
+    Pin { cpu: usize, source: std::io::Error },
+}
+
+fn errno() -> std::io::Error {
+    std::io::Error::last_os_error()
 }
 
 /// Applies `cfg` to the calling thread/process; returns one warning per step not granted.
-pub fn setup(cfg: &RtConfig) -> Vec<String> {
+pub fn setup(cfg: &RtConfig) -> Vec<RtWarning> {
     let mut warnings = Vec::new();
     if cfg.lock_memory {
         // SAFETY: plain syscall with constant flags.
         let r = unsafe { libc::mlockall(libc::MCL_CURRENT | libc::MCL_FUTURE) };
         if r != 0 {
-            warnings.push(format!(
-                "rt: mlockall not permitted ({}): page faults may hit the tick",
-                errno_text()
-            ));
+            warnings.push(RtWarning::LockMemory(errno()));
         }
     }
     prefault_stack(cfg.prefault_stack_bytes);
@@ -51,11 +66,10 @@ pub fn setup(cfg: &RtConfig) -> Vec<String> {
         // SAFETY: `param` is a valid sched_param; pid 0 = this thread.
         let r = unsafe { libc::sched_setscheduler(0, libc::SCHED_FIFO, &param) };
         if r != 0 {
-            warnings.push(format!(
-                "rt: SCHED_FIFO priority {} not permitted ({}): running under the default scheduler",
-                cfg.fifo_priority,
-                errno_text()
-            ));
+            warnings.push(RtWarning::Fifo {
+                priority: cfg.fifo_priority,
+                source: errno(),
+            });
         }
     }
     if let Some(cpu) = cfg.cpu {
@@ -63,14 +77,14 @@ pub fn setup(cfg: &RtConfig) -> Vec<String> {
         unsafe {
             let mut set: libc::cpu_set_t = std::mem::zeroed();
             if cpu >= 8 * std::mem::size_of::<libc::cpu_set_t>() {
-                warnings.push(format!("rt: cpu {cpu} out of range: affinity unchanged"));
+                warnings.push(RtWarning::CpuRange(cpu));
             } else {
                 libc::CPU_SET(cpu, &mut set);
                 if libc::sched_setaffinity(0, std::mem::size_of::<libc::cpu_set_t>(), &set) != 0 {
-                    warnings.push(format!(
-                        "rt: pinning to cpu {cpu} failed ({}): affinity unchanged",
-                        errno_text()
-                    ));
+                    warnings.push(RtWarning::Pin {
+                        cpu,
+                        source: errno(),
+                    });
                 }
             }
         }
@@ -143,7 +157,8 @@ mod tests {
         };
         let w = setup(&cfg);
         assert_eq!(w.len(), 1);
-        assert!(w[0].contains("cpu 100000"), "{w:?}");
+        assert!(matches!(w[0], RtWarning::CpuRange(100_000)), "{w:?}");
+        assert!(w[0].to_string().contains("cpu 100000"), "{w:?}");
     }
 
     #[test]

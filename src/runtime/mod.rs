@@ -300,3 +300,6 @@ impl<const NJ: usize, const NV: usize> Runtime<NJ, NV> {
         safe.command(seq, 0.0, self.cfg.period_s, &self.cfg.safety, status)
     }
 }
+
+#[cfg(test)]
+mod tests;

@@ -1,6 +1,6 @@
 //! What the runtime reads and answers, in library types (not a transport's blocks): the
 //! [`Sensors`] of one sample and the [`Command`] of one tick. A transport converts its own
-//! blocks to and from these (the daemon: `src/bin/dcmwalkd/wire.rs`). Also the conversions from
+//! blocks to and from these (the iceoryx2 blocks: `crate::bin_support::wire`). Also the conversions from
 //! a sample to the controller's state with the simulator's ground-truth base (config
 //! `estimator = "ground_truth"`), and to the estimator's [`Measurements`] (what a robot
 //! measures; `estimator = "kinematic_inertial"`).

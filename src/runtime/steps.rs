@@ -124,6 +124,7 @@ mod tests {
         }
         assert!(!q.has_room());
         assert!(!q.push(&stop(99), 5), "full: not taken");
+        assert_eq!(q.len(), STEP_QUEUE);
         // Taken one per tick from tick 5 on: the first in its own tick, the others later.
         for k in 0..STEP_QUEUE as u64 {
             assert_eq!(q.pop(5 + k).map(|c| c.seq()), Some(k + 1));
@@ -137,7 +138,8 @@ mod tests {
             index: 2,
         };
         assert!(q.push(&stop(1), 30) && q.push(&r, 30));
-        assert_eq!((q.pop(30), q.pop(30), q.len()), (Some(stop(1)), Some(r), 0));
+        let first = q.pop(30).map(|c| c.seq());
+        assert_eq!((first, q.pop(30), q.len()), (Some(1), Some(r), 0));
         assert_eq!(
             q.deferred(),
             STEP_QUEUE as u64 - 1,

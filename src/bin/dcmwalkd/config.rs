@@ -242,18 +242,32 @@ impl Default for Config {
     }
 }
 
+/// Why the defaults could not be merged into the file's table (a [`ConfigError::Parse`]).
+#[derive(Debug, thiserror::Error)]
+enum MergeError {
+    #[error("`{0}` must be a table")]
+    NotTable(&'static str),
+    #[error("control.preset: {0}")]
+    Preset(toml::de::Error),
+    #[error("{0}")]
+    Defaults(#[from] toml::ser::Error),
+}
+
 /// The table `key` of `table` (created empty when absent).
-fn subtable<'a>(table: &'a mut toml::Table, key: &str) -> Result<&'a mut toml::Table, String> {
+fn subtable<'a>(
+    table: &'a mut toml::Table,
+    key: &'static str,
+) -> Result<&'a mut toml::Table, MergeError> {
     table
         .entry(key)
         .or_insert_with(|| toml::Value::Table(toml::Table::new()))
         .as_table_mut()
-        .ok_or_else(|| format!("`{key}` must be a table"))
+        .ok_or(MergeError::NotTable(key))
 }
 
 /// Adds to `table` the keys of `defaults` it does not have (key by key: `table` wins).
-fn fill_missing<T: Serialize>(table: &mut toml::Table, defaults: &T) -> Result<(), String> {
-    for (k, v) in toml::Table::try_from(defaults).map_err(|e| e.to_string())? {
+fn fill_missing<T: Serialize>(table: &mut toml::Table, defaults: &T) -> Result<(), MergeError> {
+    for (k, v) in toml::Table::try_from(defaults)? {
         table.entry(k).or_insert(v);
     }
     Ok(())
@@ -263,19 +277,19 @@ fn fill_missing<T: Serialize>(table: &mut toml::Table, defaults: &T) -> Result<(
 /// `robust`), so a file states only what differs from its preset. `robust` is the robot's own
 /// set (`robot_gains`: its description's `[gains]`, else HOAP-2's [`Gains::robust`]); `paper`
 /// is Table 1 whatever the robot.
-fn apply_gain_preset(table: &mut toml::Table, robot_gains: Option<Gains>) -> Result<(), String> {
+fn apply_gain_preset(
+    table: &mut toml::Table,
+    robot_gains: Option<Gains>,
+) -> Result<(), MergeError> {
     let control = subtable(table, "control")?;
     let preset = match control.get("preset") {
         None => GainPreset::Robust,
         Some(v) => v
             .clone()
             .try_into::<GainPreset>()
-            .map_err(|e| format!("control.preset: {e}"))?,
+            .map_err(MergeError::Preset)?,
     };
-    control.insert(
-        "preset".into(),
-        toml::Value::try_from(preset).map_err(|e| e.to_string())?,
-    );
+    control.insert("preset".into(), toml::Value::try_from(preset)?);
     let gains = match preset {
         GainPreset::Robust => robot_gains.unwrap_or_else(Gains::robust),
         GainPreset::Paper => Gains::paper(),
@@ -285,7 +299,10 @@ fn apply_gain_preset(table: &mut toml::Table, robot_gains: Option<Gains>) -> Res
 
 /// Fills the `[safety]` keys the text does not give from the robot description's `[safety]`
 /// (none: the built-in defaults, HOAP-2's, come with deserializing).
-fn apply_robot_safety(table: &mut toml::Table, robot: Option<&RobotSource>) -> Result<(), String> {
+fn apply_robot_safety(
+    table: &mut toml::Table,
+    robot: Option<&RobotSource>,
+) -> Result<(), MergeError> {
     match robot {
         Some(r) => fill_missing(subtable(table, "safety")?, &r.description.safety_config()),
         None => Ok(()),
@@ -303,7 +320,7 @@ impl Config {
         };
         let mut table: toml::Table = toml::from_str(text).map_err(|e| parse_err(e.to_string()))?;
         if let Some(r) = robot {
-            let model = subtable(&mut table, "model").map_err(parse_err)?;
+            let model = subtable(&mut table, "model").map_err(|e| parse_err(e.to_string()))?;
             let r = toml::Value::try_from(r).map_err(|e| parse_err(e.to_string()))?;
             model.insert("robot".into(), r);
         }
@@ -312,8 +329,8 @@ impl Config {
             _ => None, // none, or not a string: refused below by the model table's type
         };
         let robot_gains = robot.as_ref().map(|r| r.description.default_gains());
-        apply_gain_preset(&mut table, robot_gains).map_err(parse_err)?;
-        apply_robot_safety(&mut table, robot.as_ref()).map_err(parse_err)?;
+        apply_gain_preset(&mut table, robot_gains).map_err(|e| parse_err(e.to_string()))?;
+        apply_robot_safety(&mut table, robot.as_ref()).map_err(|e| parse_err(e.to_string()))?;
         let mut cfg: Config = toml::Value::Table(table)
             .try_into()
             .map_err(|e: toml::de::Error| parse_err(e.to_string()))?;

@@ -2,7 +2,7 @@
 //! channel takes the same columns and text values.
 
 use crate::record::Record;
-use crate::wire::{mode_code, steer_fields, support_code};
+use dcmwalk::bin_support::wire::{mode_code, steer_fields, support_code};
 use dcmwalk::controller::TickReport;
 
 const BASE_COLUMNS: [&str; 13] = [
@@ -84,7 +84,7 @@ pub fn header<const NJ: usize>() -> String {
 
 /// One CSV row (empty fields for undefined CoP/margin/friction), in the columns of
 /// [`header`]: the controller's report, then the base state, then steering and the stabilizer.
-/// Codes (`mode`, `support`, steering) are the wire's (`wire.rs`).
+/// Codes (`mode`, `support`, steering) are the wire's (`dcmwalk::bin_support::wire`).
 pub fn row<const NJ: usize>(r: &Record<NJ>, out: &mut String) {
     out.clear();
     row_report(r, out);

@@ -8,13 +8,13 @@
 //! sample) or free-running (fixed period, absolute-time sleeps, newest sample): an adapter
 //! around the library runtime (`dcmwalk::runtime`: supervisor → state source → controller →
 //! command: torques, or the safe command, damping then zero), its blocks converted in
-//! `wire.rs`, its records written by the telemetry threads (`sinks.rs`). The loop ends with a
-//! typed exit reason; a setup failure is a typed [`error::DaemonError`], each with its exit code:
-//! 0 the plant stopped, `--max-ticks`, or SIGINT/SIGTERM (after a final safe command and the
-//! telemetry flush), 2 bad config or CLI, 3 plant missing (no sample within
-//! `loop.sample_timeout_ms`) or link failure, 4 no plant at start, 5 setup failed. A stall of
-//! either side (SIGSTOP/SIGCONT) shorter than the timeouts is retried, counted and reported.
-//! SIGUSR1 prints a `SNAPSHOT {json}` of the live figures from a non-RT thread. See
+//! `dcmwalk::bin_support::wire`, its records written by the telemetry threads (`sinks.rs`).
+//! The loop ends with a typed exit reason; a setup failure is a typed [`error::DaemonError`],
+//! each with its exit code: 0 the plant stopped, `--max-ticks`, or SIGINT/SIGTERM (after a
+//! final safe command and the telemetry flush), 2 bad config or CLI, 3 plant missing (no sample
+//! within `loop.sample_timeout_ms`) or link failure, 4 no plant at start, 5 setup failed. A
+//! stall of either side (SIGSTOP/SIGCONT) shorter than the timeouts is retried, counted and
+//! reported. SIGUSR1 prints a `SNAPSHOT {json}` of the live figures from a non-RT thread. See
 //! `docs/daemon.md`.
 mod config;
 mod csv;
@@ -28,7 +28,6 @@ mod setup;
 mod sinks;
 mod stats;
 mod summary;
-mod wire;
 
 use clap::Parser;
 use config::{Config, LoopMode};

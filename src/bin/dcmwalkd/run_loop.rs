@@ -2,7 +2,7 @@
 //! (`dcmwalk::runtime`): a [`Pacer`] (lockstep: wait for each sample and answer it;
 //! free-running: absolute-deadline periods, the newest sample) hands each sample to
 //! [`Daemon::tick`]: the step commands received on the steps service offered to the runtime,
-//! the sample converted (`wire.rs`), `Runtime::step` (supervisor → state source → controller
+//! the sample converted (`dcmwalk::bin_support::wire`), `Runtime::step` (supervisor → state source → controller
 //! → command), the command sent, the live counters, the telemetry (the iceoryx2 block and the
 //! record for the writer thread). The loop ends with a typed [`Exit`] and [`Daemon::stop`]
 //! sends the final safe command.
@@ -16,8 +16,8 @@ use crate::record::Record;
 use crate::rtalloc;
 use crate::sinks::{Event, Sinks};
 use crate::stats::Live;
-use crate::wire::{self, LoopFigures};
 use dcmwalk::bin_support::rt;
+use dcmwalk::bin_support::wire::{self, LoopFigures};
 use dcmwalk::runtime::{CommandMode, Fault, Runtime};
 use dcmwalk_ipc::lockstep::{Inbox, Outbox};
 use dcmwalk_ipc::{

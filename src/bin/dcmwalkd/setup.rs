@@ -6,7 +6,7 @@ use crate::config::{self, Config, TelemetryFormat};
 use crate::error::DaemonError;
 use crate::mcap_log::{self, RunFacts};
 use crate::sinks::Sinks;
-use crate::wire;
+use dcmwalk::bin_support::wire;
 use dcmwalk::controller::ControllerConfig;
 use dcmwalk::model::{urdf_file_joint_count, Model};
 use dcmwalk::robot::RobotDescription;

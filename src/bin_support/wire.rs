@@ -1,14 +1,15 @@
-//! The daemon's wire conversions, in one leaf module: the iceoryx2 blocks of `dcmwalk_ipc`
-//! (layout v4, `ipc/README.md`) to and from the library runtime's types — `SensorBlock` →
-//! [`Sensors`], [`Command`] → `CommandBlock`, [`TickRecord`] → `TelemetryBlock`,
-//! `StepCommandBlock` → [`StepInput`] — and the wire's codes (mode, support, steering,
-//! stabilizer bits). No allocation; nothing else of the daemon is used here.
+//! The wire conversions, in one leaf module: the iceoryx2 blocks of `dcmwalk_ipc` (layout v4,
+//! `ipc/README.md`) to and from the library runtime's types — `SensorBlock` → [`Sensors`],
+//! [`Command`] → `CommandBlock`, [`TickRecord`] → `TelemetryBlock`, `StepCommandBlock` →
+//! [`StepInput`] — and the wire's codes (mode, support, steering, stabilizer bits). Used by
+//! `dcmwalkd` (its loop and its CSV columns) and `dcmwalk-hold`. No allocation; it uses nothing
+//! of the binaries.
 
-use dcmwalk::controller::TickReport;
-use dcmwalk::plan::replan::MAX_COMMAND_STEPS;
-use dcmwalk::plan::replan::{Refusal, SteerState, SteerStatus, StepCommand, StepMode};
-use dcmwalk::plan::{Footstep, Side, Support};
-use dcmwalk::runtime::{BaseTruth, Command, CommandMode, Sensors, StepInput, TickRecord};
+use crate::controller::TickReport;
+use crate::plan::replan::MAX_COMMAND_STEPS;
+use crate::plan::replan::{Refusal, SteerState, SteerStatus, StepCommand, StepMode};
+use crate::plan::{Footstep, Side, Support};
+use crate::runtime::{BaseTruth, Command, CommandMode, Sensors, StepInput, TickRecord};
 use dcmwalk_ipc::{
     CommandBlock, JointVector, SensorBlock, StepCommandBlock, TelemetryBlock, Vec3, Wrench,
     MODE_DAMPING, MODE_TORQUE, NJ_MAX, STAB_DCM_INTEGRAL_SATURATED, STAB_EARLY_TOUCHDOWN,
