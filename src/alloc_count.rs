@@ -1,6 +1,10 @@
 //! A counting global allocator: counts the allocations (`alloc`, `alloc_zeroed`, `realloc`) made
-//! on a thread while that thread has it armed. The zero-allocation tests and the daemon's
-//! `allocations_in_ticks` figure use it. Install it in a binary or test with
+//! on a thread while that thread has it armed. The zero-allocation tests use it (the controller's
+//! tick, the planner, the rigid-body kernels, the library runtime's step: `tests/*_alloc.rs`,
+//! `tests/controller_loop.rs`); the daemon does not — its figures `heap_in_loop` /
+//! `slab_in_loop` (and `allocations_in_ticks` = `heap_in_loop`) come from its own slab
+//! allocator (`src/bin/dcmwalkd/rtalloc.rs`), which counts the same way. Install it in a test
+//! or binary with
 //! `#[global_allocator] static A: dcmwalk::alloc_count::CountingAlloc = dcmwalk::alloc_count::CountingAlloc;`
 //! (deallocations are not counted: freeing setup memory in a tick would be a bug the next
 //! allocation shows anyway).

@@ -259,7 +259,9 @@ def section_tick(tick, native=None) -> list[str]:
     if est:
         rows.append(["estimator update + tick, all ticks", est.get("samples")] + [fmt(us(est, f)) for f in
                     ("median_ns", "p99_ns", "p999_ns", "p9999_ns", "max_ns")])
+    rows += steer_rows(tick.get("steer"))
     lines += table(["tick", "n", "p50", "p99", "p99.9", "p99.99", "max"], rows) + [""]
+    lines += steer_note(tick.get("steer"))
     lines += section_tick_native(tick, native)
     stages = tick.get("stages") or {}
     timed = (tick.get("tick_timed_total") or {}).get("all")
@@ -276,6 +278,40 @@ def section_tick(tick, native=None) -> list[str]:
                      fmt(us(a, "p99_ns")), fmt(us(a, "p999_ns")), fmt(us(a, "max_ns")), fmt(share, 0)])
     lines += table(["stage", "p50", "p50 double", "p50 single", "p99", "p99.9", "max", "% of Σ p50"], rows) + [""]
     return lines + section_pairs(tick)
+
+
+STEER_ROWS = [("plain", "runtime step, no command (steered walks)"),
+              ("receipt", "steer tick: a step command taken"),
+              ("swap", "steer tick: a plan swapped in")]
+
+
+def steer_rows(steer) -> list[list[str]]:
+    """The steer-tick rows of the tick table (`tick_latency.json` `steer`: `Runtime::step` in
+    closed loop with step commands, each tick its fastest of the repeats); `not measured` rows
+    when the file has none (an older binary)."""
+    rows = []
+    for key, label in STEER_ROWS:
+        s = (steer or {}).get(key)
+        rows.append([label, s.get("samples") if s else NM] + [fmt(us(s, f)) if s else NM for f in
+                    ("median_ns", "p99_ns", "p999_ns", "p9999_ns", "max_ns")])
+    return rows
+
+
+def steer_note(steer) -> list[str]:
+    """What the steer rows are, and their worst tick."""
+    if not steer:
+        return [f"Steer ticks: {NM} (no `steer` in tick_latency.json).", ""]
+    w = steer.get("worst") or {}
+    runs = ", ".join(f"{s.get('name')} ({s.get('commands')} commands, {s.get('refused')} refused, "
+                     f"{s.get('swaps')} swaps)" for s in steer.get("schedules") or [])
+    worst = (f"the worst steer tick: {fmt(us(w, 'ns'))} µs, a {w.get('kind')} of the {w.get('schedule')} "
+             f"schedule at t = {fmt(_num(w.get('t')), 3)} s" if w else "no steer tick")
+    return [f"Steer rows: the library runtime's `Runtime::step` (supervisor, ground-truth state, at most one "
+            f"step command per tick, controller: the daemon's tick without its IPC) in closed loop with the "
+            f"model plant over the flat walk with step commands — {runs}; each tick its fastest of "
+            f"{steer.get('repeats')} runs. A *command taken* validates it and builds its re-plan in that tick; "
+            f"a *swap* is a tick whose plan changed (a pending plan swapped in; the velocity mode plans its "
+            f"next footsteps there). {worst[0].upper() + worst[1:]}.", ""]
 
 
 def section_pairs(tick) -> list[str]:

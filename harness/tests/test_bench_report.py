@@ -186,3 +186,24 @@ def test_native_build_row_beside_the_portable_one(tmp_path):
     # all ticks: portable 7.00 µs, native 6.30 µs: −10.0 %.
     assert "| all ticks | 7.00 | 6.30 | -10.0 |" in text
     assert "| single support | 6.00 | 5.40 | -10.0 |" in text
+
+
+def test_steer_rows_sit_beside_the_plain_tick_and_name_the_worst(tmp_path):
+    """The steer ticks of `tick_latency.json` (`steer`) are rows of the tick table with their
+    worst case named; without them the rows say "not measured"."""
+    write_all(tmp_path)
+    doc = json.loads((tmp_path / "tick_latency.json").read_text())
+    doc["steer"] = {"repeats": 3, "plain": stats("p", 6000), "receipt": stats("r", 90000),
+                    "swap": stats("s", 40000),
+                    "worst": {"kind": "receipt", "schedule": "append", "t": 6.25, "ns": 360000},
+                    "schedules": [{"name": "append", "commands": 1, "refused": 0, "swaps": 2}]}
+    lines = br.section_tick(doc)
+    row = next(ln for ln in lines if ln.startswith("| steer tick: a step command taken"))
+    assert "90.00" in row and "360.00" in row, row
+    assert any(ln.startswith("| runtime step, no command") for ln in lines)
+    assert any("worst steer tick: 360.00 µs, a receipt of the append schedule at t = 6.250 s" in ln
+               for ln in lines), lines
+    del doc["steer"]
+    lines = br.section_tick(doc)
+    row = next(ln for ln in lines if ln.startswith("| steer tick: a plan swapped in"))
+    assert br.NM in row and any("Steer ticks: not measured" in ln for ln in lines)
