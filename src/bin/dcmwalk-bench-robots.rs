@@ -17,10 +17,10 @@ use dcmwalk::contact::{FootContact, SOLE_FRAMES};
 use dcmwalk::control::ControlConfig;
 use dcmwalk::controller::{Controller, ControllerConfig, Scenario};
 use dcmwalk::dispatch_joint_count;
-use dcmwalk::model::{FrameId, Model};
+use dcmwalk::model::{FrameId, Model, ModelError};
 use dcmwalk::plan::Support;
 use dcmwalk::rbd::{self, posture, Data, RobotState};
-use dcmwalk::robot::RobotDescription;
+use dcmwalk::robot::{RobotDescription, RobotError};
 use dcmwalk::sim::{integrate, ModelPlant};
 use glam::{DQuat, DVec3};
 use nalgebra::{SMatrix, SVector};
@@ -80,18 +80,41 @@ struct Recording<const NJ: usize> {
     stopped: Option<String>,
 }
 
+/// Why a robot's row could not be measured.
+#[derive(Debug, thiserror::Error)]
+enum RowError {
+    #[error("{0}")]
+    Robot(#[from] RobotError),
+    #[error("{0}")]
+    Model(#[from] ModelError),
+    #[error("controller setup: {0}")]
+    Controller(#[from] dcmwalk::controller::SetupError),
+}
+
+/// Why the binary could not measure (exit 2).
+#[derive(Debug, thiserror::Error)]
+enum RobotsError {
+    #[error("{path}: {source}")]
+    Row { path: PathBuf, source: RowError },
+    #[error("{path}: {source}")]
+    Write {
+        path: PathBuf,
+        source: std::io::Error,
+    },
+}
+
 fn controller<const NJ: usize, const NV: usize>(
     model: &Model<NJ>,
     scenario: Scenario,
     contact: &FootContact,
     s0: &RobotState<NJ>,
-) -> Result<Controller<NJ, NV>, String> {
+) -> Result<Controller<NJ, NV>, RowError> {
     let cfg = ControllerConfig {
         scenario,
         control: ControlConfig::default().with_feet(contact),
         ..Default::default()
     };
-    Controller::new(model.clone(), cfg, s0).map_err(|e| format!("controller setup: {e}"))
+    Ok(Controller::new(model.clone(), cfg, s0)?)
 }
 
 fn record<const NJ: usize, const NV: usize>(
@@ -100,7 +123,7 @@ fn record<const NJ: usize, const NV: usize>(
     scenario: Scenario,
     contact: &FootContact,
     s0: RobotState<NJ>,
-) -> Result<Recording<NJ>, String> {
+) -> Result<Recording<NJ>, RowError> {
     let mut c = controller::<NJ, NV>(model, scenario, contact, &s0)?;
     let duration = c.plan().map_or(2.0, |p| p.duration() + 0.2);
     let mut plant = ModelPlant::<NJ, NV>::new(model);
@@ -154,7 +177,7 @@ fn replay<const NJ: usize, const NV: usize>(
     contact: &FootContact,
     rec: &Recording<NJ>,
     n: usize,
-) -> Result<Vec<u64>, String> {
+) -> Result<Vec<u64>, RowError> {
     let mut ns = Vec::with_capacity(n);
     if rec.ticks.is_empty() {
         return Ok(ns);
@@ -253,15 +276,13 @@ fn setup<const NJ: usize, const NV: usize>(
     desc: &RobotDescription,
     dir: &Path,
     package_dirs: &[PathBuf],
-) -> Result<(Model<NJ>, [FrameId; 2], RobotState<NJ>), String> {
-    let model = desc
-        .load_model::<NJ>(dir, package_dirs)
-        .map_err(|e| e.to_string())?;
+) -> Result<(Model<NJ>, [FrameId; 2], RobotState<NJ>), RowError> {
+    let model = desc.load_model::<NJ>(dir, package_dirs)?;
     let feet = [
-        model.frame_id(SOLE_FRAMES[0]).map_err(|e| e.to_string())?,
-        model.frame_id(SOLE_FRAMES[1]).map_err(|e| e.to_string())?,
+        model.frame_id(SOLE_FRAMES[0])?,
+        model.frame_id(SOLE_FRAMES[1])?,
     ];
-    let theta = posture::crouch(&model, desc, &desc.default_gait).map_err(|e| e.to_string())?;
+    let theta = posture::crouch(&model, desc, &desc.default_gait)?;
     let mut d = Data::<NJ, NV>::new(&model);
     let s0 = posture::standing_on_feet(&model, &mut d, &theta, &feet);
     Ok((model, feet, s0))
@@ -273,7 +294,7 @@ fn bench_rbd<const NJ: usize, const NV: usize>(
     dir: &Path,
     package_dirs: &[PathBuf],
     reps: usize,
-) -> Result<Value, String> {
+) -> Result<Value, RowError> {
     let (model, feet, _) = setup::<NJ, NV>(desc, dir, package_dirs)?;
     Ok(json!({
         "robot": desc.name,
@@ -290,13 +311,13 @@ fn bench_tick<const NJ: usize, const NV: usize>(
     package_dirs: &[PathBuf],
     walk: Walk,
     n_ticks: usize,
-) -> Result<(Value, Value), String> {
+) -> Result<(Value, Value), RowError> {
     let (model, feet, s0) = setup::<NJ, NV>(desc, dir, package_dirs)?;
     let scenario = match walk {
         Walk::Flat => Scenario::Flat,
         Walk::Stand => Scenario::Stand,
     };
-    let contact = desc.foot_contact().map_err(|e| e.to_string())?;
+    let contact = desc.foot_contact()?;
     let rec = record::<NJ, NV>(&model, feet, scenario, &contact, s0)?;
     let mut tick_ns = replay::<NJ, NV>(&model, scenario, &contact, &rec, n_ticks)?;
     Ok((
@@ -312,7 +333,7 @@ fn bench_tick<const NJ: usize, const NV: usize>(
     ))
 }
 
-fn run(cli: &Cli) -> Result<Value, String> {
+fn run(cli: &Cli) -> Result<Value, RobotsError> {
     let env = std::env::var_os("DCMWALK_PACKAGE_PATH").unwrap_or_default();
     let dirs: Vec<PathBuf> = cli
         .package_path
@@ -323,11 +344,14 @@ fn run(cli: &Cli) -> Result<Value, String> {
     let n = cli.ticks.unwrap_or(if cli.quick { 5_000 } else { 100_000 });
     let mut rows = Vec::new();
     for path in &cli.robot {
-        let desc = RobotDescription::load(path).map_err(|e| e.to_string())?;
+        let at = |source: RowError| RobotsError::Row {
+            path: path.clone(),
+            source,
+        };
+        let desc = RobotDescription::load(path).map_err(|e| at(e.into()))?;
         let dir = path.parent().unwrap_or(Path::new("."));
-        let at = |e: String| format!("{}: {e}", path.display());
         let mut row = dispatch_joint_count!(desc.joint_count, bench_rbd(&desc, dir, &dirs, n))
-            .map_err(|e| at(e.to_string()))?
+            .map_err(|e| at(e.into()))?
             .map_err(at)?;
         row["scenario"] = json!(format!("{:?}", cli.scenario).to_lowercase());
         // The controller compiles for NV >= 18 (task 1 has 18 rows in double support): not for
@@ -342,7 +366,7 @@ fn run(cli: &Cli) -> Result<Value, String> {
                 row["tick"] = tick;
             }
             // E.g. the controller's setup needs HOAP-2's joint names (LegReach): named, not fatal.
-            Ok(Err(e)) => row["tick_not_measured"] = json!(e),
+            Ok(Err(e)) => row["tick_not_measured"] = json!(e.to_string()),
             Err(e) => row["tick_not_measured"] = json!(format!("no controller instantiation: {e}")),
         }
         rows.push(row);
@@ -394,8 +418,12 @@ fn main() -> ExitCode {
     if let Some(dir) = cli.out.parent() {
         let _ = std::fs::create_dir_all(dir);
     }
-    if let Err(e) = std::fs::write(&cli.out, doc.to_string()) {
-        eprintln!("dcmwalk-bench-robots: {}: {e}", cli.out.display());
+    let written = std::fs::write(&cli.out, doc.to_string()).map_err(|source| RobotsError::Write {
+        path: cli.out.clone(),
+        source,
+    });
+    if let Err(e) = written {
+        eprintln!("dcmwalk-bench-robots: {e}");
         return ExitCode::from(2);
     }
     println!("wrote {}", cli.out.display());
