@@ -23,7 +23,6 @@ use std::path::PathBuf;
 
 #[allow(unused_imports)]
 mod common;
-#[path = "common/lockstep.rs"]
 mod lockstep;
 use lockstep::{assert_clean, Daemon, Plant, DT};
 

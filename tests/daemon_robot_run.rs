@@ -18,7 +18,6 @@ use nalgebra::SVector;
 use std::path::PathBuf;
 use std::process::Command;
 
-#[path = "common/lockstep.rs"]
 mod lockstep;
 use lockstep::{assert_clean, Daemon, Plant, DT};
 

@@ -16,7 +16,6 @@ use dcmwalk::rbd::RobotState;
 use dcmwalk_ipc::*;
 use std::time::Instant;
 
-#[path = "common/lockstep.rs"]
 mod lockstep;
 use lockstep::{assert_clean, Daemon, Plant};
 

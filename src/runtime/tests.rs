@@ -150,3 +150,30 @@ fn a_lost_plant_is_the_fault_unless_one_latched_and_plans_count_their_steps() {
     );
     assert_eq!(rt.final_command(2).status, 10);
 }
+
+/// A standing robot steered by an override of two footsteps: the command is taken, swapped in
+/// at once (the plan is at rest), and `plan_steps` follows the re-plan (0 before, 2 after).
+#[test]
+fn plan_steps_follow_a_re_plan() {
+    use crate::plan::{Footstep, Side};
+    let mut rt = runtime(Scenario::Stand);
+    let model = model();
+    rt.step(&standing(&model, 1));
+    assert_eq!(rt.plan_steps(), 0);
+    let r = rt.controller().report();
+    let ahead = nalgebra::Vector3::new(0.03, 0.0, 0.0);
+    let mut cmd = StepCommand::new(1, StepMode::Override);
+    cmd.push(Footstep::new(Side::Right, r.r_sole_right_w + ahead));
+    cmd.push(Footstep::new(Side::Left, r.r_sole_left_w + ahead));
+    assert!(rt.offer_step(&StepInput::Command(cmd)));
+    for seq in 2..=5 {
+        rt.step(&standing(&model, seq));
+    }
+    let steer = rt.record().steer;
+    assert_eq!(
+        (steer.seq, steer.state),
+        (1, SteerState::Applied),
+        "{steer:?}"
+    );
+    assert_eq!(rt.plan_steps(), 2);
+}

@@ -309,6 +309,7 @@ mod tests {
             (record_ring_len::<29>(), std::mem::size_of::<Record<29>>()),
             (record_ring_len::<32>(), std::mem::size_of::<Record<32>>()),
         ] {
+            println!("ring: {len} records of {size} B = {} B", bytes(len, size));
             assert!(bytes(len, size) <= RECORD_RING_BYTES, "{len} × {size} B");
             assert!(len >= 5000, "{len} records of {size} B: under 5 s at 1 kHz");
         }

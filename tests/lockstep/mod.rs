@@ -1,5 +1,5 @@
 //! The plant side of a lockstep run against `dcmwalkd` (the test-profile binary), for the tests
-//! that drive it from a plant of their own (`#[path = "common/lockstep.rs"] mod lockstep;`):
+//! that drive it from a plant of their own (`mod lockstep;`: this directory, not a test target):
 //! starting the daemon, the handshake, one sample and its answer per tick, the exit's SUMMARY.
 #![allow(dead_code)]
 use core::time::Duration;
