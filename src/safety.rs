@@ -1,5 +1,5 @@
 //! The supervisor's bounds (config `[safety]`, robot description `[safety]`): plain data, read
-//! by the daemon's supervisor (src/bin/dcmwalkd/supervisor.rs), and their ranges
+//! by the runtime's supervisor (src/runtime/supervisor.rs), and their ranges
 //! ([`SafetyConfig::validate`], the one check of both files).
 
 /// Bounds of the checks (config `[safety]`).

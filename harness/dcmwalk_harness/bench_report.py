@@ -6,7 +6,7 @@ Subcommands:
   render  out/bench/*.json + the IPC benchmark's text → out/bench/REPORT.md
 
 Inputs (all in the bench directory; any may be missing: its section then says "not measured"):
-  env.json, tick_latency.json and rust_kernels.json (src/bin/dcmwalk-bench.rs),
+  env.json, tick_latency.json and rust_kernels.json (src/bin/dcmwalk-bench/),
   pinocchio_kernels.json and qp_wbc.json (benches/peers/README.md), ipc.txt (stdout of
   dcmwalk-ipc-bench), lockstep_<wait>.json (plant --summary) with lockstep_<wait>_dcmwalkd.txt
   (dcmwalkd's stdout, its `SUMMARY {json}` line).

@@ -6,9 +6,9 @@
 //!
 //! The record ring is allocated at setup and, with `rt.lock_memory`, locked in RAM with the rest
 //! of the process (`mlockall`), so its size is a bound in bytes: [`RECORD_RING_BYTES`] (16 MiB;
-//! 2^16 records of HOAP-2 were ≈ 90 MB). That holds [`record_ring_len`] records: ~9 s of
-//! 1 kHz ticks for HOAP-2 (20 joints), ~8 s for 32 joints; the writer drains it every 5 ms, so
-//! only a writer stalled that long (a full or hung disk) drops records.
+//! 2^16 records of HOAP-2 were ≈ 90 MB). That holds [`record_ring_len`] records: 12 122 (12 s
+//! of 1 kHz ticks) for HOAP-2's 20 joints, 10 645 for 32 joints; the writer drains it every
+//! 5 ms, so only a writer stalled that long (a full or hung disk) drops records.
 
 use crate::csv::{header, row};
 use crate::record::Record;
