@@ -126,8 +126,26 @@ pub fn check_sensors<const NJ: usize>(
     finite("t_sim", &[s.t_sim])?;
     finite("q", &s.q)?;
     finite("qd", &s.qd)?;
+    let qn = check_base_fields(s, base)?;
+    check_joints(s, lower, upper, cfg)?;
+    if base == BaseSource::Measured {
+        return Ok(());
+    }
+    // Fallen: base tilt from the quaternion (z axis of the base in world).
+    let [x, y, _, _] = s.gt.quat_base_w.to_array();
+    let cos_tilt = (1.0 - 2.0 * (x * x + y * y)) / (qn * qn);
+    let tilt_deg = cos_tilt.clamp(-1.0, 1.0).acos().to_degrees();
+    if tilt_deg > cfg.max_tilt_deg {
+        return Err(Fault::Tilted { tilt_deg });
+    }
+    Ok(())
+}
+
+/// The base fields `base` reads are finite (the ground truth's quaternion also unit within
+/// 1e-3); the quaternion's norm (1 for a measured base, whose attitude the estimator checks).
+fn check_base_fields<const NJ: usize>(s: &Sensors<NJ>, base: BaseSource) -> Result<f64, Fault> {
     let gt = &s.gt;
-    let qn = match base {
+    match base {
         BaseSource::GroundTruth => {
             finite("gt_r_base_w", &gt.r_base_w.to_array())?;
             finite("gt_quat_base_w", &gt.quat_base_w.to_array())?;
@@ -146,16 +164,25 @@ pub fn check_sensors<const NJ: usize>(
                     value: qn,
                 });
             }
-            qn
+            Ok(qn)
         }
         BaseSource::Measured => {
             finite("imu_omega_imu", &s.imu_omega_imu.to_array())?;
             finite("imu_acc_imu", &s.imu_acc_imu.to_array())?;
             finite("wrench_r_sole_w", s.wrench_r_sole_w.as_slice())?;
             finite("wrench_l_sole_w", s.wrench_l_sole_w.as_slice())?;
-            1.0
+            Ok(1.0)
         }
-    };
+    }
+}
+
+/// Joint speeds plausible, joint positions within their limits (+ margin), joint by joint.
+fn check_joints<const NJ: usize>(
+    s: &Sensors<NJ>,
+    lower: &[f64; NJ],
+    upper: &[f64; NJ],
+    cfg: &SafetyConfig,
+) -> Result<(), Fault> {
     for j in 0..NJ {
         let qd = s.qd[j];
         if qd.abs() > cfg.max_joint_speed {
@@ -173,16 +200,6 @@ pub fn check_sensors<const NJ: usize>(
                 upper: upper[j],
             });
         }
-    }
-    if base == BaseSource::Measured {
-        return Ok(());
-    }
-    // Fallen: base tilt from the quaternion (z axis of the base in world).
-    let [x, y, _, _] = gt.quat_base_w.to_array();
-    let cos_tilt = (1.0 - 2.0 * (x * x + y * y)) / (qn * qn);
-    let tilt_deg = cos_tilt.clamp(-1.0, 1.0).acos().to_degrees();
-    if tilt_deg > cfg.max_tilt_deg {
-        return Err(Fault::Tilted { tilt_deg });
     }
     Ok(())
 }
