@@ -1037,6 +1037,13 @@ impl<const NJ: usize, const NV: usize> Controller<NJ, NV> {
         self.report.step.saturating_sub(self.steering.step_base())
     }
 
+    /// Footsteps planned so far, counted across re-plans (the plans before the current one
+    /// and the current plan's): what a run summary's `plan_steps` reports when step commands
+    /// changed the walk (the setup plan's count before any; 0 when standing).
+    pub fn planned_steps(&self) -> usize {
+        self.steering.step_base() + self.plan.n_steps()
+    }
+
     /// The plan the tick samples (the setup plan, or the last re-planned one).
     pub fn current_plan(&self) -> &Plan {
         &self.plan

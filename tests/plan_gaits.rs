@@ -8,7 +8,7 @@
 mod common;
 
 use common::{hoap2, hoap2_sole, NJ, NV};
-use dcmwalk::plan::walk_config::{resolve_nominal, LegReach};
+use dcmwalk::plan::walk_config::{leg_extension, resolve_nominal, LegReach};
 use dcmwalk::plan::*;
 
 /// splitmix64: a tiny seeded generator (no dependency).
@@ -140,6 +140,14 @@ fn random_valid_gaits_keep_the_plan_properties() {
         // ẋ = ω (ξ − x) at 0.5 ms): both hips within max_leg_extension of the straight leg
         // (+ 0.5 % for the integrators' difference).
         let worst = worst_leg_extension(&plan, &r.reach);
+        // The planner's check (closed-form CoM, a fixed number of samples per phase) finds the
+        // same largest extension as the dense Euler oracle.
+        let e = leg_extension(&plan, &r.reach);
+        assert!(
+            (e.ratio - worst).abs() < 1e-3,
+            "gait {n}: leg_extension {} vs the dense oracle {worst}",
+            e.ratio
+        );
         assert!(
             worst <= 0.95 * 1.005,
             "gait {n}: leg extension {worst}: {g:?}"

@@ -415,3 +415,80 @@ fn override_then_append_stays_continuous() {
     assert_eq!(st.status().completed, 6);
     assert!(plan.sample(8.0).finished);
 }
+
+/// A command gets the load-time reach check along its re-planned walk (issue 22 item 4): an
+/// override whose first footstep lies 0.15 m ahead of the stance foot is refused at receipt,
+/// out of reach, as the same footsteps written as a `[walk]` file are at load; 0.10 m (the
+/// paper's step) and 0.05 m are accepted by both.
+#[test]
+fn an_override_is_checked_for_reach_like_the_same_file() {
+    let (plan, mut st, r) = flat();
+    let old = plan.footsteps().to_vec();
+    // During the first swing: footstep 1 (left) lands next; the override steps from it.
+    let t = 1.3;
+    assert_eq!(plan.sample(t).step, 1);
+    let (yl, yr) = (old[0].r_sole_w.y, r.initial.right.r_sole_w.y);
+    for (seq, ahead, ok) in [(1, 0.15, false), (2, 0.10, true), (3, 0.05, true)] {
+        let x = old[0].r_sole_w.x + ahead;
+        let mut cmd = StepCommand::new(seq, StepMode::Override);
+        cmd.push(step(Side::Right, x, yr));
+        cmd.push(step(Side::Left, x, yl));
+        st.command(&plan, t, &cmd);
+        let want = if ok { None } else { Some((Refusal::Reach, 1)) };
+        assert_eq!(refused(&st), want, "{ahead} m ahead: {:?}", st.status());
+        // The same footsteps (after footstep 1) in a walk file.
+        let file = format!(
+            "[walk]\n[[walk.footsteps]]\nside = \"left\"\nx = {}\ny = {yl}\n\
+             [[walk.footsteps]]\nside = \"right\"\nx = {x}\ny = {yr}\n\
+             [[walk.footsteps]]\nside = \"left\"\nx = {x}\ny = {yl}\n",
+            old[0].r_sole_w.x
+        );
+        let loaded = resolve_nominal::<NJ, NV>(&hoap2(), &common::walk(&file), &hoap2_sole());
+        match loaded {
+            Ok(_) => assert!(
+                ok,
+                "{ahead} m ahead: accepted as a file, refused as a command"
+            ),
+            Err(e) => {
+                assert!(!ok, "{ahead} m ahead: refused as a file: {e}");
+                assert!(e.to_string().contains("out of reach"), "{e}");
+            }
+        }
+    }
+}
+
+/// The re-plan's first blend is chosen from the quintic's coefficients: every re-plan of the
+/// tests keeps the VRP speed bound, which bounds the VRP step of any tick period (2 ms: 4 mm).
+#[test]
+fn replanned_blends_keep_the_vrp_speed_bound() {
+    let (plan, _, r) = flat();
+    // An append at the last touch-down (the DCM was coming to rest): the blend from t_ds
+    // doubles until the bound holds.
+    let last = *plan.swings().last().unwrap();
+    let sp = plan.next_touchdown(last.t_touch - 0.05).unwrap();
+    let f = *plan.footsteps().last().unwrap();
+    let steps = [
+        step(f.side.other(), f.r_sole_w.x + 0.05, -f.r_sole_w.y),
+        step(f.side, f.r_sole_w.x + 0.05, f.r_sole_w.y),
+    ];
+    let timing = [StepTiming::uniform(&r.params); 2];
+    let new = plan.replan(&sp, &r.params, &steps, &timing).unwrap();
+    let blend = new.phases()[1];
+    let dur = blend.t_end - blend.t_start;
+    assert!(dur > r.params.t_ds, "blend {dur} s: lengthened");
+    match blend.segment {
+        DcmSegment::Blend { q } => assert!(q.vrp_speed_bound(new.omega()) <= VRP_SPEED_MAX),
+        other => panic!("{other:?}"),
+    }
+    // Sampled at 2 ms (a G1 bridge's period) and 1 ms the VRP moves ≤ VRP_SPEED_MAX · dt.
+    for dt in [1e-3, 2e-3] {
+        let mut prev = new.sample(sp.t).r_vrp_w;
+        let mut t = sp.t;
+        while t < new.duration() {
+            t += dt;
+            let v = new.sample(t).r_vrp_w;
+            assert!((v - prev).norm() <= VRP_SPEED_MAX * dt, "t {t}");
+            prev = v;
+        }
+    }
+}

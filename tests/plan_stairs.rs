@@ -302,14 +302,14 @@ fn walk_with_edge_clearance_and_tread_com_drop() {
     assert!(r.timing.iter().any(|t| (t.com_dz + riser).abs() < 1e-12));
     // The DCM ends at rest on the final VRP: the end stance, z̄ above the ground.
     assert!((plan.final_dcm().z - wp[0].r_vrp_w.z).abs() < 1e-12);
-    assert!(leg_extension(&plan, &r.reach, &plan.initial_vrp()).ratio <= 0.95);
+    assert!(leg_extension(&plan, &r.reach).ratio <= 0.95);
     // The lower CoM gives the legs more reach than the paper's height (30 mm risers: near the
     // straight leg without the drop; 40 mm is out of reach without it).
     let lifted = "[walk.limits]\nmax_step_height = 0.2\nmax_leg_extension = 1.0";
     let ext = |text: &str| {
         let (r, p) = resolve(text).unwrap();
         let p = p.unwrap();
-        (leg_extension(&p, &r.reach, &p.initial_vrp()).ratio, r)
+        (leg_extension(&p, &r.reach).ratio, r)
     };
     let (e0, r0) = ext(&stairs_toml(0.03, lifted));
     let (e1, _) = ext(&stairs_toml(

@@ -202,7 +202,7 @@ fn plan_cmd(a: &PlanArgs) -> Result<String, String> {
         resolved.terrain.len(),
     ));
     if let Some(p) = &plan {
-        let e = leg_extension(p, &resolved.reach, &p.initial_vrp());
+        let e = leg_extension(p, &resolved.reach);
         out.push_str(&format!(
             "max leg extension {:.3} of the straight leg ({:?} leg, t = {:.3} s, step {})\n",
             e.ratio, e.side, e.t, e.step

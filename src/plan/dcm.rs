@@ -66,6 +66,76 @@ impl Quintic3 {
         self.duration
     }
 
+    /// An upper bound on the speed of the VRP `p − ṗ/ω` (4) over [0, T] [m/s], from the
+    /// coefficients: the derivative `ṗ − p̈/ω` is a quartic; on each of [`SPEED_PIECES`] equal
+    /// pieces of [0, T] its Bernstein control points bound it (the convex-hull property), so the
+    /// largest control-point norm bounds the speed. A fixed sequence of ≈ 800 flops (no sampling,
+    /// no iteration; tick-safe); it exceeds the true maximum by O((T / pieces)²) (tested against
+    /// dense sampling in `tests/plan_replan.rs`).
+    pub fn vrp_speed_bound(&self, omega: f64) -> f64 {
+        let c = &self.c;
+        // u(τ) = ṗ − p̈/ω = Σ u_k τ^k, k = 0…4.
+        let mut u = [Vector3::zeros(); 5];
+        for (k, uk) in u.iter_mut().enumerate() {
+            let d = (k + 1) as f64 * c[k + 1];
+            let e = if k + 2 < 6 {
+                ((k + 1) * (k + 2)) as f64 * c[k + 2]
+            } else {
+                Vector3::zeros()
+            };
+            *uk = d - e / omega;
+        }
+        let h = self.duration / SPEED_PIECES as f64;
+        let mut bound = 0.0_f64;
+        for piece in 0..SPEED_PIECES {
+            // Taylor shift to τ0 (repeated synthetic division), then scale to s ∈ [0, 1].
+            let tau0 = piece as f64 * h;
+            let mut a = u;
+            for i in 0..4 {
+                for k in (i..4).rev() {
+                    let next = a[k + 1];
+                    a[k] += tau0 * next;
+                }
+            }
+            let mut hj = 1.0;
+            for ak in a.iter_mut() {
+                *ak *= hj;
+                hj *= h;
+            }
+            // Power → Bernstein (degree 4): β_i = Σ_{j ≤ i} C(i, j) / C(4, j) b_j.
+            const BINOM4: [f64; 5] = [1.0, 4.0, 6.0, 4.0, 1.0];
+            for i in 0..5 {
+                let mut beta = Vector3::zeros();
+                let mut cij = 1.0; // C(i, j)
+                for (j, aj) in a.iter().enumerate().take(i + 1) {
+                    beta += (cij / BINOM4[j]) * aj;
+                    cij = cij * (i - j) as f64 / (j + 1) as f64;
+                }
+                bound = bound.max(beta.norm());
+            }
+        }
+        bound
+    }
+
+    /// The particular solution of the CoM lag `ẋ = ω (p − x)` driven by this quintic:
+    /// `x_p = Σ_k (−1/ω)^k p⁽ᵏ⁾` (a quintic), at τ ∈ [0, T].
+    fn com_particular(&self, omega: f64, tau: f64) -> Vector3<f64> {
+        let c = &self.c;
+        let s = tau.clamp(0.0, self.duration);
+        // g_j = Σ_{k=0}^{5−j} (−1/ω)^k (j+k)!/j! c_{j+k}
+        let mut x = Vector3::zeros();
+        for j in (0..6).rev() {
+            let mut g = Vector3::zeros();
+            let mut f = 1.0; // (−1/ω)^k (j+k)!/j!
+            for k in 0..(6 - j) {
+                g += f * c[j + k];
+                f *= -((j + k + 1) as f64) / omega;
+            }
+            x = x * s + g;
+        }
+        x
+    }
+
     /// `[p, ṗ, p̈]` at τ, clamped to [0, T] (so out-of-range τ gives the end values, with the
     /// end derivatives).
     pub fn eval(&self, tau: f64) -> [Vector3<f64>; 3] {
@@ -77,6 +147,9 @@ impl Quintic3 {
         [p, v, a]
     }
 }
+
+/// Equal pieces of a blend in [`Quintic3::vrp_speed_bound`].
+pub const SPEED_PIECES: usize = 16;
 
 /// What the DCM does in one phase of the plan.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -123,6 +196,33 @@ impl DcmSegment {
             } => exp_state(r_vrp_w, xi_eos_w, omega, t_eos - t),
             DcmSegment::Blend { q } => q.eval(t - t_start),
         }
+    }
+}
+
+impl DcmSegment {
+    /// The CoM of the linear inverted pendulum following this phase's DCM, `ẋ = ω (ξ − x)`
+    /// (method.md (4)–(5)), at absolute time `t1` from `x0` at `t0` (both in the phase starting
+    /// at `t_start`), in closed form: the particular solution driven by ξ (rest: the VRP; exp:
+    /// `v + (ξ_eos − v)/2 · e^(ω(t − t_eos))`; blend: [`Quintic3::com_particular`]) plus
+    /// `(x0 − x_p(t0)) e^(−ω (t1 − t0))`. No iteration (tick-safe).
+    pub fn com_at(
+        &self,
+        omega: f64,
+        t_start: f64,
+        (t0, x0): (f64, &Vector3<f64>),
+        t1: f64,
+    ) -> Vector3<f64> {
+        let particular = |t: f64| match self {
+            DcmSegment::Rest { r_vrp_w } => *r_vrp_w,
+            DcmSegment::Exp {
+                r_vrp_w,
+                xi_eos_w,
+                t_eos,
+            } => r_vrp_w + 0.5 * (omega * (t - t_eos)).exp() * (xi_eos_w - r_vrp_w),
+            DcmSegment::Blend { q } => q.com_particular(omega, t - t_start),
+        };
+        let decay = (-omega * (t1 - t0)).exp();
+        particular(t1) + (x0 - particular(t0)) * decay
     }
 }
 
@@ -220,6 +320,86 @@ mod tests {
         // Clamped outside [0, T].
         assert_eq!(q.eval(-1.0), a);
         assert_eq!(q.eval(f64::INFINITY), b);
+    }
+
+    /// The VRP speed bound is above the speed sampled densely and within 1 % of it (random
+    /// quintics of blend size).
+    #[test]
+    fn vrp_speed_bound_brackets_the_sampled_speed() {
+        let mut seed = 0x2545_f491_4f6c_dd1d_u64;
+        let mut r = || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            (seed >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
+        };
+        let w = (9.81f64 / 0.24).sqrt();
+        for _ in 0..200 {
+            let mut v = || Vector3::new(r(), r(), 0.1 * r());
+            let start = [0.1 * v(), 0.5 * v(), 3.0 * v()];
+            let end = [0.1 * v(), 0.5 * v(), 3.0 * v()];
+            let dur = 0.05 + 0.6 * (0.5 + 0.5 * r());
+            let q = Quintic3::new(&start, &end, dur);
+            let n = 20_000;
+            let mut sampled = 0.0_f64;
+            for k in 0..=n {
+                let [_, v, a] = q.eval(dur * k as f64 / n as f64);
+                // d/dτ (p − ṗ/ω) = ṗ − p̈/ω.
+                sampled = sampled.max((v - a / w).norm());
+            }
+            let bound = q.vrp_speed_bound(w);
+            assert!(bound >= sampled * (1.0 - 1e-12), "{bound} < {sampled}");
+            assert!(bound <= 1.01 * sampled + 1e-12, "{bound} vs {sampled}");
+        }
+    }
+
+    /// The closed-form CoM obeys `ẋ = ω (ξ − x)` (central differences) in each kind of phase
+    /// and starts where it is told.
+    #[test]
+    fn com_at_solves_the_pendulum_lag() {
+        let w = (9.81f64 / 0.24).sqrt();
+        let q = Quintic3::new(
+            &[
+                Vector3::new(0.0, 0.01, 0.24),
+                Vector3::new(0.2, -0.1, 0.0),
+                Vector3::new(1.0, 2.0, 0.0),
+            ],
+            &[
+                Vector3::new(0.05, -0.02, 0.24),
+                Vector3::new(0.4, 0.1, 0.0),
+                Vector3::new(-2.0, 0.5, 0.0),
+            ],
+            0.3,
+        );
+        let v = Vector3::new(0.1, 0.039, 0.24);
+        let segments = [
+            (DcmSegment::Rest { r_vrp_w: v }, 0.0),
+            (
+                DcmSegment::Exp {
+                    r_vrp_w: v,
+                    xi_eos_w: Vector3::new(0.15, 0.0, 0.24),
+                    t_eos: 1.4,
+                },
+                1.0,
+            ),
+            (DcmSegment::Blend { q }, 1.0),
+        ];
+        let x0 = Vector3::new(0.02, 0.0, 0.23);
+        for (seg, t_start) in segments {
+            let t0 = t_start + 0.01;
+            assert!((seg.com_at(w, t_start, (t0, &x0), t0) - x0).norm() < 1e-15);
+            for t in [t0 + 0.05, t0 + 0.17, t0 + 0.28] {
+                let h = 1e-6;
+                let (xm, xp) = (
+                    seg.com_at(w, t_start, (t0, &x0), t - h),
+                    seg.com_at(w, t_start, (t0, &x0), t + h),
+                );
+                let x = seg.com_at(w, t_start, (t0, &x0), t);
+                let xi = seg.state(w, t_start, t)[0];
+                let lhs = (xp - xm) / (2.0 * h);
+                assert!((lhs - w * (xi - x)).norm() < 1e-6, "{seg:?} t {t}");
+            }
+        }
     }
 
     #[test]

@@ -1,8 +1,10 @@
 //! Walking pattern (method.md §3, §10): footsteps → VRP waypoints → DCM by backward recursion
 //! with quintic double-support blends (Englsberger et al., IROS 2014) → swing-foot paths.
 //!
-//! [`Plan::new`] runs once at setup and fills fixed-capacity arrays; [`Plan::sample`] is the
-//! per-tick call: no allocation, no panic, defined output for every `t` (see its doc).
+//! [`Plan::new`] / [`Plan::with_timing`] fill fixed-capacity arrays without heap allocation:
+//! at setup, and for a step command in the tick that receives it ([`replan`], a bounded
+//! amount of work). [`Plan::sample`] is the per-tick call: no allocation, no panic, defined
+//! output for every `t` (see its doc).
 //!
 //! Timeline (all choices documented where made):
 //! - `[0, t_rest0)`: at rest, both feet, `ξ = r_vrp = r_com0` (initial CoM).
@@ -16,6 +18,7 @@
 
 pub mod dcm;
 pub mod footsteps;
+pub mod reach;
 pub mod replan;
 mod standing;
 pub mod swing;
@@ -75,6 +78,10 @@ pub enum PlanError {
         "blends overlap on VRP segment {index}: the exponential part would be {length} s long"
     )]
     BlendsOverlap { index: usize, length: f64 },
+    /// A re-plan's first blend cannot keep the desired VRP's speed bound
+    /// (`replan::VRP_SPEED_MAX`) even at its longest length.
+    #[error("re-plan: the desired VRP would move at up to {speed:.2} m/s (> {max} m/s) even with a first blend of {blend} s")]
+    ReplanVrpSpeed { blend: f64, speed: f64, max: f64 },
 }
 
 /// Optional heel-to-toe VRP shift (method.md §3, Englsberger 2014 §IV): two waypoints per
@@ -358,6 +365,9 @@ pub struct Plan {
     r_vrp0_w: Vector3<f64>,
     r_vrp_final_w: Vector3<f64>,
     t_end: f64,
+    /// Where the CoM of [`Plan::com_at`] starts: (time, CoM): (0, the initial CoM) for a plan of
+    /// a walk, (the swap time, the old plan's CoM there) for a re-plan.
+    com_start: (f64, Vector3<f64>),
 }
 
 fn check_footstep(index: usize, f: &Footstep) -> Result<(), PlanError> {
@@ -555,6 +565,7 @@ impl Plan {
             r_vrp0_w: *r_com0_w,
             r_vrp_final_w: Vector3::zeros(),
             t_end: 0.0,
+            com_start: (0.0, *r_com0_w),
         }
     }
 
@@ -847,5 +858,31 @@ impl Plan {
     /// `ω_X` (rad/s).
     pub fn omega(&self) -> f64 {
         self.omega
+    }
+
+    /// Where [`Plan::com_at`] starts: (time [s], CoM [m, world]).
+    pub fn com_start(&self) -> (f64, Vector3<f64>) {
+        self.com_start
+    }
+
+    /// The CoM of the linear inverted pendulum that follows this plan's desired DCM,
+    /// `ẋ = ω (ξ − x)` (method.md (4)–(5)), from [`Plan::com_start`], at time `t` (the start
+    /// value before it): closed form per DCM phase ([`DcmSegment::com_at`]), one pass over the
+    /// phases up to `t` (≤ [`MAX_PHASES`]; tick-safe). The planner's model of the CoM for its
+    /// reach check (`plan::reach::leg_extension`); the controller tracks the DCM, not this.
+    pub fn com_at(&self, t: f64) -> Vector3<f64> {
+        let (mut t0, mut x) = self.com_start;
+        for p in self.phases() {
+            if t <= t0 {
+                break;
+            }
+            if p.t_end <= t0 {
+                continue;
+            }
+            let t1 = t.min(p.t_end);
+            x = p.segment.com_at(self.omega, p.t_start, (t0, &x), t1);
+            t0 = t1;
+        }
+        x
     }
 }

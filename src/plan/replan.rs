@@ -6,7 +6,8 @@
 //! [`Plan`] is [`Plan::with_timing`] of the footsteps still to come, from the feet at the safe
 //! point, whose first blend starts from the old plan's DCM state there (ξ, ξ̇, ξ̈): the desired
 //! DCM is C² across the swap, so the desired VRP `ξ − ξ̇/ω` is continuous.
-use super::walk_config::{check_step, swing_for, LegReach, StepCheck, StepViolation, WalkLimits};
+use super::reach::{leg_extension, LegReach};
+use super::walk_config::{check_step, swing_for, StepCheck, StepViolation, WalkLimits};
 use super::{
     DcmPhase, DcmSegment, Footstep, InitialFeet, PhaseKind, Plan, PlanError, PlanParams, Quintic3,
     Side, StepTiming, SwingProfile, MAX_STEPS,
@@ -195,6 +196,8 @@ pub struct SafePoint {
     pub at_rest: bool,
     /// Side of the last footstep landed by `t` when walking (`None` at rest: any side starts).
     pub last_side: Option<Side>,
+    /// The planner's CoM at `t` ([`Plan::com_at`]): where the new plan's reach check starts.
+    pub com_w: Vector3<f64>,
 }
 
 impl Plan {
@@ -214,6 +217,7 @@ impl Plan {
                 state: [s.xi_w, s.xi_dot_w, s.xi_ddot_w],
                 at_rest: true,
                 last_side: None,
+                com_w: self.com_at(t),
             }
         };
         if s.phase_kind == PhaseKind::Rest {
@@ -238,6 +242,7 @@ impl Plan {
             state: [s.xi_w, s.xi_dot_w, s.xi_ddot_w],
             at_rest: false,
             last_side: Some(swings[k].to.side),
+            com_w: self.com_at(tp),
         })
     }
 
@@ -264,8 +269,14 @@ impl Plan {
             let mut plan = Plan::standing(&sp.placed, &r_rest, self.omega)?;
             if !sp.at_rest {
                 // One step period: the VRP bound held by the planner tests at the defaults.
-                let dur = params.t_step;
                 let rest = [r_rest, Vector3::zeros(), Vector3::zeros()];
+                let dur = first_blend_within_speed(
+                    &sp.state,
+                    &rest,
+                    self.omega,
+                    params.t_step,
+                    params.t_step,
+                )?;
                 plan.phases[0] = DcmPhase {
                     t_start: sp.t,
                     t_end: sp.t + dur,
@@ -281,13 +292,14 @@ impl Plan {
                 plan.n_phases = 2;
                 plan.t_end = sp.t + dur;
             }
+            plan.com_start = (sp.t, sp.com_w);
             return Ok(plan);
         }
-        let mut blend = match (sp.at_rest, timing.first()) {
+        let b0 = match (sp.at_rest, timing.first()) {
             (false, Some(t0)) => t0.t_ds,
             _ => params.t_blend_first,
         };
-        loop {
+        let walk = |blend: f64| -> Result<Plan, PlanError> {
             let p = PlanParams {
                 t_rest0: sp.t_walk,
                 t_blend_first: blend,
@@ -303,40 +315,69 @@ impl Plan {
                     };
                 }
             }
-            // A state far from the new walk's (e.g. an append at the last touch-down, where the
-            // old DCM was coming to rest) needs a longer blend to keep the VRP bound: double it,
-            // up to the first blend from rest (the double support before the first new swing
-            // gets longer; the single supports do not change).
-            let ok = vrp_steps_within(&plan, sp.t_walk, sp.t_walk + blend + 0.01);
-            if ok || blend >= params.t_blend_first {
-                return if ok {
-                    Ok(plan)
-                } else {
-                    Err(PlanError::BadParam {
-                        field: "re-plan blend",
-                        value: blend,
-                        why: "the desired VRP would move faster than VRP_STEP_MAX",
-                    })
-                };
-            }
-            blend = (2.0 * blend).min(params.t_blend_first);
+            plan.com_start = (sp.t, sp.com_w);
+            Ok(plan)
+        };
+        let plan = walk(b0)?;
+        // The first blend's end (the new walk's first exponential) does not depend on the
+        // blend's length: choose the length from the quintic's coefficients, build once more
+        // only when it is not `b0`.
+        let end = match plan.phases().get(1).map(|p| p.segment) {
+            Some(DcmSegment::Blend { q }) => q.eval(q.duration()),
+            _ => return Ok(plan),
+        };
+        let blend =
+            first_blend_within_speed(&sp.state, &end, self.omega, b0, params.t_blend_first)?;
+        if blend == b0 {
+            Ok(plan)
+        } else {
+            walk(blend)
         }
     }
 }
 
-/// The bound on the desired VRP's change per 1 ms tick of the planner tests
-/// (`vrp_and_dcm_are_smooth`), kept by every re-plan (m).
-pub const VRP_STEP_MAX: f64 = 2e-3;
+/// The largest speed of the desired VRP a re-plan's blend may have [m/s]: 2 mm per 1 ms
+/// tick, the bound the planner tests hold every plan to (`vrp_and_dcm_are_smooth`); per tick
+/// of period `dt` the VRP then moves at most `VRP_SPEED_MAX · dt` (no tick period is assumed).
+pub const VRP_SPEED_MAX: f64 = 2.0;
 
-/// The desired VRP moves at most [`VRP_STEP_MAX`] per 1 ms over `[t0, t1]`.
-fn vrp_steps_within(plan: &Plan, t0: f64, t1: f64) -> bool {
-    let mut prev = plan.sample(t0).r_vrp_w;
-    let n = ((t1 - t0) / 1e-3).ceil() as usize;
-    (1..=n).all(|k| {
-        let v = plan.sample(t0 + k as f64 * 1e-3).r_vrp_w;
-        let ok = (v - prev).norm() <= VRP_STEP_MAX;
-        prev = v;
-        ok
+/// Longer first blends a re-plan tries when the shortest is too fast for [`VRP_SPEED_MAX`]:
+/// `b0 · 2^k`, k = 1…, then the longest allowed (at most this many + 2 checks in all).
+pub const MAX_BLEND_DOUBLINGS: usize = 3;
+
+/// The first blend length, from `b0` doubling up to `b_max` (≤ [`MAX_BLEND_DOUBLINGS`] + 2
+/// candidates, the last `b_max`), whose quintic from `start` to `end` keeps the desired VRP
+/// within [`VRP_SPEED_MAX`] ([`Quintic3::vrp_speed_bound`]: from the coefficients, no sampling).
+/// A state far from the new walk's (e.g. an append at the last touch-down, where the old DCM was
+/// coming to rest) needs a longer blend: the double support before the first new swing gets
+/// longer, the single supports do not change.
+fn first_blend_within_speed(
+    start: &[Vector3<f64>; 3],
+    end: &[Vector3<f64>; 3],
+    omega: f64,
+    b0: f64,
+    b_max: f64,
+) -> Result<f64, PlanError> {
+    let mut b = b0;
+    let mut speed = f64::INFINITY;
+    for k in 0..MAX_BLEND_DOUBLINGS + 2 {
+        speed = Quintic3::new(start, end, b).vrp_speed_bound(omega);
+        if speed <= VRP_SPEED_MAX {
+            return Ok(b);
+        }
+        if b >= b_max {
+            break;
+        }
+        b = if k < MAX_BLEND_DOUBLINGS {
+            (2.0 * b).min(b_max)
+        } else {
+            b_max
+        };
+    }
+    Err(PlanError::ReplanVrpSpeed {
+        blend: b,
+        speed,
+        max: VRP_SPEED_MAX,
     })
 }
 
@@ -590,6 +631,7 @@ impl Steering {
         let new = plan
             .replan(&sp, &self.lim.params, &q.steps[..q.n], &q.timing[..q.n])
             .map_err(|e| (Refusal::of_plan(&e), 0))?;
+        self.check_reach_along(&new, &new_steps)?;
         Ok(Pending {
             t_swap: sp.t,
             committed: sp.committed,
@@ -672,6 +714,24 @@ impl Steering {
             prev_side = Some(steps[j].side);
         }
         Ok(())
+    }
+
+    /// The load-time reach check along the re-planned walk (`leg_extension` ≤
+    /// `limits.max_leg_extension`, as `ResolvedWalk::plan` checks a walk file): a refusal names
+    /// the given footstep whose step is out of reach (the first given one when the violation
+    /// comes before it; 0 for a stop or the velocity mode).
+    fn check_reach_along(&self, new: &Plan, s: &NewSteps) -> Result<(), (Refusal, usize)> {
+        let max = self.lim.limits.max_leg_extension;
+        let e = leg_extension(new, &self.lim.reach);
+        if e.ratio <= max {
+            return Ok(());
+        }
+        let index = if s.given > 0 {
+            e.step.saturating_sub(s.first).clamp(1, s.given)
+        } else {
+            0
+        };
+        Err((Refusal::Reach, index))
     }
 
     /// Velocity mode: [`VELOCITY_PREVIEW`] footsteps from the feet at `sp`, alternating from

@@ -50,6 +50,7 @@ impl Plan {
             r_vrp0_w: *r_com0_w,
             r_vrp_final_w: *r_com0_w,
             t_end: f64::INFINITY,
+            com_start: (0.0, *r_com0_w),
         })
     }
 }

@@ -11,11 +11,12 @@ use serde::{Deserialize, Serialize};
 use super::footsteps::{
     flat, stairs, stairs_boxes, FlatParams, Footstep, InitialFeet, Side, StairBox, StairsParams,
 };
+pub use super::reach::{leg_extension, LegExtension, LegReach};
 use super::swing::{rot_z, SwingProfile, SwingTrajectory};
 use super::{HeelToe, Plan, PlanError, PlanParams, StepTiming, MAX_STEPS};
-use crate::contact::{SoleRect, SOLE_FRAMES};
+use crate::contact::{sole_frame_ids, SoleRect};
 use crate::model::{Model, ModelError};
-use crate::rbd::{frame_placement, kinematics, Data, RobotState};
+use crate::rbd::{frame_placement, kinematics, Data};
 
 /// The walks compiled in: exactly the paper's (method.md §3) and standing still.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Deserialize, Serialize)]
@@ -223,164 +224,6 @@ fn step_err(index: usize, why: impl Into<String>) -> WalkError {
     }
 }
 
-/// What the robot's legs can reach, from its kinematics in the initial posture, and the sole
-/// rectangle its feet stand on (from its description): what the footstep rules check against.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct LegReach {
-    /// Hip-pitch axis to ankle-pitch axis with the knee straight (m).
-    pub leg_length: f64,
-    /// Hip-pitch joints above the mean sole plane in the initial posture (m).
-    pub hip_height: f64,
-    /// Hip-pitch joints ahead of the feet midpoint (m).
-    pub hip_ahead: f64,
-    /// Half the lateral distance of the two hip-pitch joints (m).
-    pub hip_half_width: f64,
-    /// Ankle-pitch joint above its sole frame (m).
-    pub ankle_height: f64,
-    /// Hip-pitch joints' midpoint minus the CoM in the initial posture (world, m).
-    pub hip_from_com: Vector3<f64>,
-    /// Sole rectangle of both feet in their sole frames (the description's `[[contacts]]`).
-    pub sole: SoleRect,
-}
-
-impl LegReach {
-    /// From `model` at `state0` (standing on both soles, base yaw ≈ 0): the leg length by
-    /// kinematics at the straight leg, the hip placement at `state0`; `sole` as given.
-    pub fn from_model<const NJ: usize, const NV: usize>(
-        model: &Model<NJ>,
-        state0: &RobotState<NJ>,
-        sole: &SoleRect,
-    ) -> Result<Self, ModelError> {
-        let [r_sole, l_sole] = sole_frames(model)?;
-        let mut data = Data::<NJ, NV>::new(model);
-        kinematics(model, &mut data, state0);
-        let names = ["r_hip_pitch", "r_knee", "r_ankle_pitch", "l_hip_pitch"];
-        let [hip_r, knee_r, ankle_r, hip_l] = names.map(|n| model.joint_index(n));
-        let (hip_r, knee_r, ankle_r, hip_l) = match (hip_r, knee_r, ankle_r, hip_l) {
-            (Ok(a), Ok(b), Ok(c), Ok(d)) => (a, b, c, d),
-            // Another robot (docs/robots.md): its legs' pitch joints by structure.
-            _ => {
-                let [a, b, c] = leg_pitch_joints(model, &data, r_sole)?;
-                (a, b, c, leg_pitch_joints(model, &data, l_sole)?[0])
-            }
-        };
-        let p = |k: usize| data.bodies[k].r_w;
-        let (s_r, s_l) = (
-            frame_placement(model, &data, r_sole).0,
-            frame_placement(model, &data, l_sole).0,
-        );
-        let mid = 0.5 * (s_r + s_l);
-        let hips = 0.5 * (p(hip_r) + p(hip_l));
-        let hip_height = hips.z - mid.z;
-        let hip_ahead = hips.x - mid.x;
-        let hip_half_width = 0.5 * (p(hip_l) - p(hip_r)).length();
-        let ankle_height = p(ankle_r).z - s_r.z;
-        // Straight leg: thigh + shank lengths (the joint points do not depend on the angles
-        // of the joints between them).
-        let leg_length = (p(knee_r) - p(hip_r)).length() + (p(ankle_r) - p(knee_r)).length();
-        crate::rbd::com(model, &mut data);
-        let hip_from_com = crate::geom::to_na(hips - data.r_com_w);
-        Ok(LegReach {
-            leg_length,
-            hip_height,
-            hip_ahead,
-            hip_half_width,
-            ankle_height,
-            hip_from_com,
-            sole: *sole,
-        })
-    }
-}
-
-/// The frames of [`SOLE_FRAMES`] (right, left).
-fn sole_frames<const NJ: usize>(
-    model: &Model<NJ>,
-) -> Result<[crate::model::FrameId; 2], ModelError> {
-    Ok([
-        model.frame_id(SOLE_FRAMES[0])?,
-        model.frame_id(SOLE_FRAMES[1])?,
-    ])
-}
-
-/// Hip pitch, knee and ankle pitch of the leg ending at frame `sole` of a robot without HOAP-2's
-/// joint names: the first three joints of the base → sole chain whose axis is lateral
-/// (`|axis_w.y| > 0.9` in `data`'s posture), as for G1 and Talos.
-fn leg_pitch_joints<const NJ: usize, const NV: usize>(
-    model: &Model<NJ>,
-    data: &Data<NJ, NV>,
-    sole: crate::model::FrameId,
-) -> Result<[usize; 3], ModelError> {
-    let mut chain = Vec::new();
-    let mut b = model.frame(sole).and_then(|f| f.body);
-    while let Some(k) = b {
-        chain.push(k);
-        b = model.bodies[k].parent;
-    }
-    let pitch: Vec<usize> = chain
-        .into_iter()
-        .rev()
-        .filter(|&k| data.bodies[k].axis_w.y.abs() > 0.9)
-        .take(3)
-        .collect();
-    pitch.try_into().map_err(|_| ModelError::UnknownJoint {
-        name: format!(
-            "hip pitch / knee / ankle pitch of the leg to frame #{} (no r_hip_pitch, r_knee, \
-             r_ankle_pitch, l_hip_pitch and fewer than three lateral-axis joints in the chain)",
-            sole.index()
-        ),
-    })
-}
-
-/// The largest hip-to-ankle distance of a plan as a fraction of the straight leg, and where.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct LegExtension {
-    pub ratio: f64,
-    pub t: f64,
-    /// The plan's step counter there (0 before the first lift-off).
-    pub step: usize,
-    pub side: Side,
-}
-
-/// Leg extension along `plan`: the CoM follows the desired DCM by `ẋ = ω (ξ − x)` from
-/// `r_com0_w` (exact over each 2 ms step with ξ held); the hips sit at the CoM + the initial
-/// hip offset, turned with the base yaw reference, ±`hip_half_width` across; each ankle
-/// `ankle_height` above its foot reference (stance or swing).
-pub fn leg_extension(plan: &Plan, reach: &LegReach, r_com0_w: &Vector3<f64>) -> LegExtension {
-    let dt = 2e-3;
-    let decay = (-plan.omega() * dt).exp();
-    let mut com = *r_com0_w;
-    let yaw0 = plan.sample(0.0).base.yaw;
-    let mut worst = LegExtension {
-        ratio: 0.0,
-        t: 0.0,
-        step: 0,
-        side: Side::Left,
-    };
-    let n = (plan.duration() / dt).ceil() as usize + 1;
-    for i in 0..=n {
-        let t = i as f64 * dt;
-        let s = plan.sample(t);
-        let rot = rot_z(s.base.yaw - yaw0);
-        let hips = com + rot * reach.hip_from_com;
-        for (side, foot) in [(Side::Left, &s.left), (Side::Right, &s.right)] {
-            let hip = hips
-                + rot_z(s.base.yaw) * Vector3::new(0.0, side.sign() * reach.hip_half_width, 0.0);
-            let ankle = foot.r_w + Vector3::new(0.0, 0.0, reach.ankle_height);
-            let ratio = (hip - ankle).norm() / reach.leg_length;
-            if ratio > worst.ratio {
-                worst = LegExtension {
-                    ratio,
-                    t,
-                    step: s.step,
-                    side,
-                };
-            }
-        }
-        com = s.xi_w + (com - s.xi_w) * decay;
-    }
-    worst
-}
-
 /// The walk resolved against the initial feet: what the controller plans and the plant builds.
 #[derive(Clone, Debug, PartialEq)]
 pub struct ResolvedWalk {
@@ -424,7 +267,7 @@ impl ResolvedWalk {
         )?;
         if let Some(max_ext) = self.max_leg_extension {
             let reach = self.reach;
-            let e = leg_extension(&plan, &reach, r_com0_w);
+            let e = leg_extension(&plan, &reach);
             if e.ratio > max_ext {
                 return Err(step_err(
                     e.step.max(1),
@@ -1624,7 +1467,7 @@ pub fn resolve_in_posture<const NJ: usize, const NV: usize>(
     let state0 = crate::rbd::posture::standing_on_soles(model, &mut data, crouch)?;
     kinematics(model, &mut data, &state0);
     crate::rbd::com(model, &mut data);
-    let [r_sole, l_sole] = sole_frames(model)?;
+    let [r_sole, l_sole] = sole_frame_ids(model)?;
     let p_r = crate::geom::to_na(frame_placement(model, &data, r_sole).0);
     let p_l = crate::geom::to_na(frame_placement(model, &data, l_sole).0);
     let r_com0_w = crate::geom::to_na(data.r_com_w);
@@ -1698,7 +1541,7 @@ impl ResolvedWalk {
             Some(Preset::Stand) => json!("stand"),
             None => serde_json::Value::Null,
         };
-        let ext = plan.map(|p| leg_extension(p, &self.reach, &p.initial_vrp()));
+        let ext = plan.map(|p| leg_extension(p, &self.reach));
         let sole = &self.reach.sole;
         json!({
             "preset": preset,
