@@ -19,7 +19,8 @@ fn bench(c: &mut Criterion) {
     let model =
         Model::<NJ>::from_urdf_file(concat!(env!("CARGO_MANIFEST_DIR"), "/models/hoap2.urdf"))
             .expect("models/hoap2.urdf");
-    let theta0 = posture::paper_crouch(&model).expect("crouch");
+    let robot = dcmwalk::robot::RobotDescription::hoap2().expect("models/hoap2.toml");
+    let theta0 = posture::crouch(&model, &robot, "flat").expect("crouch");
     let mut rng = Lcg(7);
     let samples: Vec<Measurements<NJ>> = (0..64)
         .map(|_| {
@@ -44,7 +45,7 @@ fn bench(c: &mut Criterion) {
         attitude_input_kp: 0.5,
         ..Default::default()
     };
-    let mut est = EstimatorState::new(&model, cfg).expect("estimator");
+    let mut est = EstimatorState::new(&model, robot.feet(), cfg).expect("estimator");
     est.reset(DVec3::new(0.0, 0.0, 0.25), DQuat::IDENTITY);
     let mut k = 0usize;
     c.bench_function("estimate/update (both feet, all options)", |b| {

@@ -1,24 +1,9 @@
-//! The feet's contact facts that the planner and the controller share: the sole frames' names,
-//! the sole rectangle and the friction coefficient μ. Their values come from the robot
-//! description's `[[contacts]]` ([`crate::robot::RobotDescription::foot_contact`]); nothing here
-//! holds a robot's number ([`FootContact::hoap2`] reads HOAP-2's from its description, embedded).
+//! The feet's contact facts that the planner and the controller share: the sole rectangle and
+//! the friction coefficient μ. Their values come from the robot description's `[[contacts]]` of
+//! its feet (`end_effectors.feet`, right first: [`FootContact::from_contacts`]), resolved once
+//! into the robot spec (`crate::robot::RobotSpec::feet`); nothing here holds a robot's number.
 //! Setup types (plain data); no I/O.
 use serde::{Deserialize, Serialize};
-
-/// The sole frames the controller and the planner find the feet by, right first (the order of
-/// the contact wrenches `[F_R; F_L]`). Every robot description names its soles so
-/// (docs/robots.md: `[[extra_frames]]` adds them when the URDF lacks them).
-pub const SOLE_FRAMES: [&str; 2] = ["r_sole", "l_sole"];
-
-/// The model's frames of [`SOLE_FRAMES`] (right, left); setup (a name lookup).
-pub fn sole_frame_ids<const NJ: usize>(
-    model: &crate::model::Model<NJ>,
-) -> Result<[crate::model::FrameId; 2], crate::model::ModelError> {
-    Ok([
-        model.frame_id(SOLE_FRAMES[0])?,
-        model.frame_id(SOLE_FRAMES[1])?,
-    ])
-}
 
 /// A contact frame and its sole rectangle in that frame (x forward, y left) [m]: one
 /// `[[contacts]]` entry of a robot description (checked there).
@@ -95,7 +80,7 @@ impl SoleRect {
 }
 
 /// What the controller and the planner know of the feet's contact: one sole rectangle and one μ
-/// for both feet (the description's `[[contacts]]` of [`SOLE_FRAMES`], which must agree).
+/// for both feet (the description's `[[contacts]]` of its two feet, which must agree).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct FootContact {
     pub sole: SoleRect,
@@ -111,23 +96,13 @@ pub struct ContactError {
     pub why: String,
 }
 
-/// The `[[contacts]]` of a description file, the rest of the file ignored (for
-/// [`FootContact::hoap2`]; the whole file is read and checked by `crate::robot`).
-#[derive(Deserialize)]
-struct Contacts {
-    contacts: Vec<Contact>,
-}
-
-/// `models/hoap2.toml`, embedded (the same file as `crate::robot::HOAP2_TOML`).
-const HOAP2_DESCRIPTION: &str = include_str!("../models/hoap2.toml");
-
 impl FootContact {
-    /// The feet's contact from a description's `[[contacts]]`: the entries of the two
-    /// [`SOLE_FRAMES`], which must have the same rectangle and μ (the controller and the planner
-    /// take one for both feet), a rectangle symmetric about the sole frame's x axis
-    /// (`y_min = −y_max`: the walk's JSON and the harness give its half width) that contains the
-    /// origin, and a finite μ > 0.
-    pub fn from_contacts(contacts: &[Contact]) -> Result<Self, ContactError> {
+    /// The feet's contact from a description's `[[contacts]]`: the entries of its two feet
+    /// `feet` (right, left: `end_effectors.feet`), which must have the same rectangle and μ (the
+    /// controller and the planner take one for both feet), a rectangle symmetric about the sole
+    /// frame's x axis (`y_min = −y_max`: the walk's JSON and the harness give its half width)
+    /// that contains the origin, and a finite μ > 0.
+    pub fn from_contacts(contacts: &[Contact], feet: [&str; 2]) -> Result<Self, ContactError> {
         let err = |field: String, why: String| ContactError { field, why };
         let entry = |frame: &str| {
             contacts
@@ -137,14 +112,12 @@ impl FootContact {
                 .ok_or_else(|| {
                     err(
                         "contacts".into(),
-                        format!(
-                            "no entry for the sole frame `{frame}` (the feet are {SOLE_FRAMES:?})"
-                        ),
+                        format!("no entry for the foot `{frame}` (the feet are {feet:?})"),
                     )
                 })
         };
-        let (ir, right) = entry(SOLE_FRAMES[0])?;
-        let (il, left) = entry(SOLE_FRAMES[1])?;
+        let (ir, right) = entry(feet[0])?;
+        let (il, left) = entry(feet[1])?;
         let sole = right.sole();
         sole.check()
             .map_err(|why| err(format!("contacts[{ir}]"), why))?;
@@ -177,15 +150,5 @@ impl FootContact {
             sole,
             friction_mu: mu,
         })
-    }
-
-    /// HOAP-2's feet: the `[[contacts]]` of `models/hoap2.toml` (embedded; checked by the tests,
-    /// so the parse cannot fail in a build that passed them).
-    pub fn hoap2() -> Result<Self, ContactError> {
-        let c: Contacts = toml::from_str(HOAP2_DESCRIPTION).map_err(|e| ContactError {
-            field: "contacts".into(),
-            why: format!("models/hoap2.toml (embedded): {e}"),
-        })?;
-        Self::from_contacts(&c.contacts)
     }
 }

@@ -11,20 +11,20 @@
 //! panics. With the real-time distribution rules (every rule but [`crate::control::DistributionRule::Qp`]) the
 //! tick allocates nothing and runs a fixed flop count; the QP comparison rule iterates and
 //! allocates in double support. Choices the spec leaves open are documented where they are made:
-//! - the contact reference point of each foot is its sole frame (`r_sole`, `l_sole`);
+//! - the robot's facts (feet and their order, sole, μ, damped joints, gravity) are its spec's
+//!   ([`RobotSpec`]); the contact reference point of each foot is its contact frame;
 //! - the base-orientation reference is the orientation at setup turned about world z by the
 //!   plan's base yaw (the mean of the feet yaws, docs/walking.md "Turning"), with its rate and
 //!   acceleration (set in one place of the tick: `base_des`); on the paper's walks (yaw 0) this
 //!   is the paper's fixed setup orientation;
 //! - the contact state follows the plan, not the sensors (method.md §10); the optional landing
 //!   rule (`control.gains.landing`) makes an early touch-down measured by the F/T a contact;
-//! - task 3 damps every joint that is not on a leg chain (base → sole): the arms of the 20-joint
-//!   model; on the 25-joint variant also waist, neck and hands (method.md §7);
+//! - task 3 damps the joints of the description's `[tasks] damped` groups (method.md §7, (20));
 //! - `z̄` is the CoM height above the mean sole height in the state given at setup, so the
 //!   first VRP waypoint is exactly the initial CoM;
 //! - standing ([`Scenario::Stand`]) runs [`Plan::standing`]: DCM = VRP = the initial CoM.
 
-use crate::contact::{SoleRect, SOLE_FRAMES};
+use crate::contact::{FootContact, SoleRect};
 use crate::control::angular::{angular_stage, AngularInput, AngularRef, BaseOrientationRef};
 use crate::control::dcm::{
     cop_shift, dcm_stage_with, omega_x, DcmExtras, DcmInput, DcmIntegral, DcmRef, HoldRegion,
@@ -39,8 +39,8 @@ use crate::control::ik::{
     IkSingleSupport, Task1, Task2,
 };
 use crate::control::torque::{split_torques, TorqueSplit};
-use crate::control::{ControlConfig, Gains, Stage, StageError};
-use crate::geom::{mat_to_na, to_na};
+use crate::control::{ControlConfig, GainError, Gains, Stage, StageError};
+use crate::geom::{mat_to_na, to_na, yaw_of_rot};
 use crate::model::{FrameId, Model, ModelError};
 use crate::plan::replan::{Refusal, SteerLimits, SteerStatus, Steering, StepCommand};
 use crate::plan::{
@@ -49,8 +49,9 @@ use crate::plan::{
 };
 use crate::rbd::{
     centroidal, frame_centroidal, frame_placement, kinematics, qdd_usual_from_quasi,
-    rnea_after_centroidal, t_mul, Centroidal, Data, RobotState, G_W,
+    rnea_after_centroidal, t_mul, Centroidal, Data, RobotState,
 };
+use crate::robot::{Feet, RobotSpec};
 use nalgebra::{Matrix3, SMatrix, SVector, Vector3, Vector6};
 
 /// Which walk to plan at setup.
@@ -80,7 +81,8 @@ impl Scenario {
 /// Controller configuration: the stages' settings plus the walk.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct ControllerConfig {
-    /// Gains, distribution rule, VRP index, pseudo-inverse damping, μ, sole rectangle.
+    /// Gains, distribution rule, VRP index, pseudo-inverse damping (the robot's facts are its
+    /// spec's).
     pub control: ControlConfig,
     /// The paper's walk by name; used when `walk` is `None`.
     pub scenario: Scenario,
@@ -115,6 +117,8 @@ pub enum SetupError {
     },
     #[error("config: {0}")]
     Config(String),
+    #[error("config: control.{0}")]
+    Gains(#[from] GainError),
 }
 
 /// What one tick computed: the joint torques and every stage's output, for telemetry.
@@ -452,7 +456,7 @@ fn vrp_hold<const NV: usize>(
     let d = g.cop_hold_inset;
     let rect = |f: &FootKin<NV>| VrpHold {
         r_sole_w: f.r_w,
-        yaw: f.rot_w[(1, 0)].atan2(f.rot_w[(0, 0)]),
+        yaw: yaw_of_rot(&f.rot_w),
         x_min: sole.x_min + d,
         x_max: sole.x_max - d,
         y_min: sole.y_min + d,
@@ -690,8 +694,10 @@ pub struct Controller<const NJ: usize, const NV: usize> {
     standing: bool,
     /// Step commands while walking (`plan::replan`): swaps re-planned plans in at safe points.
     steering: Steering,
-    /// The contact reference points: the sole frames, right first.
+    /// The contact reference points: the feet's contact frames, right first (the spec's).
     soles: [FrameId; 2],
+    /// The feet's sole rectangle and μ (the spec's).
+    feet: FootContact,
     z_bar: f64,
     omega_x: f64,
     /// Base orientation at setup (the base-orientation reference, see the tick).
@@ -746,51 +752,12 @@ fn ik_workspace<const NJ: usize, const NV: usize>(damped: &[bool; NJ]) -> IkWork
     ik
 }
 
-/// Task 3 damps the joints with no task: everything off the leg chains (base → each sole).
-fn damped_joints<const NJ: usize>(model: &Model<NJ>, soles: &[FrameId; 2]) -> [bool; NJ] {
-    let mut legs = [false; NJ];
-    for &sole in soles {
-        chain_joints(model, sole, &mut legs);
-    }
-    legs.map(|on_leg| !on_leg)
-}
-
-/// Gains finite and ≥ 0, the feet's sole and μ usable, pseudo-inverse damping in [0, 1e-2].
-fn check_config(cfg: &ControlConfig) -> Result<(), SetupError> {
-    cfg.sole.check().map_err(SetupError::Config)?;
-    let mu = cfg.friction_mu;
-    if !(mu.is_finite() && mu > 0.0) {
-        return Err(SetupError::Config(format!(
-            "friction_mu = {mu}: must be finite and > 0"
-        )));
-    }
+/// The gains ([`Gains::validate`]; `cop_hold_inset` below half the robot's sole width), the
+/// pseudo-inverse damping in [0, 1e-2].
+fn check_config(cfg: &ControlConfig, sole: &SoleRect) -> Result<(), SetupError> {
     let g = &cfg.gains;
-    let all_gains = [
-        ("k_x", g.k_x),
-        ("k_ob", g.k_ob),
-        ("k_wb", g.k_wb),
-        ("d_js", g.d_js),
-        ("k_theta", g.k_theta),
-        ("k_r", g.k_r),
-        ("k_v", g.k_v),
-        ("k_o", g.k_o),
-        ("k_w", g.k_w),
-        ("k_xi", g.k_xi),
-        ("xi_leak", g.xi_leak),
-        ("xi_max", g.xi_max),
-        ("cop_hold_inset", g.cop_hold_inset),
-        ("landing_force_n", g.landing_force_n),
-        ("landing_window_s", g.landing_window_s),
-    ];
-    if let Some((name, k)) = all_gains
-        .iter()
-        .find(|(_, k)| !(k.is_finite() && *k >= 0.0))
-    {
-        return Err(SetupError::Config(format!(
-            "gains.{name} = {k}: must be finite and >= 0"
-        )));
-    }
-    let half = 0.5 * (cfg.sole.x_max - cfg.sole.x_min).min(cfg.sole.y_max - cfg.sole.y_min);
+    g.validate()?;
+    let half = 0.5 * (sole.x_max - sole.x_min).min(sole.y_max - sole.y_min);
     if g.cop_hold_inset >= half {
         return Err(SetupError::Config(format!(
             "gains.cop_hold_inset = {}: must be below half the sole's width ({half} m)",
@@ -823,11 +790,6 @@ struct Handover {
     z_bar: f64,
 }
 
-/// Yaw about world z of a frame rotation [rad].
-fn yaw_of(r: &Matrix3<f64>) -> f64 {
-    r[(1, 0)].atan2(r[(0, 0)])
-}
-
 /// The CoM and soles of `state0` (standing on both feet, soles level within
 /// [`STAND_MAX_SOLE_DZ_M`]) and `z̄` (above the mean sole height).
 fn handover<const NJ: usize, const NV: usize>(
@@ -852,15 +814,15 @@ fn handover<const NJ: usize, const NV: usize>(
         return Err(SetupError::State("non-finite initial state"));
     }
     check_soles_apart(&p_r, &p_l, STAND_MAX_SOLE_DZ_M, "standing")?;
-    let z_bar = r_com0_w.z - 0.5 * (p_r.z + p_l.z);
+    let z_bar = crate::geom::z_bar(r_com0_w.z, [p_r.z, p_l.z]);
     if !(0.05..=2.0).contains(&z_bar) {
         return Err(SetupError::State(
             "CoM height above the soles outside 0.05..2 m at setup",
         ));
     }
     let mut initial = InitialFeet::new(p_l, p_r);
-    initial.left.yaw = yaw_of(&rot_l);
-    initial.right.yaw = yaw_of(&rot_r);
+    initial.left.yaw = yaw_of_rot(&rot_l);
+    initial.right.yaw = yaw_of_rot(&rot_r);
     Ok(Handover {
         r_com0_w,
         initial,
@@ -899,17 +861,18 @@ fn check_soles_apart(
 fn plan_for<const NJ: usize, const NV: usize>(
     walk: &WalkConfig,
     model: &Model<NJ>,
+    feet: &Feet,
     state0: &RobotState<NJ>,
     h: &Handover,
     omega_x: f64,
-    sole: &SoleRect,
 ) -> Result<(Plan, bool, Steering), SetupError> {
     let (p_l, p_r) = (h.initial.left.r_sole_w, h.initial.right.r_sole_w);
     if walk.preset != Some(Preset::Stand) {
         check_soles_apart(&p_r, &p_l, WALK_MAX_SOLE_DZ_M, "walk")?;
     }
-    let reach = LegReach::from_model::<NJ, NV>(model, state0, sole)?;
-    let resolved = walk.resolve(&InitialFeet::new(p_l, p_r), h.z_bar, &reach)?;
+    let reach = LegReach::from_model::<NJ, NV>(model, feet, state0)?;
+    let initial = InitialFeet::new(p_l, p_r);
+    let resolved = walk.resolve(&initial, (h.z_bar, model.g()), &reach)?;
     // Step commands are checked with the walk's limits and completed with its defaults.
     let lim = SteerLimits {
         limits: walk.limits,
@@ -929,28 +892,28 @@ fn plan_for<const NJ: usize, const NV: usize>(
 }
 
 impl<const NJ: usize, const NV: usize> Controller<NJ, NV> {
-    /// Setup: frames, `z̄` and `ω_X` from `state0` (the robot standing on both soles), the plan
-    /// of `cfg.walk` (else `cfg.scenario`), all buffers. Allocates; fails with the cause named.
+    /// Setup for the robot of `spec` (its model, feet, sole, μ, damped joints, gravity): `z̄`
+    /// and `ω_X` from `state0` (the robot standing on both feet), the plan of `cfg.walk` (else
+    /// `cfg.scenario`), all buffers. Allocates; fails with the cause named.
     pub fn new(
-        model: Model<NJ>,
+        spec: &RobotSpec<NJ>,
         cfg: ControllerConfig,
         state0: &RobotState<NJ>,
     ) -> Result<Self, SetupError> {
-        let soles = [
-            model.frame_id(SOLE_FRAMES[RIGHT])?,
-            model.frame_id(SOLE_FRAMES[LEFT])?,
-        ];
-        check_config(&cfg.control)?;
+        let model = spec.model().clone();
+        let soles = spec.feet().frames;
+        let feet = spec.feet().contact;
+        check_config(&cfg.control, &feet.sole)?;
         let mut data = Data::new(&model);
         let h = handover(&model, &mut data, &soles, state0)?;
-        let omega_x = omega_x(-G_W.z, h.z_bar);
+        let omega_x = omega_x(model.g(), h.z_bar);
         let walk = cfg
             .walk
             .clone()
             .unwrap_or_else(|| WalkConfig::preset(cfg.scenario.preset()));
         let (plan, standing, steering) =
-            plan_for::<NJ, NV>(&walk, &model, state0, &h, omega_x, &cfg.control.sole)?;
-        let damped = damped_joints(&model, &soles);
+            plan_for::<NJ, NV>(&walk, &model, spec.feet(), state0, &h, omega_x)?;
+        let damped = *spec.damped();
         Ok(Self {
             damped,
             angular_end: soles.map(|f| angular_end(&model, f)),
@@ -963,6 +926,7 @@ impl<const NJ: usize, const NV: usize> Controller<NJ, NV> {
             standing,
             steering,
             soles,
+            feet,
             z_bar: h.z_bar,
             omega_x,
             rot_base0_w: mat_to_na(glam::DMat3::from_quat(state0.quat_base_w)),
@@ -993,9 +957,14 @@ impl<const NJ: usize, const NV: usize> Controller<NJ, NV> {
         (self.z_bar, self.omega_x)
     }
 
-    /// Mask of the joints damped by task 3.
+    /// Mask of the joints damped by task 3 (the spec's `[tasks] damped`).
     pub fn damped_joints(&self) -> &[bool; NJ] {
         &self.damped
+    }
+
+    /// The feet's sole rectangle and μ (the spec's).
+    pub fn feet(&self) -> &FootContact {
+        &self.feet
     }
 
     /// The feet's measured normal forces [N] (world z of the F/T wrenches), right first, for
@@ -1083,7 +1052,7 @@ impl<const NJ: usize, const NV: usize> Controller<NJ, NV> {
         state: &RobotState<NJ>,
         clock: &mut impl StageClock,
     ) -> Result<(), StageError> {
-        let (cfg, g) = (&self.cfg.control, &self.cfg.control.gains);
+        let (cfg, g, feet) = (&self.cfg.control, &self.cfg.control.gains, &self.feet);
         let (model, soles, out) = (&self.model, &self.soles, &mut self.out);
         out.t = t;
         // rbd: kinematics, centroidal quantities, the soles in quasi-velocities.
@@ -1115,11 +1084,11 @@ impl<const NJ: usize, const NV: usize> Controller<NJ, NV> {
         // (the integral is frozen while the last tick held the VRP: anti-windup).
         let x_in = dcm_input(cen.mass, self.omega_x, g.k_x, dy, s);
         let mut extras = DcmExtras {
-            hold: vrp_hold(g, &cfg.sole, &dy.feet, phase.contacts),
+            hold: vrp_hold(g, &feet.sole, &dy.feet, phase.contacts),
             ..DcmExtras::default()
         };
         if extras.hold.is_some() {
-            extras.cop_shift_w = cop_shift(&out.angular.l_dot_ref_w, -cen.mass * G_W.z);
+            extras.cop_shift_w = cop_shift(&out.angular.l_dot_ref_w, -cen.mass * model.gravity.z);
         }
         if g.k_xi > 0.0 {
             let e_w = s.xi_w - crate::control::dcm::dcm(&dy.r_com_w, &dy.v_com_w, self.omega_x);
@@ -1133,7 +1102,12 @@ impl<const NJ: usize, const NV: usize> Controller<NJ, NV> {
         clock.mark(TickStage::Momentum);
         // §6 wrench distribution (15)–(16) at the sole frames, by the configured rule.
         let dist_in = DistributionInput {
-            w: wrench_demand(&dcm.p_dot_ref_w, &ang.l_dot_ref_w, cen.mass, &to_na(G_W)),
+            w: wrench_demand(
+                &dcm.p_dot_ref_w,
+                &ang.l_dot_ref_w,
+                cen.mass,
+                &to_na(model.gravity),
+            ),
             r_com_w: dy.r_com_w,
             feet: [dy.feet[RIGHT].contact(), dy.feet[LEFT].contact()],
             contacts: phase.contacts,
@@ -1147,7 +1121,7 @@ impl<const NJ: usize, const NV: usize> Controller<NJ, NV> {
             v_com_w: dy.v_com_w,
             omega_x: self.omega_x,
         };
-        out.wrenches = distribute(cfg.distribution, &dist_in, &cfg.sole, cfg.friction_mu)?;
+        out.wrenches = distribute(cfg.distribution, &dist_in, &feet.sole, feet.friction_mu)?;
         clock.mark(TickStage::Distribution);
         // §7 prioritized IK (17)–(21) in quasi-velocities; task 3 damps the joints off the legs.
         let motion_in = MotionInput {

@@ -49,7 +49,7 @@ fn controller(
         },
         walk: None,
     };
-    Controller::new(hoap2(), cfg, &state(scenario)).expect("setup")
+    Controller::new(common::hoap2_spec(), cfg, &state(scenario)).expect("setup")
 }
 
 /// Plan times 1 ms before, at and 1 ms after every DCM phase start, lift-off and touch-down,
@@ -141,7 +141,7 @@ fn controller_tick_with_the_stabilizer_extras_allocates_nothing() {
             walk: None,
         };
         let s = state(Scenario::Flat);
-        let mut c = Controller::<NJ, NV>::new(hoap2(), cfg, &s).expect("setup");
+        let mut c = Controller::<NJ, NV>::new(common::hoap2_spec(), cfg, &s).expect("setup");
         let ts = tick_times(c.plan().expect("a walking plan"));
         c.set_foot_forces(50.0, 50.0);
         c.tick(0.0, &s).expect("warm-up tick");

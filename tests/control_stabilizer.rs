@@ -9,7 +9,7 @@ use dcmwalk::control::dcm::cop_shift;
 use dcmwalk::control::{ControlConfig, Gains};
 use dcmwalk::controller::{Controller, ControllerConfig, Scenario, SetupError};
 use dcmwalk::plan::Support;
-use dcmwalk::rbd::{RobotState, G_W};
+use dcmwalk::rbd::RobotState;
 
 fn state() -> RobotState<NJ> {
     crouch_state(&hoap2(), (-30.0, 60.0, -30.0))
@@ -24,7 +24,7 @@ fn controller(gains: Gains) -> Result<Controller<NJ, NV>, SetupError> {
         },
         walk: None,
     };
-    Controller::new(hoap2(), cfg, &state())
+    Controller::new(common::hoap2_spec(), cfg, &state())
 }
 
 /// Planned lift-off and touch-down of the first footstep.
@@ -114,7 +114,7 @@ fn the_cop_hold_keeps_the_commanded_cop_on_the_inset_sole() {
     .unwrap();
     let mut held = controller(hold).unwrap();
     let (t_lift, t_touch) = first_swing(&free);
-    let sole = ControlConfig::default().sole;
+    let sole = common::hoap2_sole();
     let d = hold.cop_hold_inset;
     let mut n_held = 0;
     for k in 0..20 {
@@ -122,7 +122,7 @@ fn the_cop_hold_keeps_the_commanded_cop_on_the_inset_sole() {
         free.tick(t, &s).unwrap();
         held.tick(t, &s).unwrap();
         // The CoP the held wrench asks for: the VRP shifted by the angular-momentum rate.
-        let f_z = -held.data().centroidal.mass * G_W.z;
+        let f_z = held.data().centroidal.mass * common::G;
         let cop = held.report().r_vrp_ref_w + cop_shift(&held.report().l_dot_ref_w, f_z);
         let (x, y) = in_sole(&held, &cop);
         let tol = 1e-12;

@@ -18,6 +18,14 @@ use dcmwalk::control::{DistributionRule, Gains, VrpIndex};
 use nalgebra::{DMatrix, DVector, Matrix3, Rotation3, SVector, Vector3, Vector6};
 
 const G_W: Vector3<f64> = Vector3::new(0.0, 0.0, -9.81);
+
+/// HOAP-2's sole rectangle (its description's `[[contacts]]`).
+fn hoap2_sole() -> dcmwalk::contact::SoleRect {
+    dcmwalk::robot::RobotDescription::hoap2()
+        .and_then(|r| r.foot_contact())
+        .unwrap()
+        .sole
+}
 const MASS: f64 = 7.0;
 const Z_BAR: f64 = 0.24;
 
@@ -331,7 +339,7 @@ fn share_rules_behind_one_interface() {
     let w = omega_x(9.81, Z_BAR);
     let vrp_des = r_l + 0.25 * (r_r - r_l);
     let vrp_ref = r_l + 0.75 * (r_r - r_l);
-    let sole = dcmwalk::contact::FootContact::hoap2().unwrap().sole;
+    let sole = hoap2_sole();
     let shares = |rule, inp: &DistributionInput| distribute(rule, inp, &sole, 1.0).unwrap().shares;
     let mut inp = dist_input(
         r_r,
@@ -391,7 +399,7 @@ fn share_rules_behind_one_interface() {
 
 #[test]
 fn foot_check_cop_margin_friction() {
-    let sole = dcmwalk::contact::FootContact::hoap2().unwrap().sole;
+    let sole = hoap2_sole();
     // Sole yawed by 90°: sole x = world y. CoP at sole (0.01, −0.02).
     let rot =
         *Rotation3::from_scaled_axis(Vector3::new(0.0, 0.0, core::f64::consts::FRAC_PI_2)).matrix();

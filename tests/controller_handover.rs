@@ -47,7 +47,7 @@ fn setup(scenario: Scenario, s0: &RobotState<NJ>) -> Result<Controller<NJ, NV>, 
         scenario,
         ..Default::default()
     };
-    Controller::new(hoap2(), cfg, s0)
+    Controller::new(common::hoap2_spec(), cfg, s0)
 }
 
 #[test]

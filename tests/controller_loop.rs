@@ -25,7 +25,10 @@ fn controller(
         scenario,
         ..Default::default()
     };
-    (Controller::new(model, cfg, &s0).expect("setup"), s0)
+    (
+        Controller::new(common::hoap2_spec(), cfg, &s0).expect("setup"),
+        s0,
+    )
 }
 
 #[test]

@@ -76,12 +76,12 @@ fn run<const NJ: usize, const NV: usize>(
     theta: &SVector<f64, NJ>,
     args: &[&str],
 ) -> Outcome {
-    let s0 = posture::standing_on_soles(model, &mut Data::<NJ, NV>::new(model), theta).unwrap();
     let inst = format!("daemon-robot-run-{tag}-{}", std::process::id());
     let feet: [FrameId; 2] = [
         model.frame_id("r_sole").expect("r_sole"),
         model.frame_id("l_sole").expect("l_sole"),
     ];
+    let s0 = posture::standing_on_feet(model, &mut Data::<NJ, NV>::new(model), theta, &feet);
     // The plant has exact base fields and no IMU model: the ground-truth state source.
     let mut daemon = Daemon::start(&inst, TICKS, args);
     let mut link = Plant::open(&inst, "daemon-robot-run-plant");
@@ -158,7 +158,8 @@ fn check(name: &str, o: &Outcome) {
 #[test]
 fn the_25_joint_hoap2_stands_with_dcmwalkd_and_its_loop_allocates_nothing() {
     let model = Model::<25>::from_urdf_file(root().join("models/hoap2_25.urdf")).unwrap();
-    let theta = posture::paper_crouch(&model).unwrap();
+    let desc = dcmwalk::robot::RobotDescription::load(root().join("models/hoap2_25.toml")).unwrap();
+    let theta = posture::crouch(&model, &desc, "flat").unwrap();
     let (csv, csv_arg) = temp_file("csv");
     let o = run::<25, 31>(
         "h25",

@@ -124,8 +124,8 @@ fn the_hoap2_description_is_set_up_until_the_handshake() {
     assert_exit(&["--robot", "models/hoap2.toml"], "hoap2-desc", 4, &[]);
 }
 
-/// The stairs walk passes the load-time check both ways: the HOAP-2 description
-/// (`resolve_nominal_for`) and the bare URDF (`resolve_nominal`).
+/// The stairs walk passes the load-time check both ways: the HOAP-2 description and the bare
+/// URDF (with the description beside it), both `resolve_nominal` on the robot spec.
 #[test]
 fn the_stairs_walk_is_set_up_with_the_description_and_with_the_urdf() {
     assert_exit(

@@ -5,13 +5,14 @@
 #[allow(unused_imports)]
 mod common;
 
-use common::{crouch_state, hoap2, NJ, NV};
+use common::{crouch_state, hoap2, HOAP2_FEET, NJ, NV};
 use dcmwalk::estimate::{
     update, ContactHysteresis, ContactMode, EstimateError, EstimatorConfig, EstimatorState,
     LegChain, Measurements,
 };
 use dcmwalk::model::Model;
-use dcmwalk::rbd::{frame_placement, frame_velocity, kinematics, Data, RobotState, G_W};
+use dcmwalk::model::STANDARD_GRAVITY_W as G_W;
+use dcmwalk::rbd::{frame_placement, frame_velocity, kinematics, Data, RobotState};
 use glam::{DQuat, DVec3};
 use nalgebra::{SVector, Vector6};
 
@@ -101,7 +102,7 @@ fn angle_deg(a: DQuat, b: DQuat) -> f64 {
 fn setup(cfg: EstimatorConfig) -> (Model<NJ>, EstimatorState<NJ>, RobotState<NJ>) {
     let model = hoap2();
     let x0 = crouch_state(&model, (-30.0, 60.0, -30.0));
-    let est = EstimatorState::new(&model, cfg).expect("estimator setup");
+    let est = EstimatorState::new(&model, HOAP2_FEET, cfg).expect("estimator setup");
     (model, est, x0)
 }
 
@@ -329,6 +330,7 @@ fn base_velocity_is_recovered_from_leg_kinematics() {
     for acc_compensation in [true, false] {
         let mut est = EstimatorState::new(
             &model,
+            HOAP2_FEET,
             EstimatorConfig {
                 init_tilt_from_accelerometer: false,
                 acc_compensation,

@@ -2,6 +2,9 @@
 //! the flat, stairs and heel-to-toe plans are sampled every 1 ms over their whole length,
 //! plus odd times (NaN, ±∞, negative, huge).
 
+#[allow(unused_imports)]
+mod common;
+
 use dcmwalk::plan::*;
 use nalgebra::Vector3;
 
@@ -15,17 +18,29 @@ fn allocations(f: impl FnOnce()) -> u64 {
 
 #[test]
 fn sample_allocates_nothing() {
-    let initial = InitialFeet::hoap2();
+    let initial = common::hoap2_initial_feet();
     let c0 = initial.midpoint_w() + Vector3::new(-0.0123, 0.0004, 0.240);
     let flat_steps = flat(&FlatParams::paper(initial)).unwrap();
-    let stairs_steps = stairs(&StairsParams::paper(initial)).unwrap();
+    let stairs_steps = stairs(&StairsParams::paper(initial, &common::hoap2_sole())).unwrap();
     let ht = PlanParams {
         heel_to_toe: Some(HeelToe::default()),
-        ..PlanParams::flat(0.240)
+        ..PlanParams::flat(0.240, common::G)
     };
     let plans = [
-        Plan::new(&PlanParams::flat(0.240), &initial, &flat_steps, &c0).unwrap(),
-        Plan::new(&PlanParams::stairs(0.240), &initial, &stairs_steps, &c0).unwrap(),
+        Plan::new(
+            &PlanParams::flat(0.240, common::G),
+            &initial,
+            &flat_steps,
+            &c0,
+        )
+        .unwrap(),
+        Plan::new(
+            &PlanParams::stairs(0.240, common::G),
+            &initial,
+            &stairs_steps,
+            &c0,
+        )
+        .unwrap(),
         Plan::new(&ht, &initial, &flat_steps, &c0).unwrap(),
     ];
     // Setup too: Plan::new fills inline arrays, no heap.

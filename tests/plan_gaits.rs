@@ -7,7 +7,7 @@
 #[allow(unused_imports)]
 mod common;
 
-use common::{hoap2, hoap2_sole, NJ, NV};
+use common::{hoap2_spec, NJ, NV};
 use dcmwalk::plan::walk_config::{leg_extension, resolve_nominal, LegReach};
 use dcmwalk::plan::*;
 
@@ -91,12 +91,11 @@ fn worst_leg_extension(plan: &Plan, reach: &LegReach) -> f64 {
 
 #[test]
 fn random_valid_gaits_keep_the_plan_properties() {
-    let model = hoap2();
     let mut rng = Rng(20261215);
     let (mut valid, mut refused) = (0, 0);
     for n in 0..120 {
         let g = random_gait(&mut rng);
-        let (r, plan) = match resolve_nominal::<NJ, NV>(&model, &g, &hoap2_sole()) {
+        let (r, plan) = match resolve_nominal::<NJ, NV>(hoap2_spec(), &g) {
             Ok(x) => x,
             Err(_) => {
                 refused += 1;
@@ -171,14 +170,13 @@ fn random_valid_gaits_keep_the_plan_properties() {
 
 #[test]
 fn base_yaw_reference_turns_smoothly_with_the_feet() {
-    let model = hoap2();
     let g = WalkConfig {
         n_steps: Some(4),
         yaw_per_step_deg: Some(22.5),
         step_width: Some(0.09),
         ..Default::default()
     };
-    let (_, plan) = resolve_nominal::<NJ, NV>(&model, &g, &hoap2_sole()).unwrap();
+    let (_, plan) = resolve_nominal::<NJ, NV>(hoap2_spec(), &g).unwrap();
     let plan = plan.unwrap();
     assert!(plan.sample(0.0).base.yaw.abs() < 1e-12);
     let end = plan.sample(plan.duration());

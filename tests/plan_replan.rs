@@ -5,7 +5,7 @@
 #[allow(unused_imports)]
 mod common;
 
-use common::{hoap2, hoap2_sole, NJ, NV};
+use common::{hoap2_spec, NJ, NV};
 use dcmwalk::plan::replan::*;
 use dcmwalk::plan::walk_config::resolve_nominal;
 use dcmwalk::plan::*;
@@ -19,7 +19,7 @@ const DT: f64 = 1e-3;
 /// The paper's flat walk and a steering for it (the daemon's set-up, `Controller::new`).
 fn flat() -> (Plan, Steering, ResolvedWalk) {
     let walk = WalkConfig::default();
-    let (r, plan) = resolve_nominal::<NJ, NV>(&hoap2(), &walk, &hoap2_sole()).unwrap();
+    let (r, plan) = resolve_nominal::<NJ, NV>(hoap2_spec(), &walk).unwrap();
     let lim = SteerLimits {
         limits: walk.limits,
         reach: r.reach,
@@ -443,7 +443,7 @@ fn an_override_is_checked_for_reach_like_the_same_file() {
              [[walk.footsteps]]\nside = \"left\"\nx = {x}\ny = {yl}\n",
             old[0].r_sole_w.x
         );
-        let loaded = resolve_nominal::<NJ, NV>(&hoap2(), &common::walk(&file), &hoap2_sole());
+        let loaded = resolve_nominal::<NJ, NV>(hoap2_spec(), &common::walk(&file));
         match loaded {
             Ok(_) => assert!(
                 ok,

@@ -1,20 +1,19 @@
-//! The feet's sole rectangle and μ come from the robot description (`[[contacts]]`), one place:
-//! another robot's sole (G1's, `models/g1.toml`) given to the walk resolution and the controller
-//! reaches the footstep rules, the walk's JSON, the derived terrain and the distribution's CoP
-//! report — on HOAP-2's model and crouch, so that only the sole differs (G1's: x −0.05…0.12,
-//! y ±0.025 m; HOAP-2's: x −0.040…0.058, y ±0.0315 m). The oracles are the rectangles' own
-//! arithmetic. Also: the description's contact checks, and the controller's refusal of a bad
-//! sole or μ.
+//! The feet's sole rectangle and μ come from the robot description (`[[contacts]]`), one place,
+//! through the robot spec: HOAP-2's description with G1's sole rectangle (`models/g1.toml`:
+//! x −0.05…0.12, y ±0.025 m; HOAP-2's: x −0.040…0.058, y ±0.0315 m) reaches the footstep rules,
+//! the walk's JSON, the derived terrain and the distribution's CoP report — on HOAP-2's model and
+//! crouch, so that only the sole differs. The oracles are the rectangles' own arithmetic. Also:
+//! the description's contact checks (a bad sole or μ is refused there, naming the field).
 #[allow(unused_imports)] // the shared helpers' re-exports this test does not use
 mod common;
 
-use common::{crouch_state, hoap2, hoap2_sole, walk, NJ, NV};
+use common::{crouch_state, hoap2, hoap2_sole, hoap2_spec, walk, NJ, NV};
 use dcmwalk::contact::{FootContact, SoleRect};
 use dcmwalk::control::ControlConfig;
 use dcmwalk::controller::{Controller, ControllerConfig, Scenario, SetupError};
 use dcmwalk::plan::walk_config::{resolve_nominal, sole_gap};
 use dcmwalk::plan::WalkConfig;
-use dcmwalk::robot::{RobotDescription, HOAP2_TOML};
+use dcmwalk::robot::{RobotDescription, RobotSpec, HOAP2_TOML};
 use serde_json::json;
 
 fn g1_feet() -> FootContact {
@@ -22,6 +21,26 @@ fn g1_feet() -> FootContact {
     RobotDescription::load(path)
         .and_then(|r| r.foot_contact())
         .expect("models/g1.toml gives the feet's contact")
+}
+
+/// HOAP-2's description text with the feet's sole rectangle `s`.
+fn hoap2_toml_with_sole(s: &SoleRect) -> String {
+    let mut text = HOAP2_TOML.to_string();
+    for (k, v) in [
+        ("x_min_m = -0.040", format!("x_min_m = {:?}", s.x_min)),
+        ("x_max_m = 0.058", format!("x_max_m = {:?}", s.x_max)),
+        ("y_min_m = -0.0315", format!("y_min_m = {:?}", s.y_min)),
+        ("y_max_m = 0.0315", format!("y_max_m = {:?}", s.y_max)),
+    ] {
+        text = text.replace(k, &v);
+    }
+    text
+}
+
+/// HOAP-2's spec with the feet's sole rectangle `s`.
+fn hoap2_with_sole(s: &SoleRect) -> RobotSpec<NJ> {
+    let d = RobotDescription::from_toml_str(&hoap2_toml_with_sole(s)).expect("a valid sole");
+    RobotSpec::from_model(d, hoap2()).expect("HOAP-2's spec")
 }
 
 /// A sole rectangle symmetric about its x axis.
@@ -50,30 +69,25 @@ fn the_descriptions_give_their_own_soles() {
     assert_eq!((g1.sole, g1.friction_mu), (rect(-0.05, 0.12, 0.025), 1.0));
     let h = hoap2_sole();
     assert_eq!(h, rect(-0.040, 0.058, 0.0315));
-    // The library's HOAP-2 default is the description's (no copy of the numbers).
-    assert_eq!(FootContact::hoap2().unwrap().sole, h);
-    assert_eq!(ControlConfig::default().sole, h);
-    assert_eq!(ControlConfig::default().with_feet(&g1).sole, g1.sole);
+    // The spec's feet are the description's (no copy of the numbers).
+    assert_eq!(hoap2_spec().feet().contact.sole, h);
+    assert_eq!(hoap2_with_sole(&g1.sole).feet().contact.sole, g1.sole);
 }
 
 #[test]
-fn the_walk_takes_the_sole_it_is_given() {
-    let model = hoap2();
+fn the_walk_takes_the_sole_of_its_spec() {
     let g1 = g1_feet();
-    let e = resolve_nominal::<NJ, NV>(&model, &narrow_gait(), &hoap2_sole())
+    let g1_spec = hoap2_with_sole(&g1.sole);
+    let e = resolve_nominal::<NJ, NV>(hoap2_spec(), &narrow_gait())
         .unwrap_err()
         .to_string();
     assert!(
         e.contains("step_width") && e.contains("0.063 m wide"),
         "{e}"
     );
-    let (r, plan) = resolve_nominal::<NJ, NV>(&model, &narrow_gait(), &g1.sole).unwrap();
+    let (r, plan) = resolve_nominal::<NJ, NV>(&g1_spec, &narrow_gait()).unwrap();
     assert!(plan.is_some());
-    let j = r.to_json(plan.as_ref());
-    assert_eq!(
-        j["sole"],
-        json!({"x_min": -0.05, "x_max": 0.12, "half_width": 0.025})
-    );
+    assert_eq!(r.reach.sole, g1.sole);
     let n = r.footsteps.len();
     let gap = sole_gap(&r.footsteps[n - 1], &r.footsteps[n - 2], &g1.sole);
     assert!((gap - (0.06 - 0.05)).abs() < 1e-12, "{gap}");
@@ -84,8 +98,8 @@ fn the_walk_takes_the_sole_it_is_given() {
     let path =
         std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("harness/gaits/footsteps_up.toml");
     let up = walk(&std::fs::read_to_string(path).expect("gait file"));
-    assert!(resolve_nominal::<NJ, NV>(&model, &up, &hoap2_sole()).is_ok());
-    let e = resolve_nominal::<NJ, NV>(&model, &up, &g1.sole)
+    assert!(resolve_nominal::<NJ, NV>(hoap2_spec(), &up).is_ok());
+    let e = resolve_nominal::<NJ, NV>(&g1_spec, &up)
         .unwrap_err()
         .to_string();
     assert!(
@@ -94,7 +108,7 @@ fn the_walk_takes_the_sole_it_is_given() {
     );
     // A smaller sole (synthetic) fits where HOAP-2's does: its boxes are smaller.
     for sole in [rect(-0.03, 0.05, 0.02), hoap2_sole()] {
-        let (r, _) = resolve_nominal::<NJ, NV>(&model, &up, &sole).unwrap();
+        let (r, _) = resolve_nominal::<NJ, NV>(&hoap2_with_sole(&sole), &up).unwrap();
         // The box under footstep 2 (x = 0.13 m) covers its sole + the 5 mm margin.
         let b = r.terrain[0];
         assert!(
@@ -107,24 +121,23 @@ fn the_walk_takes_the_sole_it_is_given() {
     }
 }
 
-/// The controller on HOAP-2 in the paper's crouch with `control` and `walk` (`None`: standing).
+/// The controller on `spec` in the paper's crouch with `walk` (`None`: standing).
 fn controller(
-    control: ControlConfig,
+    spec: &RobotSpec<NJ>,
     walk: Option<WalkConfig>,
 ) -> Result<Controller<NJ, NV>, SetupError> {
-    let model = hoap2();
-    let s0 = crouch_state(&model, (-30.0, 60.0, -30.0));
+    let s0 = crouch_state(spec.model(), (-30.0, 60.0, -30.0));
     let cfg = ControllerConfig {
-        control,
+        control: ControlConfig::default(),
         scenario: Scenario::Stand,
         walk,
     };
-    Controller::<NJ, NV>::new(model, cfg, &s0)
+    Controller::<NJ, NV>::new(spec, cfg, &s0)
 }
 
-/// One standing tick with `control`; the report's right-foot CoP (sole frame) and margin.
-fn stand_tick(control: ControlConfig) -> ([f64; 2], f64) {
-    let mut c = controller(control, None).expect("setup");
+/// One standing tick on `spec`; the report's right-foot CoP (sole frame) and margin.
+fn stand_tick(spec: &RobotSpec<NJ>) -> ([f64; 2], f64) {
+    let mut c = controller(spec, None).expect("setup");
     let s0 = crouch_state(c.model(), (-30.0, 60.0, -30.0));
     c.tick(0.0, &s0).expect("tick");
     let f = c.report().foot_right;
@@ -140,10 +153,10 @@ fn margin(cop: [f64; 2], s: &SoleRect) -> f64 {
 }
 
 #[test]
-fn the_distribution_reports_against_the_configured_sole() {
+fn the_distribution_reports_against_the_spec_sole() {
     let g1 = g1_feet();
-    let (cop_h, m_h) = stand_tick(ControlConfig::default());
-    let (cop_g, m_g) = stand_tick(ControlConfig::default().with_feet(&g1));
+    let (cop_h, m_h) = stand_tick(hoap2_spec());
+    let (cop_g, m_g) = stand_tick(&hoap2_with_sole(&g1.sole));
     // Same robot, same state: the same CoP; only the rectangle it is measured against differs.
     assert!((cop_h[0] - cop_g[0]).abs() < 1e-12 && (cop_h[1] - cop_g[1]).abs() < 1e-12);
     assert!((m_h - margin(cop_h, &hoap2_sole())).abs() < 1e-12, "{m_h}");
@@ -152,32 +165,37 @@ fn the_distribution_reports_against_the_configured_sole() {
 }
 
 #[test]
-fn the_controller_refuses_a_bad_sole_or_mu() {
-    let setup = |control: ControlConfig| match controller(control, None) {
+fn a_bad_sole_or_mu_is_refused_by_the_description() {
+    let refused = |text: String| match RobotDescription::from_toml_str(&text) {
         Ok(_) => panic!("accepted"),
         Err(e) => e.to_string(),
     };
-    let mut c = ControlConfig::default();
-    c.sole.x_min = 0.01;
-    let e = setup(c);
-    assert!(e.contains("must contain the sole frame origin"), "{e}");
-    c = ControlConfig::default();
-    c.sole.y_max = f64::NAN;
-    assert!(setup(c).contains("bounds must be finite"));
-    c = ControlConfig::default();
-    c.friction_mu = 0.0;
-    assert!(setup(c).contains("friction_mu = 0: must be finite and > 0"));
+    let e = refused(HOAP2_TOML.replacen("x_min_m = -0.040", "x_min_m = 0.01", 1));
+    assert!(
+        e.contains("`contacts[0].x_min_m`") && e.contains("must contain the sole frame origin"),
+        "{e}"
+    );
+    let e = refused(HOAP2_TOML.replacen("y_max_m = 0.0315", "y_max_m = nan", 1));
+    assert!(
+        e.contains("`contacts[0].y_max_m`") && e.contains("finite"),
+        "{e}"
+    );
+    let e = refused(HOAP2_TOML.replacen("friction_mu = 1.0", "friction_mu = 0.0", 1));
+    assert!(
+        e.contains("`contacts[0].friction_mu`") && e.contains("> 0"),
+        "{e}"
+    );
 }
 
 #[test]
-fn the_controller_plans_with_its_configured_sole() {
+fn the_controller_plans_with_its_spec_sole() {
     // The narrow gait, resolved at the hand-over.
-    let e = controller(ControlConfig::default(), Some(narrow_gait()))
+    let e = controller(hoap2_spec(), Some(narrow_gait()))
         .err()
         .expect("HOAP-2's soles overlap");
     assert!(e.to_string().contains("0.063 m wide"), "{e}");
-    let g1 = ControlConfig::default().with_feet(&g1_feet());
-    let c = controller(g1, Some(narrow_gait())).expect("G1's soles fit");
+    let c =
+        controller(&hoap2_with_sole(&g1_feet().sole), Some(narrow_gait())).expect("G1's soles fit");
     assert_eq!(c.plan().map(|p| p.n_steps()), Some(3));
 }
 
@@ -201,15 +219,15 @@ fn the_feet_must_agree_and_be_symmetric() {
         e.contains("`contacts[0].y_min_m`") && e.contains("symmetric"),
         "{e}"
     );
-    let e = foot_contact_err(
-        &HOAP2_TOML
-            .replacen("frame = \"l_sole\"", "frame = \"l_foot\"", 1)
-            .replace(
-                "feet = [\"r_sole\", \"l_sole\"]",
-                "feet = [\"r_sole\", \"l_foot\"]",
-            ),
+    // A foot that is not a contact frame is refused by the description itself.
+    let text = HOAP2_TOML.replacen("frame = \"l_sole\"", "frame = \"l_foot\"", 1);
+    let e = RobotDescription::from_toml_str(&text)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("end_effectors.feet[1]") && e.contains("not a frame of [[contacts]]"),
+        "{e}"
     );
-    assert!(e.contains("no entry for the sole frame `l_sole`"), "{e}");
 }
 
 /// `dcmwalk plan ARGS` from the package root: (success, stdout, stderr).
@@ -234,14 +252,20 @@ fn dcmwalk_plan_takes_the_sole_of_its_robot_description() {
     };
     let hoap2 = json!({"x_min": -0.04, "x_max": 0.058, "half_width": 0.0315});
     assert_eq!(sole_of(&["flat", "--json"]), hoap2);
-    // A 20-joint description with longer soles (HOAP-2's model from --urdf; a robot of another
-    // joint count, G1, is loaded from its description: harness/tests/test_robots.py).
+    // A description with longer soles (HOAP-2's URDF; G1 is loaded from its description:
+    // harness/tests/test_robots.py).
     let dir = std::env::temp_dir().join(format!("plan-sole-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let long = dir.join("hoap2_long_soles.toml");
+    let urdf = common::urdf_path();
     std::fs::write(
         &long,
-        HOAP2_TOML.replace("x_max_m = 0.058", "x_max_m = 0.07"),
+        HOAP2_TOML
+            .replace("x_max_m = 0.058", "x_max_m = 0.07")
+            .replace(
+                "urdf = \"hoap2.urdf\"",
+                &format!("urdf = {:?}", urdf.display().to_string()),
+            ),
     )
     .unwrap();
     assert_eq!(

@@ -5,7 +5,7 @@
 #[allow(unused_imports)]
 mod common;
 
-use common::{hoap2, hoap2_sole, walk, NJ, NV};
+use common::{hoap2_sole, hoap2_spec, walk, NJ, NV};
 use dcmwalk::plan::walk_config::{
     leg_extension, resolve_nominal, swing_clearance, swing_height_for_clearance,
 };
@@ -13,7 +13,7 @@ use dcmwalk::plan::*;
 use nalgebra::Vector3;
 
 fn resolve(text: &str) -> Result<(ResolvedWalk, Option<Plan>), WalkError> {
-    resolve_nominal::<NJ, NV>(&hoap2(), &walk(text), &hoap2_sole())
+    resolve_nominal::<NJ, NV>(hoap2_spec(), &walk(text))
 }
 
 /// The paper's stairs layout (as harness/tools/riser_sweep.py writes it): 70 mm steps, one

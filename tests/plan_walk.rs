@@ -15,34 +15,34 @@ fn r_com0(initial: &InitialFeet) -> Vector3<f64> {
 }
 
 fn flat_plan() -> (Plan, Vector3<f64>) {
-    let initial = InitialFeet::hoap2();
+    let initial = common::hoap2_initial_feet();
     let steps = flat(&FlatParams::paper(initial)).unwrap();
     let c0 = r_com0(&initial);
     (
-        Plan::new(&PlanParams::flat(Z_BAR), &initial, &steps, &c0).unwrap(),
+        Plan::new(&PlanParams::flat(Z_BAR, common::G), &initial, &steps, &c0).unwrap(),
         c0,
     )
 }
 
 fn stairs_plan() -> (Plan, Vector3<f64>, Vec<StairBox>) {
-    let initial = InitialFeet::hoap2();
-    let sp = StairsParams::paper(initial);
+    let initial = common::hoap2_initial_feet();
+    let sp = StairsParams::paper(initial, &common::hoap2_sole());
     let steps = stairs(&sp).unwrap();
     let c0 = r_com0(&initial);
     (
-        Plan::new(&PlanParams::stairs(Z_BAR), &initial, &steps, &c0).unwrap(),
+        Plan::new(&PlanParams::stairs(Z_BAR, common::G), &initial, &steps, &c0).unwrap(),
         c0,
         stairs_boxes(&sp).unwrap(),
     )
 }
 
 fn ht_plan() -> (Plan, Vector3<f64>) {
-    let initial = InitialFeet::hoap2();
+    let initial = common::hoap2_initial_feet();
     let steps = flat(&FlatParams::paper(initial)).unwrap();
     let c0 = r_com0(&initial);
     let params = PlanParams {
         heel_to_toe: Some(HeelToe::default()),
-        ..PlanParams::flat(Z_BAR)
+        ..PlanParams::flat(Z_BAR, common::G)
     };
     (Plan::new(&params, &initial, &steps, &c0).unwrap(), c0)
 }
@@ -63,7 +63,7 @@ fn times(plan: &Plan, dt: f64) -> impl Iterator<Item = f64> {
 
 #[test]
 fn scenarios_have_the_paper_layout() {
-    let initial = InitialFeet::hoap2();
+    let initial = common::hoap2_initial_feet();
     let f = flat(&FlatParams::paper(initial)).unwrap();
     assert_eq!(f.len(), 8);
     for (k, s) in f.iter().enumerate().take(7) {
@@ -71,7 +71,7 @@ fn scenarios_have_the_paper_layout() {
     }
     assert!((f[7].r_sole_w.x - 0.70).abs() < 1e-12 && f[7].side != f[6].side);
 
-    let sp = StairsParams::paper(initial);
+    let sp = StairsParams::paper(initial, &common::hoap2_sole());
     let s = stairs(&sp).unwrap();
     assert_eq!(s.len(), 16);
     let expect_mm = [
@@ -90,8 +90,6 @@ fn scenarios_have_the_paper_layout() {
     assert!((s[15].r_sole_w.x - 1.05).abs() < 1e-12);
     let boxes = stairs_boxes(&sp).unwrap();
     assert_eq!(boxes.len(), 12);
-    let json = boxes_json(&boxes);
-    assert!(json.starts_with("[{\"centre\":[") && json.matches("height").count() == 12);
     let b0 = boxes[0].to_array();
     let want = [0.149, -0.05, 0.0, 0.1, 0.1, 0.02];
     assert!(
@@ -106,7 +104,7 @@ fn scenarios_have_the_paper_layout() {
 #[test]
 fn stairs_footsteps_sit_on_their_boxes() {
     let (plan, _, boxes) = stairs_plan();
-    let initial = InitialFeet::hoap2();
+    let initial = common::hoap2_initial_feet();
     let mut feet: Vec<Footstep> = plan.footsteps().to_vec();
     feet.push(initial.left);
     feet.push(initial.right);
@@ -190,11 +188,11 @@ fn recursion_ends_at_the_final_vrp() {
 #[test]
 fn final_dcm_is_at_the_scenario_target() {
     let (plan, c0) = flat_plan();
-    let off = c0 - InitialFeet::hoap2().midpoint_w();
+    let off = c0 - common::hoap2_initial_feet().midpoint_w();
     let target = Vector3::new(0.70, 0.0, 0.0) + off;
     assert!((plan.final_dcm() - target).norm() < 1e-12);
     let (plan, c0, _) = stairs_plan();
-    let off = c0 - InitialFeet::hoap2().midpoint_w();
+    let off = c0 - common::hoap2_initial_feet().midpoint_w();
     let target = Vector3::new(1.05, 0.0, 0.0) + off;
     assert!((plan.final_dcm() - target).norm() < 1e-12);
     let s = plan.sample(1e9);
@@ -207,7 +205,7 @@ fn final_dcm_is_at_the_scenario_target() {
 #[test]
 fn initial_vrp_is_the_initial_com() {
     for (name, plan) in all_plans() {
-        let c0 = r_com0(&InitialFeet::hoap2());
+        let c0 = r_com0(&common::hoap2_initial_feet());
         for t in [-1.0, 0.0, 0.2, 0.4 - 1e-12, 0.4] {
             let s = plan.sample(t);
             assert_eq!(s.r_vrp_w, c0, "{name} t={t}");
@@ -339,7 +337,7 @@ fn stairs_vrp_moves_at_most_1mm_per_tick() {
 #[test]
 fn contact_timeline_follows_the_plan() {
     for (name, plan) in [("flat", flat_plan().0), ("stairs", stairs_plan().0)] {
-        let off = r_com0(&InitialFeet::hoap2()) - InitialFeet::hoap2().midpoint_w();
+        let off = r_com0(&common::hoap2_initial_feet()) - common::hoap2_initial_feet().midpoint_w();
         let sw = plan.swings();
         for (i, s) in sw.iter().enumerate() {
             let side = plan.footsteps()[i].side;
@@ -538,9 +536,9 @@ fn sample_is_defined_for_odd_times() {
 
 #[test]
 fn setup_errors_name_the_cause() {
-    let initial = InitialFeet::hoap2();
+    let initial = common::hoap2_initial_feet();
     let c0 = r_com0(&initial);
-    let p = PlanParams::flat(Z_BAR);
+    let p = PlanParams::flat(Z_BAR, common::G);
     let steps = flat(&FlatParams::paper(initial)).unwrap();
     assert_eq!(
         Plan::new(&p, &initial, &[], &c0).unwrap_err(),
@@ -603,7 +601,7 @@ fn setup_errors_name_the_cause() {
 #[test]
 fn heel_to_toe_moves_the_vrp_along_the_sole() {
     let (plan, c0) = ht_plan();
-    let off = c0 - InitialFeet::hoap2().midpoint_w();
+    let off = c0 - common::hoap2_initial_feet().midpoint_w();
     let ht = HeelToe::default();
     assert_eq!(plan.waypoints().len(), 2 * plan.n_steps());
     let s = plan.swings()[3];

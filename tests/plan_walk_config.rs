@@ -5,13 +5,13 @@
 #[allow(unused_imports)]
 mod common;
 
-use common::{hoap2, hoap2_sole, walk, NJ, NV};
+use common::{hoap2, hoap2_sole, hoap2_spec, walk, NJ, NV};
 use dcmwalk::plan::walk_config::{resolve_nominal, sole_gap};
 use dcmwalk::plan::*;
 use nalgebra::Vector3;
 
 fn resolve(w: &WalkConfig) -> Result<(ResolvedWalk, Option<Plan>), WalkError> {
-    resolve_nominal::<NJ, NV>(&hoap2(), w, &hoap2_sole())
+    resolve_nominal::<NJ, NV>(hoap2_spec(), w)
 }
 
 fn err(toml_text: &str) -> String {
@@ -33,13 +33,13 @@ fn presets_are_the_paper_plans() {
     let direct = Plan::new(&r.params, &r.initial, &flat_steps, &c0).unwrap();
     assert_eq!(plan.duration(), direct.duration());
     assert_eq!(plan.phases(), direct.phases());
-    assert_eq!(r.params, PlanParams::flat(r.params.z_bar));
+    assert_eq!(r.params, PlanParams::flat(r.params.z_bar, common::G));
 
     let (s, plan) = resolve(&WalkConfig::preset(Preset::PaperStairs)).unwrap();
-    let sp = StairsParams::paper(s.initial);
+    let sp = StairsParams::paper(s.initial, &common::hoap2_sole());
     assert_eq!(s.footsteps, stairs(&sp).unwrap());
     assert_eq!(s.terrain, stairs_boxes(&sp).unwrap());
-    assert_eq!(s.params, PlanParams::stairs(s.params.z_bar));
+    assert_eq!(s.params, PlanParams::stairs(s.params.z_bar, common::G));
     assert_eq!(plan.unwrap().n_steps(), 16);
 
     let (st, plan) = resolve(&WalkConfig::preset(Preset::Stand)).unwrap();
@@ -280,7 +280,7 @@ fn unknown_walk_keys_are_refused_by_name() {
 fn leg_reach_is_the_models() {
     let model = hoap2();
     let s0 = common::crouch_state(&model, (-30.0, 60.0, -30.0));
-    let r = LegReach::from_model::<NJ, NV>(&model, &s0, &hoap2_sole()).unwrap();
+    let r = LegReach::from_model::<NJ, NV>(&model, hoap2_spec().feet(), &s0).unwrap();
     // In the crouch (knee 60°, thigh and shank about equal) the hip-to-ankle distance is
     // about cos 30° of the straight leg; the hips stand above the feet, ~ ±39 mm apart.
     let hip_ankle = (r.hip_height - r.ankle_height).hypot(r.hip_ahead);

@@ -21,11 +21,15 @@ fn hoap2_figures_match_check_py() {
         "mass {}",
         model.total_mass()
     );
-    let z0 =
-        posture::com_height_above_soles(&model, &mut data, &nalgebra::SVector::zeros()).unwrap();
+    let feet = [
+        model.frame_id("r_sole").unwrap(),
+        model.frame_id("l_sole").unwrap(),
+    ];
+    let z0 = posture::com_height_above_feet(&model, &mut data, &nalgebra::SVector::zeros(), &feet);
     assert!((z0 - 0.27110).abs() < 5e-5, "q = 0: {z0}");
-    let crouch = posture::paper_crouch(&model).unwrap();
-    let z_bar = posture::com_height_above_soles(&model, &mut data, &crouch).unwrap();
+    let desc = dcmwalk::robot::RobotDescription::hoap2().unwrap();
+    let crouch = posture::crouch(&model, &desc, "flat").unwrap();
+    let z_bar = posture::com_height_above_feet(&model, &mut data, &crouch, &feet);
     assert!((z_bar - 0.24006).abs() < 5e-5, "crouch: {z_bar}");
     // CoM at q = 0 in the base frame (models/README.md): (4.50, −0.01, 34.10) mm.
     rbd::kinematics(&model, &mut data, &rbd::RobotState::default());
@@ -76,8 +80,13 @@ fn hoap2_25_loads_generically() {
     let waist = model.joint_index("waist_pitch").unwrap();
     let sh = model.joint_index("r_shoulder_pitch").unwrap();
     assert_eq!(model.bodies[sh].parent, Some(waist));
-    let crouch = posture::paper_crouch(&model).unwrap();
-    let z = posture::com_height_above_soles(&model, &mut data, &crouch).unwrap();
+    let desc = dcmwalk::robot::RobotDescription::load(root().join("models/hoap2_25.toml")).unwrap();
+    let crouch = posture::crouch(&model, &desc, "flat").unwrap();
+    let feet = [
+        model.frame_id("r_sole").unwrap(),
+        model.frame_id("l_sole").unwrap(),
+    ];
+    let z = posture::com_height_above_feet(&model, &mut data, &crouch, &feet);
     assert!((z - 0.2389).abs() < 1e-4, "25-joint crouch CoM height {z}");
     // The 20-joint file is refused as a 25-joint model.
     let e = Model::<25>::from_urdf_file(root().join("models/hoap2.urdf")).unwrap_err();

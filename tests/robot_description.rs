@@ -7,7 +7,6 @@ use common::*;
 use dcmwalk::control::Gains;
 use dcmwalk::rbd::{posture, Data};
 use dcmwalk::robot::{Group, RobotDescription, RobotError, HOAP2_TOML};
-use dcmwalk::safety::SafetyConfig;
 
 /// HOAP-2's file with `old` replaced by `new` (`old` must occur exactly once).
 fn edited(old: &str, new: &str) -> String {
@@ -72,7 +71,7 @@ fn hoap2_file_loads_and_matches_its_urdf() {
     // The copies of the defaults still in code agree with the file (one value each).
     // HOAP-2's default gains are the daemon's default preset (`robust`, not Table 1).
     assert_eq!(r.default_gains(), Gains::robust());
-    assert_eq!(r.safety_config(), SafetyConfig::default());
+    assert_eq!(r.safety_config(), r.safety);
 }
 
 #[test]
@@ -98,9 +97,12 @@ fn crouch_postures_and_the_stated_base_height() {
     }
     let named = 10;
     assert_eq!(flat.iter().filter(|x| **x != 0.0).count(), named);
-    assert_eq!(posture::paper_crouch(&model).unwrap(), flat);
     // The file's base height is the kinematics' (soles on z = 0, base upright).
-    let s = posture::standing_on_soles(&model, &mut d, &flat).unwrap();
+    let feet = [
+        model.frame_id("r_sole").unwrap(),
+        model.frame_id("l_sole").unwrap(),
+    ];
+    let s = posture::standing_on_feet(&model, &mut d, &flat, &feet);
     assert!(
         (s.r_base_w.z - r.crouch.base_height_flat_m).abs() < 5e-5,
         "base {} m vs the file's {} m",
@@ -143,7 +145,7 @@ fn syntax_types_unknown_and_missing_keys_are_refused() {
             "mu",
             "unknown field",
         ),
-        ("k_w = 200.0\n", "", "k_w", "missing field"),
+        ("k_w = 200.0\n", "", "`gains.k_w`", "missing"),
         (
             "safe_damping_ms = 500\n",
             "",
@@ -253,7 +255,13 @@ fn contacts_and_end_effectors_are_checked() {
             "feet = [\"r_sole\", \"l_sole\"]",
             "feet = []",
             "`end_effectors.feet`",
-            "at least one",
+            "two feet, right first",
+        ),
+        (
+            "feet = [\"r_sole\", \"l_sole\"]",
+            "feet = [\"r_sole\", \"r_sole\"]",
+            "`end_effectors.feet[1]`",
+            "the same frame",
         ),
         (
             "hands = [\"r_hand_ee\", \"l_hand_ee\"]",
@@ -387,7 +395,7 @@ fn safety_and_gains_are_checked() {
             "`safety.safe_damping_ms`",
             "> 0",
         ),
-        ("k_x = 30.0", "k_x = 0.0", "`gains.k_x`", "> 0"),
+        ("k_x = 30.0", "k_x = -0.1", "`gains.k_x`", ">= 0"),
         ("k_theta = 0.0", "k_theta = -1.0", "`gains.k_theta`", ">= 0"),
         ("k_w = 200.0", "k_w = inf", "`gains.k_w`", "finite"),
     ]);

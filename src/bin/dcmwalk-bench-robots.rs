@@ -13,14 +13,12 @@
 //! recording is not a walking test: a robot that falls in the model plant is reported as such
 //! (its ticks up to the fall are still timed).
 use clap::Parser;
-use dcmwalk::contact::{FootContact, SOLE_FRAMES};
-use dcmwalk::control::ControlConfig;
 use dcmwalk::controller::{Controller, ControllerConfig, Scenario};
 use dcmwalk::dispatch_joint_count;
 use dcmwalk::model::{FrameId, Model};
 use dcmwalk::plan::Support;
-use dcmwalk::rbd::{self, posture, Data, RobotState};
-use dcmwalk::robot::RobotDescription;
+use dcmwalk::rbd::{self, Data, RobotState};
+use dcmwalk::robot::{RobotDescription, RobotSpec};
 use dcmwalk::sim::{integrate, ModelPlant};
 use glam::{DQuat, DVec3};
 use nalgebra::{SMatrix, SVector};
@@ -82,27 +80,24 @@ struct Recording<const NJ: usize> {
 }
 
 fn controller<const NJ: usize, const NV: usize>(
-    model: &Model<NJ>,
+    spec: &RobotSpec<NJ>,
     scenario: Scenario,
-    contact: &FootContact,
     s0: &RobotState<NJ>,
 ) -> Result<Controller<NJ, NV>, String> {
     let cfg = ControllerConfig {
         scenario,
-        control: ControlConfig::default().with_feet(contact),
         ..Default::default()
     };
-    Controller::new(model.clone(), cfg, s0).map_err(|e| format!("controller setup: {e}"))
+    Controller::new(spec, cfg, s0).map_err(|e| format!("controller setup: {e}"))
 }
 
 fn record<const NJ: usize, const NV: usize>(
-    model: &Model<NJ>,
-    feet: [FrameId; 2],
+    spec: &RobotSpec<NJ>,
     scenario: Scenario,
-    contact: &FootContact,
     s0: RobotState<NJ>,
 ) -> Result<Recording<NJ>, String> {
-    let mut c = controller::<NJ, NV>(model, scenario, contact, &s0)?;
+    let (model, feet) = (spec.model(), spec.feet().frames);
+    let mut c = controller::<NJ, NV>(spec, scenario, &s0)?;
     let duration = c.plan().map_or(2.0, |p| p.duration() + 0.2);
     let mut plant = ModelPlant::<NJ, NV>::new(model);
     let dt = 1e-3;
@@ -150,9 +145,8 @@ fn record<const NJ: usize, const NV: usize>(
 
 /// Replays the recording (fresh controller per pass) until `n` ticks are timed.
 fn replay<const NJ: usize, const NV: usize>(
-    model: &Model<NJ>,
     scenario: Scenario,
-    contact: &FootContact,
+    spec: &RobotSpec<NJ>,
     rec: &Recording<NJ>,
     n: usize,
 ) -> Result<Vec<u64>, String> {
@@ -161,7 +155,7 @@ fn replay<const NJ: usize, const NV: usize>(
         return Ok(ns);
     }
     'passes: loop {
-        let mut c = controller::<NJ, NV>(model, scenario, contact, &rec.state0)?;
+        let mut c = controller::<NJ, NV>(spec, scenario, &rec.state0)?;
         for (t, s, _) in &rec.ticks {
             if ns.len() >= n {
                 break 'passes;
@@ -249,23 +243,18 @@ fn time_rbd<const NJ: usize, const NV: usize>(
     stats(&mut ns)
 }
 
-/// The description's model and its feet, and the state standing in its `default_gait` crouch.
+/// The description's spec (model, feet) and the state standing in its `default_gait` crouch.
 fn setup<const NJ: usize, const NV: usize>(
     desc: &RobotDescription,
     dir: &Path,
     package_dirs: &[PathBuf],
-) -> Result<(Model<NJ>, [FrameId; 2], RobotState<NJ>), String> {
+) -> Result<(RobotSpec<NJ>, RobotState<NJ>), String> {
     let model = desc
         .load_model::<NJ>(dir, package_dirs)
         .map_err(|e| e.to_string())?;
-    let feet = [
-        model.frame_id(SOLE_FRAMES[0]).map_err(|e| e.to_string())?,
-        model.frame_id(SOLE_FRAMES[1]).map_err(|e| e.to_string())?,
-    ];
-    let theta = posture::crouch(&model, desc, &desc.default_gait).map_err(|e| e.to_string())?;
-    let mut d = Data::<NJ, NV>::new(&model);
-    let s0 = posture::standing_on_feet(&model, &mut d, &theta, &feet);
-    Ok((model, feet, s0))
+    let spec = RobotSpec::from_model(desc.clone(), model).map_err(|e| e.to_string())?;
+    let s0 = spec.standing::<NV>(spec.default_crouch());
+    Ok((spec, s0))
 }
 
 /// The rigid-body sequence row of one robot.
@@ -275,7 +264,8 @@ fn bench_rbd<const NJ: usize, const NV: usize>(
     package_dirs: &[PathBuf],
     reps: usize,
 ) -> Result<Value, String> {
-    let (model, feet, _) = setup::<NJ, NV>(desc, dir, package_dirs)?;
+    let (spec, _) = setup::<NJ, NV>(desc, dir, package_dirs)?;
+    let (model, feet) = (spec.model().clone(), spec.feet().frames);
     Ok(json!({
         "robot": desc.name,
         "joints": NJ,
@@ -292,14 +282,13 @@ fn bench_tick<const NJ: usize, const NV: usize>(
     walk: Walk,
     n_ticks: usize,
 ) -> Result<(Value, Value), String> {
-    let (model, feet, s0) = setup::<NJ, NV>(desc, dir, package_dirs)?;
+    let (spec, s0) = setup::<NJ, NV>(desc, dir, package_dirs)?;
     let scenario = match walk {
         Walk::Flat => Scenario::Flat,
         Walk::Stand => Scenario::Stand,
     };
-    let contact = desc.foot_contact().map_err(|e| e.to_string())?;
-    let rec = record::<NJ, NV>(&model, feet, scenario, &contact, s0)?;
-    let mut tick_ns = replay::<NJ, NV>(&model, scenario, &contact, &rec, n_ticks)?;
+    let rec = record::<NJ, NV>(&spec, scenario, s0)?;
+    let mut tick_ns = replay::<NJ, NV>(scenario, &spec, &rec, n_ticks)?;
     Ok((
         json!({
             "ticks": rec.ticks.len(),
@@ -342,7 +331,7 @@ fn run(cli: &Cli) -> Result<Value, String> {
                 row["recorded"] = recorded;
                 row["tick"] = tick;
             }
-            // E.g. the controller's setup needs HOAP-2's joint names (LegReach): named, not fatal.
+            // A controller setup that fails is named, not fatal.
             Ok(Err(e)) => row["tick_not_measured"] = json!(e),
             Err(e) => row["tick_not_measured"] = json!(format!("no controller instantiation: {e}")),
         }

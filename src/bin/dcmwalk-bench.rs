@@ -13,12 +13,11 @@
 //!   benches/peers/README.md), timed like the Pinocchio binary (each call between two clock
 //!   reads, `--reps` calls cycling through the states after `--warmup` untimed ones).
 use clap::{Parser, Subcommand};
-use dcmwalk::contact::{sole_frame_ids, SOLE_FRAMES};
 use dcmwalk::controller::{Controller, ControllerConfig, Scenario, StageClock, TickStage};
 use dcmwalk::estimate::{update as estimate_update, EstimatorConfig, EstimatorState, Measurements};
 use dcmwalk::model::{FrameId, Model, HOAP2_NJ, HOAP2_NV};
 use dcmwalk::plan::Support;
-use dcmwalk::rbd::{self, posture, Data, RobotState};
+use dcmwalk::rbd::{self, Data, RobotState};
 use dcmwalk::sim::{integrate, ModelPlant};
 use glam::{DQuat, DVec3};
 use nalgebra::{SMatrix, SVector};
@@ -165,16 +164,34 @@ fn clock_overhead(n: usize) -> (f64, f64) {
     (d[n / 2] as f64, mean)
 }
 
+/// HOAP-2's robot spec (`models/hoap2.toml`, embedded) for `model`.
+fn hoap2_spec(model: &Model<NJ>) -> Result<dcmwalk::robot::RobotSpec<NJ>, String> {
+    let robot = dcmwalk::robot::RobotDescription::hoap2().map_err(|e| e.to_string())?;
+    dcmwalk::robot::RobotSpec::from_model(robot, model.clone()).map_err(|e| e.to_string())
+}
+
+/// The feet's frames (right, left) of HOAP-2's spec.
+fn sole_frame_ids(model: &Model<NJ>) -> Result<[FrameId; 2], String> {
+    Ok(hoap2_spec(model)?.feet().frames)
+}
+
+/// The estimator of HOAP-2's spec (its feet), default config.
+fn estimator(model: &Model<NJ>) -> Result<EstimatorState<NJ>, String> {
+    let spec = hoap2_spec(model)?;
+    let [r, l] = &spec.feet().names;
+    EstimatorState::new(model, [r, l], EstimatorConfig::default())
+        .map_err(|e| format!("estimator setup: {e}"))
+}
+
 /// The initial crouch of a scenario: its posture of `models/hoap2.toml` (stand: `flat`).
 fn initial_state(model: &Model<NJ>, scenario: Scenario) -> Result<RobotState<NJ>, String> {
     let name = match scenario {
         Scenario::Stairs => "stairs",
         _ => "flat",
     };
-    let robot = dcmwalk::robot::RobotDescription::hoap2().map_err(|e| e.to_string())?;
-    let theta = posture::crouch(model, &robot, name).map_err(|e| e.to_string())?;
-    let mut d = Data::<NJ, NV>::new(model);
-    posture::standing_on_soles(model, &mut d, &theta).map_err(|e| e.to_string())
+    let spec = hoap2_spec(model)?;
+    let theta = spec.crouch(name).map_err(|e| e.to_string())?;
+    Ok(spec.standing::<NV>(theta))
 }
 
 /// One recorded walk: the initial state and every `(t, state, support)` the controller saw.
@@ -198,7 +215,7 @@ fn new_controller(
         scenario: rec_scenario,
         ..Default::default()
     };
-    Controller::new(model.clone(), cfg, s0).map_err(|e| format!("controller setup: {e}"))
+    Controller::new(&hoap2_spec(model)?, cfg, s0).map_err(|e| format!("controller setup: {e}"))
 }
 
 /// Closed loop over the whole plan (+0.2 s standing) with the model plant, 1 ms.
@@ -206,7 +223,7 @@ fn record(model: &Model<NJ>, name: &'static str, scenario: Scenario) -> Result<R
     let s0 = initial_state(model, scenario)?;
     let mut c = new_controller(model, scenario, &s0)?;
     let duration = c.plan().map(|p| p.duration()).ok_or("no plan")? + 0.2;
-    let [r_sole, l_sole] = sole_frame_ids(model).map_err(|e| e.to_string())?;
+    let [r_sole, l_sole] = sole_frame_ids(model)?;
     let mut plant = ModelPlant::<NJ, NV>::new(model);
     let dt = 1e-3;
     let n = (duration / dt) as usize;
@@ -347,13 +364,13 @@ fn measurements(model: &Model<NJ>, rec: &Recording) -> Vec<Measurements<NJ>> {
                 Support::Right => (true, false),
                 Support::Left => (false, true),
             };
-            let w = model.total_mass() * -rbd::G_W.z / (r as u8 + l as u8) as f64;
+            let w = model.total_mass() * model.g() / (r as u8 + l as u8) as f64;
             let mut m = Measurements::<NJ> {
                 t: *t,
                 theta: s.theta,
                 theta_dot: s.theta_dot,
                 gyro_imu: q_inv * s.omega_base_w,
-                acc_imu: q_inv * (a_w - rbd::G_W),
+                acc_imu: q_inv * (a_w - model.gravity),
                 quat_imu_w: Some(s.quat_base_w),
                 plan_stance_r: r,
                 plan_stance_l: l,
@@ -375,8 +392,7 @@ fn replay_estimated(
     n_ticks: usize,
 ) -> Result<Samples, String> {
     let mut out = Samples::with_capacity(n_ticks);
-    let mut est = EstimatorState::new(model, EstimatorConfig::default())
-        .map_err(|e| format!("estimator setup: {e}"))?;
+    let mut est = estimator(model)?;
     'passes: loop {
         for (ri, rec) in recs.iter().enumerate() {
             let mut c = new_controller(model, rec.scenario, &rec.state0)?;
@@ -424,8 +440,7 @@ impl<'a> Cursor<'a> {
         estimated: bool,
     ) -> Result<Self, String> {
         let est = if estimated {
-            let mut e = EstimatorState::new(model, EstimatorConfig::default())
-                .map_err(|e| format!("estimator setup: {e}"))?;
+            let mut e = estimator(model)?;
             e.reset(recs[0].state0.r_base_w, recs[0].state0.quat_base_w);
             Some(e)
         } else {
@@ -499,7 +514,7 @@ fn run_pairs(
         .flat_map(|r| r.ticks.iter().map(|x| &x.1))
         .collect();
     let qdd = SVector::<f64, NV>::from_fn(|i, _| 0.1 * (i as f64 + 1.0).sin());
-    let [r_sole, l_sole] = sole_frame_ids(model).map_err(|e| e.to_string())?;
+    let [r_sole, l_sole] = sole_frame_ids(model)?;
     let f_ext = [
         (r_sole, SVector::<f64, 6>::from_fn(|i, _| 5.0 + i as f64)),
         (l_sole, SVector::<f64, 6>::from_fn(|i, _| 7.0 - i as f64)),
@@ -541,7 +556,7 @@ fn ik_pair(
     len: usize,
 ) -> Result<Value, String> {
     use dcmwalk::control::ik::{IkSingleSupport, Task1, Task2};
-    let [r, l] = sole_frame_ids(model).map_err(|e| e.to_string())?;
+    let [r, l] = sole_frame_ids(model)?;
     // The inputs of every recorded state, computed once (untimed).
     type Inputs = (
         SMatrix<f64, 6, NV>,
@@ -825,8 +840,7 @@ fn tick_outputs(
             push_outputs(&c, None, &mut v);
         }
     }
-    let mut est = EstimatorState::new(model, EstimatorConfig::default())
-        .map_err(|e| format!("estimator setup: {e}"))?;
+    let mut est = estimator(model)?;
     for (rec, ms) in recs.iter().zip(meas) {
         let mut c = new_controller(model, rec.scenario, &rec.state0)?;
         est.reset(rec.state0.r_base_w, rec.state0.quat_base_w);
@@ -1313,7 +1327,9 @@ fn run_kernels(
     let reps = reps.unwrap_or(if cli.quick { 5_000 } else { 50_000 });
     let st = read_states(states, model)?;
     // The peers' four frames: the soles and HOAP-2's hand frames (benches/peers).
-    let fid = [SOLE_FRAMES[0], SOLE_FRAMES[1], "r_hand_ee", "l_hand_ee"]
+    let spec = hoap2_spec(model)?;
+    let [r_sole, l_sole] = &spec.feet().names;
+    let fid = [r_sole.as_str(), l_sole.as_str(), "r_hand_ee", "l_hand_ee"]
         .iter()
         .map(|f| model.frame_id(f))
         .collect::<Result<Vec<FrameId>, _>>()

@@ -23,9 +23,8 @@ mod rt;
 
 use clap::Parser;
 use core::time::Duration;
-use dcmwalk::contact::sole_frame_ids;
 use dcmwalk::model::{FrameId, Model, HOAP2_NJ, HOAP2_NV};
-use dcmwalk::rbd::{self, Data, RobotState, G_W};
+use dcmwalk::rbd::{self, Data, RobotState};
 use dcmwalk_ipc::*;
 use glam::{DQuat, DVec3};
 use nalgebra::SVector;
@@ -80,8 +79,15 @@ struct GravityFf {
 impl GravityFf {
     fn new(urdf: &str) -> Result<Self, String> {
         let model = Model::<HOAP2_NJ>::from_urdf_file(urdf).map_err(|e| format!("{urdf}: {e}"))?;
-        let soles = sole_frame_ids(&model).map_err(|e| e.to_string())?;
-        let weight = model.total_mass() * -G_W.z;
+        // The feet are the robot spec's: the description beside the URDF (X.toml).
+        let path = std::path::Path::new(urdf).with_extension("toml");
+        let desc = dcmwalk::robot::RobotDescription::load(&path)
+            .map_err(|e| format!("{}: {e}", path.display()))?;
+        let spec = dcmwalk::robot::RobotSpec::from_model(desc, model)
+            .map_err(|e| format!("{}: {e}", path.display()))?;
+        let soles = spec.feet().frames;
+        let model = spec.into_model();
+        let weight = model.total_mass() * model.g();
         let data = Data::new(&model);
         Ok(Self {
             model,

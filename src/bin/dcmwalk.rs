@@ -1,28 +1,29 @@
-//! `dcmwalk` command-line tool. `dcmwalk model models/hoap2.urdf [--joints N]` prints the
-//! joint list, total mass, CoM heights (q = 0 and, for HOAP-2, the paper's crouch), `z̄` and
-//! `ω_X`, for any URDF whose joint count is compiled in (`dispatch_joint_count!`);
-//! `dcmwalk robot [--robot models/hoap2.toml] [--package-path DIR] [--json]` the robot
-//! description resolved, with the facts derived from it.
-//! `dcmwalk plan [flat|stairs|stand] [--config FILE] [--json]` prints a resolved walk.
+//! `dcmwalk` command-line tool.
+//! - `dcmwalk model X.urdf [--joints N]`: the URDF's joints, limits and total mass, for any URDF
+//!   whose joint count is compiled in (`dispatch_joint_count!`); with the robot description
+//!   beside it (`X.toml`), the CoM heights above its feet, `z̄` and `ω_X` of its default crouch.
+//! - `dcmwalk robot [--robot models/hoap2.toml] [--package-path DIR] [--json]`: the robot spec
+//!   (the description resolved against its URDF: feet in order, soles, μ, gravity, damped
+//!   joints, crouch postures, joint limits), what the Python plants read.
+//! - `dcmwalk plan [flat|stairs|stand] [--config FILE] [--robot FILE] [--json]`: a resolved walk.
+//!
+//! Exit codes: 0 done; 1 the robot (description, URDF) refused; 2 the command line (clap);
+//! 3 a file that cannot be read or parsed; 4 the walk refused (`[walk]`, naming the field or the
+//! footstep).
 use clap::{Parser, Subcommand};
-use dcmwalk::contact::{SoleRect, SOLE_FRAMES};
 use dcmwalk::dispatch_joint_count;
-use dcmwalk::lipm;
-use dcmwalk::model::{urdf_file_joint_count, Model, ModelError, HOAP2_NJ, HOAP2_NV};
-use dcmwalk::plan::walk_config::{
-    leg_extension, resolve_nominal, resolve_nominal_for, ResolvedWalk,
-};
+use dcmwalk::model::{urdf_file_joint_count, Model, ModelError};
+use dcmwalk::plan::walk_config::{leg_extension, resolve_nominal, ResolvedWalk, WalkError};
 use dcmwalk::plan::{Plan, Preset, WalkConfig};
-use dcmwalk::rbd::{posture, Data, G_W};
 use dcmwalk::robot::{RobotDescription, RobotError};
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 #[derive(Parser)]
 #[command(
     name = "dcmwalk",
     version,
-    about = "HOAP-2 whole-body DCM/VRP walking controller tools"
+    about = "Whole-body DCM/VRP walking controller tools"
 )]
 struct Cli {
     #[command(subcommand)]
@@ -31,7 +32,8 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Command {
-    /// Load a URDF and print joints, mass, CoM heights, z̄ and ω_X.
+    /// Load a URDF and print joints, limits, mass (and, with the description beside it, the CoM
+    /// heights above its feet, z̄ and ω_X).
     Model {
         /// URDF file (e.g. models/hoap2.urdf).
         urdf: PathBuf,
@@ -39,8 +41,9 @@ enum Command {
         #[arg(long)]
         joints: Option<usize>,
     },
-    /// Print the robot description resolved, with the facts derived from it (total mass,
-    /// joint order, per crouch posture: joint angles, base height, z̄ and ω_X).
+    /// Print the robot spec: the description resolved against its URDF, with the facts derived
+    /// from it (total mass, joint order, feet, damped joints, limits, per crouch posture: joint
+    /// angles, base height, z̄ and ω_X).
     Robot {
         /// Robot description file.
         #[arg(long, default_value = "models/hoap2.toml")]
@@ -53,9 +56,9 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
-    /// Resolve a walk (`[walk]` table, docs/walking.md) for the model standing in the paper's
-    /// crouch on z = 0 and print its footsteps, timing and terrain. The controller resolves
-    /// the same walk against the stance it measures at the hand-over.
+    /// Resolve a walk (`[walk]` table, docs/walking.md) for the robot standing in a crouch
+    /// posture of its description on z = 0 and print its footsteps, timing and terrain. The
+    /// controller resolves the same walk against the stance it measures at the hand-over.
     Plan {
         /// A paper preset by name (when no --config is given).
         #[arg(value_enum)]
@@ -63,12 +66,8 @@ enum Command {
         /// TOML file with a `[walk]` table (a daemon config or a gait file) or `scenario`.
         #[arg(long)]
         config: Option<PathBuf>,
-        /// URDF (the leg reach and the stance come from its kinematics).
-        #[arg(long, default_value = "models/hoap2.urdf")]
-        urdf: PathBuf,
-        /// Robot description: the feet's sole rectangle (the footstep rules, the terrain); a
-        /// robot other than HOAP-2 (another joint count) is loaded from it entirely (its URDF,
-        /// `package://` in $DCMWALK_PACKAGE_PATH; the walk resolved in its `default_gait` crouch).
+        /// Robot description (its URDF, `package://` in $DCMWALK_PACKAGE_PATH, and its feet,
+        /// postures and limits).
         #[arg(long, default_value = "models/hoap2.toml")]
         robot: PathBuf,
         /// Print JSON (footsteps, timing, terrain); default: a table.
@@ -84,73 +83,109 @@ enum PlanScenario {
     Stand,
 }
 
+/// Why a command failed; each kind has its exit code ([`CliError::code`]).
+#[derive(Debug, thiserror::Error)]
+enum CliError {
+    #[error("{path}: {source}")]
+    Robot { path: PathBuf, source: RobotError },
+    #[error("{path}: {source}")]
+    Model { path: PathBuf, source: ModelError },
+    #[error("{path}: {source}")]
+    Read {
+        path: PathBuf,
+        source: std::io::Error,
+    },
+    #[error("{path}: {why}")]
+    Parse { path: PathBuf, why: String },
+    #[error("{0}")]
+    Usage(&'static str),
+    #[error("{0}")]
+    Walk(#[from] WalkError),
+}
+
+impl CliError {
+    /// The exit code of this kind of failure (the module doc's table).
+    fn code(&self) -> u8 {
+        match self {
+            CliError::Robot { .. } | CliError::Model { .. } => 1,
+            CliError::Usage(_) => 2,
+            CliError::Read { .. } | CliError::Parse { .. } => 3,
+            CliError::Walk(_) => 4,
+        }
+    }
+}
+
+/// Package directories: `--package-path` then `$DCMWALK_PACKAGE_PATH` (`:`-separated).
+fn package_dirs(cli: &[PathBuf]) -> Vec<PathBuf> {
+    let env = std::env::var_os("DCMWALK_PACKAGE_PATH").unwrap_or_default();
+    cli.iter()
+        .cloned()
+        .chain(std::env::split_paths(&env).filter(|p| !p.as_os_str().is_empty()))
+        .collect()
+}
+
+fn robot_err(path: &Path) -> impl Fn(RobotError) -> CliError + '_ {
+    move |source| CliError::Robot {
+        path: path.to_path_buf(),
+        source,
+    }
+}
+
 /// The walk of a TOML file: its `[walk]` table, else its `scenario`, else the paper flat walk.
-fn walk_of_file(path: &PathBuf) -> Result<WalkConfig, String> {
-    let text = std::fs::read_to_string(path).map_err(|e| format!("{}: {e}", path.display()))?;
-    let table: toml::Table =
-        toml::from_str(&text).map_err(|e| format!("{}: {e}", path.display()))?;
-    let scenario = table.get("scenario").cloned();
-    match (table.get("walk").cloned(), scenario) {
-        (Some(_), Some(_)) => Err(format!(
-            "{}: give either `scenario` or a `[walk]` table, not both",
-            path.display()
+fn walk_of_file(path: &Path) -> Result<WalkConfig, CliError> {
+    let parse = |why: String| CliError::Parse {
+        path: path.to_path_buf(),
+        why,
+    };
+    let text = std::fs::read_to_string(path).map_err(|source| CliError::Read {
+        path: path.to_path_buf(),
+        source,
+    })?;
+    let table: toml::Table = toml::from_str(&text).map_err(|e| parse(e.to_string()))?;
+    match (table.get("walk").cloned(), table.get("scenario").cloned()) {
+        (Some(_), Some(_)) => Err(parse(
+            "give either `scenario` or a `[walk]` table, not both".into(),
         )),
         (Some(w), None) => w
             .try_into::<WalkConfig>()
-            .map_err(|e| format!("{}: [walk]: {e}", path.display())),
+            .map_err(|e| parse(format!("[walk]: {e}"))),
         (None, Some(s)) => {
-            let s: dcmwalk::controller::Scenario = s
-                .try_into()
-                .map_err(|e| format!("{}: scenario: {e}", path.display()))?;
+            let s: dcmwalk::controller::Scenario =
+                s.try_into().map_err(|e| parse(format!("scenario: {e}")))?;
             Ok(WalkConfig::preset(s.preset()))
         }
         (None, None) => Ok(WalkConfig::default()),
     }
 }
 
-/// The walk resolved for the robot of description `path` (dispatched on its joint count).
-fn resolve_for_description(
-    path: &PathBuf,
-    walk: &WalkConfig,
-    sole: &SoleRect,
-) -> Result<(ResolvedWalk, Option<Plan>), String> {
-    fn resolve<const NJ: usize, const NV: usize>(
-        path: &std::path::Path,
-        walk: &WalkConfig,
-        sole: &SoleRect,
-    ) -> Result<(ResolvedWalk, Option<Plan>), String> {
-        let at = |e: String| format!("{}: {e}", path.display());
-        let desc = RobotDescription::load(path).map_err(|e| at(e.to_string()))?;
-        let dir = path.parent().unwrap_or(std::path::Path::new("."));
-        let env = std::env::var_os("DCMWALK_PACKAGE_PATH").unwrap_or_default();
-        let dirs: Vec<PathBuf> = std::env::split_paths(&env)
-            .filter(|p| !p.as_os_str().is_empty())
-            .collect();
-        let model = desc
-            .load_model::<NJ>(dir, &dirs)
-            .map_err(|e| at(e.to_string()))?;
-        resolve_nominal_for::<NJ, NV>(&model, walk, sole, Some(&desc)).map_err(|e| e.to_string())
-    }
-    let n = RobotDescription::load(path)
-        .map_err(|e| format!("{}: {e}", path.display()))?
-        .joint_count;
-    dispatch_joint_count!(in [20 26] [25 31] [29 35] [32 38]; n, resolve(path, walk, sole))
-        .map_err(|e| format!("{}: {e}", path.display()))?
-}
-
 /// `dcmwalk plan`'s arguments.
 struct PlanArgs {
     scenario: Option<PlanScenario>,
     config: Option<PathBuf>,
-    urdf: PathBuf,
     robot: PathBuf,
     json: bool,
 }
 
-fn plan_cmd(a: &PlanArgs) -> Result<String, String> {
-    let (scenario, config, urdf, json) = (a.scenario, a.config.as_ref(), &a.urdf, a.json);
-    let walk = match (config, scenario) {
-        (Some(_), Some(_)) => return Err("give a scenario or --config, not both".into()),
+/// The walk resolved for the robot of description `path` (dispatched on its joint count).
+fn resolve_for(path: &Path, walk: &WalkConfig) -> Result<(ResolvedWalk, Option<Plan>), CliError> {
+    fn resolve<const NJ: usize, const NV: usize>(
+        path: &Path,
+        walk: &WalkConfig,
+    ) -> Result<(ResolvedWalk, Option<Plan>), CliError> {
+        let spec = dcmwalk::robot::RobotSpec::<NJ>::load(path, &package_dirs(&[]))
+            .map_err(robot_err(path))?;
+        Ok(resolve_nominal::<NJ, NV>(&spec, walk)?)
+    }
+    let n = RobotDescription::load(path)
+        .map_err(robot_err(path))?
+        .joint_count;
+    dispatch_joint_count!(in [20 26] [25 31] [29 35] [32 38]; n, resolve(path, walk))
+        .map_err(|e| robot_err(path)(RobotError::Model(e)))?
+}
+
+fn plan_cmd(a: &PlanArgs) -> Result<String, CliError> {
+    let walk = match (&a.config, a.scenario) {
+        (Some(_), Some(_)) => return Err(CliError::Usage("give a scenario or --config, not both")),
         (Some(c), None) => walk_of_file(c)?,
         (None, s) => WalkConfig::preset(match s.unwrap_or(PlanScenario::Flat) {
             PlanScenario::Flat => Preset::PaperFlat,
@@ -158,24 +193,17 @@ fn plan_cmd(a: &PlanArgs) -> Result<String, String> {
             PlanScenario::Stand => Preset::Stand,
         }),
     };
-    let desc =
-        RobotDescription::load(&a.robot).map_err(|e| format!("{}: {e}", a.robot.display()))?;
-    let feet = desc
-        .foot_contact()
-        .map_err(|e| format!("{}: {e}", a.robot.display()))?;
-    let (resolved, plan) = if desc.joint_count == HOAP2_NJ {
-        let model = Model::<HOAP2_NJ>::from_urdf_file(urdf)
-            .map_err(|e| format!("{}: {e}", urdf.display()))?;
-        resolve_nominal::<HOAP2_NJ, HOAP2_NV>(&model, &walk, &feet.sole)
-            .map_err(|e| e.to_string())?
-    } else {
-        resolve_for_description(&a.robot, &walk, &feet.sole)?
-    };
-    if json {
-        return Ok(resolved.to_json(plan.as_ref()).to_string());
+    let (resolved, plan) = resolve_for(&a.robot, &walk)?;
+    if a.json {
+        return Ok(plan_json::walk(&resolved, plan.as_ref()).to_string());
     }
+    Ok(plan_table(&resolved, plan.as_ref()))
+}
+
+/// The resolved walk as a table (`dcmwalk plan`).
+fn plan_table(resolved: &ResolvedWalk, plan: Option<&Plan>) -> String {
     let mut out = String::new();
-    let swings = plan.as_ref().map(|p| p.swings()).unwrap_or(&[]);
+    let swings = plan.map(|p| p.swings()).unwrap_or(&[]);
     out.push_str("  k  side        x [m]    y [m]    z [m]  yaw [deg]  t_lift [s]  t_touch [s]\n");
     for (i, f) in resolved.footsteps.iter().enumerate() {
         let (tl, tt) = swings
@@ -193,7 +221,7 @@ fn plan_cmd(a: &PlanArgs) -> Result<String, String> {
             tt
         ));
     }
-    let duration = plan.as_ref().map_or("- (standing)".to_string(), |p| {
+    let duration = plan.map_or("- (standing)".to_string(), |p| {
         format!("{:.3} s", p.duration())
     });
     out.push_str(&format!(
@@ -201,19 +229,34 @@ fn plan_cmd(a: &PlanArgs) -> Result<String, String> {
         resolved.footsteps.len(),
         resolved.terrain.len(),
     ));
-    if let Some(p) = &plan {
+    if let Some(p) = plan {
         let e = leg_extension(p, &resolved.reach);
         out.push_str(&format!(
             "max leg extension {:.3} of the straight leg ({:?} leg, t = {:.3} s, step {})\n",
             e.ratio, e.side, e.t, e.step
         ));
     }
-    Ok(out)
+    out
 }
 
-fn report<const NJ: usize, const NV: usize>(urdf: &PathBuf) -> Result<(), RobotError> {
-    let model = Model::<NJ>::from_urdf_file(urdf)?;
-    let mut data = Data::<NJ, NV>::new(&model);
+/// `dcmwalk model`: the URDF's joint count (or `--joints`) picks the instantiation.
+fn model_cmd(urdf: &Path, joints: Option<usize>) -> Result<(), CliError> {
+    let model_err = |source| CliError::Model {
+        path: urdf.to_path_buf(),
+        source,
+    };
+    let found = urdf_file_joint_count(urdf).map_err(model_err)?;
+    if let Some(expected) = joints.filter(|&n| n != found) {
+        return Err(model_err(ModelError::JointCount { found, expected }));
+    }
+    dispatch_joint_count!(found, report(urdf)).map_err(model_err)?
+}
+
+fn report<const NJ: usize, const NV: usize>(urdf: &Path) -> Result<(), CliError> {
+    let model = Model::<NJ>::from_urdf_file(urdf).map_err(|source| CliError::Model {
+        path: urdf.to_path_buf(),
+        source,
+    })?;
     println!(
         "model {} ({} joints, base link {})",
         urdf.display(),
@@ -238,117 +281,90 @@ fn report<const NJ: usize, const NV: usize>(urdf: &PathBuf) -> Result<(), RobotE
         );
     }
     println!("total mass: {:.6} kg", model.total_mass());
-    let hoap2_like = SOLE_FRAMES.iter().all(|f| model.frame_id(f).is_ok())
-        && posture::paper_crouch(&model).is_ok();
-    if !hoap2_like {
-        // Another robot: its sole frames and crouch are in its robot description (`dcmwalk robot`).
+    // The feet and the crouch are the robot description's: the one beside the URDF, if any.
+    let beside = urdf.with_extension("toml");
+    if !beside.is_file() {
+        let mut data = dcmwalk::rbd::Data::<NJ, NV>::new(&model);
         dcmwalk::rbd::kinematics(&model, &mut data, &Default::default());
         dcmwalk::rbd::com(&model, &mut data);
         let c = data.r_com_w;
         println!(
-            "CoM at q = 0 in the base frame: ({:.5}, {:.5}, {:.5}) m (sole frames and crouch: \
+            "CoM at q = 0 in the base frame: ({:.5}, {:.5}, {:.5}) m (feet and crouch: \
              `dcmwalk robot --robot <description>.toml`)",
             c.x, c.y, c.z
         );
         return Ok(());
     }
-    let z0 = posture::com_height_above_soles(&model, &mut data, &nalgebra::SVector::zeros())?;
-    println!("CoM height above the soles, q = 0 (legs straight, arms forward): {z0:.5} m");
-    let crouch = posture::paper_crouch(&model)?;
-    let z_bar = posture::com_height_above_soles(&model, &mut data, &crouch)?;
-    println!("CoM height above the soles, paper's crouch (-30/+60/-30 deg, shoulder +100, elbow -30): {z_bar:.5} m");
-    let omega_x = lipm::omega_x(-G_W.z, z_bar);
-    println!("z_bar = {z_bar:.5} m, omega_X = sqrt(g / z_bar) = {omega_x:.4} rad/s");
+    let desc = RobotDescription::load(&beside).map_err(robot_err(&beside))?;
+    let spec = dcmwalk::robot::RobotSpec::from_model(desc, model).map_err(robot_err(&beside))?;
+    report_crouch::<NJ, NV>(&spec, &beside);
     Ok(())
 }
 
-/// `dcmwalk model`: the URDF's joint count (or `--joints`) picks the instantiation.
-fn run(urdf: &PathBuf, joints: Option<usize>) -> Result<(), RobotError> {
-    let found = urdf_file_joint_count(urdf)?;
-    if let Some(expected) = joints.filter(|&n| n != found) {
-        return Err(ModelError::JointCount { found, expected }.into());
-    }
-    dispatch_joint_count!(found, report(urdf)).map_err(RobotError::from)?
+/// The CoM heights above the feet of `spec` at q = 0 and in its default crouch, z̄ and ω_X.
+fn report_crouch<const NJ: usize, const NV: usize>(
+    spec: &dcmwalk::robot::RobotSpec<NJ>,
+    path: &Path,
+) {
+    use dcmwalk::rbd::{posture, Data};
+    let (model, feet) = (spec.model(), &spec.feet().frames);
+    let mut data = Data::<NJ, NV>::new(model);
+    let z0 = posture::com_height_above_feet(model, &mut data, &nalgebra::SVector::zeros(), feet);
+    println!("CoM height above the soles, q = 0 (legs straight, arms forward): {z0:.5} m");
+    let gait = &spec.description().default_gait;
+    let z_bar = posture::com_height_above_feet(model, &mut data, spec.default_crouch(), feet);
+    println!(
+        "CoM height above the soles, crouch `{gait}` of {}: {z_bar:.5} m",
+        path.display()
+    );
+    let omega_x = dcmwalk::lipm::omega_x(model.g(), z_bar);
+    println!("z_bar = {z_bar:.5} m, omega_X = sqrt(g / z_bar) = {omega_x:.4} rad/s");
 }
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
-    match cli.command {
+    let result = match cli.command {
         Command::Plan {
             scenario,
             config,
-            urdf,
             robot,
             json,
-        } => match plan_cmd(&PlanArgs {
+        } => plan_cmd(&PlanArgs {
             scenario,
             config,
-            urdf,
             robot,
             json,
-        }) {
-            Ok(j) => {
-                println!("{}", j.trim_end());
-                ExitCode::SUCCESS
-            }
-            Err(e) => {
-                eprintln!("error: {e}");
-                ExitCode::FAILURE
-            }
-        },
+        })
+        .map(|out| println!("{}", out.trim_end())),
         Command::Robot {
             robot,
             package_path,
             json,
-        } => match robot_cmd::run(&robot, &package_path, json) {
-            Ok(()) => ExitCode::SUCCESS,
-            Err(e) => {
-                eprintln!("error: {e}");
-                ExitCode::FAILURE
-            }
-        },
-        Command::Model { urdf, joints } => match run(&urdf, joints) {
-            Ok(()) => ExitCode::SUCCESS,
-            Err(RobotError::Model(e)) => {
-                eprintln!("error: {}: {e}", urdf.display());
-                ExitCode::FAILURE
-            }
-            Err(e) => {
-                eprintln!("error: {e}");
-                ExitCode::FAILURE
-            }
-        },
+        } => robot_cmd::run(&robot, &package_dirs(&package_path), json),
+        Command::Model { urdf, joints } => model_cmd(&urdf, joints),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e}");
+            ExitCode::from(e.code())
+        }
     }
 }
 
-/// `dcmwalk robot`: the description and the facts derived from it.
+/// `dcmwalk robot`: the spec, as JSON or text.
 mod robot_cmd {
+    use super::{robot_err, CliError};
     use dcmwalk::dispatch_joint_count;
-    use dcmwalk::lipm;
-    use dcmwalk::rbd::{posture, Data, G_W};
-    use dcmwalk::robot::{RobotDescription, RobotError};
+    use dcmwalk::rbd::{posture, Data};
+    use dcmwalk::robot::{RobotDescription, RobotError, RobotSpec};
     use serde_json::{json, Value};
     use std::path::{Path, PathBuf};
 
-    /// Package directories: `--package-path` then `$DCMWALK_PACKAGE_PATH` (`:`-separated).
-    fn package_dirs(cli: &[PathBuf]) -> Vec<PathBuf> {
-        let env = std::env::var_os("DCMWALK_PACKAGE_PATH").unwrap_or_default();
-        cli.iter()
-            .cloned()
-            .chain(std::env::split_paths(&env).filter(|p| !p.as_os_str().is_empty()))
-            .collect()
-    }
-
-    pub fn run(path: &Path, package_path: &[PathBuf], as_json: bool) -> Result<(), RobotError> {
-        let robot = RobotDescription::load(path)?;
-        let dir = path.parent().unwrap_or(Path::new("."));
-        let dirs = package_dirs(package_path);
-        let v = dispatch_joint_count!(robot.joint_count, derived(&robot, dir, &dirs)).map_err(
-            |e| RobotError::Invalid {
-                field: "joint_count".into(),
-                why: e.to_string(),
-            },
-        )??;
+    pub fn run(path: &Path, dirs: &[PathBuf], as_json: bool) -> Result<(), CliError> {
+        let robot = RobotDescription::load(path).map_err(robot_err(path))?;
+        let v = dispatch_joint_count!(robot.joint_count, derived(path, dirs))
+            .map_err(|e| robot_err(path)(RobotError::Model(e)))??;
         let out = json!({ "robot_file": path.display().to_string(), "robot": robot, "derived": v });
         if as_json {
             println!("{out}");
@@ -358,52 +374,83 @@ mod robot_cmd {
         Ok(())
     }
 
-    /// Facts computed from the description and its URDF.
+    /// The spec's facts (`derived`): what the description and its URDF resolve to.
     fn derived<const NJ: usize, const NV: usize>(
-        robot: &RobotDescription,
-        dir: &Path,
-        package_dirs: &[PathBuf],
-    ) -> Result<Value, RobotError> {
-        let urdf = robot.resolve_urdf(dir, package_dirs)?;
-        let model = robot.load_model::<NJ>(dir, package_dirs)?;
-        let feet = robot
-            .end_effectors
-            .feet
-            .iter()
-            .map(|f| model.frame_id(f))
-            .collect::<Result<Vec<_>, _>>()?;
-        let mut data = Data::<NJ, NV>::new(&model);
-        let g = -G_W.z;
-        let mut crouch = serde_json::Map::new();
-        for name in robot.posture_names() {
-            let theta = posture::crouch(&model, robot, name)?;
-            let z_bar = posture::com_height_above_feet(&model, &mut data, &theta, &feet)?;
-            let s = posture::standing_on_feet(&model, &mut data, &theta, &feet);
-            crouch.insert(
+        path: &Path,
+        dirs: &[PathBuf],
+    ) -> Result<Value, CliError> {
+        let spec = RobotSpec::<NJ>::load(path, dirs).map_err(robot_err(path))?;
+        let dir = path.parent().unwrap_or(Path::new("."));
+        let urdf = spec
+            .description()
+            .resolve_urdf(dir, dirs)
+            .map_err(robot_err(path))?;
+        let model = spec.model();
+        let names = &model.joint_names;
+        Ok(json!({
+            "urdf": urdf.display().to_string(),
+            "joint_order": names.to_vec(),
+            "feet": feet(&spec),
+            "damped_joints": names
+                .iter()
+                .zip(spec.damped())
+                .filter(|(_, d)| **d)
+                .map(|(n, _)| n.clone())
+                .collect::<Vec<_>>(),
+            "total_mass_kg": model.total_mass(),
+            "gravity_m_s2": model.g(),
+            "gravity_w": model.gravity.to_array(),
+            "crouch": crouch::<NJ, NV>(&spec),
+            "limits": limits(&spec),
+        }))
+    }
+
+    /// The feet in their order (right, left): frame, side, sole rectangle, μ.
+    fn feet<const NJ: usize>(spec: &RobotSpec<NJ>) -> Value {
+        let f = spec.feet();
+        let s = f.contact.sole;
+        let one = |i: usize, side: &str| {
+            json!({"frame": f.names[i], "side": side,
+                   "sole": {"x_min": s.x_min, "x_max": s.x_max, "y_min": s.y_min, "y_max": s.y_max},
+                   "friction_mu": f.contact.friction_mu})
+        };
+        json!([one(0, "right"), one(1, "left")])
+    }
+
+    /// Per crouch posture: joint angles, base height above the soles, z̄, ω_X.
+    fn crouch<const NJ: usize, const NV: usize>(spec: &RobotSpec<NJ>) -> Value {
+        let (model, feet) = (spec.model(), &spec.feet().frames);
+        let mut data = Data::<NJ, NV>::new(model);
+        let mut out = serde_json::Map::new();
+        for (name, theta) in spec.crouch_postures() {
+            let z_bar = posture::com_height_above_feet(model, &mut data, theta, feet);
+            let s = posture::standing_on_feet(model, &mut data, theta, feet);
+            out.insert(
                 name.to_string(),
                 json!({
                     "theta_rad": theta.iter().copied().collect::<Vec<f64>>(),
                     "base_height_above_soles_m": s.r_base_w.z,
                     "z_bar_m": z_bar,
-                    "omega_x": lipm::omega_x(g, z_bar),
+                    "omega_x": dcmwalk::lipm::omega_x(model.g(), z_bar),
                 }),
             );
         }
-        let damped = robot.damped_mask(&model)?;
-        Ok(json!({
-            "urdf": urdf.display().to_string(),
-            "joint_order": model.joint_names.to_vec(),
-            "damped_joints": model
-                .joint_names
-                .iter()
-                .zip(damped)
-                .filter(|(_, d)| *d)
-                .map(|(n, _)| n.clone())
-                .collect::<Vec<_>>(),
-            "total_mass_kg": model.total_mass(),
-            "gravity_m_s2": g,
-            "crouch": crouch,
-        }))
+        Value::Object(out)
+    }
+
+    /// Per joint (joint order): the spec's limits and the URDF's.
+    fn limits<const NJ: usize>(spec: &RobotSpec<NJ>) -> Value {
+        let (m, l) = (spec.model(), spec.limits());
+        let rows: Vec<Value> = (0..NJ)
+            .map(|k| {
+                json!({"joint": m.joint_names[k],
+                       "lower_rad": l.lower[k], "upper_rad": l.upper[k],
+                       "velocity_rad_s": l.velocity[k], "effort_nm": l.effort[k],
+                       "urdf": {"lower_rad": m.lower[k], "upper_rad": m.upper[k],
+                                "velocity_rad_s": m.velocity[k], "effort_nm": m.effort[k]}})
+            })
+            .collect();
+        Value::Array(rows)
     }
 
     fn print_text(v: &Value) {
@@ -422,6 +469,7 @@ mod robot_cmd {
         println!("joint order: {}", d["joint_order"]);
         println!("damped by task 3: {}", d["damped_joints"]);
         println!("contacts: {}", r["contacts"]);
+        println!("feet (right, left): {}", d["feet"]);
         if let Some(c) = d["crouch"].as_object() {
             for (name, p) in c {
                 println!(
@@ -432,5 +480,97 @@ mod robot_cmd {
                 );
             }
         }
+    }
+}
+
+/// `dcmwalk plan --json`: the resolved walk for the harness (the plant's terrain and checks).
+mod plan_json {
+    use dcmwalk::plan::walk_config::{leg_extension, swing_clearance, ResolvedWalk};
+    use dcmwalk::plan::{Footstep, Plan, Preset, Side, StepTiming, SwingProfile};
+    use serde_json::{json, Value};
+
+    fn side_name(s: Side) -> &'static str {
+        match s {
+            Side::Left => "left",
+            Side::Right => "right",
+        }
+    }
+
+    fn foot(f: &Footstep) -> Value {
+        json!({"side": side_name(f.side), "r_sole_w": [f.r_sole_w.x, f.r_sole_w.y, f.r_sole_w.z], "yaw": f.yaw})
+    }
+
+    /// One footstep: `{k, side, r_sole_w, yaw, t_step, t_ds, swing, swing_height, com_dz,
+    /// t_lift, t_touch}`, with terrain also `edge_margin`, `tread_margin` (`swing_clearance`;
+    /// null: none).
+    fn step(
+        w: &ResolvedWalk,
+        plan: Option<&Plan>,
+        i: usize,
+        f: &Footstep,
+        t: &StepTiming,
+    ) -> Value {
+        let mut v = foot(f);
+        let (kind, h) = match t.swing {
+            SwingProfile::Bump { height } => ("bump", height),
+            SwingProfile::LiftAcrossLower { clearance } => ("lift_across_lower", clearance),
+            SwingProfile::ForwardLift { clearance } => ("forward_lift", clearance),
+        };
+        v["k"] = json!(i + 1);
+        v["t_step"] = json!(t.t_step);
+        v["t_ds"] = json!(t.t_ds);
+        v["swing"] = json!(kind);
+        v["swing_height"] = json!(h);
+        v["com_dz"] = json!(t.com_dz);
+        if let Some(s) = plan.and_then(|p| p.swings().get(i)) {
+            v["t_lift"] = json!(s.t_lift);
+            v["t_touch"] = json!(s.t_touch);
+            if !w.terrain.is_empty() {
+                let c = swing_clearance(s, &w.terrain, &w.reach.sole);
+                let fin = |x: f64| x.is_finite().then_some(x);
+                v["edge_margin"] = json!(fin(c.edge));
+                v["tread_margin"] = json!(fin(c.tread));
+            }
+        }
+        v
+    }
+
+    /// `{"preset", "crouch", "crouch_legs_deg", "max_leg_extension", "initial": [left, right],
+    /// "footsteps": [...], "duration", "frame" (`world` | `initial_feet`), "sole": {x_min,
+    /// x_max, half_width}, "terrain": [{centre, size, height}…]}` (world, m, rad, s; `centre` =
+    /// bottom-face centre).
+    pub fn walk(w: &ResolvedWalk, plan: Option<&Plan>) -> Value {
+        let steps: Vec<Value> = w
+            .footsteps
+            .iter()
+            .zip(&w.timing)
+            .enumerate()
+            .map(|(i, (f, t))| step(w, plan, i, f, t))
+            .collect();
+        let terrain: Vec<Value> = w
+            .terrain
+            .iter()
+            .map(|b| json!({"centre": [b.centre_w.x, b.centre_w.y, b.centre_w.z], "size": b.size, "height": b.height}))
+            .collect();
+        let preset = match w.preset {
+            Some(Preset::PaperFlat) => json!("paper_flat"),
+            Some(Preset::PaperStairs) => json!("paper_stairs"),
+            Some(Preset::Stand) => json!("stand"),
+            None => Value::Null,
+        };
+        let ext = plan.map(|p| leg_extension(p, &w.reach));
+        let sole = &w.reach.sole;
+        json!({
+            "preset": preset,
+            "crouch": w.crouch,
+            "crouch_legs_deg": w.crouch_legs_deg,
+            "max_leg_extension": ext.map(|e| e.ratio),
+            "initial": [foot(&w.initial.left), foot(&w.initial.right)],
+            "footsteps": steps,
+            "duration": plan.map(|p| p.duration()),
+            "frame": if w.world_frame { "world" } else { "initial_feet" },
+            "sole": {"x_min": sole.x_min, "x_max": sole.x_max, "half_width": 0.5 * sole.width()},
+            "terrain": terrain,
+        })
     }
 }

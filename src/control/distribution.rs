@@ -563,7 +563,10 @@ mod qp_tests {
         let r_l = Vector3::new(0.0, 0.039, 0.0);
         let r_c = Vector3::new(0.01, 0.0, 0.24);
         let rot = Matrix3::identity();
-        let sole = crate::contact::FootContact::hoap2().unwrap().sole;
+        let sole = crate::robot::RobotDescription::hoap2()
+            .and_then(|r| r.foot_contact())
+            .unwrap()
+            .sole;
         let g = Vector3::new(0.0, 0.0, -9.81);
         let w = wrench_demand(&Vector3::new(1.0, 0.0, 0.0), &Vector3::zeros(), 6.24, &g);
         let f = distribute_qp(

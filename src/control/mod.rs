@@ -113,6 +113,51 @@ impl Gains {
     }
 }
 
+/// A gain out of its range ([`Gains::validate`]): its key (`k_x` …), value and rule.
+#[derive(Clone, Copy, Debug, PartialEq, thiserror::Error)]
+#[error("gains.{key} = {value}: {why}")]
+pub struct GainError {
+    pub key: &'static str,
+    pub value: f64,
+    pub why: &'static str,
+}
+
+impl Gains {
+    /// The one check of a gain set (setup), with one rule: every gain finite and ≥ 0 (0 turns
+    /// its term off). A robot description's `[gains]`, the daemon's `[control.gains]` and the
+    /// controller's setup all call it; the controller also checks `cop_hold_inset` against its
+    /// robot's sole.
+    pub fn validate(&self) -> Result<(), GainError> {
+        let g = self;
+        for (key, value) in [
+            ("k_x", g.k_x),
+            ("k_ob", g.k_ob),
+            ("k_wb", g.k_wb),
+            ("d_js", g.d_js),
+            ("k_theta", g.k_theta),
+            ("k_r", g.k_r),
+            ("k_v", g.k_v),
+            ("k_o", g.k_o),
+            ("k_w", g.k_w),
+            ("k_xi", g.k_xi),
+            ("xi_leak", g.xi_leak),
+            ("xi_max", g.xi_max),
+            ("cop_hold_inset", g.cop_hold_inset),
+            ("landing_force_n", g.landing_force_n),
+            ("landing_window_s", g.landing_window_s),
+        ] {
+            if !(value.is_finite() && value >= 0.0) {
+                return Err(GainError {
+                    key,
+                    value,
+                    why: "must be finite and >= 0",
+                });
+            }
+        }
+        Ok(())
+    }
+}
+
 /// A named gain set (config `control.preset`): the gains `[control.gains]` does not give come
 /// from it.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Deserialize, serde::Serialize)]
@@ -166,7 +211,8 @@ pub enum VrpIndex {
     Reference,
 }
 
-/// Stage configuration beyond the gains.
+/// Stage configuration beyond the gains (tuning only: the robot's facts, its feet's sole and μ,
+/// are its spec's, `crate::robot::RobotSpec`).
 #[derive(Clone, Copy, Debug, PartialEq, Deserialize, serde::Serialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct ControlConfig {
@@ -177,43 +223,17 @@ pub struct ControlConfig {
     pub vrp_index: VrpIndex,
     /// λ of the damped pseudo-inverses of the IK (method.md §10; ≤ 1e-4 walked).
     pub pinv_damping: f64,
-    /// Friction coefficient μ of the feet (the friction-usage report, the QP's cones): a robot
-    /// fact, from the description ([`ControlConfig::with_feet`]), not a config key.
-    #[serde(skip)]
-    pub friction_mu: f64,
-    /// Sole rectangle in the sole frame (the CoP-margin report, the CoP hold, the QP's CoP
-    /// bounds, the walk's footstep rules): a robot fact, from the description, not a config key.
-    #[serde(skip)]
-    pub sole: distribution::SoleRect,
-}
-
-impl ControlConfig {
-    /// This configuration with the feet's sole and μ of a robot description
-    /// ([`crate::robot::RobotDescription::foot_contact`]).
-    pub fn with_feet(self, feet: &crate::contact::FootContact) -> Self {
-        Self {
-            sole: feet.sole,
-            friction_mu: feet.friction_mu,
-            ..self
-        }
-    }
 }
 
 impl Default for ControlConfig {
-    /// The `paper` gains and HOAP-2's feet (`models/hoap2.toml`, embedded): another robot sets
-    /// its own with [`ControlConfig::with_feet`].
+    /// The `paper` preset (Table 1), the paper's distribution rule and VRP index.
     fn default() -> Self {
-        let feet = crate::contact::FootContact::hoap2().expect(
-            "models/hoap2.toml (embedded) gives HOAP-2's feet (tests/robot_description.rs)",
-        );
         Self {
             preset: GainPreset::Paper,
             gains: Gains::paper(),
             distribution: DistributionRule::default(),
             vrp_index: VrpIndex::default(),
             pinv_damping: crate::linalg::DEFAULT_DAMPING,
-            friction_mu: feet.friction_mu,
-            sole: feet.sole,
         }
     }
 }
@@ -233,11 +253,11 @@ pub enum StageError {
     Factorization(Stage),
 }
 
-/// The stages, for status reporting.
+/// The stages that can fail, for status reporting (the CRB angular-momentum stage (13)–(14)
+/// cannot: it has no division or factorization).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Stage {
     Dcm,
-    Angular,
     Distribution,
     IkTask1,
     IkTask2,
@@ -248,7 +268,6 @@ impl core::fmt::Display for Stage {
     fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
         let s = match self {
             Stage::Dcm => "dcm",
-            Stage::Angular => "angular",
             Stage::Distribution => "distribution",
             Stage::IkTask1 => "ik task 1",
             Stage::IkTask2 => "ik task 2",
@@ -279,11 +298,7 @@ mod tests {
         assert_eq!(c.pinv_damping, 1e-8);
         let c: ControlConfig = toml::from_str("distribution = \"qp\"").unwrap();
         assert_eq!(c.distribution, DistributionRule::Qp);
-        // The feet's sole and μ are the robot description's, not config keys.
-        assert_eq!((c.sole, c.friction_mu), {
-            let d = ControlConfig::default();
-            (d.sole, d.friction_mu)
-        });
+        // The feet's sole and μ are the robot spec's, not config keys.
         for key in ["friction_mu = 0.5", "[sole]\nx_min = -0.1"] {
             let e = toml::from_str::<ControlConfig>(key)
                 .unwrap_err()

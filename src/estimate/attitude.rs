@@ -35,16 +35,9 @@ pub fn tilt_from_up(up_imu: DVec3) -> DQuat {
     DQuat::from_rotation_arc(up_imu.normalize(), DVec3::Z)
 }
 
-/// Heading of the base x axis in the world's horizontal plane [rad] (yaw).
+/// Heading of the base x axis in the world's horizontal plane [rad] (yaw: `geom::yaw_of_quat`).
 pub fn heading(q: DQuat) -> f64 {
-    let x = q * DVec3::X;
-    x.y.atan2(x.x)
-}
-
-/// The angle `a` wrapped to `[−π, π)`.
-pub fn wrap_angle(a: f64) -> f64 {
-    use std::f64::consts::PI;
-    (a + PI).rem_euclid(2.0 * PI) - PI
+    crate::geom::yaw_of_quat(q)
 }
 
 /// Keeps the yaw (heading of the base x axis) of `yaw_of` and the tilt of `tilt_of`.

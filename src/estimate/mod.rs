@@ -31,9 +31,11 @@ pub mod attitude;
 pub mod contact;
 pub mod legs;
 
+use crate::geom::wrap_angle;
 use crate::model::Model;
-use crate::rbd::{RobotState, G_W};
-use attitude::{heading, tilt_from_up, with_yaw_of, wrap_angle, Attitude};
+use crate::model::STANDARD_GRAVITY_W;
+use crate::rbd::RobotState;
+use attitude::{heading, tilt_from_up, with_yaw_of, Attitude};
 pub use contact::{ContactHysteresis, ContactMode};
 use glam::{DQuat, DVec3};
 pub use legs::{LegChain, LegError, SoleKin};
@@ -223,7 +225,7 @@ impl<const NJ: usize> Default for Measurements<NJ> {
             theta: SVector::zeros(),
             theta_dot: SVector::zeros(),
             gyro_imu: DVec3::ZERO,
-            acc_imu: DVec3::new(0.0, 0.0, -G_W.z),
+            acc_imu: DVec3::new(0.0, 0.0, -STANDARD_GRAVITY_W.z),
             quat_imu_w: None,
             wrench_r_w: Vector6::zeros(),
             wrench_l_w: Vector6::zeros(),
@@ -315,10 +317,9 @@ pub struct EstimatorState<const NJ: usize> {
     yaw_input_offset: Option<f64>,
     t_prev: Option<f64>,
     out: Estimate<NJ>,
+    /// The model's gravity (world, m/s²).
+    g_w: DVec3,
 }
-
-/// Sole frames of the two legs (right, left): the controller's ([`crate::contact::SOLE_FRAMES`]).
-pub use crate::contact::SOLE_FRAMES;
 
 fn alpha(f_hz: f64, dt: f64) -> f64 {
     1.0 - (-2.0 * std::f64::consts::PI * f_hz * dt).exp()
@@ -369,12 +370,13 @@ fn finite_s(field: &'static str, v: &[f64]) -> Result<(), EstimateError> {
 }
 
 impl<const NJ: usize> EstimatorState<NJ> {
-    /// Setup: the leg chains of `r_sole` / `l_sole` and all buffers; the pose starts at the
-    /// origin, level (call [`EstimatorState::reset`] with the start pose).
-    pub fn new(model: &Model<NJ>, cfg: EstimatorConfig) -> Result<Self, LegError> {
+    /// Setup: the leg chains of the feet `feet` (right, left: the robot spec's
+    /// `Feet::names`) and all buffers, the model's gravity; the pose starts at the origin, level
+    /// (call [`EstimatorState::reset`] with the start pose).
+    pub fn new(model: &Model<NJ>, feet: [&str; 2], cfg: EstimatorConfig) -> Result<Self, LegError> {
         let legs = [
-            LegChain::new(model, SOLE_FRAMES[0])?,
-            LegChain::new(model, SOLE_FRAMES[1])?,
+            LegChain::new(model, feet[0])?,
+            LegChain::new(model, feet[1])?,
         ];
         Ok(Self {
             cfg,
@@ -392,6 +394,7 @@ impl<const NJ: usize> EstimatorState<NJ> {
             yaw_input_offset: None,
             t_prev: None,
             out: Estimate::default(),
+            g_w: model.gravity,
         })
     }
 
@@ -578,7 +581,7 @@ fn gravity_reference<const NJ: usize>(
         // Start as if the base had been moving at `v_w` with no acceleration: both filters at
         // rest, the specific force at −g (consistent whatever the true acceleration; this tick
         // gives no correction).
-        let up_w = DVec3::new(0.0, 0.0, -G_W.z);
+        let up_w = DVec3::new(0.0, 0.0, -est.g_w.z);
         *lp = AccLowPass {
             f1: up_w,
             f2: up_w,
@@ -656,7 +659,7 @@ fn attitude_step<const NJ: usize>(
     let a = est.alphas.acc_compensation;
     let g_meas_b = gravity_reference(est, m.acc_imu, q_pred, v_kin_b, st, (first, dt, a));
     let cfg = est.cfg;
-    let g = -G_W.z;
+    let g = -est.g_w.z;
     let g_norm = g_meas_b.length();
     let acc_ok = g_norm > 1e-6 && (g_norm - g).abs() <= cfg.acc_gate * g;
     let yaw_input = match m.quat_imu_w {
@@ -700,7 +703,7 @@ fn position_step<const NJ: usize>(
     let (cfg, al) = (est.cfg, est.alphas);
     let rot = est.att.quat_base_w;
     let omega_w = rot * (m.gyro_imu - est.att.gyro_bias_imu);
-    let a_w = rot * m.acc_imu + G_W;
+    let a_w = rot * m.acc_imu + est.g_w;
     if !first {
         est.r_base_w += est.v_base_w * dt + a_w * (0.5 * dt * dt);
         est.v_base_w += a_w * dt;

@@ -152,7 +152,14 @@ pub struct Frame {
     pub rotation: DMat3,
 }
 
-/// Immutable kinematic/dynamic model with `NJ` revolute joints and a floating base.
+/// Gravity of a model loaded from a URDF (world, m/s²): standard gravity along −z, as
+/// Pinocchio's `Model::gravity` default. A robot spec may set another ([`Model::gravity`]).
+pub const STANDARD_GRAVITY_W: DVec3 = DVec3::new(0.0, 0.0, -9.81);
+
+/// Kinematic/dynamic model with `NJ` revolute joints and a floating base: plain data with public
+/// fields (as Pinocchio's `Model`), built at setup (URDF load, [`Model::add_frame`], a robot
+/// spec's gravity) and then only read: every algorithm takes `&Model`. Nothing derived is
+/// cached in it ([`Model::total_mass`] sums the bodies), so no field can go stale.
 #[derive(Debug, Clone)]
 pub struct Model<const NJ: usize> {
     /// Name of the root link.
@@ -172,7 +179,9 @@ pub struct Model<const NJ: usize> {
     pub topo: [usize; NJ],
     /// All frames (every link, including merged fixed links).
     pub frames: Vec<Frame>,
-    total_mass: f64,
+    /// Gravity in world (m/s²): every algorithm's `g` (RNEA, gravity, the controller's wrench
+    /// demand and ω_X, the planner, the estimator). [`STANDARD_GRAVITY_W`] from a URDF.
+    pub gravity: DVec3,
 }
 
 fn rpy_to_mat(rpy: [f64; 3]) -> DMat3 {
@@ -309,9 +318,15 @@ impl<const NJ: usize> Model<NJ> {
             })
     }
 
-    /// Total mass (kg), including merged fixed links.
+    /// Total mass (kg), including merged fixed links: the base's and every body's.
     pub fn total_mass(&self) -> f64 {
-        self.total_mass
+        self.base.mass + self.bodies.iter().map(|b| b.inertia.mass).sum::<f64>()
+    }
+
+    /// Gravity's magnitude along world −z (m/s²): the `g` of ω_X = sqrt(g / z̄) (3) and of
+    /// the weight (the method takes gravity along −z; a robot spec checks it is).
+    pub fn g(&self) -> f64 {
+        -self.gravity.z
     }
 }
 
@@ -623,7 +638,6 @@ impl<const NJ: usize> Tree<NJ> {
                 })
             })
             .collect();
-        let total_mass = base.mass + bodies_out.iter().map(|b| b.inertia.mass).sum::<f64>();
         let bodies: [Body; NJ] = bodies_out.try_into().map_err(|_| count_error())?;
         let topo_arr: [usize; NJ] = topo.clone().try_into().map_err(|_| count_error())?;
         Ok(Model {
@@ -637,7 +651,7 @@ impl<const NJ: usize> Tree<NJ> {
             effort: std::array::from_fn(|k| limits[k][3]),
             topo: topo_arr,
             frames,
-            total_mass,
+            gravity: STANDARD_GRAVITY_W,
         })
     }
 }

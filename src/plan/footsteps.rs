@@ -74,14 +74,6 @@ impl InitialFeet {
         }
     }
 
-    /// HOAP-2 initial stance of the paper: sole frames at (0, ±0.039, 0).
-    pub fn hoap2() -> Self {
-        Self::new(
-            Vector3::new(0.0, 0.039, 0.0),
-            Vector3::new(0.0, -0.039, 0.0),
-        )
-    }
-
     /// The foot of `side`.
     #[inline]
     pub fn foot(&self, side: Side) -> &Footstep {
@@ -189,7 +181,7 @@ pub struct StairsParams {
     pub n_up: usize,
     /// Box footprint (x, y) (m).
     pub box_size: [f64; 2],
-    /// Box centre ahead of its footstep's sole frame (m): 9 mm = the sole rectangle centre.
+    /// Box centre ahead of its footstep's sole frame (m): the sole rectangle's centre.
     pub box_ahead: f64,
     /// Box centre |y| from the initial feet midpoint (m), on the footstep's side.
     pub box_y: f64,
@@ -198,18 +190,20 @@ pub struct StairsParams {
 }
 
 impl StairsParams {
-    /// facts.md layout: 70 mm steps, 20 mm risers, 6 up, 1 level, 6 down, 2 on the ground,
-    /// 1 to bring the feet together at 1.05 m; boxes 0.10 × 0.10 m, 9 mm ahead, y = ±0.05 m.
-    /// With soles at y = ±0.039 m the sole (|y − 0.039| ≤ 0.0315) spans y ∈ [0.0075, 0.0705]
-    /// inside the box's [0, 0.10]: 7.5 mm inner and 29.5 mm outer margin (tested).
-    pub fn paper(initial: InitialFeet) -> Self {
+    /// The paper's layout (facts.md): 70 mm steps, 20 mm risers, 6 up, 1 level, 6 down, 2 on
+    /// the ground, 1 to bring the feet together at 1.05 m; boxes 0.10 × 0.10 m centred under
+    /// the sole rectangle `sole` (its centre ahead of the sole frame: 9 mm for HOAP-2), y = ±0.05 m.
+    /// With HOAP-2's soles at y = ±0.039 m the sole (|y − 0.039| ≤ 0.0315) spans
+    /// y ∈ [0.0075, 0.0705] inside the box's [0, 0.10]: 7.5 mm inner and 29.5 mm outer margin
+    /// (tested).
+    pub fn paper(initial: InitialFeet, sole: &crate::contact::SoleRect) -> Self {
         StairsParams {
             initial,
             step_length: 0.07,
             riser: 0.02,
             n_up: 6,
             box_size: [0.10, 0.10],
-            box_ahead: 0.009,
+            box_ahead: 0.5 * (sole.x_min + sole.x_max),
             box_y: 0.05,
             first: Side::Left,
         }
@@ -339,19 +333,4 @@ pub fn stairs_boxes(p: &StairsParams) -> Result<Vec<StairBox>, PlanError> {
             })
         })
         .collect())
-}
-
-/// The boxes as JSON, for the plant: `[{"centre":[x,y,z],"size":[sx,sy],"height":h}, …]`
-/// (`centre` = bottom-face centre, world, m).
-pub fn boxes_json(boxes: &[StairBox]) -> String {
-    let items: Vec<String> = boxes
-        .iter()
-        .map(|b| {
-            format!(
-                "{{\"centre\":[{:?},{:?},{:?}],\"size\":[{:?},{:?}],\"height\":{:?}}}",
-                b.centre_w.x, b.centre_w.y, b.centre_w.z, b.size[0], b.size[1], b.height
-            )
-        })
-        .collect();
-    format!("[{}]", items.join(","))
 }

@@ -28,10 +28,9 @@ pub use dcm::{
     exp_state, recursion, vrp_from_dcm, xi_ini, DcmPhase, DcmSegment, PhaseKind, Quintic3, Waypoint,
 };
 pub use footsteps::{
-    boxes_json, flat, stairs, stairs_boxes, FlatParams, Footstep, InitialFeet, Side, StairBox,
-    StairsParams,
+    flat, stairs, stairs_boxes, FlatParams, Footstep, InitialFeet, Side, StairBox, StairsParams,
 };
-pub use swing::{bump, rot_z, smooth5, wrap_pi, FootRef, SwingProfile, SwingTrajectory};
+pub use swing::{bump, rot_z, smooth5, FootRef, SwingProfile, SwingTrajectory};
 pub use walk_config::{
     BoxSpec, Crouch, FootstepSpec, LegReach, Preset, ResolvedWalk, WalkConfig, WalkError,
     WalkLimits,
@@ -113,7 +112,7 @@ impl Default for HeelToe {
 pub struct PlanParams {
     /// CoM height above the sole plane in the initial posture (m); `ω_X = sqrt(g / z̄)`.
     pub z_bar: f64,
-    /// Gravity magnitude (m/s²).
+    /// Gravity magnitude along −z (m/s²): the model's (`Model::g`).
     pub g: f64,
     /// Step period (s): one VRP segment per step, double support included.
     pub t_step: f64,
@@ -138,10 +137,10 @@ impl PlanParams {
     /// monotonically from the last stance foot to the feet midpoint (tested); shorter blends
     /// undershoot (0.05 s: back by 46 % of the way), longer ones overshoot past the midpoint
     /// (0.3 s: by 29 %, still between the feet).
-    pub fn flat(z_bar: f64) -> Self {
+    pub fn flat(z_bar: f64, g: f64) -> Self {
         PlanParams {
             z_bar,
-            g: 9.81,
+            g,
             t_step: 0.5,
             t_ds: 0.1,
             alpha_ds: 0.5,
@@ -155,13 +154,13 @@ impl PlanParams {
 
     /// Stairs of the paper: 0.8 s steps, 0.2 s double support, swing 10 mm above the higher
     /// tread; first blend 0.4 s → 1.05 s as on flat ground; last blend = t_ds = 0.2 s.
-    pub fn stairs(z_bar: f64) -> Self {
+    pub fn stairs(z_bar: f64, g: f64) -> Self {
         PlanParams {
             t_step: 0.8,
             t_ds: 0.2,
             t_blend_last: 0.2,
             swing: SwingProfile::LiftAcrossLower { clearance: 0.010 },
-            ..Self::flat(z_bar)
+            ..Self::flat(z_bar, g)
         }
     }
 
@@ -327,7 +326,7 @@ pub struct BaseRef {
 impl BaseRef {
     /// The base reference halfway between two foot references.
     pub fn between(a: &FootRef, b: &FootRef) -> Self {
-        let d = swing::wrap_pi(b.yaw - a.yaw);
+        let d = crate::geom::wrap_angle(b.yaw - a.yaw);
         let yaw = a.yaw + 0.5 * d;
         BaseRef {
             yaw,

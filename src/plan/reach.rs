@@ -8,9 +8,10 @@ use nalgebra::Vector3;
 use super::footsteps::Side;
 use super::swing::rot_z;
 use super::Plan;
-use crate::contact::{sole_frame_ids, SoleRect};
+use crate::contact::SoleRect;
 use crate::model::{FrameId, Model, ModelError};
 use crate::rbd::{frame_placement, kinematics, Data, RobotState};
+use crate::robot::Feet;
 
 /// What the robot's legs can reach, from its kinematics in the initial posture, and the sole
 /// rectangle its feet stand on (from its description): what the footstep rules check against.
@@ -34,16 +35,17 @@ pub struct LegReach {
 }
 
 impl LegReach {
-    /// From `model` at `state0` (standing on both soles, base yaw ≈ 0): the leg length by
-    /// kinematics at the straight leg, the hip placement at `state0`; `sole` as given. The
-    /// legs' hip pitch, knee and ankle pitch are found by structure ([`leg_pitch_joints`]), for
-    /// any robot.
+    /// From `model` at `state0` (standing on both feet, base yaw ≈ 0): the leg length by
+    /// kinematics at the straight leg, the hip placement at `state0`; the feet's frames and
+    /// sole from the robot spec. The legs' hip pitch, knee and ankle pitch are found by
+    /// structure ([`leg_pitch_joints`]), for any robot.
     pub fn from_model<const NJ: usize, const NV: usize>(
         model: &Model<NJ>,
+        feet: &Feet,
         state0: &RobotState<NJ>,
-        sole: &SoleRect,
     ) -> Result<Self, ModelError> {
-        let [r_sole, l_sole] = sole_frame_ids(model)?;
+        let [r_sole, l_sole] = feet.frames;
+        let sole = &feet.contact.sole;
         let mut data = Data::<NJ, NV>::new(model);
         kinematics(model, &mut data, state0);
         let [hip_r, knee_r, ankle_r] = leg_pitch_joints(model, &data, r_sole)?;

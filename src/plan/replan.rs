@@ -756,7 +756,7 @@ impl Steering {
                 (f.yaw, f.r_sole_w - super::swing::rot_z(f.yaw) * across)
             }
             None => (
-                r.yaw + 0.5 * super::swing::wrap_pi(l.yaw - r.yaw),
+                r.yaw + 0.5 * crate::geom::wrap_angle(l.yaw - r.yaw),
                 sp.placed.midpoint_w(),
             ),
         };

@@ -132,18 +132,6 @@ impl FootRef {
     }
 }
 
-/// Wraps an angle difference to (−π, π].
-#[inline]
-pub fn wrap_pi(a: f64) -> f64 {
-    let tau = std::f64::consts::TAU;
-    let w = a - tau * (a / tau).round();
-    if w <= -std::f64::consts::PI {
-        w + tau
-    } else {
-        w
-    }
-}
-
 /// One swing from `from` (lift-off at `t_lift`) to `to` (touch-down at `t_touch`).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct SwingTrajectory {
@@ -163,7 +151,7 @@ impl SwingTrajectory {
         let inv = 1.0 / dur;
         let pa = self.from.r_sole_w;
         let pb = self.to.r_sole_w;
-        let dyaw = wrap_pi(self.to.yaw - self.from.yaw);
+        let dyaw = crate::geom::wrap_angle(self.to.yaw - self.from.yaw);
         // Horizontal weight h(u) and vertical z(u), with derivatives in u.
         let (hor, z) = match self.profile {
             SwingProfile::Bump { height } => {
@@ -240,7 +228,9 @@ mod tests {
         }
         assert_eq!(smooth5(1.0)[0], 1.0);
         assert!((bump(0.5)[0] - 1.0).abs() < 1e-15);
-        assert!((wrap_pi(3.0 * std::f64::consts::PI) - std::f64::consts::PI).abs() < 1e-12);
+        // 3π wraps to ±π (the boundary of [−π, π), within a rounding).
+        let w = crate::geom::wrap_angle(3.0 * std::f64::consts::PI);
+        assert!((w.abs() - std::f64::consts::PI).abs() < 1e-12, "{w}");
     }
 
     /// A yawing swing gives ω_z = d(yaw)/dt and the yaw ends at the touch-down yaw.

@@ -14,9 +14,11 @@ use super::footsteps::{
 pub use super::reach::{leg_extension, LegExtension, LegReach};
 use super::swing::{rot_z, SwingProfile, SwingTrajectory};
 use super::{HeelToe, Plan, PlanError, PlanParams, StepTiming, MAX_STEPS};
-use crate::contact::{sole_frame_ids, SoleRect};
-use crate::model::{Model, ModelError};
+use crate::contact::SoleRect;
+use crate::geom::wrap_angle;
+use crate::model::ModelError;
 use crate::rbd::{frame_placement, kinematics, Data};
+use crate::robot::RobotSpec;
 
 /// The walks compiled in: exactly the paper's (method.md §3) and standing still.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Deserialize, Serialize)]
@@ -202,6 +204,22 @@ pub enum WalkError {
     Field { field: &'static str, why: String },
     #[error("walk footstep {index}: {why}")]
     Footstep { index: usize, why: String },
+    /// A footstep breaks a walk limit ([`check_step`]).
+    #[error("walk footstep {index}: {violation}")]
+    Step {
+        index: usize,
+        violation: StepViolation,
+    },
+    /// Along the plan, a leg is stretched beyond `limits.max_leg_extension` ([`leg_extension`]).
+    #[error("walk footstep {index}: out of reach at t = {t:.3} s: the {side:?} hip-to-ankle distance is {ratio:.3} of the straight leg ({leg_mm:.1} mm) > limits.max_leg_extension = {max}")]
+    OutOfReach {
+        index: usize,
+        t: f64,
+        side: Side,
+        ratio: f64,
+        leg_mm: f64,
+        max: f64,
+    },
     #[error("walk: {0}")]
     Plan(#[from] PlanError),
     #[error("walk: leg reach from the model: {0}")]
@@ -214,6 +232,20 @@ fn field(field: &'static str, why: impl Into<String>) -> WalkError {
     WalkError::Field {
         field,
         why: why.into(),
+    }
+}
+
+impl WalkError {
+    /// A leg out of reach: in a stance ([`StepViolation::Reach`]) or along the plan.
+    pub fn is_out_of_reach(&self) -> bool {
+        matches!(
+            self,
+            WalkError::OutOfReach { .. }
+                | WalkError::Step {
+                    violation: StepViolation::Reach { .. },
+                    ..
+                }
+        )
     }
 }
 
@@ -238,8 +270,11 @@ pub struct ResolvedWalk {
     /// follow the initial feet (presets and gaits).
     pub world_frame: bool,
     pub reach: LegReach,
-    /// Leg pitch angles (hip, knee, ankle; deg) of the crouch it was resolved in (set by
+    /// The crouch posture (of the robot's description) it was resolved in (set by
     /// [`resolve_nominal`]; `None` when resolved against a measured stance).
+    pub crouch: Option<String>,
+    /// That posture's right-leg hip pitch, knee and ankle pitch [deg] when the description has
+    /// several postures (the plan JSON's `crouch_legs_deg`; `None` otherwise).
     pub crouch_legs_deg: Option<[f64; 3]>,
     /// The reach limit [`ResolvedWalk::plan`] checks along the plan (`None` for the presets:
     /// they are exactly the paper's walks).
@@ -269,13 +304,14 @@ impl ResolvedWalk {
             let reach = self.reach;
             let e = leg_extension(&plan, &reach);
             if e.ratio > max_ext {
-                return Err(step_err(
-                    e.step.max(1),
-                    format!(
-                        "out of reach at t = {:.3} s: the {:?} hip-to-ankle distance is {:.3} of the straight leg ({:.1} mm) > limits.max_leg_extension = {max_ext}",
-                        e.t, e.side, e.ratio, reach.leg_length * 1e3
-                    ),
-                ));
+                return Err(WalkError::OutOfReach {
+                    index: e.step.max(1),
+                    t: e.t,
+                    side: e.side,
+                    ratio: e.ratio,
+                    leg_mm: reach.leg_length * 1e3,
+                    max: max_ext,
+                });
             }
         }
         Ok(Some(plan))
@@ -306,8 +342,8 @@ struct StepDefaults {
 
 impl StepDefaults {
     /// The plan parameters: the flat walk's with these timings (the last blend = `t_ds`).
-    fn plan_params(&self, z_bar: f64, heel_to_toe: bool) -> PlanParams {
-        let mut params = PlanParams::flat(z_bar);
+    fn plan_params(&self, z_bar: f64, g: f64, heel_to_toe: bool) -> PlanParams {
+        let mut params = PlanParams::flat(z_bar, g);
         params.t_step = self.t_step;
         params.t_ds = self.t_ds;
         params.t_blend_last = self.t_ds;
@@ -566,15 +602,6 @@ pub fn swing_height_for_clearance(
     need
 }
 
-fn wrap_deg(a: f64) -> f64 {
-    let w = a.rem_euclid(360.0);
-    if w > 180.0 {
-        w - 360.0
-    } else {
-        w
-    }
-}
-
 impl WalkConfig {
     /// A preset walk.
     pub fn preset(p: Preset) -> Self {
@@ -604,19 +631,20 @@ impl WalkConfig {
     }
 
     /// Resolves and validates the walk (setup). `initial`: the sole frames at the start;
-    /// `z_bar`: CoM height above them (the plan's `ω_X`); `reach`: from the model.
+    /// `z_bar`: CoM height above them and `g` gravity along −z (the plan's `ω_X`, the model's
+    /// `Model::g`); `reach`: from the model.
     pub fn resolve(
         &self,
         initial: &InitialFeet,
-        z_bar: f64,
+        (z_bar, g): (f64, f64),
         reach: &LegReach,
     ) -> Result<ResolvedWalk, WalkError> {
         if let Some(p) = self.preset_to_resolve()? {
-            return self.resolve_preset(p, initial, z_bar, reach);
+            return self.resolve_preset(p, initial, (z_bar, g), reach);
         }
         self.check_limits()?;
         let d = self.step_defaults()?;
-        let mut params = d.plan_params(z_bar, self.heel_to_toe.unwrap_or(false));
+        let mut params = d.plan_params(z_bar, g, self.heel_to_toe.unwrap_or(false));
         if let Some(r) = self.rest_s {
             params.t_rest0 = rest_s(r)?;
         }
@@ -641,6 +669,7 @@ impl WalkConfig {
             terrain,
             world_frame: !self.footsteps.is_empty(),
             reach: *reach,
+            crouch: None,
             crouch_legs_deg: None,
             max_leg_extension: Some(self.limits.max_leg_extension),
         })
@@ -844,20 +873,24 @@ impl WalkConfig {
         &self,
         p: Preset,
         initial: &InitialFeet,
-        z_bar: f64,
+        (z_bar, g): (f64, f64),
         reach: &LegReach,
     ) -> Result<ResolvedWalk, WalkError> {
         let (params, footsteps, terrain) = match p {
             Preset::PaperFlat => (
-                PlanParams::flat(z_bar),
+                PlanParams::flat(z_bar, g),
                 flat(&FlatParams::paper(*initial))?,
                 Vec::new(),
             ),
             Preset::PaperStairs => {
-                let sp = StairsParams::paper(*initial);
-                (PlanParams::stairs(z_bar), stairs(&sp)?, stairs_boxes(&sp)?)
+                let sp = StairsParams::paper(*initial, &reach.sole);
+                (
+                    PlanParams::stairs(z_bar, g),
+                    stairs(&sp)?,
+                    stairs_boxes(&sp)?,
+                )
             }
-            Preset::Stand => (PlanParams::flat(z_bar), Vec::new(), Vec::new()),
+            Preset::Stand => (PlanParams::flat(z_bar, g), Vec::new(), Vec::new()),
         };
         let timing = vec![StepTiming::uniform(&params); footsteps.len()];
         Ok(ResolvedWalk {
@@ -869,6 +902,7 @@ impl WalkConfig {
             terrain,
             world_frame: false,
             reach: *reach,
+            crouch: None,
             crouch_legs_deg: None,
             max_leg_extension: None,
         })
@@ -1056,8 +1090,12 @@ impl WalkConfig {
                 alpha_ds: params.alpha_ds,
                 prev_com_dz: if i == 0 { 0.0 } else { timing[i - 1].com_dz },
             };
-            check_step(&self.limits, reach, &mut placed, f, &step)
-                .map_err(|v| step_err(i + 1, v.to_string()))?;
+            check_step(&self.limits, reach, &mut placed, f, &step).map_err(|violation| {
+                WalkError::Step {
+                    index: i + 1,
+                    violation,
+                }
+            })?;
         }
         Ok(())
     }
@@ -1169,7 +1207,7 @@ fn check_reach(
     com_dz: f64,
 ) -> Result<(), StepViolation> {
     let mid = placed.midpoint_w();
-    let dyaw = wrap_deg((placed.left.yaw - placed.right.yaw).to_degrees()).to_radians();
+    let dyaw = wrap_angle(placed.left.yaw - placed.right.yaw);
     let yaw = placed.right.yaw + 0.5 * dyaw;
     let rot = rot_z(yaw);
     for f in [&placed.left, &placed.right] {
@@ -1359,7 +1397,7 @@ pub fn check_step(
             max: lim.max_step_height,
         });
     }
-    let dyaw = wrap_deg((f.yaw - stance.yaw).to_degrees());
+    let dyaw = wrap_angle(f.yaw - stance.yaw).to_degrees();
     if dyaw.abs() > lim.max_step_yaw_deg {
         return Err(StepViolation::Yaw {
             deg: dyaw,
@@ -1384,175 +1422,96 @@ pub fn check_step(
     Ok(())
 }
 
-/// Leg pitch angles (hip, knee, ankle; deg) of the initial crouch for a walk with terrain:
-/// deeper than the paper's −30/+60/−30 (facts.md "Stairs": −35° completes the paper's stairs,
-/// −30° falls going up; the lower hips leave the trailing leg more reach).
-pub const DEEP_CROUCH_LEGS_DEG: [f64; 3] = [-35.0, 70.0, -35.0];
-
-/// Resolves `walk` for `model` standing in its crouch ([`Crouch`]; the paper's tried first
-/// for `auto`) with its soles on z = 0: the load-time check of a config, and what `dcmwalk
-/// plan` prints (with the crouch, for the plant). The controller resolves the same walk
-/// against the stance it measures at the hand-over. `sole`: the feet's rectangle, from the
-/// robot's description (`RobotDescription::foot_contact`).
+/// Resolves `walk` for the robot of `spec` standing in a crouch posture of its description
+/// with its soles on z = 0 ([`Crouch`]: `paper` = its `default_gait` posture, `deep` = its
+/// lowest one, `auto` = the first unless the walk has terrain or is out of reach in it): the
+/// load-time check of a config, and what `dcmwalk plan` prints (with the posture, for the
+/// plant). The controller resolves the same walk against the stance it measures at the
+/// hand-over.
 pub fn resolve_nominal<const NJ: usize, const NV: usize>(
-    model: &Model<NJ>,
+    spec: &RobotSpec<NJ>,
     walk: &WalkConfig,
-    sole: &SoleRect,
 ) -> Result<(ResolvedWalk, Option<Plan>), WalkError> {
-    const PAPER: [f64; 3] = [-30.0, 60.0, -30.0];
-    let legs = match walk.crouch.unwrap_or(Crouch::Auto) {
-        Crouch::Paper => PAPER,
-        Crouch::Deep => DEEP_CROUCH_LEGS_DEG,
+    let paper = spec.description().default_gait.as_str();
+    let deep = deepest_posture::<NJ, NV>(spec);
+    let posture = match walk.crouch.unwrap_or(Crouch::Auto) {
+        Crouch::Paper => paper,
+        Crouch::Deep => deep,
         Crouch::Auto => {
-            let paper = resolve_in_crouch::<NJ, NV>(model, walk, PAPER, sole);
-            match &paper {
-                Ok((r, _)) if r.terrain.is_empty() => return paper,
-                Ok(_) => DEEP_CROUCH_LEGS_DEG,
-                Err(WalkError::Footstep { why, .. }) if why.contains("out of reach") => {
-                    DEEP_CROUCH_LEGS_DEG
-                }
-                Err(_) => return paper,
+            let first = resolve_in_posture::<NJ, NV>(spec, walk, paper);
+            match &first {
+                Ok((r, _)) if r.terrain.is_empty() => return first,
+                Ok(_) => deep,
+                Err(e) if e.is_out_of_reach() => deep,
+                Err(_) => return first,
             }
         }
     };
-    resolve_in_crouch::<NJ, NV>(model, walk, legs, sole)
+    resolve_in_posture::<NJ, NV>(spec, walk, posture)
 }
 
-fn resolve_in_crouch<const NJ: usize, const NV: usize>(
-    model: &Model<NJ>,
-    walk: &WalkConfig,
-    legs_deg: [f64; 3],
-    sole: &SoleRect,
-) -> Result<(ResolvedWalk, Option<Plan>), WalkError> {
-    let mut crouch = crate::rbd::posture::paper_crouch(model)?;
-    for side in ["r", "l"] {
-        for (joint, deg) in ["hip_pitch", "knee", "ankle_pitch"].iter().zip(legs_deg) {
-            crouch[model.joint_index(&format!("{side}_{joint}"))?] = deg.to_radians();
+/// The crouch posture whose base stands lowest above the soles (the most bent legs: the most
+/// reach for the trailing leg; HOAP-2's `stairs`, −35/70/−35°, facts.md "Stairs": −35° completes
+/// the paper's stairs, −30° falls going up).
+fn deepest_posture<const NJ: usize, const NV: usize>(spec: &RobotSpec<NJ>) -> &str {
+    let mut best: Option<(&str, f64)> = None;
+    for (name, theta) in spec.crouch_postures() {
+        let h = spec.standing::<NV>(theta).r_base_w.z;
+        if best.is_none_or(|(_, b)| h < b) {
+            best = Some((name, h));
         }
     }
-    let (mut resolved, plan) = resolve_in_posture::<NJ, NV>(model, walk, &crouch, sole)?;
-    resolved.crouch_legs_deg = Some(legs_deg);
-    Ok((resolved, plan))
+    best.map_or(spec.description().default_gait.as_str(), |(n, _)| n)
 }
 
-/// [`resolve_nominal`] for a model with HOAP-2's leg joints (the paper's crouch angles set by
-/// name); any other robot (`robot`: its description) in the description's `default_gait`
-/// crouch posture ([`resolve_in_posture`]). `sole` as [`resolve_nominal`].
-pub fn resolve_nominal_for<const NJ: usize, const NV: usize>(
-    model: &Model<NJ>,
-    walk: &WalkConfig,
-    sole: &SoleRect,
-    robot: Option<&crate::robot::RobotDescription>,
-) -> Result<(ResolvedWalk, Option<Plan>), WalkError> {
-    match robot {
-        Some(r) if crate::rbd::posture::paper_crouch(model).is_err() => {
-            let crouch = crate::rbd::posture::crouch(model, r, &r.default_gait)?;
-            resolve_in_posture::<NJ, NV>(model, walk, &crouch, sole)
-        }
-        _ => resolve_nominal::<NJ, NV>(model, walk, sole),
-    }
-}
-
-/// Resolves `walk` for `model` standing with its soles on z = 0 at the joint angles `crouch`
-/// (any robot: its description's crouch posture, `rbd::posture::crouch`; HOAP-2's
-/// [`resolve_nominal`] picks it among the paper's). `crouch_legs_deg` stays `None`; `sole` as
-/// [`resolve_nominal`].
+/// Resolves `walk` for the robot of `spec` standing with its soles on z = 0 in its crouch
+/// posture `posture` ([`resolve_nominal`] picks it).
 pub fn resolve_in_posture<const NJ: usize, const NV: usize>(
-    model: &Model<NJ>,
+    spec: &RobotSpec<NJ>,
     walk: &WalkConfig,
-    crouch: &nalgebra::SVector<f64, NJ>,
-    sole: &SoleRect,
+    posture: &str,
 ) -> Result<(ResolvedWalk, Option<Plan>), WalkError> {
+    let model = spec.model();
+    let theta = spec.crouch(posture)?;
+    let state0 = spec.standing::<NV>(theta);
     let mut data = Data::<NJ, NV>::new(model);
-    let state0 = crate::rbd::posture::standing_on_soles(model, &mut data, crouch)?;
     kinematics(model, &mut data, &state0);
     crate::rbd::com(model, &mut data);
-    let [r_sole, l_sole] = sole_frame_ids(model)?;
+    let [r_sole, l_sole] = spec.feet().frames;
     let p_r = crate::geom::to_na(frame_placement(model, &data, r_sole).0);
     let p_l = crate::geom::to_na(frame_placement(model, &data, l_sole).0);
     let r_com0_w = crate::geom::to_na(data.r_com_w);
     let initial = InitialFeet::new(p_l, p_r);
-    let z_bar = r_com0_w.z - 0.5 * (p_l.z + p_r.z);
-    let reach = LegReach::from_model::<NJ, NV>(model, &state0, sole)?;
-    let resolved = walk.resolve(&initial, z_bar, &reach)?;
+    let z_bar = crate::geom::z_bar(r_com0_w.z, [p_r.z, p_l.z]);
+    let reach = LegReach::from_model::<NJ, NV>(model, spec.feet(), &state0)?;
+    let mut resolved = walk.resolve(&initial, (z_bar, model.g()), &reach)?;
+    resolved.crouch = Some(posture.to_string());
+    resolved.crouch_legs_deg = legs_deg::<NJ, NV>(spec, posture, &state0);
     let plan = resolved.plan(&r_com0_w)?;
     Ok((resolved, plan))
 }
 
-fn side_name(s: Side) -> &'static str {
-    match s {
-        Side::Left => "left",
-        Side::Right => "right",
+/// The right leg's hip pitch, knee and ankle pitch angles [deg] of crouch posture `posture`, as
+/// the description gives them, when the description has more than one posture (the plan JSON's
+/// `crouch_legs_deg`, by which the harness picks among them; `crouch` names the posture).
+fn legs_deg<const NJ: usize, const NV: usize>(
+    spec: &RobotSpec<NJ>,
+    posture: &str,
+    state0: &crate::rbd::RobotState<NJ>,
+) -> Option<[f64; 3]> {
+    let desc = spec.description();
+    if desc.crouch.postures.len() < 2 {
+        return None;
     }
-}
-
-impl ResolvedWalk {
-    /// The walk as JSON (`dcmwalk plan --json`; the plant's terrain and the harness checks):
-    /// `{"preset", "initial": [{side, r_sole_w, yaw}…], "footsteps": [{k, side, r_sole_w,
-    /// yaw, t_step, t_ds, swing, swing_height, com_dz, t_lift, t_touch, with terrain also
-    /// edge_margin, tread_margin ([`swing_clearance`]; null: none)}…], "duration", "frame"
-    /// (`world` | `initial_feet`), "sole": {x_min, x_max, half_width}, "terrain": [{centre,
-    /// size, height}…]}` (world, m, rad, s; `centre` = bottom-face centre).
-    pub fn to_json(&self, plan: Option<&Plan>) -> serde_json::Value {
-        use serde_json::json;
-        let foot = |f: &Footstep| json!({"side": side_name(f.side), "r_sole_w": [f.r_sole_w.x, f.r_sole_w.y, f.r_sole_w.z], "yaw": f.yaw});
-        let swings = plan.map(|p| p.swings()).unwrap_or(&[]);
-        let steps: Vec<serde_json::Value> = self
-            .footsteps
-            .iter()
-            .zip(&self.timing)
-            .enumerate()
-            .map(|(i, (f, t))| {
-                let mut v = foot(f);
-                let (kind, h) = match t.swing {
-                    SwingProfile::Bump { height } => ("bump", height),
-                    SwingProfile::LiftAcrossLower { clearance } => ("lift_across_lower", clearance),
-                    SwingProfile::ForwardLift { clearance } => ("forward_lift", clearance),
-                };
-                v["k"] = json!(i + 1);
-                v["t_step"] = json!(t.t_step);
-                v["t_ds"] = json!(t.t_ds);
-                v["swing"] = json!(kind);
-                v["swing_height"] = json!(h);
-                v["com_dz"] = json!(t.com_dz);
-                if let Some(s) = swings.get(i) {
-                    v["t_lift"] = json!(s.t_lift);
-                    v["t_touch"] = json!(s.t_touch);
-                    if !self.terrain.is_empty() {
-                        let c = swing_clearance(s, &self.terrain, &self.reach.sole);
-                        let fin = |x: f64| x.is_finite().then_some(x);
-                        v["edge_margin"] = json!(fin(c.edge));
-                        v["tread_margin"] = json!(fin(c.tread));
-                    }
-                }
-                v
-            })
-            .collect();
-        let terrain: Vec<serde_json::Value> = self
-            .terrain
-            .iter()
-            .map(|b| {
-                json!({"centre": [b.centre_w.x, b.centre_w.y, b.centre_w.z], "size": b.size, "height": b.height})
-            })
-            .collect();
-        let preset = match self.preset {
-            Some(Preset::PaperFlat) => json!("paper_flat"),
-            Some(Preset::PaperStairs) => json!("paper_stairs"),
-            Some(Preset::Stand) => json!("stand"),
-            None => serde_json::Value::Null,
-        };
-        let ext = plan.map(|p| leg_extension(p, &self.reach));
-        let sole = &self.reach.sole;
-        json!({
-            "preset": preset,
-            "crouch_legs_deg": self.crouch_legs_deg,
-            "max_leg_extension": ext.map(|e| e.ratio),
-            "initial": [foot(&self.initial.left), foot(&self.initial.right)],
-            "footsteps": steps,
-            "duration": plan.map(|p| p.duration()),
-            "frame": if self.world_frame { "world" } else { "initial_feet" },
-            "sole": {"x_min": sole.x_min, "x_max": sole.x_max, "half_width": 0.5 * sole.width()},
-            "terrain": terrain,
-        })
-    }
+    let model = spec.model();
+    let mut data = Data::<NJ, NV>::new(model);
+    kinematics(model, &mut data, state0);
+    let joints = super::reach::leg_pitch_joints(model, &data, spec.feet().frames[0]).ok()?;
+    let deg = desc.crouch_deg(posture).ok()?;
+    Some(joints.map(|k| {
+        let name = &model.joint_names[k];
+        deg.iter()
+            .find(|(n, _)| *n == name)
+            .map_or(0.0, |(_, d)| *d)
+    }))
 }

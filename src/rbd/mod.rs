@@ -28,7 +28,8 @@
 //!   and `mass`; it does not need [`crba`].
 //! - `continuous` joints load as revolute with infinite position limits.
 //! - Extra: [`quasi`] (every `T` map, e.g. `Ĵ = J T⁻¹` by blocks) and [`posture`] (setup only):
-//!   the paper's crouch and the CoM height above the soles (`z̄`).
+//!   a description's crouch postures, the CoM height above the feet (`z̄`), standing on them.
+//! - Gravity is the model's (`Model::gravity`), as Pinocchio's `model.gravity`.
 mod centroidal;
 mod com;
 mod crba;
@@ -56,9 +57,6 @@ use nalgebra::{SMatrix, SVector};
 
 /// The HOAP-2 workspace type (for [`crate::model::Hoap2Model`]).
 pub type Hoap2Data = Data<HOAP2_NJ, HOAP2_NV>;
-
-/// Gravity in world (m/s²).
-pub const G_W: DVec3 = DVec3::new(0.0, 0.0, -9.81);
 
 /// Floating-base robot state in the usual coordinates.
 #[derive(Debug, Clone, Copy, PartialEq)]

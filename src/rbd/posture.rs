@@ -1,7 +1,7 @@
-//! Setup-time posture helpers (may allocate / fail): crouch postures of a robot description
-//! (`models/<robot>.toml`), CoM heights, the robot standing on its soles.
+//! Setup-time posture helpers (may allocate / fail): joint vectors of crouch postures of a robot
+//! description (`models/<robot>.toml`), CoM heights above the feet (`z̄`), the robot standing
+//! on its feet. The feet are a robot spec's (`crate::robot::Feet::frames`, right first).
 use super::{com, frame_placement, kinematics, Data, RobotState};
-use crate::contact::sole_frame_ids;
 use crate::model::{FrameId, Model, ModelError};
 use crate::robot::{RobotDescription, RobotError};
 use nalgebra::SVector;
@@ -28,77 +28,46 @@ pub fn crouch<const NJ: usize>(
     Ok(posture_from_deg(model, &robot.crouch_deg(posture)?)?)
 }
 
-/// The paper's initial posture: posture `flat` of `models/hoap2.toml` (hip/knee/ankle pitch
-/// −30/+60/−30°, shoulder pitch +100°, elbow −30°, others 0; method.md §3).
-pub fn paper_crouch<const NJ: usize>(model: &Model<NJ>) -> Result<SVector<f64, NJ>, RobotError> {
-    crouch(model, &RobotDescription::hoap2()?, "flat")
-}
-
-/// CoM height above the mean height of the two sole frames ([`crate::contact::SOLE_FRAMES`]), base upright,
-/// zero velocity, at joint angles `theta` (m). This is `z̄` of method.md (3) for the crouch.
-pub fn com_height_above_soles<const NJ: usize, const NV: usize>(
+/// The two feet's heights (base at the origin, upright) after kinematics at `theta`.
+fn feet_heights<const NJ: usize, const NV: usize>(
     model: &Model<NJ>,
     data: &mut Data<NJ, NV>,
     theta: &SVector<f64, NJ>,
-) -> Result<f64, ModelError> {
-    let feet = sole_frame_ids(model)?;
-    com_height_above_feet(model, data, theta, &feet)
-}
-
-/// Mean height of frames `feet` (base at the origin, upright) after kinematics at `theta`.
-fn mean_foot_height<const NJ: usize, const NV: usize>(
-    model: &Model<NJ>,
-    data: &mut Data<NJ, NV>,
-    theta: &SVector<f64, NJ>,
-    feet: &[FrameId],
-) -> f64 {
+    feet: &[FrameId; 2],
+) -> [f64; 2] {
     let state = RobotState {
         theta: *theta,
         ..RobotState::default()
     };
     kinematics(model, data, &state);
-    let sum: f64 = feet
-        .iter()
-        .map(|&f| frame_placement(model, data, f).0.z)
-        .sum();
-    sum / feet.len().max(1) as f64
+    feet.map(|f| frame_placement(model, data, f).0.z)
 }
 
-/// [`com_height_above_soles`] for any robot: the CoM height above the mean height of the frames
-/// `feet` (a robot description's `end_effectors.feet`).
+/// `z̄` of method.md (3) at joint angles `theta` (base upright, zero velocity): the CoM height
+/// above the mean height of the feet `feet` (`crate::geom::z_bar`) [m].
 pub fn com_height_above_feet<const NJ: usize, const NV: usize>(
     model: &Model<NJ>,
     data: &mut Data<NJ, NV>,
     theta: &SVector<f64, NJ>,
-    feet: &[FrameId],
-) -> Result<f64, ModelError> {
-    let z_sole = mean_foot_height(model, data, theta, feet);
+    feet: &[FrameId; 2],
+) -> f64 {
+    let z = feet_heights(model, data, theta, feet);
     com(model, data);
-    Ok(data.r_com_w.z - z_sole)
+    crate::geom::z_bar(data.r_com_w.z, z)
 }
 
-/// The robot standing on its soles at joint angles `theta`: base upright, zero velocity, base
-/// height such that the mean sole height is 0 (setup helper: tests, benchmarks, examples).
-pub fn standing_on_soles<const NJ: usize, const NV: usize>(
-    model: &Model<NJ>,
-    data: &mut Data<NJ, NV>,
-    theta: &SVector<f64, NJ>,
-) -> Result<RobotState<NJ>, ModelError> {
-    let feet = sole_frame_ids(model)?;
-    Ok(standing_on_feet(model, data, theta, &feet))
-}
-
-/// [`standing_on_soles`] for any robot: the mean height of the frames `feet` is 0.
+/// The robot standing on its feet `feet` at joint angles `theta`: base upright, zero velocity,
+/// base height such that the mean sole height is 0 (setup helper: tests, benchmarks, examples).
 pub fn standing_on_feet<const NJ: usize, const NV: usize>(
     model: &Model<NJ>,
     data: &mut Data<NJ, NV>,
     theta: &SVector<f64, NJ>,
-    feet: &[FrameId],
+    feet: &[FrameId; 2],
 ) -> RobotState<NJ> {
-    let z_sole = mean_foot_height(model, data, theta, feet);
+    let z = feet_heights(model, data, theta, feet);
     RobotState {
         theta: *theta,
-        r_base_w: glam::DVec3::new(0.0, 0.0, -z_sole),
+        r_base_w: glam::DVec3::new(0.0, 0.0, -0.5 * (z[0] + z[1])),
         ..RobotState::default()
     }
 }

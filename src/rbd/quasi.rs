@@ -144,7 +144,7 @@ fn jacobian_centroidal_at<const NJ: usize, const NV: usize>(
     const { assert!(NV == NJ + 6, "NV must be NJ + 6") };
     let cen = &data.centroidal;
     let jc = &cen.j_com_theta;
-    let r_cb = glam::DVec3::new(cen.r_cb_w.x, cen.r_cb_w.y, cen.r_cb_w.z);
+    let r_cb = crate::geom::to_glam(&cen.r_cb_w);
     // −[p − r_C]× = [r_CB]× − [p − r_B]×, formed as in `jacobian_to_quasi`.
     let d = p - data.base.r_w;
     let s = out.as_mut_slice();

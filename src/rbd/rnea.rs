@@ -1,6 +1,6 @@
 //! Recursive Newton–Euler: inverse dynamics with external wrenches, `c + g`, `g`.
 use super::kinematics::frame_point;
-use super::{Data, G_W};
+use super::Data;
 use crate::model::{FrameId, Model};
 use glam::DVec3;
 use nalgebra::SVector;
@@ -63,6 +63,7 @@ fn subtract_external<const NJ: usize, const NV: usize>(
 /// Newton–Euler wrench `(m (a_c − g), I α + ω × I ω)` of a body, moment about `r_B`.
 #[inline]
 fn body_wrench(
+    g_w: DVec3,
     m: f64,
     c_rel: DVec3,
     a_c: DVec3,
@@ -70,7 +71,7 @@ fn body_wrench(
     omega: DVec3,
     i_w: glam::DMat3,
 ) -> (DVec3, DVec3) {
-    let f = (a_c - G_W) * m;
+    let f = (a_c - g_w) * m;
     let n = i_w * alpha + omega.cross(i_w * omega) + c_rel.cross(f);
     (f, n)
 }
@@ -107,6 +108,7 @@ pub fn rnea<'a, const NJ: usize, const NV: usize>(
         let rc = b.c_w - b.r_w;
         let a_c = a_b + alpha_b.cross(rc) + b.omega_w.cross(b.omega_w.cross(rc));
         body_wrench(
+            model.gravity,
             model.base.mass,
             b.c_w - rb,
             a_c,
@@ -121,6 +123,7 @@ pub fn rnea<'a, const NJ: usize, const NV: usize>(
         let rc = b.c_w - b.r_w;
         let a_c = a + alpha.cross(rc) + b.omega_w.cross(b.omega_w.cross(rc));
         data.wrench[k] = body_wrench(
+            model.gravity,
             model.bodies[k].inertia.mass,
             b.c_w - rb,
             a_c,
@@ -154,9 +157,10 @@ pub fn rnea_after_centroidal<'a, const NJ: usize, const NV: usize>(
     let rb = data.base.r_w;
     let alpha_b = DVec3::new(qdd[3], qdd[4], qdd[5]);
     let a_b = DVec3::new(qdd[0], qdd[1], qdd[2]);
+    let g_w = model.gravity;
     // The qdd-linear wrench part plus gravity, `(m (a_c − g), I α + (c − r_B) × m (a_c − g))`.
     let wrench = |m: f64, b: &super::BodyState, alpha: DVec3, a: DVec3, bias: (DVec3, DVec3)| {
-        let f = (a + alpha.cross(b.c_w - b.r_w) - G_W) * m;
+        let f = (a + alpha.cross(b.c_w - b.r_w) - g_w) * m;
         let n = b.inertia_w * alpha + (b.c_w - rb).cross(f);
         (bias.0 + f, bias.1 + n)
     };
@@ -202,8 +206,9 @@ pub fn gravity<'a, const NJ: usize, const NV: usize>(
     data: &'a mut Data<NJ, NV>,
 ) -> &'a SVector<f64, NV> {
     let rb = data.base.r_w;
+    let g_w = model.gravity;
     let w = |m: f64, c: DVec3| {
-        let f = -G_W * m;
+        let f = -g_w * m;
         (f, (c - rb).cross(f))
     };
     let base = w(model.base.mass, data.base.c_w);

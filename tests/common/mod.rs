@@ -5,7 +5,7 @@ use dcmwalk::contact::SoleRect;
 use dcmwalk::geom::to_na;
 use dcmwalk::model::{Model, HOAP2_NJ, HOAP2_NV};
 use dcmwalk::rbd::{frame_placement, kinematics, posture, Data, RobotState};
-use dcmwalk::robot::RobotDescription;
+use dcmwalk::robot::{RobotDescription, RobotSpec};
 use glam::DVec3;
 use nalgebra::Vector3;
 
@@ -42,6 +42,32 @@ pub fn hoap2_sole() -> SoleRect {
             .sole
     })
 }
+
+/// HOAP-2's robot spec (`models/hoap2.toml` with `models/hoap2.urdf`; resolved once).
+pub fn hoap2_spec() -> &'static RobotSpec<NJ> {
+    static SPEC: std::sync::OnceLock<RobotSpec<NJ>> = std::sync::OnceLock::new();
+    SPEC.get_or_init(|| {
+        RobotSpec::from_model(
+            RobotDescription::hoap2().expect("models/hoap2.toml"),
+            hoap2(),
+        )
+        .expect("HOAP-2's spec")
+    })
+}
+
+/// HOAP-2's feet frame names (right, left), its description's `end_effectors.feet`.
+pub const HOAP2_FEET: [&str; 2] = ["r_sole", "l_sole"];
+
+/// HOAP-2's initial stance of the paper: sole frames at (0, ±0.039, 0) (method.md §3).
+pub fn hoap2_initial_feet() -> dcmwalk::plan::InitialFeet {
+    dcmwalk::plan::InitialFeet::new(
+        Vector3::new(0.0, 0.039, 0.0),
+        Vector3::new(0.0, -0.039, 0.0),
+    )
+}
+
+/// Standard gravity along −z (m/s²), the models' (`Model::gravity`).
+pub const G: f64 = 9.81;
 
 /// The paper's crouch (method.md §3) with joint angles `legs_deg` = (hip, knee, ankle) pitch,
 /// base upright, soles on z = 0, zero velocity.

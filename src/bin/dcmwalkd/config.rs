@@ -213,6 +213,9 @@ pub enum ConfigError {
         value: String,
         why: &'static str,
     },
+    /// A gain out of its range ([`Gains::validate`]).
+    #[error("config field `control.gains.{}` = {}: {}", .0.key, .0.value, .0.why)]
+    Gains(dcmwalk::control::GainError),
     /// The robot description `model.robot` names cannot be read or has a bad value.
     #[error("{path}: {source}")]
     Robot { path: PathBuf, source: RobotError },
@@ -231,7 +234,10 @@ impl Default for Config {
                 gains: GainPreset::Robust.gains(),
                 ..ControlConfig::default()
             },
-            safety: SafetyConfig::default(),
+            // The built-in robot is HOAP-2: its description's [safety].
+            safety: RobotDescription::hoap2()
+                .expect("models/hoap2.toml (embedded) parses (tests/robot_description.rs)")
+                .safety,
             estimator: EstimatorKind::default(),
             kinematic_inertial: EstimatorConfig::default(),
             ipc: IpcConfig::default(),
@@ -287,10 +293,11 @@ fn apply_gain_preset(table: &mut toml::Table, robot_gains: Option<Gains>) -> Res
 /// Fills the `[safety]` keys the text does not give from the robot description's `[safety]`
 /// (none: the built-in defaults, HOAP-2's, come with deserializing).
 fn apply_robot_safety(table: &mut toml::Table, robot: Option<&RobotSource>) -> Result<(), String> {
-    match robot {
-        Some(r) => fill_missing(subtable(table, "safety")?, &r.description.safety_config()),
-        None => Ok(()),
-    }
+    let defaults = match robot {
+        Some(r) => r.description.safety_config(),
+        None => Config::default().safety,
+    };
+    fill_missing(subtable(table, "safety")?, &defaults)
 }
 
 impl Config {
@@ -449,30 +456,9 @@ impl Config {
         Ok(())
     }
 
-    /// `[control]`: every gain finite and >= 0, the pseudo-inverse damping.
+    /// `[control]`: the gains ([`Gains::validate`]), the pseudo-inverse damping.
     fn validate_control(&self) -> Result<(), ConfigError> {
-        let g = &self.control.gains;
-        for (field, v) in [
-            ("control.gains.k_x", g.k_x),
-            ("control.gains.k_ob", g.k_ob),
-            ("control.gains.k_wb", g.k_wb),
-            ("control.gains.d_js", g.d_js),
-            ("control.gains.k_theta", g.k_theta),
-            ("control.gains.k_r", g.k_r),
-            ("control.gains.k_v", g.k_v),
-            ("control.gains.k_o", g.k_o),
-            ("control.gains.k_w", g.k_w),
-            ("control.gains.k_xi", g.k_xi),
-            ("control.gains.xi_leak", g.xi_leak),
-            ("control.gains.xi_max", g.xi_max),
-            ("control.gains.cop_hold_inset", g.cop_hold_inset),
-            ("control.gains.landing_force_n", g.landing_force_n),
-            ("control.gains.landing_window_s", g.landing_window_s),
-        ] {
-            if !(v.is_finite() && v >= 0.0) {
-                return range(field, v.to_string(), "must be finite and >= 0");
-            }
-        }
+        self.control.gains.validate().map_err(ConfigError::Gains)?;
         let lam = self.control.pinv_damping;
         if !(lam.is_finite() && (0.0..=1e-2).contains(&lam)) {
             return range(

@@ -33,7 +33,7 @@ use dcmwalk::controller::{Controller, ControllerConfig, Scenario};
 use dcmwalk::dispatch_joint_count;
 use dcmwalk::model::{urdf_file_joint_count, Model};
 use dcmwalk::plan::WalkConfig;
-use dcmwalk::robot::RobotDescription;
+use dcmwalk::robot::{RobotDescription, RobotSpec};
 use dcmwalk_ipc::lockstep::{Inbox, Outbox};
 use dcmwalk_ipc::{
     ControllerPort, LinkError, LockstepConfig, SensorBlock, ServiceNames, StepCommandBlock,
@@ -253,7 +253,7 @@ fn main() -> ExitCode {
     // First, before any thread exists: SIGUSR1 is taken by the reporter thread only.
     stats::block_sigusr1();
     let cli = Cli::parse();
-    let mut cfg = match effective_config(&cli) {
+    let cfg = match effective_config(&cli) {
         Ok(c) => c,
         Err(e) => {
             eprintln!("dcmwalkd: {e}");
@@ -268,13 +268,6 @@ fn main() -> ExitCode {
         Ok(r) => r,
         Err(e) => return fail(e, EXIT_SETUP),
     };
-    // The feet (sole rectangle, μ) are robot facts: the description's (HOAP-2's by default).
-    if let Some((desc, _)) = &robot.description {
-        match desc.foot_contact() {
-            Ok(feet) => cfg.control = cfg.control.with_feet(&feet),
-            Err(e) => return fail(format!("{}: {e}", robot.source.display()), EXIT_SETUP),
-        }
-    }
     // The joint count picks the compiled instantiation; the controller compiles for NV >= 18
     // (not Bolt's 6 joints).
     match dispatch_joint_count!(
@@ -343,37 +336,50 @@ impl Robot {
         }
     }
 
-    /// The `NJ`-joint model: the description's ([`RobotDescription::load_model`]: URDF, extra
-    /// frames, checks) or the URDF's.
-    fn model<const NJ: usize>(&self) -> Result<Model<NJ>, String> {
-        match &self.description {
-            Some((desc, dir)) => desc
-                .load_model::<NJ>(dir, &self.package_dirs)
-                .map_err(|e| format!("{}: {e}", self.source.display())),
-            None => Model::<NJ>::from_urdf_file(&self.urdf)
-                .map_err(|e| format!("{}: {e}", self.urdf.display())),
-        }
+    /// The `NJ`-joint robot spec: the description's ([`RobotDescription::load_model`]: URDF,
+    /// extra frames, checks), or for a bare URDF `X.urdf` the description `X.toml` beside it
+    /// (its feet, soles, postures and limits: a URDF alone has none).
+    fn spec<const NJ: usize>(&self) -> Result<RobotSpec<NJ>, String> {
+        let at = |p: &Path, e: &dyn std::fmt::Display| format!("{}: {e}", p.display());
+        let (desc, model, path) = match &self.description {
+            Some((desc, dir)) => {
+                let model = desc
+                    .load_model::<NJ>(dir, &self.package_dirs)
+                    .map_err(|e| at(&self.source, &e))?;
+                (desc.clone(), model, self.source.clone())
+            }
+            None => {
+                let beside = self.urdf.with_extension("toml");
+                if !beside.is_file() {
+                    return Err(format!(
+                        "{}: no robot description beside it ({}): a URDF has no feet, soles or \
+                         crouch postures; give --robot FILE",
+                        self.urdf.display(),
+                        beside.display()
+                    ));
+                }
+                let desc = RobotDescription::load(&beside).map_err(|e| at(&beside, &e))?;
+                let model =
+                    Model::<NJ>::from_urdf_file(&self.urdf).map_err(|e| at(&self.urdf, &e))?;
+                (desc, model, beside)
+            }
+        };
+        RobotSpec::from_model(desc, model).map_err(|e| at(&path, &e))
     }
 }
 
 /// Setup and the loop for an `NJ`-joint robot (`NV = NJ + 6`), chosen once at start.
 fn run<const NJ: usize, const NV: usize>(cli: &Cli, cfg: Config, robot: &Robot) -> ExitCode {
-    let model = match robot.model::<NJ>() {
+    let spec = match robot.spec::<NJ>() {
         Ok(m) => m,
         Err(e) => return fail(e, EXIT_SETUP),
     };
-    // The walk checked at load, for the nominal stance (the controller re-resolves it against
-    // the measured one at the hand-over); another robot's in its description's crouch.
-    let desc = robot.description.as_ref().map(|(d, _)| d);
-    if let Err(e) = dcmwalk::plan::walk_config::resolve_nominal_for::<NJ, NV>(
-        &model,
-        &cfg.walk(),
-        &cfg.control.sole,
-        desc,
-    ) {
+    // The walk checked at load, for the nominal stance in a crouch posture of the description
+    // (the controller re-resolves it against the measured one at the hand-over).
+    if let Err(e) = dcmwalk::plan::walk_config::resolve_nominal::<NJ, NV>(&spec, &cfg.walk()) {
         return fail(format!("config: {e}"), EXIT_CONFIG);
     }
-    let limits = (model.lower, model.upper);
+    let limits = (spec.limits().lower, spec.limits().upper);
     let (port, telemetry, steps) = match open_services(&cfg) {
         Ok(x) => x,
         Err((msg, code)) => return fail(msg, code),
@@ -386,7 +392,7 @@ fn run<const NJ: usize, const NV: usize>(cli: &Cli, cfg: Config, robot: &Robot) 
         Ok(s) => s,
         Err((msg, code)) => return fail(msg, code),
     };
-    let (state_source, controller, sinks) = match after_hello::<NJ, NV>(&cfg, robot, model, &hello)
+    let (state_source, controller, sinks) = match after_hello::<NJ, NV>(&cfg, robot, &spec, &hello)
     {
         Ok(x) => x,
         Err(e) => {
@@ -482,9 +488,10 @@ fn open_services(cfg: &Config) -> Result<Services, (String, u8)> {
 fn after_hello<const NJ: usize, const NV: usize>(
     cfg: &Config,
     robot: &Robot,
-    model: Model<NJ>,
+    spec: &RobotSpec<NJ>,
     hello: &SensorBlock,
 ) -> Result<(StateSource<NJ>, Controller<NJ, NV>, Sinks<NJ>), String> {
+    let model = spec.model();
     if hello.n_joints as usize != NJ {
         return Err(format!(
             "the plant's hello has sensor field `n_joints` = {}, the model ({}) has {NJ} \
@@ -493,15 +500,17 @@ fn after_hello<const NJ: usize, const NV: usize>(
             robot.source.display()
         ));
     }
-    let mut state_source = StateSource::new(cfg.estimator, &cfg.kinematic_inertial, &model)?;
-    let state0 = state_source.initial(&model, hello)?;
+    let feet = spec.feet();
+    let names = [feet.names[0].as_str(), feet.names[1].as_str()];
+    let mut state_source = StateSource::new(cfg.estimator, &cfg.kinematic_inertial, model, names)?;
+    let state0 = state_source.initial(model, hello)?;
     let config = ControllerConfig {
         control: cfg.control,
         walk: Some(cfg.walk()),
         ..Default::default()
     };
     let controller =
-        Controller::new(model, config, &state0).map_err(|e| format!("controller setup: {e}"))?;
+        Controller::new(spec, config, &state0).map_err(|e| format!("controller setup: {e}"))?;
     let mcap = match (cfg.telemetry.format, &cfg.telemetry.file) {
         (config::TelemetryFormat::Mcap, Some(_)) => {
             let steps = controller.plan().map_or(&[][..], |p| p.footsteps());
@@ -509,6 +518,7 @@ fn after_hello<const NJ: usize, const NV: usize>(
                 cfg,
                 &robot.urdf,
                 controller.model(),
+                feet,
                 steps,
                 &state0,
             )?)

@@ -22,12 +22,13 @@
 
 use crate::config::Config;
 use crate::telemetry::{header, row, Record};
-use dcmwalk::contact::sole_frame_ids;
 use dcmwalk::control::distribution::SoleRect;
+use dcmwalk::geom::{to_glam, to_na};
 use dcmwalk::model::{FrameId, Model};
 use dcmwalk::plan::walk_config::LegReach;
 use dcmwalk::plan::{Footstep, InitialFeet, Side, StairBox, Support};
 use dcmwalk::rbd::{centroidal, frame_placement, kinematics, Data, RobotState};
+use dcmwalk::robot::Feet;
 use glam::{DMat3, DQuat, DVec3};
 use std::borrow::Cow;
 use std::collections::BTreeMap;
@@ -59,6 +60,7 @@ impl<const NJ: usize> Setup<NJ> {
         cfg: &Config,
         path: &std::path::Path,
         model: &Model<NJ>,
+        feet: &Feet,
         footsteps: &[Footstep],
         state0: &RobotState<NJ>,
     ) -> Result<Self, String> {
@@ -68,20 +70,17 @@ impl<const NJ: usize> Setup<NJ> {
         let mut data = Data::<NJ, NV>::new(model);
         kinematics(model, &mut data, state0);
         centroidal(model, &mut data);
-        // The soles of the robot the daemon runs (its model's `SOLE_FRAMES`).
-        let [right, left] = sole_frame_ids(model)
-            .map_err(|e| format!("telemetry: {e}"))?
-            .map(|f| {
-                let p = frame_placement(model, &data, f).0;
-                nalgebra::Vector3::new(p.x, p.y, p.z)
-            });
+        // The feet of the robot the daemon runs (its spec's).
+        let [right, left] = feet
+            .frames
+            .map(|f| to_na(frame_placement(model, &data, f).0));
         let initial = InitialFeet::new(left, right);
-        let z_bar = data.r_com_w.z - 0.5 * (initial.left.r_sole_w.z + initial.right.r_sole_w.z);
-        let reach = LegReach::from_model::<NJ, NV>(model, state0, &cfg.control.sole)
+        let z_bar = dcmwalk::geom::z_bar(data.r_com_w.z, [right.z, left.z]);
+        let reach = LegReach::from_model::<NJ, NV>(model, feet, state0)
             .map_err(|e| format!("telemetry: {e}"))?;
         let boxes = cfg
             .walk()
-            .resolve(&initial, z_bar, &reach)
+            .resolve(&initial, (z_bar, model.g()), &reach)
             .map_err(|e| format!("telemetry: {e}"))?
             .terrain;
         let mut metadata = BTreeMap::new();
@@ -96,7 +95,7 @@ impl<const NJ: usize> Setup<NJ> {
                 .map_or("robot.urdf".into(), |n| n.to_string_lossy().into_owned()),
             footsteps: footsteps.to_vec(),
             boxes,
-            sole: cfg.control.sole,
+            sole: feet.contact.sole,
             every_3d: cfg.telemetry.mcap_3d_every,
             metadata,
         })
@@ -264,7 +263,7 @@ fn entity(out: &mut String, ns: u64, id: &str, arrows: &str, cubes: &str, sphere
 }
 
 fn v(x: &nalgebra::Vector3<f64>) -> DVec3 {
-    DVec3::new(x.x, x.y, x.z)
+    to_glam(x)
 }
 
 struct Channels {
@@ -677,7 +676,6 @@ pub fn run<W: Write + Seek, const NJ: usize, const NV: usize>(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use dcmwalk::contact::SOLE_FRAMES;
     use dcmwalk::controller::TickReport;
     use dcmwalk::model::HOAP2_NV;
 
@@ -694,7 +692,11 @@ mod tests {
                 nalgebra::Vector3::new(0.1, 0.039, 0.0),
             )],
             boxes: vec![],
-            sole: dcmwalk::contact::FootContact::hoap2().unwrap().sole,
+            sole: dcmwalk::robot::RobotDescription::hoap2()
+                .unwrap()
+                .foot_contact()
+                .unwrap()
+                .sole,
             every_3d: 2,
             metadata: BTreeMap::new(),
         }
@@ -800,7 +802,7 @@ mod tests {
             );
         }
         let (mut p, mut q) = (DVec3::ZERO, DQuat::IDENTITY);
-        let mut frame = SOLE_FRAMES[0].to_string();
+        let mut frame = "r_sole".to_string();
         while let Some((parent, (t, r))) = parent_of.get(&frame) {
             p = *t + *r * p;
             q = *r * q;
@@ -816,8 +818,7 @@ mod tests {
             ..RobotState::default()
         };
         kinematics(&s.model, &mut data, &state);
-        let (p_ref, r_ref) =
-            frame_placement(&s.model, &data, s.model.frame_id(SOLE_FRAMES[0]).unwrap());
+        let (p_ref, r_ref) = frame_placement(&s.model, &data, s.model.frame_id("r_sole").unwrap());
         assert!((p - p_ref).length() < 1e-12, "{p} vs {p_ref}");
         assert!(
             DMat3::from_quat(q).abs_diff_eq(r_ref, 1e-12),

@@ -548,7 +548,7 @@ mod tests {
         SafetyConfig {
             safe_damping: 0.05,
             safe_damping_ms: ms,
-            ..SafetyConfig::default()
+            ..crate::config::Config::default().safety
         }
     }
 

@@ -79,16 +79,19 @@ fn pack<const NJ: usize>(x: &RobotState<NJ>) -> [f64; 13] {
 }
 
 impl<const NJ: usize> StateSource<NJ> {
-    /// Setup for `kind`; the estimator's leg chains come from `model`.
+    /// Setup for `kind`; the estimator's leg chains come from `model` and the robot spec's
+    /// feet `feet` (right, left).
     pub fn new(
         kind: EstimatorKind,
         cfg: &EstimatorConfig,
         model: &Model<NJ>,
+        feet: [&str; 2],
     ) -> Result<Self, String> {
         Ok(match kind {
             EstimatorKind::GroundTruth => StateSource::GroundTruth,
             EstimatorKind::KinematicInertial => StateSource::Estimator(Box::new(
-                EstimatorState::new(model, *cfg).map_err(|e| format!("estimator setup: {e}"))?,
+                EstimatorState::new(model, feet, *cfg)
+                    .map_err(|e| format!("estimator setup: {e}"))?,
             )),
         })
     }
@@ -176,17 +179,26 @@ impl<const NJ: usize> StateSource<NJ> {
 mod tests {
     use super::*;
     use dcmwalk::plan::{stairs, InitialFeet, PlanParams, StairsParams};
+    use dcmwalk::robot::RobotDescription;
     use nalgebra::Vector3;
 
     #[test]
     fn planned_sole_heights_follow_the_footholds() {
         // Feet lifted 5 mm at the start so "initial" differs from every tread height.
-        let mut initial = InitialFeet::hoap2();
+        let mut initial = InitialFeet::new(
+            Vector3::new(0.0, 0.039, 0.0),
+            Vector3::new(0.0, -0.039, 0.0),
+        );
         initial.left.r_sole_w.z += 0.005;
         initial.right.r_sole_w.z += 0.005;
-        let steps = stairs(&StairsParams::paper(initial)).unwrap();
+        let sole = RobotDescription::hoap2()
+            .unwrap()
+            .foot_contact()
+            .unwrap()
+            .sole;
+        let steps = stairs(&StairsParams::paper(initial, &sole)).unwrap();
         let c0 = initial.midpoint_w() + Vector3::new(-0.0123, 0.0004, 0.240);
-        let plan = Plan::new(&PlanParams::stairs(0.240), &initial, &steps, &c0).unwrap();
+        let plan = Plan::new(&PlanParams::stairs(0.240, 9.81), &initial, &steps, &c0).unwrap();
         assert_eq!(planned_sole_heights(None, 3), [None, None]);
         // Oracle: the last footstep of that side up to `step`, else where the foot started.
         for step in 0..=steps.len() + 2 {

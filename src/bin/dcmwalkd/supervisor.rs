@@ -102,8 +102,7 @@ pub fn check_sensor<const NJ: usize>(
 
 /// Fallen: base tilt (angle between base z and world z) beyond `max_tilt_deg`.
 pub fn check_tilt(quat_base_w: DQuat, cfg: &SafetyConfig) -> Result<(), Fault> {
-    let z = quat_base_w.normalize() * glam::DVec3::Z;
-    let tilt_deg = z.z.clamp(-1.0, 1.0).acos().to_degrees();
+    let tilt_deg = dcmwalk::geom::tilt(quat_base_w).to_degrees();
     if tilt_deg > cfg.max_tilt_deg {
         Err(Fault::Tilted { tilt_deg })
     } else {
@@ -147,7 +146,7 @@ pub fn check_sensor_with<const NJ: usize>(
     finite("t_sim", &[s.t_sim])?;
     finite("q", &s.q.v[..NJ])?;
     finite("qd", &s.qd.v[..NJ])?;
-    let qn = match base {
+    match base {
         BaseSource::GroundTruth => {
             finite("gt_r_base_w", &s.gt_r_base_w.v)?;
             finite("gt_quat_base_w", &s.gt_quat_base_w.xyzw)?;
@@ -166,16 +165,14 @@ pub fn check_sensor_with<const NJ: usize>(
                     value: qn,
                 });
             }
-            qn
         }
         BaseSource::Measured => {
             finite("imu_omega_imu", &s.imu_omega_imu.v)?;
             finite("imu_acc_imu", &s.imu_acc_imu.v)?;
             finite("wrench_r_sole_w", &s.wrench_r_sole_w.fm)?;
             finite("wrench_l_sole_w", &s.wrench_l_sole_w.fm)?;
-            1.0
         }
-    };
+    }
     for j in 0..NJ {
         let qd = s.qd.v[j];
         if qd.abs() > cfg.max_joint_speed {
@@ -198,13 +195,8 @@ pub fn check_sensor_with<const NJ: usize>(
         return Ok(());
     }
     // Fallen: base tilt from the quaternion (z axis of the base in world).
-    let [x, y, _, _] = s.gt_quat_base_w.xyzw;
-    let cos_tilt = (1.0 - 2.0 * (x * x + y * y)) / (qn * qn);
-    let tilt_deg = cos_tilt.clamp(-1.0, 1.0).acos().to_degrees();
-    if tilt_deg > cfg.max_tilt_deg {
-        return Err(Fault::Tilted { tilt_deg });
-    }
-    Ok(())
+    let [x, y, z, w] = s.gt_quat_base_w.xyzw;
+    check_tilt(DQuat::from_xyzw(x, y, z, w), cfg)
 }
 
 /// Checks the tick's own outcome: the CoM has not dropped below the desired DCM height.
@@ -235,7 +227,14 @@ mod tests {
     const HI: [f64; NJ] = [1.0; NJ];
 
     fn check(s: &SensorBlock) -> Result<(), Fault> {
-        check_sensor(s, Some(7), false, &LO, &HI, &SafetyConfig::default())
+        check_sensor(
+            s,
+            Some(7),
+            false,
+            &LO,
+            &HI,
+            &crate::config::Config::default().safety,
+        )
     }
 
     /// `good()` edited by `edit`, with what `check` gives for it.
@@ -287,7 +286,7 @@ mod tests {
         // A gap is no fault where gaps are allowed.
         let mut s = good();
         s.seq = 10;
-        let cfg = SafetyConfig::default();
+        let cfg = crate::config::Config::default().safety;
         assert_eq!(check_sensor(&s, Some(7), true, &LO, &HI, &cfg), Ok(()));
     }
 
@@ -306,7 +305,7 @@ mod tests {
             Err(Fault::Tilted { tilt_deg }) => assert!((tilt_deg - 40.0).abs() < 1e-9),
             r => panic!("{r:?}"),
         }
-        let cfg = SafetyConfig::default();
+        let cfg = crate::config::Config::default().safety;
         match check_tilt(DQuat::from_rotation_y(40f64.to_radians()), &cfg) {
             Err(Fault::Tilted { tilt_deg }) => assert!((tilt_deg - 40.0).abs() < 1e-9),
             r => panic!("{r:?}"),
@@ -328,7 +327,7 @@ mod tests {
         assert_eq!(e.code(), 3);
         // A 25-joint model takes the 25-joint sample.
         let (lo, hi) = ([-1.0; 25], [1.0; 25]);
-        let cfg = SafetyConfig::default();
+        let cfg = crate::config::Config::default().safety;
         assert_eq!(check_sensor(&s, Some(7), false, &lo, &hi, &cfg), Ok(()));
         s.n_joints = 20;
         assert_eq!(
@@ -343,7 +342,7 @@ mod tests {
     /// Measured base: the gt fields are not read, the IMU and wrench fields are.
     #[test]
     fn a_measured_base_reads_the_imu_and_wrenches_not_the_ground_truth() {
-        let cfg = SafetyConfig::default();
+        let cfg = crate::config::Config::default().safety;
         let measured = |s: &SensorBlock| {
             check_sensor_with(s, Some(7), false, &LO, &HI, &cfg, BaseSource::Measured)
         };

@@ -1,12 +1,22 @@
 //! Robot description (`models/<robot>.toml`): the robot's facts as data, in one place — URDF,
-//! contact frames with their sole rectangles, end-effector frames, joint groups and the IK task
-//! of each, crouch postures, safety limits, default gains, default gait.
+//! contact frames with their sole rectangles, end effectors (the feet, right first), joint
+//! groups and the IK task of each, crouch postures, joint limits tightened from the URDF's,
+//! safety limits, default gains, default gait — and the robot spec ([`RobotSpec`]): the
+//! description resolved once against its model, the facts every consumer reads.
 //!
 //! Setup only (allocates, fails with an error naming the field). Pure data and parsing:
-//! [`RobotDescription::from_toml_str`]; [`RobotDescription::load`] is the one thin file read;
-//! [`RobotDescription::hoap2`] parses the HOAP-2 file embedded at compile time (no I/O).
-//! Python reads the same file: `harness/dcmwalk_harness/robot.py`.
+//! [`RobotDescription::from_toml_str`], [`RobotSpec::new`] (URDF text); the file reads are
+//! [`RobotDescription::load`], [`RobotDescription::resolve_urdf`] (a file-system look-up),
+//! [`RobotDescription::load_model`] and [`RobotSpec::load`]. [`RobotDescription::hoap2`] and
+//! [`RobotSpec::hoap2`] parse the HOAP-2 files embedded at compile time (no I/O).
+//! Python reads the spec through `dcmwalk robot --json`.
+pub mod limits;
+pub mod spec;
+
 pub use crate::contact::Contact;
+pub use limits::{JointLimit, JointLimits, LimitsSpec};
+pub use spec::{Feet, RobotSpec};
+
 use crate::contact::FootContact;
 use crate::control::Gains;
 use crate::model::{Model, ModelError};
@@ -17,7 +27,7 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 /// `models/hoap2.toml`, embedded.
-pub const HOAP2_TOML: &str = include_str!("../models/hoap2.toml");
+pub const HOAP2_TOML: &str = include_str!("../../models/hoap2.toml");
 
 /// Why a robot description was refused.
 #[derive(Debug, thiserror::Error)]
@@ -125,33 +135,6 @@ pub struct Crouch {
     pub postures: BTreeMap<String, BTreeMap<String, f64>>,
 }
 
-/// Supervisor limits (all required; the same fields as [`SafetyConfig`]).
-#[derive(Clone, Copy, Debug, PartialEq, Deserialize, Serialize)]
-#[serde(deny_unknown_fields)]
-pub struct Safety {
-    pub max_tilt_deg: f64,
-    pub max_com_drop_m: f64,
-    pub joint_limit_margin_rad: f64,
-    pub max_joint_speed: f64,
-    pub safe_damping: f64,
-    pub safe_damping_ms: u64,
-}
-
-/// Default gains (all required; the same fields as [`Gains`]).
-#[derive(Clone, Copy, Debug, PartialEq, Deserialize, Serialize)]
-#[serde(deny_unknown_fields)]
-pub struct DefaultGains {
-    pub k_x: f64,
-    pub k_ob: f64,
-    pub k_wb: f64,
-    pub d_js: f64,
-    pub k_theta: f64,
-    pub k_r: f64,
-    pub k_v: f64,
-    pub k_o: f64,
-    pub k_w: f64,
-}
-
 /// One robot's description (`models/<robot>.toml`).
 #[derive(Clone, Debug, PartialEq, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
@@ -168,8 +151,14 @@ pub struct RobotDescription {
     pub joint_groups: JointGroups,
     pub tasks: Tasks,
     pub crouch: Crouch,
-    pub safety: Safety,
-    pub gains: DefaultGains,
+    /// Joint limits: the URDF's, tightened (optional section: none = the URDF's as they are).
+    #[serde(default, skip_serializing_if = "LimitsSpec::is_empty")]
+    pub limits: LimitsSpec,
+    /// Supervisor limits (every key required): the daemon's defaults for this robot.
+    pub safety: SafetyConfig,
+    /// The gains the daemon runs this robot with when its config names no `control.preset`
+    /// (every key required; docs/daemon.md "Robot defaults").
+    pub gains: Gains,
     /// Frames added to the model before the frame checks (none for HOAP-2: its URDF has them).
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub extra_frames: Vec<ExtraFrame>,
@@ -181,7 +170,12 @@ pub const MAX_POSTURE_DEG: f64 = 180.0;
 impl RobotDescription {
     /// Parses and checks a description.
     pub fn from_toml_str(text: &str) -> Result<Self, RobotError> {
-        let d: Self = toml::from_str(text).map_err(|e| RobotError::Toml(e.to_string()))?;
+        let table: toml::Table =
+            toml::from_str(text).map_err(|e| RobotError::Toml(e.to_string()))?;
+        require_every_key(&table, "gains", &Gains::paper())?;
+        let d: Self = toml::Value::Table(table)
+            .try_into()
+            .map_err(|e: toml::de::Error| RobotError::Toml(e.to_string()))?;
         d.validate()?;
         Ok(d)
     }
@@ -296,10 +290,19 @@ impl RobotDescription {
         self.contacts.iter().find(|c| c.frame == frame)
     }
 
+    /// The feet's frames, right then left (`end_effectors.feet`, exactly two: checked).
+    pub fn feet(&self) -> [&str; 2] {
+        let f = &self.end_effectors.feet;
+        [
+            f.first().map_or("", String::as_str),
+            f.get(1).map_or("", String::as_str),
+        ]
+    }
+
     /// The feet's sole rectangle and μ for the controller and the planner: the `[[contacts]]`
-    /// of the sole frames `r_sole` / `l_sole`, which must agree ([`FootContact::from_contacts`]).
+    /// of the two feet, which must agree ([`FootContact::from_contacts`]).
     pub fn foot_contact(&self) -> Result<FootContact, RobotError> {
-        FootContact::from_contacts(&self.contacts).map_err(|e| invalid(e.field, e.why))
+        FootContact::from_contacts(&self.contacts, self.feet()).map_err(|e| invalid(e.field, e.why))
     }
 
     /// `(joint, deg)` of a crouch posture: `common_deg` then the posture's own joints.
@@ -327,37 +330,15 @@ impl RobotDescription {
         self.crouch.postures.keys().map(String::as_str).collect()
     }
 
-    /// The default gains as the controller's [`Gains`]: what `dcmwalkd` runs this robot with
-    /// when its config names no `control.preset` (docs/daemon.md "Robot defaults").
+    /// The default gains: what `dcmwalkd` runs this robot with when its config names no
+    /// `control.preset` (docs/daemon.md "Robot defaults").
     pub fn default_gains(&self) -> Gains {
-        let g = &self.gains;
-        Gains {
-            k_x: g.k_x,
-            k_ob: g.k_ob,
-            k_wb: g.k_wb,
-            d_js: g.d_js,
-            k_theta: g.k_theta,
-            k_r: g.k_r,
-            k_v: g.k_v,
-            k_o: g.k_o,
-            k_w: g.k_w,
-            // The stabilizer options (DCM integral, CoP hold, landing) are not robot facts: the
-            // daemon's default preset's (`robust`: the CoP hold on).
-            ..Gains::robust()
-        }
+        self.gains
     }
 
-    /// The safety limits as the supervisor's [`SafetyConfig`].
+    /// The safety limits of the supervisor.
     pub fn safety_config(&self) -> SafetyConfig {
-        let s = &self.safety;
-        SafetyConfig {
-            max_tilt_deg: s.max_tilt_deg,
-            max_com_drop_m: s.max_com_drop_m,
-            joint_limit_margin_rad: s.joint_limit_margin_rad,
-            max_joint_speed: s.max_joint_speed,
-            safe_damping: s.safe_damping,
-            safe_damping_ms: s.safe_damping_ms,
-        }
+        self.safety
     }
 
     /// Checks every value and the consistency between sections (no model needed).
@@ -386,7 +367,8 @@ impl RobotDescription {
             ));
         }
         self.validate_safety()?;
-        self.validate_gains()
+        self.validate_gains()?;
+        self.limits.validate()
     }
 
     fn validate_extra_frames(&self) -> Result<(), RobotError> {
@@ -465,8 +447,21 @@ impl RobotDescription {
             }
         }
         let feet = &self.end_effectors.feet;
-        if feet.is_empty() {
-            return Err(invalid("end_effectors.feet", "at least one foot"));
+        if feet.len() != 2 {
+            return Err(invalid(
+                "end_effectors.feet",
+                format!(
+                    "{} frames: a biped's two feet, right first (the order of the contact \
+                     wrenches [F_R; F_L])",
+                    feet.len()
+                ),
+            ));
+        }
+        if feet[0] == feet[1] {
+            return Err(invalid(
+                "end_effectors.feet[1]",
+                "the same frame as the right foot",
+            ));
         }
         for (i, foot) in feet.iter().enumerate() {
             if self.contact(foot).is_none() {
@@ -602,29 +597,14 @@ impl RobotDescription {
             .map_err(|e| invalid(e.field, format!("{}: {}", e.value, e.why)))
     }
 
+    /// The gains' ranges ([`Gains::validate`], the daemon config's and the controller's check).
     fn validate_gains(&self) -> Result<(), RobotError> {
-        let g = &self.gains;
-        for (k, v, zero_ok) in [
-            ("k_x", g.k_x, false),
-            ("k_ob", g.k_ob, false),
-            ("k_wb", g.k_wb, false),
-            ("d_js", g.d_js, false),
-            ("k_theta", g.k_theta, true),
-            ("k_r", g.k_r, false),
-            ("k_v", g.k_v, false),
-            ("k_o", g.k_o, false),
-            ("k_w", g.k_w, false),
-        ] {
-            let ok = v.is_finite() && (v > 0.0 || (zero_ok && v == 0.0));
-            if !ok {
-                let want = if zero_ok { ">= 0" } else { "> 0" };
-                return Err(invalid(
-                    format!("gains.{k}"),
-                    format!("{v}: must be finite and {want}"),
-                ));
-            }
-        }
-        Ok(())
+        self.gains.validate().map_err(|e| {
+            invalid(
+                format!("gains.{}", e.key),
+                format!("{}: {}", e.value, e.why),
+            )
+        })
     }
 
     /// Checks the description against a loaded model: the joint count, every joint of the model
@@ -689,5 +669,25 @@ impl RobotDescription {
             }
         }
         Ok(mask)
+    }
+}
+
+/// Refuses a `[section]` of `table` that lacks a key of `complete` (a value whose serialized
+/// keys are every field): a description states every gain (the daemon fills a config's).
+fn require_every_key<T: Serialize>(
+    table: &toml::Table,
+    section: &str,
+    complete: &T,
+) -> Result<(), RobotError> {
+    let Some(given) = table.get(section).and_then(|s| s.as_table()) else {
+        return Ok(()); // absent: serde names the missing section
+    };
+    let all = toml::Table::try_from(complete).map_err(|e| RobotError::Toml(e.to_string()))?;
+    match all.keys().find(|k| !given.contains_key(*k)) {
+        Some(k) => Err(invalid(
+            format!("{section}.{k}"),
+            "missing (a description gives every key of its section)",
+        )),
+        None => Ok(()),
     }
 }
