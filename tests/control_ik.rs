@@ -5,7 +5,6 @@ mod control_common;
 use control_common::{max_abs, Lcg};
 use dcmwalk::control::ik::{
     joint_damping_accel, joint_mask, IkDoubleSupport, IkSingleSupport, Task1, Task2,
-    HOAP2_ARM_JOINTS,
 };
 use dcmwalk::control::{Stage, StageError};
 use dcmwalk::geom::skew;
@@ -18,6 +17,8 @@ use nalgebra::{DMatrix, DVector, Matrix3, SMatrix, SVector, Vector3, Vector6};
 
 const NJ: usize = 20;
 const NV: usize = 26;
+/// The damped joints of these tests: the last 8 (HOAP-2's arms in its URDF order).
+const ARM_JOINTS: core::ops::Range<usize> = 12..20;
 
 fn to_d<const R: usize, const C: usize>(m: &SMatrix<f64, R, C>) -> DMatrix<f64> {
     DMatrix::from_column_slice(R, C, m.as_slice())
@@ -246,7 +247,7 @@ fn single_support_priorities_hold() {
     let (jm, jm_b, v_ref) = (case.jm, case.jm_b, case.v_ref);
     let theta_dot: SVector<f64, NJ> = rng.vec();
     let theta: SVector<f64, NJ> = rng.vec();
-    let mask = joint_mask::<NJ>(HOAP2_ARM_JOINTS);
+    let mask = joint_mask::<NJ>(ARM_JOINTS);
     let qdd_dh = joint_damping_accel::<NJ, NV>(&theta_dot, &theta, &theta, &mask, 100.0, 0.0);
     assert_eq!(qdd_dh[6 + 12], -100.0 * theta_dot[12]);
     assert_eq!(qdd_dh[6 + 11], 0.0);

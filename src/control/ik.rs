@@ -71,7 +71,7 @@ pub fn joint_damping_accel<const NJ: usize, const NV: usize>(
     out
 }
 
-/// Mask of joints `start..end` (e.g. the HOAP-2 arms, [`HOAP2_ARM_JOINTS`]).
+/// Mask of joints `start..end` (a robot's damped joints are its spec's, `RobotSpec::damped`).
 pub fn joint_mask<const NJ: usize>(joints: core::ops::Range<usize>) -> [bool; NJ] {
     let mut m = [false; NJ];
     for (j, x) in m.iter_mut().enumerate() {
@@ -79,9 +79,6 @@ pub fn joint_mask<const NJ: usize>(joints: core::ops::Range<usize>) -> [bool; NJ
     }
     m
 }
-
-/// HOAP-2 arm joints in the URDF joint order (right leg 6, left leg 6, right arm 4, left arm 4).
-pub const HOAP2_ARM_JOINTS: core::ops::Range<usize> = 12..20;
 
 /// Task 1 inputs: centroidal rows and the contacts (NC = 1 or 2; `R1 = 6 + 6 NC`).
 #[derive(Clone, Copy, Debug)]
