@@ -64,19 +64,25 @@ impl SoleRect {
 
     /// Why the rectangle cannot be a sole: a bound not finite, or the origin not strictly
     /// inside (`x_min < 0 < x_max`, `y_min < 0 < y_max`).
-    pub fn check(&self) -> Result<(), String> {
+    pub fn check(&self) -> Result<(), SoleError> {
         let v = [self.x_min, self.x_max, self.y_min, self.y_max];
         if !v.iter().all(|x| x.is_finite()) {
-            return Err(format!("sole rectangle {v:?}: bounds must be finite"));
+            return Err(SoleError::NonFinite(*self));
         }
         if !(self.x_min < 0.0 && 0.0 < self.x_max && self.y_min < 0.0 && 0.0 < self.y_max) {
-            return Err(format!(
-                "sole rectangle x [{}, {}], y [{}, {}] m must contain the sole frame origin",
-                self.x_min, self.x_max, self.y_min, self.y_max
-            ));
+            return Err(SoleError::OriginOutside(*self));
         }
         Ok(())
     }
+}
+
+/// Why a rectangle cannot be a sole ([`SoleRect::check`]).
+#[derive(Clone, Copy, Debug, PartialEq, thiserror::Error)]
+pub enum SoleError {
+    #[error("sole rectangle {0:?}: bounds must be finite")]
+    NonFinite(SoleRect),
+    #[error("sole rectangle x [{}, {}], y [{}, {}] m must contain the sole frame origin", .0.x_min, .0.x_max, .0.y_min, .0.y_max)]
+    OriginOutside(SoleRect),
 }
 
 /// What the controller and the planner know of the feet's contact: one sole rectangle and one μ
@@ -120,7 +126,7 @@ impl FootContact {
         let (il, left) = entry(feet[1])?;
         let sole = right.sole();
         sole.check()
-            .map_err(|why| err(format!("contacts[{ir}]"), why))?;
+            .map_err(|why| err(format!("contacts[{ir}]"), why.to_string()))?;
         if left.sole() != sole || left.friction_mu != right.friction_mu {
             return Err(err(
                 format!("contacts[{il}]"),

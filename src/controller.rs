@@ -480,6 +480,71 @@ fn end_link_desired(f: &FootRef) -> EndLinkDesired {
     }
 }
 
+/// What the DCM stage and the distribution read of the tick (besides the gains).
+struct DcmTrack<'a, const NV: usize> {
+    t: f64,
+    mass: f64,
+    /// Gravity's world z [m/s²] (the model's).
+    g_z: f64,
+    omega_x: f64,
+    sole: &'a SoleRect,
+    dy: &'a Dynamics<NV>,
+    s: &'a PlanSample,
+    contacts: Contacts,
+}
+
+/// §4 DCM tracking (10)–(12) with the integral term and the CoP hold when configured (the
+/// integral is frozen while the last tick held the VRP, `held_last`: anti-windup).
+fn dcm_track<const NV: usize>(
+    g: &Gains,
+    x: &DcmTrack<'_, NV>,
+    l_dot_ref_w: &Vector3<f64>,
+    integral: &mut DcmIntegral,
+    held_last: bool,
+) -> Result<crate::control::dcm::DcmRefExt, StageError> {
+    let (dy, s) = (x.dy, x.s);
+    let x_in = dcm_input(x.mass, x.omega_x, g.k_x, dy, s);
+    let mut extras = DcmExtras {
+        hold: vrp_hold(g, x.sole, &dy.feet, x.contacts),
+        ..DcmExtras::default()
+    };
+    if extras.hold.is_some() {
+        extras.cop_shift_w = cop_shift(l_dot_ref_w, -x.mass * x.g_z);
+    }
+    if g.k_xi > 0.0 {
+        let e_w = s.xi_w - crate::control::dcm::dcm(&dy.r_com_w, &dy.v_com_w, x.omega_x);
+        integral.update(x.t, &e_w, g.xi_leak, g.xi_max, held_last);
+        extras.v_integral_w = g.k_xi * integral.y_w;
+    }
+    dcm_stage_with(&x_in, &extras)
+}
+
+/// (15)'s inputs: the wrench demand about the CoM, the feet, and the point the lever rule
+/// follows (with the CoP hold the held reference VRP, so each foot's share keeps its CoP on its
+/// sole; else the configured VRP index).
+fn distribution_input<const NV: usize>(
+    cfg: &ControlConfig,
+    x: &DcmTrack<'_, NV>,
+    dcm: &DcmRef,
+    l_dot_ref_w: &Vector3<f64>,
+    g_w: &Vector3<f64>,
+) -> DistributionInput {
+    let (dy, s) = (x.dy, x.s);
+    DistributionInput {
+        w: wrench_demand(&dcm.p_dot_ref_w, l_dot_ref_w, x.mass, g_w),
+        r_com_w: dy.r_com_w,
+        feet: [dy.feet[RIGHT].contact(), dy.feet[LEFT].contact()],
+        contacts: x.contacts,
+        r_vrp_index_w: if cfg.gains.cop_hold {
+            dcm.r_vrp_ref_w
+        } else {
+            vrp_index_point(cfg.vrp_index, &s.r_vrp_w, &dcm.r_vrp_ref_w)
+        },
+        v_com_w: dy.v_com_w,
+        omega_x: x.omega_x,
+    }
+}
+
 /// (12)'s inputs: the measured CoM and the planned DCM.
 fn dcm_input<const NV: usize>(
     mass: f64,
@@ -626,7 +691,7 @@ fn motion_stage<const NJ: usize, const NV: usize>(
 
 /// §8 joint torques (22): RNEA (reusing the bias wrenches of `centroidal`) at `q̈^ref = T⁻¹ (q̈_M^ref − [a_C0; 0; 0])` with the contact
 /// wrenches `f_w` (right first) as external forces at the sole frames, split into τ and the
-/// base-row residual (checked for finiteness by the caller, after the report has them).
+/// base-row residual (both checked for finiteness by the caller, the tick's end).
 fn torque_stage<const NJ: usize, const NV: usize>(
     model: &Model<NJ>,
     data: &mut Data<NJ, NV>,
@@ -643,6 +708,16 @@ fn torque_stage<const NJ: usize, const NV: usize>(
     );
     let f_ext = [(soles[RIGHT], f_w[RIGHT]), (soles[LEFT], f_w[LEFT])];
     split_torques::<NJ, NV>(rnea_after_centroidal(model, data, &qdd, &f_ext))
+}
+
+/// τ and the base residual finite (the tick's last check), else the torque stage's error.
+fn finite_torque<const NJ: usize>(t: &TorqueSplit<NJ>) -> Result<(), StageError> {
+    let mut all = t.tau.iter().chain(t.base_residual.iter());
+    if all.all(|x| x.is_finite()) {
+        Ok(())
+    } else {
+        Err(StageError::NonFinite(Stage::Torque))
+    }
 }
 
 /// Each stage's output of the last tick, in tick order (the report is filled from these).
@@ -1080,47 +1155,25 @@ impl<const NJ: usize, const NV: usize> Controller<NJ, NV> {
             omegad_w: s.base.alpha_w,
         };
         out.angular = angular_stage(g.k_wb, g.k_ob, &base_des, &angular_input(cen, dy));
-        // §4 DCM tracking (10)–(12), with the integral term and the CoP hold when configured
-        // (the integral is frozen while the last tick held the VRP: anti-windup).
-        let x_in = dcm_input(cen.mass, self.omega_x, g.k_x, dy, s);
-        let mut extras = DcmExtras {
-            hold: vrp_hold(g, &feet.sole, &dy.feet, phase.contacts),
-            ..DcmExtras::default()
+        // §4 DCM tracking (10)–(12), with the integral term and the CoP hold when configured.
+        let track = DcmTrack {
+            t,
+            mass: cen.mass,
+            g_z: model.gravity.z,
+            omega_x: self.omega_x,
+            sole: &feet.sole,
+            dy,
+            s,
+            contacts: phase.contacts,
         };
-        if extras.hold.is_some() {
-            extras.cop_shift_w = cop_shift(&out.angular.l_dot_ref_w, -cen.mass * model.gravity.z);
-        }
-        if g.k_xi > 0.0 {
-            let e_w = s.xi_w - crate::control::dcm::dcm(&dy.r_com_w, &dy.v_com_w, self.omega_x);
-            out.dcm_integral
-                .update(t, &e_w, g.xi_leak, g.xi_max, out.vrp_held);
-            extras.v_integral_w = g.k_xi * out.dcm_integral.y_w;
-        }
-        let dcm_ext = dcm_stage_with(&x_in, &extras)?;
+        let held_last = out.vrp_held;
+        let ang_rate = out.angular.l_dot_ref_w;
+        let dcm_ext = dcm_track(g, &track, &ang_rate, &mut out.dcm_integral, held_last)?;
         (out.dcm, out.vrp_held) = (dcm_ext.dcm, dcm_ext.vrp_held);
         let (dcm, ang) = (&out.dcm, &out.angular);
         clock.mark(TickStage::Momentum);
         // §6 wrench distribution (15)–(16) at the sole frames, by the configured rule.
-        let dist_in = DistributionInput {
-            w: wrench_demand(
-                &dcm.p_dot_ref_w,
-                &ang.l_dot_ref_w,
-                cen.mass,
-                &to_na(model.gravity),
-            ),
-            r_com_w: dy.r_com_w,
-            feet: [dy.feet[RIGHT].contact(), dy.feet[LEFT].contact()],
-            contacts: phase.contacts,
-            // With the CoP hold the lever follows the held reference VRP, so each foot's share
-            // keeps its CoP on its sole.
-            r_vrp_index_w: if g.cop_hold {
-                dcm.r_vrp_ref_w
-            } else {
-                vrp_index_point(cfg.vrp_index, &s.r_vrp_w, &dcm.r_vrp_ref_w)
-            },
-            v_com_w: dy.v_com_w,
-            omega_x: self.omega_x,
-        };
+        let dist_in = distribution_input(cfg, &track, dcm, &ang.l_dot_ref_w, &to_na(model.gravity));
         out.wrenches = distribute(cfg.distribution, &dist_in, &feet.sole, feet.friction_mu)?;
         clock.mark(TickStage::Distribution);
         // §7 prioritized IK (17)–(21) in quasi-velocities; task 3 damps the joints off the legs.
@@ -1138,11 +1191,7 @@ impl<const NJ: usize, const NV: usize> Controller<NJ, NV> {
         let (qdd_m, f_w) = (&out.motion.qdd_m, &out.wrenches.f_w);
         out.torque = torque_stage(model, &mut self.data, soles, qdd_m, f_w);
         clock.mark(TickStage::Torque);
-        if out.torque.tau.iter().all(|x| x.is_finite()) {
-            Ok(())
-        } else {
-            Err(StageError::NonFinite(Stage::Torque))
-        }
+        finite_torque(&out.torque)
     }
 
     /// The quasi-velocity of the last tick's state (`qd_m = T qd`), for tests and telemetry.

@@ -199,11 +199,20 @@ fn each_error_names_its_field_or_footstep() {
         ),
         (
             "[walk]\nn_steps = 3\nt_step = 0.5\nt_ds = 0.6\n",
-            &["footstep 1", "t_ds"],
+            &["walk.t_ds", "shorter than t_step"],
         ),
+        // Found by trying (issue 22): a walk-level value out of range names `walk.<key>`, not
+        // a footstep; an empty footstep list is refused, not taken as "nothing given".
+        ("[walk]\nn_steps = 3\nt_ds = -0.1\n", &["walk.t_ds", "> 0"]),
+        ("[walk]\nn_steps = 3\nt_step = 0.0\n", &["walk.t_step", "> 0"]),
+        ("[walk]\nfootsteps = []\n", &["walk.footsteps", "empty list"]),
         (
             "[walk]\nn_steps = 3\nswing_height = 0.2\n",
-            &["footstep 1", "swing_height"],
+            &["walk.swing_height", "max_swing_height"],
+        ),
+        (
+            "[walk]\n[[walk.footsteps]]\nside = \"left\"\nx = 0.05\ny = 0.039\nt_ds = -0.1\n",
+            &["footstep 1", "t_ds"],
         ),
         (
             "[walk]\nn_steps = 3\nt_step = nan\n",
@@ -321,4 +330,47 @@ fn rest_s_stands_that_long_before_the_first_step() {
     }
     let e = err("[walk]\npreset = \"paper_flat\"\nrest_s = 2.0\n");
     assert!(e.contains("walk.rest_s"), "{e}");
+}
+
+/// `dcmwalk plan ARGS`: (exit code, stderr).
+fn dcmwalk_plan(args: &[&str]) -> (i32, String) {
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_dcmwalk"))
+        .arg("plan")
+        .args(args)
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .output()
+        .expect("run dcmwalk");
+    (
+        out.status.code().unwrap_or(-1),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+/// The CLI's errors are typed, each kind with its exit code: 4 a refused walk (one line naming
+/// the field), 3 a file that cannot be read or parsed, 1 a bad robot description, 2 usage.
+#[test]
+fn dcmwalk_plan_exit_codes_name_the_cause() {
+    let dir = std::env::temp_dir().join(format!("plan-exit-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let gait = dir.join("empty.toml");
+    std::fs::write(&gait, "[walk]\nfootsteps = []\n").unwrap();
+    let (code, err) = dcmwalk_plan(&["--config", gait.to_str().unwrap()]);
+    assert_eq!(code, 4, "{err}");
+    assert!(
+        err.starts_with("error: walk.footsteps: an empty list") && err.lines().count() == 1,
+        "{err}"
+    );
+    let bad = dir.join("bad.toml");
+    std::fs::write(&bad, "[walk\n").unwrap();
+    let (code, err) = dcmwalk_plan(&["--config", bad.to_str().unwrap()]);
+    assert_eq!(code, 3, "{err}");
+    let (code, err) = dcmwalk_plan(&["--config", "no/such/gait.toml"]);
+    assert!(code == 3 && err.contains("no/such/gait.toml"), "{err}");
+    let (code, err) = dcmwalk_plan(&["--robot", "no/such/robot.toml"]);
+    assert!(code == 1 && err.contains("no/such/robot.toml"), "{err}");
+    let (code, _) = dcmwalk_plan(&["--config", gait.to_str().unwrap(), "flat"]);
+    assert_eq!(code, 2);
+    let (code, _) = dcmwalk_plan(&["--bogus"]);
+    assert_eq!(code, 2, "clap's usage error");
+    std::fs::remove_dir_all(&dir).ok();
 }

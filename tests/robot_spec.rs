@@ -254,3 +254,32 @@ fn the_25_joint_description_states_its_base_height() {
     let stated = v["robot"]["crouch"]["base_height_flat_m"].as_f64().unwrap();
     assert!((h - stated).abs() < 5e-5, "{h} vs {stated}");
 }
+
+/// A bare URDF has no feet, soles or postures: `dcmwalkd --urdf X.urdf` takes the description
+/// beside it (`X.toml`), and without one it is refused at setup naming the file it looked for
+/// (it took HOAP-2's sole silently before).
+#[test]
+fn dcmwalkd_refuses_a_bare_urdf_without_its_description() {
+    let dir = std::env::temp_dir().join(format!("bare-urdf-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let urdf = dir.join("other.urdf");
+    std::fs::copy(root().join("models/hoap2.urdf"), &urdf).unwrap();
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_dcmwalkd"))
+        .arg("--urdf")
+        .arg(&urdf)
+        .args([
+            "--no-rt",
+            "--instance",
+            &format!("bare-urdf-{}", std::process::id()),
+        ])
+        .current_dir(root())
+        .output()
+        .expect("run dcmwalkd");
+    let err = String::from_utf8_lossy(&out.stderr);
+    std::fs::remove_dir_all(&dir).ok();
+    assert_eq!(out.status.code(), Some(5), "{err}");
+    assert!(
+        err.contains("other.toml") && err.contains("no robot description beside it"),
+        "{err}"
+    );
+}
