@@ -8,7 +8,7 @@
 #[allow(unused_imports)]
 mod common;
 
-use common::{crouch_state, hoap2, integrate, ModelPlant, NJ, NV};
+use common::{crouch_state, hoap2, hoap2_spec, integrate, ModelPlant, NJ, NV};
 use dcmwalk::alloc_count::{count_in, installed};
 use dcmwalk::controller::{ControllerConfig, Scenario};
 use dcmwalk::estimate::EstimatorConfig;
@@ -16,7 +16,7 @@ use dcmwalk::plan::replan::{Refusal, StepCommand, StepMode};
 use dcmwalk::plan::Support;
 use dcmwalk::rbd::RobotState;
 use dcmwalk::runtime::{
-    BaseTruth, CommandMode, EstimatorKind, Runtime, RuntimeConfig, SafetyConfig, Sensors, StepInput,
+    BaseTruth, CommandMode, EstimatorKind, Runtime, RuntimeConfig, Sensors, StepInput,
 };
 use glam::DVec3;
 use nalgebra::{SVector, Vector6};
@@ -55,7 +55,7 @@ fn sensors(seq: u64, s: &RobotState<NJ>, w: [f64; 2]) -> Sensors<NJ> {
 
 fn runtime(scenario: Scenario, estimator: EstimatorKind, s0: &RobotState<NJ>) -> Runtime<NJ, NV> {
     let cfg = RuntimeConfig {
-        safety: SafetyConfig::default(),
+        safety: hoap2_spec().safety(),
         period_s: DT,
         allow_seq_gaps: false,
         estimator,
@@ -66,7 +66,7 @@ fn runtime(scenario: Scenario, estimator: EstimatorKind, s0: &RobotState<NJ>) ->
         ..ControllerConfig::default()
     };
     let half = hoap2().total_mass() * 9.81 / 2.0;
-    Runtime::new(hoap2(), ctrl, cfg, &sensors(0, s0, [half; 2])).expect("runtime setup")
+    Runtime::new(hoap2_spec(), ctrl, cfg, &sensors(0, s0, [half; 2])).expect("runtime setup")
 }
 
 /// The commands offered before tick `seq`.

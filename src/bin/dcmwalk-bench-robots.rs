@@ -13,14 +13,12 @@
 //! recording is not a walking test: a robot that falls in the model plant is reported as such
 //! (its ticks up to the fall are still timed).
 use clap::Parser;
-use dcmwalk::contact::{FootContact, SOLE_FRAMES};
-use dcmwalk::control::ControlConfig;
 use dcmwalk::controller::{Controller, ControllerConfig, Scenario};
 use dcmwalk::dispatch_joint_count;
 use dcmwalk::model::{FrameId, Model, ModelError};
 use dcmwalk::plan::Support;
-use dcmwalk::rbd::{self, posture, Data, RobotState};
-use dcmwalk::robot::{RobotDescription, RobotError};
+use dcmwalk::rbd::{self, Data, RobotState};
+use dcmwalk::robot::{RobotDescription, RobotError, RobotSpec};
 use dcmwalk::sim::{integrate, ModelPlant};
 use glam::{DQuat, DVec3};
 use nalgebra::{SMatrix, SVector};
@@ -104,27 +102,24 @@ enum RobotsError {
 }
 
 fn controller<const NJ: usize, const NV: usize>(
-    model: &Model<NJ>,
+    spec: &RobotSpec<NJ>,
     scenario: Scenario,
-    contact: &FootContact,
     s0: &RobotState<NJ>,
 ) -> Result<Controller<NJ, NV>, RowError> {
     let cfg = ControllerConfig {
         scenario,
-        control: ControlConfig::default().with_feet(contact),
         ..Default::default()
     };
-    Ok(Controller::new(model.clone(), cfg, s0)?)
+    Ok(Controller::new(spec, cfg, s0)?)
 }
 
 fn record<const NJ: usize, const NV: usize>(
-    model: &Model<NJ>,
-    feet: [FrameId; 2],
+    spec: &RobotSpec<NJ>,
     scenario: Scenario,
-    contact: &FootContact,
     s0: RobotState<NJ>,
 ) -> Result<Recording<NJ>, RowError> {
-    let mut c = controller::<NJ, NV>(model, scenario, contact, &s0)?;
+    let (model, feet) = (spec.model(), spec.feet().frames);
+    let mut c = controller::<NJ, NV>(spec, scenario, &s0)?;
     let duration = c.plan().map_or(2.0, |p| p.duration() + 0.2);
     let mut plant = ModelPlant::<NJ, NV>::new(model);
     let dt = 1e-3;
@@ -172,9 +167,8 @@ fn record<const NJ: usize, const NV: usize>(
 
 /// Replays the recording (fresh controller per pass) until `n` ticks are timed.
 fn replay<const NJ: usize, const NV: usize>(
-    model: &Model<NJ>,
     scenario: Scenario,
-    contact: &FootContact,
+    spec: &RobotSpec<NJ>,
     rec: &Recording<NJ>,
     n: usize,
 ) -> Result<Vec<u64>, RowError> {
@@ -183,7 +177,7 @@ fn replay<const NJ: usize, const NV: usize>(
         return Ok(ns);
     }
     'passes: loop {
-        let mut c = controller::<NJ, NV>(model, scenario, contact, &rec.state0)?;
+        let mut c = controller::<NJ, NV>(spec, scenario, &rec.state0)?;
         for (t, s, _) in &rec.ticks {
             if ns.len() >= n {
                 break 'passes;
@@ -271,21 +265,16 @@ fn time_rbd<const NJ: usize, const NV: usize>(
     stats(&mut ns)
 }
 
-/// The description's model and its feet, and the state standing in its `default_gait` crouch.
+/// The description's spec (model, feet) and the state standing in its `default_gait` crouch.
 fn setup<const NJ: usize, const NV: usize>(
     desc: &RobotDescription,
     dir: &Path,
     package_dirs: &[PathBuf],
-) -> Result<(Model<NJ>, [FrameId; 2], RobotState<NJ>), RowError> {
+) -> Result<(RobotSpec<NJ>, RobotState<NJ>), RowError> {
     let model = desc.load_model::<NJ>(dir, package_dirs)?;
-    let feet = [
-        model.frame_id(SOLE_FRAMES[0])?,
-        model.frame_id(SOLE_FRAMES[1])?,
-    ];
-    let theta = posture::crouch(&model, desc, &desc.default_gait)?;
-    let mut d = Data::<NJ, NV>::new(&model);
-    let s0 = posture::standing_on_feet(&model, &mut d, &theta, &feet);
-    Ok((model, feet, s0))
+    let spec = RobotSpec::from_model(desc.clone(), model)?;
+    let s0 = spec.standing::<NV>(spec.default_crouch());
+    Ok((spec, s0))
 }
 
 /// The rigid-body sequence row of one robot.
@@ -295,7 +284,8 @@ fn bench_rbd<const NJ: usize, const NV: usize>(
     package_dirs: &[PathBuf],
     reps: usize,
 ) -> Result<Value, RowError> {
-    let (model, feet, _) = setup::<NJ, NV>(desc, dir, package_dirs)?;
+    let (spec, _) = setup::<NJ, NV>(desc, dir, package_dirs)?;
+    let (model, feet) = (spec.model().clone(), spec.feet().frames);
     Ok(json!({
         "robot": desc.name,
         "joints": NJ,
@@ -312,14 +302,13 @@ fn bench_tick<const NJ: usize, const NV: usize>(
     walk: Walk,
     n_ticks: usize,
 ) -> Result<(Value, Value), RowError> {
-    let (model, feet, s0) = setup::<NJ, NV>(desc, dir, package_dirs)?;
+    let (spec, s0) = setup::<NJ, NV>(desc, dir, package_dirs)?;
     let scenario = match walk {
         Walk::Flat => Scenario::Flat,
         Walk::Stand => Scenario::Stand,
     };
-    let contact = desc.foot_contact()?;
-    let rec = record::<NJ, NV>(&model, feet, scenario, &contact, s0)?;
-    let mut tick_ns = replay::<NJ, NV>(&model, scenario, &contact, &rec, n_ticks)?;
+    let rec = record::<NJ, NV>(&spec, scenario, s0)?;
+    let mut tick_ns = replay::<NJ, NV>(scenario, &spec, &rec, n_ticks)?;
     Ok((
         json!({
             "ticks": rec.ticks.len(),
@@ -365,7 +354,7 @@ fn run(cli: &Cli) -> Result<Value, RobotsError> {
                 row["recorded"] = recorded;
                 row["tick"] = tick;
             }
-            // E.g. the controller's setup needs HOAP-2's joint names (LegReach): named, not fatal.
+            // A controller setup that fails is named, not fatal.
             Ok(Err(e)) => row["tick_not_measured"] = json!(e.to_string()),
             Err(e) => row["tick_not_measured"] = json!(format!("no controller instantiation: {e}")),
         }

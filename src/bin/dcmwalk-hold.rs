@@ -22,9 +22,9 @@ use core::time::Duration;
 use dcmwalk::bin_support::pacer::{missed_periods, Exit, Next, Pacer};
 use dcmwalk::bin_support::rt;
 use dcmwalk::bin_support::wire;
-use dcmwalk::contact::sole_frame_ids;
 use dcmwalk::model::{FrameId, Model, ModelError, HOAP2_NJ, HOAP2_NV};
-use dcmwalk::rbd::{self, Data, RobotState, G_W};
+use dcmwalk::rbd::{self, Data, RobotState};
+use dcmwalk::robot::{RobotDescription, RobotError, RobotSpec};
 use dcmwalk::runtime::{Command, CommandMode, Sensors};
 use dcmwalk_ipc::lockstep::SetupError;
 use dcmwalk_ipc::*;
@@ -86,12 +86,18 @@ enum HoldError {
     Port(#[from] SetupError),
     #[error("setup failed: {urdf}: {source}")]
     Model { urdf: String, source: ModelError },
+    /// The robot description beside the URDF (its feet).
+    #[error("setup failed: {}: {source}", path.display())]
+    Robot {
+        path: std::path::PathBuf,
+        source: RobotError,
+    },
 }
 
 impl HoldError {
     fn code(&self) -> u8 {
         match self {
-            HoldError::Wait(_) | HoldError::Model { .. } => 2,
+            HoldError::Wait(_) | HoldError::Model { .. } | HoldError::Robot { .. } => 2,
             HoldError::Port(_) => EXIT_PEER,
         }
     }
@@ -99,13 +105,21 @@ impl HoldError {
 
 impl GravityFf {
     fn new(urdf: &str) -> Result<Self, HoldError> {
-        let at = |source| HoldError::Model {
+        let model = Model::<HOAP2_NJ>::from_urdf_file(urdf).map_err(|source| HoldError::Model {
             urdf: urdf.into(),
             source,
+        })?;
+        // The feet are the robot spec's: the description beside the URDF (X.toml).
+        let path = std::path::Path::new(urdf).with_extension("toml");
+        let at = |source| HoldError::Robot {
+            path: path.clone(),
+            source,
         };
-        let model = Model::<HOAP2_NJ>::from_urdf_file(urdf).map_err(at)?;
-        let soles = sole_frame_ids(&model).map_err(at)?;
-        let weight = model.total_mass() * -G_W.z;
+        let desc = RobotDescription::load(&path).map_err(at)?;
+        let spec = RobotSpec::from_model(desc, model).map_err(at)?;
+        let soles = spec.feet().frames;
+        let model = spec.into_model();
+        let weight = model.total_mass() * model.g();
         let data = Data::new(&model);
         Ok(Self {
             model,

@@ -27,9 +27,9 @@ pub use supervisor::{check_outcome, check_sensors, BaseSource, Fault, SafetyConf
 
 use crate::controller::{Controller, ControllerConfig};
 use crate::estimate::EstimatorConfig;
-use crate::model::Model;
 use crate::plan::Support;
 use crate::rbd::RobotState;
+use crate::robot::RobotSpec;
 
 /// What the runtime needs besides the controller's configuration (setup).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -81,19 +81,23 @@ pub struct Runtime<const NJ: usize, const NV: usize> {
 }
 
 impl<const NJ: usize, const NV: usize> Runtime<NJ, NV> {
-    /// Setup from the hand-over sample `hello` (the robot standing on both soles): the state
-    /// source, its state of `hello`, the controller set up on it (the walk planned from there;
-    /// plan time 0 at `hello.t_sim`). Allocates.
+    /// Setup for the robot of `spec` from the hand-over sample `hello` (the robot standing on
+    /// both soles): the state source (the estimator on the spec's feet), its state of `hello`,
+    /// the controller set up on it (the walk planned from there; plan time 0 at `hello.t_sim`),
+    /// the supervisor's joint limits the spec's. Allocates.
     pub fn new(
-        model: Model<NJ>,
+        spec: &RobotSpec<NJ>,
         controller: ControllerConfig,
         cfg: RuntimeConfig,
         hello: &Sensors<NJ>,
     ) -> Result<Self, SetupError> {
-        let mut state_source = StateSource::new(cfg.estimator, &cfg.estimator_config, &model)?;
-        let state0 = state_source.initial(&model, hello)?;
-        let (lower, upper) = (model.lower, model.upper);
-        let controller = Controller::new(model, controller, &state0)?;
+        let model = spec.model();
+        let [r, l] = &spec.feet().names;
+        let feet = [r.as_str(), l.as_str()];
+        let mut state_source = StateSource::new(cfg.estimator, &cfg.estimator_config, model, feet)?;
+        let state0 = state_source.initial(model, hello)?;
+        let (lower, upper) = (spec.limits().lower, spec.limits().upper);
+        let controller = Controller::new(spec, controller, &state0)?;
         Ok(Self {
             controller,
             state_source,
@@ -272,14 +276,10 @@ impl<const NJ: usize, const NV: usize> Runtime<NJ, NV> {
         &self.state0
     }
 
-    /// Footsteps planned, counted across re-plans (the plan of the setup before the first
-    /// tick; 0 standing).
+    /// Footsteps planned, counted across re-plans ([`Controller::planned_steps`]: the setup
+    /// plan's before any step command; 0 standing).
     pub fn plan_steps(&self) -> usize {
-        let c = &self.controller;
-        if self.ticks == 0 {
-            return c.plan().map_or(0, |p| p.n_steps());
-        }
-        c.steering().planned
+        self.controller.planned_steps()
     }
 
     /// The host lost its peer (no sample within its timeout) after answering up to `seq`: the

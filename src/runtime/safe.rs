@@ -67,7 +67,9 @@ mod tests {
         SafetyConfig {
             safe_damping: 0.05,
             safe_damping_ms: ms,
-            ..SafetyConfig::default()
+            ..crate::robot::RobotDescription::hoap2()
+                .expect("models/hoap2.toml")
+                .safety
         }
     }
 

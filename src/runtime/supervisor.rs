@@ -83,8 +83,7 @@ pub enum BaseSource {
 
 /// Fallen: base tilt (angle between base z and world z) beyond `max_tilt_deg`.
 pub fn check_tilt(quat_base_w: DQuat, cfg: &SafetyConfig) -> Result<(), Fault> {
-    let z = quat_base_w.normalize() * glam::DVec3::Z;
-    let tilt_deg = z.z.clamp(-1.0, 1.0).acos().to_degrees();
+    let tilt_deg = crate::geom::tilt(quat_base_w).to_degrees();
     if tilt_deg > cfg.max_tilt_deg {
         Err(Fault::Tilted { tilt_deg })
     } else {
@@ -126,24 +125,18 @@ pub fn check_sensors<const NJ: usize>(
     finite("t_sim", &[s.t_sim])?;
     finite("q", &s.q)?;
     finite("qd", &s.qd)?;
-    let qn = check_base_fields(s, base)?;
+    check_base_fields(s, base)?;
     check_joints(s, lower, upper, cfg)?;
     if base == BaseSource::Measured {
         return Ok(());
     }
     // Fallen: base tilt from the quaternion (z axis of the base in world).
-    let [x, y, _, _] = s.gt.quat_base_w.to_array();
-    let cos_tilt = (1.0 - 2.0 * (x * x + y * y)) / (qn * qn);
-    let tilt_deg = cos_tilt.clamp(-1.0, 1.0).acos().to_degrees();
-    if tilt_deg > cfg.max_tilt_deg {
-        return Err(Fault::Tilted { tilt_deg });
-    }
-    Ok(())
+    check_tilt(s.gt.quat_base_w, cfg)
 }
 
 /// The base fields `base` reads are finite (the ground truth's quaternion also unit within
-/// 1e-3); the quaternion's norm (1 for a measured base, whose attitude the estimator checks).
-fn check_base_fields<const NJ: usize>(s: &Sensors<NJ>, base: BaseSource) -> Result<f64, Fault> {
+/// 1e-3; a measured base's attitude the estimator checks).
+fn check_base_fields<const NJ: usize>(s: &Sensors<NJ>, base: BaseSource) -> Result<(), Fault> {
     let gt = &s.gt;
     match base {
         BaseSource::GroundTruth => {
@@ -164,14 +157,14 @@ fn check_base_fields<const NJ: usize>(s: &Sensors<NJ>, base: BaseSource) -> Resu
                     value: qn,
                 });
             }
-            Ok(qn)
+            Ok(())
         }
         BaseSource::Measured => {
             finite("imu_omega_imu", &s.imu_omega_imu.to_array())?;
             finite("imu_acc_imu", &s.imu_acc_imu.to_array())?;
             finite("wrench_r_sole_w", s.wrench_r_sole_w.as_slice())?;
             finite("wrench_l_sole_w", s.wrench_l_sole_w.as_slice())?;
-            Ok(1.0)
+            Ok(())
         }
     }
 }
@@ -250,8 +243,15 @@ mod tests {
     const LO: [f64; NJ] = [-1.0; NJ];
     const HI: [f64; NJ] = [1.0; NJ];
 
+    /// HOAP-2's bounds (its description's `[safety]`; there are no defaults).
+    fn hoap2_safety() -> SafetyConfig {
+        crate::robot::RobotDescription::hoap2()
+            .expect("models/hoap2.toml")
+            .safety_config()
+    }
+
     fn check(s: &Sensors<NJ>) -> Result<(), Fault> {
-        check_sensor(s, Some(7), false, &LO, &HI, &SafetyConfig::default())
+        check_sensor(s, Some(7), false, &LO, &HI, &hoap2_safety())
     }
 
     /// `good()` edited by `edit`, with what `check` gives for it.
@@ -295,7 +295,7 @@ mod tests {
         // A gap is no fault where gaps are allowed.
         let mut s = good();
         s.seq = 10;
-        let cfg = SafetyConfig::default();
+        let cfg = hoap2_safety();
         assert_eq!(check_sensor(&s, Some(7), true, &LO, &HI, &cfg), Ok(()));
     }
 
@@ -314,7 +314,7 @@ mod tests {
             Err(Fault::Tilted { tilt_deg }) => assert!((tilt_deg - 40.0).abs() < 1e-9),
             r => panic!("{r:?}"),
         }
-        let cfg = SafetyConfig::default();
+        let cfg = hoap2_safety();
         match check_tilt(DQuat::from_rotation_y(40f64.to_radians()), &cfg) {
             Err(Fault::Tilted { tilt_deg }) => assert!((tilt_deg - 40.0).abs() < 1e-9),
             r => panic!("{r:?}"),
@@ -336,7 +336,7 @@ mod tests {
         assert_eq!(e.code(), 3);
         // A 25-joint model takes the 25-joint sample.
         let (lo, hi) = ([-1.0; 25], [1.0; 25]);
-        let cfg = SafetyConfig::default();
+        let cfg = hoap2_safety();
         let mut s25 = Sensors::<25> {
             seq: 8,
             ..Sensors::default()
@@ -355,7 +355,7 @@ mod tests {
     /// Measured base: the gt fields are not read, the IMU and wrench fields are.
     #[test]
     fn a_measured_base_reads_the_imu_and_wrenches_not_the_ground_truth() {
-        let cfg = SafetyConfig::default();
+        let cfg = hoap2_safety();
         let measured = |s: &Sensors<NJ>| {
             check_sensors(s, Some(7), false, &LO, &HI, &cfg, BaseSource::Measured)
         };

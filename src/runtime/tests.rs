@@ -6,18 +6,20 @@ use super::*;
 use crate::controller::Scenario;
 use crate::model::{HOAP2_NJ as NJ, HOAP2_NV as NV};
 use crate::plan::replan::{Refusal, SteerState, StepCommand, StepMode};
-use crate::rbd::{posture, Data};
 
-fn model() -> Model<NJ> {
-    let urdf = concat!(env!("CARGO_MANIFEST_DIR"), "/models/hoap2.urdf");
-    Model::from_urdf_file(urdf).expect("models/hoap2.urdf")
+fn spec() -> RobotSpec<NJ> {
+    RobotSpec::hoap2().expect("models/hoap2.toml and hoap2.urdf")
+}
+
+/// HOAP-2's bounds (its description's `[safety]`).
+fn safety() -> SafetyConfig {
+    spec().safety()
 }
 
 /// A sample of the robot standing in the paper's crouch at tick `seq` (1 ms ticks).
-fn standing(model: &Model<NJ>, seq: u64) -> Sensors<NJ> {
-    let theta = posture::paper_crouch(model).expect("crouch");
-    let s = posture::standing_on_soles(model, &mut Data::<NJ, NV>::new(model), &theta)
-        .expect("standing");
+fn standing(spec: &RobotSpec<NJ>, seq: u64) -> Sensors<NJ> {
+    let theta = spec.crouch("flat").expect("crouch");
+    let s = spec.standing::<NV>(theta);
     Sensors {
         seq,
         t_sim: seq.saturating_sub(1) as f64 * 1e-3,
@@ -34,10 +36,10 @@ fn standing(model: &Model<NJ>, seq: u64) -> Sensors<NJ> {
 }
 
 fn runtime(scenario: Scenario) -> Runtime<NJ, NV> {
-    let model = model();
-    let hello = standing(&model, 0);
+    let spec = spec();
+    let hello = standing(&spec, 0);
     let cfg = RuntimeConfig {
-        safety: SafetyConfig::default(),
+        safety: safety(),
         period_s: 1e-3,
         allow_seq_gaps: false,
         estimator: EstimatorKind::GroundTruth,
@@ -47,7 +49,7 @@ fn runtime(scenario: Scenario) -> Runtime<NJ, NV> {
         scenario,
         ..ControllerConfig::default()
     };
-    Runtime::new(model, ctrl, cfg, &hello).expect("runtime setup")
+    Runtime::new(&spec, ctrl, cfg, &hello).expect("runtime setup")
 }
 
 fn refused(seq: u64) -> StepInput {
@@ -61,7 +63,7 @@ fn refused(seq: u64) -> StepInput {
 #[test]
 fn step_commands_are_taken_one_per_tick_and_the_waits_counted() {
     let mut rt = runtime(Scenario::Flat);
-    let model = model();
+    let spec = spec();
     let velocity = StepMode::Velocity {
         v_x: 0.05,
         v_y: 0.0,
@@ -71,11 +73,11 @@ fn step_commands_are_taken_one_per_tick_and_the_waits_counted() {
     assert!(rt.offer_step(&StepInput::Command(StepCommand::new(1, velocity))));
     assert!(rt.offer_step(&refused(2)));
     assert!(rt.offer_step(&StepInput::Command(StepCommand::new(3, StepMode::Stop))));
-    let c = *rt.step(&standing(&model, 1));
+    let c = *rt.step(&standing(&spec, 1));
     assert_eq!((c.mode, c.status, c.seq), (CommandMode::Torque, 0, 1));
     let r = rt.record();
     assert_eq!((r.steer.seq, r.steer_queued, r.steer_deferred), (1, 2, 0));
-    rt.step(&standing(&model, 2));
+    rt.step(&standing(&spec, 2));
     let r = rt.record();
     assert_eq!((r.steer.seq, r.steer_queued, r.steer_deferred), (2, 1, 1));
     let want = SteerState::Refused {
@@ -83,7 +85,7 @@ fn step_commands_are_taken_one_per_tick_and_the_waits_counted() {
         index: 1,
     };
     assert_eq!(r.steer.state, want);
-    rt.step(&standing(&model, 3));
+    rt.step(&standing(&spec, 3));
     let r = rt.record();
     assert_eq!((r.steer.seq, r.steer_queued, r.steer_deferred), (3, 0, 2));
     // The queue is bounded: a full queue takes nothing more.
@@ -97,22 +99,22 @@ fn step_commands_are_taken_one_per_tick_and_the_waits_counted() {
 #[test]
 fn a_bad_sample_latches_the_safe_state_in_its_own_tick() {
     let mut rt = runtime(Scenario::Stand);
-    let model = model();
+    let spec = spec();
     for seq in 1..=3 {
-        let c = *rt.step(&standing(&model, seq));
+        let c = *rt.step(&standing(&spec, seq));
         assert_eq!((c.mode, c.status), (CommandMode::Torque, 0), "seq {seq}");
         assert!(c.tau.iter().any(|&t| t != 0.0), "standing needs torque");
     }
     assert_eq!(rt.plan_steps(), 0, "standing plans no footstep");
-    let mut bad = standing(&model, 4);
+    let mut bad = standing(&spec, 4);
     bad.q[3] = f64::NAN;
     let c = *rt.step(&bad);
-    let kd = SafetyConfig::default().safe_damping;
+    let kd = safety().safe_damping;
     assert_eq!((c.seq, c.mode, c.status), (4, CommandMode::Damping, 1));
     assert_eq!((c.kd, c.tau), ([kd; NJ], [0.0; NJ]));
     assert_eq!(rt.tick_fault(), Some(Fault::NonFinite { field: "q" }));
     // A good sample after it: still the safe state, no new fault, the first one kept.
-    let c = *rt.step(&standing(&model, 5));
+    let c = *rt.step(&standing(&spec, 5));
     assert_eq!((c.mode, c.status), (CommandMode::Damping, 1));
     assert_eq!(rt.tick_fault(), None);
     assert_eq!(
@@ -124,7 +126,7 @@ fn a_bad_sample_latches_the_safe_state_in_its_own_tick() {
         (5, CommandMode::Damping)
     );
     // A repeated seq is its own fault, reported in its tick (the latch keeps the first).
-    rt.step(&standing(&model, 5));
+    rt.step(&standing(&spec, 5));
     assert_eq!(rt.tick_fault(), Some(Fault::StaleSeq { got: 5, last: 5 }));
     assert_eq!(rt.last_seq(), Some(5));
     let f = rt.final_command(6);
@@ -137,10 +139,10 @@ fn a_bad_sample_latches_the_safe_state_in_its_own_tick() {
 #[test]
 fn a_lost_plant_is_the_fault_unless_one_latched_and_plans_count_their_steps() {
     let mut rt = runtime(Scenario::Flat);
-    let model = model();
+    let spec = spec();
     let setup_steps = rt.plan_steps();
     assert!(setup_steps > 0, "the flat walk plans footsteps");
-    rt.step(&standing(&model, 1));
+    rt.step(&standing(&spec, 1));
     assert_eq!(rt.plan_steps(), setup_steps);
     assert_eq!(rt.final_command(2).status, 0, "no fault: status 0");
     rt.plant_missing(2);
@@ -157,8 +159,8 @@ fn a_lost_plant_is_the_fault_unless_one_latched_and_plans_count_their_steps() {
 fn plan_steps_follow_a_re_plan() {
     use crate::plan::{Footstep, Side};
     let mut rt = runtime(Scenario::Stand);
-    let model = model();
-    rt.step(&standing(&model, 1));
+    let spec = spec();
+    rt.step(&standing(&spec, 1));
     assert_eq!(rt.plan_steps(), 0);
     let r = rt.controller().report();
     let ahead = nalgebra::Vector3::new(0.03, 0.0, 0.0);
@@ -167,7 +169,7 @@ fn plan_steps_follow_a_re_plan() {
     cmd.push(Footstep::new(Side::Left, r.r_sole_left_w + ahead));
     assert!(rt.offer_step(&StepInput::Command(cmd)));
     for seq in 2..=5 {
-        rt.step(&standing(&model, seq));
+        rt.step(&standing(&spec, seq));
     }
     let steer = rt.record().steer;
     assert_eq!(

@@ -4,8 +4,8 @@
 //! untimed ones (docs/bench.md "Kernels").
 
 use crate::error::{BenchError, StatesError};
+use crate::recording::hoap2_spec;
 use crate::{stats, us, write_json, Cli, NJ, NV};
-use dcmwalk::contact::SOLE_FRAMES;
 use dcmwalk::model::{FrameId, Model};
 use dcmwalk::rbd::{self, Data, RobotState};
 use glam::{DQuat, DVec3};
@@ -353,7 +353,9 @@ pub fn run_kernels(
     let reps = reps.unwrap_or(if cli.quick { 5_000 } else { 50_000 });
     let st = read_states(states, model)?;
     // The peers' four frames: the soles and HOAP-2's hand frames (benches/peers).
-    let fid = [SOLE_FRAMES[0], SOLE_FRAMES[1], "r_hand_ee", "l_hand_ee"]
+    let spec = hoap2_spec(model)?;
+    let [r_sole, l_sole] = &spec.feet().names;
+    let fid = [r_sole.as_str(), l_sole.as_str(), "r_hand_ee", "l_hand_ee"]
         .iter()
         .map(|f| model.frame_id(f))
         .collect::<Result<Vec<FrameId>, _>>()?;

@@ -3,10 +3,10 @@
 //! `--tol`): the equality check of a speed change or a refactor (docs/bench.md).
 
 use crate::error::BenchError;
-use crate::recording::{measurements, new_controller, recordings, Recording};
+use crate::recording::{estimator, measurements, new_controller, recordings, Recording};
 use crate::{NJ, NV};
 use dcmwalk::controller::Controller;
-use dcmwalk::estimate::{update as estimate_update, EstimatorConfig, EstimatorState, Measurements};
+use dcmwalk::estimate::{update as estimate_update, Measurements};
 use dcmwalk::model::Model;
 use dcmwalk::rbd::RobotState;
 use std::path::Path;
@@ -78,7 +78,7 @@ fn tick_outputs(
             push_outputs(&c, None, &mut v);
         }
     }
-    let mut est = EstimatorState::new(model, EstimatorConfig::default())?;
+    let mut est = estimator(model)?;
     for (rec, ms) in recs.iter().zip(meas) {
         let mut c = new_controller(model, rec.scenario, &rec.state0)?;
         est.reset(rec.state0.r_base_w, rec.state0.quat_base_w);

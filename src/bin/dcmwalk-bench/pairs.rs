@@ -2,12 +2,11 @@
 //! comparisons"): the estimator's share of the tick, and two kernels before/after.
 
 use crate::error::BenchError;
-use crate::recording::{new_controller, Recording};
+use crate::recording::{estimator, new_controller, sole_frame_ids, Recording};
 use crate::{NJ, NV};
 use dcmwalk::bin_support::bench_stats::interleave;
-use dcmwalk::contact::sole_frame_ids;
 use dcmwalk::controller::Controller;
-use dcmwalk::estimate::{update as estimate_update, EstimatorConfig, EstimatorState, Measurements};
+use dcmwalk::estimate::{update as estimate_update, EstimatorState, Measurements};
 use dcmwalk::model::Model;
 use dcmwalk::rbd::{self, Data, RobotState};
 use nalgebra::{SMatrix, SVector};
@@ -37,7 +36,7 @@ impl<'a> Cursor<'a> {
         estimated: bool,
     ) -> Result<Self, BenchError> {
         let est = if estimated {
-            let mut e = EstimatorState::new(model, EstimatorConfig::default())?;
+            let mut e = estimator(model)?;
             e.reset(recs[0].state0.r_base_w, recs[0].state0.quat_base_w);
             Some(e)
         } else {

@@ -4,16 +4,40 @@
 
 use crate::error::BenchError;
 use crate::{NJ, NV};
-use dcmwalk::contact::sole_frame_ids;
 use dcmwalk::controller::{Controller, ControllerConfig, Scenario};
-use dcmwalk::estimate::Measurements;
+use dcmwalk::estimate::{EstimatorConfig, EstimatorState, Measurements};
 use dcmwalk::model::{FrameId, Model};
 use dcmwalk::plan::Support;
-use dcmwalk::rbd::{self, posture, Data, RobotState};
+use dcmwalk::rbd::RobotState;
+use dcmwalk::robot::{RobotDescription, RobotSpec};
 use dcmwalk::sim::{integrate, ModelPlant};
 use glam::{DQuat, DVec3};
 use nalgebra::SVector;
 use std::path::Path;
+
+/// HOAP-2's robot spec (`models/hoap2.toml`, embedded) for `model`.
+pub fn hoap2_spec(model: &Model<NJ>) -> Result<RobotSpec<NJ>, BenchError> {
+    Ok(RobotSpec::from_model(
+        RobotDescription::hoap2()?,
+        model.clone(),
+    )?)
+}
+
+/// The feet's frames (right, left) of HOAP-2's spec.
+pub fn sole_frame_ids(model: &Model<NJ>) -> Result<[FrameId; 2], BenchError> {
+    Ok(hoap2_spec(model)?.feet().frames)
+}
+
+/// The estimator of HOAP-2's spec (its feet), default config.
+pub fn estimator(model: &Model<NJ>) -> Result<EstimatorState<NJ>, BenchError> {
+    let spec = hoap2_spec(model)?;
+    let [r, l] = &spec.feet().names;
+    Ok(EstimatorState::new(
+        model,
+        [r, l],
+        EstimatorConfig::default(),
+    )?)
+}
 
 /// The initial crouch of a scenario: its posture of `models/hoap2.toml` (stand: `flat`),
 /// standing on the soles.
@@ -22,10 +46,9 @@ pub fn initial_state(model: &Model<NJ>, scenario: Scenario) -> Result<RobotState
         Scenario::Stairs => "stairs",
         _ => "flat",
     };
-    let robot = dcmwalk::robot::RobotDescription::hoap2()?;
-    let theta = posture::crouch(model, &robot, name)?;
-    let mut d = Data::<NJ, NV>::new(model);
-    Ok(posture::standing_on_soles(model, &mut d, &theta)?)
+    let spec = hoap2_spec(model)?;
+    let theta = spec.crouch(name)?;
+    Ok(spec.standing::<NV>(theta))
 }
 
 /// One recorded walk: the initial state and every `(t, state, support)` the controller saw.
@@ -50,7 +73,7 @@ pub fn new_controller(
         scenario,
         ..Default::default()
     };
-    Ok(Controller::new(model.clone(), cfg, s0)?)
+    Ok(Controller::new(&hoap2_spec(model)?, cfg, s0)?)
 }
 
 /// The plant's rigid contacts for a support phase.
@@ -129,13 +152,13 @@ pub fn measurements(model: &Model<NJ>, rec: &Recording) -> Vec<Measurements<NJ>>
                 Support::Right => (true, false),
                 Support::Left => (false, true),
             };
-            let w = model.total_mass() * -rbd::G_W.z / (r as u8 + l as u8) as f64;
+            let w = model.total_mass() * model.g() / (r as u8 + l as u8) as f64;
             let mut m = Measurements::<NJ> {
                 t: *t,
                 theta: s.theta,
                 theta_dot: s.theta_dot,
                 gyro_imu: q_inv * s.omega_base_w,
-                acc_imu: q_inv * (a_w - rbd::G_W),
+                acc_imu: q_inv * (a_w - model.gravity),
                 quat_imu_w: Some(s.quat_base_w),
                 plan_stance_r: r,
                 plan_stance_l: l,

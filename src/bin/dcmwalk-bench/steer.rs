@@ -16,16 +16,14 @@
 //! or swap is the steer tick's worst case, beside the plain step's figures.
 
 use crate::error::BenchError;
-use crate::recording::{contacts, initial_state};
+use crate::recording::{contacts, hoap2_spec, initial_state, sole_frame_ids};
 use crate::{print_row, stats, NJ, NV};
-use dcmwalk::contact::sole_frame_ids;
 use dcmwalk::controller::{ControllerConfig, Scenario};
 use dcmwalk::estimate::EstimatorConfig;
 use dcmwalk::model::Model;
 use dcmwalk::plan::replan::{SteerState, StepCommand, StepMode, MAX_COMMAND_STEPS};
 use dcmwalk::plan::Footstep;
 use dcmwalk::rbd::RobotState;
-use dcmwalk::runtime::SafetyConfig;
 use dcmwalk::runtime::{BaseTruth, EstimatorKind, Runtime, RuntimeConfig, Sensors, StepInput};
 use dcmwalk::sim::{integrate, ModelPlant};
 use nalgebra::SVector;
@@ -139,8 +137,9 @@ fn sensors(seq: u64, t: f64, s: &RobotState<NJ>) -> Sensors<NJ> {
 /// The runtime of the flat walk on ground truth, set up on `s0` (the daemon's defaults: the
 /// robust gains, HOAP-2's safety).
 fn runtime(model: &Model<NJ>, s0: &RobotState<NJ>) -> Result<Runtime<NJ, NV>, BenchError> {
+    let spec = hoap2_spec(model)?;
     let cfg = RuntimeConfig {
-        safety: SafetyConfig::default(),
+        safety: spec.safety(),
         period_s: DT,
         allow_seq_gaps: false,
         estimator: EstimatorKind::GroundTruth,
@@ -150,12 +149,7 @@ fn runtime(model: &Model<NJ>, s0: &RobotState<NJ>) -> Result<Runtime<NJ, NV>, Be
         scenario: Scenario::Flat,
         ..ControllerConfig::default()
     };
-    Ok(Runtime::new(
-        model.clone(),
-        ctrl,
-        cfg,
-        &sensors(0, 0.0, s0),
-    )?)
+    Ok(Runtime::new(&spec, ctrl, cfg, &sensors(0, 0.0, s0))?)
 }
 
 /// What identifies the plan a tick samples (a swap changes it).

@@ -3,10 +3,10 @@
 //! document and a printed table (docs/bench.md "How each figure is taken").
 
 use crate::error::BenchError;
-use crate::recording::{measurements, new_controller, record, Recording};
+use crate::recording::{estimator, measurements, new_controller, record, Recording};
 use crate::{clock_overhead, pairs, print_row, stats, steer, write_json, Cli, NJ, STAGES};
 use dcmwalk::controller::{Scenario, StageClock, TickStage};
-use dcmwalk::estimate::{update as estimate_update, EstimatorConfig, EstimatorState, Measurements};
+use dcmwalk::estimate::{update as estimate_update, Measurements};
 use dcmwalk::model::Model;
 use dcmwalk::plan::Support;
 use serde_json::{json, Value};
@@ -114,7 +114,7 @@ fn replay_estimated(
     n_ticks: usize,
 ) -> Result<Samples, BenchError> {
     let mut out = Samples::with_capacity(n_ticks);
-    let mut est = EstimatorState::new(model, EstimatorConfig::default())?;
+    let mut est = estimator(model)?;
     'passes: loop {
         for (ri, rec) in recs.iter().enumerate() {
             let mut c = new_controller(model, rec.scenario, &rec.state0)?;

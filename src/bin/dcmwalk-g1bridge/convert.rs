@@ -1,8 +1,8 @@
 //! Unitree messages ↔ the project's blocks, in joint order through the [`JointMap`]: the
 //! lowstate as a `SensorBlock`, a `CommandBlock` as the lowcmd (with the bridge's torque limit),
 //! the bridge's damping command.
-use crate::core::Params;
 use crate::msg::{LowCmd, LowState, MotorCmd};
+use crate::params::Params;
 use dcmwalk_ipc::{
     CommandBlock, JointVector, Quat, SensorBlock, Vec3, Wrench, MODE_DAMPING, MODE_HOLD,
     MODE_TORQUE, SENSOR_FLAG_FREE_RUNNING, SENSOR_FLAG_HELLO,

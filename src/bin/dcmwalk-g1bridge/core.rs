@@ -2,31 +2,14 @@
 //! → checks (CDR, CRC, advancing tick), start-up gate, the sensor block; a command block in →
 //! freshness, limits, `rt/lowcmd`; every period → damping when the command is stale or the
 //! state was lost. `run.rs` moves the bytes.
-use crate::config::SafetyConfig;
 use crate::convert;
-use crate::joints::JointMap;
 use crate::msg::{LowCmd, LowState};
+use crate::params::Params;
 use crate::wire::WireError;
 use dcmwalk_ipc::{CommandBlock, SensorBlock, CMD_FLAG_HELLO, CMD_FLAG_SHUTDOWN};
 
 /// Received states remembered for the freshness of the commands that answer them.
 const RX_RING: usize = 64;
-
-/// Fixed facts of one bridge run (setup).
-#[derive(Clone, Debug)]
-pub struct Params<const NJ: usize> {
-    pub map: JointMap<NJ>,
-    /// URDF effort limit per joint (N·m): the bridge clips the feed-forward torque to it.
-    pub effort: [f64; NJ],
-    /// URDF velocity limit per joint (rad/s): above it the bridge latches damping.
-    pub velocity: [f64; NJ],
-    /// The start-up posture (the description's default crouch), rad, joint order.
-    pub crouch_q: [f64; NJ],
-    pub safety: SafetyConfig,
-    pub period_ns: u64,
-    pub tick_s: f64,
-    pub mode_pr: u8,
-}
 
 /// Where the bridge is.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -48,7 +31,7 @@ pub enum Phase {
 pub enum SafeCause {
     /// No valid, advancing lowstate within `state_stale_ms`.
     StateLost,
-    /// A joint above its URDF velocity limit.
+    /// A joint above its velocity limit (the robot spec's).
     VelocityLimit { joint: usize, qd: f64 },
     /// The robot's `mode_machine` changed while running.
     ModeMachine { from: u8, to: u8 },

@@ -11,6 +11,7 @@ use dcmwalk::model::{FrameId, Model};
 #[cfg(test)]
 use dcmwalk::rbd::kinematics;
 use dcmwalk::rbd::{frame_jacobian, frame_placement, gravity, placements, Data, RobotState};
+use dcmwalk::robot::Feet;
 use glam::{DQuat, DVec3};
 use nalgebra::{SMatrix, SVector};
 
@@ -27,11 +28,12 @@ pub struct FootForce<const NJ: usize, const NV: usize> {
 }
 
 impl<const NJ: usize, const NV: usize> FootForce<NJ, NV> {
-    /// For the soles `r_sole`, `l_sole` of `model`, each on a chain of six joints (setup).
-    pub fn new(model: Model<NJ>) -> Result<Self, String> {
-        let soles = dcmwalk::contact::sole_frame_ids(&model).map_err(|e| e.to_string())?;
+    /// For the robot spec's feet `feet` (right, left) of `model` (the spec's), each sole on a
+    /// chain of six joints (setup).
+    pub fn new(model: Model<NJ>, feet: &Feet) -> Result<Self, String> {
+        let soles = feet.frames;
         let mut legs = [[0usize; 6]; 2];
-        for (k, name) in dcmwalk::contact::SOLE_FRAMES.iter().enumerate() {
+        for (k, name) in feet.names.iter().enumerate() {
             let chain = LegChain::new(&model, name).map_err(|e| e.to_string())?;
             legs[k] = chain.joints().try_into().map_err(|_| {
                 format!(
@@ -111,9 +113,9 @@ mod tests {
     /// foot wrenches by the statics, `τ = g − Σ J_cᵀ w_c`, give those wrenches back.
     #[test]
     fn recovers_the_wrenches_the_statics_made() {
-        let path = concat!(env!("CARGO_MANIFEST_DIR"), "/models/hoap2.urdf");
-        let model = Model::<20>::from_urdf_file(path).unwrap();
-        let mut ff = FootForce::<20, 26>::new(model.clone()).unwrap();
+        let spec = dcmwalk::robot::RobotSpec::hoap2().unwrap();
+        let (model, feet) = (spec.model().clone(), spec.feet());
+        let mut ff = FootForce::<20, 26>::new(model.clone(), feet).unwrap();
         let mut q = [0.0; 20];
         for (k, v) in q.iter_mut().enumerate() {
             *v = 0.05 * ((k as f64) * 0.7).sin() + 0.02;
@@ -132,11 +134,7 @@ mod tests {
             SVector::<f64, 6>::from([-1.0, 1.5, 35.0, -0.2, 0.4, -0.05]),
         ];
         let mut tau_v = g;
-        for (k, f) in dcmwalk::contact::sole_frame_ids(&model)
-            .unwrap()
-            .iter()
-            .enumerate()
-        {
+        for (k, f) in feet.frames.iter().enumerate() {
             let mut j = SMatrix::<f64, 6, 26>::zeros();
             frame_jacobian(&model, &data, *f, &mut j);
             tau_v -= j.transpose() * w[k];
@@ -160,7 +158,7 @@ mod tests {
         let r = ff.hand_over_mark(&q, quat);
         let st = RobotState { r_base_w: r, ..st };
         kinematics(&model, &mut data, &st);
-        let ids = dcmwalk::contact::sole_frame_ids(&model).unwrap();
+        let ids = feet.frames;
         let (pr, _) = frame_placement(&model, &data, ids[0]);
         let (pl, _) = frame_placement(&model, &data, ids[1]);
         assert!(

@@ -15,6 +15,7 @@ mod footforce;
 mod golden_tests;
 mod joints;
 mod msg;
+mod params;
 #[cfg(feature = "dds")]
 mod run;
 mod setup;

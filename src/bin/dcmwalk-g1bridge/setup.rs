@@ -1,10 +1,11 @@
-//! Setup (may allocate and fail): the interface file, the robot description and its model
-//! (limits, joint names), the joint map and the start-up posture; the exit codes.
+//! Setup (may allocate and fail): the interface file, the robot description resolved into its
+//! spec (model, feet, limits, joint names, postures), the joint map and the start-up posture;
+//! the exit codes.
 use crate::config::{BridgeConfig, ConfigError};
-use crate::core::Params;
 use crate::footforce::FootForce;
 use crate::joints::{JointMap, MapError};
-use dcmwalk::robot::{RobotDescription, RobotError};
+use crate::params::Params;
+use dcmwalk::robot::{RobotDescription, RobotError, RobotSpec};
 use std::path::{Path, PathBuf};
 
 /// Exit code: bad CLI or configuration (the field named).
@@ -67,28 +68,26 @@ pub fn load(config: &Path, package_dirs: &[PathBuf]) -> Result<Setup, SetupError
     }
     let dir = cfg.robot.parent().unwrap_or(Path::new("."));
     let model = desc.load_model::<NJ>(dir, package_dirs).map_err(robot)?;
+    let spec = RobotSpec::from_model(desc, model).map_err(robot)?;
+    let model = spec.model();
     let map = JointMap::new(&model.joint_names, &cfg.motors).map_err(|source| SetupError::Map {
         path: config.display().to_string(),
         source,
     })?;
-    let mut crouch_q = [0.0; NJ];
-    for (name, deg) in desc.crouch_deg(&desc.default_gait).map_err(robot)? {
-        if let Some(j) = model.joint_names.iter().position(|n| n == name) {
-            crouch_q[j] = deg.to_radians();
-        }
-    }
+    let limits = spec.limits();
     let params = Params {
         map,
-        effort: model.effort,
-        velocity: model.velocity,
-        crouch_q,
+        effort: limits.effort,
+        velocity: limits.velocity,
+        crouch_q: (*spec.default_crouch()).into(),
         safety: cfg.safety,
         period_ns: cfg.period_ns(),
         tick_s: cfg.tick_s,
         mode_pr: cfg.mode_pr,
     };
     let joint_names = model.joint_names.clone();
-    let feet = FootForce::new(model).map_err(|why| SetupError::Feet {
+    let feet = spec.feet().clone();
+    let feet = FootForce::new(spec.into_model(), &feet).map_err(|why| SetupError::Feet {
         path: rpath.clone(),
         why,
     })?;

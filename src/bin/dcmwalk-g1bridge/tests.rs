@@ -5,6 +5,7 @@ use crate::config::SafetyConfig;
 use crate::core::*;
 use crate::joints::JointMap;
 use crate::msg::{LowCmd, LowState};
+use crate::params::Params;
 use dcmwalk_ipc::{
     CommandBlock, JointVector, SensorBlock, CMD_FLAG_HELLO, CMD_FLAG_SHUTDOWN, MODE_HOLD,
     MODE_TORQUE,

@@ -36,6 +36,12 @@ pub enum DaemonError {
     /// The robot description against its URDF, or its feet.
     #[error("{path}: {source}")]
     Robot { path: PathBuf, source: RobotError },
+    /// A bare URDF (`model.urdf`) without the robot description beside it.
+    #[error(
+        "{urdf}: no robot description beside it ({beside}): a URDF has no feet, soles or \
+         crouch postures; give --robot FILE"
+    )]
+    NoDescription { urdf: PathBuf, beside: PathBuf },
     /// The URDF, or a joint count without a compiled instantiation.
     #[error("{path}: {source}")]
     Model { path: PathBuf, source: ModelError },
@@ -81,6 +87,7 @@ impl DaemonError {
             SignalBeforePlant => 0,
             Handshake(_) | AnswerHello => EXIT_PEER,
             Robot { .. }
+            | NoDescription { .. }
             | Model { .. }
             | Ipc { .. }
             | HelloJointCount { .. }
@@ -124,6 +131,13 @@ mod tests {
                 5,
             ),
             (DaemonError::Reporter(std::io::Error::other("x")), 5),
+            (
+                DaemonError::NoDescription {
+                    urdf: "m.urdf".into(),
+                    beside: "m.toml".into(),
+                },
+                5,
+            ),
         ];
         for (e, code) in cases {
             assert_eq!(e.code(), code, "{e}");

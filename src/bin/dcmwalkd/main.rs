@@ -1,7 +1,7 @@
 //! `dcmwalkd`: the whole-body walking controller as a daemon beside a plant.
 //!
 //! Setup (may allocate, fail and log; `setup.rs`): config, the robot (a description or a URDF:
-//! its joint count picks the compiled `run::<NJ, NV>` once, `dispatch_joint_count!`), model,
+//! its joint count picks the compiled `run::<NJ, NV>` once, `dispatch_joint_count!`), its spec,
 //! walk check, iceoryx2 ports, handshake with the plant (its hello sample carries the hand-over
 //! state, from which the walk is planned), the library runtime, telemetry threads, real-time
 //! set-up. Then the one loop of `run_loop.rs` over a pacer, lockstep (answer every sensor
@@ -208,20 +208,12 @@ fn main() -> ExitCode {
 
 /// The config, the robot, then the run of its joint count.
 fn start(cli: &Cli) -> Result<ExitCode, DaemonError> {
-    let mut cfg = effective_config(cli)?;
+    let cfg = effective_config(cli)?;
     if cli.print_config {
         print!("{}", cfg.to_toml());
         return Ok(ExitCode::SUCCESS);
     }
     let robot = Robot::from_config(&cfg, &cli.package_path)?;
-    // The feet (sole rectangle, μ) are robot facts: the description's (HOAP-2's by default).
-    if let Some((desc, _)) = &robot.description {
-        let feet = desc.foot_contact().map_err(|source| DaemonError::Robot {
-            path: robot.source.clone(),
-            source,
-        })?;
-        cfg.control = cfg.control.with_feet(&feet);
-    }
     // The joint count picks the compiled instantiation; the controller compiles for NV >= 18
     // (not Bolt's 6 joints).
     dispatch_joint_count!(
@@ -241,16 +233,10 @@ fn run<const NJ: usize, const NV: usize>(
     cfg: Config,
     robot: &Robot,
 ) -> Result<ExitCode, DaemonError> {
-    let model = robot.model::<NJ>()?;
-    // The walk checked at load, for the nominal stance (the controller re-resolves it against
-    // the measured one at the hand-over); another robot's in its description's crouch.
-    let desc = robot.description.as_ref().map(|(d, _)| d);
-    dcmwalk::plan::walk_config::resolve_nominal_for::<NJ, NV>(
-        &model,
-        &cfg.walk(),
-        &cfg.control.sole,
-        desc,
-    )?;
+    let spec = robot.spec::<NJ>()?;
+    // The walk checked at load, for the nominal stance in a crouch posture of the description
+    // (the controller re-resolves it against the measured one at the hand-over).
+    dcmwalk::plan::walk_config::resolve_nominal::<NJ, NV>(&spec, &cfg.walk())?;
     let services = setup::open_services(&cfg)?;
     eprintln!(
         "dcmwalkd: waiting for the plant on instance {:?} ({:?} mode, {} wait)",
@@ -263,7 +249,7 @@ fn run<const NJ: usize, const NV: usize>(
         e
     };
     let (runtime, sinks) =
-        setup::after_hello::<NJ, NV>(&cfg, robot, model, &hello).map_err(shut_down)?;
+        setup::after_hello::<NJ, NV>(&cfg, robot, &spec, &hello).map_err(shut_down)?;
     let live = Arc::new(Live::default());
     let stop_reporter = Arc::new(AtomicBool::new(false));
     let reporter = stats::spawn_reporter(live.clone(), stop_reporter.clone())

@@ -9,7 +9,7 @@ use crate::sinks::Sinks;
 use dcmwalk::bin_support::wire;
 use dcmwalk::controller::ControllerConfig;
 use dcmwalk::model::{urdf_file_joint_count, Model};
-use dcmwalk::robot::RobotDescription;
+use dcmwalk::robot::{RobotDescription, RobotSpec};
 use dcmwalk::runtime::{Runtime, RuntimeConfig};
 use dcmwalk_ipc::lockstep::{Inbox, Outbox};
 use dcmwalk_ipc::{
@@ -78,21 +78,40 @@ impl Robot {
         }
     }
 
-    /// The `NJ`-joint model: the description's ([`RobotDescription::load_model`]: URDF, extra
-    /// frames, checks) or the URDF's.
-    pub fn model<const NJ: usize>(&self) -> Result<Model<NJ>, DaemonError> {
-        match &self.description {
-            Some((desc, dir)) => desc
-                .load_model::<NJ>(dir, &self.package_dirs)
-                .map_err(|source| DaemonError::Robot {
-                    path: self.source.clone(),
-                    source,
-                }),
-            None => Model::<NJ>::from_urdf_file(&self.urdf).map_err(|source| DaemonError::Model {
-                path: self.urdf.clone(),
-                source,
-            }),
-        }
+    /// The `NJ`-joint robot spec: the description's ([`RobotDescription::load_model`]: URDF,
+    /// extra frames, checks), or for a bare URDF `X.urdf` the description `X.toml` beside it
+    /// (its feet, soles, postures and limits: a URDF alone has none).
+    pub fn spec<const NJ: usize>(&self) -> Result<RobotSpec<NJ>, DaemonError> {
+        let robot_err = |path: &Path| {
+            let path = path.to_path_buf();
+            move |source| DaemonError::Robot { path, source }
+        };
+        let (desc, model, path) = match &self.description {
+            Some((desc, dir)) => {
+                let model = desc
+                    .load_model::<NJ>(dir, &self.package_dirs)
+                    .map_err(robot_err(&self.source))?;
+                (desc.clone(), model, self.source.clone())
+            }
+            None => {
+                let beside = self.urdf.with_extension("toml");
+                if !beside.is_file() {
+                    return Err(DaemonError::NoDescription {
+                        urdf: self.urdf.clone(),
+                        beside,
+                    });
+                }
+                let desc = RobotDescription::load(&beside).map_err(robot_err(&beside))?;
+                let model = Model::<NJ>::from_urdf_file(&self.urdf).map_err(|source| {
+                    DaemonError::Model {
+                        path: self.urdf.clone(),
+                        source,
+                    }
+                })?;
+                (desc, model, beside)
+            }
+        };
+        RobotSpec::from_model(desc, model).map_err(robot_err(&path))
     }
 }
 
@@ -176,7 +195,7 @@ pub fn runtime_config(cfg: &Config) -> RuntimeConfig {
 pub fn after_hello<const NJ: usize, const NV: usize>(
     cfg: &Config,
     robot: &Robot,
-    model: Model<NJ>,
+    spec: &RobotSpec<NJ>,
     hello: &SensorBlock,
 ) -> Result<(Runtime<NJ, NV>, Sinks<NJ>), DaemonError> {
     if hello.n_joints as usize != NJ {
@@ -192,7 +211,7 @@ pub fn after_hello<const NJ: usize, const NV: usize>(
         ..Default::default()
     };
     let hello = wire::sensors::<NJ>(hello);
-    let runtime = Runtime::new(model, controller, runtime_config(cfg), &hello)?;
+    let runtime = Runtime::new(spec, controller, runtime_config(cfg), &hello)?;
     let mcap = match (cfg.telemetry.format, &cfg.telemetry.file) {
         (TelemetryFormat::Mcap, Some(_)) => {
             let c = runtime.controller();
@@ -200,7 +219,6 @@ pub fn after_hello<const NJ: usize, const NV: usize>(
             let walk = cfg.walk();
             let run = RunFacts {
                 walk: &walk,
-                sole: &cfg.control.sole,
                 every_3d: cfg.telemetry.mcap_3d_every,
                 config_toml: cfg.to_toml(),
             };
@@ -209,6 +227,7 @@ pub fn after_hello<const NJ: usize, const NV: usize>(
                 run,
                 &robot.urdf,
                 c.model(),
+                spec.feet(),
                 steps,
                 state0,
             )?)
