@@ -1,13 +1,18 @@
 #!/usr/bin/env python3
-"""Write models/hoap2.urdf (and the optional 25-joint variant) from the HOAP-2 fact tables.
+"""Write models/hoap2.urdf (and the 25-joint variant) from the HOAP-2 fact tables.
 
-The fact tables live in ../shared/models/hoap2/ (joints*.csv, links*.csv, contact.csv); the URDF
-is this project's own text, generated so that every number stays traceable to its table row.
+The fact tables are models/hoap2/*.csv (joints*.csv, links*.csv, contact.csv; their columns,
+sources and conventions: models/README.md); the URDF is generated so that every number stays
+traceable to its table row.
 
 Usage (from the repository root):
-    python3 harness/tools/gen_urdf.py [--facts ../shared/models/hoap2] [--check]
+    python3 harness/tools/gen_urdf.py [--facts models/hoap2] [--check | --figures]
 
 --check regenerates in memory and exits 1 if the committed files differ (used by the tests).
+--figures prints, from the tables alone (forward kinematics of the tables, no URDF), each
+model's total mass and, per standing posture, its CoM and CoM height above the sole plane:
+the figures of models/README.md, which harness/tests/test_urdf.py compares with Pinocchio on
+the generated URDF.
 
 Choices (documented in models/README.md):
 * frame links (soles, hand tips) get a tiny inertial (1e-6 kg): pybullet gives a link without
@@ -18,11 +23,13 @@ Choices (documented in models/README.md):
 """
 import argparse
 import csv
+import math
 import os
 import sys
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.normpath(os.path.join(HERE, "..", ".."))
+FACTS = os.path.join(ROOT, "models", "hoap2")
 FRAME_MASS = 1e-6
 FRAME_INERTIA = 1e-12
 SOLE_THICKNESS = 0.010
@@ -117,12 +124,128 @@ TARGETS = [
 ]
 
 
+# --- Figures of the tables (forward kinematics of the CSV rows; no URDF, no library) ---------
+
+# Standing postures of models/README.md: (key, label, {joint without its r_/l_ prefix: deg}).
+_LEGS_BENT = {"hip_pitch": -30.0, "knee": 60.0, "ankle_pitch": -30.0}
+POSTURES = [
+    ("zero", "q = 0: legs straight, arms forward", {}),
+    ("arms_down", "legs straight, arms down (shoulder pitch +90 deg)", {"shoulder_pitch": 90.0}),
+    ("bent", "hip/knee/ankle pitch -30/+60/-30 deg, arms forward", _LEGS_BENT),
+    ("bent_arms_down", "same legs, arms down", {**_LEGS_BENT, "shoulder_pitch": 90.0}),
+    ("paper", "the paper's initial posture: legs bent, shoulder pitch +100, elbow -30 deg",
+     {**_LEGS_BENT, "shoulder_pitch": 100.0, "elbow_pitch": -30.0}),
+]
+
+
+def posture(deg_by_joint):
+    """{joint: rad} for both sides (`r_` and `l_` + each key)."""
+    return {side + k: math.radians(v) for k, v in deg_by_joint.items() for side in ("r_", "l_")}
+
+
+def _mat_mul(a, b):
+    return [[sum(a[i][k] * b[k][j] for k in range(3)) for j in range(3)] for i in range(3)]
+
+
+def _mat_vec(a, v):
+    return [sum(a[i][k] * v[k] for k in range(3)) for i in range(3)]
+
+
+def _axis_angle(axis, q):
+    """Rotation matrix of angle q about `axis` (Rodrigues; the identity for a zero axis)."""
+    n = math.sqrt(sum(a * a for a in axis))
+    if n == 0.0:
+        return [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]]
+    x, y, z = (a / n for a in axis)
+    c, s = math.cos(q), math.sin(q)
+    k = 1.0 - c
+    return [[c + x * x * k, x * y * k - z * s, x * z * k + y * s],
+            [y * x * k + z * s, c + y * y * k, y * z * k - x * s],
+            [z * x * k - y * s, z * y * k + x * s, c + z * z * k]]
+
+
+def link_poses(joints, links, q):
+    """{link: (R, p)} in the base frame (root upright at the origin), joint angles `q` {name: rad}
+    (missing joints 0). Every joint row's origin and axis are in its parent's frame at q = 0."""
+    children = {j["child_link"] for j in joints}
+    roots = [n for n in links if n not in children]
+    if len(roots) != 1:
+        raise ValueError(f"the tables have {len(roots)} root links: {roots}")
+    pose = {roots[0]: ([[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]], [0.0, 0.0, 0.0])}
+    pending = list(joints)
+    while pending:
+        ready = [j for j in pending if j["parent_link"] in pose]
+        if not ready:
+            raise ValueError(f"joints not reachable from {roots[0]}: {[j['name'] for j in pending]}")
+        for j in ready:
+            r_p, p_p = pose[j["parent_link"]]
+            off = _mat_vec(r_p, [float(j[k]) for k in ("x", "y", "z")])
+            angle = q.get(j["name"], 0.0) if j["type"] == "revolute" else 0.0
+            rot = _axis_angle([float(j[k]) for k in ("axis_x", "axis_y", "axis_z")], angle)
+            pose[j["child_link"]] = (_mat_mul(r_p, rot), [p_p[i] + off[i] for i in range(3)])
+        pending = [j for j in pending if j["child_link"] not in pose]
+    return pose
+
+
+def mass_properties(links, pose, only=None):
+    """Total mass, CoM and inertia about the CoM (base axes) of the links (`only`: a subset)."""
+    bodies = []
+    for name, row in links.items():
+        m = float(row["mass_kg"])
+        if m == 0.0 or (only is not None and name not in only):
+            continue
+        r, p = pose[name]
+        c_local = [float(row[k]) for k in ("com_x", "com_y", "com_z")]
+        c = [p[i] + v for i, v in enumerate(_mat_vec(r, c_local))]
+        i_l = [[float(row[a]) for a in rw] for rw in (("ixx", "ixy", "ixz"), ("ixy", "iyy", "iyz"),
+                                                     ("ixz", "iyz", "izz"))]
+        r_t = [[r[k][i] for k in range(3)] for i in range(3)]
+        bodies.append((m, c, _mat_mul(_mat_mul(r, i_l), r_t)))
+    mass = sum(b[0] for b in bodies)
+    com = [sum(m * c[i] for m, c, _ in bodies) / mass for i in range(3)]
+    inertia = [[0.0] * 3 for _ in range(3)]
+    for m, c, i_w in bodies:
+        d = [c[i] - com[i] for i in range(3)]
+        dd = sum(v * v for v in d)
+        for i in range(3):
+            for k in range(3):
+                inertia[i][k] += i_w[i][k] + m * ((dd if i == k else 0.0) - d[i] * d[k])
+    return mass, com, inertia
+
+
+def figures(facts, joints_file, links_file):
+    """Per posture of POSTURES: total mass [kg], CoM in the base frame [m] and its height above
+    the sole plane (the mean height of `r_sole`, `l_sole`) [m], from the tables alone."""
+    joints = read_csv(os.path.join(facts, joints_file))
+    links = {r["name"]: r for r in read_csv(os.path.join(facts, links_file))}
+    out = {}
+    for key, label, deg in POSTURES:
+        pose = link_poses(joints, links, posture(deg))
+        mass, com, _ = mass_properties(links, pose)
+        sole_z = 0.5 * (pose["r_sole"][1][2] + pose["l_sole"][1][2])
+        out[key] = {"label": label, "mass_kg": mass, "com_m": com, "com_height_m": com[2] - sole_z}
+    return out
+
+
+def print_figures(facts):
+    for fname, jf, lf, _ in TARGETS:
+        print(f"{fname} ({jf}, {lf}):")
+        for f in figures(facts, jf, lf).values():
+            c = ", ".join(f"{1e3 * v:.2f}" for v in f["com_m"])
+            print(f"  {f['label']}: M {f['mass_kg']:.4f} kg, CoM ({c}) mm in the base frame, "
+                  f"{f['com_height_m']:.4f} m above the soles")
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--facts", default=os.path.join(ROOT, "..", "shared", "models", "hoap2"))
+    ap.add_argument("--facts", default=FACTS)
     ap.add_argument("--out", default=os.path.join(ROOT, "models"))
     ap.add_argument("--check", action="store_true", help="compare with the committed files")
+    ap.add_argument("--figures", action="store_true", help="print the tables' mass and CoM figures")
     a = ap.parse_args()
+    if a.figures:
+        print_figures(a.facts)
+        return 0
     bad = 0
     for fname, jf, lf, name in TARGETS:
         text = build(a.facts, jf, lf, name)
