@@ -2,8 +2,9 @@
 //! model plant (`dcmwalk::sim::ModelPlant`, in this process: forward dynamics with both soles
 //! rigid, the daemon's torques integrated every 1 ms tick): the 25-joint HOAP-2 variant
 //! (`--urdf models/hoap2_25.urdf`, no download) and Unitree G1 29 dof (`--robot
-//! models/g1.toml`, its URDF from example-robot-data in the project venv; skipped with a
-//! message without one). Each run stands a few hundred ticks: every answer its seq with
+//! models/g1.toml`, its URDF from example-robot-data in the project venv: `#[ignore = "venv: …"]`,
+//! run by harness/check, failing without the venv: tests/venv/mod.rs). Each run stands a few
+//! hundred ticks: every answer its seq with
 //! `MODE_TORQUE`, status 0 and `n_joints` = the robot's count (zeros past it), no fault, the
 //! robot still in its crouch (joint and base drift bounded), and the daemon's counting
 //! allocator reports `heap_in_loop` 0 (the RT loop of that instantiation allocates nothing) and
@@ -208,14 +209,12 @@ fn example_robot_data_share() -> Option<PathBuf> {
 }
 
 #[test]
+#[ignore = "venv: G1's URDF from example-robot-data in the project venv (tests/venv/mod.rs)"]
 fn unitree_g1_stands_with_dcmwalkd_and_its_loop_allocates_nothing() {
-    let Some(share) = example_robot_data_share() else {
-        eprintln!(
-            "SKIPPED unitree_g1_stands_with_dcmwalkd: example-robot-data not found in the project \
-             venv (set DCMWALK_VENV or DCMWALK_PYTHON; harness/check creates .venv)"
-        );
-        return;
-    };
+    let share = example_robot_data_share().expect(
+        "example-robot-data not found in the project venv (set DCMWALK_VENV or DCMWALK_PYTHON; \
+         harness/check creates .venv)",
+    );
     let desc = RobotDescription::load(root().join("models/g1.toml")).unwrap();
     let model = desc
         .load_model::<29>(&root().join("models"), std::slice::from_ref(&share))

@@ -3,9 +3,10 @@
 //! and killing either process: the survivor reports it and exits non-zero in bounded time;
 //! SIGTERM to either process: it tells the other, which stops cleanly (exit 0).
 //! Needs the project's Python venv (pybullet, iceoryx2, ruckig: `harness/requirements.txt`):
-//! `$DCMWALK_PYTHON` if set, else `$DCMWALK_VENV/bin/python`, else `<repo>/.venv/bin/python`.
-//! Without one each test prints why and passes as skipped (`harness/check` creates the venv).
-use std::io::{BufRead, BufReader, Read, Write};
+//! each test is `#[ignore = "venv: …"]` (tests/venv/mod.rs: `harness/check` runs them; by hand
+//! `cargo test --test ipc_stand -- --ignored`) and fails, saying why, without the venv.
+mod venv;
+use std::io::{BufRead, BufReader, Read};
 use std::path::PathBuf;
 use std::process::{Child, Command, Stdio};
 use std::sync::mpsc;
@@ -13,39 +14,6 @@ use std::time::{Duration, Instant};
 
 fn root() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-}
-
-/// The venv's Python, or why there is none (the caller skips the test with that message).
-fn python() -> Result<PathBuf, String> {
-    if let Ok(p) = std::env::var("DCMWALK_PYTHON") {
-        return Ok(PathBuf::from(p));
-    }
-    let venv = std::env::var_os("DCMWALK_VENV")
-        .map(PathBuf::from)
-        .unwrap_or_else(|| root().join(".venv"));
-    let py = venv.join("bin").join("python");
-    if py.is_file() {
-        Ok(py)
-    } else {
-        Err(format!(
-            "no project venv at {} (set DCMWALK_VENV or DCMWALK_PYTHON, or run harness/check once \
-             to create .venv)",
-            venv.display()
-        ))
-    }
-}
-
-/// The venv's Python, or `None` after printing why the calling test is skipped.
-fn python_or_skip(test: &str) -> Option<PathBuf> {
-    match python() {
-        Ok(p) => Some(p),
-        Err(why) => {
-            // Straight to the stderr handle: the test harness captures `eprintln!` of a passing
-            // test, and this message must be seen.
-            let _ = writeln!(std::io::stderr(), "SKIPPED {test}: {why}");
-            None
-        }
-    }
 }
 
 /// A child process killed (SIGKILL) and reaped on drop, whatever the test outcome.
@@ -203,9 +171,9 @@ fn instance(tag: &str) -> String {
 }
 
 /// Plant (60 s) + hold client on a fresh instance, both with `peer_timeout`, past the handshake
-/// and 0.5 s into the run; `None` (skipped, reason printed) without the venv.
-fn running_pair(tag: &str, peer_timeout: f64) -> Option<(Proc, Proc)> {
-    let py = python_or_skip(tag)?;
+/// and 0.5 s into the run.
+fn running_pair(tag: &str, peer_timeout: f64) -> (Proc, Proc) {
+    let py = venv::python();
     let inst = instance(tag);
     let mut p = plant(&py, &inst, 60.0, peer_timeout);
     let h = hold(&inst, peer_timeout);
@@ -215,14 +183,13 @@ fn running_pair(tag: &str, peer_timeout: f64) -> Option<(Proc, Proc)> {
         p.stderr
     );
     std::thread::sleep(Duration::from_millis(500));
-    Some((p, h))
+    (p, h)
 }
 
 #[test]
+#[ignore = "venv: starts the pybullet plant (Python, tests/venv/mod.rs)"]
 fn ipc_stand_10s_lockstep() {
-    let Some(py) = python_or_skip("ipc_stand_10s_lockstep") else {
-        return;
-    };
+    let py = venv::python();
     let inst = instance("stand");
     let mut p = plant(&py, &inst, 10.0, 10.0);
     let mut h = hold(&inst, 10.0);
@@ -254,10 +221,9 @@ fn ipc_stand_10s_lockstep() {
 }
 
 #[test]
+#[ignore = "venv: starts the pybullet plant (Python, tests/venv/mod.rs)"]
 fn ipc_kill_plant_controller_reports() {
-    let Some((mut p, mut h)) = running_pair("killplant", 1.0) else {
-        return;
-    };
+    let (mut p, mut h) = running_pair("killplant", 1.0);
     p.kill();
     let (hc, hout, herr, elapsed) = h.finish(Duration::from_secs(30));
     assert_eq!(hc, Some(3), "dcmwalk-hold should exit 3:\n{herr}\n{hout}");
@@ -268,10 +234,9 @@ fn ipc_kill_plant_controller_reports() {
 }
 
 #[test]
+#[ignore = "venv: starts the pybullet plant (Python, tests/venv/mod.rs)"]
 fn ipc_kill_controller_plant_reports() {
-    let Some((mut p, mut h)) = running_pair("killctrl", 1.0) else {
-        return;
-    };
+    let (mut p, mut h) = running_pair("killctrl", 1.0);
     h.kill();
     let (pc, pout, perr, elapsed) = p.finish(Duration::from_secs(30));
     assert_eq!(pc, Some(3), "plant should exit 3:\n{perr}\n{pout}");
@@ -283,10 +248,9 @@ fn ipc_kill_controller_plant_reports() {
 }
 
 #[test]
+#[ignore = "venv: starts the pybullet plant (Python, tests/venv/mod.rs)"]
 fn ipc_sigterm_controller_clean_shutdown() {
-    let Some((mut p, mut h)) = running_pair("termctrl", 5.0) else {
-        return;
-    };
+    let (mut p, mut h) = running_pair("termctrl", 5.0);
     h.terminate();
     let (hc, hout, herr, _) = h.finish(Duration::from_secs(30));
     let (pc, pout, perr, _) = p.finish(Duration::from_secs(30));
@@ -302,10 +266,9 @@ fn ipc_sigterm_controller_clean_shutdown() {
 }
 
 #[test]
+#[ignore = "venv: starts the pybullet plant (Python, tests/venv/mod.rs)"]
 fn ipc_sigterm_plant_clean_shutdown() {
-    let Some((mut p, mut h)) = running_pair("termplant", 5.0) else {
-        return;
-    };
+    let (mut p, mut h) = running_pair("termplant", 5.0);
     p.terminate();
     let (pc, pout, perr, _) = p.finish(Duration::from_secs(30));
     let (hc, hout, herr, _) = h.finish(Duration::from_secs(30));
@@ -324,10 +287,9 @@ fn ipc_sigterm_plant_clean_shutdown() {
 /// are retried on both sides and the pair runs on (no seq gap, no repeat, the plant never
 /// holds); the stalls are counted by the client (`gap_max_us` ≥ 40 ms). Then SIGTERM ends it.
 #[test]
+#[ignore = "venv: starts the pybullet plant (Python, tests/venv/mod.rs)"]
 fn ipc_stop_continue_of_either_side_keeps_the_pair_running() {
-    let Some((mut p, mut h)) = running_pair("stopcont", 5.0) else {
-        return;
-    };
+    let (mut p, mut h) = running_pair("stopcont", 5.0);
     for _ in 0..2 {
         for pid in [h.pid(), p.pid()] {
             // SAFETY: plain kill(2) on the pid of our own child.

@@ -4,12 +4,12 @@
 //! description's model the way the tools do (`package://` URDF, extra frames, checks) and compares
 //! every rigid-body quantity as for HOAP-2 (tests/golden/mod.rs). No fixture is committed.
 //! Needs the project's Python venv (pinocchio, example-robot-data: harness/requirements.txt):
-//! `$DCMWALK_PYTHON` if set, else `$DCMWALK_VENV/bin/python`, else `<repo>/.venv/bin/python`;
-//! without one each test prints why and passes as skipped (`harness/check` creates the venv).
+//! each test is `#[ignore = "venv: …"]` (tests/venv/mod.rs: `harness/check` runs them; by hand
+//! `cargo test --test rbd_golden_robots -- --ignored`) and fails, saying why, without the venv.
 mod golden;
+mod venv;
 use dcmwalk::robot::RobotDescription;
 use serde_json::Value;
-use std::io::Write;
 use std::path::PathBuf;
 use std::process::Command;
 
@@ -18,27 +18,6 @@ const CASES: usize = 20;
 
 fn root() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-}
-
-/// The venv's Python, or `None` after printing why the calling test is skipped.
-fn python_or_skip(test: &str) -> Option<PathBuf> {
-    if let Ok(p) = std::env::var("DCMWALK_PYTHON") {
-        return Some(PathBuf::from(p));
-    }
-    let venv = std::env::var_os("DCMWALK_VENV")
-        .map(PathBuf::from)
-        .unwrap_or_else(|| root().join(".venv"));
-    let py = venv.join("bin").join("python");
-    if py.is_file() {
-        return Some(py);
-    }
-    let _ = writeln!(
-        std::io::stderr(),
-        "SKIPPED {test}: no project venv at {} (set DCMWALK_VENV or DCMWALK_PYTHON, or run \
-         harness/check once to create .venv)",
-        venv.display()
-    );
-    None
 }
 
 /// Pinocchio's golden values for `models/<robot>.toml` (generated now, in a temporary file).
@@ -68,9 +47,7 @@ fn generate(py: &PathBuf, robot: &str) -> Value {
 }
 
 fn check<const NJ: usize, const NV: usize>(robot: &str) {
-    let Some(py) = python_or_skip(&format!("golden_{robot}_against_pinocchio")) else {
-        return;
-    };
+    let py = venv::python();
     let g = generate(&py, robot);
     let path = root().join(format!("models/{robot}.toml"));
     let desc = RobotDescription::load(&path).expect("description");
@@ -115,16 +92,19 @@ fn as_str(v: &[String]) -> Vec<&str> {
 }
 
 #[test]
+#[ignore = "venv: runs Pinocchio and example-robot-data (Python, tests/venv/mod.rs)"]
 fn golden_g1_against_pinocchio() {
     check::<29, 35>("g1");
 }
 
 #[test]
+#[ignore = "venv: runs Pinocchio and example-robot-data (Python, tests/venv/mod.rs)"]
 fn golden_talos_against_pinocchio() {
     check::<32, 38>("talos");
 }
 
 #[test]
+#[ignore = "venv: runs Pinocchio and example-robot-data (Python, tests/venv/mod.rs)"]
 fn golden_bolt_against_pinocchio() {
     check::<6, 12>("bolt");
 }
