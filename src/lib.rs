@@ -1,4 +1,4 @@
-//! dcmwalk: whole-body DCM/VRP walking controller (see `../shared/docs/method.md`).
+//! dcmwalk: whole-body DCM/VRP walking controller (the method: `docs/method.md`).
 pub mod alloc_count;
 pub mod contact;
 pub mod control;

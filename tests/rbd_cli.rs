@@ -1,4 +1,5 @@
-//! The `dcmwalk model` command: figures of check.py, auto-detection of the 25-joint file, errors.
+//! The `dcmwalk model` command: the fact tables' figures (models/README.md), auto-detection of the
+//! 25-joint file, errors.
 use std::process::Command;
 
 fn run(args: &[&str]) -> (bool, String, String) {

@@ -1,4 +1,4 @@
-//! Model loading: HOAP-2 figures (shared/models/hoap2/check.py), genericity, every ModelError.
+//! Model loading: HOAP-2 figures (models/README.md), genericity, every ModelError.
 #[allow(unused_imports)] // the shared helpers' re-exports this test does not use
 mod common;
 
@@ -15,7 +15,7 @@ fn root() -> std::path::PathBuf {
 fn hoap2_figures_match_check_py() {
     let model = hoap2();
     let mut data = Hoap2Data::new(&model);
-    // check.py: 6.2432 kg; the URDF's four frame links add 4e-6 kg.
+    // models/README.md: 6.2432 kg; the URDF's four frame links add 4e-6 kg.
     assert!(
         (model.total_mass() - 6.2432).abs() < 5e-5,
         "mass {}",

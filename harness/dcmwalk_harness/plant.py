@@ -3,7 +3,7 @@ iceoryx2 (protocol: ipc/README.md). `python -m dcmwalk_harness.plant --help`. Th
 HOAP-2 by default, any robot description with `--robot models/<robot>.toml` (`Robot`,
 `plant_urdf`; docs/robots.md "G1 in pybullet").
 
-Physics settings (shared/docs/facts.md): fixedTimeStep 1 ms, 50 solver iterations, no sub-steps,
+Physics settings (docs/facts.md): fixedTimeStep 1 ms, 50 solver iterations, no sub-steps,
 gravity -9.81, restitution 0, no link/joint damping, effective friction 1.0 (Bullet multiplies
 both bodies' lateralFriction: the feet get 1.0, the terrain `--friction`).
 Sensors (encoders, driver velocity, IMU, attitude, F/T, latency) and plant-only perturbations

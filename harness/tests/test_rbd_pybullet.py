@@ -73,7 +73,7 @@ def test_pybullet_mass_and_link_coms_match_pinocchio(bullet):
     m_pin = sum(model.inertias[i].mass for i in range(1, model.njoints))
     total = sum(masses.values())
     assert abs(total - m_pin) < 1e-9
-    assert abs(total - 6.2432) < 5e-5  # shared/models/hoap2/check.py (+4e-6 kg of frame links)
+    assert abs(total - 6.2432) < 5e-5  # models/README.md (+4e-6 kg of frame links)
 
     # Base inertial frame (pybullet places the base by it).
     info = p.getDynamicsInfo(body, -1, physicsClientId=cid)
