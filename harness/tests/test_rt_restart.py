@@ -93,11 +93,15 @@ def kill_walker_then_stand(tmp_path, tag, t_min, t_max, both):
         b = wait_for_support(inst, t_min, t_max, both, 60)
         assert b is not None, d1.stderr()
         d1.proc.send_signal(signal.SIGKILL)
-        t_kill = time.perf_counter()
         d1.proc.wait(10)
         d2 = Child([daemon_binary(), "--instance", inst, "--scenario", "stand", "--no-rt", *SLOW_OK], str(tmp_path),
                    "stander")
-        assert time.perf_counter() - t_kill < 0.5
+        # Restarted "at once": the new daemon is up and waiting for the plant before the held
+        # plant offers its state (an order of events, not a wall time: the offer comes
+        # --hold-after + --hold-damping + --hold-settle of real-time-paced plant steps after the
+        # last answer, the daemon's start takes a fraction of that).
+        assert d2.wait_stderr("dcmwalkd: waiting for the plant", 60), d2.stderr()
+        assert "offering the state" not in p.stderr(), p.stderr()
         code = p.wait(120)
         d2.wait(30)
         return p, d2, b, code
