@@ -7,6 +7,8 @@
 - The C++ peers' oracle tests (fixture `peers_bin` of test_bench_peers.py) compile C++ for
   minutes: they run when harness/bench has built the peers (out/bench/peers-bin/) or with
   DCMWALK_PEERS_TESTS=1 (build here), and are skipped, with that reason, otherwise.
+- `example_robot_data_share`: the package's share directory (G1's URDF); it is pinned in
+  harness/requirements.txt, so a test that needs it fails without it, never skips.
 """
 import os
 import subprocess
@@ -51,3 +53,13 @@ def dcmwalk_cli():
     path = os.path.join(ROOT, "target", "debug", "dcmwalk")
     assert os.access(path, os.X_OK), path
     return path
+
+
+@pytest.fixture(scope="session")
+def example_robot_data_share():
+    """example-robot-data's share directory; the requesting test fails when it is missing."""
+    from dcmwalk_harness import robot
+
+    share = robot.example_robot_data_share()
+    assert share is not None, "example-robot-data is not installed (pip install -r harness/requirements.txt)"
+    return share

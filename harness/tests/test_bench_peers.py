@@ -13,12 +13,11 @@ import xml.etree.ElementTree as ET
 from pathlib import Path
 
 import numpy as np
+import pinocchio as pin
+import proxsuite  # noqa: F401  (pinned with pin in harness/requirements.txt: missing fails, not skips)
 import pytest
 
-pin = pytest.importorskip("pinocchio")
-pytest.importorskip("proxsuite")
-
-from dcmwalk_harness import bench_qp, bench_states  # noqa: E402
+from dcmwalk_harness import bench_qp, bench_states
 
 ROOT = Path(__file__).resolve().parents[2]
 URDF = ROOT / "models" / "hoap2.urdf"
@@ -182,9 +181,9 @@ def cxx_available() -> str | None:
 
 @pytest.fixture(scope="module")
 def peers_bin():
-    why = cxx_available()
+    why = cxx_available()  # asked for (conftest.py): a missing toolchain fails, not skips
     if why:
-        pytest.skip(why)
+        pytest.fail(why)
     r = subprocess.run([str(ROOT / "benches" / "peers" / "build.sh")], cwd=ROOT,
                        env=dict(os.environ, PYTHON=sys.executable), capture_output=True, text=True)
     assert r.returncode == 0, r.stdout + r.stderr

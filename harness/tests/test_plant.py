@@ -280,9 +280,7 @@ def test_joint_friction_torques_slow_a_free_joint(sim):
 # --- Unitree G1 (models/g1.toml, example-robot-data): the plant built from a robot description ---
 
 G1 = os.path.join(R.MODELS, "g1.toml")
-needs_erd = pytest.mark.skipif(R.example_robot_data_share() is None,
-                               reason="example-robot-data not installed (pip install the pinned "
-                                      "harness/requirements.txt): no G1 URDF")
+needs_erd = pytest.mark.usefixtures("example_robot_data_share")  # fails without it (conftest.py)
 
 
 def _urdf_masses(path):

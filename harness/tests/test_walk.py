@@ -179,9 +179,7 @@ def test_stairs_estimate_holds_heading_and_height(walks):
 # --- Unitree G1 (models/g1.toml, example-robot-data): stands, then walks its flat gait ---------
 
 G1 = os.path.join(W.ROOT, "models", "g1.toml")
-needs_g1 = pytest.mark.skipif(robot_description.example_robot_data_share() is None,
-                              reason="example-robot-data not installed (pip install the pinned "
-                                     "harness/requirements.txt): no G1 URDF, G1 not walked")
+needs_g1 = pytest.mark.usefixtures("example_robot_data_share")  # fails without it (conftest.py)
 G1_STAND_S = 10.0  # harness/gaits/g1_flat.toml `rest_s`: the time at rest before the first step
 
 
