@@ -1,6 +1,6 @@
-"""The robot description (models/<robot>.toml), read in Python: the same file src/robot.rs reads
+"""The robot description (models/<robot>.toml), read in Python: the same file src/robot/ reads
 (`dcmwalk robot --json` prints Rust's view; harness/tests/test_robot.py checks the two agree).
-Only reading here; the checks of every field are Rust's (src/robot.rs).
+Only reading here; the checks of every field are Rust's (src/robot/).
 
 The plants take the robot's facts from Rust's resolution of the description (`facts`: joint
 order, feet order, gravity, crouch postures, base height), read in that one function."""
@@ -63,7 +63,7 @@ def example_robot_data_share():
 
 def urdf_path(path=DEFAULT):
     """The description's URDF: relative to the description file, or `package://<package>/<path>`
-    found in package_dirs() (as src/robot.rs resolve_urdf)."""
+    found in package_dirs() (as src/robot/ resolve_urdf)."""
     urdf = load(path)["urdf"]
     if not urdf.startswith(PACKAGE_PREFIX):
         return os.path.join(os.path.dirname(os.path.abspath(path)), urdf)
@@ -118,7 +118,7 @@ class DescriptionError(ValueError):
 
 @dataclass(frozen=True)
 class RobotFacts:
-    """A description as Rust resolves it (`dcmwalk robot --json`, src/robot.rs): what the plants
+    """A description as Rust resolves it (`dcmwalk robot --json`, src/robot/): what the plants
     need of the robot. Joint vectors in `joint_order` (the model's: the URDF's revolute joints
     in file order); feet (sole frames) in the controller's order, right then left."""
 

@@ -1,5 +1,5 @@
 """The walk as the harness sees it: the resolved plan printed by `dcmwalk plan --json`
-(src/plan/walk_config.rs, the one source of the footstep, timing and terrain rules; the
+(src/plan/walk_config/, the one source of the footstep, timing and terrain rules; the
 harness holds no copy), plus the checks of a walk against it (sole rectangle, treads).
 
 A walk is named by a preset (`flat`, `stairs`: the paper's) or a TOML file with a `[walk]`

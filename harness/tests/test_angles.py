@@ -1,6 +1,6 @@
 """The Python angle helpers (dcmwalk_harness.angles) against analytic identities and against the
 Rust functions (src/geom.rs) through tests/fixtures/angles.json: inputs and Rust's outputs, one
-list per function (written and checked by a Rust test, tests/geom_angles.rs). The layout this
+list per function (written and checked by a Rust test, tests/robot_angles.rs). The layout this
 test reads (to be agreed with that test's writer):
 
     {"tilt_rad": [{"quat_xyzw": [x, y, z, w], "out": θ}, ...],

@@ -1,4 +1,4 @@
-"""One robot description for Rust and Python: `dcmwalk robot --json` (src/robot.rs) and
+"""One robot description for Rust and Python: `dcmwalk robot --json` (src/robot/) and
 dcmwalk_harness.robot read models/hoap2.toml alike; the facts Rust derives from it (mass, z̄,
 ω_X, base height) agree with Pinocchio; the harness's users of the facts take them from there."""
 import json
