@@ -11,20 +11,20 @@
 //! panics. With the real-time distribution rules (every rule but [`crate::control::DistributionRule::Qp`]) the
 //! tick allocates nothing and runs a fixed flop count; the QP comparison rule iterates and
 //! allocates in double support. Choices the spec leaves open are documented where they are made:
-//! - the contact reference point of each foot is its sole frame (`r_sole`, `l_sole`);
+//! - the robot's facts (feet and their order, sole, μ, damped joints, gravity) are its spec's
+//!   ([`RobotSpec`]); the contact reference point of each foot is its contact frame;
 //! - the base-orientation reference is the orientation at setup turned about world z by the
 //!   plan's base yaw (the mean of the feet yaws, docs/walking.md "Turning"), with its rate and
 //!   acceleration (set in one place of the tick: `base_des`); on the paper's walks (yaw 0) this
 //!   is the paper's fixed setup orientation;
 //! - the contact state follows the plan, not the sensors (method.md §10); the optional landing
 //!   rule (`control.gains.landing`) makes an early touch-down measured by the F/T a contact;
-//! - task 3 damps every joint that is not on a leg chain (base → sole): the arms of the 20-joint
-//!   model; on the 25-joint variant also waist, neck and hands (method.md §7);
+//! - task 3 damps the joints of the description's `[tasks] damped` groups (method.md §7, (20));
 //! - `z̄` is the CoM height above the mean sole height in the state given at setup, so the
 //!   first VRP waypoint is exactly the initial CoM;
 //! - standing ([`Scenario::Stand`]) runs [`Plan::standing`]: DCM = VRP = the initial CoM.
 
-use crate::contact::{SoleRect, SOLE_FRAMES};
+use crate::contact::{FootContact, SoleRect};
 use crate::control::angular::{angular_stage, AngularInput, AngularRef, BaseOrientationRef};
 use crate::control::dcm::{
     cop_shift, dcm_stage_with, omega_x, DcmExtras, DcmInput, DcmIntegral, DcmRef, HoldRegion,
@@ -40,8 +40,8 @@ use crate::control::ik::{
 };
 use crate::control::limits::{self, AccelBounds, JointLimits, LimitReport};
 use crate::control::torque::{split_torques, TorqueSplit};
-use crate::control::{ControlConfig, Gains, Stage, StageError};
-use crate::geom::{mat_to_na, to_na};
+use crate::control::{ControlConfig, GainError, Gains, Stage, StageError};
+use crate::geom::{mat_to_na, to_na, yaw_of_rot};
 use crate::model::{FrameId, Model, ModelError};
 use crate::plan::replan::{Refusal, SteerLimits, SteerStatus, Steering, StepCommand};
 use crate::plan::{
@@ -50,8 +50,9 @@ use crate::plan::{
 };
 use crate::rbd::{
     centroidal, frame_centroidal, frame_placement, kinematics, qdd_usual_from_quasi,
-    rnea_after_centroidal, t_mul, Centroidal, Data, RobotState, G_W,
+    rnea_after_centroidal, t_mul, Centroidal, Data, RobotState,
 };
+use crate::robot::{Feet, RobotSpec};
 use nalgebra::{Matrix3, SMatrix, SVector, Vector3, Vector6};
 
 /// Which walk to plan at setup.
@@ -81,7 +82,8 @@ impl Scenario {
 /// Controller configuration: the stages' settings plus the walk.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct ControllerConfig {
-    /// Gains, distribution rule, VRP index, pseudo-inverse damping, μ, sole rectangle.
+    /// Gains, distribution rule, VRP index, pseudo-inverse damping (the robot's facts are its
+    /// spec's).
     pub control: ControlConfig,
     /// The paper's walk by name; used when `walk` is `None`.
     pub scenario: Scenario,
@@ -116,6 +118,8 @@ pub enum SetupError {
     },
     #[error("config: {0}")]
     Config(String),
+    #[error("config: control.{0}")]
+    Gains(#[from] GainError),
 }
 
 /// What one tick computed: the joint torques and every stage's output, for telemetry.
@@ -459,7 +463,7 @@ fn vrp_hold<const NV: usize>(
     let d = g.cop_hold_inset;
     let rect = |f: &FootKin<NV>| VrpHold {
         r_sole_w: f.r_w,
-        yaw: f.rot_w[(1, 0)].atan2(f.rot_w[(0, 0)]),
+        yaw: yaw_of_rot(&f.rot_w),
         x_min: sole.x_min + d,
         x_max: sole.x_max - d,
         y_min: sole.y_min + d,
@@ -480,6 +484,71 @@ fn end_link_desired(f: &FootRef) -> EndLinkDesired {
         omega_w: f.omega_w,
         a_w: f.a_w,
         alpha_w: f.alpha_w,
+    }
+}
+
+/// What the DCM stage and the distribution read of the tick (besides the gains).
+struct DcmTrack<'a, const NV: usize> {
+    t: f64,
+    mass: f64,
+    /// Gravity's world z [m/s²] (the model's).
+    g_z: f64,
+    omega_x: f64,
+    sole: &'a SoleRect,
+    dy: &'a Dynamics<NV>,
+    s: &'a PlanSample,
+    contacts: Contacts,
+}
+
+/// §4 DCM tracking (10)–(12) with the integral term and the CoP hold when configured (the
+/// integral is frozen while the last tick held the VRP, `held_last`: anti-windup).
+fn dcm_track<const NV: usize>(
+    g: &Gains,
+    x: &DcmTrack<'_, NV>,
+    l_dot_ref_w: &Vector3<f64>,
+    integral: &mut DcmIntegral,
+    held_last: bool,
+) -> Result<crate::control::dcm::DcmRefExt, StageError> {
+    let (dy, s) = (x.dy, x.s);
+    let x_in = dcm_input(x.mass, x.omega_x, g.k_x, dy, s);
+    let mut extras = DcmExtras {
+        hold: vrp_hold(g, x.sole, &dy.feet, x.contacts),
+        ..DcmExtras::default()
+    };
+    if extras.hold.is_some() {
+        extras.cop_shift_w = cop_shift(l_dot_ref_w, -x.mass * x.g_z);
+    }
+    if g.k_xi > 0.0 {
+        let e_w = s.xi_w - crate::control::dcm::dcm(&dy.r_com_w, &dy.v_com_w, x.omega_x);
+        integral.update(x.t, &e_w, g.xi_leak, g.xi_max, held_last);
+        extras.v_integral_w = g.k_xi * integral.y_w;
+    }
+    dcm_stage_with(&x_in, &extras)
+}
+
+/// (15)'s inputs: the wrench demand about the CoM, the feet, and the point the lever rule
+/// follows (with the CoP hold the held reference VRP, so each foot's share keeps its CoP on its
+/// sole; else the configured VRP index).
+fn distribution_input<const NV: usize>(
+    cfg: &ControlConfig,
+    x: &DcmTrack<'_, NV>,
+    dcm: &DcmRef,
+    l_dot_ref_w: &Vector3<f64>,
+    g_w: &Vector3<f64>,
+) -> DistributionInput {
+    let (dy, s) = (x.dy, x.s);
+    DistributionInput {
+        w: wrench_demand(&dcm.p_dot_ref_w, l_dot_ref_w, x.mass, g_w),
+        r_com_w: dy.r_com_w,
+        feet: [dy.feet[RIGHT].contact(), dy.feet[LEFT].contact()],
+        contacts: x.contacts,
+        r_vrp_index_w: if cfg.gains.cop_hold {
+            dcm.r_vrp_ref_w
+        } else {
+            vrp_index_point(cfg.vrp_index, &s.r_vrp_w, &dcm.r_vrp_ref_w)
+        },
+        v_com_w: dy.v_com_w,
+        omega_x: x.omega_x,
     }
 }
 
@@ -669,7 +738,7 @@ fn motion_stage<const NJ: usize, const NV: usize>(
 
 /// §8 joint torques (22): RNEA (reusing the bias wrenches of `centroidal`) at `q̈^ref = T⁻¹ (q̈_M^ref − [a_C0; 0; 0])` with the contact
 /// wrenches `f_w` (right first) as external forces at the sole frames, split into τ and the
-/// base-row residual (checked for finiteness by the caller, after the report has them).
+/// base-row residual (both checked for finiteness by the caller, the tick's end).
 fn torque_stage<const NJ: usize, const NV: usize>(
     model: &Model<NJ>,
     data: &mut Data<NJ, NV>,
@@ -704,6 +773,16 @@ fn limits_report<const NJ: usize, const NV: usize>(
     r.swing_scale_joint = motion.scale_joint;
     r.accel_unmet = motion.accel_unmet;
     limits::clamp_torques(tau.as_mut_slice(), lim, clamp, r);
+}
+
+/// τ and the base residual finite (the tick's last check), else the torque stage's error.
+fn finite_torque<const NJ: usize>(t: &TorqueSplit<NJ>) -> Result<(), StageError> {
+    let mut all = t.tau.iter().chain(t.base_residual.iter());
+    if all.all(|x| x.is_finite()) {
+        Ok(())
+    } else {
+        Err(StageError::NonFinite(Stage::Torque))
+    }
 }
 
 /// Each stage's output of the last tick, in tick order (the report is filled from these).
@@ -757,8 +836,10 @@ pub struct Controller<const NJ: usize, const NV: usize> {
     standing: bool,
     /// Step commands while walking (`plan::replan`): swaps re-planned plans in at safe points.
     steering: Steering,
-    /// The contact reference points: the sole frames, right first.
+    /// The contact reference points: the feet's contact frames, right first (the spec's).
     soles: [FrameId; 2],
+    /// The feet's sole rectangle and μ (the spec's).
+    feet: FootContact,
     z_bar: f64,
     omega_x: f64,
     /// Base orientation at setup (the base-orientation reference, see the tick).
@@ -772,7 +853,7 @@ pub struct Controller<const NJ: usize, const NV: usize> {
     /// right, left): the leg-chain extents the IK skips zeros by.
     angular_end: [usize; 2],
     ik: IkWorkspace<NV>,
-    /// Each joint's position, velocity and torque limit (the model's URDF limits).
+    /// Each joint's position, velocity and torque limit (the robot spec's).
     joint_limits: JointLimits<NJ>,
     out: StageOutputs<NJ, NV>,
     report: TickReport<NJ>,
@@ -815,51 +896,12 @@ fn ik_workspace<const NJ: usize, const NV: usize>(damped: &[bool; NJ]) -> IkWork
     ik
 }
 
-/// Task 3 damps the joints with no task: everything off the leg chains (base → each sole).
-fn damped_joints<const NJ: usize>(model: &Model<NJ>, soles: &[FrameId; 2]) -> [bool; NJ] {
-    let mut legs = [false; NJ];
-    for &sole in soles {
-        chain_joints(model, sole, &mut legs);
-    }
-    legs.map(|on_leg| !on_leg)
-}
-
-/// Gains finite and ≥ 0, the feet's sole and μ usable, pseudo-inverse damping in [0, 1e-2].
-fn check_config(cfg: &ControlConfig) -> Result<(), SetupError> {
-    cfg.sole.check().map_err(SetupError::Config)?;
-    let mu = cfg.friction_mu;
-    if !(mu.is_finite() && mu > 0.0) {
-        return Err(SetupError::Config(format!(
-            "friction_mu = {mu}: must be finite and > 0"
-        )));
-    }
+/// The gains ([`Gains::validate`]; `cop_hold_inset` below half the robot's sole width), the
+/// pseudo-inverse damping in [0, 1e-2].
+fn check_config(cfg: &ControlConfig, sole: &SoleRect) -> Result<(), SetupError> {
     let g = &cfg.gains;
-    let all_gains = [
-        ("k_x", g.k_x),
-        ("k_ob", g.k_ob),
-        ("k_wb", g.k_wb),
-        ("d_js", g.d_js),
-        ("k_theta", g.k_theta),
-        ("k_r", g.k_r),
-        ("k_v", g.k_v),
-        ("k_o", g.k_o),
-        ("k_w", g.k_w),
-        ("k_xi", g.k_xi),
-        ("xi_leak", g.xi_leak),
-        ("xi_max", g.xi_max),
-        ("cop_hold_inset", g.cop_hold_inset),
-        ("landing_force_n", g.landing_force_n),
-        ("landing_window_s", g.landing_window_s),
-    ];
-    if let Some((name, k)) = all_gains
-        .iter()
-        .find(|(_, k)| !(k.is_finite() && *k >= 0.0))
-    {
-        return Err(SetupError::Config(format!(
-            "gains.{name} = {k}: must be finite and >= 0"
-        )));
-    }
-    let half = 0.5 * (cfg.sole.x_max - cfg.sole.x_min).min(cfg.sole.y_max - cfg.sole.y_min);
+    g.validate()?;
+    let half = 0.5 * (sole.x_max - sole.x_min).min(sole.y_max - sole.y_min);
     if g.cop_hold_inset >= half {
         return Err(SetupError::Config(format!(
             "gains.cop_hold_inset = {}: must be below half the sole's width ({half} m)",
@@ -872,7 +914,7 @@ fn check_config(cfg: &ControlConfig) -> Result<(), SetupError> {
             "pinv_damping = {lam}: must be in [0, 1e-2] (method.md §10: <= 1e-4 walked)"
         )));
     }
-    Ok(())
+    cfg.limits.check().map_err(SetupError::Config)
 }
 
 /// Largest height difference of the two soles at setup for a walk [m]: its footsteps start
@@ -890,11 +932,6 @@ struct Handover {
     /// Both soles as measured: position and yaw (a walk also requires them level, yaw 0).
     initial: InitialFeet,
     z_bar: f64,
-}
-
-/// Yaw about world z of a frame rotation [rad].
-fn yaw_of(r: &Matrix3<f64>) -> f64 {
-    r[(1, 0)].atan2(r[(0, 0)])
 }
 
 /// The CoM and soles of `state0` (standing on both feet, soles level within
@@ -921,15 +958,15 @@ fn handover<const NJ: usize, const NV: usize>(
         return Err(SetupError::State("non-finite initial state"));
     }
     check_soles_apart(&p_r, &p_l, STAND_MAX_SOLE_DZ_M, "standing")?;
-    let z_bar = r_com0_w.z - 0.5 * (p_r.z + p_l.z);
+    let z_bar = crate::geom::z_bar(r_com0_w.z, [p_r.z, p_l.z]);
     if !(0.05..=2.0).contains(&z_bar) {
         return Err(SetupError::State(
             "CoM height above the soles outside 0.05..2 m at setup",
         ));
     }
     let mut initial = InitialFeet::new(p_l, p_r);
-    initial.left.yaw = yaw_of(&rot_l);
-    initial.right.yaw = yaw_of(&rot_r);
+    initial.left.yaw = yaw_of_rot(&rot_l);
+    initial.right.yaw = yaw_of_rot(&rot_r);
     Ok(Handover {
         r_com0_w,
         initial,
@@ -964,24 +1001,22 @@ fn check_soles_apart(
 
 /// The plan of `walk` (the paper's presets, a gait or a footstep list) resolved against the
 /// hand-over soles (level within [`WALK_MAX_SOLE_DZ_M`], yaw taken as 0); a standing plan on
-/// the soles as measured when the walk is `stand` (then `true`). With `joint_limits` (the gains'
-/// `joint_limits` on) its step timing is fitted to the joint speed limits
-/// ([`crate::control::plan_limits::fit_walk_timing`]).
+/// the soles as measured when the walk is `stand` (then `true`).
 fn plan_for<const NJ: usize, const NV: usize>(
     walk: &WalkConfig,
     model: &Model<NJ>,
+    feet: &Feet,
     state0: &RobotState<NJ>,
     h: &Handover,
     omega_x: f64,
-    sole: &SoleRect,
-    joint_limits: Option<&JointLimits<NJ>>,
 ) -> Result<(Plan, bool, Steering), SetupError> {
     let (p_l, p_r) = (h.initial.left.r_sole_w, h.initial.right.r_sole_w);
     if walk.preset != Some(Preset::Stand) {
         check_soles_apart(&p_r, &p_l, WALK_MAX_SOLE_DZ_M, "walk")?;
     }
-    let reach = LegReach::from_model::<NJ, NV>(model, state0, sole)?;
-    let mut resolved = walk.resolve(&InitialFeet::new(p_l, p_r), h.z_bar, &reach)?;
+    let reach = LegReach::from_model::<NJ, NV>(model, feet, state0)?;
+    let initial = InitialFeet::new(p_l, p_r);
+    let resolved = walk.resolve(&initial, (h.z_bar, model.g()), &reach)?;
     // Step commands are checked with the walk's limits and completed with its defaults.
     let lim = SteerLimits {
         limits: walk.limits,
@@ -990,19 +1025,7 @@ fn plan_for<const NJ: usize, const NV: usize>(
         width: (h.initial.left.r_sole_w - h.initial.right.r_sole_w).norm(),
     };
     let steering = Steering::new(lim, &resolved.timing);
-    let plan = match joint_limits {
-        Some(jl) => crate::control::plan_limits::fit_walk_timing::<NJ, NV>(
-            model,
-            &mut resolved,
-            state0,
-            &h.r_com0_w,
-            jl,
-            crate::control::plan_limits::PLAN_SPEED_RATIO,
-        )?
-        .map(|(p, _, _)| p),
-        None => resolved.plan(&h.r_com0_w)?,
-    };
-    Ok(match plan {
+    Ok(match resolved.plan(&h.r_com0_w)? {
         Some(p) => (p, false, steering),
         None => (
             Plan::standing(&h.initial, &h.r_com0_w, omega_x)?,
@@ -1013,36 +1036,29 @@ fn plan_for<const NJ: usize, const NV: usize>(
 }
 
 impl<const NJ: usize, const NV: usize> Controller<NJ, NV> {
-    /// Setup: frames, `z̄` and `ω_X` from `state0` (the robot standing on both soles), the plan
-    /// of `cfg.walk` (else `cfg.scenario`), all buffers. Allocates; fails with the cause named.
+    /// Setup for the robot of `spec` (its model, feet, sole, μ, damped joints, gravity): `z̄`
+    /// and `ω_X` from `state0` (the robot standing on both feet), the plan of `cfg.walk` (else
+    /// `cfg.scenario`), all buffers. Allocates; fails with the cause named.
     pub fn new(
-        model: Model<NJ>,
+        spec: &RobotSpec<NJ>,
         cfg: ControllerConfig,
         state0: &RobotState<NJ>,
     ) -> Result<Self, SetupError> {
-        let soles = [
-            model.frame_id(SOLE_FRAMES[RIGHT])?,
-            model.frame_id(SOLE_FRAMES[LEFT])?,
-        ];
-        check_config(&cfg.control)?;
+        let model = spec.model().clone();
+        let soles = spec.feet().frames;
+        let feet = spec.feet().contact;
+        check_config(&cfg.control, &feet.sole)?;
         let mut data = Data::new(&model);
         let h = handover(&model, &mut data, &soles, state0)?;
-        let omega_x = omega_x(-G_W.z, h.z_bar);
+        let omega_x = omega_x(model.g(), h.z_bar);
         let walk = cfg
             .walk
             .clone()
             .unwrap_or_else(|| WalkConfig::preset(cfg.scenario.preset()));
-        let joint_limits = crate::control::plan_limits::model_limits(&model);
-        let on = cfg.control.gains.joint_limits;
-        if on {
-            joint_limits.check().map_err(SetupError::Config)?;
-            cfg.control.limits.check().map_err(SetupError::Config)?;
-        }
-        let sole = &cfg.control.sole;
-        let fit = on.then_some(&joint_limits);
+        let joint_limits = *spec.limits();
         let (plan, standing, steering) =
-            plan_for::<NJ, NV>(&walk, &model, state0, &h, omega_x, sole, fit)?;
-        let damped = damped_joints(&model, &soles);
+            plan_for::<NJ, NV>(&walk, &model, spec.feet(), state0, &h, omega_x)?;
+        let damped = *spec.damped();
         Ok(Self {
             joint_limits,
             damped,
@@ -1056,6 +1072,7 @@ impl<const NJ: usize, const NV: usize> Controller<NJ, NV> {
             standing,
             steering,
             soles,
+            feet,
             z_bar: h.z_bar,
             omega_x,
             rot_base0_w: mat_to_na(glam::DMat3::from_quat(state0.quat_base_w)),
@@ -1086,9 +1103,14 @@ impl<const NJ: usize, const NV: usize> Controller<NJ, NV> {
         (self.z_bar, self.omega_x)
     }
 
-    /// Mask of the joints damped by task 3.
+    /// Mask of the joints damped by task 3 (the spec's `[tasks] damped`).
     pub fn damped_joints(&self) -> &[bool; NJ] {
         &self.damped
+    }
+
+    /// The feet's sole rectangle and μ (the spec's).
+    pub fn feet(&self) -> &FootContact {
+        &self.feet
     }
 
     /// The feet's measured normal forces [N] (world z of the F/T wrenches), right first, for
@@ -1130,6 +1152,13 @@ impl<const NJ: usize, const NV: usize> Controller<NJ, NV> {
         self.report.step.saturating_sub(self.steering.step_base())
     }
 
+    /// Footsteps planned so far, counted across re-plans (the plans before the current one
+    /// and the current plan's): what a run summary's `plan_steps` reports when step commands
+    /// changed the walk (the setup plan's count before any; 0 when standing).
+    pub fn planned_steps(&self) -> usize {
+        self.steering.step_base() + self.plan.n_steps()
+    }
+
     /// The plan the tick samples (the setup plan, or the last re-planned one).
     pub fn current_plan(&self) -> &Plan {
         &self.plan
@@ -1169,7 +1198,7 @@ impl<const NJ: usize, const NV: usize> Controller<NJ, NV> {
         state: &RobotState<NJ>,
         clock: &mut impl StageClock,
     ) -> Result<(), StageError> {
-        let (cfg, g) = (&self.cfg.control, &self.cfg.control.gains);
+        let (cfg, g, feet) = (&self.cfg.control, &self.cfg.control.gains, &self.feet);
         let (model, soles, out) = (&self.model, &self.soles, &mut self.out);
         out.t = t;
         // rbd: kinematics, centroidal quantities, the soles in quasi-velocities.
@@ -1197,43 +1226,26 @@ impl<const NJ: usize, const NV: usize> Controller<NJ, NV> {
             omegad_w: s.base.alpha_w,
         };
         out.angular = angular_stage(g.k_wb, g.k_ob, &base_des, &angular_input(cen, dy));
-        // §4 DCM tracking (10)–(12), with the integral term and the CoP hold when configured
-        // (the integral is frozen while the last tick held the VRP: anti-windup).
-        let x_in = dcm_input(cen.mass, self.omega_x, g.k_x, dy, s);
-        let mut extras = DcmExtras {
-            hold: vrp_hold(g, &cfg.sole, &dy.feet, phase.contacts),
-            ..DcmExtras::default()
+        // §4 DCM tracking (10)–(12), with the integral term and the CoP hold when configured.
+        let track = DcmTrack {
+            t,
+            mass: cen.mass,
+            g_z: model.gravity.z,
+            omega_x: self.omega_x,
+            sole: &feet.sole,
+            dy,
+            s,
+            contacts: phase.contacts,
         };
-        if extras.hold.is_some() {
-            extras.cop_shift_w = cop_shift(&out.angular.l_dot_ref_w, -cen.mass * G_W.z);
-        }
-        if g.k_xi > 0.0 {
-            let e_w = s.xi_w - crate::control::dcm::dcm(&dy.r_com_w, &dy.v_com_w, self.omega_x);
-            out.dcm_integral
-                .update(t, &e_w, g.xi_leak, g.xi_max, out.vrp_held);
-            extras.v_integral_w = g.k_xi * out.dcm_integral.y_w;
-        }
-        let dcm_ext = dcm_stage_with(&x_in, &extras)?;
+        let held_last = out.vrp_held;
+        let ang_rate = out.angular.l_dot_ref_w;
+        let dcm_ext = dcm_track(g, &track, &ang_rate, &mut out.dcm_integral, held_last)?;
         (out.dcm, out.vrp_held) = (dcm_ext.dcm, dcm_ext.vrp_held);
         let (dcm, ang) = (&out.dcm, &out.angular);
         clock.mark(TickStage::Momentum);
         // §6 wrench distribution (15)–(16) at the sole frames, by the configured rule.
-        let dist_in = DistributionInput {
-            w: wrench_demand(&dcm.p_dot_ref_w, &ang.l_dot_ref_w, cen.mass, &to_na(G_W)),
-            r_com_w: dy.r_com_w,
-            feet: [dy.feet[RIGHT].contact(), dy.feet[LEFT].contact()],
-            contacts: phase.contacts,
-            // With the CoP hold the lever follows the held reference VRP, so each foot's share
-            // keeps its CoP on its sole.
-            r_vrp_index_w: if g.cop_hold {
-                dcm.r_vrp_ref_w
-            } else {
-                vrp_index_point(cfg.vrp_index, &s.r_vrp_w, &dcm.r_vrp_ref_w)
-            },
-            v_com_w: dy.v_com_w,
-            omega_x: self.omega_x,
-        };
-        out.wrenches = distribute(cfg.distribution, &dist_in, &cfg.sole, cfg.friction_mu)?;
+        let dist_in = distribution_input(cfg, &track, dcm, &ang.l_dot_ref_w, &to_na(model.gravity));
+        out.wrenches = distribute(cfg.distribution, &dist_in, &feet.sole, feet.friction_mu)?;
         clock.mark(TickStage::Distribution);
         // §7 prioritized IK (17)–(21) in quasi-velocities; task 3 damps the joints off the legs.
         // With the joint limits: task 3's limit avoidance, the swing task scaled to the
@@ -1269,11 +1281,7 @@ impl<const NJ: usize, const NV: usize> Controller<NJ, NV> {
             g.joint_limits,
         );
         clock.mark(TickStage::Torque);
-        if out.torque.tau.iter().all(|x| x.is_finite()) {
-            Ok(())
-        } else {
-            Err(StageError::NonFinite(Stage::Torque))
-        }
+        finite_torque(&out.torque)
     }
 
     /// The quasi-velocity of the last tick's state (`qd_m = T qd`), for tests and telemetry.

@@ -472,16 +472,10 @@ fn task_scale_names_the_tightest_joint() {
     assert_eq!(task_scale(&x0, &d, &b), (1.0, None));
 }
 
-/// Setup checks name the field.
+/// Setup checks of the parameters name the field (the limits themselves are checked where the
+/// robot spec resolves them, `tests/robot_spec.rs`).
 #[test]
-fn bad_limits_and_parameters_are_refused_naming_the_field() {
-    let mut lim = limits();
-    lim.upper[5] = -2.0;
-    assert!(lim.check().unwrap_err().contains("joint 5"));
-    let mut lim = limits();
-    lim.velocity[3] = 0.0;
-    assert!(lim.check().unwrap_err().contains("velocity"));
-    assert!(JointLimits::<NJ>::unlimited().check().is_ok());
+fn bad_parameters_are_refused_naming_the_field() {
     let p = LimitParams {
         braking_distance_rad: -1.0,
         ..LimitParams::default()

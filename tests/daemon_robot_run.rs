@@ -2,8 +2,9 @@
 //! model plant (`dcmwalk::sim::ModelPlant`, in this process: forward dynamics with both soles
 //! rigid, the daemon's torques integrated every 1 ms tick): the 25-joint HOAP-2 variant
 //! (`--urdf models/hoap2_25.urdf`, no download) and Unitree G1 29 dof (`--robot
-//! models/g1.toml`, its URDF from example-robot-data in the project venv; skipped with a
-//! message without one). Each run stands a few hundred ticks: every answer its seq with
+//! models/g1.toml`, its URDF from example-robot-data in the project venv: `#[ignore = "venv: …"]`,
+//! run by harness/check, failing without the venv: tests/venv/mod.rs). Each run stands a few
+//! hundred ticks: every answer its seq with
 //! `MODE_TORQUE`, status 0 and `n_joints` = the robot's count (zeros past it), no fault, the
 //! robot still in its crouch (joint and base drift bounded), and the daemon's counting
 //! allocator reports `heap_in_loop` 0 (the RT loop of that instantiation allocates nothing) and
@@ -18,7 +19,6 @@ use nalgebra::SVector;
 use std::path::PathBuf;
 use std::process::Command;
 
-#[path = "common/lockstep.rs"]
 mod lockstep;
 use lockstep::{assert_clean, Daemon, Plant, DT};
 
@@ -76,12 +76,12 @@ fn run<const NJ: usize, const NV: usize>(
     theta: &SVector<f64, NJ>,
     args: &[&str],
 ) -> Outcome {
-    let s0 = posture::standing_on_soles(model, &mut Data::<NJ, NV>::new(model), theta).unwrap();
     let inst = format!("daemon-robot-run-{tag}-{}", std::process::id());
     let feet: [FrameId; 2] = [
         model.frame_id("r_sole").expect("r_sole"),
         model.frame_id("l_sole").expect("l_sole"),
     ];
+    let s0 = posture::standing_on_feet(model, &mut Data::<NJ, NV>::new(model), theta, &feet);
     // The plant has exact base fields and no IMU model: the ground-truth state source.
     let mut daemon = Daemon::start(&inst, TICKS, args);
     let mut link = Plant::open(&inst, "daemon-robot-run-plant");
@@ -158,7 +158,8 @@ fn check(name: &str, o: &Outcome) {
 #[test]
 fn the_25_joint_hoap2_stands_with_dcmwalkd_and_its_loop_allocates_nothing() {
     let model = Model::<25>::from_urdf_file(root().join("models/hoap2_25.urdf")).unwrap();
-    let theta = posture::paper_crouch(&model).unwrap();
+    let desc = dcmwalk::robot::RobotDescription::load(root().join("models/hoap2_25.toml")).unwrap();
+    let theta = posture::crouch(&model, &desc, "flat").unwrap();
     let (csv, csv_arg) = temp_file("csv");
     let o = run::<25, 31>(
         "h25",
@@ -208,14 +209,16 @@ fn example_robot_data_share() -> Option<PathBuf> {
 }
 
 #[test]
+#[ignore = "venv: G1's URDF from example-robot-data in the project venv (tests/venv/mod.rs)"]
 fn unitree_g1_stands_with_dcmwalkd_and_its_loop_allocates_nothing() {
-    let Some(share) = example_robot_data_share() else {
-        eprintln!(
-            "SKIPPED unitree_g1_stands_with_dcmwalkd: example-robot-data not found in the project \
-             venv (set DCMWALK_VENV or DCMWALK_PYTHON; harness/check creates .venv)"
-        );
-        return;
-    };
+    // Not found is a failure with its reason, not a pass: this test could not fail otherwise.
+    let share = example_robot_data_share().unwrap_or_else(|| {
+        panic!(
+            "example-robot-data (G1's URDF) not found in the project venv: create it \
+             (harness/check does: `source harness/_env.sh; ensure_venv`), or set DCMWALK_VENV \
+             or DCMWALK_PYTHON to a venv that has it"
+        )
+    });
     let desc = RobotDescription::load(root().join("models/g1.toml")).unwrap();
     let model = desc
         .load_model::<29>(&root().join("models"), std::slice::from_ref(&share))

@@ -7,8 +7,8 @@
 #[allow(unused_imports)]
 mod common;
 
-use common::{hoap2, hoap2_sole, NJ, NV};
-use dcmwalk::plan::walk_config::{resolve_nominal, LegReach};
+use common::{hoap2_spec, NJ, NV};
+use dcmwalk::plan::walk_config::{leg_extension, resolve_nominal, LegReach};
 use dcmwalk::plan::*;
 
 /// splitmix64: a tiny seeded generator (no dependency).
@@ -91,12 +91,11 @@ fn worst_leg_extension(plan: &Plan, reach: &LegReach) -> f64 {
 
 #[test]
 fn random_valid_gaits_keep_the_plan_properties() {
-    let model = hoap2();
     let mut rng = Rng(20261215);
     let (mut valid, mut refused) = (0, 0);
     for n in 0..120 {
         let g = random_gait(&mut rng);
-        let (r, plan) = match resolve_nominal::<NJ, NV>(&model, &g, &hoap2_sole()) {
+        let (r, plan) = match resolve_nominal::<NJ, NV>(hoap2_spec(), &g) {
             Ok(x) => x,
             Err(_) => {
                 refused += 1;
@@ -140,6 +139,14 @@ fn random_valid_gaits_keep_the_plan_properties() {
         // ẋ = ω (ξ − x) at 0.5 ms): both hips within max_leg_extension of the straight leg
         // (+ 0.5 % for the integrators' difference).
         let worst = worst_leg_extension(&plan, &r.reach);
+        // The planner's check (closed-form CoM, a fixed number of samples per phase) finds the
+        // same largest extension as the dense Euler oracle.
+        let e = leg_extension(&plan, &r.reach);
+        assert!(
+            (e.ratio - worst).abs() < 1e-3,
+            "gait {n}: leg_extension {} vs the dense oracle {worst}",
+            e.ratio
+        );
         assert!(
             worst <= 0.95 * 1.005,
             "gait {n}: leg extension {worst}: {g:?}"
@@ -163,14 +170,13 @@ fn random_valid_gaits_keep_the_plan_properties() {
 
 #[test]
 fn base_yaw_reference_turns_smoothly_with_the_feet() {
-    let model = hoap2();
     let g = WalkConfig {
         n_steps: Some(4),
         yaw_per_step_deg: Some(22.5),
         step_width: Some(0.09),
         ..Default::default()
     };
-    let (_, plan) = resolve_nominal::<NJ, NV>(&model, &g, &hoap2_sole()).unwrap();
+    let (_, plan) = resolve_nominal::<NJ, NV>(hoap2_spec(), &g).unwrap();
     let plan = plan.unwrap();
     assert!(plan.sample(0.0).base.yaw.abs() < 1e-12);
     let end = plan.sample(plan.duration());

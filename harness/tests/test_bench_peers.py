@@ -13,12 +13,12 @@ import xml.etree.ElementTree as ET
 from pathlib import Path
 
 import numpy as np
+import pinocchio as pin
+import proxsuite  # noqa: F401  (pinned with pin in harness/requirements.txt: missing fails, not skips)
 import pytest
 
-pin = pytest.importorskip("pinocchio")
-pytest.importorskip("proxsuite")
-
-from dcmwalk_harness import bench_qp, bench_states  # noqa: E402
+from dcmwalk_harness import bench_qp, bench_states
+from dcmwalk_harness.angles import quat_angle
 
 ROOT = Path(__file__).resolve().parents[2]
 URDF = ROOT / "models" / "hoap2.urdf"
@@ -65,7 +65,7 @@ def test_states_file_sizes_quaternions_limits(states_doc):
             assert all(math.isfinite(x) for x in s[key]), key
         quat = np.array(s["quat_base_w"])
         assert abs(np.linalg.norm(quat) - 1.0) < 1e-12
-        angle = 2.0 * math.acos(min(1.0, abs(quat[3])))
+        angle = quat_angle(quat, [0.0, 0.0, 0.0, 1.0])
         assert angle > 0.5, "base orientation should be far from the identity"
         for name, th, thd in zip(doc["joint_names"], s["theta"], s["theta_dot"]):
             lo, hi, vmax = limits[name]
@@ -182,9 +182,9 @@ def cxx_available() -> str | None:
 
 @pytest.fixture(scope="module")
 def peers_bin():
-    why = cxx_available()
+    why = cxx_available()  # asked for (conftest.py): a missing toolchain fails, not skips
     if why:
-        pytest.skip(why)
+        pytest.fail(why)
     r = subprocess.run([str(ROOT / "benches" / "peers" / "build.sh")], cwd=ROOT,
                        env=dict(os.environ, PYTHON=sys.executable), capture_output=True, text=True)
     assert r.returncode == 0, r.stdout + r.stderr

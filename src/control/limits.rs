@@ -22,46 +22,9 @@
 use nalgebra::SVector;
 use serde::Deserialize;
 
-/// Each joint's limits, joint order: position `[lower, upper]` [rad], speed `velocity` [rad/s],
-/// torque `effort` [N·m]. An infinite entry is no limit.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct JointLimits<const NJ: usize> {
-    pub lower: [f64; NJ],
-    pub upper: [f64; NJ],
-    pub velocity: [f64; NJ],
-    pub effort: [f64; NJ],
-}
-
-impl<const NJ: usize> JointLimits<NJ> {
-    /// No limit on any joint.
-    pub fn unlimited() -> Self {
-        Self {
-            lower: [f64::NEG_INFINITY; NJ],
-            upper: [f64::INFINITY; NJ],
-            velocity: [f64::INFINITY; NJ],
-            effort: [f64::INFINITY; NJ],
-        }
-    }
-
-    /// Setup check: `lower < upper` (not NaN), `velocity` and `effort` > 0 (not NaN); the error
-    /// names the joint index and the field.
-    pub fn check(&self) -> Result<(), String> {
-        for j in 0..NJ {
-            let (lo, hi) = (self.lower[j], self.upper[j]);
-            if lo.is_nan() || hi.is_nan() || lo >= hi {
-                return Err(format!(
-                    "joint {j}: position limits [{lo}, {hi}] must satisfy lower < upper"
-                ));
-            }
-            for (name, v) in [("velocity", self.velocity[j]), ("effort", self.effort[j])] {
-                if v.is_nan() || v <= 0.0 {
-                    return Err(format!("joint {j}: {name} limit {v} must be > 0"));
-                }
-            }
-        }
-        Ok(())
-    }
-}
+/// Each joint's limits, joint order: the robot spec's ([`crate::robot::RobotSpec::limits`]: the
+/// URDF's, tightened by the description's `[limits]`). An infinite entry is no limit.
+pub use crate::robot::JointLimits;
 
 /// Parameters of the tick's limit handling (`[control.limits]`; the switch is
 /// `control.gains.joint_limits`, on in the `robust` preset, off in `paper`).
