@@ -24,6 +24,7 @@ import uuid
 import numpy as np
 
 from . import binaries
+from . import limit_report as L
 from . import outcome as O
 from . import urdf as U
 from .angles import angle_between, quat_angle, up_in_base
@@ -508,9 +509,20 @@ def _plant_log_figures(s, plan, d, plant_log, names, vel_lim, sole_l, sole_r, lo
     s["max_liftoff_load_measured_n"] = max(lift_m, default=None)
 
 
-def analyze(plan, d, plant_exit, plant_sum, daemon_exit, daemon_sum, plant_log=None, urdf=URDF):
+def _limit_figures(s, d, plant_log, names, robot):
+    """Each joint's largest ratio to its position, velocity and torque limit (limit_report) and
+    the worst three: the plant's joint motion, the commanded torque of each telemetry row."""
+    idx = np.clip(d["seq"].astype(int) - 1, 0, len(plant_log["t"]) - 1)
+    tau = np.stack([d[f"tau_{j}"] for j in range(len(names))], axis=1)
+    r = L.joint_ratios(L.spec_limits(robot), plant_log["q"][idx], plant_log["qd"][idx], tau)
+    s["joint_limit_ratios"] = r
+    s["worst_joint_limits"] = L.worst(r)
+
+
+def analyze(plan, d, plant_exit, plant_sum, daemon_exit, daemon_sum, plant_log=None, urdf=URDF, robot=None):
     """summary.json figures of one walk against its `scenarios.WalkPlan` (docs/walking.md);
-    `urdf`: the robot's (joint names and limits)."""
+    `urdf`: the robot's (joint names and limits); `robot`: its description (None: HOAP-2's), whose
+    spec's limits the per-joint ratios are taken to."""
     names, effort, vel_lim = urdf_limits(urdf)
     sole_l, sole_r = vec(d, "sole_l"), vec(d, "sole_r")
     td, boxes = _touchdown_records(plan, d, sole_l, sole_r)
@@ -521,6 +533,7 @@ def analyze(plan, d, plant_exit, plant_sum, daemon_exit, daemon_sum, plant_log=N
     s["max_liftoff_load_n"] = max(lift, default=None)
     if plant_log is not None:
         _plant_log_figures(s, plan, d, plant_log, names, vel_lim, sole_l, sole_r, lo)
+        _limit_figures(s, d, plant_log, names, robot)
     else:
         s["max_joint_velocity_ratio"] = None
     if boxes:
@@ -611,7 +624,7 @@ def walk(scenario, out_dir, push=(), config=None, gains=None, control=None, dura
     _check_ran(paths, pe, ps, de)
     d = load_telemetry(paths["telemetry"])
     log = dict(np.load(paths["plant_log"])) if os.path.exists(paths["plant_log"]) else None
-    s = analyze(plan, d, pe, ps, de, ds, log, urdf)
+    s = analyze(plan, d, pe, ps, de, ds, log, urdf, robot)
     s.update(robot=robot_description_name(robot), engine=engine, plant_end=(ps or {}).get("end"),
              setting=run_setting(cfg_path, sensors), push=list(push), plant_args=[str(a) for a in plant_args],
              config=cfg_path and os.path.relpath(cfg_path, out_dir), telemetry_file=os.path.basename(paths["telemetry"]),
@@ -679,6 +692,8 @@ def main(argv=None):
     for k in KEYS:
         v = s.get(k)
         print(f"  {k:28s} {v:.4g}" if isinstance(v, float) else f"  {k:28s} {v}")
+    for i, w in enumerate(s.get("worst_joint_limits") or []):
+        print(f"  {'worst joint limit ' + str(i + 1):28s} {w['ratio']:.3g} {w['limit']} {w['joint']}")
     print(f"wrote {os.path.relpath(out, os.getcwd())}/ (summary.json, {s['telemetry_file']}, *.png)")
     return EXIT_FAILED if s["fell"] or not s["plan_finished"] else EXIT_WALKED
 

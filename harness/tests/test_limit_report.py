@@ -1,0 +1,30 @@
+"""harness/dcmwalk_harness/limit_report.py: the per-joint ratios against values worked by hand,
+and the spec's limits as `dcmwalk robot --json` gives them against the URDF's own (HOAP-2's
+description tightens none)."""
+import numpy as np
+
+from dcmwalk_harness import limit_report as L
+from dcmwalk_harness import robot as R
+from dcmwalk_harness import urdf as U
+
+
+def test_ratios_and_worst_by_hand():
+    lim = (["a", "b"], np.array([-1.0, -np.inf]), np.array([3.0, np.inf]), np.array([5.0, 2.0]),
+           np.array([10.0, 4.0]))
+    q = np.array([[1.0, 7.0], [2.5, -9.0], [-0.5, 0.0]])  # a: mid 1, half 2
+    qd = np.array([[1.0, -3.0], [-4.0, 0.0], [0.0, 1.0]])
+    tau = np.array([[2.0, 1.0], [-12.0, 0.0], [0.0, -2.0]])
+    r = L.joint_ratios(lim, q, qd, tau)
+    assert r["a"] == {"position": 0.75, "velocity": 0.8, "torque": 1.2}
+    assert r["b"] == {"position": 0.0, "velocity": 1.5, "torque": 0.5}
+    assert L.worst(r) == [{"joint": "b", "limit": "velocity", "ratio": 1.5},
+                          {"joint": "a", "limit": "torque", "ratio": 1.2},
+                          {"joint": "a", "limit": "velocity", "ratio": 0.8}]
+
+
+def test_spec_limits_are_hoap2s_urdf_limits():
+    names, lower, upper, vel, eff = L.spec_limits()
+    u_names, u_eff, u_vel = U.joint_limits(R.urdf_path(R.DEFAULT))
+    assert names == u_names
+    assert np.array_equal(vel, u_vel) and np.array_equal(eff, u_eff)
+    assert np.all(lower < upper)
