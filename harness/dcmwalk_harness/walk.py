@@ -195,21 +195,13 @@ def run_setting(cfg_path, sensors):
     return f"{gains}, {cfg.get('estimator', 'kinematic_inertial')}, {sensors or 'plant-config'} sensors"
 
 
-def crouch_posture_name(legs_deg, description=None):
-    """The robot description's crouch posture (default models/hoap2.toml) whose hip/knee/ankle
-    pitch (deg) are `legs_deg`: the plant starts in the posture the walk was planned for. A plan
-    without `crouch_legs_deg` (`legs_deg` None: another robot's, planned in its description's
-    `default_gait` posture) starts in that posture."""
+def crouch_posture_name(plan, description=None):
+    """The robot description's crouch posture (default models/hoap2.toml) the walk was planned
+    in: the plan JSON's `crouch` (`dcmwalk plan`), else the description's `default_gait`
+    posture. The plant starts in it."""
     from . import robot
 
-    description = description or robot.DEFAULT
-    if legs_deg is None:
-        return robot.load(description)["default_gait"]
-    for name in robot.load(description)["crouch"]["postures"]:
-        deg = robot.crouch_deg(name, description)
-        if [deg.get(j, 0.0) for j in ("r_hip_pitch", "r_knee", "r_ankle_pitch")] == list(legs_deg):
-            return name
-    raise ValueError(f"plan crouch {legs_deg} deg is no posture of the robot description")
+    return plan.get("crouch") or robot.load(description or robot.DEFAULT)["default_gait"]
 
 
 def _run_paths(out_dir, telemetry_format):
@@ -238,8 +230,8 @@ def _child_env(robot):
 
 
 def _plant_cmd(sc, paths, duration, instance, push, plant_args, robot, engine):
-    # The plant's initial crouch is the one the walk was planned for (plan JSON "crouch_legs_deg").
-    crouch = crouch_posture_name(sc.raw.get("crouch_legs_deg"), robot)
+    # The plant's initial crouch is the one the walk was planned for (plan JSON "crouch").
+    crouch = crouch_posture_name(sc.raw, robot)
     cmd = [sys.executable, "-m", "dcmwalk_harness.plant", "--engine", engine, "--scenario", crouch,
            "--plan", paths["plan"], "--duration", f"{duration}", "--instance", instance,
            "--summary", paths["plant_summary"], "--log", paths["plant_log"]]

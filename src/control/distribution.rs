@@ -458,6 +458,45 @@ pub fn distribute_qp(
         row[i] = if i % 6 < 3 { 1.0 } else { inv_l2 };
     }
     let q = vec![0.0; 12];
+    let (a_rows, b) = qp_constraints(w, right, left, r_com_w, sole, mu);
+    let p_mat = CscMatrix::from(&p_rows);
+    let a_mat = CscMatrix::from(&a_rows);
+    let cones: [SupportedConeT<f64>; 4] = [
+        ZeroConeT(6),
+        NonnegativeConeT(8),
+        SecondOrderConeT(3),
+        SecondOrderConeT(3),
+    ];
+    let settings = DefaultSettings {
+        verbose: false,
+        max_iter: 50,
+        ..DefaultSettings::default()
+    };
+    let mut solver =
+        DefaultSolver::new(&p_mat, &q, &a_mat, &b, &cones, settings).map_err(|_| err)?;
+    solver.solve();
+    match solver.solution.status {
+        SolverStatus::Solved | SolverStatus::AlmostSolved => {}
+        _ => return Err(err),
+    }
+    let x = &solver.solution.x;
+    if x.len() != 12 || !x.iter().all(|v| v.is_finite()) {
+        return Err(StageError::NonFinite(Stage::Distribution));
+    }
+    Ok(Vector12::from_iterator(x.iter().copied()))
+}
+
+/// The constraint rows `A x + s = b` of [`distribute_qp`] in clarabel's cone order: the six
+/// equalities (15), the eight CoP bounds (right, then left), the two friction cones.
+#[cfg(feature = "qp")]
+fn qp_constraints(
+    w: &Vector6<f64>,
+    right: &ContactFoot,
+    left: &ContactFoot,
+    r_com_w: &Vector3<f64>,
+    sole: &SoleRect,
+    mu: f64,
+) -> (Vec<[f64; 12]>, Vec<f64>) {
     let mut a_rows: Vec<[f64; 12]> = Vec::with_capacity(6 + 10 + 6);
     let mut b: Vec<f64> = Vec::with_capacity(22);
     // (15) equality rows: C_c F = w.
@@ -509,31 +548,7 @@ pub fn distribute_qp(
             b.push(0.0);
         }
     }
-    let p_mat = CscMatrix::from(&p_rows);
-    let a_mat = CscMatrix::from(&a_rows);
-    let cones: [SupportedConeT<f64>; 4] = [
-        ZeroConeT(6),
-        NonnegativeConeT(8),
-        SecondOrderConeT(3),
-        SecondOrderConeT(3),
-    ];
-    let settings = DefaultSettings {
-        verbose: false,
-        max_iter: 50,
-        ..DefaultSettings::default()
-    };
-    let mut solver =
-        DefaultSolver::new(&p_mat, &q, &a_mat, &b, &cones, settings).map_err(|_| err)?;
-    solver.solve();
-    match solver.solution.status {
-        SolverStatus::Solved | SolverStatus::AlmostSolved => {}
-        _ => return Err(err),
-    }
-    let x = &solver.solution.x;
-    if x.len() != 12 || !x.iter().all(|v| v.is_finite()) {
-        return Err(StageError::NonFinite(Stage::Distribution));
-    }
-    Ok(Vector12::from_iterator(x.iter().copied()))
+    (a_rows, b)
 }
 
 /// Without the `qp` feature (no clarabel): the QP rule is unavailable and every call is an
