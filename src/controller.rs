@@ -584,6 +584,24 @@ fn angular_input<const NJ: usize, const NV: usize>(
     }
 }
 
+/// Task 3's `q̈_DH` and, with `gains.joint_limits`, its limit avoidance added and the joints'
+/// acceleration bounds (docs/limits.md); without, `q̈_DH` alone.
+fn task3_and_bounds<const NJ: usize, const NV: usize>(
+    state: &RobotState<NJ>,
+    theta0: &SVector<f64, NJ>,
+    damped: &[bool; NJ],
+    cfg: &ControlConfig,
+    lim: &JointLimits<NJ>,
+) -> (SVector<f64, NV>, Option<AccelBounds<NJ>>) {
+    let mut qdd_dh: SVector<f64, NV> = task3_accel(state, theta0, damped, &cfg.gains);
+    let bounds = cfg.gains.joint_limits.then(|| {
+        let (th, thd) = (&state.theta, &state.theta_dot);
+        limits::add_avoidance_accel(&mut qdd_dh.as_mut_slice()[6..], th, thd, lim, &cfg.limits);
+        limits::accel_bounds(th, thd, lim, &cfg.limits)
+    });
+    (qdd_dh, bounds)
+}
+
 /// (20) `q̈_DH` of task 3 on the `damped` joints.
 fn task3_accel<const NJ: usize, const NV: usize>(
     state: &RobotState<NJ>,
@@ -757,22 +775,21 @@ fn torque_stage<const NJ: usize, const NV: usize>(
     split_torques::<NJ, NV>(rnea_after_centroidal(model, data, &qdd, &f_ext))
 }
 
-/// The tick's [`LimitReport`]: the state's position and velocity ratios, the IK's scale and
-/// unmet bounds, the torque ratios and, with `clamp` (`gains.joint_limits`), the torques clamped
-/// to their effort limits.
+/// The tick's [`LimitReport`] into `out.limits`: the state's position and velocity ratios, the
+/// IK's scale and unmet bounds, the torque ratios and, with `clamp` (`gains.joint_limits`), the
+/// torques clamped to their effort limits.
 fn limits_report<const NJ: usize, const NV: usize>(
-    r: &mut LimitReport<NJ>,
+    out: &mut StageOutputs<NJ, NV>,
     state: &RobotState<NJ>,
     lim: &JointLimits<NJ>,
-    motion: &Motion<NV>,
-    tau: &mut SVector<f64, NJ>,
     clamp: bool,
 ) {
+    let r = &mut out.limits;
     limits::state_report(&state.theta, &state.theta_dot, lim, r);
-    r.swing_scale = motion.swing_scale;
-    r.swing_scale_joint = motion.scale_joint;
-    r.accel_unmet = motion.accel_unmet;
-    limits::clamp_torques(tau.as_mut_slice(), lim, clamp, r);
+    r.swing_scale = out.motion.swing_scale;
+    r.swing_scale_joint = out.motion.scale_joint;
+    r.accel_unmet = out.motion.accel_unmet;
+    limits::clamp_torques(out.torque.tau.as_mut_slice(), lim, clamp, r);
 }
 
 /// τ and the base residual finite (the tick's last check), else the torque stage's error.
@@ -1248,15 +1265,9 @@ impl<const NJ: usize, const NV: usize> Controller<NJ, NV> {
         out.wrenches = distribute(cfg.distribution, &dist_in, &feet.sole, feet.friction_mu)?;
         clock.mark(TickStage::Distribution);
         // §7 prioritized IK (17)–(21) in quasi-velocities; task 3 damps the joints off the legs.
-        // With the joint limits: task 3's limit avoidance, the swing task scaled to the
-        // acceleration bounds (docs/limits.md).
+        // With the joint limits, task 3's avoidance and the bounds (docs/limits.md).
         let lim = &self.joint_limits;
-        let mut qdd_dh: SVector<f64, NV> = task3_accel(state, &self.theta0, &self.damped, g);
-        let bounds = g.joint_limits.then(|| {
-            let (th, thd) = (&state.theta, &state.theta_dot);
-            limits::add_avoidance_accel(&mut qdd_dh.as_mut_slice()[6..], th, thd, lim, &cfg.limits);
-            limits::accel_bounds(th, thd, lim, &cfg.limits)
-        });
+        let (qdd_dh, bounds) = task3_and_bounds(state, &self.theta0, &self.damped, cfg, lim);
         let motion_in = MotionInput {
             cen,
             l_dot_ref: momentum_rate_ref(&dcm.p_dot_ref_w, &ang.l_dot_ref_w),
@@ -1272,14 +1283,7 @@ impl<const NJ: usize, const NV: usize> Controller<NJ, NV> {
         // joint limits each clamped to its effort limit, reported.
         let (qdd_m, f_w) = (&out.motion.qdd_m, &out.wrenches.f_w);
         out.torque = torque_stage(model, &mut self.data, soles, qdd_m, f_w);
-        limits_report(
-            &mut out.limits,
-            state,
-            lim,
-            &out.motion,
-            &mut out.torque.tau,
-            g.joint_limits,
-        );
+        limits_report(out, state, &self.joint_limits, g.joint_limits);
         clock.mark(TickStage::Torque);
         finite_torque(&out.torque)
     }

@@ -129,4 +129,3 @@ fn the_paper_flat_walk_needs_more_than_the_speed_limit() {
     eprintln!("paper flat: speed ≤ {v:.3} ({j})");
     assert!(v > 1.5, "{j} {v}");
 }
-
