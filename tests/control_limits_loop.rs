@@ -1,6 +1,6 @@
 //! The joint limits in closed loop with the model plant (`dcmwalk::sim`, as
-//! `tests/controller_loop.rs`): the paper's flat and stairs walks with the `robust` gains (joint
-//! limits on) walk to the end with no allocation in any tick (the counting allocator, limits
+//! `tests/controller_loop.rs`): the paper's flat and stairs walks with the `robust` gains and the
+//! joint limits on walk to the end with no allocation in any tick (the counting allocator, limits
 //! active), the swing task scaled where a bound binds, the speed ratios stated; with the limits
 //! off the flat walk's swing knee needs 1.6 × its speed limit (issue 24).
 mod common;
@@ -100,23 +100,32 @@ fn check(name: &str, w: &Walked, steps: usize) {
         "{name}: ticks allocated with the limits active"
     );
     assert_eq!(w.steps, steps, "{name}: every footstep walked");
+    // The bounds were active: the swing task was scaled (the paper's plans need more speed).
+    assert!(w.min_swing_scale < 1.0, "{name}: no bound ever bound");
     assert!(
         w.dcm_error_max_m < 5e-3,
         "{name}: DCM error {}",
         w.dcm_error_max_m
     );
-    let _ = (vs, vt);
+}
+
+/// The `robust` gains with the joint limits on (off in every preset: docs/limits.md).
+fn limits_on() -> Gains {
+    Gains {
+        joint_limits: true,
+        ..Gains::robust()
+    }
 }
 
 #[test]
 fn flat_walk_with_limits() {
-    let w = walk(Scenario::Flat, (-30.0, 60.0, -30.0), Gains::robust());
+    let w = walk(Scenario::Flat, (-30.0, 60.0, -30.0), limits_on());
     check("flat", &w, 8);
 }
 
 #[test]
 fn stairs_walk_with_limits() {
-    let w = walk(Scenario::Stairs, (-35.0, 70.0, -35.0), Gains::robust());
+    let w = walk(Scenario::Stairs, (-35.0, 70.0, -35.0), limits_on());
     check("stairs", &w, 16);
 }
 
