@@ -113,7 +113,7 @@ impl<const NJ: usize> Default for AccelBounds<NJ> {
 /// which never moves the joint past the limit (`v Δt ≤ d`); 0 at or beyond the limit.
 #[inline]
 pub fn allowed_speed(d: f64, v_max: f64, braking_distance: f64, dt: f64) -> f64 {
-    if !(d > 0.0) {
+    if d.is_nan() || d <= 0.0 {
         return 0.0;
     }
     let a_b = v_max * v_max / (2.0 * braking_distance);
