@@ -234,6 +234,9 @@ pub fn add_avoidance_accel<const NJ: usize>(
 /// task touches only through the base's reaction). NaN gives 0.
 #[inline]
 pub fn joint_scale(x0: f64, d: f64, lo: f64, hi: f64) -> f64 {
+    if d.is_nan() {
+        return 0.0;
+    }
     if x0 > hi || x0 < lo {
         return 1.0;
     }
