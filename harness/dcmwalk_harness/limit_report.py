@@ -23,9 +23,10 @@ def joint_ratios(limits, q, qd, tau):
     """{joint: {"position", "velocity", "torque"}}: each the largest over the rows of `q`, `qd`,
     `tau` (ticks x joints, joint order); a joint without a finite position range gets 0."""
     names, lower, upper, vel, eff = limits
-    half, mid = 0.5 * (upper - lower), 0.5 * (upper + lower)
-    finite = np.isfinite(half) & (half > 0)
-    pos = np.where(finite, np.abs(q - np.where(finite, mid, 0.0)) / np.where(finite, half, 1.0), 0.0)
+    finite = np.isfinite(lower) & np.isfinite(upper) & (upper > lower)
+    half = np.where(finite, 0.5 * (np.where(finite, upper, 1.0) - np.where(finite, lower, 0.0)), 1.0)
+    mid = np.where(finite, 0.5 * (np.where(finite, upper, 0.0) + np.where(finite, lower, 0.0)), 0.0)
+    pos = np.where(finite, np.abs(q - mid) / half, 0.0)
     per = {"position": pos.max(axis=0), "velocity": (np.abs(qd) / vel).max(axis=0),
            "torque": (np.abs(tau) / eff).max(axis=0)}
     return {n: {k: float(per[k][j]) for k in KINDS} for j, n in enumerate(names)}
