@@ -6,8 +6,8 @@ harness/tests/test_angles.py compares):
   R_zz = 1 - 2 (x^2 + y^2) / |q|^2 (any nonzero norm);
 - `yaw_rad`: the heading of the frame's x axis in the horizontal plane, atan2(R_yx, R_xx), in
   (-pi, pi] (the x axis as glam rotates it: (w^2 + x^2 - y^2 - z^2, 2xy + 2wz, ...));
-- `wrap_angle`: an angle wrapped to (-pi, pi], a - 2 pi round(a / 2 pi) (round half away from
-  zero, as Rust's f64::round);
+- `wrap_angle`: an angle wrapped to [-pi, pi), (a + pi) mod 2 pi - pi with the Euclidean
+  remainder (as Rust's rem_euclid: fmod, plus 2 pi when negative);
 - `z_bar`: the CoM height above the mean of the two soles' heights.
 
 Quaternions are (x, y, z, w), frame -> world."""
@@ -44,20 +44,13 @@ def yaw_rad(q):
     return math.atan2(2.0 * x * y + 2.0 * w * z, (w * w - b2) + 2.0 * x * x)
 
 
-def _round_half_away(v):
-    """Rust's f64::round: to the nearest integer, halves away from zero (Python's round() is
-    to even)."""
-    r = math.floor(abs(v))
-    if abs(v) - r >= 0.5:
-        r += 1.0
-    return math.copysign(r, v)
-
-
 def wrap_angle(a):
-    """`a` wrapped to (-pi, pi] (exact for |a| <= pi)."""
-    tau = 2.0 * math.pi
-    w = a - tau * _round_half_away(a / tau)
-    return w + tau if w <= -math.pi else w
+    """`a` wrapped to [-pi, pi): (a + pi) mod 2 pi - pi, the Euclidean remainder (Rust's
+    `(a + PI).rem_euclid(TAU) - PI`, bit for bit; 0 stays 0, other angles within a rounding)."""
+    r = math.fmod(a + math.pi, math.tau)
+    if r < 0.0:
+        r += math.tau
+    return r - math.pi
 
 
 def z_bar(r_com_w, r_sole_r_w, r_sole_l_w):

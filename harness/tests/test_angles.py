@@ -1,12 +1,13 @@
 """The Python angle helpers (dcmwalk_harness.angles) against analytic identities and against the
 Rust functions (src/geom.rs) through tests/fixtures/angles.json: inputs and Rust's outputs, one
-list per function (written and checked by a Rust test, tests/robot_angles.rs). The layout this
-test reads (to be agreed with that test's writer):
+list per function (written and checked by a Rust test, tests/robot_angles.rs), the layout that
+test writes:
 
-    {"tilt_rad": [{"quat_xyzw": [x, y, z, w], "out": θ}, ...],
-     "yaw_rad": [{"quat_xyzw": [...], "out": ψ}, ...],
-     "wrap_angle": [{"a": a, "out": wrapped}, ...],
-     "z_bar": [{"r_com_w": [...], "r_sole_r_w": [...], "r_sole_l_w": [...], "out": z̄}, ...]}
+    {"about": "...",
+     "tilt": [{"quat_xyzw": [x, y, z, w], "tilt": θ}, ...],
+     "yaw": [{"quat_xyzw": [...], "x_axis_w": [...], "yaw": ψ}, ...],
+     "wrap_angle": [{"angle": a, "wrapped": w}, ...],
+     "z_bar": [{"com_z": z, "sole_z": [z_r, z_l], "z_bar": z̄}, ...]}
 """
 import json
 import math
@@ -45,12 +46,12 @@ def test_yaw_of_a_rotation_about_z_is_its_angle(psi):
 def test_wrap_angle_interval_and_period():
     for a in np.linspace(-20.0, 20.0, 401):
         w = A.wrap_angle(a)
-        assert -math.pi < w <= math.pi
+        assert -math.pi <= w < math.pi
         assert math.remainder(w - a, 2 * math.pi) == pytest.approx(0.0, abs=1e-12)
-    assert A.wrap_angle(math.pi) == math.pi and A.wrap_angle(-math.pi) == math.pi
-    assert A.wrap_angle(1.0) == 1.0 and A.wrap_angle(-1.0) == -1.0  # exact inside
-    # halves of the period round away from zero (Rust's round), not to even
-    assert A.wrap_angle(3 * math.pi) == pytest.approx(math.pi) and A.wrap_angle(5 * math.pi) == pytest.approx(math.pi)
+    assert A.wrap_angle(math.pi) == -math.pi and A.wrap_angle(-math.pi) == -math.pi  # [-pi, pi)
+    assert A.wrap_angle(0.0) == 0.0  # exact
+    assert A.wrap_angle(1.0) == pytest.approx(1.0, abs=1e-15) and A.wrap_angle(-1.0) == pytest.approx(-1.0, abs=1e-15)
+    assert A.wrap_angle(3 * math.pi) == pytest.approx(-math.pi) and A.wrap_angle(-5 * math.pi) == pytest.approx(-math.pi)
 
 
 def test_tilt_and_yaw_do_not_need_a_unit_quaternion():
@@ -77,11 +78,13 @@ def test_python_angles_equal_the_rust_ones():
     assert os.path.exists(FIXTURE), f"{FIXTURE} missing: the Rust test that writes it (src/geom.rs) has not run"
     with open(FIXTURE) as f:
         fx = json.load(f)
-    fns = {"tilt_rad": lambda c: A.tilt_rad(c["quat_xyzw"]), "yaw_rad": lambda c: A.yaw_rad(c["quat_xyzw"]),
-           "wrap_angle": lambda c: A.wrap_angle(c["a"]),
-           "z_bar": lambda c: A.z_bar(c["r_com_w"], c["r_sole_r_w"], c["r_sole_l_w"])}
+    fns = {"tilt": (lambda c: A.tilt_rad(c["quat_xyzw"]), "tilt"),
+           "yaw": (lambda c: A.yaw_rad(c["quat_xyzw"]), "yaw"),
+           "wrap_angle": (lambda c: A.wrap_angle(c["angle"]), "wrapped"),
+           "z_bar": (lambda c: A.z_bar([0.0, 0.0, c["com_z"]], [0.0, 0.0, c["sole_z"][0]],
+                                       [0.0, 0.0, c["sole_z"][1]]), "z_bar")}
     assert set(fns) <= set(fx), f"fixture lists {sorted(fx)}, want {sorted(fns)}"
-    for name, fn in fns.items():
+    for name, (fn, out) in fns.items():
         assert fx[name], name
         for c in fx[name]:
-            assert fn(c) == pytest.approx(c["out"], rel=REL, abs=REL), (name, c)
+            assert fn(c) == pytest.approx(c[out], rel=REL, abs=REL), (name, c)

@@ -1,10 +1,13 @@
 """Physics behind the robot double: the small interface `Engine` (joint state, IMU, step with
 joint torques, ground truth) and two engines: `RotorEngine` (every joint an independent
 damped rotor on a fixed, upright base: the trivial engine of the fault tests) and
-`PybulletEngine` (the pybullet G1 of `plant.Robot`, floating base on the ground). The MuJoCo G1
+`PybulletEngine` (the pybullet G1 of `engines.pybullet_robot.Robot`, floating base on the
+ground). The MuJoCo G1
 (h-mujoco's engine) plugs in with the same five members.
 """
 import numpy as np
+
+from .. import angles
 
 G = 9.81
 
@@ -38,11 +41,16 @@ class RotorEngine:
 
 
 class PybulletEngine:
-    """The G1 of `plant.Robot` in pybullet (DIRECT), set in the crouch on the ground."""
+    """The G1 of `engines.pybullet_robot.Robot` (the plants' robot: the description's facts, its
+    URDF through urdf.plant_urdf) in pybullet (DIRECT), set in the crouch on the ground."""
 
     def __init__(self, names, q0, dt=0.001, description=None):
+        import shutil
+        import tempfile
+
         import pybullet as pb
-        from .. import plant, robot as robot_description
+        from .. import robot as robot_description, urdf as U
+        from ..engines.pybullet_robot import Robot
 
         self.pb, self.dt, self.names = pb, dt, list(names)
         self.cid = pb.connect(pb.DIRECT)
@@ -50,7 +58,13 @@ class PybulletEngine:
         pb.setTimeStep(dt, physicsClientId=self.cid)
         self._plane()
         desc = description or robot_description.description_path("g1")
-        self.robot = plant.Robot(pb, self.cid, description=desc)
+        facts = robot_description.facts(desc)
+        tmp = tempfile.mkdtemp(prefix="dcmwalk-double-")
+        try:
+            urdf = U.plant_urdf(robot_description.urdf_path(desc), tmp, robot_description.package_dirs())
+            self.robot = Robot(pb, self.cid, facts, urdf)
+        finally:
+            shutil.rmtree(tmp, ignore_errors=True)
         order = [self.robot.names.index(n) for n in names]
         self.order = np.array(order)
         q_urdf = np.zeros(len(names))
@@ -96,12 +110,10 @@ class PybulletEngine:
     def step(self, tau):
         t = np.zeros(len(self.names))
         t[self.order] = tau
-        self.robot.apply_torques(t)
+        self.robot.torque_motors(t)
         self.pb.stepSimulation(physicsClientId=self.cid)
         self.t += self.dt
 
     def truth(self):
         r, quat, _ = self.robot.base_link_pose()
-        R = np.array(self.pb.getMatrixFromQuaternion(quat)).reshape(3, 3)
-        tilt = float(np.degrees(np.arccos(np.clip(R[2, 2], -1.0, 1.0))))
-        return {"t": self.t, "base_height_m": float(r[2]), "tilt_deg": tilt}
+        return {"t": self.t, "base_height_m": float(r[2]), "tilt_deg": angles.tilt_deg(quat)}
