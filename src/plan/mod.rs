@@ -14,6 +14,7 @@
 //! - last blend: from `α_DS t_ds` before the end of step N, `t_blend_last` long, to rest on
 //!   the final VRP (midpoint of the feet-together stance); then `finished`.
 
+pub mod adjust;
 pub mod dcm;
 pub mod footsteps;
 pub mod replan;
