@@ -47,13 +47,7 @@ fn stairs_toml(riser: f64, head: &str) -> String {
 }
 
 fn swing(from: Footstep, to: Footstep, profile: SwingProfile) -> SwingTrajectory {
-    SwingTrajectory {
-        from,
-        to,
-        t_lift: 2.0,
-        t_touch: 2.6,
-        profile,
-    }
+    SwingTrajectory::planned(from, to, 2.0, 2.6, profile)
 }
 
 /// Independent of the library's separating-axis test (yaw 0 only): the sole's x and y

@@ -546,6 +546,7 @@ impl Plan {
                 t_lift: 0.0,
                 t_touch: 0.0,
                 profile: params.swing,
+                retarget: None,
             }; MAX_STEPS],
             placed: [*initial; MAX_STEPS + 1],
             n_waypoints: 0,
@@ -594,6 +595,7 @@ impl Plan {
                 t_lift: t_start + after,
                 t_touch: t_start + st.t_step - before,
                 profile: st.swing,
+                retarget: None,
             };
             match f.side {
                 Side::Left => placed.left = *f,

@@ -40,6 +40,7 @@ impl Plan {
                 t_lift: f64::INFINITY,
                 t_touch: f64::INFINITY,
                 profile: SwingProfile::Bump { height: 0.0 },
+                retarget: None,
             }; MAX_STEPS],
             placed: [*initial; MAX_STEPS + 1],
             n_waypoints: 0,

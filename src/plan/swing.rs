@@ -6,6 +6,7 @@
 
 use nalgebra::{Matrix3, Vector3};
 
+use super::dcm::Quintic3;
 use super::footsteps::Footstep;
 
 /// Shape of the swing path.
@@ -152,6 +153,20 @@ pub struct SwingTrajectory {
     pub t_lift: f64,
     pub t_touch: f64,
     pub profile: SwingProfile,
+    /// A mid-swing retarget ([`SwingTrajectory::retargeted`]); `None`: the planned swing.
+    pub retarget: Option<SwingRetarget>,
+}
+
+/// What a mid-swing retarget adds to the planned swing to its new target: from `t0` to the
+/// touch-down, a quintic offset of the position and one of the yaw (in `x`) that start at the
+/// difference between the old swing and the new planned one at `t0` (value, rate and
+/// acceleration: the foot reference is C² there) and end at zero with zero rate and
+/// acceleration at the touch-down (the foot lands on the new target at rest).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SwingRetarget {
+    pub t0: f64,
+    pub dr_w: Quintic3,
+    pub dyaw: Quintic3,
 }
 
 impl SwingTrajectory {
@@ -204,7 +219,7 @@ impl SwingTrajectory {
         let v_w = (dxy * hor[1] + Vector3::new(0.0, 0.0, z[1])) * inv;
         let a_w = (dxy * hor[2] + Vector3::new(0.0, 0.0, z[2])) * (inv * inv);
         let yaw = self.from.yaw + dyaw * hor[0];
-        FootRef {
+        let mut f = FootRef {
             contact: !(t >= self.t_lift && t < self.t_touch),
             r_w,
             v_w,
@@ -213,7 +228,78 @@ impl SwingTrajectory {
             rot_w: rot_z(yaw),
             omega_w: Vector3::new(0.0, 0.0, dyaw * hor[1] * inv),
             alpha_w: Vector3::new(0.0, 0.0, dyaw * hor[2] * inv * inv),
+        };
+        if let Some(c) = &self.retarget {
+            if t >= c.t0 {
+                let ([dr, dv, da], [dy, dw, dal]) = (c.dr_w.eval(t - c.t0), c.dyaw.eval(t - c.t0));
+                f.r_w += dr;
+                f.v_w += dv;
+                f.a_w += da;
+                f.yaw += dy.x;
+                f.rot_w = rot_z(f.yaw);
+                f.omega_w.z += dw.x;
+                f.alpha_w.z += dal.x;
+            }
         }
+        f
+    }
+
+    /// The planned swing from `from` to `to` (no retarget).
+    pub fn planned(
+        from: Footstep,
+        to: Footstep,
+        t_lift: f64,
+        t_touch: f64,
+        profile: SwingProfile,
+    ) -> Self {
+        SwingTrajectory {
+            from,
+            to,
+            t_lift,
+            t_touch,
+            profile,
+            retarget: None,
+        }
+    }
+
+    /// This swing retargeted at time `t` to land on `to` at `t_touch` (tick-safe): the planned
+    /// swing from `from` to `to` over `[t_lift, t_touch]` plus a [`SwingRetarget`] that takes up,
+    /// from `t` to `t_touch`, the difference between this swing's reference at `t` and the new
+    /// one's: position, velocity, acceleration, yaw and its rate and acceleration are
+    /// continuous at `t`, and the foot arrives on `to` with zero velocity and acceleration. Before
+    /// the lift-off it is just the planned swing to `to`. `None` when `t_touch` is not after
+    /// `t` (and the lift-off), or a value is not finite; a retarget of a retargeted swing starts
+    /// from where that one is at `t`.
+    pub fn retargeted(&self, t: f64, to: Footstep, t_touch: f64) -> Option<Self> {
+        let finite = t.is_finite() && t_touch.is_finite() && to.yaw.is_finite();
+        if !(finite && to.r_sole_w.iter().all(|v| v.is_finite())) {
+            return None;
+        }
+        if !(t_touch > t && t_touch > self.t_lift) {
+            return None;
+        }
+        let planned = Self::planned(self.from, to, self.t_lift, t_touch, self.profile);
+        if t <= self.t_lift {
+            return Some(planned);
+        }
+        let (old, new) = (self.eval(t), planned.eval(t));
+        let dr = [old.r_w - new.r_w, old.v_w - new.v_w, old.a_w - new.a_w];
+        let yaw0 = wrap_pi(old.yaw - new.yaw);
+        let dyaw = [
+            Vector3::new(yaw0, 0.0, 0.0),
+            Vector3::new(old.omega_w.z - new.omega_w.z, 0.0, 0.0),
+            Vector3::new(old.alpha_w.z - new.alpha_w.z, 0.0, 0.0),
+        ];
+        let zero = [Vector3::zeros(); 3];
+        let dur = t_touch - t;
+        Some(SwingTrajectory {
+            retarget: Some(SwingRetarget {
+                t0: t,
+                dr_w: Quintic3::new(&dr, &zero, dur),
+                dyaw: Quintic3::new(&dyaw, &zero, dur),
+            }),
+            ..planned
+        })
     }
 }
 
@@ -252,13 +338,7 @@ mod tests {
             r_sole_w: Vector3::new(0.1, 0.0, 0.0),
             ..from
         };
-        let s = SwingTrajectory {
-            from,
-            to,
-            t_lift: 1.0,
-            t_touch: 1.4,
-            profile: SwingProfile::Bump { height: 0.02 },
-        };
+        let s = SwingTrajectory::planned(from, to, 1.0, 1.4, SwingProfile::Bump { height: 0.02 });
         let h = 1e-6;
         let (m, c, p) = (s.eval(1.1 - h), s.eval(1.1), s.eval(1.1 + h));
         assert!(((p.yaw - m.yaw) / (2.0 * h) - c.omega_w.z).abs() < 1e-7);
