@@ -10,7 +10,8 @@ mod common;
 
 use common::{hoap2, hoap2_sole, NJ, NV};
 use dcmwalk::plan::adjust::{
-    capture, reach_rect, AdjustConfig, AdjustLimits, AdjustReason, Capture, CaptureInput, Rect,
+    capture, reach_rect, standing_step, AdjustConfig, AdjustLimits, AdjustReason, Capture,
+    CaptureInput, Rect, StandingInput,
 };
 use dcmwalk::plan::walk_config::{check_step, StepCheck};
 use dcmwalk::plan::*;
@@ -527,4 +528,82 @@ fn capture_allocates_nothing() {
     std::hint::black_box(acc);
     assert_eq!(n, 0, "capture allocated {n} times");
     assert!(dcmwalk::alloc_count::count_in(|| drop(std::hint::black_box(vec![1u8; 8]))).1 >= 1);
+}
+
+#[test]
+fn a_push_while_standing_steps_its_way_and_captures() {
+    let lim = limits();
+    let feet = InitialFeet::hoap2();
+    let mid = feet.midpoint_w();
+    // The recovery plan's offsets: a little behind and inside the footstep.
+    let b = [
+        Vector3::new(-0.005, -0.004, 0.0),
+        Vector3::new(-0.005, 0.004, 0.0),
+    ];
+    let x0 = StandingInput {
+        omega: OMEGA,
+        xi_w: mid,
+        feet,
+        b_eos_w: b,
+        t_shift: 0.05,
+        t_swing: 0.2,
+        t_touch_to_eos: 0.05,
+    };
+    // DCMs just beyond the toes and the heels (the soles span −40…58 mm), one a little to the
+    // left, one to the right: the foot on that side stays, the other one steps.
+    for (push, side, sign) in [
+        (Vector3::new(0.06, 0.012, 0.0), Side::Right, 1.0),
+        (Vector3::new(0.06, -0.012, 0.0), Side::Left, 1.0),
+        (Vector3::new(-0.042, 0.012, 0.0), Side::Right, -1.0),
+    ] {
+        let x = StandingInput {
+            xi_w: mid + push,
+            ..x0
+        };
+        let c = standing_step(&x, &lim);
+        assert_eq!(
+            (c.reason, c.footstep.side),
+            (AdjustReason::Standing, side),
+            "{push:?}"
+        );
+        assert!(c.captured(), "{push:?}: {c:?}");
+        let d = c.footstep.r_sole_w - feet.foot(side).r_sole_w;
+        assert!(sign * d.x > 0.02, "{push:?}: {d:?}");
+        // It captures: the constant CoP it needs is on the stance sole's C, and the DCM
+        // integrated with it ends the segment at the footstep + b.
+        let stance = feet.foot(side.other());
+        let k = match side {
+            Side::Left => 0,
+            Side::Right => 1,
+        };
+        let input = CaptureInput {
+            omega: OMEGA,
+            xi_w: x.xi_w,
+            stance: *stance,
+            planned: *feet.foot(side),
+            b_eos_w: b[k],
+            t_since_lift: -x.t_shift,
+            t_to_touch: c.t_to_touch,
+            t_touch_to_eos: x.t_touch_to_eos,
+        };
+        let cop = cop_needed(&input, &c.footstep.r_sole_w, c.t_to_touch);
+        assert!(
+            in_rect(&lim.cop, &to_stance(stance, &cop), 1e-9),
+            "{push:?}"
+        );
+        let end = integrate_dcm(&x.xi_w, &cop, c.t_to_touch + x.t_touch_to_eos);
+        assert!((end - (c.footstep.r_sole_w + b[k])).xy().norm() < 1e-7);
+        // The lift-off stays `t_shift` ahead: the swing is at least the shortest one.
+        assert!(c.t_to_touch >= x.t_shift + lim.t_swing_min - 1e-12);
+    }
+    // Far beyond the toes: no single step captures; the step goes to the reach limit ahead.
+    let far = StandingInput {
+        xi_w: mid + Vector3::new(0.12, 0.0, 0.0),
+        ..x0
+    };
+    let c = standing_step(&far, &lim);
+    assert!(!c.captured() && c.reason == AdjustReason::Standing);
+    let stance = feet.foot(c.footstep.side.other());
+    let dx = c.footstep.r_sole_w.x - stance.r_sole_w.x;
+    assert!((dx - lim.reach_left.x.hi).abs() < 1e-9, "{dx}");
 }

@@ -568,3 +568,63 @@ impl AdjustLimits {
         })
     }
 }
+
+/// A step from standing (both feet down) for a DCM the ankles cannot hold.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct StandingInput {
+    /// `ω_X` (1/s).
+    pub omega: f64,
+    /// The measured DCM (world).
+    pub xi_w: Vector3<f64>,
+    /// The feet where they stand.
+    pub feet: InitialFeet,
+    /// Per swing side (left, right): the recovery plan's DCM at the end of the stance segment
+    /// minus its footstep (see [`CaptureInput::b_eos_w`]).
+    pub b_eos_w: [Vector3<f64>; 2],
+    /// From now to the lift-off (the weight shift onto the stance foot) and the swing (s).
+    pub t_shift: f64,
+    pub t_swing: f64,
+    /// Touch-down to the end of the stance's VRP segment (s).
+    pub t_touch_to_eos: f64,
+}
+
+/// The capture step from standing: each foot in turn as the swing foot (the other the stance,
+/// the step planned in place, the lift-off `t_shift` from now), [`capture`] for each, and the
+/// better one: one that captures before one that does not, then the shorter move (or the
+/// smaller gap). Its reason is [`AdjustReason::Standing`]. The CoP is assumed on the stance
+/// sole during the weight shift too (conservative: in double support it may use both).
+pub fn standing_step(x: &StandingInput, lim: &AdjustLimits) -> Capture {
+    let one = |side: Side, b: Vector3<f64>| {
+        let input = CaptureInput {
+            omega: x.omega,
+            xi_w: x.xi_w,
+            stance: *x.feet.foot(side.other()),
+            planned: *x.feet.foot(side),
+            b_eos_w: b,
+            // The lift-off is `t_shift` ahead: a negative time since it.
+            t_since_lift: -x.t_shift,
+            t_to_touch: x.t_shift + x.t_swing,
+            t_touch_to_eos: x.t_touch_to_eos,
+        };
+        let c = capture(&input, lim);
+        let d = c.shift_w(&input.planned).xy().norm();
+        (c, d)
+    };
+    let (l, dl) = one(Side::Left, x.b_eos_w[0]);
+    let (r, dr) = one(Side::Right, x.b_eos_w[1]);
+    let left_better = match (l.captured(), r.captured()) {
+        (true, false) => true,
+        (false, true) => false,
+        (true, true) => dl <= dr,
+        (false, false) => l.gap <= r.gap,
+    };
+    let best = if left_better { l } else { r };
+    Capture {
+        reason: if best.reason == AdjustReason::Off {
+            AdjustReason::Off
+        } else {
+            AdjustReason::Standing
+        },
+        ..best
+    }
+}
