@@ -20,6 +20,7 @@ pub mod footsteps;
 pub mod replan;
 mod standing;
 pub mod swing;
+pub mod touchdown;
 pub mod walk_config;
 
 pub use dcm::{

@@ -1,0 +1,144 @@
+//! Blind terrain's pure pieces (src/plan/touchdown.rs): the late foot's bounded descent is C²
+//! (finite differences, and at rest where the swing ends), never faster than its bound, stops at
+//! its depth; the touch-down tracker classifies early, on-time, late and missed contacts and
+//! latches a contact for its step.
+
+use dcmwalk::plan::touchdown::{Descent, Touchdown, TouchdownLimits, TouchdownTracker};
+
+fn check_descent(d: &Descent) {
+    let t_end = d.duration();
+    assert!(t_end > 0.0);
+    let h = 1e-6;
+    let n = 400;
+    let mut v_peak: f64 = 0.0;
+    for k in 0..=n {
+        let t = -0.05 + (t_end + 0.1) * k as f64 / n as f64;
+        let (m, c, p) = (d.at(t - h), d.at(t), d.at(t + h));
+        assert!(((p[0] - m[0]) / (2.0 * h) - c[1]).abs() < 1e-6, "ż at {t}");
+        assert!(
+            ((p[1] - m[1]) / (2.0 * h) - c[2]).abs() < 1e-4 * (1.0 + c[2].abs()),
+            "z̈ at {t}"
+        );
+        assert!(c[0] <= 0.0 && c[0] >= -d.depth_max - 1e-15, "z at {t}");
+        assert!(c[1] <= 0.0, "the foot never goes back up ({t})");
+        v_peak = v_peak.max(-c[1]);
+    }
+    assert!(v_peak <= d.v_max + 1e-12, "{v_peak}");
+    // At rest where the swing ends (t = 0) and where the descent ends.
+    assert_eq!(d.at(0.0), [0.0, 0.0, 0.0]);
+    let end = d.at(t_end);
+    assert!((end[0] + d.depth_max).abs() < 1e-12 && end[1].abs() < 1e-12 && end[2].abs() < 1e-9);
+    assert_eq!(d.at(t_end + 1.0), [-d.depth_max, 0.0, 0.0]);
+    // Continuity at the ramp ends (one-sided differences of z agree).
+    for t in [d.t_ramp, t_end - d.t_ramp, t_end] {
+        let (b, f) = (
+            (d.at(t)[0] - d.at(t - h)[0]) / h,
+            (d.at(t + h)[0] - d.at(t)[0]) / h,
+        );
+        assert!((b - f).abs() < 1e-5, "ż jumps at {t}");
+        let (b, f) = (
+            (d.at(t)[1] - d.at(t - h)[1]) / h,
+            (d.at(t + h)[1] - d.at(t)[1]) / h,
+        );
+        assert!((b - f).abs() < 1e-2, "z̈ jumps at {t}");
+    }
+}
+
+#[test]
+fn the_descent_is_c2_bounded_and_stops_at_its_depth() {
+    // Cruise at v_max (25 mm at 0.1 m/s, 30 ms ramps), and a depth too small for it.
+    let full = Descent {
+        v_max: 0.1,
+        t_ramp: 0.03,
+        depth_max: 0.025,
+    };
+    check_descent(&full);
+    // 0.03 s ramps, 0.22 s cruise: 0.28 s.
+    assert!((full.duration() - 0.28).abs() < 1e-12);
+    let shallow = Descent {
+        v_max: 0.1,
+        t_ramp: 0.03,
+        depth_max: 0.002,
+    };
+    check_descent(&shallow);
+    assert!((shallow.duration() - 0.06).abs() < 1e-12);
+    assert_eq!(
+        Descent {
+            depth_max: 0.0,
+            ..full
+        }
+        .at(0.1),
+        [0.0, 0.0, 0.0]
+    );
+}
+
+fn limits() -> TouchdownLimits {
+    TouchdownLimits {
+        force_n: 5.0,
+        early_window_s: 0.1,
+        descent: Descent {
+            v_max: 0.1,
+            t_ramp: 0.03,
+            depth_max: 0.025,
+        },
+        wait_max_s: 0.05,
+    }
+}
+
+#[test]
+fn touchdowns_are_early_on_time_late_or_missed() {
+    let lim = limits();
+    let t_touch = 2.0;
+    // A brush before the window is no contact; in the window it is an early one, latched.
+    let mut tr = TouchdownTracker::default();
+    assert_eq!(tr.update(3, 1.8, t_touch, 20.0, &lim), Touchdown::Swinging);
+    assert_eq!(
+        tr.update(3, 1.92, t_touch, 1.0, &lim),
+        Touchdown::Descending
+    );
+    assert_eq!(
+        tr.update(3, 1.95, t_touch, 8.0, &lim),
+        Touchdown::Early { t: 1.95 }
+    );
+    assert_eq!(
+        tr.update(3, 2.1, t_touch, 0.0, &lim),
+        Touchdown::Early { t: 1.95 }
+    );
+    // The next step starts afresh.
+    assert_eq!(tr.update(4, 2.1, 2.5, 0.0, &lim), Touchdown::Swinging);
+    // Late: no force at the planned time; the contact when it comes.
+    let mut tr = TouchdownTracker::default();
+    assert_eq!(
+        tr.update(1, 2.0, t_touch, 0.5, &lim),
+        Touchdown::Late { t_over: 0.0 }
+    );
+    assert!(!Touchdown::Late { t_over: 0.1 }.is_contact());
+    let late = tr.update(1, 2.12, t_touch, 6.0, &lim);
+    assert!(matches!(late, Touchdown::Landed { t_over } if (t_over - 0.12).abs() < 1e-12));
+    assert!(late.is_contact());
+    assert_eq!(tr.update(1, 2.2, t_touch, 0.0, &lim), late);
+    // On time.
+    let mut tr = TouchdownTracker::default();
+    assert_eq!(
+        tr.update(1, 2.0, t_touch, 9.0, &lim),
+        Touchdown::Landed { t_over: 0.0 }
+    );
+    // Missed: past the descent (0.28 s) and the wait (0.05 s).
+    let mut tr = TouchdownTracker::default();
+    assert!(matches!(
+        tr.update(1, 2.32, t_touch, 0.0, &lim),
+        Touchdown::Late { .. }
+    ));
+    assert_eq!(tr.update(1, 2.34, t_touch, 0.0, &lim), Touchdown::Missed);
+    assert_eq!(tr.update(1, 2.5, t_touch, 50.0, &lim), Touchdown::Missed);
+    // Not measured (NaN): the plan's timing, never early, never late.
+    let mut tr = TouchdownTracker::default();
+    assert_eq!(
+        tr.update(1, 1.95, t_touch, f64::NAN, &lim),
+        Touchdown::Descending
+    );
+    assert_eq!(
+        tr.update(1, 2.0, t_touch, f64::NAN, &lim),
+        Touchdown::Landed { t_over: 0.0 }
+    );
+}
