@@ -1,8 +1,10 @@
 //! Blind terrain's pure pieces (src/plan/touchdown.rs): the late foot's bounded descent is C²
 //! (finite differences, and at rest where the swing ends), never faster than its bound, stops at
 //! its depth; the touch-down tracker classifies early, on-time, late and missed contacts and
-//! latches a contact for its step.
+//! latches a contact for its step. Foot damping (src/control/foot_damping.rs) on a model of a
+//! sole pressed on tilted ground converges like the closed-form first-order system.
 
+use dcmwalk::control::foot_damping::{FootDamping, FootDampingGains};
 use dcmwalk::plan::touchdown::{Descent, Touchdown, TouchdownLimits, TouchdownTracker};
 
 fn check_descent(d: &Descent) {
@@ -141,4 +143,57 @@ fn touchdowns_are_early_on_time_late_or_missed() {
         tr.update(1, 2.0, t_touch, f64::NAN, &lim),
         Touchdown::Landed { t_over: 0.0 }
     );
+}
+
+#[test]
+fn foot_damping_turns_the_sole_onto_tilted_ground() {
+    // A sole on ground tilted by α (roll 3°, pitch −2°) with rotational contact stiffness k_c:
+    // the measured moment exceeds the commanded one by k_c (α − θ). The law then is the ODE
+    // θ̇ = A k_c (α − θ) − θ/T: θ(t) = θ∞ (1 − e^{−λt}), λ = A k_c + 1/T, θ∞ = A k_c α / λ.
+    let g = FootDampingGains {
+        admittance: 0.5,
+        leak_s: 2.0,
+        max_rad: 0.2,
+    };
+    let (k_c, alpha) = (20.0, [3f64.to_radians(), -2f64.to_radians()]);
+    let tau_des = [0.3, -0.1];
+    let dt = 1e-3;
+    let mut fd = FootDamping::default();
+    let lambda = g.admittance * k_c + 1.0 / g.leak_s;
+    for k in 1..=1500 {
+        let meas = [0, 1].map(|a| tau_des[a] + k_c * (alpha[a] - fd.theta[a]));
+        fd.update(&meas, &tau_des, dt, &g);
+        let t = k as f64 * dt;
+        for a in 0..2 {
+            let inf = g.admittance * k_c * alpha[a] / lambda;
+            let want = inf * (1.0 - (-lambda * t).exp());
+            assert!(
+                (fd.theta[a] - want).abs() < 0.01 * alpha[a].abs(),
+                "{t}: {fd:?}"
+            );
+        }
+    }
+    assert!(!fd.saturated);
+    // The bound, and a non-finite measurement leaves θ as it is.
+    let tight = FootDampingGains { max_rad: 0.01, ..g };
+    let mut fd = FootDamping::default();
+    for _ in 0..1000 {
+        fd.update(&[1.0, -1.0], &[0.0, 0.0], dt, &tight);
+    }
+    assert_eq!(fd.theta, [0.01, -0.01]);
+    assert!(fd.saturated && fd.theta_dot == [0.0, 0.0]);
+    let before = fd.theta;
+    fd.update(&[f64::NAN, 0.0], &[0.0, 0.0], dt, &tight);
+    assert_eq!(fd.theta, before);
+    // No leak: the integral of the error.
+    let free = FootDampingGains {
+        leak_s: f64::INFINITY,
+        ..g
+    };
+    let mut fd = FootDamping::default();
+    for _ in 0..100 {
+        fd.update(&[0.2, 0.0], &[0.0, 0.1], dt, &free);
+    }
+    assert!((fd.theta[0] - 0.5 * 0.2 * 0.1).abs() < 1e-12);
+    assert!((fd.theta[1] + 0.5 * 0.1 * 0.1).abs() < 1e-12);
 }

@@ -11,6 +11,7 @@
 pub mod angular;
 pub mod dcm;
 pub mod distribution;
+pub mod foot_damping;
 pub mod ik;
 pub mod torque;
 
