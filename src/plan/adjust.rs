@@ -628,3 +628,33 @@ pub fn standing_step(x: &StandingInput, lim: &AdjustLimits) -> Capture {
         ..best
     }
 }
+
+/// The capture computation's input at `t` of `plan` from the measured DCM `xi_w`, for the swing
+/// in the air whose footstep was `planned` before any adjustment (`None` when no swing is in
+/// the air). `b` is the plan's recursion at the stance's segment end against its current
+/// footstep (the same for the planned one: later footsteps move with it).
+pub fn capture_input(
+    plan: &super::Plan,
+    t: f64,
+    xi_w: &Vector3<f64>,
+    planned: &Footstep,
+) -> Option<CaptureInput> {
+    let now = plan.swing_at(t)?;
+    Some(CaptureInput {
+        omega: plan.omega(),
+        xi_w: *xi_w,
+        stance: now.stance,
+        planned: Footstep {
+            r_sole_w: Vector3::new(
+                planned.r_sole_w.x,
+                planned.r_sole_w.y,
+                now.swing.to.r_sole_w.z,
+            ),
+            ..now.swing.to
+        },
+        b_eos_w: now.xi_eos_w - now.swing.to.r_sole_w,
+        t_since_lift: t - now.swing.t_lift,
+        t_to_touch: now.swing.t_touch - t,
+        t_touch_to_eos: now.t_eos - now.swing.t_touch,
+    })
+}

@@ -18,6 +18,7 @@ pub mod adjust;
 pub mod dcm;
 pub mod footsteps;
 pub mod replan;
+pub mod replan_swing;
 mod standing;
 pub mod swing;
 pub mod touchdown;

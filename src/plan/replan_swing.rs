@@ -1,0 +1,290 @@
+//! The mid-swing re-plan of the step adjustment (issue 25; docs/walking.md "Step adjustment"):
+//! the footstep in the air lands elsewhere (and maybe sooner), the later footsteps move with it,
+//! and the new plan is swapped in at once.
+//!
+//! The new [`Plan`] is [`Plan::with_timing`] of the footsteps from the one in the air on, from the
+//! feet at its lift-off, with the old plan's VRP offset, timed so that its first swing lifts off
+//! when the old one did; then
+//! - its swing is the old swing retargeted at `t` ([`SwingTrajectory::retargeted`]): the foot
+//!   reference is C² at `t` and lands at rest on the new footstep;
+//! - its desired DCM is the old plan's until the new touch-down (the stance's exponential goes
+//!   on; extended when the swing is longer), and the double-support blend after it starts from
+//!   the old plan's state there (ξ, ξ̇, ξ̈), as a re-plan at a safe point does: the desired DCM
+//!   is C² throughout and the desired VRP continuous. The DCM error a push left is the DCM
+//!   feedback's until the touch-down (the CoP held at the sole's edge: the ankles' share); the
+//!   moved footstep catches the rest.
+//!
+//! Before `t` the new plan holds its own walk's phases (its rest and first blend up to the
+//! lift-off), not what ran: the tick never samples the past. Tick-safe: fixed-capacity arrays,
+//! no heap, no panic.
+
+use super::{
+    DcmPhase, DcmSegment, Footstep, PhaseKind, Plan, PlanError, PlanParams, Quintic3, StepTiming,
+    SwingTrajectory, MAX_PHASES, MAX_STEPS,
+};
+use nalgebra::Vector3;
+
+/// The desired VRP's speed bound of the planner tests (2 mm per 1 ms tick) [m/s].
+const VRP_SPEED_MAX: f64 = 2.0;
+
+/// The swing in the air at `t` and what the capture computation needs of it.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SwingAt {
+    /// Its index in [`Plan::footsteps`].
+    pub index: usize,
+    pub swing: SwingTrajectory,
+    /// The stance foot.
+    pub stance: Footstep,
+    /// The desired DCM at the end of the stance's VRP segment, and when that is (s).
+    pub xi_eos_w: Vector3<f64>,
+    pub t_eos: f64,
+}
+
+impl Plan {
+    /// The swing in the air at `t` (`t_lift ≤ t < t_touch`), or `None`.
+    pub fn swing_at(&self, t: f64) -> Option<SwingAt> {
+        let swings = self.swings();
+        let index = swings.partition_point(|s| s.t_lift <= t).checked_sub(1)?;
+        let swing = *swings.get(index)?;
+        if t >= swing.t_touch {
+            return None;
+        }
+        let stance = *self.placed.get(index)?.foot(swing.to.side.other());
+        // The stance's last VRP segment (one or, heel-to-toe, two per step): the recursion's
+        // ξ_eos (the plan's footsteps, whatever its phases before the touch-down), ending
+        // `blend_before_end` after the touch-down.
+        let per_step = self.n_waypoints / self.n_steps.max(1);
+        let w = (index + 1) * per_step.max(1) - 1;
+        let xi_eos_w = *self.xi_eos().get(w)?;
+        let t_eos = swing.t_touch + self.waypoints().get(w)?.blend_before_end;
+        Some(SwingAt {
+            index,
+            swing,
+            stance,
+            xi_eos_w,
+            t_eos,
+        })
+    }
+
+    /// The plan with the swing in the air at `t` landing on `to` at `t_touch` instead, every later
+    /// footstep moved by the same horizontal shift (`to − its planned footstep`), re-timed by the
+    /// same change of the touch-down; `timing[j]` is footstep j's of this plan (see the module
+    /// doc). Footstep 0 of the new plan is the one in the air; the new plan's timing per
+    /// footstep comes with it. Errors: no swing in the air at `t`, a touch-down not after `t`,
+    /// the planner's own.
+    pub fn replan_swing(
+        &self,
+        t: f64,
+        params: &PlanParams,
+        timing: &[StepTiming],
+        to: Footstep,
+        t_touch: f64,
+    ) -> Result<(Plan, [StepTiming; MAX_STEPS]), PlanError> {
+        let bad = |field: &'static str, value: f64, why: &'static str| PlanError::BadParam {
+            field,
+            value,
+            why,
+        };
+        let now = self
+            .swing_at(t)
+            .ok_or(bad("t", t, "no swing in the air then"))?;
+        if !(t_touch > t && t_touch.is_finite()) {
+            return Err(bad("t_touch", t_touch, "must be after now"));
+        }
+        let k = now.index;
+        let n = self.n_steps - k;
+        let mut steps = [to; MAX_STEPS];
+        let mut tim = [StepTiming::uniform(params); MAX_STEPS];
+        let shift = Vector3::new(
+            to.r_sole_w.x - now.swing.to.r_sole_w.x,
+            to.r_sole_w.y - now.swing.to.r_sole_w.y,
+            0.0,
+        );
+        for j in 0..n {
+            let (f, st) = (self.footsteps[k + j], timing.get(k + j).copied());
+            steps[j] = Footstep {
+                r_sole_w: f.r_sole_w + shift,
+                ..f
+            };
+            tim[j] = st.unwrap_or(tim[j]);
+        }
+        steps[0] = to;
+        // The double support after the touch-down takes the DCM from the old plan's state onto
+        // the new walk: lengthened (doubled, at most twice) while its VRP is faster than
+        // VRP_SPEED_MAX; the longest is kept when none is slow enough (a fast load transfer
+        // beats a fall).
+        let mut plan =
+            self.replan_swing_with(&now, t, params, &steps[..n], &mut tim[..n], t_touch)?;
+        for _ in 0..2 {
+            if n < 2 || plan.ds_vrp_speed(t_touch) <= VRP_SPEED_MAX {
+                break;
+            }
+            // The swing after keeps its length: its step period grows by the part of the longer
+            // double support that falls in it.
+            tim[1].t_step += (1.0 - params.alpha_ds) * tim[1].t_ds;
+            tim[1].t_ds *= 2.0;
+            plan = self.replan_swing_with(&now, t, params, &steps[..n], &mut tim[..n], t_touch)?;
+        }
+        Ok((plan, tim))
+    }
+
+    /// [`Plan::replan_swing`] with the new footsteps and their timing (`tim[0].t_step` is set
+    /// here: the first swing from the old lift-off to `t_touch`).
+    fn replan_swing_with(
+        &self,
+        now: &SwingAt,
+        t: f64,
+        params: &PlanParams,
+        steps: &[Footstep],
+        tim: &mut [StepTiming],
+        t_touch: f64,
+    ) -> Result<Plan, PlanError> {
+        let n = steps.len();
+        let alpha = params.alpha_ds;
+        let after = (1.0 - alpha) * tim[0].t_ds;
+        let before = alpha * if n > 1 { tim[1].t_ds } else { tim[0].t_ds };
+        let t_lift = now.swing.t_lift;
+        let first_blend = tim[0].t_ds.min(t_lift).max(1e-3);
+        let t_s1 = t_lift - after;
+        tim[0].t_step = t_touch - t_s1 + before;
+        let p = PlanParams {
+            t_rest0: t_lift - first_blend,
+            t_blend_first: first_blend,
+            ..*params
+        };
+        let initial = self.placed[now.index];
+        let z_up = Vector3::new(0.0, 0.0, params.z_bar);
+        let offset = self.r_vrp0_w - (self.placed[0].midpoint_w() + z_up);
+        let r_rest = initial.midpoint_w() + z_up + offset;
+        let mut plan = Plan::with_timing(&p, &initial, steps, tim, &r_rest)?;
+        plan.swings[0] = now
+            .swing
+            .retargeted(t, steps[0], t_touch)
+            .ok_or(PlanError::BadParam {
+                field: "t_touch",
+                value: t_touch,
+                why: "the swing cannot be retargeted",
+            })?;
+        plan.splice_dcm(self, t, now.swing.t_touch, t_touch)?;
+        Ok(plan)
+    }
+
+    /// The largest desired-VRP speed (m/s) of the double-support blend starting at `t_touch`
+    /// (64 samples of `ξ̇ − ξ̈/ω`).
+    fn ds_vrp_speed(&self, t_touch: f64) -> f64 {
+        let Some(p) = self
+            .phases()
+            .iter()
+            .find(|p| (p.t_start - t_touch).abs() < 1e-9)
+        else {
+            return 0.0;
+        };
+        let mut v_max: f64 = 0.0;
+        for j in 0..=64 {
+            let tj = p.t_start + (p.t_end - p.t_start) * j as f64 / 64.0;
+            let [_, v, a] = p.segment.state(self.omega, p.t_start, tj);
+            v_max = v_max.max((v - a / self.omega).norm());
+        }
+        v_max
+    }
+
+    /// This plan's DCM from `t` to its first touch-down `t_touch` replaced by `old`'s (whose
+    /// swing was to touch down at `t_old`; its last exponential extended when `t_touch` is
+    /// later), and the double-support blend after it started from `old`'s state at `t_touch`.
+    fn splice_dcm(
+        &mut self,
+        old: &Plan,
+        t: f64,
+        t_old: f64,
+        t_touch: f64,
+    ) -> Result<(), PlanError> {
+        let mut out = [DcmPhase::default(); MAX_PHASES];
+        let new = self.phases();
+        let keep = new.partition_point(|p| p.t_end <= t);
+        out[..keep].copy_from_slice(&new[..keep]);
+        let mut n = keep;
+        // The old phases over [t, min(t_touch, t_old)], cut to it.
+        let t_cut = t_touch.min(t_old);
+        for p in old
+            .phases()
+            .iter()
+            .filter(|p| p.t_end > t && p.t_start < t_cut)
+        {
+            if n >= MAX_PHASES {
+                return Err(capacity(n));
+            }
+            out[n] = cut(p, t.max(p.t_start), t_cut.min(p.t_end), old.omega);
+            n += 1;
+        }
+        // A longer swing: the stance's exponential goes on.
+        if t_touch > t_old {
+            match out[..n].last_mut() {
+                Some(p) if p.segment.kind() == PhaseKind::Exp => p.t_end = t_touch,
+                _ => {
+                    return Err(PlanError::BadParam {
+                        field: "t_touch",
+                        value: t_touch,
+                        why: "a longer swing needs the stance's exponential at the touch-down",
+                    })
+                }
+            }
+        }
+        // The new double-support blend (the phase that starts at the touch-down), from the old
+        // state there; then the rest of the new walk.
+        let start = old_state(&out[..n], old.omega, t_touch);
+        let from = new.partition_point(|p| p.t_start < t_touch - 1e-9);
+        for (j, p) in new[from..].iter().enumerate() {
+            if n >= MAX_PHASES {
+                return Err(capacity(n));
+            }
+            let mut p = *p;
+            if j == 0 {
+                let end = p.segment.state(self.omega, p.t_start, p.t_end);
+                p.segment = DcmSegment::Blend {
+                    q: Quintic3::new(&start, &end, p.t_end - p.t_start),
+                };
+            }
+            out[n] = p;
+            n += 1;
+        }
+        self.phases = out;
+        self.n_phases = n;
+        Ok(())
+    }
+}
+
+fn capacity(n: usize) -> PlanError {
+    PlanError::BadParam {
+        field: "phases",
+        value: n as f64,
+        why: "the re-planned DCM exceeds MAX_PHASES",
+    }
+}
+
+/// Phase `p` restricted to `[t0, t1]` (a blend refitted from its states there: the same
+/// quintic, uniquely).
+fn cut(p: &DcmPhase, t0: f64, t1: f64, omega: f64) -> DcmPhase {
+    let segment = match p.segment {
+        DcmSegment::Blend { .. } => {
+            let a = p.segment.state(omega, p.t_start, t0);
+            let b = p.segment.state(omega, p.t_start, t1);
+            DcmSegment::Blend {
+                q: Quintic3::new(&a, &b, t1 - t0),
+            }
+        }
+        s => s,
+    };
+    DcmPhase {
+        t_start: t0,
+        t_end: t1,
+        segment,
+    }
+}
+
+/// The DCM state at `t` of the last of `phases` (its end).
+fn old_state(phases: &[DcmPhase], omega: f64, t: f64) -> [Vector3<f64>; 3] {
+    match phases.last() {
+        Some(p) => p.segment.state(omega, p.t_start, t),
+        None => [Vector3::zeros(); 3],
+    }
+}
