@@ -1,7 +1,9 @@
-//! The step adjustment's mid-swing re-plan (src/plan/replan_swing.rs): the desired DCM is the
-//! old plan's until the new touch-down and C² across it (one-sided finite differences), the
-//! desired VRP continuous, the swing foot reference C² at the swap and landing on the new
-//! footstep at the new time, the later footsteps moved and re-timed with it, nothing allocated.
+//! The step adjustment's mid-swing re-plan (src/plan/replan_swing.rs): the desired VRP is
+//! continuous across the swap and the desired DCM moves by exactly the adjustment's share (the
+//! exponential solution through the moved segment end: an analytic identity), the new plan is
+//! C² in itself (finite differences), the swing foot reference C² at the swap (one-sided
+//! differences) and landing on the new footstep at the new time, the later footsteps moved and
+//! re-timed with it, nothing allocated.
 
 use dcmwalk::plan::*;
 use nalgebra::Vector3;
@@ -20,29 +22,22 @@ fn flat_plan(params: &PlanParams) -> (Plan, Vec<StepTiming>) {
     )
 }
 
-/// `[ξ, ξ̇, ξ̈]` of a sample.
-fn dcm(s: &PlanSample) -> [Vector3<f64>; 3] {
-    [s.xi_w, s.xi_dot_w, s.xi_ddot_w]
-}
-
-/// `old` before `t` and `new` from `t` on: the same state at `t`, no jump in ξ, ξ̇ or ξ̈ (the
-/// one-sided differences of ξ and ξ̇ agree), the VRP continuous, the feet C².
-fn assert_c2_swap(old: &Plan, new: &Plan, t: f64) {
+/// `old` before `t` and `new` from `t` on: the desired VRP continuous; the desired DCM of the
+/// new plan the exponential on the stance VRP through the moved segment end,
+/// `v + (ξ_eos,old + Δ − v) e^{−ω (t_eos,new − t)}`; the feet C² (one-sided differences).
+/// (The identity needs the later steps' timing unchanged: `shift` is `None` when it is not.)
+fn assert_swap(old: &Plan, new: &Plan, t: f64, shift: Option<&Vector3<f64>>) {
     let (a, b) = (old.sample(t), new.sample(t));
-    for k in 0..3 {
-        assert!(
-            (dcm(&a)[k] - dcm(&b)[k]).norm() < 1e-9,
-            "DCM {k} at the swap"
-        );
+    assert!((a.r_vrp_w - b.r_vrp_w).norm() < 1e-12, "VRP at the swap");
+    let (so, sn) = (old.swing_at(t).unwrap(), new.swing_at(t).unwrap());
+    let v = a.r_vrp_w;
+    if let Some(shift) = shift {
+        let want = v + (so.xi_eos_w + shift - v) * (-new.omega() * (sn.t_eos - t)).exp();
+        assert!((b.xi_w - want).norm() < 1e-12, "{:?} vs {want:?}", b.xi_w);
     }
-    assert!((a.r_vrp_w - b.r_vrp_w).norm() < 1e-9, "VRP at the swap");
+    assert!((b.xi_dot_w - new.omega() * (b.xi_w - v)).norm() < 1e-12);
     let h = 1e-7;
     let (o, c, n) = (old.sample(t - h), new.sample(t), new.sample(t + h));
-    let (bv, fv) = ((c.xi_w - o.xi_w) / h, (n.xi_w - c.xi_w) / h);
-    assert!((bv - fv).norm() < 1e-4, "ξ̇ jumps: {bv:?} {fv:?}");
-    let (ba, fa) = ((c.xi_dot_w - o.xi_dot_w) / h, (n.xi_dot_w - c.xi_dot_w) / h);
-    assert!((ba - fa).norm() < 1e-2, "ξ̈ jumps: {ba:?} {fa:?}");
-    assert!((n.r_vrp_w - o.r_vrp_w).norm() < 1e-5, "VRP jumps");
     for (fo, fc, fnn) in [(&o.left, &c.left, &n.left), (&o.right, &c.right, &n.right)] {
         let (bv, fv) = ((fc.r_w - fo.r_w) / h, (fnn.r_w - fc.r_w) / h);
         assert!((bv - fv).norm() < 1e-4, "foot velocity jumps");
@@ -89,13 +84,27 @@ fn a_mid_swing_replan_is_c2_and_moves_the_rest_of_the_walk() {
         let (old, timing) = flat_plan(&params);
         let k = 3;
         let sw = old.swings()[k];
-        let t = sw.t_lift + 0.15;
+        // In the stance's exponential (with heel-to-toe: its heel part, before the mid-stance
+        // blend, whose VRP follows the segment ends).
+        let t = sw.t_lift
+            + if params.heel_to_toe.is_some() {
+                0.05
+            } else {
+                0.15
+            };
         let shift = Vector3::new(0.02, 0.025, 0.0);
         let to = Footstep {
             r_sole_w: sw.to.r_sole_w + shift,
             ..sw.to
         };
-        let t_touch = sw.t_touch - 0.04;
+        // (With heel-to-toe a sooner touch-down moves the heel-to-toe switch, the middle of the
+        // single support: the VRP moves along the sole then; the swap is tested without it.)
+        let dt_touch = if params.heel_to_toe.is_some() {
+            0.0
+        } else {
+            0.04
+        };
+        let t_touch = sw.t_touch - dt_touch;
         let mut new = None;
         let (_, allocs) = dcmwalk::alloc_count::count_in(|| {
             new = Some(old.replan_swing(t, &params, &timing, to, t_touch));
@@ -103,16 +112,12 @@ fn a_mid_swing_replan_is_c2_and_moves_the_rest_of_the_walk() {
         assert_eq!(allocs, 0);
         let (new, new_timing) = new.unwrap().unwrap();
         assert_eq!(new_timing[0].t_ds, timing[k].t_ds);
-        assert_c2_swap(&old, &new, t);
-        // The desired DCM is the old one until the touch-down, and C² across it (the old plan's
-        // state starts the double-support blend).
-        for k in 0..=20 {
-            let tk = t + (t_touch - t) * k as f64 / 20.0;
-            let (a, b) = (dcm(&new.sample(tk)), dcm(&old.sample(tk)));
-            for j in 0..3 {
-                assert!((a[j] - b[j]).norm() < 1e-12, "{tk}");
-            }
-        }
+        // (The identity is for one VRP segment per stance; heel-to-toe's heel segment ends at
+        // the toe segment's start.)
+        let one_segment = params.heel_to_toe.is_none();
+        assert_swap(&old, &new, t, one_segment.then_some(&shift));
+        // C² across the touch-down (the double-support blend starts from the stance
+        // exponential's state there).
         let h = 1e-7;
         let (a, c, b) = (
             new.sample(t_touch - h),
@@ -144,7 +149,7 @@ fn a_mid_swing_replan_is_c2_and_moves_the_rest_of_the_walk() {
         let ds_new = new.swings()[1].t_lift - t_touch;
         let ds_old = old.swings()[k + 1].t_lift - sw.t_touch;
         assert!(ds_new >= ds_old - 1e-9, "{ds_new} {ds_old}");
-        let delay = ds_new - ds_old - 0.04;
+        let delay = ds_new - ds_old - dt_touch;
         for (j, f) in fs.iter().enumerate().skip(1) {
             let o = old.footsteps()[k + j];
             assert!((f.r_sole_w - (o.r_sole_w + shift)).norm() < 1e-15);
@@ -164,15 +169,16 @@ fn a_mid_swing_replan_is_c2_and_moves_the_rest_of_the_walk() {
 }
 
 #[test]
-fn repeated_replans_stay_c2_and_bad_ones_are_refused() {
-    // One re-plan per tick over 80 ms, the target drifting 0.5 mm a tick (as a push does),
-    // and the touch-down 0.2 ms a tick sooner.
+fn repeated_replans_move_the_dcm_by_their_share_and_bad_ones_are_refused() {
+    // One re-plan per tick over 80 ms, the target drifting 0.54 mm a tick (as a push does),
+    // and the touch-down 0.2 ms a tick sooner: the desired DCM moves by well under the drift.
     let params = PlanParams::flat(0.240);
     let (mut plan, timing) = flat_plan(&params);
     let sw = plan.swings()[2];
     let mut tim = timing[2..].to_vec();
     let t0 = sw.t_lift + 0.05;
     let mut t_last = t0;
+    let mut n_lengthened = 0;
     for k in 0..80 {
         let t = t0 + 1e-3 * k as f64;
         let cur = plan.swing_at(t).unwrap();
@@ -183,11 +189,20 @@ fn repeated_replans_stay_c2_and_bad_ones_are_refused() {
         let (next, next_timing) = plan
             .replan_swing(t, &params, &tim, to, cur.swing.t_touch - 2e-4)
             .unwrap();
-        assert_c2_swap(&plan, &next, t);
+        let shift = to.r_sole_w - cur.swing.to.r_sole_w;
+        let same_ds = next_timing[1].t_ds == tim[1].t_ds;
+        assert_swap(&plan, &next, t, same_ds.then_some(&shift));
+        // (A longer double support changes the recursion once: the DCM moves more then.)
+        let moved = (next.sample(t).xi_w - plan.sample(t).xi_w).norm();
+        if same_ds {
+            assert!(moved < 0.5 * shift.norm() + 4e-4, "{moved} for {shift:?}");
+        }
+        n_lengthened += usize::from(!same_ds);
         tim = next_timing[..next.n_steps()].to_vec();
         plan = next;
         t_last = t;
     }
+    assert!(n_lengthened <= 2, "{n_lengthened}");
     // (Before the last swap the plan's phases are its own walk's up to the lift-off, not what
     // ran: the tick never samples the past.)
     let v_max = consistent(&plan, t_last, plan.duration());

@@ -164,13 +164,10 @@ fn foot_damping_turns_the_sole_onto_tilted_ground() {
         let meas = [0, 1].map(|a| tau_des[a] + k_c * (alpha[a] - fd.theta[a]));
         fd.update(&meas, &tau_des, dt, &g);
         let t = k as f64 * dt;
-        for a in 0..2 {
-            let inf = g.admittance * k_c * alpha[a] / lambda;
+        for (theta, alpha) in fd.theta.iter().zip(alpha) {
+            let inf = g.admittance * k_c * alpha / lambda;
             let want = inf * (1.0 - (-lambda * t).exp());
-            assert!(
-                (fd.theta[a] - want).abs() < 0.01 * alpha[a].abs(),
-                "{t}: {fd:?}"
-            );
+            assert!((theta - want).abs() < 0.01 * alpha.abs(), "{t}: {fd:?}");
         }
     }
     assert!(!fd.saturated);

@@ -109,6 +109,8 @@ pub enum AdjustReason {
     Frozen = 5,
     /// Standing: the DCM left the support and a step was planned.
     Standing = 6,
+    /// The planner refused the adjusted plan: the plan goes on as it was.
+    Refused = 7,
 }
 
 impl AdjustReason {

@@ -20,6 +20,7 @@ pub mod footsteps;
 pub mod replan;
 pub mod replan_swing;
 mod standing;
+pub mod step_adjuster;
 pub mod swing;
 pub mod touchdown;
 pub mod walk_config;

@@ -4,24 +4,22 @@
 //!
 //! The new [`Plan`] is [`Plan::with_timing`] of the footsteps from the one in the air on, from the
 //! feet at its lift-off, with the old plan's VRP offset, timed so that its first swing lifts off
-//! when the old one did; then
-//! - its swing is the old swing retargeted at `t` ([`SwingTrajectory::retargeted`]): the foot
-//!   reference is C² at `t` and lands at rest on the new footstep;
-//! - its desired DCM is the old plan's until the new touch-down (the stance's exponential goes
-//!   on; extended when the swing is longer), and the double-support blend after it starts from
-//!   the old plan's state there (ξ, ξ̇, ξ̈), as a re-plan at a safe point does: the desired DCM
-//!   is C² throughout and the desired VRP continuous. The DCM error a push left is the DCM
-//!   feedback's until the touch-down (the CoP held at the sole's edge: the ankles' share); the
-//!   moved footstep catches the rest.
+//! when the old one did, and its swing the old swing retargeted at `t`
+//! ([`SwingTrajectory::retargeted`]: the foot reference is C² at `t` and lands at rest on the new
+//! footstep). Its desired DCM is the backward recursion through the moved footsteps, as IHMC's
+//! ICP plan is recomputed from its adjusted footsteps: the desired VRP stays on the stance foot
+//! (continuous across the swap), and the desired DCM moves by the adjustment's share
+//! `Δ e^{−ω (t_eos − t)}` (`Δ` the footstep's move since the last re-plan, `t_eos` the end of the
+//! stance's VRP segment): the DCM error the push left shrinks by what the moved footstep will
+//! catch, the DCM feedback keeps the rest. The footstep is continuous in the measured DCM (the
+//! soft deadband of [`super::adjust::capture`]), so re-planned every tick these moves are small;
+//! a C² blend into the new plan was tried and caught less (docs/walking.md "Step adjustment").
 //!
 //! Before `t` the new plan holds its own walk's phases (its rest and first blend up to the
 //! lift-off), not what ran: the tick never samples the past. Tick-safe: fixed-capacity arrays,
 //! no heap, no panic.
 
-use super::{
-    DcmPhase, DcmSegment, Footstep, PhaseKind, Plan, PlanError, PlanParams, Quintic3, StepTiming,
-    SwingTrajectory, MAX_PHASES, MAX_STEPS,
-};
+use super::{Footstep, Plan, PlanError, PlanParams, StepTiming, SwingTrajectory, MAX_STEPS};
 use nalgebra::Vector3;
 
 /// The desired VRP's speed bound of the planner tests (2 mm per 1 ms tick) [m/s].
@@ -69,8 +67,8 @@ impl Plan {
     /// The plan with the swing in the air at `t` landing on `to` at `t_touch` instead, every later
     /// footstep moved by the same horizontal shift (`to − its planned footstep`), re-timed by the
     /// same change of the touch-down; `timing[j]` is footstep j's of this plan (see the module
-    /// doc). Footstep 0 of the new plan is the one in the air; the new plan's timing per
-    /// footstep comes with it. Errors: no swing in the air at `t`, a touch-down not after `t`,
+    /// doc). Footstep 0 of the new plan is the one in the air; its timing per footstep comes
+    /// with it (the first step's period changed, the double support after it maybe longer). Errors: no swing in the air at `t`, a touch-down not after `t`,
     /// the planner's own.
     pub fn replan_swing(
         &self,
@@ -109,16 +107,15 @@ impl Plan {
             tim[j] = st.unwrap_or(tim[j]);
         }
         steps[0] = to;
-        // The double support after the touch-down takes the DCM from the old plan's state onto
-        // the new walk: lengthened (doubled, at most twice) while its VRP is faster than
-        // VRP_SPEED_MAX; the longest is kept when none is slow enough (a fast load transfer
-        // beats a fall).
+        // The double support after the touch-down: lengthened (doubled, up to 4 × the walk's
+        // t_ds) while its VRP is faster than VRP_SPEED_MAX (a wider or longer step has further
+        // to go); kept in the timing returned, so the next re-plan starts from it (the DCM does
+        // not move back and forth with it). The longest is kept when none is slow enough: a
+        // fast load transfer beats a fall.
         let mut plan =
             self.replan_swing_with(&now, t, params, &steps[..n], &mut tim[..n], t_touch)?;
-        for _ in 0..2 {
-            if n < 2 || plan.ds_vrp_speed(t_touch) <= VRP_SPEED_MAX {
-                break;
-            }
+        while n > 1 && tim[1].t_ds < 4.0 * params.t_ds && plan.ds_vrp_speed(t_touch) > VRP_SPEED_MAX
+        {
             // The swing after keeps its length: its step period grows by the part of the longer
             // double support that falls in it.
             tim[1].t_step += (1.0 - params.alpha_ds) * tim[1].t_ds;
@@ -165,7 +162,6 @@ impl Plan {
                 value: t_touch,
                 why: "the swing cannot be retargeted",
             })?;
-        plan.splice_dcm(self, t, now.swing.t_touch, t_touch)?;
         Ok(plan)
     }
 
@@ -186,105 +182,5 @@ impl Plan {
             v_max = v_max.max((v - a / self.omega).norm());
         }
         v_max
-    }
-
-    /// This plan's DCM from `t` to its first touch-down `t_touch` replaced by `old`'s (whose
-    /// swing was to touch down at `t_old`; its last exponential extended when `t_touch` is
-    /// later), and the double-support blend after it started from `old`'s state at `t_touch`.
-    fn splice_dcm(
-        &mut self,
-        old: &Plan,
-        t: f64,
-        t_old: f64,
-        t_touch: f64,
-    ) -> Result<(), PlanError> {
-        let mut out = [DcmPhase::default(); MAX_PHASES];
-        let new = self.phases();
-        let keep = new.partition_point(|p| p.t_end <= t);
-        out[..keep].copy_from_slice(&new[..keep]);
-        let mut n = keep;
-        // The old phases over [t, min(t_touch, t_old)], cut to it.
-        let t_cut = t_touch.min(t_old);
-        for p in old
-            .phases()
-            .iter()
-            .filter(|p| p.t_end > t && p.t_start < t_cut)
-        {
-            if n >= MAX_PHASES {
-                return Err(capacity(n));
-            }
-            out[n] = cut(p, t.max(p.t_start), t_cut.min(p.t_end), old.omega);
-            n += 1;
-        }
-        // A longer swing: the stance's exponential goes on.
-        if t_touch > t_old {
-            match out[..n].last_mut() {
-                Some(p) if p.segment.kind() == PhaseKind::Exp => p.t_end = t_touch,
-                _ => {
-                    return Err(PlanError::BadParam {
-                        field: "t_touch",
-                        value: t_touch,
-                        why: "a longer swing needs the stance's exponential at the touch-down",
-                    })
-                }
-            }
-        }
-        // The new double-support blend (the phase that starts at the touch-down), from the old
-        // state there; then the rest of the new walk.
-        let start = old_state(&out[..n], old.omega, t_touch);
-        let from = new.partition_point(|p| p.t_start < t_touch - 1e-9);
-        for (j, p) in new[from..].iter().enumerate() {
-            if n >= MAX_PHASES {
-                return Err(capacity(n));
-            }
-            let mut p = *p;
-            if j == 0 {
-                let end = p.segment.state(self.omega, p.t_start, p.t_end);
-                p.segment = DcmSegment::Blend {
-                    q: Quintic3::new(&start, &end, p.t_end - p.t_start),
-                };
-            }
-            out[n] = p;
-            n += 1;
-        }
-        self.phases = out;
-        self.n_phases = n;
-        Ok(())
-    }
-}
-
-fn capacity(n: usize) -> PlanError {
-    PlanError::BadParam {
-        field: "phases",
-        value: n as f64,
-        why: "the re-planned DCM exceeds MAX_PHASES",
-    }
-}
-
-/// Phase `p` restricted to `[t0, t1]` (a blend refitted from its states there: the same
-/// quintic, uniquely).
-fn cut(p: &DcmPhase, t0: f64, t1: f64, omega: f64) -> DcmPhase {
-    let segment = match p.segment {
-        DcmSegment::Blend { .. } => {
-            let a = p.segment.state(omega, p.t_start, t0);
-            let b = p.segment.state(omega, p.t_start, t1);
-            DcmSegment::Blend {
-                q: Quintic3::new(&a, &b, t1 - t0),
-            }
-        }
-        s => s,
-    };
-    DcmPhase {
-        t_start: t0,
-        t_end: t1,
-        segment,
-    }
-}
-
-/// The DCM state at `t` of the last of `phases` (its end).
-fn old_state(phases: &[DcmPhase], omega: f64, t: f64) -> [Vector3<f64>; 3] {
-    match phases.last() {
-        Some(p) => p.segment.state(omega, p.t_start, t),
-        None => [Vector3::zeros(); 3],
     }
 }
