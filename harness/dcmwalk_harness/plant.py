@@ -26,7 +26,7 @@ import numpy as np
 
 from . import ipc_types as T
 from . import robot as robot_description
-from .terrain import build_terrain
+from .terrain import UNPLANNED_HELP, build_terrain, parse_unplanned
 
 ROOT = os.path.normpath(os.path.join(os.path.dirname(__file__), "..", ".."))
 DEFAULT_URDF = os.path.join(ROOT, "models", "hoap2.urdf")
@@ -45,6 +45,15 @@ def crouch_posture(names, scenario="flat", description=robot_description.DEFAULT
     """Joint vector (rad, URDF order) of the initial walking crouch for `scenario` (its posture
     of the robot description, default models/hoap2.toml, method.md §3)."""
     return np.array(robot_description.crouch_rad(names, scenario, description))
+
+
+def _unplanned(spec):
+    """argparse type of `--unplanned-terrain`: the spec, checked."""
+    try:
+        parse_unplanned(spec)
+    except ValueError as e:
+        raise argparse.ArgumentTypeError(str(e)) from None
+    return spec
 
 
 def plant_terrain(args):
@@ -400,6 +409,7 @@ def build_parser():
     ap.add_argument("--log", help="per-tick log (.npz)")
     ap.add_argument("--summary", help="write the JSON summary to this file too (it always goes to stdout)")
     ap.add_argument("--friction", type=float, default=1.0, help="terrain lateralFriction (feet 1.0: effective = this)")
+    ap.add_argument("--unplanned-terrain", type=_unplanned, help=UNPLANNED_HELP)
     ap.add_argument("--solver-iterations", type=int, default=50)
     ap.add_argument("--push", type=parse_push, action="append", default=[],
                     help="external force on the base: fx,fy,fz@px,py,pz:start:duration (world N, base-frame m, s); repeatable")
@@ -580,7 +590,8 @@ def run(args) -> int:
         p.setGravity(*G_W, physicsClientId=cid)
         p.setPhysicsEngineParameter(fixedTimeStep=DT, numSolverIterations=args.solver_iterations,
                                     numSubSteps=0, physicsClientId=cid)
-        build_terrain(p, cid, plant_terrain(args), args.friction)
+        build_terrain(p, cid, plant_terrain(args), args.friction, args.unplanned_terrain)
+        summary["unplanned_terrain"] = args.unplanned_terrain
         import shutil
         import tempfile
 
