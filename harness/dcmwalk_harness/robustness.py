@@ -449,6 +449,12 @@ def build_parser():
     ap.add_argument("--no-build", action="store_true", help="use target/release/dcmwalkd as it is")
     ap.add_argument("--merge", nargs="+", metavar="RESULTS_JSON",
                     help="run nothing: write the outputs of these results.json files together")
+    ap.add_argument("--disturbance", action="store_true",
+                    help="the disturbance matrix instead (pushes per direction and phase, unplanned terrain; "
+                         "dcmwalk_harness/disturbance.py): out/disturbance/")
+    from . import disturbance
+
+    disturbance.add_arguments(ap)
     return ap
 
 
@@ -471,6 +477,12 @@ def merge(paths, out_root):
 
 def main(argv=None):
     a = build_parser().parse_args(argv)
+    if a.disturbance:
+        from . import disturbance
+
+        a.out = disturbance.OUT if a.out == OUT else a.out
+        a.estimator = (a.estimator or ["kinematic_inertial"])[0]
+        return disturbance.run(a)
     if a.merge:
         print(table(merge(a.merge, a.out)))
         return 0

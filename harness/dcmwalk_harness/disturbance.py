@@ -1,0 +1,241 @@
+"""The disturbance matrix (issue 25; `harness/robustness --disturbance`): the largest push the walk
+survives per direction and phase, and unplanned terrain, on the daemon's defaults.
+
+Pushes: a force at the base-link origin for 0.1 s or 0.05 s, forward / backward / left / right
+(world x, y; the walk goes along +x), in the third single support of the flat walk (right
+stance, left swinging: "left" is outward, "right" inward), early (0.05 s into it) and late (ending
+0.05 s before its touch-down), at the start of the double support after it, and while standing
+(the `stand` scenario, at t = 1 s). Each series scans the impulse 1, 2, ... 6 N·s until the first
+failure, then halves the bracket to 0.25 N·s; the result is the largest impulse survived,
+reported as J, as Δv = J / M and as Δv / sqrt(g z̄) beside IHMC's Atlas figures.
+Terrain the plan does not know (plant `--unplanned-terrain`): a step down of 5…20 mm and up of 5,
+10 mm at x = 0.259 m (between the soles of footsteps 2 and 3), random 0.05 m tiles of ±3 and
+±5 mm, a 3° slope up and down, from x = 0.06 m (just ahead of the initial feet).
+
+A walk passes as in the robustness matrix (robustness.passed); standing, it passes when it does
+not fall and ends at rest (final DCM error < 20 mm). Every walk is a row of results.json, none
+dropped. `python -m dcmwalk_harness.robustness --disturbance --help`.
+"""
+import json
+import math
+import os
+import sys
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from dataclasses import dataclass
+
+from . import robustness as R
+from .scenarios import load_plan
+
+OUT = os.path.join(R.ROOT, "out", "disturbance")
+G = 9.81
+DIRECTIONS = {"forward": (1.0, 0.0), "backward": (-1.0, 0.0), "left": (0.0, 1.0), "right": (0.0, -1.0)}
+PHASES = ("early_ss", "late_ss", "ds", "standing")
+DURATIONS = (0.1, 0.05)
+COARSE = (1.0, 2.0, 3.0, 4.0, 5.0, 6.0)
+TOL_NS = 0.25
+STAND_PUSH_T = 1.0
+STAND_DURATION_S = 4.0
+# IHMC's Atlas QuickPushRecoveryWalkingTest (0.05 s pushes in swing; facts.md): Δv (m/s) and
+# Δv / sqrt(g · 1 m).
+IHMC = {"forward": (0.8, 0.26), "backward": (0.8, 0.26), "left": ("0.5–0.6 (outward)", "0.16–0.19"),
+        "right": ("0.3 (inward)", "0.10")}
+STEP_EDGE_X = 0.259
+TERRAIN_X = 0.06
+TERRAIN = (("step_down_5mm", f"step:{STEP_EDGE_X}:-0.005"), ("step_down_10mm", f"step:{STEP_EDGE_X}:-0.010"),
+           ("step_down_15mm", f"step:{STEP_EDGE_X}:-0.015"), ("step_down_20mm", f"step:{STEP_EDGE_X}:-0.020"),
+           ("step_up_5mm", f"step:{STEP_EDGE_X}:0.005"), ("step_up_10mm", f"step:{STEP_EDGE_X}:0.010"),
+           ("tiles_3mm", f"tiles:{TERRAIN_X}:0.003:1"), ("tiles_5mm", f"tiles:{TERRAIN_X}:0.005:1"),
+           ("slope_up_3deg", f"slope:{TERRAIN_X}:3"), ("slope_down_3deg", f"slope:{TERRAIN_X}:-3"))
+
+
+@dataclass
+class DCase(R.Case):
+    """A disturbance walk: its own label, never in the nominal range."""
+    label: str = ""
+
+    @property
+    def perturbation(self):
+        return self.label
+
+    @property
+    def nominal_range(self):
+        return False
+
+
+def push_window(phase, duration):
+    """(scenario, start time) of a push in `phase`."""
+    if phase == "standing":
+        return "stand", STAND_PUSH_T
+    start, end, _ = load_plan("flat").single_support_windows()[2]
+    if phase == "early_ss":
+        return "flat", start + 0.05
+    if phase == "late_ss":
+        return "flat", end - 0.05 - duration
+    return "flat", end
+
+
+def push_case(direction, phase, duration, j, preset, estimator, timeout_s):
+    scenario, t0 = push_window(phase, duration)
+    ux, uy = DIRECTIONS[direction]
+    f = j / duration
+    push = f"{ux * f:g},{uy * f:g},0@0,0,0:{t0:.3f}:{duration:g}"
+    label = f"push_{direction}_{phase}_{duration * 1e3:.0f}ms={j:g}"
+    gains = {"preset": preset} if preset else {}
+    return DCase(scenario, "disturbance", j, preset or "default", gains, estimator, "realistic", 0, timeout_s,
+                 ["--seed", "0"], [push], label)
+
+
+def survived(r, standing):
+    if r["status"] != "pass" and not standing:
+        return False
+    if standing:
+        return r["status"] in ("pass", "fail") and not r.get("fell") and r.get("first_fault") is None \
+            and (r.get("final_dcm_error_m") or 1.0) < R.FINAL_DCM_ERROR_MAX_M
+    return True
+
+
+def run_series(direction, phase, duration, preset, estimator, out_root, timeout_s):
+    """The coarse scan then the bisection of one series; every walk's result."""
+    standing = phase == "standing"
+    runs = []
+
+    def probe(j):
+        r = R.run_case(push_case(direction, phase, duration, j, preset, estimator, timeout_s), out_root)
+        r["impulse_ns"] = j
+        r["survived"] = survived(r, standing)
+        runs.append(r)
+        return r["survived"]
+
+    lo, hi = 0.0, None
+    for j in COARSE:
+        if probe(j):
+            lo = j
+        else:
+            hi = j
+            break
+    while hi is not None and hi - lo > TOL_NS:
+        mid = 0.5 * (lo + hi)
+        if probe(mid):
+            lo = mid
+        else:
+            hi = mid
+    return {"direction": direction, "phase": phase, "duration_s": duration, "largest_survived_ns": lo,
+            "first_failed_ns": hi, "runs": runs}
+
+
+def terrain_case(name, spec, preset, estimator, timeout_s):
+    gains = {"preset": preset} if preset else {}
+    return DCase("flat", "disturbance", 0.0, preset or "default", gains, estimator, "realistic", 0, timeout_s,
+                 ["--seed", "0", "--unplanned-terrain", spec], [], name)
+
+
+def _walk_facts():
+    """(M, z̄) of HOAP-2's flat walk (the plant's mass, the plan's CoM height)."""
+    plan = load_plan("flat")
+    return getattr(plan, "mass", 6.24), getattr(plan, "z_bar", 0.240)
+
+
+def push_table(series, mass, z_bar):
+    v0 = math.sqrt(G * z_bar)
+    out = [f"M = {mass:.2f} kg, z̄ = {z_bar:.3f} m, sqrt(g z̄) = {v0:.2f} m/s. "
+           "Largest impulse survived (J, Δv = J/M, Δv/sqrt(g z̄)); first failed in brackets.", "",
+           "| direction | phase | " + " | ".join(f"{d * 1e3:.0f} ms push" for d in DURATIONS)
+           + " | IHMC Atlas Δv (m/s) · Δv/sqrt(g z) |",
+           "|---|---|" + "---|" * len(DURATIONS) + "---|"]
+    by = {(s["direction"], s["phase"], s["duration_s"]): s for s in series}
+    for d in DIRECTIONS:
+        for ph in PHASES:
+            cells = []
+            for dur in DURATIONS:
+                s = by.get((d, ph, dur))
+                if s is None:
+                    cells.append("not run")
+                    continue
+                j = s["largest_survived_ns"]
+                fail = s["first_failed_ns"]
+                why = ""
+                if fail is not None:
+                    r = next((r for r in s["runs"] if r["impulse_ns"] == fail), {})
+                    why = f" ({fail:g}: {_why(r)})"
+                else:
+                    why = " (6 N·s survived)"
+                cells.append(f"{j:g} N·s · {j / mass:.2f} m/s · {j / mass / v0:.2f}{why}")
+            ihmc = IHMC[d]
+            out.append(f"| {d} | {ph} | " + " | ".join(cells) + f" | {ihmc[0]} · {ihmc[1]} |")
+    return "\n".join(out) + "\n"
+
+
+def _why(r):
+    if r.get("status") in ("crash", "timeout"):
+        return r["status"]
+    if r.get("fell"):
+        return f"fell {r.get('fell_at_s') or 0:.2f} s"
+    if r.get("first_fault"):
+        return f"fault {r['first_fault']}"
+    return f"steps {r.get('steps')}, DCM {R._mm(r.get('final_dcm_error_m'))} mm"
+
+
+def terrain_table(results):
+    out = ["| terrain (not in the plan) | result |", "|---|---|"]
+    for r in results:
+        out.append(f"| {r['perturbation']} | {R.cell(r)} |")
+    return "\n".join(out) + "\n"
+
+
+def run(args):
+    out_root = args.out or OUT
+    os.makedirs(out_root, exist_ok=True)
+    if not args.no_build:
+        R.W.build_daemon(quiet=True)
+    jobs = args.jobs or os.cpu_count() or 1
+    durations = tuple(args.durations or DURATIONS)
+    phases = tuple(args.phases or PHASES)
+    dirs = tuple(args.directions or DIRECTIONS)
+    series, terrain = [], []
+    with ProcessPoolExecutor(max_workers=jobs) as pool:
+        futs = {}
+        if not args.no_pushes:
+            for d in dirs:
+                for ph in phases:
+                    for dur in durations:
+                        f = pool.submit(run_series, d, ph, dur, args.preset, args.estimator, out_root, args.timeout)
+                        futs[f] = ("push", d, ph, dur)
+        if not args.no_terrain:
+            for name, spec in TERRAIN:
+                f = pool.submit(R.run_case, terrain_case(name, spec, args.preset, args.estimator, args.timeout),
+                                out_root)
+                futs[f] = ("terrain", name)
+        for f in as_completed(futs):
+            key = futs[f]
+            try:
+                res = f.result()
+            except Exception as e:  # a worker died: still a row
+                res = {"error": f"{type(e).__name__}: {e}", "status": "crash", "perturbation": str(key),
+                       "direction": key[1], "phase": key[2] if len(key) > 2 else "", "runs": [],
+                       "largest_survived_ns": 0.0, "first_failed_ns": None, "duration_s": key[-1]}
+            (series if key[0] == "push" else terrain).append(res)
+            print(f"[disturbance] {key}: {res.get('largest_survived_ns', res.get('status'))}",
+                  file=sys.stderr, flush=True)
+    mass, z_bar = _walk_facts()
+    order = {n: i for i, (n, _) in enumerate(TERRAIN)}
+    terrain.sort(key=lambda r: order.get(r.get("perturbation"), 99))
+    md = ["# Disturbance matrix", "", f"preset: {args.preset or 'the daemon default'}, estimator: "
+          f"{args.estimator}, realistic sensors, seed 0, commit {R._commit()}", "", "## Pushes", "",
+          push_table(series, mass, z_bar), "## Terrain", "", terrain_table(terrain)]
+    with open(os.path.join(out_root, "results.md"), "w") as f:
+        f.write("\n".join(md))
+    with open(os.path.join(out_root, "results.json"), "w") as f:
+        json.dump({"pushes": series, "terrain": terrain, "mass_kg": mass, "z_bar_m": z_bar}, f, indent=1,
+                  default=str)
+    print("\n".join(md))
+    failed_terrain = [r for r in terrain if r.get("status") != "pass"]
+    return 0 if not failed_terrain else 1
+
+
+def add_arguments(ap):
+    ap.add_argument("--preset", help="control.preset of every walk (default: the daemon's, robust)")
+    ap.add_argument("--durations", type=float, nargs="+", help="push durations (s; default 0.1 0.05)")
+    ap.add_argument("--phases", nargs="+", choices=PHASES)
+    ap.add_argument("--directions", nargs="+", choices=tuple(DIRECTIONS))
+    ap.add_argument("--no-pushes", action="store_true")
+    ap.add_argument("--no-terrain", action="store_true")

@@ -1,0 +1,70 @@
+"""The disturbance matrix's pieces (issue 25): unplanned terrain in the plant (harness/dcmwalk_harness/
+terrain.py `--unplanned-terrain`), checked by pybullet ray casts against the heights the spec
+names; bad specs are errors naming the problem; the push cases' timing and impulse.
+The walks themselves: harness/tests/test_robustness.py (CI walks) and `harness/robustness
+--disturbance` (the matrix, docs/robustness.md).
+"""
+import math
+
+import pybullet as pb
+import pytest
+
+from dcmwalk_harness import disturbance as D
+from dcmwalk_harness.terrain import build_terrain, parse_unplanned
+
+
+def ground_z(cid, x, y=0.0):
+    """Height of the first surface hit by a ray straight down at (x, y)."""
+    hit = pb.rayTest([x, y, 1.0], [x, y, -1.0], physicsClientId=cid)[0]
+    assert hit[0] >= 0, f"no ground at ({x}, {y})"
+    return hit[3][2]
+
+
+@pytest.fixture
+def cid():
+    c = pb.connect(pb.DIRECT)
+    yield c
+    pb.disconnect(c)
+
+
+@pytest.mark.parametrize("dz", [-0.02, -0.005, 0.01])
+def test_a_step_is_where_the_spec_says(cid, dz):
+    build_terrain(pb, cid, [], 1.0, f"step:0.259:{dz}")
+    assert ground_z(cid, 0.0) == pytest.approx(0.0, abs=1e-9)
+    assert ground_z(cid, 0.25) == pytest.approx(0.0, abs=1e-9)
+    assert ground_z(cid, 0.27) == pytest.approx(dz, abs=1e-9)
+    assert ground_z(cid, 1.5, 0.3) == pytest.approx(dz, abs=1e-9)
+
+
+def test_a_slope_rises_from_its_start(cid):
+    build_terrain(pb, cid, [], 1.0, "slope:0.06:3")
+    assert ground_z(cid, 0.0) == pytest.approx(0.0, abs=1e-9)
+    for x in (0.1, 0.5, 1.0):
+        assert ground_z(cid, x) == pytest.approx((x - 0.06) * math.tan(math.radians(3)), abs=1e-6)
+
+
+def test_tiles_stay_within_their_amplitude_and_the_start_is_level(cid):
+    build_terrain(pb, cid, [], 1.0, "tiles:0.06:0.005:1")
+    assert ground_z(cid, 0.0, 0.039) == pytest.approx(0.0, abs=1e-9)
+    zs = [ground_z(cid, 0.06 + 0.025 + 0.05 * i, -0.175 + 0.05 * j) for i in range(20) for j in range(8)]
+    assert all(-0.005 - 1e-9 <= z <= 0.005 + 1e-9 for z in zs)
+    assert max(zs) - min(zs) > 0.006  # not all level
+
+
+@pytest.mark.parametrize("spec", ["step:1", "hill:0:1", "tiles:0:-1:3", "slope:0:45", "step:a:b"])
+def test_bad_specs_name_the_problem(spec):
+    with pytest.raises(ValueError, match="unplanned terrain"):
+        parse_unplanned(spec)
+
+
+def test_push_cases_put_the_impulse_in_the_phase():
+    start, end, _ = D.load_plan("flat").single_support_windows()[2]
+    c = D.push_case("left", "late_ss", 0.05, 3.0, None, "kinematic_inertial", 60.0)
+    force, _, window = c.push[0].partition("@")
+    t0, dur = (float(v) for v in window.split(":")[1:])
+    assert [float(v) for v in force.split(",")] == [0.0, 60.0, 0.0]
+    assert dur == 0.05 and t0 + dur == pytest.approx(end - 0.05, abs=1e-3)
+    assert D.push_case("forward", "early_ss", 0.1, 2.0, None, "kinematic_inertial", 60.0).push[0].startswith("20,0,0@")
+    assert D.push_window("ds", 0.1) == ("flat", end)
+    assert D.push_window("standing", 0.1)[0] == "stand"
+    assert start < D.push_window("early_ss", 0.1)[1] < end
