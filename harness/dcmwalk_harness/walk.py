@@ -230,7 +230,7 @@ def run_processes(scenario, out_dir, push=(), config_path=None, duration=None, i
     if robot is not None:
         plant_cmd += ["--robot", robot]
     for p in push:
-        plant_cmd += ["--push", p]
+        plant_cmd += [f"--push={p}"]  # one token: a push along -x starts with "-"
     plant_cmd += [str(a) for a in plant_args]
     daemon_cmd = [DAEMON, "--instance", instance, "--telemetry", paths["telemetry"],
                   "--telemetry-format", telemetry_format, "--no-rt"]
