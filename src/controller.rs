@@ -27,8 +27,8 @@
 use crate::contact::{SoleRect, SOLE_FRAMES};
 use crate::control::angular::{angular_stage, AngularInput, AngularRef, BaseOrientationRef};
 use crate::control::dcm::{
-    cop_shift, dcm_stage_with, omega_x, DcmExtras, DcmInput, DcmIntegral, DcmRef, HoldRegion,
-    VrpHold,
+    cop_shift, dcm_stage_with, hold_vrp_in, omega_x, DcmExtras, DcmInput, DcmIntegral, DcmRef,
+    HoldRegion, VrpHold,
 };
 use crate::control::distribution::{
     distribute, vrp_index_point, wrench_demand, ContactFoot, Contacts, DistributionInput,
@@ -42,7 +42,9 @@ use crate::control::torque::{split_torques, TorqueSplit};
 use crate::control::{ControlConfig, Gains, Stage, StageError};
 use crate::geom::{mat_to_na, to_na};
 use crate::model::{FrameId, Model, ModelError};
+use crate::plan::adjust::{AdjustConfig, AdjustLimits, AdjustReason};
 use crate::plan::replan::{Refusal, SteerLimits, SteerStatus, Steering, StepCommand};
+use crate::plan::step_adjuster::{AdjustStatus, RecoveryTiming, StepAdjuster};
 use crate::plan::{
     rot_z, BaseRef, FootRef, InitialFeet, LegReach, Plan, PlanError, PlanSample, Preset, Support,
     WalkConfig, WalkError,
@@ -145,6 +147,13 @@ pub struct TickReport<const NJ: usize> {
     pub vrp_held: bool,
     /// The swing foot touched down early (landing): this single support runs as double support.
     pub early_touchdown: bool,
+    /// Step adjustment (`control.gains.step_adjust`): what it did this tick, the footstep it
+    /// gives the swing in the air (world; NaN: none) and its touch-down (plan time, s; NaN),
+    /// and the capture's shortfall (m; 0: one step captures the DCM).
+    pub adjust_reason: AdjustReason,
+    pub adjust_footstep_w: Vector3<f64>,
+    pub adjust_t_touch: f64,
+    pub adjust_gap_m: f64,
     /// Base orientation error (rotation vector, rad).
     pub e_ob: Vector3<f64>,
     /// Contact wrench references (16), world-aligned at the sole frames; zero for a swing foot.
@@ -189,6 +198,10 @@ impl<const NJ: usize> Default for TickReport<NJ> {
             dcm_integral_saturated: false,
             vrp_held: false,
             early_touchdown: false,
+            adjust_reason: AdjustReason::Off,
+            adjust_footstep_w: Vector3::repeat(f64::NAN),
+            adjust_t_touch: f64::NAN,
+            adjust_gap_m: 0.0,
             e_ob: z,
             f_right_w: wrenches.f_w[RIGHT],
             f_left_w: wrenches.f_w[LEFT],
@@ -228,6 +241,10 @@ impl<const NJ: usize> TickReport<NJ> {
             dcm_integral_saturated,
             vrp_held,
             early_touchdown,
+            adjust_reason,
+            adjust_footstep_w,
+            adjust_t_touch,
+            adjust_gap_m,
             e_ob,
             f_right_w,
             f_left_w,
@@ -257,6 +274,10 @@ impl<const NJ: usize> TickReport<NJ> {
         *dcm_integral_saturated = o.dcm_integral.saturated;
         *vrp_held = o.vrp_held;
         *early_touchdown = o.early_touchdown;
+        *adjust_reason = o.adjust.reason;
+        *adjust_footstep_w = o.adjust.footstep_w;
+        *adjust_t_touch = o.adjust.t_touch;
+        *adjust_gap_m = o.adjust.gap_m;
         *e_ob = o.angular.e_ob;
         *f_right_w = w.f_w[RIGHT];
         *f_left_w = w.f_w[LEFT];
@@ -435,6 +456,47 @@ fn early_touchdown(
         return true;
     }
     false
+}
+
+/// The sole rectangle of `f` shrunk by `inset`, about its sole frame turned by its yaw.
+fn sole_region<const NV: usize>(sole: &SoleRect, f: &FootKin<NV>, inset: f64) -> VrpHold {
+    VrpHold {
+        r_sole_w: f.r_w,
+        yaw: f.rot_w[(1, 0)].atan2(f.rot_w[(0, 0)]),
+        x_min: sole.x_min + inset,
+        x_max: sole.x_max - inset,
+        y_min: sole.y_min + inset,
+        y_max: sole.y_max - inset,
+    }
+}
+
+/// One tick of the step adjustment (`control.gains.step_adjust`): the measured DCM, whether it
+/// is outside both soles less the capture's margin (the standing trigger), and the plan swapped
+/// in through the steering when the adjustment changes it.
+#[allow(clippy::too_many_arguments)]
+fn adjust_step<const NV: usize>(
+    adj: &mut StepAdjuster,
+    plan: &mut Plan,
+    steering: &mut Steering,
+    t: f64,
+    dy: &Dynamics<NV>,
+    sole: &SoleRect,
+    omega_x: f64,
+    g: &Gains,
+) -> AdjustStatus {
+    let xi = crate::control::dcm::dcm(&dy.r_com_w, &dy.v_com_w, omega_x);
+    let m = g.step_adjust_cop_margin;
+    let feet = [
+        sole_region(sole, &dy.feet[RIGHT], m),
+        sole_region(sole, &dy.feet[LEFT], m),
+    ];
+    let outside = hold_vrp_in(&xi, &HoldRegion::Two(feet)).1;
+    let n = plan.n_steps();
+    let a = adj.tick(plan, &steering.timing()[..n], t, &xi, steering.step_base(), outside);
+    if let Some(a) = a {
+        steering.adopt(plan, a.plan, a.timing, a.committed, t, None);
+    }
+    *adj.status()
 }
 
 /// The CoP-hold region (`control.gains.cop_hold`): in single support the stance sole's
@@ -651,6 +713,7 @@ struct StageOutputs<const NJ: usize, const NV: usize> {
     dcm_integral: DcmIntegral,
     vrp_held: bool,
     early_touchdown: bool,
+    adjust: AdjustStatus,
     angular: AngularRef,
     wrenches: Wrenches,
     motion: Motion<NV>,
@@ -668,6 +731,7 @@ impl<const NJ: usize, const NV: usize> StageOutputs<NJ, NV> {
             dcm_integral: DcmIntegral::default(),
             vrp_held: false,
             early_touchdown: false,
+            adjust: AdjustStatus::default(),
             angular: AngularRef::default(),
             wrenches: Wrenches::default(),
             motion: Motion::default(),
@@ -690,6 +754,8 @@ pub struct Controller<const NJ: usize, const NV: usize> {
     standing: bool,
     /// Step commands while walking (`plan::replan`): swaps re-planned plans in at safe points.
     steering: Steering,
+    /// The step adjustment (`control.gains.step_adjust`; `None` when off).
+    adjuster: Option<StepAdjuster>,
     /// The contact reference points: the sole frames, right first.
     soles: [FrameId; 2],
     z_bar: f64,
@@ -781,6 +847,11 @@ fn check_config(cfg: &ControlConfig) -> Result<(), SetupError> {
         ("cop_hold_inset", g.cop_hold_inset),
         ("landing_force_n", g.landing_force_n),
         ("landing_window_s", g.landing_window_s),
+        ("step_adjust_cop_margin", g.step_adjust_cop_margin),
+        ("step_adjust_deadband", g.step_adjust_deadband),
+        ("step_adjust_freeze_s", g.step_adjust_freeze_s),
+        ("step_adjust_swing_ratio_min", g.step_adjust_swing_ratio_min),
+        ("step_adjust_target_speed", g.step_adjust_target_speed),
     ];
     if let Some((name, k)) = all_gains
         .iter()
@@ -795,6 +866,12 @@ fn check_config(cfg: &ControlConfig) -> Result<(), SetupError> {
         return Err(SetupError::Config(format!(
             "gains.cop_hold_inset = {}: must be below half the sole's width ({half} m)",
             g.cop_hold_inset
+        )));
+    }
+    if g.step_adjust_cop_margin >= half {
+        return Err(SetupError::Config(format!(
+            "gains.step_adjust_cop_margin = {}: must be below half the sole's width ({half} m)",
+            g.step_adjust_cop_margin
         )));
     }
     let lam = cfg.pinv_damping;
@@ -903,7 +980,8 @@ fn plan_for<const NJ: usize, const NV: usize>(
     h: &Handover,
     omega_x: f64,
     sole: &SoleRect,
-) -> Result<(Plan, bool, Steering), SetupError> {
+    gains: &Gains,
+) -> Result<(Plan, bool, Steering, Option<StepAdjuster>), SetupError> {
     let (p_l, p_r) = (h.initial.left.r_sole_w, h.initial.right.r_sole_w);
     if walk.preset != Some(Preset::Stand) {
         check_soles_apart(&p_r, &p_l, WALK_MAX_SOLE_DZ_M, "walk")?;
@@ -918,14 +996,49 @@ fn plan_for<const NJ: usize, const NV: usize>(
         width: (h.initial.left.r_sole_w - h.initial.right.r_sole_w).norm(),
     };
     let steering = Steering::new(lim, &resolved.timing);
+    // The step adjustment moves footsteps on flat ground: a walk over planned boxes keeps its
+    // footsteps on their treads (docs/step-adjustment.md).
+    let adjuster = if gains.step_adjust && resolved.terrain.is_empty() {
+        Some(step_adjuster(gains, &lim)?)
+    } else {
+        None
+    };
     Ok(match resolved.plan(&h.r_com0_w)? {
-        Some(p) => (p, false, steering),
+        Some(p) => (p, false, steering, adjuster),
         None => (
             Plan::standing(&h.initial, &h.r_com0_w, omega_x)?,
             true,
             steering,
+            adjuster,
         ),
     })
+}
+
+/// The step adjustment of a walk (`control.gains.step_adjust_*`): its bounds from the walk's
+/// limits and the leg reach ([`AdjustLimits::from_walk`]), the recovery from standing with the
+/// walk's timing (the weight shift its `t_ds`, the swing its single support).
+fn step_adjuster(g: &Gains, lim: &SteerLimits) -> Result<StepAdjuster, SetupError> {
+    let cfg = AdjustConfig {
+        enabled: true,
+        cop_margin_m: g.step_adjust_cop_margin,
+        deadband_m: g.step_adjust_deadband,
+        freeze_s: g.step_adjust_freeze_s,
+        swing_ratio_min: g.step_adjust_swing_ratio_min,
+        ..AdjustConfig::default()
+    };
+    let p = &lim.params;
+    let timing = crate::plan::StepTiming::uniform(p);
+    let limits = AdjustLimits::from_walk(&cfg, &lim.limits, &lim.reach, &timing, lim.width)
+        .map_err(|e| SetupError::Config(format!("step adjustment: {e}")))?;
+    let recovery = RecoveryTiming {
+        t_shift: p.t_ds,
+        t_swing: p.t_step - p.t_ds,
+    };
+    let mut adj = StepAdjuster::new(limits, *p, lim.width, recovery);
+    if g.step_adjust_target_speed > 0.0 {
+        adj.set_target_speed_max(g.step_adjust_target_speed);
+    }
+    Ok(adj)
 }
 
 impl<const NJ: usize, const NV: usize> Controller<NJ, NV> {
@@ -948,8 +1061,15 @@ impl<const NJ: usize, const NV: usize> Controller<NJ, NV> {
             .walk
             .clone()
             .unwrap_or_else(|| WalkConfig::preset(cfg.scenario.preset()));
-        let (plan, standing, steering) =
-            plan_for::<NJ, NV>(&walk, &model, state0, &h, omega_x, &cfg.control.sole)?;
+        let (plan, standing, steering, adjuster) = plan_for::<NJ, NV>(
+            &walk,
+            &model,
+            state0,
+            &h,
+            omega_x,
+            &cfg.control.sole,
+            &cfg.control.gains,
+        )?;
         let damped = damped_joints(&model, &soles);
         Ok(Self {
             damped,
@@ -962,6 +1082,7 @@ impl<const NJ: usize, const NV: usize> Controller<NJ, NV> {
             plan,
             standing,
             steering,
+            adjuster,
             soles,
             z_bar: h.z_bar,
             omega_x,
@@ -1083,6 +1204,12 @@ impl<const NJ: usize, const NV: usize> Controller<NJ, NV> {
         dynamics_stage(model, &mut self.data, state, soles, &mut out.dynamics);
         let (cen, dy) = (&self.data.centroidal, &out.dynamics);
         clock.mark(TickStage::Dynamics);
+        // Step adjustment: from the measured DCM the plan may change (the footstep in the air,
+        // a recovery step from rest) before it is sampled.
+        if let Some(adj) = self.adjuster.as_mut() {
+            let (plan, steering) = (&mut self.plan, &mut self.steering);
+            out.adjust = adjust_step(adj, plan, steering, t, dy, &cfg.sole, self.omega_x, g);
+        }
         // §3 plan sample; its support resolved once for the stages below (an early
         // touch-down, when `landing` is on, makes it double support).
         out.sample = self.plan.sample(t);

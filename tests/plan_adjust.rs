@@ -44,6 +44,7 @@ fn limits() -> AdjustLimits {
         cop: Rect::new(-0.030, 0.048, -0.0215, 0.0215),
         reach_left: Rect::new(-0.14, 0.14, 0.066, 0.13),
         t_swing_min: 0.15,
+        swing_ratio_min: 0.0,
         swing_stretch_max: 1.3,
         t_freeze: 0.02,
         deadband: 0.0,
@@ -128,7 +129,7 @@ fn random_input(g: &mut Lcg) -> CaptureInput {
 /// The step-time bounds the capture may use (s from now), as the module doc states them.
 fn t_bounds(x: &CaptureInput, lim: &AdjustLimits) -> (f64, f64) {
     let planned = x.t_since_lift + x.t_to_touch;
-    let lo = (lim.t_swing_min - x.t_since_lift).max(lim.t_freeze);
+    let lo = (lim.t_swing_min.max(lim.swing_ratio_min * planned) - x.t_since_lift).max(lim.t_freeze);
     let hi = (lim.swing_stretch_max * planned - x.t_since_lift).max(lo);
     (lo, hi)
 }

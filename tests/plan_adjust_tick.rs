@@ -28,6 +28,7 @@ fn limits() -> AdjustLimits {
         // HOAP-2's reach rectangle from its description (tests/plan_adjust.rs prints it).
         reach_left: Rect::new(-0.133, 0.133, 0.065, 0.16),
         t_swing_min: 0.15,
+        swing_ratio_min: 0.0,
         swing_stretch_max: 1.0,
         t_freeze: 0.02,
         deadband: 0.005,

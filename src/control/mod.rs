@@ -61,6 +61,22 @@ pub struct Gains {
     pub landing_force_n: f64,
     /// The end of the swing [s] in which an early touch-down is accepted.
     pub landing_window_s: f64,
+    /// Step adjustment (docs/step-adjustment.md; not in the paper; default off): each tick the
+    /// footstep in the air moves, and its swing may end sooner, so that it captures the
+    /// measured DCM; standing, a DCM outside the feet makes a recovery step.
+    pub step_adjust: bool,
+    /// The capture assumes the CoP within the stance sole less this margin [m] (the rest is
+    /// the DCM feedback's; also the standing trigger: the DCM outside both soles less it).
+    pub step_adjust_cop_margin: f64,
+    /// Footstep moves up to this are not made, longer ones shortened by it [m].
+    pub step_adjust_deadband: f64,
+    /// No adjustment in this last part of a swing [s] (IHMC: 0.02 s).
+    pub step_adjust_freeze_s: f64,
+    /// The adjusted swing is no shorter than this fraction of the planned one (0…1; 1: the
+    /// step time never changes, only the footstep moves).
+    pub step_adjust_swing_ratio_min: f64,
+    /// The adjusted footstep moves at most this fast [m/s] (0: no bound).
+    pub step_adjust_target_speed: f64,
 }
 
 impl Default for Gains {
@@ -84,6 +100,12 @@ impl Default for Gains {
             landing: false,
             landing_force_n: 10.0,
             landing_window_s: 0.05,
+            step_adjust: false,
+            step_adjust_cop_margin: 0.010,
+            step_adjust_deadband: 0.005,
+            step_adjust_freeze_s: 0.020,
+            step_adjust_swing_ratio_min: 1.0,
+            step_adjust_target_speed: 0.0,
         }
     }
 }
@@ -101,14 +123,16 @@ impl Gains {
     /// estimator and the realistic sensors (docs/robustness.md): Table 1 with K_X 30 1/s (DCM
     /// time constant 33 ms, K_X / ω_X ≈ 4.7 in mc_rtc's units; IHMC's ICP gains are ≈ 6–8 1/s),
     /// swing-foot velocity gains K_v = K_w = 200 1/s (500 is unstable with the driver's
-    /// filtered, delayed joint velocity) and the CoP hold on. The DCM integral and the landing
-    /// rule stay off: the matrix showed no case they turn from fail to pass.
+    /// filtered, delayed joint velocity), the CoP hold and the step adjustment on. The DCM
+    /// integral and the landing rule stay off: the matrix showed no case they turn from fail
+    /// to pass.
     pub fn robust() -> Self {
         Self {
             k_x: 30.0,
             k_v: 200.0,
             k_w: 200.0,
             cop_hold: true,
+            step_adjust: true,
             ..Self::paper()
         }
     }

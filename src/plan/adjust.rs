@@ -130,8 +130,10 @@ pub struct AdjustLimits {
     /// y for a right swing foot): `|x| ≤` the step length the leg reaches, `y` between the
     /// minimum width (no crossing: the soles keep `min_sole_gap`) and the widest step reached.
     pub reach_left: Rect,
-    /// The swing may touch down no earlier than this after its lift-off (s).
+    /// The swing may touch down no earlier than this after its lift-off (s),
     pub t_swing_min: f64,
+    /// nor before this fraction of its planned duration (1: never sooner than planned).
+    pub swing_ratio_min: f64,
     /// Nor later than this multiple of its planned duration (≥ 1).
     pub swing_stretch_max: f64,
     /// No adjustment in the last `t_freeze` s before the planned touch-down.
@@ -250,7 +252,8 @@ fn narrow(m: f64, r: f64, tau: &mut Interval) {
 /// The `τ` bounds of the step from the timing bounds, and the nominal `τ` (clamped in).
 fn tau_bounds(x: &CaptureInput, lim: &AdjustLimits) -> (Interval, f64) {
     let planned = x.t_since_lift + x.t_to_touch;
-    let t_min = (lim.t_swing_min - x.t_since_lift).max(lim.t_freeze);
+    let t_min = (lim.t_swing_min.max(lim.swing_ratio_min * planned) - x.t_since_lift)
+        .max(lim.t_freeze);
     let t_max = (lim.swing_stretch_max * planned - x.t_since_lift).max(t_min);
     let t = Interval {
         lo: t_min,
@@ -403,6 +406,11 @@ pub struct AdjustConfig {
     pub freeze_s: f64,
     /// The shortest swing the adjustment may make (s); NaN: the walk's `min_single_support`.
     pub swing_min_s: f64,
+    /// Nor shorter than this fraction of the planned swing (0…1; 1: never sooner). The swing
+    /// foot then moves faster than planned: HOAP-2's swing knee already reaches 8 rad/s in the
+    /// paper's walk (its URDF limit is 5 rad/s), and shortened swings blew the joint velocities
+    /// up in pybullet (docs/step-adjustment.md).
+    pub swing_ratio_min: f64,
     /// The longest swing, as a multiple of the planned one (≥ 1; 1: never slower).
     pub swing_stretch_max: f64,
 }
@@ -417,6 +425,7 @@ impl Default for AdjustConfig {
             deadband_m: 0.005,
             freeze_s: 0.020,
             swing_min_s: f64::NAN,
+            swing_ratio_min: 1.0,
             swing_stretch_max: 1.0,
         }
     }
@@ -460,6 +469,13 @@ impl AdjustConfig {
                 "swing_min_s",
                 self.swing_min_s,
                 "must be > 0 (or NaN: the walk's min_single_support)",
+            ));
+        }
+        if !(0.0..=1.0).contains(&self.swing_ratio_min) {
+            return Err(field(
+                "swing_ratio_min",
+                self.swing_ratio_min,
+                "must be in [0, 1]",
             ));
         }
         if !(self.swing_stretch_max.is_finite() && self.swing_stretch_max >= 1.0) {
@@ -564,6 +580,7 @@ impl AdjustLimits {
             } else {
                 cfg.swing_min_s
             },
+            swing_ratio_min: cfg.swing_ratio_min,
             swing_stretch_max: cfg.swing_stretch_max,
             t_freeze: cfg.freeze_s,
             deadband: cfg.deadband_m,

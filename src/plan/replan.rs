@@ -349,6 +349,8 @@ struct Pending {
     last_side: Option<Side>,
     plan: Plan,
     timing: [StepTiming; MAX_STEPS],
+    /// The command it was planned for (planned again when the step adjustment changes the plan).
+    cmd: StepCommand,
 }
 
 /// The walk's limits and defaults the commands are checked and completed with.
@@ -464,6 +466,43 @@ impl Steering {
     /// Footsteps of the plans before the current one.
     pub fn step_base(&self) -> usize {
         self.step_base
+    }
+
+    /// The timing of each footstep of the current plan.
+    pub fn timing(&self) -> &[StepTiming; MAX_STEPS] {
+        &self.timing
+    }
+
+    /// Swaps in at plan time `t` a plan the step adjustment made (tick-safe): `new` walks on from
+    /// the current plan's footstep `committed` (the footsteps before it landed or are kept in the
+    /// count), with `timing`; `landed` is the side of a footstep that touched down with it (its
+    /// landing is reported at the next progress). A pending command was planned from the old
+    /// plan's safe point: it is planned again from the new plan's (refused when it no longer
+    /// fits, the velocity mode then ending).
+    pub fn adopt(
+        &mut self,
+        plan: &mut Plan,
+        new: Plan,
+        timing: [StepTiming; MAX_STEPS],
+        committed: usize,
+        t: f64,
+        landed: Option<Side>,
+    ) {
+        *plan = new;
+        self.timing = timing;
+        self.step_base += committed;
+        if landed.is_some() {
+            self.swap_side = landed;
+        }
+        if let Some(p) = self.pending.take() {
+            match self.plan_command(plan, plan.next_safe_point(t), &p.cmd) {
+                Ok(q) => self.pending = Some(q),
+                Err((reason, index)) => {
+                    self.velocity = None;
+                    self.status.state = SteerState::Refused { reason, index };
+                }
+            }
+        }
     }
 
     /// Records a command refused before it reached the planner (bad version or mode, a
@@ -596,6 +635,7 @@ impl Steering {
             last_side: sp.last_side,
             plan: new,
             timing: q.timing,
+            cmd: *cmd,
         })
     }
 

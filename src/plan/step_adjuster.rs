@@ -85,6 +85,10 @@ pub struct StepAdjuster {
     /// The footstep in the air (numbered across re-plans) and its target at its lift-off.
     nominal: Option<(usize, Footstep)>,
     status: AdjustStatus,
+    /// The adjusted footstep moves at most this fast (m/s; ∞: no bound), from the plan time
+    /// of the last tick.
+    target_speed_max: f64,
+    t_last: f64,
 }
 
 impl StepAdjuster {
@@ -102,7 +106,15 @@ impl StepAdjuster {
             recovery,
             nominal: None,
             status: AdjustStatus::default(),
+            target_speed_max: f64::INFINITY,
+            t_last: f64::NAN,
         }
+    }
+
+    /// Bounds the speed of the adjusted footstep (m/s, > 0): each tick it moves at most this
+    /// times the time since the last tick towards the capture's footstep.
+    pub fn set_target_speed_max(&mut self, v: f64) {
+        self.target_speed_max = v;
     }
 
     /// The last tick's status.
@@ -132,11 +144,13 @@ impl StepAdjuster {
             replans,
             ..AdjustStatus::default()
         };
+        let dt = t - self.t_last;
+        self.t_last = t;
         if !(t.is_finite() && xi_w.iter().all(|v| v.is_finite())) {
             return None;
         }
         if plan.swing_at(t).is_some() {
-            return self.in_swing(plan, timing, t, xi_w, step_base);
+            return self.in_swing(plan, timing, t, xi_w, step_base, dt);
         }
         if outside_support {
             return self.at_rest(plan, t, xi_w);
@@ -151,6 +165,7 @@ impl StepAdjuster {
         t: f64,
         xi_w: &Vector3<f64>,
         step_base: usize,
+        dt: f64,
     ) -> Option<Adjusted> {
         let now = plan.swing_at(t)?;
         let number = step_base + now.index;
@@ -161,7 +176,15 @@ impl StepAdjuster {
                 now.swing.to
             }
         };
-        let c = capture(&capture_input(plan, t, xi_w, &nominal)?, &self.lim);
+        let mut c = capture(&capture_input(plan, t, xi_w, &nominal)?, &self.lim);
+        // The footstep's speed bound (a first tick of the swing, or one after a pause, moves
+        // it by the bound over one 1 ms tick at most).
+        let step = c.footstep.r_sole_w - now.swing.to.r_sole_w;
+        let dt = if dt > 0.0 && dt < 0.1 { dt } else { 1e-3 };
+        let max = self.target_speed_max * dt;
+        if step.norm() > max {
+            c.footstep.r_sole_w = now.swing.to.r_sole_w + step * (max / step.norm());
+        }
         self.report(&c, t);
         if matches!(c.reason, AdjustReason::Off | AdjustReason::Frozen) {
             return None;

@@ -136,6 +136,12 @@ pub fn header<const NJ: usize>() -> String {
         "dcm_int_x",
         "dcm_int_y",
         "dcm_int_z",
+        "adjust_reason",
+        "adjust_x",
+        "adjust_y",
+        "adjust_z",
+        "adjust_t_touch",
+        "adjust_gap",
     ] {
         h.push(c.into());
     }
@@ -273,6 +279,17 @@ fn row_steer<const NJ: usize>(r: &Record<NJ>, out: &mut String) {
     for x in p.dcm_integral_w.iter() {
         let _ = write!(out, ",{x:.9e}");
     }
+    // The step adjustment: reason code, adjusted footstep, its touch-down, the capture's gap
+    // (empty when none).
+    let _ = write!(out, ",{}", p.adjust_reason.code());
+    for x in p.adjust_footstep_w.iter().chain([&p.adjust_t_touch]) {
+        if x.is_finite() {
+            let _ = write!(out, ",{x:.6e}");
+        } else {
+            out.push(',');
+        }
+    }
+    let _ = write!(out, ",{:.6e}", p.adjust_gap_m);
 }
 
 /// The non-RT side: a CSV writer thread (when a file is given) and a logger thread.
