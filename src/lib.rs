@@ -1,5 +1,7 @@
-//! dcmwalk: whole-body DCM/VRP walking controller (see `../shared/docs/method.md`).
+//! dcmwalk: whole-body DCM/VRP walking controller (the method: `docs/method.md`).
 pub mod alloc_count;
+#[cfg(feature = "daemon")]
+pub mod bin_support;
 pub mod contact;
 pub mod control;
 pub mod controller;
@@ -11,5 +13,6 @@ pub mod model;
 pub mod plan;
 pub mod rbd;
 pub mod robot;
+pub mod runtime;
 pub mod safety;
 pub mod sim;

@@ -129,7 +129,8 @@ fn random_input(g: &mut Lcg) -> CaptureInput {
 /// The step-time bounds the capture may use (s from now), as the module doc states them.
 fn t_bounds(x: &CaptureInput, lim: &AdjustLimits) -> (f64, f64) {
     let planned = x.t_since_lift + x.t_to_touch;
-    let lo = (lim.t_swing_min.max(lim.swing_ratio_min * planned) - x.t_since_lift).max(lim.t_freeze);
+    let lo =
+        (lim.t_swing_min.max(lim.swing_ratio_min * planned) - x.t_since_lift).max(lim.t_freeze);
     let hi = (lim.swing_stretch_max * planned - x.t_since_lift).max(lo);
     (lo, hi)
 }
@@ -450,13 +451,13 @@ fn a_step_too_late_to_capture_is_shortened() {
 fn hoap2_reach_rectangle_passes_the_walk_check() {
     let model = hoap2();
     let s0 = common::crouch_state(&model, (-30.0, 60.0, -30.0));
-    let reach = LegReach::from_model::<NJ, NV>(&model, &s0, &hoap2_sole()).unwrap();
+    let reach = LegReach::from_model::<NJ, NV>(&model, common::hoap2_spec().feet(), &s0).unwrap();
     let limits = WalkLimits::default();
-    let timing = StepTiming::uniform(&PlanParams::flat(0.24));
+    let timing = StepTiming::uniform(&PlanParams::flat(0.24, common::G));
     let k = reach_rect(&limits, &reach, &timing, 0.078).unwrap();
     eprintln!("HOAP-2 reach rectangle: {k:?}");
     let ok = |x: f64, y: f64| {
-        let mut placed = InitialFeet::hoap2();
+        let mut placed = common::hoap2_initial_feet();
         placed.right.r_sole_w = Vector3::zeros();
         let st = StepCheck {
             prev_side: Some(Side::Right),
@@ -534,7 +535,7 @@ fn capture_allocates_nothing() {
 #[test]
 fn a_push_while_standing_steps_its_way_and_captures() {
     let lim = limits();
-    let feet = InitialFeet::hoap2();
+    let feet = common::hoap2_initial_feet();
     let mid = feet.midpoint_w();
     // The recovery plan's offsets: a little behind and inside the footstep.
     let b = [

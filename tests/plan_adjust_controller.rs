@@ -26,15 +26,12 @@ fn controller(scenario: Scenario, gains: Gains) -> (Controller<NJ, NV>, RobotSta
         },
         walk: None,
     };
-    (Controller::new(hoap2(), cfg, &s0).expect("setup"), s0)
+    (Controller::new(hoap2_spec(), cfg, &s0).expect("setup"), s0)
 }
 
 /// The crouch with the base moving at `v` (m/s): a DCM `v / ω` away from the CoM.
 fn moving(s0: &RobotState<NJ>, v: DVec3) -> RobotState<NJ> {
-    RobotState {
-        v_base_w: v,
-        ..*s0
-    }
+    RobotState { v_base_w: v, ..*s0 }
 }
 
 #[test]
@@ -65,13 +62,20 @@ fn a_dcm_error_in_single_support_moves_the_footstep_without_allocating() {
     }
     assert_eq!(allocations, 0, "{allocations} allocations in {n} ticks");
     assert!(
-        reasons.iter().any(|r| matches!(r, AdjustReason::Moved | AdjustReason::Retimed | AdjustReason::Reach)),
+        reasons.iter().any(|r| matches!(
+            r,
+            AdjustReason::Moved | AdjustReason::Retimed | AdjustReason::Reach
+        )),
         "{reasons:?}"
     );
     // The footstep in the air moved outward, the plan's with it; the walk's step count and
     // the footstep's number stay.
     let r = *c.report();
-    assert!(r.adjust_footstep_w.y > sw.to.r_sole_w.y + 0.01, "{:?}", r.adjust_footstep_w);
+    assert!(
+        r.adjust_footstep_w.y > sw.to.r_sole_w.y + 0.01,
+        "{:?}",
+        r.adjust_footstep_w
+    );
     let t = sw.t_lift + 0.1;
     let now = c.current_plan().swing_at(t).expect("in the air");
     assert!((now.swing.to.r_sole_w - r.adjust_footstep_w).norm() < 1e-12);
@@ -90,11 +94,20 @@ fn standing_with_the_dcm_outside_the_feet_takes_a_step() {
     assert_eq!(allocations, 0);
     assert_eq!(c.report().adjust_reason, AdjustReason::Standing);
     let plan = c.current_plan();
-    assert_eq!(plan.n_steps(), 2, "a capture step and the other foot beside it");
-    assert!(plan.footsteps()[0].r_sole_w.x > 0.03, "{:?}", plan.footsteps()[0]);
+    assert_eq!(
+        plan.n_steps(),
+        2,
+        "a capture step and the other foot beside it"
+    );
+    assert!(
+        plan.footsteps()[0].r_sole_w.x > 0.03,
+        "{:?}",
+        plan.footsteps()[0]
+    );
     // The standing plan before: the DCM inside the feet takes no step.
     let (mut c, s0) = controller(Scenario::Stand, Gains::robust());
-    c.tick(0.5, &moving(&s0, DVec3::new(0.1, 0.0, 0.0))).expect("tick");
+    c.tick(0.5, &moving(&s0, DVec3::new(0.1, 0.0, 0.0)))
+        .expect("tick");
     assert_eq!(c.current_plan().n_steps(), 0);
 }
 

@@ -4,6 +4,8 @@
 //! C² in itself (finite differences), the swing foot reference C² at the swap (one-sided
 //! differences) and landing on the new footstep at the new time, the later footsteps moved and
 //! re-timed with it, nothing allocated.
+#[allow(unused_imports)]
+mod common;
 
 use dcmwalk::plan::*;
 use nalgebra::Vector3;
@@ -12,7 +14,7 @@ use nalgebra::Vector3;
 static GLOBAL: dcmwalk::alloc_count::CountingAlloc = dcmwalk::alloc_count::CountingAlloc;
 
 fn flat_plan(params: &PlanParams) -> (Plan, Vec<StepTiming>) {
-    let initial = InitialFeet::hoap2();
+    let initial = common::hoap2_initial_feet();
     let c0 = initial.midpoint_w() + Vector3::new(-0.0123, 0.0004, 0.240);
     let steps = flat(&FlatParams::paper(initial)).unwrap();
     let timing = vec![StepTiming::uniform(params); steps.len()];
@@ -75,10 +77,10 @@ fn consistent(plan: &Plan, t0: f64, t1: f64) -> f64 {
 #[test]
 fn a_mid_swing_replan_is_c2_and_moves_the_rest_of_the_walk() {
     for params in [
-        PlanParams::flat(0.240),
+        PlanParams::flat(0.240, common::G),
         PlanParams {
             heel_to_toe: Some(HeelToe::default()),
-            ..PlanParams::flat(0.240)
+            ..PlanParams::flat(0.240, common::G)
         },
     ] {
         let (old, timing) = flat_plan(&params);
@@ -172,7 +174,7 @@ fn a_mid_swing_replan_is_c2_and_moves_the_rest_of_the_walk() {
 fn repeated_replans_move_the_dcm_by_their_share_and_bad_ones_are_refused() {
     // One re-plan per tick over 80 ms, the target drifting 0.54 mm a tick (as a push does),
     // and the touch-down 0.2 ms a tick sooner: the desired DCM moves by well under the drift.
-    let params = PlanParams::flat(0.240);
+    let params = PlanParams::flat(0.240, common::G);
     let (mut plan, timing) = flat_plan(&params);
     let sw = plan.swings()[2];
     let mut tim = timing[2..].to_vec();

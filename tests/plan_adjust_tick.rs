@@ -6,6 +6,8 @@
 //! CoP anywhere in the sole less 10 mm, a constant CoP): the feedback decides the CoP here.
 //! Without adjustment the pushes below fall; with it they are caught, the walk finishes, and
 //! the desired DCM stays C² through every re-plan. No allocation in the adjustment's ticks.
+#[allow(unused_imports)]
+mod common;
 
 use dcmwalk::control::dcm::{hold_vrp_in, HoldRegion, VrpHold};
 use dcmwalk::plan::adjust::{AdjustLimits, AdjustReason, Rect};
@@ -79,11 +81,11 @@ fn walk(plan0: &Plan, timing0: &[StepTiming], adjust: bool, push: &Push, t_end: 
     let dt = 1e-3;
     let omega = plan0.omega();
     let mut plan = plan0.clone();
-    let mut timing = [StepTiming::uniform(&PlanParams::flat(0.24)); MAX_STEPS];
+    let mut timing = [StepTiming::uniform(&PlanParams::flat(0.24, common::G)); MAX_STEPS];
     timing[..timing0.len()].copy_from_slice(timing0);
     let mut adjuster = StepAdjuster::new(
         limits(),
-        PlanParams::flat(0.24),
+        PlanParams::flat(0.24, common::G),
         0.078,
         RecoveryTiming {
             t_shift: 0.1,
@@ -165,8 +167,8 @@ fn walk(plan0: &Plan, timing0: &[StepTiming], adjust: bool, push: &Push, t_end: 
 }
 
 fn flat_walk() -> (Plan, Vec<StepTiming>) {
-    let params = PlanParams::flat(0.24);
-    let initial = InitialFeet::hoap2();
+    let params = PlanParams::flat(0.24, common::G);
+    let initial = common::hoap2_initial_feet();
     let c0 = initial.midpoint_w() + Vector3::new(-0.005, 0.0, 0.24);
     let steps = flat(&FlatParams::paper(initial)).unwrap();
     let timing = vec![StepTiming::uniform(&params); steps.len()];
@@ -239,7 +241,7 @@ fn the_adjustment_allocates_nothing() {
 
 #[test]
 fn a_push_while_standing_is_caught_by_a_step() {
-    let initial = InitialFeet::hoap2();
+    let initial = common::hoap2_initial_feet();
     let c0 = initial.midpoint_w() + Vector3::new(-0.005, 0.0, 0.24);
     let omega = (9.81f64 / 0.24).sqrt();
     let plan = Plan::standing(&initial, &c0, omega).unwrap();
@@ -309,7 +311,7 @@ fn probe_limits() {
 #[test]
 #[ignore]
 fn probe_standing() {
-    let initial = InitialFeet::hoap2();
+    let initial = common::hoap2_initial_feet();
     let c0 = initial.midpoint_w() + Vector3::new(-0.005, 0.0, 0.24);
     let plan = Plan::standing(&initial, &c0, (9.81f64 / 0.24).sqrt()).unwrap();
     for (dir, u) in [

@@ -1,17 +1,17 @@
-//! `[walk]` resolution and validation (src/plan/walk_config.rs): the presets are exactly the
+//! `[walk]` resolution and validation (src/plan/walk_config/): the presets are exactly the
 //! paper's plans; a gait and a footstep list give the footsteps their definitions say
 //! (independent arithmetic here); every validation error names its field or footstep.
 
 #[allow(unused_imports)]
 mod common;
 
-use common::{hoap2, hoap2_sole, walk, NJ, NV};
+use common::{hoap2, hoap2_sole, hoap2_spec, walk, NJ, NV};
 use dcmwalk::plan::walk_config::{resolve_nominal, sole_gap};
 use dcmwalk::plan::*;
 use nalgebra::Vector3;
 
 fn resolve(w: &WalkConfig) -> Result<(ResolvedWalk, Option<Plan>), WalkError> {
-    resolve_nominal::<NJ, NV>(&hoap2(), w, &hoap2_sole())
+    resolve_nominal::<NJ, NV>(hoap2_spec(), w)
 }
 
 fn err(toml_text: &str) -> String {
@@ -33,13 +33,13 @@ fn presets_are_the_paper_plans() {
     let direct = Plan::new(&r.params, &r.initial, &flat_steps, &c0).unwrap();
     assert_eq!(plan.duration(), direct.duration());
     assert_eq!(plan.phases(), direct.phases());
-    assert_eq!(r.params, PlanParams::flat(r.params.z_bar));
+    assert_eq!(r.params, PlanParams::flat(r.params.z_bar, common::G));
 
     let (s, plan) = resolve(&WalkConfig::preset(Preset::PaperStairs)).unwrap();
-    let sp = StairsParams::paper(s.initial);
+    let sp = StairsParams::paper(s.initial, &common::hoap2_sole());
     assert_eq!(s.footsteps, stairs(&sp).unwrap());
     assert_eq!(s.terrain, stairs_boxes(&sp).unwrap());
-    assert_eq!(s.params, PlanParams::stairs(s.params.z_bar));
+    assert_eq!(s.params, PlanParams::stairs(s.params.z_bar, common::G));
     assert_eq!(plan.unwrap().n_steps(), 16);
 
     let (st, plan) = resolve(&WalkConfig::preset(Preset::Stand)).unwrap();
@@ -199,11 +199,20 @@ fn each_error_names_its_field_or_footstep() {
         ),
         (
             "[walk]\nn_steps = 3\nt_step = 0.5\nt_ds = 0.6\n",
-            &["footstep 1", "t_ds"],
+            &["walk.t_ds", "shorter than t_step"],
         ),
+        // Found by trying (issue 22): a walk-level value out of range names `walk.<key>`, not
+        // a footstep; an empty footstep list is refused, not taken as "nothing given".
+        ("[walk]\nn_steps = 3\nt_ds = -0.1\n", &["walk.t_ds", "> 0"]),
+        ("[walk]\nn_steps = 3\nt_step = 0.0\n", &["walk.t_step", "> 0"]),
+        ("[walk]\nfootsteps = []\n", &["walk.footsteps", "empty list"]),
         (
             "[walk]\nn_steps = 3\nswing_height = 0.2\n",
-            &["footstep 1", "swing_height"],
+            &["walk.swing_height", "max_swing_height"],
+        ),
+        (
+            "[walk]\n[[walk.footsteps]]\nside = \"left\"\nx = 0.05\ny = 0.039\nt_ds = -0.1\n",
+            &["footstep 1", "t_ds"],
         ),
         (
             "[walk]\nn_steps = 3\nt_step = nan\n",
@@ -280,7 +289,7 @@ fn unknown_walk_keys_are_refused_by_name() {
 fn leg_reach_is_the_models() {
     let model = hoap2();
     let s0 = common::crouch_state(&model, (-30.0, 60.0, -30.0));
-    let r = LegReach::from_model::<NJ, NV>(&model, &s0, &hoap2_sole()).unwrap();
+    let r = LegReach::from_model::<NJ, NV>(&model, hoap2_spec().feet(), &s0).unwrap();
     // In the crouch (knee 60°, thigh and shank about equal) the hip-to-ankle distance is
     // about cos 30° of the straight leg; the hips stand above the feet, ~ ±39 mm apart.
     let hip_ankle = (r.hip_height - r.ankle_height).hypot(r.hip_ahead);
@@ -321,4 +330,77 @@ fn rest_s_stands_that_long_before_the_first_step() {
     }
     let e = err("[walk]\npreset = \"paper_flat\"\nrest_s = 2.0\n");
     assert!(e.contains("walk.rest_s"), "{e}");
+}
+
+#[test]
+fn footsteps_on_the_ground_accept_soles_sunk_into_a_soft_floor() {
+    // A walk file's ground footsteps are at z = 0; the daemon resolves the walk from the
+    // measured soles, which a soft contact leaves below that (MuJoCo: 0.12 mm for HOAP-2).
+    let w = walk(
+        "[walk]\n[[walk.footsteps]]\nside = \"left\"\nx = 0.05\ny = 0.039\nz = 0.0\n\
+         [[walk.footsteps]]\nside = \"right\"\nx = 0.10\ny = -0.039\nz = 0.0\n",
+    );
+    let (r, _) = resolve(&w).unwrap();
+    let mut sunk = r.initial;
+    sunk.left.r_sole_w.z -= 1.2e-4;
+    sunk.right.r_sole_w.z -= 1.2e-4;
+    let again = w
+        .resolve(&sunk, (r.params.z_bar, r.params.g), &r.reach)
+        .unwrap();
+    assert_eq!(again.footsteps.len(), r.footsteps.len());
+    // 2 mm below is no longer the same floor: the ground footstep is refused, naming it.
+    let mut deep = r.initial;
+    deep.left.r_sole_w.z -= 2e-3;
+    deep.right.r_sole_w.z -= 2e-3;
+    let e = w
+        .resolve(&deep, (r.params.z_bar, r.params.g), &r.reach)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("footstep 1") && e.contains("terrain under its sole"),
+        "{e}"
+    );
+}
+
+/// `dcmwalk plan ARGS`: (exit code, stderr).
+fn dcmwalk_plan(args: &[&str]) -> (i32, String) {
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_dcmwalk"))
+        .arg("plan")
+        .args(args)
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .output()
+        .expect("run dcmwalk");
+    (
+        out.status.code().unwrap_or(-1),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+/// The CLI's errors are typed, each kind with its exit code: 4 a refused walk (one line naming
+/// the field), 3 a file that cannot be read or parsed, 1 a bad robot description, 2 usage.
+#[test]
+fn dcmwalk_plan_exit_codes_name_the_cause() {
+    let dir = std::env::temp_dir().join(format!("plan-exit-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let gait = dir.join("empty.toml");
+    std::fs::write(&gait, "[walk]\nfootsteps = []\n").unwrap();
+    let (code, err) = dcmwalk_plan(&["--config", gait.to_str().unwrap()]);
+    assert_eq!(code, 4, "{err}");
+    assert!(
+        err.starts_with("error: walk.footsteps: an empty list") && err.lines().count() == 1,
+        "{err}"
+    );
+    let bad = dir.join("bad.toml");
+    std::fs::write(&bad, "[walk\n").unwrap();
+    let (code, err) = dcmwalk_plan(&["--config", bad.to_str().unwrap()]);
+    assert_eq!(code, 3, "{err}");
+    let (code, err) = dcmwalk_plan(&["--config", "no/such/gait.toml"]);
+    assert!(code == 3 && err.contains("no/such/gait.toml"), "{err}");
+    let (code, err) = dcmwalk_plan(&["--robot", "no/such/robot.toml"]);
+    assert!(code == 1 && err.contains("no/such/robot.toml"), "{err}");
+    let (code, _) = dcmwalk_plan(&["--config", gait.to_str().unwrap(), "flat"]);
+    assert_eq!(code, 2);
+    let (code, _) = dcmwalk_plan(&["--bogus"]);
+    assert_eq!(code, 2, "clap's usage error");
+    std::fs::remove_dir_all(&dir).ok();
 }

@@ -1,5 +1,5 @@
 //! The layout table of the blocks (type name, size, alignment, field offsets, service names,
-//! constants) as text. The golden copy is `ipc/layout.txt`; `tests/ipc_layout.rs` compares it
+//! constants) as text. The golden copy is `ipc/layout.txt`; `ipc/tests/layout.rs` compares it
 //! with this table (built with `core::mem::offset_of!`), `harness/tests/test_ipc_layout.py`
 //! compares it with the ctypes mirror.
 use crate::blocks::*;
@@ -165,7 +165,7 @@ pub fn constants() -> Vec<(&'static str, u64)> {
 pub fn layout_table() -> String {
     let mut s = String::new();
     s.push_str("# Golden layout of the dcmwalk IPC blocks (generated from ipc/src/layout.rs).\n");
-    s.push_str("# Checked by tests/ipc_layout.rs (Rust, offset_of!) and by\n");
+    s.push_str("# Checked by ipc/tests/layout.rs (Rust, offset_of!) and by\n");
     s.push_str("# harness/tests/test_ipc_layout.py (ctypes mirror). After a deliberate change:\n");
     s.push_str(
         "# bump LAYOUT_VERSION, then DCMWALK_BLESS=1 cargo test -p dcmwalk-ipc --test layout\n",

@@ -13,14 +13,12 @@
 //! recording is not a walking test: a robot that falls in the model plant is reported as such
 //! (its ticks up to the fall are still timed).
 use clap::Parser;
-use dcmwalk::contact::{FootContact, SOLE_FRAMES};
-use dcmwalk::control::ControlConfig;
 use dcmwalk::controller::{Controller, ControllerConfig, Scenario};
 use dcmwalk::dispatch_joint_count;
-use dcmwalk::model::{FrameId, Model};
+use dcmwalk::model::{FrameId, Model, ModelError};
 use dcmwalk::plan::Support;
-use dcmwalk::rbd::{self, posture, Data, RobotState};
-use dcmwalk::robot::RobotDescription;
+use dcmwalk::rbd::{self, Data, RobotState};
+use dcmwalk::robot::{RobotDescription, RobotError, RobotSpec};
 use dcmwalk::sim::{integrate, ModelPlant};
 use glam::{DQuat, DVec3};
 use nalgebra::{SMatrix, SVector};
@@ -59,8 +57,7 @@ enum Walk {
     Stand,
 }
 
-#[path = "bench_common/stats.rs"]
-mod bench_stats;
+use dcmwalk::bin_support::bench_stats;
 
 /// Nanosecond samples → median, p99, p99.9, p99.99, mean, min, max (the shared module's
 /// `ceil(p n) − 1` order statistics).
@@ -81,28 +78,48 @@ struct Recording<const NJ: usize> {
     stopped: Option<String>,
 }
 
+/// Why a robot's row could not be measured.
+#[derive(Debug, thiserror::Error)]
+enum RowError {
+    #[error("{0}")]
+    Robot(#[from] RobotError),
+    #[error("{0}")]
+    Model(#[from] ModelError),
+    #[error("controller setup: {0}")]
+    Controller(#[from] dcmwalk::controller::SetupError),
+}
+
+/// Why the binary could not measure (exit 2).
+#[derive(Debug, thiserror::Error)]
+enum RobotsError {
+    #[error("{path}: {source}")]
+    Row { path: PathBuf, source: RowError },
+    #[error("{path}: {source}")]
+    Write {
+        path: PathBuf,
+        source: std::io::Error,
+    },
+}
+
 fn controller<const NJ: usize, const NV: usize>(
-    model: &Model<NJ>,
+    spec: &RobotSpec<NJ>,
     scenario: Scenario,
-    contact: &FootContact,
     s0: &RobotState<NJ>,
-) -> Result<Controller<NJ, NV>, String> {
+) -> Result<Controller<NJ, NV>, RowError> {
     let cfg = ControllerConfig {
         scenario,
-        control: ControlConfig::default().with_feet(contact),
         ..Default::default()
     };
-    Controller::new(model.clone(), cfg, s0).map_err(|e| format!("controller setup: {e}"))
+    Ok(Controller::new(spec, cfg, s0)?)
 }
 
 fn record<const NJ: usize, const NV: usize>(
-    model: &Model<NJ>,
-    feet: [FrameId; 2],
+    spec: &RobotSpec<NJ>,
     scenario: Scenario,
-    contact: &FootContact,
     s0: RobotState<NJ>,
-) -> Result<Recording<NJ>, String> {
-    let mut c = controller::<NJ, NV>(model, scenario, contact, &s0)?;
+) -> Result<Recording<NJ>, RowError> {
+    let (model, feet) = (spec.model(), spec.feet().frames);
+    let mut c = controller::<NJ, NV>(spec, scenario, &s0)?;
     let duration = c.plan().map_or(2.0, |p| p.duration() + 0.2);
     let mut plant = ModelPlant::<NJ, NV>::new(model);
     let dt = 1e-3;
@@ -150,18 +167,17 @@ fn record<const NJ: usize, const NV: usize>(
 
 /// Replays the recording (fresh controller per pass) until `n` ticks are timed.
 fn replay<const NJ: usize, const NV: usize>(
-    model: &Model<NJ>,
     scenario: Scenario,
-    contact: &FootContact,
+    spec: &RobotSpec<NJ>,
     rec: &Recording<NJ>,
     n: usize,
-) -> Result<Vec<u64>, String> {
+) -> Result<Vec<u64>, RowError> {
     let mut ns = Vec::with_capacity(n);
     if rec.ticks.is_empty() {
         return Ok(ns);
     }
     'passes: loop {
-        let mut c = controller::<NJ, NV>(model, scenario, contact, &rec.state0)?;
+        let mut c = controller::<NJ, NV>(spec, scenario, &rec.state0)?;
         for (t, s, _) in &rec.ticks {
             if ns.len() >= n {
                 break 'passes;
@@ -249,23 +265,16 @@ fn time_rbd<const NJ: usize, const NV: usize>(
     stats(&mut ns)
 }
 
-/// The description's model and its feet, and the state standing in its `default_gait` crouch.
+/// The description's spec (model, feet) and the state standing in its `default_gait` crouch.
 fn setup<const NJ: usize, const NV: usize>(
     desc: &RobotDescription,
     dir: &Path,
     package_dirs: &[PathBuf],
-) -> Result<(Model<NJ>, [FrameId; 2], RobotState<NJ>), String> {
-    let model = desc
-        .load_model::<NJ>(dir, package_dirs)
-        .map_err(|e| e.to_string())?;
-    let feet = [
-        model.frame_id(SOLE_FRAMES[0]).map_err(|e| e.to_string())?,
-        model.frame_id(SOLE_FRAMES[1]).map_err(|e| e.to_string())?,
-    ];
-    let theta = posture::crouch(&model, desc, &desc.default_gait).map_err(|e| e.to_string())?;
-    let mut d = Data::<NJ, NV>::new(&model);
-    let s0 = posture::standing_on_feet(&model, &mut d, &theta, &feet);
-    Ok((model, feet, s0))
+) -> Result<(RobotSpec<NJ>, RobotState<NJ>), RowError> {
+    let model = desc.load_model::<NJ>(dir, package_dirs)?;
+    let spec = RobotSpec::from_model(desc.clone(), model)?;
+    let s0 = spec.standing::<NV>(spec.default_crouch());
+    Ok((spec, s0))
 }
 
 /// The rigid-body sequence row of one robot.
@@ -274,8 +283,9 @@ fn bench_rbd<const NJ: usize, const NV: usize>(
     dir: &Path,
     package_dirs: &[PathBuf],
     reps: usize,
-) -> Result<Value, String> {
-    let (model, feet, _) = setup::<NJ, NV>(desc, dir, package_dirs)?;
+) -> Result<Value, RowError> {
+    let (spec, _) = setup::<NJ, NV>(desc, dir, package_dirs)?;
+    let (model, feet) = (spec.model().clone(), spec.feet().frames);
     Ok(json!({
         "robot": desc.name,
         "joints": NJ,
@@ -291,15 +301,14 @@ fn bench_tick<const NJ: usize, const NV: usize>(
     package_dirs: &[PathBuf],
     walk: Walk,
     n_ticks: usize,
-) -> Result<(Value, Value), String> {
-    let (model, feet, s0) = setup::<NJ, NV>(desc, dir, package_dirs)?;
+) -> Result<(Value, Value), RowError> {
+    let (spec, s0) = setup::<NJ, NV>(desc, dir, package_dirs)?;
     let scenario = match walk {
         Walk::Flat => Scenario::Flat,
         Walk::Stand => Scenario::Stand,
     };
-    let contact = desc.foot_contact().map_err(|e| e.to_string())?;
-    let rec = record::<NJ, NV>(&model, feet, scenario, &contact, s0)?;
-    let mut tick_ns = replay::<NJ, NV>(&model, scenario, &contact, &rec, n_ticks)?;
+    let rec = record::<NJ, NV>(&spec, scenario, s0)?;
+    let mut tick_ns = replay::<NJ, NV>(scenario, &spec, &rec, n_ticks)?;
     Ok((
         json!({
             "ticks": rec.ticks.len(),
@@ -313,7 +322,7 @@ fn bench_tick<const NJ: usize, const NV: usize>(
     ))
 }
 
-fn run(cli: &Cli) -> Result<Value, String> {
+fn run(cli: &Cli) -> Result<Value, RobotsError> {
     let env = std::env::var_os("DCMWALK_PACKAGE_PATH").unwrap_or_default();
     let dirs: Vec<PathBuf> = cli
         .package_path
@@ -324,11 +333,14 @@ fn run(cli: &Cli) -> Result<Value, String> {
     let n = cli.ticks.unwrap_or(if cli.quick { 5_000 } else { 100_000 });
     let mut rows = Vec::new();
     for path in &cli.robot {
-        let desc = RobotDescription::load(path).map_err(|e| e.to_string())?;
+        let at = |source: RowError| RobotsError::Row {
+            path: path.clone(),
+            source,
+        };
+        let desc = RobotDescription::load(path).map_err(|e| at(e.into()))?;
         let dir = path.parent().unwrap_or(Path::new("."));
-        let at = |e: String| format!("{}: {e}", path.display());
         let mut row = dispatch_joint_count!(desc.joint_count, bench_rbd(&desc, dir, &dirs, n))
-            .map_err(|e| at(e.to_string()))?
+            .map_err(|e| at(e.into()))?
             .map_err(at)?;
         row["scenario"] = json!(format!("{:?}", cli.scenario).to_lowercase());
         // The controller compiles for NV >= 18 (task 1 has 18 rows in double support): not for
@@ -342,8 +354,8 @@ fn run(cli: &Cli) -> Result<Value, String> {
                 row["recorded"] = recorded;
                 row["tick"] = tick;
             }
-            // E.g. the controller's setup needs HOAP-2's joint names (LegReach): named, not fatal.
-            Ok(Err(e)) => row["tick_not_measured"] = json!(e),
+            // A controller setup that fails is named, not fatal.
+            Ok(Err(e)) => row["tick_not_measured"] = json!(e.to_string()),
             Err(e) => row["tick_not_measured"] = json!(format!("no controller instantiation: {e}")),
         }
         rows.push(row);
@@ -395,8 +407,12 @@ fn main() -> ExitCode {
     if let Some(dir) = cli.out.parent() {
         let _ = std::fs::create_dir_all(dir);
     }
-    if let Err(e) = std::fs::write(&cli.out, doc.to_string()) {
-        eprintln!("dcmwalk-bench-robots: {}: {e}", cli.out.display());
+    let written = std::fs::write(&cli.out, doc.to_string()).map_err(|source| RobotsError::Write {
+        path: cli.out.clone(),
+        source,
+    });
+    if let Err(e) = written {
+        eprintln!("dcmwalk-bench-robots: {e}");
         return ExitCode::from(2);
     }
     println!("wrote {}", cli.out.display());

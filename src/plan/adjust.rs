@@ -252,8 +252,8 @@ fn narrow(m: f64, r: f64, tau: &mut Interval) {
 /// The `τ` bounds of the step from the timing bounds, and the nominal `τ` (clamped in).
 fn tau_bounds(x: &CaptureInput, lim: &AdjustLimits) -> (Interval, f64) {
     let planned = x.t_since_lift + x.t_to_touch;
-    let t_min = (lim.t_swing_min.max(lim.swing_ratio_min * planned) - x.t_since_lift)
-        .max(lim.t_freeze);
+    let t_min =
+        (lim.t_swing_min.max(lim.swing_ratio_min * planned) - x.t_since_lift).max(lim.t_freeze);
     let t_max = (lim.swing_stretch_max * planned - x.t_since_lift).max(t_min);
     let t = Interval {
         lo: t_min,

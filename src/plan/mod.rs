@@ -1,8 +1,10 @@
 //! Walking pattern (method.md §3, §10): footsteps → VRP waypoints → DCM by backward recursion
 //! with quintic double-support blends (Englsberger et al., IROS 2014) → swing-foot paths.
 //!
-//! [`Plan::new`] runs once at setup and fills fixed-capacity arrays; [`Plan::sample`] is the
-//! per-tick call: no allocation, no panic, defined output for every `t` (see its doc).
+//! [`Plan::new`] / [`Plan::with_timing`] fill fixed-capacity arrays without heap allocation:
+//! at setup, and for a step command in the tick that receives it ([`replan`], a bounded
+//! amount of work). [`Plan::sample`] is the per-tick call: no allocation, no panic, defined
+//! output for every `t` (see its doc).
 //!
 //! Timeline (all choices documented where made):
 //! - `[0, t_rest0)`: at rest, both feet, `ξ = r_vrp = r_com0` (initial CoM).
@@ -17,6 +19,7 @@
 pub mod adjust;
 pub mod dcm;
 pub mod footsteps;
+pub mod reach;
 pub mod replan;
 pub mod replan_swing;
 mod standing;
@@ -29,10 +32,9 @@ pub use dcm::{
     exp_state, recursion, vrp_from_dcm, xi_ini, DcmPhase, DcmSegment, PhaseKind, Quintic3, Waypoint,
 };
 pub use footsteps::{
-    boxes_json, flat, stairs, stairs_boxes, FlatParams, Footstep, InitialFeet, Side, StairBox,
-    StairsParams,
+    flat, stairs, stairs_boxes, FlatParams, Footstep, InitialFeet, Side, StairBox, StairsParams,
 };
-pub use swing::{bump, rot_z, smooth5, wrap_pi, FootRef, SwingProfile, SwingTrajectory};
+pub use swing::{bump, rot_z, smooth5, FootRef, SwingProfile, SwingTrajectory};
 pub use walk_config::{
     BoxSpec, Crouch, FootstepSpec, LegReach, Preset, ResolvedWalk, WalkConfig, WalkError,
     WalkLimits,
@@ -79,6 +81,10 @@ pub enum PlanError {
         "blends overlap on VRP segment {index}: the exponential part would be {length} s long"
     )]
     BlendsOverlap { index: usize, length: f64 },
+    /// A re-plan's first blend cannot keep the desired VRP's speed bound
+    /// (`replan::VRP_SPEED_MAX`) even at its longest length.
+    #[error("re-plan: the desired VRP would move at up to {speed:.2} m/s (> {max} m/s) even with a first blend of {blend} s")]
+    ReplanVrpSpeed { blend: f64, speed: f64, max: f64 },
 }
 
 /// Optional heel-to-toe VRP shift (method.md §3, Englsberger 2014 §IV): two waypoints per
@@ -110,7 +116,7 @@ impl Default for HeelToe {
 pub struct PlanParams {
     /// CoM height above the sole plane in the initial posture (m); `ω_X = sqrt(g / z̄)`.
     pub z_bar: f64,
-    /// Gravity magnitude (m/s²).
+    /// Gravity magnitude along −z (m/s²): the model's (`Model::g`).
     pub g: f64,
     /// Step period (s): one VRP segment per step, double support included.
     pub t_step: f64,
@@ -135,10 +141,10 @@ impl PlanParams {
     /// monotonically from the last stance foot to the feet midpoint (tested); shorter blends
     /// undershoot (0.05 s: back by 46 % of the way), longer ones overshoot past the midpoint
     /// (0.3 s: by 29 %, still between the feet).
-    pub fn flat(z_bar: f64) -> Self {
+    pub fn flat(z_bar: f64, g: f64) -> Self {
         PlanParams {
             z_bar,
-            g: 9.81,
+            g,
             t_step: 0.5,
             t_ds: 0.1,
             alpha_ds: 0.5,
@@ -152,13 +158,13 @@ impl PlanParams {
 
     /// Stairs of the paper: 0.8 s steps, 0.2 s double support, swing 10 mm above the higher
     /// tread; first blend 0.4 s → 1.05 s as on flat ground; last blend = t_ds = 0.2 s.
-    pub fn stairs(z_bar: f64) -> Self {
+    pub fn stairs(z_bar: f64, g: f64) -> Self {
         PlanParams {
             t_step: 0.8,
             t_ds: 0.2,
             t_blend_last: 0.2,
             swing: SwingProfile::LiftAcrossLower { clearance: 0.010 },
-            ..Self::flat(z_bar)
+            ..Self::flat(z_bar, g)
         }
     }
 
@@ -324,7 +330,7 @@ pub struct BaseRef {
 impl BaseRef {
     /// The base reference halfway between two foot references.
     pub fn between(a: &FootRef, b: &FootRef) -> Self {
-        let d = swing::wrap_pi(b.yaw - a.yaw);
+        let d = crate::geom::wrap_angle(b.yaw - a.yaw);
         let yaw = a.yaw + 0.5 * d;
         BaseRef {
             yaw,
@@ -362,6 +368,9 @@ pub struct Plan {
     r_vrp0_w: Vector3<f64>,
     r_vrp_final_w: Vector3<f64>,
     t_end: f64,
+    /// Where the CoM of [`Plan::com_at`] starts: (time, CoM): (0, the initial CoM) for a plan of
+    /// a walk, (the swap time, the old plan's CoM there) for a re-plan.
+    com_start: (f64, Vector3<f64>),
 }
 
 fn check_footstep(index: usize, f: &Footstep) -> Result<(), PlanError> {
@@ -560,6 +569,7 @@ impl Plan {
             r_vrp0_w: *r_com0_w,
             r_vrp_final_w: Vector3::zeros(),
             t_end: 0.0,
+            com_start: (0.0, *r_com0_w),
         }
     }
 
@@ -853,5 +863,31 @@ impl Plan {
     /// `ω_X` (rad/s).
     pub fn omega(&self) -> f64 {
         self.omega
+    }
+
+    /// Where [`Plan::com_at`] starts: (time [s], CoM [m, world]).
+    pub fn com_start(&self) -> (f64, Vector3<f64>) {
+        self.com_start
+    }
+
+    /// The CoM of the linear inverted pendulum that follows this plan's desired DCM,
+    /// `ẋ = ω (ξ − x)` (method.md (4)–(5)), from [`Plan::com_start`], at time `t` (the start
+    /// value before it): closed form per DCM phase ([`DcmSegment::com_at`]), one pass over the
+    /// phases up to `t` (≤ [`MAX_PHASES`]; tick-safe). The planner's model of the CoM for its
+    /// reach check (`plan::reach::leg_extension`); the controller tracks the DCM, not this.
+    pub fn com_at(&self, t: f64) -> Vector3<f64> {
+        let (mut t0, mut x) = self.com_start;
+        for p in self.phases() {
+            if t <= t0 {
+                break;
+            }
+            if p.t_end <= t0 {
+                continue;
+            }
+            let t1 = t.min(p.t_end);
+            x = p.segment.com_at(self.omega, p.t_start, (t0, &x), t1);
+            t0 = t1;
+        }
+        x
     }
 }

@@ -19,11 +19,11 @@
 //! lift-off), not what ran: the tick never samples the past. Tick-safe: fixed-capacity arrays,
 //! no heap, no panic.
 
-use super::{Footstep, Plan, PlanError, PlanParams, StepTiming, SwingTrajectory, MAX_STEPS};
+use super::replan::VRP_SPEED_MAX;
+use super::{
+    DcmSegment, Footstep, Plan, PlanError, PlanParams, StepTiming, SwingTrajectory, MAX_STEPS,
+};
 use nalgebra::Vector3;
-
-/// The desired VRP's speed bound of the planner tests (2 mm per 1 ms tick) [m/s].
-const VRP_SPEED_MAX: f64 = 2.0;
 
 /// The swing in the air at `t` and what the capture computation needs of it.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -111,7 +111,7 @@ impl Plan {
         // t_ds) while its VRP is faster than VRP_SPEED_MAX (a wider or longer step has further
         // to go); kept in the timing returned, so the next re-plan starts from it (the DCM does
         // not move back and forth with it). The longest is kept when none is slow enough: a
-        // fast load transfer beats a fall.
+        // fast load transfer beats a fall. At most two more builds (t_ds → 2 t_ds → 4 t_ds).
         let mut plan =
             self.replan_swing_with(&now, t, params, &steps[..n], &mut tim[..n], t_touch)?;
         while n > 1 && tim[1].t_ds < 4.0 * params.t_ds && plan.ds_vrp_speed(t_touch) > VRP_SPEED_MAX
@@ -154,6 +154,9 @@ impl Plan {
         let offset = self.r_vrp0_w - (self.placed[0].midpoint_w() + z_up);
         let r_rest = initial.midpoint_w() + z_up + offset;
         let mut plan = Plan::with_timing(&p, &initial, steps, tim, &r_rest)?;
+        // The planner's CoM model (the reach check of a later step command) goes on from this
+        // plan's at `t`.
+        plan.com_start = (t, self.com_at(t));
         plan.swings[0] = now
             .swing
             .retargeted(t, steps[0], t_touch)
@@ -165,22 +168,16 @@ impl Plan {
         Ok(plan)
     }
 
-    /// The largest desired-VRP speed (m/s) of the double-support blend starting at `t_touch`
-    /// (64 samples of `ξ̇ − ξ̈/ω`).
+    /// A bound on the desired-VRP speed (m/s) of the double-support blend starting at
+    /// `t_touch` ([`super::Quintic3::vrp_speed_bound`]: from its coefficients; 0 when no blend
+    /// starts then).
     fn ds_vrp_speed(&self, t_touch: f64) -> f64 {
-        let Some(p) = self
-            .phases()
+        self.phases()
             .iter()
             .find(|p| (p.t_start - t_touch).abs() < 1e-9)
-        else {
-            return 0.0;
-        };
-        let mut v_max: f64 = 0.0;
-        for j in 0..=64 {
-            let tj = p.t_start + (p.t_end - p.t_start) * j as f64 / 64.0;
-            let [_, v, a] = p.segment.state(self.omega, p.t_start, tj);
-            v_max = v_max.max((v - a / self.omega).norm());
-        }
-        v_max
+            .map_or(0.0, |p| match p.segment {
+                DcmSegment::Blend { q } => q.vrp_speed_bound(self.omega),
+                _ => 0.0,
+            })
     }
 }

@@ -245,6 +245,7 @@ impl StepAdjuster {
             state: [s.xi_w, s.xi_dot_w, s.xi_ddot_w],
             at_rest: false,
             last_side: None,
+            com_w: plan.com_at(t),
         };
         // The recovery plan's b for each swing side: from a trial walk stepping in place (b does
         // not change when both footsteps move together).

@@ -3,14 +3,13 @@
 //! `[gains]` (`model.robot`), the config file's keys (key by key), the command-line flags.
 //! Unknown keys and out-of-range values are refused with the field (and the file) named.
 
-use crate::rt::RtConfig;
-use crate::state_source::EstimatorKind;
-use crate::supervisor::SafetyConfig;
+use dcmwalk::bin_support::rt::RtConfig;
 use dcmwalk::control::{ControlConfig, DistributionRule, GainPreset, Gains};
 use dcmwalk::controller::Scenario;
 use dcmwalk::estimate::EstimatorConfig;
 use dcmwalk::plan::WalkConfig;
 use dcmwalk::robot::{RobotDescription, RobotError};
+use dcmwalk::runtime::{EstimatorKind, SafetyConfig};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 
@@ -213,6 +212,9 @@ pub enum ConfigError {
         value: String,
         why: &'static str,
     },
+    /// A gain out of its range ([`Gains::validate`]).
+    #[error("config field `control.gains.{}` = {}: {}", .0.key, .0.value, .0.why)]
+    Gains(dcmwalk::control::GainError),
     /// The robot description `model.robot` names cannot be read or has a bad value.
     #[error("{path}: {source}")]
     Robot { path: PathBuf, source: RobotError },
@@ -231,7 +233,10 @@ impl Default for Config {
                 gains: GainPreset::Robust.gains(),
                 ..ControlConfig::default()
             },
-            safety: SafetyConfig::default(),
+            // The built-in robot is HOAP-2: its description's [safety].
+            safety: RobotDescription::hoap2()
+                .expect("models/hoap2.toml (embedded) parses (tests/robot_description.rs)")
+                .safety,
             estimator: EstimatorKind::default(),
             kinematic_inertial: EstimatorConfig::default(),
             ipc: IpcConfig::default(),
@@ -243,18 +248,32 @@ impl Default for Config {
     }
 }
 
+/// Why the defaults could not be merged into the file's table (a [`ConfigError::Parse`]).
+#[derive(Debug, thiserror::Error)]
+enum MergeError {
+    #[error("`{0}` must be a table")]
+    NotTable(&'static str),
+    #[error("control.preset: {0}")]
+    Preset(toml::de::Error),
+    #[error("{0}")]
+    Defaults(#[from] toml::ser::Error),
+}
+
 /// The table `key` of `table` (created empty when absent).
-fn subtable<'a>(table: &'a mut toml::Table, key: &str) -> Result<&'a mut toml::Table, String> {
+fn subtable<'a>(
+    table: &'a mut toml::Table,
+    key: &'static str,
+) -> Result<&'a mut toml::Table, MergeError> {
     table
         .entry(key)
         .or_insert_with(|| toml::Value::Table(toml::Table::new()))
         .as_table_mut()
-        .ok_or_else(|| format!("`{key}` must be a table"))
+        .ok_or(MergeError::NotTable(key))
 }
 
 /// Adds to `table` the keys of `defaults` it does not have (key by key: `table` wins).
-fn fill_missing<T: Serialize>(table: &mut toml::Table, defaults: &T) -> Result<(), String> {
-    for (k, v) in toml::Table::try_from(defaults).map_err(|e| e.to_string())? {
+fn fill_missing<T: Serialize>(table: &mut toml::Table, defaults: &T) -> Result<(), MergeError> {
+    for (k, v) in toml::Table::try_from(defaults)? {
         table.entry(k).or_insert(v);
     }
     Ok(())
@@ -264,19 +283,19 @@ fn fill_missing<T: Serialize>(table: &mut toml::Table, defaults: &T) -> Result<(
 /// `robust`), so a file states only what differs from its preset. `robust` is the robot's own
 /// set (`robot_gains`: its description's `[gains]`, else HOAP-2's [`Gains::robust`]); `paper`
 /// is Table 1 whatever the robot.
-fn apply_gain_preset(table: &mut toml::Table, robot_gains: Option<Gains>) -> Result<(), String> {
+fn apply_gain_preset(
+    table: &mut toml::Table,
+    robot_gains: Option<Gains>,
+) -> Result<(), MergeError> {
     let control = subtable(table, "control")?;
     let preset = match control.get("preset") {
         None => GainPreset::Robust,
         Some(v) => v
             .clone()
             .try_into::<GainPreset>()
-            .map_err(|e| format!("control.preset: {e}"))?,
+            .map_err(MergeError::Preset)?,
     };
-    control.insert(
-        "preset".into(),
-        toml::Value::try_from(preset).map_err(|e| e.to_string())?,
-    );
+    control.insert("preset".into(), toml::Value::try_from(preset)?);
     let gains = match preset {
         GainPreset::Robust => robot_gains.unwrap_or_else(Gains::robust),
         GainPreset::Paper => Gains::paper(),
@@ -285,12 +304,16 @@ fn apply_gain_preset(table: &mut toml::Table, robot_gains: Option<Gains>) -> Res
 }
 
 /// Fills the `[safety]` keys the text does not give from the robot description's `[safety]`
-/// (none: the built-in defaults, HOAP-2's, come with deserializing).
-fn apply_robot_safety(table: &mut toml::Table, robot: Option<&RobotSource>) -> Result<(), String> {
-    match robot {
-        Some(r) => fill_missing(subtable(table, "safety")?, &r.description.safety_config()),
-        None => Ok(()),
-    }
+/// (no `model.robot`: the built-in robot's, HOAP-2's).
+fn apply_robot_safety(
+    table: &mut toml::Table,
+    robot: Option<&RobotSource>,
+) -> Result<(), MergeError> {
+    let defaults = match robot {
+        Some(r) => r.description.safety_config(),
+        None => Config::default().safety,
+    };
+    fill_missing(subtable(table, "safety")?, &defaults)
 }
 
 impl Config {
@@ -304,7 +327,7 @@ impl Config {
         };
         let mut table: toml::Table = toml::from_str(text).map_err(|e| parse_err(e.to_string()))?;
         if let Some(r) = robot {
-            let model = subtable(&mut table, "model").map_err(parse_err)?;
+            let model = subtable(&mut table, "model").map_err(|e| parse_err(e.to_string()))?;
             let r = toml::Value::try_from(r).map_err(|e| parse_err(e.to_string()))?;
             model.insert("robot".into(), r);
         }
@@ -313,8 +336,8 @@ impl Config {
             _ => None, // none, or not a string: refused below by the model table's type
         };
         let robot_gains = robot.as_ref().map(|r| r.description.default_gains());
-        apply_gain_preset(&mut table, robot_gains).map_err(parse_err)?;
-        apply_robot_safety(&mut table, robot.as_ref()).map_err(parse_err)?;
+        apply_gain_preset(&mut table, robot_gains).map_err(|e| parse_err(e.to_string()))?;
+        apply_robot_safety(&mut table, robot.as_ref()).map_err(|e| parse_err(e.to_string()))?;
         let mut cfg: Config = toml::Value::Table(table)
             .try_into()
             .map_err(|e: toml::de::Error| parse_err(e.to_string()))?;
@@ -449,30 +472,9 @@ impl Config {
         Ok(())
     }
 
-    /// `[control]`: every gain finite and >= 0, the pseudo-inverse damping.
+    /// `[control]`: the gains ([`Gains::validate`]), the pseudo-inverse damping.
     fn validate_control(&self) -> Result<(), ConfigError> {
-        let g = &self.control.gains;
-        for (field, v) in [
-            ("control.gains.k_x", g.k_x),
-            ("control.gains.k_ob", g.k_ob),
-            ("control.gains.k_wb", g.k_wb),
-            ("control.gains.d_js", g.d_js),
-            ("control.gains.k_theta", g.k_theta),
-            ("control.gains.k_r", g.k_r),
-            ("control.gains.k_v", g.k_v),
-            ("control.gains.k_o", g.k_o),
-            ("control.gains.k_w", g.k_w),
-            ("control.gains.k_xi", g.k_xi),
-            ("control.gains.xi_leak", g.xi_leak),
-            ("control.gains.xi_max", g.xi_max),
-            ("control.gains.cop_hold_inset", g.cop_hold_inset),
-            ("control.gains.landing_force_n", g.landing_force_n),
-            ("control.gains.landing_window_s", g.landing_window_s),
-        ] {
-            if !(v.is_finite() && v >= 0.0) {
-                return range(field, v.to_string(), "must be finite and >= 0");
-            }
-        }
+        self.control.gains.validate().map_err(ConfigError::Gains)?;
         let lam = self.control.pinv_damping;
         if !(lam.is_finite() && (0.0..=1e-2).contains(&lam)) {
             return range(
