@@ -105,6 +105,8 @@ class EngineSetup:
     urdf: str | None = None
     model: str | None = None
     terrain: tuple = ()
+    # Ground the plan does not know (plant --unplanned-terrain; terrain.parse_unplanned), or None.
+    unplanned: str | None = None
     perturbation: Perturbation = field(default_factory=Perturbation)
     gui: bool = False
 

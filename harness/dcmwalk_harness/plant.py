@@ -31,6 +31,7 @@ from . import ipc_types as T
 from . import outcome as O
 from . import robot as robot_description
 from .engine import DEFAULT_ENGINE, DT, ENGINES, EngineError, EngineSetup, Perturbation, make_engine
+from .terrain import UNPLANNED_HELP, parse_unplanned
 
 NJ_MAX = T.NJ_MAX  # joints an IPC block carries
 INIT_MODES = {"ruckig": "ruckig", "direct": "stand"}  # --init -> engine settle mode
@@ -79,6 +80,15 @@ def plant_config_from_args(args):
     return load_config(args.plant_config, over)
 
 
+def _unplanned(spec):
+    """argparse type of `--unplanned-terrain`: the spec, checked."""
+    try:
+        parse_unplanned(spec)
+    except ValueError as e:
+        raise argparse.ArgumentTypeError(str(e)) from None
+    return spec
+
+
 def parse_push(s):
     """'fx,fy,fz@px,py,pz:start:duration' (N, base-link frame point in m, s since hand-over)."""
     try:
@@ -106,6 +116,7 @@ def _physics_args(ap):
     ap.add_argument("--log", help="per-tick log (.npz)")
     ap.add_argument("--summary", help="write the JSON summary to this file too (it always goes to stdout)")
     ap.add_argument("--friction", type=float, default=1.0, help="effective sole-terrain friction coefficient")
+    ap.add_argument("--unplanned-terrain", type=_unplanned, help=UNPLANNED_HELP)
     ap.add_argument("--solver-iterations", type=int,
                     help="contact solver iterations (default: the engine's, pybullet 50)")
     ap.add_argument("--push", type=parse_push, action="append", default=[],
@@ -192,7 +203,7 @@ def build_engine(args, pcfg):
     facts = robot_description.facts(args.robot)
     pert = Perturbation.from_config(pcfg["perturbation"], args.friction, args.solver_iterations, args.seed)
     setup = EngineSetup(robot=args.robot, facts=facts, urdf=args.urdf, terrain=tuple(plant_terrain(args)),
-                        perturbation=pert, gui=args.gui)
+                        unplanned=args.unplanned_terrain, perturbation=pert, gui=args.gui)
     engine = make_engine(args.engine, setup)
     try:
         if engine.nj > NJ_MAX:

@@ -42,6 +42,8 @@ class MujocoEngine:
 
     def __init__(self, setup: EngineSetup, settings=None):
         pert = setup.perturbation
+        if setup.unplanned is not None:
+            raise EngineError("--unplanned-terrain: pybullet only (the MuJoCo model has no unplanned terrain yet)")
         try:
             self.pm = mujoco_model.build(setup.robot, urdf=setup.urdf, mjcf=setup.model, terrain=setup.terrain,
                                          friction=pert.friction, solver_iterations=pert.solver_iterations,

@@ -62,7 +62,7 @@ class PybulletEngine:
         p.setGravity(*setup.facts.gravity_w(), physicsClientId=cid)
         p.setPhysicsEngineParameter(fixedTimeStep=DT, numSolverIterations=SOLVER_ITERATIONS if iters is None else iters,
                                     numSubSteps=0, physicsClientId=cid)
-        build_terrain(p, cid, setup.terrain, self.pert.friction)
+        build_terrain(p, cid, setup.terrain, self.pert.friction, setup.unplanned)
 
     def _load(self, setup):
         """The robot from the plant URDF (com-offset variant when asked), masses scaled."""
