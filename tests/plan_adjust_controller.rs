@@ -1,4 +1,4 @@
-//! The step adjustment in the controller's tick (`control.gains.step_adjust`, on in `robust`):
+//! The step adjustment in the controller's tick (`control.gains.step_adjust`, off by default):
 //! a DCM error the ankles cannot take moves the footstep in the air (reported, the plan
 //! changed, the step count unchanged), standing with the DCM outside the feet makes a recovery
 //! walk, and none of those ticks allocates; off in `paper`.
@@ -29,6 +29,14 @@ fn controller(scenario: Scenario, gains: Gains) -> (Controller<NJ, NV>, RobotSta
     (Controller::new(hoap2_spec(), cfg, &s0).expect("setup"), s0)
 }
 
+/// The `robust` gains with the step adjustment turned on (`control.gains.step_adjust`).
+fn adjusting() -> Gains {
+    Gains {
+        step_adjust: true,
+        ..Gains::robust()
+    }
+}
+
 /// The crouch with the base moving at `v` (m/s): a DCM `v / ω` away from the CoM.
 fn moving(s0: &RobotState<NJ>, v: DVec3) -> RobotState<NJ> {
     RobotState { v_base_w: v, ..*s0 }
@@ -36,7 +44,7 @@ fn moving(s0: &RobotState<NJ>, v: DVec3) -> RobotState<NJ> {
 
 #[test]
 fn a_dcm_error_in_single_support_moves_the_footstep_without_allocating() {
-    let (mut c, s0) = controller(Scenario::Flat, Gains::robust());
+    let (mut c, s0) = controller(Scenario::Flat, adjusting());
     let plan0 = c.current_plan().clone();
     let sw = plan0.swings()[2];
     // The robot where the plan has its DCM early in the third swing (the crouch moved there),
@@ -85,7 +93,7 @@ fn a_dcm_error_in_single_support_moves_the_footstep_without_allocating() {
 
 #[test]
 fn standing_with_the_dcm_outside_the_feet_takes_a_step() {
-    let (mut c, s0) = controller(Scenario::Stand, Gains::robust());
+    let (mut c, s0) = controller(Scenario::Stand, adjusting());
     c.tick(0.0, &s0).expect("warm-up");
     // Forward at 0.4 m/s: the DCM 63 mm ahead, beyond the toes.
     let s = moving(&s0, DVec3::new(0.4, 0.0, 0.0));
@@ -105,20 +113,22 @@ fn standing_with_the_dcm_outside_the_feet_takes_a_step() {
         plan.footsteps()[0]
     );
     // The standing plan before: the DCM inside the feet takes no step.
-    let (mut c, s0) = controller(Scenario::Stand, Gains::robust());
+    let (mut c, s0) = controller(Scenario::Stand, adjusting());
     c.tick(0.5, &moving(&s0, DVec3::new(0.1, 0.0, 0.0)))
         .expect("tick");
     assert_eq!(c.current_plan().n_steps(), 0);
 }
 
 #[test]
-fn off_in_the_paper_preset() {
-    let (mut c, s0) = controller(Scenario::Flat, Gains::paper());
-    let sw = c.current_plan().swings()[2];
-    let s = moving(&s0, DVec3::new(0.0, 0.25, 0.0));
-    for k in 0..100 {
-        c.tick(sw.t_lift + 1e-3 * k as f64, &s).expect("tick");
-        assert_eq!(c.report().adjust_reason, AdjustReason::Off);
+fn off_in_the_paper_and_robust_presets() {
+    for gains in [Gains::paper(), Gains::robust()] {
+        let (mut c, s0) = controller(Scenario::Flat, gains);
+        let sw = c.current_plan().swings()[2];
+        let s = moving(&s0, DVec3::new(0.0, 0.25, 0.0));
+        for k in 0..100 {
+            c.tick(sw.t_lift + 1e-3 * k as f64, &s).expect("tick");
+            assert_eq!(c.report().adjust_reason, AdjustReason::Off);
+        }
+        assert_eq!(c.current_plan().swings()[2], sw);
     }
-    assert_eq!(c.current_plan().swings()[2], sw);
 }
