@@ -89,6 +89,14 @@ fn a_dcm_error_in_single_support_moves_the_footstep_without_allocating() {
     assert!((now.swing.to.r_sole_w - r.adjust_footstep_w).norm() < 1e-12);
     assert_eq!(r.step, 3);
     assert_eq!(c.steering().planned, plan0.n_steps());
+    // The last 20 ms of the swing are frozen: the report gives the footstep the swing has.
+    let t = now.swing.t_touch - 0.01;
+    c.tick(t, &s).expect("tick");
+    let r = *c.report();
+    assert_eq!(r.adjust_reason, AdjustReason::Frozen);
+    let to = c.current_plan().swing_at(t).expect("in the air").swing;
+    assert!((to.to.r_sole_w - r.adjust_footstep_w).norm() < 1e-12);
+    assert!((r.adjust_t_touch - to.t_touch).abs() < 1e-12);
 }
 
 #[test]

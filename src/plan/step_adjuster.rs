@@ -177,6 +177,11 @@ impl StepAdjuster {
             }
         };
         let mut c = capture(&capture_input(plan, t, xi_w, &nominal)?, &self.lim);
+        if c.reason == AdjustReason::Frozen {
+            // The swing keeps the footstep and touch-down it has (adjusted or not): reported so.
+            c.footstep = now.swing.to;
+            c.t_to_touch = now.swing.t_touch - t;
+        }
         // The footstep's speed bound (a first tick of the swing, or one after a pause, moves
         // it by the bound over one 1 ms tick at most).
         let step = c.footstep.r_sole_w - now.swing.to.r_sole_w;
