@@ -75,7 +75,9 @@ pub struct Gains {
     /// The adjusted swing is no shorter than this fraction of the planned one (0…1; 1: the
     /// step time never changes, only the footstep moves).
     pub step_adjust_swing_ratio_min: f64,
-    /// The adjusted footstep moves at most this fast [m/s] (0: no bound).
+    /// The adjusted footstep moves at most this fast [m/s] (0: no bound). 0.3 m/s: unbounded,
+    /// a footstep moved late in the swing lands the foot moving sideways (docs/step-adjustment.md
+    /// "On the plant").
     pub step_adjust_target_speed: f64,
 }
 
@@ -105,7 +107,7 @@ impl Default for Gains {
             step_adjust_deadband: 0.005,
             step_adjust_freeze_s: 0.020,
             step_adjust_swing_ratio_min: 1.0,
-            step_adjust_target_speed: 0.0,
+            step_adjust_target_speed: 0.3,
         }
     }
 }
