@@ -1,4 +1,4 @@
-//! The step adjustment in the controller's tick (`control.gains.step_adjust`, off by default):
+//! The step adjustment in the controller's tick (`control.gains.step_adjust`, on in `robust`):
 //! a DCM error the ankles cannot take moves the footstep in the air (reported, the plan
 //! changed, the step count unchanged), standing with the DCM outside the feet makes a recovery
 //! walk, and none of those ticks allocates; off in `paper`.
@@ -29,12 +29,11 @@ fn controller(scenario: Scenario, gains: Gains) -> (Controller<NJ, NV>, RobotSta
     (Controller::new(hoap2_spec(), cfg, &s0).expect("setup"), s0)
 }
 
-/// The `robust` gains with the step adjustment turned on (`control.gains.step_adjust`).
+/// The `robust` gains: the step adjustment on (`control.gains.step_adjust`).
 fn adjusting() -> Gains {
-    Gains {
-        step_adjust: true,
-        ..Gains::robust()
-    }
+    let g = Gains::robust();
+    assert!(g.step_adjust, "on in the robust preset");
+    g
 }
 
 /// The crouch with the base moving at `v` (m/s): a DCM `v / ω` away from the CoM.
@@ -128,15 +127,13 @@ fn standing_with_the_dcm_outside_the_feet_takes_a_step() {
 }
 
 #[test]
-fn off_in_the_paper_and_robust_presets() {
-    for gains in [Gains::paper(), Gains::robust()] {
-        let (mut c, s0) = controller(Scenario::Flat, gains);
-        let sw = c.current_plan().swings()[2];
-        let s = moving(&s0, DVec3::new(0.0, 0.25, 0.0));
-        for k in 0..100 {
-            c.tick(sw.t_lift + 1e-3 * k as f64, &s).expect("tick");
-            assert_eq!(c.report().adjust_reason, AdjustReason::Off);
-        }
-        assert_eq!(c.current_plan().swings()[2], sw);
+fn off_in_the_paper_preset() {
+    let (mut c, s0) = controller(Scenario::Flat, Gains::paper());
+    let sw = c.current_plan().swings()[2];
+    let s = moving(&s0, DVec3::new(0.0, 0.25, 0.0));
+    for k in 0..100 {
+        c.tick(sw.t_lift + 1e-3 * k as f64, &s).expect("tick");
+        assert_eq!(c.report().adjust_reason, AdjustReason::Off);
     }
+    assert_eq!(c.current_plan().swings()[2], sw);
 }

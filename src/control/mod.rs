@@ -125,16 +125,17 @@ impl Gains {
     /// estimator and the realistic sensors (docs/robustness.md): Table 1 with K_X 30 1/s (DCM
     /// time constant 33 ms, K_X / ω_X ≈ 4.7 in mc_rtc's units; IHMC's ICP gains are ≈ 6–8 1/s),
     /// swing-foot velocity gains K_v = K_w = 200 1/s (500 is unstable with the driver's
-    /// filtered, delayed joint velocity) and the CoP hold on. The DCM integral and the landing
-    /// rule stay off: the matrix showed no case they turn from fail to pass; the step
-    /// adjustment too (`step_adjust = true` turns it on): on the pybullet plant it has not yet
-    /// caught a push that falls without it (docs/step-adjustment.md "On the plant").
+    /// filtered, delayed joint velocity), the CoP hold and the step adjustment on (the nominal
+    /// matrix 18/18 with it, a 2 N·s backward push late in single support caught:
+    /// docs/step-adjustment.md "On the plant"). The DCM integral and the landing rule stay off:
+    /// the matrix showed no case they turn from fail to pass.
     pub fn robust() -> Self {
         Self {
             k_x: 30.0,
             k_v: 200.0,
             k_w: 200.0,
             cop_hold: true,
+            step_adjust: true,
             ..Self::paper()
         }
     }
