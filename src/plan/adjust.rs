@@ -340,8 +340,36 @@ pub fn capture(x: &CaptureInput, lim: &AdjustLimits) -> Capture {
     } else {
         least_gap_tau(&axes, &k, &bounds, tau_nom)
     };
-    // Per axis: the nearest point to the planned one in R(τ) ∩ K, or of K nearest R(τ).
-    let mut p = p_plan;
+    let (p, gap) = nearest_footstep(&axes, &k, tau, &p_plan);
+    let t_to_touch = t_of_tau(x, tau);
+    let retimed = (t_to_touch - x.t_to_touch).abs() > 1e-9;
+    let reason = match (captured, retimed) {
+        (false, _) => AdjustReason::Reach,
+        (true, true) => AdjustReason::Retimed,
+        (true, false) => AdjustReason::Moved,
+    };
+    let (p, reason) = deadband(p, &p_plan, &k, lim.deadband, reason);
+    let r_sole_w = x.stance.r_sole_w + rot_z(x.stance.yaw) * p;
+    Capture {
+        footstep: Footstep {
+            r_sole_w: Vector3::new(r_sole_w.x, r_sole_w.y, x.planned.r_sole_w.z),
+            ..x.planned
+        },
+        t_to_touch,
+        reason,
+        gap,
+    }
+}
+
+/// Per axis (stance frame): the point nearest the planned footstep `p_plan` in `R(τ) ∩ K`, or
+/// the point of `K` nearest `R(τ)` when they do not meet; and its distance to `R(τ)` (m).
+fn nearest_footstep(
+    axes: &[AxisRegion; 2],
+    k: &Rect,
+    tau: f64,
+    p_plan: &Vector3<f64>,
+) -> (Vector3<f64>, f64) {
+    let mut p = *p_plan;
     let mut gap2 = 0.0;
     for (a, region) in axes.iter().enumerate() {
         let (r, ka) = (region.at(tau), k.axis(a));
@@ -358,36 +386,33 @@ pub fn capture(x: &CaptureInput, lim: &AdjustLimits) -> Capture {
         };
         gap2 += r.gap_to(p[a]).powi(2);
     }
-    let t_to_touch = t_of_tau(x, tau);
-    let retimed = (t_to_touch - x.t_to_touch).abs() > 1e-9;
-    let mut reason = match (captured, retimed) {
-        (false, _) => AdjustReason::Reach,
-        (true, true) => AdjustReason::Retimed,
-        (true, false) => AdjustReason::Moved,
-    };
-    // The deadband, continuous: moves up to it are not made, longer ones are shortened by it
-    // (towards the planned footstep; when that is inside the reach the result stays inside).
+    (p, gap2.sqrt())
+}
+
+/// The deadband `band`, continuous: moves of `p` from `p_plan` up to it are not made (a move
+/// reason becomes [`AdjustReason::Nominal`]), longer ones are shortened by it (towards the
+/// planned footstep; when that is inside the reach `k` the result stays inside).
+fn deadband(
+    p: Vector3<f64>,
+    p_plan: &Vector3<f64>,
+    k: &Rect,
+    band: f64,
+    reason: AdjustReason,
+) -> (Vector3<f64>, AdjustReason) {
     let d = p - p_plan;
     let dn = d.xy().norm();
-    if k.x.gap_to(p_plan.x) == 0.0 && k.y.gap_to(p_plan.y) == 0.0 {
-        if dn <= lim.deadband {
-            p = p_plan;
-            if reason == AdjustReason::Moved {
-                reason = AdjustReason::Nominal;
-            }
-        } else {
-            p = p_plan + d * (1.0 - lim.deadband / dn);
-        }
+    if !(k.x.gap_to(p_plan.x) == 0.0 && k.y.gap_to(p_plan.y) == 0.0) {
+        return (p, reason);
     }
-    let r_sole_w = x.stance.r_sole_w + rot_z(x.stance.yaw) * p;
-    Capture {
-        footstep: Footstep {
-            r_sole_w: Vector3::new(r_sole_w.x, r_sole_w.y, x.planned.r_sole_w.z),
-            ..x.planned
-        },
-        t_to_touch,
-        reason,
-        gap: gap2.sqrt(),
+    if dn <= band {
+        let reason = if reason == AdjustReason::Moved {
+            AdjustReason::Nominal
+        } else {
+            reason
+        };
+        (*p_plan, reason)
+    } else {
+        (p_plan + d * (1.0 - band / dn), reason)
     }
 }
 
