@@ -239,7 +239,7 @@ def _plant_cmd(sc, paths, duration, instance, push, plant_args, robot, engine):
     if robot is not None:
         cmd += ["--robot", robot]
     for p in push:
-        cmd += ["--push", p]
+        cmd += [f"--push={p}"]  # one token: a push along -x starts with "-"
     return cmd + [str(a) for a in plant_args]
 
 

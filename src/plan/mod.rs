@@ -16,12 +16,16 @@
 //! - last blend: from `α_DS t_ds` before the end of step N, `t_blend_last` long, to rest on
 //!   the final VRP (midpoint of the feet-together stance); then `finished`.
 
+pub mod adjust;
 pub mod dcm;
 pub mod footsteps;
 pub mod reach;
 pub mod replan;
+pub mod replan_swing;
 mod standing;
+pub mod step_adjuster;
 pub mod swing;
+pub mod touchdown;
 pub mod walk_config;
 
 pub use dcm::{
@@ -554,6 +558,7 @@ impl Plan {
                 t_lift: 0.0,
                 t_touch: 0.0,
                 profile: params.swing,
+                retarget: None,
             }; MAX_STEPS],
             placed: [*initial; MAX_STEPS + 1],
             n_waypoints: 0,
@@ -603,6 +608,7 @@ impl Plan {
                 t_lift: t_start + after,
                 t_touch: t_start + st.t_step - before,
                 profile: st.swing,
+                retarget: None,
             };
             match f.side {
                 Side::Left => placed.left = *f,

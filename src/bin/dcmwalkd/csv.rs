@@ -74,6 +74,12 @@ pub fn header<const NJ: usize>() -> String {
         "dcm_int_x",
         "dcm_int_y",
         "dcm_int_z",
+        "adjust_reason",
+        "adjust_x",
+        "adjust_y",
+        "adjust_z",
+        "adjust_t_touch",
+        "adjust_gap",
         "steer_queued",
         "steer_deferred",
     ] {
@@ -211,6 +217,17 @@ fn row_steer<const NJ: usize>(r: &Record<NJ>, out: &mut String) {
     for x in p.dcm_integral_w.iter() {
         let _ = write!(out, ",{x:.9e}");
     }
+    // The step adjustment: reason code, adjusted footstep, its touch-down (empty when none),
+    // the capture's gap.
+    let _ = write!(out, ",{}", p.adjust_reason.code());
+    for x in p.adjust_footstep_w.iter().chain([&p.adjust_t_touch]) {
+        if x.is_finite() {
+            let _ = write!(out, ",{x:.6e}");
+        } else {
+            out.push(',');
+        }
+    }
+    let _ = write!(out, ",{:.6e}", p.adjust_gap_m);
     let _ = write!(out, ",{},{}", r.tick.steer_queued, r.tick.steer_deferred);
 }
 
