@@ -430,12 +430,21 @@ impl<'a> Phase<'a> {
     }
 }
 
-impl Phase<'_> {
+impl<'a> Phase<'a> {
     /// Both feet carry the robot, no swing task (an early touch-down).
     fn both() -> Self {
         Self {
             contacts: Contacts::Both,
             swing_ref: None,
+        }
+    }
+
+    /// [`Phase::of`] `s`, or [`Phase::both`] after an early touch-down.
+    fn sampled(s: &'a PlanSample, early_touchdown: bool) -> Self {
+        if early_touchdown {
+            Self::both()
+        } else {
+            Self::of(s)
         }
     }
 }
@@ -1357,11 +1366,7 @@ impl<const NJ: usize, const NV: usize> Controller<NJ, NV> {
         let s = &out.sample;
         out.early_touchdown =
             g.landing && early_touchdown(&self.plan, s, &self.f_n_meas, g, &mut self.landed_step);
-        let phase = if out.early_touchdown {
-            Phase::both()
-        } else {
-            Phase::of(s)
-        };
+        let phase = Phase::sampled(s, out.early_touchdown);
         clock.mark(TickStage::Plan);
         // §5 CRB angular momentum (13)–(14) (independent of §4; first, so the CoP hold can
         // account for its moment). The base-orientation reference: the setup orientation
