@@ -16,7 +16,7 @@ from dcmwalk_harness.terrain import build_terrain, parse_unplanned
 def ground_z(cid, x, y=0.0):
     """Height of the first surface hit by a ray straight down at (x, y)."""
     hit = pb.rayTest([x, y, 1.0], [x, y, -1.0], physicsClientId=cid)[0]
-    assert hit[0] >= 0, f"no ground at ({x}, {y})"
+    assert hit[2] < 1.0, f"no ground at ({x}, {y})"  # hit fraction: a surface before the ray's end
     return hit[3][2]
 
 

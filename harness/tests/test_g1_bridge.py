@@ -206,8 +206,10 @@ def test_double_stopped_and_resumed_gets_damping(tmp_path, bridge):
     assert rc == 0, err
     assert "StateLost" in s["phase"] and s["state_gap_max_ms"] > 300, s
     # After the resume the double only ever applies damping (the bridge sent it meanwhile).
-    t = first_damping_after(dlog, dlog["event_t"])
-    assert t is not None
+    ev = dlog["event_t"]
+    t = first_damping_after(dlog, ev)
+    # the double was stopped for 0.4 s from the event: its first damping is logged after the resume
+    assert t is not None and t >= ev + 0.2, (t, ev)
     assert all(is_damping(c) for c in dlog["cmds"] if c["t"] > t)
 
 

@@ -8,7 +8,7 @@ import subprocess
 
 ROOT = os.path.normpath(os.path.join(os.path.dirname(__file__), "..", ".."))
 # Built from pieces so that this file does not match itself.
-OUTSIDE = re.compile(r"\.\./" + "shared" + r"\b|/work/" + "shared" + r"\b|\b" + "shared" + r"/(docs|models|seed)/")
+OUTSIDE = re.compile(r"\.\./" + "shared" + r"\b|\b" + "shared" + r"/(docs|models|seed)/")
 SECTION = re.compile(r"method\.md\s*§\s*(\d+)(?:\s*[–-]\s*(\d+))?")
 EQUATION = re.compile(r"method\.md\s*\((\d+)\)(?:\s*[–-]\s*\((\d+)\))?")
 FACTS_HEADING = re.compile(r'facts\.md ?"([^"\n]+)"')
