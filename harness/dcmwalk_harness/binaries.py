@@ -13,6 +13,12 @@
   release daemon beside it, never a test-profile build. The tests set `$DCMWALK_TOOL` to the
   test profile's for their whole session (harness/tests/conftest.py).
 - `test_daemon()`: `$DCMWALK_DAEMON`, else the `test` profile's dcmwalkd, built once.
+- Every release build of the harness (the main job's, the tests', harness/check's:
+  `release_build_command`) has the same feature set, `RELEASE_FEATURES`, so that none rebuilds
+  another's: the package's default features without `dds`. The daemon and the tool do not use
+  the G1 bridge's DDS transport, and rustdds with the 26 crates only it pulls in is a large share
+  of a cold fat-LTO build (the bridge's own release build, harness/bench and docs/g1-bridge.md,
+  passes `--features dds`).
 """
 import sys
 import os
@@ -25,16 +31,22 @@ DAEMON = os.path.join(RELEASE_DIR, "dcmwalkd")
 RELEASE_TOOL = os.path.join(RELEASE_DIR, "dcmwalk")
 TOOL_ENV, DAEMON_ENV = "DCMWALK_TOOL", "DCMWALK_DAEMON"
 BUILD_TIMEOUT_S = 1800
+RELEASE_FEATURES = ("--no-default-features", "--features", "daemon,qp")
 
 _BUILT = {}
+
+
+def release_build_command(*bins):
+    """The cargo command that builds `bins` in release with the harness's feature set."""
+    return ["cargo", "build", "--release", *RELEASE_FEATURES] + [a for b in bins for a in ("--bin", b)]
 
 
 def build_release(quiet=False):
     """`cargo build --release --bin dcmwalkd --bin dcmwalk` (one call; a no-op when up to date),
     then `dcmwalk` is the release one here and in the children. Returns the daemon's path."""
     out = subprocess.DEVNULL if quiet else None
-    subprocess.run(["cargo", "build", "--release", "--bin", "dcmwalkd", "--bin", "dcmwalk"], cwd=ROOT,
-                   check=True, stdout=out, stderr=out, timeout=BUILD_TIMEOUT_S)
+    subprocess.run(release_build_command("dcmwalkd", "dcmwalk"), cwd=ROOT, check=True, stdout=out,
+                   stderr=out, timeout=BUILD_TIMEOUT_S)
     use_release_tool()
     return DAEMON
 
@@ -48,7 +60,7 @@ def use_release_tool(build=False):
     if build:
         print("building target/release/dcmwalk (the robot facts and plans; set $DCMWALK_TOOL to use "
               "another)", file=sys.stderr, flush=True)
-        subprocess.run(["cargo", "build", "--quiet", "--release", "--bin", "dcmwalk"], cwd=ROOT, check=True,
+        subprocess.run(release_build_command("dcmwalk") + ["--quiet"], cwd=ROOT, check=True,
                        timeout=BUILD_TIMEOUT_S)
     _BUILT["tool"] = RELEASE_TOOL
     os.environ[TOOL_ENV] = RELEASE_TOOL
@@ -87,3 +99,11 @@ def child_env(env=None):
     out = dict(os.environ if env is None else env)
     out[TOOL_ENV] = tool()
     return out
+
+
+if __name__ == "__main__":
+    # `python3 harness/dcmwalk_harness/binaries.py release-command BIN...`: the command, one
+    # argument per line (harness/check's release build; no import beyond the standard library).
+    if len(sys.argv) < 3 or sys.argv[1] != "release-command":
+        sys.exit("usage: binaries.py release-command BIN...")
+    print("\n".join(release_build_command(*sys.argv[2:])))

@@ -61,8 +61,8 @@ def build_daemon(quiet=False):
     """`cargo build --release --bin dcmwalkd` (a no-op when up to date): the tests' release
     daemon (their `dcmwalk` is the test profile's, which `cargo test` builds)."""
     out = subprocess.DEVNULL if quiet else None
-    subprocess.run(["cargo", "build", "--release", "--bin", "dcmwalkd"], cwd=ROOT, check=True,
-                   stdout=out, stderr=out)
+    subprocess.run(binaries.release_build_command("dcmwalkd"), cwd=ROOT, check=True, stdout=out,
+                   stderr=out)
     return DAEMON
 
 
