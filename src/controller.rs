@@ -54,7 +54,7 @@ use crate::rbd::{
     centroidal, frame_centroidal, frame_placement, kinematics, qdd_usual_from_quasi,
     rnea_after_centroidal, t_mul, Centroidal, Data, RobotState,
 };
-use crate::robot::{Feet, RobotSpec};
+use crate::robot::RobotSpec;
 use nalgebra::{Matrix3, SMatrix, SVector, Vector3, Vector6};
 
 /// Which walk to plan at setup.
@@ -1105,24 +1105,39 @@ fn check_soles_apart(
 }
 
 /// The plan of `walk` (the paper's presets, a gait or a footstep list) resolved against the
-/// hand-over soles (level within [`WALK_MAX_SOLE_DZ_M`], yaw taken as 0); a standing plan on
-/// the soles as measured when the walk is `stand` (then `true`).
+/// hand-over soles (level within [`WALK_MAX_SOLE_DZ_M`], yaw taken as 0), its timing fitted to
+/// the joint speed limits with `gains.fit_timing` (`plan::fit`); a standing plan on the soles as
+/// measured when the walk is `stand` (then `true`).
 fn plan_for<const NJ: usize, const NV: usize>(
     walk: &WalkConfig,
-    model: &Model<NJ>,
-    feet: &Feet,
+    spec: &RobotSpec<NJ>,
     state0: &RobotState<NJ>,
     h: &Handover,
     omega_x: f64,
     gains: &Gains,
 ) -> Result<(Plan, bool, Steering, Option<StepAdjuster>), SetupError> {
+    let model = spec.model();
     let (p_l, p_r) = (h.initial.left.r_sole_w, h.initial.right.r_sole_w);
     if walk.preset != Some(Preset::Stand) {
         check_soles_apart(&p_r, &p_l, WALK_MAX_SOLE_DZ_M, "walk")?;
     }
-    let reach = LegReach::from_model::<NJ, NV>(model, feet, state0)?;
+    let reach = LegReach::from_model::<NJ, NV>(model, spec.feet(), state0)?;
     let initial = InitialFeet::new(p_l, p_r);
-    let resolved = walk.resolve(&initial, (h.z_bar, model.g()), &reach)?;
+    let mut resolved = walk.resolve(&initial, (h.z_bar, model.g()), &reach)?;
+    let plan = if gains.fit_timing {
+        let robot = crate::plan::fit::FitRobot {
+            model,
+            soles: spec.feet().frames,
+            limits: spec.limits(),
+            refuse: gains.fit_refuse,
+        };
+        // Unless refused, what still does not fit is the load check's to report (the daemon's
+        // `plan::fit::fit_nominal`): setup does no I/O.
+        crate::plan::fit::fit_walk_timing::<NJ, NV>(robot, &mut resolved, state0, &h.r_com0_w)?
+            .map(|f| f.plan)
+    } else {
+        resolved.plan(&h.r_com0_w)?
+    };
     // Step commands are checked with the walk's limits and completed with its defaults.
     let lim = SteerLimits {
         limits: walk.limits,
@@ -1138,7 +1153,7 @@ fn plan_for<const NJ: usize, const NV: usize>(
     } else {
         None
     };
-    Ok(match resolved.plan(&h.r_com0_w)? {
+    Ok(match plan {
         Some(p) => (p, false, steering, adjuster),
         None => (
             Plan::standing(&h.initial, &h.r_com0_w, omega_x)?,
@@ -1197,15 +1212,8 @@ impl<const NJ: usize, const NV: usize> Controller<NJ, NV> {
             .clone()
             .unwrap_or_else(|| WalkConfig::preset(cfg.scenario.preset()));
         let joint_limits = *spec.limits();
-        let (plan, standing, steering, adjuster) = plan_for::<NJ, NV>(
-            &walk,
-            &model,
-            spec.feet(),
-            state0,
-            &h,
-            omega_x,
-            &cfg.control.gains,
-        )?;
+        let (plan, standing, steering, adjuster) =
+            plan_for::<NJ, NV>(&walk, spec, state0, &h, omega_x, &cfg.control.gains)?;
         let damped = *spec.damped();
         Ok(Self {
             joint_limits,

@@ -5,7 +5,9 @@
 //! - `dcmwalk robot [--robot models/hoap2.toml] [--package-path DIR] [--json]`: the robot spec
 //!   (the description resolved against its URDF: feet in order, soles, μ, gravity, damped
 //!   joints, crouch postures, joint limits), what the Python plants read.
-//! - `dcmwalk plan [flat|stairs|stand] [--config FILE] [--robot FILE] [--json]`: a resolved walk.
+//! - `dcmwalk plan [flat|stairs|stand] [--config FILE] [--robot FILE] [--fit-timing BOOL]
+//!   [--json]`: a resolved walk, its timing fitted to the joint speeds as the daemon would
+//!   (`control.gains.fit_timing`: docs/limits.md "At plan time").
 //!
 //! Exit codes: 0 done; 1 the robot (description, URDF) refused; 2 the command line (clap);
 //! 3 a file that cannot be read or parsed; 4 the walk refused (`[walk]`, naming the field or the
@@ -13,6 +15,7 @@
 use clap::{Parser, Subcommand};
 use dcmwalk::dispatch_joint_count;
 use dcmwalk::model::{urdf_file_joint_count, Model, ModelError};
+use dcmwalk::plan::fit::fit_nominal;
 use dcmwalk::plan::walk_config::{leg_extension, resolve_nominal, ResolvedWalk, WalkError};
 use dcmwalk::plan::{Plan, Preset, WalkConfig};
 use dcmwalk::robot::{RobotDescription, RobotError};
@@ -70,6 +73,16 @@ enum Command {
         /// postures and limits).
         #[arg(long, default_value = "models/hoap2.toml")]
         robot: PathBuf,
+        /// Fit the step timing to the joint speed limits (`control.gains.fit_timing`, docs/limits.md
+        /// "At plan time"); default: as the daemon would with this config and robot (the
+        /// config's `control.gains.fit_timing`, else off for `control.preset = "paper"`, else the
+        /// robot description's `[gains]`, the `robust` preset's).
+        #[arg(long)]
+        fit_timing: Option<bool>,
+        /// Refuse (exit 4) a fitted plan still beyond a joint limit (`control.gains.fit_refuse`;
+        /// default: the robot description's); without, a warning on stderr.
+        #[arg(long)]
+        fit_refuse: bool,
         /// Print JSON (footsteps, timing, terrain); default: a table.
         #[arg(long)]
         json: bool,
@@ -163,24 +176,64 @@ struct PlanArgs {
     scenario: Option<PlanScenario>,
     config: Option<PathBuf>,
     robot: PathBuf,
+    fit_timing: Option<bool>,
+    fit_refuse: bool,
     json: bool,
 }
 
-/// The walk resolved for the robot of description `path` (dispatched on its joint count).
-fn resolve_for(path: &Path, walk: &WalkConfig) -> Result<(ResolvedWalk, Option<Plan>), CliError> {
+/// The walk resolved for the robot of description `path` (dispatched on its joint count), its
+/// timing fitted to the joint speeds when `fit` says so (`None`: the description's gains).
+fn resolve_for(
+    path: &Path,
+    walk: &WalkConfig,
+    fit: (Option<bool>, bool),
+) -> Result<(ResolvedWalk, Option<Plan>), CliError> {
     fn resolve<const NJ: usize, const NV: usize>(
         path: &Path,
         walk: &WalkConfig,
+        (fit, refuse): (Option<bool>, bool),
     ) -> Result<(ResolvedWalk, Option<Plan>), CliError> {
         let spec = dcmwalk::robot::RobotSpec::<NJ>::load(path, &package_dirs(&[]))
             .map_err(robot_err(path))?;
-        Ok(resolve_nominal::<NJ, NV>(&spec, walk)?)
+        let (mut resolved, plan) = resolve_nominal::<NJ, NV>(&spec, walk)?;
+        let g = spec.gains();
+        if !fit.unwrap_or(g.fit_timing) {
+            return Ok((resolved, plan));
+        }
+        let fitted = fit_nominal::<NJ, NV>(&spec, &mut resolved, refuse || g.fit_refuse)?;
+        if let Some(e) = fitted.as_ref().and_then(|f| f.beyond.as_ref()) {
+            eprintln!("dcmwalk plan: warning: the fitted plan is beyond a joint limit: {e}");
+        }
+        Ok((resolved, fitted.map(|f| f.plan)))
     }
     let n = RobotDescription::load(path)
         .map_err(robot_err(path))?
         .joint_count;
-    dispatch_joint_count!(in [20 26] [25 31] [29 35] [32 38]; n, resolve(path, walk))
+    dispatch_joint_count!(in [20 26] [25 31] [29 35] [32 38]; n, resolve(path, walk, fit))
         .map_err(|e| robot_err(path)(RobotError::Model(e)))?
+}
+
+/// Whether a daemon config fits the timing (`control.gains.fit_timing`, else off for
+/// `control.preset = "paper"`); `None`: it does not say (the robot's `robust` gains decide).
+fn fit_of_file(path: &Path) -> Result<Option<bool>, CliError> {
+    let text = std::fs::read_to_string(path).map_err(|source| CliError::Read {
+        path: path.to_path_buf(),
+        source,
+    })?;
+    let table: toml::Table = toml::from_str(&text).map_err(|e| CliError::Parse {
+        path: path.to_path_buf(),
+        why: e.to_string(),
+    })?;
+    let control = table.get("control").and_then(|c| c.as_table());
+    let key = control
+        .and_then(|c| c.get("gains"))
+        .and_then(|g| g.get("fit_timing"))
+        .and_then(|v| v.as_bool());
+    let paper = control
+        .and_then(|c| c.get("preset"))
+        .and_then(|p| p.as_str())
+        == Some("paper");
+    Ok(key.or(paper.then_some(false)))
 }
 
 fn plan_cmd(a: &PlanArgs) -> Result<String, CliError> {
@@ -193,7 +246,12 @@ fn plan_cmd(a: &PlanArgs) -> Result<String, CliError> {
             PlanScenario::Stand => Preset::Stand,
         }),
     };
-    let (resolved, plan) = resolve_for(&a.robot, &walk)?;
+    let fit = match (a.fit_timing, &a.config) {
+        (Some(f), _) => Some(f),
+        (None, Some(c)) => fit_of_file(c)?,
+        (None, None) => None,
+    };
+    let (resolved, plan) = resolve_for(&a.robot, &walk, (fit, a.fit_refuse))?;
     if a.json {
         return Ok(plan_json::walk(&resolved, plan.as_ref()).to_string());
     }
@@ -328,11 +386,15 @@ fn main() -> ExitCode {
             scenario,
             config,
             robot,
+            fit_timing,
+            fit_refuse,
             json,
         } => plan_cmd(&PlanArgs {
             scenario,
             config,
             robot,
+            fit_timing,
+            fit_refuse,
             json,
         })
         .map(|out| println!("{}", out.trim_end())),

@@ -69,6 +69,16 @@ pub struct Gains {
     /// limit avoidance, the torques clamped to their limits and reported
     /// ([`limits`], parameters `[control.limits]`).
     pub joint_limits: bool,
+    /// The step timing fitted to the joint speed limits at plan time (docs/limits.md "At plan
+    /// time", `crate::plan::fit`; not in the paper; default off): each footstep whose swing
+    /// needs more than 0.85 of a joint's speed limit gets a longer single support; what still
+    /// needs more than a limit (speed; position for gaits and footstep lists) is reported at
+    /// load naming the footstep and the joint.
+    pub fit_timing: bool,
+    /// With `fit_timing`: a plan that still does not fit is refused at load (the walk's error,
+    /// naming the footstep and the joint) instead of reported (default off: five of HOAP-2's
+    /// gait files would be refused, docs/limits.md "At plan time").
+    pub fit_refuse: bool,
     /// Step adjustment (docs/step-adjustment.md; not in the paper; default off): each tick the
     /// footstep in the air moves, and its swing may end sooner, so that it captures the
     /// measured DCM; standing, a DCM outside the feet makes a recovery step.
@@ -111,6 +121,8 @@ impl Default for Gains {
             landing_force_n: 10.0,
             landing_window_s: 0.05,
             joint_limits: false,
+            fit_timing: false,
+            fit_refuse: false,
             step_adjust: false,
             step_adjust_cop_margin: 0.010,
             step_adjust_deadband: 0.005,
@@ -147,6 +159,7 @@ impl Gains {
             k_w: 200.0,
             cop_hold: true,
             step_adjust: true,
+            fit_timing: true,
             ..Self::paper()
         }
     }

@@ -18,7 +18,9 @@
 
 pub mod adjust;
 pub mod dcm;
+pub mod fit;
 pub mod footsteps;
+pub mod joint_use;
 pub mod reach;
 pub mod replan;
 pub mod replan_swing;

@@ -234,9 +234,17 @@ fn run<const NJ: usize, const NV: usize>(
     robot: &Robot,
 ) -> Result<ExitCode, DaemonError> {
     let spec = robot.spec::<NJ>()?;
-    // The walk checked at load, for the nominal stance in a crouch posture of the description
-    // (the controller re-resolves it against the measured one at the hand-over).
-    dcmwalk::plan::walk_config::resolve_nominal::<NJ, NV>(&spec, &cfg.walk())?;
+    // The walk checked at load, for the nominal stance in a crouch posture of the description,
+    // with its timing fitted to the joint speeds when `fit_timing` is on (the controller
+    // re-resolves and re-fits it against the measured stance at the hand-over).
+    let (mut walk, _) = dcmwalk::plan::walk_config::resolve_nominal::<NJ, NV>(&spec, &cfg.walk())?;
+    let g = &cfg.control.gains;
+    if g.fit_timing {
+        let fit = dcmwalk::plan::fit::fit_nominal::<NJ, NV>(&spec, &mut walk, g.fit_refuse)?;
+        if let Some(e) = fit.as_ref().and_then(|f| f.beyond.as_ref()) {
+            eprintln!("dcmwalkd: warning: the fitted plan is beyond a joint limit: {e}");
+        }
+    }
     let services = setup::open_services(&cfg)?;
     eprintln!(
         "dcmwalkd: waiting for the plant on instance {:?} ({:?} mode, {} wait)",

@@ -28,6 +28,33 @@ pub enum WalkError {
         leg_mm: f64,
         max: f64,
     },
+    /// Along the plan fitted to the joint speeds ([`crate::plan::fit`]), a joint still needs
+    /// more than its speed limit after the timing fit's passes.
+    #[error("walk footstep {index}: {joint} needs {value:.2} rad/s at t = {t:.3} s, {ratio:.2} of its {limit:.2} rad/s limit after the timing fit (> 1): a longer single support (t_step) or a shorter step")]
+    JointSpeed {
+        index: usize,
+        joint: String,
+        value: f64,
+        ratio: f64,
+        limit: f64,
+        t: f64,
+    },
+    /// Along the plan ([`crate::plan::fit`]), a joint goes beyond a position limit.
+    #[error("walk footstep {index}: {joint} reaches {deg:.1} deg at t = {t:.3} s, beyond its limits [{lo_deg:.1}, {hi_deg:.1}] deg")]
+    JointPosition {
+        index: usize,
+        joint: String,
+        deg: f64,
+        lo_deg: f64,
+        hi_deg: f64,
+        t: f64,
+    },
+    /// The joint motion along the plan could not be found ([`crate::plan::joint_use`]).
+    #[error("walk footstep {index}: joint check along the plan: {source}")]
+    JointUse {
+        index: usize,
+        source: crate::plan::joint_use::JointUseError,
+    },
     #[error("walk: {0}")]
     Plan(#[from] PlanError),
     #[error("walk: leg reach from the model: {0}")]
