@@ -100,8 +100,6 @@ fn check(name: &str, w: &Walked, steps: usize) {
         "{name}: ticks allocated with the limits active"
     );
     assert_eq!(w.steps, steps, "{name}: every footstep walked");
-    // The bounds were active: the swing task was scaled (the paper's plans need more speed).
-    assert!(w.min_swing_scale < 1.0, "{name}: no bound ever bound");
     assert!(
         w.dcm_error_max_m < 5e-3,
         "{name}: DCM error {}",
@@ -109,24 +107,47 @@ fn check(name: &str, w: &Walked, steps: usize) {
     );
 }
 
-/// The `robust` gains with the joint limits on (off in every preset: docs/limits.md).
-fn limits_on() -> Gains {
+/// The `robust` gains (the plan fitted to the joint speeds) with the joint limits in the tick
+/// on or off.
+fn robust(joint_limits: bool) -> Gains {
     Gains {
-        joint_limits: true,
+        joint_limits,
         ..Gains::robust()
     }
 }
 
+/// The tick's bounds on the paper's plan as given (`fit_timing` off): they bind (the plan
+/// needs more speed than the limits), with no allocation.
 #[test]
-fn flat_walk_with_limits() {
-    let w = walk(Scenario::Flat, (-30.0, 60.0, -30.0), limits_on());
-    check("flat", &w, 8);
+fn flat_walk_with_limits_on_the_unfitted_plan() {
+    let g = Gains {
+        fit_timing: false,
+        ..robust(true)
+    };
+    let w = walk(Scenario::Flat, (-30.0, 60.0, -30.0), g);
+    check("flat, plan as given", &w, 8);
+    assert!(w.min_swing_scale < 1.0, "no bound ever bound");
 }
 
+/// The fitted flat walk, the tick's limits on and off: every speed inside its limit.
 #[test]
-fn stairs_walk_with_limits() {
-    let w = walk(Scenario::Stairs, (-35.0, 70.0, -35.0), limits_on());
-    check("stairs", &w, 16);
+fn flat_walk_fitted() {
+    for on in [false, true] {
+        let w = walk(Scenario::Flat, (-30.0, 60.0, -30.0), robust(on));
+        check(&format!("flat fitted, limits {on}"), &w, 8);
+        assert!(worst(&w.speed).0 <= 1.0, "limits {on}: {:?}", worst(&w.speed));
+    }
+}
+
+/// The fitted stairs walk, the tick's limits on and off: every speed inside its limit (the
+/// positions: docs/limits.md, the paper's stairs take a hip roll beyond its range as given).
+#[test]
+fn stairs_walk_fitted() {
+    for on in [false, true] {
+        let w = walk(Scenario::Stairs, (-35.0, 70.0, -35.0), robust(on));
+        check(&format!("stairs fitted, limits {on}"), &w, 16);
+        assert!(worst(&w.speed).0 <= 1.0, "limits {on}: {:?}", worst(&w.speed));
+    }
 }
 
 /// With the limits off (`paper`) the walk is the paper's: the model plant (which tracks it

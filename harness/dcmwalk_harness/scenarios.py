@@ -157,13 +157,17 @@ def plan_args(walk):
 _CACHE = {}
 
 
-def load_plan(walk, urdf=None, robot=None):
+def load_plan(walk, urdf=None, robot=None, fit_timing=None):
     """The resolved plan of `walk` (preset name or TOML file), from `dcmwalk plan --json`;
     `robot`: a robot description (default HOAP-2's; its `package://` URDF found as
-    robot.package_dirs())."""
-    key = (walk, urdf, robot)
+    robot.package_dirs()); `fit_timing`: the step timing fitted to the joint speeds
+    (`control.gains.fit_timing`, docs/limits.md; None: the robot's default gains, as the daemon
+    without a config)."""
+    key = (walk, urdf, robot, fit_timing)
     if key not in _CACHE:
         cmd = [plan_binary(), "plan", *plan_args(walk), "--json"]
+        if fit_timing is not None:
+            cmd += ["--fit-timing", "true" if fit_timing else "false"]
         if urdf:
             cmd += ["--urdf", urdf]
         env = None

@@ -130,11 +130,14 @@ def test_plan_json_is_the_paper_layout():
 
 def test_lateral_push_in_single_support_survived(walks, tmp_path):
     """facts.md: with K_X 300 a lateral 5 N push at the base for 0.1 s in single support
-    survives (10 N falls). Push at t = 2.15 s, inside the right stance 2.05–2.45 s."""
+    survives (10 N falls). Pushed 0.1 s into the third single support (the right stance; its
+    window from the plan, whose timing the fit may have stretched: docs/limits.md)."""
     nominal, d0 = walks("flat")
     start, end, stance = load_plan("flat").single_support_windows()[2]
-    assert stance == "right" and start < 2.15 and 2.25 < end
-    s = W.walk("flat", str(tmp_path), push=["0,5,0@0,0,0:2.15:0.1"], plots=False, progress=False, build=False)
+    t_push = start + 0.1
+    assert stance == "right" and t_push + 0.1 < end
+    s = W.walk("flat", str(tmp_path), push=[f"0,5,0@0,0,0:{t_push:.3f}:0.1"], plots=False, progress=False,
+               build=False)
     assert not s["fell"] and s["plan_finished"], s
     assert s["steps_completed"] == s["steps_planned"]
     assert s["final_dcm_error_m"] < 0.020
@@ -143,7 +146,7 @@ def test_lateral_push_in_single_support_survived(walks, tmp_path):
     d = W.load_telemetry(os.path.join(tmp_path, s["telemetry_file"]))
 
     def err(dd):
-        w = (dd["t"] >= 2.15) & (dd["t"] < end)
+        w = (dd["t"] >= t_push) & (dd["t"] < end)
         return np.max(np.abs(dd["dcm_y"][w] - dd["dcm_des_y"][w]))
 
     assert err(d) > 2.0 * err(d0), (err(d), err(d0))
