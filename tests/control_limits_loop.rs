@@ -1,8 +1,10 @@
 //! The joint limits in closed loop with the model plant (`dcmwalk::sim`, as
-//! `tests/controller_loop.rs`): the paper's flat and stairs walks with the `robust` gains and the
-//! joint limits on walk to the end with no allocation in any tick (the counting allocator, limits
-//! active), the swing task scaled where a bound binds, the speed ratios stated; with the limits
-//! off the flat walk's swing knee needs 1.6 × its speed limit (issue 24).
+//! `tests/controller_loop.rs`): the paper's flat walk as given with the `robust` gains and the
+//! tick's limits on walks to the end with no allocation in any tick (the counting allocator,
+//! limits active), the swing task scaled where a bound binds; the flat and stairs walks fitted
+//! to the joint speeds (`robust`'s `fit_timing`, docs/limits.md) walk every footstep inside
+//! every speed limit with the tick's limits on and off; with `paper` the flat walk's swing knee
+//! needs 1.6 × its speed limit (issue 24). The ratios are printed (docs/limits.md's table).
 mod common;
 use common::*;
 use dcmwalk::control::Gains;
@@ -135,7 +137,11 @@ fn flat_walk_fitted() {
     for on in [false, true] {
         let w = walk(Scenario::Flat, (-30.0, 60.0, -30.0), robust(on));
         check(&format!("flat fitted, limits {on}"), &w, 8);
-        assert!(worst(&w.speed).0 <= 1.0, "limits {on}: {:?}", worst(&w.speed));
+        assert!(
+            worst(&w.speed).0 <= 1.0,
+            "limits {on}: {:?}",
+            worst(&w.speed)
+        );
     }
 }
 
@@ -146,7 +152,11 @@ fn stairs_walk_fitted() {
     for on in [false, true] {
         let w = walk(Scenario::Stairs, (-35.0, 70.0, -35.0), robust(on));
         check(&format!("stairs fitted, limits {on}"), &w, 16);
-        assert!(worst(&w.speed).0 <= 1.0, "limits {on}: {:?}", worst(&w.speed));
+        assert!(
+            worst(&w.speed).0 <= 1.0,
+            "limits {on}: {:?}",
+            worst(&w.speed)
+        );
     }
 }
 

@@ -2,6 +2,9 @@
 and the spec's limits as `dcmwalk robot --json` gives them against the URDF's own (HOAP-2's
 description tightens none)."""
 import numpy as np
+import pytest
+
+from summary_checks import assert_within_joint_limits, beyond_joint_limits
 
 from dcmwalk_harness import limit_report as L
 from dcmwalk_harness import robot as R
@@ -28,3 +31,18 @@ def test_spec_limits_are_hoap2s_urdf_limits():
     assert names == u_names
     assert np.array_equal(vel, u_vel) and np.array_equal(eff, u_eff)
     assert np.all(lower < upper)
+
+
+def test_the_summary_check_names_what_is_beyond():
+    """harness/tests/summary_checks.py, the walking tests' check: passes inside, fails naming the
+    joint and limit beyond, ignores the limits not asked for, refuses a summary without ratios."""
+    inside = {"joint_limit_ratios": {"a": {"position": 0.5, "velocity": 1.0, "torque": 0.2}}}
+    assert_within_joint_limits(inside)
+    s = {"joint_limit_ratios": {"a": {"position": 1.2, "velocity": 0.9, "torque": 1.01},
+                                "b": {"position": 0.1, "velocity": 1.5, "torque": 0.0}}}
+    assert beyond_joint_limits(s) == [("a", "torque", 1.01), ("b", "velocity", 1.5)]
+    assert beyond_joint_limits(s, ("position",)) == [("a", "position", 1.2)]
+    with pytest.raises(AssertionError, match="b.*velocity"):
+        assert_within_joint_limits(s)
+    with pytest.raises(ValueError):
+        beyond_joint_limits({})

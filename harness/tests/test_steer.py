@@ -151,7 +151,9 @@ def test_commanded_footsteps_land_where_commanded(steered):
 
 def test_velocity_steps_advance_by_v_t_step(steered):
     land = steered["landings"]
-    t_step = load_plan("flat").footsteps[0]["t_step"]
+    # The velocity steps take the walk's t_step as given (the plan-time fit stretches the
+    # planned footsteps only: docs/limits.md).
+    t_step = load_plan("flat", fit_timing=False).footsteps[0]["t_step"]
     last = steered["last"]
     xs = [land[k][0] for k in range(last + 1, steered["stopped_at"] + 1)]
     assert len(xs) >= 5

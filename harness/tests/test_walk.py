@@ -25,6 +25,7 @@ from dcmwalk_harness import robot as robot_description
 from dcmwalk_harness import walk as W
 from dcmwalk_harness.scenarios import load_plan
 from dcmwalk_harness.telemetry import dcm_error_m
+from summary_checks import assert_within_joint_limits
 
 VRP_JUMP_MAX_M = {"flat": 2e-3, "stairs": 1e-3}
 # name -> (scenario, harness walk() settings). "flat" and "stairs" are the defaults (estimator on
@@ -70,6 +71,16 @@ def test_walks_to_the_end_without_falling(walks, scenario):
     assert s["steps_planned"] == load_plan(scenario.replace("paper_", "")).n_footsteps == s["steps_in_plan_json"]
     assert s["steps_completed"] == s["steps_planned"], s
     assert s["allocations_in_ticks"] == 0
+
+
+@pytest.mark.parametrize("scenario", ["flat", "stairs"])
+def test_default_walks_inside_the_joint_speed_and_torque_limits(walks, scenario):
+    """The defaults (`robust`: the plan's timing fitted to the joint speeds) keep every joint
+    inside its speed and torque limits (measured 0.93 / 0.43 flat, 0.85 / 0.45 stairs). The
+    positions are left out: these walks reach pybullet's joint stops (hip roll, ankle pitch),
+    docs/limits.md "CI walks"."""
+    s, _ = walks(scenario)
+    assert_within_joint_limits(s)
 
 
 @pytest.mark.parametrize("scenario", ["flat", "stairs"])
