@@ -36,9 +36,12 @@ fn first_swing(c: &Controller<NJ, NV>) -> (f64, f64) {
 #[test]
 fn an_early_touchdown_in_the_window_makes_double_support_until_the_step_ends() {
     let s = state();
+    // The walk's timing as given: 20 ms after lift-off the fit's longer first swing has moved
+    // the foot by less than the 0.1 mm this test needs to tell the swing from standing.
     let landing = Gains {
         landing: true,
         cop_hold: false,
+        fit_timing: false,
         ..Gains::robust()
     };
     let mut c = controller(landing).unwrap();
