@@ -237,7 +237,9 @@ fn the_flat_walk_steered_on_ground_truth_is_deterministic_and_clean() {
 
 #[test]
 fn the_flat_walk_on_the_estimator_is_deterministic_and_clean() {
-    let ticks = 7500;
+    // The daemon's defaults: `robust`, whose plan is fitted to the joint speeds (8.33 s,
+    // docs/limits.md), and a second at rest.
+    let ticks = 9500;
     let o = run("est", ticks, &["--scenario", "flat"], &[]);
     let s = &o.summary;
     println!(
