@@ -2,7 +2,7 @@
 release daemon beside the pybullet plant with its defaults (`robust`, the kinematic-inertial
 estimator on the realistic sensors, seed 0), pushed backwards by 2 N·s (20 N for 0.1 s at the
 base origin) late in the third single support of `flat`, as `harness/robustness --disturbance`
-places it. Without the adjustment (`control.gains.step_adjust = false`) the walk falls; with it
+places it, on the walk's timing as given (`fit_timing` off: see ON below). Without the adjustment (`control.gains.step_adjust = false`) the walk falls; with it
 (on, the footstep moved at most 0.3 m/s) the footstep in the air moves back, the walk finishes
 its eight steps, and the telemetry reports the moved footstep. Two walks, ~10–20 s wall each.
 """
@@ -18,15 +18,20 @@ IMPULSE_NS = 2.0
 DURATION_S = 0.1
 # AdjustReason codes (src/plan/adjust.rs; docs/telemetry.md).
 MOVED, RETIMED, REACH = 2, 3, 4
-ON = {"step_adjust": True, "step_adjust_target_speed": 0.3}
-OFF = {"step_adjust": False}
+# On the walk's timing as given (`fit_timing` off): the plan fitted to the joint speeds
+# (docs/limits.md) has longer single supports, and the 2 N·s push no longer fells it without the
+# adjustment, so this test of the adjustment keeps the paper's timing.
+ON = {"step_adjust": True, "step_adjust_target_speed": 0.3, "fit_timing": False}
+OFF = {"step_adjust": False, "fit_timing": False}
 
 
 @pytest.fixture(scope="module")
 def pushed(tmp_path_factory):
     """The pushed walk with and without the adjustment, each walked once: (summary, telemetry)."""
     W.build_daemon(quiet=True)
-    scenario, t0 = D.push_window("late_ss", DURATION_S)
+    # `late_ss` of D.push_window, on the plan as given.
+    _, end, _ = D.load_plan("flat", fit_timing=False).single_support_windows()[2]
+    scenario, t0 = "flat", end - 0.05 - DURATION_S
     ux, uy = D.DIRECTIONS["backward"]
     f = IMPULSE_NS / DURATION_S
     push = f"{ux * f:g},{uy * f:g},0@0,0,0:{t0:.3f}:{DURATION_S:g}"
