@@ -149,9 +149,10 @@ impl Gains {
     /// filtered, delayed joint velocity), the CoP hold and the step adjustment on (the nominal
     /// matrix 18/18 with it, a 2 N·s backward push late in single support caught:
     /// docs/step-adjustment.md "On the plant"). The DCM integral and the landing rule stay off:
-    /// the matrix showed no case they turn from fail to pass. The joint limits stay off: without
-    /// a plan fitted to the joint speeds they make the walks faster, not slower (docs/limits.md
-    /// "Why off by default").
+    /// the matrix showed no case they turn from fail to pass. The step timing fitted to the
+    /// joint speed limits at plan time is on (`fit_timing`; the flat walk's largest speed ratio
+    /// 1.62 → 0.93 in pybullet); the joint limits in the tick stay off: with the fitted plan they
+    /// move the measured ratios by at most 0.001 (docs/limits.md "What is on by default").
     pub fn robust() -> Self {
         Self {
             k_x: 30.0,
