@@ -34,6 +34,8 @@ use crate::control::distribution::{
     distribute, vrp_index_point, wrench_demand, ContactFoot, Contacts, DistributionInput,
     FootCheck, Shares, Wrenches, LEFT, RIGHT,
 };
+use crate::control::foot_damping::FootDamping;
+use crate::control::foot_damping_tick::{FootDampingFoot, FootDampingInput};
 use crate::control::ik::{
     end_link_accel_ref, joint_damping_accel, momentum_rate_ref, EndLinkDesired, IkDoubleSupport,
     IkSingleSupport, Task1, Task2,
@@ -159,6 +161,9 @@ pub struct TickReport<const NJ: usize> {
     pub adjust_footstep_w: Vector3<f64>,
     pub adjust_t_touch: f64,
     pub adjust_gap_m: f64,
+    /// Foot damping (`control.gains.foot_damping`): each foot's roll/pitch offset of its contact
+    /// task's orientation target [rad] and rate, right first (zero off contact or when off).
+    pub foot_damping: [FootDamping; 2],
     /// Base orientation error (rotation vector, rad).
     pub e_ob: Vector3<f64>,
     /// Contact wrench references (16), world-aligned at the sole frames; zero for a swing foot.
@@ -210,6 +215,7 @@ impl<const NJ: usize> Default for TickReport<NJ> {
             adjust_footstep_w: Vector3::repeat(f64::NAN),
             adjust_t_touch: f64::NAN,
             adjust_gap_m: 0.0,
+            foot_damping: [FootDamping::default(); 2],
             e_ob: z,
             f_right_w: wrenches.f_w[RIGHT],
             f_left_w: wrenches.f_w[LEFT],
@@ -254,6 +260,7 @@ impl<const NJ: usize> TickReport<NJ> {
             adjust_footstep_w,
             adjust_t_touch,
             adjust_gap_m,
+            foot_damping,
             e_ob,
             f_right_w,
             f_left_w,
@@ -288,6 +295,7 @@ impl<const NJ: usize> TickReport<NJ> {
         *adjust_footstep_w = o.adjust.footstep_w;
         *adjust_t_touch = o.adjust.t_touch;
         *adjust_gap_m = o.adjust.gap_m;
+        *foot_damping = o.foot_damping.map(|f| f.damping);
         *e_ob = o.angular.e_ob;
         *f_right_w = w.f_w[RIGHT];
         *f_left_w = w.f_w[LEFT];
@@ -553,6 +561,45 @@ fn vrp_hold<const NV: usize>(
     })
 }
 
+/// Foot damping (`control.gains.foot_damping`): each contact foot's offset from its measured
+/// moment `m_meas_w` (F/T, world-aligned about the sole origin; NaN: not measured, the offset
+/// held) and the commanded one of `f_w` (16), over `dt` s, and the contact tasks' angular
+/// references ([`FootDampingFoot::tick`]); `None` when off.
+fn foot_damping_stage<const NV: usize>(
+    g: &Gains,
+    state: &mut [FootDampingFoot; 2],
+    feet: &[FootKin<NV>; 2],
+    contacts: Contacts,
+    m_meas_w: &[Vector3<f64>; 2],
+    f_w: &[Vector6<f64>; 2],
+    dt: f64,
+) -> Option<[Vector3<f64>; 2]> {
+    if !g.foot_damping {
+        return None;
+    }
+    let mut alpha_w = [Vector3::zeros(); 2];
+    for k in [RIGHT, LEFT] {
+        let x = FootDampingInput {
+            in_contact: contacts.single().is_none_or(|(stance, _)| stance == k),
+            rot_w: feet[k].rot_w,
+            omega_w: feet[k].omega_w,
+            m_meas_w: m_meas_w[k],
+            m_des_w: f_w[k].fixed_rows::<3>(3).into_owned(),
+        };
+        alpha_w[k] = state[k].tick(&x, dt, g);
+    }
+    Some(alpha_w)
+}
+
+/// A contact's bias `J̇̂_c qd_m` less the contact task's angular reference `[0; ω̇_c^ref]`
+/// (task 1's contact rows then ask `Ĵ_c q̈ = [0; ω̇_c^ref] − J̇̂_c qd_m`).
+fn contact_bias(bias: &Vector6<f64>, alpha_w: Option<&Vector3<f64>>) -> Vector6<f64> {
+    match alpha_w {
+        None => *bias,
+        Some(a) => bias - Vector6::new(0.0, 0.0, 0.0, a.x, a.y, a.z),
+    }
+}
+
 /// (21)'s desired motion from a planner foot reference.
 fn end_link_desired(f: &FootRef) -> EndLinkDesired {
     EndLinkDesired {
@@ -718,6 +765,8 @@ struct MotionInput<'a, const NJ: usize, const NV: usize> {
     angular_end: &'a [usize; 2],
     /// The joint acceleration bounds (`gains.joint_limits`), else `None`.
     bounds: Option<&'a AccelBounds<NJ>>,
+    /// The contact tasks' angular references (foot damping, right first), else `None`.
+    contact_alpha_w: Option<&'a [Vector3<f64>; 2]>,
 }
 
 /// Output of the IK stage.
@@ -776,9 +825,11 @@ fn motion_stage<const NJ: usize, const NV: usize>(
     x: &MotionInput<'_, NJ, NV>,
 ) -> Result<Motion<NV>, StageError> {
     let (a_m, c_m, l_dot_ref) = (&x.cen.a_m, &x.cen.c_m, &x.l_dot_ref);
+    let bias = |k: usize| contact_bias(&feet[k].jdot_qd_hat, x.contact_alpha_w.map(|a| &a[k]));
     match (phase.contacts.single(), phase.swing_ref) {
         (Some((stance, swing)), Some(swing_ref)) => {
             let ends = (x.angular_end[stance], x.angular_end[swing]);
+            let stance_bias = bias(stance);
             let (stance, swing, des) = (&feet[stance], &feet[swing], end_link_desired(swing_ref));
             let v_dot_ref = end_link_accel_ref(
                 &des,
@@ -793,7 +844,7 @@ fn motion_stage<const NJ: usize, const NV: usize>(
                 c_m,
                 l_dot_ref,
                 j_contact_hat: [&stance.j_hat],
-                jdot_qd_contact_hat: core::array::from_ref(&stance.jdot_qd_hat),
+                jdot_qd_contact_hat: core::array::from_ref(&stance_bias),
                 contact_angular_end: &[ends.0],
             };
             let t2 = Task2 {
@@ -818,7 +869,7 @@ fn motion_stage<const NJ: usize, const NV: usize>(
                 c_m,
                 l_dot_ref,
                 j_contact_hat: [&feet[RIGHT].j_hat, &feet[LEFT].j_hat],
-                jdot_qd_contact_hat: &[feet[RIGHT].jdot_qd_hat, feet[LEFT].jdot_qd_hat],
+                jdot_qd_contact_hat: &[bias(RIGHT), bias(LEFT)],
                 contact_angular_end: x.angular_end,
             };
             Ok(match x.bounds {
@@ -891,6 +942,10 @@ struct StageOutputs<const NJ: usize, const NV: usize> {
     vrp_held: bool,
     early_touchdown: bool,
     adjust: AdjustStatus,
+    /// Foot damping's state (right, left) and the contact tasks' angular references
+    /// `ω̇_c^ref` [rad/s²] (`None` when off: the contact task asks for zero acceleration).
+    foot_damping: [FootDampingFoot; 2],
+    contact_alpha_w: Option<[Vector3<f64>; 2]>,
     angular: AngularRef,
     wrenches: Wrenches,
     motion: Motion<NV>,
@@ -910,6 +965,8 @@ impl<const NJ: usize, const NV: usize> StageOutputs<NJ, NV> {
             vrp_held: false,
             early_touchdown: false,
             adjust: AdjustStatus::default(),
+            foot_damping: [FootDampingFoot::default(); 2],
+            contact_alpha_w: None,
             angular: AngularRef::default(),
             wrenches: Wrenches::default(),
             motion: Motion::default(),
@@ -961,6 +1018,9 @@ pub struct Controller<const NJ: usize, const NV: usize> {
     f_n_meas: [f64; 2],
     /// The step whose swing foot touched down early (landing), if any.
     landed_step: Option<usize>,
+    /// Measured moments of the feet [N·m] (world-aligned about the sole origins, right first;
+    /// NaN = not measured), for foot damping ([`Self::set_foot_wrenches`]).
+    m_meas_w: [Vector3<f64>; 2],
 }
 
 /// Joints on the chain from the base to `frame`.
@@ -1234,6 +1294,7 @@ impl<const NJ: usize, const NV: usize> Controller<NJ, NV> {
             report: TickReport::default(),
             f_n_meas: [f64::NAN; 2],
             landed_step: None,
+            m_meas_w: [Vector3::repeat(f64::NAN); 2],
         })
     }
 
@@ -1267,6 +1328,15 @@ impl<const NJ: usize, const NV: usize> Controller<NJ, NV> {
     /// default: no early touch-down is ever detected).
     pub fn set_foot_forces(&mut self, f_n_right: f64, f_n_left: f64) {
         self.f_n_meas = [f_n_right, f_n_left];
+    }
+
+    /// The feet's measured contact wrenches `[f; m]` [N, N·m] (F/T: world-aligned, about the
+    /// right and left sole origins) for the next ticks: the normal forces for the landing rule
+    /// ([`Self::set_foot_forces`]), the moments for foot damping (`control.gains.foot_damping`;
+    /// NaN = not measured: the offsets are held).
+    pub fn set_foot_wrenches(&mut self, w_right: &Vector6<f64>, w_left: &Vector6<f64>) {
+        self.set_foot_forces(w_right[2], w_left[2]);
+        self.m_meas_w = [w_right, w_left].map(|w| w.fixed_rows::<3>(3).into_owned());
     }
 
     /// The last tick's outputs.
@@ -1349,6 +1419,7 @@ impl<const NJ: usize, const NV: usize> Controller<NJ, NV> {
     ) -> Result<(), StageError> {
         let (cfg, g, feet) = (&self.cfg.control, &self.cfg.control.gains, &self.feet);
         let (model, soles, out) = (&self.model, &self.soles, &mut self.out);
+        let dt = t - out.t;
         out.t = t;
         // rbd: kinematics, centroidal quantities, the soles in quasi-velocities.
         dynamics_stage(model, &mut self.data, state, soles, &mut out.dynamics);
@@ -1397,6 +1468,10 @@ impl<const NJ: usize, const NV: usize> Controller<NJ, NV> {
         // §6 wrench distribution (15)–(16) at the sole frames, by the configured rule.
         let dist_in = distribution_input(cfg, &track, dcm, &ang.l_dot_ref_w, &to_na(model.gravity));
         out.wrenches = distribute(cfg.distribution, &dist_in, &feet.sole, feet.friction_mu)?;
+        // Foot damping: each contact sole's orientation target from its moment error.
+        let (fd, f_w) = (&mut out.foot_damping, &out.wrenches.f_w);
+        out.contact_alpha_w =
+            foot_damping_stage(g, fd, &dy.feet, phase.contacts, &self.m_meas_w, f_w, dt);
         clock.mark(TickStage::Distribution);
         // §7 prioritized IK (17)–(21) in quasi-velocities; task 3 damps the joints off the legs.
         // With the joint limits, task 3's avoidance and the bounds (docs/limits.md).
@@ -1410,6 +1485,7 @@ impl<const NJ: usize, const NV: usize> Controller<NJ, NV> {
             lambda: cfg.pinv_damping,
             angular_end: &self.angular_end,
             bounds: bounds.as_ref(),
+            contact_alpha_w: out.contact_alpha_w.as_ref(),
         };
         out.motion = motion_stage(&mut self.ik, &dy.feet, &phase, &motion_in)?;
         clock.mark(TickStage::Ik);

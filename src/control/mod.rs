@@ -14,6 +14,7 @@ pub mod angular;
 pub mod dcm;
 pub mod distribution;
 pub mod foot_damping;
+pub mod foot_damping_tick;
 pub mod ik;
 pub mod limits;
 pub mod torque;
@@ -87,6 +88,17 @@ pub struct Gains {
     /// a footstep moved late in the swing lands the foot moving sideways (docs/step-adjustment.md
     /// "On the plant").
     pub step_adjust_target_speed: f64,
+    /// Foot damping (CoP admittance; docs/robustness.md "Foot damping"; not in the paper;
+    /// default off): each contact foot's roll/pitch offset follows the error of its measured
+    /// (F/T) ankle moment against the commanded one, and the sole's contact task in the IK holds
+    /// the orientation where its contact began turned by that offset ([`foot_damping_tick`]).
+    pub foot_damping: bool,
+    /// `A` [rad/(s·N·m)], the offset's rate per N·m of moment error.
+    pub foot_damping_admittance: f64,
+    /// `T` [s], the offset's return to zero (0: none).
+    pub foot_damping_leak_s: f64,
+    /// `θ_max` [rad], the bound of each axis of the offset (≤ 0.5).
+    pub foot_damping_max_rad: f64,
 }
 
 impl Default for Gains {
@@ -117,6 +129,10 @@ impl Default for Gains {
             step_adjust_freeze_s: 0.020,
             step_adjust_swing_ratio_min: 1.0,
             step_adjust_target_speed: 0.3,
+            foot_damping: false,
+            foot_damping_admittance: 5.0,
+            foot_damping_leak_s: 0.5,
+            foot_damping_max_rad: 0.1,
         }
     }
 }
@@ -189,6 +205,9 @@ impl Gains {
             ("step_adjust_freeze_s", g.step_adjust_freeze_s),
             ("step_adjust_swing_ratio_min", g.step_adjust_swing_ratio_min),
             ("step_adjust_target_speed", g.step_adjust_target_speed),
+            ("foot_damping_admittance", g.foot_damping_admittance),
+            ("foot_damping_leak_s", g.foot_damping_leak_s),
+            ("foot_damping_max_rad", g.foot_damping_max_rad),
         ] {
             if !(value.is_finite() && value >= 0.0) {
                 return Err(GainError {
@@ -197,6 +216,13 @@ impl Gains {
                     why: "must be finite and >= 0",
                 });
             }
+        }
+        if g.foot_damping_max_rad > 0.5 {
+            return Err(GainError {
+                key: "foot_damping_max_rad",
+                value: g.foot_damping_max_rad,
+                why: "must be <= 0.5 rad (a sole tilted further is not a contact)",
+            });
         }
         Ok(())
     }

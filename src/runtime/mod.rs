@@ -171,9 +171,10 @@ impl<const NJ: usize, const NV: usize> Runtime<NJ, NV> {
         let t = s.t_sim - self.t_handover;
         self.steer_one(t);
         let (support, sole_z) = self.plan_context();
-        // The measured normal forces, for the landing rule (`control.gains.landing`).
-        let (f_r, f_l) = (s.wrench_r_sole_w[2], s.wrench_l_sole_w[2]);
-        self.controller.set_foot_forces(f_r, f_l);
+        // The measured wrenches: the normal forces for the landing rule
+        // (`control.gains.landing`), the moments for foot damping (`control.gains.foot_damping`).
+        let (w_r, w_l) = (&s.wrench_r_sole_w, &s.wrench_l_sole_w);
+        self.controller.set_foot_wrenches(w_r, w_l);
         let model = self.controller.model();
         let safety = &self.cfg.safety;
         let state = match self.state_source.state(model, s, support, sole_z, safety) {

@@ -80,6 +80,10 @@ pub fn header<const NJ: usize>() -> String {
         "adjust_z",
         "adjust_t_touch",
         "adjust_gap",
+        "fd_roll_r",
+        "fd_pitch_r",
+        "fd_roll_l",
+        "fd_pitch_l",
         "steer_queued",
         "steer_deferred",
     ] {
@@ -228,6 +232,10 @@ fn row_steer<const NJ: usize>(r: &Record<NJ>, out: &mut String) {
         }
     }
     let _ = write!(out, ",{:.6e}", p.adjust_gap_m);
+    // Foot damping's offsets [rad] (right roll, pitch; left roll, pitch).
+    for x in p.foot_damping.iter().flat_map(|f| f.theta) {
+        let _ = write!(out, ",{x:.6e}");
+    }
     let _ = write!(out, ",{},{}", r.tick.steer_queued, r.tick.steer_deferred);
 }
 
