@@ -600,6 +600,20 @@ fn contact_bias(bias: &Vector6<f64>, alpha_w: Option<&Vector3<f64>>) -> Vector6<
     }
 }
 
+/// The base-orientation reference: the setup orientation `rot_base0_w` turned about world z
+/// by the plan's base yaw less the setup's `yaw0` (held when the feet do not turn).
+fn base_orientation_ref(
+    s: &PlanSample,
+    yaw0: f64,
+    rot_base0_w: &Matrix3<f64>,
+) -> BaseOrientationRef {
+    BaseOrientationRef {
+        rot_w: rot_z(s.base.yaw - yaw0) * rot_base0_w,
+        omega_w: s.base.omega_w,
+        omegad_w: s.base.alpha_w,
+    }
+}
+
 /// (21)'s desired motion from a planner foot reference.
 fn end_link_desired(f: &FootRef) -> EndLinkDesired {
     EndLinkDesired {
@@ -1419,9 +1433,8 @@ impl<const NJ: usize, const NV: usize> Controller<NJ, NV> {
     ) -> Result<(), StageError> {
         let (cfg, g, feet) = (&self.cfg.control, &self.cfg.control.gains, &self.feet);
         let (model, soles, out) = (&self.model, &self.soles, &mut self.out);
-        let dt = t - out.t;
-        out.t = t;
-        // rbd: kinematics, centroidal quantities, the soles in quasi-velocities.
+        let dt = t - core::mem::replace(&mut out.t, t); // foot damping's step
+                                                        // rbd: kinematics, centroidal quantities, the soles in quasi-velocities.
         dynamics_stage(model, &mut self.data, state, soles, &mut out.dynamics);
         let (cen, dy) = (&self.data.centroidal, &out.dynamics);
         clock.mark(TickStage::Dynamics);
@@ -1440,13 +1453,8 @@ impl<const NJ: usize, const NV: usize> Controller<NJ, NV> {
         let phase = Phase::sampled(s, out.early_touchdown);
         clock.mark(TickStage::Plan);
         // §5 CRB angular momentum (13)–(14) (independent of §4; first, so the CoP hold can
-        // account for its moment). The base-orientation reference: the setup orientation
-        // turned about world z by the plan's base yaw (held when the feet do not turn).
-        let base_des = BaseOrientationRef {
-            rot_w: rot_z(s.base.yaw - self.yaw0) * self.rot_base0_w,
-            omega_w: s.base.omega_w,
-            omegad_w: s.base.alpha_w,
-        };
+        // account for its moment).
+        let base_des = base_orientation_ref(s, self.yaw0, &self.rot_base0_w);
         out.angular = angular_stage(g.k_wb, g.k_ob, &base_des, &angular_input(cen, dy));
         // §4 DCM tracking (10)–(12), with the integral term and the CoP hold when configured.
         let track = DcmTrack {
@@ -1465,10 +1473,10 @@ impl<const NJ: usize, const NV: usize> Controller<NJ, NV> {
         (out.dcm, out.vrp_held) = (dcm_ext.dcm, dcm_ext.vrp_held);
         let (dcm, ang) = (&out.dcm, &out.angular);
         clock.mark(TickStage::Momentum);
-        // §6 wrench distribution (15)–(16) at the sole frames, by the configured rule.
+        // §6 wrench distribution (15)–(16) at the sole frames, by the configured rule; then foot
+        // damping: each contact sole's orientation target from its moment error.
         let dist_in = distribution_input(cfg, &track, dcm, &ang.l_dot_ref_w, &to_na(model.gravity));
         out.wrenches = distribute(cfg.distribution, &dist_in, &feet.sole, feet.friction_mu)?;
-        // Foot damping: each contact sole's orientation target from its moment error.
         let (fd, f_w) = (&mut out.foot_damping, &out.wrenches.f_w);
         out.contact_alpha_w =
             foot_damping_stage(g, fd, &dy.feet, phase.contacts, &self.m_meas_w, f_w, dt);

@@ -9,6 +9,39 @@ const BASE_COLUMNS: [&str; 13] = [
     "r_x", "r_y", "r_z", "q_x", "q_y", "q_z", "q_w", "v_x", "v_y", "v_z", "w_x", "w_y", "w_z",
 ];
 
+/// The columns after the base state: steering, the stabilizer, the step adjustment, foot
+/// damping, the step commands' queue.
+const TAIL_COLUMNS: [&str; 28] = [
+    "steer_seq",
+    "steer_state",
+    "steer_reason",
+    "steer_index",
+    "step_started",
+    "step_completed",
+    "steps_planned",
+    "landing_x",
+    "landing_y",
+    "landing_z",
+    "vrp_held",
+    "dcm_int_saturated",
+    "early_touchdown",
+    "dcm_int_x",
+    "dcm_int_y",
+    "dcm_int_z",
+    "adjust_reason",
+    "adjust_x",
+    "adjust_y",
+    "adjust_z",
+    "adjust_t_touch",
+    "adjust_gap",
+    "fd_roll_r",
+    "fd_pitch_r",
+    "fd_roll_l",
+    "fd_pitch_l",
+    "steer_queued",
+    "steer_deferred",
+];
+
 /// CSV header of an `NJ`-joint robot (one line, no newline; `tau_0` … `tau_{NJ-1}`).
 pub fn header<const NJ: usize>() -> String {
     let mut h = vec![
@@ -57,36 +90,7 @@ pub fn header<const NJ: usize>() -> String {
     }
     h.push("est_contact_r".into());
     h.push("est_contact_l".into());
-    for c in [
-        "steer_seq",
-        "steer_state",
-        "steer_reason",
-        "steer_index",
-        "step_started",
-        "step_completed",
-        "steps_planned",
-        "landing_x",
-        "landing_y",
-        "landing_z",
-        "vrp_held",
-        "dcm_int_saturated",
-        "early_touchdown",
-        "dcm_int_x",
-        "dcm_int_y",
-        "dcm_int_z",
-        "adjust_reason",
-        "adjust_x",
-        "adjust_y",
-        "adjust_z",
-        "adjust_t_touch",
-        "adjust_gap",
-        "fd_roll_r",
-        "fd_pitch_r",
-        "fd_roll_l",
-        "fd_pitch_l",
-        "steer_queued",
-        "steer_deferred",
-    ] {
+    for c in TAIL_COLUMNS {
         h.push(c.into());
     }
     h.join(",")
