@@ -5,10 +5,12 @@
 //! it, the sole holds an orientation target: the sole's measured orientation at the tick its
 //! contact began (`R_a`, the anchor) turned by `θ` about the sole's x (roll) and y (pitch),
 //!
-//! `ω̇_c^ref = K_O e_O(R_a Rot(θ_x, θ_y, 0), R) + K_ω (R_a [θ̇_x; θ̇_y; 0] − ω)`,
+//! `ω̇_c^ref = K_O e_O(R_a Rot(θ_x, θ_y, 0), R) − K_ω ω`,
 //!
-//! (21)'s orientation law with the end-link gains. At `θ = 0` the target is where the sole met
-//! the ground: the contact task is (21) about the anchor. A foot not in contact resets its
+//! (21)'s orientation law with the end-link gains and no rate feed-forward: the offset's rate
+//! `θ̇` is the moment error times `A`, and fed to the sole's velocity target it passed the F/T
+//! noise through `K_ω` (G1 on MuJoCo with the realistic sensors fell while standing, within
+//! 0.12 s). At `θ = 0` the target is where the sole met the ground. A foot not in contact resets its
 //! offset; a new contact re-anchors. The moments are read about the sole origin in the sole's
 //! measured frame. Tick-safe: fixed-size, no heap, no panic; a non-finite measurement holds the
 //! offset (the law's rule), a non-finite anchor or state gives a zero reference.
@@ -90,9 +92,8 @@ impl FootDampingFoot {
             .update(&tau_meas, &tau_des, dt, &damping_gains(g));
         let offset = Rotation3::new(Vector3::new(d.theta[0], d.theta[1], 0.0));
         let rot_target_w = self.anchor_w * offset.matrix();
-        let omega_target_w = self.anchor_w * Vector3::new(d.theta_dot[0], d.theta_dot[1], 0.0);
         let e_o = rotation_error(&rot_target_w, &x.rot_w);
-        let alpha = g.k_o * e_o + g.k_w * (omega_target_w - x.omega_w);
+        let alpha = g.k_o * e_o - g.k_w * x.omega_w;
         if alpha.iter().all(|v| v.is_finite()) {
             alpha
         } else {
@@ -136,11 +137,12 @@ mod tests {
         for _ in 0..10 {
             alpha = f.tick(&x, 1e-3, &g);
         }
-        // θ_x = A Δτ t = 2 · 0.5 · 0.01 = 0.01 rad; the reference turns the sole towards it.
+        // θ_x = A Δτ t = 2 · 0.5 · 0.01 = 0.01 rad; the reference turns the sole towards it
+        // (the sole at rest: K_O θ).
         assert!((f.damping.theta[0] - 0.01).abs() < 1e-12, "{:?}", f.damping);
         assert_eq!(f.damping.theta[1], 0.0);
         assert!(alpha.x > 0.0 && alpha.y.abs() < 1e-12 && alpha.z.abs() < 1e-12);
-        let expected = g.k_o * 0.01 + g.k_w * 1.0;
+        let expected = g.k_o * 0.01;
         assert!((alpha.x - expected).abs() < 1e-6 * expected, "{alpha}");
         // Off contact: offset and anchor reset, no reference.
         let off = FootDampingInput {
