@@ -5,9 +5,10 @@
 //! it, the sole holds an orientation target: the sole's measured orientation at the tick its
 //! contact began (`R_a`, the anchor) turned by `θ` about the sole's x (roll) and y (pitch),
 //!
-//! `ω̇_c^ref = K_O e_O(R_a Rot(θ_x, θ_y, 0), R) − K_ω ω`,
+//! `ω̇_c^ref = K_O,c e_O(R_a Rot(θ_x, θ_y, 0), R) − K_ω,c ω`,
 //!
-//! (21)'s orientation law with the end-link gains and no rate feed-forward: the offset's rate
+//! (21)'s orientation law with the contact's own gains (`foot_damping_k_o`, `foot_damping_k_w`)
+//! and no rate feed-forward: the offset's rate
 //! `θ̇` is the moment error times `A`, and fed to the sole's velocity target it passed the F/T
 //! noise through `K_ω` (G1 on MuJoCo with the realistic sensors fell while standing, within
 //! 0.12 s). At `θ = 0` the target is where the sole met the ground. A foot not in contact resets its
@@ -93,7 +94,7 @@ impl FootDampingFoot {
         let offset = Rotation3::new(Vector3::new(d.theta[0], d.theta[1], 0.0));
         let rot_target_w = self.anchor_w * offset.matrix();
         let e_o = rotation_error(&rot_target_w, &x.rot_w);
-        let alpha = g.k_o * e_o - g.k_w * x.omega_w;
+        let alpha = g.foot_damping_k_o * e_o - g.foot_damping_k_w * x.omega_w;
         if alpha.iter().all(|v| v.is_finite()) {
             alpha
         } else {
@@ -142,7 +143,7 @@ mod tests {
         assert!((f.damping.theta[0] - 0.01).abs() < 1e-12, "{:?}", f.damping);
         assert_eq!(f.damping.theta[1], 0.0);
         assert!(alpha.x > 0.0 && alpha.y.abs() < 1e-12 && alpha.z.abs() < 1e-12);
-        let expected = g.k_o * 0.01;
+        let expected = g.foot_damping_k_o * 0.01;
         assert!((alpha.x - expected).abs() < 1e-6 * expected, "{alpha}");
         // Off contact: offset and anchor reset, no reference.
         let off = FootDampingInput {

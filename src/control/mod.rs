@@ -99,6 +99,11 @@ pub struct Gains {
     pub foot_damping_leak_s: f64,
     /// `θ_max` [rad], the bound of each axis of the offset (≤ 0.5).
     pub foot_damping_max_rad: f64,
+    /// `K_O,c` [1/s²] and `K_ω,c` [1/s], the contact task's orientation gains (the swing's
+    /// `k_o`, `k_w` (3000, 200/500) held the G1's contact soles so stiffly on pybullet that it
+    /// fell at its first step; 300 and 35, critically damped, walk it).
+    pub foot_damping_k_o: f64,
+    pub foot_damping_k_w: f64,
 }
 
 impl Default for Gains {
@@ -133,6 +138,8 @@ impl Default for Gains {
             foot_damping_admittance: 5.0,
             foot_damping_leak_s: 0.5,
             foot_damping_max_rad: 0.1,
+            foot_damping_k_o: 300.0,
+            foot_damping_k_w: 35.0,
         }
     }
 }
@@ -208,6 +215,8 @@ impl Gains {
             ("foot_damping_admittance", g.foot_damping_admittance),
             ("foot_damping_leak_s", g.foot_damping_leak_s),
             ("foot_damping_max_rad", g.foot_damping_max_rad),
+            ("foot_damping_k_o", g.foot_damping_k_o),
+            ("foot_damping_k_w", g.foot_damping_k_w),
         ] {
             if !(value.is_finite() && value >= 0.0) {
                 return Err(GainError {
