@@ -41,19 +41,33 @@ def test_a_missing_walk_file_is_one_line_and_exit_2(tmp_path, dcmwalk_cli):
 
 
 def test_the_main_job_builds_both_binaries_in_one_release_call(monkeypatch):
-    """harness/walk's build: one `cargo build --release --bin dcmwalkd --bin dcmwalk`; from then
-    on `dcmwalk plan` / `dcmwalk robot` (here and in the children) run the release dcmwalk, so
-    no test-profile build follows (issue 22 item 9)."""
+    """harness/walk's build: one `cargo build --release --no-default-features --features daemon,qp
+    --bin dcmwalkd --bin dcmwalk` (the release feature set without the bridge's `dds`, which
+    harness/check's release build shares); from then on `dcmwalk plan` / `dcmwalk robot` (here
+    and in the children) run the release dcmwalk, so no test-profile build follows (issue 22
+    item 9)."""
     calls = []
     monkeypatch.setattr(binaries.subprocess, "run", lambda argv, **kw: calls.append(argv))
     monkeypatch.setenv(binaries.TOOL_ENV, "")  # recorded, so the test's setting is undone after it
     monkeypatch.delenv(binaries.TOOL_ENV)
     monkeypatch.setattr(binaries, "_BUILT", {})
     assert W.build_binaries(quiet=True) == binaries.DAEMON
-    assert calls == [["cargo", "build", "--release", "--bin", "dcmwalkd", "--bin", "dcmwalk"]]
+    assert calls == [["cargo", "build", "--release", "--no-default-features", "--features", "daemon,qp",
+                      "--bin", "dcmwalkd", "--bin", "dcmwalk"]]
     assert binaries.tool() == binaries.RELEASE_TOOL and os.environ[binaries.TOOL_ENV] == binaries.RELEASE_TOOL
     assert binaries.child_env({})[binaries.TOOL_ENV] == binaries.RELEASE_TOOL
     assert len(calls) == 1  # tool() built nothing
+
+
+def test_harness_check_builds_the_release_daemon_with_the_walks_features():
+    """harness/check's background release build is the walk's feature set (so neither rebuilds
+    the other's library): the command it runs, printed by binaries.py without the venv."""
+    out = subprocess.run([sys.executable, os.path.join(binaries.ROOT, "harness", "dcmwalk_harness", "binaries.py"),
+                          "release-command", "dcmwalkd"], capture_output=True, text=True, check=True).stdout
+    assert out.split("\n")[:-1] == binaries.release_build_command("dcmwalkd")
+    assert out.split("\n")[:6] == ["cargo", "build", "--release", "--no-default-features", "--features", "daemon,qp"]
+    check = open(os.path.join(binaries.ROOT, "harness", "check")).read()
+    assert "binaries.py release-command dcmwalkd" in check
 
 
 def test_a_given_tool_wins(monkeypatch):
