@@ -7,6 +7,7 @@ import sys
 import time
 
 from dcmwalk_harness.fake_plant import Child, daemon_binary
+from given_timing import given_timing_args
 
 PY = sys.executable
 
@@ -118,7 +119,8 @@ def test_lockstep_flat_walk_end_to_end(tmp_path):
     # loaded machine can deschedule the Python plant for more than the 100 ms default
     # The paper's controller (Table 1, ground-truth base) on ideal sensors: its figures below.
     d = Child([daemon_binary(), "--instance", inst, "--scenario", "flat", "--telemetry", str(csv), "--no-rt",
-               "--sample-timeout-ms", "1000", "--estimator", "ground_truth", "--k-x", "300"],
+               "--sample-timeout-ms", "1000", "--estimator", "ground_truth", "--k-x", "300",
+               *given_timing_args(tmp_path)],
               str(tmp_path), "daemon")
     try:
         assert p.wait(120) == 0, f"{p.stdout()}\n{p.stderr()}\n--- daemon:\n{d.stderr()}"

@@ -25,6 +25,7 @@ from dcmwalk_harness import ipc_types as T
 from dcmwalk_harness import robot
 from dcmwalk_harness.angles import quat_to_matrix
 from dcmwalk_harness.fake_plant import Child, daemon_binary
+from given_timing import given_timing_args
 from dcmwalk_harness.telemetry import dcm_error_m, read_csv
 
 PY = sys.executable
@@ -41,7 +42,7 @@ def lockstep(tmp_path, scenario, duration):
     # The Pinocchio plant gives no accelerometer: the ground-truth state source; the paper's
     # gains (Table 1, K_X 300): this checks the method itself against an independent plant.
     d = Child([daemon_binary(), "--instance", inst, "--scenario", scenario, "--telemetry", str(csv), "--no-rt",
-               "--estimator", "ground_truth", "--k-x", "300"],
+               "--estimator", "ground_truth", "--k-x", "300", *given_timing_args(tmp_path)],
               str(tmp_path), "daemon")
     try:
         assert p.wait(300) == 0, f"{p.stdout()}\n{p.stderr()}\n--- daemon:\n{d.stderr()}"

@@ -14,6 +14,7 @@ import time
 
 from dcmwalk_harness import ipc_types as T
 from dcmwalk_harness.fake_plant import Child, daemon_binary
+from given_timing import given_timing_args
 
 PY = sys.executable
 # Death detection is not under test here: a 30 s sample timeout keeps a plant that a loaded
@@ -86,7 +87,8 @@ def kill_walker_then_stand(tmp_path, tag, t_min, t_max, both):
     # default) on a loaded machine would start more (survived: the stall test below)
     p = Child([PY, "-m", "dcmwalk_harness.plant", "--scenario", "flat", "--duration", "7", "--instance", inst,
                "--hold-after", "1.0", *HOLD], str(tmp_path), "plant")
-    d1 = Child([daemon_binary(), "--instance", inst, "--scenario", "flat", "--no-rt", *SLOW_OK], str(tmp_path), "walker")
+    d1 = Child([daemon_binary(), "--instance", inst, "--scenario", "flat", "--no-rt", *SLOW_OK,
+                *given_timing_args(tmp_path)], str(tmp_path), "walker")
     d2 = None
     try:
         assert p.wait_stderr("handshake done", 120), p.stderr()

@@ -13,6 +13,7 @@ import time
 import pytest
 
 from dcmwalk_harness.fake_plant import Child, daemon_binary
+from given_timing import given_timing_args
 
 PY = sys.executable
 STALL_S = 0.05
@@ -155,7 +156,8 @@ def test_flat_walk_survives_stalls_of_either_side(tmp_path):
     inst = instance("walk")
     p = Child([PY, "-m", "dcmwalk_harness.plant", "--scenario", "flat", "--duration", "6", "--instance", inst],
               str(tmp_path), "plant")
-    d = Child([daemon_binary(), "--instance", inst, "--scenario", "flat", "--no-rt"], str(tmp_path), "daemon")
+    d = Child([daemon_binary(), "--instance", inst, "--scenario", "flat", "--no-rt", *given_timing_args(tmp_path)],
+              str(tmp_path), "daemon")
     try:
         assert p.wait_stderr("handshake done", 120), p.stderr()
         time.sleep(0.3)
