@@ -93,6 +93,11 @@ pub struct ControllerConfig {
     pub scenario: Scenario,
     /// The walk as data (docs/walking.md "Gaits as data"), resolved against the measured feet.
     pub walk: Option<WalkConfig>,
+    /// The walk's timing as already fitted to the joint speeds (`plan::fit::fit_nominal`: the
+    /// daemon's load check, the plan `dcmwalk plan` prints): with `gains.fit_timing` on, the
+    /// plan runs it as given instead of fitting again against the measured stance, so that the
+    /// plant's run, the printed plan and the controller share one timing. `None`: fit here.
+    pub fitted_timing: Option<Vec<crate::plan::StepTiming>>,
 }
 
 /// Why the controller could not be set up.
@@ -1189,6 +1194,7 @@ fn plan_for<const NJ: usize, const NV: usize>(
     h: &Handover,
     omega_x: f64,
     gains: &Gains,
+    fitted_timing: Option<&[crate::plan::StepTiming]>,
 ) -> Result<(Plan, bool, Steering, Option<StepAdjuster>), SetupError> {
     let model = spec.model();
     let (p_l, p_r) = (h.initial.left.r_sole_w, h.initial.right.r_sole_w);
@@ -1198,7 +1204,17 @@ fn plan_for<const NJ: usize, const NV: usize>(
     let reach = LegReach::from_model::<NJ, NV>(model, spec.feet(), state0)?;
     let initial = InitialFeet::new(p_l, p_r);
     let mut resolved = walk.resolve(&initial, (h.z_bar, model.g()), &reach)?;
-    let plan = if gains.fit_timing {
+    let plan = if let (true, Some(timing)) = (gains.fit_timing, fitted_timing) {
+        if timing.len() != resolved.timing.len() {
+            return Err(SetupError::Config(format!(
+                "the fitted timing has {} footsteps, the walk resolved at the hand-over {}",
+                timing.len(),
+                resolved.timing.len()
+            )));
+        }
+        resolved.timing = timing.to_vec();
+        resolved.plan(&h.r_com0_w)?
+    } else if gains.fit_timing {
         let robot = crate::plan::fit::FitRobot {
             model,
             soles: spec.feet().frames,
@@ -1286,8 +1302,15 @@ impl<const NJ: usize, const NV: usize> Controller<NJ, NV> {
             .clone()
             .unwrap_or_else(|| WalkConfig::preset(cfg.scenario.preset()));
         let joint_limits = *spec.limits();
-        let (plan, standing, steering, adjuster) =
-            plan_for::<NJ, NV>(&walk, spec, state0, &h, omega_x, &cfg.control.gains)?;
+        let (plan, standing, steering, adjuster) = plan_for::<NJ, NV>(
+            &walk,
+            spec,
+            state0,
+            &h,
+            omega_x,
+            &cfg.control.gains,
+            cfg.fitted_timing.as_deref(),
+        )?;
         let damped = *spec.damped();
         Ok(Self {
             joint_limits,

@@ -48,6 +48,7 @@ fn controller(
             ..Default::default()
         },
         walk: None,
+        fitted_timing: None,
     };
     Controller::new(common::hoap2_spec(), cfg, &state(scenario)).expect("setup")
 }
@@ -139,6 +140,7 @@ fn controller_tick_with_the_stabilizer_extras_allocates_nothing() {
                 ..Default::default()
             },
             walk: None,
+            fitted_timing: None,
         };
         let s = state(Scenario::Flat);
         let mut c = Controller::<NJ, NV>::new(common::hoap2_spec(), cfg, &s).expect("setup");

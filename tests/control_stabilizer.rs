@@ -23,6 +23,7 @@ fn controller(gains: Gains) -> Result<Controller<NJ, NV>, SetupError> {
             ..Default::default()
         },
         walk: None,
+        fitted_timing: None,
     };
     Controller::new(common::hoap2_spec(), cfg, &state())
 }

@@ -25,6 +25,7 @@ fn controller(scenario: Scenario, gains: Gains) -> (Controller<NJ, NV>, RobotSta
             ..Default::default()
         },
         walk: None,
+        fitted_timing: None,
     };
     (Controller::new(hoap2_spec(), cfg, &s0).expect("setup"), s0)
 }

@@ -10,7 +10,7 @@ mod common;
 use common::{crouch_state, hoap2, hoap2_spec, NJ, NV};
 use dcmwalk::controller::{Controller, ControllerConfig, Scenario};
 use dcmwalk::plan::fit::{fit_nominal, FIT_SPEED_RATIO};
-use dcmwalk::plan::joint_use::plan_motion;
+use dcmwalk::plan::joint_use::{plan_motion, JointUseError};
 use dcmwalk::plan::walk_config::resolve_nominal;
 use dcmwalk::plan::{Preset, WalkConfig, WalkError};
 use dcmwalk::robot::{RobotDescription, RobotSpec};
@@ -62,6 +62,24 @@ fn joint_speeds_are_the_rates_of_the_postures() {
         "the paper's walk needs > 5 rad/s somewhere ({peak})"
     );
     assert!(worst < 0.02 * peak, "{worst} rad/s off (peak {peak})");
+}
+
+/// A sole on a chain of fewer than 6 joints (here the right shank: 4) cannot be posed: refused
+/// naming the sole and its chain's length (the count is the robot's, not a number in the code).
+#[test]
+fn a_leg_of_fewer_than_six_joints_is_refused_naming_the_sole() {
+    let spec = hoap2_spec();
+    let (_, plan) = resolve_nominal::<NJ, NV>(spec, &WalkConfig::default()).unwrap();
+    let state0 = spec.standing::<NV>(spec.default_crouch());
+    let model = spec.model();
+    let soles = [model.frame_id("r_shank").unwrap(), spec.feet().frames[1]];
+    let e =
+        plan_motion::<NJ, NV>(model, soles, &plan.unwrap(), &state0, 1e-3, |_, _| {}).unwrap_err();
+    assert_eq!(e, JointUseError::LegJoints { sole: 0, joints: 4 }, "{e}");
+    assert!(
+        e.to_string().contains("right sole's chain has 4 joints"),
+        "{e}"
+    );
 }
 
 /// The paper's flat and stairs walks: as given they need more than a joint's speed limit;
@@ -290,6 +308,48 @@ fn controller_plans_fitted_with_robust_only() {
     assert_eq!(plan_of(dcmwalk::control::Gains::paper()), given);
     let robust = plan_of(dcmwalk::control::Gains::robust());
     assert!((robust - fitted).abs() < 1e-9, "{robust} vs {fitted}");
+}
+
+/// A timing fitted at load (`ControllerConfig::fitted_timing`, the daemon's): the controller
+/// plans it as given (one footstep 0.1 s longer lengthens the plan by 0.1 s: no second fit
+/// undoes it); one of another length is refused naming both counts.
+#[test]
+fn controller_plans_a_fitted_timing_as_given() {
+    let model = hoap2();
+    let s0 = crouch_state(&model, (-30.0, 60.0, -30.0));
+    let (walk, fit) = fitted(hoap2_spec(), Preset::PaperFlat);
+    let fitted_duration = fit.unwrap().unwrap().plan.duration();
+    let controller = |timing: Vec<dcmwalk::plan::StepTiming>| {
+        let mut cfg = ControllerConfig {
+            scenario: Scenario::Flat,
+            fitted_timing: Some(timing),
+            ..Default::default()
+        };
+        cfg.control.gains = dcmwalk::control::Gains::robust();
+        Controller::<NJ, NV>::new(hoap2_spec(), cfg, &s0)
+    };
+    let as_fitted = controller(walk.timing.clone()).unwrap();
+    let d = as_fitted.plan().unwrap().duration();
+    assert!(
+        (d - fitted_duration).abs() < 1e-9,
+        "{d} vs {fitted_duration}"
+    );
+    let mut longer = walk.timing.clone();
+    longer[2].t_step += 0.1;
+    let d = controller(longer).unwrap().plan().unwrap().duration();
+    assert!(
+        (d - fitted_duration - 0.1).abs() < 1e-9,
+        "{d} vs {fitted_duration} + 0.1"
+    );
+    let n = walk.timing.len();
+    let e = controller(walk.timing[..n - 1].to_vec())
+        .err()
+        .expect("refused");
+    let msg = e.to_string();
+    assert!(
+        msg.contains(&format!("{} footsteps", n - 1)) && msg.contains(&n.to_string()),
+        "{msg}"
+    );
 }
 
 /// `dcmwalk plan --fit-refuse` with the robot's limits too tight: exit code 4, the joint

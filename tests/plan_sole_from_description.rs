@@ -131,6 +131,7 @@ fn controller(
         control: ControlConfig::default(),
         scenario: Scenario::Stand,
         walk,
+        fitted_timing: None,
     };
     Controller::<NJ, NV>::new(spec, cfg, &s0)
 }

@@ -75,7 +75,7 @@ fn trial<const NJ: usize, const NV: usize>(
         .map_err(|source| WalkError::JointUse {
             index: match source {
                 JointUseError::NoPosture { step, .. } => step,
-                JointUseError::LegJoints(_) => 0,
+                JointUseError::LegJoints { .. } => 0,
             },
             source,
         })?;

@@ -3,7 +3,8 @@
 //! At every [`PLAN_CHECK_DT_S`] the posture with the CoM on the plan's CoM (the CoM following
 //! the desired DCM, `ẋ = ω (ξ − x)`, as the reach check takes it), the base at its orientation
 //! reference and both soles on their references, the other joints (arms, waist) held at the
-//! hand-over posture: 15 equations in the base position and the 12 leg joints, solved by
+//! hand-over posture: 15 equations in the base position and the leg joints (12 on a robot of 6 per
+//! leg; more are solved at least norm), solved by
 //! Newton's method from the posture of the sample before; the joint speeds from the same
 //! Jacobian at the plan's CoM velocity, sole twists and base angular velocity. That is the joint
 //! motion the tick's tasks 1 and 2 ask for when it tracks the plan exactly: the tick can bound it
@@ -85,9 +86,10 @@ fn worst<const NJ: usize>(p: &[JointPeak; NJ]) -> (usize, JointPeak) {
 /// Why the motion of a plan could not be found.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
 pub enum JointUseError {
-    /// The legs are not 6 joints each (the 15 equations need 15 unknowns).
-    #[error("{0} leg joints: the plan's joint check needs 6 per leg")]
-    LegJoints(usize),
+    /// A sole's chain from the base has fewer than 6 joints (the sole's pose is 6 equations;
+    /// `sole`: 0 right, 1 left).
+    #[error("the {} sole's chain has {joints} joints: the plan's joint check needs at least 6 per leg (the sole's pose)", if *sole == 0 { "right" } else { "left" })]
+    LegJoints { sole: usize, joints: usize },
     /// No posture meets the plan at `t` (out of reach, a singular leg).
     #[error("no posture meets the plan at t = {t:.3} s ({why})")]
     NoPosture {
@@ -98,18 +100,35 @@ pub enum JointUseError {
 }
 
 /// The leg joints (on the chains base → each sole), in joint order.
-fn leg_joints<const NJ: usize>(model: &Model<NJ>, soles: &[FrameId; 2]) -> Vec<usize> {
+/// Also each sole's chain length (joints between the base and the sole).
+fn leg_joints<const NJ: usize>(
+    model: &Model<NJ>,
+    soles: &[FrameId; 2],
+) -> (Vec<usize>, [usize; 2]) {
     let mut on = [false; NJ];
-    for &f in soles {
+    let mut chain = [0; 2];
+    for (n, &f) in chain.iter_mut().zip(soles) {
         let mut body = model.frame(f).and_then(|fr| fr.body);
         while let Some(k) = body {
             if let Some(x) = on.get_mut(k) {
                 *x = true;
+                *n += 1;
             }
             body = model.bodies.get(k).and_then(|b| b.parent);
         }
     }
-    (0..NJ).filter(|&j| on[j]).collect()
+    ((0..NJ).filter(|&j| on[j]).collect(), chain)
+}
+
+/// `J x = b` for the task Jacobian over the unknowns: exact when square (6 joints per leg),
+/// the least-norm solution when the legs have more joints (a waist shared by both chains, a
+/// 7-joint leg).
+fn solve_task(jac: DMatrix<f64>, rhs: &DVector<f64>) -> Option<DVector<f64>> {
+    if jac.is_square() {
+        jac.lu().solve(rhs)
+    } else {
+        jac.svd(true, true).solve(rhs, 1e-12).ok()
+    }
 }
 
 /// The task of one sample: CoM position and velocity, base orientation and angular velocity,
@@ -122,7 +141,8 @@ struct Target {
     feet: [FootRef; 2],
 }
 
-/// Newton's method on the 15 task equations in the base position and the leg joints.
+/// Newton's method on the 15 task equations in the base position and the leg joints (at least
+/// 15 unknowns: 6 joints or more per leg).
 struct PostureSolver<const NJ: usize, const NV: usize> {
     data: Data<NJ, NV>,
     soles: [FrameId; 2],
@@ -179,7 +199,7 @@ impl<const NJ: usize, const NV: usize> PostureSolver<NJ, NV> {
                 return self.velocities(model, state, x);
             }
             let jac = self.jacobian(model).select_columns(&self.cols);
-            let dx = jac.lu().solve(&e).ok_or("singular leg Jacobian")?;
+            let dx = solve_task(jac, &e).ok_or("singular leg Jacobian")?;
             state.r_base_w += DVec3::new(dx[0], dx[1], dx[2]);
             for (i, &j) in self.legs.iter().enumerate() {
                 state.theta[j] += dx[3 + i];
@@ -204,11 +224,7 @@ impl<const NJ: usize, const NV: usize> PostureSolver<NJ, NV> {
             rhs.rows_mut(6 + 6 * k, 3).copy_from(&f.omega_w);
         }
         rhs -= jac.columns(3, 3) * x.omega_base_w;
-        let v = jac
-            .select_columns(&self.cols)
-            .lu()
-            .solve(&rhs)
-            .ok_or("singular leg Jacobian")?;
+        let v = solve_task(jac.select_columns(&self.cols), &rhs).ok_or("singular leg Jacobian")?;
         state.v_base_w = DVec3::new(v[0], v[1], v[2]);
         let w = x.omega_base_w;
         state.omega_base_w = DVec3::new(w.x, w.y, w.z);
@@ -232,9 +248,12 @@ pub fn plan_motion<const NJ: usize, const NV: usize>(
     dt: f64,
     mut f: impl FnMut(&PlanSample, &RobotState<NJ>),
 ) -> Result<(), JointUseError> {
-    let legs = leg_joints(model, &soles);
-    if legs.len() != 12 {
-        return Err(JointUseError::LegJoints(legs.len()));
+    let (legs, chain) = leg_joints(model, &soles);
+    if let Some(sole) = (0..2).find(|&k| chain[k] < 6) {
+        return Err(JointUseError::LegJoints {
+            sole,
+            joints: chain[sole],
+        });
     }
     let cols = (0..3).chain(legs.iter().map(|j| 6 + j)).collect();
     let mut solver = PostureSolver::<NJ, NV> {

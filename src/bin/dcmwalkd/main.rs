@@ -239,11 +239,13 @@ fn run<const NJ: usize, const NV: usize>(
     // re-resolves and re-fits it against the measured stance at the hand-over).
     let (mut walk, _) = dcmwalk::plan::walk_config::resolve_nominal::<NJ, NV>(&spec, &cfg.walk())?;
     let g = &cfg.control.gains;
+    let mut fitted_timing = None;
     if g.fit_timing {
         let fit = dcmwalk::plan::fit::fit_nominal::<NJ, NV>(&spec, &mut walk, g.fit_refuse)?;
         if let Some(e) = fit.as_ref().and_then(|f| f.beyond.as_ref()) {
             eprintln!("dcmwalkd: warning: the fitted plan is beyond a joint limit: {e}");
         }
+        fitted_timing = fit.map(|_| walk.timing.clone());
     }
     let services = setup::open_services(&cfg)?;
     eprintln!(
@@ -256,8 +258,8 @@ fn run<const NJ: usize, const NV: usize>(
         let _ = port.send_shutdown(0);
         e
     };
-    let (runtime, sinks) =
-        setup::after_hello::<NJ, NV>(&cfg, robot, &spec, &hello).map_err(shut_down)?;
+    let (runtime, sinks) = setup::after_hello::<NJ, NV>(&cfg, robot, &spec, &hello, fitted_timing)
+        .map_err(shut_down)?;
     let live = Arc::new(Live::default());
     let stop_reporter = Arc::new(AtomicBool::new(false));
     let reporter = stats::spawn_reporter(live.clone(), stop_reporter.clone())

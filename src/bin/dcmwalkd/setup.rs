@@ -190,13 +190,14 @@ pub fn runtime_config(cfg: &Config) -> RuntimeConfig {
 }
 
 /// After the plant's hello: its joint count checked, the runtime set up on the hello's state
-/// (state source, controller, plan), the telemetry sinks. An error: the caller shuts the plant
-/// down.
+/// (state source, controller, plan), the telemetry sinks. `fitted_timing`: the walk's timing as
+/// fitted at load (the controller plans it as given). An error: the caller shuts the plant down.
 pub fn after_hello<const NJ: usize, const NV: usize>(
     cfg: &Config,
     robot: &Robot,
     spec: &RobotSpec<NJ>,
     hello: &SensorBlock,
+    fitted_timing: Option<Vec<dcmwalk::plan::StepTiming>>,
 ) -> Result<(Runtime<NJ, NV>, Sinks<NJ>), DaemonError> {
     if hello.n_joints as usize != NJ {
         return Err(DaemonError::HelloJointCount {
@@ -208,6 +209,7 @@ pub fn after_hello<const NJ: usize, const NV: usize>(
     let controller = ControllerConfig {
         control: cfg.control,
         walk: Some(cfg.walk()),
+        fitted_timing,
         ..Default::default()
     };
     let hello = wire::sensors::<NJ>(hello);
