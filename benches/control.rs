@@ -14,7 +14,7 @@ use std::hint::black_box;
 const NJ: usize = 20;
 const NV: usize = 26;
 
-#[path = "../tests/control_common/mod.rs"]
+#[path = "../tests/integration/control_common/mod.rs"]
 mod control_common;
 use control_common::Lcg;
 

@@ -11,7 +11,7 @@ use std::hint::black_box;
 
 const NJ: usize = HOAP2_NJ;
 
-#[path = "../tests/control_common/mod.rs"]
+#[path = "../tests/integration/control_common/mod.rs"]
 mod control_common;
 use control_common::Lcg;
 

@@ -8,7 +8,7 @@ use glam::DQuat;
 use nalgebra::SMatrix;
 use std::hint::black_box;
 
-#[path = "../tests/common/rbd_inputs.rs"]
+#[path = "../tests/integration/common/rbd_inputs.rs"]
 mod rbd_inputs;
 
 const NV: usize = HOAP2_NV;

@@ -20,7 +20,7 @@ ensure_venv() {
     mkdir -p "$VENV/.requirements.d" && touch "$stamp"
   fi
   export PATH="$VENV/bin:$PATH"
-  export DCMWALK_VENV="$VENV"  # the Rust tests that start Python use it too (tests/ipc_stand.rs)
+  export DCMWALK_VENV="$VENV"  # the Rust tests that start Python use it too (tests/integration/ipc_stand.rs)
   export PYTHONPATH="$ROOT/harness${PYTHONPATH:+:$PYTHONPATH}"
 }
 # The optional Ray set (harness/requirements-ray.txt: the Ray path of harness/robustness), for

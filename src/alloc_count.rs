@@ -1,7 +1,7 @@
 //! A counting global allocator: counts the allocations (`alloc`, `alloc_zeroed`, `realloc`) made
 //! on a thread while that thread has it armed. The zero-allocation tests use it (the controller's
-//! tick, the planner, the rigid-body kernels, the library runtime's step: `tests/*_alloc.rs`,
-//! `tests/controller_loop.rs`); the daemon does not — its figures `heap_in_loop` /
+//! tick, the planner, the rigid-body kernels, the library runtime's step: `tests/integration/*_alloc.rs`,
+//! `tests/integration/controller_loop.rs`); the daemon does not — its figures `heap_in_loop` /
 //! `slab_in_loop` (and `allocations_in_ticks` = `heap_in_loop`) come from its own slab
 //! allocator (`src/bin/dcmwalkd/rtalloc.rs`), which counts the same way. Install it in a test
 //! or binary with

@@ -1,7 +1,7 @@
 //! The one place where glam 3-D types meet nalgebra's fixed-size matrices, and the one
 //! definition of each angle and height the layers share: [`z_bar`], [`tilt`], [`yaw`],
 //! [`wrap_angle`] (the harness's Python twins are tested against `tests/fixtures/angles.json`,
-//! which `tests/robot_angles.rs` regenerates from these).
+//! which `tests/integration/robot_angles.rs` regenerates from these).
 use glam::{DMat3, DQuat, DVec3};
 use nalgebra::{Matrix3, Vector3};
 

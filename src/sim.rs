@@ -1,6 +1,6 @@
 //! A plant made of the model itself (no simulator): forward dynamics over dcmwalk's own CRBA,
 //! NLE and Jacobians with rigid bilateral contacts at the frames the caller names, semi-implicit
-//! Euler. Used by the closed-loop self-consistency tests (`tests/controller_loop.rs`: not an
+//! Euler. Used by the closed-loop self-consistency tests (`tests/integration/controller_loop.rs`: not an
 //! independent oracle, the controller and this plant share the rigid-body code) and to record
 //! walking states for the benchmarks. Setup-class code: it allocates (dense KKT solve) and is
 //! never called from the tick.

@@ -4,7 +4,7 @@ The daemon's defaults fit the step timing to the joint speed limits at plan time
 "At plan time"): HOAP-2's flat walk then takes 8.3 s instead of 5.05 s. The tests whose subject
 is something else — a restart, a stall, an independent plant, the daemon's launch — run the walk
 as given, so that their 6–7 s runs still hold the whole walk and their kill and stall moments stay
-where they were chosen; the fit itself is tested by test_walk.py and tests/plan_fit.rs."""
+where they were chosen; the fit itself is tested by test_walk.py and tests/integration/plan_fit.rs."""
 
 
 def given_timing_args(tmp_path):

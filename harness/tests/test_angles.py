@@ -1,6 +1,6 @@
 """The Python angle helpers (dcmwalk_harness.angles) against analytic identities and against the
 Rust functions (src/geom.rs) through tests/fixtures/angles.json: inputs and Rust's outputs, one
-list per function (written and checked by a Rust test, tests/robot_angles.rs), the layout that
+list per function (written and checked by a Rust test, tests/integration/robot_angles.rs), the layout that
 test writes:
 
     {"about": "...",

@@ -1,6 +1,6 @@
 """The controller against an independent plant: dcmwalkd in lockstep with Pinocchio's forward
 dynamics (`dcmwalk_harness.pin_plant`: the plant loop on the Pinocchio engine, the `pin` wheel's
-CRBA, NLE, Jacobians, rigid unilateral sole contacts). tests/controller_loop.rs closes the loop
+CRBA, NLE, Jacobians, rigid unilateral sole contacts). tests/integration/controller_loop.rs closes the loop
 over dcmwalk's own model (a self-consistency check); here no dcmwalk rigid-body code computes the
 plant.
 

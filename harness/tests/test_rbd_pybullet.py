@@ -4,7 +4,7 @@ Total mass and every link's CoM in world at a few postures (q = 0, the paper's c
 joint angles within limits with a tilted, shifted base). Pinocchio's link CoM = the link frame
 placement (oMf) applied to the URDF <inertial> origin. This checks that the plant sees the same
 model as the rigid-body layer (whose own numbers are checked against Pinocchio in
-tests/rbd_golden.rs).
+tests/integration/rbd_golden.rs).
 """
 import math
 import os

@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Pinocchio golden values for the Rust rigid-body layer (tests/rbd_golden.rs).
+"""Pinocchio golden values for the Rust rigid-body layer (tests/integration/rbd_golden.rs).
 
 Loads models/hoap2.urdf with a free flyer, draws seeded random states and writes
 tests/fixtures/golden_hoap2.json with every quantity converted to OUR conventions
@@ -18,7 +18,7 @@ The committed fixtures: the defaults (tests/fixtures/golden_hoap2.json) and
 With --robot (a robot description, docs/robots.md) the URDF is the description's (package://
 resolved in the installed example-robot-data), its extra frames are added to the Pinocchio model,
 the frames compared are its feet and hands and the wrenches act at its feet; the fixture names
-the description and the package directories. tests/rbd_golden_robots.rs runs this at test time
+the description and the package directories. tests/integration/rbd_golden_robots.rs runs this at test time
 for G1, Talos and Bolt (no committed fixture).
 """
 import argparse

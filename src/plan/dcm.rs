@@ -71,7 +71,7 @@ impl Quintic3 {
     /// pieces of [0, T] its Bernstein control points bound it (the convex-hull property), so the
     /// largest control-point norm bounds the speed. A fixed sequence of ≈ 800 flops (no sampling,
     /// no iteration; tick-safe); it exceeds the true maximum by O((T / pieces)²) (tested against
-    /// dense sampling in `tests/plan_replan.rs`).
+    /// dense sampling in `tests/integration/plan_replan.rs`).
     pub fn vrp_speed_bound(&self, omega: f64) -> f64 {
         let c = &self.c;
         // u(τ) = ṗ − p̈/ω = Σ u_k τ^k, k = 0…4.

@@ -235,7 +235,9 @@ impl Default for Config {
             },
             // The built-in robot is HOAP-2: its description's [safety].
             safety: RobotDescription::hoap2()
-                .expect("models/hoap2.toml (embedded) parses (tests/robot_description.rs)")
+                .expect(
+                    "models/hoap2.toml (embedded) parses (tests/integration/robot_description.rs)",
+                )
                 .safety,
             estimator: EstimatorKind::default(),
             kinematic_inertial: EstimatorConfig::default(),
