@@ -45,6 +45,9 @@ pub enum BenchError {
     },
     #[error("{0}: no plan")]
     NoPlan(&'static str),
+    /// A comparison needs a recording of this walk and the recordings have none.
+    #[error("no recording of the {0} walk")]
+    NoRecording(&'static str),
     #[error("IK kernel: {0}")]
     Ik(StageError),
     #[error("{path}: {source}")]

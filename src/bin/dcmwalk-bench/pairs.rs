@@ -1,11 +1,13 @@
 //! The paired, interleaved comparisons of `dcmwalk-bench tick` (docs/bench.md "Paired
-//! comparisons"): the estimator's share of the tick, and two kernels before/after.
+//! comparisons"): the estimator's share of the tick, the cost of the step adjustment and of the
+//! joint limits in the tick, and two kernels before/after.
 
 use crate::error::BenchError;
-use crate::recording::{estimator, new_controller, sole_frame_ids, Recording};
+use crate::recording::{estimator, new_controller_with, sole_frame_ids, Recording};
 use crate::{NJ, NV};
 use dcmwalk::bin_support::bench_stats::interleave;
-use dcmwalk::controller::Controller;
+use dcmwalk::control::Gains;
+use dcmwalk::controller::{Controller, Scenario};
 use dcmwalk::estimate::{update as estimate_update, EstimatorState, Measurements};
 use dcmwalk::model::Model;
 use dcmwalk::rbd::{self, Data, RobotState};
@@ -26,6 +28,8 @@ struct Cursor<'a> {
     ctrl: Controller<NJ, NV>,
     /// `Some`: each tick is preceded by an estimator update and ticks on its estimate.
     est: Option<EstimatorState<NJ>>,
+    /// The controller's gains (`None`: the library's default).
+    gains: Option<Gains>,
 }
 
 impl<'a> Cursor<'a> {
@@ -34,6 +38,7 @@ impl<'a> Cursor<'a> {
         recs: &'a [Recording],
         meas: &'a [Vec<Measurements<NJ>>],
         estimated: bool,
+        gains: Option<Gains>,
     ) -> Result<Self, BenchError> {
         let est = if estimated {
             let mut e = estimator(model)?;
@@ -48,8 +53,9 @@ impl<'a> Cursor<'a> {
             meas,
             ri: 0,
             k: 0,
-            ctrl: new_controller(model, recs[0].scenario, &recs[0].state0)?,
+            ctrl: new_controller_with(model, recs[0].scenario, &recs[0].state0, gains.as_ref())?,
             est,
+            gains,
         })
     }
 
@@ -59,7 +65,8 @@ impl<'a> Cursor<'a> {
             self.ri = (self.ri + 1) % self.recs.len();
             self.k = 0;
             let r = &self.recs[self.ri];
-            self.ctrl = new_controller(self.model, r.scenario, &r.state0)?;
+            self.ctrl =
+                new_controller_with(self.model, r.scenario, &r.state0, self.gains.as_ref())?;
             if let Some(e) = &mut self.est {
                 e.reset(r.state0.r_base_w, r.state0.quat_base_w);
             }
@@ -93,6 +100,33 @@ impl<'a> Cursor<'a> {
     }
 }
 
+/// Sets one option of a gain set.
+type GainOption = fn(&mut Gains);
+
+/// The tick's optional stages paired on the `robust` gains: without → with each one.
+const GAIN_PAIRS: [(&str, GainOption); 2] = [
+    (
+        "step adjustment: robust without → with `step_adjust` (flat walk)",
+        |g| g.step_adjust = true,
+    ),
+    (
+        "joint limits in the tick: robust without → with `joint_limits` (flat walk)",
+        |g| g.joint_limits = true,
+    ),
+];
+
+/// The `robust` gains without (A) and with (B) the option `on` sets, the walk's timing as
+/// recorded (`fit_timing` off in both: the replayed states follow the paper's plan).
+fn gain_pair(on: GainOption) -> (Gains, Gains) {
+    let mut a = Gains::robust();
+    a.fit_timing = false;
+    a.step_adjust = false;
+    a.joint_limits = false;
+    let mut b = a;
+    on(&mut b);
+    (a, b)
+}
+
 /// The interleaved comparisons of the tick run (docs/bench.md "Paired comparisons").
 pub fn run_pairs(
     model: &Model<NJ>,
@@ -102,8 +136,8 @@ pub fn run_pairs(
 ) -> Result<Vec<Value>, BenchError> {
     let (blocks, len) = if quick { (80, 250) } else { (400, 500) };
     let mut out = Vec::new();
-    let mut gt = Cursor::new(model, recs, meas, false)?;
-    let mut est = Cursor::new(model, recs, meas, true)?;
+    let mut gt = Cursor::new(model, recs, meas, false, None)?;
+    let mut est = Cursor::new(model, recs, meas, true, None)?;
     out.push(interleave(
         "estimator: tick (ground truth) → estimator update + tick",
         blocks,
@@ -111,6 +145,24 @@ pub fn run_pairs(
         &mut || gt.step(),
         &mut || est.step(),
     )?);
+    // The flat walk only: a walk over planned boxes (the stairs) has no step adjuster.
+    let flat = recs
+        .iter()
+        .position(|r| r.scenario == Scenario::Flat)
+        .ok_or(BenchError::NoRecording("flat"))?;
+    for (name, on) in GAIN_PAIRS {
+        let (a, b) = gain_pair(on);
+        let (r, m) = (&recs[flat..=flat], &meas[flat..=flat]);
+        let mut ca = Cursor::new(model, r, m, false, Some(a))?;
+        let mut cb = Cursor::new(model, r, m, false, Some(b))?;
+        out.push(interleave(
+            name,
+            blocks,
+            len,
+            &mut || ca.step(),
+            &mut || cb.step(),
+        )?);
+    }
     // A kernel before/after: the general RNEA against the tick's, which reuses the bias
     // wrenches of `centroidal`; each call on the next recorded state after an untimed
     // kinematics + centroidal.

@@ -4,6 +4,7 @@
 
 use crate::error::BenchError;
 use crate::{NJ, NV};
+use dcmwalk::control::Gains;
 use dcmwalk::controller::{Controller, ControllerConfig, Scenario};
 use dcmwalk::estimate::{EstimatorConfig, EstimatorState, Measurements};
 use dcmwalk::model::{FrameId, Model};
@@ -69,10 +70,23 @@ pub fn new_controller(
     scenario: Scenario,
     s0: &RobotState<NJ>,
 ) -> Result<Controller<NJ, NV>, BenchError> {
-    let cfg = ControllerConfig {
+    new_controller_with(model, scenario, s0, None)
+}
+
+/// [`new_controller`] with `gains` instead of the default ones (`None`: the default).
+pub fn new_controller_with(
+    model: &Model<NJ>,
+    scenario: Scenario,
+    s0: &RobotState<NJ>,
+    gains: Option<&Gains>,
+) -> Result<Controller<NJ, NV>, BenchError> {
+    let mut cfg = ControllerConfig {
         scenario,
         ..Default::default()
     };
+    if let Some(g) = gains {
+        cfg.control.gains = *g;
+    }
     Ok(Controller::new(&hoap2_spec(model)?, cfg, s0)?)
 }
 
