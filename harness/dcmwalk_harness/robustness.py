@@ -231,7 +231,8 @@ def run_case(case, out_root):
         res.update(status="pass" if passed(s) else "fail", fell=s["fell"], fell_at_s=s["fell_at_s"],
                    steps=f"{s['steps_completed']}/{s['steps_planned']}", first_fault=s.get("first_fault"),
                    min_cop_margin_m=s["min_cop_margin_m"], max_tilt_deg=s["max_base_tilt_deg"],
-                   final_dcm_error_m=s["final_dcm_error_m"], max_dcm_error_m=s["max_dcm_tracking_error_m"])
+                   final_dcm_error_m=s["final_dcm_error_m"], max_dcm_error_m=s["max_dcm_tracking_error_m"],
+                   worst_limit=(s.get("worst_joint_limits") or [None])[0])
         if stalled(s):
             res.update(status="crash", error=f"harness stall (plant end {s.get('plant_end')}, plant exit "
                                              f"{s['plant_exit']}): {s.get('first_fault') or ''}")
@@ -310,14 +311,23 @@ def _deg(x):
     return "—" if x is None else f"{x:.1f}"
 
 
+def _limit(w):
+    """The walk's largest ratio to a joint limit (limit_report.worst), e.g. `lim 0.93 r_knee v`."""
+    if not w:
+        return ""
+    return f" · lim {w['ratio']:.2f} {w['joint']} {w['limit'][0]}"
+
+
 def cell(r):
-    """Table cell: status and the margins (min CoP margin mm, max tilt °, final DCM error mm)."""
+    """Table cell: status and the margins (min CoP margin mm, max tilt °, final DCM error mm) and,
+    when the walk has the plant's log, its largest ratio to a joint limit (p/v/t: position,
+    velocity, torque)."""
     if r["status"] in ("crash", "timeout"):
         return f"**{r['status'].upper()}**"
     tag = "pass" if r["status"] == "pass" else "**FAIL**"
     fell = f" fell {r['fell_at_s']:.2f} s" if r.get("fell_at_s") is not None else ""
     return (f"{tag} {r['steps']}{fell} · CoP {_mm(r['min_cop_margin_m'])} · tilt {_deg(r['max_tilt_deg'])}"
-            f" · DCM {_mm(r['final_dcm_error_m'])}")
+            f" · DCM {_mm(r['final_dcm_error_m'])}{_limit(r.get('worst_limit'))}")
 
 
 def table(results):
@@ -337,7 +347,8 @@ def table(results):
     tot = {c: sum(1 for r in results if r["config"] == c) for c in configs}
     out.append("| **passed** | | " + " | ".join(f"{n[c]}/{tot[c]}" for c in configs) + " |")
     return "\n".join(out) + "\n\nCell: status, steps completed/planned, min CoP margin (mm, commanded), " \
-        "max base tilt (°), final DCM error (mm).\n"
+        "max base tilt (°), final DCM error (mm), the largest ratio to a joint limit (p position, v velocity, " \
+        "t torque; 1 = at the limit) and its joint.\n"
 
 
 def heatmap(results, path, dpi=130):

@@ -45,6 +45,7 @@ def test_ci_subset_passes_with_a_robust_gain(ci_results):
     for r in results:
         assert r["steps"] == "8/8"
         assert r["final_dcm_error_m"] < R.FINAL_DCM_ERROR_MAX_M
+        assert r["worst_limit"]["ratio"] > 0.0 and r["worst_limit"]["limit"] in ("position", "velocity", "torque")
 
 
 def test_the_perturbations_reached_the_plant(ci_results):
@@ -118,14 +119,15 @@ def test_a_crashing_case_in_the_pool_keeps_its_row(tmp_path):
 def test_outputs_table_json_heatmap(tmp_path):
     rows = [
         {"perturbation": "nominal", "config": "paper/ground_truth/realistic", "nominal_range": True, "status": "pass",
-         "steps": "8/8", "fell_at_s": None, "min_cop_margin_m": -0.001, "max_tilt_deg": 2.0, "final_dcm_error_m": 0.001},
+         "steps": "8/8", "fell_at_s": None, "min_cop_margin_m": -0.001, "max_tilt_deg": 2.0, "final_dcm_error_m": 0.001,
+         "worst_limit": {"joint": "r_knee", "limit": "velocity", "ratio": 0.934}},
         {"perturbation": "friction=0.4", "config": "paper/ground_truth/realistic", "nominal_range": False, "status": "fail",
          "steps": "2/8", "fell_at_s": 2.1, "min_cop_margin_m": 0.004, "max_tilt_deg": 61.0, "final_dcm_error_m": 0.2},
         {"perturbation": "friction=0.4", "config": "kx30/ground_truth/realistic", "nominal_range": False, "status": "timeout"},
     ]
     R.write_outputs(rows, str(tmp_path), {"scenario": "flat", "date": "today", "commit": "abc"})
     md = (tmp_path / "results.md").read_text()
-    assert "| nominal | nominal | pass 8/8 · CoP -1.0 · tilt 2.0 · DCM 1.0 | not run |" in md
+    assert "| nominal | nominal | pass 8/8 · CoP -1.0 · tilt 2.0 · DCM 1.0 · lim 0.93 r_knee v | not run |" in md
     assert "**FAIL** 2/8 fell 2.10 s" in md and "**TIMEOUT**" in md and "| **passed** | | 1/2 | 0/1 |" in md
     assert json.loads((tmp_path / "results.json").read_text())["results"][2]["status"] == "timeout"
     assert (tmp_path / "heatmap.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
