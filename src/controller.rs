@@ -47,10 +47,12 @@ use crate::geom::{mat_to_na, to_na, yaw_of_rot};
 use crate::model::{FrameId, Model, ModelError};
 use crate::plan::adjust::{AdjustConfig, AdjustLimits, AdjustReason};
 use crate::plan::replan::{Refusal, SteerLimits, SteerStatus, Steering, StepCommand};
+use crate::plan::replan_foothold::FOOTHOLD_REPLAN_DZ_M;
 use crate::plan::step_adjuster::{AdjustStatus, RecoveryTiming, StepAdjuster};
+use crate::plan::touchdown::{Descent, LateFoot, Touchdown, TouchdownLimits};
 use crate::plan::{
-    rot_z, BaseRef, FootRef, InitialFeet, LegReach, Plan, PlanError, PlanSample, Preset, Support,
-    WalkConfig, WalkError,
+    rot_z, BaseRef, FootRef, InitialFeet, LegReach, Plan, PlanError, PlanSample, Preset, Side,
+    Support, WalkConfig, WalkError,
 };
 use crate::rbd::{
     centroidal, frame_centroidal, frame_placement, kinematics, qdd_usual_from_quasi,
@@ -154,6 +156,13 @@ pub struct TickReport<const NJ: usize> {
     pub vrp_held: bool,
     /// The swing foot touched down early (landing): this single support runs as double support.
     pub early_touchdown: bool,
+    /// Blind terrain (`control.gains.descent`): the touch-down state of the last swing whose
+    /// planned touch-down has come (`Late`: the plan waits, the foot descends; `Missed`: no
+    /// ground within the bound), the plan time the waits have taken (s: the plan is sampled at
+    /// `t` less it), and the height of the last foothold re-plan (m; 0: none).
+    pub touchdown: Touchdown,
+    pub plan_lag_s: f64,
+    pub foothold_dz_m: f64,
     /// Step adjustment (`control.gains.step_adjust`): what it did this tick, the footstep it
     /// gives the swing in the air (world; NaN: none) and its touch-down (plan time, s; NaN),
     /// and the capture's shortfall (m; 0: one step captures the DCM).
@@ -211,6 +220,9 @@ impl<const NJ: usize> Default for TickReport<NJ> {
             dcm_integral_saturated: false,
             vrp_held: false,
             early_touchdown: false,
+            touchdown: Touchdown::Swinging,
+            plan_lag_s: 0.0,
+            foothold_dz_m: 0.0,
             adjust_reason: AdjustReason::Off,
             adjust_footstep_w: Vector3::repeat(f64::NAN),
             adjust_t_touch: f64::NAN,
@@ -256,6 +268,9 @@ impl<const NJ: usize> TickReport<NJ> {
             dcm_integral_saturated,
             vrp_held,
             early_touchdown,
+            touchdown,
+            plan_lag_s,
+            foothold_dz_m,
             adjust_reason,
             adjust_footstep_w,
             adjust_t_touch,
@@ -291,6 +306,9 @@ impl<const NJ: usize> TickReport<NJ> {
         *dcm_integral_saturated = o.dcm_integral.saturated;
         *vrp_held = o.vrp_held;
         *early_touchdown = o.early_touchdown;
+        *touchdown = o.touchdown;
+        *plan_lag_s = o.plan_lag_s;
+        *foothold_dz_m = o.foothold_dz_m;
         *adjust_reason = o.adjust.reason;
         *adjust_footstep_w = o.adjust.footstep_w;
         *adjust_t_touch = o.adjust.t_touch;
@@ -484,6 +502,70 @@ fn early_touchdown(
         return true;
     }
     false
+}
+
+/// The late foot's settings from the gains (`control.gains.descent_*`, the early window the
+/// landing rule's).
+fn touchdown_limits(g: &Gains) -> TouchdownLimits {
+    TouchdownLimits {
+        force_n: g.descent_force_n,
+        early_window_s: g.landing_window_s,
+        descent: Descent {
+            v_max: g.descent_speed,
+            t_ramp: g.descent_ramp_s,
+            depth_max: g.descent_depth_max,
+        },
+        wait_max_s: g.descent_wait_s,
+    }
+}
+
+/// A late foot's descent `d` (`[z, ż, z̈]` below its planned tread) added to the swing foot's
+/// reference of the held sample `s` (single support at the end of the swing).
+fn descend(s: &mut PlanSample, d: &[f64; 3]) {
+    let foot = match s.support {
+        Support::Right => &mut s.left,
+        Support::Left => &mut s.right,
+        Support::Both => return,
+    };
+    foot.r_w.z += d[0];
+    foot.v_w.z += d[1];
+    foot.a_w.z += d[2];
+}
+
+/// Blind terrain's foothold (`gains.descent`): once per footstep, at the first tick after its
+/// (planned, or held) touch-down, the landed sole's measured height against its planned tread;
+/// [`FOOTHOLD_REPLAN_DZ_M`] or more off (and not `Missed`: the foot is then in the air), the walk
+/// is re-planned from it ([`Plan::replan_foothold`]) and swapped in; returns the height applied.
+/// A re-plan the planner refuses leaves the plan as it was.
+fn foothold_replan<const NV: usize>(
+    plan: &mut Plan,
+    steering: &mut Steering,
+    checked: &mut usize,
+    t: f64,
+    dy: &Dynamics<NV>,
+    touchdown: Touchdown,
+) -> Option<f64> {
+    let landed = plan.swings().partition_point(|w| w.t_touch <= t);
+    let k = landed.checked_sub(1)?;
+    let count = steering.step_base() + landed;
+    if *checked >= count {
+        return None;
+    }
+    *checked = count;
+    let w = *plan.swings().get(k)?;
+    let foot = match w.to.side {
+        Side::Right => &dy.feet[RIGHT],
+        Side::Left => &dy.feet[LEFT],
+    };
+    let dz = foot.r_w.z - w.to.r_sole_w.z;
+    if touchdown == Touchdown::Missed || !(dz.abs() >= FOOTHOLD_REPLAN_DZ_M) {
+        return None;
+    }
+    let n = plan.n_steps();
+    let timing = steering.timing().get(..n)?;
+    let (new, tim) = plan.replan_foothold(k, dz, steering.params(), timing).ok()?;
+    steering.adopt(plan, new, tim, k + 1, t, Some(w.to.side));
+    Some(dz)
 }
 
 /// The sole rectangle of `f` shrunk by `inset`, about its sole frame turned by its yaw.
@@ -955,6 +1037,12 @@ struct StageOutputs<const NJ: usize, const NV: usize> {
     dcm_integral: DcmIntegral,
     vrp_held: bool,
     early_touchdown: bool,
+    /// Blind terrain: the last swing's touch-down state, the waits' plan time, the last
+    /// foothold re-plan's height (m), and a late foot's descent below its tread (`[z, ż, z̈]`).
+    touchdown: Touchdown,
+    plan_lag_s: f64,
+    foothold_dz_m: f64,
+    descent: Option<[f64; 3]>,
     adjust: AdjustStatus,
     /// Foot damping's state (right, left) and the contact tasks' angular references
     /// `ω̇_c^ref` [rad/s²] (`None` when off: the contact task asks for zero acceleration).
@@ -978,6 +1066,10 @@ impl<const NJ: usize, const NV: usize> StageOutputs<NJ, NV> {
             dcm_integral: DcmIntegral::default(),
             vrp_held: false,
             early_touchdown: false,
+            touchdown: Touchdown::Swinging,
+            plan_lag_s: 0.0,
+            foothold_dz_m: 0.0,
+            descent: None,
             adjust: AdjustStatus::default(),
             foot_damping: [FootDampingFoot::default(); 2],
             contact_alpha_w: None,
@@ -1032,6 +1124,10 @@ pub struct Controller<const NJ: usize, const NV: usize> {
     f_n_meas: [f64; 2],
     /// The step whose swing foot touched down early (landing), if any.
     landed_step: Option<usize>,
+    /// Blind terrain's late foot (`control.gains.descent`) and the footsteps (counted across
+    /// re-plans) whose foothold has been checked.
+    late: LateFoot,
+    footholds_checked: usize,
     /// Measured moments of the feet [N·m] (world-aligned about the sole origins, right first;
     /// NaN = not measured), for foot damping ([`Self::set_foot_wrenches`]).
     m_meas_w: [Vector3<f64>; 2],
@@ -1316,6 +1412,8 @@ impl<const NJ: usize, const NV: usize> Controller<NJ, NV> {
             report: TickReport::default(),
             f_n_meas: [f64::NAN; 2],
             landed_step: None,
+            late: LateFoot::default(),
+            footholds_checked: 0,
             m_meas_w: [Vector3::repeat(f64::NAN); 2],
         })
     }
@@ -1422,20 +1520,40 @@ impl<const NJ: usize, const NV: usize> Controller<NJ, NV> {
         state: &RobotState<NJ>,
         clock: &mut impl StageClock,
     ) -> Result<(), StageError> {
-        self.steering.apply(&mut self.plan, t);
-        let status = self.stages(t, state, clock);
+        let t_plan = self.plan_time(t);
+        self.steering.apply(&mut self.plan, t_plan);
+        let status = self.stages(t, t_plan, state, clock);
         self.report.fill(&self.out);
         let r = &self.report;
         self.steering
-            .progress(&self.plan, t, &r.r_sole_left_w, &r.r_sole_right_w);
+            .progress(&self.plan, t_plan, &r.r_sole_left_w, &r.r_sole_right_w);
         self.report.step += self.steering.step_base();
         status
     }
 
-    /// The tick's stages in method.md's order, each output kept in `self.out`.
+    /// The plan time of the tick at `t`: `t` itself, or with `gains.descent` held while a late
+    /// foot descends ([`LateFoot::plan_time`]); its status into `self.out`.
+    fn plan_time(&mut self, t: f64) -> f64 {
+        let g = &self.cfg.control.gains;
+        if !g.descent {
+            return t;
+        }
+        let lim = touchdown_limits(g);
+        let base = self.steering.step_base();
+        let st = self
+            .late
+            .plan_time(&self.plan, base, t, &self.f_n_meas, &lim);
+        let out = &mut self.out;
+        (out.touchdown, out.descent, out.plan_lag_s) = (st.touchdown, st.late, self.late.lag_s);
+        st.t_plan
+    }
+
+    /// The tick's stages in method.md's order, each output kept in `self.out` (`t` the tick's
+    /// time, `t_plan` the plan's: [`Self::plan_time`]).
     fn stages(
         &mut self,
         t: f64,
+        t_plan: f64,
         state: &RobotState<NJ>,
         clock: &mut impl StageClock,
     ) -> Result<(), StageError> {
@@ -1450,11 +1568,23 @@ impl<const NJ: usize, const NV: usize> Controller<NJ, NV> {
         // a recovery step from rest) before it is sampled.
         if let Some(adj) = self.adjuster.as_mut() {
             let (plan, steering) = (&mut self.plan, &mut self.steering);
-            out.adjust = adjust_step(adj, plan, steering, t, dy, &feet.sole, self.omega_x, g);
+            out.adjust = adjust_step(adj, plan, steering, t_plan, dy, &feet.sole, self.omega_x, g);
         }
-        // §3 plan sample; its support resolved once for the stages below (an early
-        // touch-down, when `landing` is on, makes it double support).
-        out.sample = self.plan.sample(t);
+        // Blind terrain: a footstep that landed off its planned tread moves the later ones.
+        if g.descent {
+            let (plan, steering, checked) =
+                (&mut self.plan, &mut self.steering, &mut self.footholds_checked);
+            if let Some(dz) = foothold_replan(plan, steering, checked, t_plan, dy, out.touchdown) {
+                out.foothold_dz_m = dz;
+            }
+        }
+        // §3 plan sample (a late foot's descent added to its swing); its support resolved once
+        // for the stages below (an early touch-down, when `landing` is on, makes it double
+        // support).
+        out.sample = self.plan.sample(t_plan);
+        if let Some(d) = out.descent {
+            descend(&mut out.sample, &d);
+        }
         let s = &out.sample;
         out.early_touchdown =
             g.landing && early_touchdown(&self.plan, s, &self.f_n_meas, g, &mut self.landed_step);

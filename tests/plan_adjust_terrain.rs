@@ -1,11 +1,22 @@
 //! Blind terrain's pure pieces (src/plan/touchdown.rs): the late foot's bounded descent is C²
 //! (finite differences, and at rest where the swing ends), never faster than its bound, stops at
 //! its depth; the touch-down tracker classifies early, on-time, late and missed contacts and
-//! latches a contact for its step. Foot damping (src/control/foot_damping.rs) on a model of a
+//! latches a contact for its step. In the tick's terms ([`LateFoot`]): a late foot holds the
+//! plan's time (the desired DCM and VRP unchanged) while its descent goes on, the measured force
+//! resumes the plan at the planned touch-down, a NaN force changes nothing; the foothold re-plan
+//! (src/plan/replan_foothold.rs) moves the later footsteps to the measured height with the
+//! desired DCM state and the VRP continuous at the swap. Foot damping (src/control/foot_damping.rs) on a model of a
 //! sole pressed on tilted ground converges like the closed-form first-order system.
 
+#[allow(unused_imports)]
+mod common;
+
 use dcmwalk::control::foot_damping::{FootDamping, FootDampingGains};
-use dcmwalk::plan::touchdown::{Descent, Touchdown, TouchdownLimits, TouchdownTracker};
+use dcmwalk::plan::touchdown::{
+    Descent, LateFoot, Touchdown, TouchdownLimits, TouchdownTracker, HOLD_BEFORE_TOUCH_S,
+};
+use dcmwalk::plan::{flat, FlatParams, Plan, PlanParams, Side, StepTiming, Support};
+use nalgebra::Vector3;
 
 fn check_descent(d: &Descent) {
     let t_end = d.duration();
@@ -193,4 +204,139 @@ fn foot_damping_turns_the_sole_onto_tilted_ground() {
     }
     assert!((fd.theta[0] - 0.5 * 0.2 * 0.1).abs() < 1e-12);
     assert!((fd.theta[1] + 0.5 * 0.1 * 0.1).abs() < 1e-12);
+}
+
+fn flat_plan() -> (Plan, PlanParams, Vec<StepTiming>) {
+    let params = PlanParams::flat(0.240, 9.81);
+    let initial = common::hoap2_initial_feet();
+    let c0 = initial.midpoint_w() + Vector3::new(-0.0123, 0.0004, 0.240);
+    let steps = flat(&FlatParams::paper(initial)).unwrap();
+    let timing = vec![StepTiming::uniform(&params); steps.len()];
+    let plan = Plan::with_timing(&params, &initial, &steps, &timing, &c0).unwrap();
+    (plan, params, timing)
+}
+
+/// The normal forces (right, left) with `f` on the foot of `side` and 60 N on the other.
+fn forces(side: Side, f: f64) -> [f64; 2] {
+    match side {
+        Side::Right => [f, 60.0],
+        Side::Left => [60.0, f],
+    }
+}
+
+#[test]
+fn a_late_foot_holds_the_plan_descends_and_lands() {
+    let (plan, _, _) = flat_plan();
+    let lim = limits();
+    let w = plan.swings()[2];
+    let mut late = LateFoot::default();
+    let dt = 1e-3;
+    // In the air to the planned touch-down: the plan's own time.
+    let mut t = w.t_touch - 0.05;
+    while t < w.t_touch {
+        let st = late.plan_time(&plan, 0, t, &forces(w.to.side, 0.0), &lim);
+        assert_eq!(st.t_plan, t);
+        assert!(st.late.is_none());
+        t += dt;
+    }
+    // No force: held just before the touch-down, single support, the foot going down.
+    let held = plan.sample(w.t_touch - HOLD_BEFORE_TOUCH_S);
+    assert_ne!(held.support, Support::Both);
+    let mut z_prev = 0.0;
+    let t_land = w.t_touch + 0.15;
+    while t < t_land {
+        let st = late.plan_time(&plan, 0, t, &forces(w.to.side, 1.0), &lim);
+        assert!(matches!(st.touchdown, Touchdown::Late { .. }), "{t}: {st:?}");
+        assert_eq!(st.t_plan, w.t_touch - HOLD_BEFORE_TOUCH_S, "the plan waits");
+        let s = plan.sample(st.t_plan);
+        assert_eq!(s.xi_w, held.xi_w);
+        assert_eq!(s.r_vrp_w, held.r_vrp_w);
+        let d = st.late.unwrap();
+        assert!(d[0] <= z_prev && d[1] >= -lim.descent.v_max - 1e-12, "{t}: {d:?}");
+        z_prev = d[0];
+        t += dt;
+    }
+    assert!(z_prev < -0.01, "descended {z_prev} m in 0.15 s");
+    // The force: the touch-down; the plan resumes at the planned touch-down, later by the wait.
+    let st = late.plan_time(&plan, 0, t, &forces(w.to.side, 20.0), &lim);
+    assert!(matches!(st.touchdown, Touchdown::Landed { t_over } if (t_over - (t - w.t_touch)).abs() < 1e-12));
+    assert!((st.t_plan - w.t_touch).abs() < 1e-12);
+    assert!((late.lag_s - (t - w.t_touch)).abs() < 1e-12);
+    assert_eq!(plan.sample(st.t_plan).support, Support::Both);
+    // The walk goes on at the plan's time less the wait, the next touch-down on time.
+    let lag = late.lag_s;
+    let next = plan.swings()[3];
+    for k in 1..=100 {
+        let tk = t + k as f64 * dt;
+        let st = late.plan_time(&plan, 0, tk, &forces(next.to.side, 0.0), &lim);
+        assert!((st.t_plan - (tk - lag)).abs() < 1e-12 && st.late.is_none());
+    }
+    let st = late.plan_time(&plan, 0, next.t_touch + lag, &forces(next.to.side, 30.0), &lim);
+    assert!(matches!(st.touchdown, Touchdown::Landed { t_over } if t_over.abs() < 1e-9));
+    assert_eq!(late.lag_s, lag);
+}
+
+#[test]
+fn a_missed_foot_lets_the_plan_go_on_and_a_nan_force_changes_nothing() {
+    let (plan, _, _) = flat_plan();
+    let lim = limits();
+    let w = plan.swings()[1];
+    let mut late = LateFoot::default();
+    let bound = lim.descent.duration() + lim.wait_max_s;
+    let mut t = w.t_touch;
+    let mut last = None;
+    while t < w.t_touch + bound + 0.01 {
+        last = Some(late.plan_time(&plan, 0, t, &forces(w.to.side, 0.0), &lim));
+        t += 1e-3;
+    }
+    let st = last.unwrap();
+    assert_eq!(st.touchdown, Touchdown::Missed);
+    assert!(st.late.is_none());
+    assert!(late.lag_s > bound && late.lag_s < bound + 0.01, "{}", late.lag_s);
+    // NaN (not measured): every tick of the walk at the plan's time, nothing held.
+    let mut late = LateFoot::default();
+    let mut t = 0.0;
+    while t < plan.duration() + 0.5 {
+        let st = late.plan_time(&plan, 0, t, &[f64::NAN; 2], &lim);
+        assert_eq!(st.t_plan, t);
+        assert!(st.late.is_none() && st.touchdown != Touchdown::Missed);
+        t += 1e-3;
+    }
+    assert_eq!(late.lag_s, 0.0);
+}
+
+#[test]
+fn the_foothold_replan_moves_the_later_footsteps_with_the_dcm_continuous() {
+    let (plan, params, timing) = flat_plan();
+    let k = 2;
+    let dz = -0.015;
+    let (new, _) = plan.replan_foothold(k, dz, &params, &timing).unwrap();
+    assert_eq!(new.n_steps(), plan.n_steps() - k - 1);
+    for (a, b) in new.footsteps().iter().zip(&plan.footsteps()[k + 1..]) {
+        assert!((a.r_sole_w - b.r_sole_w - Vector3::new(0.0, 0.0, dz)).norm() < 1e-12);
+        assert_eq!(a.side, b.side);
+    }
+    // The next swing starts from the landed foot's measured height... for the foot that landed
+    // (its next swing is footstep k + 2) and the other from where it stands.
+    let landed = plan.swings()[k].to;
+    let next_of_landed = new
+        .swings()
+        .iter()
+        .find(|w| w.to.side == landed.side)
+        .unwrap();
+    assert!((next_of_landed.from.r_sole_w.z - (landed.r_sole_w.z + dz)).abs() < 1e-12);
+    assert!((new.swings()[0].from.r_sole_w.z - plan.swings()[0].from.r_sole_w.z).abs() < 1e-12);
+    // The desired DCM state and the VRP continuous at the planned touch-down; the timing kept.
+    let t = plan.swings()[k].t_touch;
+    let (a, b) = (plan.sample(t), new.sample(t));
+    for (x, y) in [(a.xi_w, b.xi_w), (a.xi_dot_w, b.xi_dot_w), (a.r_vrp_w, b.r_vrp_w)] {
+        assert!((x - y).norm() < 1e-9, "{x:?} vs {y:?}");
+    }
+    assert!((new.swings()[0].t_touch - plan.swings()[k + 1].t_touch).abs() < 1e-9, "{} vs {} (lift {} vs {})", new.swings()[0].t_touch, plan.swings()[k + 1].t_touch, new.swings()[0].t_lift, plan.swings()[k + 1].t_lift);
+    // The desired VRP's height follows the ground: dz lower by the next single support.
+    let t_ss = new.swings()[0].t_lift + 0.05;
+    let dvz = new.sample(t_ss).r_vrp_w.z - plan.sample(t_ss).r_vrp_w.z;
+    assert!((dvz - dz).abs() < 1e-9, "{dvz}");
+    assert!(plan.replan_foothold(k, f64::NAN, &params, &timing).is_err());
+    assert!(plan.replan_foothold(99, dz, &params, &timing).is_err());
 }

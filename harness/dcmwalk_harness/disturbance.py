@@ -82,7 +82,7 @@ def push_case(direction, phase, duration, j, preset, estimator, timeout_s):
     label = f"push_{direction}_{phase}_{duration * 1e3:.0f}ms={j:g}"
     gains = {"preset": preset} if preset else {}
     return DCase(scenario, "disturbance", j, preset or "default", gains, estimator, "realistic", 0, timeout_s,
-                 ["--seed", "0"], [push], label)
+                 ["--seed", "0"], [push], label=label)
 
 
 def survived(r, standing):
@@ -126,7 +126,7 @@ def run_series(direction, phase, duration, preset, estimator, out_root, timeout_
 def terrain_case(name, spec, preset, estimator, timeout_s):
     gains = {"preset": preset} if preset else {}
     return DCase("flat", "disturbance", 0.0, preset or "default", gains, estimator, "realistic", 0, timeout_s,
-                 ["--seed", "0", "--unplanned-terrain", spec], [], name)
+                 ["--seed", "0", "--unplanned-terrain", spec], [], label=name)
 
 
 def _walk_facts():

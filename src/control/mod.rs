@@ -65,6 +65,24 @@ pub struct Gains {
     pub landing_force_n: f64,
     /// The end of the swing [s] in which an early touch-down is accepted.
     pub landing_window_s: f64,
+    /// Blind terrain's late foot (docs/step-adjustment.md "Blind terrain"; not in the paper;
+    /// default off): a swing foot without a measured normal force above `descent_force_n` at its
+    /// planned touch-down keeps descending (at most `descent_speed`, its speed ramped over
+    /// `descent_ramp_s`, to `descent_depth_max` below the planned tread, then `descent_wait_s`
+    /// more) while the plan's time is held; the tick with the force is the touch-down, and a
+    /// footstep that landed off its planned tread (early or late) moves the later footsteps to
+    /// its height ([`crate::plan::replan_foothold`]). Past the bound: `Missed`, the plan goes on.
+    pub descent: bool,
+    /// Normal force [N] that ends a late foot's descent.
+    pub descent_force_n: f64,
+    /// The descent's largest speed [m/s].
+    pub descent_speed: f64,
+    /// The descent's speed ramp (from and to rest) [s].
+    pub descent_ramp_s: f64,
+    /// How far below the planned tread the foot descends [m].
+    pub descent_depth_max: f64,
+    /// How long the foot waits at that depth before the step is missed [s].
+    pub descent_wait_s: f64,
     /// Joint limits in the tick (docs/limits.md; not in the paper; default off): acceleration
     /// bounds from the position and velocity limits applied to the swing task, task 3's
     /// limit avoidance, the torques clamped to their limits and reported
@@ -137,6 +155,12 @@ impl Default for Gains {
             landing: false,
             landing_force_n: 10.0,
             landing_window_s: 0.05,
+            descent: false,
+            descent_force_n: 5.0,
+            descent_speed: 0.2,
+            descent_ramp_s: 0.02,
+            descent_depth_max: 0.025,
+            descent_wait_s: 0.05,
             joint_limits: false,
             fit_timing: false,
             fit_refuse: false,
@@ -221,6 +245,11 @@ impl Gains {
             ("cop_hold_inset", g.cop_hold_inset),
             ("landing_force_n", g.landing_force_n),
             ("landing_window_s", g.landing_window_s),
+            ("descent_force_n", g.descent_force_n),
+            ("descent_speed", g.descent_speed),
+            ("descent_ramp_s", g.descent_ramp_s),
+            ("descent_depth_max", g.descent_depth_max),
+            ("descent_wait_s", g.descent_wait_s),
             ("step_adjust_cop_margin", g.step_adjust_cop_margin),
             ("step_adjust_deadband", g.step_adjust_deadband),
             ("step_adjust_freeze_s", g.step_adjust_freeze_s),

@@ -509,6 +509,11 @@ impl Steering {
         self.step_base
     }
 
+    /// The walk's parameters the re-plans use.
+    pub fn params(&self) -> &PlanParams {
+        &self.lim.params
+    }
+
     /// The timing of each footstep of the current plan.
     pub fn timing(&self) -> &[StepTiming; MAX_STEPS] {
         &self.timing

@@ -181,3 +181,93 @@ impl TouchdownTracker {
         state
     }
 }
+
+/// The plan time a late foot holds at: just before its planned touch-down, so the sample is the
+/// single support's last (the stance's exponential: the desired VRP on the stance foot, the
+/// desired DCM and its rate where the double support would start).
+pub const HOLD_BEFORE_TOUCH_S: f64 = 1e-9;
+
+/// A late foot in the tick (`control.gains.descent`): the plan time the waits have taken and the
+/// touch-down state of the last swing whose planned touch-down has come.
+///
+/// The plan waits by holding its time: while the swing foot that should have landed has no
+/// contact, the plan is sampled at [`HOLD_BEFORE_TOUCH_S`] before its touch-down (the desired DCM
+/// held, its rate and the desired VRP the stance's as they were: the reference is continuous and
+/// the feed-forward VRP does not move; the DCM feedback keeps the measured DCM near the held one
+/// with the CoP on the stance sole) and the foot goes on down ([`Descent`]); the tick that
+/// measures the force is the touch-down and the plan resumes there, `lag_s` later than planned.
+/// Re-timing the plan's later segments instead (the re-plan path with a later touch-down)
+/// re-solves the backward recursion with a longer stance segment: the desired DCM moves at the
+/// swap each tick the wait grows (a jump of `(ξ − v)(1 − e^{−ωΔ})`), which a hold does not.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct LateFoot {
+    /// Plan time lost to waits so far (s): the plan is sampled at `t − lag_s`.
+    pub lag_s: f64,
+    tracker: TouchdownTracker,
+    /// The current swing is being waited for.
+    holding: bool,
+}
+
+/// What [`LateFoot::plan_time`] decided for one tick.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct LateStatus {
+    /// The plan time to sample (s).
+    pub t_plan: f64,
+    /// The touch-down state of the last swing whose planned touch-down has come
+    /// ([`Touchdown::Swinging`] before the first one).
+    pub touchdown: Touchdown,
+    /// While late, the foot's continued descent below its planned tread (`[z, ż, z̈]`, m, m/s,
+    /// m/s²: [`Descent::at`]).
+    pub late: Option<[f64; 3]>,
+}
+
+impl LateFoot {
+    /// The plan time of the tick at `t` (s since the hand-over) for `plan` (its footsteps numbered
+    /// from `step_base` across re-plans) with the feet's measured normal forces `f_n` (N, right
+    /// first; NaN: not measured, the plan's timing). Tick-safe: no heap, no panic.
+    pub fn plan_time(
+        &mut self,
+        plan: &super::Plan,
+        step_base: usize,
+        t: f64,
+        f_n: &[f64; 2],
+        lim: &TouchdownLimits,
+    ) -> LateStatus {
+        let tau = t - self.lag_s;
+        let swings = plan.swings();
+        let due = swings.partition_point(|w| w.t_touch <= tau);
+        let Some(w) = due.checked_sub(1).and_then(|k| swings.get(k)) else {
+            self.holding = false;
+            return LateStatus {
+                t_plan: tau,
+                touchdown: Touchdown::Swinging,
+                late: None,
+            };
+        };
+        let f = match w.to.side {
+            super::Side::Right => f_n[0],
+            super::Side::Left => f_n[1],
+        };
+        let state = self.tracker.update(step_base + due - 1, tau, w.t_touch, f, lim);
+        if let Touchdown::Late { t_over } = state {
+            self.holding = true;
+            return LateStatus {
+                t_plan: w.t_touch - HOLD_BEFORE_TOUCH_S,
+                touchdown: state,
+                late: Some(lim.descent.at(t_over)),
+            };
+        }
+        let mut t_plan = tau;
+        if self.holding && state.is_contact() {
+            // The touch-down (or the bound passed): the plan resumes at the planned touch-down.
+            self.holding = false;
+            self.lag_s += tau - w.t_touch;
+            t_plan = w.t_touch;
+        }
+        LateStatus {
+            t_plan,
+            touchdown: state,
+            late: None,
+        }
+    }
+}
