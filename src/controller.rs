@@ -47,7 +47,6 @@ use crate::geom::{mat_to_na, to_na, yaw_of_rot};
 use crate::model::{FrameId, Model, ModelError};
 use crate::plan::adjust::{AdjustConfig, AdjustLimits, AdjustReason};
 use crate::plan::replan::{Refusal, SteerLimits, SteerStatus, Steering, StepCommand};
-use crate::plan::replan_foothold::FOOTHOLD_REPLAN_DZ_M;
 use crate::plan::step_adjuster::{AdjustStatus, RecoveryTiming, StepAdjuster};
 use crate::plan::touchdown::{Descent, LateFoot, Touchdown, TouchdownLimits};
 use crate::plan::{
@@ -534,9 +533,9 @@ fn descend(s: &mut PlanSample, d: &[f64; 3]) {
 
 /// Blind terrain's foothold (`gains.descent`): once per footstep, at the first tick after its
 /// (planned, or held) touch-down, the landed sole's measured height against its planned tread;
-/// [`FOOTHOLD_REPLAN_DZ_M`] or more off (and not `Missed`: the foot is then in the air), the walk
-/// is re-planned from it ([`Plan::replan_foothold`]) and swapped in; returns the height applied.
-/// A re-plan the planner refuses leaves the plan as it was.
+/// `dz_min` (`gains.descent_foothold_dz`, > 0) or more off, and not `Missed` (the foot is then in
+/// the air), the walk is re-planned from it ([`Plan::replan_foothold`]) and swapped in; returns
+/// the height applied. A re-plan the planner refuses leaves the plan as it was.
 fn foothold_replan<const NV: usize>(
     plan: &mut Plan,
     steering: &mut Steering,
@@ -544,6 +543,7 @@ fn foothold_replan<const NV: usize>(
     t: f64,
     dy: &Dynamics<NV>,
     touchdown: Touchdown,
+    dz_min: f64,
 ) -> Option<f64> {
     let landed = plan.swings().partition_point(|w| w.t_touch <= t);
     let k = landed.checked_sub(1)?;
@@ -558,7 +558,7 @@ fn foothold_replan<const NV: usize>(
         Side::Left => &dy.feet[LEFT],
     };
     let dz = foot.r_w.z - w.to.r_sole_w.z;
-    if touchdown == Touchdown::Missed || !(dz.abs() >= FOOTHOLD_REPLAN_DZ_M) {
+    if touchdown == Touchdown::Missed || dz_min <= 0.0 || !(dz.abs() >= dz_min) {
         return None;
     }
     let n = plan.n_steps();
@@ -1574,7 +1574,9 @@ impl<const NJ: usize, const NV: usize> Controller<NJ, NV> {
         if g.descent {
             let (plan, steering, checked) =
                 (&mut self.plan, &mut self.steering, &mut self.footholds_checked);
-            if let Some(dz) = foothold_replan(plan, steering, checked, t_plan, dy, out.touchdown) {
+            let dz_min = g.descent_foothold_dz;
+            let td = out.touchdown;
+            if let Some(dz) = foothold_replan(plan, steering, checked, t_plan, dy, td, dz_min) {
                 out.foothold_dz_m = dz;
             }
         }

@@ -74,14 +74,22 @@ def push_window(phase, duration):
     return "flat", end
 
 
+def _gains(preset):
+    """(label, gains dict of a Case) of `preset`: a preset name, None (the daemon's default), or a
+    `--gains` spec already parsed by robustness.parse_preset ((label, dict))."""
+    if isinstance(preset, tuple):
+        return preset
+    return preset or "default", ({"preset": preset} if preset else {})
+
+
 def push_case(direction, phase, duration, j, preset, estimator, timeout_s):
     scenario, t0 = push_window(phase, duration)
     ux, uy = DIRECTIONS[direction]
     f = j / duration
     push = f"{ux * f:g},{uy * f:g},0@0,0,0:{t0:.3f}:{duration:g}"
     label = f"push_{direction}_{phase}_{duration * 1e3:.0f}ms={j:g}"
-    gains = {"preset": preset} if preset else {}
-    return DCase(scenario, "disturbance", j, preset or "default", gains, estimator, "realistic", 0, timeout_s,
+    name, gains = _gains(preset)
+    return DCase(scenario, "disturbance", j, name, gains, estimator, "realistic", 0, timeout_s,
                  ["--seed", "0"], [push], label=label)
 
 
@@ -124,8 +132,8 @@ def run_series(direction, phase, duration, preset, estimator, out_root, timeout_
 
 
 def terrain_case(name, spec, preset, estimator, timeout_s):
-    gains = {"preset": preset} if preset else {}
-    return DCase("flat", "disturbance", 0.0, preset or "default", gains, estimator, "realistic", 0, timeout_s,
+    label, gains = _gains(preset)
+    return DCase("flat", "disturbance", 0.0, label, gains, estimator, "realistic", 0, timeout_s,
                  ["--seed", "0", "--unplanned-terrain", spec], [], label=name)
 
 
@@ -191,6 +199,12 @@ def run(args):
     durations = tuple(args.durations or DURATIONS)
     phases = tuple(args.phases or PHASES)
     dirs = tuple(args.directions or DIRECTIONS)
+    if getattr(args, "gains", None):
+        if len(args.gains) > 1:
+            print("harness/robustness --disturbance: one --gains at a time", file=sys.stderr)
+            return 2
+        args.preset = R.parse_preset(args.gains[0])
+    terrain_names = tuple(args.terrain or (n for n, _ in TERRAIN))
     series, terrain = [], []
     with ProcessPoolExecutor(max_workers=jobs) as pool:
         futs = {}
@@ -202,6 +216,8 @@ def run(args):
                         futs[f] = ("push", d, ph, dur)
         if not args.no_terrain:
             for name, spec in TERRAIN:
+                if name not in terrain_names:
+                    continue
                 f = pool.submit(R.run_case, terrain_case(name, spec, args.preset, args.estimator, args.timeout),
                                 out_root)
                 futs[f] = ("terrain", name)
@@ -219,7 +235,8 @@ def run(args):
     mass, z_bar = _walk_facts()
     order = {n: i for i, (n, _) in enumerate(TERRAIN)}
     terrain.sort(key=lambda r: order.get(r.get("perturbation"), 99))
-    md = ["# Disturbance matrix", "", f"preset: {args.preset or 'the daemon default'}, estimator: "
+    preset = _gains(args.preset)[0] if args.preset else "the daemon default"
+    md = ["# Disturbance matrix", "", f"gains: {preset}, estimator: "
           f"{args.estimator}, realistic sensors, seed 0, commit {R._commit()}", "", "## Pushes", "",
           push_table(series, mass, z_bar), "## Terrain", "", terrain_table(terrain)]
     with open(os.path.join(out_root, "results.md"), "w") as f:
@@ -239,3 +256,5 @@ def add_arguments(ap):
     ap.add_argument("--directions", nargs="+", choices=tuple(DIRECTIONS))
     ap.add_argument("--no-pushes", action="store_true")
     ap.add_argument("--no-terrain", action="store_true")
+    ap.add_argument("--terrain", nargs="+", choices=tuple(n for n, _ in TERRAIN),
+                    help="only these terrain rows (default: all); --no-pushes runs the terrain part alone")

@@ -68,3 +68,18 @@ def test_push_cases_put_the_impulse_in_the_phase():
     assert D.push_window("ds", 0.1) == ("flat", end)
     assert D.push_window("standing", 0.1)[0] == "stand"
     assert start < D.push_window("early_ss", 0.1)[1] < end
+
+
+def test_cases_carry_their_label_and_the_default_engine():
+    # The label was once passed where the Case's engine now is: every row crashed.
+    from dcmwalk_harness import robustness as R
+
+    t = D.terrain_case("step_down_10mm", "step:0.259:-0.010", None, "kinematic_inertial", 60.0)
+    assert t.perturbation == "step_down_10mm" and t.engine == R.DEFAULT_ENGINE
+    assert t.plant_args[-2:] == ["--unplanned-terrain", "step:0.259:-0.010"]
+    assert t.gains == {} and t.preset == "default"
+    p = D.push_case("left", "ds", 0.1, 2.0, "paper", "kinematic_inertial", 60.0)
+    assert p.engine == R.DEFAULT_ENGINE and p.gains == {"preset": "paper"}
+    g = D.terrain_case("tiles_3mm", "tiles:0.06:0.003:1", R.parse_preset("robust:descent=false"),
+                       "kinematic_inertial", 60.0)
+    assert g.gains == {"preset": "robust", "descent": False} and g.preset == "robust:descent=false"

@@ -83,6 +83,10 @@ pub struct Gains {
     pub descent_depth_max: f64,
     /// How long the foot waits at that depth before the step is missed [s].
     pub descent_wait_s: f64,
+    /// A footstep that landed at least this far [m] from its planned tread moves the later
+    /// footsteps to its height (0: never; nearer, the estimator's touch-down anchor takes the
+    /// plan's height, within its 5 mm).
+    pub descent_foothold_dz: f64,
     /// Joint limits in the tick (docs/limits.md; not in the paper; default off): acceleration
     /// bounds from the position and velocity limits applied to the swing task, task 3's
     /// limit avoidance, the torques clamped to their limits and reported
@@ -157,10 +161,11 @@ impl Default for Gains {
             landing_window_s: 0.05,
             descent: false,
             descent_force_n: 5.0,
-            descent_speed: 0.2,
+            descent_speed: 0.3,
             descent_ramp_s: 0.02,
             descent_depth_max: 0.025,
             descent_wait_s: 0.05,
+            descent_foothold_dz: 0.003,
             joint_limits: false,
             fit_timing: false,
             fit_refuse: false,
@@ -195,7 +200,9 @@ impl Gains {
     /// swing-foot velocity gains K_v = K_w = 200 1/s (500 is unstable with the driver's
     /// filtered, delayed joint velocity), the CoP hold and the step adjustment on (the nominal
     /// matrix 18/18 with it, a 2 N·s backward push late in single support caught:
-    /// docs/step-adjustment.md "On the plant"). The DCM integral and the landing rule stay off:
+    /// docs/step-adjustment.md "On the plant"), the late foot's descent on (`descent`: blind
+    /// step-downs of 5–15 mm walk, 5 mm fell without it: docs/step-adjustment.md "Blind
+    /// terrain"). The DCM integral and the landing rule stay off:
     /// the matrix showed no case they turn from fail to pass. The step timing fitted to the
     /// joint speed limits at plan time is on (`fit_timing`; the flat walk's largest speed ratio
     /// 1.62 → 0.93 in pybullet); the joint limits in the tick stay off: with the fitted plan they
@@ -207,6 +214,7 @@ impl Gains {
             k_w: 200.0,
             cop_hold: true,
             step_adjust: true,
+            descent: true,
             fit_timing: true,
             ..Self::paper()
         }
@@ -250,6 +258,7 @@ impl Gains {
             ("descent_ramp_s", g.descent_ramp_s),
             ("descent_depth_max", g.descent_depth_max),
             ("descent_wait_s", g.descent_wait_s),
+            ("descent_foothold_dz", g.descent_foothold_dz),
             ("step_adjust_cop_margin", g.step_adjust_cop_margin),
             ("step_adjust_deadband", g.step_adjust_deadband),
             ("step_adjust_freeze_s", g.step_adjust_freeze_s),

@@ -17,10 +17,6 @@
 use super::{DcmSegment, Footstep, Plan, PlanError, PlanParams, Quintic3, Side, StepTiming, MAX_STEPS};
 use nalgebra::Vector3;
 
-/// A foothold this far (m) from its planned tread re-plans the later footsteps; nearer, the
-/// estimator's touch-down anchor takes the plan's height (within its 5 mm) and the walk goes on.
-pub const FOOTHOLD_REPLAN_DZ_M: f64 = 0.003;
-
 impl Plan {
     /// The plan after footstep `k` (an index into [`Plan::footsteps`]) landed `dz` (m) above its
     /// planned tread: the walk from its planned touch-down on, the landed foot and every later
