@@ -563,9 +563,46 @@ fn foothold_replan<const NV: usize>(
     }
     let n = plan.n_steps();
     let timing = steering.timing().get(..n)?;
-    let (new, tim) = plan.replan_foothold(k, dz, steering.params(), timing).ok()?;
+    let (new, tim) = plan
+        .replan_foothold(k, dz, steering.params(), timing)
+        .ok()?;
     steering.adopt(plan, new, tim, k + 1, t, Some(w.to.side));
     Some(dz)
+}
+
+/// What of the controller the plan stage may change.
+struct WalkState<'a> {
+    plan: &'a mut Plan,
+    steering: &'a mut Steering,
+    adjuster: Option<&'a mut StepAdjuster>,
+    footholds_checked: &'a mut usize,
+}
+
+/// The plan stage at plan time `out.t_plan`: the step adjustment (`gains.step_adjust`: from the
+/// measured DCM, the footstep in the air or a recovery step from rest), blind terrain's foothold
+/// re-plan (`gains.descent`), then the sample into `out.sample`, a late foot's descent added to
+/// its swing.
+fn plan_stage<const NJ: usize, const NV: usize>(
+    w: WalkState<'_>,
+    out: &mut StageOutputs<NJ, NV>,
+    sole: &SoleRect,
+    omega_x: f64,
+    g: &Gains,
+) {
+    let (dy, t_plan) = (&out.dynamics, out.t_plan);
+    if let Some(adj) = w.adjuster {
+        out.adjust = adjust_step(adj, w.plan, w.steering, t_plan, dy, sole, omega_x, g);
+    }
+    if g.descent {
+        let (checked, td, dz_min) = (w.footholds_checked, out.touchdown, g.descent_foothold_dz);
+        if let Some(dz) = foothold_replan(w.plan, w.steering, checked, t_plan, dy, td, dz_min) {
+            out.foothold_dz_m = dz;
+        }
+    }
+    out.sample = w.plan.sample(t_plan);
+    if let Some(d) = out.descent {
+        descend(&mut out.sample, &d);
+    }
 }
 
 /// The sole rectangle of `f` shrunk by `inset`, about its sole frame turned by its yaw.
@@ -1038,11 +1075,13 @@ struct StageOutputs<const NJ: usize, const NV: usize> {
     vrp_held: bool,
     early_touchdown: bool,
     /// Blind terrain: the last swing's touch-down state, the waits' plan time, the last
-    /// foothold re-plan's height (m), and a late foot's descent below its tread (`[z, ż, z̈]`).
+    /// foothold re-plan's height (m), and a late foot's descent below its tread (`[z, ż, z̈]`);
+    /// the plan time of the tick (`Controller::plan_time`).
     touchdown: Touchdown,
     plan_lag_s: f64,
     foothold_dz_m: f64,
     descent: Option<[f64; 3]>,
+    t_plan: f64,
     adjust: AdjustStatus,
     /// Foot damping's state (right, left) and the contact tasks' angular references
     /// `ω̇_c^ref` [rad/s²] (`None` when off: the contact task asks for zero acceleration).
@@ -1070,6 +1109,7 @@ impl<const NJ: usize, const NV: usize> StageOutputs<NJ, NV> {
             plan_lag_s: 0.0,
             foothold_dz_m: 0.0,
             descent: None,
+            t_plan: 0.0,
             adjust: AdjustStatus::default(),
             foot_damping: [FootDampingFoot::default(); 2],
             contact_alpha_w: None,
@@ -1522,7 +1562,7 @@ impl<const NJ: usize, const NV: usize> Controller<NJ, NV> {
     ) -> Result<(), StageError> {
         let t_plan = self.plan_time(t);
         self.steering.apply(&mut self.plan, t_plan);
-        let status = self.stages(t, t_plan, state, clock);
+        let status = self.stages(t, state, clock);
         self.report.fill(&self.out);
         let r = &self.report;
         self.steering
@@ -1536,6 +1576,7 @@ impl<const NJ: usize, const NV: usize> Controller<NJ, NV> {
     fn plan_time(&mut self, t: f64) -> f64 {
         let g = &self.cfg.control.gains;
         if !g.descent {
+            self.out.t_plan = t;
             return t;
         }
         let lim = touchdown_limits(g);
@@ -1545,15 +1586,15 @@ impl<const NJ: usize, const NV: usize> Controller<NJ, NV> {
             .plan_time(&self.plan, base, t, &self.f_n_meas, &lim);
         let out = &mut self.out;
         (out.touchdown, out.descent, out.plan_lag_s) = (st.touchdown, st.late, self.late.lag_s);
+        out.t_plan = st.t_plan;
         st.t_plan
     }
 
     /// The tick's stages in method.md's order, each output kept in `self.out` (`t` the tick's
-    /// time, `t_plan` the plan's: [`Self::plan_time`]).
+    /// time; the plan's is `out.t_plan`: `Self::plan_time`).
     fn stages(
         &mut self,
         t: f64,
-        t_plan: f64,
         state: &RobotState<NJ>,
         clock: &mut impl StageClock,
     ) -> Result<(), StageError> {
@@ -1562,32 +1603,18 @@ impl<const NJ: usize, const NV: usize> Controller<NJ, NV> {
         let dt = t - core::mem::replace(&mut out.t, t); // foot damping's step
                                                         // rbd: kinematics, centroidal quantities, the soles in quasi-velocities.
         dynamics_stage(model, &mut self.data, state, soles, &mut out.dynamics);
-        let (cen, dy) = (&self.data.centroidal, &out.dynamics);
+        let cen = &self.data.centroidal;
         clock.mark(TickStage::Dynamics);
-        // Step adjustment: from the measured DCM the plan may change (the footstep in the air,
-        // a recovery step from rest) before it is sampled.
-        if let Some(adj) = self.adjuster.as_mut() {
-            let (plan, steering) = (&mut self.plan, &mut self.steering);
-            out.adjust = adjust_step(adj, plan, steering, t_plan, dy, &feet.sole, self.omega_x, g);
-        }
-        // Blind terrain: a footstep that landed off its planned tread moves the later ones.
-        if g.descent {
-            let (plan, steering, checked) =
-                (&mut self.plan, &mut self.steering, &mut self.footholds_checked);
-            let dz_min = g.descent_foothold_dz;
-            let td = out.touchdown;
-            if let Some(dz) = foothold_replan(plan, steering, checked, t_plan, dy, td, dz_min) {
-                out.foothold_dz_m = dz;
-            }
-        }
-        // §3 plan sample (a late foot's descent added to its swing); its support resolved once
-        // for the stages below (an early touch-down, when `landing` is on, makes it double
-        // support).
-        out.sample = self.plan.sample(t_plan);
-        if let Some(d) = out.descent {
-            descend(&mut out.sample, &d);
-        }
-        let s = &out.sample;
+        // §3 plan sample, after the step adjustment and the foothold re-plan (`plan_stage`).
+        let walk = WalkState {
+            plan: &mut self.plan,
+            steering: &mut self.steering,
+            adjuster: self.adjuster.as_mut(),
+            footholds_checked: &mut self.footholds_checked,
+        };
+        plan_stage(walk, out, &feet.sole, self.omega_x, g);
+        // Its support, once (an early touch-down, with `landing`, makes it double support).
+        let (s, dy) = (&out.sample, &out.dynamics);
         out.early_touchdown =
             g.landing && early_touchdown(&self.plan, s, &self.f_n_meas, g, &mut self.landed_step);
         let phase = Phase::sampled(s, out.early_touchdown);

@@ -28,7 +28,11 @@ fn state() -> RobotState<NJ> {
 fn left_foot_lower() -> (RobotState<NJ>, f64) {
     let model = hoap2();
     let mut s = state();
-    let joints = [("l_hip_pitch", -27.0), ("l_knee", 54.0), ("l_ankle_pitch", -27.0)];
+    let joints = [
+        ("l_hip_pitch", -27.0),
+        ("l_knee", 54.0),
+        ("l_ankle_pitch", -27.0),
+    ];
     let stretched = posture::posture_from_deg(&model, &joints).unwrap();
     for (name, _) in joints {
         let j = model.joint_index(name).unwrap();
@@ -106,13 +110,26 @@ fn a_late_foot_keeps_descending_while_the_plan_waits_then_lands() {
     for k in 1..=120 {
         c.tick(t + k as f64 * dt, &s).unwrap();
         let r = c.report();
-        assert!(matches!(r.touchdown, Touchdown::Late { .. }), "{k}: {:?}", r.touchdown);
+        assert!(
+            matches!(r.touchdown, Touchdown::Late { .. }),
+            "{k}: {:?}",
+            r.touchdown
+        );
         assert_ne!(r.support, Support::Both, "{k}: the foot is in the air");
-        assert_eq!(r.r_dcm_des_w, held.r_dcm_des_w, "{k}: the desired DCM waits");
-        assert_eq!(r.r_vrp_des_w, held.r_vrp_des_w, "{k}: the desired VRP waits");
+        assert_eq!(
+            r.r_dcm_des_w, held.r_dcm_des_w,
+            "{k}: the desired DCM waits"
+        );
+        assert_eq!(
+            r.r_vrp_des_w, held.r_vrp_des_w,
+            "{k}: the desired VRP waits"
+        );
         assert_eq!(r.plan_lag_s, 0.0);
         if k > 30 {
-            assert!(r.swing_error_m > err_prev, "{k}: the foot reference descends");
+            assert!(
+                r.swing_error_m > err_prev,
+                "{k}: the foot reference descends"
+            );
         }
         err_prev = r.swing_error_m;
     }
@@ -122,11 +139,25 @@ fn a_late_foot_keeps_descending_while_the_plan_waits_then_lands() {
     c.set_foot_forces(fr, fl);
     c.tick(t, &s).unwrap();
     let r = c.report();
-    assert!(matches!(r.touchdown, Touchdown::Landed { t_over } if t_over > 0.12), "{:?}", r.touchdown);
+    assert!(
+        matches!(r.touchdown, Touchdown::Landed { t_over } if t_over > 0.12),
+        "{:?}",
+        r.touchdown
+    );
     assert_eq!(r.support, Support::Both);
-    assert!((r.plan_lag_s - (t - w.t_touch)).abs() < 1e-9, "{}", r.plan_lag_s);
-    assert!((r.r_dcm_des_w - held.r_dcm_des_w).norm() < 1e-6, "the DCM reference is continuous");
-    assert_eq!(r.foothold_dz_m, 0.0, "the crouch's foot is on its planned tread");
+    assert!(
+        (r.plan_lag_s - (t - w.t_touch)).abs() < 1e-9,
+        "{}",
+        r.plan_lag_s
+    );
+    assert!(
+        (r.r_dcm_des_w - held.r_dcm_des_w).norm() < 1e-6,
+        "the DCM reference is continuous"
+    );
+    assert_eq!(
+        r.foothold_dz_m, 0.0,
+        "the crouch's foot is on its planned tread"
+    );
 }
 
 #[test]
@@ -145,7 +176,11 @@ fn a_foot_landing_off_its_tread_moves_the_later_footsteps() {
         t += 1e-3;
     }
     let r = c.report();
-    assert!((r.foothold_dz_m + drop).abs() < 1e-3, "re-planned {} m", r.foothold_dz_m);
+    assert!(
+        (r.foothold_dz_m + drop).abs() < 1e-3,
+        "re-planned {} m",
+        r.foothold_dz_m
+    );
     let p = c.current_plan();
     assert_eq!(p.n_steps(), plan0.n_steps() - 1);
     for (a, b) in p.footsteps().iter().zip(&plan0.footsteps()[1..]) {
@@ -202,7 +237,10 @@ fn the_tick_with_late_touchdowns_allocates_nothing() {
         moved |= r.foothold_dz_m != 0.0;
         t += 1e-3;
     }
-    assert!(late && landed && missed && moved, "late {late}, landed {landed}, missed {missed}, moved {moved}");
+    assert!(
+        late && landed && missed && moved,
+        "late {late}, landed {landed}, missed {missed}, moved {moved}"
+    );
     assert_eq!(allocations, 0);
     assert!(c.report().finished);
 }

@@ -246,20 +246,28 @@ fn a_late_foot_holds_the_plan_descends_and_lands() {
     let t_land = w.t_touch + 0.15;
     while t < t_land {
         let st = late.plan_time(&plan, 0, t, &forces(w.to.side, 1.0), &lim);
-        assert!(matches!(st.touchdown, Touchdown::Late { .. }), "{t}: {st:?}");
+        assert!(
+            matches!(st.touchdown, Touchdown::Late { .. }),
+            "{t}: {st:?}"
+        );
         assert_eq!(st.t_plan, w.t_touch - HOLD_BEFORE_TOUCH_S, "the plan waits");
         let s = plan.sample(st.t_plan);
         assert_eq!(s.xi_w, held.xi_w);
         assert_eq!(s.r_vrp_w, held.r_vrp_w);
         let d = st.late.unwrap();
-        assert!(d[0] <= z_prev && d[1] >= -lim.descent.v_max - 1e-12, "{t}: {d:?}");
+        assert!(
+            d[0] <= z_prev && d[1] >= -lim.descent.v_max - 1e-12,
+            "{t}: {d:?}"
+        );
         z_prev = d[0];
         t += dt;
     }
     assert!(z_prev < -0.01, "descended {z_prev} m in 0.15 s");
     // The force: the touch-down; the plan resumes at the planned touch-down, later by the wait.
     let st = late.plan_time(&plan, 0, t, &forces(w.to.side, 20.0), &lim);
-    assert!(matches!(st.touchdown, Touchdown::Landed { t_over } if (t_over - (t - w.t_touch)).abs() < 1e-12));
+    assert!(
+        matches!(st.touchdown, Touchdown::Landed { t_over } if (t_over - (t - w.t_touch)).abs() < 1e-12)
+    );
     assert!((st.t_plan - w.t_touch).abs() < 1e-12);
     assert!((late.lag_s - (t - w.t_touch)).abs() < 1e-12);
     assert_eq!(plan.sample(st.t_plan).support, Support::Both);
@@ -271,7 +279,13 @@ fn a_late_foot_holds_the_plan_descends_and_lands() {
         let st = late.plan_time(&plan, 0, tk, &forces(next.to.side, 0.0), &lim);
         assert!((st.t_plan - (tk - lag)).abs() < 1e-12 && st.late.is_none());
     }
-    let st = late.plan_time(&plan, 0, next.t_touch + lag, &forces(next.to.side, 30.0), &lim);
+    let st = late.plan_time(
+        &plan,
+        0,
+        next.t_touch + lag,
+        &forces(next.to.side, 30.0),
+        &lim,
+    );
     assert!(matches!(st.touchdown, Touchdown::Landed { t_over } if t_over.abs() < 1e-9));
     assert_eq!(late.lag_s, lag);
 }
@@ -292,7 +306,11 @@ fn a_missed_foot_lets_the_plan_go_on_and_a_nan_force_changes_nothing() {
     let st = last.unwrap();
     assert_eq!(st.touchdown, Touchdown::Missed);
     assert!(st.late.is_none());
-    assert!(late.lag_s > bound && late.lag_s < bound + 0.01, "{}", late.lag_s);
+    assert!(
+        late.lag_s > bound && late.lag_s < bound + 0.01,
+        "{}",
+        late.lag_s
+    );
     // NaN (not measured): every tick of the walk at the plan's time, nothing held.
     let mut late = LateFoot::default();
     let mut t = 0.0;
@@ -329,10 +347,21 @@ fn the_foothold_replan_moves_the_later_footsteps_with_the_dcm_continuous() {
     // The desired DCM state and the VRP continuous at the planned touch-down; the timing kept.
     let t = plan.swings()[k].t_touch;
     let (a, b) = (plan.sample(t), new.sample(t));
-    for (x, y) in [(a.xi_w, b.xi_w), (a.xi_dot_w, b.xi_dot_w), (a.r_vrp_w, b.r_vrp_w)] {
+    for (x, y) in [
+        (a.xi_w, b.xi_w),
+        (a.xi_dot_w, b.xi_dot_w),
+        (a.r_vrp_w, b.r_vrp_w),
+    ] {
         assert!((x - y).norm() < 1e-9, "{x:?} vs {y:?}");
     }
-    assert!((new.swings()[0].t_touch - plan.swings()[k + 1].t_touch).abs() < 1e-9, "{} vs {} (lift {} vs {})", new.swings()[0].t_touch, plan.swings()[k + 1].t_touch, new.swings()[0].t_lift, plan.swings()[k + 1].t_lift);
+    assert!(
+        (new.swings()[0].t_touch - plan.swings()[k + 1].t_touch).abs() < 1e-9,
+        "{} vs {} (lift {} vs {})",
+        new.swings()[0].t_touch,
+        plan.swings()[k + 1].t_touch,
+        new.swings()[0].t_lift,
+        plan.swings()[k + 1].t_lift
+    );
     // The desired VRP's height follows the ground: dz lower by the next single support.
     let t_ss = new.swings()[0].t_lift + 0.05;
     let dvz = new.sample(t_ss).r_vrp_w.z - plan.sample(t_ss).r_vrp_w.z;

@@ -14,7 +14,9 @@
 //! which differs only in its end's height, never had the check), so the walk keeps its timing.
 //! Tick-safe: fixed-capacity arrays, no heap, no panic.
 
-use super::{DcmSegment, Footstep, Plan, PlanError, PlanParams, Quintic3, Side, StepTiming, MAX_STEPS};
+use super::{
+    DcmSegment, Footstep, Plan, PlanError, PlanParams, Quintic3, Side, StepTiming, MAX_STEPS,
+};
 use nalgebra::Vector3;
 
 impl Plan {
@@ -67,7 +69,9 @@ impl Plan {
         }
         if n == 0 {
             // The last footstep landed: the re-plan path's stop from the DCM state there.
-            let sp = self.next_touchdown(w.t_touch - 1e-9).ok_or(bad("k", k as f64, "landed"))?;
+            let sp = self
+                .next_touchdown(w.t_touch - 1e-9)
+                .ok_or(bad("k", k as f64, "landed"))?;
             let sp = super::replan::SafePoint { placed, ..sp };
             return Ok((self.replan(&sp, params, &[], &[])?, tim));
         }

@@ -248,7 +248,9 @@ impl LateFoot {
             super::Side::Right => f_n[0],
             super::Side::Left => f_n[1],
         };
-        let state = self.tracker.update(step_base + due - 1, tau, w.t_touch, f, lim);
+        let state = self
+            .tracker
+            .update(step_base + due - 1, tau, w.t_touch, f, lim);
         if let Touchdown::Late { t_over } = state {
             self.holding = true;
             return LateStatus {
