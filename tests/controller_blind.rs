@@ -125,7 +125,8 @@ fn a_late_foot_keeps_descending_while_the_plan_waits_then_lands() {
             "{k}: the desired VRP waits"
         );
         assert_eq!(r.plan_lag_s, 0.0);
-        if k > 30 {
+        // (The descent, 0.3 m/s after a 20 ms ramp, stops 25 mm down at ~0.1 s.)
+        if (30..80).contains(&k) {
             assert!(
                 r.swing_error_m > err_prev,
                 "{k}: the foot reference descends"
