@@ -558,7 +558,7 @@ fn foothold_replan<const NV: usize>(
         Side::Left => &dy.feet[LEFT],
     };
     let dz = foot.r_w.z - w.to.r_sole_w.z;
-    if touchdown == Touchdown::Missed || dz_min <= 0.0 || !(dz.abs() >= dz_min) {
+    if touchdown == Touchdown::Missed || dz_min <= 0.0 || dz.is_nan() || dz.abs() < dz_min {
         return None;
     }
     let n = plan.n_steps();
