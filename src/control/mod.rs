@@ -200,9 +200,10 @@ impl Gains {
     /// swing-foot velocity gains K_v = K_w = 200 1/s (500 is unstable with the driver's
     /// filtered, delayed joint velocity), the CoP hold and the step adjustment on (the nominal
     /// matrix 18/18 with it, a 2 N·s backward push late in single support caught:
-    /// docs/step-adjustment.md "On the plant"), the late foot's descent on (`descent`: blind
-    /// step-downs of 5–15 mm walk, 5 mm fell without it: docs/step-adjustment.md "Blind
-    /// terrain"). The DCM integral and the landing rule stay off:
+    /// docs/step-adjustment.md "On the plant"). The late foot (`descent`) stays off: on pybullet
+    /// it makes blind step-downs of 5–15 mm walk, but the test plants that switch contacts by the
+    /// plan never load a late foot (docs/step-adjustment.md "Blind terrain"). The DCM integral
+    /// and the landing rule stay off:
     /// the matrix showed no case they turn from fail to pass. The step timing fitted to the
     /// joint speed limits at plan time is on (`fit_timing`; the flat walk's largest speed ratio
     /// 1.62 → 0.93 in pybullet); the joint limits in the tick stay off: with the fitted plan they
@@ -214,7 +215,6 @@ impl Gains {
             k_w: 200.0,
             cop_hold: true,
             step_adjust: true,
-            descent: true,
             fit_timing: true,
             ..Self::paper()
         }
