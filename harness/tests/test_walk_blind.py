@@ -44,8 +44,9 @@ def test_the_plan_waited_for_the_late_foot_and_followed_the_ground(walked):
     _, d = walked
     xi_des = np.asarray(d["dcm_des_x"], float)
     support = np.asarray(d["support"], float)
+    ok = np.asarray(d["status"], float) == 0  # after a fault the record holds its last report
     # Longest run of ticks in single support with the desired DCM unchanged: the plan's hold.
-    same = (np.diff(xi_des) == 0.0) & (support[1:] != 0)
+    same = (np.diff(xi_des) == 0.0) & (support[1:] != 0) & ok[1:]
     runs, n = [], 0
     for x in same:
         n = n + 1 if x else 0
