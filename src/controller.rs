@@ -18,7 +18,9 @@
 //!   acceleration (set in one place of the tick: `base_des`); on the paper's walks (yaw 0) this
 //!   is the paper's fixed setup orientation;
 //! - the contact state follows the plan, not the sensors (method.md §10); the optional landing
-//!   rule (`control.gains.landing`) makes an early touch-down measured by the F/T a contact;
+//!   rule (`control.gains.landing`) makes an early touch-down measured by the F/T a contact, and
+//!   with `control.gains.descent` a swing foot without the force at its planned touch-down
+//!   holds the plan's time while it descends (`plan::touchdown::LateFoot`);
 //! - task 3 damps the joints of the description's `[tasks] damped` groups (method.md §7, (20));
 //! - `z̄` is the CoM height above the mean sole height in the state given at setup, so the
 //!   first VRP waypoint is exactly the initial CoM;
@@ -130,7 +132,7 @@ pub enum SetupError {
 /// What one tick computed: the joint torques and every stage's output, for telemetry.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct TickReport<const NJ: usize> {
-    /// Plan time (s).
+    /// The tick's time (s since the hand-over): the plan's, less `plan_lag_s`.
     pub t: f64,
     pub support: Support,
     /// Index of the walking step (planner's count) and whether the plan has ended.
