@@ -18,7 +18,9 @@
 //!   acceleration (set in one place of the tick: `base_des`); on the paper's walks (yaw 0) this
 //!   is the paper's fixed setup orientation;
 //! - the contact state follows the plan, not the sensors (method.md §10); the optional landing
-//!   rule (`control.gains.landing`) makes an early touch-down measured by the F/T a contact;
+//!   rule (`control.gains.landing`) makes an early touch-down measured by the F/T a contact, and
+//!   with `control.gains.descent` a swing foot without the force at its planned touch-down
+//!   holds the plan's time while it descends (`plan::touchdown::LateFoot`);
 //! - task 3 damps the joints of the description's `[tasks] damped` groups (method.md §7, (20));
 //! - `z̄` is the CoM height above the mean sole height in the state given at setup, so the
 //!   first VRP waypoint is exactly the initial CoM;
@@ -48,9 +50,10 @@ use crate::model::{FrameId, Model, ModelError};
 use crate::plan::adjust::{AdjustConfig, AdjustLimits, AdjustReason};
 use crate::plan::replan::{Refusal, SteerLimits, SteerStatus, Steering, StepCommand};
 use crate::plan::step_adjuster::{AdjustStatus, RecoveryTiming, StepAdjuster};
+use crate::plan::touchdown::{Descent, LateFoot, Touchdown, TouchdownLimits};
 use crate::plan::{
-    rot_z, BaseRef, FootRef, InitialFeet, LegReach, Plan, PlanError, PlanSample, Preset, Support,
-    WalkConfig, WalkError,
+    rot_z, BaseRef, FootRef, InitialFeet, LegReach, Plan, PlanError, PlanSample, Preset, Side,
+    Support, WalkConfig, WalkError,
 };
 use crate::rbd::{
     centroidal, frame_centroidal, frame_placement, kinematics, qdd_usual_from_quasi,
@@ -134,7 +137,7 @@ pub enum SetupError {
 /// What one tick computed: the joint torques and every stage's output, for telemetry.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct TickReport<const NJ: usize> {
-    /// Plan time (s).
+    /// The tick's time (s since the hand-over): the plan's, less `plan_lag_s`.
     pub t: f64,
     pub support: Support,
     /// Index of the walking step (planner's count) and whether the plan has ended.
@@ -159,6 +162,13 @@ pub struct TickReport<const NJ: usize> {
     pub vrp_held: bool,
     /// The swing foot touched down early (landing): this single support runs as double support.
     pub early_touchdown: bool,
+    /// Blind terrain (`control.gains.descent`): the touch-down state of the last swing whose
+    /// planned touch-down has come (`Late`: the plan waits, the foot descends; `Missed`: no
+    /// ground within the bound), the plan time the waits have taken (s: the plan is sampled at
+    /// `t` less it), and the height of the last foothold re-plan (m; 0: none).
+    pub touchdown: Touchdown,
+    pub plan_lag_s: f64,
+    pub foothold_dz_m: f64,
     /// Step adjustment (`control.gains.step_adjust`): what it did this tick, the footstep it
     /// gives the swing in the air (world; NaN: none) and its touch-down (plan time, s; NaN),
     /// and the capture's shortfall (m; 0: one step captures the DCM).
@@ -216,6 +226,9 @@ impl<const NJ: usize> Default for TickReport<NJ> {
             dcm_integral_saturated: false,
             vrp_held: false,
             early_touchdown: false,
+            touchdown: Touchdown::Swinging,
+            plan_lag_s: 0.0,
+            foothold_dz_m: 0.0,
             adjust_reason: AdjustReason::Off,
             adjust_footstep_w: Vector3::repeat(f64::NAN),
             adjust_t_touch: f64::NAN,
@@ -261,6 +274,9 @@ impl<const NJ: usize> TickReport<NJ> {
             dcm_integral_saturated,
             vrp_held,
             early_touchdown,
+            touchdown,
+            plan_lag_s,
+            foothold_dz_m,
             adjust_reason,
             adjust_footstep_w,
             adjust_t_touch,
@@ -296,6 +312,9 @@ impl<const NJ: usize> TickReport<NJ> {
         *dcm_integral_saturated = o.dcm_integral.saturated;
         *vrp_held = o.vrp_held;
         *early_touchdown = o.early_touchdown;
+        *touchdown = o.touchdown;
+        *plan_lag_s = o.plan_lag_s;
+        *foothold_dz_m = o.foothold_dz_m;
         *adjust_reason = o.adjust.reason;
         *adjust_footstep_w = o.adjust.footstep_w;
         *adjust_t_touch = o.adjust.t_touch;
@@ -489,6 +508,108 @@ fn early_touchdown(
         return true;
     }
     false
+}
+
+/// The late foot's settings from the gains (`control.gains.descent_*`, the early window the
+/// landing rule's).
+fn touchdown_limits(g: &Gains) -> TouchdownLimits {
+    TouchdownLimits {
+        force_n: g.descent_force_n,
+        early_window_s: g.landing_window_s,
+        descent: Descent {
+            v_max: g.descent_speed,
+            t_ramp: g.descent_ramp_s,
+            depth_max: g.descent_depth_max,
+        },
+        wait_max_s: g.descent_wait_s,
+    }
+}
+
+/// A late foot's descent `d` (`[z, ż, z̈]` below its planned tread) added to the swing foot's
+/// reference of the held sample `s` (single support at the end of the swing).
+fn descend(s: &mut PlanSample, d: &[f64; 3]) {
+    let foot = match s.support {
+        Support::Right => &mut s.left,
+        Support::Left => &mut s.right,
+        Support::Both => return,
+    };
+    foot.r_w.z += d[0];
+    foot.v_w.z += d[1];
+    foot.a_w.z += d[2];
+}
+
+/// Blind terrain's foothold (`gains.descent`): once per footstep, at the first tick after its
+/// (planned, or held) touch-down, the landed sole's measured height against its planned tread;
+/// `dz_min` (`gains.descent_foothold_dz`, > 0) or more off, and not `Missed` (the foot is then in
+/// the air), the walk is re-planned from it ([`Plan::replan_foothold`]) and swapped in; returns
+/// the height applied. A re-plan the planner refuses leaves the plan as it was.
+fn foothold_replan<const NV: usize>(
+    plan: &mut Plan,
+    steering: &mut Steering,
+    checked: &mut usize,
+    t: f64,
+    dy: &Dynamics<NV>,
+    touchdown: Touchdown,
+    dz_min: f64,
+) -> Option<f64> {
+    let landed = plan.swings().partition_point(|w| w.t_touch <= t);
+    let k = landed.checked_sub(1)?;
+    let count = steering.step_base() + landed;
+    if *checked >= count {
+        return None;
+    }
+    *checked = count;
+    let w = *plan.swings().get(k)?;
+    let foot = match w.to.side {
+        Side::Right => &dy.feet[RIGHT],
+        Side::Left => &dy.feet[LEFT],
+    };
+    let dz = foot.r_w.z - w.to.r_sole_w.z;
+    if touchdown == Touchdown::Missed || dz_min <= 0.0 || dz.is_nan() || dz.abs() < dz_min {
+        return None;
+    }
+    let n = plan.n_steps();
+    let timing = steering.timing().get(..n)?;
+    let (new, tim) = plan
+        .replan_foothold(k, dz, steering.params(), timing)
+        .ok()?;
+    steering.adopt(plan, new, tim, k + 1, t, Some(w.to.side));
+    Some(dz)
+}
+
+/// What of the controller the plan stage may change.
+struct WalkState<'a> {
+    plan: &'a mut Plan,
+    steering: &'a mut Steering,
+    adjuster: Option<&'a mut StepAdjuster>,
+    footholds_checked: &'a mut usize,
+}
+
+/// The plan stage at plan time `out.t_plan`: the step adjustment (`gains.step_adjust`: from the
+/// measured DCM, the footstep in the air or a recovery step from rest), blind terrain's foothold
+/// re-plan (`gains.descent`), then the sample into `out.sample`, a late foot's descent added to
+/// its swing.
+fn plan_stage<const NJ: usize, const NV: usize>(
+    w: WalkState<'_>,
+    out: &mut StageOutputs<NJ, NV>,
+    sole: &SoleRect,
+    omega_x: f64,
+    g: &Gains,
+) {
+    let (dy, t_plan) = (&out.dynamics, out.t_plan);
+    if let Some(adj) = w.adjuster {
+        out.adjust = adjust_step(adj, w.plan, w.steering, t_plan, dy, sole, omega_x, g);
+    }
+    if g.descent {
+        let (checked, td, dz_min) = (w.footholds_checked, out.touchdown, g.descent_foothold_dz);
+        if let Some(dz) = foothold_replan(w.plan, w.steering, checked, t_plan, dy, td, dz_min) {
+            out.foothold_dz_m = dz;
+        }
+    }
+    out.sample = w.plan.sample(t_plan);
+    if let Some(d) = out.descent {
+        descend(&mut out.sample, &d);
+    }
 }
 
 /// The sole rectangle of `f` shrunk by `inset`, about its sole frame turned by its yaw.
@@ -960,6 +1081,14 @@ struct StageOutputs<const NJ: usize, const NV: usize> {
     dcm_integral: DcmIntegral,
     vrp_held: bool,
     early_touchdown: bool,
+    /// Blind terrain: the last swing's touch-down state, the waits' plan time, the last
+    /// foothold re-plan's height (m), and a late foot's descent below its tread (`[z, ż, z̈]`);
+    /// the plan time of the tick (`Controller::plan_time`).
+    touchdown: Touchdown,
+    plan_lag_s: f64,
+    foothold_dz_m: f64,
+    descent: Option<[f64; 3]>,
+    t_plan: f64,
     adjust: AdjustStatus,
     /// Foot damping's state (right, left) and the contact tasks' angular references
     /// `ω̇_c^ref` [rad/s²] (`None` when off: the contact task asks for zero acceleration).
@@ -983,6 +1112,11 @@ impl<const NJ: usize, const NV: usize> StageOutputs<NJ, NV> {
             dcm_integral: DcmIntegral::default(),
             vrp_held: false,
             early_touchdown: false,
+            touchdown: Touchdown::Swinging,
+            plan_lag_s: 0.0,
+            foothold_dz_m: 0.0,
+            descent: None,
+            t_plan: 0.0,
             adjust: AdjustStatus::default(),
             foot_damping: [FootDampingFoot::default(); 2],
             contact_alpha_w: None,
@@ -1037,6 +1171,10 @@ pub struct Controller<const NJ: usize, const NV: usize> {
     f_n_meas: [f64; 2],
     /// The step whose swing foot touched down early (landing), if any.
     landed_step: Option<usize>,
+    /// Blind terrain's late foot (`control.gains.descent`) and the footsteps (counted across
+    /// re-plans) whose foothold has been checked.
+    late: LateFoot,
+    footholds_checked: usize,
     /// Measured moments of the feet [N·m] (world-aligned about the sole origins, right first;
     /// NaN = not measured), for foot damping ([`Self::set_foot_wrenches`]).
     m_meas_w: [Vector3<f64>; 2],
@@ -1339,6 +1477,8 @@ impl<const NJ: usize, const NV: usize> Controller<NJ, NV> {
             report: TickReport::default(),
             f_n_meas: [f64::NAN; 2],
             landed_step: None,
+            late: LateFoot::default(),
+            footholds_checked: 0,
             m_meas_w: [Vector3::repeat(f64::NAN); 2],
         })
     }
@@ -1445,17 +1585,38 @@ impl<const NJ: usize, const NV: usize> Controller<NJ, NV> {
         state: &RobotState<NJ>,
         clock: &mut impl StageClock,
     ) -> Result<(), StageError> {
-        self.steering.apply(&mut self.plan, t);
+        let t_plan = self.plan_time(t);
+        self.steering.apply(&mut self.plan, t_plan);
         let status = self.stages(t, state, clock);
         self.report.fill(&self.out);
         let r = &self.report;
         self.steering
-            .progress(&self.plan, t, &r.r_sole_left_w, &r.r_sole_right_w);
+            .progress(&self.plan, t_plan, &r.r_sole_left_w, &r.r_sole_right_w);
         self.report.step += self.steering.step_base();
         status
     }
 
-    /// The tick's stages in method.md's order, each output kept in `self.out`.
+    /// The plan time of the tick at `t`: `t` itself, or with `gains.descent` held while a late
+    /// foot descends ([`LateFoot::plan_time`]); its status into `self.out`.
+    fn plan_time(&mut self, t: f64) -> f64 {
+        let g = &self.cfg.control.gains;
+        if !g.descent {
+            self.out.t_plan = t;
+            return t;
+        }
+        let lim = touchdown_limits(g);
+        let base = self.steering.step_base();
+        let st = self
+            .late
+            .plan_time(&self.plan, base, t, &self.f_n_meas, &lim);
+        let out = &mut self.out;
+        (out.touchdown, out.descent, out.plan_lag_s) = (st.touchdown, st.late, self.late.lag_s);
+        out.t_plan = st.t_plan;
+        st.t_plan
+    }
+
+    /// The tick's stages in method.md's order, each output kept in `self.out` (`t` the tick's
+    /// time; the plan's is `out.t_plan`: `Self::plan_time`).
     fn stages(
         &mut self,
         t: f64,
@@ -1467,18 +1628,18 @@ impl<const NJ: usize, const NV: usize> Controller<NJ, NV> {
         let dt = t - core::mem::replace(&mut out.t, t); // foot damping's step
                                                         // rbd: kinematics, centroidal quantities, the soles in quasi-velocities.
         dynamics_stage(model, &mut self.data, state, soles, &mut out.dynamics);
-        let (cen, dy) = (&self.data.centroidal, &out.dynamics);
+        let cen = &self.data.centroidal;
         clock.mark(TickStage::Dynamics);
-        // Step adjustment: from the measured DCM the plan may change (the footstep in the air,
-        // a recovery step from rest) before it is sampled.
-        if let Some(adj) = self.adjuster.as_mut() {
-            let (plan, steering) = (&mut self.plan, &mut self.steering);
-            out.adjust = adjust_step(adj, plan, steering, t, dy, &feet.sole, self.omega_x, g);
-        }
-        // §3 plan sample; its support resolved once for the stages below (an early
-        // touch-down, when `landing` is on, makes it double support).
-        out.sample = self.plan.sample(t);
-        let s = &out.sample;
+        // §3 plan sample, after the step adjustment and the foothold re-plan (`plan_stage`).
+        let walk = WalkState {
+            plan: &mut self.plan,
+            steering: &mut self.steering,
+            adjuster: self.adjuster.as_mut(),
+            footholds_checked: &mut self.footholds_checked,
+        };
+        plan_stage(walk, out, &feet.sole, self.omega_x, g);
+        // Its support, once (an early touch-down, with `landing`, makes it double support).
+        let (s, dy) = (&out.sample, &out.dynamics);
         out.early_touchdown =
             g.landing && early_touchdown(&self.plan, s, &self.f_n_meas, g, &mut self.landed_step);
         let phase = Phase::sampled(s, out.early_touchdown);

@@ -65,6 +65,28 @@ pub struct Gains {
     pub landing_force_n: f64,
     /// The end of the swing [s] in which an early touch-down is accepted.
     pub landing_window_s: f64,
+    /// Blind terrain's late foot (docs/step-adjustment.md "Blind terrain"; not in the paper;
+    /// default off): a swing foot without a measured normal force above `descent_force_n` at its
+    /// planned touch-down keeps descending (at most `descent_speed`, its speed ramped over
+    /// `descent_ramp_s`, to `descent_depth_max` below the planned tread, then `descent_wait_s`
+    /// more) while the plan's time is held; the tick with the force is the touch-down, and a
+    /// footstep that landed off its planned tread (early or late) moves the later footsteps to
+    /// its height ([`crate::plan::replan_foothold`]). Past the bound: `Missed`, the plan goes on.
+    pub descent: bool,
+    /// Normal force [N] that ends a late foot's descent.
+    pub descent_force_n: f64,
+    /// The descent's largest speed [m/s].
+    pub descent_speed: f64,
+    /// The descent's speed ramp (from and to rest) [s].
+    pub descent_ramp_s: f64,
+    /// How far below the planned tread the foot descends [m].
+    pub descent_depth_max: f64,
+    /// How long the foot waits at that depth before the step is missed [s].
+    pub descent_wait_s: f64,
+    /// A footstep that landed at least this far [m] from its planned tread moves the later
+    /// footsteps to its height (0: never; nearer, the estimator's touch-down anchor takes the
+    /// plan's height, within its 5 mm).
+    pub descent_foothold_dz: f64,
     /// Joint limits in the tick (docs/limits.md; not in the paper; default off): acceleration
     /// bounds from the position and velocity limits applied to the swing task, task 3's
     /// limit avoidance, the torques clamped to their limits and reported
@@ -137,6 +159,13 @@ impl Default for Gains {
             landing: false,
             landing_force_n: 10.0,
             landing_window_s: 0.05,
+            descent: false,
+            descent_force_n: 5.0,
+            descent_speed: 0.3,
+            descent_ramp_s: 0.02,
+            descent_depth_max: 0.025,
+            descent_wait_s: 0.05,
+            descent_foothold_dz: 0.003,
             joint_limits: false,
             fit_timing: false,
             fit_refuse: false,
@@ -171,7 +200,10 @@ impl Gains {
     /// swing-foot velocity gains K_v = K_w = 200 1/s (500 is unstable with the driver's
     /// filtered, delayed joint velocity), the CoP hold and the step adjustment on (the nominal
     /// matrix 18/18 with it, a 2 N·s backward push late in single support caught:
-    /// docs/step-adjustment.md "On the plant"). The DCM integral and the landing rule stay off:
+    /// docs/step-adjustment.md "On the plant"). The late foot (`descent`) stays off: on pybullet
+    /// it makes blind step-downs of 5–15 mm walk, but the test plants that switch contacts by the
+    /// plan never load a late foot (docs/step-adjustment.md "Blind terrain"). The DCM integral
+    /// and the landing rule stay off:
     /// the matrix showed no case they turn from fail to pass. The step timing fitted to the
     /// joint speed limits at plan time is on (`fit_timing`; the flat walk's largest speed ratio
     /// 1.62 → 0.93 in pybullet); the joint limits in the tick stay off: with the fitted plan they
@@ -221,6 +253,12 @@ impl Gains {
             ("cop_hold_inset", g.cop_hold_inset),
             ("landing_force_n", g.landing_force_n),
             ("landing_window_s", g.landing_window_s),
+            ("descent_force_n", g.descent_force_n),
+            ("descent_speed", g.descent_speed),
+            ("descent_ramp_s", g.descent_ramp_s),
+            ("descent_depth_max", g.descent_depth_max),
+            ("descent_wait_s", g.descent_wait_s),
+            ("descent_foothold_dz", g.descent_foothold_dz),
             ("step_adjust_cop_margin", g.step_adjust_cop_margin),
             ("step_adjust_deadband", g.step_adjust_deadband),
             ("step_adjust_freeze_s", g.step_adjust_freeze_s),
