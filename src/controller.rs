@@ -41,7 +41,7 @@ use crate::control::ik::{
     IkSingleSupport, Task1, Task2,
 };
 use crate::control::limits::{self, AccelBounds, JointLimits, LimitReport};
-use crate::control::torque::{split_torques, TorqueSplit};
+use crate::control::torque::{add_armature_torques, split_torques, TorqueSplit};
 use crate::control::{ControlConfig, GainError, Gains, Stage, StageError};
 use crate::geom::{mat_to_na, to_na, yaw_of_rot};
 use crate::model::{FrameId, Model, ModelError};
@@ -899,13 +899,15 @@ fn motion_stage<const NJ: usize, const NV: usize>(
 
 /// §8 joint torques (22): RNEA (reusing the bias wrenches of `centroidal`) at `q̈^ref = T⁻¹ (q̈_M^ref − [a_C0; 0; 0])` with the contact
 /// wrenches `f_w` (right first) as external forces at the sole frames, split into τ and the
-/// base-row residual (both checked for finiteness by the caller, the tick's end).
+/// base-row residual (both checked for finiteness by the caller, the tick's end); with
+/// `armature_ff` the joints' armature times `q̈^ref` added to τ ([`Model::armature`]).
 fn torque_stage<const NJ: usize, const NV: usize>(
     model: &Model<NJ>,
     data: &mut Data<NJ, NV>,
     soles: &[FrameId; 2],
     qdd_m: &SVector<f64, NV>,
     f_w: &[Vector6<f64>; 2],
+    armature_ff: bool,
 ) -> TorqueSplit<NJ> {
     let cen = &data.centroidal;
     let qdd = qdd_usual_from_quasi(
@@ -915,7 +917,11 @@ fn torque_stage<const NJ: usize, const NV: usize>(
         &to_na(data.a_com_bias_w),
     );
     let f_ext = [(soles[RIGHT], f_w[RIGHT]), (soles[LEFT], f_w[LEFT])];
-    split_torques::<NJ, NV>(rnea_after_centroidal(model, data, &qdd, &f_ext))
+    let mut split = split_torques::<NJ, NV>(rnea_after_centroidal(model, data, &qdd, &f_ext));
+    if armature_ff {
+        add_armature_torques(&mut split.tau, &model.armature, &qdd.as_slice()[6..]);
+    }
+    split
 }
 
 /// The tick's [`LimitReport`] into `out.limits`: the state's position and velocity ratios, the
@@ -1508,7 +1514,7 @@ impl<const NJ: usize, const NV: usize> Controller<NJ, NV> {
         // §8 joint torques (22) by RNEA with the contact wrenches as external forces; with the
         // joint limits each clamped to its effort limit, reported.
         let (qdd_m, f_w) = (&out.motion.qdd_m, &out.wrenches.f_w);
-        out.torque = torque_stage(model, &mut self.data, soles, qdd_m, f_w);
+        out.torque = torque_stage(model, &mut self.data, soles, qdd_m, f_w, g.armature_ff);
         limits_report(out, state, &self.joint_limits, g.joint_limits);
         clock.mark(TickStage::Torque);
         finite_torque(&out.torque)

@@ -303,3 +303,38 @@ fn the_other_robots_descriptions_are_valid() {
         assert_eq!(r.end_effectors.feet.len(), 2, "{name}: a biped");
     }
 }
+
+#[test]
+fn armature_is_set_by_joint_name_and_checked() {
+    let models = root().join("models");
+    let t = format!("{HOAP2_TOML}\n[armature]\nr_knee = 0.002\nl_hip_yaw = 0.0005\n");
+    let m = RobotDescription::from_toml_str(&t)
+        .unwrap()
+        .load_model::<20>(&models, &[])
+        .unwrap();
+    let k = m.joint_index("r_knee").unwrap();
+    let h = m.joint_index("l_hip_yaw").unwrap();
+    assert_eq!((m.armature[k], m.armature[h]), (0.002, 0.0005));
+    let listed = m.armature.iter().filter(|a| **a != 0.0).count();
+    assert_eq!(listed, 2, "a joint not listed has none: {:?}", m.armature);
+    // HOAP-2's own description has none.
+    let plain = RobotDescription::hoap2()
+        .unwrap()
+        .load_model::<20>(&models, &[])
+        .unwrap();
+    assert!(plain.armature.iter().all(|a| *a == 0.0));
+    for (entry, why) in [
+        ("r_kneee = 0.002", "joint `r_kneee` is not in the URDF"),
+        ("r_knee = -0.002", "must be finite and >= 0"),
+        ("r_knee = nan", "must be finite and >= 0"),
+    ] {
+        let t = format!("{HOAP2_TOML}\n[armature]\n{entry}\n");
+        let e = RobotDescription::from_toml_str(&t)
+            .unwrap()
+            .load_model::<20>(&models, &[])
+            .unwrap_err()
+            .to_string();
+        let name = entry.split(' ').next().unwrap();
+        assert!(e.contains(&format!("armature.{name}")) && e.contains(why), "{entry}: {e}");
+    }
+}

@@ -592,6 +592,20 @@ def _robot_tables(robot, scenario, extra_config):
     return scenario, tables, robot_description.urdf_path(robot), robot
 
 
+def engine_gains(robot, engine, gains):
+    """The caller's gain overrides, with the joint armature feed-forward (`armature_ff`) off on
+    an engine whose plant has no rotor inertia (all but MuJoCo, whose G1 carries its motors'
+    armature: docs/mujoco.md "G1's flat gait") for a robot whose description turns it on,
+    unless the caller's gains set it."""
+    if engine == "mujoco" or _is_default_robot(robot) or "armature_ff" in (gains or {}):
+        return gains
+    from . import robot as robot_description
+
+    if robot_description.load(robot).get("gains", {}).get("armature_ff"):
+        return {**(gains or {}), "armature_ff": False}
+    return gains
+
+
 def _check_ran(paths, pe, ps, de):
     """WalkError when the plant refused its setup or no telemetry was written."""
     if (ps or {}).get("end") == O.END_SETUP:
@@ -617,6 +631,7 @@ def walk(scenario, out_dir, push=(), config=None, gains=None, control=None, dura
     if build:
         build_binaries(quiet=not progress)
     scenario, extra_config, urdf, robot = _robot_tables(robot, scenario, extra_config)
+    gains = engine_gains(robot, engine, gains)
     cfg_path = write_config(out_dir, config, gains, control, extra_config)
     source = walk_source(scenario, cfg_path)
     try:

@@ -1,8 +1,8 @@
 """Lockstep walks on the MuJoCo plant (`harness/walk --engine mujoco`, docs/mujoco.md), with the
 defaults a user gets: the robust preset, the kinematic-inertial estimator, the realistic sensors
 of harness/plant.toml. HOAP-2 flat and stairs, and G1 (mjlab's MJCF, docs/robots.md "G1 on
-MuJoCo") standing 10 s under the controller: the CI runs of issue 23 item 8. (G1's flat gait
-on MuJoCo falls at its first step: docs/mujoco.md "What differed between the engines".)"""
+MuJoCo") walking its flat gait, harness/gaits/g1_flat.toml, which first stands 10 s: the CI runs
+of issue 23 item 8."""
 import os
 
 import numpy as np
@@ -13,22 +13,22 @@ from dcmwalk_harness.scenarios import load_plan
 from dcmwalk_harness.telemetry import dcm_error_m
 
 G1 = os.path.join(W.ROOT, "models", "g1.toml")
+G1_GAIT = os.path.join(W.ROOT, "harness", "gaits", "g1_flat.toml")
 G1_STAND_S = 10.0  # harness/gaits/g1_flat.toml `rest_s`
 
 
 @pytest.fixture(scope="session")
 def mujoco_walks(release_daemon, tmp_path_factory):
-    """Each walk once (lazily), shared by the tests: "flat", "stairs" (HOAP-2), "g1_stand"."""
+    """Each walk once (lazily), shared by the tests: "flat", "stairs" (HOAP-2), "g1_flat"."""
     cache = {}
 
     def get(name):
         if name not in cache:
             out = tmp_path_factory.mktemp(f"mujoco-{name}")
             robot = G1 if name.startswith("g1") else None
-            scenario = "stand" if name == "g1_stand" else name
+            scenario = G1_GAIT if name == "g1_flat" else name
             # A plant step stalled > 100 ms on a loaded 2-core box is not the controller's fault.
             s = W.walk(scenario, str(out), plots=False, progress=False, build=False, robot=robot, engine="mujoco",
-                       duration=G1_STAND_S if name == "g1_stand" else None,
                        extra_config={"loop": {"sample_timeout_ms": 2000}})
             cache[name] = (s, W.load_telemetry(os.path.join(out, s["telemetry_file"])))
         return cache[name]
@@ -51,14 +51,23 @@ def test_hoap2_walks_on_mujoco(mujoco_walks, scenario):
     assert s["allocations_in_ticks"] == 0 and s["torque_saturated_ticks"] == 0, s
 
 
-def test_g1_stands_on_mujoco(mujoco_walks):
-    """G1 from mjlab's MJCF (the controller keeps example-robot-data's URDF) stands 10 s under
-    the controller on the estimator and the realistic sensors: no fall, no fault, the DCM within
-    5 mm of its reference, the base upright."""
-    s, d = mujoco_walks("g1_stand")
+def test_g1_walks_its_flat_gait_on_mujoco(mujoco_walks):
+    """G1 from mjlab's MJCF (the controller keeps example-robot-data's URDF and adds the motors'
+    rotor inertia, models/g1.toml `[armature]`) stands 10 s, then walks its flat gait to the end
+    on the estimator and the realistic sensors: no fall, no fault, every touch-down within 10 mm
+    of its footstep, the DCM within 5 mm of its reference while standing and on its final
+    target, the base upright. Without the armature in the controller it falls at its first
+    double support (docs/mujoco.md "G1's flat gait")."""
+    s, d = mujoco_walks("g1_flat")
     assert s["robot"] == "g1" and s["engine"] == "mujoco", s
+    assert s["setting"].endswith("kinematic_inertial, realistic sensors"), s
     assert not s["fell"] and s["first_fault"] is None, s
     assert s["plant_exit"] == 0 and s["daemon_exit"] == 0, s
-    assert d["t"][-1] > G1_STAND_S - 0.1 and np.all(d["status"] == 0), d["t"][-1]
-    assert np.max(dcm_error_m(W.vec(d, "dcm"), W.vec(d, "dcm_des"))) < 0.005
-    assert s["max_base_tilt_deg"] < 1.0 and s["allocations_in_ticks"] == 0, s
+    assert s["plan_finished"] and s["steps_completed"] == s["steps_planned"], s
+    for td in s["touchdowns"]:
+        assert td["side"] == td["planned_side"] and td["error_50ms_m"] < 0.010, td
+    stand = d["t"] < G1_STAND_S
+    assert np.count_nonzero(stand) > 9000 and np.all(d["status"] == 0)
+    assert np.max(dcm_error_m(W.vec(d, "dcm"), W.vec(d, "dcm_des"))[stand]) < 0.005
+    assert s["final_dcm_error_m"] < 0.005 and s["max_base_tilt_deg"] < 2.0, s
+    assert s["allocations_in_ticks"] == 0, s

@@ -114,6 +114,12 @@ pub struct Gains {
     /// fell at its first step; 300 and 35, critically damped, walk it).
     pub foot_damping_k_o: f64,
     pub foot_damping_k_w: f64,
+    /// The joints' armature (the robot description's `[armature]`,
+    /// [`crate::model::Model::armature`], the rotor inertia a URDF does not carry) times `q̈^ref`
+    /// added to the torques (22) (not in the paper; default off; on in G1's description; a
+    /// robot without `[armature]` is unchanged either way). Off against a plant without rotor
+    /// inertia: `harness/walk` turns it off on pybullet (docs/mujoco.md "G1's flat gait").
+    pub armature_ff: bool,
 }
 
 impl Default for Gains {
@@ -152,6 +158,7 @@ impl Default for Gains {
             foot_damping_max_rad: 0.1,
             foot_damping_k_o: 300.0,
             foot_damping_k_w: 35.0,
+            armature_ff: false,
         }
     }
 }

@@ -16,6 +16,22 @@ pub fn subtract_contact_forces<const NC: usize, const NV: usize>(
     }
 }
 
+/// `τ_j ← τ_j + a_j q̈_j` for each joint with armature `a_j` > 0 (the rotor inertia the RNEA's
+/// rigid bodies do not hold: a joint-space diagonal inertia, as MuJoCo's and Pinocchio's
+/// armature); `qdd_joints` = the joint rows of `q̈^ref`. A joint without armature is untouched
+/// (no `+ 0.0`).
+pub fn add_armature_torques<const NJ: usize>(
+    tau: &mut SVector<f64, NJ>,
+    armature: &[f64; NJ],
+    qdd_joints: &[f64],
+) {
+    for ((t, &a), &qdd) in tau.iter_mut().zip(armature).zip(qdd_joints) {
+        if a > 0.0 {
+            *t += a * qdd;
+        }
+    }
+}
+
 /// Joint torques and the base residual of one tick.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct TorqueSplit<const NJ: usize> {

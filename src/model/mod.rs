@@ -175,6 +175,10 @@ pub struct Model<const NJ: usize> {
     pub upper: [f64; NJ],
     pub velocity: [f64; NJ],
     pub effort: [f64; NJ],
+    /// Joint armature [kg·m²]: each joint's rotor inertia reflected through its gear (a
+    /// joint-space diagonal inertia, Pinocchio's `model.armature`); zero from a URDF, which has
+    /// none; a robot description's `[armature]` sets it (docs/robots.md).
+    pub armature: [f64; NJ],
     /// Joint indices ordered parents first (the order of every forward recursion).
     pub topo: [usize; NJ],
     /// All frames (every link, including merged fixed links).
@@ -649,6 +653,7 @@ impl<const NJ: usize> Tree<NJ> {
             upper: std::array::from_fn(|k| limits[k][1]),
             velocity: std::array::from_fn(|k| limits[k][2]),
             effort: std::array::from_fn(|k| limits[k][3]),
+            armature: [0.0; NJ],
             topo: topo_arr,
             frames,
             gravity: STANDARD_GRAVITY_W,

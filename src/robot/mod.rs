@@ -162,6 +162,10 @@ pub struct RobotDescription {
     /// Frames added to the model before the frame checks (none for HOAP-2: its URDF has them).
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub extra_frames: Vec<ExtraFrame>,
+    /// Joint armature [kg·m²] by joint name (optional; a joint not listed has none): the rotor
+    /// inertia the URDF does not carry ([`crate::model::Model::armature`]).
+    #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
+    pub armature: BTreeMap<String, f64>,
 }
 
 /// Largest joint angle a posture may name [deg].
@@ -248,7 +252,27 @@ impl RobotDescription {
         let mut model = Model::<NJ>::from_urdf_file(&urdf)?;
         self.add_extra_frames(&mut model)?;
         self.check_model(&model)?;
+        self.apply_armature(&mut model)?;
         Ok(model)
+    }
+
+    /// Sets [`Model::armature`] from [`RobotDescription::armature`] (a joint not listed: 0):
+    /// each name a joint of the model, each value finite and ≥ 0, else the error names
+    /// `armature.<joint>`.
+    pub fn apply_armature<const NJ: usize>(&self, model: &mut Model<NJ>) -> Result<(), RobotError> {
+        let mut armature = [0.0; NJ];
+        for (name, &a) in &self.armature {
+            let field = format!("armature.{name}");
+            let k = model
+                .joint_index(name)
+                .map_err(|_| invalid(field.clone(), format!("joint `{name}` is not in the URDF")))?;
+            if !(a.is_finite() && a >= 0.0) {
+                return Err(invalid(field, format!("{a}: must be finite and >= 0 kg m^2")));
+            }
+            armature[k] = a;
+        }
+        model.armature = armature;
+        Ok(())
     }
 
     /// Adds [`RobotDescription::extra_frames`] to `model` (in file order: a frame may hang from

@@ -84,6 +84,7 @@ impl<const NJ: usize> RobotSpec<NJ> {
             description.add_extra_frames(&mut model)?;
         }
         description.check_model(&model)?;
+        description.apply_armature(&mut model)?;
         let g = model.gravity;
         if g.x != 0.0 || g.y != 0.0 || g.z >= 0.0 || !g.z.is_finite() {
             return Err(invalid(
