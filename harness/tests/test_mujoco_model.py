@@ -40,6 +40,35 @@ def test_hoap2_from_its_urdf():
     assert g.pos[2] - g.size[2] == pytest.approx(0.0, abs=1e-12)
 
 
+
+def test_g1_description_armature_is_the_plants():
+    """models/g1.toml `[armature]` (the controller's rotor inertia) is the MuJoCo plant's joint
+    armature from the motors of mujoco_plant.toml, joint by joint, to the 6 digits it is written
+    with: both Unitree's motor specs as mjlab documents them."""
+    arm = R.load(G1)["armature"]
+    plant = M.build(G1).info["armature"]
+    assert sorted(arm) == sorted(plant)
+    for n, a in arm.items():
+        assert a == pytest.approx(plant[n], rel=1e-5), n
+
+
+def test_mjcf_feet_as_the_sole_box(tmp_path, monkeypatch):
+    """`sole_box.mjcf = true` (the foot-geometry experiment of docs/mujoco.md): G1's capsule feet
+    replaced by the description's sole rectangle as a box, the rest of mjlab's model kept."""
+    text = open(M.SETTINGS).read()
+    assert "\nmjcf = false\n" in text
+    alt = tmp_path / "box_feet.toml"
+    alt.write_text(text.replace("\nmjcf = false\n", "\nmjcf = true\n"))
+    monkeypatch.setenv("DCMWALK_MUJOCO_SETTINGS", str(alt))
+    pm = M.build(G1)
+    m = pm.model
+    foot = m.body("right_ankle_roll_link").id
+    on_foot = [m.geom(g).name for g in range(m.ngeom) if m.geom_bodyid[g] == foot]
+    assert on_foot == ["dcmwalk_r_sole_box"], on_foot
+    x0, x1, y0, y1 = R.sole_rect("r_sole", G1)
+    assert np.allclose(2 * m.geom("dcmwalk_r_sole_box").size[:2], [x1 - x0, y1 - y0])
+    assert pm.info["armature"]["left_ankle_roll_joint"] > 0  # still mjlab's model
+
 def test_g1_from_the_mjlab_wheel():
     """G1: mjlab's MJCF (model g1_29dof_rev_1_0), the URDF's mass (33.341142 kg), the
     description's joints, motors with mjlab's documented effort limits and reflected-inertia

@@ -54,7 +54,7 @@ def test_hoap2_walks_on_mujoco(mujoco_walks, scenario):
 def test_g1_walks_its_flat_gait_on_mujoco(mujoco_walks):
     """G1 from mjlab's MJCF (the controller keeps example-robot-data's URDF and adds the motors'
     rotor inertia, models/g1.toml `[armature]`) stands 10 s, then walks its flat gait to the end
-    on the estimator and the realistic sensors: no fall, no fault, every touch-down within 10 mm
+    on the estimator and the realistic sensors: no fall, no fault, every touch-down within 5 mm
     of its footstep, the DCM within 5 mm of its reference while standing and on its final
     target, the base upright. Without the armature in the controller it falls at its first
     double support (docs/mujoco.md "G1's flat gait")."""
@@ -65,9 +65,9 @@ def test_g1_walks_its_flat_gait_on_mujoco(mujoco_walks):
     assert s["plant_exit"] == 0 and s["daemon_exit"] == 0, s
     assert s["plan_finished"] and s["steps_completed"] == s["steps_planned"], s
     for td in s["touchdowns"]:
-        assert td["side"] == td["planned_side"] and td["error_50ms_m"] < 0.010, td
+        assert td["side"] == td["planned_side"] and td["error_50ms_m"] < 0.005, td
     stand = d["t"] < G1_STAND_S
     assert np.count_nonzero(stand) > 9000 and np.all(d["status"] == 0)
     assert np.max(dcm_error_m(W.vec(d, "dcm"), W.vec(d, "dcm_des"))[stand]) < 0.005
-    assert s["final_dcm_error_m"] < 0.005 and s["max_base_tilt_deg"] < 2.0, s
+    assert s["final_dcm_error_m"] < 0.005 and s["max_base_tilt_deg"] < 1.0, s
     assert s["allocations_in_ticks"] == 0, s

@@ -442,7 +442,7 @@ def build(description=robot_description.DEFAULT, urdf=None, mjcf=None, terrain=(
     rs = robot_source(description, urdf, mjcf, settings)
     spec = rs.spec
     sites = add_sole_sites(spec, rs.desc, rs.source)
-    if settings["sole_box"]["enabled"] and (rs.from_urdf or settings["sole_box"].get("mjcf", False)):
+    if settings["sole_box"]["enabled"] and (rs.from_urdf or settings["sole_box"]["mjcf"]):
         replace_foot_geoms(spec, rs.desc, sites, settings)
     for n, a in rs.armature.items():
         spec.joint(n).armature = a
