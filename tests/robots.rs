@@ -335,6 +335,9 @@ fn armature_is_set_by_joint_name_and_checked() {
             .unwrap_err()
             .to_string();
         let name = entry.split(' ').next().unwrap();
-        assert!(e.contains(&format!("armature.{name}")) && e.contains(why), "{entry}: {e}");
+        assert!(
+            e.contains(&format!("armature.{name}")) && e.contains(why),
+            "{entry}: {e}"
+        );
     }
 }

@@ -263,11 +263,14 @@ impl RobotDescription {
         let mut armature = [0.0; NJ];
         for (name, &a) in &self.armature {
             let field = format!("armature.{name}");
-            let k = model
-                .joint_index(name)
-                .map_err(|_| invalid(field.clone(), format!("joint `{name}` is not in the URDF")))?;
+            let k = model.joint_index(name).map_err(|_| {
+                invalid(field.clone(), format!("joint `{name}` is not in the URDF"))
+            })?;
             if !(a.is_finite() && a >= 0.0) {
-                return Err(invalid(field, format!("{a}: must be finite and >= 0 kg m^2")));
+                return Err(invalid(
+                    field,
+                    format!("{a}: must be finite and >= 0 kg m^2"),
+                ));
             }
             armature[k] = a;
         }
