@@ -42,7 +42,7 @@ def parse_fault(s):
 def build_parser():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--config", default=interface.DEFAULT, help="models/g1_dds.toml")
-    ap.add_argument("--engine", choices=("rotor", "pybullet"), default="rotor")
+    ap.add_argument("--engine", choices=("rotor", "pybullet", "mujoco"), default="rotor")
     ap.add_argument("--duration", type=float, default=5.0, help="s of real time")
     ap.add_argument("--rate-hz", type=float, default=None, help="default: the file's rate_hz")
     ap.add_argument("--physics-dt", type=float, default=0.001)
@@ -198,6 +198,8 @@ def make_engine(name, names, q0, dt):
 
     if name == "pybullet":
         return engines.PybulletEngine(names, q0, dt=dt)
+    if name == "mujoco":
+        return engines.MujocoDoubleEngine(names, q0, dt=dt)
     return engines.RotorEngine(names, q0, dt=dt)
 
 

@@ -2,8 +2,7 @@
 joint torques, ground truth) and two engines: `RotorEngine` (every joint an independent
 damped rotor on a fixed, upright base: the trivial engine of the fault tests) and
 `PybulletEngine` (the pybullet G1 of `engines.pybullet_robot.Robot`, floating base on the
-ground). The MuJoCo G1
-(h-mujoco's engine) plugs in with the same five members.
+ground) and `MujocoDoubleEngine` (the MuJoCo plant's G1, mjlab's MJCF with the motors' armature).
 """
 import numpy as np
 
@@ -117,3 +116,59 @@ class PybulletEngine:
     def truth(self):
         r, quat, _ = self.robot.base_link_pose()
         return {"t": self.t, "base_height_m": float(r[2]), "tilt_deg": angles.tilt_deg(quat)}
+
+
+class MujocoDoubleEngine:
+    """The G1 of the MuJoCo plant (engines.mujoco_engine.MujocoEngine: mjlab's MJCF with the
+    motors' armature, docs/mujoco.md) on the ground, set in the crouch; the same members as
+    `PybulletEngine`. Its physics step is the plant's 1 ms (the double's `--physics-dt`)."""
+
+    def __init__(self, names, q0, dt=0.001, description=None):
+        from .. import robot as robot_description
+        from ..engines.mujoco_engine import MujocoEngine
+
+        self.engine = MujocoEngine.for_robot(description or robot_description.description_path("g1"))
+        if abs(dt - self.engine.dt) > 1e-12:
+            raise ValueError(f"the MuJoCo double steps {self.engine.dt} s, not {dt} s (--physics-dt)")
+        self.dt, self.names = dt, list(names)
+        self.order = np.array([self.engine.names.index(n) for n in names])
+        q_model = np.zeros(len(names))
+        q_model[self.order] = q0
+        self.engine.stand_on_ground(q_model)
+        self.engine.release()
+        self.mass_kg = self.engine.mass
+        self.v_prev, self.t_prev = np.zeros(3), None
+        self.t = 0.0
+
+    def joint_state(self):
+        q, dq = self.engine.joint_state()
+        return q[self.order], dq[self.order]
+
+    def imu(self):
+        tr = self.engine.truth()
+        x, y, z, qw = tr.quat_base_w
+        R = angles.quat_to_matrix(tr.quat_base_w)
+        dt = self.dt if self.t_prev is None or self.t <= self.t_prev else self.t - self.t_prev
+        a = np.zeros(3) if self.t_prev is None else (tr.v_base_w - self.v_prev) / dt
+        self.v_prev, self.t_prev = tr.v_base_w.copy(), self.t
+        return np.array([qw, x, y, z]), R.T @ tr.omega_base_w, R.T @ (a + np.array([0.0, 0.0, G]))
+
+    def hold(self, q):
+        """The plant's position servo on `q` (Unitree's own stand until the bridge takes over)."""
+        qm = np.zeros(len(self.names))
+        qm[self.order] = q
+        self.engine.hold(qm)
+
+    def release(self):
+        self.engine.release()
+
+    def step(self, tau):
+        t = np.zeros(len(self.names))
+        t[self.order] = tau
+        self.engine.apply_torques(t)
+        self.engine.step()
+        self.t += self.dt
+
+    def truth(self):
+        tr = self.engine.truth()
+        return {"t": self.t, "base_height_m": float(tr.r_base_w[2]), "tilt_deg": angles.tilt_deg(tr.quat_base_w)}

@@ -79,12 +79,16 @@ def tagged(text, tag):
     return json.loads(lines[-1][len(tag) + 1:])
 
 
-def daemon_config(cfg, path):
-    """The daemon's config for the bridge: free-running at the robot's period."""
+def daemon_config(cfg, path, engine="pybullet"):
+    """The daemon's config for the bridge: free-running at the robot's period; the joint
+    armature feed-forward off unless the double is the MuJoCo G1, the only one with the motors'
+    rotor inertia (docs/mujoco.md "G1's flat gait")."""
     period_us = round(1e6 / cfg["rate_hz"])
     with open(path, "w") as f:
         f.write(f"[loop]\nmode = \"free-running\"\nperiod_us = {period_us}\nsample_timeout_ms = 5000\n"
                 f"[model]\nrobot = \"models/g1.toml\"\n")
+        if engine != "mujoco":
+            f.write("[control.gains]\narmature_ff = false\n")
     return path
 
 
@@ -135,7 +139,7 @@ def run_stand(args):
     bridge = BRIDGE if args.no_build else build_bridge()
     inst = f"g1double-{os.getpid()}"
     with tempfile.TemporaryDirectory(prefix="dcmwalk-g1-") as tmp:
-        dcfg = daemon_config(cfg, os.path.join(tmp, "daemon.toml"))
+        dcfg = daemon_config(cfg, os.path.join(tmp, "daemon.toml"), args.engine)
         log = os.path.join(tmp, "double.json")
         dbl = start_double(["--config", args.config, "--engine", args.engine, "--duration",
                             str(4 * args.duration + 30), "--log", log])
@@ -160,7 +164,7 @@ def run_stand(args):
 def build_parser():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--config", default=interface.DEFAULT)
-    ap.add_argument("--engine", choices=("rotor", "pybullet"), default="pybullet")
+    ap.add_argument("--engine", choices=("rotor", "pybullet", "mujoco"), default="pybullet")
     ap.add_argument("--scenario", default="stand")
     ap.add_argument("--walk", default=None, help="a gait file for dcmwalkd (e.g. harness/gaits/g1_flat.toml)")
     ap.add_argument("--duration", type=float, default=8.0)
