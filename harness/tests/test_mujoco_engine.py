@@ -204,3 +204,28 @@ def test_rigid_body_dynamics_agree_with_pybullet(robot, tmp_path, monkeypatch):
     finally:
         pb.close()
         mj.close()
+
+
+def test_the_robot_doubles_mujoco_engine_stands_in_the_crouch():
+    """unitree.engines.MujocoDoubleEngine (the G1 double of issue 26 on this plant): joints in
+    the double's order (any permutation of the description's), the crouch held by the plant's
+    servo for 0.3 s: base upright and still, the IMU at rest (quaternion upright, gyro ~0,
+    specific force ~ +g up)."""
+    from dcmwalk_harness.unitree.engines import G, MujocoDoubleEngine
+
+    desc = R.description_path("g1")
+    names = list(reversed(R.facts(desc).joint_order))
+    q0 = crouch_posture(names, "flat", desc)
+    e = MujocoDoubleEngine(names, q0)
+    e.hold(q0)
+    for _ in range(300):
+        e.step(np.zeros(len(names)))
+    q, _ = e.joint_state()
+    assert np.abs(q - q0).max() < 0.01
+    quat, gyro, f = e.imu()
+    e.step(np.zeros(len(names)))
+    quat, gyro, f = e.imu()
+    assert abs(quat[0]) > 0.9999 and np.abs(gyro).max() < 0.01
+    assert abs(f[2] - G) < 0.1 and np.abs(f[:2]).max() < 0.1
+    tr = e.truth()
+    assert tr["tilt_deg"] < 0.5 and tr["base_height_m"] > 0.6
