@@ -164,7 +164,8 @@ def run_stand(args):
 def build_parser():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--config", default=interface.DEFAULT)
-    ap.add_argument("--engine", choices=("rotor", "pybullet", "mujoco"), default="pybullet")
+    ap.add_argument("--engine", choices=("rotor", "pybullet", "mujoco"), default="pybullet",
+                    help="the double's physics: the rotor engine, pybullet's G1 or the MuJoCo plant's G1")
     ap.add_argument("--scenario", default="stand")
     ap.add_argument("--walk", default=None, help="a gait file for dcmwalkd (e.g. harness/gaits/g1_flat.toml)")
     ap.add_argument("--duration", type=float, default=8.0)
