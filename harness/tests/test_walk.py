@@ -233,19 +233,23 @@ def test_g1_stands_then_walks_without_a_fall_or_a_fault(g1_walk):
 
 @needs_g1
 def test_g1_runs_on_its_descriptions_gains(g1_walk, daemon):
-    """The run's config names the robot only; the daemon's effective config for it has G1's
-    D_js 30 1/s (models/g1.toml [gains]; HOAP-2's 100 lets G1 fall: docs/robots.md)."""
+    """The run's config names the robot and, on pybullet (no rotor inertia), turns the
+    description's armature feed-forward off (walk.engine_gains; docs/mujoco.md "G1's flat
+    gait"); the daemon's effective config for it has G1's D_js 30 1/s (models/g1.toml [gains];
+    HOAP-2's 100 lets G1 fall: docs/robots.md)."""
     _, _, out = g1_walk
     cfg_path = os.path.join(out, "dcmwalkd.toml")
     with open(cfg_path, "rb") as f:
         cfg = tomllib.load(f)
-    assert "gains" not in cfg.get("control", {}), cfg
+    assert cfg.get("control", {}).get("gains") == {"armature_ff": False}, cfg
     r = subprocess.run([daemon, "--config", cfg_path, "--print-config"], cwd=W.ROOT,
                        capture_output=True, text=True, check=True)
     assert "models/g1.toml" in r.stdout.splitlines()[0], r.stdout
     d_js = robot_description.load(G1)["gains"]["d_js"]
     assert d_js == 30.0 != robot_description.load()["gains"]["d_js"]
     assert tomllib.loads(r.stdout)["control"]["gains"]["d_js"] == d_js, r.stdout
+    assert robot_description.load(G1)["gains"]["armature_ff"] is True
+    assert tomllib.loads(r.stdout)["control"]["gains"]["armature_ff"] is False, r.stdout
 
 
 @needs_g1
