@@ -341,3 +341,16 @@ fn armature_is_set_by_joint_name_and_checked() {
         );
     }
 }
+
+#[test]
+fn the_armature_torque_is_the_armature_times_the_joint_acceleration() {
+    use dcmwalk::control::torque::add_armature_torques;
+    use nalgebra::SVector;
+    let mut tau = SVector::<f64, 3>::new(1.0, 1.0, -2.0);
+    add_armature_torques(&mut tau, &[0.0, 0.5, 0.25], &[7.0, 2.0, -4.0]);
+    assert_eq!(tau, SVector::<f64, 3>::new(1.0, 2.0, -3.0));
+    // A joint without armature keeps its torque bit for bit (-0.0 stays -0.0).
+    let mut z = SVector::<f64, 1>::new(-0.0);
+    add_armature_torques(&mut z, &[0.0], &[5.0]);
+    assert!(z[0] == 0.0 && z[0].is_sign_negative());
+}
