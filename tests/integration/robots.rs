@@ -303,3 +303,54 @@ fn the_other_robots_descriptions_are_valid() {
         assert_eq!(r.end_effectors.feet.len(), 2, "{name}: a biped");
     }
 }
+
+#[test]
+fn armature_is_set_by_joint_name_and_checked() {
+    let models = root().join("models");
+    let t = format!("{HOAP2_TOML}\n[armature]\nr_knee = 0.002\nl_hip_yaw = 0.0005\n");
+    let m = RobotDescription::from_toml_str(&t)
+        .unwrap()
+        .load_model::<20>(&models, &[])
+        .unwrap();
+    let k = m.joint_index("r_knee").unwrap();
+    let h = m.joint_index("l_hip_yaw").unwrap();
+    assert_eq!((m.armature[k], m.armature[h]), (0.002, 0.0005));
+    let listed = m.armature.iter().filter(|a| **a != 0.0).count();
+    assert_eq!(listed, 2, "a joint not listed has none: {:?}", m.armature);
+    // HOAP-2's own description has none.
+    let plain = RobotDescription::hoap2()
+        .unwrap()
+        .load_model::<20>(&models, &[])
+        .unwrap();
+    assert!(plain.armature.iter().all(|a| *a == 0.0));
+    for (entry, why) in [
+        ("r_kneee = 0.002", "joint `r_kneee` is not in the URDF"),
+        ("r_knee = -0.002", "must be finite and >= 0"),
+        ("r_knee = nan", "must be finite and >= 0"),
+    ] {
+        let t = format!("{HOAP2_TOML}\n[armature]\n{entry}\n");
+        let e = RobotDescription::from_toml_str(&t)
+            .unwrap()
+            .load_model::<20>(&models, &[])
+            .unwrap_err()
+            .to_string();
+        let name = entry.split(' ').next().unwrap();
+        assert!(
+            e.contains(&format!("armature.{name}")) && e.contains(why),
+            "{entry}: {e}"
+        );
+    }
+}
+
+#[test]
+fn the_armature_torque_is_the_armature_times_the_joint_acceleration() {
+    use dcmwalk::control::torque::add_armature_torques;
+    use nalgebra::SVector;
+    let mut tau = SVector::<f64, 3>::new(1.0, 1.0, -2.0);
+    add_armature_torques(&mut tau, &[0.0, 0.5, 0.25], &[7.0, 2.0, -4.0]);
+    assert_eq!(tau, SVector::<f64, 3>::new(1.0, 2.0, -3.0));
+    // A joint without armature keeps its torque bit for bit (-0.0 stays -0.0).
+    let mut z = SVector::<f64, 1>::new(-0.0);
+    add_armature_torques(&mut z, &[0.0], &[5.0]);
+    assert!(z[0] == 0.0 && z[0].is_sign_negative());
+}
