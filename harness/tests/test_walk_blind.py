@@ -55,3 +55,15 @@ def test_the_plan_waited_for_the_late_foot_and_followed_the_ground(walked):
     # The desired DCM's height ends the drop lower: the later footsteps followed the ground.
     z = np.asarray(d["dcm_des_z"], float)
     assert z[-1] == pytest.approx(z[0] - DROP_M, abs=0.003), (z[0], z[-1])
+
+
+def test_the_telemetry_names_the_late_foot_and_the_wait(walked):
+    """The telemetry's blind-terrain columns (docs/telemetry.md): a late swing (code 3) that then
+    lands (4), the plan's accumulated wait at least the longest hold, and the foothold's height
+    off its tread about the drop."""
+    _, d = walked
+    code = np.asarray(d["touchdown"], float)
+    assert (code == 3).any() and (code == 4).any(), sorted(set(code.tolist()))
+    assert float(np.asarray(d["plan_lag_s"], float)[-1]) >= HELD_TICKS_MIN * 1e-3
+    dz = np.asarray(d["foothold_dz"], float)
+    assert float(dz.min()) == pytest.approx(-DROP_M, abs=0.003), float(dz.min())

@@ -117,6 +117,18 @@ pub enum Touchdown {
 }
 
 impl Touchdown {
+    /// The telemetry's code: 0 swinging, 1 descending, 2 early, 3 late, 4 landed, 5 missed.
+    pub fn code(&self) -> u8 {
+        match self {
+            Touchdown::Swinging => 0,
+            Touchdown::Descending => 1,
+            Touchdown::Early { .. } => 2,
+            Touchdown::Late { .. } => 3,
+            Touchdown::Landed { .. } => 4,
+            Touchdown::Missed => 5,
+        }
+    }
+
     /// The foot carries load from now on (the contact switches).
     pub fn is_contact(&self) -> bool {
         matches!(

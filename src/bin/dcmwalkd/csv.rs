@@ -11,7 +11,7 @@ const BASE_COLUMNS: [&str; 13] = [
 
 /// The columns after the base state: steering, the stabilizer, the step adjustment, foot
 /// damping, the step commands' queue.
-const TAIL_COLUMNS: [&str; 28] = [
+const TAIL_COLUMNS: [&str; 31] = [
     "steer_seq",
     "steer_state",
     "steer_reason",
@@ -38,6 +38,9 @@ const TAIL_COLUMNS: [&str; 28] = [
     "fd_pitch_r",
     "fd_roll_l",
     "fd_pitch_l",
+    "touchdown",
+    "plan_lag_s",
+    "foothold_dz",
     "steer_queued",
     "steer_deferred",
 ];
@@ -240,6 +243,15 @@ fn row_steer<const NJ: usize>(r: &Record<NJ>, out: &mut String) {
     for x in p.foot_damping.iter().flat_map(|f| f.theta) {
         let _ = write!(out, ",{x:.6e}");
     }
+    // Blind terrain: the swing's touch-down state, the plan's accumulated wait [s], the last
+    // foothold's height off its tread [m].
+    let _ = write!(
+        out,
+        ",{},{:.6e},{:.6e}",
+        p.touchdown.code(),
+        p.plan_lag_s,
+        p.foothold_dz_m
+    );
     let _ = write!(out, ",{},{}", r.tick.steer_queued, r.tick.steer_deferred);
 }
 
@@ -265,5 +277,14 @@ mod tests {
         assert_eq!(h.split(',').count(), line.split(',').count());
         assert!(line.starts_with("3,0.002000,0,1,0,0,0,12.345,0.000"));
         assert!(h.ends_with(",steer_queued,steer_deferred") && line.ends_with(",2,5"));
+        assert!(
+            h.contains(",fd_pitch_l,touchdown,plan_lag_s,foothold_dz,"),
+            "{h}"
+        );
+        r.tick.report.touchdown = dcmwalk::plan::touchdown::Touchdown::Late { t_over: 0.01 };
+        r.tick.report.plan_lag_s = 0.01;
+        line.clear();
+        row(&r, &mut line);
+        assert!(line.ends_with(",3,1.000000e-2,0.000000e0,2,5"), "{line}");
     }
 }
