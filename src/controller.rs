@@ -1045,7 +1045,8 @@ fn torque_stage<const NJ: usize, const NV: usize>(
     let f_ext = [(soles[RIGHT], f_w[RIGHT]), (soles[LEFT], f_w[LEFT])];
     let mut split = split_torques::<NJ, NV>(rnea_after_centroidal(model, data, &qdd, &f_ext));
     if armature_ff {
-        add_armature_torques(&mut split.tau, &model.armature, &qdd.as_slice()[6..]);
+        let qdd_joints: [f64; NJ] = qdd.fixed_rows::<NJ>(6).into_owned().into();
+        add_armature_torques(&mut split.tau, &model.armature, &qdd_joints);
     }
     split
 }

@@ -23,7 +23,7 @@ pub fn subtract_contact_forces<const NC: usize, const NV: usize>(
 pub fn add_armature_torques<const NJ: usize>(
     tau: &mut SVector<f64, NJ>,
     armature: &[f64; NJ],
-    qdd_joints: &[f64],
+    qdd_joints: &[f64; NJ],
 ) {
     for ((t, &a), &qdd) in tau.iter_mut().zip(armature).zip(qdd_joints) {
         if a > 0.0 {
