@@ -45,6 +45,11 @@ ENGINES = {
     "mujoco": ("dcmwalk_harness.engines.mujoco_engine", "MujocoEngine"),
 }
 DEFAULT_ENGINE = "pybullet"
+# The engines whose robot models carry the motors' rotor inertia (joint armature: MuJoCo's G1,
+# docs/mujoco.md "G1's flat gait"); on the others the controller's armature feed-forward
+# (`gains.armature_ff`) would add torque for an inertia the plant does not have. Read by
+# harness/walk and the bridge's launcher (its MuJoCo double is this engine's G1).
+ROTOR_INERTIA_ENGINES = frozenset({"mujoco"})
 SETTLE_MODES = ("ruckig", "stand")
 
 # The settle trajectory's joint limits at the reference robot size (HOAP-2's base height, the

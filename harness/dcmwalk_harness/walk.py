@@ -28,7 +28,7 @@ from . import limit_report as L
 from . import outcome as O
 from . import urdf as U
 from .angles import angle_between, quat_angle, up_in_base
-from .engine import DEFAULT_ENGINE, ENGINES
+from .engine import DEFAULT_ENGINE, ENGINES, ROTOR_INERTIA_ENGINES
 from .scenarios import PlanError, load_plan
 from .telemetry import dcm_error_m, dcm_error_vertical_m
 
@@ -594,10 +594,9 @@ def _robot_tables(robot, scenario, extra_config):
 
 def engine_gains(robot, engine, gains):
     """The caller's gain overrides, with the joint armature feed-forward (`armature_ff`) off on
-    an engine whose plant has no rotor inertia (all but MuJoCo, whose G1 carries its motors'
-    armature: docs/mujoco.md "G1's flat gait") for a robot whose description turns it on,
-    unless the caller's gains set it."""
-    if engine == "mujoco" or _is_default_robot(robot) or "armature_ff" in (gains or {}):
+    an engine whose plant has no rotor inertia (not in `engine.ROTOR_INERTIA_ENGINES`) for a
+    robot whose description turns it on, unless the caller's gains set it."""
+    if engine in ROTOR_INERTIA_ENGINES or _is_default_robot(robot) or "armature_ff" in (gains or {}):
         return gains
     from . import robot as robot_description
 

@@ -253,6 +253,23 @@ def test_g1_runs_on_its_descriptions_gains(g1_walk, daemon):
 
 
 @needs_g1
+def test_armature_feed_forward_only_on_engines_with_rotor_inertia(tmp_path):
+    """One fact (engine.ROTOR_INERTIA_ENGINES) read by harness/walk and the bridge's launcher:
+    G1's description turns `armature_ff` on; both turn it off on every other engine, and leave a
+    caller's explicit setting alone."""
+    from dcmwalk_harness.engine import ENGINES, ROTOR_INERTIA_ENGINES
+    from dcmwalk_harness.unitree import launch
+
+    assert ROTOR_INERTIA_ENGINES and ROTOR_INERTIA_ENGINES <= set(ENGINES)
+    for engine in [*ENGINES, "rotor"]:
+        on = engine in ROTOR_INERTIA_ENGINES
+        assert W.engine_gains(G1, engine, None) == (None if on else {"armature_ff": False})
+        assert W.engine_gains(G1, engine, {"armature_ff": True}) == {"armature_ff": True}
+        cfg = tomllib.load(open(launch.daemon_config({"rate_hz": 500}, tmp_path / "d.toml", engine), "rb"))
+        assert cfg.get("control", {}).get("gains", {}).get("armature_ff", True) is on, (engine, cfg)
+
+
+@needs_g1
 def test_g1_walks_its_flat_gait_to_the_planned_footsteps(g1_walk):
     """The gait (harness/gaits/g1_flat.toml: 6 footsteps of 0.15 m, 0.8 s, then the feet together,
     0.90 m) as `dcmwalk plan --robot models/g1.toml` resolves it: every touch-down on its planned

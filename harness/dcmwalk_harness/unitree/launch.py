@@ -21,6 +21,7 @@ import tempfile
 import time
 
 from .. import robot as robot_description
+from ..engine import ROTOR_INERTIA_ENGINES
 from . import interface
 
 ROOT = interface.ROOT
@@ -81,13 +82,13 @@ def tagged(text, tag):
 
 def daemon_config(cfg, path, engine="pybullet"):
     """The daemon's config for the bridge: free-running at the robot's period; the joint
-    armature feed-forward off unless the double is the MuJoCo G1, the only one with the motors'
-    rotor inertia (docs/mujoco.md "G1's flat gait")."""
+    armature feed-forward off unless the double's engine models the motors' rotor inertia
+    (`engine.ROTOR_INERTIA_ENGINES`: the MuJoCo G1)."""
     period_us = round(1e6 / cfg["rate_hz"])
     with open(path, "w") as f:
         f.write(f"[loop]\nmode = \"free-running\"\nperiod_us = {period_us}\nsample_timeout_ms = 5000\n"
                 f"[model]\nrobot = \"models/g1.toml\"\n")
-        if engine != "mujoco":
+        if engine not in ROTOR_INERTIA_ENGINES:
             f.write("[control.gains]\narmature_ff = false\n")
     return path
 
