@@ -12,7 +12,7 @@ NJ_MAX = 32
 # HOAP-2's joint count, the default robot (callers that are not yet per-robot use it; a block's
 # valid count is its `n_joints`).
 NJ = 20
-LAYOUT_VERSION = 4
+LAYOUT_VERSION = 5
 
 SENSOR_FLAG_HELLO = 1
 SENSOR_FLAG_SHUTDOWN = 1 << 1
@@ -31,10 +31,22 @@ DEFAULT_INSTANCE = "default"
 # CommandBlock.status: 0 nominal, else the daemon's fault code (docs/daemon.md "Faults"); the
 # one the harness branches on: no sensor sample within the sample timeout (plant missing).
 STATUS_PLANT_MISSING = 10
-# TelemetryBlock.stabilizer bits (v4): CoP hold active, DCM-integral bound hit, early touch-down.
+# TelemetryBlock.stabilizer bits (since v4): CoP hold active, DCM-integral bound hit, early touch-down.
 STAB_VRP_HELD = 1
 STAB_DCM_INTEGRAL_SATURATED = 1 << 1
 STAB_EARLY_TOUCHDOWN = 1 << 2
+# TelemetryBlock.touchdown (v5): the last swing whose touch-down window has come.
+TOUCHDOWN_SWINGING = 0
+TOUCHDOWN_DESCENDING = 1
+TOUCHDOWN_EARLY = 2
+TOUCHDOWN_LATE = 3
+TOUCHDOWN_LANDED = 4
+TOUCHDOWN_MISSED = 5
+# TelemetryBlock.limit_kind (v5): which ratio `limit_ratio` is; NO_JOINT: the joint fields' none.
+LIMIT_POSITION = 1
+LIMIT_VELOCITY = 2
+LIMIT_TORQUE = 3
+NO_JOINT = 0xFFFF_FFFF
 
 # Step commands (StepCommandBlock, dcmwalk/<instance>/steps; docs/walking.md "Steering").
 STEPS_MAX = 16
@@ -127,7 +139,7 @@ class SensorBlock(ctypes.Structure):
 
     @staticmethod
     def type_name() -> str:
-        return "dcmwalk::SensorBlock::v4"
+        return "dcmwalk::SensorBlock::v5"
 
 
 class CommandBlock(ctypes.Structure):
@@ -148,7 +160,7 @@ class CommandBlock(ctypes.Structure):
 
     @staticmethod
     def type_name() -> str:
-        return "dcmwalk::CommandBlock::v4"
+        return "dcmwalk::CommandBlock::v5"
 
 
 class TelemetryBlock(ctypes.Structure):
@@ -187,11 +199,30 @@ class TelemetryBlock(ctypes.Structure):
         ("stabilizer", ctypes.c_uint32),
         ("n_joints", ctypes.c_uint32),
         ("dcm_integral_w", Vec3),
+        ("adjust_reason", ctypes.c_uint32),
+        ("touchdown", ctypes.c_uint32),
+        ("adjust_footstep_w", Vec3),
+        ("adjust_t_touch", ctypes.c_double),
+        ("adjust_gap_m", ctypes.c_double),
+        ("fd_roll_r", ctypes.c_double),
+        ("fd_pitch_r", ctypes.c_double),
+        ("fd_roll_l", ctypes.c_double),
+        ("fd_pitch_l", ctypes.c_double),
+        ("plan_lag_s", ctypes.c_double),
+        ("foothold_dz_m", ctypes.c_double),
+        ("swing_scale", ctypes.c_double),
+        ("limit_ratio", ctypes.c_double),
+        ("swing_scale_joint", ctypes.c_uint32),
+        ("limit_joint", ctypes.c_uint32),
+        ("limit_kind", ctypes.c_uint32),
+        ("accel_unmet_mask", ctypes.c_uint32),
+        ("torque_clamped_mask", ctypes.c_uint32),
+        ("contact_est", ctypes.c_uint32),
     ]
 
     @staticmethod
     def type_name() -> str:
-        return "dcmwalk::TelemetryBlock::v4"
+        return "dcmwalk::TelemetryBlock::v5"
 
 
 class StepU32(ctypes.Structure):
@@ -226,7 +257,7 @@ class StepCommandBlock(ctypes.Structure):
 
     @staticmethod
     def type_name() -> str:
-        return "dcmwalk::StepCommandBlock::v4"
+        return "dcmwalk::StepCommandBlock::v5"
 
 
 def service_names(instance: str = DEFAULT_INSTANCE) -> dict:

@@ -133,6 +133,23 @@ def test_tick_values_equal_the_published_blocks(mcap_run):
                 assert d[k][i] == pytest.approx(want, rel=1e-6, abs=1e-12), (seq, k)
         assert d["compute_us"][i] == pytest.approx(b.compute_ns / 1e3, abs=1e-3)
         assert d["base_residual"][i] == pytest.approx(np.linalg.norm(b.base_residual.fm), rel=1e-6, abs=1e-12)
+        _assert_v5_fields_equal(d, i, b)
+
+
+def _assert_v5_fields_equal(d, i, b):
+    """The block's v5 fields (step adjustment, blind terrain, foot damping, joint limits,
+    estimated contacts) equal their `/tick` columns."""
+    same = {"adjust_reason": "adjust_reason", "touchdown": "touchdown", "adjust_gap_m": "adjust_gap",
+            "plan_lag_s": "plan_lag_s", "foothold_dz_m": "foothold_dz", "swing_scale": "swing_scale",
+            "limit_ratio": "limit_ratio", "limit_kind": "limit_kind", "accel_unmet_mask": "accel_unmet_mask",
+            "torque_clamped_mask": "torque_clamped_mask", **{k: k for k in ("fd_roll_r", "fd_pitch_r", "fd_roll_l",
+                                                                            "fd_pitch_l")}}
+    for f, c in same.items():
+        assert d[c][i] == pytest.approx(getattr(b, f), rel=1e-6, abs=1e-12), (b.seq, f)
+    for f, c in (("limit_joint", "limit_joint"), ("swing_scale_joint", "swing_scale_joint")):
+        want = getattr(b, f)
+        assert (math.isnan(d[c][i]) if want == T.NO_JOINT else d[c][i] == want), (b.seq, f, d[c][i])
+    assert b.contact_est == int(d["est_contact_r"][i]) | int(d["est_contact_l"][i]) << 1, b.seq
 
 
 def test_tf_and_state_match(mcap_run):

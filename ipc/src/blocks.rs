@@ -10,20 +10,23 @@ use iceoryx2::prelude::ZeroCopySend;
 /// `tau_sat_mask` / `qd_limit_mask`.
 pub const NJ_MAX: usize = 32;
 
-/// Version of the block layout. It is part of the type names (`...::v4`): a layout change
+/// Version of the block layout. It is part of the type names (`...::v5`): a layout change
 /// bumps it here, in the `type_name` attributes, in `ipc/layout.txt` and in the Python mirror.
+/// v5: the telemetry's step adjustment, blind-terrain, foot-damping and joint-limit fields.
 /// v4: joint vectors of `NJ_MAX` values with `n_joints` valid (v3: 20, HOAP-2 only).
-pub const LAYOUT_VERSION: u32 = 4;
+pub const LAYOUT_VERSION: u32 = 5;
 
 /// iceoryx2 type name of [`SensorBlock`] (must equal the `#[type_name]` attribute).
-pub const SENSOR_TYPE_NAME: &str = "dcmwalk::SensorBlock::v4";
+pub const SENSOR_TYPE_NAME: &str = "dcmwalk::SensorBlock::v5";
 /// iceoryx2 type name of [`CommandBlock`] (must equal the `#[type_name]` attribute).
-pub const COMMAND_TYPE_NAME: &str = "dcmwalk::CommandBlock::v4";
+pub const COMMAND_TYPE_NAME: &str = "dcmwalk::CommandBlock::v5";
 /// iceoryx2 type name of [`TelemetryBlock`] (must equal the `#[type_name]` attribute; same
 /// layout version as the lockstep pair). v2 added `misses` and `gap_max_ns`, v3 the steering
 /// status (`steer_*`, `step_*`, `landing_w`); v4 the stabilizer (`stabilizer`, `n_joints`,
-/// `dcm_integral_w`).
-pub const TELEMETRY_TYPE_NAME: &str = "dcmwalk::TelemetryBlock::v4";
+/// `dcm_integral_w`); v5 the step adjustment (`adjust_*`), blind terrain (`touchdown`,
+/// `plan_lag_s`, `foothold_dz_m`), foot damping (`fd_*`), the joint limits (`swing_scale*`,
+/// `limit_*`, the masks) and the estimated contacts (`contact_est`).
+pub const TELEMETRY_TYPE_NAME: &str = "dcmwalk::TelemetryBlock::v5";
 
 /// Sensor flag: handshake sample (seq 0); the controller answers with seq 0 and `CMD_FLAG_HELLO`.
 pub const SENSOR_FLAG_HELLO: u32 = 1;
@@ -78,7 +81,7 @@ pub struct Wrench {
 /// no padding (checked by the layout test).
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
-#[type_name("dcmwalk::SensorBlock::v4")]
+#[type_name("dcmwalk::SensorBlock::v5")]
 pub struct SensorBlock {
     /// Tick number: 0 = handshake, then 1, 2, … one per plant step.
     pub seq: u64,
@@ -128,7 +131,7 @@ pub struct SensorBlock {
 /// Controller → plant, one per tick, answering the sensor sample with the same `seq`.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
-#[type_name("dcmwalk::CommandBlock::v4")]
+#[type_name("dcmwalk::CommandBlock::v5")]
 pub struct CommandBlock {
     /// The sensor `seq` this command answers.
     pub seq: u64,
@@ -163,7 +166,7 @@ pub const SUPPORT_RIGHT: u32 = 2;
 /// its command. Undefined values (CoP margin, friction usage of an unloaded foot) are NaN.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
-#[type_name("dcmwalk::TelemetryBlock::v4")]
+#[type_name("dcmwalk::TelemetryBlock::v5")]
 pub struct TelemetryBlock {
     /// The sensor `seq` of this tick.
     pub seq: u64,
@@ -227,7 +230,68 @@ pub struct TelemetryBlock {
     pub n_joints: u32,
     /// DCM integral `y` of the feedback (m·s, world; zero when `control.gains.k_xi` is off).
     pub dcm_integral_w: Vec3,
+    /// Step adjustment (v5; `docs/step-adjustment.md`): the reason code (0 off, 1 nominal,
+    /// 2 moved, 3 moved and re-timed, 4 at the reach limit, 5 frozen, 6 a standing recovery
+    /// step, 7 refused by the planner).
+    pub adjust_reason: u32,
+    /// Blind terrain (v5): `TOUCHDOWN_*` of the last swing whose touch-down window has come.
+    pub touchdown: u32,
+    /// The footstep the adjustment gives the swing in the air (m, world; NaN when none).
+    pub adjust_footstep_w: Vec3,
+    /// Its touch-down (s, plan time; NaN when none).
+    pub adjust_t_touch: f64,
+    /// The capture's shortfall (m).
+    pub adjust_gap_m: f64,
+    /// Foot damping's sole offsets, right roll / pitch, left roll / pitch (rad; 0 off contact
+    /// or when off).
+    pub fd_roll_r: f64,
+    pub fd_pitch_r: f64,
+    pub fd_roll_l: f64,
+    pub fd_pitch_l: f64,
+    /// The plan's time held for late feet so far (s).
+    pub plan_lag_s: f64,
+    /// The last foothold's height off its tread (m).
+    pub foothold_dz_m: f64,
+    /// Joint limits (v5; `docs/limits.md` "Report"): the swing task's scale (1 = unscaled).
+    pub swing_scale: f64,
+    /// The largest of every joint's position, speed and torque ratio this tick (1 at a limit).
+    pub limit_ratio: f64,
+    /// The joint whose bound set `swing_scale < 1` ([`NO_JOINT`]: none).
+    pub swing_scale_joint: u32,
+    /// The joint of `limit_ratio` ([`NO_JOINT`]: every ratio 0, or no joint).
+    pub limit_joint: u32,
+    /// `LIMIT_*` of `limit_ratio` (0 with `NO_JOINT`).
+    pub limit_kind: u32,
+    /// Joints whose commanded acceleration is outside its bound after the scaling: bit j.
+    pub accel_unmet_mask: u32,
+    /// Joints whose torque was clamped to its effort limit: bit j.
+    pub torque_clamped_mask: u32,
+    /// The estimator's contacts: bit 0 right foot, bit 1 left.
+    pub contact_est: u32,
 }
+
+/// [`TelemetryBlock::touchdown`] (`dcmwalk::plan::touchdown::Touchdown`): in the air before
+/// the early window (forces ignored; also before the first swing).
+pub const TOUCHDOWN_SWINGING: u32 = 0;
+/// In the early window or at the planned time, no contact yet.
+pub const TOUCHDOWN_DESCENDING: u32 = 1;
+/// A contact before the planned touch-down (latched for the step).
+pub const TOUCHDOWN_EARLY: u32 = 2;
+/// Past the planned touch-down without contact: the foot descends, the plan waits.
+pub const TOUCHDOWN_LATE: u32 = 3;
+/// A contact at or after the planned touch-down.
+pub const TOUCHDOWN_LANDED: u32 = 4;
+/// No contact by the end of the descent and the wait: the plan goes on.
+pub const TOUCHDOWN_MISSED: u32 = 5;
+
+/// [`TelemetryBlock::limit_kind`]: the largest ratio is a position (`|θ − mid| / half range`).
+pub const LIMIT_POSITION: u32 = 1;
+/// A speed (`|θ̇| / v_max`).
+pub const LIMIT_VELOCITY: u32 = 2;
+/// A torque (`|τ| / effort`, before any clamp).
+pub const LIMIT_TORQUE: u32 = 3;
+/// No joint (the joint fields' "none").
+pub const NO_JOINT: u32 = u32::MAX;
 
 /// [`TelemetryBlock::stabilizer`] bit: the CoP hold moved the reference VRP to the stance
 /// sole's (inset) edge this tick.
@@ -273,6 +337,25 @@ impl Default for TelemetryBlock {
             stabilizer: 0,
             n_joints: 0,
             dcm_integral_w: Vec3::ZERO,
+            adjust_reason: 0,
+            touchdown: TOUCHDOWN_SWINGING,
+            adjust_footstep_w: Vec3 { v: [f64::NAN; 3] },
+            adjust_t_touch: f64::NAN,
+            adjust_gap_m: 0.0,
+            fd_roll_r: 0.0,
+            fd_pitch_r: 0.0,
+            fd_roll_l: 0.0,
+            fd_pitch_l: 0.0,
+            plan_lag_s: 0.0,
+            foothold_dz_m: 0.0,
+            swing_scale: 1.0,
+            limit_ratio: 0.0,
+            swing_scale_joint: NO_JOINT,
+            limit_joint: NO_JOINT,
+            limit_kind: 0,
+            accel_unmet_mask: 0,
+            torque_clamped_mask: 0,
+            contact_est: 0,
         }
     }
 }
@@ -366,7 +449,7 @@ pub const STEPS_MAX: usize = 16;
 /// Version of the step-command format carried in [`StepCommandBlock::version`].
 pub const STEP_COMMAND_VERSION: u32 = 1;
 /// iceoryx2 type name of [`StepCommandBlock`] (must equal the `#[type_name]` attribute).
-pub const STEP_COMMAND_TYPE_NAME: &str = "dcmwalk::StepCommandBlock::v4";
+pub const STEP_COMMAND_TYPE_NAME: &str = "dcmwalk::StepCommandBlock::v5";
 
 /// Step command mode: append the footsteps after the planned ones.
 pub const STEP_MODE_APPEND: u32 = 1;
@@ -447,7 +530,7 @@ pub struct StepF64 {
 /// (`STEP_REFUSED_*`, reported in the telemetry).
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
-#[type_name("dcmwalk::StepCommandBlock::v4")]
+#[type_name("dcmwalk::StepCommandBlock::v5")]
 pub struct StepCommandBlock {
     /// Strictly increasing per controller run (a repeated or older seq is refused).
     pub seq: u64,

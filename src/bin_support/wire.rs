@@ -1,10 +1,12 @@
-//! The wire conversions, in one leaf module: the iceoryx2 blocks of `dcmwalk_ipc` (layout v4,
+//! The wire conversions, in one leaf module: the iceoryx2 blocks of `dcmwalk_ipc` (layout v5,
 //! `ipc/README.md`) to and from the library runtime's types — `SensorBlock` → [`Sensors`],
 //! [`Command`] → `CommandBlock`, [`TickRecord`] → `TelemetryBlock`, `StepCommandBlock` →
-//! [`StepInput`] — and the wire's codes (mode, support, steering, stabilizer bits). Used by
+//! [`StepInput`] — and the wire's codes (mode, support, steering, stabilizer bits, touch-down,
+//! the worst joint limit). Used by
 //! `dcmwalkd` (its loop and its CSV columns) and `dcmwalk-hold`. No allocation; it uses nothing
 //! of the binaries.
 
+use crate::control::limits::LimitReport;
 use crate::controller::TickReport;
 use crate::plan::replan::MAX_COMMAND_STEPS;
 use crate::plan::replan::{Refusal, SteerState, SteerStatus, StepCommand, StepMode};
@@ -12,10 +14,11 @@ use crate::plan::{Footstep, Side, Support};
 use crate::runtime::{BaseTruth, Command, CommandMode, Sensors, StepInput, TickRecord};
 use dcmwalk_ipc::{
     CommandBlock, JointVector, SensorBlock, StepCommandBlock, TelemetryBlock, Vec3, Wrench,
-    MODE_DAMPING, MODE_TORQUE, NJ_MAX, STAB_DCM_INTEGRAL_SATURATED, STAB_EARLY_TOUCHDOWN,
-    STAB_VRP_HELD, STEER_APPLIED, STEER_NONE, STEER_PENDING, STEER_REFUSED, STEPS_MAX,
-    STEP_COMMAND_VERSION, STEP_MODE_APPEND, STEP_MODE_OVERRIDE, STEP_MODE_STOP, STEP_MODE_VELOCITY,
-    STEP_SIDE_LEFT, STEP_SIDE_RIGHT, SUPPORT_BOTH, SUPPORT_LEFT, SUPPORT_RIGHT,
+    LIMIT_POSITION, LIMIT_TORQUE, LIMIT_VELOCITY, MODE_DAMPING, MODE_TORQUE, NJ_MAX, NO_JOINT,
+    STAB_DCM_INTEGRAL_SATURATED, STAB_EARLY_TOUCHDOWN, STAB_VRP_HELD, STEER_APPLIED, STEER_NONE,
+    STEER_PENDING, STEER_REFUSED, STEPS_MAX, STEP_COMMAND_VERSION, STEP_MODE_APPEND,
+    STEP_MODE_OVERRIDE, STEP_MODE_STOP, STEP_MODE_VELOCITY, STEP_SIDE_LEFT, STEP_SIDE_RIGHT,
+    SUPPORT_BOTH, SUPPORT_LEFT, SUPPORT_RIGHT,
 };
 use glam::{DQuat, DVec3};
 use nalgebra::Vector6;
@@ -163,6 +166,56 @@ pub fn telemetry_block<const NJ: usize>(t: &TickRecord<NJ>, f: LoopFigures) -> T
         stabilizer: stabilizer_bits(r),
         n_joints: NJ as u32,
         dcm_integral_w: v3(&r.dcm_integral_w),
+        ..footstep_limit_fields(t)
+    }
+}
+
+/// The largest of a report's position, speed and torque ratios: `(ratio, joint, LIMIT_*)`; a
+/// NaN ratio is the largest (the first one found), `(0, NO_JOINT, 0)` when every ratio is 0.
+pub fn worst_limit<const NJ: usize>(l: &LimitReport<NJ>) -> (f64, u32, u32) {
+    let mut worst: (f64, u32, u32) = (0.0, NO_JOINT, 0);
+    let kinds = [
+        (LIMIT_POSITION, &l.position_ratio),
+        (LIMIT_VELOCITY, &l.velocity_ratio),
+        (LIMIT_TORQUE, &l.torque_ratio),
+    ];
+    for (kind, ratios) in kinds {
+        for (j, &x) in ratios.iter().enumerate() {
+            if !worst.0.is_nan() && (x.is_nan() || x > worst.0) {
+                worst = (x, j as u32, kind);
+            }
+        }
+    }
+    worst
+}
+
+/// The v5 fields of a tick's record (step adjustment, blind terrain, foot damping, joint
+/// limits, estimated contacts) over its steering fields. The masks are `u32`: `NJ ≤ NJ_MAX =
+/// 32` joints.
+fn footstep_limit_fields<const NJ: usize>(t: &TickRecord<NJ>) -> TelemetryBlock {
+    let r = &t.report;
+    let [fd_r, fd_l] = [r.foot_damping[0].theta, r.foot_damping[1].theta];
+    let (limit_ratio, limit_joint, limit_kind) = worst_limit(&r.limits);
+    TelemetryBlock {
+        adjust_reason: r.adjust_reason.code(),
+        touchdown: r.touchdown.code() as u32,
+        adjust_footstep_w: v3(&r.adjust_footstep_w),
+        adjust_t_touch: r.adjust_t_touch,
+        adjust_gap_m: r.adjust_gap_m,
+        fd_roll_r: fd_r[0],
+        fd_pitch_r: fd_r[1],
+        fd_roll_l: fd_l[0],
+        fd_pitch_l: fd_l[1],
+        plan_lag_s: r.plan_lag_s,
+        foothold_dz_m: r.foothold_dz_m,
+        swing_scale: r.limits.swing_scale,
+        limit_ratio,
+        swing_scale_joint: r.limits.swing_scale_joint.map_or(NO_JOINT, |j| j as u32),
+        limit_joint,
+        limit_kind,
+        accel_unmet_mask: r.limits.accel_unmet as u32,
+        torque_clamped_mask: r.limits.torque_clamped as u32,
+        contact_est: t.base.contact_r as u32 | (t.base.contact_l as u32) << 1,
         ..steer_fields(&t.steer)
     }
 }
@@ -315,6 +368,60 @@ mod tests {
             STAB_VRP_HELD | STAB_DCM_INTEGRAL_SATURATED | STAB_EARLY_TOUCHDOWN,
             7
         );
+    }
+
+    /// Each v5 field carries its report value; the worst limit is the largest ratio of the
+    /// three kinds (a NaN first), none with no joint.
+    #[test]
+    fn footstep_and_limit_fields_land_where_the_block_says() {
+        use crate::plan::adjust::AdjustReason;
+        use crate::plan::touchdown::Touchdown;
+        let mut t = TickRecord::<20>::default();
+        let b = telemetry_block(&t, LoopFigures::default());
+        assert_eq!((b.touchdown, b.adjust_reason), (TOUCHDOWN_SWINGING, 0));
+        assert_eq!((b.swing_scale, b.swing_scale_joint), (1.0, NO_JOINT));
+        let r = &mut t.report;
+        r.adjust_reason = AdjustReason::Retimed;
+        r.touchdown = Touchdown::Late { t_over: 0.02 };
+        r.adjust_footstep_w = nalgebra::Vector3::new(0.1, -0.2, 0.03);
+        (r.adjust_t_touch, r.adjust_gap_m) = (1.5, 0.004);
+        r.foot_damping[0].theta = [0.01, 0.02];
+        r.foot_damping[1].theta = [0.03, 0.04];
+        (r.plan_lag_s, r.foothold_dz_m) = (0.02, -0.01);
+        r.limits.swing_scale = 0.7;
+        r.limits.swing_scale_joint = Some(9);
+        r.limits.position_ratio[3] = 0.9;
+        r.limits.velocity_ratio[7] = 1.2;
+        r.limits.torque_ratio[1] = 1.1;
+        (r.limits.accel_unmet, r.limits.torque_clamped) = (1 << 19, 0b101);
+        t.base.contact_l = true;
+        let b = telemetry_block(&t, LoopFigures::default());
+        assert_eq!((b.adjust_reason, b.touchdown), (3, TOUCHDOWN_LATE));
+        assert_eq!(b.adjust_footstep_w.v, [0.1, -0.2, 0.03]);
+        assert_eq!((b.adjust_t_touch, b.adjust_gap_m), (1.5, 0.004));
+        assert_eq!(
+            [b.fd_roll_r, b.fd_pitch_r, b.fd_roll_l, b.fd_pitch_l],
+            [0.01, 0.02, 0.03, 0.04]
+        );
+        assert_eq!((b.plan_lag_s, b.foothold_dz_m), (0.02, -0.01));
+        assert_eq!((b.swing_scale, b.swing_scale_joint), (0.7, 9));
+        assert_eq!(
+            (b.limit_ratio, b.limit_joint, b.limit_kind),
+            (1.2, 7, LIMIT_VELOCITY)
+        );
+        assert_eq!(
+            (b.accel_unmet_mask, b.torque_clamped_mask),
+            (1 << 19, 0b101)
+        );
+        assert_eq!(b.contact_est, 0b10);
+        t.report.limits.position_ratio[5] = f64::NAN;
+        assert_eq!(
+            worst_limit(&t.report.limits).1,
+            5,
+            "a NaN ratio is the worst"
+        );
+        let none = worst_limit(&LimitReport::<0>::default());
+        assert_eq!((none.1, none.2), (NO_JOINT, 0));
     }
 
     /// Every sensor field lands in its place; values past the model's joints are not read

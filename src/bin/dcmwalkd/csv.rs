@@ -2,7 +2,7 @@
 //! channel takes the same columns and text values.
 
 use crate::record::Record;
-use dcmwalk::bin_support::wire::{mode_code, steer_fields, support_code};
+use dcmwalk::bin_support::wire::{mode_code, steer_fields, support_code, worst_limit};
 use dcmwalk::controller::TickReport;
 
 const BASE_COLUMNS: [&str; 13] = [
@@ -10,8 +10,8 @@ const BASE_COLUMNS: [&str; 13] = [
 ];
 
 /// The columns after the base state: steering, the stabilizer, the step adjustment, foot
-/// damping, the step commands' queue.
-const TAIL_COLUMNS: [&str; 31] = [
+/// damping, the step commands' queue, the joint limits (`docs/limits.md` "Report").
+const TAIL_COLUMNS: [&str; 38] = [
     "steer_seq",
     "steer_state",
     "steer_reason",
@@ -43,6 +43,13 @@ const TAIL_COLUMNS: [&str; 31] = [
     "foothold_dz",
     "steer_queued",
     "steer_deferred",
+    "swing_scale",
+    "swing_scale_joint",
+    "limit_ratio",
+    "limit_joint",
+    "limit_kind",
+    "accel_unmet_mask",
+    "torque_clamped_mask",
 ];
 
 /// CSV header of an `NJ`-joint robot (one line, no newline; `tau_0` … `tau_{NJ-1}`).
@@ -107,6 +114,24 @@ pub fn row<const NJ: usize>(r: &Record<NJ>, out: &mut String) {
     row_report(r, out);
     row_base(r, out);
     row_steer(r, out);
+    row_limits(&r.tick.report, out);
+}
+
+/// `swing_scale` … `torque_clamped_mask`: the tick's limit handling (the telemetry block's
+/// codes: `limit_kind` 1 position, 2 speed, 3 torque; a joint field is empty when none).
+fn row_limits<const NJ: usize>(p: &TickReport<NJ>, out: &mut String) {
+    use std::fmt::Write as _;
+    let l = &p.limits;
+    let (ratio, joint, kind) = worst_limit(l);
+    let _ = write!(out, ",{:.6e},", l.swing_scale);
+    if let Some(j) = l.swing_scale_joint {
+        let _ = write!(out, "{j}");
+    }
+    let _ = write!(out, ",{ratio:.6e},");
+    if joint != dcmwalk_ipc::NO_JOINT {
+        let _ = write!(out, "{joint}");
+    }
+    let _ = write!(out, ",{kind},{},{}", l.accel_unmet, l.torque_clamped);
 }
 
 /// `seq` … `tau_{NJ-1}`, `misses`, `gap_max_us`: the tick and the controller's report.
@@ -276,7 +301,13 @@ mod tests {
         let h = header::<NJ>();
         assert_eq!(h.split(',').count(), line.split(',').count());
         assert!(line.starts_with("3,0.002000,0,1,0,0,0,12.345,0.000"));
-        assert!(h.ends_with(",steer_queued,steer_deferred") && line.ends_with(",2,5"));
+        assert!(
+            h.contains(",steer_queued,steer_deferred,swing_scale,") && line.contains(",2,5,1.0")
+        );
+        assert!(
+            line.ends_with(",1.000000e0,,0.000000e0,,0,0,0"),
+            "no scale, every ratio 0 (no joint): {line}"
+        );
         assert!(
             h.contains(",fd_pitch_l,touchdown,plan_lag_s,foothold_dz,"),
             "{h}"
@@ -285,6 +316,15 @@ mod tests {
         r.tick.report.plan_lag_s = 0.01;
         line.clear();
         row(&r, &mut line);
-        assert!(line.ends_with(",3,1.000000e-2,0.000000e0,2,5"), "{line}");
+        assert!(line.contains(",3,1.000000e-2,0.000000e0,2,5,"), "{line}");
+        let l = &mut r.tick.report.limits;
+        (l.swing_scale, l.swing_scale_joint) = (0.5, Some(4));
+        (l.torque_ratio[2], l.torque_clamped) = (1.25, 0b100);
+        line.clear();
+        row(&r, &mut line);
+        assert!(
+            line.ends_with(",5.000000e-1,4,1.250000e0,2,3,0,4"),
+            "{line}"
+        );
     }
 }
