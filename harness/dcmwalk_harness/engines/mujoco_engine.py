@@ -30,6 +30,18 @@ def _xyzw(q_wxyz):
     return np.array([q_wxyz[1], q_wxyz[2], q_wxyz[3], q_wxyz[0]])
 
 
+def _add_wrench(w, sign, f, p, r):
+    """w += sign · [f; (p − r) × f] (lists of floats; w of 6, the others of 3)."""
+    fx, fy, fz = sign * f[0], sign * f[1], sign * f[2]
+    dx, dy, dz = p[0] - r[0], p[1] - r[1], p[2] - r[2]
+    w[0] += fx
+    w[1] += fy
+    w[2] += fz
+    w[3] += dy * fz - dz * fy
+    w[4] += dz * fx - dx * fz
+    w[5] += dx * fy - dy * fx
+
+
 class MujocoEngine:
     """A robot description on MuJoCo (engine.Engine). `setup.model`: an MJCF to use instead of
     the robot's own MuJoCo model (mujoco_plant.toml `[robots.<name>]`, else its URDF); its
@@ -139,32 +151,31 @@ class MujocoEngine:
 
     def _contact_wrenches(self):
         """Per foot: [f; m] on the robot (world axes, about the sole origin at the step's start)
-        summed over its geoms' contacts, and whether any pushes (normal force > 0)."""
+        summed over its geoms' contacts, and whether any pushes (normal force > 0). Plain float
+        arithmetic over the few contacts of the feet (numpy's per-call cost on 3-vectors was
+        most of this function's time)."""
         m, d = self.model, self.data
-        wr, on = [np.zeros(6), np.zeros(6)], [0, 0]
+        w, on = [[0.0] * 6, [0.0] * 6], [0, 0]
         n = d.ncon
-        if n == 0:
-            return wr, on
-        con = d.contact
-        k1, k2 = self._foot_of_geom[con.geom1], self._foot_of_geom[con.geom2]
-        f_c = np.zeros((n, 3))
-        for i in np.nonzero((k1 >= 0) | (k2 >= 0))[0]:
-            mujoco.mj_contactForce(m, d, int(i), self._f6)
-            f_c[i] = self._f6[:3]
-        # The contact frame's rows: normal (geom1 -> geom2), two tangents; the force is geom1's
-        # on geom2.
-        f_w = np.einsum("nji,nj->ni", con.frame.reshape(n, 3, 3), f_c)
-        for k in (0, 1):
-            r_s = d.site_xpos[self.pm.sole_sites[k]]
-            sign = (k2 == k).astype(float) - (k1 == k).astype(float)
-            sel = sign != 0
-            if not sel.any():
-                continue
-            f = sign[sel, None] * f_w[sel]
-            wr[k][:3] = f.sum(axis=0)
-            wr[k][3:] = np.cross(con.pos[sel] - r_s, f).sum(axis=0)
-            on[k] = int((f_c[sel, 0] > 0.0).any())
-        return wr, on
+        if n:
+            con = d.contact
+            k1, k2 = self._foot_of_geom[con.geom1].tolist(), self._foot_of_geom[con.geom2].tolist()
+            frames, points = con.frame.tolist(), con.pos.tolist()
+            soles = [d.site_xpos[s].tolist() for s in self.pm.sole_sites]
+            for i in range(n):
+                if k1[i] < 0 and k2[i] < 0:
+                    continue
+                mujoco.mj_contactForce(m, d, i, self._f6)
+                f_n, f_a, f_b = self._f6[:3].tolist()
+                # The contact frame's rows: normal (geom1 -> geom2), two tangents; the force is
+                # geom1's on geom2: +f on the foot that is geom2, -f on the foot that is geom1.
+                r = frames[i]
+                f = [f_n * r[j] + f_a * r[3 + j] + f_b * r[6 + j] for j in range(3)]
+                for k, sign in ((k2[i], 1.0), (k1[i], -1.0)):
+                    if k >= 0:
+                        _add_wrench(w[k], sign, f, points[i], soles[k])
+                        on[k] |= int(f_n > 0.0)
+        return [np.array(w[0]), np.array(w[1])], on
 
     # --- actuation ---------------------------------------------------------------------------
     def _servo_on(self, on):
