@@ -449,7 +449,28 @@ fn check_inputs(
 /// −12 mm in x for HOAP-2, dominates that difference anyway).
 struct VrpPlacement {
     z_up: Vector3<f64>,
+    /// `r_com0 − (feet midpoint + z̄ ẑ)` at the first stance, whose heading is `heading0`.
     offset: Vector3<f64>,
+    heading0: f64,
+}
+
+/// The heading of a stance (rad): the circular mean of its feet's yaws (the yaw itself, bit
+/// for bit, when both are equal).
+pub(crate) fn stance_heading(feet: &InitialFeet) -> f64 {
+    let (l, r) = (feet.left.yaw, feet.right.yaw);
+    if l == r {
+        return l;
+    }
+    (l.sin() + r.sin()).atan2(l.cos() + r.cos())
+}
+
+/// `v` turned about z by `yaw` (unchanged, bit for bit, at 0: every straight walk).
+pub(crate) fn turned(yaw: f64, v: Vector3<f64>) -> Vector3<f64> {
+    if yaw == 0.0 {
+        v
+    } else {
+        rot_z(yaw) * v
+    }
 }
 
 impl VrpPlacement {
@@ -464,15 +485,27 @@ impl VrpPlacement {
         if offset.z.abs() > 0.005 {
             return Err(PlanError::ComHeightMismatch { dz: offset.z });
         }
-        Ok(VrpPlacement { z_up, offset })
+        let heading0 = stance_heading(initial);
+        Ok(VrpPlacement {
+            z_up,
+            offset,
+            heading0,
+        })
+    }
+
+    /// The constant offset for a robot heading `yaw`: the CoM's offset from its feet is the
+    /// body's, so it turns with the robot (a turn in place would otherwise carry the first
+    /// stance's forward offset sideways across the turned soles).
+    fn offset_at(&self, yaw: f64) -> Vector3<f64> {
+        turned(yaw - self.heading0, self.offset)
     }
 
     /// The VRP of stance `f` shifted by `local_x` along its sole and `inward` toward the other
-    /// foot, raised by `dz` ([`StepTiming::com_dz`]).
+    /// foot, raised by `dz` ([`StepTiming::com_dz`]); the offset turned to the sole's yaw.
     fn at(&self, f: &Footstep, local_x: f64, inward: f64, dz: f64) -> Vector3<f64> {
         let rot = rot_z(f.yaw);
         let shift = rot * Vector3::new(local_x, -f.side.sign() * inward, dz);
-        f.r_sole_w + self.z_up + self.offset + shift
+        f.r_sole_w + self.z_up + self.offset_at(f.yaw) + shift
     }
 }
 
@@ -532,7 +565,8 @@ impl Plan {
         let t_s1 = plan.place_steps(params, initial, footsteps, timing, &vrp)?;
         let n = footsteps.len();
         let z_final = Vector3::new(0.0, 0.0, params.z_bar + timing[n - 1].com_dz);
-        plan.r_vrp_final_w = plan.placed[n].midpoint_w() + z_final + vrp.offset;
+        let final_offset = vrp.offset_at(stance_heading(&plan.placed[n]));
+        plan.r_vrp_final_w = plan.placed[n].midpoint_w() + z_final + final_offset;
         let nw = plan.n_waypoints;
         recursion(
             &plan.waypoints[..nw],

@@ -246,9 +246,15 @@ impl Plan {
         })
     }
 
-    /// Constant CoM offset of the VRP waypoints (`r_com0 − (feet midpoint + z̄ ẑ)`, §10).
-    fn vrp_offset(&self, z_bar: f64) -> Vector3<f64> {
-        self.r_vrp0_w - (self.placed[0].midpoint_w() + Vector3::new(0.0, 0.0, z_bar))
+    /// The constant CoM offset of the VRP waypoints for the stance `feet`: this plan's
+    /// (`r_com0 − (feet midpoint + z̄ ẑ)` of its first stance, §10) turned from that stance's
+    /// heading to `feet`'s (the offset is the body's; bit for bit the same when they agree).
+    pub(super) fn vrp_offset_for(&self, z_bar: f64, feet: &InitialFeet) -> Vector3<f64> {
+        let v = self.r_vrp0_w - (self.placed[0].midpoint_w() + Vector3::new(0.0, 0.0, z_bar));
+        super::turned(
+            super::stance_heading(feet) - super::stance_heading(&self.placed[0]),
+            v,
+        )
     }
 
     /// The plan that walks `footsteps` (with `timing`) from the safe point `sp` of `self`
@@ -264,7 +270,7 @@ impl Plan {
         timing: &[StepTiming],
     ) -> Result<Plan, PlanError> {
         let z_up = Vector3::new(0.0, 0.0, params.z_bar);
-        let r_rest = sp.placed.midpoint_w() + z_up + self.vrp_offset(params.z_bar);
+        let r_rest = sp.placed.midpoint_w() + z_up + self.vrp_offset_for(params.z_bar, &sp.placed);
         if footsteps.is_empty() {
             let mut plan = Plan::standing(&sp.placed, &r_rest, self.omega)?;
             if !sp.at_rest {

@@ -82,7 +82,7 @@ impl Plan {
             ..*params
         };
         let z_up = Vector3::new(0.0, 0.0, params.z_bar);
-        let offset = self.r_vrp0_w - (self.placed[0].midpoint_w() + z_up);
+        let offset = self.vrp_offset_for(params.z_bar, &placed);
         let r_rest = placed.midpoint_w() + z_up + offset;
         let mut plan = Plan::with_timing(&p, &placed, &steps[..n], &tim[..n], &r_rest)?;
         let s = self.sample(t0);

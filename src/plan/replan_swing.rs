@@ -151,7 +151,7 @@ impl Plan {
         };
         let initial = self.placed[now.index];
         let z_up = Vector3::new(0.0, 0.0, params.z_bar);
-        let offset = self.r_vrp0_w - (self.placed[0].midpoint_w() + z_up);
+        let offset = self.vrp_offset_for(params.z_bar, &initial);
         let r_rest = initial.midpoint_w() + z_up + offset;
         let mut plan = Plan::with_timing(&p, &initial, steps, tim, &r_rest)?;
         // The planner's CoM model (the reach check of a later step command) goes on from this

@@ -114,13 +114,18 @@ fn random_valid_gaits_keep_the_plan_properties() {
             "gait {n}: VRP jump: {m01} vs {m1}: {g:?}"
         );
 
-        // The DCM ends at rest on the final VRP = last stance midpoint + CoM offset at z̄.
+        // The DCM ends at rest on the final VRP = last stance midpoint + CoM offset at z̄, the
+        // offset turned to the last stance's heading (the mean of its feet's yaws; the initial
+        // stance's is 0).
         let end = plan.sample(plan.duration());
         let f = r.footsteps.len();
-        let mid_end = 0.5 * (r.footsteps[f - 1].r_sole_w + r.footsteps[f - 2].r_sole_w);
+        let (a, b) = (&r.footsteps[f - 1], &r.footsteps[f - 2]);
+        let mid_end = 0.5 * (a.r_sole_w + b.r_sole_w);
+        let heading = (a.yaw.sin() + b.yaw.sin()).atan2(a.yaw.cos() + b.yaw.cos());
         let offset = plan.initial_vrp()
             - (r.initial.midpoint_w() + nalgebra::Vector3::new(0.0, 0.0, r.params.z_bar));
-        let want = mid_end + nalgebra::Vector3::new(0.0, 0.0, r.params.z_bar) + offset;
+        let want =
+            mid_end + nalgebra::Vector3::new(0.0, 0.0, r.params.z_bar) + rot_z(heading) * offset;
         assert!((plan.final_dcm() - want).norm() < 1e-9, "gait {n}");
         assert!((end.xi_w - want).norm() < 1e-9, "gait {n}");
         assert!(end.xi_dot_w.norm() < 1e-9 && end.finished, "gait {n}");
@@ -202,4 +207,58 @@ fn base_yaw_reference_turns_smoothly_with_the_feet() {
     }
     // It really turns during the swings (not only at the end).
     assert!(max_rate > 0.3, "{max_rate}");
+}
+
+/// The constant CoM offset of the VRP waypoints (§10) is the body's: it turns with the robot.
+/// On a 90° turn in place every single support's desired VRP sits where the first one does in
+/// its sole's frame, and the final rest's is the end stance's midpoint plus the first stance's
+/// offset turned by 90° (before: the offset stayed in world x, 12 mm sideways across HOAP-2's
+/// turned soles, 30 mm across G1's: docs/walking.md "Turning").
+#[test]
+fn vrp_offset_turns_with_the_stance() {
+    let g = WalkConfig {
+        n_steps: Some(4),
+        yaw_per_step_deg: Some(22.5),
+        step_width: Some(0.09),
+        ..Default::default()
+    };
+    let (_, plan) = resolve_nominal::<NJ, NV>(hoap2_spec(), &g).unwrap();
+    let plan = plan.unwrap();
+    let in_sole = |s: &PlanSample, f: &FootRef| rot_z(f.yaw).transpose() * (s.r_vrp_w - f.r_w);
+    let (mut first, mut checked) = (None, 0);
+    let mut t = 0.0;
+    while t < plan.duration() {
+        let s = plan.sample(t);
+        let stance = match s.support {
+            Support::Left => Some(&s.left),
+            Support::Right => Some(&s.right),
+            Support::Both => None,
+        };
+        if let Some(f) = stance {
+            let local = in_sole(&s, f);
+            let first = *first.get_or_insert(local);
+            assert!(
+                (local - first).norm() < 1e-9,
+                "t {t}: {local:?} vs {first:?}"
+            );
+            checked += 1;
+        }
+        t += 0.01;
+    }
+    assert!(checked > 100, "{checked} single-support samples");
+    let first: nalgebra::Vector3<f64> = first.unwrap();
+    assert!(
+        first.x.abs() > 5e-3,
+        "HOAP-2's offset is ahead/behind the sole: {first:?}"
+    );
+    let end = plan.sample(plan.duration());
+    let mid = 0.5 * (end.left.r_w + end.right.r_w);
+    let rest = rot_z(end.left.yaw).transpose() * (plan.final_dcm() - mid);
+    let start = plan.sample(0.0);
+    let mid0 = 0.5 * (start.left.r_w + start.right.r_w);
+    assert!((end.left.yaw - std::f64::consts::FRAC_PI_2).abs() < 1e-12);
+    assert!(
+        (rest - (plan.initial_vrp() - mid0)).norm() < 1e-9,
+        "{rest:?}"
+    );
 }
