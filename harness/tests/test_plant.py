@@ -451,3 +451,40 @@ def test_talos_plant_loads_its_urdf_with_transmissions(tmp_path):
         assert e.mass == pytest.approx(R.facts(TALOS).total_mass_kg, rel=1e-9)
     finally:
         e.close()
+
+
+@needs_erd
+def test_a_foot_without_simple_collisions_stands_on_its_sole_box(tmp_path):
+    """Talos's feet collide only through meshes, which the plant URDF drops: each sole link gets
+    the description's sole rectangle as a box, bottom face in the sole plane (without it Talos
+    fell through the ground in the settle); G1's feet keep their spheres and get no box. In
+    its crouch on the ground, held by the position motors, Talos carries its weight on the two
+    boxes."""
+    import xml.etree.ElementTree as ET
+
+    f = R.facts(TALOS)
+    root = ET.parse(U.plant_urdf(R.urdf_path(TALOS), str(tmp_path), R.package_dirs(), U.sole_frames(f))).getroot()
+    for frame, sole in zip(f.feet, U.sole_frames(f)):
+        boxes = [c for c in root.find(f"link[@name='{sole.link}']").findall("collision")
+                 if c.find("geometry/box") is not None]
+        assert len(boxes) == 1, frame
+        x0, x1, y0, y1 = R.sole_rect(frame, TALOS)
+        size = [float(v) for v in boxes[0].find("geometry/box").get("size").split()]
+        xyz = [float(v) for v in boxes[0].find("origin").get("xyz").split()]
+        assert size == pytest.approx([x1 - x0, y1 - y0, U.SOLE_BOX_THICKNESS_M])
+        assert xyz == pytest.approx([(x0 + x1) / 2, (y0 + y1) / 2, U.SOLE_BOX_THICKNESS_M / 2])
+    g1 = ET.parse(U.plant_urdf(R.urdf_path(G1), str(tmp_path), R.package_dirs(), U.sole_frames(R.facts(G1))))
+    assert not [c for c in g1.getroot().iter("collision") if c.find("geometry/box") is not None]
+    e = engine(TALOS)
+    try:
+        q0 = np.array(f.crouch("flat"))
+        e.settle(q0, 0.0, "stand")
+        e.hold(q0)
+        z0 = e.truth().r_base_w[2]
+        for _ in range(300):
+            e.step()
+        t = e.truth()
+        assert t.wrench_r[2] + t.wrench_l[2] == pytest.approx(e.mass * f.gravity_m_s2, rel=0.02)
+        assert t.contact_r and t.contact_l and abs(t.r_base_w[2] - z0) < 0.005
+    finally:
+        e.close()

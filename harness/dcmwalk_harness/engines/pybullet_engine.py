@@ -69,7 +69,7 @@ class PybulletEngine:
         tmp = tempfile.mkdtemp(prefix="dcmwalk-plant-")
         try:
             src = setup.urdf or robot_description.urdf_path(setup.robot)
-            urdf = U.plant_urdf(src, tmp, robot_description.package_dirs())
+            urdf = U.plant_urdf(src, tmp, robot_description.package_dirs(), U.sole_frames(setup.facts))
             if self.pert.com_offset_m > 0:
                 com = os.path.join(tmp, os.path.splitext(os.path.basename(src))[0] + "_com.urdf")
                 U.com_offset_urdf(urdf, com, self.pert.com_offset_m, self.pert.seed)
