@@ -194,6 +194,20 @@ def make_engine(name, setup: EngineSetup):
     return getattr(mod, cls)(setup)
 
 
+def add_wrench(w, sign, f, p, r):
+    """w += sign · [f; (p − r) × f]: a contact force `f` at point `p` summed into the wrench `w`
+    about `r` (lists or tuples of floats; `w` of 6, the others of 3). Plain floats: a foot has a
+    handful of contacts, and numpy's per-call cost on 3-vectors exceeds the arithmetic."""
+    fx, fy, fz = sign * f[0], sign * f[1], sign * f[2]
+    dx, dy, dz = p[0] - r[0], p[1] - r[1], p[2] - r[2]
+    w[0] += fx
+    w[1] += fy
+    w[2] += fz
+    w[3] += dy * fz - dz * fy
+    w[4] += dz * fx - dx * fz
+    w[5] += dx * fy - dy * fx
+
+
 def saturation(tau, effort_limit):
     """(tau clipped to +-effort_limit, bit mask of the joints above their limit)."""
     tau = np.asarray(tau)

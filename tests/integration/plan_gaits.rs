@@ -173,8 +173,8 @@ fn random_valid_gaits_keep_the_plan_properties() {
     );
 }
 
-#[test]
-fn base_yaw_reference_turns_smoothly_with_the_feet() {
+/// HOAP-2's 90° turn in place: 4 × 22.5° (harness/gaits/turn_in_place.toml's footsteps).
+fn turn_in_place() -> Plan {
     let g = WalkConfig {
         n_steps: Some(4),
         yaw_per_step_deg: Some(22.5),
@@ -182,7 +182,12 @@ fn base_yaw_reference_turns_smoothly_with_the_feet() {
         ..Default::default()
     };
     let (_, plan) = resolve_nominal::<NJ, NV>(hoap2_spec(), &g).unwrap();
-    let plan = plan.unwrap();
+    plan.unwrap()
+}
+
+#[test]
+fn base_yaw_reference_turns_smoothly_with_the_feet() {
+    let plan = turn_in_place();
     assert!(plan.sample(0.0).base.yaw.abs() < 1e-12);
     let end = plan.sample(plan.duration());
     assert!((end.base.yaw - std::f64::consts::FRAC_PI_2).abs() < 1e-12);
@@ -216,14 +221,7 @@ fn base_yaw_reference_turns_smoothly_with_the_feet() {
 /// turned soles, 30 mm across G1's: docs/walking.md "Turning").
 #[test]
 fn vrp_offset_turns_with_the_stance() {
-    let g = WalkConfig {
-        n_steps: Some(4),
-        yaw_per_step_deg: Some(22.5),
-        step_width: Some(0.09),
-        ..Default::default()
-    };
-    let (_, plan) = resolve_nominal::<NJ, NV>(hoap2_spec(), &g).unwrap();
-    let plan = plan.unwrap();
+    let plan = turn_in_place();
     let in_sole = |s: &PlanSample, f: &FootRef| rot_z(f.yaw).transpose() * (s.r_vrp_w - f.r_w);
     let (mut first, mut checked) = (None, 0);
     let mut t = 0.0;

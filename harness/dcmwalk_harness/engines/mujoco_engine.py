@@ -22,24 +22,12 @@ import mujoco
 import numpy as np
 
 from .. import robot as robot_description
-from ..engine import DT, EngineError, EngineSetup, Perturbation, Truth, ruckig_path, saturation
+from ..engine import DT, EngineError, EngineSetup, Perturbation, Truth, add_wrench, ruckig_path, saturation
 from . import mujoco_model
 
 
 def _xyzw(q_wxyz):
     return np.array([q_wxyz[1], q_wxyz[2], q_wxyz[3], q_wxyz[0]])
-
-
-def _add_wrench(w, sign, f, p, r):
-    """w += sign · [f; (p − r) × f] (lists of floats; w of 6, the others of 3)."""
-    fx, fy, fz = sign * f[0], sign * f[1], sign * f[2]
-    dx, dy, dz = p[0] - r[0], p[1] - r[1], p[2] - r[2]
-    w[0] += fx
-    w[1] += fy
-    w[2] += fz
-    w[3] += dy * fz - dz * fy
-    w[4] += dz * fx - dx * fz
-    w[5] += dx * fy - dy * fx
 
 
 class MujocoEngine:
@@ -151,9 +139,8 @@ class MujocoEngine:
 
     def _contact_wrenches(self):
         """Per foot: [f; m] on the robot (world axes, about the sole origin at the step's start)
-        summed over its geoms' contacts, and whether any pushes (normal force > 0). Plain float
-        arithmetic over the few contacts of the feet (numpy's per-call cost on 3-vectors was
-        most of this function's time)."""
+        summed over its geoms' contacts, and whether any pushes (normal force > 0); plain floats
+        (engine.add_wrench)."""
         m, d = self.model, self.data
         w, on = [[0.0] * 6, [0.0] * 6], [0, 0]
         n = d.ncon
@@ -173,7 +160,7 @@ class MujocoEngine:
                 f = [f_n * r[j] + f_a * r[3 + j] + f_b * r[6 + j] for j in range(3)]
                 for k, sign in ((k2[i], 1.0), (k1[i], -1.0)):
                     if k >= 0:
-                        _add_wrench(w[k], sign, f, points[i], soles[k])
+                        add_wrench(w[k], sign, f, points[i], soles[k])
                         on[k] |= int(f_n > 0.0)
         return [np.array(w[0]), np.array(w[1])], on
 

@@ -10,6 +10,7 @@ import math
 import numpy as np
 
 from .. import urdf as U
+from ..engine import add_wrench
 
 
 def _cross(a, b):
@@ -183,25 +184,16 @@ class Robot:
             sole_w = self.sole_positions()
         out = []
         for links, r_s in zip(self.contact_links, sole_w):
-            # Plain float arithmetic: a foot has a handful of points, and numpy's per-call cost
-            # on 3-vectors was a third of the plant's own time per tick.
-            sx, sy, sz = (float(x) for x in r_s)
+            r_s = [float(x) for x in r_s]
             w = [0.0] * 6
             contact = 0
             for c in (c for foot in links
                       for c in p.getContactPoints(bodyA=self.body, linkIndexA=foot, physicsClientId=self.cid)):
                 (n0, n1, n2), (a0, a1, a2), (b0, b1, b2) = c[7], c[11], c[13]
                 fn, fa, fb = c[9], c[10], c[12]
-                fx, fy, fz = fn * n0 + fa * a0 + fb * b0, fn * n1 + fa * a1 + fb * b1, fn * n2 + fa * a2 + fb * b2
-                dx, dy, dz = c[6][0] - sx, c[6][1] - sy, c[6][2] - sz
-                w[0] += fx
-                w[1] += fy
-                w[2] += fz
-                w[3] += dy * fz - dz * fy
-                w[4] += dz * fx - dx * fz
-                w[5] += dx * fy - dy * fx
-                if fn > 0.0:
-                    contact = 1
+                f = (fn * n0 + fa * a0 + fb * b0, fn * n1 + fa * a1 + fb * b1, fn * n2 + fa * a2 + fb * b2)
+                add_wrench(w, 1.0, f, c[6], r_s)
+                contact |= int(fn > 0.0)
             out.append((np.array(w), contact))
         return out
 
