@@ -89,8 +89,11 @@ def push_case(direction, phase, duration, j, preset, estimator, timeout_s):
     push = f"{ux * f:g},{uy * f:g},0@0,0,0:{t0:.3f}:{duration:g}"
     label = f"push_{direction}_{phase}_{duration * 1e3:.0f}ms={j:g}"
     name, gains = _gains(preset)
+    # Standing, the stand plan has no length: the run lasts STAND_DURATION_S (a push at 1 s and
+    # the recovery after it); a walk runs its plan + 1 s.
+    duration_s = STAND_DURATION_S if scenario == "stand" else None
     return DCase(scenario, "disturbance", j, name, gains, estimator, "realistic", 0, timeout_s,
-                 ["--seed", "0"], [push], label=label)
+                 ["--seed", "0"], [push], duration_s=duration_s, label=label)
 
 
 def survived(r, standing):

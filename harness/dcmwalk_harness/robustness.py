@@ -116,6 +116,7 @@ class Case:
     plant_args: list = field(default_factory=list)
     push: list = field(default_factory=list)
     engine: str = DEFAULT_ENGINE
+    duration_s: float | None = None  # simulated seconds of the walk (None: the plan's + 1 s)
 
     @property
     def perturbation(self):
@@ -224,8 +225,8 @@ def run_case(case, out_root):
     t0 = time.monotonic()
     gains = {k: v for k, v in d.gains.items() if k != "preset"}
     try:
-        s = W.walk(d.scenario, out, push=d.push, gains=gains or None, plots=False, progress=False,
-                   build=False, plant_args=PLANT_WAIT_ARGS + list(d.plant_args),
+        s = W.walk(d.scenario, out, push=d.push, gains=gains or None, duration=d.duration_s, plots=False,
+                   progress=False, build=False, plant_args=PLANT_WAIT_ARGS + list(d.plant_args),
                    timeout_s=d.timeout_s, engine=d.engine,
                    extra_config=estimator_config(d.estimator, d.gains.get("preset")), sensors=d.sensors)
         res.update(status="pass" if passed(s) else "fail", fell=s["fell"], fell_at_s=s["fell_at_s"],

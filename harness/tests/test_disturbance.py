@@ -68,6 +68,15 @@ def test_push_cases_put_the_impulse_in_the_phase():
     assert D.push_window("ds", 0.1) == ("flat", end)
     assert D.push_window("standing", 0.1)[0] == "stand"
     assert start < D.push_window("early_ss", 0.1)[1] < end
+    # Every push lies inside its walk: standing, the run lasts STAND_DURATION_S (the stand plan
+    # has no length, so plan + 1 s ended at the push: every standing row once "survived" 6 N·s
+    # it never felt); walking, the plan + 1 s.
+    for phase in D.PHASES:
+        c = D.push_case("forward", phase, 0.1, 2.0, None, "kinematic_inertial", 60.0)
+        t0, dur = (float(v) for v in c.push[0].partition("@")[2].split(":")[1:])
+        run_s = c.duration_s if c.duration_s is not None else D.load_plan(c.scenario).duration + 1.0
+        assert t0 + dur + 1.0 <= run_s, (phase, t0, dur, run_s)
+    assert D.push_case("left", "standing", 0.05, 1.0, None, "kinematic_inertial", 60.0).duration_s == D.STAND_DURATION_S
 
 
 def test_cases_carry_their_label_and_the_default_engine():
