@@ -5,7 +5,8 @@
 //! excess — speeds along a time-stretched path scale as its inverse; the CoM's motion across a
 //! step transition does not, hence the passes — rounded up to 10 ms, and the walk is planned
 //! again, at most [`FIT_PASSES`] times or until a pass no longer lowers the largest ratio.
-//! Footsteps, double supports and swing heights stay as given. Positions come before the
+//! Footsteps, double supports and swing heights stay as given; the VRP gets the heel-to-toe
+//! shift first when the walk does not choose its own ([`shape_vrp`]). Positions come before the
 //! speed margin: a stretch that takes a joint beyond a position limit is scaled back
 //! ([`fit_walk_timing`]). A plan that still needs more than a joint's speed limit (ratio 1), or
 //! that takes a joint beyond a position limit (gaits and footstep lists: the presets'
@@ -14,7 +15,7 @@
 //! the tick has the smaller reserve (the fit's report says how much).
 use super::joint_use::{plan_joint_use, JointUseError, PlanJointUse};
 use super::walk_config::{ResolvedWalk, WalkError};
-use super::{Plan, StepTiming};
+use super::{HeelToe, Plan, StepTiming};
 use crate::geom::to_na;
 use crate::model::{FrameId, Model};
 use crate::rbd::{com, kinematics, Data, RobotState};
@@ -90,6 +91,54 @@ fn positions_beyond<const NJ: usize>(t: &Trial<NJ>) -> bool {
     t.1.worst_position().1.ratio > 1.0
 }
 
+/// The heel-to-toe VRP shift of the fit ([`shape_vrp`]) as fractions of the stance sole
+/// (`reach.sole`, in the sole frame): the heel waypoint [`FIT_HEEL_OF_LENGTH`] of the sole's
+/// length behind the sole frame, the toe one [`FIT_TOE_OF_LENGTH`] ahead, both
+/// [`FIT_INWARD_OF_WIDTH`] of its width inward (HOAP-2's 98 × 63 mm sole: −14.7 mm, +24.5 mm,
+/// 5.0 mm; method.md §3's −15 mm / +25 mm along the sole, half its 10 mm inward); the blend is
+/// [`HeelToe::default`]'s 0.2 s.
+pub const FIT_HEEL_OF_LENGTH: f64 = 0.15;
+/// See [`FIT_HEEL_OF_LENGTH`].
+pub const FIT_TOE_OF_LENGTH: f64 = 0.25;
+/// See [`FIT_HEEL_OF_LENGTH`]. Half the method's 10 mm on HOAP-2: 10 mm inward leaves the CoP
+/// 10 mm less room toward the sole's inner edge, where a push toward the swing side needs it
+/// (the 1 N·s lateral push in single support falls with 10 mm, walks with 5 mm and 0 mm; with
+/// 0 mm mass × 0.9 needs 1.02 of an ankle roll's speed limit: docs/robustness.md).
+pub const FIT_INWARD_OF_WIDTH: f64 = 0.08;
+
+/// The fit's heel-to-toe shift for `walk`'s sole ([`FIT_HEEL_OF_LENGTH`]).
+pub fn fit_heel_to_toe(walk: &ResolvedWalk) -> HeelToe {
+    let sole = &walk.reach.sole;
+    HeelToe {
+        heel_x: -FIT_HEEL_OF_LENGTH * sole.length(),
+        toe_x: FIT_TOE_OF_LENGTH * sole.length(),
+        inward: FIT_INWARD_OF_WIDTH * sole.width(),
+        ..HeelToe::default()
+    }
+}
+
+/// The VRP of the fit ([`fit_walk_timing`]'s first act): a walk that does not choose its VRP
+/// itself (the presets, a gait or footstep list without the `heel_to_toe` key) is planned with
+/// a heel-to-toe shift ([`fit_heel_to_toe`]) when a plan with it can be made on the timing as
+/// given (every single support longer than the shift's 0.2 s blend, the reach kept; else it
+/// stays as given). Why: the single supports the fit stretches, with the VRP on the sole
+/// frame, let the CoM come nearly over the stance foot — the stance hip roll at its stop — and
+/// far ahead of the trailing foot at lift-off — the trailing knee 18° from straight, 2.5 mm of
+/// leg length, which a CoM 4 mm high (mass × 0.9) takes to the stop; the shift keeps the CoM
+/// behind and inward and lowers the swing's speeds as well, so the single supports are
+/// stretched less (docs/limits.md "At plan time"). Returns whether it shifted.
+pub fn shape_vrp(walk: &mut ResolvedWalk, r_com0_w: &Vector3<f64>) -> bool {
+    if walk.heel_to_toe_given || walk.params.heel_to_toe.is_some() || walk.is_stand() {
+        return false;
+    }
+    walk.params.heel_to_toe = Some(fit_heel_to_toe(walk));
+    if walk.plan(r_com0_w).is_ok() {
+        return true;
+    }
+    walk.params.heel_to_toe = None;
+    false
+}
+
 /// Fits `walk`'s timing (see the module doc) for the robot standing in `state0` with its CoM at
 /// `r_com0_w` at plan time 0; `walk.timing` holds the fitted timing. A stretched plan that is
 /// out of reach or no slower than the one before ends the passes. When the stretch takes a
@@ -103,6 +152,7 @@ pub fn fit_walk_timing<const NJ: usize, const NV: usize>(
     state0: &RobotState<NJ>,
     r_com0_w: &Vector3<f64>,
 ) -> Result<Option<TimingFit<NJ>>, WalkError> {
+    shape_vrp(walk, r_com0_w);
     let given_timing = walk.timing.clone();
     let Some(first) = trial::<NJ, NV>(robot, walk, state0, r_com0_w)? else {
         return Ok(None);

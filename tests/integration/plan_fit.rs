@@ -318,7 +318,8 @@ fn controller_plans_a_fitted_timing_as_given() {
     let model = hoap2();
     let s0 = crouch_state(&model, (-30.0, 60.0, -30.0));
     let (walk, fit) = fitted(hoap2_spec(), Preset::PaperFlat);
-    let fitted_duration = fit.unwrap().unwrap().plan.duration();
+    let fit = fit.unwrap().unwrap();
+    let fitted_duration = fit.plan.duration();
     let controller = |timing: Vec<dcmwalk::plan::StepTiming>| {
         let mut cfg = ControllerConfig {
             scenario: Scenario::Flat,
@@ -330,6 +331,10 @@ fn controller_plans_a_fitted_timing_as_given() {
     };
     let as_fitted = controller(walk.timing.clone()).unwrap();
     let d = as_fitted.plan().unwrap().duration();
+    // The fit's VRP as well: two waypoints per stance (heel, toe), as in the fitted plan.
+    let n_vrp = as_fitted.plan().unwrap().waypoints().len();
+    assert_eq!(n_vrp, fit.plan.waypoints().len());
+    assert_eq!(n_vrp, 2 * walk.footsteps.len());
     assert!(
         (d - fitted_duration).abs() < 1e-9,
         "{d} vs {fitted_duration}"
@@ -350,6 +355,59 @@ fn controller_plans_a_fitted_timing_as_given() {
         msg.contains(&format!("{} footsteps", n - 1)) && msg.contains(&n.to_string()),
         "{msg}"
     );
+}
+
+/// The smallest angle of each knee (deg) and the largest position ratio of the hip rolls along
+/// the plan of `walk`, standing in the description's crouch.
+fn knee_and_hip_roll(walk: &dcmwalk::plan::ResolvedWalk) -> (f64, f64) {
+    let spec = hoap2_spec();
+    let model = spec.model();
+    let state0 = spec.standing::<NV>(spec.default_crouch());
+    let mut data = dcmwalk::rbd::Data::<NJ, NV>::new(model);
+    dcmwalk::rbd::kinematics(model, &mut data, &state0);
+    dcmwalk::rbd::com(model, &mut data);
+    let c = data.r_com_w;
+    let plan = walk.plan(&nalgebra::Vector3::new(c.x, c.y, c.z)).unwrap().unwrap();
+    let idx = |n: &str| model.joint_names.iter().position(|x| x == n).unwrap();
+    let (knees, rolls) = ([idx("r_knee"), idx("l_knee")], [idx("r_hip_roll"), idx("l_hip_roll")]);
+    let lim = spec.limits();
+    let (mut knee, mut roll) = (f64::INFINITY, 0.0f64);
+    plan_motion::<NJ, NV>(model, spec.feet().frames, &plan, &state0, 2e-3, |_, st| {
+        for (&k, &r) in knees.iter().zip(&rolls) {
+            knee = knee.min(st.theta[k].to_degrees());
+            let half = 0.5 * (lim.upper[r] - lim.lower[r]);
+            let mid = 0.5 * (lim.upper[r] + lim.lower[r]);
+            roll = roll.max((st.theta[r] - mid).abs() / half);
+        }
+    })
+    .unwrap();
+    (knee, roll)
+}
+
+/// The fit's VRP (`shape_vrp`): the paper's flat walk fitted with the heel-to-toe shift keeps
+/// the trailing knee ≥ 30° from straight and the stance hip roll ≤ 0.85 of its range, where the
+/// same timing fit on the VRP as given takes the knee to 18° and the hip roll to its stop
+/// (0.998); its single supports are stretched less, inside 0.85 of every speed limit.
+#[test]
+fn the_fit_shifts_the_vrp_for_the_knee_and_hip_roll_margins() {
+    let spec = hoap2_spec();
+    let (r, fit) = fitted(spec, Preset::PaperFlat);
+    let fit = fit.unwrap().unwrap();
+    assert!(r.params.heel_to_toe.is_some());
+    let (knee, roll) = knee_and_hip_roll(&r);
+    let t_max = r.timing.iter().map(|t| t.t_step).fold(0.0, f64::max);
+    let speed = fit.joint_use.worst_speed().1.ratio;
+    eprintln!("shifted: knee >= {knee:.1} deg, hip roll <= {roll:.3}, t_step <= {t_max:.2} s, speed {speed:.3}");
+    assert!(knee >= 30.0 && roll <= 0.85 && t_max < 0.9 && speed <= FIT_SPEED_RATIO);
+    // The same timing fit with the VRP on the sole frames (as a walk that chooses its VRP
+    // itself, `heel_to_toe = false`, keeps it).
+    let (mut g, _) = resolve_nominal::<NJ, NV>(spec, &WalkConfig::preset(Preset::PaperFlat)).unwrap();
+    g.heel_to_toe_given = true;
+    fit_nominal::<NJ, NV>(spec, &mut g, false).unwrap().unwrap();
+    assert_eq!(g.params.heel_to_toe, None);
+    let (knee0, roll0) = knee_and_hip_roll(&g);
+    eprintln!("as given: knee >= {knee0:.1} deg, hip roll <= {roll0:.3}");
+    assert!(knee0 < knee - 5.0 && roll0 > roll + 0.1, "{knee0} {roll0}");
 }
 
 /// `dcmwalk plan --fit-refuse` with the robot's limits too tight: exit code 4, the joint
