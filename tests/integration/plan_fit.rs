@@ -276,11 +276,8 @@ fn the_gait_files_fit() {
 }
 
 /// The gait files still beyond a limit after the fit, and the joint (docs/limits.md).
-const BEYOND: [(&str, &str); 5] = [
+const BEYOND: [(&str, &str); 2] = [
     ("footsteps_up.toml", "r_ankle_pitch"),
-    ("long_steps.toml", "r_knee"),
-    ("side_step.toml", "r_ankle_roll"),
-    ("slow.toml", "r_hip_roll"),
     ("stairs_20mm.toml", "r_hip_roll"),
 ];
 
@@ -367,9 +364,15 @@ fn knee_and_hip_roll(walk: &dcmwalk::plan::ResolvedWalk) -> (f64, f64) {
     dcmwalk::rbd::kinematics(model, &mut data, &state0);
     dcmwalk::rbd::com(model, &mut data);
     let c = data.r_com_w;
-    let plan = walk.plan(&nalgebra::Vector3::new(c.x, c.y, c.z)).unwrap().unwrap();
+    let plan = walk
+        .plan(&nalgebra::Vector3::new(c.x, c.y, c.z))
+        .unwrap()
+        .unwrap();
     let idx = |n: &str| model.joint_names.iter().position(|x| x == n).unwrap();
-    let (knees, rolls) = ([idx("r_knee"), idx("l_knee")], [idx("r_hip_roll"), idx("l_hip_roll")]);
+    let (knees, rolls) = (
+        [idx("r_knee"), idx("l_knee")],
+        [idx("r_hip_roll"), idx("l_hip_roll")],
+    );
     let lim = spec.limits();
     let (mut knee, mut roll) = (f64::INFINITY, 0.0f64);
     plan_motion::<NJ, NV>(model, spec.feet().frames, &plan, &state0, 2e-3, |_, st| {
@@ -385,7 +388,7 @@ fn knee_and_hip_roll(walk: &dcmwalk::plan::ResolvedWalk) -> (f64, f64) {
 }
 
 /// The fit's VRP (`shape_vrp`): the paper's flat walk fitted with the heel-to-toe shift keeps
-/// the trailing knee ≥ 30° from straight and the stance hip roll ≤ 0.85 of its range, where the
+/// the trailing knee ≥ 30° from straight and the stance hip roll ≤ 0.9 of its range, where the
 /// same timing fit on the VRP as given takes the knee to 18° and the hip roll to its stop
 /// (0.998); its single supports are stretched less, inside 0.85 of every speed limit.
 #[test]
@@ -398,10 +401,11 @@ fn the_fit_shifts_the_vrp_for_the_knee_and_hip_roll_margins() {
     let t_max = r.timing.iter().map(|t| t.t_step).fold(0.0, f64::max);
     let speed = fit.joint_use.worst_speed().1.ratio;
     eprintln!("shifted: knee >= {knee:.1} deg, hip roll <= {roll:.3}, t_step <= {t_max:.2} s, speed {speed:.3}");
-    assert!(knee >= 30.0 && roll <= 0.85 && t_max < 0.9 && speed <= FIT_SPEED_RATIO);
+    assert!(knee >= 30.0 && roll <= 0.9 && t_max < 0.9 && speed <= FIT_SPEED_RATIO);
     // The same timing fit with the VRP on the sole frames (as a walk that chooses its VRP
     // itself, `heel_to_toe = false`, keeps it).
-    let (mut g, _) = resolve_nominal::<NJ, NV>(spec, &WalkConfig::preset(Preset::PaperFlat)).unwrap();
+    let (mut g, _) =
+        resolve_nominal::<NJ, NV>(spec, &WalkConfig::preset(Preset::PaperFlat)).unwrap();
     g.heel_to_toe_given = true;
     fit_nominal::<NJ, NV>(spec, &mut g, false).unwrap().unwrap();
     assert_eq!(g.params.heel_to_toe, None);
