@@ -1349,9 +1349,6 @@ fn plan_for<const NJ: usize, const NV: usize>(
     let reach = LegReach::from_model::<NJ, NV>(model, spec.feet(), state0)?;
     let initial = InitialFeet::new(p_l, p_r);
     let mut resolved = walk.resolve(&initial, (h.z_bar, model.g()), &reach)?;
-    // Step commands plan with the walk's parameters as given (the fit's VRP is its own walk's,
-    // as its timing: not fitted).
-    let params_given = resolved.params;
     let plan = if let (true, Some(timing)) = (gains.fit_timing, fitted_timing) {
         if timing.len() != resolved.timing.len() {
             return Err(SetupError::Config(format!(
@@ -1361,7 +1358,9 @@ fn plan_for<const NJ: usize, const NV: usize>(
             )));
         }
         // The fit's VRP, decided on the timing as given (as `fit_walk_timing` does).
-        crate::plan::fit::shape_vrp(&mut resolved, &h.r_com0_w);
+        if gains.fit_vrp {
+            crate::plan::fit::shape_vrp(&mut resolved, &h.r_com0_w);
+        }
         resolved.timing = timing.to_vec();
         resolved.plan(&h.r_com0_w)?
     } else if gains.fit_timing {
@@ -1370,6 +1369,7 @@ fn plan_for<const NJ: usize, const NV: usize>(
             soles: spec.feet().frames,
             limits: spec.limits(),
             refuse: gains.fit_refuse,
+            vrp: gains.fit_vrp,
         };
         // Unless refused, what still does not fit is the load check's to report (the daemon's
         // `plan::fit::fit_nominal`): setup does no I/O.
@@ -1382,7 +1382,7 @@ fn plan_for<const NJ: usize, const NV: usize>(
     let lim = SteerLimits {
         limits: walk.limits,
         reach,
-        params: params_given,
+        params: resolved.params,
         width: (h.initial.left.r_sole_w - h.initial.right.r_sole_w).norm(),
     };
     let steering = Steering::new(lim, &resolved.timing);

@@ -200,7 +200,8 @@ fn resolve_for(
         if !fit.unwrap_or(g.fit_timing) {
             return Ok((resolved, plan));
         }
-        let fitted = fit_nominal::<NJ, NV>(&spec, &mut resolved, refuse || g.fit_refuse)?;
+        let fitted =
+            fit_nominal::<NJ, NV>(&spec, &mut resolved, refuse || g.fit_refuse, g.fit_vrp)?;
         if let Some(e) = fitted.as_ref().and_then(|f| f.beyond.as_ref()) {
             eprintln!("dcmwalk plan: warning: the fitted plan is beyond a joint limit: {e}");
         }

@@ -102,6 +102,11 @@ pub struct Gains {
     /// naming the footstep and the joint) instead of reported (default off: five of HOAP-2's
     /// gait files would be refused, docs/limits.md "At plan time").
     pub fit_refuse: bool,
+    /// With `fit_timing`: the fit plans the heel-to-toe VRP shift first for a walk that does not
+    /// choose its VRP (`crate::plan::fit::shape_vrp`, docs/limits.md "At plan time"; not in the
+    /// paper; default off): the stretched single supports keep the stance hip roll and the
+    /// trailing knee off their stops.
+    pub fit_vrp: bool,
     /// Step adjustment (docs/step-adjustment.md; not in the paper; default off): each tick the
     /// footstep in the air moves, and its swing may end sooner, so that it captures the
     /// measured DCM; standing, a DCM outside the feet makes a recovery step.
@@ -175,6 +180,7 @@ impl Default for Gains {
             joint_limits: false,
             fit_timing: false,
             fit_refuse: false,
+            fit_vrp: false,
             step_adjust: false,
             step_adjust_cop_margin: 0.010,
             step_adjust_deadband: 0.005,
@@ -223,6 +229,7 @@ impl Gains {
             cop_hold: true,
             step_adjust: true,
             fit_timing: true,
+            fit_vrp: true,
             ..Self::paper()
         }
     }

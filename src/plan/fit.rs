@@ -57,6 +57,8 @@ pub struct FitRobot<'a, const NJ: usize> {
     pub soles: [FrameId; 2],
     pub limits: &'a JointLimits<NJ>,
     pub refuse: bool,
+    /// The VRP shift first ([`shape_vrp`], `control.gains.fit_vrp`).
+    pub vrp: bool,
 }
 
 /// One plan of a walk, its joint use and the timing it was made with.
@@ -152,7 +154,9 @@ pub fn fit_walk_timing<const NJ: usize, const NV: usize>(
     state0: &RobotState<NJ>,
     r_com0_w: &Vector3<f64>,
 ) -> Result<Option<TimingFit<NJ>>, WalkError> {
-    shape_vrp(walk, r_com0_w);
+    if robot.vrp {
+        shape_vrp(walk, r_com0_w);
+    }
     let given_timing = walk.timing.clone();
     let Some(first) = trial::<NJ, NV>(robot, walk, state0, r_com0_w)? else {
         return Ok(None);
@@ -293,6 +297,7 @@ pub fn fit_nominal<const NJ: usize, const NV: usize>(
     spec: &RobotSpec<NJ>,
     walk: &mut ResolvedWalk,
     refuse: bool,
+    vrp: bool,
 ) -> Result<Option<TimingFit<NJ>>, WalkError> {
     let theta = match &walk.crouch {
         Some(name) => *spec.crouch(name)?,
@@ -309,6 +314,7 @@ pub fn fit_nominal<const NJ: usize, const NV: usize>(
         soles: spec.feet().frames,
         limits: spec.limits(),
         refuse,
+        vrp,
     };
     fit_walk_timing::<NJ, NV>(robot, walk, &state0, &r_com0)
 }

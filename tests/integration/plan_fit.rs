@@ -23,7 +23,7 @@ fn fitted(
     Result<Option<dcmwalk::plan::fit::TimingFit<NJ>>, WalkError>,
 ) {
     let (mut r, _) = resolve_nominal::<NJ, NV>(spec, &WalkConfig::preset(preset)).unwrap();
-    let fit = fit_nominal::<NJ, NV>(spec, &mut r, true);
+    let fit = fit_nominal::<NJ, NV>(spec, &mut r, true, true);
     (r, fit)
 }
 
@@ -173,7 +173,7 @@ fn a_walk_beyond_a_position_limit_is_refused_naming_the_joint() {
     let gait = common::walk("[walk]\nn_steps = 7\nstep_length = 0.1\n");
     let fit_of = |spec: &RobotSpec<NJ>| {
         let (mut r, _) = resolve_nominal::<NJ, NV>(spec, &gait).unwrap();
-        fit_nominal::<NJ, NV>(spec, &mut r, true)
+        fit_nominal::<NJ, NV>(spec, &mut r, true, true)
     };
     assert!(fit_of(hoap2_spec()).unwrap().unwrap().beyond.is_none());
     // The knee's extreme along the plan as given (the stretch then cannot help it).
@@ -241,7 +241,7 @@ fn the_gait_files_fit() {
         let spec = hoap2_spec();
         let (mut r, given) = resolve_nominal::<NJ, NV>(spec, &gait).unwrap();
         let given = given.map_or(0.0, |g| g.duration());
-        match fit_nominal::<NJ, NV>(spec, &mut r, false) {
+        match fit_nominal::<NJ, NV>(spec, &mut r, false, true) {
             Ok(Some(f)) => {
                 let file = p.file_name().unwrap().to_string_lossy().to_string();
                 let beyond = f.beyond.as_ref().map(|e| e.to_string());
@@ -407,7 +407,9 @@ fn the_fit_shifts_the_vrp_for_the_knee_and_hip_roll_margins() {
     let (mut g, _) =
         resolve_nominal::<NJ, NV>(spec, &WalkConfig::preset(Preset::PaperFlat)).unwrap();
     g.heel_to_toe_given = true;
-    fit_nominal::<NJ, NV>(spec, &mut g, false).unwrap().unwrap();
+    fit_nominal::<NJ, NV>(spec, &mut g, false, true)
+        .unwrap()
+        .unwrap();
     assert_eq!(g.params.heel_to_toe, None);
     let (knee0, roll0) = knee_and_hip_roll(&g);
     eprintln!("as given: knee >= {knee0:.1} deg, hip roll <= {roll0:.3}");

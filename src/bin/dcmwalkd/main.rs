@@ -241,7 +241,8 @@ fn run<const NJ: usize, const NV: usize>(
     let g = &cfg.control.gains;
     let mut fitted_timing = None;
     if g.fit_timing {
-        let fit = dcmwalk::plan::fit::fit_nominal::<NJ, NV>(&spec, &mut walk, g.fit_refuse)?;
+        let fit =
+            dcmwalk::plan::fit::fit_nominal::<NJ, NV>(&spec, &mut walk, g.fit_refuse, g.fit_vrp)?;
         if let Some(e) = fit.as_ref().and_then(|f| f.beyond.as_ref()) {
             eprintln!("dcmwalkd: warning: the fitted plan is beyond a joint limit: {e}");
         }
