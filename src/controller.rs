@@ -1357,6 +1357,10 @@ fn plan_for<const NJ: usize, const NV: usize>(
                 resolved.timing.len()
             )));
         }
+        // The fit's VRP, decided on the timing as given (as `fit_walk_timing` does).
+        if gains.fit_vrp {
+            crate::plan::fit::shape_vrp(&mut resolved, &h.r_com0_w);
+        }
         resolved.timing = timing.to_vec();
         resolved.plan(&h.r_com0_w)?
     } else if gains.fit_timing {
@@ -1365,6 +1369,7 @@ fn plan_for<const NJ: usize, const NV: usize>(
             soles: spec.feet().frames,
             limits: spec.limits(),
             refuse: gains.fit_refuse,
+            vrp: gains.fit_vrp,
         };
         // Unless refused, what still does not fit is the load check's to report (the daemon's
         // `plan::fit::fit_nominal`): setup does no I/O.
