@@ -226,12 +226,16 @@ fn a_walk_beyond_a_position_limit_is_refused_naming_the_joint() {
 /// are those docs/limits.md names, with the joint it names.
 #[test]
 fn the_gait_files_fit() {
+    let gaits = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("harness/gaits");
+    assert!(is_other_robots_gait(&gaits.join("talos_flat.toml")));
+    assert!(is_other_robots_gait(&gaits.join("g1_turn.toml")));
+    assert!(!is_other_robots_gait(&gaits.join("side_step.toml")));
     let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("harness/gaits");
     let mut names: Vec<_> = std::fs::read_dir(&dir)
         .unwrap()
         .map(|e| e.unwrap().path())
         .filter(|p| p.extension().is_some_and(|x| x == "toml"))
-        .filter(|p| !p.file_name().unwrap().to_string_lossy().starts_with("g1_"))
+        .filter(|p| !is_other_robots_gait(p))
         .collect();
     names.sort();
     assert!(names.len() >= 9, "{names:?}");
@@ -273,6 +277,15 @@ fn the_gait_files_fit() {
         }
     }
     assert!(failed.is_empty(), "{failed:?}");
+}
+
+/// Another robot's gait (`<robot>_<gait>.toml` with a `models/<robot>.toml` other than HOAP-2's):
+/// HOAP-2 does not walk it.
+fn is_other_robots_gait(p: &std::path::Path) -> bool {
+    let name = p.file_name().unwrap().to_string_lossy();
+    let models = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("models");
+    name.split_once('_')
+        .is_some_and(|(robot, _)| robot != "hoap2" && models.join(format!("{robot}.toml")).exists())
 }
 
 /// The gait files still beyond a limit after the fit, and the joint (docs/limits.md).
