@@ -54,6 +54,13 @@ def build_parser():
     ap.add_argument("--pre-hold-kd", type=float, default=5.0)
     ap.add_argument("--fault", type=parse_fault, action="append", default=[])
     ap.add_argument("--log", default=None, help="JSON log written at the end")
+    ap.add_argument("--lockstep", action="store_true",
+                    help="a test of the chain, not the robot: once commanded, wait (up to "
+                         "--lockstep-timeout s) for a new valid lowcmd after each lowstate before "
+                         "stepping; simulated time, not real time")
+    ap.add_argument("--lockstep-delay", type=int, default=0,
+                    help="lockstep: apply each command this many periods after the state it answers")
+    ap.add_argument("--lockstep-timeout", type=float, default=2.0)
     return ap
 
 
@@ -95,6 +102,7 @@ class Double:
         else:
             self.cmd = (np.ones(n), np.array(q0), np.zeros(n), np.zeros(n),
                         np.full(n, args.pre_hold_kp), np.full(n, args.pre_hold_kd))
+        self.pending = []
         self.log = {"cmds": [], "truth": [], "states_sent": 0, "applied": 0, "crc_corrupted": 0,
                     "rejected_crc": 0, "rejected_mode_machine": 0, "stopped_at": None}
 
@@ -132,8 +140,11 @@ class Double:
                 if self.holding:
                     self.engine.release()
                     self.holding = False
-                self.cmd = tuple(np.array(rec[k], dtype=float) for k in
-                                 ("mode", "q", "dq", "tau", "kp", "kd"))
+                cmd = tuple(np.array(rec[k], dtype=float) for k in ("mode", "q", "dq", "tau", "kp", "kd"))
+                self.pending.append(cmd)
+                # Lockstep's delay line: the command of `--lockstep-delay` periods ago.
+                if len(self.pending) > (self.args.lockstep_delay if self.args.lockstep else 0):
+                    self.cmd = self.pending.pop(0)
 
     def torque(self, q, dq):
         mode, q_des, dq_des, tau, kp, kd = self.cmd
@@ -164,6 +175,16 @@ class Double:
             q, dq = self.engine.joint_state()
             self.engine.step(self.torque(q, dq))
 
+    def wait_command(self, t):
+        """Lockstep: reads lowcmds until a new valid one came (or the timeout), once commanded."""
+        n0 = self.log["applied"]
+        if not self.args.lockstep or n0 == 0:
+            return
+        t_end = time.monotonic() + self.args.lockstep_timeout
+        while self.log["applied"] == n0 and time.monotonic() < t_end:
+            time.sleep(5e-5)
+            self.read_commands(t)
+
     def run(self, stop):
         tick, k = 0, 0
         print("DOUBLE-READY", flush=True)  # t = 0 of the log (launchers wait for this line)
@@ -182,9 +203,12 @@ class Double:
                 tick = (tick + round(self.period * 1000)) % (1 << 32)
             if not self.fault("silence", t):
                 self.publish(t, tick)
+                self.wait_command(t)
             if k % 50 == 0:  # the engine's time `t` and the log's (wall) time `t_log`
                 self.log["truth"].append({"t_log": t, **self.engine.truth()})
             k += 1
+            if self.args.lockstep and self.log["applied"] > 0:
+                continue
             wake = self.t0 + k * self.period
             delay = wake - time.monotonic()
             if delay > 0:

@@ -92,6 +92,21 @@ def daemon_config(cfg, path, engine="pybullet"):
     return path
 
 
+def lockstep_args(args):
+    """The double's lockstep test mode (`double.py --lockstep`), when asked."""
+    if getattr(args, "lockstep_delay", None) is None:
+        return []
+    return ["--lockstep", "--lockstep-delay", str(args.lockstep_delay)]
+
+
+def telemetry_args(args):
+    """dcmwalkd's per-tick telemetry file (`--telemetry`: CSV, or MCAP by its suffix)."""
+    if not getattr(args, "telemetry", None):
+        return []
+    fmt = "mcap" if args.telemetry.endswith(".mcap") else "csv"
+    return ["--telemetry", args.telemetry, "--telemetry-format", fmt]
+
+
 def _wait(p, timeout):
     try:
         o, e = p.communicate(timeout=timeout)
@@ -142,12 +157,12 @@ def run_stand(args):
         dcfg = daemon_config(cfg, os.path.join(tmp, "daemon.toml"), args.engine)
         log = os.path.join(tmp, "double.json")
         dbl = start_double(["--config", args.config, "--engine", args.engine, "--duration",
-                            str(4 * args.duration + 30), "--log", log])
+                            str(4 * args.duration + 30), "--log", log, *lockstep_args(args)])
         br = start_bridge(["--config", args.config, "--instance", inst], bridge)
         ticks = round(args.duration * cfg["rate_hz"])
         walk = ["--walk", args.walk] if args.walk else ["--scenario", args.scenario]
         dm = subprocess.Popen([args.daemon, "--config", dcfg, "--instance", inst, *walk,
-                               "--no-rt", "--max-ticks", str(ticks)], cwd=ROOT,
+                               "--no-rt", "--max-ticks", str(ticks), *telemetry_args(args)], cwd=ROOT,
                               env=env(), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
         outs = {"daemon": _wait(dm, 4 * args.duration + 60)}
         outs["bridge"] = _wait(br, 30)  # the daemon's shutdown flag ends it after its damping
@@ -172,6 +187,10 @@ def build_parser():
     ap.add_argument("--daemon", default=DAEMON)
     ap.add_argument("--no-build", action="store_true", help="use the bridge binary as built")
     ap.add_argument("--keep", default=None, help="copy the double's log (JSON) here")
+    ap.add_argument("--lockstep-delay", type=int, default=None, metavar="N",
+                    help="a test of the chain: the double waits for each command and applies it N "
+                         "periods after its state (simulated time; double.py --lockstep)")
+    ap.add_argument("--telemetry", default=None, help="dcmwalkd's per-tick telemetry (CSV; .mcap: MCAP)")
     ap.add_argument("--safety", action="append", default=[], metavar="KEY=VALUE",
                     help="override a [safety] value of the interface file (e.g. state_stale_ms=150 "
                          "on a loaded machine)")

@@ -2,14 +2,16 @@
 //! domain, restricted to the configured interface address (loopback for the double: no
 //! multicast leaves the machine), a best-effort reader of `rt/lowstate` and a reliable
 //! writer of `rt/lowcmd`, both keep-last 1, carrying the raw XCDR1 bytes of `msg.rs` (the
-//! codec is this crate's, not serde's).
+//! codec is this crate's, not serde's). [`StateWait`] sleeps until the reader has a sample.
 use crate::config::DdsConfig;
 use crate::msg::{LOWCMD_TYPE, LOWSTATE_TYPE};
+use rustdds::mio1::{Events, Interest, Poll, Token};
 use rustdds::no_key::{self, DataReader, DataWriter};
 use rustdds::policy::{Durability, History, Reliability};
 use rustdds::{
     DomainParticipantBuilder, QosPolicies, QosPolicyBuilder, RepresentationIdentifier, TopicKind,
 };
+use std::time::Duration;
 
 /// An XCDR1 little-endian payload: the 4-byte header and the body.
 #[derive(Debug, Clone)]
@@ -145,5 +147,111 @@ impl Dds {
             lowcmd,
             _participant: dp,
         })
+    }
+}
+
+/// Sleeps until the lowstate reader has a new sample (or a timeout), through rustdds's mio 1
+/// readiness: a socketpair written once per received sample and drained by every `take`.
+///
+/// Not rustdds's default `mio::Evented` (mio 0.6) readiness: in rustdds 0.15.1 its queue
+/// (`mio_extras` channel, 100 entries) is filled once per sample and never read by `take`, so
+/// after the first 100 samples it stays full, no further readiness edge comes and the reader is
+/// woken only by the poll's timeout: the bridge then forwarded the 500 Hz states in bursts of 2–3
+/// every ~5 ms and dcmwalkd, ticking every 2 ms on the newest sample, saw one state in 2.7
+/// (docs/g1-bridge.md "The tick period").
+pub struct StateWait {
+    poll: Poll,
+    events: Events,
+}
+
+impl StateWait {
+    /// Registers `reader` (setup).
+    pub fn new(reader: &mut DataReader<Raw, RawAdapter>) -> std::io::Result<Self> {
+        let poll = Poll::new()?;
+        poll.registry()
+            .register(reader, Token(0), Interest::READABLE)?;
+        Ok(Self {
+            poll,
+            events: Events::with_capacity(4),
+        })
+    }
+
+    /// Waits at most `timeout` for the reader's readiness; true when it came (a sample was
+    /// received since the last `take`), false on the timeout or an interrupted wait.
+    pub fn wait(&mut self, timeout: Duration) -> bool {
+        match self.poll.poll(&mut self.events, Some(timeout)) {
+            Ok(()) => !self.events.is_empty(),
+            Err(_) => false,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A test's own domain (the Python tests use theirs; two test runs at once seldom agree).
+    fn domain() -> u16 {
+        200 + (std::process::id() % 30) as u16
+    }
+
+    fn config(domain: u16) -> DdsConfig {
+        DdsConfig {
+            domain,
+            interface_ip: "127.0.0.1".parse().unwrap(),
+            lowstate_topic: "rt/lowstate_waittest".into(),
+            lowcmd_topic: "rt/lowcmd_waittest".into(),
+        }
+    }
+
+    /// Takes every pending sample; how many.
+    fn take_all(r: &mut DataReader<Raw, RawAdapter>) -> usize {
+        let mut n = 0;
+        while let Ok(Some(_)) = r.take_next_sample() {
+            n += 1;
+        }
+        n
+    }
+
+    /// Every sample wakes the reader, also long after the first 100 (rustdds's mio 0.6
+    /// readiness stops there: `StateWait`). A sample lost on the loopback (best effort) is
+    /// written again, at most twice; a wait that never wakes fails the round.
+    #[test]
+    fn every_lowstate_sample_wakes_the_reader() {
+        let cfg = config(domain());
+        let mut bridge = Dds::open(&cfg).expect("bridge participant");
+        let mut wait = StateWait::new(&mut bridge.lowstate).expect("register");
+        let dp = DomainParticipantBuilder::new(cfg.domain)
+            .with_only_networks([cfg.interface_ip])
+            .build()
+            .expect("robot participant");
+        let topic = dp
+            .create_topic(
+                cfg.lowstate_topic.clone(),
+                LOWSTATE_TYPE.to_string(),
+                &qos(false),
+                TopicKind::NoKey,
+            )
+            .unwrap();
+        let publ = dp.create_publisher(&qos(false)).unwrap();
+        let w = publ
+            .create_datawriter_no_key::<Raw, RawAdapter>(&topic, Some(qos(false)))
+            .unwrap();
+        let sample = Raw([0u8, 1, 0, 0, 1, 2, 3, 4].to_vec());
+        // Discovery: write until the first sample arrives (bounded).
+        let matched = (0..300).any(|_| {
+            let _ = w.write(sample.clone(), None);
+            wait.wait(Duration::from_millis(100));
+            take_all(&mut bridge.lowstate) > 0
+        });
+        assert!(matched, "the reader never matched the writer");
+        for round in 0..300 {
+            let woke = (0..3).any(|_| {
+                w.write(sample.clone(), None).expect("write");
+                let woke = wait.wait(Duration::from_secs(1));
+                take_all(&mut bridge.lowstate) > 0 && woke
+            });
+            assert!(woke, "sample {round}: no readiness for a received sample");
+        }
     }
 }

@@ -4,7 +4,7 @@
 //! the run. Not the daemon's allocation-free tick: rustdds allocates per sample
 //! (docs/g1-bridge.md).
 use crate::core::{Core, Counters, Phase, Reject, StateOut};
-use crate::dds::{Dds, Raw, RawAdapter};
+use crate::dds::{Dds, Raw, RawAdapter, StateWait};
 use crate::footforce::FootForce;
 use crate::msg::{LowCmd, LOWCMD_CDR_BYTES};
 use crate::setup::{Setup, EXIT_NO_ROBOT, EXIT_PEER};
@@ -12,7 +12,6 @@ use dcmwalk_ipc::lockstep::{open_node, termination_requested, Inbox, IpcNode, Ou
 use dcmwalk_ipc::{
     CommandBlock, LinkError, Quat, SensorBlock, ServiceNames, Vec3, WaitMode, Wrench,
 };
-use rustdds::mio::{Events, Poll, PollOpt, Ready, Token};
 use rustdds::no_key::{DataReader, DataWriter};
 use std::sync::atomic::{AtomicBool, Ordering::Relaxed};
 use std::sync::{Arc, Mutex};
@@ -258,19 +257,18 @@ pub fn run(setup: Setup, dds: Dds, instance: &str, max_s: Option<f64>) -> Result
     })
 }
 
-/// The lowstate thread: sleeps in mio until rustdds has a sample, then handles all pending.
+/// The lowstate thread: sleeps until rustdds has a sample ([`StateWait`]), then handles all
+/// pending.
 fn state_loop(
     mut side: StateSide,
     shared: &Mutex<Shared>,
     stop: &AtomicBool,
     t0: Instant,
 ) -> Result<(), LinkError> {
-    let poll = Poll::new().map_err(|_| LinkError::Wait)?;
-    poll.register(&side.reader, Token(0), Ready::readable(), PollOpt::edge())
-        .map_err(|_| LinkError::Wait)?;
-    let mut events = Events::with_capacity(4);
+    let mut wait = StateWait::new(&mut side.reader).map_err(|_| LinkError::Wait)?;
     while !stop.load(Relaxed) {
-        let _ = poll.poll(&mut events, Some(Duration::from_millis(5)));
+        // The timeout only bounds the reaction to `stop`.
+        wait.wait(Duration::from_millis(5));
         // All pending samples; a sample rustdds cannot hand over (another representation) is
         // skipped, at most a bounded number per wake-up.
         let mut skipped = 0u32;
