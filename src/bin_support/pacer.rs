@@ -1,6 +1,6 @@
 //! The pacing of the real-time loop, shared by `dcmwalkd` and `dcmwalk-hold`:
 //! lockstep (wait, bounded, for each sample) or free-running (absolute-deadline periods, the
-//! newest sample), the typed exit reasons with their exit codes, and the stall measure.
+//! newest sample; or woken by each new sample), the typed exit reasons with their exit codes, and the stall measure.
 use super::rt;
 use dcmwalk_ipc::{ControllerPort, LinkError, SensorBlock};
 use std::sync::atomic::{AtomicU64, Ordering::Relaxed};
@@ -61,6 +61,9 @@ pub enum Next {
 pub enum Pacer {
     /// Wait (bounded) for each sample and answer it.
     Lockstep { timeout: Duration },
+    /// Free-running, woken by each new sample (bounded wait), the newest if several are
+    /// pending: the plant keeps its own clock, the tick follows its state at once.
+    OnSample { timeout: Duration },
     /// Tick every `period_ns` on absolute deadlines with the newest sample.
     Free {
         period_ns: u64,
@@ -75,6 +78,11 @@ impl Pacer {
     /// Lockstep with a sample timeout.
     pub fn lockstep(timeout: Duration) -> Self {
         Pacer::Lockstep { timeout }
+    }
+
+    /// Free-running, woken by each sample, with a sample timeout.
+    pub fn on_sample(timeout: Duration) -> Self {
+        Pacer::OnSample { timeout }
     }
 
     /// Free-running at `period_us` with a sample timeout.
@@ -97,21 +105,8 @@ impl Pacer {
         overruns: &AtomicU64,
     ) -> Next {
         match self {
-            Pacer::Lockstep { timeout } => {
-                let t_wait = rt::now_ns();
-                match port.wait_sensor(s, *timeout) {
-                    Ok(()) => {
-                        let t_rx_ns = rt::now_ns();
-                        Next::Sample {
-                            t_rx_ns,
-                            wake_ns: t_rx_ns.saturating_sub(t_wait),
-                        }
-                    }
-                    Err(LinkError::Timeout) => Next::Exit(Exit::PlantMissing),
-                    Err(LinkError::Terminated) => Next::Exit(Exit::Signal),
-                    Err(e) => Next::Exit(Exit::Link(e)),
-                }
-            }
+            Pacer::Lockstep { timeout } => wait_for_sample(port, s, *timeout, false),
+            Pacer::OnSample { timeout } => wait_for_sample(port, s, *timeout, true),
             Pacer::Free {
                 period_ns,
                 timeout_ns,
@@ -153,6 +148,35 @@ impl Pacer {
                 }
             }
         }
+    }
+}
+
+/// The next sample, waited for (bounded); with `newest`, any later pending ones supersede it.
+fn wait_for_sample(
+    port: &ControllerPort,
+    s: &mut SensorBlock,
+    timeout: Duration,
+    newest: bool,
+) -> Next {
+    let t_wait = rt::now_ns();
+    let got = port.wait_sensor(s, timeout).and_then(|()| {
+        if newest {
+            port.poll_latest_sensor(s).map(|_| ())
+        } else {
+            Ok(())
+        }
+    });
+    match got {
+        Ok(()) => {
+            let t_rx_ns = rt::now_ns();
+            Next::Sample {
+                t_rx_ns,
+                wake_ns: t_rx_ns.saturating_sub(t_wait),
+            }
+        }
+        Err(LinkError::Timeout) => Next::Exit(Exit::PlantMissing),
+        Err(LinkError::Terminated) => Next::Exit(Exit::Signal),
+        Err(e) => Next::Exit(Exit::Link(e)),
     }
 }
 

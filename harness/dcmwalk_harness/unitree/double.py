@@ -1,5 +1,5 @@
 """The robot double: a G1 behind PyPI cyclonedds as the robot and unitree_mujoco present it —
-`rt/lowstate` published at the robot's rate (tick in ms, CRC), `rt/lowcmd` read and, when its
+`rt/lowstate` published at the robot's rate (tick in ms, CRC), `rt/lowcmd` read before every physics step and, when its
 CRC is right and its `mode_machine` is the robot's, applied with the motor law
 τ = tau + kp(q_des − q) + kd(dq_des − dq) at every physics step, in real time. A command with a
 wrong CRC or `mode_machine` is counted and ignored (the robot's rule); the last valid command
@@ -171,9 +171,9 @@ class Double:
         self.log["states_sent"] += 1
 
     def step(self):
-        for _ in range(self.substeps):
-            q, dq = self.engine.joint_state()
-            self.engine.step(self.torque(q, dq))
+        """One physics step under the command held now."""
+        q, dq = self.engine.joint_state()
+        self.engine.step(self.torque(q, dq))
 
     def wait_command(self, t):
         """Lockstep: reads lowcmds until a new valid one came (or the timeout), once commanded."""
@@ -186,7 +186,11 @@ class Double:
             self.read_commands(t)
 
     def run(self, stop):
+        """Every physics step (`--physics-dt`) in real time: the newest lowcmd read, one step;
+        every `substeps`-th a lowstate (unitree_mujoco's: the physics applies the latest command
+        at each of its steps, the state goes out at the robot's rate)."""
         tick, k = 0, 0
+        dt = self.period / self.substeps
         print("DOUBLE-READY", flush=True)  # t = 0 of the log (launchers wait for this line)
         self.t0 = time.monotonic()
         self.log["t0_wall"] = time.time()
@@ -199,22 +203,29 @@ class Double:
                 self.mode_machine = mm
             self.read_commands(t)
             self.step()
-            if not self.fault("freeze_tick", t):
-                tick = (tick + round(self.period * 1000)) % (1 << 32)
-            if not self.fault("silence", t):
-                self.publish(t, tick)
-                self.wait_command(t)
-            if k % 50 == 0:  # the engine's time `t` and the log's (wall) time `t_log`
-                self.log["truth"].append({"t_log": t, **self.engine.truth()})
             k += 1
+            if k % self.substeps == 0:
+                tick = self.advance(tick, t)
+                self.period_end(t, tick, k // self.substeps)
             if self.args.lockstep and self.log["applied"] > 0:
                 continue
-            wake = self.t0 + k * self.period
-            delay = wake - time.monotonic()
+            delay = self.t0 + k * dt - time.monotonic()
             if delay > 0:
                 time.sleep(delay)
             elif delay < -0.1:
-                k = int((time.monotonic() - self.t0) / self.period)  # fell behind: skip
+                k = int((time.monotonic() - self.t0) / dt)  # fell behind: skip
+
+    def advance(self, tick, t):
+        """The lowstate tick (ms) after one period, unless frozen by a fault."""
+        return tick if self.fault("freeze_tick", t) else (tick + round(self.period * 1000)) % (1 << 32)
+
+    def period_end(self, t, tick, n):
+        """The lowstate (and, in lockstep, the wait for its answer); the truth every 50 periods."""
+        if not self.fault("silence", t):
+            self.publish(t, tick)
+            self.wait_command(t)
+        if n % 50 == 1:  # the engine's time `t` and the log's (wall) time `t_log`
+            self.log["truth"].append({"t_log": t, **self.engine.truth()})
 
 
 def make_engine(name, names, q0, dt):

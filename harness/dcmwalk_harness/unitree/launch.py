@@ -79,13 +79,16 @@ def tagged(text, tag):
     return json.loads(lines[-1][len(tag) + 1:])
 
 
-def daemon_config(cfg, path, engine="pybullet"):
-    """The daemon's config for the bridge: free-running at the robot's period; the joint
+def daemon_config(cfg, path, engine="pybullet", wake="sample"):
+    """The daemon's config for the bridge: free-running at the robot's period, woken by each
+    state (`loop.wake`: "sample", the default here, or "period"; docs/g1-bridge.md "The tick
+    period"); the joint
     armature feed-forward off unless the double is the MuJoCo G1, the only one with the motors'
     rotor inertia (docs/mujoco.md "G1's flat gait")."""
     period_us = round(1e6 / cfg["rate_hz"])
     with open(path, "w") as f:
-        f.write(f"[loop]\nmode = \"free-running\"\nperiod_us = {period_us}\nsample_timeout_ms = 5000\n"
+        f.write(f"[loop]\nmode = \"free-running\"\nwake = \"{wake}\"\nperiod_us = {period_us}\n"
+                f"sample_timeout_ms = 5000\n"
                 f"[model]\nrobot = \"models/g1.toml\"\n")
         if engine != "mujoco":
             f.write("[control.gains]\narmature_ff = false\n")
@@ -154,7 +157,7 @@ def run_stand(args):
     bridge = BRIDGE if args.no_build else build_bridge()
     inst = f"g1double-{os.getpid()}"
     with tempfile.TemporaryDirectory(prefix="dcmwalk-g1-") as tmp:
-        dcfg = daemon_config(cfg, os.path.join(tmp, "daemon.toml"), args.engine)
+        dcfg = daemon_config(cfg, os.path.join(tmp, "daemon.toml"), args.engine, args.wake)
         log = os.path.join(tmp, "double.json")
         dbl = start_double(["--config", args.config, "--engine", args.engine, "--duration",
                             str(4 * args.duration + 30), "--log", log, *lockstep_args(args)])
@@ -187,6 +190,8 @@ def build_parser():
     ap.add_argument("--daemon", default=DAEMON)
     ap.add_argument("--no-build", action="store_true", help="use the bridge binary as built")
     ap.add_argument("--keep", default=None, help="copy the double's log (JSON) here")
+    ap.add_argument("--wake", choices=("sample", "period"), default="sample",
+                    help="what wakes dcmwalkd's free-running tick (loop.wake)")
     ap.add_argument("--lockstep-delay", type=int, default=None, metavar="N",
                     help="a test of the chain: the double waits for each command and applies it N "
                          "periods after its state (simulated time; double.py --lockstep)")

@@ -23,12 +23,27 @@ pub enum LoopMode {
     FreeRunning,
 }
 
+/// What wakes a free-running tick.
+#[derive(Debug, Clone, Copy, Deserialize, Serialize, PartialEq, Eq, clap::ValueEnum)]
+#[serde(rename_all = "kebab-case")]
+pub enum Wake {
+    /// The daemon's own period (`period_us`, absolute deadlines), the newest sample then: the
+    /// sample waits up to one period for the tick.
+    Period,
+    /// Each new sample as it arrives (the newest if several are pending), the plant keeping its
+    /// own clock: the answer follows the state at once (a robot's controller; the G1 bridge).
+    Sample,
+}
+
 /// `[loop]`: pacing and the bounded waits.
 #[derive(Debug, Clone, Deserialize, Serialize, PartialEq)]
 #[serde(deny_unknown_fields, default)]
 pub struct LoopConfig {
     pub mode: LoopMode,
-    /// Tick period in free-running mode [µs].
+    /// Free-running: what wakes a tick (`period` by default; lockstep ignores it).
+    pub wake: Wake,
+    /// Tick period in free-running mode [µs] (the plant's with `wake = "sample"`: the overrun
+    /// threshold, the missed periods, the safe state's clock without `t_sim`).
     pub period_us: u64,
     /// No sensor sample within this time: the plant is considered gone [ms].
     pub sample_timeout_ms: u64,
@@ -42,6 +57,7 @@ impl Default for LoopConfig {
     fn default() -> Self {
         Self {
             mode: LoopMode::Lockstep,
+            wake: Wake::Period,
             period_us: 1000,
             sample_timeout_ms: 100,
             connect_timeout_ms: 30_000,

@@ -30,7 +30,7 @@ mod stats;
 mod summary;
 
 use clap::Parser;
-use config::{Config, LoopMode};
+use config::{Config, LoopMode, Wake};
 use dcmwalk::bin_support::rt;
 use dcmwalk::controller::Scenario;
 use dcmwalk::dispatch_joint_count;
@@ -248,8 +248,13 @@ fn run<const NJ: usize, const NV: usize>(
         fitted_timing = fit.map(|_| walk.timing.clone());
     }
     let services = setup::open_services(&cfg)?;
+    let wake = match (cfg.loop_.mode, cfg.loop_.wake) {
+        (LoopMode::Lockstep, _) => "",
+        (LoopMode::FreeRunning, Wake::Period) => ", woken by the period",
+        (LoopMode::FreeRunning, Wake::Sample) => ", woken by each sample",
+    };
     eprintln!(
-        "dcmwalkd: waiting for the plant on instance {:?} ({:?} mode, {} wait)",
+        "dcmwalkd: waiting for the plant on instance {:?} ({:?} mode{wake}, {} wait)",
         cfg.ipc.instance, cfg.loop_.mode, cfg.ipc.wait
     );
     let port = services.port;
@@ -285,6 +290,7 @@ fn run<const NJ: usize, const NV: usize>(
     let timeout = Duration::from_millis(cfg.loop_.sample_timeout_ms);
     let mut pacer = match mode {
         LoopMode::Lockstep => Pacer::lockstep(timeout),
+        LoopMode::FreeRunning if cfg.loop_.wake == Wake::Sample => Pacer::on_sample(timeout),
         LoopMode::FreeRunning => Pacer::free(cfg.loop_.period_us, timeout),
     };
     let mut d = Daemon::<NJ, NV>::new(
