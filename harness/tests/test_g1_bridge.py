@@ -148,6 +148,29 @@ def test_the_g1_double_stands_through_the_bridge_with_dcmwalkd(bridge, daemon):
     assert abs(b["feet_fz_mean_n"] - weight) < 0.05 * weight, (b["feet_fz_mean_n"], weight)
 
 
+def test_the_g1_walks_its_flat_gait_through_the_bridge_on_the_mujoco_double(bridge, daemon):
+    """The launcher's chain with the MuJoCo G1 double (mjlab's MJCF with the rotor inertias)
+    and dcmwalkd free-running at 2 ms, woken by each state, on its estimator without foot F/T:
+    harness/gaits/g1_flat.toml (10 s stand, 7 footsteps) walks, every footstep, no fault,
+    upright. The double runs its lockstep test mode with one period of delay (it waits for each
+    answer and applies it from the next 2 ms period: the latency of the real-time chain at its
+    best, here without the machine's scheduling; docs/g1-bridge.md "The tick period"; with two
+    periods of delay it falls in the second step)."""
+    args = launch.build_parser().parse_args([
+        "--engine", "mujoco", "--walk", "harness/gaits/g1_flat.toml", "--duration", "18", "--no-build",
+        "--daemon", daemon, "--lockstep-delay", "1",
+        "--safety", "state_stale_ms=500", "--safety", "command_stale_ms=500"])
+    r = launch.run_stand(args)
+    outs = r["outs"]
+    assert {n: rc for n, (rc, _, _) in outs.items()} == {"daemon": 0, "bridge": 0, "double": 0}, \
+        {n: e[-800:] for n, (_, _, e) in outs.items()}
+    assert r["stood"], r["text"]
+    d = launch.tagged(outs["daemon"][1], "SUMMARY")
+    assert d["exit"] == "max_ticks" and d["first_fault"] is None, d
+    assert d["plan_finished"] and d["final_step"] == d["plan_steps"] == 7, d
+    assert d["ticks"] == 9000 and d["mode"] == "free-running", d
+
+
 def test_bad_lowstate_crcs_are_counted_and_dropped(tmp_path, bridge):
     rc, s, err, dlog, _ = run_chain(tmp_path, bridge, double=["--fault", "bad_crc:2.5:3.5:3"])
     assert rc == 0, err

@@ -597,6 +597,17 @@ mod tests {
     }
 
     #[test]
+    fn free_running_wake_parses_and_defaults_to_the_period() {
+        assert_eq!(Config::default().loop_.wake, Wake::Period);
+        let c = parse("[loop]\nmode = \"free-running\"\nwake = \"sample\"\nperiod_us = 2000\n")
+            .unwrap();
+        assert_eq!(c.loop_.wake, Wake::Sample);
+        assert_eq!(parse(&c.to_toml()).unwrap(), c);
+        let e = parse("[loop]\nwake = \"tick\"\n").unwrap_err().to_string();
+        assert!(e.contains("wake") && e.contains("tick"), "{e}");
+    }
+
+    #[test]
     fn unknown_key_is_refused_with_its_name() {
         let e = parse("[loop]\nperiod_usec = 1000\n")
             .unwrap_err()
