@@ -1,6 +1,7 @@
 //! The pacing of the real-time loop, shared by `dcmwalkd` and `dcmwalk-hold`:
 //! lockstep (wait, bounded, for each sample) or free-running (absolute-deadline periods, the
-//! newest sample; or woken by each new sample), the typed exit reasons with their exit codes, and the stall measure.
+//! newest sample; or woken by each new sample), the typed exit reasons with their exit codes,
+//! and the stall measure.
 use super::rt;
 use dcmwalk_ipc::{ControllerPort, LinkError, SensorBlock};
 use std::sync::atomic::{AtomicU64, Ordering::Relaxed};

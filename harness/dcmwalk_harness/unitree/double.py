@@ -1,7 +1,8 @@
 """The robot double: a G1 behind PyPI cyclonedds as the robot and unitree_mujoco present it —
-`rt/lowstate` published at the robot's rate (tick in ms, CRC), `rt/lowcmd` read before every physics step and, when its
-CRC is right and its `mode_machine` is the robot's, applied with the motor law
-τ = tau + kp(q_des − q) + kd(dq_des − dq) at every physics step, in real time. A command with a
+`rt/lowstate` published at the robot's rate (tick in ms, CRC), `rt/lowcmd` read before every
+physics step and, when its CRC is right and its `mode_machine` is the robot's, applied with the
+motor law τ = tau + kp(q_des − q) + kd(dq_des − dq) at every physics step, in real time
+(`--lockstep`: a test mode in simulated time, waiting for each answer). A command with a
 wrong CRC or `mode_machine` is counted and ignored (the robot's rule); the last valid command
 is held (unitree_mujoco's behaviour). Before the first valid command the double holds its start
 posture with its own PD (`--pre-hold-kp/kd`: Unitree's own controller, or a gantry, until the

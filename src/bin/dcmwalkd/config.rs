@@ -53,6 +53,17 @@ pub struct LoopConfig {
     pub max_ticks: u64,
 }
 
+impl LoopConfig {
+    /// What wakes a tick, for the start-up line ("" in lockstep).
+    pub fn wake_text(&self) -> &'static str {
+        match (self.mode, self.wake) {
+            (LoopMode::Lockstep, _) => "",
+            (LoopMode::FreeRunning, Wake::Period) => ", woken by the period",
+            (LoopMode::FreeRunning, Wake::Sample) => ", woken by each sample",
+        }
+    }
+}
+
 impl Default for LoopConfig {
     fn default() -> Self {
         Self {

@@ -30,7 +30,7 @@ mod stats;
 mod summary;
 
 use clap::Parser;
-use config::{Config, LoopMode, Wake};
+use config::{Config, LoopConfig, LoopMode, Wake};
 use dcmwalk::bin_support::rt;
 use dcmwalk::controller::Scenario;
 use dcmwalk::dispatch_joint_count;
@@ -248,14 +248,12 @@ fn run<const NJ: usize, const NV: usize>(
         fitted_timing = fit.map(|_| walk.timing.clone());
     }
     let services = setup::open_services(&cfg)?;
-    let wake = match (cfg.loop_.mode, cfg.loop_.wake) {
-        (LoopMode::Lockstep, _) => "",
-        (LoopMode::FreeRunning, Wake::Period) => ", woken by the period",
-        (LoopMode::FreeRunning, Wake::Sample) => ", woken by each sample",
-    };
     eprintln!(
-        "dcmwalkd: waiting for the plant on instance {:?} ({:?} mode{wake}, {} wait)",
-        cfg.ipc.instance, cfg.loop_.mode, cfg.ipc.wait
+        "dcmwalkd: waiting for the plant on instance {:?} ({:?} mode{}, {} wait)",
+        cfg.ipc.instance,
+        cfg.loop_.mode,
+        cfg.loop_.wake_text(),
+        cfg.ipc.wait
     );
     let port = services.port;
     let hello = setup::handshake(&port, Duration::from_millis(cfg.loop_.connect_timeout_ms))?;
@@ -287,12 +285,7 @@ fn run<const NJ: usize, const NV: usize>(
         return Err(DaemonError::AnswerHello);
     }
     let mode = cfg.loop_.mode;
-    let timeout = Duration::from_millis(cfg.loop_.sample_timeout_ms);
-    let mut pacer = match mode {
-        LoopMode::Lockstep => Pacer::lockstep(timeout),
-        LoopMode::FreeRunning if cfg.loop_.wake == Wake::Sample => Pacer::on_sample(timeout),
-        LoopMode::FreeRunning => Pacer::free(cfg.loop_.period_us, timeout),
-    };
+    let mut pacer = pacer(&cfg.loop_);
     let mut d = Daemon::<NJ, NV>::new(
         runtime,
         port,
@@ -310,4 +303,14 @@ fn run<const NJ: usize, const NV: usize>(
     Ok(summary::finish(
         d, exit, mode, timeout_ms, period_us, &facts,
     ))
+}
+
+/// The loop's pacing from `[loop]`.
+fn pacer(l: &LoopConfig) -> Pacer {
+    let timeout = Duration::from_millis(l.sample_timeout_ms);
+    match (l.mode, l.wake) {
+        (LoopMode::Lockstep, _) => Pacer::lockstep(timeout),
+        (LoopMode::FreeRunning, Wake::Sample) => Pacer::on_sample(timeout),
+        (LoopMode::FreeRunning, Wake::Period) => Pacer::free(l.period_us, timeout),
+    }
 }
