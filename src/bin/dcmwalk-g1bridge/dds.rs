@@ -153,11 +153,12 @@ impl Dds {
 /// Sleeps until the lowstate reader has a new sample (or a timeout), through rustdds's mio 1
 /// readiness: a socketpair written once per received sample and drained by every `take`.
 ///
-/// Not rustdds's default `mio::Evented` (mio 0.6) readiness: in rustdds 0.15.1 its queue
-/// (`mio_extras` channel, 100 entries) is filled once per sample and never read by `take`, so
-/// after the first 100 samples it stays full, no further readiness edge comes and the reader is
-/// woken only by the poll's timeout: the bridge then forwarded the 500 Hz states in bursts of 2–3
-/// every ~5 ms and dcmwalkd, ticking every 2 ms on the newest sample, saw one state in 2.7
+/// Not rustdds's default `mio::Evented` (mio 0.6) readiness: in rustdds 0.15.1 it is a
+/// `mio_extras` channel filled once per sample and never read by `take` (which drains only its
+/// other queue), and `mio_extras` raises readiness only when that channel goes from empty to
+/// one entry: after the first sample no readiness comes again and the reader is woken only by
+/// the poll's timeout. The bridge then forwarded the 500 Hz states in bursts of 2–3 every
+/// ~5 ms and dcmwalkd, ticking every 2 ms on the newest sample, saw one state in 2.7
 /// (docs/g1-bridge.md "The tick period").
 pub struct StateWait {
     poll: Poll,
@@ -213,8 +214,8 @@ mod tests {
         n
     }
 
-    /// Every sample wakes the reader, also long after the first 100 (rustdds's mio 0.6
-    /// readiness stops there: `StateWait`). A sample lost on the loopback (best effort) is
+    /// Every sample wakes the reader, not only the first (rustdds's mio 0.6 readiness stops
+    /// after it: `StateWait`). A sample lost on the loopback (best effort) is
     /// written again, at most twice; a wait that never wakes fails the round.
     #[test]
     fn every_lowstate_sample_wakes_the_reader() {
