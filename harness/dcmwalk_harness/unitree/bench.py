@@ -20,7 +20,7 @@ from . import interface, launch
 RELEASE = os.path.join(launch.ROOT, "target", "release", "dcmwalk-g1bridge")
 
 
-def one(bridge, daemon, controller, seconds, tmp, domain):
+def one(bridge, daemon, controller, seconds, tmp, domain, wake="sample"):
     # Stale bounds relaxed as in the tests: on a loaded machine the shipped 10 / 20 ms latch
     # damping within a second and leave nothing to measure.
     cfg = launch.write_config(os.path.join(tmp, "g1_dds.toml"),
@@ -33,7 +33,7 @@ def one(bridge, daemon, controller, seconds, tmp, domain):
     if controller == "echo":
         c = launch.start_fake_controller(["--instance", inst, "--duration", str(seconds + 2)])
     else:
-        dcfg = launch.daemon_config(interface.load(cfg), os.path.join(tmp, "daemon.toml"))
+        dcfg = launch.daemon_config(interface.load(cfg), os.path.join(tmp, "daemon.toml"), wake=wake)
         c = subprocess.Popen([daemon, "--config", dcfg, "--instance", inst, "--scenario", "stand",
                               "--no-rt"], cwd=launch.ROOT, env=launch.env(), stdout=subprocess.PIPE,
                              stderr=subprocess.PIPE, text=True)
@@ -59,12 +59,14 @@ def main(argv=None):
     ap.add_argument("--bridge", default=RELEASE)
     ap.add_argument("--daemon", default=launch.DAEMON)
     ap.add_argument("--controllers", default="echo,dcmwalkd")
+    ap.add_argument("--wake", choices=("sample", "period"), default="sample",
+                    help="what wakes dcmwalkd's free-running tick (loop.wake)")
     ap.add_argument("--out", required=True)
     a = ap.parse_args(argv)
     rows = []
     with tempfile.TemporaryDirectory(prefix="dcmwalk-g1bench-") as tmp:
         for k, ctl in enumerate(a.controllers.split(",")):
-            rows.append(one(a.bridge, a.daemon, ctl, a.seconds, tmp, 150 + k))
+            rows.append(one(a.bridge, a.daemon, ctl, a.seconds, tmp, 150 + k, a.wake))
             print(json.dumps(rows[-1]), flush=True)
     with open(a.out, "w") as f:
         json.dump(rows, f, indent=1)
