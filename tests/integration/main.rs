@@ -33,6 +33,7 @@ mod daemon_robots;
 mod estimate;
 mod g1bridge_cli;
 mod ipc_stand;
+mod pacer_wake;
 mod plan_adjust;
 mod plan_adjust_controller;
 mod plan_adjust_replan;
