@@ -1,7 +1,8 @@
 """The robot double: a G1 behind PyPI cyclonedds as the robot and unitree_mujoco present it —
-`rt/lowstate` published at the robot's rate (tick in ms, CRC), `rt/lowcmd` read and, when its
-CRC is right and its `mode_machine` is the robot's, applied with the motor law
-τ = tau + kp(q_des − q) + kd(dq_des − dq) at every physics step, in real time. A command with a
+`rt/lowstate` published at the robot's rate (tick in ms, CRC), `rt/lowcmd` read before every
+physics step and, when its CRC is right and its `mode_machine` is the robot's, applied with the
+motor law τ = tau + kp(q_des − q) + kd(dq_des − dq) at every physics step, in real time
+(`--lockstep`: a test mode in simulated time, waiting for each answer). A command with a
 wrong CRC or `mode_machine` is counted and ignored (the robot's rule); the last valid command
 is held (unitree_mujoco's behaviour). Before the first valid command the double holds its start
 posture with its own PD (`--pre-hold-kp/kd`: Unitree's own controller, or a gantry, until the
@@ -54,6 +55,13 @@ def build_parser():
     ap.add_argument("--pre-hold-kd", type=float, default=5.0)
     ap.add_argument("--fault", type=parse_fault, action="append", default=[])
     ap.add_argument("--log", default=None, help="JSON log written at the end")
+    ap.add_argument("--lockstep", action="store_true",
+                    help="a test of the chain, not the robot: once commanded, wait (up to "
+                         "--lockstep-timeout s) for a new valid lowcmd after each lowstate before "
+                         "stepping; simulated time, not real time")
+    ap.add_argument("--lockstep-delay", type=int, default=0,
+                    help="lockstep: apply each command this many periods after the state it answers")
+    ap.add_argument("--lockstep-timeout", type=float, default=2.0)
     return ap
 
 
@@ -95,6 +103,7 @@ class Double:
         else:
             self.cmd = (np.ones(n), np.array(q0), np.zeros(n), np.zeros(n),
                         np.full(n, args.pre_hold_kp), np.full(n, args.pre_hold_kd))
+        self.pending = []
         self.log = {"cmds": [], "truth": [], "states_sent": 0, "applied": 0, "crc_corrupted": 0,
                     "rejected_crc": 0, "rejected_mode_machine": 0, "stopped_at": None}
 
@@ -132,8 +141,11 @@ class Double:
                 if self.holding:
                     self.engine.release()
                     self.holding = False
-                self.cmd = tuple(np.array(rec[k], dtype=float) for k in
-                                 ("mode", "q", "dq", "tau", "kp", "kd"))
+                cmd = tuple(np.array(rec[k], dtype=float) for k in ("mode", "q", "dq", "tau", "kp", "kd"))
+                self.pending.append(cmd)
+                # Lockstep's delay line: the command of `--lockstep-delay` periods ago.
+                if len(self.pending) > (self.args.lockstep_delay if self.args.lockstep else 0):
+                    self.cmd = self.pending.pop(0)
 
     def torque(self, q, dq):
         mode, q_des, dq_des, tau, kp, kd = self.cmd
@@ -160,12 +172,26 @@ class Double:
         self.log["states_sent"] += 1
 
     def step(self):
-        for _ in range(self.substeps):
-            q, dq = self.engine.joint_state()
-            self.engine.step(self.torque(q, dq))
+        """One physics step under the command held now."""
+        q, dq = self.engine.joint_state()
+        self.engine.step(self.torque(q, dq))
+
+    def wait_command(self, t):
+        """Lockstep: reads lowcmds until a new valid one came (or the timeout), once commanded."""
+        n0 = self.log["applied"]
+        if not self.args.lockstep or n0 == 0:
+            return
+        t_end = time.monotonic() + self.args.lockstep_timeout
+        while self.log["applied"] == n0 and time.monotonic() < t_end:
+            time.sleep(5e-5)
+            self.read_commands(t)
 
     def run(self, stop):
+        """Every physics step (`--physics-dt`) in real time: the newest lowcmd read, one step;
+        every `substeps`-th a lowstate (unitree_mujoco's: the physics applies the latest command
+        at each of its steps, the state goes out at the robot's rate)."""
         tick, k = 0, 0
+        dt = self.period / self.substeps
         print("DOUBLE-READY", flush=True)  # t = 0 of the log (launchers wait for this line)
         self.t0 = time.monotonic()
         self.log["t0_wall"] = time.time()
@@ -178,19 +204,29 @@ class Double:
                 self.mode_machine = mm
             self.read_commands(t)
             self.step()
-            if not self.fault("freeze_tick", t):
-                tick = (tick + round(self.period * 1000)) % (1 << 32)
-            if not self.fault("silence", t):
-                self.publish(t, tick)
-            if k % 50 == 0:  # the engine's time `t` and the log's (wall) time `t_log`
-                self.log["truth"].append({"t_log": t, **self.engine.truth()})
             k += 1
-            wake = self.t0 + k * self.period
-            delay = wake - time.monotonic()
+            if k % self.substeps == 0:
+                tick = self.advance(tick, t)
+                self.period_end(t, tick, k // self.substeps)
+            if self.args.lockstep and self.log["applied"] > 0:
+                continue
+            delay = self.t0 + k * dt - time.monotonic()
             if delay > 0:
                 time.sleep(delay)
             elif delay < -0.1:
-                k = int((time.monotonic() - self.t0) / self.period)  # fell behind: skip
+                k = int((time.monotonic() - self.t0) / dt)  # fell behind: skip
+
+    def advance(self, tick, t):
+        """The lowstate tick (ms) after one period, unless frozen by a fault."""
+        return tick if self.fault("freeze_tick", t) else (tick + round(self.period * 1000)) % (1 << 32)
+
+    def period_end(self, t, tick, n):
+        """The lowstate (and, in lockstep, the wait for its answer); the truth every 50 periods."""
+        if not self.fault("silence", t):
+            self.publish(t, tick)
+            self.wait_command(t)
+        if n % 50 == 1:  # the engine's time `t` and the log's (wall) time `t_log`
+            self.log["truth"].append({"t_log": t, **self.engine.truth()})
 
 
 def make_engine(name, names, q0, dt):

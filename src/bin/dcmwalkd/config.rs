@@ -23,12 +23,27 @@ pub enum LoopMode {
     FreeRunning,
 }
 
+/// What wakes a free-running tick.
+#[derive(Debug, Clone, Copy, Deserialize, Serialize, PartialEq, Eq, clap::ValueEnum)]
+#[serde(rename_all = "kebab-case")]
+pub enum Wake {
+    /// The daemon's own period (`period_us`, absolute deadlines), the newest sample then: the
+    /// sample waits up to one period for the tick.
+    Period,
+    /// Each new sample as it arrives (the newest if several are pending), the plant keeping its
+    /// own clock: the answer follows the state at once (a robot's controller; the G1 bridge).
+    Sample,
+}
+
 /// `[loop]`: pacing and the bounded waits.
 #[derive(Debug, Clone, Deserialize, Serialize, PartialEq)]
 #[serde(deny_unknown_fields, default)]
 pub struct LoopConfig {
     pub mode: LoopMode,
-    /// Tick period in free-running mode [µs].
+    /// Free-running: what wakes a tick (`period` by default; lockstep ignores it).
+    pub wake: Wake,
+    /// Tick period in free-running mode [µs] (the plant's with `wake = "sample"`: the overrun
+    /// threshold, the missed periods, the safe state's clock without `t_sim`).
     pub period_us: u64,
     /// No sensor sample within this time: the plant is considered gone [ms].
     pub sample_timeout_ms: u64,
@@ -38,10 +53,22 @@ pub struct LoopConfig {
     pub max_ticks: u64,
 }
 
+impl LoopConfig {
+    /// What wakes a tick, for the start-up line ("" in lockstep).
+    pub fn wake_text(&self) -> &'static str {
+        match (self.mode, self.wake) {
+            (LoopMode::Lockstep, _) => "",
+            (LoopMode::FreeRunning, Wake::Period) => ", woken by the period",
+            (LoopMode::FreeRunning, Wake::Sample) => ", woken by each sample",
+        }
+    }
+}
+
 impl Default for LoopConfig {
     fn default() -> Self {
         Self {
             mode: LoopMode::Lockstep,
+            wake: Wake::Period,
             period_us: 1000,
             sample_timeout_ms: 100,
             connect_timeout_ms: 30_000,
@@ -578,6 +605,17 @@ mod tests {
         assert_eq!(c.kinematic_inertial.velocity_break_hz, 3.0);
         assert_eq!(parse(&c.to_toml()).unwrap(), c);
         assert!(parse("estimator = \"oracle\"\n").is_err());
+    }
+
+    #[test]
+    fn free_running_wake_parses_and_defaults_to_the_period() {
+        assert_eq!(Config::default().loop_.wake, Wake::Period);
+        let c = parse("[loop]\nmode = \"free-running\"\nwake = \"sample\"\nperiod_us = 2000\n")
+            .unwrap();
+        assert_eq!(c.loop_.wake, Wake::Sample);
+        assert_eq!(parse(&c.to_toml()).unwrap(), c);
+        let e = parse("[loop]\nwake = \"tick\"\n").unwrap_err().to_string();
+        assert!(e.contains("wake") && e.contains("tick"), "{e}");
     }
 
     #[test]
