@@ -99,7 +99,7 @@ pub struct Gains {
     /// load naming the footstep and the joint.
     pub fit_timing: bool,
     /// With `fit_timing`: a plan that still does not fit is refused at load (the walk's error,
-    /// naming the footstep and the joint) instead of reported (default off: five of HOAP-2's
+    /// naming the footstep and the joint) instead of reported (default off: two of HOAP-2's
     /// gait files would be refused, docs/limits.md "At plan time").
     pub fit_refuse: bool,
     /// With `fit_timing`: the fit plans the heel-to-toe VRP shift first for a walk that does not
@@ -219,7 +219,8 @@ impl Gains {
     /// and the landing rule stay off:
     /// the matrix showed no case they turn from fail to pass. The step timing fitted to the
     /// joint speed limits at plan time is on (`fit_timing`; the flat walk's largest speed ratio
-    /// 1.62 → 0.93 in pybullet); the joint limits in the tick stay off: with the fitted plan they
+    /// 1.62 → 0.85 in pybullet), with its VRP shift (`fit_vrp`: the nominal matrix 14/18 → 18/18,
+    /// docs/robustness.md); the joint limits in the tick stay off: with the fitted plan they
     /// move the measured ratios by at most 0.001 (docs/limits.md "What is on by default").
     pub fn robust() -> Self {
         Self {
