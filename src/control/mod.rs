@@ -99,7 +99,7 @@ pub struct Gains {
     /// load naming the footstep and the joint.
     pub fit_timing: bool,
     /// With `fit_timing`: a plan that still does not fit is refused at load (the walk's error,
-    /// naming the footstep and the joint) instead of reported (default off: two of HOAP-2's
+    /// naming the footstep and the joint) instead of reported (default off: five of HOAP-2's
     /// gait files would be refused, docs/limits.md "At plan time").
     pub fit_refuse: bool,
     /// With `fit_timing`: the fit plans the heel-to-toe VRP shift first for a walk that does not

@@ -5,8 +5,8 @@
 //! excess — speeds along a time-stretched path scale as its inverse; the CoM's motion across a
 //! step transition does not, hence the passes — rounded up to 10 ms, and the walk is planned
 //! again, at most [`FIT_PASSES`] times or until a pass no longer lowers the largest ratio.
-//! Footsteps, double supports and swing heights stay as given; the VRP gets the heel-to-toe
-//! shift first when the walk does not choose its own ([`shape_vrp`]). Positions come before the
+//! Footsteps, double supports and swing heights stay as given; a preset's VRP gets the
+//! heel-to-toe shift first ([`shape_vrp`]). Positions come before the
 //! speed margin: a stretch that takes a joint beyond a position limit is scaled back
 //! ([`fit_walk_timing`]). A plan that still needs more than a joint's speed limit (ratio 1), or
 //! that takes a joint beyond a position limit (gaits and footstep lists: the presets'
@@ -119,8 +119,8 @@ pub fn fit_heel_to_toe(walk: &ResolvedWalk) -> HeelToe {
     }
 }
 
-/// The VRP of the fit ([`fit_walk_timing`]'s first act): a walk that does not choose its VRP
-/// itself (the presets, a gait or footstep list without the `heel_to_toe` key) is planned with
+/// The VRP of the fit ([`fit_walk_timing`]'s first act, with [`FitRobot::vrp`]): the paper's
+/// presets (a gait or footstep list keeps its own `heel_to_toe`, default off) are planned with
 /// a heel-to-toe shift ([`fit_heel_to_toe`]) when a plan with it can be made on the timing as
 /// given (every single support longer than the shift's 0.2 s blend, the reach kept; else it
 /// stays as given). Why: the single supports the fit stretches, with the VRP on the sole
@@ -130,7 +130,7 @@ pub fn fit_heel_to_toe(walk: &ResolvedWalk) -> HeelToe {
 /// behind and inward and lowers the swing's speeds as well, so the single supports are
 /// stretched less (docs/limits.md "At plan time"). Returns whether it shifted.
 pub fn shape_vrp(walk: &mut ResolvedWalk, r_com0_w: &Vector3<f64>) -> bool {
-    if walk.heel_to_toe_given || walk.params.heel_to_toe.is_some() || walk.is_stand() {
+    if walk.preset.is_none() || walk.params.heel_to_toe.is_some() || walk.is_stand() {
         return false;
     }
     walk.params.heel_to_toe = Some(fit_heel_to_toe(walk));

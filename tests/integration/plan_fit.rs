@@ -276,8 +276,11 @@ fn the_gait_files_fit() {
 }
 
 /// The gait files still beyond a limit after the fit, and the joint (docs/limits.md).
-const BEYOND: [(&str, &str); 2] = [
+const BEYOND: [(&str, &str); 5] = [
     ("footsteps_up.toml", "r_ankle_pitch"),
+    ("long_steps.toml", "r_knee"),
+    ("side_step.toml", "r_ankle_roll"),
+    ("slow.toml", "r_hip_roll"),
     ("stairs_20mm.toml", "r_hip_roll"),
 ];
 
@@ -390,7 +393,8 @@ fn knee_and_hip_roll(walk: &dcmwalk::plan::ResolvedWalk) -> (f64, f64) {
 /// The fit's VRP (`shape_vrp`): the paper's flat walk fitted with the heel-to-toe shift keeps
 /// the trailing knee ≥ 30° from straight and the stance hip roll ≤ 0.9 of its range, where the
 /// same timing fit on the VRP as given takes the knee to 18° and the hip roll to its stop
-/// (0.998); its single supports are stretched less, inside 0.85 of every speed limit.
+/// (0.998); its single supports are stretched less, inside 0.85 of every speed limit. A gait
+/// keeps its own VRP (`heel_to_toe`, default off).
 #[test]
 fn the_fit_shifts_the_vrp_for_the_knee_and_hip_roll_margins() {
     let spec = hoap2_spec();
@@ -402,15 +406,20 @@ fn the_fit_shifts_the_vrp_for_the_knee_and_hip_roll_margins() {
     let speed = fit.joint_use.worst_speed().1.ratio;
     eprintln!("shifted: knee >= {knee:.1} deg, hip roll <= {roll:.3}, t_step <= {t_max:.2} s, speed {speed:.3}");
     assert!(knee >= 30.0 && roll <= 0.9 && t_max < 0.9 && speed <= FIT_SPEED_RATIO);
-    // The same timing fit with the VRP on the sole frames (as a walk that chooses its VRP
-    // itself, `heel_to_toe = false`, keeps it).
+    // The same timing fit with the VRP on the sole frames (`fit_vrp` off).
     let (mut g, _) =
         resolve_nominal::<NJ, NV>(spec, &WalkConfig::preset(Preset::PaperFlat)).unwrap();
-    g.heel_to_toe_given = true;
-    fit_nominal::<NJ, NV>(spec, &mut g, false, true)
+    fit_nominal::<NJ, NV>(spec, &mut g, false, false)
         .unwrap()
         .unwrap();
     assert_eq!(g.params.heel_to_toe, None);
+    // A gait keeps its own VRP (`heel_to_toe`, default off).
+    let gait = common::walk("[walk]\nn_steps = 4\nstep_length = 0.08\n");
+    let (mut w, _) = resolve_nominal::<NJ, NV>(spec, &gait).unwrap();
+    fit_nominal::<NJ, NV>(spec, &mut w, false, true)
+        .unwrap()
+        .unwrap();
+    assert_eq!(w.params.heel_to_toe, None);
     let (knee0, roll0) = knee_and_hip_roll(&g);
     eprintln!("as given: knee >= {knee0:.1} deg, hip roll <= {roll0:.3}");
     assert!(knee0 < knee - 5.0 && roll0 > roll + 0.1, "{knee0} {roll0}");

@@ -37,9 +37,6 @@ pub struct ResolvedWalk {
     /// The reach limit [`ResolvedWalk::plan`] checks along the plan (`None` for the presets:
     /// they are exactly the paper's walks).
     pub max_leg_extension: Option<f64>,
-    /// The walk chose its VRP itself (the `heel_to_toe` key given, true or false): the fit
-    /// leaves it ([`crate::plan::fit::shape_vrp`]); false for the presets.
-    pub heel_to_toe_given: bool,
 }
 
 impl ResolvedWalk {
@@ -197,7 +194,6 @@ impl WalkConfig {
             crouch: None,
             crouch_legs_deg: None,
             max_leg_extension: Some(self.limits.max_leg_extension),
-            heel_to_toe_given: self.heel_to_toe.is_some(),
         })
     }
 
@@ -431,7 +427,6 @@ impl WalkConfig {
             crouch: None,
             crouch_legs_deg: None,
             max_leg_extension: None,
-            heel_to_toe_given: false,
         })
     }
 
