@@ -122,8 +122,7 @@ pub fn fit_heel_to_toe(walk: &ResolvedWalk) -> HeelToe {
 /// The VRP of the fit ([`fit_walk_timing`]'s first act, with [`FitRobot::vrp`]): the paper's
 /// presets (a gait or footstep list keeps its own `heel_to_toe`, default off) are planned with
 /// a heel-to-toe shift ([`fit_heel_to_toe`]) when a plan with it can be made on the timing as
-/// given (every single support longer than the shift's 0.2 s blend, the reach kept; else it
-/// stays as given). Why: the single supports the fit stretches, with the VRP on the sole
+/// given (every single support longer than the shift's 0.2 s blend; else it stays as given). Why: the single supports the fit stretches, with the VRP on the sole
 /// frame, let the CoM come nearly over the stance foot — the stance hip roll at its stop — and
 /// far ahead of the trailing foot at lift-off — the trailing knee 18° from straight, 2.5 mm of
 /// leg length, which a CoM 4 mm high (mass × 0.9) takes to the stop; the shift keeps the CoM
