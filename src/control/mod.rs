@@ -219,7 +219,8 @@ impl Gains {
     /// and the landing rule stay off:
     /// the matrix showed no case they turn from fail to pass. The step timing fitted to the
     /// joint speed limits at plan time is on (`fit_timing`; the flat walk's largest speed ratio
-    /// 1.62 → 0.93 in pybullet); the joint limits in the tick stay off: with the fitted plan they
+    /// 1.62 → 0.85 in pybullet), with its VRP shift (`fit_vrp`: the nominal matrix 14/18 → 18/18,
+    /// docs/robustness.md); the joint limits in the tick stay off: with the fitted plan they
     /// move the measured ratios by at most 0.001 (docs/limits.md "What is on by default").
     pub fn robust() -> Self {
         Self {
