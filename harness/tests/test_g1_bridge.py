@@ -136,14 +136,9 @@ def test_the_g1_double_stands_through_the_bridge_with_dcmwalkd(bridge, daemon):
     args = launch.build_parser().parse_args([
         "--engine", "pybullet", "--scenario", "stand", "--duration", "3", "--no-build", "--daemon", daemon,
         "--safety", "state_stale_ms=500", "--safety", "command_stale_ms=300"])
-    r = launch.run_stand(args)
-    outs = r["outs"]
-    assert {n: rc for n, (rc, _, _) in outs.items()} == {"daemon": 0, "bridge": 0, "double": 0}, \
-        {n: e[-800:] for n, (_, _, e) in outs.items()}
-    assert r["stood"], r["text"]
-    d = launch.tagged(outs["daemon"][1], "SUMMARY")
+    r, d = _launched_upright(args)
     assert d["exit"] == "max_ticks" and d["faulted_ticks"] == 0, d
-    b = launch.tagged(outs["bridge"][1], "SUMMARY")
+    b = launch.tagged(r["outs"]["bridge"][1], "SUMMARY")
     weight = r["dlog"]["mass_kg"] * 9.81
     assert abs(b["feet_fz_mean_n"] - weight) < 0.05 * weight, (b["feet_fz_mean_n"], weight)
 
@@ -160,15 +155,21 @@ def test_the_g1_walks_its_flat_gait_through_the_bridge_on_the_mujoco_double(brid
         "--engine", "mujoco", "--walk", "harness/gaits/g1_flat.toml", "--duration", "18", "--no-build",
         "--daemon", daemon, "--lockstep-delay", "1",
         "--safety", "state_stale_ms=500", "--safety", "command_stale_ms=500"])
+    _, d = _launched_upright(args)
+    assert d["exit"] == "max_ticks" and d["first_fault"] is None, d
+    assert d["plan_finished"] and d["final_step"] == d["plan_steps"] == 7, d
+    assert d["ticks"] == 9000 and d["mode"] == "free-running", d
+
+
+def _launched_upright(args):
+    """The launcher's run of `args`: every process ended 0 and the G1 stayed upright; (the run,
+    the daemon's SUMMARY)."""
     r = launch.run_stand(args)
     outs = r["outs"]
     assert {n: rc for n, (rc, _, _) in outs.items()} == {"daemon": 0, "bridge": 0, "double": 0}, \
         {n: e[-800:] for n, (_, _, e) in outs.items()}
     assert r["stood"], r["text"]
-    d = launch.tagged(outs["daemon"][1], "SUMMARY")
-    assert d["exit"] == "max_ticks" and d["first_fault"] is None, d
-    assert d["plan_finished"] and d["final_step"] == d["plan_steps"] == 7, d
-    assert d["ticks"] == 9000 and d["mode"] == "free-running", d
+    return r, launch.tagged(outs["daemon"][1], "SUMMARY")
 
 
 def test_bad_lowstate_crcs_are_counted_and_dropped(tmp_path, bridge):
