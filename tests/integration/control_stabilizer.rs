@@ -7,25 +7,20 @@ use crate::common;
 use crate::common::*;
 use dcmwalk::control::dcm::cop_shift;
 use dcmwalk::control::{ControlConfig, Gains};
-use dcmwalk::controller::{Controller, ControllerConfig, Scenario, SetupError};
+use dcmwalk::controller::{Controller, Scenario, SetupError};
 use dcmwalk::plan::Support;
 use dcmwalk::rbd::RobotState;
 
 fn state() -> RobotState<NJ> {
-    crouch_state(&hoap2(), (-30.0, 60.0, -30.0))
+    flat_crouch()
 }
 
 fn controller(gains: Gains) -> Result<Controller<NJ, NV>, SetupError> {
-    let cfg = ControllerConfig {
-        scenario: Scenario::Flat,
-        control: ControlConfig {
-            gains,
-            ..Default::default()
-        },
-        walk: None,
-        fitted_timing: None,
+    let control = ControlConfig {
+        gains,
+        ..Default::default()
     };
-    Controller::new(common::hoap2_spec(), cfg, &state())
+    hoap2_controller(Scenario::Flat, control)
 }
 
 /// Planned lift-off and touch-down of the first footstep.

@@ -11,13 +11,13 @@ use crate::common;
 use crate::common::*;
 use dcmwalk::alloc_count::{count_in, installed};
 use dcmwalk::control::{ControlConfig, Gains};
-use dcmwalk::controller::{Controller, ControllerConfig, Scenario};
+use dcmwalk::controller::{Controller, Scenario};
 use dcmwalk::plan::touchdown::Touchdown;
 use dcmwalk::plan::{Side, Support};
 use dcmwalk::rbd::{posture, RobotState};
 
 fn state() -> RobotState<NJ> {
-    crouch_state(&hoap2(), (-30.0, 60.0, -30.0))
+    flat_crouch()
 }
 
 /// The crouch with the left leg stretched (hip, knee, ankle −27°, 54°, −27°): its sole lower
@@ -58,16 +58,11 @@ fn descent_only() -> Gains {
 }
 
 fn controller(gains: Gains) -> Controller<NJ, NV> {
-    let cfg = ControllerConfig {
-        scenario: Scenario::Flat,
-        control: ControlConfig {
-            gains,
-            ..Default::default()
-        },
-        walk: None,
-        fitted_timing: None,
+    let control = ControlConfig {
+        gains,
+        ..Default::default()
     };
-    Controller::new(hoap2_spec(), cfg, &state()).expect("setup")
+    hoap2_controller(Scenario::Flat, control).expect("setup")
 }
 
 /// (right, left) normal forces: `f` on `side`, 60 N on the other.

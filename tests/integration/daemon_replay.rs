@@ -23,47 +23,15 @@ use std::path::PathBuf;
 
 #[allow(unused_imports)]
 use crate::common;
-use crate::lockstep::{assert_clean, Daemon, Plant, DT};
+use crate::lockstep::{assert_clean, model_plant_sample, Daemon, Plant, DT, G};
 
 const NJ: usize = HOAP2_NJ;
 const NV: usize = HOAP2_NV;
-/// Standard gravity of the accelerometer model (m/s², world −z).
-const G: f64 = 9.81;
-
 /// The sample of plant state `st`: exact base fields, ideal IMU (`a_w`: the base origin's
-/// acceleration of the last step), the plant's contact wrenches.
+/// acceleration of the last step), the plant's contact wrenches, a foot in contact when loaded.
 fn sensor_of(st: &RobotState<NJ>, a_w: DVec3, wrenches: &[[f64; 6]; 2]) -> SensorBlock {
-    let q = st.quat_base_w;
-    let inv = q.inverse();
-    let gyro = inv * st.omega_base_w;
-    let acc = inv * (a_w + DVec3::new(0.0, 0.0, G));
-    SensorBlock {
-        n_joints: NJ as u32,
-        q: JointVector::from_head(&st.theta.into()),
-        qd: JointVector::from_head(&st.theta_dot.into()),
-        gt_r_base_w: Vec3 {
-            v: st.r_base_w.to_array(),
-        },
-        gt_quat_base_w: Quat {
-            xyzw: [q.x, q.y, q.z, q.w],
-        },
-        gt_v_base_w: Vec3 {
-            v: st.v_base_w.to_array(),
-        },
-        gt_omega_base_w: Vec3 {
-            v: st.omega_base_w.to_array(),
-        },
-        imu_quat_w: Quat {
-            xyzw: [q.x, q.y, q.z, q.w],
-        },
-        imu_omega_imu: Vec3 { v: gyro.to_array() },
-        imu_acc_imu: Vec3 { v: acc.to_array() },
-        wrench_r_sole_w: Wrench { fm: wrenches[0] },
-        wrench_l_sole_w: Wrench { fm: wrenches[1] },
-        contact_r: (wrenches[0][2] > 0.0) as u32,
-        contact_l: (wrenches[1][2] > 0.0) as u32,
-        ..SensorBlock::default()
-    }
+    let loaded = [wrenches[0][2] > 0.0, wrenches[1][2] > 0.0];
+    model_plant_sample(st, a_w, wrenches, loaded)
 }
 
 /// A step command of `mode` (velocity: `v_x`, `yaw_rate`).

@@ -19,7 +19,7 @@ use nalgebra::SVector;
 use std::path::PathBuf;
 use std::process::Command;
 
-use crate::lockstep::{assert_clean, Daemon, Plant, DT};
+use crate::lockstep::{assert_clean, model_plant_sample, Daemon, Plant, DT};
 
 const TICKS: u64 = 400;
 
@@ -27,36 +27,9 @@ fn root() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
 }
 
+/// The sample of the standing plant's state: at rest (the IMU's acceleration 0), both feet on.
 fn sensor_of<const NJ: usize>(st: &RobotState<NJ>, wrenches: &[[f64; 6]; 2]) -> SensorBlock {
-    let q = st.quat_base_w;
-    SensorBlock {
-        n_joints: NJ as u32,
-        q: JointVector::from_head(&st.theta.into()),
-        qd: JointVector::from_head(&st.theta_dot.into()),
-        gt_r_base_w: Vec3 {
-            v: st.r_base_w.to_array(),
-        },
-        gt_quat_base_w: Quat {
-            xyzw: [q.x, q.y, q.z, q.w],
-        },
-        gt_v_base_w: Vec3 {
-            v: st.v_base_w.to_array(),
-        },
-        gt_omega_base_w: Vec3 {
-            v: st.omega_base_w.to_array(),
-        },
-        imu_quat_w: Quat {
-            xyzw: [q.x, q.y, q.z, q.w],
-        },
-        imu_acc_imu: Vec3 {
-            v: [0.0, 0.0, 9.81],
-        },
-        wrench_r_sole_w: Wrench { fm: wrenches[0] },
-        wrench_l_sole_w: Wrench { fm: wrenches[1] },
-        contact_r: 1,
-        contact_l: 1,
-        ..SensorBlock::default()
-    }
+    model_plant_sample(st, glam::DVec3::ZERO, wrenches, [true, true])
 }
 
 struct Outcome {

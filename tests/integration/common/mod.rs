@@ -107,3 +107,23 @@ pub use dcmwalk::sim::integrate;
 pub fn na(v: DVec3) -> Vector3<f64> {
     to_na(v)
 }
+
+/// HOAP-2 in the paper's walking crouch (legs −30 / +60 / −30°).
+pub fn flat_crouch() -> RobotState<NJ> {
+    crouch_state(&hoap2(), (-30.0, 60.0, -30.0))
+}
+
+/// The controller on HOAP-2 from [`flat_crouch`] for `scenario` with `control`: no walk file,
+/// its own timing fit.
+pub fn hoap2_controller(
+    scenario: dcmwalk::controller::Scenario,
+    control: dcmwalk::control::ControlConfig,
+) -> Result<dcmwalk::controller::Controller<NJ, NV>, dcmwalk::controller::SetupError> {
+    let cfg = dcmwalk::controller::ControllerConfig {
+        scenario,
+        control,
+        walk: None,
+        fitted_timing: None,
+    };
+    dcmwalk::controller::Controller::new(hoap2_spec(), cfg, &flat_crouch())
+}

@@ -16,6 +16,51 @@ use std::time::Instant;
 /// The daemon's tick (s): sample `seq` is stamped `t_sim = (seq - 1) * DT`.
 pub const DT: f64 = 1e-3;
 
+/// Standard gravity of the accelerometer model (m/s², world −z).
+pub const G: f64 = 9.81;
+
+/// The sample of a model plant's state `st`: exact base fields, an ideal IMU at the base origin
+/// (`a_w`: its acceleration over the last step; gyro and specific force in base axes), the
+/// plant's contact wrenches (right, left) and contact flags.
+pub fn model_plant_sample<const NJ: usize>(
+    st: &dcmwalk::rbd::RobotState<NJ>,
+    a_w: glam::DVec3,
+    wrenches: &[[f64; 6]; 2],
+    contacts: [bool; 2],
+) -> SensorBlock {
+    use dcmwalk_ipc::{JointVector, Quat, Vec3, Wrench};
+    let q = st.quat_base_w;
+    let inv = q.inverse();
+    let xyzw = [q.x, q.y, q.z, q.w];
+    SensorBlock {
+        n_joints: NJ as u32,
+        q: JointVector::from_head(&st.theta.into()),
+        qd: JointVector::from_head(&st.theta_dot.into()),
+        gt_r_base_w: Vec3 {
+            v: st.r_base_w.to_array(),
+        },
+        gt_quat_base_w: Quat { xyzw },
+        gt_v_base_w: Vec3 {
+            v: st.v_base_w.to_array(),
+        },
+        gt_omega_base_w: Vec3 {
+            v: st.omega_base_w.to_array(),
+        },
+        imu_quat_w: Quat { xyzw },
+        imu_omega_imu: Vec3 {
+            v: (inv * st.omega_base_w).to_array(),
+        },
+        imu_acc_imu: Vec3 {
+            v: (inv * (a_w + glam::DVec3::new(0.0, 0.0, G))).to_array(),
+        },
+        wrench_r_sole_w: Wrench { fm: wrenches[0] },
+        wrench_l_sole_w: Wrench { fm: wrenches[1] },
+        contact_r: contacts[0] as u32,
+        contact_l: contacts[1] as u32,
+        ..SensorBlock::default()
+    }
+}
+
 /// A running `dcmwalkd`, its stderr in a temporary file.
 pub struct Daemon {
     child: Child,
