@@ -849,8 +849,9 @@ fn angular_input<const NJ: usize, const NV: usize>(
     }
 }
 
-/// Task 3's `q̈_DH` and, with `gains.joint_limits`, its limit avoidance added and the joints'
-/// acceleration bounds (docs/limits.md); without, `q̈_DH` alone.
+/// Task 3's `q̈_DH` with its limit avoidance added (`gains.limit_avoidance` or
+/// `gains.joint_limits`), and the joints' acceleration bounds with `gains.joint_limits`
+/// (docs/limits.md); with neither, `q̈_DH` alone.
 fn task3_and_bounds<const NJ: usize, const NV: usize>(
     state: &RobotState<NJ>,
     theta0: &SVector<f64, NJ>,
@@ -858,12 +859,15 @@ fn task3_and_bounds<const NJ: usize, const NV: usize>(
     cfg: &ControlConfig,
     lim: &JointLimits<NJ>,
 ) -> (SVector<f64, NV>, Option<AccelBounds<NJ>>) {
-    let mut qdd_dh: SVector<f64, NV> = task3_accel(state, theta0, damped, &cfg.gains);
-    let bounds = cfg.gains.joint_limits.then(|| {
-        let (th, thd) = (&state.theta, &state.theta_dot);
+    let g = &cfg.gains;
+    let mut qdd_dh: SVector<f64, NV> = task3_accel(state, theta0, damped, g);
+    let (th, thd) = (&state.theta, &state.theta_dot);
+    if g.joint_limits || g.limit_avoidance {
         limits::add_avoidance_accel(&mut qdd_dh.as_mut_slice()[6..], th, thd, lim, &cfg.limits);
-        limits::accel_bounds(th, thd, lim, &cfg.limits)
-    });
+    }
+    let bounds = g
+        .joint_limits
+        .then(|| limits::accel_bounds(th, thd, lim, &cfg.limits));
     (qdd_dh, bounds)
 }
 

@@ -5,7 +5,8 @@
 //! reached a limit. Pure functions over fixed-size arrays: no allocation, no iteration beyond a
 //! pass over the joints.
 //!
-//! The sequence of one tick (with `control.gains.joint_limits` on):
+//! The sequence of one tick (with `control.gains.joint_limits` on; `control.gains.limit_avoidance`
+//! alone, on in `robust`, runs step 2 only):
 //! 1. [`accel_bounds`]: per joint `[a_lo, a_hi]` from `θ`, `θ̇` and the limits: the new speed at
 //!    most the one from which the joint can still stop before a position limit at the braking
 //!    deceleration `a_b = v_max² / 2δ` ([`allowed_speed`], exact in discrete time), and at most
@@ -26,8 +27,9 @@ use serde::Deserialize;
 /// URDF's, tightened by the description's `[limits]`). An infinite entry is no limit.
 pub use crate::robot::JointLimits;
 
-/// Parameters of the tick's limit handling (`[control.limits]`; the switch is
-/// `control.gains.joint_limits`, on in the `robust` preset, off in `paper`).
+/// Parameters of the tick's limit handling (`[control.limits]`; the switches are
+/// `control.gains.joint_limits`, off in every preset, and `control.gains.limit_avoidance`,
+/// task 3's avoidance alone, on in `robust`; both off in `paper`).
 #[derive(Clone, Copy, Debug, PartialEq, Deserialize, serde::Serialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct LimitParams {

@@ -92,6 +92,12 @@ pub struct Gains {
     /// limit avoidance, the torques clamped to their limits and reported
     /// ([`limits`], parameters `[control.limits]`).
     pub joint_limits: bool,
+    /// Task 3's limit avoidance alone (docs/limits.md "Which means", item 3; not in the paper;
+    /// default off; on in `robust`): within `avoid_band_rad` of a position limit the damped
+    /// joints (arms, waist, head) get an acceleration away from it in the null space of tasks 1
+    /// and 2, without the acceleration bounds or the torque clamp of `joint_limits` (which
+    /// includes it). Zero outside the bands.
+    pub limit_avoidance: bool,
     /// The step timing fitted to the joint speed limits at plan time (docs/limits.md "At plan
     /// time", `crate::plan::fit`; not in the paper; default off): each footstep whose swing
     /// needs more than 0.85 of a joint's speed limit gets a longer single support; what still
@@ -178,6 +184,7 @@ impl Default for Gains {
             descent_wait_s: 0.05,
             descent_foothold_dz: 0.003,
             joint_limits: false,
+            limit_avoidance: false,
             fit_timing: false,
             fit_refuse: false,
             fit_vrp: false,
@@ -220,8 +227,11 @@ impl Gains {
     /// the matrix showed no case they turn from fail to pass. The step timing fitted to the
     /// joint speed limits at plan time is on (`fit_timing`; the flat walk's largest speed ratio
     /// 1.62 → 0.85 in pybullet), with its VRP shift (`fit_vrp`: the nominal matrix 14/18 → 18/18,
-    /// docs/robustness.md); the joint limits in the tick stay off: with the fitted plan they
-    /// move the measured ratios by at most 0.001 (docs/limits.md "What is on by default").
+    /// docs/robustness.md); of the joint limits in the tick, task 3's limit avoidance is on
+    /// (`limit_avoidance`: the arms, which HOAP-2's crouch holds 1° from their stops, stay off
+    /// them), the acceleration bounds and the torque clamp (`joint_limits`) stay off: with the
+    /// fitted plan they move the legs' ratios by at most 0.001 and cost 0.8 µs a tick
+    /// (docs/limits.md "What is on by default").
     pub fn robust() -> Self {
         Self {
             k_x: 30.0,
@@ -231,6 +241,7 @@ impl Gains {
             step_adjust: true,
             fit_timing: true,
             fit_vrp: true,
+            limit_avoidance: true,
             ..Self::paper()
         }
     }

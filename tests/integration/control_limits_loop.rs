@@ -6,6 +6,7 @@
 //! every speed limit with the tick's limits on and off; with `paper` the flat walk's swing knee
 //! needs 1.6 × its speed limit (issue 24). The ratios are printed (docs/limits.md's table).
 use crate::common::*;
+use dcmwalk::control::limits::position_ratio;
 use dcmwalk::control::Gains;
 use dcmwalk::controller::{Controller, ControllerConfig, Scenario};
 use dcmwalk::plan::Support;
@@ -164,4 +165,52 @@ fn the_paper_flat_walk_needs_more_than_the_speed_limit() {
     let (v, j) = worst(&w.speed);
     eprintln!("paper flat: speed ≤ {v:.3} ({j})");
     assert!(v > 1.5, "{j} {v}");
+}
+
+/// Task 3's limit avoidance alone (`limit_avoidance`, on in `robust`; `joint_limits` off): the
+/// arms, which HOAP-2's crouch holds 1° from their shoulder-roll stops, come no nearer to any
+/// stop than the crouch does (without it they do), the swing is never scaled (no bounds
+/// without `joint_limits`), and no tick allocates.
+#[test]
+fn flat_walk_with_the_limit_avoidance_alone() {
+    let model = hoap2();
+    let arms: Vec<usize> = (0..NJ)
+        .filter(|&j| {
+            let n = &model.joint_names[j];
+            n.contains("shoulder") || n.contains("elbow")
+        })
+        .collect();
+    assert_eq!(arms.len(), 8, "HOAP-2's arm joints");
+    let crouch = crouch_state(&model, (-30.0, 60.0, -30.0));
+    let lim = *hoap2_spec().limits();
+    let crouch_ratio = arms
+        .iter()
+        .map(|&j| position_ratio(crouch.theta[j], lim.lower[j], lim.upper[j]))
+        .fold(0.0, f64::max);
+    for avoid in [false, true] {
+        let g = Gains {
+            limit_avoidance: avoid,
+            ..robust(false)
+        };
+        let w = walk(Scenario::Flat, (-30.0, 60.0, -30.0), g);
+        check(&format!("flat fitted, avoidance {avoid}"), &w, 8);
+        let arm_ratio = arms.iter().map(|&j| w.position[j]).fold(0.0, f64::max);
+        eprintln!("avoidance {avoid}: arms ≤ {arm_ratio:.5} (crouch {crouch_ratio:.5})");
+        assert_eq!(
+            w.min_swing_scale, 1.0,
+            "avoidance {avoid}: the swing scaled"
+        );
+        if avoid {
+            assert!(
+                arm_ratio <= crouch_ratio + 1e-6,
+                "an arm {arm_ratio} nearer its stop than the crouch's {crouch_ratio}"
+            );
+        } else {
+            // Without it the swinging arms come nearer (0.986): the term is what holds them.
+            assert!(
+                arm_ratio > crouch_ratio + 1e-3,
+                "arms {arm_ratio} without it"
+            );
+        }
+    }
 }

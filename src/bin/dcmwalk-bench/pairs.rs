@@ -104,10 +104,14 @@ impl<'a> Cursor<'a> {
 type GainOption = fn(&mut Gains);
 
 /// The tick's optional stages paired on the `robust` gains: without → with each one.
-const GAIN_PAIRS: [(&str, GainOption); 2] = [
+const GAIN_PAIRS: [(&str, GainOption); 3] = [
     (
         "step adjustment: robust without → with `step_adjust` (flat walk)",
         |g| g.step_adjust = true,
+    ),
+    (
+        "limit avoidance: robust without → with `limit_avoidance` (flat walk)",
+        |g| g.limit_avoidance = true,
     ),
     (
         "joint limits in the tick: robust without → with `joint_limits` (flat walk)",
@@ -122,6 +126,7 @@ fn gain_pair(on: GainOption) -> (Gains, Gains) {
     a.fit_timing = false;
     a.step_adjust = false;
     a.joint_limits = false;
+    a.limit_avoidance = false;
     let mut b = a;
     on(&mut b);
     (a, b)
