@@ -25,7 +25,7 @@ from dcmwalk_harness import robot as robot_description
 from dcmwalk_harness import walk as W
 from dcmwalk_harness.scenarios import load_plan
 from dcmwalk_harness.telemetry import dcm_error_m
-from summary_checks import assert_within_joint_limits
+from summary_checks import SPEED_AND_TORQUE, assert_within_joint_limits
 
 VRP_JUMP_MAX_M = {"flat": 2e-3, "stairs": 1e-3}
 # name -> (scenario, harness walk() settings). "flat" and "stairs" are the defaults (estimator on
@@ -74,13 +74,14 @@ def test_walks_to_the_end_without_falling(walks, scenario):
 
 
 @pytest.mark.parametrize("scenario", ["flat", "stairs"])
-def test_default_walks_inside_the_joint_speed_and_torque_limits(walks, scenario):
-    """The defaults (`robust`: the plan's timing fitted to the joint speeds) keep every joint
-    inside its speed and torque limits (measured 0.93 / 0.43 flat, 0.85 / 0.45 stairs). The
-    positions are left out: these walks reach pybullet's joint stops (hip roll, ankle pitch),
-    docs/limits.md "CI walks"."""
+def test_default_walks_inside_the_joint_limits(walks, scenario):
+    """The defaults (`robust`: the plan's timing fitted to the joint speeds with its VRP shift,
+    the arms held off their stops) keep every joint inside its speed and torque limits (measured
+    0.85 / 0.41 flat, 0.85 / 0.45 stairs) and, on the flat walk, inside its position range
+    (0.979: the shoulder rolls' crouch). The stairs' positions are left out: its ankle pitches
+    reach pybullet's joint stops (toe-off is not done), docs/limits.md "CI walks"."""
     s, _ = walks(scenario)
-    assert_within_joint_limits(s)
+    assert_within_joint_limits(s, ("position", "velocity", "torque") if scenario == "flat" else SPEED_AND_TORQUE)
 
 
 @pytest.mark.parametrize("scenario", ["flat", "stairs"])

@@ -218,7 +218,9 @@ impl Gains {
     /// estimator and the realistic sensors (docs/robustness.md): Table 1 with K_X 30 1/s (DCM
     /// time constant 33 ms, K_X / ω_X ≈ 4.7 in mc_rtc's units; IHMC's ICP gains are ≈ 6–8 1/s),
     /// swing-foot velocity gains K_v = K_w = 200 1/s (500 is unstable with the driver's
-    /// filtered, delayed joint velocity), the CoP hold and the step adjustment on (the nominal
+    /// filtered, delayed joint velocity), the damped joints' posture return K_θ = 50 1/s² (with
+    /// K_θ 0 the arms, only damped, drift onto their stops under unmodelled joint damping:
+    /// docs/limits.md "What is on by default"), the CoP hold and the step adjustment on (the nominal
     /// matrix 18/18 with it, a 2 N·s backward push late in single support caught:
     /// docs/step-adjustment.md "On the plant"). The late foot (`descent`) stays off: on pybullet
     /// it makes blind step-downs of 5–15 mm walk, but the test plants that switch contacts by the
@@ -242,6 +244,7 @@ impl Gains {
             fit_timing: true,
             fit_vrp: true,
             limit_avoidance: true,
+            k_theta: 50.0,
             ..Self::paper()
         }
     }

@@ -35,8 +35,10 @@ fn sensor_of<const NJ: usize>(st: &RobotState<NJ>, wrenches: &[[f64; 6]; 2]) -> 
 struct Outcome {
     summary: serde_json::Value,
     answered: u64,
-    /// Largest joint excursion from the crouch (rad) and base height change (m).
+    /// Largest excursion from the crouch (rad) of a leg joint (a hip, knee or ankle), of any
+    /// other joint, and the base height change (m).
     joint_drift: f64,
+    other_drift: f64,
     base_dz: f64,
 }
 
@@ -62,7 +64,10 @@ fn run<const NJ: usize, const NV: usize>(
     // The standing wrenches of the first solve (zero torque) stand in for the hello's.
     let mut wrenches = [[0.0; 6]; 2];
     link.handshake(&sensor_of(&st, &wrenches), &mut daemon);
-    let (mut answered, mut joint_drift) = (0u64, 0.0f64);
+    let is_leg: Vec<bool> = (model.joint_names.iter())
+        .map(|n| ["hip", "knee", "ankle"].iter().any(|k| n.contains(k)))
+        .collect();
+    let (mut answered, mut joint_drift, mut other_drift) = (0u64, 0.0f64, 0.0f64);
     for seq in 1.. {
         let Some(c) = link.tick(seq, TICKS, &sensor_of(&st, &wrenches), &daemon) else {
             break;
@@ -87,12 +92,20 @@ fn run<const NJ: usize, const NV: usize>(
             wrenches[k] = (*w).into();
         }
         integrate(&mut st, &qdd, DT);
-        joint_drift = joint_drift.max((st.theta - s0.theta).amax());
+        for (j, d) in (st.theta - s0.theta).iter().enumerate() {
+            let drift = if is_leg[j] {
+                &mut joint_drift
+            } else {
+                &mut other_drift
+            };
+            *drift = drift.max(d.abs());
+        }
     }
     Outcome {
         summary: daemon.summary(),
         answered,
         joint_drift,
+        other_drift,
         base_dz: st.r_base_w.z - s0.r_base_w.z,
     }
 }
@@ -108,9 +121,10 @@ fn check(name: &str, o: &Outcome) {
     let s = &o.summary;
     let n = |k: &str| s[k].as_u64().unwrap_or_else(|| panic!("SUMMARY.{k}: {s}"));
     println!(
-        "{name}: {} ticks answered, joint drift {:.2e} rad, base dz {:.2e} m, heap {} slab {}, compute {}",
+        "{name}: {} ticks answered, joint drift {:.2e} rad (legs) {:.2e} (others), base dz {:.2e} m, heap {} slab {}, compute {}",
         o.answered,
         o.joint_drift,
+        o.other_drift,
         o.base_dz,
         n("heap_in_loop"),
         n("slab_in_loop"),
@@ -118,11 +132,20 @@ fn check(name: &str, o: &Outcome) {
     );
     assert_clean(s, TICKS, o.answered);
     assert_eq!(n("faulted_ticks"), 0, "{s}");
-    // Standing: the crouch held (a wrong joint mapping or torque sign moves it at once).
+    // Standing: the crouch held (a wrong joint mapping or torque sign moves it by far more,
+    // within ticks). `robust`'s `limit_avoidance` moves a damped joint that starts inside a
+    // limit's 0.1 rad band out of it (HOAP-2's shoulder rolls start 1° from their stops: 0.025
+    // rad in these 0.4 s), and the legs follow the CoM (0.022 rad, the base 1.1 mm down; both
+    // 0 without it): the damped joints within the band, the legs within 0.08 rad.
     assert!(
-        o.joint_drift < 0.02,
-        "{name}: joints moved {} rad",
+        o.joint_drift < 0.08,
+        "{name}: leg joints moved {} rad",
         o.joint_drift
+    );
+    assert!(
+        o.other_drift < 0.12,
+        "{name}: other joints moved {} rad",
+        o.other_drift
     );
     assert!(o.base_dz.abs() < 2e-3, "{name}: base moved {} m", o.base_dz);
 }

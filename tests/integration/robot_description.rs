@@ -396,11 +396,16 @@ fn safety_and_gains_are_checked() {
             "> 0",
         ),
         ("k_x = 30.0", "k_x = -0.1", "`gains.k_x`", ">= 0"),
-        ("k_theta = 0.0", "k_theta = -1.0", "`gains.k_theta`", ">= 0"),
+        (
+            "k_theta = 50.0",
+            "k_theta = -1.0",
+            "`gains.k_theta`",
+            ">= 0",
+        ),
         ("k_w = 200.0", "k_w = inf", "`gains.k_w`", "finite"),
     ]);
     // k_theta = 0 is allowed (the paper has no posture term), the others must be > 0.
-    RobotDescription::from_toml_str(&edited("k_theta = 0.0", "k_theta = 5.0")).unwrap();
+    RobotDescription::from_toml_str(&edited("k_theta = 50.0", "k_theta = 5.0")).unwrap();
 }
 
 #[test]
