@@ -33,7 +33,8 @@ use crate::control::dcm::{
     HoldRegion, VrpHold,
 };
 use crate::control::distribution::{
-    distribute, vrp_index_point, wrench_demand, ContactFoot, Contacts, DistributionInput,
+    distribute, distribute_offset, vrp_index_point, wrench_demand, ContactFoot, Contacts,
+    DistributionInput,
     FootCheck, Shares, Wrenches, LEFT, RIGHT,
 };
 use crate::control::foot_damping::FootDamping;
@@ -817,6 +818,31 @@ fn distribution_input<const NV: usize>(
     }
 }
 
+/// §6's wrenches by the configured rule; with `ds_com_offset` each foot taken at its sole
+/// frame plus `com_offset_sole` in double support ([`distribute_offset`]).
+fn distribution_stage(
+    cfg: &ControlConfig,
+    x: &DistributionInput,
+    com_offset_sole: &Vector3<f64>,
+    feet: &FootContact,
+) -> Result<Wrenches, StageError> {
+    let (rule, sole, mu) = (cfg.distribution, &feet.sole, feet.friction_mu);
+    if cfg.gains.ds_com_offset {
+        distribute_offset(rule, x, com_offset_sole, sole, mu)
+    } else {
+        distribute(rule, x, sole, mu)
+    }
+}
+
+/// The plan's constant CoM offset `r_com0 − (feet midpoint + z̄ ẑ)` (the VRP placement of
+/// `plan`, §10), horizontal, in the frame of the stance heading `yaw0` at setup: where each
+/// stance VRP sits on its sole (the sole frames are level and turned by the stance's yaw in a
+/// walk's plan).
+fn com_offset_sole(h: &Handover, yaw0: f64) -> Vector3<f64> {
+    let d = h.r_com0_w - h.initial.midpoint_w();
+    rot_z(-yaw0) * Vector3::new(d.x, d.y, 0.0)
+}
+
 /// (12)'s inputs: the measured CoM and the planned DCM.
 fn dcm_input<const NV: usize>(
     mass: f64,
@@ -1160,6 +1186,9 @@ pub struct Controller<const NJ: usize, const NV: usize> {
     omega_x: f64,
     /// Base orientation at setup (the base-orientation reference, see the tick).
     rot_base0_w: Matrix3<f64>,
+    /// The plan's constant CoM offset in the sole frame (`control.gains.ds_com_offset`,
+    /// [`com_offset_sole`]).
+    com_offset_sole: Vector3<f64>,
     /// Base yaw of the plan at setup (the mean initial feet yaw): the reference is `rot_base0_w`
     /// turned about world z by the plan's base yaw minus this.
     yaw0: f64,
@@ -1462,6 +1491,11 @@ impl<const NJ: usize, const NV: usize> Controller<NJ, NV> {
             cfg.fitted_timing.as_deref(),
         )?;
         let damped = *spec.damped();
+        let yaw0 = BaseRef::between(
+            &FootRef::standing(&h.initial.right),
+            &FootRef::standing(&h.initial.left),
+        )
+        .yaw;
         Ok(Self {
             joint_limits,
             damped,
@@ -1480,11 +1514,8 @@ impl<const NJ: usize, const NV: usize> Controller<NJ, NV> {
             z_bar: h.z_bar,
             omega_x,
             rot_base0_w: mat_to_na(glam::DMat3::from_quat(state0.quat_base_w)),
-            yaw0: BaseRef::between(
-                &FootRef::standing(&h.initial.right),
-                &FootRef::standing(&h.initial.left),
-            )
-            .yaw,
+            com_offset_sole: com_offset_sole(&h, yaw0),
+            yaw0,
             theta0: state0.theta,
             report: TickReport::default(),
             f_n_meas: [f64::NAN; 2],
@@ -1680,7 +1711,7 @@ impl<const NJ: usize, const NV: usize> Controller<NJ, NV> {
         // §6 wrench distribution (15)–(16) at the sole frames, by the configured rule; then foot
         // damping: each contact sole's orientation target from its moment error.
         let dist_in = distribution_input(cfg, &track, dcm, &ang.l_dot_ref_w, &to_na(model.gravity));
-        out.wrenches = distribute(cfg.distribution, &dist_in, &feet.sole, feet.friction_mu)?;
+        out.wrenches = distribution_stage(cfg, &dist_in, &self.com_offset_sole, feet)?;
         let (fd, f_w) = (&mut out.foot_damping, &out.wrenches.f_w);
         out.contact_alpha_w =
             foot_damping_stage(g, fd, &dy.feet, phase.contacts, &self.m_meas_w, f_w, dt);

@@ -172,6 +172,41 @@ pub fn distribute(
     Ok(Wrenches { f_w, shares, check })
 }
 
+/// [`distribute`] with, in double support, each foot taken at `offset_sole` (a point in its
+/// sole frame) instead of its sole frame origin (`control.gains.ds_com_offset`; not in the
+/// paper): the lever rule and (16) see the feet at `r_k + R_k offset_sole`, and the wrenches
+/// are moved back to the sole frames (`m_k += (p_k − r_k) × f_k`) before the foot checks, so
+/// `C_c F = w` holds as with [`distribute`]. With `offset_sole` the plan's constant CoM offset
+/// (the stance VRP's place on its sole), a desired VRP on the line between the two stance VRPs
+/// gets each foot's CoP at its own stance VRP, where (16) at the sole frames gives both feet
+/// the offset's component across the foot line (for G1's 0.2 m steps 15 mm of its 25 mm
+/// half-width: docs/mujoco.md "Still open for G1"). Single support and the QP rule (whose
+/// constraints are about the sole frames) are [`distribute`]'s.
+pub fn distribute_offset(
+    rule: DistributionRule,
+    x: &DistributionInput,
+    offset_sole: &Vector3<f64>,
+    sole: &SoleRect,
+    mu: f64,
+) -> Result<Wrenches, StageError> {
+    if x.contacts != Contacts::Both || rule == DistributionRule::Qp {
+        return distribute(rule, x, sole, mu);
+    }
+    let p_w = x.feet.map(|f| f.r_w + f.rot_w * offset_sole);
+    let mut shifted = *x;
+    for (foot, p) in shifted.feet.iter_mut().zip(p_w.iter()) {
+        foot.r_w = *p;
+    }
+    let mut out = distribute(rule, &shifted, sole, mu)?;
+    for k in [RIGHT, LEFT] {
+        let f = out.f_w[k].fixed_rows::<3>(0).into_owned();
+        let m = out.f_w[k].fixed_rows::<3>(3) + (p_w[k] - x.feet[k].r_w).cross(&f);
+        out.f_w[k].fixed_rows_mut::<3>(3).copy_from(&m);
+        out.check[k] = foot_check(&out.f_w[k], &x.feet[k].rot_w, sole, mu);
+    }
+    Ok(out)
+}
+
 /// Double support by `rule`: the one dispatch over [`DistributionRule`].
 fn distribute_double_support(
     rule: DistributionRule,

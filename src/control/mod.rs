@@ -147,6 +147,13 @@ pub struct Gains {
     /// robot without `[armature]` is unchanged either way). Off against a plant without rotor
     /// inertia: `harness/walk` turns it off on pybullet (docs/mujoco.md "G1's flat gait").
     pub armature_ff: bool,
+    /// Double support with each foot taken at its stance VRP: the lever rule and the
+    /// pseudo-inverse (16) see each foot at its sole frame plus the plan's constant CoM offset
+    /// (`r_com0 − (feet midpoint + z̄ ẑ)` at setup, in the sole frame), the wrenches moved back
+    /// to the sole frames ([`distribution::distribute_offset`]; not in the paper; default off;
+    /// on in G1's description: its 0.2 m steps fell with it off, docs/mujoco.md "Still open for
+    /// G1").
+    pub ds_com_offset: bool,
 }
 
 impl Default for Gains {
@@ -194,6 +201,7 @@ impl Default for Gains {
             foot_damping_k_o: 300.0,
             foot_damping_k_w: 35.0,
             armature_ff: false,
+            ds_com_offset: false,
         }
     }
 }
