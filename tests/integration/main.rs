@@ -17,6 +17,7 @@ mod venv;
 
 mod alloc_rbd;
 mod control_alloc;
+mod control_ds_offset;
 mod control_foot_damping;
 mod control_ik;
 mod control_limits;
