@@ -180,7 +180,7 @@ pub fn distribute(
 /// (the stance VRP's place on its sole), a desired VRP on the line between the two stance VRPs
 /// gets each foot's CoP at its own stance VRP, where (16) at the sole frames gives both feet
 /// the offset's component across the foot line (for G1's 0.2 m steps 15 mm of its 25 mm
-/// half-width: docs/mujoco.md "Still open for G1"). Single support and the QP rule (whose
+/// half-width: docs/mujoco.md "G1's long steps"). Single support and the QP rule (whose
 /// constraints are about the sole frames) are [`distribute`]'s.
 pub fn distribute_offset(
     rule: DistributionRule,

@@ -151,8 +151,8 @@ pub struct Gains {
     /// pseudo-inverse (16) see each foot at its sole frame plus the plan's constant CoM offset
     /// (`r_com0 − (feet midpoint + z̄ ẑ)` at setup, in the sole frame), the wrenches moved back
     /// to the sole frames ([`distribution::distribute_offset`]; not in the paper; default off;
-    /// on in G1's description: its 0.2 m steps fell with it off, docs/mujoco.md "Still open for
-    /// G1").
+    /// on in G1's description: its 0.2 m steps fell with it off, docs/mujoco.md "G1's long
+    /// steps").
     pub ds_com_offset: bool,
 }
 
