@@ -34,8 +34,7 @@ use crate::control::dcm::{
 };
 use crate::control::distribution::{
     distribute, distribute_offset, vrp_index_point, wrench_demand, ContactFoot, Contacts,
-    DistributionInput,
-    FootCheck, Shares, Wrenches, LEFT, RIGHT,
+    DistributionInput, FootCheck, Shares, Wrenches, LEFT, RIGHT,
 };
 use crate::control::foot_damping::FootDamping;
 use crate::control::foot_damping_tick::{FootDampingFoot, FootDampingInput};

@@ -71,7 +71,10 @@ fn each_foot_gets_its_cop_at_the_offset_point() {
     for lambda in [0.1, 0.3, 0.5, 0.8] {
         let x = input(between(lambda), Vector3::zeros(), Vector3::zeros());
         let out = distribute_offset(DistributionRule::VrpLever, &x, &OFFSET, &sole, 1.0).unwrap();
-        assert!((out.shares.right - (1.0 - lambda)).abs() < 1e-12, "{lambda}");
+        assert!(
+            (out.shares.right - (1.0 - lambda)).abs() < 1e-12,
+            "{lambda}"
+        );
         for k in 0..2 {
             assert!((cop(&out, k) - OFFSET.xy()).norm() < 1e-9, "{lambda} {k}");
         }
@@ -81,7 +84,11 @@ fn each_foot_gets_its_cop_at_the_offset_point() {
         let at_soles = distribute(DistributionRule::VrpLever, &x, &sole, 1.0).unwrap();
         assert!((about_com(&x, &at_soles) - x.w).norm() < 1e-9 * MASS * G);
         for k in 0..2 {
-            assert!(cop(&at_soles, k).y.abs() > 0.012, "{lambda} {k} {:?}", cop(&at_soles, k));
+            assert!(
+                cop(&at_soles, k).y.abs() > 0.012,
+                "{lambda} {k} {:?}",
+                cop(&at_soles, k)
+            );
         }
     }
 }
@@ -90,29 +97,48 @@ fn each_foot_gets_its_cop_at_the_offset_point() {
 fn the_demand_is_met_with_any_moment_and_tilted_soles() {
     let sole = SOLE;
     let tilt = Rotation3::from_euler_angles(0.02, -0.03, 0.1).into_inner();
-    for (lambda, l_dot) in [(0.4, Vector3::new(3.0, -5.0, 1.0)), (0.9, Vector3::new(-8.0, 2.0, -0.5))] {
+    for (lambda, l_dot) in [
+        (0.4, Vector3::new(3.0, -5.0, 1.0)),
+        (0.9, Vector3::new(-8.0, 2.0, -0.5)),
+    ] {
         let mut x = input(between(lambda), Vector3::new(0.01, -0.02, 0.0), l_dot);
         x.feet[1].rot_w = tilt;
         let out = distribute_offset(DistributionRule::VrpLever, &x, &OFFSET, &sole, 1.0).unwrap();
-        assert!((about_com(&x, &out) - x.w).norm() < 1e-9 * MASS * G, "{lambda}");
+        assert!(
+            (about_com(&x, &out) - x.w).norm() < 1e-9 * MASS * G,
+            "{lambda}"
+        );
     }
 }
 
 #[test]
 fn zero_offset_single_support_and_the_qp_are_distribute() {
     let sole = SOLE;
-    let x = input(between(0.3), Vector3::new(0.004, 0.003, 0.0), Vector3::new(1.0, 2.0, 0.3));
+    let x = input(
+        between(0.3),
+        Vector3::new(0.004, 0.003, 0.0),
+        Vector3::new(1.0, 2.0, 0.3),
+    );
     let zero = Vector3::zeros();
     let a = distribute_offset(DistributionRule::VrpLever, &x, &zero, &sole, 1.0).unwrap();
-    assert_eq!(a, distribute(DistributionRule::VrpLever, &x, &sole, 1.0).unwrap());
+    assert_eq!(
+        a,
+        distribute(DistributionRule::VrpLever, &x, &sole, 1.0).unwrap()
+    );
     for contacts in [Contacts::Right, Contacts::Left] {
         let xs = DistributionInput { contacts, ..x };
         let a = distribute_offset(DistributionRule::VrpLever, &xs, &OFFSET, &sole, 1.0).unwrap();
-        assert_eq!(a, distribute(DistributionRule::VrpLever, &xs, &sole, 1.0).unwrap());
+        assert_eq!(
+            a,
+            distribute(DistributionRule::VrpLever, &xs, &sole, 1.0).unwrap()
+        );
     }
     let a = distribute_offset(DistributionRule::Qp, &x, &OFFSET, &sole, 1.0).unwrap();
     assert_eq!(a, distribute(DistributionRule::Qp, &x, &sole, 1.0).unwrap());
     // A non-zero offset in double support changes the split.
     let b = distribute_offset(DistributionRule::VrpLever, &x, &OFFSET, &sole, 1.0).unwrap();
-    assert_ne!(b, distribute(DistributionRule::VrpLever, &x, &sole, 1.0).unwrap());
+    assert_ne!(
+        b,
+        distribute(DistributionRule::VrpLever, &x, &sole, 1.0).unwrap()
+    );
 }
