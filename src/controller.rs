@@ -817,8 +817,9 @@ fn distribution_input<const NV: usize>(
     }
 }
 
-/// §6's wrenches by the configured rule; with `ds_com_offset` each foot taken at its sole
-/// frame plus `com_offset_sole` in double support ([`distribute_offset`]).
+/// §6 wrench distribution (15)–(16) by the configured rule, the wrenches at the sole frames; with
+/// `ds_com_offset` each foot taken at its sole frame plus `com_offset_sole` in double support
+/// ([`distribute_offset`]).
 fn distribution_stage(
     cfg: &ControlConfig,
     x: &DistributionInput,
@@ -1707,8 +1708,8 @@ impl<const NJ: usize, const NV: usize> Controller<NJ, NV> {
         (out.dcm, out.vrp_held) = (dcm_ext.dcm, dcm_ext.vrp_held);
         let (dcm, ang) = (&out.dcm, &out.angular);
         clock.mark(TickStage::Momentum);
-        // §6 wrench distribution (15)–(16) at the sole frames, by the configured rule; then foot
-        // damping: each contact sole's orientation target from its moment error.
+        // §6 wrench distribution (15)–(16) by the configured rule ([`distribution_stage`]); then
+        // foot damping: each contact sole's orientation target from its moment error.
         let dist_in = distribution_input(cfg, &track, dcm, &ang.l_dot_ref_w, &to_na(model.gravity));
         out.wrenches = distribution_stage(cfg, &dist_in, &self.com_offset_sole, feet)?;
         let (fd, f_w) = (&mut out.foot_damping, &out.wrenches.f_w);
