@@ -4,11 +4,17 @@
 //! independent oracle, the controller and this plant share the rigid-body code) and to record
 //! walking states for the benchmarks. Setup-class code: it allocates (dense KKT solve) and is
 //! never called from the tick.
+//!
+//! [`ModelPlant::qdd_on_ground`] adds a ground for the feet the caller does not hold: a free
+//! foot that comes down onto it becomes a rigid contact there and carries a force (so a
+//! controller that waits for a measured touch-down, `control.gains.descent`, gets one), and
+//! leaves it when the solve would pull on it. [`ModelPlant::qdd`] alone has no ground: its
+//! contacts are exactly the frames named.
 
 use crate::model::{FrameId, Model};
 use crate::rbd::{
-    crba, frame_bias_acceleration, frame_jacobian, frame_velocity, kinematics, nonlinear_effects,
-    Data, RobotState,
+    crba, frame_bias_acceleration, frame_jacobian, frame_placement, frame_velocity, kinematics,
+    nonlinear_effects, Data, RobotState,
 };
 use glam::{DQuat, DVec3};
 use nalgebra::{DMatrix, DVector, SMatrix, SVector};
@@ -21,6 +27,47 @@ pub struct ModelPlant<const NJ: usize, const NV: usize> {
     pub k_d: f64,
     /// Contact wrenches of the last solve, world-aligned at each contact frame.
     pub last_wrenches: Vec<(FrameId, SVector<f64, 6>)>,
+    /// The ground of [`Self::qdd_on_ground`] (flat at z = 0 unless set).
+    pub ground: Ground,
+    /// The free feet standing on the ground since they met it ([`Self::qdd_on_ground`]).
+    pub on_ground: Vec<FrameId>,
+}
+
+/// The ground's height along x (m): `z0` before the first tread, each tread's `z` from its
+/// `x_from` on (treads in ascending `x_from`; none: a flat floor at `z0`). A step the plan does
+/// not know is one tread the plan does not have.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Ground {
+    pub z0: f64,
+    /// `(x_from, z)` of each tread (m).
+    pub treads: Vec<(f64, f64)>,
+}
+
+impl Ground {
+    /// A floor at `z` (m).
+    pub fn flat(z: f64) -> Self {
+        Self {
+            z0: z,
+            treads: Vec::new(),
+        }
+    }
+
+    /// A floor at `z0` that is `z1` from `x_edge` on (m).
+    pub fn step(x_edge: f64, z0: f64, z1: f64) -> Self {
+        Self {
+            z0,
+            treads: vec![(x_edge, z1)],
+        }
+    }
+
+    /// The height under `x` (m).
+    pub fn height_at(&self, x: f64) -> f64 {
+        self.treads
+            .iter()
+            .take_while(|(x_from, _)| *x_from <= x)
+            .last()
+            .map_or(self.z0, |(_, z)| *z)
+    }
 }
 
 impl<const NJ: usize, const NV: usize> ModelPlant<NJ, NV> {
@@ -29,6 +76,49 @@ impl<const NJ: usize, const NV: usize> ModelPlant<NJ, NV> {
             data: Data::new(model),
             k_d: 50.0,
             last_wrenches: Vec::new(),
+            ground: Ground::flat(0.0),
+            on_ground: Vec::new(),
+        }
+    }
+
+    /// [`Self::qdd`] with the `held` frames rigid (the caller's, e.g. the controller's support)
+    /// and the `free` ones on [`Self::ground`] where they have met it: a free frame whose origin
+    /// moves down at or below the ground's height under it becomes a rigid contact from that
+    /// step on (it lands: the contact's velocity feedback `k_d` stops it), and leaves the
+    /// ground when the solve gives it a negative normal force (the system is then solved
+    /// without it). A frame in `held` is never on the ground (`held` wins). The wrenches of
+    /// [`Self::last_wrenches`] are those of the frames in contact, ground ones included.
+    pub fn qdd_on_ground(
+        &mut self,
+        model: &Model<NJ>,
+        state: &RobotState<NJ>,
+        tau: &SVector<f64, NJ>,
+        held: &[FrameId],
+        free: &[FrameId],
+    ) -> Option<SVector<f64, NV>> {
+        kinematics(model, &mut self.data, state);
+        self.on_ground
+            .retain(|f| free.contains(f) && !held.contains(f));
+        for &f in free.iter().filter(|f| !held.contains(f)) {
+            let r = frame_placement(model, &self.data, f).0;
+            let v_z = frame_velocity(model, &self.data, f)[2];
+            if !self.on_ground.contains(&f) && r.z <= self.ground.height_at(r.x) && v_z < 0.0 {
+                self.on_ground.push(f);
+            }
+        }
+        loop {
+            let mut contacts = held.to_vec();
+            contacts.extend_from_slice(&self.on_ground);
+            let qdd = self.qdd(model, state, tau, &contacts)?;
+            let pulled = self.last_wrenches[held.len()..]
+                .iter()
+                .position(|(_, w)| w[2] < 0.0);
+            match pulled {
+                Some(k) => {
+                    self.on_ground.remove(k);
+                }
+                None => return Some(qdd),
+            }
         }
     }
 

@@ -24,6 +24,7 @@ mod control_limits_loop;
 mod control_stabilizer;
 mod control_stages;
 mod controller_blind;
+mod controller_blind_loop;
 mod controller_handover;
 mod controller_loop;
 mod daemon_cli;
