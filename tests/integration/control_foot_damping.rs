@@ -7,7 +7,8 @@
 //!   the comparison;
 //! - the paper's flat walk with the `robust` gains and foot damping on walks to the end with no
 //!   allocation in any tick (the counting allocator over every phase change), the measured
-//!   wrenches fed each tick as the daemon's runtime does;
+//!   wrenches fed each tick as the daemon's runtime does (the model plant on its ground: a swing
+//!   sole that comes down onto z = 0 is a contact there, `ModelPlant::qdd_on_ground`);
 //! - with foot damping off the measured wrenches change nothing (the `paper` preset's outputs).
 use crate::common::*;
 use dcmwalk::control::angular::rotation_error;
@@ -242,7 +243,9 @@ fn the_flat_walk_with_foot_damping_allocates_nothing() {
             Support::Right => &soles[..1],
             Support::Left => &soles[1..],
         };
-        let qdd = plant.qdd(&model, &s, &r.tau, contacts).expect("KKT");
+        let qdd = plant
+            .qdd_on_ground(&model, &s, &r.tau, contacts, &soles)
+            .expect("KKT");
         measured = [Vector6::zeros(); 2];
         for (f, w) in &plant.last_wrenches {
             measured[usize::from(*f == soles[1])] = *w;

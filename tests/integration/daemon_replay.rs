@@ -1,8 +1,9 @@
 //! `dcmwalkd`'s whole tick path (wire conversions, supervisor, state source, controller,
 //! steering, command) in lockstep over iceoryx2 against the model plant of this process
 //! (`dcmwalk::sim::ModelPlant`: forward dynamics with the soles of the plan's support rigid,
-//! the support read from the daemon's telemetry block of the same tick), walking the paper's
-//! flat walk:
+//! the support read from the daemon's telemetry block of the same tick, and a swing sole a
+//! contact once it comes down onto the ground z = 0: `ModelPlant::qdd_on_ground`, so a touch-down
+//! the daemon waits for gets its force), walking the paper's flat walk:
 //! - on ground truth, with a velocity command at 1.5 s and a stop command at 4 s on the steps
 //!   service: the commands are applied, the walk ends at rest, every answer carries torques;
 //! - on the kinematic-inertial estimator (the daemon's default) fed the plant's ideal sensors
@@ -138,7 +139,7 @@ fn run(tag: &str, ticks: u64, args: &[&str], commands: &[(u64, StepCommandBlock)
         }
         let tau = nalgebra::SVector::<f64, NJ>::from(c.tau.head::<NJ>());
         let qdd = plant
-            .qdd(&model, &st, &tau, contacts(b.support, &feet))
+            .qdd_on_ground(&model, &st, &tau, contacts(b.support, &feet), &feet)
             .unwrap_or_else(|| panic!("seq {seq}: singular contact dynamics"));
         wrenches = [[0.0; 6]; 2];
         for (f, wr) in &plant.last_wrenches {
