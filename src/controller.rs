@@ -538,19 +538,29 @@ fn descend(s: &mut PlanSample, d: &[f64; 3]) {
     foot.a_w.z += d[2];
 }
 
+/// What blind terrain's foothold check reads besides the plan: the tick's touch-down state, the
+/// feet's measured normal forces (N, right first; NaN: not measured) and the smallest height
+/// that re-plans (`gains.descent_foothold_dz`, m).
+#[derive(Clone, Copy)]
+struct FootholdInput {
+    touchdown: Touchdown,
+    f_n_meas: [f64; 2],
+    dz_min: f64,
+}
+
 /// Blind terrain's foothold (`gains.descent`): once per footstep, at the first tick after its
 /// (planned, or held) touch-down, the landed sole's measured height against its planned tread;
-/// `dz_min` (`gains.descent_foothold_dz`, > 0) or more off, and not `Missed` (the foot is then in
-/// the air), the walk is re-planned from it ([`Plan::replan_foothold`]) and swapped in; returns
-/// the height applied. A re-plan the planner refuses leaves the plan as it was.
+/// `dz_min` (> 0) or more off, not `Missed` (the foot is then in the air) and its force measured
+/// (a NaN force: the touch-down is the plan's time, not a sensed contact, and the foot may not
+/// be on the ground), the walk is re-planned from it ([`Plan::replan_foothold`]) and swapped in;
+/// returns the height applied. A re-plan the planner refuses leaves the plan as it was.
 fn foothold_replan<const NV: usize>(
     plan: &mut Plan,
     steering: &mut Steering,
     checked: &mut usize,
     t: f64,
     dy: &Dynamics<NV>,
-    touchdown: Touchdown,
-    dz_min: f64,
+    input: FootholdInput,
 ) -> Option<f64> {
     let landed = plan.swings().partition_point(|w| w.t_touch <= t);
     let k = landed.checked_sub(1)?;
@@ -560,12 +570,16 @@ fn foothold_replan<const NV: usize>(
     }
     *checked = count;
     let w = *plan.swings().get(k)?;
-    let foot = match w.to.side {
-        Side::Right => &dy.feet[RIGHT],
-        Side::Left => &dy.feet[LEFT],
+    let (foot, f_n) = match w.to.side {
+        Side::Right => (&dy.feet[RIGHT], input.f_n_meas[RIGHT]),
+        Side::Left => (&dy.feet[LEFT], input.f_n_meas[LEFT]),
     };
     let dz = foot.r_w.z - w.to.r_sole_w.z;
-    if touchdown == Touchdown::Missed || dz_min <= 0.0 || dz.is_nan() || dz.abs() < dz_min {
+    let FootholdInput {
+        touchdown, dz_min, ..
+    } = input;
+    let off = dz.abs() >= dz_min && dz_min > 0.0; // false for a NaN dz
+    if touchdown == Touchdown::Missed || f_n.is_nan() || !off {
         return None;
     }
     let n = plan.n_steps();
@@ -583,6 +597,8 @@ struct WalkState<'a> {
     steering: &'a mut Steering,
     adjuster: Option<&'a mut StepAdjuster>,
     footholds_checked: &'a mut usize,
+    /// The feet's measured normal forces (N, right first; NaN: not measured).
+    f_n_meas: [f64; 2],
 }
 
 /// The plan stage at plan time `out.t_plan`: the step adjustment (`gains.step_adjust`: from the
@@ -601,8 +617,13 @@ fn plan_stage<const NJ: usize, const NV: usize>(
         out.adjust = adjust_step(adj, w.plan, w.steering, t_plan, dy, sole, omega_x, g);
     }
     if g.descent {
-        let (checked, td, dz_min) = (w.footholds_checked, out.touchdown, g.descent_foothold_dz);
-        if let Some(dz) = foothold_replan(w.plan, w.steering, checked, t_plan, dy, td, dz_min) {
+        let input = FootholdInput {
+            touchdown: out.touchdown,
+            f_n_meas: w.f_n_meas,
+            dz_min: g.descent_foothold_dz,
+        };
+        let checked = w.footholds_checked;
+        if let Some(dz) = foothold_replan(w.plan, w.steering, checked, t_plan, dy, input) {
             out.foothold_dz_m = dz;
         }
     }
@@ -1648,6 +1669,7 @@ impl<const NJ: usize, const NV: usize> Controller<NJ, NV> {
             steering: &mut self.steering,
             adjuster: self.adjuster.as_mut(),
             footholds_checked: &mut self.footholds_checked,
+            f_n_meas: self.f_n_meas,
         };
         plan_stage(walk, out, &feet.sole, self.omega_x, g);
         // Its support, once (an early touch-down, with `landing`, makes it double support).

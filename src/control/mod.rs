@@ -66,7 +66,7 @@ pub struct Gains {
     /// The end of the swing [s] in which an early touch-down is accepted.
     pub landing_window_s: f64,
     /// Blind terrain's late foot (docs/step-adjustment.md "Blind terrain"; not in the paper;
-    /// default off): a swing foot without a measured normal force above `descent_force_n` at its
+    /// off in `paper`, on in `robust`): a swing foot without a measured normal force above `descent_force_n` at its
     /// planned touch-down keeps descending (at most `descent_speed`, its speed ramped over
     /// `descent_ramp_s`, to `descent_depth_max` below the planned tread, then `descent_wait_s`
     /// more) while the plan's time is held; the tick with the force is the touch-down, and a
@@ -213,10 +213,10 @@ impl Gains {
     /// swing-foot velocity gains K_v = K_w = 200 1/s (500 is unstable with the driver's
     /// filtered, delayed joint velocity), the CoP hold and the step adjustment on (the nominal
     /// matrix 18/18 with it, a 2 N·s backward push late in single support caught:
-    /// docs/step-adjustment.md "On the plant"). The late foot (`descent`) stays off: on pybullet
-    /// it makes blind step-downs of 5–15 mm walk, but the test plants that switch contacts by the
-    /// plan never load a late foot (docs/step-adjustment.md "Blind terrain"). The DCM integral
-    /// and the landing rule stay off:
+    /// docs/step-adjustment.md "On the plant"), and the late foot (`descent`: a touch-down waits
+    /// for the measured force; on pybullet the blind 15 mm step-down walks with it and falls
+    /// without, the nominal matrix 18/18 on both engines either way: docs/step-adjustment.md
+    /// "Blind terrain"). The DCM integral and the landing rule stay off:
     /// the matrix showed no case they turn from fail to pass. The step timing fitted to the
     /// joint speed limits at plan time is on (`fit_timing`; the flat walk's largest speed ratio
     /// 1.62 → 0.85 in pybullet), with its VRP shift (`fit_vrp`: the nominal matrix 14/18 → 18/18,
@@ -228,6 +228,7 @@ impl Gains {
             k_v: 200.0,
             k_w: 200.0,
             cop_hold: true,
+            descent: true,
             step_adjust: true,
             fit_timing: true,
             fit_vrp: true,

@@ -3,7 +3,8 @@
 //! keeps the single support and descends while the plan's time (and so the desired DCM and VRP)
 //! is held; the force ends it and the walk resumes later by the wait; a foot that lands off its
 //! planned tread moves the later footsteps to its height; a NaN force (not measured) changes
-//! nothing, bit for bit; the `paper` preset has it off; the tick allocates nothing over a walk
+//! nothing, bit for bit (no wait, no foothold re-plan); the `paper` preset has it off and
+//! `robust` on; the tick allocates nothing over a walk
 //! with late, landed, missed and re-planned touch-downs.
 #[allow(unused_imports)] // `common` re-exports plant helpers this test does not use
 use crate::common;
@@ -185,12 +186,28 @@ fn a_foot_landing_off_its_tread_moves_the_later_footsteps() {
     assert_eq!(c.steering().completed, 1);
 }
 
+/// Not measured (NaN): neither a wait nor a foothold re-plan, even with the left sole lower than
+/// its tread at its touch-down (the plan's time is not a sensed contact): bit for bit off.
 #[test]
 fn a_nan_force_changes_nothing_and_paper_has_it_off() {
+    // Three controllers' worth of stack (the crouch's, on, off): a thread with room for them.
+    std::thread::Builder::new()
+        .stack_size(32 << 20)
+        .spawn(nan_force_changes_nothing)
+        .expect("thread")
+        .join()
+        .expect("the comparison's thread");
+}
+
+fn nan_force_changes_nothing() {
     assert!(!Gains::paper().descent);
-    let s = state();
+    let (s, _) = left_foot_lower();
     let mut on = controller(descent_gains());
-    let mut off = controller(Gains::robust());
+    assert!(Gains::robust().descent, "on in the daemon's default preset");
+    let mut off = controller(Gains {
+        descent: false,
+        ..Gains::robust()
+    });
     let dur = on.plan().unwrap().duration();
     let mut t = 0.0;
     while t < dur + 0.2 {
