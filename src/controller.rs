@@ -597,20 +597,19 @@ struct WalkState<'a> {
     steering: &'a mut Steering,
     adjuster: Option<&'a mut StepAdjuster>,
     footholds_checked: &'a mut usize,
-    /// The feet's measured normal forces (N, right first; NaN: not measured).
-    f_n_meas: [f64; 2],
 }
 
 /// The plan stage at plan time `out.t_plan`: the step adjustment (`gains.step_adjust`: from the
 /// measured DCM, the footstep in the air or a recovery step from rest), blind terrain's foothold
-/// re-plan (`gains.descent`), then the sample into `out.sample`, a late foot's descent added to
-/// its swing.
+/// re-plan (`gains.descent`, from the feet's measured normal forces `f_n_meas`, N, right first),
+/// then the sample into `out.sample`, a late foot's descent added to its swing.
 fn plan_stage<const NJ: usize, const NV: usize>(
     w: WalkState<'_>,
     out: &mut StageOutputs<NJ, NV>,
     sole: &SoleRect,
     omega_x: f64,
     g: &Gains,
+    f_n_meas: &[f64; 2],
 ) {
     let (dy, t_plan) = (&out.dynamics, out.t_plan);
     if let Some(adj) = w.adjuster {
@@ -619,7 +618,7 @@ fn plan_stage<const NJ: usize, const NV: usize>(
     if g.descent {
         let input = FootholdInput {
             touchdown: out.touchdown,
-            f_n_meas: w.f_n_meas,
+            f_n_meas: *f_n_meas,
             dz_min: g.descent_foothold_dz,
         };
         let checked = w.footholds_checked;
@@ -1669,9 +1668,8 @@ impl<const NJ: usize, const NV: usize> Controller<NJ, NV> {
             steering: &mut self.steering,
             adjuster: self.adjuster.as_mut(),
             footholds_checked: &mut self.footholds_checked,
-            f_n_meas: self.f_n_meas,
         };
-        plan_stage(walk, out, &feet.sole, self.omega_x, g);
+        plan_stage(walk, out, &feet.sole, self.omega_x, g, &self.f_n_meas);
         // Its support, once (an early touch-down, with `landing`, makes it double support).
         let (s, dy) = (&out.sample, &out.dynamics);
         out.early_touchdown =
