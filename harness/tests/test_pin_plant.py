@@ -41,13 +41,12 @@ def lockstep(tmp_path, scenario, duration):
                "--duration", str(duration), "--log", str(log)], str(tmp_path), "pin_plant")
     # The Pinocchio plant gives no accelerometer: the ground-truth state source; the paper's
     # gains (Table 1, K_X 300): this checks the method itself against an independent plant, on
-    # the plan's timing: the walk's timing as given (given_timing.py) and no late foot
-    # (`descent`, on by default, holds the plan a few ms at each touch-down until the force
-    # comes, which moves the DCM ~2 mm off its reference here; it is tested on the model plant's
-    # ground, tests/integration/controller_blind_loop.rs, and on pybullet, test_walk_blind.py).
+    # the walk's timing as given (given_timing.py) and with the paper's damped-only arms: the
+    # `robust` preset's arm hold (`limit_avoidance`, `k_theta` 50: docs/limits.md) moves each
+    # shoulder roll out of its avoidance band at the start, which the at-rest bounds below see.
     cfg = given_timing_args(tmp_path)
     with open(cfg[1], "a") as f:
-        f.write("descent = false\n")
+        f.write("limit_avoidance = false\nk_theta = 0.0\n")
     d = Child([daemon_binary(), "--instance", inst, "--scenario", scenario, "--telemetry", str(csv), "--no-rt",
                "--estimator", "ground_truth", "--k-x", "300", *cfg],
               str(tmp_path), "daemon")

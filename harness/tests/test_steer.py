@@ -100,21 +100,40 @@ def _client(instance, log, out, stop_evt):
         out["final"] = st.poll()
 
 
-@pytest.fixture(scope="module")
-def steered(tmp_path_factory):
+# The commands under test on pybullet with ideal sensors and the ground-truth base (CI); and the
+# same sequence on MuJoCo with the daemon's and the plant's defaults (the kinematic-inertial
+# estimator, realistic sensors: issue 23's steering run; ~10 min of wall time under load, so by
+# hand: `DCMWALK_STEER_SETTINGS=mujoco-defaults pytest harness/tests/test_steer.py`).
+SETTINGS = {
+    "pybullet-ideal": ("pybullet", {"estimator": "ground_truth"}, ["--sensors", "ideal"]),
+    "mujoco-defaults": ("mujoco", {}, []),
+}
+
+
+def _settings():
+    names = os.environ.get("DCMWALK_STEER_SETTINGS", "pybullet-ideal").split(",")
+    unknown = [n for n in names if n not in SETTINGS]
+    if unknown:
+        raise ValueError(f"DCMWALK_STEER_SETTINGS: unknown {unknown}; known: {sorted(SETTINGS)}")
+    return names
+
+
+@pytest.fixture(scope="module", params=_settings())
+def steered(request, tmp_path_factory):
+    engine, daemon_extra, plant_args = SETTINGS[request.param]
     W.build_daemon(quiet=True)
     plan = load_plan("flat")
     out_dir = str(tmp_path_factory.mktemp("steer"))
     # A generous sample timeout: the client's polling shares the cores with the lockstep pair.
     cfg = W.write_config(out_dir, gains={"k_x": 30.0},
-                         extra={"estimator": "ground_truth", "loop": {"sample_timeout_ms": 5000}})
+                         extra={**daemon_extra, "loop": {"sample_timeout_ms": 5000}})
     instance = f"steer-{os.getpid()}"
     log, out, stop_evt = [], {}, threading.Event()
     th = threading.Thread(target=_client, args=(instance, log, out, stop_evt), daemon=True)
     th.start()
     try:
         pe, ps, de, ds, paths = W.run_processes("flat", out_dir, config_path=cfg, duration=10.5, instance=instance,
-                                                progress=False, plant_args=["--sensors", "ideal"], plan=plan)
+                                                progress=False, plant_args=plant_args, plan=plan, engine=engine)
     finally:
         stop_evt.set()
         th.join(10)

@@ -1,11 +1,12 @@
 """Blind terrain in closed loop (issue 25 item 2; docs/step-adjustment.md "Blind terrain"): the
-release daemon beside the pybullet plant with its defaults (`robust`, whose late foot is on:
-`control.gains.descent`; the kinematic-inertial estimator on the realistic sensors, seed 0)
-walks `flat` over a step down the plan does not know (`--unplanned-terrain step:0.259:-0.015`:
+release daemon beside the pybullet plant with its defaults (`robust`, the kinematic-inertial
+estimator on the realistic sensors, seed 0) and the late foot on (`control.gains.descent =
+true`: off by default, docs/step-adjustment.md says why) walks `flat` over a step down the plan
+does not know (`--unplanned-terrain step:0.259:-0.015`:
 15 mm down between the soles of footsteps 2 and 3, as `harness/robustness --disturbance` places
 it). Footstep 3 finds no ground at its planned touch-down: the plan waits while the foot
 descends, the foot lands 15 mm down and the later footsteps follow that height; the walk
-finishes its eight steps. With the late foot off (`descent = false`) the same walk falls in its
+finishes its eight steps. With the late foot off (the defaults) the same walk falls in its
 fourth step (docs/robustness.md "Blind terrain", measured 2026-12-25; 10 mm walks either way
 now). One walk, ~10 s wall.
 """
@@ -26,7 +27,7 @@ def walked(tmp_path_factory):
     W.build_daemon(quiet=True)
     out = str(tmp_path_factory.mktemp("blind_step_down"))
     terrain = f"step:{D.STEP_EDGE_X}:{-DROP_M}"
-    s = W.walk("flat", out, plots=False, progress=False, build=False,
+    s = W.walk("flat", out, gains={"descent": True}, plots=False, progress=False, build=False,
                plant_args=["--seed", "0", "--unplanned-terrain", terrain])
     return s, W.load_telemetry(os.path.join(out, s["telemetry_file"]))
 

@@ -66,7 +66,8 @@ pub struct Gains {
     /// The end of the swing [s] in which an early touch-down is accepted.
     pub landing_window_s: f64,
     /// Blind terrain's late foot (docs/step-adjustment.md "Blind terrain"; not in the paper;
-    /// off in `paper`, on in `robust`): a swing foot without a measured normal force above `descent_force_n` at its
+    /// default off, in every preset: docs/step-adjustment.md "Blind terrain"): a swing foot without
+    /// a measured normal force above `descent_force_n` at its
     /// planned touch-down keeps descending (at most `descent_speed`, its speed ramped over
     /// `descent_ramp_s`, to `descent_depth_max` below the planned tread, then `descent_wait_s`
     /// more) while the plan's time is held; the tick with the force is the touch-down, and a
@@ -230,10 +231,13 @@ impl Gains {
     /// K_θ 0 the arms, only damped, drift onto their stops under unmodelled joint damping:
     /// docs/limits.md "What is on by default"), the CoP hold and the step adjustment on (the nominal
     /// matrix 18/18 with it, a 2 N·s backward push late in single support caught:
-    /// docs/step-adjustment.md "On the plant"), and the late foot (`descent`: a touch-down waits
-    /// for the measured force; on pybullet the blind 15 mm step-down walks with it and falls
-    /// without, the nominal matrix 18/18 on both engines either way: docs/step-adjustment.md
-    /// "Blind terrain"). The DCM integral and the landing rule stay off:
+    /// docs/step-adjustment.md "On the plant"). The late foot (`descent`: a touch-down waits for
+    /// the measured force) stays off: on pybullet the blind 15 mm step-down walks with it and
+    /// falls without, but with the arms held it costs the nominal range its margins (mass × 0.9:
+    /// commanded CoP margin −21.3 mm against +13.9 mm, the knee at 1.04 of its speed limit; the
+    /// joints' Coulomb friction: an ankle roll at 1.15), though all 18 cases walk on both engines
+    /// either way (docs/step-adjustment.md "Blind terrain"). The DCM integral and the landing rule
+    /// stay off:
     /// the matrix showed no case they turn from fail to pass. The step timing fitted to the
     /// joint speed limits at plan time is on (`fit_timing`; the flat walk's largest speed ratio
     /// 1.62 → 0.85 in pybullet), with its VRP shift (`fit_vrp`: the nominal matrix 14/18 → 18/18,
@@ -248,7 +252,6 @@ impl Gains {
             k_v: 200.0,
             k_w: 200.0,
             cop_hold: true,
-            descent: true,
             step_adjust: true,
             fit_timing: true,
             fit_vrp: true,

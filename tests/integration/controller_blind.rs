@@ -203,7 +203,6 @@ fn nan_force_changes_nothing() {
     assert!(!Gains::paper().descent);
     let (s, _) = left_foot_lower();
     let mut on = controller(descent_gains());
-    assert!(Gains::robust().descent, "on in the daemon's default preset");
     let mut off = controller(Gains {
         descent: false,
         ..Gains::robust()
