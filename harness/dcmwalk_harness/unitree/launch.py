@@ -119,15 +119,23 @@ def _wait(p, timeout):
     return p.returncode, o or "", e or ""
 
 
+def _is_damping(c, kd):
+    return all(k == kd for k in c["kd"]) and all(t == 0.0 for t in c["tau"])
+
+
 def verdict(dlog, kd):
     """(stood?, text) over the controller's part of the run: from its first command to the
-    first of the bridge's damping commands (the daemon's end)."""
+    bridge's final damping (the daemon's end: the damping commands that run to the end of the
+    log; a single damping frame for one stale command mid-run does not end it)."""
     cmds = dlog["cmds"]
     ctl = [c["t"] for c in cmds if any(k > 0.0 for k in c["kp"]) or any(t != 0.0 for t in c["tau"])]
     if not ctl:
         return False, "no controller command reached the double"
-    t_end = next((c["t"] for c in cmds if c["t"] > ctl[0] and all(k == kd for k in c["kd"])
-                  and all(t == 0.0 for t in c["tau"])), cmds[-1]["t"])
+    t_end = cmds[-1]["t"]
+    for c in reversed(cmds):
+        if c["t"] <= ctl[0] or not _is_damping(c, kd):
+            break
+        t_end = c["t"]
     truth = [t for t in dlog["truth"] if ctl[0] <= t["t_log"] <= t_end]
     if not truth:
         return False, "no truth sample in the controller's part"
