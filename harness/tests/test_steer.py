@@ -102,8 +102,8 @@ def _client(instance, log, out, stop_evt):
 
 # The commands under test on pybullet with ideal sensors and the ground-truth base (CI); and the
 # same sequence on MuJoCo with the daemon's and the plant's defaults (the kinematic-inertial
-# estimator, realistic sensors: issue 23's steering run; ~10 min of wall time under load, so by
-# hand: `DCMWALK_STEER_SETTINGS=mujoco-defaults pytest harness/tests/test_steer.py`).
+# estimator, realistic sensors: issue 23's steering run; 6 s idle but once 9.5 min beside a full
+# check, so by hand: `DCMWALK_STEER_SETTINGS=mujoco-defaults pytest harness/tests/test_steer.py`).
 SETTINGS = {
     "pybullet-ideal": ("pybullet", {"estimator": "ground_truth"}, ["--sensors", "ideal"]),
     "mujoco-defaults": ("mujoco", {}, []),
