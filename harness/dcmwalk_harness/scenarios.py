@@ -74,6 +74,13 @@ class WalkPlan:
         return self.raw.get("preset")
 
     @property
+    def fit(self):
+        """The timing fit's report (`dcmwalk plan --json`'s `fit`; docs/limits.md "At plan time"):
+        None when the timing is not fitted; its `beyond` names the footstep, joint and limit
+        the fitted plan still goes beyond (None: within every limit)."""
+        return self.raw.get("fit")
+
+    @property
     def n_footsteps(self):
         return len(self.footsteps)
 

@@ -1,7 +1,8 @@
 """Gaits as data in pybullet lockstep (docs/walking.md "Gaits as data"): every walk file in
 harness/gaits/ is resolved by `dcmwalk plan --json`, walked by the release daemon beside the
 plant (`harness/walk --walk FILE`), and checked against that plan: no fall, the plan finished,
-every planned footstep reached, every touch-down within 10 mm of its footstep.
+every planned footstep reached, every touch-down within 10 mm of its footstep, and within the
+joint limits wherever the plan's own check (the timing fit's report) says it fits them.
 
 K_X = 30 s⁻¹ (facts.md: the paper's 300 is fragile; 30 walks the paper's presets as well). The
 walks run two at a time (each is a plant and a daemon process; a few simulated seconds each).
@@ -77,6 +78,34 @@ def test_gait_walks_onto_every_footstep(gait_walks, name):
         if "tread_margin_m" in td:
             assert td["tread_margin_m"] > 0.0 and abs(td["height_error_m"]) < 0.003, td
     assert s["allocations_in_ticks"] == 0
+
+
+# A plant's position stop gives a little (pybullet: ratios up to 1.0014 measured, 2026-12-25).
+STOP_GIVE = 1.002
+
+
+@pytest.mark.parametrize("name", GAITS)
+def test_gait_stays_within_the_joint_limits_its_plan_fits(gait_walks, name):
+    """Issue 24 item 6 (docs/limits.md "At plan time"): a gait whose fitted plan fits every
+    joint limit (`dcmwalk plan --json`: `fit.beyond` null) walks within 1.0 of every joint's
+    position, speed and torque limit (the plant's joint motion, the commanded torque); one whose
+    plan the check names beyond a limit (a warning at load) comes to that joint's limit in the
+    walk too (>= 0.95 of it), no position further than the plant's stop, no torque beyond its
+    limit, and a speed beyond its limit only where the plan names a speed."""
+    s, fit = gait_walks[name], load_plan(gait_file(name)).fit
+    assert fit is not None, "the daemon's defaults fit the timing: the plan must say how"
+    ratios = s["joint_limit_ratios"]
+    beyond = fit["beyond"]
+    over = [(j, k, r[k]) for j, r in ratios.items() for k in r if r[k] > 1.0]
+    if beyond is None:
+        assert not over, (over, s["worst_joint_limits"])
+        return
+    joint, kind = beyond["joint"], beyond["limit"]
+    assert ratios[joint][kind] >= 0.95, (beyond, ratios[joint])
+    for j, k, r in over:
+        assert k != "torque", (j, k, r)
+        assert k != "position" or r <= STOP_GIVE, (j, k, r)
+        assert k != "velocity" or kind == "velocity", (j, k, r, beyond)
 
 
 STAIRS_GAIT = "stairs_20mm"

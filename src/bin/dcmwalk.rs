@@ -171,6 +171,9 @@ fn walk_of_file(path: &Path) -> Result<WalkConfig, CliError> {
     }
 }
 
+/// A resolved walk, its plan, and the timing fit's report (`None`: not fitted).
+type Resolved = (ResolvedWalk, Option<Plan>, Option<serde_json::Value>);
+
 /// `dcmwalk plan`'s arguments.
 struct PlanArgs {
     scenario: Option<PlanScenario>,
@@ -187,25 +190,28 @@ fn resolve_for(
     path: &Path,
     walk: &WalkConfig,
     fit: (Option<bool>, bool),
-) -> Result<(ResolvedWalk, Option<Plan>), CliError> {
+) -> Result<Resolved, CliError> {
     fn resolve<const NJ: usize, const NV: usize>(
         path: &Path,
         walk: &WalkConfig,
         (fit, refuse): (Option<bool>, bool),
-    ) -> Result<(ResolvedWalk, Option<Plan>), CliError> {
+    ) -> Result<Resolved, CliError> {
         let spec = dcmwalk::robot::RobotSpec::<NJ>::load(path, &package_dirs(&[]))
             .map_err(robot_err(path))?;
         let (mut resolved, plan) = resolve_nominal::<NJ, NV>(&spec, walk)?;
         let g = spec.gains();
         if !fit.unwrap_or(g.fit_timing) {
-            return Ok((resolved, plan));
+            return Ok((resolved, plan, None));
         }
         let fitted =
             fit_nominal::<NJ, NV>(&spec, &mut resolved, refuse || g.fit_refuse, g.fit_vrp)?;
         if let Some(e) = fitted.as_ref().and_then(|f| f.beyond.as_ref()) {
             eprintln!("dcmwalk plan: warning: the fitted plan is beyond a joint limit: {e}");
         }
-        Ok((resolved, fitted.map(|f| f.plan)))
+        let report = fitted
+            .as_ref()
+            .map(|f| plan_json::fit(f, &spec.model().joint_names));
+        Ok((resolved, fitted.map(|f| f.plan), report))
     }
     let n = RobotDescription::load(path)
         .map_err(robot_err(path))?
@@ -252,9 +258,11 @@ fn plan_cmd(a: &PlanArgs) -> Result<String, CliError> {
         (None, Some(c)) => fit_of_file(c)?,
         (None, None) => None,
     };
-    let (resolved, plan) = resolve_for(&a.robot, &walk, (fit, a.fit_refuse))?;
+    let (resolved, plan, fit) = resolve_for(&a.robot, &walk, (fit, a.fit_refuse))?;
     if a.json {
-        return Ok(plan_json::walk(&resolved, plan.as_ref()).to_string());
+        let mut v = plan_json::walk(&resolved, plan.as_ref());
+        v["fit"] = fit.unwrap_or(serde_json::Value::Null);
+        return Ok(v.to_string());
     }
     Ok(plan_table(&resolved, plan.as_ref()))
 }
@@ -548,7 +556,9 @@ mod robot_cmd {
 
 /// `dcmwalk plan --json`: the resolved walk for the harness (the plant's terrain and checks).
 mod plan_json {
-    use dcmwalk::plan::walk_config::{leg_extension, swing_clearance, ResolvedWalk};
+    use dcmwalk::plan::fit::TimingFit;
+    use dcmwalk::plan::joint_use::JointPeak;
+    use dcmwalk::plan::walk_config::{leg_extension, swing_clearance, ResolvedWalk, WalkError};
     use dcmwalk::plan::{Footstep, Plan, Preset, Side, StepTiming, SwingProfile};
     use serde_json::{json, Value};
 
@@ -596,6 +606,33 @@ mod plan_json {
             }
         }
         v
+    }
+
+    /// The timing fit's report (docs/limits.md "At plan time"): `{"given_speed_ratio",
+    /// "speed": {joint, ratio, footstep}, "position": {joint, ratio, footstep}, "stretched":
+    /// [footstep…], "passes", "beyond": null | {"footstep", "joint", "limit": "velocity" |
+    /// "position"}}`; ratios as harness/dcmwalk_harness/limit_report.py takes them (position:
+    /// `|θ − mid| / half range`).
+    pub fn fit<const NJ: usize>(f: &TimingFit<NJ>, names: &[String; NJ]) -> Value {
+        let peak = |(j, p): (usize, JointPeak)| json!({"joint": names[j], "ratio": p.ratio, "footstep": p.step});
+        let beyond = match &f.beyond {
+            Some(WalkError::JointSpeed { index, joint, .. }) => {
+                json!({"footstep": index, "joint": joint, "limit": "velocity"})
+            }
+            Some(WalkError::JointPosition { index, joint, .. }) => {
+                json!({"footstep": index, "joint": joint, "limit": "position"})
+            }
+            Some(e) => json!({"error": e.to_string()}),
+            None => Value::Null,
+        };
+        json!({
+            "given_speed_ratio": f.given_speed_ratio,
+            "speed": peak(f.joint_use.worst_speed()),
+            "position": peak(f.joint_use.worst_position()),
+            "stretched": f.stretched,
+            "passes": f.passes,
+            "beyond": beyond,
+        })
     }
 
     /// `{"preset", "crouch", "crouch_legs_deg", "max_leg_extension", "initial": [left, right],

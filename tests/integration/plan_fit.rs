@@ -477,3 +477,40 @@ fn dcmwalk_plan_refuses_with_exit_code_4() {
     assert!(String::from_utf8_lossy(&warned.stderr).contains("warning"));
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// `dcmwalk plan --json`'s `fit`, the report the gait walks are held to (harness/tests/
+/// test_gaits.py): long_steps beyond the knee's speed limit at footstep 2 (`beyond` names it,
+/// as the load warning does), fast stretched to fit (`beyond` null, its speeds within the fit's
+/// margin), and no report when the timing is not fitted.
+#[test]
+fn dcmwalk_plan_json_reports_the_fit() {
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+    let plan = |gait: &str, extra: &[&str]| -> serde_json::Value {
+        let out = std::process::Command::new(env!("CARGO_BIN_EXE_dcmwalk"))
+            .current_dir(root)
+            .args(["plan", "--json", "--config"])
+            .arg(root.join("harness/gaits").join(gait))
+            .args(extra)
+            .output()
+            .unwrap();
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        serde_json::from_slice::<serde_json::Value>(&out.stdout).unwrap()["fit"].clone()
+    };
+    let long = plan("long_steps.toml", &[]);
+    let beyond = &long["beyond"];
+    assert_eq!(beyond["joint"], "r_knee", "{long}");
+    assert_eq!(beyond["limit"], "velocity", "{long}");
+    assert_eq!(beyond["footstep"], 2, "{long}");
+    assert!(long["speed"]["ratio"].as_f64().unwrap() > 1.0, "{long}");
+    let fast = plan("fast.toml", &[]);
+    assert!(fast["beyond"].is_null(), "{fast}");
+    let ratio = fast["speed"]["ratio"].as_f64().unwrap();
+    assert!(ratio <= FIT_SPEED_RATIO + 1e-9, "{fast}");
+    assert!(fast["given_speed_ratio"].as_f64().unwrap() > 1.0, "{fast}");
+    assert!(!fast["stretched"].as_array().unwrap().is_empty(), "{fast}");
+    assert!(plan("fast.toml", &["--fit-timing", "false"]).is_null());
+}
