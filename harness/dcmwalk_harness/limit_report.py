@@ -36,3 +36,4 @@ def worst(ratios, n=3):
     """The `n` largest (joint, limit, ratio) over every joint and limit, largest first."""
     rows = [{"joint": j, "limit": k, "ratio": r[k]} for j, r in ratios.items() for k in KINDS]
     return sorted(rows, key=lambda x: -x["ratio"])[:n]
+

@@ -12,6 +12,7 @@ import os
 from concurrent.futures import ThreadPoolExecutor
 
 import pytest
+from summary_checks import assert_within_the_plans_limits
 
 from dcmwalk_harness import walk as W
 from dcmwalk_harness.robot import OTHER_ROBOTS
@@ -80,32 +81,17 @@ def test_gait_walks_onto_every_footstep(gait_walks, name):
     assert s["allocations_in_ticks"] == 0
 
 
-# A plant's position stop gives a little (pybullet: ratios up to 1.0014 measured, 2026-12-25).
-STOP_GIVE = 1.002
-
-
 @pytest.mark.parametrize("name", GAITS)
 def test_gait_stays_within_the_joint_limits_its_plan_fits(gait_walks, name):
-    """Issue 24 item 6 (docs/limits.md "At plan time"): a gait whose fitted plan fits every
-    joint limit (`dcmwalk plan --json`: `fit.beyond` null) walks within 1.0 of every joint's
-    position, speed and torque limit (the plant's joint motion, the commanded torque); one whose
-    plan the check names beyond a limit (a warning at load) comes to that joint's limit in the
-    walk too (>= 0.95 of it), no position further than the plant's stop, no torque beyond its
-    limit, and a speed beyond its limit only where the plan names a speed."""
-    s, fit = gait_walks[name], load_plan(gait_file(name)).fit
+    """Issue 24 item 6 (docs/limits.md "Report"): a gait whose fitted plan fits every joint
+    limit (`dcmwalk plan --json`'s `fit`) walks within 1.0 of every joint's position, speed and
+    torque limit (the plant's joint motion, the commanded torque); one whose plan goes beyond a
+    limit (a warning at load) comes to it in the walk too, no further than the plant's stop for
+    a position, and within every other limit (summary_checks.beyond_the_plans_limits)."""
+    fit = load_plan(gait_file(name)).fit
     assert fit is not None, "the daemon's defaults fit the timing: the plan must say how"
-    ratios = s["joint_limit_ratios"]
-    beyond = fit["beyond"]
-    over = [(j, k, r[k]) for j, r in ratios.items() for k in r if r[k] > 1.0]
-    if beyond is None:
-        assert not over, (over, s["worst_joint_limits"])
-        return
-    joint, kind = beyond["joint"], beyond["limit"]
-    assert ratios[joint][kind] >= 0.95, (beyond, ratios[joint])
-    for j, k, r in over:
-        assert k != "torque", (j, k, r)
-        assert k != "position" or r <= STOP_GIVE, (j, k, r)
-        assert k != "velocity" or kind == "velocity", (j, k, r, beyond)
+    s = gait_walks[name]
+    assert_within_the_plans_limits(s, fit)
 
 
 STAIRS_GAIT = "stairs_20mm"

@@ -4,7 +4,8 @@ description tightens none)."""
 import numpy as np
 import pytest
 
-from summary_checks import assert_within_joint_limits, beyond_joint_limits
+from summary_checks import (STOP_GIVE, assert_within_joint_limits, assert_within_the_plans_limits,
+                            beyond_joint_limits, beyond_the_plans_limits)
 
 from dcmwalk_harness import limit_report as L
 from dcmwalk_harness import robot as R
@@ -46,3 +47,33 @@ def test_the_summary_check_names_what_is_beyond():
         assert_within_joint_limits(s)
     with pytest.raises(ValueError):
         beyond_joint_limits({})
+
+
+def _fit(beyond=None, speed=0.8, position=0.9):
+    peak = lambda r: {"joint": "a", "ratio": r, "footstep": 1}  # noqa: E731
+    return {"beyond": beyond, "speed": peak(speed), "position": peak(position), "given_speed_ratio": 1.0,
+            "stretched": [], "passes": 1}
+
+
+def test_the_plan_check_allows_only_what_the_plan_needs():
+    """summary_checks.beyond_the_plans_limits: a plan within every limit allows nothing over 1;
+    one beyond a speed allows speeds over 1 and positions to the plant's stop, never a torque;
+    the plan's limit must be reached by the walk; a preset's position peak over 1 counts."""
+    s = {"joint_limit_ratios": {"a": {"position": 1.001, "velocity": 0.9, "torque": 0.3},
+                                "b": {"position": 0.5, "velocity": 1.2, "torque": 0.2}}}
+    assert beyond_the_plans_limits(s, _fit()) == [("a", "position", 1.001), ("b", "velocity", 1.2)]
+    knee = _fit(beyond={"footstep": 2, "joint": "b", "limit": "velocity"}, speed=1.3)
+    assert beyond_the_plans_limits(s, knee) == []
+    s["joint_limit_ratios"]["a"]["position"] = STOP_GIVE["pybullet"] + 0.001
+    assert beyond_the_plans_limits(s, knee) == [("a", "position", STOP_GIVE["pybullet"] + 0.001)]
+    assert beyond_the_plans_limits(s, knee, engine="mujoco") == []
+    s["joint_limit_ratios"]["b"]["torque"] = 1.1
+    assert ("b", "torque", 1.1) in beyond_the_plans_limits(s, knee)
+    calm = {"joint_limit_ratios": {"a": {"position": 0.5, "velocity": 0.5, "torque": 0.1},
+                                   "b": {"position": 0.5, "velocity": 0.5, "torque": 0.1}}}
+    assert beyond_the_plans_limits(calm, knee) == [("b", "velocity", 0.5, "the plan's limit not reached")]
+    assert beyond_the_plans_limits(calm, _fit(position=1.06)) == [("a", "position", 0.5, "the plan's limit not reached")]
+    with pytest.raises(AssertionError, match="velocity"):
+        assert_within_the_plans_limits(calm, knee)
+    with pytest.raises(ValueError):
+        beyond_the_plans_limits({}, _fit())

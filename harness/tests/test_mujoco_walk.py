@@ -11,6 +11,7 @@ import pytest
 from dcmwalk_harness import walk as W
 from dcmwalk_harness.scenarios import load_plan
 from dcmwalk_harness.telemetry import dcm_error_m
+from summary_checks import assert_within_the_plans_limits
 
 G1 = os.path.join(W.ROOT, "models", "g1.toml")
 G1_GAIT = os.path.join(W.ROOT, "harness", "gaits", "g1_flat.toml")
@@ -39,7 +40,9 @@ def mujoco_walks(release_daemon, tmp_path_factory):
 @pytest.mark.parametrize("scenario", ["flat", "stairs"])
 def test_hoap2_walks_on_mujoco(mujoco_walks, scenario):
     """HOAP-2 on MuJoCo, the defaults: the plan to the end, every touch-down within 5 mm of its
-    footstep, no fault, no allocation, the DCM on its final target."""
+    footstep, no fault, no allocation, the DCM on its final target, and within every joint
+    limit its plan fits (the stairs' ankle pitches at MuJoCo's soft stops: docs/limits.md "CI
+    walks")."""
     s, _ = mujoco_walks(scenario)
     assert s["engine"] == "mujoco" and s["setting"].endswith("kinematic_inertial, realistic sensors"), s
     assert not s["fell"] and s["first_fault"] is None, s
@@ -49,6 +52,7 @@ def test_hoap2_walks_on_mujoco(mujoco_walks, scenario):
         assert td["side"] == td["planned_side"] and td["error_50ms_m"] < 0.005, td
     assert s["final_dcm_error_m"] < 0.005 and s["max_base_tilt_deg"] < 3.0, s
     assert s["allocations_in_ticks"] == 0 and s["torque_saturated_ticks"] == 0, s
+    assert_within_the_plans_limits(s, load_plan(scenario).fit, engine="mujoco")
 
 
 def test_g1_walks_its_flat_gait_on_mujoco(mujoco_walks):
@@ -56,7 +60,7 @@ def test_g1_walks_its_flat_gait_on_mujoco(mujoco_walks):
     rotor inertia, models/g1.toml `[armature]`) stands 10 s, then walks its flat gait to the end
     on the estimator and the realistic sensors: no fall, no fault, every touch-down within 5 mm
     of its footstep, the DCM within 5 mm of its reference while standing and on its final
-    target, the base upright. Without the armature in the controller it falls at its first
+    target, the base upright, every joint within its limits (its plan fits them). Without the armature in the controller it falls at its first
     double support (docs/mujoco.md "G1's flat gait")."""
     s, d = mujoco_walks("g1_flat")
     assert s["robot"] == "g1" and s["engine"] == "mujoco", s
@@ -71,3 +75,4 @@ def test_g1_walks_its_flat_gait_on_mujoco(mujoco_walks):
     assert np.max(dcm_error_m(W.vec(d, "dcm"), W.vec(d, "dcm_des"))[stand]) < 0.005
     assert s["final_dcm_error_m"] < 0.005 and s["max_base_tilt_deg"] < 1.0, s
     assert s["allocations_in_ticks"] == 0, s
+    assert_within_the_plans_limits(s, load_plan(G1_GAIT, robot=G1).fit, engine="mujoco")

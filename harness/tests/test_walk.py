@@ -25,7 +25,7 @@ from dcmwalk_harness import robot as robot_description
 from dcmwalk_harness import walk as W
 from dcmwalk_harness.scenarios import load_plan
 from dcmwalk_harness.telemetry import dcm_error_m
-from summary_checks import SPEED_AND_TORQUE, assert_within_joint_limits
+from summary_checks import SPEED_AND_TORQUE, assert_within_joint_limits, assert_within_the_plans_limits, plan_exceeds
 
 VRP_JUMP_MAX_M = {"flat": 2e-3, "stairs": 1e-3}
 # name -> (scenario, harness walk() settings). "flat" and "stairs" are the defaults (estimator on
@@ -78,10 +78,15 @@ def test_default_walks_inside_the_joint_limits(walks, scenario):
     """The defaults (`robust`: the plan's timing fitted to the joint speeds with its VRP shift,
     the arms held off their stops) keep every joint inside its speed and torque limits (measured
     0.85 / 0.41 flat, 0.85 / 0.45 stairs) and, on the flat walk, inside its position range
-    (0.979: the shoulder rolls' crouch). The stairs' positions are left out: its ankle pitches
-    reach pybullet's joint stops (toe-off is not done), docs/limits.md "CI walks"."""
+    (0.979: the shoulder rolls' crouch). The stairs' plan takes the ankle pitches beyond their
+    range (1.06 in the plan: toe-off is not done), and the walk holds them at pybullet's stops
+    (1.001), no further (docs/limits.md "CI walks")."""
     s, _ = walks(scenario)
-    assert_within_joint_limits(s, ("position", "velocity", "torque") if scenario == "flat" else SPEED_AND_TORQUE)
+    fit = load_plan(scenario).fit
+    if scenario == "flat":
+        assert not plan_exceeds(fit), fit
+    assert_within_joint_limits(s, SPEED_AND_TORQUE)
+    assert_within_the_plans_limits(s, fit)
 
 
 @pytest.mark.parametrize("scenario", ["flat", "stairs"])
@@ -194,6 +199,7 @@ def test_stairs_estimate_holds_heading_and_height(walks):
 # --- Unitree G1 (models/g1.toml, example-robot-data): stands, then walks its flat gait ---------
 
 G1 = os.path.join(W.ROOT, "models", "g1.toml")
+G1_GAIT = os.path.join(W.ROOT, "harness", "gaits", "g1_flat.toml")  # its default gait: "flat"
 needs_g1 = pytest.mark.usefixtures("example_robot_data_share")  # fails without it (conftest.py)
 G1_STAND_S = 10.0  # harness/gaits/g1_flat.toml `rest_s`: the time at rest before the first step
 
@@ -222,6 +228,7 @@ def test_g1_stands_then_walks_without_a_fall_or_a_fault(g1_walk):
     assert s["first_fault"] is None and np.all(d["status"] == 0), s
     assert s["allocations_in_ticks"] == 0 and s["torque_saturated_ticks"] == 0, s
     assert s["max_torque_ratio"] < 1.0 and s["max_joint_velocity_ratio"] < 1.0, s
+    assert_within_the_plans_limits(s, load_plan(G1_GAIT, robot=G1).fit)
     assert s["estimator_active"] is True and s["est_max_tilt_error_deg"] < 0.5, s
     assert s["est_base_velocity_rms_error_mps"] < 0.01, s
     # The stand: no footstep before G1_STAND_S, the DCM held on its reference.
@@ -277,7 +284,7 @@ def test_g1_walks_its_flat_gait_to_the_planned_footsteps(g1_walk):
     footstep, the DCM at rest on the final target, the base upright, the figures and summary.json
     of a HOAP-2 walk written."""
     s, d, out = g1_walk
-    plan = load_plan(os.path.join(W.ROOT, "harness", "gaits", "g1_flat.toml"), robot=G1)
+    plan = load_plan(G1_GAIT, robot=G1)
     assert s["plan_finished"] and s["steps_planned"] == plan.n_footsteps == 7 == s["steps_completed"], s
     steps = plan.planned_footsteps()
     mid0 = 0.5 * (np.asarray(plan.raw["initial"][0]["r_sole_w"]) + np.asarray(plan.raw["initial"][1]["r_sole_w"]))
