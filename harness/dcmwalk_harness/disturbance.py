@@ -62,16 +62,27 @@ class DCase(R.Case):
         return False
 
 
-def push_window(phase, duration):
-    """(scenario, start time) of a push in `phase`."""
+def push_window(phase, duration, robot=None):
+    """(scenario, start time) of a push in `phase`; `robot`: a description (None: HOAP-2's),
+    whose walk is its `flat` (walk.robot_setup: G1's harness/gaits/g1_flat.toml)."""
     if phase == "standing":
         return "stand", STAND_PUSH_T
-    start, end, _ = load_plan("flat").single_support_windows()[2]
+    walk = R.W.robot_setup(robot, "flat")[0] if robot else "flat"
+    start, end, _ = load_plan(walk, robot=robot).single_support_windows()[2]
     if phase == "early_ss":
         return "flat", start + 0.05
     if phase == "late_ss":
         return "flat", end - 0.05 - duration
     return "flat", end
+
+
+def impulse_scale(robot=None):
+    """The factor on the impulses scanned (COARSE, TOL_NS) for `robot`: its M sqrt(g z̄) over
+    HOAP-2's, so every robot's scan covers the same Δv / sqrt(g z̄) (1 for HOAP-2)."""
+    if robot is None:
+        return 1.0
+    (m, z), (m0, z0) = _walk_facts(robot), _walk_facts(None)
+    return m * math.sqrt(z) / (m0 * math.sqrt(z0))
 
 
 def _gains(preset):
@@ -82,8 +93,8 @@ def _gains(preset):
     return preset or "default", ({"preset": preset} if preset else {})
 
 
-def push_case(direction, phase, duration, j, preset, estimator, timeout_s):
-    scenario, t0 = push_window(phase, duration)
+def push_case(direction, phase, duration, j, preset, estimator, timeout_s, robot=None):
+    scenario, t0 = push_window(phase, duration, robot)
     ux, uy = DIRECTIONS[direction]
     f = j / duration
     push = f"{ux * f:g},{uy * f:g},0@0,0,0:{t0:.3f}:{duration:g}"
@@ -93,7 +104,7 @@ def push_case(direction, phase, duration, j, preset, estimator, timeout_s):
     # the recovery after it); a walk runs its plan + 1 s.
     duration_s = STAND_DURATION_S if scenario == "stand" else None
     return DCase(scenario, "disturbance", j, name, gains, estimator, "realistic", 0, timeout_s,
-                 ["--seed", "0"], [push], duration_s=duration_s, label=label)
+                 ["--seed", "0"], [push], duration_s=duration_s, robot=robot, label=label)
 
 
 def survived(r, standing):
@@ -105,13 +116,15 @@ def survived(r, standing):
     return True
 
 
-def run_series(direction, phase, duration, preset, estimator, out_root, timeout_s):
-    """The coarse scan then the bisection of one series; every walk's result."""
+def run_series(direction, phase, duration, preset, estimator, out_root, timeout_s, robot=None):
+    """The coarse scan then the bisection of one series (impulses × impulse_scale(robot)); every
+    walk's result."""
     standing = phase == "standing"
     runs = []
+    k = impulse_scale(robot)
 
     def probe(j):
-        r = R.run_case(push_case(direction, phase, duration, j, preset, estimator, timeout_s), out_root)
+        r = R.run_case(push_case(direction, phase, duration, j, preset, estimator, timeout_s, robot), out_root)
         r["impulse_ns"] = j
         r["survived"] = survived(r, standing)
         runs.append(r)
@@ -119,19 +132,19 @@ def run_series(direction, phase, duration, preset, estimator, out_root, timeout_
 
     lo, hi = 0.0, None
     for j in COARSE:
-        if probe(j):
-            lo = j
+        if probe(round(j * k, 2)):
+            lo = round(j * k, 2)
         else:
-            hi = j
+            hi = round(j * k, 2)
             break
-    while hi is not None and hi - lo > TOL_NS:
-        mid = 0.5 * (lo + hi)
+    while hi is not None and hi - lo > TOL_NS * k:
+        mid = round(0.5 * (lo + hi), 2)
         if probe(mid):
             lo = mid
         else:
             hi = mid
     return {"direction": direction, "phase": phase, "duration_s": duration, "largest_survived_ns": lo,
-            "first_failed_ns": hi, "runs": runs}
+            "first_failed_ns": hi, "impulse_scale": k, "runs": runs}
 
 
 def terrain_case(name, spec, preset, estimator, timeout_s):
@@ -140,10 +153,13 @@ def terrain_case(name, spec, preset, estimator, timeout_s):
                  ["--seed", "0", "--unplanned-terrain", spec], [], label=name)
 
 
-def _walk_facts():
-    """(M, z̄) of HOAP-2's flat walk (the plant's mass, the plan's CoM height)."""
-    plan = load_plan("flat")
-    return getattr(plan, "mass", 6.24), getattr(plan, "z_bar", 0.240)
+def _walk_facts(robot=None):
+    """(M, z̄) of the robot's flat walk: its model's total mass and the CoM height above the
+    soles in its `flat` crouch (`dcmwalk robot --json`; HOAP-2: 6.24 kg, 0.240 m)."""
+    from . import robot as robot_description
+
+    f = robot_description.facts(robot or robot_description.DEFAULT)
+    return f.total_mass_kg, f.raw["derived"]["crouch"]["flat"]["z_bar_m"]
 
 
 def push_table(series, mass, z_bar):
@@ -169,7 +185,7 @@ def push_table(series, mass, z_bar):
                     r = next((r for r in s["runs"] if r["impulse_ns"] == fail), {})
                     why = f" ({fail:g}: {_why(r)})"
                 else:
-                    why = " (6 N·s survived)"
+                    why = f" ({COARSE[-1] * s.get('impulse_scale', 1.0):g} N·s survived)"
                 cells.append(f"{j:g} N·s · {j / mass:.2f} m/s · {j / mass / v0:.2f}{why}")
             ihmc = IHMC[d]
             out.append(f"| {d} | {ph} | " + " | ".join(cells) + f" | {ihmc[0]} · {ihmc[1]} |")
@@ -207,6 +223,10 @@ def run(args):
             print("harness/robustness --disturbance: one --gains at a time", file=sys.stderr)
             return 2
         args.preset = R.parse_preset(args.gains[0])
+    if args.robot and not args.no_terrain:
+        print("harness/robustness --disturbance --robot: the terrain rows are HOAP-2's (their edge at "
+              f"x = {STEP_EDGE_X} m between its footsteps 2 and 3): add --no-terrain", file=sys.stderr)
+        return 2
     terrain_names = tuple(args.terrain or (n for n, _ in TERRAIN))
     series, terrain = [], []
     with ProcessPoolExecutor(max_workers=jobs) as pool:
@@ -215,7 +235,8 @@ def run(args):
             for d in dirs:
                 for ph in phases:
                     for dur in durations:
-                        f = pool.submit(run_series, d, ph, dur, args.preset, args.estimator, out_root, args.timeout)
+                        f = pool.submit(run_series, d, ph, dur, args.preset, args.estimator, out_root, args.timeout,
+                                        args.robot)
                         futs[f] = ("push", d, ph, dur)
         if not args.no_terrain:
             for name, spec in TERRAIN:
@@ -235,11 +256,12 @@ def run(args):
             (series if key[0] == "push" else terrain).append(res)
             print(f"[disturbance] {key}: {res.get('largest_survived_ns', res.get('status'))}",
                   file=sys.stderr, flush=True)
-    mass, z_bar = _walk_facts()
+    mass, z_bar = _walk_facts(args.robot)
     order = {n: i for i, (n, _) in enumerate(TERRAIN)}
     terrain.sort(key=lambda r: order.get(r.get("perturbation"), 99))
     preset = _gains(args.preset)[0] if args.preset else "the daemon default"
-    md = ["# Disturbance matrix", "", f"gains: {preset}, estimator: "
+    robot = R.W.robot_description_name(args.robot)
+    md = ["# Disturbance matrix", "", f"robot: {robot}, gains: {preset}, estimator: "
           f"{args.estimator}, realistic sensors, seed 0, commit {R._commit()}", "", "## Pushes", "",
           push_table(series, mass, z_bar), "## Terrain", "", terrain_table(terrain)]
     with open(os.path.join(out_root, "results.md"), "w") as f:
@@ -254,6 +276,8 @@ def run(args):
 
 def add_arguments(ap):
     ap.add_argument("--preset", help="control.preset of every walk (default: the daemon's, robust)")
+    ap.add_argument("--robot", help="robot description (default HOAP-2's); its flat walk (G1: "
+                    "harness/gaits/g1_flat.toml), its impulses scaled by M sqrt(g z̄) (pushes only)")
     ap.add_argument("--durations", type=float, nargs="+", help="push durations (s; default 0.1 0.05)")
     ap.add_argument("--phases", nargs="+", choices=PHASES)
     ap.add_argument("--directions", nargs="+", choices=tuple(DIRECTIONS))

@@ -117,6 +117,7 @@ class Case:
     push: list = field(default_factory=list)
     engine: str = DEFAULT_ENGINE
     duration_s: float | None = None  # simulated seconds of the walk (None: the plan's + 1 s)
+    robot: str | None = None  # a robot description (None: HOAP-2's); its walk: walk.robot_setup
 
     @property
     def perturbation(self):
@@ -130,6 +131,7 @@ class Case:
     @property
     def case_id(self):
         base = f"{self.scenario}-{self.perturbation}-{self.preset}-{self.estimator}-{self.sensors}".replace("=", "_")
+        base = base if self.robot is None else f"{W.robot_description_name(self.robot)}-{base}"
         return base if self.engine == DEFAULT_ENGINE else f"{self.engine}-{base}"
 
     @property
@@ -227,7 +229,7 @@ def run_case(case, out_root):
     try:
         s = W.walk(d.scenario, out, push=d.push, gains=gains or None, duration=d.duration_s, plots=False,
                    progress=False, build=False, plant_args=PLANT_WAIT_ARGS + list(d.plant_args),
-                   timeout_s=d.timeout_s, engine=d.engine,
+                   timeout_s=d.timeout_s, engine=d.engine, robot=d.robot,
                    extra_config=estimator_config(d.estimator, d.gains.get("preset")), sensors=d.sensors)
         res.update(status="pass" if passed(s) else "fail", fell=s["fell"], fell_at_s=s["fell_at_s"],
                    steps=f"{s['steps_completed']}/{s['steps_planned']}", first_fault=s.get("first_fault"),

@@ -92,3 +92,27 @@ def test_cases_carry_their_label_and_the_default_engine():
     g = D.terrain_case("tiles_3mm", "tiles:0.06:0.003:1", R.parse_preset("robust:descent=false"),
                        "kinematic_inertial", 60.0)
     assert g.gains == {"preset": "robust", "descent": False} and g.preset == "robust:descent=false"
+
+
+@pytest.mark.usefixtures("example_robot_data_share")
+def test_another_robots_pushes_are_in_its_walk_and_scaled_to_its_size():
+    """`--robot models/g1.toml`: the push windows from G1's flat walk (harness/gaits/g1_flat.toml,
+    10 s at rest first), the scan's impulses scaled by M sqrt(g z̄) (HOAP-2: 1), the case walked
+    with the description and named after it."""
+    import math
+    import os
+
+    from dcmwalk_harness import robot as RD
+
+    g1 = os.path.join(D.R.ROOT, "models", "g1.toml")
+    assert D.impulse_scale() == 1.0
+    m, z = RD.facts(g1).total_mass_kg, RD.facts(g1).raw["derived"]["crouch"]["flat"]["z_bar_m"]
+    assert 25.0 < m < 45.0 and 0.5 < z < 0.75, (m, z)
+    assert D.impulse_scale(g1) == pytest.approx(m * math.sqrt(z) / (6.2432 * math.sqrt(0.24006)), rel=1e-3)
+    start, end, _ = D.load_plan(os.path.join(D.R.ROOT, "harness", "gaits", "g1_flat.toml"),
+                                robot=g1).single_support_windows()[2]
+    assert start > 10.0
+    c = D.push_case("forward", "early_ss", 0.1, 30.0, None, "kinematic_inertial", 60.0, robot=g1)
+    assert c.robot == g1 and c.scenario == "flat" and c.case_id.startswith("g1-")
+    t0 = float(c.push[0].partition("@")[2].split(":")[1])
+    assert start < t0 < end and c.push[0].startswith("300,0,0@")
