@@ -1481,6 +1481,9 @@ fn step_adjuster(g: &Gains, lim: &SteerLimits) -> Result<StepAdjuster, SetupErro
     if g.step_adjust_target_speed > 0.0 {
         adj.set_target_speed_max(g.step_adjust_target_speed);
     }
+    if g.step_adjust_ds {
+        adj.set_double_support(g.step_adjust_ds_ratio_min);
+    }
     Ok(adj)
 }
 

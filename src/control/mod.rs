@@ -132,6 +132,13 @@ pub struct Gains {
     /// a footstep moved late in the swing lands the foot moving sideways (docs/step-adjustment.md
     /// "On the plant").
     pub step_adjust_target_speed: f64,
+    /// With `step_adjust`: the footstep of the coming swing moves in double support too, before
+    /// its lift-off, and the lift-off may come sooner (docs/step-adjustment.md "In double
+    /// support"; default off).
+    pub step_adjust_ds: bool,
+    /// With `step_adjust_ds`: the double support is no shorter than this fraction of the
+    /// planned one (0…1; 1: the lift-off never sooner, only the footstep moves).
+    pub step_adjust_ds_ratio_min: f64,
     /// Foot damping (CoP admittance; docs/robustness.md "Foot damping"; not in the paper;
     /// default off): each contact foot's roll/pitch offset follows the error of its measured
     /// (F/T) ankle moment against the commanded one, and the sole's contact task in the IK holds
@@ -202,6 +209,8 @@ impl Default for Gains {
             step_adjust_freeze_s: 0.020,
             step_adjust_swing_ratio_min: 1.0,
             step_adjust_target_speed: 0.3,
+            step_adjust_ds: false,
+            step_adjust_ds_ratio_min: 1.0,
             foot_damping: false,
             foot_damping_admittance: 5.0,
             foot_damping_leak_s: 0.5,
@@ -305,6 +314,7 @@ impl Gains {
             ("step_adjust_freeze_s", g.step_adjust_freeze_s),
             ("step_adjust_swing_ratio_min", g.step_adjust_swing_ratio_min),
             ("step_adjust_target_speed", g.step_adjust_target_speed),
+            ("step_adjust_ds_ratio_min", g.step_adjust_ds_ratio_min),
             ("foot_damping_admittance", g.foot_damping_admittance),
             ("foot_damping_leak_s", g.foot_damping_leak_s),
             ("foot_damping_max_rad", g.foot_damping_max_rad),
@@ -318,6 +328,13 @@ impl Gains {
                     why: "must be finite and >= 0",
                 });
             }
+        }
+        if g.step_adjust_ds_ratio_min > 1.0 {
+            return Err(GainError {
+                key: "step_adjust_ds_ratio_min",
+                value: g.step_adjust_ds_ratio_min,
+                why: "must be <= 1 (a fraction of the planned double support)",
+            });
         }
         if g.foot_damping_max_rad > 0.5 {
             return Err(GainError {

@@ -249,11 +249,15 @@ fn narrow(m: f64, r: f64, tau: &mut Interval) {
     }
 }
 
-/// The `τ` bounds of the step from the timing bounds, and the nominal `τ` (clamped in).
-fn tau_bounds(x: &CaptureInput, lim: &AdjustLimits) -> (Interval, f64) {
+/// The `τ` bounds of the step from the timing bounds, and the nominal `τ` (clamped in). Before
+/// the lift-off (`t_since_lift < 0`) the lift-off may come sooner, down to `t_shift_min` from
+/// now (clamped to `[0, −t_since_lift]`; `∞`: never sooner than planned).
+fn tau_bounds(x: &CaptureInput, lim: &AdjustLimits, t_shift_min: f64) -> (Interval, f64) {
     let planned = x.t_since_lift + x.t_to_touch;
-    let t_min =
-        (lim.t_swing_min.max(lim.swing_ratio_min * planned) - x.t_since_lift).max(lim.t_freeze);
+    let lead = (-x.t_since_lift).max(0.0);
+    let sooner = lead - t_shift_min.clamp(0.0, lead);
+    let t_min = (lim.t_swing_min.max(lim.swing_ratio_min * planned) - x.t_since_lift - sooner)
+        .max(lim.t_freeze);
     let t_max = (lim.swing_stretch_max * planned - x.t_since_lift).max(t_min);
     let t = Interval {
         lo: t_min,
@@ -272,6 +276,17 @@ fn tau_bounds(x: &CaptureInput, lim: &AdjustLimits) -> (Interval, f64) {
 /// The step time of `τ` (s from now to the touch-down).
 fn t_of_tau(x: &CaptureInput, tau: f64) -> f64 {
     tau.ln() / x.omega - x.t_touch_to_eos
+}
+
+/// The lift-off (s from now) of a step [`capture_before_lift`] timed `t_to_touch` from now: as
+/// late as the planned swing allows (the double support shortened before the swing), not
+/// later than planned (`−x.t_since_lift`), not before `t_shift_min`.
+pub fn lift_off_of(x: &CaptureInput, t_to_touch: f64, t_shift_min: f64) -> f64 {
+    let lead = (-x.t_since_lift).max(0.0);
+    let swing = x.t_since_lift + x.t_to_touch;
+    (t_to_touch - swing)
+        .min(lead)
+        .max(t_shift_min.clamp(0.0, lead))
 }
 
 /// `τ` in `bounds` that minimises the L1 gap between `R(τ)` and `k` (ties: nearest `tau_nom`).
@@ -298,6 +313,15 @@ fn least_gap_tau(axes: &[AxisRegion; 2], k: &Rect, bounds: &Interval, tau_nom: f
 /// sequence of arithmetic, six candidate `τ` at most; no allocation, no panic (non-finite
 /// inputs give the planned footstep with reason [`AdjustReason::Off`]).
 pub fn capture(x: &CaptureInput, lim: &AdjustLimits) -> Capture {
+    capture_before_lift(x, lim, f64::INFINITY)
+}
+
+/// [`capture`] of a swing still to come (`x.t_since_lift < 0`: the lift-off `−t_since_lift`
+/// from now, the feet both down), whose lift-off may also come sooner, down to `t_shift_min`
+/// from now (the double support shortened; `∞`, or in single support: never sooner). The step
+/// time returned is to the touch-down; the swing keeps its planned length while the shorter
+/// double support suffices (the caller splits it: [`lift_off_of`]).
+pub fn capture_before_lift(x: &CaptureInput, lim: &AdjustLimits, t_shift_min: f64) -> Capture {
     let planned = Capture {
         footstep: x.planned,
         t_to_touch: x.t_to_touch,
@@ -330,7 +354,7 @@ pub fn capture(x: &CaptureInput, lim: &AdjustLimits) -> Capture {
         AxisRegion::new(xi.x, b.x, &lim.cop.x),
         AxisRegion::new(xi.y, b.y, &lim.cop.y),
     ];
-    let (bounds, tau_nom) = tau_bounds(x, lim);
+    let (bounds, tau_nom) = tau_bounds(x, lim, t_shift_min);
     let mut feasible = bounds;
     axes[0].feasible(&k.x, &mut feasible);
     axes[1].feasible(&k.y, &mut feasible);
@@ -683,8 +707,19 @@ pub fn capture_input(
     xi_w: &Vector3<f64>,
     planned: &Footstep,
 ) -> Option<CaptureInput> {
-    let now = plan.swing_at(t)?;
-    Some(CaptureInput {
+    Some(capture_input_of(plan, &plan.swing_at(t)?, t, xi_w, planned))
+}
+
+/// [`capture_input`] for the swing `now` of `plan` (in the air, or still to come: then
+/// `t_since_lift < 0`).
+pub fn capture_input_of(
+    plan: &super::Plan,
+    now: &super::replan_swing::SwingAt,
+    t: f64,
+    xi_w: &Vector3<f64>,
+    planned: &Footstep,
+) -> CaptureInput {
+    CaptureInput {
         omega: plan.omega(),
         xi_w: *xi_w,
         stance: now.stance,
@@ -700,5 +735,5 @@ pub fn capture_input(
         t_since_lift: t - now.swing.t_lift,
         t_to_touch: now.swing.t_touch - t,
         t_touch_to_eos: now.t_eos - now.swing.t_touch,
-    })
+    }
 }

@@ -23,6 +23,7 @@ pub mod footsteps;
 pub mod joint_use;
 pub mod reach;
 pub mod replan;
+pub mod replan_ds;
 pub mod replan_foothold;
 pub mod replan_swing;
 mod standing;

@@ -47,6 +47,12 @@ impl Plan {
         if t >= swing.t_touch {
             return None;
         }
+        self.swing_info(index)
+    }
+
+    /// [`SwingAt`] of footstep `index`'s swing (`None` past the plan's footsteps).
+    pub(super) fn swing_info(&self, index: usize) -> Option<SwingAt> {
+        let swing = *self.swings().get(index)?;
         let stance = *self.placed.get(index)?.foot(swing.to.side.other());
         // The stance's last VRP segment (one or, heel-to-toe, two per step): the recursion's
         // ξ_eos (the plan's footsteps, whatever its phases before the touch-down), ending
@@ -171,7 +177,7 @@ impl Plan {
     /// A bound on the desired-VRP speed (m/s) of the double-support blend starting at
     /// `t_touch` ([`super::Quintic3::vrp_speed_bound`]: from its coefficients; 0 when no blend
     /// starts then).
-    fn ds_vrp_speed(&self, t_touch: f64) -> f64 {
+    pub(super) fn ds_vrp_speed(&self, t_touch: f64) -> f64 {
         self.phases()
             .iter()
             .find(|p| (p.t_start - t_touch).abs() < 1e-9)

@@ -17,12 +17,15 @@
 use nalgebra::Vector3;
 
 use super::adjust::{
-    capture, capture_input, standing_step, AdjustLimits, AdjustReason, Capture, StandingInput,
+    capture, capture_before_lift, capture_input, capture_input_of, lift_off_of, standing_step,
+    AdjustLimits, AdjustReason, Capture, StandingInput,
 };
+use super::dcm::Quintic3;
 use super::footsteps::{Footstep, InitialFeet, Side};
-use super::replan::SafePoint;
+use super::replan::{SafePoint, VRP_SPEED_MAX};
+use super::replan_swing::SwingAt;
 use super::swing::rot_z;
-use super::{PhaseKind, Plan, PlanParams, StepTiming, MAX_STEPS};
+use super::{DcmSegment, PhaseKind, Plan, PlanParams, StepTiming, MAX_STEPS};
 
 /// A footstep move below this is not re-planned (m).
 pub const REPLAN_EPS_M: f64 = 1e-4;
@@ -74,6 +77,28 @@ pub struct RecoveryTiming {
     pub t_swing: f64,
 }
 
+/// A double support as planned before any adjustment of it: the footstep number of the swing
+/// after it, the desired DCM's blend over it (from `t0`) and its lift-off.
+#[derive(Clone, Copy, Debug)]
+struct DsNominal {
+    number: usize,
+    blend: Quintic3,
+    t0: f64,
+    t_lift: f64,
+}
+
+impl DsNominal {
+    /// The DCM the capture is given at `t`: the measured one's error from the nominal blend,
+    /// added to the nominal single support's DCM carried back from the lift-off to `t` with
+    /// its VRP there held (as if the stance had begun): at the lift-off, the measured DCM.
+    fn xi_for_capture(&self, omega: f64, t: f64, xi_w: &Vector3<f64>) -> Vector3<f64> {
+        let [xi_l, xi_dot_l, _] = self.blend.eval(self.t_lift - self.t0);
+        let vrp_l = xi_l - xi_dot_l / omega;
+        let xi_nom = self.blend.eval(t - self.t0)[0];
+        vrp_l + (xi_l - vrp_l) * (-omega * (self.t_lift - t)).exp() + (xi_w - xi_nom)
+    }
+}
+
 /// The step adjustment's state across ticks.
 #[derive(Clone, Copy, Debug)]
 pub struct StepAdjuster {
@@ -89,6 +114,10 @@ pub struct StepAdjuster {
     /// of the last tick.
     target_speed_max: f64,
     t_last: f64,
+    /// The adjustment in double support: the lift-off no sooner than this fraction of the
+    /// planned double support after its start (`None`: no adjustment before the lift-off).
+    ds_ratio_min: Option<f64>,
+    ds_nominal: Option<DsNominal>,
 }
 
 impl StepAdjuster {
@@ -108,7 +137,16 @@ impl StepAdjuster {
             status: AdjustStatus::default(),
             target_speed_max: f64::INFINITY,
             t_last: f64::NAN,
+            ds_ratio_min: None,
+            ds_nominal: None,
         }
+    }
+
+    /// Adjusts the coming swing's footstep in double support too, before its lift-off, and
+    /// lets the lift-off come sooner, down to `ratio_min` (0…1, checked at setup by
+    /// `Gains::validate`; 1: never sooner) of the planned double support after its start.
+    pub fn set_double_support(&mut self, ratio_min: f64) {
+        self.ds_ratio_min = Some(ratio_min);
     }
 
     /// Bounds the speed of the adjusted footstep (m/s, > 0): each tick it moves at most this
@@ -152,6 +190,9 @@ impl StepAdjuster {
         if plan.swing_at(t).is_some() {
             return self.in_swing(plan, timing, t, xi_w, step_base, dt);
         }
+        if let (Some(ratio), Some(now)) = (self.ds_ratio_min, plan.coming_swing(t)) {
+            return self.before_lift(plan, timing, t, xi_w, step_base, dt, (ratio, now));
+        }
         if outside_support {
             return self.at_rest(plan, t, xi_w);
         }
@@ -168,28 +209,14 @@ impl StepAdjuster {
         dt: f64,
     ) -> Option<Adjusted> {
         let now = plan.swing_at(t)?;
-        let number = step_base + now.index;
-        let nominal = match self.nominal {
-            Some((k, f)) if k == number => f,
-            _ => {
-                self.nominal = Some((number, now.swing.to));
-                now.swing.to
-            }
-        };
+        let nominal = self.nominal_for(step_base + now.index, &now);
         let mut c = capture(&capture_input(plan, t, xi_w, &nominal)?, &self.lim);
         if c.reason == AdjustReason::Frozen {
             // The swing keeps the footstep and touch-down it has (adjusted or not): reported so.
             c.footstep = now.swing.to;
             c.t_to_touch = now.swing.t_touch - t;
         }
-        // The footstep's speed bound (a first tick of the swing, or one after a pause, moves
-        // it by the bound over one 1 ms tick at most).
-        let step = c.footstep.r_sole_w - now.swing.to.r_sole_w;
-        let dt = if dt > 0.0 && dt < 0.1 { dt } else { 1e-3 };
-        let max = self.target_speed_max * dt;
-        if step.norm() > max {
-            c.footstep.r_sole_w = now.swing.to.r_sole_w + step * (max / step.norm());
-        }
+        self.bound_speed(&mut c, &now, dt);
         self.report(&c, t);
         if matches!(c.reason, AdjustReason::Off | AdjustReason::Frozen) {
             return None;
@@ -214,6 +241,129 @@ impl StepAdjuster {
                 None
             }
         }
+    }
+
+    /// The footstep of swing `number` as planned before any adjustment (kept from its first
+    /// adjustment tick, in double support or at its lift-off).
+    fn nominal_for(&mut self, number: usize, now: &SwingAt) -> Footstep {
+        match self.nominal {
+            Some((k, f)) if k == number => f,
+            _ => {
+                self.nominal = Some((number, now.swing.to));
+                now.swing.to
+            }
+        }
+    }
+
+    /// The footstep's speed bound (a first tick of the swing, or one after a pause, moves it by
+    /// the bound over one 1 ms tick at most), from the footstep `now` has.
+    fn bound_speed(&self, c: &mut Capture, now: &SwingAt, dt: f64) {
+        let step = c.footstep.r_sole_w - now.swing.to.r_sole_w;
+        let dt = if dt > 0.0 && dt < 0.1 { dt } else { 1e-3 };
+        let max = self.target_speed_max * dt;
+        if step.norm() > max {
+            c.footstep.r_sole_w = now.swing.to.r_sole_w + step * (max / step.norm());
+        }
+    }
+
+    /// The adjustment in double support (`now`: the swing to come; `ratio`: the shortest double
+    /// support, as a fraction of the planned one): the capture of its footstep from the DCM of
+    /// [`DsNominal::xi_for_capture`], the lift-off maybe sooner, re-planned through
+    /// [`Plan::replan_before_lift`]. Frozen in the last `t_freeze` before the lift-off.
+    #[allow(clippy::too_many_arguments)]
+    fn before_lift(
+        &mut self,
+        plan: &Plan,
+        timing: &[StepTiming],
+        t: f64,
+        xi_w: &Vector3<f64>,
+        step_base: usize,
+        dt: f64,
+        (ratio, now): (f64, SwingAt),
+    ) -> Option<Adjusted> {
+        let number = step_base + now.index;
+        let nominal = self.nominal_for(number, &now);
+        let ds = self.ds_nominal_for(plan, number, t, &now)?;
+        let lead = now.swing.t_lift - t;
+        let t_freeze = self.lim.t_freeze;
+        let xi = ds.xi_for_capture(plan.omega(), t, xi_w);
+        let x = capture_input_of(plan, &now, t, &xi, &nominal);
+        // The lift-off no sooner than the ratio allows, nor than the VRP speed bound lets the
+        // weight shift go (twice the straight-line time to the stance's VRP: a quintic's peak
+        // speed is 1.875 times its mean), nor than `t_freeze`.
+        let vrp_to_go = (plan.sample(now.swing.t_lift).r_vrp_w - plan.sample(t).r_vrp_w).norm();
+        let t_shift_min = (ds.t0 + ratio * (ds.t_lift - ds.t0) - t)
+            .max(2.0 * vrp_to_go / VRP_SPEED_MAX)
+            .max(t_freeze);
+        // The shortened double support, then (refused) the planned one.
+        let mut refused = false;
+        for shift_min in [t_shift_min, lead] {
+            let mut c = capture_before_lift(&x, &self.lim, shift_min);
+            if lead <= t_freeze {
+                c.reason = AdjustReason::Frozen;
+                c.footstep = now.swing.to;
+                c.t_to_touch = now.swing.t_touch - t;
+            }
+            self.bound_speed(&mut c, &now, dt);
+            self.report(&c, t);
+            if matches!(c.reason, AdjustReason::Off | AdjustReason::Frozen) {
+                return None;
+            }
+            let t_lift = t + lift_off_of(&x, c.t_to_touch, shift_min);
+            let t_touch = t + c.t_to_touch;
+            let moved = (c.footstep.r_sole_w - now.swing.to.r_sole_w).xy().norm() > REPLAN_EPS_M
+                || (t_touch - now.swing.t_touch).abs() > REPLAN_EPS_S;
+            if !moved {
+                return None;
+            }
+            if let Ok((plan, timing)) =
+                plan.replan_before_lift(t, &self.params, timing, c.footstep, t_lift, t_touch)
+            {
+                self.status.replans += 1;
+                return Some(Adjusted {
+                    plan,
+                    timing,
+                    committed: now.index,
+                });
+            }
+            refused = true;
+        }
+        if refused {
+            self.status.reason = AdjustReason::Refused;
+        }
+        None
+    }
+
+    /// The double support before swing `number` as planned (kept from its first tick); `None`
+    /// when the plan is not in one blend up to the lift-off.
+    fn ds_nominal_for(
+        &mut self,
+        plan: &Plan,
+        number: usize,
+        t: f64,
+        now: &SwingAt,
+    ) -> Option<DsNominal> {
+        if let Some(d) = self.ds_nominal.filter(|d| d.number == number) {
+            return Some(d);
+        }
+        let phase = plan
+            .phases()
+            .iter()
+            .find(|p| p.t_start <= t && t < p.t_end)?;
+        let DcmSegment::Blend { q } = phase.segment else {
+            return None;
+        };
+        if (phase.t_end - now.swing.t_lift).abs() > 1e-9 {
+            return None;
+        }
+        let d = DsNominal {
+            number,
+            blend: q,
+            t0: phase.t_start,
+            t_lift: now.swing.t_lift,
+        };
+        self.ds_nominal = Some(d);
+        Some(d)
     }
 
     fn report(&mut self, c: &Capture, t: f64) {

@@ -66,6 +66,10 @@ struct Outcome {
     /// The largest move of the desired DCM at a swap, and from one tick to the next (m).
     max_dcm_move_m: f64,
     max_dcm_step_m: f64,
+    /// Swaps made with both feet down (the adjustment in double support), and the largest
+    /// move of the desired DCM, its rate and its second derivative there (C²: 0).
+    ds_replans: u64,
+    max_ds_state_jump: f64,
 }
 
 struct Push {
@@ -75,6 +79,19 @@ struct Push {
 
 /// The reduced closed loop over `plan` (with its `timing`), the adjustment on or off.
 fn walk(plan0: &Plan, timing0: &[StepTiming], adjust: bool, push: &Push, t_end: f64) -> Outcome {
+    walk_ds(plan0, timing0, adjust, None, push, t_end)
+}
+
+/// [`walk`] with the adjustment in double support at `ds` (its shortest double support as a
+/// fraction of the planned one; `None`: off).
+fn walk_ds(
+    plan0: &Plan,
+    timing0: &[StepTiming],
+    adjust: bool,
+    ds: Option<f64>,
+    push: &Push,
+    t_end: f64,
+) -> Outcome {
     let dt = 1e-3;
     let omega = plan0.omega();
     let mut plan = plan0.clone();
@@ -89,6 +106,9 @@ fn walk(plan0: &Plan, timing0: &[StepTiming], adjust: bool, push: &Push, t_end: 
             t_swing: 0.3,
         },
     );
+    if let Some(r) = ds {
+        adjuster.set_double_support(r);
+    }
     let mut step_base = 0;
     let mut xi = plan.sample(0.0).xi_w;
     let mut out = Outcome {
@@ -101,6 +121,8 @@ fn walk(plan0: &Plan, timing0: &[StepTiming], adjust: bool, push: &Push, t_end: 
         allocs: 0,
         max_dcm_move_m: 0.0,
         max_dcm_step_m: 0.0,
+        ds_replans: 0,
+        max_ds_state_jump: 0.0,
     };
     let mut prev: Option<PlanSample> = None;
     let n = (t_end / dt) as usize;
@@ -120,6 +142,14 @@ fn walk(plan0: &Plan, timing0: &[StepTiming], adjust: bool, push: &Push, t_end: 
                 // the adjustment's share (small: the footstep is continuous in the DCM).
                 assert!((o.r_vrp_w - nw.r_vrp_w).norm() < 1e-9, "VRP jumps at {t}");
                 out.max_dcm_move_m = out.max_dcm_move_m.max((o.xi_w - nw.xi_w).norm());
+                if o.support == Support::Both {
+                    out.ds_replans += 1;
+                    let jump = (o.xi_w - nw.xi_w)
+                        .norm()
+                        .max((o.xi_dot_w - nw.xi_dot_w).norm())
+                        .max((o.xi_ddot_w - nw.xi_ddot_w).norm());
+                    out.max_ds_state_jump = out.max_ds_state_jump.max(jump);
+                }
                 step_base += a.committed;
                 plan = a.plan;
                 timing = a.timing;
@@ -266,7 +296,7 @@ fn probe_limits() {
         ("early ss", ss.t_lift + 0.02),
         ("mid ss", ss.t_lift + 0.1),
         ("late ss", ss.t_lift + 0.25),
-        ("ds", ss.t_touch),
+        ("ds", ss.t_touch + 0.02),
         ("rest", 0.1),
     ];
     for (phase, t0) in cases {
@@ -276,14 +306,18 @@ fn probe_limits() {
             ("outward", Vector3::new(0.0, 1.0, 0.0)),
             ("inward", Vector3::new(0.0, -1.0, 0.0)),
         ] {
-            let mut best = [0.0; 2];
-            for (i, adj) in [false, true].iter().enumerate() {
+            let mut best = [0.0; 3];
+            for (i, (adj, ds)) in [(false, None), (true, None), (true, Some(0.5))]
+                .iter()
+                .enumerate()
+            {
                 let mut j = 0.0;
                 while j < 12.0 {
-                    let o = walk(
+                    let o = walk_ds(
                         &plan,
                         &timing,
                         *adj,
+                        *ds,
                         &Push {
                             t0,
                             j_ns: u * (j + 0.1),
@@ -298,8 +332,9 @@ fn probe_limits() {
                 best[i] = j;
             }
             eprintln!(
-                "{phase:9} {dir:8}: without {:.1} N·s, with {:.1} N·s",
-                best[0], best[1]
+                "{phase:9} {dir:8}: without {:.1} N·s, with {:.1} N·s, with in double support \
+                 {:.1} N·s",
+                best[0], best[1], best[2]
             );
         }
     }
