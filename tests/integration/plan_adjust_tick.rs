@@ -373,3 +373,36 @@ fn probe_standing() {
         }
     }
 }
+
+#[test]
+fn a_push_in_double_support_moves_the_coming_footstep_before_its_lift_off() {
+    let (plan, timing) = flat_walk();
+    let t_end = plan.duration() + 1.5;
+    // Nominal: the adjustment in double support moves nothing.
+    let none = Push {
+        t0: 100.0,
+        j_ns: Vector3::zeros(),
+    };
+    let o = walk_ds(&plan, &timing, true, Some(0.5), &none, t_end);
+    assert!(!o.fell && o.finished && o.final_error_m < 1e-3, "{o:?}");
+    assert_eq!(o.replans, 0, "{o:?}");
+    // Backward 4.6 N·s 20 ms into the double support after the third single support: the swing
+    // adjustment alone (from the lift-off) falls; moved in the double support it is caught.
+    let ss = plan.swings()[2];
+    let push = Push {
+        t0: ss.t_touch + 0.02,
+        j_ns: Vector3::new(-4.6, 0.0, 0.0),
+    };
+    let swing_only = walk_ds(&plan, &timing, true, None, &push, t_end);
+    let ds = walk_ds(&plan, &timing, true, Some(0.5), &push, t_end);
+    eprintln!("swing only {swing_only:?}\n  with double support {ds:?}");
+    assert!(swing_only.fell, "{swing_only:?}");
+    assert_eq!(swing_only.ds_replans, 0);
+    assert!(!ds.fell && ds.finished && ds.final_error_m < 0.02, "{ds:?}");
+    assert!(ds.ds_replans > 0 && ds.steps == plan.n_steps(), "{ds:?}");
+    // Through the re-plan path: the desired DCM, its rate and its second derivative are the old
+    // plan's at every swap in double support (C², so the desired VRP is continuous: `walk_ds`
+    // asserts it at every swap); no allocation over the adjustment's ticks.
+    assert!(ds.max_ds_state_jump < 1e-9, "{ds:?}");
+    assert_eq!(ds.allocs, 0, "{ds:?}");
+}
