@@ -1459,7 +1459,8 @@ fn plan_for<const NJ: usize, const NV: usize>(
 
 /// The step adjustment of a walk (`control.gains.step_adjust_*`): its bounds from the walk's
 /// limits and the leg reach ([`AdjustLimits::from_walk`]), the recovery from standing with the
-/// walk's timing (the weight shift its `t_ds`, the swing its single support).
+/// walk's timing scaled by `step_adjust_recovery_ratio` (the weight shift its `t_ds`, the swing
+/// its single support, no shorter than `min_single_support`).
 fn step_adjuster(g: &Gains, lim: &SteerLimits) -> Result<StepAdjuster, SetupError> {
     let cfg = AdjustConfig {
         enabled: true,
@@ -1473,9 +1474,10 @@ fn step_adjuster(g: &Gains, lim: &SteerLimits) -> Result<StepAdjuster, SetupErro
     let timing = crate::plan::StepTiming::uniform(p);
     let limits = AdjustLimits::from_walk(&cfg, &lim.limits, &lim.reach, &timing, lim.width)
         .map_err(|e| SetupError::Config(format!("step adjustment: {e}")))?;
+    let r = g.step_adjust_recovery_ratio;
     let recovery = RecoveryTiming {
-        t_shift: p.t_ds,
-        t_swing: p.t_step - p.t_ds,
+        t_shift: r * p.t_ds,
+        t_swing: (r * (p.t_step - p.t_ds)).max(lim.limits.min_single_support),
     };
     let mut adj = StepAdjuster::new(limits, *p, lim.width, recovery);
     if g.step_adjust_target_speed > 0.0 {

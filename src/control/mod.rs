@@ -139,6 +139,11 @@ pub struct Gains {
     /// With `step_adjust_ds`: the double support is no shorter than this fraction of the
     /// planned one (0…1; 1: the lift-off never sooner, only the footstep moves).
     pub step_adjust_ds_ratio_min: f64,
+    /// With `step_adjust`: the recovery walk from standing shifts the weight in this fraction of
+    /// the walk's double support and swings in this fraction of its single support (no shorter
+    /// than the walk's `min_single_support`) (0…1; 1: the walk's timing; docs/step-adjustment.md
+    /// "Standing").
+    pub step_adjust_recovery_ratio: f64,
     /// Foot damping (CoP admittance; docs/robustness.md "Foot damping"; not in the paper;
     /// default off): each contact foot's roll/pitch offset follows the error of its measured
     /// (F/T) ankle moment against the commanded one, and the sole's contact task in the IK holds
@@ -211,6 +216,7 @@ impl Default for Gains {
             step_adjust_target_speed: 0.3,
             step_adjust_ds: false,
             step_adjust_ds_ratio_min: 1.0,
+            step_adjust_recovery_ratio: 1.0,
             foot_damping: false,
             foot_damping_admittance: 5.0,
             foot_damping_leak_s: 0.5,
@@ -315,6 +321,7 @@ impl Gains {
             ("step_adjust_swing_ratio_min", g.step_adjust_swing_ratio_min),
             ("step_adjust_target_speed", g.step_adjust_target_speed),
             ("step_adjust_ds_ratio_min", g.step_adjust_ds_ratio_min),
+            ("step_adjust_recovery_ratio", g.step_adjust_recovery_ratio),
             ("foot_damping_admittance", g.foot_damping_admittance),
             ("foot_damping_leak_s", g.foot_damping_leak_s),
             ("foot_damping_max_rad", g.foot_damping_max_rad),
@@ -334,6 +341,13 @@ impl Gains {
                 key: "step_adjust_ds_ratio_min",
                 value: g.step_adjust_ds_ratio_min,
                 why: "must be <= 1 (a fraction of the planned double support)",
+            });
+        }
+        if !(g.step_adjust_recovery_ratio > 0.0 && g.step_adjust_recovery_ratio <= 1.0) {
+            return Err(GainError {
+                key: "step_adjust_recovery_ratio",
+                value: g.step_adjust_recovery_ratio,
+                why: "must be in (0, 1] (a fraction of the walk's timing)",
             });
         }
         if g.foot_damping_max_rad > 0.5 {
