@@ -1401,6 +1401,11 @@ fn plan_for<const NJ: usize, const NV: usize>(
     }
     let reach = LegReach::from_model::<NJ, NV>(model, spec.feet(), state0)?;
     let initial = InitialFeet::new(p_l, p_r);
+    // The walk planned with the toe-off of the gains (`plan::toe_off`).
+    let walk = &WalkConfig {
+        toe_off: gains.toe_off,
+        ..walk.clone()
+    };
     let mut resolved = walk.resolve(&initial, (h.z_bar, model.g()), &reach)?;
     let plan = if let (true, Some(timing)) = (gains.fit_timing, fitted_timing) {
         if timing.len() != resolved.timing.len() {

@@ -83,6 +83,11 @@ enum Command {
         /// default: the robot description's); without, a warning on stderr.
         #[arg(long)]
         fit_refuse: bool,
+        /// Plan the trailing foot's toe-off (`control.gains.toe_off`, docs/limits.md "Toe-off");
+        /// default: as the daemon would (the config's `control.gains.toe_off`, else off for
+        /// `control.preset = "paper"`, else the robot description's `[gains]`).
+        #[arg(long)]
+        toe_off: Option<bool>,
         /// Print JSON (footsteps, timing, terrain); default: a table.
         #[arg(long)]
         json: bool,
@@ -178,25 +183,33 @@ struct PlanArgs {
     robot: PathBuf,
     fit_timing: Option<bool>,
     fit_refuse: bool,
+    toe_off: Option<bool>,
     json: bool,
 }
 
 /// The walk resolved for the robot of description `path` (dispatched on its joint count), its
-/// timing fitted to the joint speeds when `fit` says so (`None`: the description's gains).
+/// timing fitted to the joint speeds when `fit` says so and with the toe-off when `toe` does
+/// (`None`: the description's gains).
 fn resolve_for(
     path: &Path,
     walk: &WalkConfig,
     fit: (Option<bool>, bool),
+    toe: Option<bool>,
 ) -> Result<(ResolvedWalk, Option<Plan>), CliError> {
     fn resolve<const NJ: usize, const NV: usize>(
         path: &Path,
         walk: &WalkConfig,
         (fit, refuse): (Option<bool>, bool),
+        toe: Option<bool>,
     ) -> Result<(ResolvedWalk, Option<Plan>), CliError> {
         let spec = dcmwalk::robot::RobotSpec::<NJ>::load(path, &package_dirs(&[]))
             .map_err(robot_err(path))?;
-        let (mut resolved, plan) = resolve_nominal::<NJ, NV>(&spec, walk)?;
         let g = spec.gains();
+        let walk = &WalkConfig {
+            toe_off: toe.unwrap_or(g.toe_off),
+            ..walk.clone()
+        };
+        let (mut resolved, plan) = resolve_nominal::<NJ, NV>(&spec, walk)?;
         if !fit.unwrap_or(g.fit_timing) {
             return Ok((resolved, plan));
         }
@@ -210,13 +223,13 @@ fn resolve_for(
     let n = RobotDescription::load(path)
         .map_err(robot_err(path))?
         .joint_count;
-    dispatch_joint_count!(in [20 26] [25 31] [29 35] [32 38]; n, resolve(path, walk, fit))
+    dispatch_joint_count!(in [20 26] [25 31] [29 35] [32 38]; n, resolve(path, walk, fit, toe))
         .map_err(|e| robot_err(path)(RobotError::Model(e)))?
 }
 
-/// Whether a daemon config fits the timing (`control.gains.fit_timing`, else off for
-/// `control.preset = "paper"`); `None`: it does not say (the robot's `robust` gains decide).
-fn fit_of_file(path: &Path) -> Result<Option<bool>, CliError> {
+/// A daemon config's switch `control.gains.<key>` (`fit_timing`, `toe_off`), else off for
+/// `control.preset = "paper"`; `None`: it does not say (the robot's `robust` gains decide).
+fn gain_of_file(path: &Path, key: &str) -> Result<Option<bool>, CliError> {
     let text = std::fs::read_to_string(path).map_err(|source| CliError::Read {
         path: path.to_path_buf(),
         source,
@@ -228,7 +241,7 @@ fn fit_of_file(path: &Path) -> Result<Option<bool>, CliError> {
     let control = table.get("control").and_then(|c| c.as_table());
     let key = control
         .and_then(|c| c.get("gains"))
-        .and_then(|g| g.get("fit_timing"))
+        .and_then(|g| g.get(key))
         .and_then(|v| v.as_bool());
     let paper = control
         .and_then(|c| c.get("preset"))
@@ -249,10 +262,15 @@ fn plan_cmd(a: &PlanArgs) -> Result<String, CliError> {
     };
     let fit = match (a.fit_timing, &a.config) {
         (Some(f), _) => Some(f),
-        (None, Some(c)) => fit_of_file(c)?,
+        (None, Some(c)) => gain_of_file(c, "fit_timing")?,
         (None, None) => None,
     };
-    let (resolved, plan) = resolve_for(&a.robot, &walk, (fit, a.fit_refuse))?;
+    let toe = match (a.toe_off, &a.config) {
+        (Some(t), _) => Some(t),
+        (None, Some(c)) => gain_of_file(c, "toe_off")?,
+        (None, None) => None,
+    };
+    let (resolved, plan) = resolve_for(&a.robot, &walk, (fit, a.fit_refuse), toe)?;
     if a.json {
         return Ok(plan_json::walk(&resolved, plan.as_ref()).to_string());
     }
@@ -389,6 +407,7 @@ fn main() -> ExitCode {
             robot,
             fit_timing,
             fit_refuse,
+            toe_off,
             json,
         } => plan_cmd(&PlanArgs {
             scenario,
@@ -396,6 +415,7 @@ fn main() -> ExitCode {
             robot,
             fit_timing,
             fit_refuse,
+            toe_off,
             json,
         })
         .map(|out| println!("{}", out.trim_end())),

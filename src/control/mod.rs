@@ -114,6 +114,11 @@ pub struct Gains {
     /// paper; default off): the stretched single supports keep the stance hip roll and the
     /// trailing knee off their stops.
     pub fit_vrp: bool,
+    /// The trailing foot's toe-off (docs/limits.md "Toe-off", `crate::plan::toe_off`; not in the
+    /// paper, whose sole stays flat; default off): in the first part of its swing a foot that
+    /// lifts off behind the stance foot pitches about its toe line (heel up, then level), and the
+    /// plan's reach and joint checks see the pitched sole.
+    pub toe_off: bool,
     /// Step adjustment (docs/step-adjustment.md; not in the paper; default off): each tick the
     /// footstep in the air moves, and its swing may end sooner, so that it captures the
     /// measured DCM; standing, a DCM outside the feet makes a recovery step.
@@ -196,6 +201,7 @@ impl Default for Gains {
             fit_timing: false,
             fit_refuse: false,
             fit_vrp: false,
+            toe_off: false,
             step_adjust: false,
             step_adjust_cop_margin: 0.010,
             step_adjust_deadband: 0.005,

@@ -28,6 +28,7 @@ pub mod replan_swing;
 mod standing;
 pub mod step_adjuster;
 pub mod swing;
+pub mod toe_off;
 pub mod touchdown;
 pub mod walk_config;
 
@@ -38,6 +39,7 @@ pub use footsteps::{
     flat, stairs, stairs_boxes, FlatParams, Footstep, InitialFeet, Side, StairBox, StairsParams,
 };
 pub use swing::{bump, rot_z, smooth5, FootRef, SwingProfile, SwingTrajectory};
+pub use toe_off::{ToeOff, ToePitch};
 pub use walk_config::{
     BoxSpec, Crouch, FootstepSpec, LegReach, Preset, ResolvedWalk, WalkConfig, WalkError,
     WalkLimits,
@@ -136,6 +138,9 @@ pub struct PlanParams {
     pub swing: SwingProfile,
     /// `None` (default): one VRP waypoint per stance foot, at its sole frame.
     pub heel_to_toe: Option<HeelToe>,
+    /// `None` (default, the paper's flat sole): the trailing foot's toe-off
+    /// ([`toe_off`], `control.gains.toe_off`).
+    pub toe_off: Option<ToeOff>,
 }
 
 impl PlanParams {
@@ -156,6 +161,7 @@ impl PlanParams {
             t_blend_last: 0.1,
             swing: SwingProfile::Bump { height: 0.020 },
             heel_to_toe: None,
+            toe_off: None,
         }
     }
 
@@ -224,6 +230,9 @@ impl PlanParams {
                     "must be > 0 and shorter than the single support",
                 );
             }
+        }
+        if let Some((field, value, why)) = self.toe_off.and_then(|t| t.invalid()) {
+            return bad(field, value, why);
         }
         Ok(())
     }
@@ -596,6 +605,7 @@ impl Plan {
                 t_touch: 0.0,
                 profile: params.swing,
                 retarget: None,
+                toe: None,
             }; MAX_STEPS],
             placed: [*initial; MAX_STEPS + 1],
             n_waypoints: 0,
@@ -639,13 +649,22 @@ impl Plan {
             if t_ss <= 0.0 || params.heel_to_toe.is_some_and(|ht| ht.blend >= t_ss) {
                 return Err(PlanError::TimingDoesNotFit { index: i, t_ss });
             }
+            let (from, t_lift, t_touch) = (
+                *placed.foot(f.side),
+                t_start + after,
+                t_start + st.t_step - before,
+            );
+            let stance = placed.foot(f.side.other());
             self.swings[i] = SwingTrajectory {
-                from: *placed.foot(f.side),
+                from,
                 to: *f,
-                t_lift: t_start + after,
-                t_touch: t_start + st.t_step - before,
+                t_lift,
+                t_touch,
                 profile: st.swing,
                 retarget: None,
+                toe: params
+                    .toe_off
+                    .and_then(|p| p.for_swing(&from, stance, t_lift, t_touch)),
             };
             match f.side {
                 Side::Left => placed.left = *f,

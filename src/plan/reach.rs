@@ -126,7 +126,8 @@ pub const REACH_SAMPLES_PER_PHASE: usize = 16;
 /// Leg extension along `plan` from its CoM start ([`Plan::com_start`]) to its end: the CoM is
 /// the pendulum following the desired DCM ([`Plan::com_at`], closed form); the hips sit at the
 /// CoM + the initial hip offset, turned with the base yaw reference, ±`hip_half_width` across;
-/// each ankle `ankle_height` above its foot reference (stance or swing). Per phase
+/// each ankle `ankle_height` along its foot reference's sole z axis (stance or swing; pitched by
+/// a toe-off). Per phase
 /// [`REACH_SAMPLES_PER_PHASE`] + 1 samples, and one more at the vertex of the parabola through
 /// the largest interior sample and its neighbours: bounded by construction (≤ 18 ×
 /// `MAX_PHASES` plan samples), no allocation (a step command's re-plan is checked with it in
@@ -198,7 +199,8 @@ fn extension_at(plan: &Plan, reach: &LegReach, t: f64, com: &Vector3<f64>) -> Le
     };
     for (side, foot) in [(Side::Left, &s.left), (Side::Right, &s.right)] {
         let hip = hips + rot * Vector3::new(0.0, side.sign() * reach.hip_half_width, 0.0);
-        let ankle = foot.r_w + Vector3::new(0.0, 0.0, reach.ankle_height);
+        // The sole's z axis: a toe-off's pitched sole has its ankle higher and further forward.
+        let ankle = foot.r_w + foot.rot_w * Vector3::new(0.0, 0.0, reach.ankle_height);
         let ratio = (hip - ankle).norm() / reach.leg_length;
         if ratio > out.ratio {
             out.ratio = ratio;

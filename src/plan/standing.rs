@@ -41,6 +41,7 @@ impl Plan {
                 t_touch: f64::INFINITY,
                 profile: SwingProfile::Bump { height: 0.0 },
                 retarget: None,
+                toe: None,
             }; MAX_STEPS],
             placed: [*initial; MAX_STEPS + 1],
             n_waypoints: 0,

@@ -1,13 +1,16 @@
 //! Swing-foot trajectories (method.md §3 "Swing foot", §10).
 //!
 //! Fifth-order interpolation with zero velocity and acceleration at lift-off and touch-down.
-//! The sole stays flat; its yaw follows the horizontal interpolation (constant when lift-off
-//! and touch-down yaws are equal, as in both paper scenarios, so ω = α = 0 then).
+//! The sole stays flat (the paper's); its yaw follows the horizontal interpolation (constant
+//! when lift-off and touch-down yaws are equal, as in both paper scenarios, so ω = α = 0 then).
+//! A trailing foot's swing may add a toe-off ([`super::toe_off`], `control.gains.toe_off`, not
+//! in the paper): the sole pitched about its toe line in the first part of the swing.
 
 use nalgebra::{Matrix3, Vector3};
 
 use super::dcm::Quintic3;
 use super::footsteps::Footstep;
+use super::toe_off::ToePitch;
 
 /// Shape of the swing path.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -102,9 +105,9 @@ pub struct FootRef {
     pub r_w: Vector3<f64>,
     pub v_w: Vector3<f64>,
     pub a_w: Vector3<f64>,
-    /// Yaw about world z (rad); the sole is flat.
+    /// Yaw about world z (rad) of the flat sole (a toe-off pitches it: `rot_w`).
     pub yaw: f64,
-    /// Rotation sole → world, `R_z(yaw)`.
+    /// Rotation sole → world, `R_z(yaw)` (times the toe-off's pitch about the sole's y).
     pub rot_w: Matrix3<f64>,
     pub omega_w: Vector3<f64>,
     pub alpha_w: Vector3<f64>,
@@ -143,6 +146,8 @@ pub struct SwingTrajectory {
     pub profile: SwingProfile,
     /// A mid-swing retarget ([`SwingTrajectory::retargeted`]); `None`: the planned swing.
     pub retarget: Option<SwingRetarget>,
+    /// The toe-off of a trailing foot ([`super::toe_off`]); `None`: the sole stays flat.
+    pub toe: Option<ToePitch>,
 }
 
 /// What a mid-swing retarget adds to the planned swing to its new target: from `t0` to the
@@ -229,6 +234,9 @@ impl SwingTrajectory {
                 f.alpha_w.z += dal.x;
             }
         }
+        if let Some(toe) = &self.toe {
+            toe.apply(&mut f, t);
+        }
         f
     }
 
@@ -247,6 +255,7 @@ impl SwingTrajectory {
             t_touch,
             profile,
             retarget: None,
+            toe: None,
         }
     }
 
@@ -266,7 +275,12 @@ impl SwingTrajectory {
         if !(t_touch > t && t_touch > self.t_lift) {
             return None;
         }
-        let planned = Self::planned(self.from, to, self.t_lift, t_touch, self.profile);
+        // The toe-off keeps its times (the pitch is continuous at `t`); the retarget offsets
+        // the flat sole it pitches.
+        let planned = SwingTrajectory {
+            toe: self.toe,
+            ..Self::planned(self.from, to, self.t_lift, t_touch, self.profile)
+        };
         if t <= self.t_lift {
             return Some(planned);
         }

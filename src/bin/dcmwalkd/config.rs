@@ -390,9 +390,14 @@ impl Config {
 
     /// The walk the controller plans: `[walk]` when given, else the preset of `scenario`.
     pub fn walk(&self) -> WalkConfig {
-        match self.scenario {
+        let walk = match self.scenario {
             Some(s) if self.walk == WalkConfig::default() => WalkConfig::preset(s.preset()),
             _ => self.walk.clone(),
+        };
+        // The toe-off is the controller's gain; the walk carries it to its plan and checks.
+        WalkConfig {
+            toe_off: self.control.gains.toe_off,
+            ..walk
         }
     }
 

@@ -11,7 +11,7 @@ use crate::plan::footsteps::{
     flat, stairs, stairs_boxes, FlatParams, Footstep, InitialFeet, StairBox, StairsParams,
 };
 use crate::plan::swing::SwingProfile;
-use crate::plan::{HeelToe, Plan, PlanParams, StepTiming, MAX_STEPS};
+use crate::plan::{HeelToe, Plan, PlanParams, StepTiming, ToeOff, MAX_STEPS};
 use nalgebra::Vector3;
 
 /// The walk resolved against the initial feet: what the controller plans and the plant builds.
@@ -167,6 +167,7 @@ impl WalkConfig {
         self.check_limits()?;
         let d = self.step_defaults()?;
         let mut params = d.plan_params(z_bar, g, self.heel_to_toe.unwrap_or(false));
+        params.toe_off = self.toe_off.then(|| ToeOff::for_sole(&reach.sole));
         if let Some(r) = self.rest_s {
             params.t_rest0 = rest_s(r)?;
         }
@@ -398,7 +399,7 @@ impl WalkConfig {
         (z_bar, g): (f64, f64),
         reach: &LegReach,
     ) -> Result<ResolvedWalk, WalkError> {
-        let (params, footsteps, terrain) = match p {
+        let (mut params, footsteps, terrain) = match p {
             Preset::PaperFlat => (
                 PlanParams::flat(z_bar, g),
                 flat(&FlatParams::paper(*initial))?,
@@ -414,6 +415,7 @@ impl WalkConfig {
             }
             Preset::Stand => (PlanParams::flat(z_bar, g), Vec::new(), Vec::new()),
         };
+        params.toe_off = self.toe_off.then(|| ToeOff::for_sole(&reach.sole));
         let timing = vec![StepTiming::uniform(&params); footsteps.len()];
         Ok(ResolvedWalk {
             preset: Some(p),

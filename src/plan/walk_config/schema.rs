@@ -168,6 +168,12 @@ pub struct WalkConfig {
     #[serde(skip_serializing_if = "Option::is_none")]
     pub crouch: Option<Crouch>,
     pub limits: WalkLimits,
+    /// The trailing foot's toe-off (`crate::plan::toe_off`): not a `[walk]` key but the
+    /// controller's `control.gains.toe_off`, set by whoever resolves the walk for it (the
+    /// daemon's load check, the controller, `dcmwalk plan`), so that the plan and its reach
+    /// and joint checks have the pitched sole.
+    #[serde(skip)]
+    pub toe_off: bool,
 }
 
 /// The initial crouch (leg pitch angles; arms as the paper's).

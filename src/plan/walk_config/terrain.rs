@@ -135,6 +135,7 @@ pub fn swing_height_for_clearance(
         t_touch: 1.0,
         profile: profile.with_height(h),
         retarget: None,
+        toe: None,
     };
     let (s0, s1) = (with(0.0), with(1.0));
     let mut need = 0.0_f64;
