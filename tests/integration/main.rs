@@ -48,6 +48,7 @@ mod plan_gaits;
 mod plan_replan;
 mod plan_sole_from_description;
 mod plan_stairs;
+mod plan_toe_off;
 mod plan_walk;
 mod plan_walk_config;
 mod rbd_centroidal;
