@@ -157,17 +157,20 @@ def plan_args(walk):
 _CACHE = {}
 
 
-def load_plan(walk, urdf=None, robot=None, fit_timing=None):
+def load_plan(walk, urdf=None, robot=None, fit_timing=None, toe_off=None):
     """The resolved plan of `walk` (preset name or TOML file), from `dcmwalk plan --json`;
     `robot`: a robot description (default HOAP-2's; its `package://` URDF found as
     robot.package_dirs()); `fit_timing`: the step timing fitted to the joint speeds
     (`control.gains.fit_timing`, docs/limits.md; None: the robot's default gains, as the daemon
-    without a config)."""
-    key = (walk, urdf, robot, fit_timing)
+    without a config); `toe_off`: the trailing foot's toe-off (`control.gains.toe_off`; None
+    likewise)."""
+    key = (walk, urdf, robot, fit_timing, toe_off)
     if key not in _CACHE:
         cmd = [plan_binary(), "plan", *plan_args(walk), "--json"]
         if fit_timing is not None:
             cmd += ["--fit-timing", "true" if fit_timing else "false"]
+        if toe_off is not None:
+            cmd += ["--toe-off", "true" if toe_off else "false"]
         if urdf:
             cmd += ["--urdf", urdf]
         env = None

@@ -296,15 +296,15 @@ def _follow(procs, progress_line, timeout_s):
                     pr.wait()
 
 
-def config_fit_timing(cfg_path):
+def config_fit_timing(cfg_path, key="fit_timing"):
     """Whether the daemon config `cfg_path` fits the step timing (`control.gains.fit_timing`,
-    else off for `control.preset = "paper"`); None: it does not say (no config: the robot's
-    default gains decide, as in `dcmwalk plan`)."""
+    or another plan switch `key`: `toe_off`), else off for `control.preset = "paper"`; None: it
+    does not say (no config: the robot's default gains decide, as in `dcmwalk plan`)."""
     if not cfg_path:
         return None
     with open(cfg_path, "rb") as f:
         control = tomllib.load(f).get("control", {})
-    fit = control.get("gains", {}).get("fit_timing")
+    fit = control.get("gains", {}).get(key)
     if fit is not None:
         return bool(fit)
     return False if control.get("preset") == "paper" else None
@@ -319,7 +319,8 @@ def run_processes(scenario, out_dir, push=(), config_path=None, duration=None, i
     HOAP-2's; the daemon config must name the same, `write_config(robot=...)`); `engine`: the
     plant's (engine.ENGINES). Returns (plant exit, plant summary, daemon exit, daemon summary,
     paths)."""
-    sc = plan or load_plan(scenario, fit_timing=config_fit_timing(config_path))
+    sc = plan or load_plan(scenario, fit_timing=config_fit_timing(config_path),
+                           toe_off=config_fit_timing(config_path, "toe_off"))
     duration = sc.duration + 1.0 if duration is None else duration
     instance = instance or f"walk-{os.getpid()}-{uuid.uuid4().hex[:8]}"
     paths = _run_paths(out_dir, telemetry_format)

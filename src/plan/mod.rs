@@ -38,8 +38,9 @@ pub use dcm::{
 pub use footsteps::{
     flat, stairs, stairs_boxes, FlatParams, Footstep, InitialFeet, Side, StairBox, StairsParams,
 };
+pub use swing::ToePitch;
 pub use swing::{bump, rot_z, smooth5, FootRef, SwingProfile, SwingTrajectory};
-pub use toe_off::{ToeOff, ToePitch};
+pub use toe_off::ToeOff;
 pub use walk_config::{
     BoxSpec, Crouch, FootstepSpec, LegReach, Preset, ResolvedWalk, WalkConfig, WalkError,
     WalkLimits,

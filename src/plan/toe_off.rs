@@ -16,10 +16,8 @@
 //! along the stance foot's heading at the lift-off (a forward step; not a side step, a turn in
 //! place or a backward step).
 
-use nalgebra::{Matrix3, Vector3};
-
 use super::footsteps::Footstep;
-use super::swing::{rot_z, smooth5, FootRef};
+use super::swing::{rot_z, ToePitch};
 use crate::contact::SoleRect;
 
 /// The toe-off of a plan: the sole's toe line and the pitch profile, as fractions of each swing.
@@ -99,59 +97,5 @@ impl ToeOff {
             t_peak: t_lift + self.rise * dur,
             t_level: t_lift + self.level * dur,
         })
-    }
-}
-
-/// The toe-off of one swing, in absolute plan time (a retarget that moves the touch-down keeps
-/// it: `SwingTrajectory::retargeted`).
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct ToePitch {
-    pub x_toe: f64,
-    pub pitch: f64,
-    pub t_lift: f64,
-    pub t_peak: f64,
-    pub t_level: f64,
-}
-
-impl ToePitch {
-    /// `φ`, `φ̇`, `φ̈` at `t` (0 outside `(t_lift, t_level)`).
-    pub fn angle(&self, t: f64) -> [f64; 3] {
-        let (up, down) = (self.t_peak - self.t_lift, self.t_level - self.t_peak);
-        let [a, da, dda] = smooth5((t - self.t_lift) / up);
-        let [b, db, ddb] = smooth5((t - self.t_peak) / down);
-        [
-            self.pitch * (a - b),
-            self.pitch * (da / up - db / down),
-            self.pitch * (dda / (up * up) - ddb / (down * down)),
-        ]
-    }
-
-    /// `f` (the flat sole's reference at `t`) turned by the pitch about its toe line. With the
-    /// flat sole's pose `(r, R)` and twist, the pitched sole is `(r + R c, R R_y(φ))`,
-    /// `c = (I − R_y(φ)) (x_toe, 0, 0)`: its velocity and acceleration by the rigid-body
-    /// composition of a motion `c(t)`, `R_y(φ(t))` relative to the flat sole's frame.
-    pub fn apply(&self, f: &mut FootRef, t: f64) {
-        let [phi, dphi, ddphi] = self.angle(t);
-        if phi == 0.0 && dphi == 0.0 && ddphi == 0.0 {
-            return;
-        }
-        let (s, c) = phi.sin_cos();
-        let x = self.x_toe;
-        // Relative motion in the flat sole's frame.
-        let p_rel = Vector3::new(x * (1.0 - c), 0.0, x * s);
-        let v_rel = Vector3::new(x * s, 0.0, x * c) * dphi;
-        let a_rel = Vector3::new(x * s, 0.0, x * c) * ddphi
-            + Vector3::new(x * c, 0.0, -x * s) * (dphi * dphi);
-        let rot_rel = Matrix3::new(c, 0.0, s, 0.0, 1.0, 0.0, -s, 0.0, c);
-        let (w_rel, al_rel) = (Vector3::y() * dphi, Vector3::y() * ddphi);
-        let (rot, w, al) = (f.rot_w, f.omega_w, f.alpha_w);
-        let (r, v, a) = (rot * p_rel, rot * v_rel, rot * a_rel);
-        let (w_r, al_r) = (rot * w_rel, rot * al_rel);
-        f.a_w += al.cross(&r) + w.cross(&w.cross(&r)) + 2.0 * w.cross(&v) + a;
-        f.v_w += w.cross(&r) + v;
-        f.r_w += r;
-        f.alpha_w += al_r + w.cross(&w_r);
-        f.omega_w += w_r;
-        f.rot_w = rot * rot_rel;
     }
 }
