@@ -635,7 +635,7 @@ def walk(scenario, out_dir, push=(), config=None, gains=None, control=None, dura
     cfg_path = write_config(out_dir, config, gains, control, extra_config)
     source = walk_source(scenario, cfg_path)
     try:
-        plan = load_plan(source, robot=robot)
+        plan = load_plan(source, robot=robot, toe_off=config_fit_timing(cfg_path, "toe_off"))
     except (PlanError, FileNotFoundError) as e:
         raise WalkError(str(e), EXIT_REFUSED) from None
     plant_args = (["--sensors", sensors] if sensors else []) + list(plant_args)
