@@ -116,10 +116,15 @@ pub struct FootRef {
 /// it: `SwingTrajectory::retargeted`).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct ToePitch {
+    /// The toe line's x in the sole frame [m].
     pub x_toe: f64,
+    /// The largest pitch, heel up [rad], reached at `t_peak`.
     pub pitch: f64,
+    /// The lift-off [s]: the pitch rises from 0 here…
     pub t_lift: f64,
+    /// …to `pitch` here [s]…
     pub t_peak: f64,
+    /// …and is back to 0 here [s].
     pub t_level: f64,
 }
 

@@ -10,7 +10,8 @@
 //! the levelling. The toe line follows the planned swing's toe (the flat sole's front edge, which
 //! leaves the ground slowly: the swing profiles rise as u³), so every point of the sole is at or
 //! above where the flat sole's would be, and the ankle is higher and further forward, nearer the
-//! hip: what lets the trailing knee stay bent and the ankle pitch off its dorsal limit.
+//! hip: what should let the trailing knee stay bent and the ankle pitch off its limit (what it
+//! does and does not: docs/limits.md "Toe-off").
 //!
 //! Only a trailing foot pitches: one at least [`ToeOff::min_behind`] behind the stance foot
 //! along the stance foot's heading at the lift-off (a forward step; not a side step, a turn in
@@ -36,8 +37,8 @@ pub struct ToeOff {
     pub min_behind: f64,
 }
 
-/// [`ToeOff::pitch`] of [`ToeOff::for_sole`]: 15° (HOAP-2's 98 mm sole: the heel 25 mm up, the
-/// ankle 15 mm up).
+/// [`ToeOff::pitch`] of [`ToeOff::for_sole`]: 10° (HOAP-2's 98 mm sole: the heel 17 mm up, the
+/// ankle about 10 mm; 15° asked more joint speed of the timing fit, docs/limits.md "Toe-off").
 pub const TOE_OFF_PITCH_RAD: f64 = 10.0 * std::f64::consts::PI / 180.0;
 /// [`ToeOff::rise`] of [`ToeOff::for_sole`].
 pub const TOE_OFF_RISE: f64 = 0.3;
@@ -79,8 +80,8 @@ impl ToeOff {
         None
     }
 
-    /// The pitch of the swing of the foot on `from` to `to` over `[t_lift, t_touch]` with the
-    /// other foot standing on `stance`, or `None` when that foot is not trailing.
+    /// The pitch of the swing of the foot on `from` over `[t_lift, t_touch]` with the other
+    /// foot standing on `stance`, or `None` when that foot is not trailing.
     pub fn for_swing(
         &self,
         from: &Footstep,
