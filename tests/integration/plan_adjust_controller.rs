@@ -98,6 +98,17 @@ fn a_dcm_error_in_single_support_moves_the_footstep_without_allocating() {
 
 #[test]
 fn standing_with_the_dcm_outside_the_feet_takes_a_step() {
+    // On a thread with room for the controller and its re-plans on the stack (the test
+    // harness's 2 MiB were short by a few kB in the debug build once `SwingTrajectory` grew).
+    std::thread::Builder::new()
+        .stack_size(32 << 20)
+        .spawn(standing_step)
+        .expect("thread")
+        .join()
+        .expect("the test's thread");
+}
+
+fn standing_step() {
     let (mut c, s0) = controller(Scenario::Stand, adjusting());
     c.tick(0.0, &s0).expect("warm-up");
     // Forward at 0.4 m/s: the DCM 63 mm ahead, beyond the toes.
