@@ -1,8 +1,10 @@
 //! Swing-foot trajectories (method.md §3 "Swing foot", §10).
 //!
 //! Fifth-order interpolation with zero velocity and acceleration at lift-off and touch-down.
-//! The sole stays flat; its yaw follows the horizontal interpolation (constant when lift-off
-//! and touch-down yaws are equal, as in both paper scenarios, so ω = α = 0 then).
+//! The sole stays flat (the paper's); its yaw follows the horizontal interpolation (constant
+//! when lift-off and touch-down yaws are equal, as in both paper scenarios, so ω = α = 0 then).
+//! A trailing foot's swing may add a toe-off ([`super::toe_off`], `control.gains.toe_off`, not
+//! in the paper): the sole pitched about its toe line in the first part of the swing.
 
 use nalgebra::{Matrix3, Vector3};
 
@@ -102,12 +104,71 @@ pub struct FootRef {
     pub r_w: Vector3<f64>,
     pub v_w: Vector3<f64>,
     pub a_w: Vector3<f64>,
-    /// Yaw about world z (rad); the sole is flat.
+    /// Yaw about world z (rad) of the flat sole (a toe-off pitches it: `rot_w`).
     pub yaw: f64,
-    /// Rotation sole → world, `R_z(yaw)`.
+    /// Rotation sole → world, `R_z(yaw)` (times the toe-off's pitch about the sole's y).
     pub rot_w: Matrix3<f64>,
     pub omega_w: Vector3<f64>,
     pub alpha_w: Vector3<f64>,
+}
+
+/// The toe-off of one swing ([`super::toe_off`]), in absolute plan time (a retarget that moves the touch-down keeps
+/// it: `SwingTrajectory::retargeted`).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ToePitch {
+    /// The toe line's x in the sole frame [m].
+    pub x_toe: f64,
+    /// The largest pitch, heel up [rad], reached at `t_peak`.
+    pub pitch: f64,
+    /// The lift-off [s]: the pitch rises from 0 here…
+    pub t_lift: f64,
+    /// …to `pitch` here [s]…
+    pub t_peak: f64,
+    /// …and is back to 0 here [s].
+    pub t_level: f64,
+}
+
+impl ToePitch {
+    /// `φ`, `φ̇`, `φ̈` at `t` (0 outside `(t_lift, t_level)`).
+    pub fn angle(&self, t: f64) -> [f64; 3] {
+        let (up, down) = (self.t_peak - self.t_lift, self.t_level - self.t_peak);
+        let [a, da, dda] = smooth5((t - self.t_lift) / up);
+        let [b, db, ddb] = smooth5((t - self.t_peak) / down);
+        [
+            self.pitch * (a - b),
+            self.pitch * (da / up - db / down),
+            self.pitch * (dda / (up * up) - ddb / (down * down)),
+        ]
+    }
+
+    /// `f` (the flat sole's reference at `t`) turned by the pitch about its toe line. With the
+    /// flat sole's pose `(r, R)` and twist, the pitched sole is `(r + R c, R R_y(φ))`,
+    /// `c = (I − R_y(φ)) (x_toe, 0, 0)`: its velocity and acceleration by the rigid-body
+    /// composition of a motion `c(t)`, `R_y(φ(t))` relative to the flat sole's frame.
+    pub fn apply(&self, f: &mut FootRef, t: f64) {
+        let [phi, dphi, ddphi] = self.angle(t);
+        if phi == 0.0 && dphi == 0.0 && ddphi == 0.0 {
+            return;
+        }
+        let (s, c) = phi.sin_cos();
+        let x = self.x_toe;
+        // Relative motion in the flat sole's frame.
+        let p_rel = Vector3::new(x * (1.0 - c), 0.0, x * s);
+        let v_rel = Vector3::new(x * s, 0.0, x * c) * dphi;
+        let a_rel = Vector3::new(x * s, 0.0, x * c) * ddphi
+            + Vector3::new(x * c, 0.0, -x * s) * (dphi * dphi);
+        let rot_rel = Matrix3::new(c, 0.0, s, 0.0, 1.0, 0.0, -s, 0.0, c);
+        let (w_rel, al_rel) = (Vector3::y() * dphi, Vector3::y() * ddphi);
+        let (rot, w, al) = (f.rot_w, f.omega_w, f.alpha_w);
+        let (r, v, a) = (rot * p_rel, rot * v_rel, rot * a_rel);
+        let (w_r, al_r) = (rot * w_rel, rot * al_rel);
+        f.a_w += al.cross(&r) + w.cross(&w.cross(&r)) + 2.0 * w.cross(&v) + a;
+        f.v_w += w.cross(&r) + v;
+        f.r_w += r;
+        f.alpha_w += al_r + w.cross(&w_r);
+        f.omega_w += w_r;
+        f.rot_w = rot * rot_rel;
+    }
 }
 
 /// `R_z(yaw)`.
@@ -143,6 +204,8 @@ pub struct SwingTrajectory {
     pub profile: SwingProfile,
     /// A mid-swing retarget ([`SwingTrajectory::retargeted`]); `None`: the planned swing.
     pub retarget: Option<SwingRetarget>,
+    /// The toe-off of a trailing foot ([`super::toe_off`]); `None`: the sole stays flat.
+    pub toe: Option<ToePitch>,
 }
 
 /// What a mid-swing retarget adds to the planned swing to its new target: from `t0` to the
@@ -229,6 +292,9 @@ impl SwingTrajectory {
                 f.alpha_w.z += dal.x;
             }
         }
+        if let Some(toe) = &self.toe {
+            toe.apply(&mut f, t);
+        }
         f
     }
 
@@ -247,6 +313,7 @@ impl SwingTrajectory {
             t_touch,
             profile,
             retarget: None,
+            toe: None,
         }
     }
 
@@ -266,7 +333,12 @@ impl SwingTrajectory {
         if !(t_touch > t && t_touch > self.t_lift) {
             return None;
         }
-        let planned = Self::planned(self.from, to, self.t_lift, t_touch, self.profile);
+        // The toe-off keeps its times (the pitch is continuous at `t`); the retarget offsets
+        // the flat sole it pitches.
+        let planned = SwingTrajectory {
+            toe: self.toe,
+            ..Self::planned(self.from, to, self.t_lift, t_touch, self.profile)
+        };
         if t <= self.t_lift {
             return Some(planned);
         }
