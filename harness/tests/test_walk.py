@@ -79,8 +79,9 @@ def test_default_walks_inside_the_joint_limits(walks, scenario):
     the arms held off their stops) keep every joint inside its speed and torque limits (measured
     0.85 / 0.41 flat, 0.85 / 0.45 stairs) and, on the flat walk, inside its position range
     (0.979: the shoulder rolls' crouch). The stairs' plan takes the ankle pitches beyond their
-    range (1.06 in the plan: toe-off is not done), and the walk holds them at pybullet's stops
-    (1.001), no further (docs/limits.md "CI walks")."""
+    range (1.06 in the plan; `toe_off` is off and would not bring them inside: docs/limits.md
+    "Toe-off"), and the walk holds them at pybullet's stops (1.001), no further (docs/limits.md
+    "CI walks")."""
     s, _ = walks(scenario)
     fit = load_plan(scenario).fit
     if scenario == "flat":
