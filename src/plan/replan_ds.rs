@@ -15,7 +15,6 @@
 use super::replan::{SafePoint, VRP_SPEED_MAX};
 use super::replan_swing::SwingAt;
 use super::{Footstep, Plan, PlanError, PlanParams, StepTiming, MAX_STEPS};
-use nalgebra::Vector3;
 
 impl Plan {
     /// The swing still to come at `t` with both feet down (after the previous touch-down, before
@@ -67,24 +66,8 @@ impl Plan {
         if !(t_touch > t_lift && t_touch.is_finite()) {
             return Err(bad("t_touch", t_touch, "must be after the lift-off"));
         }
-        let k = now.index;
-        let n = self.n_steps - k;
-        let mut steps = [to; MAX_STEPS];
-        let mut tim = [StepTiming::uniform(params); MAX_STEPS];
-        let shift = Vector3::new(
-            to.r_sole_w.x - now.swing.to.r_sole_w.x,
-            to.r_sole_w.y - now.swing.to.r_sole_w.y,
-            0.0,
-        );
-        for j in 0..n {
-            let (f, st) = (self.footsteps[k + j], timing.get(k + j).copied());
-            steps[j] = Footstep {
-                r_sole_w: f.r_sole_w + shift,
-                ..f
-            };
-            tim[j] = st.unwrap_or(tim[j]);
-        }
-        steps[0] = to;
+        let (k, n) = (now.index, self.n_steps - now.index);
+        let (steps, mut tim) = self.moved_from(&now, to, params, timing);
         tim[0].t_ds = t_lift - t;
         let s = self.sample(t);
         let sp = SafePoint {

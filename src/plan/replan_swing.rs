@@ -50,6 +50,36 @@ impl Plan {
         self.swing_info(index)
     }
 
+    /// The footsteps from `now`'s on, `now`'s moved to `to` and every later one by the same
+    /// shift in x, y (heights and yaws kept), with their timing (`timing`'s where it has one,
+    /// else the walk's): the re-plans' footstep lists (mid-swing and before a lift-off).
+    pub(super) fn moved_from(
+        &self,
+        now: &SwingAt,
+        to: Footstep,
+        params: &PlanParams,
+        timing: &[StepTiming],
+    ) -> ([Footstep; MAX_STEPS], [StepTiming; MAX_STEPS]) {
+        let k = now.index;
+        let mut steps = [to; MAX_STEPS];
+        let mut tim = [StepTiming::uniform(params); MAX_STEPS];
+        let shift = Vector3::new(
+            to.r_sole_w.x - now.swing.to.r_sole_w.x,
+            to.r_sole_w.y - now.swing.to.r_sole_w.y,
+            0.0,
+        );
+        for j in 0..self.n_steps - k {
+            let (f, st) = (self.footsteps[k + j], timing.get(k + j).copied());
+            steps[j] = Footstep {
+                r_sole_w: f.r_sole_w + shift,
+                ..f
+            };
+            tim[j] = st.unwrap_or(tim[j]);
+        }
+        steps[0] = to;
+        (steps, tim)
+    }
+
     /// [`SwingAt`] of footstep `index`'s swing (`None` past the plan's footsteps).
     pub(super) fn swing_info(&self, index: usize) -> Option<SwingAt> {
         let swing = *self.swings().get(index)?;
@@ -95,24 +125,8 @@ impl Plan {
         if !(t_touch > t && t_touch.is_finite()) {
             return Err(bad("t_touch", t_touch, "must be after now"));
         }
-        let k = now.index;
-        let n = self.n_steps - k;
-        let mut steps = [to; MAX_STEPS];
-        let mut tim = [StepTiming::uniform(params); MAX_STEPS];
-        let shift = Vector3::new(
-            to.r_sole_w.x - now.swing.to.r_sole_w.x,
-            to.r_sole_w.y - now.swing.to.r_sole_w.y,
-            0.0,
-        );
-        for j in 0..n {
-            let (f, st) = (self.footsteps[k + j], timing.get(k + j).copied());
-            steps[j] = Footstep {
-                r_sole_w: f.r_sole_w + shift,
-                ..f
-            };
-            tim[j] = st.unwrap_or(tim[j]);
-        }
-        steps[0] = to;
+        let n = self.n_steps - now.index;
+        let (steps, mut tim) = self.moved_from(&now, to, params, timing);
         // The double support after the touch-down: lengthened (doubled, up to 4 × the walk's
         // t_ds) while its VRP is faster than VRP_SPEED_MAX (a wider or longer step has further
         // to go); kept in the timing returned, so the next re-plan starts from it (the DCM does
