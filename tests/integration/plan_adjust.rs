@@ -190,6 +190,108 @@ fn result_stance(x: &CaptureInput, c: &Capture) -> Vector2<f64> {
     to_stance(&x.stance, &c.footstep.r_sole_w)
 }
 
+/// What [`check_against_grid`] found: the closed form captured (re-timed or not), or not.
+enum Outcome {
+    Captured { retimed: bool },
+    Reach,
+}
+
+/// One random case of the closed-form capture `c` against the brute-force grid of footsteps
+/// (`h` apart) and step times (5 ms over `t_lo..t_hi`): height and yaw as planned, the reach
+/// box, the time bounds; a captured footstep's CoP in C and its DCM at the footstep + b, no
+/// grid time or footstep nearer the planned one; else no grid capture and the least gap.
+fn check_against_grid(
+    case: usize,
+    x: &CaptureInput,
+    lim: &AdjustLimits,
+    c: &Capture,
+    (t_lo, t_hi): (f64, f64),
+    h: f64,
+) -> Outcome {
+    let p = result_stance(x, c);
+    let k = reach_of(lim, x.planned.side);
+    // Height and yaw as planned; within the reach box; the step time within its bounds.
+    assert_eq!(c.footstep.r_sole_w.z, x.planned.r_sole_w.z);
+    assert_eq!(
+        (c.footstep.yaw, c.footstep.side),
+        (x.planned.yaw, x.planned.side)
+    );
+    assert!(in_rect(&k, &p, 1e-12), "case {case}: {p:?} outside {k:?}");
+    assert!(
+        c.t_to_touch >= t_lo - 1e-9 && c.t_to_touch <= t_hi + 1e-9,
+        "case {case}"
+    );
+    // The grid of step times (5 ms) and their brute-force searches.
+    let nt = ((t_hi - t_lo) / 5e-3).ceil().max(1.0) as usize;
+    let ts: Vec<f64> = (0..=nt)
+        .map(|i| t_lo + (t_hi - t_lo) * i as f64 / nt as f64)
+        .collect();
+    let grids: Vec<Grid> = ts.iter().map(|&t| brute_force(x, lim, t, h)).collect();
+    let any_grid = grids.iter().any(|gr| gr.nearest_captured.is_some());
+    if c.captured() {
+        // The footstep captures: the CoP it needs lies in C, and integrating the DCM with that
+        // CoP ends the segment at the footstep + b.
+        let cop = cop_needed(x, &c.footstep.r_sole_w, c.t_to_touch);
+        assert!(
+            in_rect(&lim.cop, &to_stance(&x.stance, &cop), 1e-9),
+            "case {case}"
+        );
+        let xi_end = integrate_dcm(&x.xi_w, &cop, c.t_to_touch + x.t_touch_to_eos);
+        let want = c.footstep.r_sole_w + x.b_eos_w;
+        assert!(
+            (xi_end - want).xy().norm() < 1e-7,
+            "case {case}: {xi_end:?} vs {want:?}"
+        );
+        // The step time: the planned one when any grid footstep captures at it; otherwise no
+        // captured grid time is nearer the planned time than the closed form's (± one grid
+        // step of the time and of the footstep).
+        let t_nom = x.t_to_touch.clamp(t_lo, t_hi);
+        if c.reason == AdjustReason::Retimed {
+            let nearest_grid = ts
+                .iter()
+                .zip(&grids)
+                .filter(|(_, gr)| gr.nearest_captured.is_some())
+                .map(|(t, _)| (t - t_nom).abs())
+                .fold(f64::INFINITY, f64::min);
+            assert!(
+                nearest_grid >= (c.t_to_touch - t_nom).abs() - 5e-3 - 1e-9,
+                "case {case}: a grid time {nearest_grid} nearer than {}",
+                c.t_to_touch - t_nom
+            );
+        } else {
+            assert!((c.t_to_touch - t_nom).abs() < 1e-9, "case {case}");
+        }
+        // The footstep: no captured grid footstep at its time is nearer the planned one.
+        let at = brute_force(x, lim, c.t_to_touch, h);
+        let d = (p - to_stance(&x.stance, &x.planned.r_sole_w)).norm();
+        if let Some(n) = at.nearest_captured {
+            assert!(n >= d - h * 1.5, "case {case}: grid {n} nearer than {d}");
+        }
+        Outcome::Captured {
+            retimed: c.reason == AdjustReason::Retimed,
+        }
+    } else {
+        assert_eq!(c.reason, AdjustReason::Reach, "case {case}");
+        // No grid footstep captures at any grid time, and the closed form's gap is the
+        // least the grid finds (L1 ≥ Euclidean, so compare its L1 with the grid's).
+        assert!(
+            !any_grid,
+            "case {case}: the grid captures, the closed form does not"
+        );
+        let best_grid = grids
+            .iter()
+            .map(|gr| gr.least_gap_l1)
+            .fold(f64::INFINITY, f64::min);
+        assert!(
+            c.gap <= best_grid + 2e-3,
+            "case {case}: gap {} > grid's {best_grid}",
+            c.gap
+        );
+        assert!(c.gap > 0.0);
+        Outcome::Reach
+    }
+}
+
 #[test]
 fn capture_matches_a_brute_force_search() {
     let lim = limits();
@@ -200,86 +302,12 @@ fn capture_matches_a_brute_force_search() {
         let x = random_input(&mut g);
         let c = capture(&x, &lim);
         let (t_lo, t_hi) = t_bounds(&x, &lim);
-        let p = result_stance(&x, &c);
-        let k = reach_of(&lim, x.planned.side);
-        // Height and yaw as planned; within the reach box; the step time within its bounds.
-        assert_eq!(c.footstep.r_sole_w.z, x.planned.r_sole_w.z);
-        assert_eq!(
-            (c.footstep.yaw, c.footstep.side),
-            (x.planned.yaw, x.planned.side)
-        );
-        assert!(in_rect(&k, &p, 1e-12), "case {case}: {p:?} outside {k:?}");
-        assert!(
-            c.t_to_touch >= t_lo - 1e-9 && c.t_to_touch <= t_hi + 1e-9,
-            "case {case}"
-        );
-        // The grid of step times (5 ms) and their brute-force searches.
-        let nt = ((t_hi - t_lo) / 5e-3).ceil().max(1.0) as usize;
-        let ts: Vec<f64> = (0..=nt)
-            .map(|i| t_lo + (t_hi - t_lo) * i as f64 / nt as f64)
-            .collect();
-        let grids: Vec<Grid> = ts.iter().map(|&t| brute_force(&x, &lim, t, h)).collect();
-        let any_grid = grids.iter().any(|gr| gr.nearest_captured.is_some());
-        if c.captured() {
-            n_captured += 1;
-            // The footstep captures: the CoP it needs lies in C, and integrating the DCM with that
-            // CoP ends the segment at the footstep + b.
-            let cop = cop_needed(&x, &c.footstep.r_sole_w, c.t_to_touch);
-            assert!(
-                in_rect(&lim.cop, &to_stance(&x.stance, &cop), 1e-9),
-                "case {case}"
-            );
-            let xi_end = integrate_dcm(&x.xi_w, &cop, c.t_to_touch + x.t_touch_to_eos);
-            let want = c.footstep.r_sole_w + x.b_eos_w;
-            assert!(
-                (xi_end - want).xy().norm() < 1e-7,
-                "case {case}: {xi_end:?} vs {want:?}"
-            );
-            // The step time: the planned one when any grid footstep captures at it; otherwise no
-            // captured grid time is nearer the planned time than the closed form's (± one grid
-            // step of the time and of the footstep).
-            let t_nom = x.t_to_touch.clamp(t_lo, t_hi);
-            if c.reason == AdjustReason::Retimed {
-                n_retimed += 1;
-                let nearest_grid = ts
-                    .iter()
-                    .zip(&grids)
-                    .filter(|(_, gr)| gr.nearest_captured.is_some())
-                    .map(|(t, _)| (t - t_nom).abs())
-                    .fold(f64::INFINITY, f64::min);
-                assert!(
-                    nearest_grid >= (c.t_to_touch - t_nom).abs() - 5e-3 - 1e-9,
-                    "case {case}: a grid time {nearest_grid} nearer than {}",
-                    c.t_to_touch - t_nom
-                );
-            } else {
-                assert!((c.t_to_touch - t_nom).abs() < 1e-9, "case {case}");
+        match check_against_grid(case, &x, &lim, &c, (t_lo, t_hi), h) {
+            Outcome::Reach => n_reach += 1,
+            Outcome::Captured { retimed } => {
+                n_captured += 1;
+                n_retimed += usize::from(retimed);
             }
-            // The footstep: no captured grid footstep at its time is nearer the planned one.
-            let at = brute_force(&x, &lim, c.t_to_touch, h);
-            let d = (p - to_stance(&x.stance, &x.planned.r_sole_w)).norm();
-            if let Some(n) = at.nearest_captured {
-                assert!(n >= d - h * 1.5, "case {case}: grid {n} nearer than {d}");
-            }
-        } else {
-            n_reach += 1;
-            assert_eq!(c.reason, AdjustReason::Reach, "case {case}");
-            // No grid footstep captures at any grid time, and the closed form's gap is the
-            // least the grid finds (L1 ≥ Euclidean, so compare its L1 with the grid's).
-            assert!(
-                !any_grid,
-                "case {case}: the grid captures, the closed form does not"
-            );
-            let best_grid = grids
-                .iter()
-                .map(|gr| gr.least_gap_l1)
-                .fold(f64::INFINITY, f64::min);
-            assert!(
-                c.gap <= best_grid + 2e-3,
-                "case {case}: gap {} > grid's {best_grid}",
-                c.gap
-            );
-            assert!(c.gap > 0.0);
         }
     }
     eprintln!("captured {n_captured} (retimed {n_retimed}), beyond one step {n_reach}");
@@ -307,86 +335,12 @@ fn capture_before_the_lift_off_matches_a_brute_force_search() {
         // The lift-off it implies: not later than planned, not sooner than allowed.
         let t_lift = lift_off_of(&x, c.t_to_touch, shift_min);
         assert!(t_lift <= lead + 1e-12 && t_lift >= shift_min.min(lead) - 1e-12);
-        let p = result_stance(&x, &c);
-        let k = reach_of(&lim, x.planned.side);
-        // Height and yaw as planned; within the reach box; the step time within its bounds.
-        assert_eq!(c.footstep.r_sole_w.z, x.planned.r_sole_w.z);
-        assert_eq!(
-            (c.footstep.yaw, c.footstep.side),
-            (x.planned.yaw, x.planned.side)
-        );
-        assert!(in_rect(&k, &p, 1e-12), "case {case}: {p:?} outside {k:?}");
-        assert!(
-            c.t_to_touch >= t_lo - 1e-9 && c.t_to_touch <= t_hi + 1e-9,
-            "case {case}"
-        );
-        // The grid of step times (5 ms) and their brute-force searches.
-        let nt = ((t_hi - t_lo) / 5e-3).ceil().max(1.0) as usize;
-        let ts: Vec<f64> = (0..=nt)
-            .map(|i| t_lo + (t_hi - t_lo) * i as f64 / nt as f64)
-            .collect();
-        let grids: Vec<Grid> = ts.iter().map(|&t| brute_force(&x, &lim, t, h)).collect();
-        let any_grid = grids.iter().any(|gr| gr.nearest_captured.is_some());
-        if c.captured() {
-            n_captured += 1;
-            // The footstep captures: the CoP it needs lies in C, and integrating the DCM with that
-            // CoP ends the segment at the footstep + b.
-            let cop = cop_needed(&x, &c.footstep.r_sole_w, c.t_to_touch);
-            assert!(
-                in_rect(&lim.cop, &to_stance(&x.stance, &cop), 1e-9),
-                "case {case}"
-            );
-            let xi_end = integrate_dcm(&x.xi_w, &cop, c.t_to_touch + x.t_touch_to_eos);
-            let want = c.footstep.r_sole_w + x.b_eos_w;
-            assert!(
-                (xi_end - want).xy().norm() < 1e-7,
-                "case {case}: {xi_end:?} vs {want:?}"
-            );
-            // The step time: the planned one when any grid footstep captures at it; otherwise no
-            // captured grid time is nearer the planned time than the closed form's (± one grid
-            // step of the time and of the footstep).
-            let t_nom = x.t_to_touch.clamp(t_lo, t_hi);
-            if c.reason == AdjustReason::Retimed {
-                n_retimed += 1;
-                let nearest_grid = ts
-                    .iter()
-                    .zip(&grids)
-                    .filter(|(_, gr)| gr.nearest_captured.is_some())
-                    .map(|(t, _)| (t - t_nom).abs())
-                    .fold(f64::INFINITY, f64::min);
-                assert!(
-                    nearest_grid >= (c.t_to_touch - t_nom).abs() - 5e-3 - 1e-9,
-                    "case {case}: a grid time {nearest_grid} nearer than {}",
-                    c.t_to_touch - t_nom
-                );
-            } else {
-                assert!((c.t_to_touch - t_nom).abs() < 1e-9, "case {case}");
+        match check_against_grid(case, &x, &lim, &c, (t_lo, t_hi), h) {
+            Outcome::Reach => n_reach += 1,
+            Outcome::Captured { retimed } => {
+                n_captured += 1;
+                n_retimed += usize::from(retimed);
             }
-            // The footstep: no captured grid footstep at its time is nearer the planned one.
-            let at = brute_force(&x, &lim, c.t_to_touch, h);
-            let d = (p - to_stance(&x.stance, &x.planned.r_sole_w)).norm();
-            if let Some(n) = at.nearest_captured {
-                assert!(n >= d - h * 1.5, "case {case}: grid {n} nearer than {d}");
-            }
-        } else {
-            n_reach += 1;
-            assert_eq!(c.reason, AdjustReason::Reach, "case {case}");
-            // No grid footstep captures at any grid time, and the closed form's gap is the
-            // least the grid finds (L1 ≥ Euclidean, so compare its L1 with the grid's).
-            assert!(
-                !any_grid,
-                "case {case}: the grid captures, the closed form does not"
-            );
-            let best_grid = grids
-                .iter()
-                .map(|gr| gr.least_gap_l1)
-                .fold(f64::INFINITY, f64::min);
-            assert!(
-                c.gap <= best_grid + 2e-3,
-                "case {case}: gap {} > grid's {best_grid}",
-                c.gap
-            );
-            assert!(c.gap > 0.0);
         }
     }
     eprintln!("captured {n_captured} (retimed {n_retimed}), beyond one step {n_reach}");
